@@ -1,0 +1,160 @@
+"""Load TOML configuration files into an :class:`ArenaConfig`.
+
+A file may start with ``include = "other.toml"`` (or a list of files), paths
+relative to the including file. Included files load first, in order; the
+including file's tables then override them key by key (arrays are replaced
+whole). Every leaf remembers the file that set it, so an error names the file
+a user has to edit.
+"""
+
+from __future__ import annotations
+
+import json
+import tomllib
+from pathlib import Path
+from typing import Any
+
+from pydantic import ValidationError
+
+from stack.config.checks import semantic_errors
+from stack.config.schema import ArenaConfig
+
+CONFIG_DIR = Path(__file__).resolve().parents[2] / "configs"
+"""The project's own configs/ folder."""
+SCENARIO_DIR = CONFIG_DIR / "scenarios"
+DEFAULT_SCENARIO = "four_robots"
+
+_DISCRIMINATOR_TAGS = {"circle", "rect", "polygon"}
+
+
+class ConfigError(ValueError):
+    """A configuration mistake; the message is one line naming file, key and expectation."""
+
+
+def resolve_scenario(name_or_path: str | Path) -> Path:
+    """Map a scenario name (``maze``) or a path to an existing file."""
+    candidate = Path(name_or_path)
+    if candidate.suffix == ".toml" or candidate.parent != Path("."):
+        if not candidate.is_file():
+            raise ConfigError(f"{candidate}: no such config file")
+        return candidate
+    named = SCENARIO_DIR / f"{name_or_path}.toml"
+    if not named.is_file():
+        known = ", ".join(sorted(p.stem for p in SCENARIO_DIR.glob("*.toml")))
+        raise ConfigError(f"unknown scenario {name_or_path!r}; known scenarios: {known}")
+    return named
+
+
+def load_config(name_or_path: str | Path = DEFAULT_SCENARIO) -> ArenaConfig:
+    """Load, merge and validate a config file (a scenario name or a path)."""
+    path = resolve_scenario(name_or_path)
+    data, origins = _load_tree(path, chain=())
+    return _validate(data, origins, path)
+
+
+def config_from_dict(data: dict[str, Any], source: str = "<dict>") -> ArenaConfig:
+    """Validate a plain tree (as TOML would give it) exactly like a file."""
+    return _validate(data, {}, Path(source))
+
+
+def _validate(data: dict[str, Any], origins: dict[str, Path], path: Path) -> ArenaConfig:
+    try:
+        config = ArenaConfig.model_validate_json(json.dumps(data, default=str), strict=True)
+    except ValidationError as exc:
+        first = exc.errors()[0]
+        key = _dotted(first["loc"])
+        raise ConfigError(
+            f"{_origin(origins, key, path)}: {key}: {_describe(first)}"
+        ) from None
+    problems = semantic_errors(config)
+    if problems:
+        key, message = problems[0]
+        raise ConfigError(f"{_origin(origins, key, path)}: {key}: {message}")
+    return config
+
+
+def _load_tree(path: Path, chain: tuple[Path, ...]) -> tuple[dict[str, Any], dict[str, Path]]:
+    path = path.resolve()
+    if path in chain:
+        raise ConfigError(f"{path}: include: the file includes itself through {chain[-1]}")
+    try:
+        raw = tomllib.loads(path.read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        where = f" (included from {chain[-1]})" if chain else ""
+        raise ConfigError(f"{path}: no such config file{where}") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError(f"{path}: not valid TOML: {exc}") from None
+
+    includes = raw.pop("include", [])
+    if isinstance(includes, str):
+        includes = [includes]
+    if not isinstance(includes, list) or not all(isinstance(i, str) for i in includes):
+        raise ConfigError(f"{path}: include: expected a file name or a list of file names")
+
+    merged: dict[str, Any] = {}
+    origins: dict[str, Path] = {}
+    for include in includes:
+        sub, sub_origins = _load_tree(path.parent / include, chain + (path,))
+        _merge(merged, sub)
+        origins.update(sub_origins)
+    _merge(merged, raw)
+    origins.update({key: path for key in _leaf_keys(raw)})
+    return merged, origins
+
+
+def _merge(base: dict[str, Any], override: dict[str, Any]) -> None:
+    for key, value in override.items():
+        if isinstance(value, dict) and isinstance(base.get(key), dict):
+            _merge(base[key], value)
+        else:
+            base[key] = value
+
+
+def _leaf_keys(tree: dict[str, Any], prefix: str = "") -> list[str]:
+    keys = []
+    for key, value in tree.items():
+        dotted = f"{prefix}.{key}" if prefix else key
+        if isinstance(value, dict):
+            keys.extend(_leaf_keys(value, dotted))
+        else:
+            keys.append(dotted)
+    return keys
+
+
+def _origin(origins: dict[str, Path], key: str, default: Path) -> Path:
+    """The file that set ``key`` or its nearest enclosing key."""
+    probe = key
+    while probe:
+        if probe in origins:
+            return origins[probe]
+        cut = max(probe.rfind("."), probe.rfind("["))
+        probe = probe[:cut] if cut > 0 else ""
+    return default.resolve() if default.exists() else default
+
+
+def _dotted(loc: tuple[Any, ...]) -> str:
+    parts: list[str] = []
+    previous_was_index = False
+    for part in loc:
+        if isinstance(part, int):
+            parts.append(f"[{part}]")
+            previous_was_index = True
+            continue
+        if previous_was_index and part in _DISCRIMINATOR_TAGS:
+            previous_was_index = False
+            continue
+        parts.append(f".{part}" if parts else str(part))
+        previous_was_index = False
+    return "".join(parts)
+
+
+def _describe(error: dict[str, Any]) -> str:
+    kind = error["type"]
+    if kind == "extra_forbidden":
+        return "unknown key"
+    if kind == "missing":
+        return "required key is missing"
+    message = error["msg"]
+    if "input" in error and kind not in ("union_tag_invalid",):
+        message += f", got {error['input']!r}"
+    return message

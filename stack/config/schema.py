@@ -1,0 +1,213 @@
+"""Typed configuration tree of the arena.
+
+Every value is in SI units unless its name says otherwise (``*_deg``,
+``*_px``, ``*_rpm``). The world frame has its origin at the table's lower-left
+corner, x along the long side, y along the short side, headings counter-
+clockwise from +x.
+
+The models only check types and single-value ranges; checks that need more
+than one value (an obstacle off the table, a robot id used twice) live in
+:mod:`stack.config.checks` so that every error can name its file and key.
+"""
+
+from __future__ import annotations
+
+from typing import Annotated, Literal
+
+from pydantic import BaseModel, ConfigDict, Field
+
+Positive = Annotated[float, Field(gt=0)]
+NonNegative = Annotated[float, Field(ge=0)]
+Probability = Annotated[float, Field(ge=0, le=1)]
+Point = tuple[float, float]
+
+
+class _Model(BaseModel):
+    """Base: frozen, unknown keys refused, no silent type coercion."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True, strict=True)
+
+
+class TableConfig(_Model):
+    width_m: Positive = 1.20
+    """Table extent along x [m]."""
+    height_m: Positive = 0.80
+    """Table extent along y [m]."""
+    wall_thickness_m: Positive = 0.02
+    """Thickness of the twin's border walls, outside the table [m]."""
+
+
+class MarkerLayout(_Model):
+    """Where the ArUco markers sit: the contract between renderer and perception."""
+
+    dictionary: Literal["DICT_ARUCO_ORIGINAL"] = "DICT_ARUCO_ORIGINAL"
+    robot_marker_m: Positive = 0.04
+    """Side of each robot's marker, centred on its reference point [m]."""
+    reference_ids: tuple[int, int, int, int] = (100, 101, 102, 103)
+    """Reference markers at the lower-left, lower-right, upper-right, upper-left corners."""
+    reference_marker_m: Positive = 0.04
+    reference_inset_m: Positive = 0.03
+    """Distance of each reference marker centre from its table corner, along x and y [m]."""
+
+
+class CameraConfig(_Model):
+    """An overhead pinhole camera looking down on the table centre."""
+
+    width_px: Annotated[int, Field(gt=0)] = 1280
+    height_px: Annotated[int, Field(gt=0)] = 720
+    fps: Positive = 30.0
+    height_m: Positive = 1.0
+    """Height of the optical centre above the table [m]."""
+    px_per_m: Positive = 850.0
+    """Image scale at the table centre [px/m]; the focal length is px_per_m * height_m."""
+    center_xy_m: Point = (0.60, 0.40)
+    """Table point under the optical axis before tilt [m]."""
+    roll_deg: float = 0.0
+    """Rotation of the image about the optical axis [deg]."""
+    tilt_x_deg: float = 0.0
+    """Tilt of the optical axis about the table x axis [deg]."""
+    tilt_y_deg: float = 0.0
+    """Tilt of the optical axis about the table y axis [deg]."""
+    k1: float = 0.0
+    """First radial distortion coefficient (OpenCV model)."""
+    k2: float = 0.0
+    """Second radial distortion coefficient (OpenCV model)."""
+    color: bool = False
+    """Deliver BGR frames (True) or single-channel grey frames (False)."""
+
+
+class CameraEffects(_Model):
+    """Image degradations of the synthetic camera; all off by default."""
+
+    noise_std: NonNegative = 0.0
+    """Standard deviation of additive sensor noise [grey levels]."""
+    blur_sigma_px: NonNegative = 0.0
+    """Gaussian blur of the whole frame (defocus) [px]."""
+    motion_blur: bool = False
+    """Smear moving robots along their velocity over the exposure time."""
+    exposure_s: Positive = 0.016
+    lighting_falloff: Probability = 0.0
+    """Brightness lost at the frame corners relative to the centre (0..1)."""
+    drop_prob: Probability = 0.0
+    """Probability that a frame is dropped."""
+
+
+class SceneLook(_Model):
+    """Grey levels of the rendered scene (0 black .. 255 white)."""
+
+    floor: Annotated[int, Field(ge=0, le=255)] = 70
+    table: Annotated[int, Field(ge=0, le=255)] = 205
+    obstacle: Annotated[int, Field(ge=0, le=255)] = 35
+    robot_body: Annotated[int, Field(ge=0, le=255)] = 45
+    paper: Annotated[int, Field(ge=0, le=255)] = 235
+
+
+class BatteryConfig(_Model):
+    full_v: Positive = 4.2
+    empty_v: Positive = 3.6
+    capacity_mah: Positive = 400.0
+    idle_current_a: NonNegative = 0.08
+    """Current drawn by the board and radio [A]."""
+    motor_current_a: NonNegative = 0.25
+    """Current drawn by one motor at full speed [A], proportional to |speed|."""
+    initial_soc: Probability = 1.0
+    """State of charge at the start of a run (0 empty .. 1 full)."""
+
+
+class RobotConfig(_Model):
+    """Geometry and limits shared by every robot of the fleet."""
+
+    body_size_m: Positive = 0.06
+    """Side of the square body [m]."""
+    mass_kg: Positive = 0.12
+    wheel_radius_m: Positive = 0.016
+    wheel_base_m: Positive = 0.05
+    """Separation of the two wheels [m]."""
+    max_wheel_rpm: Positive = 150.0
+    motor_time_constant_s: NonNegative = 0.05
+    """First-order lag of the on-board wheel-speed loop; 0 means none [s]."""
+    traction_force_n: Positive = 1.0
+    """Largest force the wheels can push with before slipping [N]."""
+    control_offset_m: Positive = 0.03
+    """Offset of the inverse-kinematics control point ahead of the axle [m]."""
+    marker_paper_m: Positive = 0.05
+    """Side of the white paper square the marker is printed on [m]."""
+    firmware_watchdog_s: Positive = 0.5
+    """A robot stops by itself when no command arrived for this long [s]."""
+    battery: BatteryConfig = BatteryConfig()
+
+
+class RadioConfig(_Model):
+    """The radio link; the twin simulates it, the hardware backend drives an XBee."""
+
+    frame_spacing_s: NonNegative = 0.010
+    """Pause between two transmissions of the coordinator [s]."""
+    latency_s: NonNegative = 0.004
+    """Time from the start of a transmission to its delivery [s]."""
+    latency_jitter_s: NonNegative = 0.002
+    """Uniform extra delay in [0, jitter] [s]."""
+    loss_prob: Probability = 0.0
+    """Probability that a frame is lost (its delivery status then says so)."""
+
+
+class PhysicsConfig(_Model):
+    step_s: Positive = 1.0 / 240.0
+    """Fixed physics step [s]; camera, radio and control events fall on step boundaries."""
+    iterations: Annotated[int, Field(gt=0)] = 10
+    """Constraint solver iterations per step."""
+    collision_slop_m: Positive = 1e-3
+    """Overlap pymunk allows before pushing shapes apart [m]."""
+
+
+class CircleObstacle(_Model):
+    kind: Literal["circle"]
+    center_m: Point
+    radius_m: Positive
+
+
+class RectObstacle(_Model):
+    kind: Literal["rect"]
+    center_m: Point
+    size_m: tuple[Positive, Positive]
+    angle_deg: float = 0.0
+
+
+class PolygonObstacle(_Model):
+    kind: Literal["polygon"]
+    points_m: Annotated[list[Point], Field(min_length=3)]
+    """Outline in order, convex or concave, not self-intersecting [m]."""
+
+
+Obstacle = Annotated[
+    CircleObstacle | RectObstacle | PolygonObstacle, Field(discriminator="kind")
+]
+
+
+class RobotPlacement(_Model):
+    """One robot of a scenario: its id (= its marker id), start pose and goal."""
+
+    id: Annotated[int, Field(ge=0, le=1023)]
+    start_xy_m: Point
+    start_heading_deg: float = 0.0
+    goal_xy_m: Point | None = None
+
+
+class Scenario(_Model):
+    name: str = "unnamed"
+    description: str = ""
+    robots: list[RobotPlacement] = []
+    obstacles: list[Obstacle] = []
+
+
+class ArenaConfig(_Model):
+    """The whole tree: one file (with its includes) loads into one of these."""
+
+    table: TableConfig = TableConfig()
+    markers: MarkerLayout = MarkerLayout()
+    camera: CameraConfig = CameraConfig()
+    effects: CameraEffects = CameraEffects()
+    look: SceneLook = SceneLook()
+    robot: RobotConfig = RobotConfig()
+    radio: RadioConfig = RadioConfig()
+    physics: PhysicsConfig = PhysicsConfig()
+    scenario: Scenario = Scenario()

@@ -1,0 +1,63 @@
+"""Differential-drive kinematics of the reference system, over fleet arrays.
+
+Wheel model: x' = R/2 (wr + wl) cos(phi), y' = R/2 (wr + wl) sin(phi),
+phi' = R/L (wr - wl), with wheel angular speeds wr, wl [rad/s], wheel radius R
+and wheel separation L. Unicycle inverse: wr = (2v + wL) / (2R),
+wl = (2v - wL) / (2R). Wheel speeds cross the radio in RPM.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+RPM_TO_RAD_S = 2.0 * np.pi / 60.0
+
+
+@dataclass(frozen=True, kw_only=True)
+class DiffDrive:
+    """Geometry and wheel limit of one robot type."""
+
+    wheel_radius_m: float
+    wheel_base_m: float
+    max_wheel_rpm: float
+
+    def __post_init__(self) -> None:
+        for name in ("wheel_radius_m", "wheel_base_m", "max_wheel_rpm"):
+            if not getattr(self, name) > 0:
+                raise ValueError(f"DiffDrive.{name} must be positive, got {getattr(self, name)}")
+
+    @property
+    def max_speed_m_s(self) -> float:
+        """Forward speed with both wheels at the limit [m/s]."""
+        return self.max_wheel_rpm * RPM_TO_RAD_S * self.wheel_radius_m
+
+    def body_velocity(self, left_rpm: np.ndarray, right_rpm: np.ndarray) -> tuple:
+        """Wheel speeds [RPM] -> (v [m/s], w [rad/s])."""
+        wl = np.asarray(left_rpm) * RPM_TO_RAD_S
+        wr = np.asarray(right_rpm) * RPM_TO_RAD_S
+        v = 0.5 * self.wheel_radius_m * (wr + wl)
+        w = self.wheel_radius_m / self.wheel_base_m * (wr - wl)
+        return v, w
+
+    def wheel_rpm(self, v: np.ndarray, w: np.ndarray) -> tuple:
+        """(v [m/s], w [rad/s]) -> (left, right) wheel speeds [RPM], unsaturated."""
+        v = np.asarray(v, dtype=float)
+        w = np.asarray(w, dtype=float)
+        scale = 1.0 / (2.0 * self.wheel_radius_m * RPM_TO_RAD_S)
+        right = (2.0 * v + w * self.wheel_base_m) * scale
+        left = (2.0 * v - w * self.wheel_base_m) * scale
+        return left, right
+
+    def saturate(self, left_rpm: np.ndarray, right_rpm: np.ndarray) -> tuple:
+        """Scale both wheels of a robot by the same factor so neither exceeds the limit.
+
+        Scaling both keeps the turning curvature w / v; clipping one wheel alone
+        would bend the path.
+        """
+        left = np.asarray(left_rpm, dtype=float)
+        right = np.asarray(right_rpm, dtype=float)
+        peak = np.maximum(np.abs(left), np.abs(right))
+        factor = np.where(peak > self.max_wheel_rpm, self.max_wheel_rpm / np.maximum(peak, 1e-12), 1.0)
+        return left * factor, right * factor

@@ -1,0 +1,1 @@
+"""The runtime: backend protocols, messages, and (later) the mission loop."""

@@ -1,0 +1,268 @@
+"""The pymunk model of the table: border walls, static obstacles, robot bodies.
+
+Each robot is a dynamic body pulled by a kinematic "control body" through a
+PivotJoint and a GearJoint with their position correction switched off
+(pymunk's top-down ``tank`` pattern). Every physics step the control bodies
+take the velocity the differential-drive model gives for the current wheel
+speeds, and the joints' force limits play the wheels' traction: a free robot
+follows the kinematics exactly, a blocked one stalls against the obstacle or
+pushes the other robot, and nothing passes through anything (a kinematic body
+driven straight would pass through static walls).
+
+Wheel speeds follow the on-board speed loop as a first-order lag towards the
+last commanded setpoint; the firmware watchdog zeroes the setpoint when no
+command arrived for ``firmware_watchdog_s``.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+
+import numpy as np
+import pymunk
+import pymunk.autogeometry
+import pymunk.batch as pb
+
+from stack.config.schema import ArenaConfig, CircleObstacle, RobotPlacement
+from stack.geometry import obstacle_outline, wrap_angle
+from stack.kinematics import RPM_TO_RAD_S, DiffDrive
+from twin.battery import BatteryModel
+from twin.contacts import ContactLog, ContactPart
+
+ROBOT, OBSTACLE, WALL = 1, 2, 3
+"""pymunk collision types."""
+
+_FIELDS = pb.BodyFields.ANGLE | pb.BodyFields.VELOCITY | pb.BodyFields.ANGULAR_VELOCITY
+_LAYOUT = pb.get_body_layout(_FIELDS)
+_ANGLE = _LAYOUT[pb.BodyFields.ANGLE][0]
+_VEL = _LAYOUT[pb.BodyFields.VELOCITY][0]
+_ANGVEL = _LAYOUT[pb.BodyFields.ANGULAR_VELOCITY][0]
+
+
+class TwinWorld:
+    """Physics of the table and the fleet, advanced in fixed steps.
+
+    Robots are indexed 0..N-1 in the order of ``placements``; ``ids`` maps an
+    index to the robot's id (= its marker id).
+    """
+
+    def __init__(
+        self, config: ArenaConfig, placements: Sequence[RobotPlacement] | None = None
+    ) -> None:
+        self.config = config
+        placements = list(config.scenario.robots if placements is None else placements)
+        robot = config.robot
+        self.drive = DiffDrive(
+            wheel_radius_m=robot.wheel_radius_m,
+            wheel_base_m=robot.wheel_base_m,
+            max_wheel_rpm=robot.max_wheel_rpm,
+        )
+        self.step_s = config.physics.step_s
+        self.steps = 0
+        self.ids = np.array([p.id for p in placements], dtype=int)
+        self._index_of = {int(rid): i for i, rid in enumerate(self.ids)}
+        n = len(placements)
+
+        self.space = pymunk.Space()
+        self.space.iterations = config.physics.iterations
+        self.space.collision_slop = config.physics.collision_slop_m
+        self.contacts = ContactLog(clock=lambda: self.time_s)
+        self._build_walls()
+        self._build_obstacles()
+        self._bodies: list[pymunk.Body] = []
+        self._controls: list[pymunk.Body] = []
+        for placement in placements:
+            self._add_robot(placement)
+        self._register_contact_handlers()
+
+        self.wheel_target_rpm = np.zeros((n, 2))
+        """Setpoints of the on-board speed loops, (left, right) [RPM]."""
+        self.wheel_rpm = np.zeros((n, 2))
+        """Actual wheel speeds, (left, right) [RPM]."""
+        self.last_command_s = np.full(n, math.inf)
+        """When each robot last heard a command; inf until its first one [s]."""
+        self._watchdog_due_s = math.inf
+        tau = robot.motor_time_constant_s
+        self._lag_alpha = 1.0 if tau == 0 else 1.0 - math.exp(-self.step_s / tau)
+        self.battery = BatteryModel(robot.battery, n)
+
+        self._buffer = pb.Buffer()
+        self._robot_rows, self._control_rows = self._batch_rows()
+        self._v = np.empty(n)
+        self._w = np.empty(n)
+        self._heading = np.empty(n)
+
+    # ----------------------------------------------------------------- build
+    def _build_walls(self) -> None:
+        w, h = self.config.table.width_m, self.config.table.height_m
+        t = self.config.table.wall_thickness_m
+        r = t / 2
+        static = self.space.static_body
+        segments = [
+            ((-t, -r), (w + t, -r)),
+            ((-t, h + r), (w + t, h + r)),
+            ((-r, -t), (-r, h + t)),
+            ((w + r, -t), (w + r, h + t)),
+        ]
+        for a, b in segments:
+            wall = pymunk.Segment(static, a, b, r)
+            wall.collision_type = WALL
+            wall.friction = 0.3
+            self.contacts.label(wall, ContactPart("wall", -1))
+            self.space.add(wall)
+
+    def _build_obstacles(self) -> None:
+        static = self.space.static_body
+        for index, obstacle in enumerate(self.config.scenario.obstacles):
+            if isinstance(obstacle, CircleObstacle):
+                shapes: list[pymunk.Shape] = [
+                    pymunk.Circle(static, obstacle.radius_m, tuple(obstacle.center_m))
+                ]
+            else:
+                outline = [tuple(p) for p in obstacle_outline(obstacle)]
+                pieces = pymunk.autogeometry.convex_decomposition(outline + [outline[0]], 1e-6)
+                shapes = [pymunk.Poly(static, piece) for piece in pieces]
+            for shape in shapes:
+                shape.collision_type = OBSTACLE
+                shape.friction = 0.3
+                self.contacts.label(shape, ContactPart("obstacle", index))
+                self.space.add(shape)
+
+    def _add_robot(self, placement: RobotPlacement) -> None:
+        robot = self.config.robot
+        size = robot.body_size_m
+        body = pymunk.Body(robot.mass_kg, pymunk.moment_for_box(robot.mass_kg, (size, size)))
+        body.position = tuple(placement.start_xy_m)
+        body.angle = math.radians(placement.start_heading_deg)
+        corner = 0.1 * size
+        shape = pymunk.Poly.create_box(body, (size - 2 * corner, size - 2 * corner), corner)
+        shape.collision_type = ROBOT
+        shape.friction = 0.3
+        self.contacts.label(shape, ContactPart("robot", placement.id))
+
+        control = pymunk.Body(body_type=pymunk.Body.KINEMATIC)
+        control.position = body.position
+        control.angle = body.angle
+        pivot = pymunk.PivotJoint(control, body, (0, 0), (0, 0))
+        pivot.max_bias = 0.0
+        pivot.max_force = robot.traction_force_n
+        gear = pymunk.GearJoint(control, body, 0.0, 1.0)
+        gear.max_bias = 0.0
+        gear.max_force = robot.traction_force_n * robot.wheel_base_m / 2
+        self.space.add(body, shape, control, pivot, gear)
+        self._bodies.append(body)
+        self._controls.append(control)
+
+    def _register_contact_handlers(self) -> None:
+        for other in (ROBOT, OBSTACLE, WALL):
+            self.space.on_collision(
+                ROBOT, other, begin=self.contacts.begin, separate=self.contacts.separate
+            )
+
+    def _batch_rows(self) -> tuple[np.ndarray, np.ndarray]:
+        """Rows of our bodies in pymunk's batch order (stable while no body is added)."""
+        ids = pb.Buffer()
+        pb.get_space_bodies(self.space, pb.BodyFields.BODY_ID, ids)
+        order = {body_id: row for row, body_id in enumerate(memoryview(ids.int_buf()).cast("P"))}
+        return (
+            np.array([order[b.id] for b in self._bodies], dtype=np.intp),
+            np.array([order[c.id] for c in self._controls], dtype=np.intp),
+        )
+
+    # ------------------------------------------------------------- interface
+    @property
+    def time_s(self) -> float:
+        """Simulated time, an exact multiple of the physics step [s]."""
+        return self.steps * self.step_s
+
+    @property
+    def n_robots(self) -> int:
+        return len(self.ids)
+
+    def index(self, robot_id: int) -> int:
+        try:
+            return self._index_of[robot_id]
+        except KeyError:
+            raise KeyError(f"no robot with id {robot_id} in the twin") from None
+
+    def command_wheels(self, robot_id: int, left_rpm: float, right_rpm: float) -> None:
+        """A wheel command reached robot ``robot_id``: new setpoint, watchdog fed.
+
+        The on-board loop cannot exceed the motor limit, so the setpoint is
+        clipped to it wheel by wheel, as the firmware does.
+        """
+        i = self.index(robot_id)
+        limit = self.drive.max_wheel_rpm
+        self.wheel_target_rpm[i] = (
+            min(max(left_rpm, -limit), limit),
+            min(max(right_rpm, -limit), limit),
+        )
+        self.last_command_s[i] = self.time_s
+        self._watchdog_due_s = float(np.min(self.last_command_s)) + (
+            self.config.robot.firmware_watchdog_s
+        )
+
+    def poses(self) -> np.ndarray:
+        """Ground-truth poses, (N, 3) of x [m], y [m], heading [rad] wrapped to (-pi, pi]."""
+        out = np.empty((self.n_robots, 3))
+        for i, body in enumerate(self._bodies):
+            x, y = body.position
+            out[i] = x, y, body.angle
+        out[:, 2] = wrap_angle(out[:, 2])
+        return out
+
+    def velocities(self) -> np.ndarray:
+        """Ground-truth velocities, (N, 3) of vx, vy [m/s] and angular rate [rad/s]."""
+        out = np.empty((self.n_robots, 3))
+        for i, body in enumerate(self._bodies):
+            vx, vy = body.velocity
+            out[i] = vx, vy, body.angular_velocity
+        return out
+
+    def step(self, n: int = 1) -> None:
+        """Advance the physics by ``n`` fixed steps."""
+        if self.n_robots == 0:
+            for _ in range(n):
+                self.space.step(self.step_s)
+            self.steps += n
+            return
+        radius, base = self.drive.wheel_radius_m, self.drive.wheel_base_m
+        half_dt = 0.5 * self.step_s
+        wheels, targets = self.wheel_rpm, self.wheel_target_rpm
+        v, w, heading = self._v, self._w, self._heading
+        rows, controls = self._robot_rows, self._control_rows
+        for _ in range(n):
+            if self.time_s >= self._watchdog_due_s:
+                self._fire_watchdog()
+            wheels += (targets - wheels) * self._lag_alpha
+            np.add(wheels[:, 1], wheels[:, 0], out=v)
+            v *= 0.5 * radius * RPM_TO_RAD_S
+            np.subtract(wheels[:, 1], wheels[:, 0], out=w)
+            w *= radius / base * RPM_TO_RAD_S
+
+            self._buffer.clear()
+            pb.get_space_bodies(self.space, _FIELDS, self._buffer)
+            table = np.frombuffer(self._buffer.float_buf(), dtype=np.float64).reshape(
+                -1, _LAYOUT.float_stride
+            )
+            # Midpoint heading over the step: a free robot then follows the arc.
+            np.multiply(w, half_dt, out=heading)
+            heading += table[rows, _ANGLE]
+            table[controls, _VEL] = v * np.cos(heading)
+            table[controls, _VEL + 1] = v * np.sin(heading)
+            table[controls, _ANGVEL] = w
+            pb.set_space_bodies(self.space, _FIELDS, self._buffer)
+
+            self.space.step(self.step_s)
+            self.steps += 1
+        self.battery.drain(np.abs(wheels) / self.drive.max_wheel_rpm, n * self.step_s)
+
+    def _fire_watchdog(self) -> None:
+        timeout = self.config.robot.firmware_watchdog_s
+        stale = self.time_s - self.last_command_s >= timeout
+        self.wheel_target_rpm[stale] = 0.0
+        # Stopped robots re-arm only with their next command.
+        self.last_command_s[stale] = math.inf
+        remaining = self.last_command_s[np.isfinite(self.last_command_s)]
+        self._watchdog_due_s = float(np.min(remaining)) + timeout if remaining.size else math.inf
