@@ -58,7 +58,7 @@ class CameraConfig(_Model):
     fps: Positive = 30.0
     height_m: Positive = 1.0
     """Height of the optical centre above the table [m]."""
-    px_per_m: Positive = 850.0
+    px_per_m: Positive = 800.0
     """Image scale at the table centre [px/m]; the focal length is px_per_m * height_m."""
     center_xy_m: Point = (0.60, 0.40)
     """Table point under the optical axis before tilt [m]."""

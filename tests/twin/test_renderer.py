@@ -1,0 +1,133 @@
+"""The synthetic camera: real ArUco detection finds what was drawn, where it was drawn."""
+
+from __future__ import annotations
+
+import cv2
+import numpy as np
+import pytest
+
+from stack.config import load_config
+from stack.geometry import wrap_angle
+from twin.markers import reference_marker_corners
+from twin.renderer import SyntheticCamera
+
+FOUR = load_config("four_robots")
+
+
+def detect(image, refine=cv2.aruco.CORNER_REFINE_SUBPIX):
+    parameters = cv2.aruco.DetectorParameters()
+    parameters.cornerRefinementMethod = refine
+    detector = cv2.aruco.ArucoDetector(
+        cv2.aruco.getPredefinedDictionary(cv2.aruco.DICT_ARUCO_ORIGINAL), parameters
+    )
+    corners, ids, _ = detector.detectMarkers(image)
+    return {int(i): c.reshape(4, 2) for c, i in zip(corners, ids.ravel(), strict=True)}
+
+
+def random_poses(config, rng):
+    starts = np.array([[*r.start_xy_m, 0.0] for r in config.scenario.robots])
+    starts[:, :2] += rng.uniform(-0.02, 0.02, (len(starts), 2))
+    starts[:, 2] = rng.uniform(-np.pi, np.pi, len(starts))
+    return starts
+
+
+def with_camera(config, **camera):
+    return config.model_copy(update={"camera": config.camera.model_copy(update=camera)})
+
+
+@pytest.mark.parametrize(
+    "camera",
+    [{}, {"roll_deg": 3.0, "tilt_x_deg": 1.5, "tilt_y_deg": -1.0}, {"k1": -0.08, "k2": 0.01}],
+    ids=["straight", "tilted", "distorted"],
+)
+def test_markers_are_found_where_the_robots_are(camera):
+    config = with_camera(FOUR, **camera)
+    rng = np.random.default_rng(7)
+    ids = [r.id for r in config.scenario.robots]
+    renderer = SyntheticCamera(config, ids)
+    errors_mm, heading_deg = [], []
+    for _ in range(5):
+        poses = random_poses(config, rng)
+        image = renderer.render(poses)
+        found = detect(image)
+        assert set(found) == {*ids, *config.markers.reference_ids}
+        # Contour refinement puts corners ~1 px inside the marker but gives the
+        # steadier edge directions: headings from it, positions from sub-pixel corners.
+        along_edges = detect(image, cv2.aruco.CORNER_REFINE_CONTOUR)
+        for k, rid in enumerate(ids):
+            corners_m = renderer.model.pixel_to_world(found[rid])
+            errors_mm.append(np.linalg.norm(corners_m.mean(axis=0) - poses[k, :2]) * 1e3)
+            corners_m = renderer.model.pixel_to_world(along_edges[rid])
+            front = (corners_m[0] + corners_m[1]) / 2 - corners_m.mean(axis=0)
+            heading = np.arctan2(front[1], front[0])
+            heading_deg.append(abs(np.degrees(wrap_angle(heading - poses[k, 2]))))
+    assert max(errors_mm) < 1.0
+    # Four detected corners fix the heading to about a degree (0.3 px over a
+    # 34 px marker); a wrong orientation contract would be off by 90 or 180.
+    assert max(heading_deg) < 2.0
+    assert np.mean(heading_deg) < 0.6
+
+
+def test_reference_markers_sit_at_the_configured_corners():
+    renderer = SyntheticCamera(FOUR, [])
+    found = detect(renderer.render(np.zeros((0, 3))))
+    for marker_id, corners_m in reference_marker_corners(FOUR).items():
+        seen_m = renderer.model.pixel_to_world(found[marker_id])
+        assert np.abs(seen_m - corners_m).max() < 1e-3  # corner by corner, ArUco order
+
+
+def test_obstacles_and_table_are_drawn_at_their_grey_levels():
+    renderer = SyntheticCamera(FOUR, [])
+    image = renderer.render(np.zeros((0, 3)))
+    points_m = np.array([[0.60, 0.40], [0.25, 0.45], [-0.05, 0.40]])
+    obstacle, table, floor = renderer.model.project(points_m).round().astype(int)
+    assert image[obstacle[1], obstacle[0]] == FOUR.look.obstacle  # the round obstacle's centre
+    assert image[table[1], table[0]] == FOUR.look.table
+    assert image[floor[1], floor[0]] == FOUR.look.floor
+
+
+def test_same_seed_same_frame_bytes():
+    config = FOUR.model_copy(
+        update={"effects": FOUR.effects.model_copy(update={"noise_std": 4.0, "blur_sigma_px": 0.8})}
+    )
+    poses = random_poses(config, np.random.default_rng(1))
+    ids = [r.id for r in config.scenario.robots]
+    a = SyntheticCamera(config, ids, np.random.default_rng(3)).render(poses).copy()
+    b = SyntheticCamera(config, ids, np.random.default_rng(3)).render(poses).copy()
+    c = SyntheticCamera(config, ids, np.random.default_rng(4)).render(poses).copy()
+    assert np.array_equal(a, b)
+    assert not np.array_equal(a, c)
+
+
+def test_sensor_noise_has_the_configured_spread():
+    config = FOUR.model_copy(update={"effects": FOUR.effects.model_copy(update={"noise_std": 5.0})})
+    renderer = SyntheticCamera(config, [], np.random.default_rng(0))
+    image = renderer.render(np.zeros((0, 3))).astype(float)
+    (c0, r1), (c1, r0) = renderer.model.project(np.array([[0.10, 0.30], [0.25, 0.50]])).astype(int)
+    table_patch = image[r0:r1, c0:c1] - config.look.table  # a plain stretch of table
+    assert table_patch.std() == pytest.approx(5.0, rel=0.1)
+    assert abs(table_patch.mean()) < 0.3
+
+
+def test_lighting_falloff_darkens_the_corners():
+    config = FOUR.model_copy(
+        update={"effects": FOUR.effects.model_copy(update={"lighting_falloff": 0.3})}
+    )
+    image = SyntheticCamera(config, []).render(np.zeros((0, 3)))
+    centre, corner = image[360, 300], image[690, 170]
+    assert corner < centre * 0.85
+
+
+def test_motion_blur_smears_a_moving_robot_along_its_motion():
+    config = FOUR.model_copy(
+        update={"effects": FOUR.effects.model_copy(update={"motion_blur": True, "exposure_s": 0.03})}
+    )
+    renderer = SyntheticCamera(config, [1])
+    pose = np.array([[0.6, 0.2, 0.0]])
+    still = renderer.render(pose, np.zeros((1, 3))).copy()
+    moving = renderer.render(pose, np.array([[0.25, 0.0, 0.0]])).copy()
+    row = int(renderer.model.project(pose[:, :2])[0, 1])
+    # Along x the edge of the body spreads over more columns; across it stays sharp.
+    def edge_width(line):
+        return int(np.count_nonzero((line > 60) & (line < 190)))
+    assert edge_width(moving[row, :]) > edge_width(still[row, :]) + 6

@@ -1,0 +1,175 @@
+"""The synthetic overhead camera: renders the table as the real camera sees it.
+
+The static scene (floor, table, lighting falloff, obstacles, reference
+markers) is drawn once; each frame copies it and warps one pre-drawn patch per
+robot into place, then applies the optional optics and sensor effects:
+motion blur of moving robots, defocus blur, lens distortion, sensor noise.
+Everything is drawn through :class:`CameraModel`, so the frames exercise the
+same calibration and detection a real camera does.
+"""
+
+from __future__ import annotations
+
+import math
+
+import cv2
+import numpy as np
+
+from stack.config.schema import ArenaConfig
+from stack.geometry import obstacle_outline
+from twin.camera_model import CameraModel
+from twin.markers import RobotTop, aruco_dictionary, marker_image, reference_marker_corners
+
+_SHIFT = 4
+"""Sub-pixel bits of OpenCV's polygon fill: coordinates in 1/16 px."""
+_NOISE_PAD = 64
+
+
+class SyntheticCamera:
+    def __init__(
+        self, config: ArenaConfig, robot_ids: list[int], rng: np.random.Generator | None = None
+    ) -> None:
+        self.config = config
+        self.effects = config.effects
+        self.model = CameraModel(config.camera)
+        self.robot_ids = list(robot_ids)
+        self._rng = rng if rng is not None else np.random.default_rng(0)
+        self._tops = [RobotTop(config, rid, config.camera.px_per_m) for rid in self.robot_ids]
+        self._falloff_scale = self._falloff_field()
+        self.background = self._render_static()
+        self._frame = np.empty_like(self.background)
+        self._distortion = self.model.distortion_maps()
+        self._noise = self._noise_bank() if self.effects.noise_std > 0 else None
+
+    # ---------------------------------------------------------- static scene
+    def _fill(self, image: np.ndarray, outline_m: np.ndarray, level: int) -> None:
+        pixels = self.model.world_to_undistorted(outline_m)
+        fixed = np.round(pixels * (1 << _SHIFT)).astype(np.int32)
+        cv2.fillPoly(image, [fixed], int(level), lineType=cv2.LINE_AA, shift=_SHIFT)
+
+    def _render_static(self) -> np.ndarray:
+        config, look = self.config, self.config.look
+        w, h = self.model.size
+        image = np.full((h, w), look.floor, np.uint8)
+        table = np.array(
+            [[0, 0], [config.table.width_m, 0], [config.table.width_m, config.table.height_m],
+             [0, config.table.height_m]]
+        )
+        self._fill(image, table, look.table)
+        for obstacle in config.scenario.obstacles:
+            self._fill(image, obstacle_outline(obstacle), look.obstacle)
+        dictionary = aruco_dictionary(config.markers.dictionary)
+        side = max(int(round(config.markers.reference_marker_m * config.camera.px_per_m)), 8)
+        for marker_id, corners in reference_marker_corners(config).items():
+            sharp = marker_image(dictionary, marker_id, cell_px=16)
+            marker = cv2.resize(sharp, (side, side), interpolation=cv2.INTER_AREA)
+            src = np.array([[-0.5, -0.5], [side - 0.5, -0.5], [side - 0.5, side - 0.5],
+                            [-0.5, side - 0.5]], np.float32)
+            dst = self.model.world_to_undistorted(corners).astype(np.float32)
+            warp = cv2.getPerspectiveTransform(src, dst)
+            cv2.warpPerspective(
+                marker, warp, (w, h), dst=image, flags=cv2.INTER_LINEAR,
+                borderMode=cv2.BORDER_TRANSPARENT,
+            )
+        if self._falloff_scale is not None:
+            image = np.round(image * self._falloff_scale).astype(np.uint8)
+        return image
+
+    def _falloff_field(self) -> np.ndarray | None:
+        """Brightness factor per pixel: 1 at the centre, 1 - falloff at the corners."""
+        falloff = self.effects.lighting_falloff
+        if falloff == 0:
+            return None
+        w, h = self.model.size
+        cols, rows = np.meshgrid(np.linspace(-1, 1, w), np.linspace(-1, 1, h))
+        return 1.0 - falloff * (cols**2 + rows**2) / 2.0
+
+    def _noise_bank(self) -> tuple[np.ndarray, np.ndarray]:
+        """Positive and negative parts of a Gaussian field larger than a frame.
+
+        A frame takes a random window of it: drawing 1280 x 720 normals per
+        frame would cost more than all the rest of the rendering.
+        """
+        w, h = self.model.size
+        field = self._rng.normal(0.0, self.effects.noise_std, (h + _NOISE_PAD, w + _NOISE_PAD))
+        field = np.clip(np.round(field), -255, 255)
+        return np.maximum(field, 0).astype(np.uint8), np.maximum(-field, 0).astype(np.uint8)
+
+    # ------------------------------------------------------------ per frame
+    def render(self, poses: np.ndarray, velocities: np.ndarray | None = None) -> np.ndarray:
+        """Draw a frame for robot poses (N, 3) [m, m, rad]; velocities (N, 3) drive motion blur.
+
+        Returns a view of an internal buffer valid until the next call (grey) or a new
+        BGR array.
+        """
+        frame = self._frame
+        np.copyto(frame, self.background)
+        H = self.model.homography
+        w, h = self.model.size
+        blur = self.effects.motion_blur and velocities is not None
+        for i, top in enumerate(self._tops):
+            x, y, phi = poses[i]
+            c, s = math.cos(phi), math.sin(phi)
+            pose = np.array([[c, -s, x], [s, c, y], [0.0, 0.0, 1.0]])
+            warp = H @ pose @ top.patch_to_robot
+            corners = top.corners_px @ warp[:2, :2].T + warp[:2, 2]
+            corners /= (top.corners_px @ warp[2, :2] + warp[2, 2])[:, None]
+            margin = 2 + (self._blur_reach(velocities[i]) if blur else 0)
+            x0 = max(int(math.floor(corners[:, 0].min())) - margin, 0)
+            y0 = max(int(math.floor(corners[:, 1].min())) - margin, 0)
+            x1 = min(int(math.ceil(corners[:, 0].max())) + margin + 1, w)
+            y1 = min(int(math.ceil(corners[:, 1].max())) + margin + 1, h)
+            if x1 <= x0 or y1 <= y0:
+                continue
+            roi = frame[y0:y1, x0:x1]
+            to_roi = np.array([[1.0, 0.0, -x0], [0.0, 1.0, -y0], [0.0, 0.0, 1.0]]) @ warp
+            patch = top.image
+            if self._falloff_scale is not None:
+                centre = min(max(int(round((y0 + y1) / 2)), 0), h - 1), min(
+                    max(int(round((x0 + x1) / 2)), 0), w - 1
+                )
+                patch = cv2.convertScaleAbs(patch, alpha=float(self._falloff_scale[centre]))
+            cv2.warpPerspective(
+                patch, to_roi, (x1 - x0, y1 - y0), dst=roi, flags=cv2.INTER_LINEAR,
+                borderMode=cv2.BORDER_TRANSPARENT,
+            )
+            if blur:
+                self._motion_blur(roi, velocities[i])
+        if self.effects.blur_sigma_px > 0:
+            cv2.GaussianBlur(frame, (0, 0), self.effects.blur_sigma_px, dst=frame)
+        if self._distortion is not None:
+            frame = cv2.remap(frame, *self._distortion, cv2.INTER_LINEAR)
+        if self._noise is not None:
+            dy, dx = self._rng.integers(0, _NOISE_PAD, size=2)
+            positive, negative = self._noise
+            cv2.add(frame, positive[dy : dy + h, dx : dx + w], dst=frame)
+            cv2.subtract(frame, negative[dy : dy + h, dx : dx + w], dst=frame)
+        if self.config.camera.color:
+            return cv2.cvtColor(frame, cv2.COLOR_GRAY2BGR)
+        return frame
+
+    def _blur_reach(self, velocity: np.ndarray) -> int:
+        """Half the length of a robot's smear during the exposure [px]."""
+        speed = math.hypot(velocity[0], velocity[1])
+        return int(math.ceil(speed * self.effects.exposure_s * self.config.camera.px_per_m / 2))
+
+    def _motion_blur(self, roi: np.ndarray, velocity: np.ndarray) -> None:
+        """Average the robot's image along its image-plane velocity over the exposure.
+
+        Rotation during the exposure is not smeared: at the robots' turn rates it
+        moves the marker corners by well under a pixel.
+        """
+        reach = self._blur_reach(velocity)
+        if reach < 1:
+            return
+        direction_px = self.model.homography[:2, :2] @ np.array([velocity[0], velocity[1]])
+        norm = math.hypot(*direction_px)
+        if norm == 0:
+            return
+        ux, uy = direction_px / norm
+        size = 2 * reach + 1
+        kernel = np.zeros((size, size), np.float32)
+        for t in np.linspace(-reach, reach, 2 * size):
+            kernel[int(round(reach + t * uy)), int(round(reach + t * ux))] += 1.0
+        kernel /= kernel.sum()
+        cv2.filter2D(roi, -1, kernel, dst=roi, borderType=cv2.BORDER_REPLICATE)
