@@ -113,9 +113,12 @@ def test_lighting_falloff_darkens_the_corners():
     config = FOUR.model_copy(
         update={"effects": FOUR.effects.model_copy(update={"lighting_falloff": 0.3})}
     )
-    image = SyntheticCamera(config, []).render(np.zeros((0, 3)))
-    centre, corner = image[360, 300], image[690, 170]
-    assert corner < centre * 0.85
+    renderer = SyntheticCamera(config, [])
+    image = renderer.render(np.zeros((0, 3)))
+    (cc, rc), (ck, rk) = renderer.model.project(np.array([[0.6, 0.55], [0.07, 0.07]])).round().astype(int)
+    centre, corner = int(image[rc, cc]), int(image[rk, ck])  # both plain table
+    assert centre > 0.97 * config.look.table
+    assert corner < 0.9 * centre  # 1 - 0.3 * 0.575 at this spot of the frame
 
 
 def test_motion_blur_smears_a_moving_robot_along_its_motion():
