@@ -37,7 +37,6 @@ class SyntheticCamera:
         self._tops = [RobotTop(config, rid, config.camera.px_per_m) for rid in self.robot_ids]
         self._falloff_scale = self._falloff_field()
         self.background = self._render_static()
-        self._frame = np.empty_like(self.background)
         self._distortion = self.model.distortion_maps()
         self._noise = self._noise_bank() if self.effects.noise_std > 0 else None
 
@@ -99,11 +98,9 @@ class SyntheticCamera:
     def render(self, poses: np.ndarray, velocities: np.ndarray | None = None) -> np.ndarray:
         """Draw a frame for robot poses (N, 3) [m, m, rad]; velocities (N, 3) drive motion blur.
 
-        Returns a view of an internal buffer valid until the next call (grey) or a new
-        BGR array.
+        Returns a new uint8 array, grey (H, W) or BGR (H, W, 3) as configured.
         """
-        frame = self._frame
-        np.copyto(frame, self.background)
+        frame = self.background.copy()
         H = self.model.homography
         w, h = self.model.size
         blur = self.effects.motion_blur and velocities is not None

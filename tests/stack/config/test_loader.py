@@ -1,0 +1,184 @@
+"""Config loading: includes, overrides, and one clear line for each kind of mistake."""
+
+from __future__ import annotations
+
+import textwrap
+from pathlib import Path
+
+import pytest
+
+from stack.config import CONFIG_DIR, SCENARIO_DIR, ConfigError, load_config
+
+BASE = (CONFIG_DIR / "arena.toml").as_posix()
+
+
+def write(tmp_path: Path, name: str, body: str) -> Path:
+    path = tmp_path / name
+    path.write_text(textwrap.dedent(body))
+    return path
+
+
+def scenario(tmp_path: Path, body: str, name: str = "s.toml") -> Path:
+    return write(tmp_path, name, f'include = "{BASE}"\n' + textwrap.dedent(body))
+
+
+@pytest.mark.parametrize("name", ["four_robots", "maze", "geometric", "concave_rooms"])
+def test_every_shipped_scenario_loads(name):
+    config = load_config(name)
+    assert config.scenario.name == name
+    assert config.scenario.robots and config.scenario.obstacles
+    assert all(r.goal_xy_m is not None for r in config.scenario.robots)
+
+
+def test_the_default_scenario_has_four_robots_with_ids_one_to_four():
+    config = load_config()
+    assert [r.id for r in config.scenario.robots] == [1, 2, 3, 4]
+    assert config.table.width_m == 1.2 and config.camera.width_px == 1280
+
+
+def test_a_scenario_overrides_its_base_key_by_key(tmp_path):
+    path = scenario(
+        tmp_path,
+        """
+        [camera]
+        fps = 60.0
+        [effects]
+        noise_std = 3.0
+        """,
+    )
+    config = load_config(path)
+    assert config.camera.fps == 60.0 and config.camera.width_px == 1280
+    assert config.effects.noise_std == 3.0 and config.effects.blur_sigma_px == 0.0
+
+
+def test_a_scenario_can_build_on_another_scenario(tmp_path):
+    path = write(
+        tmp_path,
+        "noisy_maze.toml",
+        f"""
+        include = "{(SCENARIO_DIR / 'maze.toml').as_posix()}"
+        [effects]
+        noise_std = 6.0
+        [scenario]
+        name = "noisy_maze"
+        """,
+    )
+    config = load_config(path)
+    assert config.scenario.name == "noisy_maze"
+    assert len(config.scenario.obstacles) == len(load_config("maze").scenario.obstacles)
+    assert config.effects.noise_std == 6.0
+
+
+@pytest.mark.parametrize(
+    "body, message",
+    [
+        ("[camera]\nfsp = 30.0\n", r"s\.toml: camera\.fsp: unknown key"),
+        ('[camera]\nfps = "fast"\n', r"s\.toml: camera\.fps: Input should be a valid number, got 'fast'"),
+        ("[robot]\nwheel_radius_m = -0.016\n", r"s\.toml: robot\.wheel_radius_m: Input should be greater than 0"),
+        ("[table]\nwidth_m = 0\n", r"s\.toml: table\.width_m: Input should be greater than 0"),
+        (
+            "[robot.battery]\nfull_v = 3.5\n",
+            r"s\.toml: robot\.battery\.full_v: expected more than empty_v = 3\.6 V, got 3\.5 V",
+        ),
+        (
+            """
+            [[scenario.robots]]
+            id = 1
+            start_xy_m = [0.2, 0.2]
+            [[scenario.robots]]
+            id = 1
+            start_xy_m = [0.6, 0.6]
+            """,
+            r"s\.toml: scenario\.robots\[1\]\.id: robot id 1 is used twice \(also robots\[0\]\)",
+        ),
+        (
+            """
+            [[scenario.obstacles]]
+            kind = "circle"
+            center_m = [1.15, 0.4]
+            radius_m = 0.1
+            """,
+            r"s\.toml: scenario\.obstacles\[0\]: obstacle reaches off the table: spans x 1\.050\.\.1\.250 m",
+        ),
+        (
+            """
+            [[scenario.obstacles]]
+            kind = "rect"
+            center_m = [0.5, 0.4]
+            """,
+            r"s\.toml: scenario\.obstacles\[0\]\.size_m: required key is missing",
+        ),
+        (
+            """
+            [[scenario.obstacles]]
+            kind = "blob"
+            """,
+            r"s\.toml: scenario\.obstacles\[0\]: Input tag 'blob' found using 'kind' does not match",
+        ),
+        (
+            """
+            [[scenario.obstacles]]
+            kind = "polygon"
+            points_m = [[0.2, 0.2], [0.4, 0.4], [0.4, 0.2], [0.2, 0.4]]
+            """,
+            r"s\.toml: scenario\.obstacles\[0\]\.points_m: expected a polygon whose edges do not cross",
+        ),
+        (
+            """
+            [[scenario.robots]]
+            id = 2
+            start_xy_m = [0.5, 0.4]
+            [[scenario.obstacles]]
+            kind = "circle"
+            center_m = [0.5, 0.4]
+            radius_m = 0.05
+            """,
+            r"s\.toml: scenario\.robots\[0\]\.start_xy_m: the robot's body overlaps obstacles\[0\]",
+        ),
+        (
+            """
+            [[scenario.robots]]
+            id = 2
+            start_xy_m = [1.5, 0.4]
+            """,
+            r"scenario\.robots\[0\]\.start_xy_m: expected a point on the 1\.2 x 0\.8 m table, got \(1\.5, 0\.4\)",
+        ),
+        ("[[scenario.robots]]\nid = 100\nstart_xy_m = [0.5, 0.4]\n", r"robot id 100 is a reference marker id"),
+    ],
+    ids=[
+        "unknown-key", "wrong-type", "negative-size", "zero-size", "battery-range", "duplicate-id",
+        "obstacle-off-table", "missing-key", "unknown-obstacle-kind", "self-crossing-polygon",
+        "start-in-obstacle", "start-off-table", "reference-id",
+    ],
+)
+def test_each_mistake_gives_one_line_naming_file_key_and_expectation(tmp_path, body, message):
+    path = scenario(tmp_path, body)
+    with pytest.raises(ConfigError, match=message) as caught:
+        load_config(path)
+    assert "\n" not in str(caught.value)
+    assert str(caught.value).startswith(str(path.resolve()))
+
+
+def test_the_error_names_the_included_file_that_holds_the_mistake(tmp_path):
+    base = write(tmp_path, "base.toml", f'include = "{BASE}"\n[camera]\nbogus = 1\n')
+    child = write(tmp_path, "child.toml", 'include = "base.toml"\n[effects]\nnoise_std = 1.0\n')
+    with pytest.raises(ConfigError, match="base.toml: camera.bogus: unknown key"):
+        load_config(child)
+    assert base.exists()
+
+
+def test_missing_files_bad_toml_and_include_loops_are_reported(tmp_path):
+    with pytest.raises(ConfigError, match="unknown scenario 'nowhere'; known scenarios: .*maze"):
+        load_config("nowhere")
+    with pytest.raises(ConfigError, match="missing.toml: no such config file"):
+        load_config(tmp_path / "missing.toml")
+    bad = write(tmp_path, "bad.toml", "[camera\nfps = 3\n")
+    with pytest.raises(ConfigError, match="bad.toml: not valid TOML"):
+        load_config(bad)
+    write(tmp_path, "a.toml", 'include = "b.toml"\n')
+    write(tmp_path, "b.toml", 'include = "a.toml"\n')
+    with pytest.raises(ConfigError, match="includes itself"):
+        load_config(tmp_path / "a.toml")
+    gone = write(tmp_path, "gone.toml", 'include = "nothing_here.toml"\n')
+    with pytest.raises(ConfigError, match=r"nothing_here.toml: no such config file \(included from"):
+        load_config(gone)

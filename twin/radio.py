@@ -1,0 +1,117 @@
+"""The simulated radio: the coordinator's frames to the robots, paced, late and lossy.
+
+Frames go out one after another with ``frame_spacing_s`` between them, as the
+host drives the real XBee coordinator. Each arrives ``latency_s`` plus a
+uniform jitter after it left, unless it is lost; either way its delivery status
+comes back. A robot answers a battery request with a frame of its own.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+
+import numpy as np
+
+from stack.config.schema import RadioConfig
+from stack.runtime.messages import (
+    BatteryReading,
+    Delivery,
+    DeliveryStatus,
+    RadioReport,
+    WheelCommand,
+)
+from twin.events import Event, EventQueue
+from twin.physics import TwinWorld
+
+
+class SimulatedRadio:
+    """Implements :class:`stack.runtime.backend.Radio` over the twin's physics."""
+
+    def __init__(
+        self,
+        config: RadioConfig,
+        world: TwinWorld,
+        events: EventQueue,
+        rng: np.random.Generator,
+    ) -> None:
+        self.config = config
+        self._world = world
+        self._events = events
+        self._rng = rng
+        self._line_free_s = 0.0
+        self._seq = 0
+        self._queued: list[tuple[float, Event]] = []
+        self._report = RadioReport()
+        self.sent = 0
+        self.lost = 0
+
+    # ---------------------------------------------------------- Radio API
+    def send_wheels(self, commands: Sequence[WheelCommand]) -> list[int]:
+        seqs = []
+        for command in commands:
+            self._world.index(command.robot_id)  # unknown robots fail here, loudly
+            seqs.append(
+                self._transmit(
+                    command.robot_id,
+                    lambda c=command: self._world.command_wheels(c.robot_id, c.left_rpm, c.right_rpm),
+                )
+            )
+        return seqs
+
+    def request_battery(self, robot_id: int) -> None:
+        self._world.index(robot_id)
+
+        def robot_answers() -> None:
+            volts = float(self._world.battery.volts()[self._world.index(robot_id)])
+            if self._rng.random() >= self.config.loss_prob:
+                reply_s = self._world.time_s + self._delay()
+                reading = BatteryReading(robot_id=robot_id, volts=volts, t_s=reply_s)
+                self._events.schedule(reply_s, lambda: self._report.batteries.append(reading))
+
+        self._transmit(robot_id, robot_answers)
+
+    def stop_all(self) -> None:
+        now = self._world.time_s
+        for start_s, event in self._queued:
+            if start_s > now:
+                event.cancelled = True
+        self._queued = [(s, e) for s, e in self._queued if not e.cancelled]
+        self._line_free_s = now
+        self.send_wheels([WheelCommand(int(rid), 0.0, 0.0) for rid in self._world.ids])
+
+    def poll(self) -> RadioReport:
+        report, self._report = self._report, RadioReport()
+        return report
+
+    # ------------------------------------------------------------ internals
+    def _delay(self) -> float:
+        return self.config.latency_s + self._rng.uniform(0.0, self.config.latency_jitter_s)
+
+    def _transmit(self, robot_id: int, deliver: Callable[[], None]) -> int:
+        """Put one frame on the air at the next free slot; returns its sequence number."""
+        now = self._world.time_s
+        start_s = max(now, self._line_free_s)
+        self._line_free_s = start_s + self.config.frame_spacing_s
+        arrive_s = start_s + self._delay()
+        lost = self._rng.random() < self.config.loss_prob
+        seq = self._seq
+        self._seq += 1
+        self.sent += 1
+
+        def arrive() -> None:
+            if lost:
+                self.lost += 1
+            else:
+                deliver()
+            status = DeliveryStatus(
+                robot_id=robot_id,
+                seq=seq,
+                status=Delivery.LOST if lost else Delivery.SUCCESS,
+                t_s=arrive_s,
+            )
+            self._report.statuses.append(status)
+
+        event = self._events.schedule(arrive_s, arrive)
+        self._queued = [(s, e) for s, e in self._queued if s > now]
+        self._queued.append((start_s, event))
+        return seq
