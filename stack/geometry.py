@@ -75,9 +75,7 @@ def _segments_intersect(p1: np.ndarray, p2: np.ndarray, q1: np.ndarray, q2: np.n
 
 
 def _on_segment(s: np.ndarray, e: np.ndarray, p: np.ndarray) -> bool:
-    return bool(
-        min(s[0], e[0]) <= p[0] <= max(s[0], e[0]) and min(s[1], e[1]) <= p[1] <= max(s[1], e[1])
-    )
+    return bool(min(s[0], e[0]) <= p[0] <= max(s[0], e[0]) and min(s[1], e[1]) <= p[1] <= max(s[1], e[1]))
 
 
 def signed_distance_to_polygon(point: np.ndarray, outline: np.ndarray) -> float:

@@ -28,9 +28,7 @@ class TwinBackend:
         camera_seed, radio_seed = root.spawn(2)
         self.world = TwinWorld(config)
         self.events = EventQueue()
-        self.radio = SimulatedRadio(
-            config.radio, self.world, self.events, np.random.default_rng(radio_seed)
-        )
+        self.radio = SimulatedRadio(config.radio, self.world, self.events, np.random.default_rng(radio_seed))
         self.camera = TwinCamera(self, np.random.default_rng(camera_seed))
         self.clock = TwinClock(self)
 

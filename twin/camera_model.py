@@ -37,9 +37,7 @@ class CameraModel:
         self.config = config
         self.size = (config.width_px, config.height_px)
         f = config.px_per_m * config.height_m
-        self.K = np.array(
-            [[f, 0, (config.width_px - 1) / 2], [0, f, (config.height_px - 1) / 2], [0, 0, 1]]
-        )
+        self.K = np.array([[f, 0, (config.width_px - 1) / 2], [0, f, (config.height_px - 1) / 2], [0, 0, 1]])
         self.dist = np.array([config.k1, config.k2, 0.0, 0.0])
         # World -> camera for a camera looking straight down, image up = world +y;
         # then the optical axis tilted about the world axes and the image rolled.

@@ -38,6 +38,8 @@ _LAYOUT = pb.get_body_layout(_FIELDS)
 _ANGLE = _LAYOUT[pb.BodyFields.ANGLE][0]
 _VEL = _LAYOUT[pb.BodyFields.VELOCITY][0]
 _ANGVEL = _LAYOUT[pb.BodyFields.ANGULAR_VELOCITY][0]
+_STRIDE = _LAYOUT.float_stride
+assert _VEL + 2 == _ANGVEL, "velocity and angular velocity must be adjacent in pymunk's batch layout"
 
 
 class TwinWorld:
@@ -47,9 +49,7 @@ class TwinWorld:
     index to the robot's id (= its marker id).
     """
 
-    def __init__(
-        self, config: ArenaConfig, placements: Sequence[RobotPlacement] | None = None
-    ) -> None:
+    def __init__(self, config: ArenaConfig, placements: Sequence[RobotPlacement] | None = None) -> None:
         self.config = config
         placements = list(config.scenario.robots if placements is None else placements)
         robot = config.robot
@@ -89,9 +89,17 @@ class TwinWorld:
 
         self._buffer = pb.Buffer()
         self._robot_rows, self._control_rows = self._batch_rows()
-        self._v = np.empty(n)
-        self._w = np.empty(n)
+        r, base = self.drive.wheel_radius_m, self.drive.wheel_base_m
+        half_step = self.step_s / 2
+        self._wheels_to_vwh = RPM_TO_RAD_S * np.array(
+            [[r / 2, -r / base, -r / base * half_step], [r / 2, r / base, r / base * half_step]]
+        )
+        """(left, right) [RPM] @ this = (v [m/s], w [rad/s], w * step / 2 [rad])."""
+        self._change = np.empty((n, 2))
+        self._vwh = np.empty((n, 3))
         self._heading = np.empty(n)
+        self._block = np.empty((n, 3))
+        """Per control body: vx, vy [m/s], angular velocity [rad/s]."""
 
     # ----------------------------------------------------------------- build
     def _build_walls(self) -> None:
@@ -156,9 +164,7 @@ class TwinWorld:
 
     def _register_contact_handlers(self) -> None:
         for other in (ROBOT, OBSTACLE, WALL):
-            self.space.on_collision(
-                ROBOT, other, begin=self.contacts.begin, separate=self.contacts.separate
-            )
+            self.space.on_collision(ROBOT, other, begin=self.contacts.begin, separate=self.contacts.separate)
 
     def _batch_rows(self) -> tuple[np.ndarray, np.ndarray]:
         """Rows of our bodies in pymunk's batch order (stable while no body is added)."""
@@ -199,9 +205,7 @@ class TwinWorld:
             min(max(right_rpm, -limit), limit),
         )
         self.last_command_s[i] = self.time_s
-        self._watchdog_due_s = float(np.min(self.last_command_s)) + (
-            self.config.robot.firmware_watchdog_s
-        )
+        self._watchdog_due_s = float(np.min(self.last_command_s)) + (self.config.robot.firmware_watchdog_s)
 
     def poses(self) -> np.ndarray:
         """Ground-truth poses, (N, 3) of x [m], y [m], heading [rad] wrapped to (-pi, pi]."""
@@ -227,34 +231,32 @@ class TwinWorld:
                 self.space.step(self.step_s)
             self.steps += n
             return
-        radius, base = self.drive.wheel_radius_m, self.drive.wheel_base_m
-        half_dt = 0.5 * self.step_s
-        wheels, targets = self.wheel_rpm, self.wheel_target_rpm
-        v, w, heading = self._v, self._w, self._heading
+        wheels, targets, lag = self.wheel_rpm, self.wheel_target_rpm, self._lag_alpha
+        change, vwh, heading, block = self._change, self._vwh, self._heading, self._block
+        to_vwh = self._wheels_to_vwh
         rows, controls = self._robot_rows, self._control_rows
+        buffer, space, step_s = self._buffer, self.space, self.step_s
         for _ in range(n):
-            if self.time_s >= self._watchdog_due_s:
+            if self.steps * step_s >= self._watchdog_due_s:
                 self._fire_watchdog()
-            wheels += (targets - wheels) * self._lag_alpha
-            np.add(wheels[:, 1], wheels[:, 0], out=v)
-            v *= 0.5 * radius * RPM_TO_RAD_S
-            np.subtract(wheels[:, 1], wheels[:, 0], out=w)
-            w *= radius / base * RPM_TO_RAD_S
+            np.subtract(targets, wheels, out=change)
+            change *= lag
+            wheels += change
+            np.matmul(wheels, to_vwh, out=vwh)
 
-            self._buffer.clear()
-            pb.get_space_bodies(self.space, _FIELDS, self._buffer)
-            table = np.frombuffer(self._buffer.float_buf(), dtype=np.float64).reshape(
-                -1, _LAYOUT.float_stride
-            )
+            buffer.clear()
+            pb.get_space_bodies(space, _FIELDS, buffer)
+            table = np.frombuffer(buffer.float_buf(), dtype=np.float64).reshape(-1, _STRIDE)
             # Midpoint heading over the step: a free robot then follows the arc.
-            np.multiply(w, half_dt, out=heading)
-            heading += table[rows, _ANGLE]
-            table[controls, _VEL] = v * np.cos(heading)
-            table[controls, _VEL + 1] = v * np.sin(heading)
-            table[controls, _ANGVEL] = w
-            pb.set_space_bodies(self.space, _FIELDS, self._buffer)
+            np.add(table[rows, _ANGLE], vwh[:, 2], out=heading)
+            np.cos(heading, out=block[:, 0])
+            np.sin(heading, out=block[:, 1])
+            block[:, :2] *= vwh[:, :1]
+            block[:, 2] = vwh[:, 1]
+            table[controls, _VEL : _ANGVEL + 1] = block
+            pb.set_space_bodies(space, _FIELDS, buffer)
 
-            self.space.step(self.step_s)
+            space.step(step_s)
             self.steps += 1
         self.battery.drain(np.abs(wheels) / self.drive.max_wheel_rpm, n * self.step_s)
 

@@ -51,8 +51,12 @@ class SyntheticCamera:
         w, h = self.model.size
         image = np.full((h, w), look.floor, np.uint8)
         table = np.array(
-            [[0, 0], [config.table.width_m, 0], [config.table.width_m, config.table.height_m],
-             [0, config.table.height_m]]
+            [
+                [0, 0],
+                [config.table.width_m, 0],
+                [config.table.width_m, config.table.height_m],
+                [0, config.table.height_m],
+            ]
         )
         self._fill(image, table, look.table)
         for obstacle in config.scenario.obstacles:
@@ -62,12 +66,17 @@ class SyntheticCamera:
         for marker_id, corners in reference_marker_corners(config).items():
             sharp = marker_image(dictionary, marker_id, cell_px=16)
             marker = cv2.resize(sharp, (side, side), interpolation=cv2.INTER_AREA)
-            src = np.array([[-0.5, -0.5], [side - 0.5, -0.5], [side - 0.5, side - 0.5],
-                            [-0.5, side - 0.5]], np.float32)
+            src = np.array(
+                [[-0.5, -0.5], [side - 0.5, -0.5], [side - 0.5, side - 0.5], [-0.5, side - 0.5]], np.float32
+            )
             dst = self.model.world_to_undistorted(corners).astype(np.float32)
             warp = cv2.getPerspectiveTransform(src, dst)
             cv2.warpPerspective(
-                marker, warp, (w, h), dst=image, flags=cv2.INTER_LINEAR,
+                marker,
+                warp,
+                (w, h),
+                dst=image,
+                flags=cv2.INTER_LINEAR,
                 borderMode=cv2.BORDER_TRANSPARENT,
             )
         if self._falloff_scale is not None:
@@ -122,12 +131,17 @@ class SyntheticCamera:
             to_roi = np.array([[1.0, 0.0, -x0], [0.0, 1.0, -y0], [0.0, 0.0, 1.0]]) @ warp
             patch = top.image
             if self._falloff_scale is not None:
-                centre = min(max(int(round((y0 + y1) / 2)), 0), h - 1), min(
-                    max(int(round((x0 + x1) / 2)), 0), w - 1
+                centre = (
+                    min(max(int(round((y0 + y1) / 2)), 0), h - 1),
+                    min(max(int(round((x0 + x1) / 2)), 0), w - 1),
                 )
                 patch = cv2.convertScaleAbs(patch, alpha=float(self._falloff_scale[centre]))
             cv2.warpPerspective(
-                patch, to_roi, (x1 - x0, y1 - y0), dst=roi, flags=cv2.INTER_LINEAR,
+                patch,
+                to_roi,
+                (x1 - x0, y1 - y0),
+                dst=roi,
+                flags=cv2.INTER_LINEAR,
                 borderMode=cv2.BORDER_TRANSPARENT,
             )
             if blur:

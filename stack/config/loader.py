@@ -63,9 +63,7 @@ def _validate(data: dict[str, Any], origins: dict[str, Path], path: Path) -> Are
     except ValidationError as exc:
         first = exc.errors()[0]
         key = _dotted(first["loc"])
-        raise ConfigError(
-            f"{_origin(origins, key, path)}: {key}: {_describe(first)}"
-        ) from None
+        raise ConfigError(f"{_origin(origins, key, path)}: {key}: {_describe(first)}") from None
     problems = semantic_errors(config)
     if problems:
         key, message = problems[0]

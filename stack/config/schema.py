@@ -178,9 +178,7 @@ class PolygonObstacle(_Model):
     """Outline in order, convex or concave, not self-intersecting [m]."""
 
 
-Obstacle = Annotated[
-    CircleObstacle | RectObstacle | PolygonObstacle, Field(discriminator="kind")
-]
+Obstacle = Annotated[CircleObstacle | RectObstacle | PolygonObstacle, Field(discriminator="kind")]
 
 
 class RobotPlacement(_Model):

@@ -27,9 +27,7 @@ def unicycle_arc(x, y, phi, v, w, t):
 def test_constant_wheels_follow_the_analytic_arc(make_config, left_rpm, right_rpm):
     """After the wheels' traction has spun the body up (0.1 s), one second of
     constant wheel speeds ends on the closed-form unicycle arc."""
-    config = make_config(
-        robots=[START], robot={"motor_time_constant_s": 0.0, "firmware_watchdog_s": 5.0}
-    )
+    config = make_config(robots=[START], robot={"motor_time_constant_s": 0.0, "firmware_watchdog_s": 5.0})
     world = TwinWorld(config)
     world.command_wheels(1, left_rpm, right_rpm)
     world.step(round(0.1 / world.step_s))
@@ -68,9 +66,7 @@ def test_wheel_speed_step_response_is_first_order(make_config):
 
 
 def test_firmware_watchdog_stops_a_robot_without_commands(make_config):
-    config = make_config(
-        robots=[START], robot={"motor_time_constant_s": 0.0, "firmware_watchdog_s": 0.25}
-    )
+    config = make_config(robots=[START], robot={"motor_time_constant_s": 0.0, "firmware_watchdog_s": 0.25})
     world = TwinWorld(config)
     world.command_wheels(1, 80.0, 80.0)
     world.step(round(0.2 / world.step_s))
@@ -140,8 +136,16 @@ def test_a_robot_pushes_a_parked_one_and_the_contact_is_recorded(make_config):
 
 
 def test_concave_obstacles_keep_robots_out_of_their_pocket_walls(make_config):
-    c_room = [[0.10, 0.15], [0.45, 0.15], [0.45, 0.18], [0.13, 0.18],
-              [0.13, 0.62], [0.45, 0.62], [0.45, 0.65], [0.10, 0.65]]
+    c_room = [
+        [0.10, 0.15],
+        [0.45, 0.15],
+        [0.45, 0.18],
+        [0.13, 0.18],
+        [0.13, 0.62],
+        [0.45, 0.62],
+        [0.45, 0.65],
+        [0.10, 0.65],
+    ]
     config = make_config(
         robots=[{"id": 1, "start_xy_m": [0.3, 0.4], "start_heading_deg": 180.0}],
         obstacles=[{"kind": "polygon", "points_m": c_room}],

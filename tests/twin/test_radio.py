@@ -50,9 +50,7 @@ def test_frames_go_out_one_after_another_with_the_configured_spacing(make_config
 
 
 def test_latency_is_the_configured_delay_plus_jitter(make_config):
-    backend = backend_with(
-        make_config, seed=5, frame_spacing_s=0.0, latency_s=0.030, latency_jitter_s=0.020
-    )
+    backend = backend_with(make_config, seed=5, frame_spacing_s=0.0, latency_s=0.030, latency_jitter_s=0.020)
     sent_s, delays = [], []
     for _ in range(400):
         sent_s.append(backend.clock.now())

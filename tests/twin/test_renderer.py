@@ -110,9 +110,7 @@ def test_sensor_noise_has_the_configured_spread():
 
 
 def test_lighting_falloff_darkens_the_corners():
-    config = FOUR.model_copy(
-        update={"effects": FOUR.effects.model_copy(update={"lighting_falloff": 0.3})}
-    )
+    config = FOUR.model_copy(update={"effects": FOUR.effects.model_copy(update={"lighting_falloff": 0.3})})
     renderer = SyntheticCamera(config, [])
     image = renderer.render(np.zeros((0, 3)))
     (cc, rc), (ck, rk) = renderer.model.project(np.array([[0.6, 0.55], [0.07, 0.07]])).round().astype(int)
@@ -130,7 +128,9 @@ def test_motion_blur_smears_a_moving_robot_along_its_motion():
     still = renderer.render(pose, np.zeros((1, 3))).copy()
     moving = renderer.render(pose, np.array([[0.25, 0.0, 0.0]])).copy()
     row = int(renderer.model.project(pose[:, :2])[0, 1])
+
     # Along x the edge of the body spreads over more columns; across it stays sharp.
     def edge_width(line):
         return int(np.count_nonzero((line > 60) & (line < 190)))
+
     assert edge_width(moving[row, :]) > edge_width(still[row, :]) + 6

@@ -56,7 +56,7 @@ def test_a_scenario_can_build_on_another_scenario(tmp_path):
         tmp_path,
         "noisy_maze.toml",
         f"""
-        include = "{(SCENARIO_DIR / 'maze.toml').as_posix()}"
+        include = "{(SCENARIO_DIR / "maze.toml").as_posix()}"
         [effects]
         noise_std = 6.0
         [scenario]
@@ -74,7 +74,10 @@ def test_a_scenario_can_build_on_another_scenario(tmp_path):
     [
         ("[camera]\nfsp = 30.0\n", r"s\.toml: camera\.fsp: unknown key"),
         ('[camera]\nfps = "fast"\n', r"s\.toml: camera\.fps: Input should be a valid number, got 'fast'"),
-        ("[robot]\nwheel_radius_m = -0.016\n", r"s\.toml: robot\.wheel_radius_m: Input should be greater than 0"),
+        (
+            "[robot]\nwheel_radius_m = -0.016\n",
+            r"s\.toml: robot\.wheel_radius_m: Input should be greater than 0",
+        ),
         ("[table]\nwidth_m = 0\n", r"s\.toml: table\.width_m: Input should be greater than 0"),
         (
             "[robot.battery]\nfull_v = 3.5\n",
@@ -141,14 +144,28 @@ def test_a_scenario_can_build_on_another_scenario(tmp_path):
             id = 2
             start_xy_m = [1.5, 0.4]
             """,
-            r"scenario\.robots\[0\]\.start_xy_m: expected a point on the 1\.2 x 0\.8 m table, got \(1\.5, 0\.4\)",
+            r"scenario\.robots\[0\]\.start_xy_m: expected a point on the 1\.2 x 0\.8 m table, "
+            r"got \(1\.5, 0\.4\)",
         ),
-        ("[[scenario.robots]]\nid = 100\nstart_xy_m = [0.5, 0.4]\n", r"robot id 100 is a reference marker id"),
+        (
+            "[[scenario.robots]]\nid = 100\nstart_xy_m = [0.5, 0.4]\n",
+            r"robot id 100 is a reference marker id",
+        ),
     ],
     ids=[
-        "unknown-key", "wrong-type", "negative-size", "zero-size", "battery-range", "duplicate-id",
-        "obstacle-off-table", "missing-key", "unknown-obstacle-kind", "self-crossing-polygon",
-        "start-in-obstacle", "start-off-table", "reference-id",
+        "unknown-key",
+        "wrong-type",
+        "negative-size",
+        "zero-size",
+        "battery-range",
+        "duplicate-id",
+        "obstacle-off-table",
+        "missing-key",
+        "unknown-obstacle-kind",
+        "self-crossing-polygon",
+        "start-in-obstacle",
+        "start-off-table",
+        "reference-id",
     ],
 )
 def test_each_mistake_gives_one_line_naming_file_key_and_expectation(tmp_path, body, message):

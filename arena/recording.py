@@ -1,0 +1,75 @@
+"""Rerun recordings of runs, saved to ``.rrd`` files (``rerun FILE`` opens them).
+
+Rerun's 2-D views are y-down, so table points are logged as (x, -y): the
+table then shows as the camera sees it, lower-left corner at the bottom left.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable, Sequence
+from pathlib import Path
+
+import numpy as np
+import rerun as rr
+
+from stack.config.schema import ArenaConfig
+from stack.geometry import obstacle_outline
+
+APPLICATION_ID = "microbot_arena"
+TIMELINE = "sim_time"
+
+
+def to_view(points_m: np.ndarray) -> np.ndarray:
+    """Table metres (x, y up) -> rerun view coordinates (x, y down)."""
+    p = np.asarray(points_m, dtype=float).reshape(-1, 2)
+    return np.column_stack([p[:, 0], -p[:, 1]])
+
+
+class RunRecording:
+    def __init__(self, path: Path, config: ArenaConfig, name: str) -> None:
+        self.path = Path(path)
+        self._rec = rr.RecordingStream(APPLICATION_ID)
+        self._rec.save(self.path)
+        self._rec.send_recording_name(name)
+        self._log_table(config)
+
+    def _log_table(self, config: ArenaConfig) -> None:
+        w, h = config.table.width_m, config.table.height_m
+        border = np.array([[0, 0], [w, 0], [w, h], [0, h], [0, 0]])
+        self._rec.log("table/border", rr.LineStrips2D([to_view(border)]), static=True)
+        outlines = [obstacle_outline(o) for o in config.scenario.obstacles]
+        if outlines:
+            closed = [to_view(np.vstack([o, o[:1]])) for o in outlines]
+            self._rec.log("table/obstacles", rr.LineStrips2D(closed, colors=[40, 40, 40]), static=True)
+        goals = [r.goal_xy_m for r in config.scenario.robots if r.goal_xy_m is not None]
+        if goals:
+            self._rec.log(
+                "table/goals",
+                rr.Points2D(to_view(np.array(goals)), radii=0.01, colors=[220, 40, 40]),
+                static=True,
+            )
+
+    def set_time(self, t_s: float) -> None:
+        self._rec.set_time(TIMELINE, duration=t_s)
+
+    def log_frame(self, image: np.ndarray, jpeg_quality: int = 75) -> None:
+        self._rec.log("camera/image", rr.Image(image).compress(jpeg_quality=jpeg_quality))
+
+    def log_poses(self, entity: str, ids: Sequence[int], poses: np.ndarray, arrow_m: float = 0.04) -> None:
+        """Robot poses (N, 3) [m, m, rad] as labelled points with heading arrows."""
+        labels = [str(i) for i in ids]
+        self._rec.log(entity, rr.Points2D(to_view(poses[:, :2]), radii=0.01, labels=labels))
+        heading = arrow_m * np.column_stack([np.cos(poses[:, 2]), np.sin(poses[:, 2])])
+        self._rec.log(
+            entity + "/heading", rr.Arrows2D(origins=to_view(poses[:, :2]), vectors=to_view(heading))
+        )
+
+    def log_scalars(self, entity: str, values: Iterable[float]) -> None:
+        self._rec.log(entity, rr.Scalars(np.asarray(list(values), dtype=float)))
+
+    def log_event(self, entity: str, text: str) -> None:
+        self._rec.log(entity, rr.TextLog(text))
+
+    def close(self) -> None:
+        self._rec.flush()
+        self._rec.disconnect()
