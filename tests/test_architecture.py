@@ -1,0 +1,38 @@
+"""The package seams of DESIGN.md, checked on the source: the stack runs on both
+backends, so it must not import the twin, the hardware adapters, the
+application layer, a physics engine, a serial port or a recorder."""
+
+from __future__ import annotations
+
+import ast
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+FORBIDDEN_IN_STACK = {"twin", "hardware", "envs", "arena", "pymunk", "serial", "rerun", "matplotlib", "tqdm"}
+
+
+def imported_roots(path: Path) -> set[str]:
+    tree = ast.parse(path.read_text(), filename=str(path))
+    roots = set()
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Import):
+            roots.update(alias.name.split(".")[0] for alias in node.names)
+        elif isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
+            roots.add(node.module.split(".")[0])
+    return roots
+
+
+@pytest.mark.parametrize(
+    "path", sorted((ROOT / "stack").rglob("*.py")), ids=lambda p: str(p.relative_to(ROOT))
+)
+def test_the_stack_imports_no_backend_adapter_or_gui(path):
+    assert not imported_roots(path) & FORBIDDEN_IN_STACK
+
+
+@pytest.mark.parametrize(
+    "path", sorted((ROOT / "twin").rglob("*.py")), ids=lambda p: str(p.relative_to(ROOT))
+)
+def test_the_twin_does_not_reach_into_the_hardware_or_the_application(path):
+    assert not imported_roots(path) & {"hardware", "arena", "envs"}
