@@ -14,6 +14,7 @@ import math
 import cv2
 import numpy as np
 
+from stack.camera import intrinsics
 from stack.config.schema import CameraConfig
 
 
@@ -36,9 +37,7 @@ class CameraModel:
     def __init__(self, config: CameraConfig) -> None:
         self.config = config
         self.size = (config.width_px, config.height_px)
-        f = config.px_per_m * config.height_m
-        self.K = np.array([[f, 0, (config.width_px - 1) / 2], [0, f, (config.height_px - 1) / 2], [0, 0, 1]])
-        self.dist = np.array([config.k1, config.k2, 0.0, 0.0])
+        self.K, self.dist = intrinsics(config)
         # World -> camera for a camera looking straight down, image up = world +y;
         # then the optical axis tilted about the world axes and the image rolled.
         looking_down = np.diag([1.0, -1.0, -1.0])

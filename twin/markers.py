@@ -1,10 +1,5 @@
-"""Images of what the camera sees on top of robots and in the table corners.
-
-Marker layout contract (perception relies on it): each robot's marker is
-centred on its reference point with its top edge (ArUco corners 0 -> 1) facing
-the robot's heading; reference markers stand upright (their top edge towards
-+y) with their centres ``reference_inset_m`` in from the corners.
-"""
+"""Images of what the camera sees on top of robots and in the table corners,
+drawn to the layout contract of :mod:`stack.markers`."""
 
 from __future__ import annotations
 
@@ -12,13 +7,7 @@ import cv2
 import numpy as np
 
 from stack.config.schema import ArenaConfig
-
-ARUCO_CELLS = 7
-"""DICT_ARUCO_ORIGINAL markers are 5 x 5 data cells plus a one-cell black border."""
-
-
-def aruco_dictionary(name: str) -> cv2.aruco.Dictionary:
-    return cv2.aruco.getPredefinedDictionary(getattr(cv2.aruco, name))
+from stack.markers import ARUCO_CELLS, aruco_dictionary
 
 
 def marker_image(dictionary: cv2.aruco.Dictionary, marker_id: int, cell_px: int) -> np.ndarray:
@@ -58,21 +47,3 @@ class RobotTop:
         self.patch_to_robot = np.array([[0.0, -s, c * s], [-s, 0.0, c * s], [0.0, 0.0, 1.0]])
         e = -0.5, side - 0.5
         self.corners_px = np.array([[e[0], e[0]], [e[1], e[0]], [e[1], e[1]], [e[0], e[1]]])
-
-
-def reference_marker_corners(config: ArenaConfig) -> dict[int, np.ndarray]:
-    """Each reference marker's four corners in ArUco order (0 top-left, clockwise
-    as seen from above with +y up), in table metres."""
-    table, markers = config.table, config.markers
-    inset, half = markers.reference_inset_m, markers.reference_marker_m / 2
-    centres = [
-        (inset, inset),
-        (table.width_m - inset, inset),
-        (table.width_m - inset, table.height_m - inset),
-        (inset, table.height_m - inset),
-    ]
-    square = np.array([[-half, half], [half, half], [half, -half], [-half, -half]])
-    return {
-        marker_id: np.asarray(centre) + square
-        for marker_id, centre in zip(markers.reference_ids, centres, strict=True)
-    }

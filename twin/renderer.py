@@ -17,8 +17,9 @@ import numpy as np
 
 from stack.config.schema import ArenaConfig
 from stack.geometry import obstacle_outline
+from stack.markers import aruco_dictionary, reference_marker_corners
 from twin.camera_model import CameraModel
-from twin.markers import RobotTop, aruco_dictionary, marker_image, reference_marker_corners
+from twin.markers import RobotTop, marker_image
 
 _SHIFT = 4
 """Sub-pixel bits of OpenCV's polygon fill: coordinates in 1/16 px."""

@@ -8,7 +8,7 @@ import pytest
 
 from stack.config import load_config
 from stack.geometry import wrap_angle
-from twin.markers import reference_marker_corners
+from stack.markers import reference_marker_corners
 from twin.renderer import SyntheticCamera
 
 FOUR = load_config("four_robots")
