@@ -45,5 +45,3 @@ class RobotTop:
         c = (side - 1) / 2
         s = 1.0 / self.px_per_m
         self.patch_to_robot = np.array([[0.0, -s, c * s], [-s, 0.0, c * s], [0.0, 0.0, 1.0]])
-        e = -0.5, side - 0.5
-        self.corners_px = np.array([[e[0], e[0]], [e[1], e[0]], [e[1], e[1]], [e[0], e[1]]])

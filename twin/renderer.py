@@ -24,6 +24,7 @@ from twin.markers import RobotTop, marker_image
 _SHIFT = 4
 """Sub-pixel bits of OpenCV's polygon fill: coordinates in 1/16 px."""
 _NOISE_PAD = 64
+_SUPERSAMPLE = 8
 
 
 class SyntheticCamera:
@@ -42,44 +43,43 @@ class SyntheticCamera:
         self._noise = self._noise_bank() if self.effects.noise_std > 0 else None
 
     # ---------------------------------------------------------- static scene
-    def _fill(self, image: np.ndarray, outline_m: np.ndarray, level: int) -> None:
-        pixels = self.model.world_to_undistorted(outline_m)
-        fixed = np.round(pixels * (1 << _SHIFT)).astype(np.int32)
-        cv2.fillPoly(image, [fixed], int(level), lineType=cv2.LINE_AA, shift=_SHIFT)
-
     def _render_static(self) -> np.ndarray:
+        """Floor, table, obstacles and reference markers, supersampled.
+
+        Drawn at ``_SUPERSAMPLE`` times the resolution with the pixel-centre
+        rule and area-averaged down, every edge pixel gets the grey of the
+        fraction it covers. (OpenCV's LINE_AA fill grows shapes by about
+        0.7 px, which perception would then measure.)
+        """
         config, look = self.config, self.config.look
         w, h = self.model.size
-        image = np.full((h, w), look.floor, np.uint8)
-        table = np.array(
-            [
-                [0, 0],
-                [config.table.width_m, 0],
-                [config.table.width_m, config.table.height_m],
-                [0, config.table.height_m],
-            ]
-        )
-        self._fill(image, table, look.table)
+        k = _SUPERSAMPLE
+        big = np.full((h * k, w * k), look.floor, np.uint8)
+
+        # full-resolution pixel p spans supersampled pixels k p .. k p + k - 1
+        def big_pixels(points_m: np.ndarray) -> np.ndarray:
+            p = self.model.world_to_undistorted(points_m)
+            return p * k + (k - 1) / 2
+
+        def fill(outline_m: np.ndarray, level: int) -> None:
+            fixed = np.round(big_pixels(outline_m) * (1 << _SHIFT)).astype(np.int32)
+            cv2.fillPoly(big, [fixed], int(level), lineType=cv2.LINE_8, shift=_SHIFT)
+
+        width, height = config.table.width_m, config.table.height_m
+        fill(np.array([[0, 0], [width, 0], [width, height], [0, height]]), look.table)
         for obstacle in config.scenario.obstacles:
-            self._fill(image, obstacle_outline(obstacle), look.obstacle)
+            fill(obstacle_outline(obstacle), look.obstacle)
         dictionary = aruco_dictionary(config.markers.dictionary)
-        side = max(int(round(config.markers.reference_marker_m * config.camera.px_per_m)), 8)
+        cell_px = 8
         for marker_id, corners in reference_marker_corners(config).items():
-            sharp = marker_image(dictionary, marker_id, cell_px=16)
-            marker = cv2.resize(sharp, (side, side), interpolation=cv2.INTER_AREA)
+            marker = marker_image(dictionary, marker_id, cell_px)
+            side = marker.shape[0]
             src = np.array(
                 [[-0.5, -0.5], [side - 0.5, -0.5], [side - 0.5, side - 0.5], [-0.5, side - 0.5]], np.float32
             )
-            dst = self.model.world_to_undistorted(corners).astype(np.float32)
-            warp = cv2.getPerspectiveTransform(src, dst)
-            cv2.warpPerspective(
-                marker,
-                warp,
-                (w, h),
-                dst=image,
-                flags=cv2.INTER_LINEAR,
-                borderMode=cv2.BORDER_TRANSPARENT,
-            )
+            dst = big_pixels(corners).astype(np.float32)
+            warp_patch(big, marker, cv2.getPerspectiveTransform(src, dst), cv2.INTER_NEAREST)
+        image = cv2.resize(big, (w, h), interpolation=cv2.INTER_AREA)
         if self._falloff_scale is not None:
             image = np.round(image * self._falloff_scale).astype(np.uint8)
         return image
@@ -119,32 +119,15 @@ class SyntheticCamera:
             c, s = math.cos(phi), math.sin(phi)
             pose = np.array([[c, -s, x], [s, c, y], [0.0, 0.0, 1.0]])
             warp = H @ pose @ top.patch_to_robot
-            corners = top.corners_px @ warp[:2, :2].T + warp[:2, 2]
-            corners /= (top.corners_px @ warp[2, :2] + warp[2, 2])[:, None]
-            margin = 2 + (self._blur_reach(velocities[i]) if blur else 0)
-            x0 = max(int(math.floor(corners[:, 0].min())) - margin, 0)
-            y0 = max(int(math.floor(corners[:, 1].min())) - margin, 0)
-            x1 = min(int(math.ceil(corners[:, 0].max())) + margin + 1, w)
-            y1 = min(int(math.ceil(corners[:, 1].max())) + margin + 1, h)
-            if x1 <= x0 or y1 <= y0:
-                continue
-            roi = frame[y0:y1, x0:x1]
-            to_roi = np.array([[1.0, 0.0, -x0], [0.0, 1.0, -y0], [0.0, 0.0, 1.0]]) @ warp
             patch = top.image
             if self._falloff_scale is not None:
-                centre = (
-                    min(max(int(round((y0 + y1) / 2)), 0), h - 1),
-                    min(max(int(round((x0 + x1) / 2)), 0), w - 1),
-                )
-                patch = cv2.convertScaleAbs(patch, alpha=float(self._falloff_scale[centre]))
-            cv2.warpPerspective(
-                patch,
-                to_roi,
-                (x1 - x0, y1 - y0),
-                dst=roi,
-                flags=cv2.INTER_LINEAR,
-                borderMode=cv2.BORDER_TRANSPARENT,
-            )
+                u, v = self.model.world_to_undistorted(poses[i, :2]).round().astype(int)[0]
+                scale = float(self._falloff_scale[min(max(v, 0), h - 1), min(max(u, 0), w - 1)])
+                patch = cv2.convertScaleAbs(patch, alpha=scale)
+            margin = 2 + (self._blur_reach(velocities[i]) if blur else 0)
+            roi = warp_patch(frame, patch, warp, cv2.INTER_LINEAR, margin)
+            if roi is None:
+                continue
             if blur:
                 self._motion_blur(roi, velocities[i])
         if self.effects.blur_sigma_px > 0:
@@ -185,3 +168,32 @@ class SyntheticCamera:
             kernel[int(round(reach + t * uy)), int(round(reach + t * ux))] += 1.0
         kernel /= kernel.sum()
         cv2.filter2D(roi, -1, kernel, dst=roi, borderType=cv2.BORDER_REPLICATE)
+
+
+def warp_patch(
+    image: np.ndarray, patch: np.ndarray, warp: np.ndarray, flags: int, margin: int = 1
+) -> np.ndarray | None:
+    """Warp ``patch`` into ``image`` in place through the 3 x 3 ``warp`` (patch -> image).
+
+    Only the window the patch lands on is touched (pixels around it keep their
+    values); returns that window, or None when the patch falls off the image.
+    """
+    h, w = image.shape[:2]
+    side_y, side_x = patch.shape[:2]
+    corners = np.array(
+        [[-0.5, -0.5], [side_x - 0.5, -0.5], [side_x - 0.5, side_y - 0.5], [-0.5, side_y - 0.5]]
+    )
+    q = corners @ warp[:2, :2].T + warp[:2, 2]
+    q /= (corners @ warp[2, :2] + warp[2, 2])[:, None]
+    x0 = max(int(math.floor(q[:, 0].min())) - margin, 0)
+    y0 = max(int(math.floor(q[:, 1].min())) - margin, 0)
+    x1 = min(int(math.ceil(q[:, 0].max())) + margin + 1, w)
+    y1 = min(int(math.ceil(q[:, 1].max())) + margin + 1, h)
+    if x1 <= x0 or y1 <= y0:
+        return None
+    roi = image[y0:y1, x0:x1]
+    to_roi = np.array([[1.0, 0.0, -x0], [0.0, 1.0, -y0], [0.0, 0.0, 1.0]]) @ warp
+    cv2.warpPerspective(
+        patch, to_roi, (x1 - x0, y1 - y0), dst=roi, flags=flags, borderMode=cv2.BORDER_TRANSPARENT
+    )
+    return roi

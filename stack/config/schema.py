@@ -159,6 +159,34 @@ class PhysicsConfig(_Model):
     """Overlap pymunk allows before pushing shapes apart [m]."""
 
 
+class PerceptionConfig(_Model):
+    """How frames become robot poses and the obstacle map (both backends)."""
+
+    corner_refinement: Literal["edges", "subpix", "none"] = "edges"
+    """Marker corners from lines fitted to the marker's outer edges (most precise),
+    OpenCV's sub-pixel corner search, or the detector's raw corners."""
+    fixed_homography: tuple[tuple[float, float, float], ...] | None = None
+    """3 x 3 pixel -> table metres homography to use instead of the reference markers."""
+    calibration_hold_s: Positive = 10.0
+    """Keep the last good calibration this long while the reference markers are hidden [s]."""
+    lost_after_s: Positive = 0.5
+    """A robot unseen for this long is reported lost [s]."""
+    track_window_m: Positive = 0.07
+    """Half-size of the window searched around a robot's last pose in tracking mode [m]."""
+    full_search_every: Annotated[int, Field(ge=1)] = 30
+    """In tracking mode, search the whole frame every this many frames (new robots)."""
+    obstacle_threshold: Annotated[int, Field(ge=0, le=255)] | None = None
+    """Grey level below which the table is an obstacle; None: Otsu's threshold per frame."""
+    min_obstacle_area_m2: Positive = 2e-5
+    """Dark regions smaller than this are noise, not obstacles [m^2]."""
+    robot_mask_margin_m: NonNegative = 0.006
+    """Extra band around a detected robot's body that is not searched for obstacles [m]."""
+    grid_resolution_m: Positive = 0.002
+    """Cell size of the occupancy grid [m]."""
+    guard_margin_m: NonNegative = 0.0
+    """Guard band beyond the robot radius (half the body diagonal) [m]."""
+
+
 class CircleObstacle(_Model):
     kind: Literal["circle"]
     center_m: Point
@@ -208,4 +236,5 @@ class ArenaConfig(_Model):
     robot: RobotConfig = RobotConfig()
     radio: RadioConfig = RadioConfig()
     physics: PhysicsConfig = PhysicsConfig()
+    perception: PerceptionConfig = PerceptionConfig()
     scenario: Scenario = Scenario()
