@@ -1,4 +1,15 @@
-"""ArUco marker detection with precise corners, over the whole frame or windows of it."""
+"""ArUco marker detection: a fast reader for the arena's frames, OpenCV's detector behind it.
+
+The fast reader finds dark quadrilaterals of marker size with one threshold
+and one contour pass, fits their edges (:mod:`stack.perception.edges`), reads
+the 7 x 7 cells through the fitted corners and looks the 5 x 5 data bits up
+in the dictionary's own bit patterns (all four rotations, exact match, border
+all dark). It costs a fraction of a millisecond for a frame's few candidates,
+where ``cv2.aruco.ArucoDetector`` spends about a millisecond per call even on
+a small window, most of it matching candidates against the 1024 markers.
+``detect_robust`` runs OpenCV's detector on the whole frame; the pipeline
+falls back to it whenever the fast reader misses a marker it expects.
+"""
 
 from __future__ import annotations
 
@@ -8,55 +19,187 @@ import cv2
 import numpy as np
 
 from stack.config.schema import MarkerLayout
-from stack.markers import aruco_dictionary
-from stack.perception.edges import refine_corners
+from stack.markers import ARUCO_CELLS, aruco_dictionary
+from stack.perception.edges import refine_corners, sample_bilinear
 
 Window = tuple[int, int, int, int]
 """A pixel window (x0, y0, x1, y1), end exclusive."""
 
+MARKER_SIDE_PX = (12.0, 120.0)
+"""Marker sizes the fast reader looks for [px]."""
+_NEXT = np.array([1, 2, 3, 0])
+_SUB = np.array([0.3, 0.7])
+"""Sample points inside each cell (2 x 2), as fractions of the cell."""
+
 
 class MarkerDetector:
-    """OpenCV's ArucoDetector for DICT_ARUCO_ORIGINAL, corners refined as configured.
+    """Markers of the configured dictionary, id -> (4, 2) corners [px] in ArUco order.
 
-    ``refinement``: "edges" fits lines to each marker's outer edges
-    (:mod:`stack.perception.edges`), "subpix" is OpenCV's corner search,
-    "none" keeps the detector's corners.
+    ``refinement``: "edges" fits lines to each marker's outer edges, "subpix"
+    is OpenCV's corner search, "none" keeps the corners as found.
     """
 
     def __init__(self, layout: MarkerLayout, refinement: str = "edges") -> None:
+        self.refinement = refinement
+        dictionary = aruco_dictionary(layout.dictionary)
+        self._lookup = _bit_lookup(dictionary)
         params = cv2.aruco.DetectorParameters()
         params.cornerRefinementMethod = (
             cv2.aruco.CORNER_REFINE_SUBPIX if refinement == "subpix" else cv2.aruco.CORNER_REFINE_NONE
         )
-        # Markers are 25..60 px across here: two threshold windows cover them,
-        # and contours much smaller or larger than a marker are not candidates.
         params.adaptiveThreshWinSizeMin = 7
         params.adaptiveThreshWinSizeMax = 17
         params.adaptiveThreshWinSizeStep = 10
-        params.minMarkerPerimeterRate = 0.04
-        params.maxMarkerPerimeterRate = 0.4
-        self._detector = cv2.aruco.ArucoDetector(aruco_dictionary(layout.dictionary), params)
-        self.refinement = refinement
+        self._robust = cv2.aruco.ArucoDetector(dictionary, params)
+        # sample grid of a marker in unit coordinates: 7 x 7 cells of 2 x 2 points
+        cells = (np.arange(ARUCO_CELLS)[:, None] + _SUB[None, :]).ravel() / ARUCO_CELLS
+        v, u = np.meshgrid(cells, cells, indexing="ij")
+        self._grid_uv = np.column_stack([u.ravel(), v.ravel()])
+        # a ring of points half a cell outside the marker: the light surround
+        ring = np.linspace(0.1, 0.9, 8)
+        out = -0.5 / ARUCO_CELLS
+        self._ring_uv = np.concatenate(
+            [
+                np.column_stack([ring, np.full(8, out)]),
+                np.column_stack([np.full(8, 1 - out), ring]),
+                np.column_stack([ring, np.full(8, 1 - out)]),
+                np.column_stack([np.full(8, out), ring]),
+            ]
+        )
 
+    # ------------------------------------------------------------ fast path
     def detect(self, gray: np.ndarray, windows: Sequence[Window] | None = None) -> dict[int, np.ndarray]:
-        """Markers found, id -> (4, 2) corners [px] in ArUco order.
-
-        With ``windows``, only those parts of the frame are searched. A marker
-        id seen twice keeps its first sighting.
-        """
-        ids: list[int] = []
-        corners: list[np.ndarray] = []
+        """The fast reader over the whole frame or only over ``windows``."""
+        quads = []
         for x0, y0, x1, y1 in windows if windows is not None else [(0, 0, gray.shape[1], gray.shape[0])]:
-            found, found_ids, _ = self._detector.detectMarkers(gray[y0:y1, x0:x1])
-            if found_ids is None:
-                continue
-            for c, marker_id in zip(found, found_ids.ravel(), strict=True):
-                if int(marker_id) not in ids:
-                    ids.append(int(marker_id))
-                    corners.append(c.reshape(4, 2).astype(np.float64) + (x0, y0))
-        if not ids:
+            quads.extend(_find_quads(gray[y0:y1, x0:x1], (x0, y0)))
+        if not quads:
             return {}
-        stacked = np.array(corners)
+        # Read the cells through the rough corners, then refine only the markers.
+        found = self._decode(gray, np.array(quads))
+        if not found:
+            return {}
+        ids = list(found)
+        corners = np.array([found[i] for i in ids])
         if self.refinement == "edges":
-            stacked = refine_corners(gray, stacked)
-        return dict(zip(ids, stacked, strict=True))
+            corners = refine_corners(gray, corners)
+        elif self.refinement == "subpix":
+            corners = _subpix(gray, corners)
+        return dict(zip(ids, corners, strict=True))
+
+    def _decode(self, gray: np.ndarray, corners: np.ndarray) -> dict[int, np.ndarray]:
+        """Markers among the candidate quads, id -> corners put in ArUco order."""
+        m = len(corners)
+        cells = _quad_points(corners, self._grid_uv)  # (M, 441, 2)
+        values = sample_bilinear(gray, cells.reshape(-1, 2)).reshape(
+            m, ARUCO_CELLS, len(_SUB), ARUCO_CELLS, len(_SUB)
+        )
+        cell_means = values.mean(axis=(2, 4))  # (M, 7, 7), row = v, column = u
+        ring = sample_bilinear(gray, _quad_points(corners, self._ring_uv).reshape(-1, 2)).reshape(m, -1)
+        border = np.concatenate(
+            [cell_means[:, 0, :], cell_means[:, -1, :], cell_means[:, 1:-1, 0], cell_means[:, 1:-1, -1]],
+            axis=1,
+        )
+        dark = np.median(border, axis=1)
+        light = np.median(ring, axis=1)
+        level = (0.5 * (dark + light))[:, None, None]
+        found: dict[int, np.ndarray] = {}
+        for k in range(m):
+            if light[k] - dark[k] < 25 or border[k].max() >= level[k, 0, 0]:
+                continue
+            bits = (cell_means[k, 1:-1, 1:-1] >= level[k]).astype(np.uint8)
+            match = self._lookup.get(bits.tobytes())
+            if match is None:
+                continue
+            marker_id, rotation = match
+            if marker_id not in found:
+                found[marker_id] = np.roll(corners[k], rotation, axis=0)
+        return found
+
+    # ---------------------------------------------------------- robust path
+    def detect_robust(self, gray: np.ndarray) -> dict[int, np.ndarray]:
+        """OpenCV's ArucoDetector over the whole frame, corners refined as configured."""
+        found, ids, _ = self._robust.detectMarkers(gray)
+        if ids is None:
+            return {}
+        corners = np.array([c.reshape(4, 2) for c in found], dtype=np.float64)
+        if self.refinement == "edges":
+            corners = refine_corners(gray, corners)
+        out: dict[int, np.ndarray] = {}
+        for marker_id, c in zip(ids.ravel(), corners, strict=True):
+            out.setdefault(int(marker_id), c)
+        return out
+
+
+def _bit_lookup(dictionary: cv2.aruco.Dictionary) -> dict[bytes, tuple[int, int]]:
+    """5 x 5 data bits (1 = white), seen in any rotation -> (marker id, rotation).
+
+    A marker whose bits read as ``np.rot90(bits, r)`` through corners c0..c3
+    has its own corner 0 at c[-r], so its ArUco-ordered corners are
+    ``np.roll(c, r)``.
+    """
+    lookup: dict[bytes, tuple[int, int]] = {}
+    size = dictionary.markerSize
+    for marker_id in range(len(dictionary.bytesList)):
+        bits = cv2.aruco.Dictionary.getBitsFromByteList(dictionary.bytesList[marker_id : marker_id + 1], size)
+        for rotation in range(4):
+            lookup.setdefault(np.rot90(bits, rotation).astype(np.uint8).tobytes(), (marker_id, rotation))
+    return lookup
+
+
+def _find_quads(gray: np.ndarray, offset: tuple[int, int]) -> list[np.ndarray]:
+    """Dark convex quadrilaterals of marker size, corners clockwise in the image [px]."""
+    threshold = fast_otsu(gray)
+    _, dark = cv2.threshold(gray, threshold, 255, cv2.THRESH_BINARY_INV)
+    contours, _ = cv2.findContours(dark, cv2.RETR_LIST, cv2.CHAIN_APPROX_SIMPLE)
+    low, high = MARKER_SIDE_PX
+    candidates = []
+    for contour in contours:
+        if len(contour) < 4:
+            continue
+        _, _, w, h = cv2.boundingRect(contour)
+        if not (low <= w <= 1.45 * high and low <= h <= 1.45 * high):
+            continue
+        quad = cv2.approxPolyDP(contour, 0.06 * cv2.arcLength(contour, True), True)
+        if len(quad) == 4 and cv2.isContourConvex(quad):
+            candidates.append(quad.reshape(4, 2))
+    if not candidates:
+        return []
+    q = np.array(candidates, dtype=np.float64)  # (M, 4, 2)
+    nxt = q[:, _NEXT]
+    # shoelace area; with image y down a positive area runs clockwise on screen
+    area = 0.5 * (q[..., 0] * nxt[..., 1] - nxt[..., 0] * q[..., 1]).sum(axis=1)
+    q = np.where((area < 0)[:, None, None], q[:, ::-1], q)
+    sides = np.linalg.norm(q - q[:, _NEXT], axis=2)
+    keep = (np.abs(area) >= low * low) & (sides.min(axis=1) >= 0.6 * sides.max(axis=1))
+    return list(_outer_corners(q[keep]) + offset)
+
+
+def fast_otsu(gray: np.ndarray, step: int = 4) -> float:
+    """Otsu's threshold of a grid subsample: the histogram of every 16th pixel
+    is as bimodal as the whole frame's and costs a tenth as much."""
+    sample = np.ascontiguousarray(gray[::step, ::step])
+    level, _ = cv2.threshold(sample, 0, 255, cv2.THRESH_BINARY | cv2.THRESH_OTSU)
+    return float(level)
+
+
+def _outer_corners(q: np.ndarray) -> np.ndarray:
+    """(M, 4, 2) quads through boundary pixel centres, moved out onto the edge
+    (about half a pixel away; a corner by half a diagonal)."""
+    centre = q.mean(axis=1, keepdims=True)
+    out = q - centre
+    return centre + out * (1 + 0.7 / np.maximum(np.linalg.norm(out, axis=2, keepdims=True), 1e-9))
+
+
+def _quad_points(corners: np.ndarray, uv: np.ndarray) -> np.ndarray:
+    """Points at unit-square coordinates (u right, v down) of each quad, bilinearly."""
+    u, v = uv[:, 0][None, :, None], uv[:, 1][None, :, None]
+    c0, c1, c2, c3 = (corners[:, i][:, None, :] for i in range(4))
+    return (1 - u) * (1 - v) * c0 + u * (1 - v) * c1 + u * v * c2 + (1 - u) * v * c3
+
+
+def _subpix(gray: np.ndarray, corners: np.ndarray) -> np.ndarray:
+    points = corners.reshape(-1, 1, 2).astype(np.float32)
+    criteria = (cv2.TERM_CRITERIA_EPS + cv2.TERM_CRITERIA_MAX_ITER, 30, 0.01)
+    cv2.cornerSubPix(gray, points, (3, 3), (-1, -1), criteria)
+    return points.reshape(-1, 4, 2).astype(np.float64)

@@ -19,6 +19,8 @@ ALONG = np.linspace(0.15, 0.85, 16)
 clear of the corners where the neighbouring edge would disturb them."""
 ACROSS_PX = np.linspace(-2.5, 2.5, 11)
 """Sample offsets of a profile across the edge, outward positive [px]."""
+_NEXT = np.array([1, 2, 3, 0])
+_PREVIOUS = np.array([3, 0, 1, 2])
 
 
 def refine_corners(gray: np.ndarray, corners: np.ndarray) -> np.ndarray:
@@ -32,7 +34,7 @@ def refine_corners(gray: np.ndarray, corners: np.ndarray) -> np.ndarray:
     if m == 0:
         return corners.copy()
     start = corners
-    end = np.roll(corners, -1, axis=1)
+    end = corners[:, _NEXT]
     direction = end - start  # (M, 4, 2)
     length = np.linalg.norm(direction, axis=2, keepdims=True)
     direction = direction / np.maximum(length, 1e-9)
@@ -54,7 +56,7 @@ def refine_corners(gray: np.ndarray, corners: np.ndarray) -> np.ndarray:
     points = base + offset[..., None] * normal[:, :, None, :]
 
     lines = _fit_lines(points, valid)  # (M, 4, 3) as a x + b y = c
-    refined = _intersect(lines, np.roll(lines, 1, axis=1))  # corner k = edge k-1 meets edge k
+    refined = _intersect(lines, lines[:, _PREVIOUS])  # corner k = edge k-1 meets edge k
     good = inside & contrast_ok.all(axis=1) & (valid.sum(axis=2) >= len(ALONG) // 2).all(axis=1)
     good &= np.isfinite(refined).all(axis=(1, 2))
     good &= (np.abs(refined - corners) < 3.0).all(axis=(1, 2))

@@ -51,9 +51,11 @@ class ObstacleExtractor:
 
         threshold = self.config.perception.obstacle_threshold
         if threshold is None:
-            threshold = _otsu(gray, self._static_mask)
+            threshold = otsu_threshold(gray[::4, ::4], self._static_mask[::4, ::4])
         self.last_threshold = float(threshold)
-        dark = np.where(gray < threshold, search, 0).astype(np.uint8)
+        # dark where gray < threshold, within the search mask
+        _, dark = cv2.threshold(gray, threshold - 0.5, 255, cv2.THRESH_BINARY_INV)
+        cv2.bitwise_and(dark, search, dst=dark)
         contours, _ = cv2.findContours(dark, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE)
         min_area_px = self.config.perception.min_obstacle_area_m2 * px_per_m**2
         kept = [c.reshape(-1, 2).astype(np.float64) for c in contours if cv2.contourArea(c) >= min_area_px]
@@ -110,9 +112,10 @@ class ObstacleExtractor:
         return out
 
 
-def _otsu(gray: np.ndarray, mask: np.ndarray) -> float:
-    """Otsu's threshold of the grey levels under ``mask``."""
-    hist = cv2.calcHist([gray], [0], mask, [256], [0, 256]).ravel()
+def otsu_threshold(gray: np.ndarray, mask: np.ndarray | None = None) -> float:
+    """Otsu's threshold of the grey levels under ``mask`` (views are fine)."""
+    values = gray[mask > 0] if mask is not None else gray.ravel()
+    hist = np.bincount(values, minlength=256).astype(np.float64)
     total = hist.sum()
     if total == 0:
         return 128.0

@@ -55,6 +55,9 @@ class Perception:
         self.calibration = TableCalibration(config)
         self.extractor = ObstacleExtractor(config)
         self._reference_ids = set(config.markers.reference_ids)
+        self._expected = {r.id for r in config.scenario.robots}
+        if config.perception.fixed_homography is None:
+            self._expected |= self._reference_ids
         self._last_px: dict[int, np.ndarray] = {}
         self._last_seen_s: dict[int, float] = {}
         self._unwrapped: dict[int, float] = {}
@@ -98,17 +101,25 @@ class Perception:
         )
 
     def _find_markers(self, gray: np.ndarray) -> dict[int, np.ndarray]:
-        full = (
-            not self.track
-            or not self._last_px
-            or self._frames % self.config.perception.full_search_every == 0
-        )
-        if not full:
-            found = self.detector.detect(gray, self._windows(gray.shape))
-            expected = {i for i in self._last_px if i not in self._lost_ids()}
+        """The fast reader in windows at the last sightings (tracking), then over the
+        whole frame; OpenCV's detector when an expected marker is still missing.
+
+        Expected: the reference markers (unless a fixed calibration is used) and
+        every robot of the scenario that is not lost.
+        """
+        lost = self._lost_ids()
+        expected = (self._expected | set(self._last_px)) - lost
+        periodic = self._frames % self.config.perception.full_search_every == 0
+        if self.track and self._last_px and not periodic:
+            found = self.detector.detect(gray, self._windows(gray.shape, lost))
             if expected <= set(found):
                 return found
-        return self.detector.detect(gray)
+        found = self.detector.detect(gray)
+        if expected <= set(found):
+            return found
+        if self.track and not periodic and (expected - set(found)) <= lost:
+            return found
+        return {**self.detector.detect_robust(gray), **found}
 
     def _lost_ids(self) -> set[int]:
         if not self._last_seen_s:
@@ -117,15 +128,15 @@ class Perception:
         limit = self.config.perception.lost_after_s
         return {rid for rid, seen in self._last_seen_s.items() if newest - seen > limit}
 
-    def _windows(self, shape: tuple[int, ...]) -> list[Window]:
+    def _windows(self, shape: tuple[int, ...], lost: set[int]) -> list[Window]:
         """A window around each marker's last corners, grown by the robots' reach."""
         h, w = shape[:2]
-        side = np.linalg.norm(next(iter(self._last_px.values()))[1] - next(iter(self._last_px.values()))[0])
-        reach = side / self.config.markers.robot_marker_m * self.config.perception.track_window_m
         windows = []
         for marker_id, corners in self._last_px.items():
-            if marker_id in self._lost_ids():
+            if marker_id in lost:
                 continue
+            side = float(np.linalg.norm(corners[1] - corners[0]))
+            reach = side / self.config.markers.robot_marker_m * self.config.perception.track_window_m
             low = corners.min(axis=0)
             high = corners.max(axis=0)
             grow = reach if marker_id not in self._reference_ids else side
