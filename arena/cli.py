@@ -11,6 +11,7 @@ import logging
 import sys
 from collections.abc import Sequence
 
+from arena.commands import detect as detect_commands
 from arena.commands import twin as twin_commands
 from arena.errors import UsageError
 from stack.config import ConfigError
@@ -23,6 +24,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("-v", "--verbose", action="store_true", help="log progress details")
     commands = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     twin_commands.register(commands)
+    detect_commands.register(commands)
     return parser
 
 

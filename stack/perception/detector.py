@@ -13,6 +13,7 @@ falls back to it whenever the fast reader misses a marker it expects.
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Sequence
 
 import cv2
@@ -42,7 +43,7 @@ class MarkerDetector:
     def __init__(self, layout: MarkerLayout, refinement: str = "edges") -> None:
         self.refinement = refinement
         dictionary = aruco_dictionary(layout.dictionary)
-        self._lookup = _bit_lookup(dictionary)
+        self._lookup = _bit_lookup_named(layout.dictionary)
         params = cv2.aruco.DetectorParameters()
         params.cornerRefinementMethod = (
             cv2.aruco.CORNER_REFINE_SUBPIX if refinement == "subpix" else cv2.aruco.CORNER_REFINE_NONE
@@ -129,6 +130,11 @@ class MarkerDetector:
         for marker_id, c in zip(ids.ravel(), corners, strict=True):
             out.setdefault(int(marker_id), c)
         return out
+
+
+@functools.cache
+def _bit_lookup_named(name: str) -> dict[bytes, tuple[int, int]]:
+    return _bit_lookup(aruco_dictionary(name))
 
 
 def _bit_lookup(dictionary: cv2.aruco.Dictionary) -> dict[bytes, tuple[int, int]]:

@@ -1,0 +1,104 @@
+"""``arena detect``: robot poses and obstacles from overhead images."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+from stack.config import DEFAULT_SCENARIO, load_config
+from stack.geometry import polygon_area
+from stack.perception.annotate import annotate
+from stack.perception.occupancy import map_from_config
+from stack.perception.pipeline import Perception
+from stack.perception.types import Observation
+from stack.runtime.messages import Frame
+
+
+def register(commands: argparse._SubParsersAction) -> None:
+    detect = commands.add_parser(
+        "detect", help="robot poses and obstacle outlines from overhead images (metres, radians)"
+    )
+    detect.add_argument("images", nargs="+", type=Path, metavar="IMAGE")
+    detect.add_argument(
+        "--config", default=DEFAULT_SCENARIO, help="scenario name or TOML file (markers, camera, robot sizes)"
+    )
+    detect.add_argument("--json", action="store_true", help="one JSON object per image and line")
+    detect.add_argument("--annotate", type=Path, metavar="DIR", help="write annotated images here")
+    detect.set_defaults(handler=run_detect)
+
+
+def run_detect(args: argparse.Namespace) -> int:
+    config = load_config(args.config)
+    if args.annotate is not None:
+        args.annotate.mkdir(parents=True, exist_ok=True)
+    failures = 0
+    for path in args.images:
+        image = cv2.imread(str(path), cv2.IMREAD_UNCHANGED) if path.is_file() else None
+        if image is None:
+            reason = "no such file" if not path.exists() else "not an image OpenCV can read"
+            print(f"arena detect: {path}: {reason}", file=sys.stderr)
+            failures += 1
+            continue
+        if image.ndim == 3 and image.shape[2] == 4:
+            image = cv2.cvtColor(image, cv2.COLOR_BGRA2BGR)
+        # Each image is calibrated from its own reference markers: a fresh pipeline.
+        perception = Perception(config)
+        observation = perception.process(Frame(image=image, t_s=0.0, index=0))
+        error = None
+        if not observation.calibrated:
+            ids = ", ".join(str(i) for i in config.markers.reference_ids)
+            error = (
+                f"fewer than two reference markers (ids {ids}) found and no fixed calibration in the config: "
+                "cannot map pixels to the table"
+            )
+            print(f"arena detect: {path}: {error}", file=sys.stderr)
+            failures += 1
+        if args.json:
+            print(json.dumps(_as_json(path, observation, error)))
+        else:
+            _print_table(path, observation)
+        if args.annotate is not None:
+            occupancy = map_from_config(config, observation.obstacles) if observation.calibrated else None
+            drawn = annotate(image, observation, perception.calibration, occupancy)
+            cv2.imwrite(str(args.annotate / f"{path.stem}_annotated.png"), drawn)
+    return 1 if failures else 0
+
+
+def _as_json(path: Path, observation: Observation, error: str | None) -> dict:
+    out = {
+        "image": path.name,
+        "calibrated": observation.calibrated,
+        "robots": [
+            {"id": r.id, "x": round(r.x_m, 6), "y": round(r.y_m, 6), "heading": round(r.heading_rad, 6)}
+            for r in sorted(observation.robots.values(), key=lambda r: r.id)
+        ],
+        "obstacles": [np.round(o, 5).tolist() for o in observation.obstacles],
+        "ms": round(observation.elapsed_ms, 3),
+    }
+    if error is not None:
+        out["error"] = error
+    return out
+
+
+def _print_table(path: Path, observation: Observation) -> None:
+    state = f"calibrated ({observation.calibration_source})" if observation.calibrated else "NOT calibrated"
+    print(
+        f"{path.name}: {state}, {len(observation.robots)} robots, {len(observation.obstacles)} obstacles, "
+        f"{observation.elapsed_ms:.1f} ms"
+    )
+    for r in sorted(observation.robots.values(), key=lambda r: r.id):
+        print(
+            f"  robot {r.id:<3} x {r.x_m:7.4f} m  y {r.y_m:7.4f} m  heading {math.degrees(r.heading_rad):7.2f} deg"
+        )
+    for k, outline in enumerate(observation.obstacles):
+        centre = outline.mean(axis=0)
+        print(
+            f"  obstacle {k:<2} {len(outline):3d} vertices, area {polygon_area(outline) * 1e4:7.2f} cm^2, "
+            f"around ({centre[0]:.3f}, {centre[1]:.3f}) m"
+        )
