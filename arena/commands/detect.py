@@ -94,7 +94,8 @@ def _print_table(path: Path, observation: Observation) -> None:
     )
     for r in sorted(observation.robots.values(), key=lambda r: r.id):
         print(
-            f"  robot {r.id:<3} x {r.x_m:7.4f} m  y {r.y_m:7.4f} m  heading {math.degrees(r.heading_rad):7.2f} deg"
+            f"  robot {r.id:<3} x {r.x_m:7.4f} m  y {r.y_m:7.4f} m  "
+            f"heading {math.degrees(r.heading_rad):7.2f} deg"
         )
     for k, outline in enumerate(observation.obstacles):
         centre = outline.mean(axis=0)
