@@ -22,9 +22,11 @@ sys.path.insert(0, str(Path(__file__).parent))
 from common import report  # noqa: E402
 
 from stack.config import config_from_dict, load_config  # noqa: E402
+from stack.markers import reference_marker_corners  # noqa: E402
 from stack.perception.pipeline import Perception  # noqa: E402
 from stack.runtime.messages import Frame  # noqa: E402
 from twin.backend import TwinBackend  # noqa: E402
+from twin.dataset import quality_set, score  # noqa: E402
 from twin.drive import WanderPattern  # noqa: E402
 
 
@@ -71,7 +73,86 @@ def plain_opencv(config):
     return run
 
 
+def plain_opencv_perceive(item):
+    """The plain pipeline, scored: OpenCV's detector with sub-pixel corners, a
+    homography from the reference markers, Otsu's threshold, outer contours."""
+    config = item.config
+    params = cv2.aruco.DetectorParameters()
+    params.cornerRefinementMethod = cv2.aruco.CORNER_REFINE_SUBPIX
+    detector = cv2.aruco.ArucoDetector(
+        cv2.aruco.getPredefinedDictionary(cv2.aruco.DICT_ARUCO_ORIGINAL), params
+    )
+    corners, ids, _ = detector.detectMarkers(item.image)
+    found = (
+        {} if ids is None else {int(i): c.reshape(4, 2) for c, i in zip(corners, ids.ravel(), strict=True)}
+    )
+    reference = reference_marker_corners(config)
+    seen = [i for i in reference if i in found]
+    if len(seen) < 2:
+        return {}, [], False
+    H, _ = cv2.findHomography(
+        np.concatenate([found[i] for i in seen]), np.concatenate([reference[i] for i in seen])
+    )
+
+    def to_table(px):
+        return cv2.perspectiveTransform(px.reshape(-1, 1, 2).astype(np.float64), H).reshape(-1, 2)
+
+    robots = {}
+    for marker_id, c in found.items():
+        if marker_id in reference:
+            continue
+        m = to_table(c)
+        front = (m[0] + m[1]) / 2 - m.mean(axis=0)
+        robots[marker_id] = (*m.mean(axis=0), float(np.arctan2(front[1], front[0])))
+    _, dark = cv2.threshold(item.image, 0, 255, cv2.THRESH_BINARY_INV | cv2.THRESH_OTSU)
+    table = np.zeros_like(dark)
+    inset = np.array([[0.004, 0.004], [1.196, 0.004], [1.196, 0.796], [0.004, 0.796]])
+    cv2.fillPoly(
+        table,
+        [np.round(cv2.perspectiveTransform(inset.reshape(-1, 1, 2), np.linalg.inv(H))).astype(np.int32)],
+        255,
+    )
+    for c in found.values():  # markers and, around robot markers, the robot body
+        centre = c.mean(axis=0)
+        cv2.fillPoly(table, [np.round(centre + (c - centre) * 2.0).astype(np.int32)], 0)
+    contours, _ = cv2.findContours(dark & table, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE)
+    obstacles = [
+        to_table(cv2.approxPolyDP(c, 1.0, True).reshape(-1, 2)) for c in contours if cv2.contourArea(c) > 12
+    ]
+    return robots, obstacles, True
+
+
+def project_perceive(item):
+    observation = Perception(item.config).process(Frame(item.image, 0.0, 0))
+    robots = {i: (p.x_m, p.y_m, p.heading_rad) for i, p in observation.robots.items()}
+    return robots, observation.obstacles, observation.calibrated
+
+
+def quality() -> None:
+    frames = quality_set()
+    rows = []
+    for name, perceive in (
+        ("microbot-arena", project_perceive),
+        ("plain OpenCV pipeline", plain_opencv_perceive),
+    ):
+        for subset, items in (
+            ("clean", [f for f in frames if "clean" in f.label]),
+            ("hard", [f for f in frames if "hard" in f.label]),
+        ):
+            s = score(items, perceive).summary()
+            rows.append(
+                (
+                    f"{name}, {subset} ({len(items)} frames)",
+                    f"position p95 {s['position_p95_mm']:.3f} mm, heading p95 {s['heading_p95_deg']:.3f} deg, "
+                    f"IoU median {s['iou_median']:.4f} worst {s['iou_worst']:.4f}, "
+                    f"missing {int(s['missing'])}, spurious {int(s['spurious'])}",
+                )
+            )
+    report("perception quality on the seeded quality set (twin ground truth)", rows)
+
+
 def main() -> None:
+    quality()
     config = hard_config()
     sample = frames(config, 120)
     scratch = Perception(config, track=False)
