@@ -143,7 +143,8 @@ def quality() -> None:
             rows.append(
                 (
                     f"{name}, {subset} ({len(items)} frames)",
-                    f"position p95 {s['position_p95_mm']:.3f} mm, heading p95 {s['heading_p95_deg']:.3f} deg, "
+                    f"position p95 {s['position_p95_mm']:.3f} mm, "
+                    f"heading p95 {s['heading_p95_deg']:.3f} deg, "
                     f"IoU median {s['iou_median']:.4f} worst {s['iou_worst']:.4f}, "
                     f"missing {int(s['missing'])}, spurious {int(s['spurious'])}",
                 )
