@@ -3,8 +3,8 @@
 The ArUco detector's corners rest on a few pixels each: about 0.3 px of
 error, a degree of heading on a 32 px marker. Every marker's outer border is
 a straight dark-to-light step, so each edge is sampled across at many points
-along it; each profile's crossing of the mid grey level (unbiased under any
-symmetric blur) gives a sub-pixel edge point; a line fitted through those
+along it; each profile's step position (found by area, see
+:func:`crossing_offsets`) gives a sub-pixel edge point; a line fitted through those
 points is far steadier than any corner, and the corners are where adjacent
 lines meet. All markers of a frame are done at once, vectorised.
 """
@@ -19,6 +19,7 @@ ALONG = np.linspace(0.15, 0.85, 16)
 clear of the corners where the neighbouring edge would disturb them."""
 ACROSS_PX = np.linspace(-2.5, 2.5, 11)
 """Sample offsets of a profile across the edge, outward positive [px]."""
+METHOD = "area"
 _NEXT = np.array([1, 2, 3, 0])
 _PREVIOUS = np.array([3, 0, 1, 2])
 
@@ -66,34 +67,37 @@ def refine_corners(gray: np.ndarray, corners: np.ndarray) -> np.ndarray:
 def crossing_offsets(
     gray: np.ndarray, samples: np.ndarray, per_group_levels: bool, min_contrast: float = 20.0
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Where grey profiles cross their mid level, scanning from dark to light.
+    """Where grey profiles step from dark to light, to a small fraction of a pixel.
 
     ``samples`` is (..., P, S, 2): P profiles of S points each, taken at the
     offsets :data:`ACROSS_PX`, dark side first. The dark and light levels are
     the medians of the profiles' two first and two last samples, over each
-    group of P profiles (``per_group_levels``) or per profile. Returns the
-    crossing offsets (..., P) [px], whether each profile crossed, and whether
-    each group had contrast.
+    group of P profiles (``per_group_levels``) or per profile.
+
+    The step's position is found by area, not by where the profile crosses its
+    mid level: a profile that steps from dark to light at offset e holds
+    (last offset - e) of normalised light, whatever the blur, and the
+    trapezoid rule over bilinear samples of an area-sampled image keeps that
+    exactly. The mid-level crossing instead locks towards pixel centres by up
+    to 0.08 px, which on a marker edge a little off the pixel grid tilts the
+    fitted line by up to half a degree.
+
+    Returns the offsets (..., P) [px], whether each profile rises through its
+    mid level, and whether each group (or profile) has contrast.
     """
     shape = samples.shape[:-1]
     profiles = sample_bilinear(gray, samples.reshape(-1, 2)).reshape(shape)
     level_axes = (-2, -1) if per_group_levels else (-1,)
     dark = np.median(profiles[..., :2], axis=level_axes, keepdims=True)
     light = np.median(profiles[..., -2:], axis=level_axes, keepdims=True)
-    mid = 0.5 * (dark + light)
     contrast = (light - dark)[..., 0]
     if per_group_levels:
         contrast = contrast[..., 0]
-    above = profiles >= mid
-    first = np.argmax(above, axis=-1)  # first sample at or above the mid level
-    crossed = above.any(axis=-1) & (first > 0)
-    k1 = np.clip(first, 1, shape[-1] - 1)
-    k0 = k1 - 1
-    v0 = np.take_along_axis(profiles, k0[..., None], axis=-1)[..., 0]
-    v1 = np.take_along_axis(profiles, k1[..., None], axis=-1)[..., 0]
-    frac = np.clip((mid[..., 0] - v0) / np.maximum(v1 - v0, 1e-9), 0.0, 1.0)
-    step = ACROSS_PX[1] - ACROSS_PX[0]
-    return ACROSS_PX[k0] + frac * step, crossed, contrast > min_contrast
+    above = profiles >= 0.5 * (dark + light)
+    crossed = above.any(axis=-1) & (np.argmax(above, axis=-1) > 0)
+    normalised = (profiles - dark) / np.maximum(light - dark, 1e-9)
+    offsets = ACROSS_PX[-1] - np.trapezoid(normalised, ACROSS_PX, axis=-1)
+    return offsets, crossed, contrast > min_contrast
 
 
 def sample_bilinear(gray: np.ndarray, points: np.ndarray, row: int = 4096) -> np.ndarray:

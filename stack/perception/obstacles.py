@@ -5,8 +5,9 @@ over the table, or a fixed level), reference markers and detected robot bodies
 are masked out, and each remaining region's outer contour is traced. Contours
 run through the centres of boundary pixels, half a pixel inside the true edge;
 each contour point is therefore moved along its normal to where the grey
-profile crosses its mid level, which puts the outline on the edge to a tenth
-of a pixel whatever the blur. Concave shapes stay concave.
+profile steps from dark to light (:func:`stack.perception.edges.crossing_offsets`),
+which puts the outline on the edge to a tenth of a pixel. Concave shapes stay
+concave.
 """
 
 from __future__ import annotations
