@@ -19,10 +19,12 @@ import cv2
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).parent))
-from common import report  # noqa: E402
+from common import median_seconds, report  # noqa: E402
 
 from stack.config import config_from_dict, load_config  # noqa: E402
+from stack.geometry import obstacle_outline  # noqa: E402
 from stack.markers import reference_marker_corners  # noqa: E402
+from stack.perception.occupancy import map_from_config  # noqa: E402
 from stack.perception.pipeline import Perception  # noqa: E402
 from stack.runtime.messages import Frame  # noqa: E402
 from twin.backend import TwinBackend  # noqa: E402
@@ -152,8 +154,24 @@ def quality() -> None:
     report("perception quality on the seeded quality set (twin ground truth)", rows)
 
 
+def map_rebuild() -> None:
+    rows = []
+    for name in ("four_robots", "maze", "geometric", "concave_rooms"):
+        config = load_config(name)
+        outlines = [obstacle_outline(o) for o in config.scenario.obstacles]
+        robots = [(*r.start_xy_m, 0.0424) for r in config.scenario.robots]
+        seconds = median_seconds(
+            lambda c=config, o=outlines, d=robots: map_from_config(c, o, discs_m=d), repeats=15
+        )
+        rows.append(
+            (f"{name}: occupancy grid 600x400 + distance field + guard band", f"{seconds * 1e3:.2f} ms")
+        )
+    report("map rebuild (median of 15)", rows)
+
+
 def main() -> None:
     quality()
+    map_rebuild()
     config = hard_config()
     sample = frames(config, 120)
     scratch = Perception(config, track=False)
