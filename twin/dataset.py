@@ -102,6 +102,8 @@ class Scores:
     missing: list[tuple[str, int]]
     spurious: list[tuple[str, list[float]]]
     uncalibrated: list[str]
+    missed_obstacles: list[tuple[str, int]]
+    """(frame, obstacle index) of true obstacles less than 80 % covered by what was found."""
 
     def summary(self) -> dict[str, float]:
         return {
@@ -115,6 +117,7 @@ class Scores:
             "iou_worst": float(self.iou.min()),
             "missing": float(len(self.missing)),
             "spurious": float(len(self.spurious)),
+            "missed_obstacles": float(len(self.missed_obstacles)),
         }
 
 
@@ -122,7 +125,7 @@ def score(frames: list[TruthFrame], perceive) -> Scores:
     """Score ``perceive(frame) -> (robots {id: (x, y, heading)}, obstacles [outlines], calibrated)``."""
     from stack.geometry import wrap_angle
 
-    position, heading, iou, missing, spurious, uncalibrated = [], [], [], [], [], []
+    position, heading, iou, missing, spurious, uncalibrated, missed = [], [], [], [], [], [], []
     for item in frames:
         robots, obstacles, calibrated = perceive(item)
         if not calibrated:
@@ -141,4 +144,8 @@ def score(frames: list[TruthFrame], perceive) -> Scores:
             alone = raster([outline])
             if (alone & truth).sum() < 0.8 * alone.sum():
                 spurious.append((item.label, outline.mean(axis=0).round(3).tolist()))
-    return Scores(np.array(position), np.array(heading), np.array(iou), missing, spurious, uncalibrated)
+        for k, outline in enumerate(true_obstacles(item.config)):
+            alone = raster([outline])
+            if (alone & found).sum() < 0.8 * alone.sum():
+                missed.append((item.label, k))
+    return Scores(np.array(position), np.array(heading), np.array(iou), missing, spurious, uncalibrated, missed)

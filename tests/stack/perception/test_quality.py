@@ -46,3 +46,7 @@ def test_obstacle_outlines_match_the_true_polygons(scores):
 
 def test_no_obstacle_is_reported_for_markers_robots_or_floor(scores):
     assert scores.spurious == []
+
+
+def test_every_obstacle_is_found_down_to_the_12_mm_pebble(scores):
+    assert scores.missed_obstacles == []
