@@ -148,4 +148,6 @@ def score(frames: list[TruthFrame], perceive) -> Scores:
             alone = raster([outline])
             if (alone & found).sum() < 0.8 * alone.sum():
                 missed.append((item.label, k))
-    return Scores(np.array(position), np.array(heading), np.array(iou), missing, spurious, uncalibrated, missed)
+    return Scores(
+        np.array(position), np.array(heading), np.array(iou), missing, spurious, uncalibrated, missed
+    )

@@ -187,6 +187,30 @@ class PerceptionConfig(_Model):
     """Guard band beyond the robot radius (half the body diagonal) [m]."""
 
 
+class PlannerConfig(_Model):
+    """Route planning; the reference system's parameters were N 1000, epsilon and R 100 px."""
+
+    planner: Literal["rrtstar", "informed"] = "informed"
+    nodes: Annotated[int, Field(ge=2)] = 3000
+    """N: the tree stops growing at this many nodes."""
+    epsilon_m: Positive = 0.10
+    """Longest edge the tree grows by [m]."""
+    radius_m: Positive = 0.20
+    """R: rewiring radius [m] (unless shrinking_radius)."""
+    shrinking_radius: bool = False
+    """Use Karaman and Frazzoli's radius min(gamma sqrt(log n / n), epsilon) instead of R."""
+    goal_bias: Probability = 0.05
+    """Fraction of samples taken at the goal."""
+    time_limit_s: Positive | None = 0.1
+    """Stop growing after this long even below N nodes (None: only N counts) [s]."""
+    max_iterations: Annotated[int, Field(ge=1)] | None = None
+    """Stop after this many samples (None: 50 per node of N)."""
+    shortcut: bool = True
+    """Shorten the route by straight cuts between points along it (never through the guard band)."""
+    smooth: bool = False
+    """Round the route's corners (Chaikin) where that stays clear of the guard band."""
+
+
 class CircleObstacle(_Model):
     kind: Literal["circle"]
     center_m: Point
@@ -237,4 +261,5 @@ class ArenaConfig(_Model):
     radio: RadioConfig = RadioConfig()
     physics: PhysicsConfig = PhysicsConfig()
     perception: PerceptionConfig = PerceptionConfig()
+    planner: PlannerConfig = PlannerConfig()
     scenario: Scenario = Scenario()

@@ -1,0 +1,128 @@
+"""Edge checks against the occupancy map, exact at the map's resolution, compiled.
+
+A point is valid when the grid cell holding it is free (its clearance is at
+least the guard band, see :mod:`stack.perception.occupancy`); a segment is
+valid when every cell it passes through is free. ``segment_free`` decides
+that without visiting every cell: where the clearance leaves slack s beyond
+the guard band, every point within s - sqrt(2) res of the current point lies
+in a free cell (the clearance is 1-Lipschitz over cell centres), so the walk
+jumps ahead by that much; close to obstacles it steps from cell boundary to
+cell boundary (Amanatides and Woo's traversal), so no thin wall or corner can
+slip between two samples. ``segment_free_dense`` visits every cell, for tests
+and for the final check of every route.
+
+The walk reads a compact "jump grid" made once per map: per cell 0 when
+blocked, 1 when free but close to the guard band (step cell by cell), and
+k >= 2 when the walk may jump (k - 1) cells; a byte per cell keeps the grid
+in cache.
+"""
+
+from __future__ import annotations
+
+import math
+import weakref
+
+import numba
+import numpy as np
+
+from stack.perception.occupancy import OccupancyMap
+
+SQRT2 = math.sqrt(2.0)
+_JUMP_GRIDS: weakref.WeakKeyDictionary[OccupancyMap, np.ndarray] = weakref.WeakKeyDictionary()
+
+
+def jump_grid(occupancy: OccupancyMap) -> np.ndarray:
+    """The map's jump grid (computed once per map, then cached)."""
+    grid = _JUMP_GRIDS.get(occupancy)
+    if grid is None:
+        res = occupancy.resolution_m
+        slack = occupancy.clearance_m.astype(np.float64) - occupancy.guard_m
+        cells = np.clip(np.floor((slack - SQRT2 * res) / res), 0, 254) + 1
+        grid = np.where(slack < 0, 0, cells).astype(np.uint8)
+        _JUMP_GRIDS[occupancy] = grid
+    return grid
+
+
+@numba.njit(cache=True)
+def point_free(x: float, y: float, grid: np.ndarray, res: float) -> bool:
+    rows, cols = grid.shape
+    if x < 0.0 or y < 0.0:
+        return False
+    c = int(x / res)
+    r = int(y / res)
+    return r < rows and c < cols and grid[r, c] != 0
+
+
+@numba.njit(cache=True)
+def _to_cell_boundary(x: float, y: float, dx: float, dy: float, res: float) -> float:
+    """Distance along the unit direction (dx, dy) from (x, y) to the boundary of its cell."""
+    step = math.inf
+    if dx > 0:
+        step = min(step, ((math.floor(x / res) + 1) * res - x) / dx)
+    elif dx < 0:
+        step = min(step, (math.floor(x / res) * res - x) / dx)
+    if dy > 0:
+        step = min(step, ((math.floor(y / res) + 1) * res - y) / dy)
+    elif dy < 0:
+        step = min(step, (math.floor(y / res) * res - y) / dy)
+    return step
+
+
+@numba.njit(cache=True)
+def _walk(x0: float, y0: float, x1: float, y1: float, grid: np.ndarray, res: float, dense: bool) -> bool:
+    if not point_free(x1, y1, grid, res):
+        return False
+    length = math.hypot(x1 - x0, y1 - y0)
+    if length == 0.0:
+        return True
+    rows, cols = grid.shape
+    dx = (x1 - x0) / length
+    dy = (y1 - y0) / length
+    t = 0.0
+    tiny = 1e-9 * res
+    while t < length:
+        x = x0 + dx * t
+        y = y0 + dy * t
+        if x < 0.0 or y < 0.0:
+            return False
+        c = int(x / res)
+        r = int(y / res)
+        if r >= rows or c >= cols:
+            return False
+        v = grid[r, c]
+        if v == 0:
+            return False
+        if v > 1 and not dense:
+            t += (v - 1) * res
+        else:
+            t += _to_cell_boundary(x, y, dx, dy, res) + tiny
+    return True
+
+
+@numba.njit(cache=True)
+def segment_free(x0: float, y0: float, x1: float, y1: float, grid: np.ndarray, res: float) -> bool:
+    """Whether every cell the segment passes through is free (see the module docstring)."""
+    return _walk(x0, y0, x1, y1, grid, res, False)
+
+
+@numba.njit(cache=True)
+def segment_free_dense(x0: float, y0: float, x1: float, y1: float, grid: np.ndarray, res: float) -> bool:
+    """The same verdict by visiting every cell along the segment (the reference check)."""
+    return _walk(x0, y0, x1, y1, grid, res, True)
+
+
+@numba.njit(cache=True)
+def path_free(path: np.ndarray, grid: np.ndarray, res: float, dense: bool) -> bool:
+    for k in range(path.shape[0] - 1):
+        if not _walk(path[k, 0], path[k, 1], path[k + 1, 0], path[k + 1, 1], grid, res, dense):
+            return False
+    return True
+
+
+def route_is_valid(occupancy: OccupancyMap, route_m: np.ndarray) -> bool:
+    """The exact check of a whole route: every cell every segment passes through is free."""
+    route = np.ascontiguousarray(route_m, dtype=np.float64).reshape(-1, 2)
+    grid = jump_grid(occupancy)
+    if len(route) == 1:
+        return bool(point_free(route[0, 0], route[0, 1], grid, occupancy.resolution_m))
+    return bool(path_free(route, grid, occupancy.resolution_m, True))

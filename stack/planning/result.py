@@ -1,0 +1,54 @@
+"""What a planner returns, and the error for a start or goal that cannot be planned from."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+
+class PlanningError(ValueError):
+    """A start or goal off the table or inside the guard band; the message says which and by how much."""
+
+
+@dataclass(frozen=True, kw_only=True)
+class PlanResult:
+    solved: bool
+    """A route reaches the goal itself. When False, ``route`` is the branch that got closest."""
+    route: np.ndarray
+    """(K, 2) waypoints from the start [m]."""
+    cost: float
+    """Length of ``route`` [m]."""
+    raw_cost: float
+    """Length of the route as the tree gave it, before shortcutting and smoothing [m]."""
+    iterations: int
+    nodes: int
+    time_s: float
+    first_solution_s: float | None
+    """When a route to the goal was first known (None if never) [s]."""
+    goal_distance_m: float
+    """Distance from the route's last tree node to the goal (the reference GUI's "final node") [m]."""
+    planner: str
+    tree_nodes: np.ndarray
+    """(n, 2) node positions, for drawing."""
+    tree_parents: np.ndarray
+    """(n,) parent index of each node, -1 for the root."""
+
+    def as_json(self) -> dict:
+        return {
+            "solved": self.solved,
+            "path": np.round(self.route, 6).tolist(),
+            "cost": round(self.cost, 6),
+            "raw_cost": round(self.raw_cost, 6),
+            "iterations": self.iterations,
+            "nodes": self.nodes,
+            "time_s": round(self.time_s, 6),
+            "first_solution_s": None if self.first_solution_s is None else round(self.first_solution_s, 6),
+            "goal_distance_m": round(self.goal_distance_m, 6),
+            "planner": self.planner,
+        }
+
+
+def path_length(route: np.ndarray) -> float:
+    route = np.asarray(route, dtype=float).reshape(-1, 2)
+    return float(np.linalg.norm(np.diff(route, axis=0), axis=1).sum()) if len(route) > 1 else 0.0
