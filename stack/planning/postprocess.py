@@ -6,8 +6,9 @@ farthest later waypoint it sees; then random partial shortcuts join two
 points anywhere along the route (not only waypoints) when the straight
 segment between them is free; last, each waypoint is pulled towards the
 chord of its neighbours as far as both edges stay free (a bisection). The
-route tightens around obstacle corners towards the locally shortest one. Every cut is checked with the same exact
-edge test as the planner, so the route never enters the guard band.
+route tightens around obstacle corners towards the locally shortest one.
+Every cut is checked with the same exact edge test as the planner, so the
+route never enters the guard band.
 
 Smoothing cuts each corner Chaikin's way (points at 1/4 and 3/4 of each
 segment), keeping a corner where the cut would touch the guard band.
