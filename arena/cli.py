@@ -12,6 +12,7 @@ import sys
 from collections.abc import Sequence
 
 from arena.commands import detect as detect_commands
+from arena.commands import plan as plan_commands
 from arena.commands import twin as twin_commands
 from arena.errors import UsageError
 from stack.config import ConfigError
@@ -25,6 +26,7 @@ def build_parser() -> argparse.ArgumentParser:
     commands = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     twin_commands.register(commands)
     detect_commands.register(commands)
+    plan_commands.register(commands)
     return parser
 
 

@@ -201,8 +201,9 @@ class PlannerConfig(_Model):
     """Use Karaman and Frazzoli's radius min(gamma sqrt(log n / n), epsilon) instead of R."""
     goal_bias: Probability = 0.05
     """Fraction of samples taken at the goal."""
-    time_limit_s: Positive | None = 0.1
-    """Stop growing after this long even below N nodes (None: only N counts) [s]."""
+    time_limit_s: Positive | None = None
+    """Stop growing after this long even below N nodes [s]. None: only N counts, and the
+    same seed gives the same route on any machine."""
     max_iterations: Annotated[int, Field(ge=1)] | None = None
     """Stop after this many samples (None: 50 per node of N)."""
     shortcut: bool = True

@@ -178,7 +178,8 @@ def shortcut(
     args = (jump_grid(occupancy), occupancy.resolution_m)
     route = _greedy(route, *args)
     route = _partial_shortcuts(route, rng.random((attempts, 2)), *args)
-    return _tighten(route.copy(), *args, 4)
+    route = _tighten(route.copy(), *args, 4)
+    return _greedy(route, *args)
 
 
 def smooth(route_m: np.ndarray, occupancy: OccupancyMap, passes: int = 3) -> np.ndarray:

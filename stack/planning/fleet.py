@@ -1,0 +1,189 @@
+"""All robots' routes at once: one worker process per route, one map shared between them.
+
+The obstacle grid lives in shared memory; each worker attaches to it (no
+copy is sent), adds the other robots as discs at their current positions
+(they are obstacles to this robot, as in the reference system), computes its
+own distance field and plans. Each robot's seed is derived from the run's
+seed and its id, so the routes do not depend on which worker ran first.
+Afterwards the routes are checked for crossings.
+"""
+
+from __future__ import annotations
+
+import multiprocessing
+import os
+import time
+from collections.abc import Sequence
+from concurrent.futures import Executor, ProcessPoolExecutor
+from dataclasses import dataclass, field
+from multiprocessing import shared_memory
+
+import numpy as np
+
+from stack.config.schema import ArenaConfig, PlannerConfig
+from stack.perception.occupancy import build_map, guard_band_m, robot_radius_m
+from stack.planning.crossings import Crossing, route_crossings
+from stack.planning.planner import plan_route
+from stack.planning.result import PlanningError, PlanResult
+
+
+@dataclass(frozen=True)
+class RobotTask:
+    robot_id: int
+    start_m: tuple[float, float]
+    goal_m: tuple[float, float]
+
+
+@dataclass
+class FleetPlan:
+    results: dict[int, PlanResult]
+    crossings: list[Crossing]
+    time_s: float
+    errors: dict[int, str] = field(default_factory=dict)
+    """Robots that could not be planned for, with the reason."""
+
+    @property
+    def routes(self) -> dict[int, np.ndarray]:
+        return {rid: r.route for rid, r in self.results.items() if r.solved}
+
+
+@dataclass(frozen=True)
+class _MapSpec:
+    shm_name: str
+    shape: tuple[int, int]
+    width_m: float
+    height_m: float
+    resolution_m: float
+    guard_m: float
+
+
+def _plan_one(
+    spec: _MapSpec, task: RobotTask, discs: list[tuple[float, float, float]], params: PlannerConfig, seed: int
+) -> tuple[int, PlanResult | str]:
+    memory = shared_memory.SharedMemory(name=spec.shm_name)
+    try:
+        occupied = np.ndarray(spec.shape, dtype=np.uint8, buffer=memory.buf)
+        occupancy = build_map(
+            [],
+            width_m=spec.width_m,
+            height_m=spec.height_m,
+            resolution_m=spec.resolution_m,
+            guard_m=spec.guard_m,
+            discs_m=discs,
+            occupied=occupied,
+        )
+        del occupied
+        try:
+            return task.robot_id, plan_route(occupancy, task.start_m, task.goal_m, params, seed=seed)
+        except PlanningError as exc:
+            return task.robot_id, str(exc)
+    finally:
+        memory.close()
+
+
+def warm_up() -> None:
+    """Load (or compile) the planner's compiled functions in this process with a tiny plan."""
+    occupancy = build_map([], width_m=0.2, height_m=0.2, resolution_m=0.01, guard_m=0.02)
+    blocked = build_map(
+        [np.array([[0.09, 0.0], [0.11, 0.0], [0.11, 0.15], [0.09, 0.15]])],
+        width_m=0.2,
+        height_m=0.2,
+        resolution_m=0.01,
+        guard_m=0.02,
+    )
+    params = PlannerConfig(nodes=50, smooth=True)
+    plan_route(occupancy, (0.05, 0.05), (0.15, 0.15), params)
+    plan_route(blocked, (0.05, 0.05), (0.15, 0.05), params)
+
+
+def _robot_seed(seed: int, robot_id: int) -> int:
+    return int(np.random.SeedSequence([seed, robot_id]).generate_state(1)[0])
+
+
+class FleetPlanner:
+    """Plans many robots' routes in parallel; reuse one for many plans (the pool stays up)."""
+
+    def __init__(self, config: ArenaConfig, workers: int | None = None) -> None:
+        self.config = config
+        self.workers = workers or os.cpu_count() or 1
+        self._pool: Executor | None = None
+
+    def __enter__(self) -> FleetPlanner:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    def close(self) -> None:
+        if self._pool is not None:
+            self._pool.shutdown()
+            self._pool = None
+
+    def _executor(self) -> Executor:
+        if self._pool is None:
+            warm_up()  # compiled code loads once here; forked workers inherit it
+            method = "fork" if "fork" in multiprocessing.get_all_start_methods() else "spawn"
+            self._pool = ProcessPoolExecutor(
+                max_workers=self.workers, mp_context=multiprocessing.get_context(method)
+            )
+        return self._pool
+
+    def plan(
+        self,
+        obstacles_m: Sequence[np.ndarray],
+        tasks: Sequence[RobotTask],
+        *,
+        params: PlannerConfig | None = None,
+        seed: int = 0,
+        robots_as_obstacles: bool = True,
+        margin_m: float | None = None,
+    ) -> FleetPlan:
+        """Plan every task; each sees the other robots (at their starts) as obstacles."""
+        started = time.perf_counter()
+        params = params or self.config.planner
+        config = self.config
+        res = config.perception.grid_resolution_m
+        base = build_map(
+            obstacles_m,
+            width_m=config.table.width_m,
+            height_m=config.table.height_m,
+            resolution_m=res,
+            guard_m=guard_band_m(config, margin_m),
+        )
+        memory = shared_memory.SharedMemory(create=True, size=base.occupied.size)
+        try:
+            shared = np.ndarray(base.occupied.shape, dtype=np.uint8, buffer=memory.buf)
+            shared[:] = base.occupied
+            spec = _MapSpec(
+                memory.name,
+                base.occupied.shape,
+                config.table.width_m,
+                config.table.height_m,
+                res,
+                base.guard_m,
+            )
+            radius = robot_radius_m(config)
+            jobs = []
+            for task in tasks:
+                discs = (
+                    [(*other.start_m, radius) for other in tasks if other.robot_id != task.robot_id]
+                    if robots_as_obstacles
+                    else []
+                )
+                jobs.append((spec, task, discs, params, _robot_seed(seed, task.robot_id)))
+            if len(jobs) > 1 and self.workers > 1:
+                executor = self._executor()
+                outcomes = list(executor.map(_plan_one, *zip(*jobs, strict=True)))
+            else:
+                outcomes = [_plan_one(*job) for job in jobs]
+            del shared
+        finally:
+            memory.close()
+            memory.unlink()
+        results = {rid: out for rid, out in outcomes if isinstance(out, PlanResult)}
+        errors = {rid: out for rid, out in outcomes if isinstance(out, str)}
+        routes = {rid: r.route for rid, r in results.items() if r.solved}
+        crossings = route_crossings(routes, 2 * robot_radius_m(config))
+        return FleetPlan(
+            results=results, crossings=crossings, time_s=time.perf_counter() - started, errors=errors
+        )
