@@ -116,8 +116,8 @@ def test_a_time_limit_stops_the_search():
         (
             (0.14, 0.14),
             (0.27, 0.30),
-            r"goal \(0\.270, 0\.300\) m is inside the guard band: 0\.0\d\d m from the nearest obstacle or table "
-            r"edge, the guard band needs 0\.042 m \(0\.0\d\d m short\)",
+            r"goal \(0\.270, 0\.300\) m is inside the guard band: 0\.0\d\d m from the nearest obstacle "
+            r"or table edge, the guard band needs 0\.042 m \(0\.0\d\d m short\)",
         ),
         ((0.02, 0.40), (0.5, 0.4), r"start \(0\.020, 0\.400\) m is inside the guard band"),
     ],
