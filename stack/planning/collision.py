@@ -54,21 +54,6 @@ def point_free(x: float, y: float, grid: np.ndarray, res: float) -> bool:
 
 
 @numba.njit(cache=True)
-def _to_cell_boundary(x: float, y: float, dx: float, dy: float, res: float) -> float:
-    """Distance along the unit direction (dx, dy) from (x, y) to the boundary of its cell."""
-    step = math.inf
-    if dx > 0:
-        step = min(step, ((math.floor(x / res) + 1) * res - x) / dx)
-    elif dx < 0:
-        step = min(step, (math.floor(x / res) * res - x) / dx)
-    if dy > 0:
-        step = min(step, ((math.floor(y / res) + 1) * res - y) / dy)
-    elif dy < 0:
-        step = min(step, (math.floor(y / res) * res - y) / dy)
-    return step
-
-
-@numba.njit(cache=True)
 def _walk(x0: float, y0: float, x1: float, y1: float, grid: np.ndarray, res: float, dense: bool) -> bool:
     if not point_free(x1, y1, grid, res):
         return False
@@ -76,17 +61,21 @@ def _walk(x0: float, y0: float, x1: float, y1: float, grid: np.ndarray, res: flo
     if length == 0.0:
         return True
     rows, cols = grid.shape
+    inv = 1.0 / res
     dx = (x1 - x0) / length
     dy = (y1 - y0) / length
+    step_c = 1 if dx > 0 else -1
+    step_r = 1 if dy > 0 else -1
+    delta_c = res / abs(dx) if dx != 0.0 else math.inf
+    delta_r = res / abs(dy) if dy != 0.0 else math.inf
     t = 0.0
-    tiny = 1e-9 * res
     while t < length:
         x = x0 + dx * t
         y = y0 + dy * t
         if x < 0.0 or y < 0.0:
             return False
-        c = int(x / res)
-        r = int(y / res)
+        c = int(x * inv)
+        r = int(y * inv)
         if r >= rows or c >= cols:
             return False
         v = grid[r, c]
@@ -94,8 +83,30 @@ def _walk(x0: float, y0: float, x1: float, y1: float, grid: np.ndarray, res: flo
             return False
         if v > 1 and not dense:
             t += (v - 1) * res
-        else:
-            t += _to_cell_boundary(x, y, dx, dy, res) + tiny
+            continue
+        # Close to the guard band: visit cell after cell (Amanatides and Woo)
+        # until the clearance allows a jump again.
+        next_c = t + (((c + 1) * res - x) / dx if dx > 0 else (c * res - x) / dx) if dx != 0.0 else math.inf
+        next_r = t + (((r + 1) * res - y) / dy if dy > 0 else (r * res - y) / dy) if dy != 0.0 else math.inf
+        while True:
+            if next_c < next_r:
+                t = next_c
+                next_c += delta_c
+                c += step_c
+            else:
+                t = next_r
+                next_r += delta_r
+                r += step_r
+            if t >= length:
+                return True
+            if r < 0 or c < 0 or r >= rows or c >= cols:
+                return False
+            v = grid[r, c]
+            if v == 0:
+                return False
+            if v > 1 and not dense:
+                t += 1e-9 * res  # resume jumping from inside this cell
+                break
     return True
 
 
