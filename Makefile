@@ -27,6 +27,7 @@ lint: $(STAMP)
 	$(BIN)/ruff format --check .
 
 bench: $(STAMP)
+	$(BIN)/python -m pip install --quiet -e ".[test,bench]"
 	for b in bench/bench_*.py; do $(BIN)/python $$b || exit 1; done
 
 clean:

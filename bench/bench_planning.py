@@ -81,8 +81,8 @@ def section_default() -> None:
             rows.append(
                 (
                     f"{name}: {planner} N {params.nodes}, R {params.radius_m} m + shortcut",
-                    f"{s['time_ms']:.0f} ms, cost ratio median {s['ratio_median']:.4f} max {s['ratio_max']:.4f}, "
-                    f"valid {s['valid']:.0%}",
+                    f"{s['time_ms']:.0f} ms, cost ratio median {s['ratio_median']:.4f} "
+                    f"max {s['ratio_max']:.4f}, valid {s['valid']:.0%}",
                 )
             )
     report("default planner settings (median of 10 seeds)", rows)
@@ -176,8 +176,8 @@ def section_ompl() -> None:
             rows.append(
                 (
                     f"{name}: microbot-arena informed + shortcut",
-                    f"ratio median {mine['ratio_median']:.4f} max {mine['ratio_max']:.4f}, valid {mine['valid']:.0%}, "
-                    f"{mine['time_ms']:.0f} ms",
+                    f"ratio median {mine['ratio_median']:.4f} max {mine['ratio_max']:.4f}, "
+                    f"valid {mine['valid']:.0%}, {mine['time_ms']:.0f} ms",
                 )
             )
             for planner_name in ("RRTstar", "InformedRRTstar"):
