@@ -42,20 +42,37 @@ class SimulatedRadio:
         self._seq = 0
         self._queued: list[tuple[float, Event]] = []
         self._report = RadioReport()
+        self._waiting_wheels: dict[int, tuple[float, int, list[WheelCommand]]] = {}
         self.sent = 0
         self.lost = 0
+        self.superseded = 0
+        """Wheel commands that replaced a robot's frame before it went on the air."""
 
     # ---------------------------------------------------------- Radio API
     def send_wheels(self, commands: Sequence[WheelCommand]) -> list[int]:
+        """Queue one wheel frame per robot. A robot's frame still waiting for the air
+        takes the newer command instead of a second frame queueing behind it: the
+        newest wish is the only one worth sending, and the queue cannot grow when a
+        round of frames takes longer than a control period."""
         seqs = []
+        now = self._world.time_s
         for command in commands:
             self._world.index(command.robot_id)  # unknown robots fail here, loudly
-            seqs.append(
-                self._transmit(
-                    command.robot_id,
-                    lambda c=command: self._world.command_wheels(c.robot_id, c.left_rpm, c.right_rpm),
-                )
-            )
+            waiting = self._waiting_wheels.get(command.robot_id)
+            if waiting is not None and waiting[0] > now:
+                waiting[2][0] = command
+                self.superseded += 1
+                seqs.append(waiting[1])
+                continue
+            holder = [command]
+
+            def deliver(holder: list[WheelCommand] = holder) -> None:
+                c = holder[0]
+                self._world.command_wheels(c.robot_id, c.left_rpm, c.right_rpm)
+
+            seq = self._transmit(command.robot_id, deliver)
+            self._waiting_wheels[command.robot_id] = (self._queued[-1][0], seq, holder)
+            seqs.append(seq)
         return seqs
 
     def request_battery(self, robot_id: int) -> None:
@@ -76,6 +93,7 @@ class SimulatedRadio:
             if start_s > now:
                 event.cancelled = True
         self._queued = [(s, e) for s, e in self._queued if not e.cancelled]
+        self._waiting_wheels.clear()
         self._line_free_s = now
         self.send_wheels([WheelCommand(int(rid), 0.0, 0.0) for rid in self._world.ids])
 

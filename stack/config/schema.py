@@ -212,6 +212,55 @@ class PlannerConfig(_Model):
     """Round the route's corners (Chaikin) where that stays clear of the guard band."""
 
 
+class ControlConfig(_Model):
+    """Route following: the reference system's two controllers, in SI units."""
+
+    controller: Literal["pid", "ik"] = "pid"
+    heading_kp: float = Field(default=7.448, ge=0)
+    """Turn rate per heading error [(rad/s)/rad]. The reference's Kp 0.13 took the error in
+    degrees and gave a turn rate in rad/s: 0.13 x 180/pi = 7.448 here."""
+    heading_ki: float = Field(default=0.0, ge=0)
+    """[(rad/s)/(rad s)]; the reference's 0.001 per degree-second is 0.0573."""
+    heading_kd: float = Field(default=0.0, ge=0)
+    """[(rad/s)/(rad/s)]"""
+    integral_limit: Positive = 0.5
+    """Anti-windup clamp of the integral term's contribution [rad/s]."""
+    heading_tolerance_deg: Positive = 5.0
+    """Turn in place until the heading error is inside this, then drive."""
+    linear_speed_m_s: Positive = 0.008
+    """The heading PID's constant driving speed (the reference tried 4, 8 and 16 mm/s)."""
+    ik_gain: Positive = 3.0
+    """k of the inverse-kinematics controller, K = k I [1/s]."""
+    ik_segment_m: Positive = 0.02
+    """Long route segments are cut into sub-segments of at most this length for the IK controller."""
+    waypoint_radius_m: Positive = 0.01
+    """A waypoint counts as reached within this distance."""
+    goal_tolerance_m: Positive = 0.01
+    """The goal counts as reached within this distance."""
+
+
+class SafetyConfig(_Model):
+    """The collision monitor's circles and what happens when robots meet."""
+
+    circle_radius_m: Positive = 0.045
+    front_offset_m: float = 0.025
+    """Centre of the front circle ahead of the robot's reference point [m]."""
+    rear_offset_m: float = 0.025
+    """Centre of the rear circle behind it [m]."""
+    release_margin_m: NonNegative = 0.01
+    """Hysteresis: circles must be this far apart before a hold is released [m]."""
+    min_gap_m: Positive = 0.02
+    """A robot never drives on towards another robot whose body is closer than this [m]."""
+    replan_after_s: Positive = 3.0
+    """A robot held longer than this replans around the robots that hold it [s]."""
+    pose_timeout_s: Positive = 0.5
+    """A robot whose pose is older than this is stopped [s]."""
+    camera_timeout_s: Positive = 1.0
+    """The whole fleet stops when no frame arrived for this long [s]."""
+    manual_timeout_s: Positive = 0.5
+    """Dead-man: a manual drive command holds for this long [s]."""
+
+
 class CircleObstacle(_Model):
     kind: Literal["circle"]
     center_m: Point
@@ -263,4 +312,6 @@ class ArenaConfig(_Model):
     physics: PhysicsConfig = PhysicsConfig()
     perception: PerceptionConfig = PerceptionConfig()
     planner: PlannerConfig = PlannerConfig()
+    control: ControlConfig = ControlConfig()
+    safety: SafetyConfig = SafetyConfig()
     scenario: Scenario = Scenario()

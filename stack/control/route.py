@@ -1,0 +1,59 @@
+"""Each robot's route and how far along it the robot is."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+
+def subdivide(route: np.ndarray, max_segment_m: float) -> np.ndarray:
+    """The route with every segment cut into pieces of at most ``max_segment_m``."""
+    points = [route[0]]
+    for a, b in zip(route[:-1], route[1:], strict=True):
+        pieces = max(1, math.ceil(float(np.linalg.norm(b - a)) / max_segment_m))
+        for k in range(1, pieces + 1):
+            points.append(a + (b - a) * k / pieces)
+    return np.array(points)
+
+
+class RouteProgress:
+    """Waypoint bookkeeping for one robot: the current target, reached or not."""
+
+    def __init__(self, route_m: np.ndarray, waypoint_radius_m: float, goal_tolerance_m: float) -> None:
+        self.route = np.asarray(route_m, dtype=float)
+        self.index = 1 if len(self.route) > 1 else 0
+        self.waypoint_radius_m = waypoint_radius_m
+        self.goal_tolerance_m = goal_tolerance_m
+
+    @property
+    def target(self) -> np.ndarray:
+        return self.route[self.index]
+
+    @property
+    def goal(self) -> np.ndarray:
+        return self.route[-1]
+
+    @property
+    def on_last(self) -> bool:
+        return self.index == len(self.route) - 1
+
+    def advance(self, point: np.ndarray) -> bool:
+        """Move past reached waypoints; returns True when a new target was taken."""
+        moved = False
+        while not self.on_last and np.linalg.norm(self.route[self.index] - point) <= self.waypoint_radius_m:
+            self.index += 1
+            moved = True
+        return moved
+
+    def arrived(self, point: np.ndarray) -> bool:
+        return bool(np.linalg.norm(self.goal - point) <= self.goal_tolerance_m)
+
+    def cross_track_m(self, point: np.ndarray) -> float:
+        """Distance from the point to the route (the position error)."""
+        a, b = self.route[:-1], self.route[1:]
+        if len(a) == 0:
+            return float(np.linalg.norm(point - self.route[0]))
+        d = b - a
+        t = np.clip(((point - a) * d).sum(axis=1) / np.maximum((d * d).sum(axis=1), 1e-18), 0.0, 1.0)
+        return float(np.min(np.linalg.norm(a + t[:, None] * d - point, axis=1)))

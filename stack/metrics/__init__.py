@@ -1,0 +1,1 @@
+"""Run metrics: errors, control effort, path lengths, clearances."""

@@ -1,0 +1,1 @@
+"""Safety: the collision monitor (circle rules, override, replanning when held)."""
