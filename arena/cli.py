@@ -13,6 +13,7 @@ from collections.abc import Sequence
 
 from arena.commands import detect as detect_commands
 from arena.commands import plan as plan_commands
+from arena.commands import run as run_commands
 from arena.commands import twin as twin_commands
 from arena.errors import UsageError
 from stack.config import ConfigError
@@ -27,6 +28,7 @@ def build_parser() -> argparse.ArgumentParser:
     twin_commands.register(commands)
     detect_commands.register(commands)
     plan_commands.register(commands)
+    run_commands.register(commands)
     return parser
 
 

@@ -26,10 +26,14 @@ def to_view(points_m: np.ndarray) -> np.ndarray:
 
 
 class RunRecording:
-    def __init__(self, path: Path, config: ArenaConfig, name: str) -> None:
+    def __init__(self, path: Path, config: ArenaConfig, name: str, mode: str = "save") -> None:
+        """``mode``: "save" writes ``path``; "serve" streams to viewers (``rerun --connect``)."""
         self.path = Path(path)
         self._rec = rr.RecordingStream(APPLICATION_ID)
-        self._rec.save(self.path)
+        if mode == "serve":
+            self.url = self._rec.serve_grpc()
+        else:
+            self._rec.save(self.path)
         self._rec.send_recording_name(name)
         self._log_table(config)
 
@@ -63,6 +67,22 @@ class RunRecording:
         self._rec.log(
             entity + "/heading", rr.Arrows2D(origins=to_view(poses[:, :2]), vectors=to_view(heading))
         )
+
+    def log_outlines(
+        self, entity: str, outlines: Sequence[np.ndarray], color=(220, 30, 30), static: bool = True
+    ) -> None:
+        closed = [to_view(np.vstack([o, o[:1]])) for o in outlines if len(o) >= 2]
+        if closed:
+            self._rec.log(entity, rr.LineStrips2D(closed, colors=[color]), static=static)
+
+    def log_route(self, entity: str, route: np.ndarray, color=(0, 90, 220)) -> None:
+        self._rec.log(entity, rr.LineStrips2D([to_view(route)], colors=[color]))
+
+    def log_tree(self, entity: str, nodes: np.ndarray, parents: np.ndarray) -> None:
+        children = np.flatnonzero(parents >= 0)
+        if len(children):
+            segments = np.stack([to_view(nodes[parents[children]]), to_view(nodes[children])], axis=1)
+            self._rec.log(entity, rr.LineStrips2D(segments, colors=[[150, 200, 150]], radii=0.0005))
 
     def log_scalars(self, entity: str, values: Iterable[float]) -> None:
         self._rec.log(entity, rr.Scalars(np.asarray(list(values), dtype=float)))

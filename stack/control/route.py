@@ -41,19 +41,25 @@ class RouteProgress:
     def advance(self, point: np.ndarray) -> bool:
         """Move past reached waypoints; returns True when a new target was taken."""
         moved = False
-        while not self.on_last and np.linalg.norm(self.route[self.index] - point) <= self.waypoint_radius_m:
+        x, y = float(point[0]), float(point[1])
+        while not self.on_last:
+            tx, ty = self.route[self.index]
+            if math.hypot(tx - x, ty - y) > self.waypoint_radius_m:
+                break
             self.index += 1
             moved = True
         return moved
 
     def arrived(self, point: np.ndarray) -> bool:
-        return bool(np.linalg.norm(self.goal - point) <= self.goal_tolerance_m)
+        gx, gy = self.route[-1]
+        return math.hypot(gx - float(point[0]), gy - float(point[1])) <= self.goal_tolerance_m
 
     def cross_track_m(self, point: np.ndarray) -> float:
-        """Distance from the point to the route (the position error)."""
-        a, b = self.route[:-1], self.route[1:]
-        if len(a) == 0:
-            return float(np.linalg.norm(point - self.route[0]))
-        d = b - a
-        t = np.clip(((point - a) * d).sum(axis=1) / np.maximum((d * d).sum(axis=1), 1e-18), 0.0, 1.0)
-        return float(np.min(np.linalg.norm(a + t[:, None] * d - point, axis=1)))
+        """Distance from the point to the segment being followed (the position error)."""
+        ax, ay = self.route[max(self.index - 1, 0)]
+        bx, by = self.route[self.index]
+        px, py = float(point[0]), float(point[1])
+        dx, dy = bx - ax, by - ay
+        dd = dx * dx + dy * dy
+        t = 0.0 if dd == 0.0 else min(max(((px - ax) * dx + (py - ay) * dy) / dd, 0.0), 1.0)
+        return math.hypot(ax + t * dx - px, ay + t * dy - py)

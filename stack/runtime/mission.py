@@ -65,6 +65,9 @@ class RobotSlot:
     state: RobotState = RobotState.IDLE
     reason: str = ""
     plan: PlanResult | None = None
+    """The route it follows now (after any replanning)."""
+    first_plan: PlanResult | None = None
+    """The route it was first given."""
     progress: RouteProgress | None = None
     finished_s: float | None = None
     manual: tuple[float, float, float] | None = None
@@ -187,7 +190,7 @@ class Mission:
             self._fail(rid, f"no route: {error}")
         self.crossings = plan.crossings
         for crossing in plan.crossings:
-            log.warning(
+            log.info(
                 "routes of robots %d and %d %s at (%.3f, %.3f) m",
                 crossing.robot_a,
                 crossing.robot_b,
@@ -198,6 +201,8 @@ class Mission:
     def _set_route(self, rid: int, result: PlanResult) -> None:
         slot = self.slots[rid]
         slot.plan = result
+        if slot.first_plan is None:
+            slot.first_plan = result
         if not result.solved:
             self._fail(
                 rid, f"no route to the goal: the closest branch ends {result.goal_distance_m:.3f} m short"
@@ -249,6 +254,7 @@ class Mission:
             raise CommandRefused(f"robot {robot_id}: {exc}") from None
         slot.goal_m = np.asarray(goal_m, dtype=float)
         slot.state = RobotState.IDLE
+        slot.first_plan = None
         self._set_route(robot_id, result)
         return result
 
@@ -497,20 +503,27 @@ class Mission:
             if rid not in r.robots():
                 continue
             t = r.column(rid, "t_s")
-            xy = np.column_stack([r.column(rid, "x_m"), r.column(rid, "y_m")])
-            wheels = np.column_stack([r.column(rid, "left_rpm"), r.column(rid, "right_rpm")])
+            until = slice(None) if slot.finished_s is None else t <= slot.finished_s + 1e-9
+            t = t[until]
+            xy = np.column_stack([r.column(rid, "x_m"), r.column(rid, "y_m")])[until]
+            wheels = np.column_stack([r.column(rid, "left_rpm"), r.column(rid, "right_rpm")])[until]
+            position_error = r.column(rid, "position_error_m")[until]
+            heading_error = r.column(rid, "heading_error_rad")[until]
             holds = [h for h in self.monitor.log if h.robot_id == rid]
             robots[rid] = {
                 "reached": slot.state == RobotState.DONE,
                 "state": slot.state.value,
                 "reason": slot.reason,
                 "time_to_goal_s": slot.finished_s,
-                "planned_length_m": None if slot.plan is None else round(slot.plan.cost, 4),
+                "planned_length_m": None if slot.first_plan is None else round(slot.first_plan.cost, 4),
+                "final_route_length_m": None if slot.plan is None else round(slot.plan.cost, 4),
                 "driven_length_m": round(path_length(xy), 4),
-                "ise_position_m2s": ise(r.column(rid, "position_error_m"), t),
-                "ise_heading_rad2s": ise(r.column(rid, "heading_error_rad"), t),
+                "ise_position_m2s": ise(position_error, t),
+                "ise_heading_rad2s": ise(heading_error, t),
                 "total_variation_rpm": total_variation(wheels),
-                "max_heading_error_deg": float(np.degrees(np.abs(r.column(rid, "heading_error_rad")).max())),
+                "max_heading_error_deg": float(np.degrees(np.abs(heading_error).max())) if len(t) else 0.0,
+                "max_w_rad_s": float(np.abs(r.column(rid, "w_rad_s")[until]).max()) if len(t) else 0.0,
+                "max_v_m_s": float(np.abs(r.column(rid, "v_m_s")[until]).max()) if len(t) else 0.0,
                 "iterations": len(t),
                 "monitor_stops": len(holds),
                 "replans": slot.replans,

@@ -1,0 +1,84 @@
+"""Result plots of a run (matplotlib, written as PNG files)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+from stack.config.schema import ArenaConfig  # noqa: E402
+from stack.perception.annotate import guard_band_edges  # noqa: E402
+from stack.perception.occupancy import OccupancyMap  # noqa: E402
+from stack.runtime.records import RunRecords  # noqa: E402
+
+
+def plot_table(
+    path: Path,
+    config: ArenaConfig,
+    obstacles: list[np.ndarray],
+    occupancy: OccupancyMap | None,
+    routes: dict[int, np.ndarray],
+    records: RunRecords,
+) -> None:
+    """The table seen from above: obstacles, guard band, planned and driven paths."""
+    fig, ax = plt.subplots(figsize=(9, 6.4))
+    w, h = config.table.width_m, config.table.height_m
+    ax.add_patch(plt.Rectangle((0, 0), w, h, fill=False, lw=1.5, color="k"))
+    for outline in obstacles:
+        ax.fill(*np.vstack([outline, outline[:1]]).T, color="0.25")
+    if occupancy is not None:
+        for edge in guard_band_edges(occupancy):
+            ax.plot(*np.vstack([edge, edge[:1]]).T, color="orange", lw=0.6)
+    colors = plt.cm.tab10.colors
+    for k, rid in enumerate(records.robots()):
+        color = colors[k % len(colors)]
+        if rid in routes:
+            ax.plot(*routes[rid].T, "--", color=color, lw=1.2, label=f"robot {rid} planned")
+        ax.plot(
+            records.column(rid, "x_m"),
+            records.column(rid, "y_m"),
+            color=color,
+            lw=1.8,
+            label=f"robot {rid} driven",
+        )
+        x0, y0 = records.column(rid, "x_m")[0], records.column(rid, "y_m")[0]
+        ax.plot(x0, y0, "o", color=color)
+        if rid in routes:
+            ax.plot(*routes[rid][-1], "*", color=color, ms=12)
+    ax.set_xlim(-0.02, w + 0.02)
+    ax.set_ylim(-0.02, h + 0.02)
+    ax.set_aspect("equal")
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [m]")
+    ax.legend(fontsize=7, loc="upper center", ncol=4, bbox_to_anchor=(0.5, -0.1))
+    ax.set_title("planned (dashed) and driven paths; guard band in orange")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def plot_robot(path: Path, robot_id: int, records: RunRecords) -> None:
+    """Heading against its setpoint, position error and wheel speeds over time."""
+    t = records.column(robot_id, "t_s")
+    heading = records.column(robot_id, "heading_unwrapped_rad")
+    setpoint = heading + records.column(robot_id, "heading_error_rad")
+    fig, axes = plt.subplots(3, 1, figsize=(9, 8), sharex=True)
+    axes[0].plot(t, np.degrees(heading), label="heading (unwrapped)")
+    axes[0].plot(t, np.degrees(setpoint), "--", label="setpoint (bearing of the target)")
+    axes[0].set_ylabel("deg")
+    axes[0].legend(fontsize=8)
+    axes[1].plot(t, records.column(robot_id, "position_error_m") * 1e3, color="tab:red")
+    axes[1].set_ylabel("position error [mm]")
+    axes[2].plot(t, records.column(robot_id, "left_rpm"), label="left")
+    axes[2].plot(t, records.column(robot_id, "right_rpm"), label="right")
+    axes[2].set_ylabel("wheel [RPM]")
+    axes[2].set_xlabel("time [s]")
+    axes[2].legend(fontsize=8)
+    axes[0].set_title(f"robot {robot_id}")
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
