@@ -137,9 +137,9 @@ def execute(config: ArenaConfig, args: argparse.Namespace, out: Path) -> Outcome
                     recording.log_route(f"table/routes/{rid}", slot.plan.route)
                     recording.log_tree(f"table/trees/{rid}", slot.plan.tree_nodes, slot.plan.tree_parents)
         for crossing in mission.crossings:
+            how = "cross" if crossing.kind == "cross" else f"pass within {crossing.distance_m:.3f} m"
             print(
-                f"routes of robots {crossing.robot_a} and {crossing.robot_b} "
-                f"{'cross' if crossing.kind == 'cross' else 'pass within %.3f m' % crossing.distance_m} "
+                f"routes of robots {crossing.robot_a} and {crossing.robot_b} {how} "
                 f"at ({crossing.point_m[0]:.3f}, {crossing.point_m[1]:.3f}) m"
             )
         mission.start_all()
