@@ -15,7 +15,7 @@ $(STAMP): pyproject.toml | $(BIN)/python
 	touch $(STAMP)
 
 run: $(STAMP)
-	$(BIN)/arena twin drive four_robots --duration 10 --out runs/drive
+	$(BIN)/arena run four_robots
 
 test: $(STAMP)
 	$(BIN)/ruff check .

@@ -123,7 +123,6 @@ class CollisionMonitor:
         np.fill_diagonal(self._exempt, False)
         apart = ~self._engaged.any(axis=(2, 3))
         self._exempt &= ~apart  # an exemption ends once the pair's circles part
-        self._side_latched &= ~apart
 
         reasons: dict[int, tuple[HoldReason, set[int]]] = {}
 
@@ -212,7 +211,9 @@ class CollisionMonitor:
         i = self._index[robot_id]
         held = self.open.get(robot_id)
         for other in held.by if held else ():
-            self._exempt[i, self._index[other]] = True
+            j = self._index[other]
+            self._exempt[i, j] = True
+            self._side_latched[min(i, j), max(i, j)] = False  # the operator has decided
         self._close(robot_id, t_s, "override")
 
     def replanned(self, robot_id: int, t_s: float) -> None:

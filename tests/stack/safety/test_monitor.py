@@ -1,0 +1,117 @@
+"""Each monitor rule on constructed two-robot geometries: who stops, and how it ends."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from stack.config import load_config
+from stack.safety.monitor import CollisionMonitor, HoldReason
+
+SAFETY = load_config().safety
+RADIUS = 0.06 * math.sqrt(0.5)
+ALL_SEEN = np.array([True, True])
+BOTH_ACTIVE = np.array([True, True])
+FORWARD = np.array([1.0, 1.0])
+
+
+def monitor(ids=(1, 2)):
+    return CollisionMonitor(SAFETY, list(ids), RADIUS)
+
+
+def update(m, poses, t=0.0, active=BOTH_ACTIVE):
+    m.update(np.array(poses, dtype=float), ALL_SEEN, active, FORWARD, t)
+    return m
+
+
+def reasons(m):
+    return {rid: h.reason for rid, h in m.open.items()}
+
+
+PERPENDICULAR = [[0.40, 0.50, 0.0], [0.47, 0.40, math.pi / 2]]
+"""1 drives +x, 2 drives +y towards the point ahead of 1: only their front circles meet."""
+
+
+def test_front_circles_meeting_stops_the_higher_id():
+    m = update(monitor(), PERPENDICULAR)
+    assert reasons(m) == {2: HoldReason.FRONT_FRONT}
+    assert m.stop.tolist() == [False, True]
+    assert m.open[2].by == (1,)
+    # the same meeting with the ids the other way round stops the other robot
+    m = update(monitor(ids=(2, 1)), PERPENDICULAR)
+    assert reasons(m)[2] == HoldReason.FRONT_FRONT
+    assert m.stop.tolist() == [True, False]  # 1 keeps the right of way (it may not drive into 2)
+
+
+def test_the_follower_stops_whoever_has_the_lower_id():
+    for leader, follower in ((1, 2), (2, 1)):
+        m = monitor()
+        poses = {leader: [0.60, 0.4, 0.0], follower: [0.50, 0.4, 0.0]}  # same heading, one behind
+        update(m, [poses[1], poses[2]])
+        assert reasons(m) == {follower: HoldReason.FOLLOWING}
+
+
+def test_a_side_approach_stops_both_until_the_operator_decides():
+    m = monitor()
+    # 1 points at the middle of 2's flank: 1's front circle meets both of 2's circles
+    update(m, [[0.40, 0.42, math.pi / 2], [0.40, 0.50, 0.0]])
+    assert reasons(m) == {1: HoldReason.SIDE, 2: HoldReason.SIDE}
+    # even apart again they wait (the side approach needs the operator)
+    update(m, [[0.40, 0.20, math.pi / 2], [0.40, 0.50, 0.0]], t=1.0)
+    assert set(reasons(m)) == {1, 2}
+    m.override(1, 1.1)
+    update(m, [[0.40, 0.20, math.pi / 2], [0.40, 0.50, 0.0]], t=1.2)
+    assert reasons(m) == {}
+    assert [h.ended_by for h in m.log] == ["override", "cleared"]
+
+
+def test_holds_release_with_hysteresis():
+    m = update(monitor(), PERPENDICULAR)
+    front1 = np.array([0.40 + SAFETY.front_offset_m, 0.50])
+    front2_x = 0.47
+
+    def robot2_with_front_gap(gap):
+        """2 moved straight back until its front circle centre is ``gap`` from 1's."""
+        dy = math.sqrt(gap**2 - (front2_x - front1[0]) ** 2)
+        return [front2_x, front1[1] - dy - SAFETY.front_offset_m, math.pi / 2]
+
+    meet = 2 * SAFETY.circle_radius_m
+    update(m, [PERPENDICULAR[0], robot2_with_front_gap(meet + SAFETY.release_margin_m / 2)], t=1.0)
+    assert 2 in m.open  # apart, but not by the release margin yet
+    update(m, [PERPENDICULAR[0], robot2_with_front_gap(meet + 2 * SAFETY.release_margin_m)], t=2.0)
+    assert m.open == {}
+    [hold] = [h for h in m.log if h.robot_id == 2]
+    assert hold.ended_by == "cleared" and hold.duration_s == 2.0
+
+
+def test_a_robot_never_drives_on_into_one_right_ahead():
+    # head-on in a corridor, 1 has right of way by the rules but 2 is in its lane
+    gap = 2 * RADIUS + SAFETY.min_gap_m / 2
+    m = update(monitor(), [[0.40, 0.4, 0.0], [0.40 + gap, 0.4, math.pi]])
+    assert reasons(m)[1] == HoldReason.TOO_CLOSE and reasons(m)[2] == HoldReason.FRONT_FRONT
+    assert m.no_forward[0] and not m.stop[0]  # it may still turn away
+    # beside it, out of its lane, it may drive
+    m = update(monitor(), [[0.40, 0.4, 0.0], [0.40 + gap, 0.4 + 2.2 * RADIUS, math.pi]])
+    assert 1 not in m.open
+
+
+def test_a_robot_held_too_long_is_due_to_replan_lowest_id_first():
+    m = monitor()
+    gap = 2 * RADIUS + SAFETY.min_gap_m / 2
+    head_on = [[0.40, 0.4, 0.0], [0.40 + gap, 0.4, math.pi]]
+    update(m, head_on, t=0.0)
+    assert m.due_for_replan(SAFETY.replan_after_s - 0.1) == []
+    update(m, head_on, t=SAFETY.replan_after_s)
+    assert m.due_for_replan(SAFETY.replan_after_s) == [(1, (2,))]
+    m.replanned(1, SAFETY.replan_after_s)
+    update(m, head_on, t=SAFETY.replan_after_s + 0.1)
+    # the replanned robot is free of the rules; the other still waits for it
+    assert 2 in m.open and m.open[2].reason == HoldReason.FRONT_FRONT
+    assert m.log[1].ended_by == "replanned" or m.log[0].ended_by == "replanned"
+
+
+def test_parked_robots_are_not_held_and_unseen_ones_are():
+    m = monitor()
+    m.update(np.array(PERPENDICULAR), np.array([True, False]), np.array([False, True]), FORWARD, 0.0)
+    assert reasons(m) == {2: HoldReason.STALE_POSE}
