@@ -2,14 +2,16 @@
 
 The obstacle grid lives in shared memory; each worker attaches to it (no
 copy is sent), adds the other robots as discs at their current positions
-(they are obstacles to this robot, as in the reference system), computes its
-own distance field and plans. Each robot's seed is derived from the run's
+(they are obstacles to this robot, as in the reference system; not a robot
+standing on this one's goal, which has to move off it), computes its own
+distance field and plans. Each robot's seed is derived from the run's
 seed and its id, so the routes do not depend on which worker ran first.
 Afterwards the routes are checked for crossings.
 """
 
 from __future__ import annotations
 
+import math
 import multiprocessing
 import os
 import time
@@ -165,11 +167,19 @@ class FleetPlanner:
             radius = robot_radius_m(config)
             jobs = []
             for task in tasks:
-                discs = (
-                    [(*other.start_m, radius) for other in tasks if other.robot_id != task.robot_id]
-                    if robots_as_obstacles
-                    else []
-                )
+                discs = []
+                for other in tasks if robots_as_obstacles else ():
+                    if other.robot_id == task.robot_id:
+                        continue
+                    # A robot standing on this one's goal (or start) will have to move off
+                    # it; planning cannot wish it away, the monitor settles it at run time.
+                    reach = radius + base.guard_m
+                    if (
+                        min(math.dist(other.start_m, task.goal_m), math.dist(other.start_m, task.start_m))
+                        <= reach
+                    ):
+                        continue
+                    discs.append((*other.start_m, radius))
                 jobs.append((spec, task, discs, params, _robot_seed(seed, task.robot_id)))
             if len(jobs) > 1 and self.workers > 1:
                 executor = self._executor()

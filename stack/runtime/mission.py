@@ -113,7 +113,7 @@ class Mission:
         }
         n = len(self.ids)
         robot = config.robot
-        self.drive = DiffDrive(
+        self.kinematics = DiffDrive(
             wheel_radius_m=robot.wheel_radius_m,
             wheel_base_m=robot.wheel_base_m,
             max_wheel_rpm=robot.max_wheel_rpm,
@@ -295,7 +295,7 @@ class Mission:
         slot = self._slot(robot_id)
         if slot.state in FOLLOWING:
             raise CommandRefused(f"robot {robot_id} is {slot.state.value}: stop it before driving it by hand")
-        limit = self.drive.max_speed_m_s
+        limit = self.kinematics.max_speed_m_s
         if abs(v_m_s) > limit:
             raise CommandRefused(f"v = {v_m_s} m/s is beyond the robot's {limit:.3f} m/s")
         slot.state = RobotState.MANUAL
@@ -403,7 +403,7 @@ class Mission:
                 v[k] = min(v[k], 0.0)
             if not seen[k]:
                 v[k] = w[k] = 0.0
-        left, right = self.drive.saturate(*self.drive.wheel_rpm(v, w))
+        left, right = self.kinematics.saturate(*self.kinematics.wheel_rpm(v, w))
         self.last_v = v
         self.radio.send_wheels(
             [WheelCommand(rid, float(left[k]), float(right[k])) for k, rid in enumerate(self.ids)]

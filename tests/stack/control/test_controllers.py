@@ -74,7 +74,10 @@ def test_saturation_scales_both_wheels_and_keeps_the_curvature():
     v2, w2 = DRIVE.body_velocity(sl, sr)
     assert w2[0] / v2[0] == pytest.approx(w[0] / v[0])
     # under the limit nothing changes
-    assert DRIVE.saturate(np.array([10.0]), np.array([-20.0])) == (pytest.approx([10.0]), pytest.approx([-20.0]))
+    assert DRIVE.saturate(np.array([10.0]), np.array([-20.0])) == (
+        pytest.approx([10.0]),
+        pytest.approx([-20.0]),
+    )
 
 
 def test_wheel_speeds_round_trip_through_the_unicycle_model():

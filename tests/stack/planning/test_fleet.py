@@ -43,10 +43,18 @@ def test_parallel_and_serial_planning_give_the_same_routes():
         assert np.array_equal(a.routes[rid], b.routes[rid])
 
 
-def test_a_robot_whose_goal_another_robot_stands_on_is_reported_not_raised():
+def test_a_robot_standing_on_anothers_goal_is_not_an_obstacle_to_it():
     tasks = [RobotTask(1, (0.15, 0.20), (1.05, 0.60)), RobotTask(4, (1.05, 0.60), (0.25, 0.72))]
     with FleetPlanner(CONFIG, workers=1) as planner:
         plan = planner.plan(OBSTACLES, tasks, seed=0)
+    assert plan.errors == {}
+    assert set(plan.routes) == {1, 4}
+
+
+def test_an_unplannable_goal_is_reported_for_that_robot_only():
+    tasks = [RobotTask(1, (0.15, 0.20), (0.60, 0.40)), RobotTask(4, (1.05, 0.60), (0.25, 0.72))]
+    with FleetPlanner(CONFIG, workers=1) as planner:
+        plan = planner.plan(OBSTACLES, tasks, seed=0)
     assert set(plan.errors) == {1}
-    assert "goal (1.050, 0.600) m is inside an obstacle" in plan.errors[1]
+    assert "goal (0.600, 0.400) m is inside an obstacle" in plan.errors[1]
     assert 4 in plan.routes

@@ -1,0 +1,87 @@
+"""A full seeded ``arena run`` on camera feedback, short; and its failure exit status."""
+
+from __future__ import annotations
+
+import csv
+import json
+
+import pytest
+import rerun.chunk
+
+from arena.cli import main
+from stack.config import CONFIG_DIR
+
+SMALL = f"""
+include = "{(CONFIG_DIR / "arena.toml").as_posix()}"
+
+[control]
+linear_speed_m_s = 0.05
+
+[scenario]
+name = "small"
+
+[[scenario.robots]]
+id = 1
+start_xy_m = [0.20, 0.25]
+start_heading_deg = 0.0
+goal_xy_m = [0.55, 0.30]
+
+[[scenario.robots]]
+id = 2
+start_xy_m = [0.95, 0.55]
+start_heading_deg = 180.0
+goal_xy_m = [0.70, 0.45]
+
+[[scenario.obstacles]]
+kind = "circle"
+center_m = [0.40, 0.30]
+radius_m = 0.04
+"""
+
+
+@pytest.fixture
+def small(tmp_path):
+    path = tmp_path / "small.toml"
+    path.write_text(SMALL)
+    return path
+
+
+def test_a_small_run_reaches_the_goals_and_writes_every_result(small, tmp_path, capsys):
+    out = tmp_path / "run"
+    assert (
+        main(["run", str(small), "--out", str(out), "--seed", "1", "--no-progress", "--record-every", "30"])
+        == 0
+    )
+    assert "small: 2/2 robots reached their goals" in capsys.readouterr().out
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["feedback"] == "camera"
+    assert summary["fleet"]["all_reached"] and summary["fleet"]["contacts"] == []
+    for rid in ("1", "2"):
+        robot = summary["robots"][rid]
+        assert robot["reached"] and robot["time_to_goal_s"] > 0
+        assert robot["driven_length_m"] >= 0.9 * robot["planned_length_m"]
+        assert robot["ise_position_m2s"] >= 0 and robot["total_variation_rpm"] > 0
+    with (out / "robot_1.csv").open() as handle:
+        rows = list(csv.DictReader(handle))
+    assert len(rows) > 30 and {"t_s", "heading_error_rad", "left_rpm", "monitor"} <= set(rows[0])
+    for name in ("table.png", "robot_1.png", "robot_2.png"):
+        assert (out / name).stat().st_size > 10_000
+    entities = {str(c.entity_path) for c in rerun.chunk.RrdReader(out / "recording.rrd").stream()}
+    assert {
+        "/camera/image",
+        "/table/robots/truth",
+        "/table/routes/1",
+        "/table/routes/2",
+        "/table/trees/1",
+    } <= entities
+
+
+def test_time_running_out_fails_the_run_with_a_non_zero_status(small, tmp_path, capsys):
+    out = tmp_path / "short"
+    assert (
+        main(["run", str(small), "--out", str(out), "--duration", "2", "--no-progress", "--rerun", "off"])
+        == 1
+    )
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["robots"]["1"]["state"] == "failed"
+    assert "time ran out" in summary["robots"]["1"]["reason"]
