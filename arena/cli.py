@@ -12,6 +12,7 @@ import sys
 from collections.abc import Sequence
 
 from arena.commands import detect as detect_commands
+from arena.commands import experiment as experiment_commands
 from arena.commands import plan as plan_commands
 from arena.commands import run as run_commands
 from arena.commands import twin as twin_commands
@@ -29,6 +30,7 @@ def build_parser() -> argparse.ArgumentParser:
     detect_commands.register(commands)
     plan_commands.register(commands)
     run_commands.register(commands)
+    experiment_commands.register(commands)
     return parser
 
 

@@ -55,11 +55,18 @@ class RouteProgress:
         return math.hypot(gx - float(point[0]), gy - float(point[1])) <= self.goal_tolerance_m
 
     def cross_track_m(self, point: np.ndarray) -> float:
-        """Distance from the point to the segment being followed (the position error)."""
-        ax, ay = self.route[max(self.index - 1, 0)]
-        bx, by = self.route[self.index]
+        """Distance from the point to the route near where the robot is (the position error):
+        the segment being followed and the two before it, so that taking the next
+        waypoint a little early does not count as an error."""
         px, py = float(point[0]), float(point[1])
-        dx, dy = bx - ax, by - ay
-        dd = dx * dx + dy * dy
-        t = 0.0 if dd == 0.0 else min(max(((px - ax) * dx + (py - ay) * dy) / dd, 0.0), 1.0)
-        return math.hypot(ax + t * dx - px, ay + t * dy - py)
+        best = math.inf
+        for k in range(max(self.index - 2, 0), self.index):
+            ax, ay = self.route[k]
+            bx, by = self.route[k + 1]
+            dx, dy = bx - ax, by - ay
+            dd = dx * dx + dy * dy
+            t = 0.0 if dd == 0.0 else min(max(((px - ax) * dx + (py - ay) * dy) / dd, 0.0), 1.0)
+            best = min(best, math.hypot(ax + t * dx - px, ay + t * dy - py))
+        if best == math.inf:
+            best = math.hypot(self.route[0][0] - px, self.route[0][1] - py)
+        return best
