@@ -93,8 +93,9 @@ def findings(rows: list[dict]) -> list[str]:
 
     errors = [r["max_heading_error_deg"] for r in pid]
     per_second = [r["ise_heading_deg2s"] / max(r["time_s"] or 1.0, 1e-9) for r in pid]
+    listed = ", ".join(f"{e:.1f}" for e in errors)
     lines.append(
-        f"faster PID gives larger heading errors ({', '.join(f'{e:.1f}' for e in errors)} deg at 4/8/16 mm/s): "
+        f"faster PID gives larger heading errors ({listed} deg at 4/8/16 mm/s): "
         + verdict(errors[2] > errors[0])
     )
     lines.append(
@@ -113,9 +114,10 @@ def findings(rows: list[dict]) -> list[str]:
         + verdict(ik3["ise_position_mm2s"] > pid8["ise_position_mm2s"])
     )
     widest = [r["max_position_error_mm"] for r in ik]
+    listed = ", ".join(f"{w:.1f}" for w in widest)
     lines.append(
-        f"a higher IK gain makes wider curves (largest position error {', '.join(f'{w:.1f}' for w in widest)} mm "
-        f"at k = 3/5/7): " + verdict(widest[2] > widest[0])
+        f"a higher IK gain makes wider curves (largest position error {listed} mm at k = 3/5/7): "
+        + verdict(widest[2] > widest[0])
     )
     speeds = [r["max_v_mm_s"] for r in ik]
     lines.append(
@@ -134,19 +136,33 @@ def findings(rows: list[dict]) -> list[str]:
     return lines
 
 
+COLUMNS = [
+    ("controller", "controller", "{}"),
+    ("setting", "setting", "{}"),
+    ("reached", "reached", "{}"),
+    ("iterations", "iterations", "{}"),
+    ("time [s]", "time_s", "{:.1f}"),
+    ("max heading error [deg]", "max_heading_error_deg", "{:.1f}"),
+    ("ISE heading [deg^2 s]", "ise_heading_deg2s", "{:.0f}"),
+    ("ISE position [mm^2 s]", "ise_position_mm2s", "{:.0f}"),
+    ("max position error [mm]", "max_position_error_mm", "{:.1f}"),
+    ("total variation [RPM]", "total_variation_rpm", "{:.0f}"),
+    ("peak v [mm/s]", "max_v_mm_s", "{:.1f}"),
+    ("peak w [rad/s]", "max_w_rad_s", "{:.2f}"),
+    ("contacts", "contacts", "{}"),
+]
+
+
 def table(rows: list[dict]) -> str:
-    header = (
-        "| controller | setting | reached | iterations | time [s] | max heading error [deg] | ISE heading [deg^2 s] "
-        "| ISE position [mm^2 s] | max position error [mm] | total variation [RPM] | peak v [mm/s] | peak w [rad/s] | contacts |"
-    )
-    lines = [header, "|" + " --- |" * 13]
-    for r in rows:
-        lines.append(
-            f"| {r['controller']} | {r['setting']} | {'yes' if r['reached'] else 'no'} | {r['iterations']} | "
-            f"{(r['time_s'] or float('nan')):.1f} | {r['max_heading_error_deg']:.1f} | {r['ise_heading_deg2s']:.0f} | "
-            f"{r['ise_position_mm2s']:.0f} | {r['max_position_error_mm']:.1f} | {r['total_variation_rpm']:.0f} | "
-            f"{r['max_v_mm_s']:.1f} | {r['max_w_rad_s']:.2f} | {r['contacts']} |"
-        )
+    lines = ["| " + " | ".join(title for title, _, _ in COLUMNS) + " |", "|" + " --- |" * len(COLUMNS)]
+    for row in rows:
+        cells = []
+        for _, key, fmt in COLUMNS:
+            value = row[key]
+            if key == "reached":
+                value = "yes" if value else "no"
+            cells.append("-" if value is None else fmt.format(value))
+        lines.append("| " + " | ".join(cells) + " |")
     return "\n".join(lines)
 
 
@@ -154,9 +170,8 @@ def run_controllers(args: argparse.Namespace) -> int:
     rows = []
     for kind, value in SETTINGS:
         rows.append(run_one(args.scenario, kind, value, args.feedback, args.seed, args.duration))
-        print(
-            f"  {kind} {rows[-1]['setting']}: {'reached' if rows[-1]['reached'] else 'did not reach'} the goal"
-        )
+        outcome = "reached" if rows[-1]["reached"] else "did not reach"
+        print(f"  {kind} {rows[-1]['setting']}: {outcome} the goal")
     text = table(rows)
     lines = findings(rows)
     args.out.mkdir(parents=True, exist_ok=True)

@@ -52,6 +52,7 @@ class RobotState(Enum):
 
 
 FOLLOWING = {RobotState.RUNNING, RobotState.HELD, RobotState.OVERRIDDEN}
+REPLAN_NODES = 1000
 
 
 class CommandRefused(ValueError):

@@ -1,0 +1,97 @@
+"""The control tick and the whole mission loop.
+
+    python bench/bench_mission.py
+
+Control tick = collision monitor + controllers + wheel conversion for the whole
+fleet (no perception, no radio). Loop real-time factor = simulated seconds per
+wall second of Mission.run on the twin, four_robots at 40 mm/s.
+"""
+
+from __future__ import annotations
+
+import logging
+import statistics
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).parent))
+from common import report  # noqa: E402
+
+from stack.config import config_from_dict, load_config  # noqa: E402
+from stack.control.controllers import HeadingPID, InverseKinematics, PIDState  # noqa: E402
+from stack.kinematics import DiffDrive  # noqa: E402
+from stack.perception.occupancy import robot_radius_m  # noqa: E402
+from stack.runtime.mission import Mission  # noqa: E402
+from stack.safety.monitor import CollisionMonitor  # noqa: E402
+from twin.backend import TwinBackend  # noqa: E402
+
+
+def control_tick(n: int, repeats: int = 2000) -> tuple[float, float]:
+    config = load_config()
+    rng = np.random.default_rng(0)
+    poses = np.column_stack([rng.uniform(0.1, 1.1, n), rng.uniform(0.1, 0.7, n), rng.uniform(-3, 3, n)])
+    targets = poses[:, :2] + rng.uniform(-0.05, 0.05, (n, 2))
+    monitor = CollisionMonitor(config.safety, list(range(1, n + 1)), robot_radius_m(config))
+    pid = HeadingPID.from_config(config.control)
+    ik = InverseKinematics.from_config(config.control, config.robot.control_offset_m)
+    drive = DiffDrive(wheel_radius_m=0.016, wheel_base_m=0.05, max_wheel_rpm=150.0)
+    state = PIDState.zeros(n)
+    seen = np.ones(n, bool)
+    dt = np.full(n, 1 / 30)
+    sign = np.ones(n)
+    out = []
+    for controller in (pid, ik):
+        samples = []
+        for k in range(repeats):
+            started = time.perf_counter()
+            monitor.update(poses, seen, seen, sign, k / 30)
+            v, w, _ = controller(poses, targets, dt, state)
+            drive.saturate(*drive.wheel_rpm(v, w))
+            samples.append(time.perf_counter() - started)
+        out.append(statistics.median(samples) * 1e3)
+    return out[0], out[1]
+
+
+def loop(feedback: str, sim_s: float = 28.0) -> float:
+    tree = load_config("four_robots").model_dump(mode="json")
+    tree["control"]["linear_speed_m_s"] = 0.04
+    config = config_from_dict(tree)
+    backend = TwinBackend(config, seed=0)
+    mission = Mission(
+        config,
+        backend.camera,
+        backend.radio,
+        backend.clock,
+        truth=backend.truth if feedback == "truth" else None,
+    )
+    try:
+        mission.survey()
+        mission.plan_all()
+        mission.start_all()
+        started = time.perf_counter()
+        report_ = mission.run(sim_s)
+        return report_.duration_s / (time.perf_counter() - started)
+    finally:
+        mission.close()
+
+
+def main() -> None:
+    logging.disable(logging.WARNING)
+    rows = []
+    for n in (4, 50):
+        pid_ms, ik_ms = control_tick(n)
+        rows.append((f"{n} robots, heading PID", f"{pid_ms:.3f} ms"))
+        rows.append((f"{n} robots, inverse kinematics", f"{ik_ms:.3f} ms"))
+    report("control tick: monitor + controllers + wheel RPM (median of 2000)", rows)
+    rows = [
+        (f"{fb} feedback", f"{statistics.median(loop(fb) for _ in range(3)):.1f}x real time")
+        for fb in ("camera", "truth")
+    ]
+    report("mission loop, four_robots, 28 s of the meeting in the middle (median of 3)", rows)
+
+
+if __name__ == "__main__":
+    main()
