@@ -145,7 +145,7 @@ def execute(config: ArenaConfig, args: argparse.Namespace, out: Path) -> Outcome
         mission.start_all()
         bar = tqdm(
             total=args.duration,
-            disable=args.no_progress,
+            disable=True if args.no_progress else None,
             unit="sim s",
             bar_format="{l_bar}{bar}| {n:.0f}/{total:.0f} sim s [{elapsed}]",
         )

@@ -85,7 +85,7 @@ def run_drive(args: argparse.Namespace) -> int:
     bar = tqdm(
         total=args.duration,
         unit="sim s",
-        disable=args.no_progress,
+        disable=True if args.no_progress else None,
         bar_format="{l_bar}{bar}| {n:.1f}/{total:.1f} sim s [{elapsed}<{remaining}]",
     )
 

@@ -2,8 +2,10 @@
 
 From scratch (``track=False``) every frame is searched whole. Tracking
 (``track=True``), the run loop's mode, searches only windows around where each
-robot and reference marker was last seen, falls back to the whole frame when
-one is missing (and every ``full_search_every`` frames, to pick up new robots),
+robot was last seen (the calibration is held between full searches: camera
+and reference markers stay put), falls back to the whole frame when one is
+missing (and every ``full_search_every`` frames, to pick up new robots and
+refresh the calibration),
 re-extracts obstacles every ``obstacles_every`` frames, reports robots unseen
 for ``lost_after_s`` as lost, and keeps headings continuous across +-pi.
 """
@@ -111,8 +113,11 @@ class Perception:
         expected = (self._expected | set(self._last_px)) - lost
         periodic = self._frames % self.config.perception.full_search_every == 0
         if self.track and self._last_px and not periodic:
-            found = self.detector.detect(gray, self._windows(gray.shape, lost))
-            if expected <= set(found):
+            # The camera and the reference markers stay put: between the periodic
+            # full searches the calibration is held and only robots are looked for.
+            skip = self._reference_ids if self.calibration.calibrated else set()
+            found = self.detector.detect(gray, self._windows(gray.shape, lost | skip))
+            if expected - skip <= set(found):
                 return found
         found = self.detector.detect(gray)
         if expected <= set(found):
