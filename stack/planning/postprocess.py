@@ -127,14 +127,23 @@ def _tighten(route, grid, res, passes):
 
 @numba.njit(cache=True)
 def _drop_collinear(route):
+    """Drop repeated waypoints and waypoints on the straight line through their neighbours.
+
+    Each waypoint is judged against the last one kept (not its original
+    neighbour), so that two coinciding corners do not both vanish.
+    """
     n = route.shape[0]
     keep = np.ones(n, np.bool_)
+    last = 0
     for k in range(1, n - 1):
-        ux, uy = route[k, 0] - route[k - 1, 0], route[k, 1] - route[k - 1, 1]
+        ux, uy = route[k, 0] - route[last, 0], route[k, 1] - route[last, 1]
         vx, vy = route[k + 1, 0] - route[k, 0], route[k + 1, 1] - route[k, 1]
         lu, lv = math.hypot(ux, uy), math.hypot(vx, vy)
-        if lu < 1e-9 or lv < 1e-9 or abs(ux * vy - uy * vx) < 1e-9 * lu * lv and ux * vx + uy * vy > 0:
+        straight = abs(ux * vy - uy * vx) < 1e-9 * lu * lv and ux * vx + uy * vy > 0
+        if lu < 1e-9 or lv < 1e-9 or straight:
             keep[k] = False
+        else:
+            last = k
     return route[keep]
 
 

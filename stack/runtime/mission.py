@@ -52,7 +52,9 @@ class RobotState(Enum):
 
 
 FOLLOWING = {RobotState.RUNNING, RobotState.HELD, RobotState.OVERRIDDEN}
-REPLAN_NODES = 1000
+REPLAN_NODES = 400
+REPLAN_RETRY_S = 1.0
+"""After a replanning attempt finds no way round, wait this long before the next [s]."""
 
 
 class CommandRefused(ValueError):
@@ -74,6 +76,8 @@ class RobotSlot:
     manual: tuple[float, float, float] | None = None
     """(v, w, until_s) of the last manual drive command."""
     replans: int = 0
+    next_replan_s: float = -math.inf
+    """A failed replanning attempt is not repeated before this time."""
 
 
 @dataclass
@@ -441,8 +445,9 @@ class Mission:
         radius = robot_radius_m(self.config)
         for rid, holders in self.monitor.due_for_replan(now):
             slot = self.slots[rid]
-            if slot.state not in FOLLOWING or slot.goal_m is None:
+            if slot.state not in FOLLOWING or slot.goal_m is None or now < slot.next_replan_s:
                 continue
+            slot.next_replan_s = now + REPLAN_RETRY_S
             k = self._index[rid]
             # The holders are discs of a body radius, shrunk where the robot already
             # stands closer than its guard band (the gap rule still keeps bodies apart).
@@ -456,12 +461,16 @@ class Mission:
                     - 2 * self.config.perception.grid_resolution_m
                 )
                 discs.append((*centre, max(min(radius, room), 0.0)))
+            # A detour needs a smaller tree than a route across the table.
+            params = self.config.planner.model_copy(
+                update={"nodes": min(self.config.planner.nodes, REPLAN_NODES)}
+            )
             try:
                 result = plan_route(
                     self._map(discs),
                     self.poses[k, :2],
                     slot.goal_m,
-                    self.config.planner,
+                    params,
                     seed=self.seed + slot.replans + 1,
                 )
             except PlanningError as exc:

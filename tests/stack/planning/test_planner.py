@@ -126,3 +126,12 @@ def test_bad_starts_and_goals_say_which_and_by_how_much(maze, start, goal, messa
     _, occupancy = maze
     with pytest.raises(PlanningError, match=message):
         plan_route(occupancy, start, goal, INFORMED)
+
+
+def test_coinciding_waypoints_do_not_both_vanish_when_tidying_a_route():
+    from stack.planning.postprocess import _drop_collinear
+
+    corner = [0.65, 0.20]
+    route = np.array([[0.60, 0.20], corner, corner, [0.65, 0.30], [0.70, 0.30], [0.80, 0.30]])
+    tidy = _drop_collinear(route)
+    assert tidy.tolist() == [[0.60, 0.20], corner, [0.65, 0.30], [0.80, 0.30]]
