@@ -32,6 +32,7 @@ from twin.contacts import ContactLog, ContactPart
 
 ROBOT, OBSTACLE, WALL = 1, 2, 3
 """pymunk collision types."""
+BATTERY_SLICE_S = 0.1
 
 _FIELDS = pb.BodyFields.ANGLE | pb.BodyFields.VELOCITY | pb.BodyFields.ANGULAR_VELOCITY
 _LAYOUT = pb.get_body_layout(_FIELDS)
@@ -86,6 +87,7 @@ class TwinWorld:
         tau = robot.motor_time_constant_s
         self._lag_alpha = 1.0 if tau == 0 else 1.0 - math.exp(-self.step_s / tau)
         self.battery = BatteryModel(robot.battery, n)
+        self._undrained_s = 0.0
 
         self._buffer = pb.Buffer()
         self._robot_rows, self._control_rows = self._batch_rows()
@@ -258,7 +260,13 @@ class TwinWorld:
 
             space.step(step_s)
             self.steps += 1
-        self.battery.drain(np.abs(wheels) / self.drive.max_wheel_rpm, n * self.step_s)
+        # The battery integrates the wheels' load in slices of about 0.1 s: plenty for
+        # a discharge that takes an hour, and cheap when the radio splits every frame
+        # of steps into several calls.
+        self._undrained_s += n * self.step_s
+        if self._undrained_s >= BATTERY_SLICE_S:
+            self.battery.drain(np.abs(wheels) / self.drive.max_wheel_rpm, self._undrained_s)
+            self._undrained_s = 0.0
 
     def _fire_watchdog(self) -> None:
         timeout = self.config.robot.firmware_watchdog_s

@@ -137,26 +137,27 @@ class CollisionMonitor:
             elif current[0] == reason:
                 current[1].add(by)
 
-        for i in range(n):
-            for j in range(i + 1, n):
-                if not (active[i] or active[j]):
-                    continue
-                e = engaged[i, j]
-                ff, fr, rf, rr = e[0, 0], e[0, 1], e[1, 0], e[1, 1]
-                side_i = (ff and fr) or (rf and rr)  # a circle of i meets both of j's
-                side_j = (ff and rf) or (fr and rr)
-                if side_i or side_j:
-                    self._side_latched[i, j] = True
-                if self._side_latched[i, j]:
-                    hold(i, HoldReason.SIDE, int(self.ids[j]))
-                    hold(j, HoldReason.SIDE, int(self.ids[i]))
-                elif ff and not (fr or rf or rr):
-                    hi, lo = (i, j) if self.ids[i] > self.ids[j] else (j, i)
-                    hold(hi, HoldReason.FRONT_FRONT, int(self.ids[lo]))
-                elif fr:
-                    hold(i, HoldReason.FOLLOWING, int(self.ids[j]))
-                elif rf:
-                    hold(j, HoldReason.FOLLOWING, int(self.ids[i]))
+        pairs = np.argwhere(np.triu(engaged.any(axis=(2, 3)) | self._side_latched, 1))
+        for i, j in pairs:  # only the pairs whose circles meet (or a latched side approach)
+            i, j = int(i), int(j)
+            if not (active[i] or active[j]):
+                continue
+            e = engaged[i, j]
+            ff, fr, rf, rr = e[0, 0], e[0, 1], e[1, 0], e[1, 1]
+            side_i = (ff and fr) or (rf and rr)  # a circle of i meets both of j's
+            side_j = (ff and rf) or (fr and rr)
+            if side_i or side_j:
+                self._side_latched[i, j] = True
+            if self._side_latched[i, j]:
+                hold(i, HoldReason.SIDE, int(self.ids[j]))
+                hold(j, HoldReason.SIDE, int(self.ids[i]))
+            elif ff and not (fr or rf or rr):
+                hi, lo = (i, j) if self.ids[i] > self.ids[j] else (j, i)
+                hold(hi, HoldReason.FRONT_FRONT, int(self.ids[lo]))
+            elif fr:
+                hold(i, HoldReason.FOLLOWING, int(self.ids[j]))
+            elif rf:
+                hold(j, HoldReason.FOLLOWING, int(self.ids[i]))
 
         # the gap rule: never drive on into a body in the lane ahead. Driving
         # straight, a robot sweeps a lane two body radii wide; another body touches
