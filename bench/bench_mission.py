@@ -20,13 +20,12 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).parent))
 from common import report  # noqa: E402
 
+from arena.twin_mission import twin_mission  # noqa: E402
 from stack.config import config_from_dict, load_config  # noqa: E402
 from stack.control.controllers import HeadingPID, InverseKinematics, PIDState  # noqa: E402
 from stack.kinematics import DiffDrive  # noqa: E402
 from stack.perception.occupancy import robot_radius_m  # noqa: E402
-from stack.runtime.mission import Mission  # noqa: E402
 from stack.safety.monitor import CollisionMonitor  # noqa: E402
-from twin.backend import TwinBackend  # noqa: E402
 
 
 def control_tick(n: int, repeats: int = 2000) -> tuple[float, float]:
@@ -59,14 +58,7 @@ def loop(feedback: str, sim_s: float = 28.0) -> float:
     tree = load_config("four_robots").model_dump(mode="json")
     tree["control"]["linear_speed_m_s"] = 0.04
     config = config_from_dict(tree)
-    backend = TwinBackend(config, seed=0)
-    mission = Mission(
-        config,
-        backend.camera,
-        backend.radio,
-        backend.clock,
-        truth=backend.truth if feedback == "truth" else None,
-    )
+    _, mission = twin_mission(config, feedback=feedback)
     try:
         mission.survey()
         mission.plan_all()

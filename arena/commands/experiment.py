@@ -15,9 +15,8 @@ from pathlib import Path
 
 import numpy as np
 
+from arena.twin_mission import twin_mission
 from stack.config import config_from_dict, load_config
-from stack.runtime.mission import Mission
-from twin.backend import TwinBackend
 
 SETTINGS = [("pid", 0.004), ("pid", 0.008), ("pid", 0.016), ("ik", 3.0), ("ik", 5.0), ("ik", 7.0)]
 
@@ -46,15 +45,7 @@ def run_one(scenario: str, kind: str, value: float, feedback: str, seed: int, du
     else:
         tree["control"]["ik_gain"] = value
     config = config_from_dict(tree, source=f"<{scenario}, {kind} {value}>")
-    backend = TwinBackend(config, seed=seed)
-    mission = Mission(
-        config,
-        backend.camera,
-        backend.radio,
-        backend.clock,
-        truth=backend.truth if feedback == "truth" else None,
-        seed=seed,
-    )
+    backend, mission = twin_mission(config, feedback=feedback, seed=seed)
     try:
         mission.survey()
         mission.plan_all()

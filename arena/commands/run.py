@@ -16,12 +16,12 @@ from tqdm import tqdm
 from arena.errors import UsageError
 from arena.plots import plot_robot, plot_table
 from arena.recording import RunRecording
+from arena.twin_mission import twin_mission
 from stack.config import DEFAULT_SCENARIO, ArenaConfig, load_config
 from stack.geometry import obstacle_outline
 from stack.perception.occupancy import build_map
 from stack.runtime.mission import Mission, MissionReport
 from stack.runtime.records import COLUMNS
-from twin.backend import TwinBackend
 
 
 def register(commands: argparse._SubParsersAction) -> None:
@@ -79,16 +79,16 @@ class Outcome:
 
 def execute(config: ArenaConfig, args: argparse.Namespace, out: Path) -> Outcome:
     """One mission on the twin with everything written to ``out``."""
-    backend = TwinBackend(config, seed=args.seed)
     recording = (
         RunRecording(out / "recording.rrd", config, name=f"run {config.scenario.name}", mode=args.rerun)
         if args.rerun != "off"
         else None
     )
     truth = TruthLog()
-    ids = [int(i) for i in backend.world.ids]
+    ids = [r.id for r in config.scenario.robots]
 
     def on_tick(mission: Mission, frame, observation) -> None:
+        # The twin's truth, for the report and the recording only: the stack never sees it.
         true = backend.truth()
         truth.positions.append(true[:, :2].copy())
         if recording is None:
@@ -116,15 +116,8 @@ def execute(config: ArenaConfig, args: argparse.Namespace, out: Path) -> Outcome
                 recording.log_scalars(f"robots/{rid}/left_rpm", [row[COLUMNS.index("left_rpm")]])
                 recording.log_scalars(f"robots/{rid}/right_rpm", [row[COLUMNS.index("right_rpm")]])
 
-    mission = Mission(
-        config,
-        backend.camera,
-        backend.radio,
-        backend.clock,
-        controller=args.controller,
-        truth=backend.truth if args.feedback == "truth" else None,
-        seed=args.seed,
-        on_tick=on_tick,
+    backend, mission = twin_mission(
+        config, feedback=args.feedback, seed=args.seed, controller=args.controller, on_tick=on_tick
     )
     try:
         mission.survey()
