@@ -382,7 +382,7 @@ class Mission:
                 if slot.progress.on_last and slot.progress.arrived(point[k]):
                     slot.state = RobotState.DONE
                     slot.finished_s = now - self.started_s
-                    self.monitor._close(rid, now, "cleared")
+                    self.monitor.release(rid, now)
                 targets[k] = slot.progress.target
         dt = np.where(np.isnan(self.last_tick_s), 1.0 / self.config.camera.fps, now - self.last_tick_s)
         self.last_tick_s[:] = now

@@ -240,6 +240,10 @@ class CollisionMonitor:
             due.append((rid, hold.by))
         return due
 
+    def release(self, robot_id: int, t_s: float) -> None:
+        """The robot has arrived (or was taken off its route): end its hold as cleared."""
+        self._close(robot_id, t_s, "cleared")
+
     def end(self, t_s: float) -> None:
         for rid in list(self.open):
             self._close(rid, t_s, "run ended")
