@@ -1,0 +1,55 @@
+"""Environment steps per second, single process.
+
+python bench/bench_envs.py
+"""
+
+from __future__ import annotations
+
+import statistics
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).parent))
+from common import report  # noqa: E402
+
+from envs.navigate import NavigateEnv  # noqa: E402
+
+
+def steps_per_second(env, steps: int, repeats: int = 3) -> float:
+    rng = np.random.default_rng(0)
+    actions = rng.uniform(-1, 1, (steps, 2)).astype(np.float32)
+    rates = []
+    for _ in range(repeats):
+        env.reset(seed=0)
+        started = time.perf_counter()
+        for action in actions:
+            _, _, terminated, truncated, _ = env.step(action)
+            if terminated or truncated:
+                env.reset()
+        rates.append(steps / (time.perf_counter() - started))
+    return statistics.median(rates)
+
+
+def main() -> None:
+    rows = [
+        (
+            "Navigate, state observations (16 rays), episodes reset as they end",
+            f"{steps_per_second(NavigateEnv(), 5000):,.0f} steps/s",
+        ),
+        (
+            "Navigate, state observations, no early ends",
+            f"{steps_per_second(NavigateEnv(end_on_contact=False), 5000):,.0f} steps/s",
+        ),
+        (
+            "Navigate, camera observations (96 x 64)",
+            f"{steps_per_second(NavigateEnv(observation='camera'), 600):,.0f} steps/s",
+        ),
+    ]
+    report("environments, single process (median of 3)", rows)
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,303 @@
+"""``Navigate``: one robot of the twin drives to a goal among the table's obstacles.
+
+The environment runs the twin's physics (the same pymunk model, wheel lag,
+traction and contacts as ``arena run``) and, for ``observation="camera"`` and
+``render_mode="rgb_array"``, its synthetic camera. Wheel commands go to the
+robot directly, without the radio's pacing: one command per step.
+
+## Action Space
+``Box(-1, 1, (2,))``. With ``action="velocity"`` (default): (v, w) as fractions
+of the robot's top speed (0.25 m/s) and top turn rate (10 rad/s), turned into
+wheel speeds and scaled down together if a wheel would pass 150 RPM. With
+``action="wheels"``: (left, right) as fractions of 150 RPM.
+
+## Observation Space
+``observation="state"`` (default): ``Box(-1, 1, (6 + n_rays,), float32)``:
+distance to the goal / table diagonal, sin and cos of the goal's bearing
+relative to the heading, v and w as fractions of their limits, the time left
+as a fraction of the limit, then ``n_rays`` range readings (evenly spread
+from the heading, counter-clockwise) from the robot's centre to the nearest
+obstacle or table edge, divided by ``max_range_m``. Ground truth: this is a
+state-feedback environment.
+``observation="camera"``: ``Box(0, 255, (H, W, 3), uint8)``: the overhead frame
+downscaled to ``camera_size`` (W, H).
+
+## Rewards
+Per step: 10 x the progress towards the goal [m], minus 1 per second spent,
+minus 5 for each new contact; plus 10 on reaching the goal.
+
+## Episode End
+Terminated when the robot's centre is within ``goal_tolerance_m`` of the goal,
+or, with ``end_on_contact=True`` (default), when it touches anything.
+Truncated at ``time_limit_s``. The info dict carries ``distance_m``,
+``contacts`` and ``is_success``.
+
+## Arguments
+``scenario`` (name or file; its first robot's start and goal, its obstacles),
+``random_obstacles`` (0: the scenario's; n > 0: n random circles and boxes,
+seeded by ``reset(seed=...)``), ``random_start_goal``, ``substeps`` (physics
+steps per env step), and the ones named above. ``reset(options=...)`` takes
+``scenario``, ``random_obstacles`` and ``random_start_goal`` too.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import cv2
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+
+from stack.config import ArenaConfig, ConfigError, config_from_dict, load_config
+from stack.geometry import obstacle_outline, wrap_angle
+from stack.kinematics import DiffDrive
+from stack.perception.occupancy import OccupancyMap, build_map, robot_radius_m
+from stack.perception.rays import cast_rays
+from twin.physics import TwinWorld
+from twin.renderer import SyntheticCamera
+
+OBSERVATIONS = ("state", "camera")
+ACTIONS = ("velocity", "wheels")
+
+
+class NavigateEnv(gym.Env):
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 30}
+
+    def __init__(
+        self,
+        *,
+        scenario: str = "geometric",
+        observation: str = "state",
+        action: str = "velocity",
+        n_rays: int = 16,
+        max_range_m: float = 0.5,
+        time_limit_s: float = 30.0,
+        substeps: int = 4,
+        goal_tolerance_m: float = 0.03,
+        end_on_contact: bool = True,
+        random_obstacles: int = 0,
+        random_start_goal: bool = False,
+        camera_size: tuple[int, int] = (96, 64),
+        render_mode: str | None = None,
+    ) -> None:
+        if observation not in OBSERVATIONS:
+            raise ValueError(f"observation must be one of {OBSERVATIONS}, got {observation!r}")
+        if action not in ACTIONS:
+            raise ValueError(f"action must be one of {ACTIONS}, got {action!r}")
+        if render_mode not in (None, "rgb_array"):
+            raise ValueError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
+        if n_rays < 1 or substeps < 1 or time_limit_s <= 0 or max_range_m <= 0:
+            raise ValueError("n_rays and substeps must be at least 1, time_limit_s and max_range_m positive")
+        self.observation_kind = observation
+        self.action_kind = action
+        self.n_rays = n_rays
+        self.max_range_m = max_range_m
+        self.time_limit_s = time_limit_s
+        self.substeps = substeps
+        self.goal_tolerance_m = goal_tolerance_m
+        self.end_on_contact = end_on_contact
+        self.camera_size = camera_size
+        self.render_mode = render_mode
+        self._options = {
+            "scenario": scenario,
+            "random_obstacles": random_obstacles,
+            "random_start_goal": random_start_goal,
+        }
+        self.base_config = self._load(scenario)
+        robot = self.base_config.robot
+        self.drive = DiffDrive(
+            wheel_radius_m=robot.wheel_radius_m,
+            wheel_base_m=robot.wheel_base_m,
+            max_wheel_rpm=robot.max_wheel_rpm,
+        )
+        self.max_w = 2 * self.drive.max_speed_m_s / robot.wheel_base_m
+        self.action_space = spaces.Box(-1.0, 1.0, (2,), np.float32)
+        if observation == "state":
+            self.observation_space = spaces.Box(-1.0, 1.0, (6 + n_rays,), np.float32)
+        else:
+            w, h = camera_size
+            self.observation_space = spaces.Box(0, 255, (h, w, 3), np.uint8)
+        self._ray_angles = np.linspace(0.0, 2 * np.pi, n_rays, endpoint=False)
+        self._ray_buffer = np.empty(n_rays)
+        self.world: TwinWorld | None = None
+        self._camera: SyntheticCamera | None = None
+
+    # ---------------------------------------------------------------- set-up
+    @staticmethod
+    def _load(scenario: str) -> ArenaConfig:
+        try:
+            config = load_config(scenario)
+        except ConfigError as exc:
+            raise ValueError(f"Navigate: {exc}") from None
+        if not config.scenario.robots or config.scenario.robots[0].goal_xy_m is None:
+            raise ValueError(f"Navigate: scenario {scenario!r} has no robot with a goal")
+        return config
+
+    def _episode_config(self, rng: np.random.Generator, options: dict[str, Any]) -> ArenaConfig:
+        base = (
+            self._load(options["scenario"])
+            if options["scenario"] != self._options["scenario"]
+            else self.base_config
+        )
+        tree = base.model_dump(mode="json")
+        tree["robot"]["firmware_watchdog_s"] = 1e9  # one command per step, never stale
+        robot = dict(tree["scenario"]["robots"][0])
+        if options["random_obstacles"]:
+            tree["scenario"]["obstacles"] = random_obstacles(rng, int(options["random_obstacles"]), base)
+        if options["random_start_goal"] or options["random_obstacles"]:
+            table_only = {**tree, "scenario": {**tree["scenario"], "robots": []}}
+            obstacles = config_from_dict(table_only, source="<Navigate episode>").scenario.obstacles
+            start, goal = random_free_points(rng, base, [obstacle_outline(o) for o in obstacles])
+            robot["start_xy_m"], robot["goal_xy_m"] = list(start), list(goal)
+            robot["start_heading_deg"] = float(rng.uniform(-180, 180))
+        tree["scenario"]["robots"] = [robot]
+        return config_from_dict(tree, source="<Navigate episode>")
+
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
+        super().reset(seed=seed)
+        merged = dict(self._options)
+        for key, value in (options or {}).items():
+            if key not in merged:
+                raise ValueError(f"Navigate.reset: unknown option {key!r}; known: {sorted(merged)}")
+            merged[key] = value
+        self.config = self._episode_config(self.np_random, merged)
+        self.world = TwinWorld(self.config)
+        self.goal = np.array(self.config.scenario.robots[0].goal_xy_m)
+        outlines = [obstacle_outline(o) for o in self.config.scenario.obstacles]
+        self.map: OccupancyMap = build_map(
+            outlines,
+            width_m=self.config.table.width_m,
+            height_m=self.config.table.height_m,
+            resolution_m=0.004,
+            guard_m=0.0,
+        )
+        self._camera = None
+        self.t_s = 0.0
+        self._contacts = 0
+        self._distance = float(np.linalg.norm(self.world.poses()[0, :2] - self.goal))
+        return self._observe(), self._info()
+
+    # ------------------------------------------------------------------ step
+    def step(self, action):
+        if self.world is None:
+            raise RuntimeError("Navigate.step before reset")
+        a = np.clip(np.asarray(action, dtype=np.float64).reshape(2), -1.0, 1.0)
+        if self.action_kind == "velocity":
+            left, right = self.drive.saturate(
+                *self.drive.wheel_rpm(a[0] * self.drive.max_speed_m_s, a[1] * self.max_w)
+            )
+        else:
+            left, right = a * self.drive.max_wheel_rpm
+        self.world.command_wheels(int(self.world.ids[0]), float(left), float(right))
+        self.world.step(self.substeps)
+        self.t_s = self.world.time_s
+        distance = float(np.linalg.norm(self.world.poses()[0, :2] - self.goal))
+        new_contacts = len(self.world.contacts) - self._contacts
+        self._contacts = len(self.world.contacts)
+        dt = self.substeps * self.world.step_s
+        reward = 10.0 * (self._distance - distance) - dt - 5.0 * new_contacts
+        self._distance = distance
+        reached = distance <= self.goal_tolerance_m
+        if reached:
+            reward += 10.0
+        terminated = reached or (self.end_on_contact and new_contacts > 0)
+        truncated = not terminated and self.t_s >= self.time_limit_s - 1e-9
+        return self._observe(), float(reward), terminated, truncated, self._info(reached)
+
+    def _info(self, reached: bool = False) -> dict[str, Any]:
+        return {
+            "distance_m": self._distance,
+            "contacts": self._contacts,
+            "is_success": reached,
+            "t_s": self.t_s,
+        }
+
+    # ------------------------------------------------------------- observing
+    def _observe(self) -> np.ndarray:
+        if self.observation_kind == "camera":
+            w, h = self.camera_size
+            frame = self._frame()
+            return cv2.resize(frame, (w, h), interpolation=cv2.INTER_AREA)
+        x, y, heading = self.world.poses()[0]
+        vx, vy, w = self.world.velocities()[0]
+        v = vx * math.cos(heading) + vy * math.sin(heading)
+        dx, dy = self.goal[0] - x, self.goal[1] - y
+        bearing = wrap_angle(math.atan2(dy, dx) - heading)
+        diagonal = math.hypot(self.config.table.width_m, self.config.table.height_m)
+        head = [
+            min(math.hypot(dx, dy) / diagonal, 1.0),
+            math.sin(bearing),
+            math.cos(bearing),
+            float(np.clip(v / self.drive.max_speed_m_s, -1, 1)),
+            float(np.clip(w / self.max_w, -1, 1)),
+            max(1.0 - self.t_s / self.time_limit_s, 0.0) * 2 - 1,
+        ]
+        rays = self.ranges(np.array([x, y]), heading) / self.max_range_m
+        return np.concatenate([np.asarray(head, np.float32), rays.astype(np.float32)])
+
+    def ranges(self, point: np.ndarray, heading: float) -> np.ndarray:
+        """Distances [m] along the rays to the nearest obstacle or edge, capped at max_range_m."""
+        return cast_rays(self.map, point, heading, self._ray_angles, self.max_range_m, self._ray_buffer)
+
+    def _frame(self) -> np.ndarray:
+        if self._camera is None:
+            self._camera = SyntheticCamera(self.config, [int(i) for i in self.world.ids], self.np_random)
+        image = self._camera.render(self.world.poses(), self.world.velocities())
+        return (
+            cv2.cvtColor(image, cv2.COLOR_GRAY2RGB)
+            if image.ndim == 2
+            else cv2.cvtColor(image, cv2.COLOR_BGR2RGB)
+        )
+
+    def render(self):
+        if self.render_mode == "rgb_array":
+            return self._frame()
+        return None
+
+
+def random_obstacles(rng: np.random.Generator, count: int, config: ArenaConfig) -> list[dict]:
+    """``count`` circles and boxes, clear of the reference markers' corners."""
+    w, h = config.table.width_m, config.table.height_m
+    out = []
+    for _ in range(count):
+        x, y = rng.uniform([0.15, 0.12], [w - 0.15, h - 0.12])
+        if rng.random() < 0.5:
+            out.append(
+                {
+                    "kind": "circle",
+                    "center_m": [float(x), float(y)],
+                    "radius_m": float(rng.uniform(0.02, 0.06)),
+                }
+            )
+        else:
+            size = rng.uniform(0.03, 0.12, 2)
+            out.append(
+                {
+                    "kind": "rect",
+                    "center_m": [float(x), float(y)],
+                    "size_m": [float(size[0]), float(size[1])],
+                    "angle_deg": float(rng.uniform(0, 180)),
+                }
+            )
+    return out
+
+
+def random_free_points(rng: np.random.Generator, config: ArenaConfig, outlines: list[np.ndarray]) -> tuple:
+    """A start and a goal at least 0.3 m apart, clear of every obstacle by a robot radius and a margin."""
+    occupancy = build_map(
+        outlines,
+        width_m=config.table.width_m,
+        height_m=config.table.height_m,
+        resolution_m=0.004,
+        guard_m=robot_radius_m(config) + 0.02,
+    )
+    free = np.argwhere(occupancy.free)
+    if len(free) < 2:
+        raise ValueError("Navigate: no free space left on the table for a start and a goal")
+    for _ in range(200):
+        a, b = (free[rng.integers(len(free), size=2)][:, ::-1] + 0.5) * occupancy.resolution_m
+        if np.linalg.norm(a - b) >= 0.3:
+            return tuple(a), tuple(b)
+    return tuple(a), tuple(b)

@@ -1,0 +1,60 @@
+"""Range readings over the map's distance field (a simulated range scan), compiled."""
+
+from __future__ import annotations
+
+import math
+
+import numba
+import numpy as np
+
+from stack.perception.occupancy import OccupancyMap
+
+
+@numba.njit(cache=True)
+def _cast(x, y, heading, angles, clearance, res, max_range, out):
+    rows, cols = clearance.shape
+    floor = 0.5 * res
+    slack = res * math.sqrt(0.5)  # a cell's value is its centre's; the point may sit half a diagonal off
+    for k in range(angles.shape[0]):
+        dx = math.cos(heading + angles[k])
+        dy = math.sin(heading + angles[k])
+        t = 0.0
+        for _ in range(64):
+            px, py = x + dx * t, y + dy * t
+            c = int(px / res) if px >= 0.0 else -1
+            r = int(py / res) if py >= 0.0 else -1
+            if r < 0 or c < 0 or r >= rows or c >= cols:
+                break
+            step = clearance[r, c] - slack
+            if step < floor or t >= max_range:
+                break
+            t += step
+        out[k] = min(t, max_range)
+    return out
+
+
+def cast_rays(
+    occupancy: OccupancyMap,
+    point_m: np.ndarray,
+    heading_rad: float,
+    angles_rad: np.ndarray,
+    max_range_m: float,
+    out: np.ndarray | None = None,
+) -> np.ndarray:
+    """Distance [m] from the point along each ray (angles relative to the heading) to the
+    nearest obstacle or table edge, within about a cell, capped at ``max_range_m``.
+
+    Sphere tracing: each ray advances by the clearance where it stands (less
+    half a cell diagonal), so it never steps over an obstacle.
+    """
+    result = np.empty(len(angles_rad)) if out is None else out
+    return _cast(
+        float(point_m[0]),
+        float(point_m[1]),
+        float(heading_rad),
+        np.asarray(angles_rad, dtype=np.float64),
+        occupancy.clearance_m,
+        occupancy.resolution_m,
+        float(max_range_m),
+        result,
+    )
