@@ -15,6 +15,8 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).parent))
 from common import report  # noqa: E402
 
+from envs import multi_navigate_v0  # noqa: E402
+from envs.expert import success_rate  # noqa: E402
 from envs.navigate import NavigateEnv  # noqa: E402
 
 
@@ -33,6 +35,18 @@ def steps_per_second(env, steps: int, repeats: int = 3) -> float:
     return statistics.median(rates)
 
 
+def multi_steps_per_second(monitor: bool, steps: int = 3000) -> float:
+    env = multi_navigate_v0.parallel_env(end_on_contact=False, monitor=monitor)
+    rng = np.random.default_rng(0)
+    env.reset(seed=0)
+    started = time.perf_counter()
+    for _ in range(steps):
+        env.step({agent: rng.uniform(-1, 1, 2).astype(np.float32) for agent in env.agents})
+        if not env.agents:
+            env.reset()
+    return steps / (time.perf_counter() - started)
+
+
 def main() -> None:
     rows = [
         (
@@ -48,6 +62,22 @@ def main() -> None:
             f"{steps_per_second(NavigateEnv(observation='camera'), 600):,.0f} steps/s",
         ),
     ]
+    rows.append(
+        ("MultiNavigate, 4 agents, state observations", f"{multi_steps_per_second(False):,.0f} steps/s")
+    )
+    rows.append(
+        (
+            "MultiNavigate, 4 agents, collision monitor in the loop",
+            f"{multi_steps_per_second(True):,.0f} steps/s",
+        )
+    )
+    rate, outcomes = success_rate(episodes=100)
+    rows.append(
+        (
+            "expert (planner + IK) on 100 seeded Navigate episodes, 6 random obstacles",
+            f"{rate:.0%} reach the goal",
+        )
+    )
     report("environments, single process (median of 3)", rows)
 
 

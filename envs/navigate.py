@@ -285,13 +285,13 @@ def random_obstacles(rng: np.random.Generator, count: int, config: ArenaConfig) 
 
 
 def random_free_points(rng: np.random.Generator, config: ArenaConfig, outlines: list[np.ndarray]) -> tuple:
-    """A start and a goal at least 0.3 m apart, clear of every obstacle by a robot radius and a margin."""
+    """A start and a goal at least 0.3 m apart, clear of every obstacle by a robot radius and 4 cm."""
     occupancy = build_map(
         outlines,
         width_m=config.table.width_m,
         height_m=config.table.height_m,
         resolution_m=0.004,
-        guard_m=robot_radius_m(config) + 0.02,
+        guard_m=robot_radius_m(config) + 0.04,
     )
     free = np.argwhere(occupancy.free)
     if len(free) < 2:

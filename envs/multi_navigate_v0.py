@@ -1,0 +1,227 @@
+"""``MultiNavigate``: every robot of a scenario drives to its own goal (PettingZoo ParallelEnv).
+
+One agent per robot, named ``robot_<id>``. Each agent's action and
+observation are those of ``Navigate`` (see :mod:`envs.navigate`), except that
+the range readings also see the other robots (as discs of a robot radius).
+With ``monitor=True`` the project's collision monitor runs in the loop: a
+robot it holds gets zero wheel speeds whatever its policy asks, so policies
+can be studied with and without it.
+
+Rewards, terminations and truncations are per agent as in ``Navigate``; an
+agent that reaches its goal or touches something leaves ``agents`` and its
+robot stops. ``parallel_env(**kwargs)`` builds one (PettingZoo's convention).
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+from typing import Any
+
+import cv2
+import numpy as np
+from gymnasium import spaces
+from pettingzoo import ParallelEnv
+
+from envs.navigate import NavigateEnv
+from stack.config import config_from_dict
+from stack.geometry import obstacle_outline, wrap_angle
+from stack.perception.occupancy import build_map, robot_radius_m
+from stack.perception.rays import cast_rays
+from stack.safety.monitor import CollisionMonitor
+from twin.physics import TwinWorld
+from twin.renderer import SyntheticCamera
+
+log = logging.getLogger(__name__)
+
+
+def parallel_env(**kwargs: Any) -> MultiNavigateEnv:
+    return MultiNavigateEnv(**kwargs)
+
+
+class MultiNavigateEnv(ParallelEnv):
+    metadata = {"render_modes": ["rgb_array"], "name": "multi_navigate_v0", "render_fps": 30}
+
+    def __init__(
+        self,
+        *,
+        scenario: str = "four_robots",
+        n_rays: int = 16,
+        max_range_m: float = 0.5,
+        time_limit_s: float = 60.0,
+        substeps: int = 4,
+        goal_tolerance_m: float = 0.03,
+        end_on_contact: bool = True,
+        monitor: bool = False,
+        render_mode: str | None = None,
+    ) -> None:
+        if render_mode not in (None, "rgb_array"):
+            raise ValueError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
+        self.base_config = NavigateEnv._load(scenario)
+        self.scenario = scenario
+        self.n_rays, self.max_range_m = n_rays, max_range_m
+        self.time_limit_s, self.substeps = time_limit_s, substeps
+        self.goal_tolerance_m, self.end_on_contact = goal_tolerance_m, end_on_contact
+        self.use_monitor = monitor
+        self.render_mode = render_mode
+        self.ids = [r.id for r in self.base_config.scenario.robots]
+        self.possible_agents = [f"robot_{rid}" for rid in self.ids]
+        self.agents: list[str] = []
+        self._helper = NavigateEnv(scenario=scenario, n_rays=n_rays, max_range_m=max_range_m)
+        self.drive, self.max_w = self._helper.drive, self._helper.max_w
+        self._angles = np.linspace(0.0, 2 * np.pi, n_rays, endpoint=False)
+        self._obs_space = spaces.Box(-1.0, 1.0, (6 + n_rays,), np.float32)
+        self._act_space = spaces.Box(-1.0, 1.0, (2,), np.float32)
+        self.world: TwinWorld | None = None
+        self._camera: SyntheticCamera | None = None
+        self._rng = np.random.default_rng()
+
+    def observation_space(self, agent: str) -> spaces.Box:
+        return self._obs_space
+
+    def action_space(self, agent: str) -> spaces.Box:
+        return self._act_space
+
+    def reset(self, seed: int | None = None, options: dict | None = None):
+        if seed is not None:
+            self._rng = np.random.default_rng(seed)
+        options = options or {}
+        unknown = set(options) - {"scenario"}
+        if unknown:
+            # PettingZoo's API test passes made-up options and expects them to be ignored.
+            log.warning("MultiNavigate.reset ignores unknown options %s (known: scenario)", sorted(unknown))
+        if "scenario" in options:
+            self.base_config = NavigateEnv._load(options["scenario"])
+        tree = self.base_config.model_dump(mode="json")
+        tree["robot"]["firmware_watchdog_s"] = 1e9
+        self.config = config_from_dict(tree, source="<MultiNavigate episode>")
+        self.ids = [r.id for r in self.config.scenario.robots]
+        self.possible_agents = [f"robot_{rid}" for rid in self.ids]
+        self.agents = list(self.possible_agents)
+        self.world = TwinWorld(self.config)
+        self.goals = np.array([r.goal_xy_m for r in self.config.scenario.robots], dtype=float)
+        self.map = build_map(
+            [obstacle_outline(o) for o in self.config.scenario.obstacles],
+            width_m=self.config.table.width_m,
+            height_m=self.config.table.height_m,
+            resolution_m=0.004,
+            guard_m=0.0,
+        )
+        self.monitor = (
+            CollisionMonitor(self.config.safety, self.ids, robot_radius_m(self.config))
+            if self.use_monitor
+            else None
+        )
+        self._camera = None
+        self._contacts = np.zeros(len(self.ids), int)
+        self._contacts_seen = 0
+        self._index = {rid: k for k, rid in enumerate(self.ids)}
+        poses = self.world.poses()
+        self._distance = np.linalg.norm(poses[:, :2] - self.goals, axis=1)
+        observations = {a: self._observe(k, poses) for k, a in enumerate(self.possible_agents)}
+        return observations, {a: self._info(k, False) for k, a in enumerate(self.possible_agents)}
+
+    def step(self, actions: dict[str, np.ndarray]):
+        if self.world is None:
+            raise RuntimeError("MultiNavigate.step before reset")
+        poses = self.world.poses()
+        active = np.array([a in self.agents for a in self.possible_agents])
+        if self.monitor is not None:
+            self.monitor.update(
+                poses, np.ones(len(self.ids), bool), active, np.ones(len(self.ids)), self.world.time_s
+            )
+        for k, agent in enumerate(self.possible_agents):
+            rid = self.ids[k]
+            if agent not in self.agents or agent not in actions:
+                self.world.command_wheels(rid, 0.0, 0.0)
+                continue
+            a = np.clip(np.asarray(actions[agent], dtype=np.float64).reshape(2), -1.0, 1.0)
+            v, w = a[0] * self.drive.max_speed_m_s, a[1] * self.max_w
+            if self.monitor is not None and self.monitor.stop[k]:
+                v = w = 0.0
+            elif self.monitor is not None and self.monitor.no_forward[k]:
+                v = min(v, 0.0)
+            left, right = self.drive.saturate(*self.drive.wheel_rpm(v, w))
+            self.world.command_wheels(rid, float(left), float(right))
+        self.world.step(self.substeps)
+        poses = self.world.poses()
+        velocities = self.world.velocities()
+        distance = np.linalg.norm(poses[:, :2] - self.goals, axis=1)
+        new_contacts = np.zeros(len(self.ids), int)
+        for contact in self.world.contacts.contacts[self._contacts_seen :]:
+            new_contacts[self._index[contact.robot_id]] += 1
+            if contact.other.kind == "robot":
+                new_contacts[self._index[contact.other.index]] += 1
+        self._contacts_seen = len(self.world.contacts)
+        self._contacts += new_contacts
+        dt = self.substeps * self.world.step_s
+        observations, rewards, terminations, truncations, infos = {}, {}, {}, {}, {}
+        out_of_time = self.world.time_s >= self.time_limit_s - 1e-9
+        for k, agent in enumerate(self.possible_agents):
+            if agent not in self.agents:
+                continue
+            reached = bool(distance[k] <= self.goal_tolerance_m)
+            rewards[agent] = float(
+                10.0 * (self._distance[k] - distance[k]) - dt - 5.0 * new_contacts[k] + 10.0 * reached
+            )
+            terminations[agent] = reached or (self.end_on_contact and new_contacts[k] > 0)
+            truncations[agent] = not terminations[agent] and out_of_time
+            observations[agent] = self._observe(k, poses, velocities)
+            infos[agent] = self._info(k, reached)
+        self._distance = distance
+        self.agents = [a for a in self.agents if not (terminations[a] or truncations[a])]
+        return observations, rewards, terminations, truncations, infos
+
+    def _info(self, k: int, reached: bool) -> dict[str, Any]:
+        return {
+            "distance_m": float(self._distance[k]),
+            "contacts": int(self._contacts[k]),
+            "is_success": reached,
+        }
+
+    def _observe(self, k: int, poses: np.ndarray, velocities: np.ndarray | None = None) -> np.ndarray:
+        x, y, heading = poses[k]
+        vx, vy, w = (self.world.velocities() if velocities is None else velocities)[k]
+        v = vx * math.cos(heading) + vy * math.sin(heading)
+        dx, dy = self.goals[k] - (x, y)
+        bearing = wrap_angle(math.atan2(dy, dx) - heading)
+        diagonal = math.hypot(self.config.table.width_m, self.config.table.height_m)
+        head = [
+            min(math.hypot(dx, dy) / diagonal, 1.0),
+            math.sin(bearing),
+            math.cos(bearing),
+            float(np.clip(v / self.drive.max_speed_m_s, -1, 1)),
+            float(np.clip(w / self.max_w, -1, 1)),
+            max(1.0 - self.world.time_s / self.time_limit_s, 0.0) * 2 - 1,
+        ]
+        rays = cast_rays(self.map, np.array([x, y]), heading, self._angles, self.max_range_m)
+        others = np.delete(poses[:, :2], k, axis=0)
+        if len(others):
+            rays = np.minimum(
+                rays,
+                _ray_circles(np.array([x, y]), heading + self._angles, others, robot_radius_m(self.config)),
+            )
+        return np.concatenate([np.asarray(head, np.float32), (rays / self.max_range_m).astype(np.float32)])
+
+    def render(self):
+        if self.render_mode != "rgb_array" or self.world is None:
+            return None
+        if self._camera is None:
+            self._camera = SyntheticCamera(self.config, self.ids, self._rng)
+        image = self._camera.render(self.world.poses(), self.world.velocities())
+        return cv2.cvtColor(image, cv2.COLOR_GRAY2RGB)
+
+    def close(self) -> None:
+        self.world = None
+
+
+def _ray_circles(origin: np.ndarray, angles: np.ndarray, centres: np.ndarray, radius: float) -> np.ndarray:
+    """Distance along each ray to the first of the circles, inf when none is hit."""
+    d = np.column_stack([np.cos(angles), np.sin(angles)])  # (R, 2)
+    oc = centres - origin  # (C, 2)
+    along = d @ oc.T  # (R, C)
+    perp2 = (oc**2).sum(axis=1)[None, :] - along**2
+    hit = (along > 0) & (perp2 <= radius**2)
+    t = along - np.sqrt(np.maximum(radius**2 - perp2, 0.0))
+    t = np.where(hit, np.maximum(t, 0.0), np.inf)
+    return t.min(axis=1)

@@ -1,0 +1,79 @@
+"""MultiNavigate: PettingZoo's API and seed tests, the monitor in the loop, the expert baseline."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from pettingzoo.test import parallel_api_test, parallel_seed_test
+
+from envs import multi_navigate_v0
+from envs.expert import success_rate
+
+
+def test_pettingzoo_parallel_api_and_seed_tests_pass():
+    parallel_api_test(multi_navigate_v0.parallel_env(), num_cycles=100)
+    parallel_seed_test(lambda: multi_navigate_v0.parallel_env())
+
+
+def test_one_agent_per_robot_with_navigate_spaces():
+    env = multi_navigate_v0.parallel_env()
+    observations, infos = env.reset(seed=0)
+    assert env.agents == ["robot_1", "robot_2", "robot_3", "robot_4"]
+    assert all(obs.shape == (22,) for obs in observations.values())
+    assert env.action_space("robot_3").shape == (2,)
+
+
+def head_on(monitor):
+    """Robots 1 and 2 of a two-robot table driven straight at each other."""
+    env = multi_navigate_v0.parallel_env(
+        scenario=TWO, monitor=monitor, end_on_contact=False, time_limit_s=6.0
+    )
+    env.reset(seed=0)
+    touched = False
+    while env.agents:
+        _, _, _, _, infos = env.step({agent: np.array([0.4, 0.0], np.float32) for agent in env.agents})
+        touched |= any(info["contacts"] > 0 for info in infos.values())
+    return touched
+
+
+TWO = None
+
+
+@pytest.fixture(autouse=True)
+def two_robot_table(tmp_path):
+    from stack.config import CONFIG_DIR
+
+    global TWO
+    path = tmp_path / "two.toml"
+    path.write_text(
+        f'include = "{(CONFIG_DIR / "arena.toml").as_posix()}"\n'
+        "[[scenario.robots]]\nid = 1\nstart_xy_m = [0.3, 0.4]\nstart_heading_deg = 0.0\n"
+        "goal_xy_m = [1.0, 0.4]\n"
+        "[[scenario.robots]]\nid = 2\nstart_xy_m = [0.9, 0.4]\nstart_heading_deg = 180.0\n"
+        "goal_xy_m = [0.2, 0.4]\n"
+    )
+    TWO = str(path)
+
+
+def test_the_collision_monitor_in_the_loop_prevents_a_head_on_contact():
+    assert head_on(monitor=False)
+    assert not head_on(monitor=True)
+
+
+def test_other_robots_show_in_the_range_readings():
+    env = multi_navigate_v0.parallel_env(scenario=TWO, n_rays=4, max_range_m=1.0)
+    observations, _ = env.reset(seed=0)
+    ahead = observations["robot_1"][6] * 1.0  # robot 2 is 0.6 m ahead, a robot radius nearer
+    assert ahead == pytest.approx(0.6 - 0.06 * math.sqrt(0.5), abs=0.005)
+
+
+def test_unknown_scenario_is_refused():
+    with pytest.raises(ValueError, match="unknown scenario 'nowhere'"):
+        multi_navigate_v0.parallel_env(scenario="nowhere")
+
+
+def test_the_expert_solves_seeded_navigate_episodes():
+    rate, outcomes = success_rate(episodes=5, seed=100)
+    assert rate == 1.0, outcomes
