@@ -49,7 +49,7 @@ class MultiNavigateEnv(ParallelEnv):
         n_rays: int = 16,
         max_range_m: float = 0.5,
         time_limit_s: float = 60.0,
-        substeps: int = 4,
+        substeps: int | None = None,
         goal_tolerance_m: float = 0.03,
         end_on_contact: bool = True,
         monitor: bool = False,
@@ -60,7 +60,8 @@ class MultiNavigateEnv(ParallelEnv):
         self.base_config = NavigateEnv._load(scenario)
         self.scenario = scenario
         self.n_rays, self.max_range_m = n_rays, max_range_m
-        self.time_limit_s, self.substeps = time_limit_s, substeps
+        self.time_limit_s = time_limit_s
+        self.substeps = substeps or self.base_config.physics.env_substeps
         self.goal_tolerance_m, self.end_on_contact = goal_tolerance_m, end_on_contact
         self.use_monitor = monitor
         self.render_mode = render_mode

@@ -36,7 +36,8 @@ Truncated at ``time_limit_s``. The info dict carries ``distance_m``,
 ``scenario`` (name or file; its first robot's start and goal, its obstacles),
 ``random_obstacles`` (0: the scenario's; n > 0: n random circles and boxes,
 seeded by ``reset(seed=...)``), ``random_start_goal``, ``substeps`` (physics
-steps per env step), and the ones named above. ``reset(options=...)`` takes
+steps per env step; default ``physics.env_substeps`` of the config), and the
+ones named above. ``reset(options=...)`` takes
 ``scenario``, ``random_obstacles`` and ``random_start_goal`` too.
 """
 
@@ -74,7 +75,7 @@ class NavigateEnv(gym.Env):
         n_rays: int = 16,
         max_range_m: float = 0.5,
         time_limit_s: float = 30.0,
-        substeps: int = 4,
+        substeps: int | None = None,
         goal_tolerance_m: float = 0.03,
         end_on_contact: bool = True,
         random_obstacles: int = 0,
@@ -88,14 +89,13 @@ class NavigateEnv(gym.Env):
             raise ValueError(f"action must be one of {ACTIONS}, got {action!r}")
         if render_mode not in (None, "rgb_array"):
             raise ValueError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
-        if n_rays < 1 or substeps < 1 or time_limit_s <= 0 or max_range_m <= 0:
+        if n_rays < 1 or (substeps is not None and substeps < 1) or time_limit_s <= 0 or max_range_m <= 0:
             raise ValueError("n_rays and substeps must be at least 1, time_limit_s and max_range_m positive")
         self.observation_kind = observation
         self.action_kind = action
         self.n_rays = n_rays
         self.max_range_m = max_range_m
         self.time_limit_s = time_limit_s
-        self.substeps = substeps
         self.goal_tolerance_m = goal_tolerance_m
         self.end_on_contact = end_on_contact
         self.camera_size = camera_size
@@ -106,6 +106,7 @@ class NavigateEnv(gym.Env):
             "random_start_goal": random_start_goal,
         }
         self.base_config = self._load(scenario)
+        self.substeps = substeps or self.base_config.physics.env_substeps
         robot = self.base_config.robot
         self.drive = DiffDrive(
             wheel_radius_m=robot.wheel_radius_m,

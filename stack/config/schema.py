@@ -157,6 +157,8 @@ class PhysicsConfig(_Model):
     """Constraint solver iterations per step."""
     collision_slop_m: Positive = 1e-3
     """Overlap pymunk allows before pushing shapes apart [m]."""
+    env_substeps: Annotated[int, Field(ge=1)] = 4
+    """Physics steps per step of the gymnasium and PettingZoo environments."""
 
 
 class PerceptionConfig(_Model):
