@@ -1,0 +1,75 @@
+"""The OpenCV camera against real byte streams: the twin's MJPEG stream and a video file."""
+
+from __future__ import annotations
+
+import threading
+import time
+
+import cv2
+import numpy as np
+import pytest
+
+from hardware.camera import CameraError, OpenCVCamera
+from stack.config import load_config
+from stack.perception.pipeline import Perception
+from twin.mjpeg import MjpegServer
+from twin.renderer import SyntheticCamera
+
+CONFIG = load_config("four_robots")
+POSES = np.array([[*r.start_xy_m, 0.4] for r in CONFIG.scenario.robots])
+
+
+@pytest.fixture
+def stream():
+    renderer = SyntheticCamera(CONFIG, [r.id for r in CONFIG.scenario.robots])
+    server = MjpegServer()
+    stop = threading.Event()
+
+    def feed():
+        while not stop.is_set():
+            server.publish(renderer.render(POSES))
+            time.sleep(1 / 30)
+
+    thread = threading.Thread(target=feed, daemon=True)
+    thread.start()
+    yield server
+    stop.set()
+    thread.join()
+    server.close()
+
+
+def test_frames_from_the_mjpeg_stream_are_perceived_like_rendered_ones(stream):
+    camera = OpenCVCamera(stream.url, CONFIG.camera)
+    try:
+        frames = [camera.read() for _ in range(5)]
+    finally:
+        camera.close()
+    assert all(f is not None for f in frames)
+    assert frames[0].image.shape == (720, 1280, 3)
+    assert [f.index for f in frames] == sorted({f.index for f in frames})
+    observation = Perception(CONFIG).process(frames[-1])
+    assert set(observation.robots) == {1, 2, 3, 4}
+    for k, robot in enumerate(CONFIG.scenario.robots):
+        seen = observation.robots[robot.id]
+        assert np.hypot(seen.x_m - POSES[k, 0], seen.y_m - POSES[k, 1]) < 1e-3  # through JPEG at quality 90
+
+
+def test_a_video_file_is_a_source_too(tmp_path):
+    path = tmp_path / "table.avi"
+    writer = cv2.VideoWriter(str(path), cv2.VideoWriter_fourcc(*"MJPG"), 30, (1280, 720))
+    renderer = SyntheticCamera(CONFIG, [r.id for r in CONFIG.scenario.robots])
+    for _ in range(10):
+        writer.write(cv2.cvtColor(renderer.render(POSES), cv2.COLOR_GRAY2BGR))
+    writer.release()
+    camera = OpenCVCamera(str(path), CONFIG.camera, reconnect_every_s=1e9)
+    frames = [camera.read() for _ in range(12)]
+    camera.close()
+    assert sum(f is not None for f in frames) == 10
+    assert camera.stats.read_failures == 1  # the end of the file, then no retry yet
+
+
+def test_a_missing_camera_is_a_clear_error():
+    with pytest.raises(CameraError, match="camera '/dev/video99': cannot open it"):
+        OpenCVCamera("/dev/video99", CONFIG.camera)
+    with pytest.raises(CameraError, match="cannot open it"):
+        OpenCVCamera("http://127.0.0.1:9/stream.mjpg", CONFIG.camera)
