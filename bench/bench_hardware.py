@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import statistics
 import sys
+import tempfile
 import threading
 import time
 from pathlib import Path
@@ -17,7 +18,10 @@ sys.path.insert(0, str(Path(__file__).parent))
 from common import report  # noqa: E402
 
 from hardware.camera import OpenCVCamera  # noqa: E402
+from hardware.emulator import CoordinatorEmulator  # noqa: E402
+from hardware.xbee_radio import XBeeRadio  # noqa: E402
 from stack.config import load_config  # noqa: E402
+from stack.runtime.messages import WheelCommand  # noqa: E402
 from twin.mjpeg import MjpegServer  # noqa: E402
 from twin.renderer import SyntheticCamera  # noqa: E402
 
@@ -67,6 +71,30 @@ def mjpeg_latency(frames: int = 150) -> tuple[float, float]:
     return statistics.median(latencies), float(np.percentile(latencies, 95))
 
 
+def radio_round(spacing_s: float, rounds: int = 30) -> float:
+    """Wall time [ms] from queueing four wheel commands to the fourth transmit status,
+    through digi-xbee on a pseudo-terminal to the coordinator emulator."""
+    config = load_config("four_robots")
+    radio_config = config.radio.model_copy(update={"frame_spacing_s": spacing_s})
+    with tempfile.TemporaryDirectory() as folder:
+        emulator = CoordinatorEmulator(Path(folder) / "xbee", lambda address, payload: None, delay_s=0.0)
+        radio = XBeeRadio(str(emulator.link), radio_config)
+        times = []
+        try:
+            for k in range(rounds):
+                started = time.perf_counter()
+                radio.send_wheels([WheelCommand(rid, float(k), float(k)) for rid in (1, 2, 3, 4)])
+                got = 0
+                while got < 4:
+                    got += len(radio.poll().statuses)
+                    time.sleep(0.0005)
+                times.append((time.perf_counter() - started) * 1e3)
+        finally:
+            radio.close()
+            emulator.close()
+    return statistics.median(times)
+
+
 def main() -> None:
     median, p95 = mjpeg_latency()
     report(
@@ -76,6 +104,15 @@ def main() -> None:
                 "publish-to-read latency (JPEG encode + HTTP + decode)",
                 f"median {median:.1f} ms, p95 {p95:.1f} ms",
             )
+        ],
+    )
+    line_ms = (4 * 23 + 4 * 11) * 10 / 115200 * 1e3
+    report(
+        "radio: four wheel frames, digi-xbee over a pseudo-terminal to the emulator (median of 30 rounds)",
+        [
+            ("10 ms between frames (the vendor's advice, the default)", f"{radio_round(0.010):.1f} ms"),
+            ("no pause between frames (the software path alone)", f"{radio_round(0.0):.1f} ms"),
+            ("line time of 4 x 23-byte frames + 4 x 11-byte statuses at 115200 baud", f"{line_ms:.1f} ms"),
         ],
     )
 

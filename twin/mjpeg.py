@@ -75,8 +75,11 @@ class MjpegServer:
 
     def _wait(self, seen: int, timeout_s: float = 5.0) -> tuple[bytes | None, int]:
         with self._condition:
-            self._condition.wait_for(lambda: self._stopped or self._sequence != seen, timeout=timeout_s)
-            if self._stopped:
+            self._condition.wait_for(
+                lambda: self._stopped or (self._jpeg is not None and self._sequence != seen),
+                timeout=timeout_s,
+            )
+            if self._stopped or self._jpeg is None:
                 return None, seen
             return self._jpeg, self._sequence
 

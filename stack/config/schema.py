@@ -148,6 +148,12 @@ class RadioConfig(_Model):
     """Uniform extra delay in [0, jitter] [s]."""
     loss_prob: Probability = 0.0
     """Probability that a frame is lost (its delivery status then says so)."""
+    addresses: dict[str, str] = {}
+    """Robot id -> its XBee's 64-bit address as 16 hex digits (hardware backend)."""
+    baud: Annotated[int, Field(gt=0)] = 115200
+    """Serial speed to the coordinator (9600 does not carry four robots at 20 Hz)."""
+    unreachable_after: Annotated[int, Field(ge=1)] = 5
+    """A robot whose frames failed this many times in a row is reported unreachable."""
 
 
 class PhysicsConfig(_Model):

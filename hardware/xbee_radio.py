@@ -1,0 +1,222 @@
+"""The XBee radio: the stack's Radio interface over a coordinator module on a serial port.
+
+digi-xbee (on pyserial) does the API frames, escaped or not as the module's
+AP register says. A sender thread owns the port: each round it sends every
+robot its newest wheel command, one unicast after another ``frame_spacing_s``
+apart, and waits for each frame's transmit status, so the control loop never
+blocks on the radio. Battery requests and pings jump the queue; ``stop_all``
+drops whatever is waiting and sends every robot a STOP first. Per robot it
+counts frames sent, delivered and failed, and the retries the module
+reported; a robot whose frames failed ``unreachable_after`` times in a row is
+reported unreachable. Replies from robots arrive on digi-xbee's callback
+threads and are handed to the control loop through a queue.
+"""
+
+from __future__ import annotations
+
+import logging
+import queue
+import threading
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+from digi.xbee.devices import RemoteXBeeDevice, XBeeDevice
+from digi.xbee.exception import TimeoutException, TransmitException, XBeeException
+from digi.xbee.models.address import XBee64BitAddress
+from serial import SerialException
+
+from hardware.protocol import BatteryReply, BatteryRequest, Message, Ping, Pong, ProtocolError, Stop, Wheels
+from hardware.protocol import decode as decode_payload
+from hardware.protocol import encode as encode_payload
+from stack.config.schema import RadioConfig
+from stack.runtime.messages import BatteryReading, Delivery, DeliveryStatus, RadioReport, WheelCommand
+
+log = logging.getLogger(__name__)
+
+
+class RadioError(RuntimeError):
+    """The coordinator cannot be opened or used; the message says which port and why."""
+
+
+@dataclass
+class LinkStats:
+    sent: int = 0
+    delivered: int = 0
+    failed: int = 0
+    retries: int = 0
+    failed_in_a_row: int = 0
+    last_status: str = ""
+    last_pong_s: float | None = None
+    """When the robot last answered a ping (monotonic clock)."""
+
+    @property
+    def success_rate(self) -> float:
+        return self.delivered / self.sent if self.sent else 0.0
+
+
+class XBeeRadio:
+    """Implements :class:`stack.runtime.backend.Radio` on the real (or emulated) coordinator."""
+
+    def __init__(self, port: str, config: RadioConfig, *, status_timeout_s: float = 0.5) -> None:
+        self.port = port
+        self.config = config
+        if not config.addresses:
+            raise RadioError("radio.addresses is empty: the config must give each robot's 64-bit address")
+        self.device = XBeeDevice(port, config.baud)
+        try:
+            self.device.open()
+        except (SerialException, XBeeException, OSError) as exc:
+            raise RadioError(f"coordinator on {port}: cannot open it ({exc})") from None
+        self.device.set_sync_ops_timeout(status_timeout_s)
+        self.remotes = {
+            int(rid): RemoteXBeeDevice(self.device, XBee64BitAddress.from_hex_string(address))
+            for rid, address in config.addresses.items()
+        }
+        self._by_address = {str(r.get_64bit_addr()): rid for rid, r in self.remotes.items()}
+        self.stats = {rid: LinkStats() for rid in self.remotes}
+        self.bad_payloads = 0
+        self._seq = 0
+        self._lock = threading.Lock()
+        self._wheels: dict[int, tuple[int, WheelCommand]] = {}
+        self._urgent: list[tuple[int, Message]] = []
+        self._wake = threading.Event()
+        self._stop = threading.Event()
+        self._report: queue.SimpleQueue = queue.SimpleQueue()
+        self.device.add_data_received_callback(self._received)
+        self._thread = threading.Thread(target=self._send_loop, name="xbee-sender", daemon=True)
+        self._thread.start()
+
+    # ---------------------------------------------------------- Radio API
+    def _next_seq(self) -> int:
+        self._seq = (self._seq + 1) & 0xFFFF
+        return self._seq
+
+    def _check(self, robot_id: int) -> None:
+        if robot_id not in self.remotes:
+            raise KeyError(f"no robot with id {robot_id} in radio.addresses")
+
+    def send_wheels(self, commands: Sequence[WheelCommand]) -> list[int]:
+        seqs = []
+        with self._lock:
+            for command in commands:
+                self._check(command.robot_id)
+                seq = self._next_seq()
+                self._wheels[command.robot_id] = (seq, command)  # the newest wish replaces a waiting one
+                seqs.append(seq)
+        self._wake.set()
+        return seqs
+
+    def request_battery(self, robot_id: int) -> None:
+        self._check(robot_id)
+        with self._lock:
+            self._urgent.append((robot_id, BatteryRequest(self._next_seq())))
+        self._wake.set()
+
+    def ping(self, robot_id: int) -> None:
+        self._check(robot_id)
+        with self._lock:
+            self._urgent.append((robot_id, Ping(self._next_seq())))
+        self._wake.set()
+
+    def stop_all(self) -> None:
+        with self._lock:
+            self._wheels.clear()
+            self._urgent = [(rid, Stop(self._next_seq())) for rid in self.remotes] + [
+                u for u in self._urgent if not isinstance(u[1], Wheels)
+            ]
+        self._wake.set()
+
+    def poll(self) -> RadioReport:
+        report = RadioReport()
+        while True:
+            try:
+                item = self._report.get_nowait()
+            except queue.Empty:
+                return report
+            (report.statuses if isinstance(item, DeliveryStatus) else report.batteries).append(item)
+
+    def unreachable(self) -> list[int]:
+        return [rid for rid, s in self.stats.items() if s.failed_in_a_row >= self.config.unreachable_after]
+
+    # ------------------------------------------------------------ sending
+    def _take(self) -> list[tuple[int, Message]]:
+        with self._lock:
+            batch = list(self._urgent)
+            self._urgent.clear()
+            for rid in sorted(self._wheels):
+                seq, command = self._wheels[rid]
+                batch.append((rid, Wheels(seq, command.left_rpm, command.right_rpm)))
+            self._wheels.clear()
+        return batch
+
+    def _send_loop(self) -> None:
+        spacing = self.config.frame_spacing_s
+        while not self._stop.is_set():
+            self._wake.wait(0.1)
+            self._wake.clear()
+            for robot_id, message in self._take():
+                if self._stop.is_set():
+                    return
+                started = time.monotonic()
+                self._send_one(robot_id, message)
+                rest = spacing - (time.monotonic() - started)
+                if rest > 0:
+                    time.sleep(rest)
+
+    def _send_one(self, robot_id: int, message: Message) -> None:
+        stats = self.stats[robot_id]
+        stats.sent += 1
+        try:
+            status = self.device.send_data(self.remotes[robot_id], encode_payload(message))
+            delivered = True
+            stats.retries += int(getattr(status, "transmit_retry_count", 0) or 0)
+            stats.last_status = str(status.transmit_status)
+        except TransmitException as exc:
+            delivered = False
+            stats.last_status = str(exc)
+        except TimeoutException:
+            delivered = False
+            stats.last_status = "no transmit status"
+        except (XBeeException, SerialException, OSError) as exc:
+            delivered = False
+            stats.last_status = f"port error: {exc}"
+            log.error("coordinator on %s: %s", self.port, exc)
+        if delivered:
+            stats.delivered += 1
+            stats.failed_in_a_row = 0
+        else:
+            stats.failed += 1
+            stats.failed_in_a_row += 1
+        self._report.put(
+            DeliveryStatus(
+                robot_id=robot_id,
+                seq=message.seq,
+                status=Delivery.SUCCESS if delivered else Delivery.LOST,
+                t_s=time.monotonic(),
+            )
+        )
+
+    # ---------------------------------------------------------- receiving
+    def _received(self, xbee_message) -> None:
+        """digi-xbee's callback thread: decode and queue, nothing more."""
+        robot_id = self._by_address.get(str(xbee_message.remote_device.get_64bit_addr()))
+        try:
+            message = decode_payload(bytes(xbee_message.data))
+        except ProtocolError as exc:
+            self.bad_payloads += 1
+            log.warning("radio: a bad payload from %s: %s", robot_id, exc)
+            return
+        if robot_id is None:
+            return
+        if isinstance(message, BatteryReply):
+            self._report.put(BatteryReading(robot_id=robot_id, volts=message.volts, t_s=time.monotonic()))
+        elif isinstance(message, Pong):
+            self.stats[robot_id].last_pong_s = time.monotonic()
+
+    def close(self) -> None:
+        self._stop.set()
+        self._wake.set()
+        self._thread.join(timeout=2.0)
+        if self.device.is_open():
+            self.device.close()

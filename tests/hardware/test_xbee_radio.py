@@ -1,0 +1,150 @@
+"""The XBee radio driven by digi-xbee over a pseudo-terminal to the coordinator emulator."""
+
+from __future__ import annotations
+
+import time
+
+import pytest
+
+from hardware.emulator import CoordinatorEmulator
+from hardware.protocol import BatteryReply, BatteryRequest, Ping, Pong, Stop, Wheels, decode, encode
+from hardware.xbee_radio import RadioError, XBeeRadio
+from stack.config import load_config
+from stack.runtime.messages import Delivery, WheelCommand
+
+RADIO = load_config().radio
+ADDRESS_OF = {int(k): v for k, v in RADIO.addresses.items()}
+
+
+class Robots:
+    """The firmware's side, as docs/protocol.md has it: wheels, stop, battery, ping."""
+
+    def __init__(self):
+        self.wheels = {rid: (0.0, 0.0) for rid in ADDRESS_OF}
+        self.received: list[tuple[int, object]] = []
+        self.volts = 3.93
+
+    def __call__(self, address: str, payload: bytes):
+        rid = next(r for r, a in ADDRESS_OF.items() if a.upper() == address.upper())
+        message = decode(payload)
+        self.received.append((rid, message))
+        if isinstance(message, Wheels):
+            self.wheels[rid] = (message.left_rpm, message.right_rpm)
+        elif isinstance(message, Stop):
+            self.wheels[rid] = (0.0, 0.0)
+        elif isinstance(message, BatteryRequest):
+            return encode(BatteryReply(message.seq, self.volts))
+        elif isinstance(message, Ping):
+            return encode(Pong(message.seq))
+        return None
+
+
+@pytest.fixture(params=[False, True], ids=["api", "escaped"])
+def link(request, tmp_path):
+    robots = Robots()
+    emulator = CoordinatorEmulator(tmp_path / "xbee", robots, escaped=request.param, delay_s=0.0005)
+    yield emulator, robots
+    emulator.close()
+
+
+def wait_for(condition, timeout_s=3.0):
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        if condition():
+            return True
+        time.sleep(0.01)
+    return False
+
+
+def test_wheel_commands_reach_each_robot_with_a_delivery_status(link):
+    emulator, robots = link
+    radio = XBeeRadio(str(emulator.link), RADIO)
+    try:
+        radio.send_wheels([WheelCommand(rid, 10.0 * rid, -5.0 * rid) for rid in ADDRESS_OF])
+        assert wait_for(lambda: robots.wheels[4] == (40.0, -20.0))
+        assert robots.wheels[1] == (10.0, -10.0 / 2)
+        assert wait_for(lambda: sum(s.sent for s in radio.stats.values()) == 4)
+        statuses = radio.poll().statuses
+        assert sorted(s.robot_id for s in statuses) == [1, 2, 3, 4]
+        assert all(s.status is Delivery.SUCCESS for s in statuses)
+    finally:
+        radio.close()
+
+
+def test_a_waiting_command_is_replaced_by_a_newer_one(link):
+    emulator, robots = link
+    radio = XBeeRadio(str(emulator.link), RADIO)
+    try:
+        for k in range(20):  # far faster than frames can go out
+            radio.send_wheels([WheelCommand(2, float(k), float(k))])
+        assert wait_for(lambda: robots.wheels[2] == (19.0, 19.0))
+        assert radio.stats[2].sent < 20
+    finally:
+        radio.close()
+
+
+def test_battery_replies_and_pings_come_back(link):
+    emulator, robots = link
+    radio = XBeeRadio(str(emulator.link), RADIO)
+    try:
+        radio.request_battery(3)
+        radio.ping(1)
+        readings = []
+        assert wait_for(lambda: readings.extend(radio.poll().batteries) or readings)
+        assert readings[0].robot_id == 3 and readings[0].volts == pytest.approx(3.93)
+        assert wait_for(lambda: radio.stats[1].last_pong_s is not None)
+    finally:
+        radio.close()
+
+
+def test_stop_all_sends_every_robot_a_stop(link):
+    emulator, robots = link
+    radio = XBeeRadio(str(emulator.link), RADIO)
+    try:
+        radio.send_wheels([WheelCommand(rid, 50.0, 50.0) for rid in ADDRESS_OF])
+        assert wait_for(lambda: all(w == (50.0, 50.0) for w in robots.wheels.values()))
+        radio.stop_all()
+        assert wait_for(lambda: all(w == (0.0, 0.0) for w in robots.wheels.values()))
+        assert {rid for rid, m in robots.received if isinstance(m, Stop)} == set(ADDRESS_OF)
+    finally:
+        radio.close()
+
+
+def test_lost_frames_are_counted_and_a_silent_robot_is_unreachable(tmp_path):
+    robots = Robots()
+    emulator = CoordinatorEmulator(tmp_path / "xbee", robots, loss_prob=1.0, delay_s=0.0)
+    radio = XBeeRadio(str(emulator.link), RADIO)
+    try:
+        for _ in range(RADIO.unreachable_after):
+            radio.send_wheels([WheelCommand(1, 5.0, 5.0)])
+            time.sleep(0.03)
+        assert wait_for(lambda: radio.stats[1].failed >= RADIO.unreachable_after)
+        assert radio.unreachable() == [1]
+        assert all(s.status is Delivery.LOST for s in radio.poll().statuses)
+        assert robots.wheels[1] == (0.0, 0.0)  # nothing got through
+    finally:
+        radio.close()
+        emulator.close()
+
+
+def test_garbage_on_the_line_and_bad_payloads_are_survived(link):
+    emulator, robots = link
+    radio = XBeeRadio(str(emulator.link), RADIO)
+    try:
+        emulator.inject(
+            b"\x00\xff\x7e\x00\x05\x90\x01\x02\x03\x04\xee"
+        )  # noise, then a frame with a bad checksum
+        robots.volts = 99.0  # out of the protocol's range: the robot's reply cannot be encoded ...
+        emulator.handler = lambda address, payload: b"\x01\x83"  # ... so send a truncated one instead
+        radio.request_battery(2)
+        assert wait_for(lambda: radio.bad_payloads == 1)
+        emulator.handler = robots
+        radio.send_wheels([WheelCommand(2, 7.0, 7.0)])
+        assert wait_for(lambda: robots.wheels[2] == (7.0, 7.0))
+    finally:
+        radio.close()
+
+
+def test_a_missing_port_is_a_clear_error(tmp_path):
+    with pytest.raises(RadioError, match="coordinator on .*nowhere: cannot open it"):
+        XBeeRadio(str(tmp_path / "nowhere"), RADIO)
