@@ -13,6 +13,7 @@ from collections.abc import Sequence
 
 from arena.commands import detect as detect_commands
 from arena.commands import experiment as experiment_commands
+from arena.commands import hardware as hardware_commands
 from arena.commands import plan as plan_commands
 from arena.commands import run as run_commands
 from arena.commands import twin as twin_commands
@@ -31,6 +32,7 @@ def build_parser() -> argparse.ArgumentParser:
     plan_commands.register(commands)
     run_commands.register(commands)
     experiment_commands.register(commands)
+    hardware_commands.register(commands)
     return parser
 
 

@@ -17,6 +17,9 @@ from arena.errors import UsageError
 from arena.plots import plot_robot, plot_table
 from arena.recording import RunRecording
 from arena.twin_mission import twin_mission
+from hardware.camera import CameraError, OpenCVCamera
+from hardware.clock import RealClock
+from hardware.xbee_radio import RadioError, XBeeRadio
 from stack.config import DEFAULT_SCENARIO, ArenaConfig, load_config
 from stack.geometry import obstacle_outline
 from stack.perception.occupancy import build_map
@@ -39,6 +42,11 @@ def register(commands: argparse._SubParsersAction) -> None:
         help="camera: the stack sees only rendered frames; truth: the twin's poses (fast experiments)",
     )
     run.add_argument("--rerun", choices=("save", "serve", "off"), default="save", help="the rerun recording")
+    run.add_argument(
+        "--backend", choices=("twin", "hardware"), default="twin", help="the twin, or the real devices"
+    )
+    run.add_argument("--serial", metavar="PORT", help="hardware: the coordinator XBee's serial port")
+    run.add_argument("--camera", metavar="SOURCE", help="hardware: camera index, device, file or stream URL")
     run.add_argument(
         "--duration", type=float, default=600.0, help="give up after this much simulated time [s]"
     )
@@ -89,13 +97,16 @@ def execute(config: ArenaConfig, args: argparse.Namespace, out: Path) -> Outcome
 
     def on_tick(mission: Mission, frame, observation) -> None:
         # The twin's truth, for the report and the recording only: the stack never sees it.
-        true = backend.truth()
+        # On the table there is none: the perceived poses stand in for the report.
+        true = truth_source() if truth_source is not None else mission.poses.copy()
         truth.positions.append(true[:, :2].copy())
         if recording is None:
             return
         now = mission.clock.now()
         recording.set_time(now)
-        recording.log_poses("table/robots/truth", ids, true)
+        recording.log_poses(
+            "table/robots/truth" if truth_source is not None else "table/robots/estimate", ids, true
+        )
         if observation is not None:
             seen = sorted(observation.robots)
             if seen:
@@ -116,14 +127,21 @@ def execute(config: ArenaConfig, args: argparse.Namespace, out: Path) -> Outcome
                 recording.log_scalars(f"robots/{rid}/left_rpm", [row[COLUMNS.index("left_rpm")]])
                 recording.log_scalars(f"robots/{rid}/right_rpm", [row[COLUMNS.index("right_rpm")]])
 
-    backend, mission = twin_mission(
-        config, feedback=args.feedback, seed=args.seed, controller=args.controller, on_tick=on_tick
-    )
+    devices = []
+    if args.backend == "hardware":
+        mission, devices = hardware_mission(config, args, on_tick)
+        truth_source, contacts_source = None, None
+    else:
+        backend, mission = twin_mission(
+            config, feedback=args.feedback, seed=args.seed, controller=args.controller, on_tick=on_tick
+        )
+        truth_source = backend.truth
+        contacts_source = backend.world.contacts
     try:
         mission.survey()
         mission.plan_all()
         if recording is not None:
-            recording.set_time(backend.clock.now())
+            recording.set_time(mission.clock.now())
             recording.log_outlines("table/perceived_obstacles", mission.obstacles)
             for rid, slot in mission.slots.items():
                 if slot.plan is not None:
@@ -150,6 +168,8 @@ def execute(config: ArenaConfig, args: argparse.Namespace, out: Path) -> Outcome
         bar.close()
     finally:
         mission.close()
+        for device in devices:
+            device.close()
 
     true_map = build_map(
         [obstacle_outline(o) for o in config.scenario.obstacles],
@@ -159,13 +179,14 @@ def execute(config: ArenaConfig, args: argparse.Namespace, out: Path) -> Outcome
         guard_m=0.0,
     )
     positions = np.array(truth.positions)
-    contacts = [c.as_dict() for c in backend.world.contacts.contacts]
+    contacts = [c.as_dict() for c in contacts_source.contacts] if contacts_source is not None else None
     min_distance = _min_pair_distance(positions)
     clearance = float(true_map.clearance_at(positions.reshape(-1, 2)).min()) if len(positions) else math.nan
     summary = {
         "scenario": config.scenario.name,
         "controller": mission.controller_kind,
-        "feedback": args.feedback,
+        "backend": args.backend,
+        "feedback": args.feedback if args.backend == "twin" else "camera",
         "seed": args.seed,
         "duration_s": round(report.duration_s, 3),
         "iterations": report.iterations,
@@ -174,7 +195,7 @@ def execute(config: ArenaConfig, args: argparse.Namespace, out: Path) -> Outcome
             "all_reached": all(d["reached"] for d in report.robots.values()),
             "min_robot_distance_m": round(min_distance, 4),
             "min_obstacle_clearance_m": round(clearance, 4),
-            "contacts": contacts,
+            "contacts": contacts if contacts is not None else "unknown: no ground truth on the table",
             "real_time_factor": round(report.fleet["real_time_factor"], 2),
             "wall_s": round(report.wall_s, 3),
         },
@@ -198,13 +219,34 @@ def execute(config: ArenaConfig, args: argparse.Namespace, out: Path) -> Outcome
         recording.close()
     reached = sum(d["reached"] for d in report.robots.values())
     ok = reached == len(report.robots) and not contacts
+    simulated = " simulated" if args.backend == "twin" else ""
     line = (
         f"{config.scenario.name}: {reached}/{len(report.robots)} robots reached their goals in "
-        f"{report.duration_s:.1f} s simulated ({report.wall_s:.1f} s wall, "
-        f"{report.fleet['real_time_factor']:.1f}x real time), {len(contacts)} contacts, "
+        f"{report.duration_s:.1f} s{simulated} ({report.wall_s:.1f} s wall, "
+        f"{report.fleet['real_time_factor']:.1f}x real time), "
+        f"{'no ground truth of contacts' if contacts is None else f'{len(contacts)} contacts'}, "
         f"closest robots {min_distance:.3f} m apart; wrote {out}/"
     )
     return Outcome(ok=ok, summary=summary, summary_line=line, report=report)
+
+
+def hardware_mission(config: ArenaConfig, args: argparse.Namespace, on_tick) -> tuple[Mission, list]:
+    """The mission on the real devices: the camera URL or device, the coordinator's port."""
+    if not args.serial or args.camera is None:
+        raise UsageError("--backend hardware needs --serial PORT and --camera SOURCE")
+    try:
+        camera = OpenCVCamera(args.camera, config.camera)
+    except CameraError as exc:
+        raise UsageError(str(exc)) from None
+    try:
+        radio = XBeeRadio(args.serial, config.radio)
+    except RadioError as exc:
+        camera.close()
+        raise UsageError(str(exc)) from None
+    mission = Mission(
+        config, camera, radio, RealClock(), controller=args.controller, seed=args.seed, on_tick=on_tick
+    )
+    return mission, [radio, camera]
 
 
 def _min_pair_distance(positions: np.ndarray) -> float:

@@ -1,0 +1,119 @@
+"""``arena hardware check`` and ``arena hardware emulate``: the radio and camera of the real table."""
+
+from __future__ import annotations
+
+import argparse
+import signal
+import threading
+import time
+from pathlib import Path
+
+from arena.errors import UsageError
+from hardware.table_emulator import RealTimeTwin
+from hardware.xbee_radio import RadioError, XBeeRadio
+from stack.config import DEFAULT_SCENARIO, load_config
+
+
+def register(commands: argparse._SubParsersAction) -> None:
+    hardware = commands.add_parser(
+        "hardware", help="check the radio, or emulate the table for the hardware path"
+    )
+    sub = hardware.add_subparsers(dest="hardware_command", required=True, metavar="ACTION")
+
+    check = sub.add_parser("check", help="open the coordinator, ping every configured robot, read batteries")
+    check.add_argument("--serial", required=True, metavar="PORT", help="the coordinator's serial port")
+    check.add_argument(
+        "--config", default=DEFAULT_SCENARIO, help="scenario or TOML file with radio.addresses"
+    )
+    check.add_argument("--wait", type=float, default=1.0, help="seconds to wait for the answers")
+    check.set_defaults(handler=run_check)
+
+    emulate = sub.add_parser("emulate", help="the twin in real time behind a serial port and an MJPEG stream")
+    emulate.add_argument("scenario", nargs="?", default="hardware_smoke", help="name or TOML file")
+    emulate.add_argument(
+        "--link", type=Path, required=True, help="path of the symbolic link to the serial device"
+    )
+    emulate.add_argument(
+        "--camera-port", type=int, default=8080, help="TCP port of http://127.0.0.1:N/stream.mjpg"
+    )
+    emulate.add_argument("--escaped", action="store_true", help="API mode with escaped characters (AP = 2)")
+    emulate.add_argument("--loss", type=float, default=0.0, help="probability that a frame is lost")
+    emulate.add_argument("--delay", type=float, default=0.002, help="seconds before each transmit status")
+    emulate.add_argument("--seed", type=int, default=0)
+    emulate.set_defaults(handler=run_emulate)
+
+
+def run_check(args: argparse.Namespace) -> int:
+    config = load_config(args.config)
+    try:
+        radio = XBeeRadio(args.serial, config.radio)
+    except RadioError as exc:
+        raise UsageError(str(exc)) from None
+    try:
+        device = radio.device
+        print(
+            f"coordinator on {args.serial}: address {device.get_64bit_addr()}, firmware "
+            f"{device.get_firmware_version().hex()}, hardware {device.get_hardware_version()}, "
+            f"PAN ID {device.get_pan_id().hex().lstrip('0') or '0'}, node '{device.get_node_id()}'"
+        )
+        for robot_id in sorted(radio.remotes):
+            radio.ping(robot_id)
+            radio.request_battery(robot_id)
+        deadline = time.monotonic() + args.wait
+        batteries = {}
+        while time.monotonic() < deadline:
+            for reading in radio.poll().batteries:
+                batteries[reading.robot_id] = reading
+            time.sleep(0.02)
+        empty, full = config.robot.battery.empty_v, config.robot.battery.full_v
+        unreachable = 0
+        for robot_id in sorted(radio.remotes):
+            stats = radio.stats[robot_id]
+            reading = batteries.get(robot_id)
+            reachable = stats.last_pong_s is not None
+            unreachable += not reachable
+            battery = (
+                f"{reading.volts:.2f} V ({reading.percent(empty, full):.0f} %)"
+                if reading
+                else "no battery reply"
+            )
+            print(
+                f"  robot {robot_id} ({config.radio.addresses[str(robot_id)]}): "
+                f"{'reachable' if reachable else 'UNREACHABLE'}, "
+                f"{stats.delivered}/{stats.sent} frames delivered, "
+                f"{stats.retries} retries, {battery}"
+            )
+        return 1 if unreachable else 0
+    finally:
+        radio.close()
+
+
+def run_emulate(args: argparse.Namespace) -> int:
+    config = load_config(args.scenario)
+    try:
+        table = RealTimeTwin(
+            config,
+            args.link,
+            camera_port=args.camera_port,
+            escaped=args.escaped,
+            loss_prob=args.loss,
+            delay_s=args.delay,
+            seed=args.seed,
+        )
+    except (OSError, ValueError) as exc:
+        raise UsageError(f"cannot start the emulated table: {exc}") from None
+    done = threading.Event()
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, lambda *_: done.set())
+    print(f"serial link: {table.link}", flush=True)
+    print(f"camera: {table.url}", flush=True)
+    try:
+        while not done.wait(0.2):
+            pass
+    finally:
+        table.close()
+        print(
+            f"stopped: {table.emulator.transmits} frames received, {table.emulator.lost} lost on purpose, "
+            f"{table.emulator.bad_frames} bad frames, {len(table.world.contacts)} contacts"
+        )
+    return 0

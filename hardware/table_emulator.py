@@ -1,0 +1,133 @@
+"""The table emulated: the twin in real time behind real devices' interfaces.
+
+A thread steps the physics to keep up with the wall clock and renders the
+camera at its frame rate into an MJPEG stream; robots take their commands
+from the coordinator emulator as real firmware would (docs/protocol.md):
+wheel setpoints, stops, battery and ping replies, sequence numbers older
+than the last applied ignored. ``arena hardware emulate`` runs one.
+"""
+
+from __future__ import annotations
+
+import logging
+import threading
+import time
+from pathlib import Path
+
+import numpy as np
+
+from hardware.emulator import CoordinatorEmulator
+from hardware.protocol import (
+    BatteryReply,
+    BatteryRequest,
+    Ping,
+    Pong,
+    ProtocolError,
+    Stop,
+    Wheels,
+    decode,
+    encode,
+)
+from stack.config.schema import ArenaConfig
+from twin.mjpeg import MjpegServer
+from twin.physics import TwinWorld
+from twin.renderer import SyntheticCamera
+
+log = logging.getLogger(__name__)
+
+
+class RealTimeTwin:
+    def __init__(
+        self,
+        config: ArenaConfig,
+        link: Path,
+        *,
+        camera_port: int = 0,
+        escaped: bool = False,
+        loss_prob: float = 0.0,
+        delay_s: float = 0.002,
+        seed: int = 0,
+    ) -> None:
+        self.config = config
+        self.world = TwinWorld(config)
+        self._addresses = {address.upper(): int(rid) for rid, address in config.radio.addresses.items()}
+        missing = [r.id for r in config.scenario.robots if str(r.id) not in config.radio.addresses]
+        if missing:
+            raise ValueError(f"radio.addresses has no address for robots {missing}")
+        self.camera = SyntheticCamera(config, [int(i) for i in self.world.ids], np.random.default_rng(seed))
+        self.stream = MjpegServer(port=camera_port)
+        self._lock = threading.Lock()
+        self._pending: list[tuple[int, float, float]] = []
+        self._last_seq: dict[int, int] = {}
+        self.rejected = 0
+        self.emulator = CoordinatorEmulator(
+            link, self._robot, escaped=escaped, loss_prob=loss_prob, delay_s=delay_s, seed=seed
+        )
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._run, name="realtime-twin", daemon=True)
+        self._thread.start()
+
+    @property
+    def url(self) -> str:
+        return self.stream.url
+
+    @property
+    def link(self) -> Path:
+        return self.emulator.link
+
+    def _robot(self, address: str, payload: bytes) -> bytes | None:
+        """The robots' firmware: called on the emulator's thread."""
+        rid = self._addresses.get(address.upper())
+        if rid is None or rid not in self.world.ids:
+            return None
+        try:
+            message = decode(payload)
+        except ProtocolError as exc:
+            self.rejected += 1
+            log.warning("robot %d dropped a payload: %s", rid, exc)
+            return None
+        if isinstance(message, Wheels | Stop):
+            last = self._last_seq.get(rid)
+            if last is not None and 0 < (last - message.seq) % 65536 < 32768:
+                return None  # older than what was applied: out of order
+            self._last_seq[rid] = message.seq
+            left, right = (message.left_rpm, message.right_rpm) if isinstance(message, Wheels) else (0.0, 0.0)
+            with self._lock:
+                self._pending.append((rid, left, right))
+            return None
+        if isinstance(message, BatteryRequest):
+            with self._lock:
+                volts = float(self.world.battery.volts()[self.world.index(rid)])
+            return encode(BatteryReply(message.seq, volts))
+        if isinstance(message, Ping):
+            return encode(Pong(message.seq))
+        return None
+
+    def _run(self) -> None:
+        started = time.monotonic()
+        period = 1.0 / self.config.camera.fps
+        next_frame = 0.0
+        while not self._stop.is_set():
+            elapsed = time.monotonic() - started
+            with self._lock:
+                for rid, left, right in self._pending:
+                    self.world.command_wheels(rid, left, right)
+                self._pending.clear()
+                steps = int((elapsed - self.world.time_s) / self.world.step_s)
+                if steps > 0:
+                    self.world.step(steps)
+                poses, velocities = self.world.poses(), self.world.velocities()
+            if elapsed >= next_frame:
+                self.stream.publish(self.camera.render(poses, velocities))
+                next_frame += period
+            time.sleep(0.002)
+
+    def truth(self) -> np.ndarray:
+        with self._lock:
+            return self.world.poses()
+
+    def close(self) -> None:
+        self._stop.set()
+        self._thread.join(timeout=2.0)
+        self.emulator.close()
+        self.stream.close()

@@ -1,0 +1,86 @@
+"""The whole mission through real serial bytes and real JPEG frames, against the emulated table."""
+
+from __future__ import annotations
+
+import json
+import time
+
+import pytest
+
+from arena.cli import main
+from hardware.table_emulator import RealTimeTwin
+from stack.config import load_config
+
+
+@pytest.fixture
+def table(tmp_path):
+    twin = RealTimeTwin(load_config("hardware_smoke"), tmp_path / "xbee")
+    time.sleep(0.2)  # the first frames
+    yield twin
+    twin.close()
+
+
+def test_hardware_smoke_reaches_its_goals_through_the_serial_port_and_the_stream(table, tmp_path, capsys):
+    out = tmp_path / "run"
+    started = time.monotonic()
+    code = main(
+        [
+            "run",
+            "hardware_smoke",
+            "--backend",
+            "hardware",
+            "--serial",
+            str(table.link),
+            "--camera",
+            table.url,
+            "--out",
+            str(out),
+            "--no-progress",
+            "--rerun",
+            "off",
+            "--duration",
+            "40",
+        ]
+    )
+    wall = time.monotonic() - started
+    assert code == 0, capsys.readouterr()
+    assert wall < 30.0
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["backend"] == "hardware"
+    assert all(robot["reached"] for robot in summary["robots"].values())
+    assert len(table.world.contacts) == 0  # the emulated table's ground truth
+    assert table.emulator.transmits > 100 and table.rejected == 0
+
+
+def test_hardware_check_reports_each_robot(table, capsys):
+    code = main(
+        ["hardware", "check", "--serial", str(table.link), "--config", "hardware_smoke", "--wait", "0.5"]
+    )
+    text = capsys.readouterr().out
+    assert "coordinator on" in text and "PAN ID 1234" in text
+    assert "robot 1 (0013A20040000011): reachable" in text and "4.20 V (100 %)" in text
+    assert "robot 3 (0013A20040000013): UNREACHABLE" in text  # no such robot on this table
+    assert code == 1
+
+
+def test_a_missing_port_or_camera_is_one_line_and_exit_status_2(tmp_path, capsys):
+    assert (
+        main(
+            [
+                "run",
+                "hardware_smoke",
+                "--backend",
+                "hardware",
+                "--serial",
+                str(tmp_path / "none"),
+                "--camera",
+                "http://127.0.0.1:9/stream.mjpg",
+                "--out",
+                str(tmp_path),
+            ]
+        )
+        == 2
+    )
+    assert "camera 'http://127.0.0.1:9/stream.mjpg': cannot open it" in capsys.readouterr().err
+    assert main(["run", "hardware_smoke", "--backend", "hardware", "--out", str(tmp_path)]) == 2
+    assert "--backend hardware needs --serial PORT and --camera SOURCE" in capsys.readouterr().err
