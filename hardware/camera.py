@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import logging
 import math
+import threading
 import time
 from dataclasses import dataclass, field
 
@@ -24,6 +25,10 @@ from stack.config.schema import CameraConfig
 from stack.runtime.messages import Frame
 
 log = logging.getLogger(__name__)
+
+
+READ_TIMEOUT_MS = 1000
+"""A read that gets nothing for this long fails (the stream is reopened), rather than hanging."""
 
 
 class CameraError(RuntimeError):
@@ -51,6 +56,8 @@ class CameraStats:
     dropped: int = 0
     reconnects: int = 0
     read_failures: int = 0
+    stalls: int = 0
+    """Reads that waited ``frame_timeout_s`` for a new frame in vain."""
     refused: list[str] = field(default_factory=list)
 
 
@@ -62,7 +69,14 @@ def parse_source(source: str | int) -> str | int:
 
 
 class OpenCVCamera:
-    """Implements :class:`stack.runtime.backend.Camera` for a real capture."""
+    """Implements :class:`stack.runtime.backend.Camera` for a real capture.
+
+    A reader thread owns the capture and keeps the newest frame; ``read``
+    waits at most ``frame_timeout_s`` for a frame it has not returned yet, so
+    a stalled stream or a device gone away gives None (counted in
+    ``stats.stalls``) instead of blocking the control loop, whose camera
+    watchdog then stops the robots.
+    """
 
     def __init__(
         self,
@@ -71,19 +85,27 @@ class OpenCVCamera:
         settings: CaptureSettings | None = None,
         *,
         reconnect_every_s: float = 1.0,
+        frame_timeout_s: float = 0.5,
         clock=time.monotonic,
     ) -> None:
         self.source = parse_source(source)
         self.config = config
         self.settings = settings or CaptureSettings()
         self.reconnect_every_s = reconnect_every_s
+        self.frame_timeout_s = frame_timeout_s
         self._clock = clock
         self.stats = CameraStats()
         self._capture: cv2.VideoCapture | None = None
         self._last_try_s = -math.inf
         self._last_frame_s: float | None = None
         self._index = 0
+        self._condition = threading.Condition()
+        self._newest: Frame | None = None
+        self._returned = -1
+        self._stop = threading.Event()
         self._open(first=True)
+        self._thread = threading.Thread(target=self._reader, name="camera", daemon=True)
+        self._thread.start()
 
     @property
     def refused(self) -> list[str]:
@@ -91,7 +113,8 @@ class OpenCVCamera:
 
     def _open(self, first: bool = False) -> bool:
         self._last_try_s = self._clock()
-        capture = cv2.VideoCapture(self.source)
+        timeouts = [cv2.CAP_PROP_OPEN_TIMEOUT_MSEC, 3000, cv2.CAP_PROP_READ_TIMEOUT_MSEC, READ_TIMEOUT_MS]
+        capture = cv2.VideoCapture(self.source, cv2.CAP_ANY, timeouts)
         if not capture.isOpened():
             capture.release()
             if first:
@@ -129,33 +152,60 @@ class OpenCVCamera:
         if refused:
             log.warning("camera %r refused settings: %s", self.source, ", ".join(refused))
 
+    def _reader(self) -> None:
+        try:
+            self._read_frames()
+        finally:
+            # Only this thread touches the capture: releasing it while a read is
+            # under way elsewhere would free memory the read still uses.
+            if self._capture is not None:
+                self._capture.release()
+                self._capture = None
+
+    def _read_frames(self) -> None:
+        while not self._stop.is_set():
+            if self._capture is None:
+                if self._clock() - self._last_try_s >= self.reconnect_every_s:
+                    self._open()
+                else:
+                    time.sleep(0.01)
+                continue
+            ok, image = self._capture.read()
+            now = self._clock()
+            if not ok or image is None:
+                self.stats.read_failures += 1
+                self._capture.release()
+                self._capture = None
+                log.warning("camera %r: no frame; trying to reopen it", self.source)
+                continue
+            period = 1.0 / self.config.fps
+            if self._last_frame_s is not None:
+                missed = int(round((now - self._last_frame_s) / period)) - 1
+                if missed > 0:
+                    self.stats.dropped += missed
+                    self._index += missed
+            self._last_frame_s = now
+            self.stats.frames += 1
+            frame = Frame(image=np.ascontiguousarray(image), t_s=now, index=self._index)
+            self._index += 1
+            with self._condition:
+                self._newest = frame
+                self._condition.notify_all()
+
     def read(self) -> Frame | None:
-        """The next frame, or None when the device gave none (it is then reopened in time)."""
-        if self._capture is None:
-            if self._clock() - self._last_try_s >= self.reconnect_every_s:
-                self._open()
-            return None
-        ok, image = self._capture.read()
-        now = self._clock()
-        if not ok or image is None:
-            self.stats.read_failures += 1
-            self._capture.release()
-            self._capture = None
-            log.warning("camera %r: no frame; trying to reopen it", self.source)
-            return None
-        period = 1.0 / self.config.fps
-        if self._last_frame_s is not None:
-            missed = int(round((now - self._last_frame_s) / period)) - 1
-            if missed > 0:
-                self.stats.dropped += missed
-                self._index += missed
-        self._last_frame_s = now
-        self.stats.frames += 1
-        frame = Frame(image=np.ascontiguousarray(image), t_s=now, index=self._index)
-        self._index += 1
-        return frame
+        """The newest frame not returned yet; None after ``frame_timeout_s`` without one."""
+        with self._condition:
+            arrived = self._condition.wait_for(
+                lambda: self._newest is not None and self._newest.index != self._returned,
+                self.frame_timeout_s,
+            )
+            if not arrived:
+                self.stats.stalls += 1
+                return None
+            self._returned = self._newest.index
+            return self._newest
 
     def close(self) -> None:
-        if self._capture is not None:
-            self._capture.release()
-            self._capture = None
+        """Stop the reader; it releases the capture once its current read returns."""
+        self._stop.set()
+        self._thread.join(timeout=READ_TIMEOUT_MS / 1000 + 2.0)

@@ -7,7 +7,8 @@ Status (0x8B), hands each request's payload to a robot (a callback: the twin,
 or a test), and sends what a robot answers back as a Receive Packet (0x90).
 Frames are built and parsed with digi-xbee's own packet classes; only the
 byte stream is cut into frames here (start byte, length, checksum).
-Loss and delay of frames are configurable, and so is garbage on the line.
+Loss of frames, loss of transmit statuses and delay are configurable, and
+garbage can be put on the line.
 """
 
 from __future__ import annotations
@@ -51,6 +52,7 @@ class CoordinatorEmulator:
         serial_low: int = 0x40000001,
         pan_id: int = 0x1234,
         loss_prob: float = 0.0,
+        status_loss_prob: float = 0.0,
         delay_s: float = 0.002,
         seed: int = 0,
     ) -> None:
@@ -58,6 +60,8 @@ class CoordinatorEmulator:
         self.handler = handler
         self.mode = OperatingMode.ESCAPED_API_MODE if escaped else OperatingMode.API_MODE
         self.loss_prob = loss_prob
+        self.status_loss_prob = status_loss_prob
+        """Probability that a frame is delivered but its transmit status never comes back."""
         self.delay_s = delay_s
         self._rng = random.Random(seed)
         self.registers = {
@@ -182,7 +186,7 @@ class CoordinatorEmulator:
             status = TransmitStatus.NETWORK_ACK_FAILURE
         else:
             status = TransmitStatus.SUCCESS
-        if packet.frame_id:
+        if packet.frame_id and self._rng.random() >= self.status_loss_prob:
             self._send(
                 TransmitStatusPacket(
                     packet.frame_id,

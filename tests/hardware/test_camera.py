@@ -25,9 +25,12 @@ def stream():
     server = MjpegServer()
     stop = threading.Event()
 
+    server.publish_pause = False
+
     def feed():
         while not stop.is_set():
-            server.publish(renderer.render(POSES))
+            if not server.publish_pause:
+                server.publish(renderer.render(POSES))
             time.sleep(1 / 30)
 
     thread = threading.Thread(target=feed, daemon=True)
@@ -61,11 +64,27 @@ def test_a_video_file_is_a_source_too(tmp_path):
     for _ in range(10):
         writer.write(cv2.cvtColor(renderer.render(POSES), cv2.COLOR_GRAY2BGR))
     writer.release()
-    camera = OpenCVCamera(str(path), CONFIG.camera, reconnect_every_s=1e9)
+    camera = OpenCVCamera(str(path), CONFIG.camera, reconnect_every_s=1e9, frame_timeout_s=0.2)
     frames = [camera.read() for _ in range(12)]
     camera.close()
-    assert sum(f is not None for f in frames) == 10
+    got = [f for f in frames if f is not None]
+    assert got and [f.index for f in got] == sorted(f.index for f in got)
+    assert camera.stats.frames == 10  # every frame of the file was decoded
     assert camera.stats.read_failures == 1  # the end of the file, then no retry yet
+    assert camera.stats.stalls >= 2  # and the reads after it waited in vain
+
+
+def test_a_stalled_stream_gives_none_instead_of_blocking(stream):
+    camera = OpenCVCamera(stream.url, CONFIG.camera, frame_timeout_s=0.2)
+    try:
+        assert camera.read() is not None
+        stream.publish_pause = True
+        started = time.monotonic()
+        stalled = [camera.read() for _ in range(3)]
+        assert time.monotonic() - started < 1.5
+        assert any(f is None for f in stalled) and camera.stats.stalls >= 1
+    finally:
+        camera.close()
 
 
 def test_a_missing_camera_is_a_clear_error():

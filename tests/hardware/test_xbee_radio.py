@@ -148,3 +148,33 @@ def test_garbage_on_the_line_and_bad_payloads_are_survived(link):
 def test_a_missing_port_is_a_clear_error(tmp_path):
     with pytest.raises(RadioError, match="coordinator on .*nowhere: cannot open it"):
         XBeeRadio(str(tmp_path / "nowhere"), RADIO)
+
+
+def test_a_missing_transmit_status_counts_as_a_failure(tmp_path):
+    robots = Robots()
+    emulator = CoordinatorEmulator(tmp_path / "xbee", robots, status_loss_prob=1.0, delay_s=0.0)
+    radio = XBeeRadio(str(emulator.link), RADIO, status_timeout_s=0.1)
+    try:
+        radio.send_wheels([WheelCommand(3, 9.0, 9.0)])
+        assert wait_for(lambda: radio.stats[3].failed == 1)
+        assert radio.stats[3].last_status == "no transmit status"
+        assert robots.wheels[3] == (9.0, 9.0)  # it did arrive; the host cannot know
+    finally:
+        radio.close()
+        emulator.close()
+
+
+def test_an_unplugged_coordinator_is_reported_and_nothing_crashes(tmp_path):
+    robots = Robots()
+    emulator = CoordinatorEmulator(tmp_path / "xbee", robots, delay_s=0.0)
+    radio = XBeeRadio(str(emulator.link), RADIO, status_timeout_s=0.1)
+    try:
+        emulator.close()  # the module is gone
+        radio.send_wheels([WheelCommand(1, 5.0, 5.0)])
+        assert wait_for(lambda: radio.stats[1].failed >= 1)
+        statuses = radio.poll().statuses
+        assert statuses and statuses[-1].status is Delivery.LOST
+        radio.send_wheels([WheelCommand(1, 6.0, 6.0)])  # the sender thread is still alive
+        assert wait_for(lambda: radio.stats[1].failed >= 2)
+    finally:
+        radio.close()
