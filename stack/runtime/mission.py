@@ -33,7 +33,7 @@ from stack.planning.fleet import FleetPlanner, RobotTask
 from stack.planning.planner import plan_route
 from stack.planning.result import PlanningError, PlanResult
 from stack.runtime.backend import Camera, Clock, Radio
-from stack.runtime.messages import BatteryReading, Frame, WheelCommand
+from stack.runtime.messages import BatteryReading, Delivery, Frame, WheelCommand
 from stack.runtime.records import RunRecords
 from stack.safety.monitor import CollisionMonitor, HoldReason
 
@@ -134,6 +134,8 @@ class Mission:
         self.last_seen_s = np.full(n, -math.inf)
         self.last_tick_s = np.full(n, math.nan)
         self.last_v = np.zeros(n)
+        self.radio_failures = np.zeros(n, int)
+        """Frames in a row whose delivery failed, per robot."""
         self.last_frame_s = -math.inf
         self.camera_stopped = False
         self.obstacles: list[np.ndarray] = []
@@ -369,7 +371,8 @@ class Mission:
         seen = now - self.last_seen_s <= safety.pose_timeout_s
         states = [self.slots[rid].state for rid in self.ids]
         active = np.array([s in FOLLOWING for s in states])
-        self.monitor.update(self.poses, seen, active, np.where(self.last_v < 0, -1.0, 1.0), now)
+        reachable = self.radio_failures < self.config.radio.unreachable_after
+        self.monitor.update(self.poses, seen, active, np.where(self.last_v < 0, -1.0, 1.0), now, reachable)
         self._replan_held(now)
 
         point = self.controller.control_point(self.poses)
@@ -416,6 +419,10 @@ class Mission:
         report = self.radio.poll()
         for reading in report.batteries:
             self.batteries[reading.robot_id] = reading
+        for status in report.statuses:
+            k = self._index.get(status.robot_id)
+            if k is not None:
+                self.radio_failures[k] = self.radio_failures[k] + 1 if status.status is Delivery.LOST else 0
 
         bearing = self.poses[:, 2] + heading_error
         for k, rid in enumerate(self.ids):

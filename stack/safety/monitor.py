@@ -43,9 +43,11 @@ class HoldReason(Enum):
     TOO_CLOSE = "another robot is right ahead"
     STALE_POSE = "no recent pose"
     CAMERA = "the camera stopped"
+    RADIO = "its radio frames keep failing"
 
 
 STOPPING = {
+    HoldReason.RADIO,
     HoldReason.FRONT_FRONT,
     HoldReason.FOLLOWING,
     HoldReason.SIDE,
@@ -101,10 +103,17 @@ class CollisionMonitor:
 
     # ------------------------------------------------------------------ update
     def update(
-        self, poses: np.ndarray, seen: np.ndarray, active: np.ndarray, heading_sign: np.ndarray, t_s: float
+        self,
+        poses: np.ndarray,
+        seen: np.ndarray,
+        active: np.ndarray,
+        heading_sign: np.ndarray,
+        t_s: float,
+        reachable: np.ndarray | None = None,
     ) -> None:
         """Apply the rules to (N, 3) poses. ``seen``: the pose is fresh; ``active``: the robot
-        is following a route; ``heading_sign``: +1 when its last command drove forward, -1 back."""
+        is following a route; ``heading_sign``: +1 when its last command drove forward, -1 back;
+        ``reachable``: False for a robot whose radio frames keep failing."""
         cfg = self.config
         n = len(self.ids)
         c, s = np.cos(poses[:, 2]), np.sin(poses[:, 2])
@@ -176,6 +185,8 @@ class CollisionMonitor:
         for i in range(n):
             if active[i] and not seen[i]:
                 reasons[i] = (HoldReason.STALE_POSE, set())
+            if active[i] and reachable is not None and not reachable[i]:
+                reasons[i] = (HoldReason.RADIO, set())
 
         self._record(reasons, t_s)
         self.stop[:] = False

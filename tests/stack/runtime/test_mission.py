@@ -151,3 +151,23 @@ def test_a_robot_out_of_sight_is_stopped_and_a_dead_camera_stops_all():
         assert np.all(backend.world.wheel_target_rpm == 0.0)
     finally:
         mission.close()
+
+
+def test_robots_the_radio_cannot_reach_are_held_until_it_can_again():
+    backend, mission = mission_on_twin(config_with())
+    try:
+        mission.survey()
+        mission.plan_all()
+        mission.start_all()
+        mission.started_s = backend.clock.now()
+        backend.radio.config = backend.radio.config.model_copy(update={"loss_prob": 1.0})
+        for _ in range(15):
+            mission.tick()
+        assert all(s.state == RobotState.HELD for s in mission.slots.values())
+        assert {h.reason for h in mission.monitor.open.values()} == {HoldReason.RADIO}
+        backend.radio.config = backend.radio.config.model_copy(update={"loss_prob": 0.0})
+        for _ in range(10):
+            mission.tick()
+        assert all(s.state == RobotState.RUNNING for s in mission.slots.values())
+    finally:
+        mission.close()
