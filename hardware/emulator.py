@@ -77,6 +77,7 @@ class CoordinatorEmulator:
             "OP": pan_id.to_bytes(8, "big"),
             "AI": bytes([0x00]),
             "SM": bytes([0x00]),
+            "DB": bytes([0x2E]),
         }
         self.transmits = 0
         self.lost = 0

@@ -24,6 +24,7 @@ from dataclasses import dataclass
 from digi.xbee.devices import RemoteXBeeDevice, XBeeDevice
 from digi.xbee.exception import TimeoutException, TransmitException, XBeeException
 from digi.xbee.models.address import XBee64BitAddress
+from digi.xbee.models.mode import OperatingMode
 from serial import SerialException
 
 from hardware.protocol import BatteryReply, BatteryRequest, Message, Ping, Pong, ProtocolError, Stop, Wheels
@@ -33,6 +34,20 @@ from stack.config.schema import RadioConfig
 from stack.runtime.messages import BatteryReading, Delivery, DeliveryStatus, RadioReport, WheelCommand
 
 log = logging.getLogger(__name__)
+
+
+class _BadFrameCounter(logging.Handler):
+    """digi-xbee drops a frame that fails to parse (a bad checksum, a broken length)
+    and says so on its reader's logger; counting those records is how the host
+    learns of them."""
+
+    def __init__(self) -> None:
+        super().__init__(level=logging.ERROR)
+        self.count = 0
+
+    def emit(self, record: logging.LogRecord) -> None:
+        if "Error processing packet" in record.getMessage():
+            self.count += 1
 
 
 class RadioError(RuntimeError):
@@ -63,12 +78,23 @@ class XBeeRadio:
         self.config = config
         if not config.addresses:
             raise RadioError("radio.addresses is empty: the config must give each robot's 64-bit address")
+        self._bad_frames = _BadFrameCounter()
+        logging.getLogger("digi.xbee.reader").addHandler(self._bad_frames)
         self.device = XBeeDevice(port, config.baud)
         try:
             self.device.open()
         except (SerialException, XBeeException, OSError) as exc:
+            logging.getLogger("digi.xbee.reader").removeHandler(self._bad_frames)
             raise RadioError(f"coordinator on {port}: cannot open it ({exc})") from None
         self.device.set_sync_ops_timeout(status_timeout_s)
+        found = "escaped" if self.device.operating_mode == OperatingMode.ESCAPED_API_MODE else "api"
+        if found != config.api_mode:
+            self.device.close()
+            logging.getLogger("digi.xbee.reader").removeHandler(self._bad_frames)
+            raise RadioError(
+                f"coordinator on {port}: it runs API mode {found!r} (AP), the config says radio.api_mode = "
+                f"{config.api_mode!r}"
+            )
         self.remotes = {
             int(rid): RemoteXBeeDevice(self.device, XBee64BitAddress.from_hex_string(address))
             for rid, address in config.addresses.items()
@@ -135,6 +161,19 @@ class XBeeRadio:
             except queue.Empty:
                 return report
             (report.statuses if isinstance(item, DeliveryStatus) else report.batteries).append(item)
+
+    def rssi_dbm(self) -> float | None:
+        """Signal strength of the last frame the coordinator received (its DB register), if it says."""
+        try:
+            value = self.device.get_parameter("DB")
+        except (XBeeException, TimeoutException):
+            return None
+        return -float(value[0]) if value else None
+
+    @property
+    def bad_frames(self) -> int:
+        """Frames from the coordinator that digi-xbee could not parse (bad checksum or length)."""
+        return self._bad_frames.count
 
     def unreachable(self) -> list[int]:
         return [rid for rid, s in self.stats.items() if s.failed_in_a_row >= self.config.unreachable_after]
@@ -220,3 +259,4 @@ class XBeeRadio:
         self._thread.join(timeout=2.0)
         if self.device.is_open():
             self.device.close()
+        logging.getLogger("digi.xbee.reader").removeHandler(self._bad_frames)

@@ -56,15 +56,20 @@ def run_check(args: argparse.Namespace) -> int:
             f"{device.get_firmware_version().hex()}, hardware {device.get_hardware_version()}, "
             f"PAN ID {device.get_pan_id().hex().lstrip('0') or '0'}, node '{device.get_node_id()}'"
         )
+        batteries = {}
+        rssi = {}
         for robot_id in sorted(radio.remotes):
             radio.ping(robot_id)
             radio.request_battery(robot_id)
-        deadline = time.monotonic() + args.wait
-        batteries = {}
-        while time.monotonic() < deadline:
-            for reading in radio.poll().batteries:
-                batteries[reading.robot_id] = reading
-            time.sleep(0.02)
+            deadline = time.monotonic() + args.wait
+            while time.monotonic() < deadline and (
+                robot_id not in batteries or radio.stats[robot_id].last_pong_s is None
+            ):
+                for reading in radio.poll().batteries:
+                    batteries[reading.robot_id] = reading
+                time.sleep(0.01)
+            if robot_id in batteries:
+                rssi[robot_id] = radio.rssi_dbm()  # of the reply just received
         empty, full = config.robot.battery.empty_v, config.robot.battery.full_v
         unreachable = 0
         for robot_id in sorted(radio.remotes):
@@ -77,6 +82,8 @@ def run_check(args: argparse.Namespace) -> int:
                 if reading
                 else "no battery reply"
             )
+            if rssi.get(robot_id) is not None:
+                battery += f", RSSI {rssi[robot_id]:.0f} dBm"
             print(
                 f"  robot {robot_id} ({config.radio.addresses[str(robot_id)]}): "
                 f"{'reachable' if reachable else 'UNREACHABLE'}, "

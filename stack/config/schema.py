@@ -150,6 +150,8 @@ class RadioConfig(_Model):
     """Probability that a frame is lost (its delivery status then says so)."""
     addresses: dict[str, str] = {}
     """Robot id -> its XBee's 64-bit address as 16 hex digits (hardware backend)."""
+    api_mode: Literal["api", "escaped"] = "api"
+    """The coordinator's API mode (its AP register: 1 plain, 2 escaped); checked when the port opens."""
     baud: Annotated[int, Field(gt=0)] = 115200
     """Serial speed to the coordinator (9600 does not carry four robots at 20 Hz)."""
     unreachable_after: Annotated[int, Field(ge=1)] = 5

@@ -58,7 +58,7 @@ def test_hardware_check_reports_each_robot(table, capsys):
     )
     text = capsys.readouterr().out
     assert "coordinator on" in text and "PAN ID 1234" in text
-    assert "robot 1 (0013A20040000011): reachable" in text and "4.20 V (100 %)" in text
+    assert "robot 1 (0013A20040000011): reachable" in text and "4.20 V (100 %), RSSI -46 dBm" in text
     assert "robot 3 (0013A20040000013): UNREACHABLE" in text  # no such robot on this table
     assert code == 1
 

@@ -47,6 +47,12 @@ def link(request, tmp_path):
     emulator.close()
 
 
+def radio_for(emulator):
+    """The radio config matching the emulated module's API mode."""
+    mode = "escaped" if emulator.mode.name == "ESCAPED_API_MODE" else "api"
+    return RADIO.model_copy(update={"api_mode": mode})
+
+
 def wait_for(condition, timeout_s=3.0):
     deadline = time.monotonic() + timeout_s
     while time.monotonic() < deadline:
@@ -58,7 +64,7 @@ def wait_for(condition, timeout_s=3.0):
 
 def test_wheel_commands_reach_each_robot_with_a_delivery_status(link):
     emulator, robots = link
-    radio = XBeeRadio(str(emulator.link), RADIO)
+    radio = XBeeRadio(str(emulator.link), radio_for(emulator))
     try:
         radio.send_wheels([WheelCommand(rid, 10.0 * rid, -5.0 * rid) for rid in ADDRESS_OF])
         assert wait_for(lambda: robots.wheels[4] == (40.0, -20.0))
@@ -73,7 +79,7 @@ def test_wheel_commands_reach_each_robot_with_a_delivery_status(link):
 
 def test_a_waiting_command_is_replaced_by_a_newer_one(link):
     emulator, robots = link
-    radio = XBeeRadio(str(emulator.link), RADIO)
+    radio = XBeeRadio(str(emulator.link), radio_for(emulator))
     try:
         for k in range(20):  # far faster than frames can go out
             radio.send_wheels([WheelCommand(2, float(k), float(k))])
@@ -85,7 +91,7 @@ def test_a_waiting_command_is_replaced_by_a_newer_one(link):
 
 def test_battery_replies_and_pings_come_back(link):
     emulator, robots = link
-    radio = XBeeRadio(str(emulator.link), RADIO)
+    radio = XBeeRadio(str(emulator.link), radio_for(emulator))
     try:
         radio.request_battery(3)
         radio.ping(1)
@@ -99,7 +105,7 @@ def test_battery_replies_and_pings_come_back(link):
 
 def test_stop_all_sends_every_robot_a_stop(link):
     emulator, robots = link
-    radio = XBeeRadio(str(emulator.link), RADIO)
+    radio = XBeeRadio(str(emulator.link), radio_for(emulator))
     try:
         radio.send_wheels([WheelCommand(rid, 50.0, 50.0) for rid in ADDRESS_OF])
         assert wait_for(lambda: all(w == (50.0, 50.0) for w in robots.wheels.values()))
@@ -113,7 +119,7 @@ def test_stop_all_sends_every_robot_a_stop(link):
 def test_lost_frames_are_counted_and_a_silent_robot_is_unreachable(tmp_path):
     robots = Robots()
     emulator = CoordinatorEmulator(tmp_path / "xbee", robots, loss_prob=1.0, delay_s=0.0)
-    radio = XBeeRadio(str(emulator.link), RADIO)
+    radio = XBeeRadio(str(emulator.link), radio_for(emulator))
     try:
         for _ in range(RADIO.unreachable_after):
             radio.send_wheels([WheelCommand(1, 5.0, 5.0)])
@@ -129,13 +135,13 @@ def test_lost_frames_are_counted_and_a_silent_robot_is_unreachable(tmp_path):
 
 def test_garbage_on_the_line_and_bad_payloads_are_survived(link):
     emulator, robots = link
-    radio = XBeeRadio(str(emulator.link), RADIO)
+    radio = XBeeRadio(str(emulator.link), radio_for(emulator))
     try:
-        emulator.inject(
-            b"\x00\xff\x7e\x00\x05\x90\x01\x02\x03\x04\xee"
-        )  # noise, then a frame with a bad checksum
-        robots.volts = 99.0  # out of the protocol's range: the robot's reply cannot be encoded ...
-        emulator.handler = lambda address, payload: b"\x01\x83"  # ... so send a truncated one instead
+        noise_then_bad_checksum = b"\x00\xff\x7e\x00\x05\x90\x01\x02\x03\x04\xee"
+        emulator.inject(noise_then_bad_checksum)
+        assert wait_for(lambda: radio.bad_frames == 1)  # counted on the host
+        # a robot's reply that is a valid frame but a truncated payload
+        emulator.handler = lambda address, payload: b"\x01\x83"
         radio.request_battery(2)
         assert wait_for(lambda: radio.bad_payloads == 1)
         emulator.handler = robots
@@ -143,6 +149,15 @@ def test_garbage_on_the_line_and_bad_payloads_are_survived(link):
         assert wait_for(lambda: robots.wheels[2] == (7.0, 7.0))
     finally:
         radio.close()
+
+
+def test_an_api_mode_other_than_the_configs_is_refused(tmp_path):
+    emulator = CoordinatorEmulator(tmp_path / "xbee", Robots(), escaped=True)
+    try:
+        with pytest.raises(RadioError, match="it runs API mode 'escaped' .*radio.api_mode = 'api'"):
+            XBeeRadio(str(emulator.link), RADIO)
+    finally:
+        emulator.close()
 
 
 def test_a_missing_port_is_a_clear_error(tmp_path):
@@ -153,7 +168,7 @@ def test_a_missing_port_is_a_clear_error(tmp_path):
 def test_a_missing_transmit_status_counts_as_a_failure(tmp_path):
     robots = Robots()
     emulator = CoordinatorEmulator(tmp_path / "xbee", robots, status_loss_prob=1.0, delay_s=0.0)
-    radio = XBeeRadio(str(emulator.link), RADIO, status_timeout_s=0.1)
+    radio = XBeeRadio(str(emulator.link), radio_for(emulator), status_timeout_s=0.1)
     try:
         radio.send_wheels([WheelCommand(3, 9.0, 9.0)])
         assert wait_for(lambda: radio.stats[3].failed == 1)
@@ -167,7 +182,7 @@ def test_a_missing_transmit_status_counts_as_a_failure(tmp_path):
 def test_an_unplugged_coordinator_is_reported_and_nothing_crashes(tmp_path):
     robots = Robots()
     emulator = CoordinatorEmulator(tmp_path / "xbee", robots, delay_s=0.0)
-    radio = XBeeRadio(str(emulator.link), RADIO, status_timeout_s=0.1)
+    radio = XBeeRadio(str(emulator.link), radio_for(emulator), status_timeout_s=0.1)
     try:
         emulator.close()  # the module is gone
         radio.send_wheels([WheelCommand(1, 5.0, 5.0)])
