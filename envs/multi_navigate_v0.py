@@ -24,8 +24,9 @@ from gymnasium import spaces
 from pettingzoo import ParallelEnv
 
 from envs.navigate import NavigateEnv
+from envs.observation import state_observation
 from stack.config import config_from_dict
-from stack.geometry import obstacle_outline, wrap_angle
+from stack.geometry import obstacle_outline
 from stack.perception.occupancy import build_map, robot_radius_m
 from stack.perception.rays import cast_rays
 from stack.safety.monitor import CollisionMonitor
@@ -181,28 +182,23 @@ class MultiNavigateEnv(ParallelEnv):
         }
 
     def _observe(self, k: int, poses: np.ndarray, velocities: np.ndarray | None = None) -> np.ndarray:
-        x, y, heading = poses[k]
-        vx, vy, w = (self.world.velocities() if velocities is None else velocities)[k]
-        v = vx * math.cos(heading) + vy * math.sin(heading)
-        dx, dy = self.goals[k] - (x, y)
-        bearing = wrap_angle(math.atan2(dy, dx) - heading)
-        diagonal = math.hypot(self.config.table.width_m, self.config.table.height_m)
-        head = [
-            min(math.hypot(dx, dy) / diagonal, 1.0),
-            math.sin(bearing),
-            math.cos(bearing),
-            float(np.clip(v / self.drive.max_speed_m_s, -1, 1)),
-            float(np.clip(w / self.max_w, -1, 1)),
-            max(1.0 - self.world.time_s / self.time_limit_s, 0.0) * 2 - 1,
-        ]
-        rays = cast_rays(self.map, np.array([x, y]), heading, self._angles, self.max_range_m)
+        pose = poses[k]
+        rays = cast_rays(self.map, pose[:2], pose[2], self._angles, self.max_range_m)
         others = np.delete(poses[:, :2], k, axis=0)
         if len(others):
-            rays = np.minimum(
-                rays,
-                _ray_circles(np.array([x, y]), heading + self._angles, others, robot_radius_m(self.config)),
-            )
-        return np.concatenate([np.asarray(head, np.float32), (rays / self.max_range_m).astype(np.float32)])
+            hits = _ray_circles(pose[:2], pose[2] + self._angles, others, robot_radius_m(self.config))
+            rays = np.minimum(rays, hits)
+        return state_observation(
+            pose,
+            (self.world.velocities() if velocities is None else velocities)[k],
+            self.goals[k],
+            rays,
+            max_speed_m_s=self.drive.max_speed_m_s,
+            max_turn_rad_s=self.max_w,
+            diagonal_m=math.hypot(self.config.table.width_m, self.config.table.height_m),
+            time_left_fraction=1.0 - self.world.time_s / self.time_limit_s,
+            max_range_m=self.max_range_m,
+        )
 
     def render(self):
         if self.render_mode != "rgb_array" or self.world is None:

@@ -51,8 +51,9 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
+from envs.observation import state_observation
 from stack.config import ArenaConfig, ConfigError, config_from_dict, load_config
-from stack.geometry import obstacle_outline, wrap_angle
+from stack.geometry import obstacle_outline
 from stack.kinematics import DiffDrive
 from stack.perception.occupancy import OccupancyMap, build_map, robot_radius_m
 from stack.perception.rays import cast_rays
@@ -221,22 +222,18 @@ class NavigateEnv(gym.Env):
             w, h = self.camera_size
             frame = self._frame()
             return cv2.resize(frame, (w, h), interpolation=cv2.INTER_AREA)
-        x, y, heading = self.world.poses()[0]
-        vx, vy, w = self.world.velocities()[0]
-        v = vx * math.cos(heading) + vy * math.sin(heading)
-        dx, dy = self.goal[0] - x, self.goal[1] - y
-        bearing = wrap_angle(math.atan2(dy, dx) - heading)
-        diagonal = math.hypot(self.config.table.width_m, self.config.table.height_m)
-        head = [
-            min(math.hypot(dx, dy) / diagonal, 1.0),
-            math.sin(bearing),
-            math.cos(bearing),
-            float(np.clip(v / self.drive.max_speed_m_s, -1, 1)),
-            float(np.clip(w / self.max_w, -1, 1)),
-            max(1.0 - self.t_s / self.time_limit_s, 0.0) * 2 - 1,
-        ]
-        rays = self.ranges(np.array([x, y]), heading) / self.max_range_m
-        return np.concatenate([np.asarray(head, np.float32), rays.astype(np.float32)])
+        pose = self.world.poses()[0]
+        return state_observation(
+            pose,
+            self.world.velocities()[0],
+            self.goal,
+            self.ranges(pose[:2], pose[2]),
+            max_speed_m_s=self.drive.max_speed_m_s,
+            max_turn_rad_s=self.max_w,
+            diagonal_m=math.hypot(self.config.table.width_m, self.config.table.height_m),
+            time_left_fraction=1.0 - self.t_s / self.time_limit_s,
+            max_range_m=self.max_range_m,
+        )
 
     def ranges(self, point: np.ndarray, heading: float) -> np.ndarray:
         """Distances [m] along the rays to the nearest obstacle or edge, capped at max_range_m."""
