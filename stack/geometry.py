@@ -3,10 +3,12 @@
 from __future__ import annotations
 
 import math
+from typing import TYPE_CHECKING
 
 import numpy as np
 
-from stack.config.schema import CircleObstacle, Obstacle, PolygonObstacle, RectObstacle
+if TYPE_CHECKING:  # the config's checks use this module: import its types only for annotations
+    from stack.config.schema import Obstacle
 
 CIRCLE_SEGMENTS = 96
 """Vertices of the polygon that stands for a circle (chord error 0.05 % of r)."""
@@ -20,6 +22,8 @@ def wrap_angle(angle: float | np.ndarray) -> float | np.ndarray:
 
 def obstacle_outline(obstacle: Obstacle, circle_segments: int = CIRCLE_SEGMENTS) -> np.ndarray:
     """The obstacle's outline as an (N, 2) array of vertices, counter-clockwise [m]."""
+    from stack.config.schema import CircleObstacle, PolygonObstacle, RectObstacle
+
     if isinstance(obstacle, CircleObstacle):
         t = np.linspace(0.0, 2 * np.pi, circle_segments, endpoint=False)
         c = np.asarray(obstacle.center_m)

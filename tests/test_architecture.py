@@ -36,3 +36,26 @@ def test_the_stack_imports_no_backend_adapter_or_gui(path):
 )
 def test_the_twin_does_not_reach_into_the_hardware_or_the_application(path):
     assert not imported_roots(path) & {"hardware", "arena", "envs"}
+
+
+@pytest.mark.parametrize(
+    "module",
+    [
+        "stack.geometry",
+        "stack.perception.occupancy",
+        "stack.planning.planner",
+        "envs.observation",
+        "twin.physics",
+        "hardware.xbee_radio",
+    ],
+)
+def test_every_module_imports_on_its_own(module):
+    """A fresh interpreter importing this module first: catches import cycles that an
+    import order elsewhere would hide."""
+    import subprocess
+    import sys
+
+    result = subprocess.run(
+        [sys.executable, "-c", f"import {module}"], capture_output=True, text=True, cwd=ROOT
+    )
+    assert result.returncode == 0, result.stderr[-2000:]
