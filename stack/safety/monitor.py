@@ -116,6 +116,19 @@ class CollisionMonitor:
         ``reachable``: False for a robot whose radio frames keep failing."""
         cfg = self.config
         n = len(self.ids)
+        if self._all_far_apart(poses) and not self._engaged.any() and not self._side_latched.any():
+            # No circles can meet and no robot is in another's lane: only the watchdog reasons.
+            reasons = {
+                i: (
+                    HoldReason.RADIO if reachable is not None and not reachable[i] else HoldReason.STALE_POSE,
+                    set(),
+                )
+                for i in range(n)
+                if active[i] and (not seen[i] or (reachable is not None and not reachable[i]))
+            }
+            self._exempt[:] = False
+            self._finish(reasons, t_s)
+            return
         c, s = np.cos(poses[:, 2]), np.sin(poses[:, 2])
         ahead = np.column_stack([c, s])
         centres = np.stack(
@@ -188,6 +201,23 @@ class CollisionMonitor:
             if active[i] and reachable is not None and not reachable[i]:
                 reasons[i] = (HoldReason.RADIO, set())
 
+        self._finish(reasons, t_s)
+
+    def _all_far_apart(self, poses: np.ndarray) -> bool:
+        """True when every two robots are further apart than any rule can reach."""
+        if len(poses) < 2:
+            return True
+        cfg = self.config
+        reach = max(
+            2 * cfg.circle_radius_m + cfg.release_margin_m + 2 * max(cfg.front_offset_m, cfg.rear_offset_m),
+            4 * self.body_radius_m + cfg.min_gap_m,
+        )
+        d = poses[:, None, :2] - poses[None, :, :2]
+        far = (d[..., 0] ** 2 + d[..., 1] ** 2) > reach**2
+        np.fill_diagonal(far, True)
+        return bool(far.all())
+
+    def _finish(self, reasons: dict[int, tuple[HoldReason, set[int]]], t_s: float) -> None:
         self._record(reasons, t_s)
         self.stop[:] = False
         self.no_forward[:] = False
