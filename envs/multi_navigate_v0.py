@@ -23,7 +23,7 @@ import numpy as np
 from gymnasium import spaces
 from pettingzoo import ParallelEnv
 
-from envs.navigate import NavigateEnv
+from envs.navigate import NavigateEnv, random_obstacles
 from envs.observation import state_observation
 from stack.config import config_from_dict
 from stack.geometry import obstacle_outline
@@ -54,6 +54,7 @@ class MultiNavigateEnv(ParallelEnv):
         goal_tolerance_m: float = 0.03,
         end_on_contact: bool = True,
         monitor: bool = False,
+        random_obstacles: int = 0,
         render_mode: str | None = None,
     ) -> None:
         if render_mode not in (None, "rgb_array"):
@@ -65,6 +66,7 @@ class MultiNavigateEnv(ParallelEnv):
         self.substeps = substeps or self.base_config.physics.env_substeps
         self.goal_tolerance_m, self.end_on_contact = goal_tolerance_m, end_on_contact
         self.use_monitor = monitor
+        self.random_obstacles = random_obstacles
         self.render_mode = render_mode
         self.ids = [r.id for r in self.base_config.scenario.robots]
         self.possible_agents = [f"robot_{rid}" for rid in self.ids]
@@ -88,14 +90,25 @@ class MultiNavigateEnv(ParallelEnv):
         if seed is not None:
             self._rng = np.random.default_rng(seed)
         options = options or {}
-        unknown = set(options) - {"scenario"}
+        unknown = set(options) - {"scenario", "random_obstacles"}
         if unknown:
             # PettingZoo's API test passes made-up options and expects them to be ignored.
-            log.warning("MultiNavigate.reset ignores unknown options %s (known: scenario)", sorted(unknown))
+            log.warning(
+                "MultiNavigate.reset ignores unknown options %s (known: scenario, random_obstacles)",
+                sorted(unknown),
+            )
         if "scenario" in options:
             self.base_config = NavigateEnv._load(options["scenario"])
+        count = int(options.get("random_obstacles", self.random_obstacles))
         tree = self.base_config.model_dump(mode="json")
         tree["robot"]["firmware_watchdog_s"] = 1e9
+        if count:
+            keep_clear = [r.start_xy_m for r in self.base_config.scenario.robots] + [
+                r.goal_xy_m for r in self.base_config.scenario.robots if r.goal_xy_m is not None
+            ]
+            tree["scenario"]["obstacles"] = random_obstacles(
+                self._rng, count, self.base_config, keep_clear_m=keep_clear, clearance_m=0.12
+            )
         self.config = config_from_dict(tree, source="<MultiNavigate episode>")
         self.ids = [r.id for r in self.config.scenario.robots]
         self.possible_agents = [f"robot_{rid}" for rid in self.ids]

@@ -255,12 +255,24 @@ class NavigateEnv(gym.Env):
         return None
 
 
-def random_obstacles(rng: np.random.Generator, count: int, config: ArenaConfig) -> list[dict]:
-    """``count`` circles and boxes, clear of the reference markers' corners."""
+def random_obstacles(
+    rng: np.random.Generator,
+    count: int,
+    config: ArenaConfig,
+    keep_clear_m: list | None = None,
+    clearance_m: float = 0.0,
+) -> list[dict]:
+    """``count`` circles and boxes, clear of the reference markers' corners and, by
+    ``clearance_m`` from their centres, of the points in ``keep_clear_m`` (robots, goals)."""
     w, h = config.table.width_m, config.table.height_m
+    clear = np.asarray(keep_clear_m if keep_clear_m else np.zeros((0, 2)), dtype=float).reshape(-1, 2)
     out = []
-    for _ in range(count):
+    for _ in range(1000 * max(count, 1)):
+        if len(out) == count:
+            break
         x, y = rng.uniform([0.15, 0.12], [w - 0.15, h - 0.12])
+        if len(clear) and np.min(np.hypot(clear[:, 0] - x, clear[:, 1] - y)) < clearance_m + 0.085:
+            continue
         if rng.random() < 0.5:
             out.append(
                 {
@@ -279,6 +291,8 @@ def random_obstacles(rng: np.random.Generator, count: int, config: ArenaConfig) 
                     "angle_deg": float(rng.uniform(0, 180)),
                 }
             )
+    if len(out) < count:
+        raise ValueError(f"random_obstacles: found room for {len(out)} of {count} obstacles on the table")
     return out
 
 

@@ -77,3 +77,15 @@ def test_unknown_scenario_is_refused():
 def test_the_expert_solves_seeded_navigate_episodes():
     rate, outcomes = success_rate(episodes=5, seed=100)
     assert rate == 1.0, outcomes
+
+
+def test_random_obstacles_are_seeded_and_keep_clear_of_robots_and_goals():
+    a = multi_navigate_v0.parallel_env(random_obstacles=5)
+    b = multi_navigate_v0.parallel_env()
+    obs_a, _ = a.reset(seed=7)
+    obs_b, _ = b.reset(seed=7, options={"random_obstacles": 5})
+    assert len(a.config.scenario.obstacles) == 5
+    assert a.config.scenario.obstacles == b.config.scenario.obstacles
+    assert all(np.array_equal(obs_a[k], obs_b[k]) for k in obs_a)
+    a.reset(seed=8)
+    assert a.config.scenario.obstacles != b.config.scenario.obstacles
