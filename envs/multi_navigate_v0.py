@@ -27,6 +27,7 @@ from envs.navigate import NavigateEnv, random_obstacles
 from envs.observation import state_observation
 from stack.config import config_from_dict
 from stack.geometry import obstacle_outline
+from stack.kinematics import DiffDrive
 from stack.perception.occupancy import build_map, robot_radius_m
 from stack.perception.rays import cast_rays
 from stack.safety.monitor import CollisionMonitor
@@ -71,8 +72,8 @@ class MultiNavigateEnv(ParallelEnv):
         self.ids = [r.id for r in self.base_config.scenario.robots]
         self.possible_agents = [f"robot_{rid}" for rid in self.ids]
         self.agents: list[str] = []
-        self._helper = NavigateEnv(scenario=scenario, n_rays=n_rays, max_range_m=max_range_m)
-        self.drive, self.max_w = self._helper.drive, self._helper.max_w
+        self.drive = DiffDrive.from_config(self.base_config.robot)
+        self.max_w = self.drive.max_turn_rad_s
         self._angles = np.linspace(0.0, 2 * np.pi, n_rays, endpoint=False)
         self._obs_space = spaces.Box(-1.0, 1.0, (6 + n_rays,), np.float32)
         self._act_space = spaces.Box(-1.0, 1.0, (2,), np.float32)

@@ -108,13 +108,8 @@ class NavigateEnv(gym.Env):
         }
         self.base_config = self._load(scenario)
         self.substeps = substeps or self.base_config.physics.env_substeps
-        robot = self.base_config.robot
-        self.drive = DiffDrive(
-            wheel_radius_m=robot.wheel_radius_m,
-            wheel_base_m=robot.wheel_base_m,
-            max_wheel_rpm=robot.max_wheel_rpm,
-        )
-        self.max_w = 2 * self.drive.max_speed_m_s / robot.wheel_base_m
+        self.drive = DiffDrive.from_config(self.base_config.robot)
+        self.max_w = self.drive.max_turn_rad_s
         self.action_space = spaces.Box(-1.0, 1.0, (2,), np.float32)
         if observation == "state":
             self.observation_space = spaces.Box(-1.0, 1.0, (6 + n_rays,), np.float32)

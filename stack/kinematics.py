@@ -9,8 +9,12 @@ wl = (2v - wL) / (2R). Wheel speeds cross the radio in RPM.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
+
+if TYPE_CHECKING:
+    from stack.config.schema import RobotConfig
 
 RPM_TO_RAD_S = 2.0 * np.pi / 60.0
 
@@ -28,10 +32,23 @@ class DiffDrive:
             if not getattr(self, name) > 0:
                 raise ValueError(f"DiffDrive.{name} must be positive, got {getattr(self, name)}")
 
+    @classmethod
+    def from_config(cls, robot: RobotConfig) -> DiffDrive:
+        return cls(
+            wheel_radius_m=robot.wheel_radius_m,
+            wheel_base_m=robot.wheel_base_m,
+            max_wheel_rpm=robot.max_wheel_rpm,
+        )
+
     @property
     def max_speed_m_s(self) -> float:
         """Forward speed with both wheels at the limit [m/s]."""
         return self.max_wheel_rpm * RPM_TO_RAD_S * self.wheel_radius_m
+
+    @property
+    def max_turn_rad_s(self) -> float:
+        """Turn rate on the spot with the wheels at opposite limits [rad/s]."""
+        return 2.0 * self.max_speed_m_s / self.wheel_base_m
 
     def body_velocity(self, left_rpm: np.ndarray, right_rpm: np.ndarray) -> tuple:
         """Wheel speeds [RPM] -> (v [m/s], w [rad/s])."""

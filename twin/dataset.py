@@ -13,7 +13,7 @@ import cv2
 import numpy as np
 
 from stack.config import ArenaConfig, config_from_dict, load_config
-from stack.geometry import obstacle_outline
+from stack.geometry import obstacle_outline, wrap_angle
 from twin.renderer import SyntheticCamera
 
 SCENARIOS = ("four_robots", "geometric", "maze", "concave_rooms")
@@ -123,8 +123,6 @@ class Scores:
 
 def score(frames: list[TruthFrame], perceive) -> Scores:
     """Score ``perceive(frame) -> (robots {id: (x, y, heading)}, obstacles [outlines], calibrated)``."""
-    from stack.geometry import wrap_angle
-
     position, heading, iou, missing, spurious, uncalibrated, missed = [], [], [], [], [], [], []
     for item in frames:
         robots, obstacles, calibrated = perceive(item)

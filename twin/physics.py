@@ -54,11 +54,7 @@ class TwinWorld:
         self.config = config
         placements = list(config.scenario.robots if placements is None else placements)
         robot = config.robot
-        self.drive = DiffDrive(
-            wheel_radius_m=robot.wheel_radius_m,
-            wheel_base_m=robot.wheel_base_m,
-            max_wheel_rpm=robot.max_wheel_rpm,
-        )
+        self.drive = DiffDrive.from_config(robot)
         self.step_s = config.physics.step_s
         self.steps = 0
         self.ids = np.array([p.id for p in placements], dtype=int)

@@ -22,6 +22,7 @@ from hardware.clock import RealClock
 from hardware.xbee_radio import RadioError, XBeeRadio
 from stack.config import DEFAULT_SCENARIO, ArenaConfig, load_config
 from stack.geometry import obstacle_outline
+from stack.metrics.run_metrics import min_pairwise_distance
 from stack.perception.occupancy import build_map
 from stack.runtime.mission import Mission, MissionReport
 from stack.runtime.records import COLUMNS
@@ -180,7 +181,7 @@ def execute(config: ArenaConfig, args: argparse.Namespace, out: Path) -> Outcome
     )
     positions = np.array(truth.positions)
     contacts = [c.as_dict() for c in contacts_source.contacts] if contacts_source is not None else None
-    min_distance = _min_pair_distance(positions)
+    min_distance = min_pairwise_distance(positions)
     clearance = float(true_map.clearance_at(positions.reshape(-1, 2)).min()) if len(positions) else math.nan
     summary = {
         "scenario": config.scenario.name,
@@ -247,15 +248,6 @@ def hardware_mission(config: ArenaConfig, args: argparse.Namespace, on_tick) -> 
         config, camera, radio, RealClock(), controller=args.controller, seed=args.seed, on_tick=on_tick
     )
     return mission, [radio, camera]
-
-
-def _min_pair_distance(positions: np.ndarray) -> float:
-    if positions.ndim != 3 or positions.shape[1] < 2:
-        return math.inf
-    d = np.linalg.norm(positions[:, :, None, :] - positions[:, None, :, :], axis=-1)
-    n = positions.shape[1]
-    d[:, np.arange(n), np.arange(n)] = np.inf
-    return float(d.min())
 
 
 def _fmt(row: tuple) -> list:

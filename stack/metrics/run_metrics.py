@@ -23,6 +23,7 @@ def total_variation(commands: np.ndarray) -> float:
 
 
 def path_length(points: np.ndarray) -> float:
+    """Length of a polyline of (x, y) points [m]; 0 for fewer than two points."""
     p = np.asarray(points, dtype=float).reshape(-1, 2)
     return float(np.linalg.norm(np.diff(p, axis=0), axis=1).sum()) if len(p) > 1 else 0.0
 
@@ -30,7 +31,7 @@ def path_length(points: np.ndarray) -> float:
 def min_pairwise_distance(positions: np.ndarray) -> float:
     """Smallest centre distance between any two robots over a run: positions (T, N, 2)."""
     p = np.asarray(positions, dtype=float)
-    if p.shape[1] < 2:
+    if p.ndim != 3 or p.shape[1] < 2:
         return float("inf")
     d = np.linalg.norm(p[:, :, None, :] - p[:, None, :, :], axis=-1)
     n = p.shape[1]

@@ -8,11 +8,12 @@ import time
 import numpy as np
 
 from stack.config.schema import PlannerConfig
+from stack.metrics.run_metrics import path_length
 from stack.perception.occupancy import OccupancyMap
 from stack.planning import tree as core
 from stack.planning.collision import jump_grid, route_is_valid, segment_free
 from stack.planning.postprocess import shortcut, smooth
-from stack.planning.result import PlanningError, PlanResult, path_length
+from stack.planning.result import PlanningError, PlanResult
 
 CHUNK = 32
 """Iterations per call into the compiled core; time limits are checked between calls."""

@@ -47,8 +47,3 @@ class PlanResult:
             "goal_distance_m": round(self.goal_distance_m, 6),
             "planner": self.planner,
         }
-
-
-def path_length(route: np.ndarray) -> float:
-    route = np.asarray(route, dtype=float).reshape(-1, 2)
-    return float(np.linalg.norm(np.diff(route, axis=0), axis=1).sum()) if len(route) > 1 else 0.0

@@ -19,9 +19,9 @@ import numpy as np
 from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import dijkstra
 
+from stack.metrics.run_metrics import path_length
 from stack.perception.occupancy import OccupancyMap
 from stack.planning.collision import jump_grid, point_free, segment_free
-from stack.planning.result import path_length
 
 NUDGE_CELLS = 1.0
 

@@ -118,11 +118,7 @@ class Mission:
         }
         n = len(self.ids)
         robot = config.robot
-        self.kinematics = DiffDrive(
-            wheel_radius_m=robot.wheel_radius_m,
-            wheel_base_m=robot.wheel_base_m,
-            max_wheel_rpm=robot.max_wheel_rpm,
-        )
+        self.kinematics = DiffDrive.from_config(robot)
         self.controller_kind = controller or config.control.controller
         self.controller = make_controller(config.control, robot.control_offset_m, self.controller_kind)
         self.pid_state = PIDState.zeros(n)
@@ -160,9 +156,7 @@ class Mission:
                 self.occupancy = self._map()
                 self.last_frame_s = frame.t_s
                 return observation
-        missing = sorted(
-            set(self.ids) - {rid for rid in self.ids if self.last_seen_s[self._index[rid]] > -math.inf}
-        )
+        missing = sorted(rid for rid in self.ids if self.last_seen_s[self._index[rid]] == -math.inf)
         raise RuntimeError(
             f"survey failed after {max_frames} frames: "
             + (

@@ -6,10 +6,11 @@ import numpy as np
 import pytest
 
 from stack.config.schema import PlannerConfig
+from stack.metrics.run_metrics import path_length
 from stack.perception.occupancy import build_map
 from stack.planning.collision import route_is_valid
 from stack.planning.planner import plan_route
-from stack.planning.result import PlanningError, path_length
+from stack.planning.result import PlanningError
 from stack.planning.visibility import shortest_route
 from tests.stack.planning.conftest import scenario_map
 
