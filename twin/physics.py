@@ -19,6 +19,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 
+import numba
 import numpy as np
 import pymunk
 import pymunk.autogeometry
@@ -93,11 +94,6 @@ class TwinWorld:
             [[r / 2, -r / base, -r / base * half_step], [r / 2, r / base, r / base * half_step]]
         )
         """(left, right) [RPM] @ this = (v [m/s], w [rad/s], w * step / 2 [rad])."""
-        self._change = np.empty((n, 2))
-        self._vwh = np.empty((n, 3))
-        self._heading = np.empty(n)
-        self._block = np.empty((n, 3))
-        """Per control body: vx, vy [m/s], angular velocity [rad/s]."""
 
     # ----------------------------------------------------------------- build
     def _build_walls(self) -> None:
@@ -230,30 +226,17 @@ class TwinWorld:
             self.steps += n
             return
         wheels, targets, lag = self.wheel_rpm, self.wheel_target_rpm, self._lag_alpha
-        change, vwh, heading, block = self._change, self._vwh, self._heading, self._block
         to_vwh = self._wheels_to_vwh
         rows, controls = self._robot_rows, self._control_rows
         buffer, space, step_s = self._buffer, self.space, self.step_s
         for _ in range(n):
             if self.steps * step_s >= self._watchdog_due_s:
                 self._fire_watchdog()
-            np.subtract(targets, wheels, out=change)
-            change *= lag
-            wheels += change
-            np.matmul(wheels, to_vwh, out=vwh)
-
             buffer.clear()
             pb.get_space_bodies(space, _FIELDS, buffer)
             table = np.frombuffer(buffer.float_buf(), dtype=np.float64).reshape(-1, _STRIDE)
-            # Midpoint heading over the step: a free robot then follows the arc.
-            np.add(table[rows, _ANGLE], vwh[:, 2], out=heading)
-            np.cos(heading, out=block[:, 0])
-            np.sin(heading, out=block[:, 1])
-            block[:, :2] *= vwh[:, :1]
-            block[:, 2] = vwh[:, 1]
-            table[controls, _VEL : _ANGVEL + 1] = block
+            _drive_control_bodies(table, rows, controls, wheels, targets, lag, to_vwh)
             pb.set_space_bodies(space, _FIELDS, buffer)
-
             space.step(step_s)
             self.steps += 1
         # The battery integrates the wheels' load in slices of about 0.1 s: plenty for
@@ -272,3 +255,25 @@ class TwinWorld:
         self.last_command_s[stale] = math.inf
         remaining = self.last_command_s[np.isfinite(self.last_command_s)]
         self._watchdog_due_s = float(np.min(remaining)) + timeout if remaining.size else math.inf
+
+
+@numba.njit(cache=True)
+def _drive_control_bodies(table, rows, controls, wheels, targets, lag, to_vwh):
+    """One step of the motor lag, then each control body's velocity from the wheel speeds.
+
+    ``table`` is pymunk's batch table of (angle, velocity, angular velocity)
+    rows; the control body takes the robot's midpoint heading over the step,
+    so that a free robot follows the arc of its wheel speeds.
+    """
+    for i in range(wheels.shape[0]):
+        left = wheels[i, 0] + lag * (targets[i, 0] - wheels[i, 0])
+        right = wheels[i, 1] + lag * (targets[i, 1] - wheels[i, 1])
+        wheels[i, 0] = left
+        wheels[i, 1] = right
+        v = left * to_vwh[0, 0] + right * to_vwh[1, 0]
+        w = left * to_vwh[0, 1] + right * to_vwh[1, 1]
+        heading = table[rows[i], _ANGLE] + left * to_vwh[0, 2] + right * to_vwh[1, 2]
+        k = controls[i]
+        table[k, _VEL] = v * math.cos(heading)
+        table[k, _VEL + 1] = v * math.sin(heading)
+        table[k, _ANGVEL] = w

@@ -35,12 +35,23 @@ def jump_grid(occupancy: OccupancyMap) -> np.ndarray:
     """The map's jump grid (computed once per map, then cached)."""
     grid = _JUMP_GRIDS.get(occupancy)
     if grid is None:
-        res = occupancy.resolution_m
-        slack = occupancy.clearance_m.astype(np.float64) - occupancy.guard_m
-        cells = np.clip(np.floor((slack - SQRT2 * res) / res), 0, 254) + 1
-        grid = np.where(slack < 0, 0, cells).astype(np.uint8)
+        grid = _jump_cells(occupancy.clearance_m, occupancy.guard_m, occupancy.resolution_m)
         _JUMP_GRIDS[occupancy] = grid
     return grid
+
+
+@numba.njit(cache=True)
+def _jump_cells(clearance: np.ndarray, guard: float, res: float) -> np.ndarray:
+    rows, cols = clearance.shape
+    out = np.empty((rows, cols), np.uint8)
+    for r in range(rows):
+        for c in range(cols):
+            slack = np.float64(clearance[r, c]) - guard
+            if slack < 0.0:
+                out[r, c] = 0
+            else:
+                out[r, c] = min(max(math.floor((slack - SQRT2 * res) / res), 0.0), 254.0) + 1
+    return out
 
 
 @numba.njit(cache=True)
@@ -108,6 +119,30 @@ def _walk(x0: float, y0: float, x1: float, y1: float, grid: np.ndarray, res: flo
                 t += 1e-9 * res  # resume jumping from inside this cell
                 break
     return True
+
+
+@numba.njit(cache=True)
+def probe_blocked(
+    x0: float, y0: float, x1: float, y1: float, length: float, grid: np.ndarray, res: float, spacing: float
+) -> bool:
+    """A cheap early "no": whether a point every ``spacing`` metres along the segment lies in a blocked cell.
+
+    True proves the segment blocked; False proves nothing (the exact walk must
+    still decide). Guarded obstacles are bands at least twice the guard band
+    thick, so samples that far apart land inside every band a segment crosses
+    whole: most blocked edges of a tree search are refused after a few byte
+    reads instead of a walk. The endpoints are left to the walk.
+    """
+    rows, cols = grid.shape
+    m = int(length / spacing) + 1
+    inv = 1.0 / res
+    for i in range(m):
+        t = (i + 0.5) / m
+        c = int((x0 + (x1 - x0) * t) * inv)
+        r = int((y0 + (y1 - y0) * t) * inv)
+        if 0 <= r < rows and 0 <= c < cols and grid[r, c] == 0:
+            return True
+    return False
 
 
 @numba.njit(cache=True)

@@ -18,6 +18,9 @@ from stack.planning.result import PlanningError, PlanResult
 CHUNK = 32
 """Iterations per call into the compiled core; time limits are checked between calls."""
 
+PROBE_GUARDS = 2.0
+"""Spacing of the probe that refuses most blocked edges early, in guard bands (see probe_blocked)."""
+
 
 def gamma_rrtstar(free_area_m2: float) -> float:
     """A radius constant above Karaman and Frazzoli's bound for the plane:
@@ -93,7 +96,7 @@ def plan_route(
         tree.by,
     )
     free_area = float(occupancy.free.sum()) * res * res
-    vector = np.zeros(13)
+    vector = np.zeros(14)
     vector[core.P_EPS] = params.epsilon_m
     vector[core.P_RADIUS] = params.radius_m
     vector[core.P_GAMMA] = gamma_rrtstar(free_area)
@@ -103,6 +106,7 @@ def plan_route(
     vector[core.P_SX], vector[core.P_SY] = start
     vector[core.P_W], vector[core.P_H] = occupancy.width_m, occupancy.height_m
     vector[core.P_RES], vector[core.P_GUARD] = res, occupancy.guard_m
+    vector[core.P_PROBE] = max(PROBE_GUARDS * occupancy.guard_m, 2 * res)
     max_iterations = params.max_iterations or 50 * params.nodes
     informed = params.planner == "informed"
     first_solution_s: float | None = None

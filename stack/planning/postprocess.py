@@ -5,8 +5,11 @@ planning", IJRR 2007): a greedy pass first joins each waypoint to the
 farthest later waypoint it sees; then random partial shortcuts join two
 points anywhere along the route (not only waypoints) when the straight
 segment between them is free; last, each waypoint is pulled towards the
-chord of its neighbours as far as both edges stay free (a bisection). The
-route tightens around obstacle corners towards the locally shortest one.
+chord of its neighbours as far as both edges stay free (a bisection), and
+that twice more after putting a waypoint in the middle of every segment, so
+that the route can also hug rounded guard bands (a disc's band is an arc,
+which a few straight segments only approximate). The route tightens around
+obstacle corners towards the locally shortest one.
 Every cut is checked with the same exact edge test as the planner, so the
 route never enters the guard band.
 
@@ -125,6 +128,15 @@ def _tighten(route, grid, res, passes):
     return _drop_collinear(route)
 
 
+def _subdivide(route: np.ndarray) -> np.ndarray:
+    """The route with a waypoint added in the middle of every segment."""
+    mid = 0.5 * (route[:-1] + route[1:])
+    out = np.empty((2 * len(route) - 1, 2))
+    out[0::2] = route
+    out[1::2] = mid
+    return out
+
+
 @numba.njit(cache=True)
 def _drop_collinear(route):
     """Drop repeated waypoints and waypoints on the straight line through their neighbours.
@@ -188,6 +200,8 @@ def shortcut(
     route = _greedy(route, *args)
     route = _partial_shortcuts(route, rng.random((attempts, 2)), *args)
     route = _tighten(route.copy(), *args, 4)
+    for _ in range(2):
+        route = _tighten(_subdivide(route), *args, 4)
     return _greedy(route, *args)
 
 

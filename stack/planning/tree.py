@@ -26,12 +26,14 @@ import math
 import numba
 import numpy as np
 
-from stack.planning.collision import point_free, segment_free
+from stack.planning.collision import point_free, probe_blocked, segment_free
 
 # Indices into the int state vector.
 N_NODES, N_ITER, N_GOAL = 0, 1, 2
 # Indices into the float parameter vector.
-(P_EPS, P_RADIUS, P_GAMMA, P_BIAS, P_BUCKET, P_GX, P_GY, P_SX, P_SY, P_W, P_H, P_RES, P_GUARD) = range(13)
+(P_EPS, P_RADIUS, P_GAMMA, P_BIAS, P_BUCKET, P_GX, P_GY, P_SX, P_SY, P_W, P_H, P_RES, P_GUARD, P_PROBE) = (
+    range(14)
+)
 
 
 class Tree:
@@ -205,6 +207,7 @@ def grow(
     size = params[P_BUCKET]
     gx, gy, sx, sy = params[P_GX], params[P_GY], params[P_SX], params[P_SY]
     width, height, res = params[P_W], params[P_H], params[P_RES]
+    probe = params[P_PROBE]
     c_min = math.hypot(gx - sx, gy - sy)
     cx, cy = 0.5 * (sx + gx), 0.5 * (sy + gy)
     ax = (gx - sx) / c_min if c_min > 0 else 1.0
@@ -255,14 +258,17 @@ def grow(
         count = _near(nodes, bucket_head, bucket_next, qx, qy, radius, size, bx, by, scratch, near_d)
 
         # choose the parent: cheapest first, the first with a free edge wins; only
-        # neighbours that would beat the nearest node are ranked at all
+        # neighbours that would beat the nearest node, and that the probe does not
+        # already refuse, are ranked at all
         best_parent = near_k
         best_cost = cost[near_k] + d
         better = 0
         for m in range(count):
             k = scratch[m]
             c_k = cost[k] + near_d[m]
-            if c_k < best_cost - 1e-12:
+            if c_k < best_cost - 1e-12 and not probe_blocked(
+                nodes[k, 0], nodes[k, 1], qx, qy, near_d[m], grid, res, probe
+            ):
                 stack[better] = k
                 scratch_cost[better] = c_k
                 better += 1
@@ -293,7 +299,11 @@ def grow(
             if k == best_parent:
                 continue
             through = best_cost + near_d[m]
-            if through < cost[k] - 1e-12 and segment_free(qx, qy, nodes[k, 0], nodes[k, 1], grid, res):
+            if (
+                through < cost[k] - 1e-12
+                and not probe_blocked(qx, qy, nodes[k, 0], nodes[k, 1], near_d[m], grid, res, probe)
+                and segment_free(qx, qy, nodes[k, 0], nodes[k, 1], grid, res)
+            ):
                 _unlink_child(first_child, next_sibling, parent[k], k)
                 parent[k] = n
                 next_sibling[k] = first_child[n]

@@ -6,7 +6,13 @@ import numpy as np
 import pytest
 
 from stack.perception.occupancy import build_map
-from stack.planning.collision import jump_grid, route_is_valid, segment_free, segment_free_dense
+from stack.planning.collision import (
+    jump_grid,
+    probe_blocked,
+    route_is_valid,
+    segment_free,
+    segment_free_dense,
+)
 from tests.stack.planning.conftest import scenario_map
 
 
@@ -21,6 +27,23 @@ def test_fast_and_dense_checks_agree_on_random_segments(name):
     dense = [segment_free_dense(*p, *q, grid, res) for p, q in zip(a, b, strict=True)]
     assert fast == dense
     assert 0.1 < np.mean(fast) < 0.9  # both verdicts are exercised
+
+
+@pytest.mark.parametrize("name", ["maze", "concave_rooms"])
+def test_the_probe_only_refuses_blocked_segments_and_catches_most(name):
+    _, occupancy = scenario_map(name)
+    grid, res = jump_grid(occupancy), occupancy.resolution_m
+    rng = np.random.default_rng(2)
+    a = rng.uniform([0, 0], [1.2, 0.8], (5000, 2))
+    b = np.clip(a + rng.uniform(-0.4, 0.4, (5000, 2)), 0.0, [1.2, 0.8])
+    lengths = np.linalg.norm(b - a, axis=1)
+    spacing = 2 * occupancy.guard_m
+    probed = np.array(
+        [probe_blocked(*p, *q, n, grid, res, spacing) for p, q, n in zip(a, b, lengths, strict=True)]
+    )
+    dense = np.array([segment_free_dense(*p, *q, grid, res) for p, q in zip(a, b, strict=True)])
+    assert not np.any(probed & dense)  # never a free segment called blocked
+    assert probed[~dense].mean() > 0.8  # most blocked ones refused without a walk
 
 
 def test_a_wall_one_cell_thick_stops_even_grazing_segments():
