@@ -199,7 +199,7 @@ class TwinWorld:
             min(max(right_rpm, -limit), limit),
         )
         self.last_command_s[i] = self.time_s
-        self._watchdog_due_s = float(np.min(self.last_command_s)) + (self.config.robot.firmware_watchdog_s)
+        self._watchdog_due_s = float(self.last_command_s.min()) + self.config.robot.firmware_watchdog_s
 
     def poses(self) -> np.ndarray:
         """Ground-truth poses, (N, 3) of x [m], y [m], heading [rad] wrapped to (-pi, pi]."""

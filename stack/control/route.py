@@ -22,6 +22,8 @@ class RouteProgress:
 
     def __init__(self, route_m: np.ndarray, waypoint_radius_m: float, goal_tolerance_m: float) -> None:
         self.route = np.asarray(route_m, dtype=float)
+        self._points = [(float(x), float(y)) for x, y in self.route]
+        """The route as floats: the per-tick bookkeeping below stays in plain Python, cheaply."""
         self.index = 1 if len(self.route) > 1 else 0
         self.waypoint_radius_m = waypoint_radius_m
         self.goal_tolerance_m = goal_tolerance_m
@@ -43,7 +45,7 @@ class RouteProgress:
         moved = False
         x, y = float(point[0]), float(point[1])
         while not self.on_last:
-            tx, ty = self.route[self.index]
+            tx, ty = self._points[self.index]
             if math.hypot(tx - x, ty - y) > self.waypoint_radius_m:
                 break
             self.index += 1
@@ -51,7 +53,7 @@ class RouteProgress:
         return moved
 
     def arrived(self, point: np.ndarray) -> bool:
-        gx, gy = self.route[-1]
+        gx, gy = self._points[-1]
         return math.hypot(gx - float(point[0]), gy - float(point[1])) <= self.goal_tolerance_m
 
     def cross_track_m(self, point: np.ndarray) -> float:
@@ -61,12 +63,12 @@ class RouteProgress:
         px, py = float(point[0]), float(point[1])
         best = math.inf
         for k in range(max(self.index - 2, 0), self.index):
-            ax, ay = self.route[k]
-            bx, by = self.route[k + 1]
+            ax, ay = self._points[k]
+            bx, by = self._points[k + 1]
             dx, dy = bx - ax, by - ay
             dd = dx * dx + dy * dy
             t = 0.0 if dd == 0.0 else min(max(((px - ax) * dx + (py - ay) * dy) / dd, 0.0), 1.0)
             best = min(best, math.hypot(ax + t * dx - px, ay + t * dy - py))
         if best == math.inf:
-            best = math.hypot(self.route[0][0] - px, self.route[0][1] - py)
+            best = math.hypot(self._points[0][0] - px, self._points[0][1] - py)
         return best

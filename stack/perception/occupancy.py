@@ -20,6 +20,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 import cv2
+import numba
 import numpy as np
 
 from stack.config.schema import ArenaConfig
@@ -81,12 +82,51 @@ class OccupancyMap:
         off = (p[:, 0] < 0) | (p[:, 1] < 0) | (p[:, 0] > self.width_m) | (p[:, 1] > self.height_m)
         return np.where(off, 0.0, np.maximum(value, 0.0))
 
+    def with_discs(self, discs_m: Sequence[tuple[float, float, float]]) -> OccupancyMap:
+        """This map with discs (x, y, r) [m] added as obstacles: other robots, for a replan.
+
+        The discs' distance is exact (|p - c| - r), so the field stays a lower
+        bound of the distance to every obstacle; no distance transform runs
+        again, which makes this several times cheaper than building the map anew.
+        """
+        if not discs_m:
+            return self
+        discs = np.asarray(discs_m, dtype=float).reshape(-1, 3)
+        occupied, clearance = _add_discs(self.occupied, self.clearance_m, discs, self.resolution_m)
+        return OccupancyMap(
+            resolution_m=self.resolution_m,
+            width_m=self.width_m,
+            height_m=self.height_m,
+            guard_m=self.guard_m,
+            occupied=occupied,
+            clearance_m=clearance,
+        )
+
     def is_free(self, points_m: np.ndarray) -> np.ndarray:
         """Whether each of (N, 2) points keeps its guard band clear (cell lookup)."""
         r, c = self.cell_of(points_m)
         p = np.asarray(points_m, dtype=float).reshape(-1, 2)
         on_table = (p[:, 0] >= 0) & (p[:, 1] >= 0) & (p[:, 0] <= self.width_m) & (p[:, 1] <= self.height_m)
         return on_table & self.free[r, c]
+
+
+@numba.njit(cache=True)
+def _add_discs(occupied, clearance, discs, res):
+    rows, cols = occupied.shape
+    out_occupied = occupied.copy()
+    out_clearance = clearance.copy()
+    for r in range(rows):
+        y = (r + 0.5) * res
+        for c in range(cols):
+            x = (c + 0.5) * res
+            for k in range(discs.shape[0]):
+                d = math.hypot(x - discs[k, 0], y - discs[k, 1]) - discs[k, 2]
+                if d <= 0.0:
+                    out_occupied[r, c] = True
+                    out_clearance[r, c] = 0.0
+                elif d < out_clearance[r, c]:
+                    out_clearance[r, c] = d
+    return out_occupied, out_clearance
 
 
 def robot_radius_m(config: ArenaConfig) -> float:

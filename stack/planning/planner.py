@@ -95,11 +95,11 @@ def plan_route(
         tree.bx,
         tree.by,
     )
-    free_area = float(occupancy.free.sum()) * res * res
     vector = np.zeros(14)
     vector[core.P_EPS] = params.epsilon_m
     vector[core.P_RADIUS] = params.radius_m
-    vector[core.P_GAMMA] = gamma_rrtstar(free_area)
+    if params.shrinking_radius:
+        vector[core.P_GAMMA] = gamma_rrtstar(float(occupancy.free.sum()) * res * res)
     vector[core.P_BIAS] = params.goal_bias
     vector[core.P_BUCKET] = params.epsilon_m
     vector[core.P_GX], vector[core.P_GY] = goal

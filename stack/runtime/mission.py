@@ -153,7 +153,7 @@ class Mission:
             self._take_poses(observation, frame.t_s)
             if observation.calibrated and set(self.ids) <= set(observation.robots):
                 self.obstacles = observation.obstacles
-                self.occupancy = self._map()
+                self.occupancy = self._build_map()
                 self.last_frame_s = frame.t_s
                 return observation
         missing = sorted(rid for rid in self.ids if self.last_seen_s[self._index[rid]] == -math.inf)
@@ -166,7 +166,7 @@ class Mission:
             )
         )
 
-    def _map(self, discs: list[tuple[float, float, float]] = ()) -> OccupancyMap:
+    def _build_map(self) -> OccupancyMap:
         config = self.config
         return build_map(
             self.obstacles,
@@ -174,8 +174,12 @@ class Mission:
             height_m=config.table.height_m,
             resolution_m=config.perception.grid_resolution_m,
             guard_m=guard_band_m(config),
-            discs_m=discs,
         )
+
+    def _map(self, discs: list[tuple[float, float, float]]) -> OccupancyMap:
+        """The surveyed map with other robots as discs."""
+        assert self.occupancy is not None, "survey first"
+        return self.occupancy.with_discs(discs)
 
     def plan_all(self, params: PlannerConfig | None = None) -> None:
         """Plan every robot with a goal from its current pose, in parallel; check crossings."""

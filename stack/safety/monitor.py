@@ -28,9 +28,11 @@ Every hold, its cause, who caused it, its duration and how it ended is kept.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from enum import Enum
 
+import numba
 import numpy as np
 
 from stack.config.schema import SafetyConfig
@@ -116,36 +118,20 @@ class CollisionMonitor:
         ``reachable``: False for a robot whose radio frames keep failing."""
         cfg = self.config
         n = len(self.ids)
-        if self._all_far_apart(poses) and not self._engaged.any() and not self._side_latched.any():
-            # No circles can meet and no robot is in another's lane: only the watchdog reasons.
-            reasons = {
-                i: (
-                    HoldReason.RADIO if reachable is not None and not reachable[i] else HoldReason.STALE_POSE,
-                    set(),
-                )
-                for i in range(n)
-                if active[i] and (not seen[i] or (reachable is not None and not reachable[i]))
-            }
-            self._exempt[:] = False
-            self._finish(reasons, t_s)
-            return
-        c, s = np.cos(poses[:, 2]), np.sin(poses[:, 2])
-        ahead = np.column_stack([c, s])
-        centres = np.stack(
-            [poses[:, :2] + cfg.front_offset_m * ahead, poses[:, :2] - cfg.rear_offset_m * ahead], axis=1
-        )  # (N, 2 circles, 2)
-        gap = np.linalg.norm(
-            centres[:, None, :, None, :] - centres[None, :, None, :, :], axis=-1
-        )  # (N,N,2,2)
-        meet = gap < 2 * cfg.circle_radius_m
-        part = gap > 2 * cfg.circle_radius_m + cfg.release_margin_m
-        self._engaged = (self._engaged | meet) & ~part
-        both_seen = seen[:, None] & seen[None, :]
-        engaged = self._engaged & both_seen[..., None, None]
-        np.fill_diagonal(self._exempt, False)
-        apart = ~self._engaged.any(axis=(2, 3))
-        self._exempt &= ~apart  # an exemption ends once the pair's circles part
-
+        pairs, lane = _circles_and_lanes(
+            poses,
+            seen,
+            heading_sign,
+            self._engaged,
+            self._side_latched,
+            self._exempt,
+            cfg.front_offset_m,
+            cfg.rear_offset_m,
+            2 * cfg.circle_radius_m,
+            2 * cfg.circle_radius_m + cfg.release_margin_m,
+            2 * self.body_radius_m,
+            cfg.min_gap_m,
+        )
         reasons: dict[int, tuple[HoldReason, set[int]]] = {}
 
         def hold(i: int, reason: HoldReason, by: int) -> None:
@@ -159,12 +145,10 @@ class CollisionMonitor:
             elif current[0] == reason:
                 current[1].add(by)
 
-        pairs = np.argwhere(np.triu(engaged.any(axis=(2, 3)) | self._side_latched, 1))
         for i, j in pairs:  # only the pairs whose circles meet (or a latched side approach)
-            i, j = int(i), int(j)
             if not (active[i] or active[j]):
                 continue
-            e = engaged[i, j]
+            e = self._engaged[i, j]
             ff, fr, rf, rr = e[0, 0], e[0, 1], e[1, 0], e[1, 1]
             side_i = (ff and fr) or (rf and rr)  # a circle of i meets both of j's
             side_j = (ff and rf) or (fr and rr)
@@ -181,19 +165,9 @@ class CollisionMonitor:
             elif rf:
                 hold(j, HoldReason.FOLLOWING, int(self.ids[i]))
 
-        # the gap rule: never drive on into a body in the lane ahead. Driving
-        # straight, a robot sweeps a lane two body radii wide; another body touches
-        # it only if its centre is within 2 r of the lane's middle line.
-        travel = heading_sign[:, None] * ahead
-        offset = poses[None, :, :2] - poses[:, None, :2]  # [i, j] = j relative to i
-        along = (offset * travel[:, None, :]).sum(-1)
-        across = np.abs(offset[..., 0] * travel[:, None, 1] - offset[..., 1] * travel[:, None, 0])
-        reach = 2 * self.body_radius_m
-        in_lane = (along > 0) & (along < reach + cfg.min_gap_m) & (across < reach) & both_seen
-        np.fill_diagonal(in_lane, False)
-        for i, j in zip(*np.nonzero(in_lane), strict=True):
+        for i, j in lane:
             if active[i] and i not in reasons:
-                hold(int(i), HoldReason.TOO_CLOSE, int(self.ids[j]))
+                hold(i, HoldReason.TOO_CLOSE, int(self.ids[j]))
 
         for i in range(n):
             if active[i] and not seen[i]:
@@ -202,20 +176,6 @@ class CollisionMonitor:
                 reasons[i] = (HoldReason.RADIO, set())
 
         self._finish(reasons, t_s)
-
-    def _all_far_apart(self, poses: np.ndarray) -> bool:
-        """True when every two robots are further apart than any rule can reach."""
-        if len(poses) < 2:
-            return True
-        cfg = self.config
-        reach = max(
-            2 * cfg.circle_radius_m + cfg.release_margin_m + 2 * max(cfg.front_offset_m, cfg.rear_offset_m),
-            4 * self.body_radius_m + cfg.min_gap_m,
-        )
-        d = poses[:, None, :2] - poses[None, :, :2]
-        far = (d[..., 0] ** 2 + d[..., 1] ** 2) > reach**2
-        np.fill_diagonal(far, True)
-        return bool(far.all())
 
     def _finish(self, reasons: dict[int, tuple[HoldReason, set[int]]], t_s: float) -> None:
         self._record(reasons, t_s)
@@ -302,3 +262,54 @@ class CollisionMonitor:
 def _rank(reason: HoldReason) -> int:
     order = [HoldReason.TOO_CLOSE, HoldReason.FOLLOWING, HoldReason.FRONT_FRONT, HoldReason.SIDE]
     return order.index(reason) if reason in order else len(order)
+
+
+@numba.njit(cache=True)
+def _circles_and_lanes(
+    poses, seen, heading_sign, engaged, side_latched, exempt, front, rear, meet, part, reach, min_gap
+):
+    """The geometry of every pair, compiled: which circles meet, and who is in whose lane.
+
+    Updates ``engaged[i, j, a, b]`` (circle a of i meets circle b of j, 0 front
+    and 1 rear, with hysteresis: set below ``meet``, cleared beyond ``part``)
+    and ends the ``exempt``ions of pairs whose circles have parted. Returns the
+    pairs i < j, both seen, with meeting circles (or a latched side approach,
+    seen or not), and the pairs (i, j), both seen, where j's body is
+    in the lane i drives into: within ``reach`` (two body radii) of the line
+    i travels along, and less than ``reach + min_gap`` ahead, so that driving
+    on would close the gap.
+    """
+    n = poses.shape[0]
+    centres = np.empty((n, 2, 2))
+    for i in range(n):
+        c, s = math.cos(poses[i, 2]), math.sin(poses[i, 2])
+        centres[i, 0, 0] = poses[i, 0] + front * c
+        centres[i, 0, 1] = poses[i, 1] + front * s
+        centres[i, 1, 0] = poses[i, 0] - rear * c
+        centres[i, 1, 1] = poses[i, 1] - rear * s
+    pairs = []
+    lane = []
+    for i in range(n):
+        tx = heading_sign[i] * math.cos(poses[i, 2])
+        ty = heading_sign[i] * math.sin(poses[i, 2])
+        for j in range(n):
+            if i == j:
+                continue
+            touching = False
+            for a in range(2):
+                for b in range(2):
+                    gap = math.hypot(centres[i, a, 0] - centres[j, b, 0], centres[i, a, 1] - centres[j, b, 1])
+                    on = (engaged[i, j, a, b] or gap < meet) and gap <= part
+                    engaged[i, j, a, b] = on
+                    touching = touching or on
+            if not touching:
+                exempt[i, j] = False
+            if i < j and ((touching and seen[i] and seen[j]) or side_latched[i, j]):
+                pairs.append((i, j))
+            ox = poses[j, 0] - poses[i, 0]
+            oy = poses[j, 1] - poses[i, 1]
+            along = ox * tx + oy * ty
+            across = abs(ox * ty - oy * tx)
+            if seen[i] and seen[j] and 0.0 < along < reach + min_gap and across < reach:
+                lane.append((i, j))
+    return pairs, lane

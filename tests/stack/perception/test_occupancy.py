@@ -106,3 +106,20 @@ def test_a_grid_of_the_wrong_shape_is_refused():
         build_map(
             [], width_m=1.2, height_m=0.8, resolution_m=RES, guard_m=GUARD, occupied=np.zeros((10, 10), bool)
         )
+
+
+def test_discs_added_to_a_built_map_match_a_map_built_with_them():
+    config = load_config("four_robots")
+    polygons = [obstacle_outline(o) for o in config.scenario.obstacles]
+    discs = [(0.30, 0.60, 0.04), (0.95, 0.20, 0.03)]
+    rebuilt = map_from_config(config, polygons, discs_m=discs)
+    added = map_from_config(config, polygons).with_discs(discs)
+    x, y = cell_centres(added)
+    truth = np.min([np.hypot(x - cx, y - cy) - r for cx, cy, r in discs], axis=0)
+    # exact near the discs: the field is the true distance where a disc is nearest
+    near = (truth > 0) & (truth < np.asarray(rebuilt.clearance_m))
+    assert np.allclose(added.clearance_m[near], truth[near], atol=1e-6)
+    # and never more than a cell away from the rebuilt map's verdicts or field
+    assert np.abs(added.clearance_m - rebuilt.clearance_m).max() < 1.5 * RES
+    assert (added.free != rebuilt.free).mean() < 0.002
+    assert added.with_discs([]) is added
