@@ -263,6 +263,9 @@ class SafetyConfig(_Model):
     """A robot never drives on towards another robot whose body is closer than this [m]."""
     replan_after_s: Positive = 3.0
     """A robot held longer than this replans around the robots that hold it [s]."""
+    pass_clearance_m: NonNegative = 0.01
+    """A replanned route passes the robots it goes round this far outside the gap rule's
+    lane (two body radii), so that the rule does not stop it on the way [m]."""
     pose_timeout_s: Positive = 0.5
     """A robot whose pose is older than this is stopped [s]."""
     camera_timeout_s: Positive = 1.0

@@ -447,16 +447,20 @@ class Mission:
             )
 
     def _replan_held(self, now: float) -> None:
-        radius = robot_radius_m(self.config)
-        for rid, holders in self.monitor.due_for_replan(now):
+        # The holders become discs that keep the route outside the gap rule's lane
+        # round them: two body radii plus a clearance, less the guard band the
+        # planner adds itself.
+        guard = guard_band_m(self.config)
+        radius = 2 * robot_radius_m(self.config) + self.config.safety.pass_clearance_m - guard
+        cooling = {rid for rid, slot in self.slots.items() if now < slot.next_replan_s}
+        for rid, holders in self.monitor.due_for_replan(now, cooling):
             slot = self.slots[rid]
-            if slot.state not in FOLLOWING or slot.goal_m is None or now < slot.next_replan_s:
+            if slot.state not in FOLLOWING or slot.goal_m is None:
                 continue
             slot.next_replan_s = now + REPLAN_RETRY_S
             k = self._index[rid]
-            # The holders are discs of a body radius, shrunk where the robot already
-            # stands closer than its guard band (the gap rule still keeps bodies apart).
-            guard = guard_band_m(self.config)
+            # Shrunk where the robot already stands closer (the gap rule still keeps
+            # bodies apart).
             discs = []
             for h in holders:
                 centre = self.poses[self._index[h], :2]

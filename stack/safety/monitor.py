@@ -19,9 +19,11 @@ Past the reference's rules, which only settle crossing paths:
   turn; this alone keeps bodies from touching;
 - a robot held longer than ``replan_after_s`` is reported as due for a new
   route around the robots that hold it; once it has one, their rules stop
-  holding it until the circles part (the gap rule stays), while they stay
-  bound and wait for it to pass. In a group held by each other, the lowest id
-  replans first.
+  holding it until the circles part (the gap rule stays), while they stand
+  still (YIELD) until it has passed, or its pass is itself held up that long.
+  In a group held by each other, the lowest id replans first; without a
+  yield, two robots replanning round each other at once meet again on the
+  same side, over and over.
 
 Every hold, its cause, who caused it, its duration and how it ended is kept.
 """
@@ -43,12 +45,14 @@ class HoldReason(Enum):
     FOLLOWING = "following: the follower waits"
     SIDE = "side approach: both wait for the operator"
     TOO_CLOSE = "another robot is right ahead"
+    YIELD = "another robot is passing round it"
     STALE_POSE = "no recent pose"
     CAMERA = "the camera stopped"
     RADIO = "its radio frames keep failing"
 
 
 STOPPING = {
+    HoldReason.YIELD,
     HoldReason.RADIO,
     HoldReason.FRONT_FRONT,
     HoldReason.FOLLOWING,
@@ -96,6 +100,8 @@ class CollisionMonitor:
         self._engaged = np.zeros((n, n, 2, 2), bool)
         self._side_latched = np.zeros((n, n), bool)
         self._exempt = np.zeros((n, n), bool)
+        # yielding[j, i]: j stands still while i, which replanned round it, passes
+        self._yielding = np.zeros((n, n), bool)
         self.open: dict[int, Hold] = {}
         self.log: list[Hold] = []
         self.stop = np.zeros(n, bool)
@@ -169,6 +175,20 @@ class CollisionMonitor:
             if active[i] and i not in reasons:
                 hold(i, HoldReason.TOO_CLOSE, int(self.ids[j]))
 
+        # A robot yields while the one passing round it is still near and not stuck:
+        # a pass held up for as long as it takes to replan has failed, and the next
+        # round of replanning decides anew.
+        near = set(pairs) | set(lane)
+        for j, i in zip(*np.nonzero(self._yielding), strict=True):
+            j, i = int(j), int(i)
+            held = self.open.get(int(self.ids[i]))
+            stuck = held is not None and t_s - held.start_s >= cfg.replan_after_s
+            close = (min(i, j), max(i, j)) in near or (i, j) in near or (j, i) in near
+            if active[i] and close and not stuck:
+                hold(j, HoldReason.YIELD, int(self.ids[i]))
+            else:
+                self._yielding[j, i] = False
+
         for i in range(n):
             if active[i] and not seen[i]:
                 reasons[i] = (HoldReason.STALE_POSE, set())
@@ -219,20 +239,32 @@ class CollisionMonitor:
         self._close(robot_id, t_s, "override")
 
     def replanned(self, robot_id: int, t_s: float) -> None:
-        """The robot has a new route around its holders: release it as an override would."""
+        """The robot has a new route around its holders: release it as an override would,
+        and have its holders stand still until it has passed (two robots that each
+        replan round the other, at once, would meet again on the same side)."""
         held = self.open.get(robot_id)
         self.override(robot_id, t_s)
         if held is not None:
             held.ended_by = "replanned"
+            i = self._index[robot_id]
+            for other in held.by:
+                self._yielding[self._index[other], i] = True
 
-    def due_for_replan(self, t_s: float) -> list[tuple[int, tuple[int, ...]]]:
+    def due_for_replan(
+        self, t_s: float, cooling: set[int] | frozenset[int] = frozenset()
+    ) -> list[tuple[int, tuple[int, ...]]]:
         """Robots held by other robots longer than ``replan_after_s``, the lowest id of each
-        group first, with the ids of the robots holding them."""
+        group first, with the ids of the robots holding them. Robots in ``cooling`` (their
+        last attempt found no way round, lately) are left out and do not hold back the
+        others of their group: one of those may find a way instead."""
         due = []
         waiting = {
             rid: hold
             for rid, hold in self.open.items()
-            if hold.by and t_s - hold.start_s >= self.config.replan_after_s
+            if hold.by
+            and hold.reason != HoldReason.YIELD
+            and rid not in cooling
+            and t_s - hold.start_s >= self.config.replan_after_s
         }
         for rid, hold in sorted(waiting.items()):
             group = {rid, *hold.by}

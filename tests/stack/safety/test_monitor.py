@@ -106,9 +106,44 @@ def test_a_robot_held_too_long_is_due_to_replan_lowest_id_first():
     assert m.due_for_replan(SAFETY.replan_after_s) == [(1, (2,))]
     m.replanned(1, SAFETY.replan_after_s)
     update(m, head_on, t=SAFETY.replan_after_s + 0.1)
-    # the replanned robot is free of the rules; the other still waits for it
-    assert 2 in m.open and m.open[2].reason == HoldReason.FRONT_FRONT
+    # the replanned robot is free of the circle rules (the gap rule lets it only turn
+    # while 2 is right ahead); the other stands still until it has passed
+    assert reasons(m) == {1: HoldReason.TOO_CLOSE, 2: HoldReason.YIELD}
+    assert m.stop.tolist() == [False, True]
     assert m.log[1].ended_by == "replanned" or m.log[0].ended_by == "replanned"
+    assert 2 not in dict(m.due_for_replan(SAFETY.replan_after_s + 10))  # a yielding robot does not replan
+    # robot 1 goes round and away: robot 2 takes up its route again
+    update(m, [[0.40 + gap / 2, 0.4 + 3 * gap, 0.0], head_on[1]], t=SAFETY.replan_after_s + 5)
+    assert reasons(m) == {}
+
+
+def test_a_yield_ends_when_the_pass_is_held_up_as_long_as_a_replan_takes():
+    m = monitor()
+    gap = 2 * RADIUS + SAFETY.min_gap_m / 2
+    head_on = [[0.40, 0.4, 0.0], [0.40 + gap, 0.4, math.pi]]
+    update(m, head_on, t=0.0)
+    update(m, head_on, t=SAFETY.replan_after_s)
+    m.replanned(1, SAFETY.replan_after_s)
+    # robot 1 turned onto its detour but the gap rule still stops it: 2 stays right ahead
+    stuck = [[0.40, 0.4, 0.3], head_on[1]]
+    t = SAFETY.replan_after_s + 0.1
+    update(m, stuck, t=t)
+    assert reasons(m) == {1: HoldReason.TOO_CLOSE, 2: HoldReason.YIELD}
+    update(m, stuck, t=t + SAFETY.replan_after_s - 0.05)
+    assert m.open[2].reason == HoldReason.YIELD
+    update(m, stuck, t=t + SAFETY.replan_after_s + 0.05)
+    assert m.open[2].reason != HoldReason.YIELD
+    assert m.log[-2].robot_id == 2 and m.log[-2].ended_by == "cleared"
+
+
+def test_a_robot_that_found_no_way_round_lets_the_next_of_its_group_replan():
+    m = monitor()
+    gap = 2 * RADIUS + SAFETY.min_gap_m / 2
+    head_on = [[0.40, 0.4, 0.0], [0.40 + gap, 0.4, math.pi]]
+    update(m, head_on, t=0.0)
+    update(m, head_on, t=SAFETY.replan_after_s)
+    assert [rid for rid, _ in m.due_for_replan(SAFETY.replan_after_s)] == [1]
+    assert [rid for rid, _ in m.due_for_replan(SAFETY.replan_after_s, cooling={1})] == [2]
 
 
 def test_parked_robots_are_not_held_and_unseen_ones_are():
