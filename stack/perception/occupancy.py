@@ -115,17 +115,28 @@ def _add_discs(occupied, clearance, discs, res):
     rows, cols = occupied.shape
     out_occupied = occupied.copy()
     out_clearance = clearance.copy()
-    for r in range(rows):
-        y = (r + 0.5) * res
-        for c in range(cols):
-            x = (c + 0.5) * res
-            for k in range(discs.shape[0]):
-                d = math.hypot(x - discs[k, 0], y - discs[k, 1]) - discs[k, 2]
-                if d <= 0.0:
-                    out_occupied[r, c] = True
-                    out_clearance[r, c] = 0.0
-                elif d < out_clearance[r, c]:
-                    out_clearance[r, c] = d
+    # A disc can only lower the field where it is nearer than what the field
+    # holds already, so no further from its centre than r + the largest value.
+    reach = np.float64(clearance.max())
+    for k in range(discs.shape[0]):
+        cx, cy, radius = discs[k, 0], discs[k, 1], discs[k, 2]
+        r0 = max(int((cy - radius - reach) / res), 0)
+        r1 = min(int((cy + radius + reach) / res) + 1, rows)
+        c0 = max(int((cx - radius - reach) / res), 0)
+        c1 = min(int((cx + radius + reach) / res) + 1, cols)
+        for r in range(r0, r1):
+            dy = (r + 0.5) * res - cy
+            for c in range(c0, c1):
+                dx = (c + 0.5) * res - cx
+                limit = out_clearance[r, c] + radius
+                d2 = dx * dx + dy * dy
+                if d2 < limit * limit:
+                    d = math.sqrt(d2) - radius
+                    if d <= 0.0:
+                        out_occupied[r, c] = True
+                        out_clearance[r, c] = 0.0
+                    else:
+                        out_clearance[r, c] = d
     return out_occupied, out_clearance
 
 
