@@ -19,8 +19,9 @@ Past the reference's rules, which only settle crossing paths:
   turn; this alone keeps bodies from touching;
 - a robot held longer than ``replan_after_s`` is reported as due for a new
   route around the robots that hold it; once it has one, their rules stop
-  holding it until the circles part (the gap rule stays), while they stand
-  still (YIELD) until it has passed, or its pass is itself held up that long.
+  holding it (the gap rule stays), while they stand still (YIELD) until it
+  is out of reach of their circles, or its pass is itself held up that long;
+  passing alongside them latches no side approach.
   In a group held by each other, the lowest id replans first; without a
   yield, two robots replanning round each other at once meet again on the
   same side, over and over.
@@ -151,6 +152,24 @@ class CollisionMonitor:
             elif current[0] == reason:
                 current[1].add(by)
 
+        # A robot yields while the one passing round it is within reach of its
+        # circles and not stuck; the passer stays free of its circle rules all
+        # that time (only the gap rule binds it). A pass held up for as long as it
+        # takes to replan has failed, and the next round of replanning decides anew.
+        reach = (
+            2 * cfg.circle_radius_m + cfg.release_margin_m + 2 * max(cfg.front_offset_m, cfg.rear_offset_m)
+        )
+        for j, i in zip(*np.nonzero(self._yielding), strict=True):
+            j, i = int(j), int(i)
+            held = self.open.get(int(self.ids[i]))
+            stuck = held is not None and t_s - held.start_s >= cfg.replan_after_s
+            close = np.hypot(*(poses[i, :2] - poses[j, :2])) < reach
+            if active[i] and close and not stuck:
+                self._exempt[i, j] = True
+                hold(j, HoldReason.YIELD, int(self.ids[i]))
+            else:
+                self._yielding[j, i] = False
+
         for i, j in pairs:  # only the pairs whose circles meet (or a latched side approach)
             if not (active[i] or active[j]):
                 continue
@@ -158,7 +177,8 @@ class CollisionMonitor:
             ff, fr, rf, rr = e[0, 0], e[0, 1], e[1, 0], e[1, 1]
             side_i = (ff and fr) or (rf and rr)  # a circle of i meets both of j's
             side_j = (ff and rf) or (fr and rr)
-            if side_i or side_j:
+            passing = self._exempt[i, j] or self._exempt[j, i]  # released by an operator or a replan
+            if (side_i or side_j) and not passing:
                 self._side_latched[i, j] = True
             if self._side_latched[i, j]:
                 hold(i, HoldReason.SIDE, int(self.ids[j]))
@@ -174,20 +194,6 @@ class CollisionMonitor:
         for i, j in lane:
             if active[i] and i not in reasons:
                 hold(i, HoldReason.TOO_CLOSE, int(self.ids[j]))
-
-        # A robot yields while the one passing round it is still near and not stuck:
-        # a pass held up for as long as it takes to replan has failed, and the next
-        # round of replanning decides anew.
-        near = set(pairs) | set(lane)
-        for j, i in zip(*np.nonzero(self._yielding), strict=True):
-            j, i = int(j), int(i)
-            held = self.open.get(int(self.ids[i]))
-            stuck = held is not None and t_s - held.start_s >= cfg.replan_after_s
-            close = (min(i, j), max(i, j)) in near or (i, j) in near or (j, i) in near
-            if active[i] and close and not stuck:
-                hold(j, HoldReason.YIELD, int(self.ids[i]))
-            else:
-                self._yielding[j, i] = False
 
         for i in range(n):
             if active[i] and not seen[i]:

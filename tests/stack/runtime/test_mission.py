@@ -56,6 +56,8 @@ def test_a_head_on_swap_in_a_corridor_ends_without_contact():
     reasons = {h["reason"] for h in report.holds}
     assert "front_front" in reasons  # they did meet head on ...
     assert any(h["ended_by"] == "replanned" for h in report.holds)  # ... and one went round
+    assert "yield" in reasons  # while the other stood still
+    assert sum(r["replans"] for r in report.robots.values()) == 1  # not round and round each other
 
 
 def test_four_robots_crossing_reach_their_goals_without_contact():
@@ -73,6 +75,7 @@ def test_four_robots_crossing_reach_their_goals_without_contact():
     assert [r["reached"] for r in report.robots.values()] == [True] * 4
     assert len(backend.world.contacts) == 0
     assert all(h["end_s"] is not None for h in report.holds)  # nobody wedged for good
+    assert max(r["replans"] for r in report.robots.values()) <= 2
 
 
 def test_commands_refuse_what_does_not_fit_the_state():

@@ -117,6 +117,23 @@ def test_a_robot_held_too_long_is_due_to_replan_lowest_id_first():
     assert reasons(m) == {}
 
 
+def test_a_robot_passing_alongside_the_one_that_yields_is_not_held_for_a_side_approach():
+    m = monitor()
+    gap = 2 * RADIUS + SAFETY.min_gap_m / 2
+    head_on = [[0.40, 0.4, 0.0], [0.40 + gap, 0.4, math.pi]]
+    update(m, head_on, t=0.0)
+    update(m, head_on, t=SAFETY.replan_after_s)
+    m.replanned(1, SAFETY.replan_after_s)
+    # robot 1 goes round: beside robot 2, its circles meet both of 2's (a side
+    # approach, were robot 1 not passing round a robot that yields)
+    alongside = [[0.40 + gap, 0.4 + 1.65 * RADIUS, 0.0], head_on[1]]
+    update(m, alongside, t=SAFETY.replan_after_s + 2)
+    assert reasons(m) == {2: HoldReason.YIELD}
+    past = [[0.40 + gap + 0.3, 0.4 + 1.65 * RADIUS, 0.0], head_on[1]]
+    update(m, past, t=SAFETY.replan_after_s + 6)
+    assert reasons(m) == {}  # and no side approach is left latched between them
+
+
 def test_a_yield_ends_when_the_pass_is_held_up_as_long_as_a_replan_takes():
     m = monitor()
     gap = 2 * RADIUS + SAFETY.min_gap_m / 2
