@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import cv2
 import numba
@@ -93,14 +93,7 @@ class OccupancyMap:
             return self
         discs = np.asarray(discs_m, dtype=float).reshape(-1, 3)
         occupied, clearance = _add_discs(self.occupied, self.clearance_m, discs, self.resolution_m)
-        return OccupancyMap(
-            resolution_m=self.resolution_m,
-            width_m=self.width_m,
-            height_m=self.height_m,
-            guard_m=self.guard_m,
-            occupied=occupied,
-            clearance_m=clearance,
-        )
+        return replace(self, occupied=occupied, clearance_m=clearance)
 
     def is_free(self, points_m: np.ndarray) -> np.ndarray:
         """Whether each of (N, 2) points keeps its guard band clear (cell lookup)."""

@@ -156,14 +156,14 @@ class CollisionMonitor:
         # circles and not stuck; the passer stays free of its circle rules all
         # that time (only the gap rule binds it). A pass held up for as long as it
         # takes to replan has failed, and the next round of replanning decides anew.
-        reach = (
+        circle_reach = (
             2 * cfg.circle_radius_m + cfg.release_margin_m + 2 * max(cfg.front_offset_m, cfg.rear_offset_m)
         )
         for j, i in zip(*np.nonzero(self._yielding), strict=True):
             j, i = int(j), int(i)
             held = self.open.get(int(self.ids[i]))
             stuck = held is not None and t_s - held.start_s >= cfg.replan_after_s
-            close = np.hypot(*(poses[i, :2] - poses[j, :2])) < reach
+            close = np.hypot(*(poses[i, :2] - poses[j, :2])) < circle_reach
             if active[i] and close and not stuck:
                 self._exempt[i, j] = True
                 hold(j, HoldReason.YIELD, int(self.ids[i]))

@@ -96,10 +96,22 @@ def test_a_robot_never_drives_on_into_one_right_ahead():
     assert 1 not in m.open
 
 
+HEAD_ON_GAP = 2 * RADIUS + SAFETY.min_gap_m / 2
+HEAD_ON = [[0.40, 0.4, 0.0], [0.40 + HEAD_ON_GAP, 0.4, math.pi]]
+"""1 drives +x, 2 drives -x, right in each other's lane."""
+
+
+def held_head_on():
+    """Two robots met head on and have waited as long as a replan takes."""
+    m = monitor()
+    update(m, HEAD_ON, t=0.0)
+    update(m, HEAD_ON, t=SAFETY.replan_after_s)
+    return m
+
+
 def test_a_robot_held_too_long_is_due_to_replan_lowest_id_first():
     m = monitor()
-    gap = 2 * RADIUS + SAFETY.min_gap_m / 2
-    head_on = [[0.40, 0.4, 0.0], [0.40 + gap, 0.4, math.pi]]
+    gap, head_on = HEAD_ON_GAP, HEAD_ON
     update(m, head_on, t=0.0)
     assert m.due_for_replan(SAFETY.replan_after_s - 0.1) == []
     update(m, head_on, t=SAFETY.replan_after_s)
@@ -118,31 +130,23 @@ def test_a_robot_held_too_long_is_due_to_replan_lowest_id_first():
 
 
 def test_a_robot_passing_alongside_the_one_that_yields_is_not_held_for_a_side_approach():
-    m = monitor()
-    gap = 2 * RADIUS + SAFETY.min_gap_m / 2
-    head_on = [[0.40, 0.4, 0.0], [0.40 + gap, 0.4, math.pi]]
-    update(m, head_on, t=0.0)
-    update(m, head_on, t=SAFETY.replan_after_s)
+    m = held_head_on()
     m.replanned(1, SAFETY.replan_after_s)
     # robot 1 goes round: beside robot 2, its circles meet both of 2's (a side
     # approach, were robot 1 not passing round a robot that yields)
-    alongside = [[0.40 + gap, 0.4 + 1.65 * RADIUS, 0.0], head_on[1]]
+    alongside = [[0.40 + HEAD_ON_GAP, 0.4 + 1.65 * RADIUS, 0.0], HEAD_ON[1]]
     update(m, alongside, t=SAFETY.replan_after_s + 2)
     assert reasons(m) == {2: HoldReason.YIELD}
-    past = [[0.40 + gap + 0.3, 0.4 + 1.65 * RADIUS, 0.0], head_on[1]]
+    past = [[0.40 + HEAD_ON_GAP + 0.3, 0.4 + 1.65 * RADIUS, 0.0], HEAD_ON[1]]
     update(m, past, t=SAFETY.replan_after_s + 6)
     assert reasons(m) == {}  # and no side approach is left latched between them
 
 
 def test_a_yield_ends_when_the_pass_is_held_up_as_long_as_a_replan_takes():
-    m = monitor()
-    gap = 2 * RADIUS + SAFETY.min_gap_m / 2
-    head_on = [[0.40, 0.4, 0.0], [0.40 + gap, 0.4, math.pi]]
-    update(m, head_on, t=0.0)
-    update(m, head_on, t=SAFETY.replan_after_s)
+    m = held_head_on()
     m.replanned(1, SAFETY.replan_after_s)
     # robot 1 turned onto its detour but the gap rule still stops it: 2 stays right ahead
-    stuck = [[0.40, 0.4, 0.3], head_on[1]]
+    stuck = [[0.40, 0.4, 0.3], HEAD_ON[1]]
     t = SAFETY.replan_after_s + 0.1
     update(m, stuck, t=t)
     assert reasons(m) == {1: HoldReason.TOO_CLOSE, 2: HoldReason.YIELD}
@@ -154,11 +158,7 @@ def test_a_yield_ends_when_the_pass_is_held_up_as_long_as_a_replan_takes():
 
 
 def test_a_robot_that_found_no_way_round_lets_the_next_of_its_group_replan():
-    m = monitor()
-    gap = 2 * RADIUS + SAFETY.min_gap_m / 2
-    head_on = [[0.40, 0.4, 0.0], [0.40 + gap, 0.4, math.pi]]
-    update(m, head_on, t=0.0)
-    update(m, head_on, t=SAFETY.replan_after_s)
+    m = held_head_on()
     assert [rid for rid, _ in m.due_for_replan(SAFETY.replan_after_s)] == [1]
     assert [rid for rid, _ in m.due_for_replan(SAFETY.replan_after_s, cooling={1})] == [2]
 
