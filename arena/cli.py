@@ -1,51 +1,65 @@
 """The ``arena`` command: one entry point, a subcommand per job.
 
-User mistakes (a bad config key, a missing file) end with one line on stderr
-and exit status 2; nothing else is caught here.
+Only the chosen subcommand's module is imported (``arena --help`` imports
+none), and each module imports its heavy libraries in the handler that uses
+them, so asking for help or making a usage error costs about as much as
+starting Python with numpy.
+
+User mistakes (a bad config key, a missing file, a device that cannot be
+opened, a survey that finds no table) end with one line on stderr and exit
+status 2; nothing else is caught here.
 """
 
 from __future__ import annotations
 
 import argparse
+import importlib
 import logging
 import sys
 from collections.abc import Sequence
 
-from arena.commands import detect as detect_commands
-from arena.commands import experiment as experiment_commands
-from arena.commands import hardware as hardware_commands
-from arena.commands import plan as plan_commands
-from arena.commands import run as run_commands
-from arena.commands import twin as twin_commands
 from arena.errors import UsageError
-from stack.config import ConfigError
+
+COMMANDS: dict[str, tuple[str, str]] = {
+    "twin": ("arena.commands.twin", "render or drive the digital twin"),
+    "detect": ("arena.commands.detect", "robot poses and obstacle outlines from overhead images"),
+    "plan": ("arena.commands.plan", "plan one route with RRT* or Informed RRT*"),
+    "run": ("arena.commands.run", "survey, plan and drive every robot of a scenario; write the results"),
+    "experiment": ("arena.commands.experiment", "reproduce the reference study's experiments in the twin"),
+    "hardware": ("arena.commands.hardware", "check the radio, or emulate the table for the hardware path"),
+}
+"""Subcommand -> (module with ``configure(parser)``, one line of help)."""
 
 
-def build_parser() -> argparse.ArgumentParser:
+def build_parser(argv: Sequence[str] = ()) -> argparse.ArgumentParser:
+    """The parser; the subcommand named in ``argv`` (if any) gets its full arguments."""
     parser = argparse.ArgumentParser(
         prog="arena", description="microbot-arena: a multi-robot testbed and its digital twin."
     )
     parser.add_argument("-v", "--verbose", action="store_true", help="log progress details")
     commands = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
-    twin_commands.register(commands)
-    detect_commands.register(commands)
-    plan_commands.register(commands)
-    run_commands.register(commands)
-    experiment_commands.register(commands)
-    hardware_commands.register(commands)
+    chosen = next((a for a in argv if not a.startswith("-")), None)
+    for name, (module, summary) in COMMANDS.items():
+        sub = commands.add_parser(name, help=summary, description=summary)
+        if name == chosen:
+            importlib.import_module(module).configure(sub)
     return parser
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    parser = build_parser()
-    args = parser.parse_args(argv)
+    argv = list(sys.argv[1:] if argv is None else argv)
+    args = build_parser(argv).parse_args(argv)
     logging.basicConfig(
         level=logging.INFO if args.verbose else logging.WARNING,
         format="%(levelname)s %(name)s: %(message)s",
     )
+    from stack.config import ConfigError
+    from stack.runtime.backend import BackendUnavailable
+    from stack.runtime.errors import SurveyFailed
+
     try:
         return int(args.handler(args) or 0)
-    except (ConfigError, UsageError) as exc:
+    except (ConfigError, UsageError, BackendUnavailable, SurveyFailed) as exc:
         print(f"arena: error: {exc}", file=sys.stderr)
         return 2
 

@@ -93,3 +93,64 @@ class RunRecording:
     def close(self) -> None:
         self._rec.flush()
         self._rec.disconnect()
+
+
+class RecordingListener:
+    """Logs a mission's events to a :class:`RunRecording`: poses every tick, every
+    ``frame_every``-th camera frame, the error and wheel series, routes and trees as
+    they are planned, holds as they open and close.
+
+    ``truth``: the backend's ground truth, logged beside what the stack saw."""
+
+    def __init__(
+        self, recording: RunRecording, ids: Sequence[int], *, truth=None, frame_every: int = 10
+    ) -> None:
+        self.recording = recording
+        self.ids = list(ids)
+        self.truth = truth
+        self.frame_every = max(frame_every, 1)
+
+    def subscribe(self, bus) -> None:
+        from stack.runtime.events import HoldChanged, RoutePlanned, Ticked
+
+        bus.subscribe(self.on_tick, Ticked)
+        bus.subscribe(self.on_route, RoutePlanned)
+        bus.subscribe(self.on_hold, HoldChanged)
+
+    def on_tick(self, event) -> None:
+        rec = self.recording
+        rec.set_time(event.t_s)
+        if self.truth is not None:
+            rec.log_poses("table/robots/truth", self.ids, self.truth())
+        else:
+            rec.log_poses("table/robots/estimate", self.ids, event.poses)
+        observation = event.observation
+        if observation is not None:
+            seen = sorted(observation.robots)
+            if seen:
+                rec.log_poses(
+                    "table/robots/seen", seen, np.array([observation.robots[i].as_array() for i in seen])
+                )
+        if event.frame is not None and event.frame.index % self.frame_every == 0:
+            rec.log_frame(event.frame.image)
+        for rid, row in event.rows.items():
+            rec.log_scalars(f"robots/{rid}/heading_error_deg", [np.degrees(row.heading_error_rad)])
+            rec.log_scalars(f"robots/{rid}/position_error_mm", [row.position_error_m * 1e3])
+            rec.log_scalars(f"robots/{rid}/left_rpm", [row.left_rpm])
+            rec.log_scalars(f"robots/{rid}/right_rpm", [row.right_rpm])
+
+    def on_route(self, event) -> None:
+        self.recording.set_time(event.t_s)
+        self.recording.log_route(f"table/routes/{event.robot_id}", event.result.route)
+        self.recording.log_tree(
+            f"table/trees/{event.robot_id}", event.result.tree_nodes, event.result.tree_parents
+        )
+
+    def on_hold(self, event) -> None:
+        hold = event.hold
+        self.recording.set_time(event.t_s)
+        what = "held" if hold.end_s is None else f"released ({hold.ended_by})"
+        by = f" by {list(hold.by)}" if hold.by else ""
+        self.recording.log_event(
+            "events/holds", f"robot {hold.robot_id} {what}: {hold.reason.name.lower()}{by}"
+        )

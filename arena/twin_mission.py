@@ -1,8 +1,6 @@
-"""A mission wired to the twin: the backend's camera, radio and clock, truth on request."""
+"""A mission wired to the twin: the one way tests, benchmarks and experiments build one."""
 
 from __future__ import annotations
-
-from collections.abc import Callable
 
 from stack.config.schema import ArenaConfig
 from stack.runtime.mission import Mission
@@ -15,20 +13,17 @@ def twin_mission(
     feedback: str = "camera",
     seed: int = 0,
     controller: str | None = None,
-    on_tick: Callable | None = None,
+    planner_workers: int | None = None,
 ) -> tuple[TwinBackend, Mission]:
-    """``feedback``: "camera" (the stack sees only frames) or "truth" (the twin's poses)."""
-    if feedback not in ("camera", "truth"):
-        raise ValueError(f"feedback must be 'camera' or 'truth', got {feedback!r}")
-    backend = TwinBackend(config, seed=seed)
+    """``feedback``: "camera" (the stack sees only frames) or "truth" (the twin's poses).
+    Returns the twin itself too, for callers that read its ground truth."""
+    twin = TwinBackend(config, seed=seed)
     mission = Mission(
         config,
-        backend.camera,
-        backend.radio,
-        backend.clock,
+        twin.as_backend(),
+        feedback=feedback,
         controller=controller,
-        truth=backend.truth if feedback == "truth" else None,
         seed=seed,
-        on_tick=on_tick,
+        planner_workers=planner_workers,
     )
-    return backend, mission
+    return twin, mission

@@ -22,7 +22,8 @@ from common import report  # noqa: E402
 
 from arena.twin_mission import twin_mission  # noqa: E402
 from stack.config import config_from_dict, load_config  # noqa: E402
-from stack.control.controllers import HeadingPID, InverseKinematics, PIDState  # noqa: E402
+from stack.control.heading_pid import HeadingPID  # noqa: E402
+from stack.control.inverse_kinematics import InverseKinematics  # noqa: E402
 from stack.kinematics import DiffDrive  # noqa: E402
 from stack.perception.occupancy import robot_radius_m  # noqa: E402
 from stack.safety.monitor import CollisionMonitor  # noqa: E402
@@ -34,20 +35,18 @@ def control_tick(n: int, repeats: int = 2000) -> tuple[float, float]:
     poses = np.column_stack([rng.uniform(0.1, 1.1, n), rng.uniform(0.1, 0.7, n), rng.uniform(-3, 3, n)])
     targets = poses[:, :2] + rng.uniform(-0.05, 0.05, (n, 2))
     monitor = CollisionMonitor(config.safety, list(range(1, n + 1)), robot_radius_m(config))
-    pid = HeadingPID.from_config(config.control)
-    ik = InverseKinematics.from_config(config.control, config.robot.control_offset_m)
+    pid = HeadingPID.from_config(config, n)
+    ik = InverseKinematics.from_config(config, n)
     drive = DiffDrive(wheel_radius_m=0.016, wheel_base_m=0.05, max_wheel_rpm=150.0)
-    state = PIDState.zeros(n)
     seen = np.ones(n, bool)
     dt = np.full(n, 1 / 30)
-    sign = np.ones(n)
     out = []
     for controller in (pid, ik):
         samples = []
         for k in range(repeats):
             started = time.perf_counter()
-            monitor.update(poses, seen, seen, sign, k / 30)
-            v, w, _ = controller(poses, targets, dt, state)
+            v, w, _ = controller.step(poses, targets, dt)
+            v, w, _ = monitor(poses, v, w, seen, k / 30, seen=seen)
             drive.saturate(*drive.wheel_rpm(v, w))
             samples.append(time.perf_counter() - started)
         out.append(statistics.median(samples) * 1e3)
@@ -61,8 +60,8 @@ def loop(feedback: str, sim_s: float = 28.0) -> float:
     _, mission = twin_mission(config, feedback=feedback)
     try:
         mission.survey()
-        mission.plan_all()
-        mission.start_all()
+        mission.commands.plan_all()
+        mission.commands.start_all()
         started = time.perf_counter()
         report_ = mission.run(sim_s)
         return report_.duration_s / (time.perf_counter() - started)

@@ -12,8 +12,8 @@ import numpy as np
 
 from envs.navigate import NavigateEnv
 from stack.config.schema import ControlConfig
-from stack.control.controllers import InverseKinematics
-from stack.control.route import RouteProgress, subdivide
+from stack.control.inverse_kinematics import InverseKinematics
+from stack.control.route import RouteProgress
 from stack.geometry import obstacle_outline
 from stack.perception.occupancy import build_map, robot_radius_m
 from stack.planning.planner import plan_route
@@ -25,10 +25,10 @@ class Expert:
         self.env = env
         self.margin_m = margin_m
         self.seed = seed
-        self.controller = InverseKinematics(gain=gain, offset_m=0.03)
+        self.control = ControlConfig()
+        self.controller = InverseKinematics(gain=gain, offset_m=0.03, segment_m=self.control.ik_segment_m)
 
         self.progress: RouteProgress | None = None
-        self.control = ControlConfig()
 
     def plan(self) -> bool:
         """Plan this episode's route; False when there is none."""
@@ -48,9 +48,13 @@ class Expert:
             return False
         if not result.solved:
             return False
-        route = subdivide(result.route, self.control.ik_segment_m)
+        self.controller = InverseKinematics(
+            gain=self.controller.gain,
+            offset_m=config.robot.control_offset_m,
+            segment_m=self.control.ik_segment_m,
+        )
+        route = self.controller.prepare_route(result.route)
         self.progress = RouteProgress(route, self.control.waypoint_radius_m, env.goal_tolerance_m / 3)
-        self.controller = InverseKinematics(gain=self.controller.gain, offset_m=config.robot.control_offset_m)
         return True
 
     def act(self) -> np.ndarray:
@@ -64,7 +68,7 @@ class Expert:
         if self.progress.on_last:
             # the last stretch: steer the axle centre, not the offset point, onto the goal
             target = target + (point - pose[0, :2]).reshape(1, 2)
-        v, w, _ = self.controller(pose, target, np.array([env.substeps * env.world.step_s]))
+        v, w, _ = self.controller.step(pose, target, np.array([env.substeps * env.world.step_s]))
         action = np.array([v[0] / env.drive.max_speed_m_s, w[0] / env.max_w])
         peak = np.abs(action).max()
         return (action / peak if peak > 1 else action).astype(np.float32)

@@ -3,9 +3,11 @@
 One agent per robot, named ``robot_<id>``. Each agent's action and
 observation are those of ``Navigate`` (see :mod:`envs.navigate`), except that
 the range readings also see the other robots (as discs of a robot radius).
-With ``monitor=True`` the project's collision monitor runs in the loop: a
-robot it holds gets zero wheel speeds whatever its policy asks, so policies
-can be studied with and without it.
+With ``monitor=True`` the project's collision monitor (the safety filter
+named by ``safety.filter``) runs in the loop, as in the mission: each step
+the agents' (v, w) pass through it, so a robot it holds gets zero wheel
+speeds whatever its policy asks, and policies can be studied with and
+without it.
 
 Rewards, terminations and truncations are per agent as in ``Navigate``; an
 agent that reaches its goal or touches something leaves ``agents`` and its
@@ -30,7 +32,8 @@ from stack.geometry import obstacle_outline
 from stack.kinematics import DiffDrive
 from stack.perception.occupancy import build_map, robot_radius_m
 from stack.perception.rays import cast_rays
-from stack.safety.monitor import CollisionMonitor
+from stack.safety.base import SafetyFilter
+from stack.safety.registry import build_safety_filter
 from twin.physics import TwinWorld
 from twin.renderer import SyntheticCamera
 
@@ -123,10 +126,8 @@ class MultiNavigateEnv(ParallelEnv):
             resolution_m=0.004,
             guard_m=0.0,
         )
-        self.monitor = (
-            CollisionMonitor(self.config.safety, self.ids, robot_radius_m(self.config))
-            if self.use_monitor
-            else None
+        self.monitor: SafetyFilter | None = (
+            build_safety_filter(self.config, self.ids) if self.use_monitor else None
         )
         self._camera = None
         self._contacts = np.zeros(len(self.ids), int)
@@ -141,24 +142,18 @@ class MultiNavigateEnv(ParallelEnv):
         if self.world is None:
             raise RuntimeError("MultiNavigate.step before reset")
         poses = self.world.poses()
+        n = len(self.ids)
         active = np.array([a in self.agents for a in self.possible_agents])
-        if self.monitor is not None:
-            self.monitor.update(
-                poses, np.ones(len(self.ids), bool), active, np.ones(len(self.ids)), self.world.time_s
-            )
+        v, w = np.zeros(n), np.zeros(n)
         for k, agent in enumerate(self.possible_agents):
-            rid = self.ids[k]
-            if agent not in self.agents or agent not in actions:
-                self.world.command_wheels(rid, 0.0, 0.0)
-                continue
-            a = np.clip(np.asarray(actions[agent], dtype=np.float64).reshape(2), -1.0, 1.0)
-            v, w = a[0] * self.drive.max_speed_m_s, a[1] * self.max_w
-            if self.monitor is not None and self.monitor.stop[k]:
-                v = w = 0.0
-            elif self.monitor is not None and self.monitor.no_forward[k]:
-                v = min(v, 0.0)
-            left, right = self.drive.saturate(*self.drive.wheel_rpm(v, w))
-            self.world.command_wheels(rid, float(left), float(right))
+            if active[k] and agent in actions:
+                a = np.clip(np.asarray(actions[agent], dtype=np.float64).reshape(2), -1.0, 1.0)
+                v[k], w[k] = a[0] * self.drive.max_speed_m_s, a[1] * self.max_w
+        if self.monitor is not None:
+            v, w, _ = self.monitor(poses, v, w, active, self.world.time_s)
+        left, right = self.drive.saturate(*self.drive.wheel_rpm(v, w))
+        for k, rid in enumerate(self.ids):
+            self.world.command_wheels(rid, float(left[k]), float(right[k]))
         self.world.step(self.substeps)
         poses = self.world.poses()
         velocities = self.world.velocities()

@@ -107,6 +107,8 @@ class XBeeRadio:
         self._wheels: dict[int, tuple[int, WheelCommand]] = {}
         self._urgent: list[tuple[int, Message]] = []
         self._wake = threading.Event()
+        self._sent_all = threading.Event()
+        """Set while nothing waits to be sent."""
         self._stop = threading.Event()
         self._report: queue.SimpleQueue = queue.SimpleQueue()
         self.device.add_data_received_callback(self._received)
@@ -125,6 +127,7 @@ class XBeeRadio:
     def send_wheels(self, commands: Sequence[WheelCommand]) -> list[int]:
         seqs = []
         with self._lock:
+            self._sent_all.clear()
             for command in commands:
                 self._check(command.robot_id)
                 seq = self._next_seq()
@@ -136,17 +139,20 @@ class XBeeRadio:
     def request_battery(self, robot_id: int) -> None:
         self._check(robot_id)
         with self._lock:
+            self._sent_all.clear()
             self._urgent.append((robot_id, BatteryRequest(self._next_seq())))
         self._wake.set()
 
     def ping(self, robot_id: int) -> None:
         self._check(robot_id)
         with self._lock:
+            self._sent_all.clear()
             self._urgent.append((robot_id, Ping(self._next_seq())))
         self._wake.set()
 
     def stop_all(self) -> None:
         with self._lock:
+            self._sent_all.clear()
             self._wheels.clear()
             self._urgent = [(rid, Stop(self._next_seq())) for rid in self.remotes] + [
                 u for u in self._urgent if not isinstance(u[1], Wheels)
@@ -175,8 +181,8 @@ class XBeeRadio:
         """Frames from the coordinator that digi-xbee could not parse (bad checksum or length)."""
         return self._bad_frames.count
 
-    def unreachable(self) -> list[int]:
-        return [rid for rid, s in self.stats.items() if s.failed_in_a_row >= self.config.unreachable_after]
+    def unreachable(self) -> set[int]:
+        return {rid for rid, s in self.stats.items() if s.failed_in_a_row >= self.config.unreachable_after}
 
     # ------------------------------------------------------------ sending
     def _take(self) -> list[tuple[int, Message]]:
@@ -202,6 +208,9 @@ class XBeeRadio:
                 rest = spacing - (time.monotonic() - started)
                 if rest > 0:
                     time.sleep(rest)
+            with self._lock:
+                if not self._urgent and not self._wheels:
+                    self._sent_all.set()
 
     def _send_one(self, robot_id: int, message: Message) -> None:
         stats = self.stats[robot_id]
@@ -254,6 +263,14 @@ class XBeeRadio:
             self.stats[robot_id].last_pong_s = time.monotonic()
 
     def close(self) -> None:
+        """Send every robot a stop, wait (boundedly) until it is out, then close the port."""
+        if self._thread.is_alive():
+            self.stop_all()
+            per_robot = self.config.frame_spacing_s + self.device.get_sync_ops_timeout()
+            if not self._sent_all.wait(0.5 + len(self.remotes) * per_robot):
+                log.warning(
+                    "coordinator on %s: the stop did not go out to every robot before closing", self.port
+                )
         self._stop.set()
         self._wake.set()
         self._thread.join(timeout=2.0)

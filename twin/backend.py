@@ -14,6 +14,7 @@ import math
 import numpy as np
 
 from stack.config.schema import ArenaConfig
+from stack.runtime.backend import Backend, BackendOptions
 from stack.runtime.messages import Frame
 from twin.events import EventQueue
 from twin.physics import TwinWorld
@@ -48,6 +49,21 @@ class TwinBackend:
     def truth(self) -> np.ndarray:
         """Ground-truth poses (N, 3) [m, m, rad], in the order of ``world.ids``."""
         return self.world.poses()
+
+    def contacts(self) -> list[dict]:
+        """Every contact so far (ground truth), as plain records."""
+        return [c.as_dict() for c in self.world.contacts.contacts]
+
+    def as_backend(self) -> Backend:
+        return Backend(
+            name="twin",
+            camera=self.camera,
+            radio=self.radio,
+            clock=self.clock,
+            truth=self.truth,
+            contacts=self.contacts,
+            closers=[self.radio.stop_all],
+        )
 
 
 class TwinCamera:
@@ -86,3 +102,8 @@ class TwinClock:
 
     def sleep_until(self, t_s: float) -> None:
         self._backend.advance_to(t_s)
+
+
+def open_twin(config: ArenaConfig, options: BackendOptions) -> Backend:
+    """The twin as a :class:`~stack.runtime.backend.Backend`, with its truth and contacts."""
+    return TwinBackend(config, seed=options.seed).as_backend()

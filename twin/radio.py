@@ -47,6 +47,7 @@ class SimulatedRadio:
         self.lost = 0
         self.superseded = 0
         """Wheel commands that replaced a robot's frame before it went on the air."""
+        self.failed_in_a_row = {int(rid): 0 for rid in world.ids}
 
     # ---------------------------------------------------------- Radio API
     def send_wheels(self, commands: Sequence[WheelCommand]) -> list[int]:
@@ -101,6 +102,10 @@ class SimulatedRadio:
         report, self._report = self._report, RadioReport()
         return report
 
+    def unreachable(self) -> set[int]:
+        limit = self.config.unreachable_after
+        return {rid for rid, failed in self.failed_in_a_row.items() if failed >= limit}
+
     # ------------------------------------------------------------ internals
     def _delay(self) -> float:
         return self.config.latency_s + self._rng.uniform(0.0, self.config.latency_jitter_s)
@@ -119,7 +124,9 @@ class SimulatedRadio:
         def arrive() -> None:
             if lost:
                 self.lost += 1
+                self.failed_in_a_row[robot_id] += 1
             else:
+                self.failed_in_a_row[robot_id] = 0
                 deliver()
             status = DeliveryStatus(
                 robot_id=robot_id,

@@ -37,6 +37,8 @@ class SyntheticCamera:
         self.robot_ids = list(robot_ids)
         self._rng = rng if rng is not None else np.random.default_rng(0)
         self._tops = [RobotTop(config, rid, config.camera.px_per_m) for rid in self.robot_ids]
+        self.hidden: set[int] = set()
+        """Robots out of the camera's sight (an occluded marker): not drawn."""
         self._falloff_scale = self._falloff_field()
         self.background = self._render_static()
         self._distortion = self.model.distortion_maps()
@@ -115,6 +117,8 @@ class SyntheticCamera:
         w, h = self.model.size
         blur = self.effects.motion_blur and velocities is not None
         for i, top in enumerate(self._tops):
+            if self.robot_ids[i] in self.hidden:
+                continue
             x, y, phi = poses[i]
             c, s = math.cos(phi), math.sin(phi)
             pose = np.array([[c, -s, x], [s, c, y], [0.0, 0.0, 1.0]])

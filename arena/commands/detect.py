@@ -7,23 +7,15 @@ import json
 import math
 import sys
 from pathlib import Path
-
-import cv2
-import numpy as np
+from typing import TYPE_CHECKING
 
 from stack.config import DEFAULT_SCENARIO, load_config
-from stack.geometry import polygon_area
-from stack.perception.annotate import annotate
-from stack.perception.occupancy import map_from_config
-from stack.perception.pipeline import Perception
-from stack.perception.types import Observation
-from stack.runtime.messages import Frame
+
+if TYPE_CHECKING:
+    from stack.perception.types import Observation
 
 
-def register(commands: argparse._SubParsersAction) -> None:
-    detect = commands.add_parser(
-        "detect", help="robot poses and obstacle outlines from overhead images (metres, radians)"
-    )
+def configure(detect: argparse.ArgumentParser) -> None:
     detect.add_argument("images", nargs="+", type=Path, metavar="IMAGE")
     detect.add_argument(
         "--config", default=DEFAULT_SCENARIO, help="scenario name or TOML file (markers, camera, robot sizes)"
@@ -34,6 +26,13 @@ def register(commands: argparse._SubParsersAction) -> None:
 
 
 def run_detect(args: argparse.Namespace) -> int:
+    import cv2
+
+    from stack.perception.annotate import annotate
+    from stack.perception.occupancy import map_from_config
+    from stack.perception.pipeline import Perception
+    from stack.runtime.messages import Frame
+
     config = load_config(args.config)
     if args.annotate is not None:
         args.annotate.mkdir(parents=True, exist_ok=True)
@@ -71,6 +70,8 @@ def run_detect(args: argparse.Namespace) -> int:
 
 
 def _as_json(path: Path, observation: Observation, error: str | None) -> dict:
+    import numpy as np
+
     out = {
         "image": path.name,
         "calibrated": observation.calibrated,
@@ -87,6 +88,8 @@ def _as_json(path: Path, observation: Observation, error: str | None) -> dict:
 
 
 def _print_table(path: Path, observation: Observation) -> None:
+    from stack.geometry import polygon_area
+
     state = f"calibrated ({observation.calibration_source})" if observation.calibrated else "NOT calibrated"
     print(
         f"{path.name}: {state}, {len(observation.robots)} robots, {len(observation.obstacles)} obstacles, "

@@ -13,24 +13,19 @@ import json
 import math
 from pathlib import Path
 
-import numpy as np
-
-from arena.twin_mission import twin_mission
 from stack.config import config_from_dict, load_config
+from stack.runtime.pose_source import FEEDBACKS
 
 SETTINGS = [("pid", 0.004), ("pid", 0.008), ("pid", 0.016), ("ik", 3.0), ("ik", 5.0), ("ik", 7.0)]
 
 
-def register(commands: argparse._SubParsersAction) -> None:
-    experiment = commands.add_parser(
-        "experiment", help="reproduce the reference study's experiments in the twin"
-    )
+def configure(experiment: argparse.ArgumentParser) -> None:
     sub = experiment.add_subparsers(dest="experiment", required=True, metavar="NAME")
     controllers = sub.add_parser(
         "controllers", help="heading PID at 4/8/16 mm/s against IK at k = 3/5/7 on the maze"
     )
     controllers.add_argument("--scenario", default="maze")
-    controllers.add_argument("--feedback", choices=("camera", "truth"), default="truth")
+    controllers.add_argument("--feedback", choices=FEEDBACKS, default="truth")
     controllers.add_argument("--seed", type=int, default=0)
     controllers.add_argument("--duration", type=float, default=900.0, help="give up after this long [s]")
     controllers.add_argument("--out", type=Path, default=Path("runs/experiment_controllers"))
@@ -38,6 +33,8 @@ def register(commands: argparse._SubParsersAction) -> None:
 
 
 def run_one(scenario: str, kind: str, value: float, feedback: str, seed: int, duration_s: float) -> dict:
+    from arena.twin_mission import twin_mission
+
     tree = load_config(scenario).model_dump(mode="json")
     tree["control"]["controller"] = kind
     if kind == "pid":
@@ -45,11 +42,11 @@ def run_one(scenario: str, kind: str, value: float, feedback: str, seed: int, du
     else:
         tree["control"]["ik_gain"] = value
     config = config_from_dict(tree, source=f"<{scenario}, {kind} {value}>")
-    backend, mission = twin_mission(config, feedback=feedback, seed=seed)
+    twin, mission = twin_mission(config, feedback=feedback, seed=seed)
     try:
         mission.survey()
-        mission.plan_all()
-        mission.start_all()
+        mission.commands.plan_all()
+        mission.commands.start_all()
         report = mission.run(duration_s)
     finally:
         mission.close()
@@ -59,17 +56,17 @@ def run_one(scenario: str, kind: str, value: float, feedback: str, seed: int, du
     return {
         "controller": kind,
         "setting": f"{value * 1000:.0f} mm/s" if kind == "pid" else f"k = {value:g}",
-        "reached": robot["reached"],
-        "iterations": robot["iterations"],
-        "time_s": robot["time_to_goal_s"],
-        "max_heading_error_deg": robot["max_heading_error_deg"],
-        "ise_heading_deg2s": robot["ise_heading_rad2s"] * math.degrees(1) ** 2,
-        "ise_position_mm2s": robot["ise_position_m2s"] * 1e6,
+        "reached": robot.reached,
+        "iterations": robot.iterations,
+        "time_s": robot.time_to_goal_s,
+        "max_heading_error_deg": robot.max_heading_error_deg,
+        "ise_heading_deg2s": robot.ise_heading_rad2s * math.degrees(1) ** 2,
+        "ise_position_mm2s": robot.ise_position_m2s * 1e6,
         "max_position_error_mm": float(position_error.max() * 1e3),
-        "total_variation_rpm": robot["total_variation_rpm"],
-        "max_w_rad_s": robot["max_w_rad_s"],
-        "max_v_mm_s": robot["max_v_m_s"] * 1e3,
-        "contacts": len(backend.world.contacts),
+        "total_variation_rpm": robot.total_variation_rpm,
+        "max_w_rad_s": robot.max_w_rad_s,
+        "max_v_mm_s": robot.max_v_m_s * 1e3,
+        "contacts": len(twin.world.contacts),
     }
 
 
@@ -178,6 +175,8 @@ def run_controllers(args: argparse.Namespace) -> int:
 
 
 def _plain(value):
+    import numpy as np
+
     if isinstance(value, np.floating | np.integer):
         return value.item()
     raise TypeError(type(value).__name__)

@@ -9,15 +9,10 @@ import time
 from pathlib import Path
 
 from arena.errors import UsageError
-from hardware.table_emulator import RealTimeTwin
-from hardware.xbee_radio import RadioError, XBeeRadio
 from stack.config import DEFAULT_SCENARIO, load_config
 
 
-def register(commands: argparse._SubParsersAction) -> None:
-    hardware = commands.add_parser(
-        "hardware", help="check the radio, or emulate the table for the hardware path"
-    )
+def configure(hardware: argparse.ArgumentParser) -> None:
     sub = hardware.add_subparsers(dest="hardware_command", required=True, metavar="ACTION")
 
     check = sub.add_parser("check", help="open the coordinator, ping every configured robot, read batteries")
@@ -44,6 +39,8 @@ def register(commands: argparse._SubParsersAction) -> None:
 
 
 def run_check(args: argparse.Namespace) -> int:
+    from hardware.xbee_radio import RadioError, XBeeRadio
+
     config = load_config(args.config)
     try:
         radio = XBeeRadio(args.serial, config.radio)
@@ -96,6 +93,8 @@ def run_check(args: argparse.Namespace) -> int:
 
 
 def run_emulate(args: argparse.Namespace) -> int:
+    from hardware.table_emulator import RealTimeTwin
+
     config = load_config(args.scenario)
     try:
         table = RealTimeTwin(

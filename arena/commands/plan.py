@@ -5,20 +5,20 @@ from __future__ import annotations
 import argparse
 import json
 from pathlib import Path
-
-import cv2
-import numpy as np
+from typing import TYPE_CHECKING
 
 from arena.errors import UsageError
 from stack.config import DEFAULT_SCENARIO, load_config
-from stack.geometry import obstacle_outline
-from stack.perception.occupancy import OccupancyMap, build_map, guard_band_m
-from stack.planning.planner import plan_route
-from stack.planning.result import PlanningError, PlanResult
+from stack.planning.registry import PLANNERS
+
+if TYPE_CHECKING:
+    import numpy as np
+
+    from stack.perception.occupancy import OccupancyMap
+    from stack.planning.result import PlanResult
 
 
-def register(commands: argparse._SubParsersAction) -> None:
-    plan = commands.add_parser("plan", help="plan one route with RRT* or Informed RRT*")
+def configure(plan: argparse.ArgumentParser) -> None:
     source = plan.add_mutually_exclusive_group(required=True)
     source.add_argument("--map", type=Path, metavar="PNG", help="map image: pixels below 128 are obstacles")
     source.add_argument("--scenario", metavar="FILE", help="scenario name or TOML file (its obstacles)")
@@ -27,7 +27,7 @@ def register(commands: argparse._SubParsersAction) -> None:
     plan.add_argument(
         "--robot", type=int, help="with --scenario: whose start and goal to use (default: the first)"
     )
-    plan.add_argument("--planner", choices=("rrtstar", "informed"))
+    plan.add_argument("--planner", choices=PLANNERS.names())
     plan.add_argument("--nodes", type=_positive_int, help="N, the tree's size")
     plan.add_argument("--epsilon", type=_positive_float, metavar="M", help="longest edge [m]")
     plan.add_argument("--radius", type=_positive_float, metavar="M", help="R, the rewiring radius [m]")
@@ -81,6 +81,11 @@ def map_from_image(
 
     Pixel column c, row r covers x in [c/s, (c+1)/s) and y in [(H-r-1)/s, (H-r)/s).
     """
+    import cv2
+    import numpy as np
+
+    from stack.perception.occupancy import build_map
+
     image = cv2.imread(str(path), cv2.IMREAD_GRAYSCALE) if path.is_file() else None
     if image is None:
         reason = "no such file" if not path.exists() else "not an image OpenCV can read"
@@ -99,6 +104,13 @@ def map_from_image(
 
 
 def run_plan(args: argparse.Namespace) -> int:
+    import cv2
+
+    from stack.geometry import obstacle_outline
+    from stack.perception.occupancy import build_map, guard_band_m
+    from stack.planning.planner import plan_route
+    from stack.planning.result import PlanningError
+
     config = load_config(args.scenario or args.config)
     guard = guard_band_m(config, args.margin)
     if args.map is not None:
@@ -172,6 +184,9 @@ def _scenario_endpoints(config, args) -> tuple[tuple[float, float], tuple[float,
 
 def draw_plan(occupancy: OccupancyMap, result: PlanResult, start, goal, px_per_cell: int = 2) -> np.ndarray:
     """The map (obstacles black, guard band grey), the tree, the route, start and goal (BGR, y up)."""
+    import cv2
+    import numpy as np
+
     rows, cols = occupancy.shape
     image = np.full((rows, cols, 3), 255, np.uint8)
     image[~occupancy.free] = (200, 200, 200)

@@ -5,21 +5,16 @@ from __future__ import annotations
 import argparse
 import json
 from pathlib import Path
-
-import cv2
-import numpy as np
-from tqdm import tqdm
+from typing import TYPE_CHECKING
 
 from arena.errors import UsageError
-from arena.recording import RunRecording
 from stack.config import DEFAULT_SCENARIO, load_config
-from stack.runtime.messages import Frame
-from twin.backend import TwinBackend
-from twin.drive import WanderPattern, drive_open_loop
+
+if TYPE_CHECKING:
+    from stack.runtime.messages import Frame
 
 
-def register(commands: argparse._SubParsersAction) -> None:
-    twin = commands.add_parser("twin", help="render or drive the digital twin")
+def configure(twin: argparse.ArgumentParser) -> None:
     sub = twin.add_subparsers(dest="twin_command", required=True, metavar="ACTION")
 
     render = sub.add_parser("render", help="render one camera frame of a scenario")
@@ -40,6 +35,10 @@ def register(commands: argparse._SubParsersAction) -> None:
 
 
 def run_render(args: argparse.Namespace) -> int:
+    import cv2
+
+    from twin.backend import TwinBackend
+
     config = load_config(args.scenario)
     backend = TwinBackend(config, seed=args.seed)
     frame = backend.camera.read()
@@ -56,6 +55,14 @@ def run_render(args: argparse.Namespace) -> int:
 
 
 def run_drive(args: argparse.Namespace) -> int:
+    import cv2
+    import numpy as np
+    from tqdm import tqdm
+
+    from arena.recording import RunRecording
+    from twin.backend import TwinBackend
+    from twin.drive import WanderPattern, drive_open_loop
+
     if args.duration <= 0:
         raise UsageError(f"--duration must be positive, got {args.duration}")
     config = load_config(args.scenario)

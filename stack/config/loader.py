@@ -146,12 +146,14 @@ def _dotted(loc: tuple[Any, ...]) -> str:
     return "".join(parts)
 
 
-def _describe(error: dict[str, Any]) -> str:
+def _describe(error: Any) -> str:
     kind = error["type"]
     if kind == "extra_forbidden":
         return "unknown key"
     if kind == "missing":
         return "required key is missing"
+    if kind == "value_error":
+        return str(error["ctx"]["error"])
     message = error["msg"]
     if "input" in error and kind not in ("union_tag_invalid",):
         message += f", got {error['input']!r}"

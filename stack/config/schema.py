@@ -14,7 +14,23 @@ from __future__ import annotations
 
 from typing import Annotated, Literal
 
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import AfterValidator, BaseModel, ConfigDict, Field
+
+from stack.control.registry import CONTROLLERS
+from stack.planning.registry import PLANNERS
+from stack.registry import Registry
+from stack.safety.registry import SAFETY_FILTERS
+
+
+def _registered(registry: Registry) -> AfterValidator:
+    """A name that must be in ``registry`` (checked without importing the entry)."""
+
+    def check(name: str) -> str:
+        registry.check(name)
+        return name
+
+    return AfterValidator(check)
+
 
 Positive = Annotated[float, Field(gt=0)]
 NonNegative = Annotated[float, Field(ge=0)]
@@ -200,7 +216,8 @@ class PerceptionConfig(_Model):
 class PlannerConfig(_Model):
     """Route planning; the reference system's parameters were N 1000, epsilon and R 100 px."""
 
-    planner: Literal["rrtstar", "informed"] = "informed"
+    planner: Annotated[str, _registered(PLANNERS)] = "informed"
+    """A name from the planner registry (:mod:`stack.planning.registry`)."""
     nodes: Annotated[int, Field(ge=2)] = 3000
     """N: the tree stops growing at this many nodes."""
     epsilon_m: Positive = 0.10
@@ -225,7 +242,8 @@ class PlannerConfig(_Model):
 class ControlConfig(_Model):
     """Route following: the reference system's two controllers, in SI units."""
 
-    controller: Literal["pid", "ik"] = "pid"
+    controller: Annotated[str, _registered(CONTROLLERS)] = "pid"
+    """A name from the controller registry (:mod:`stack.control.registry`)."""
     heading_kp: float = Field(default=7.448, ge=0)
     """Turn rate per heading error [(rad/s)/rad]. The reference's Kp 0.13 took the error in
     degrees and gave a turn rate in rad/s: 0.13 x 180/pi = 7.448 here."""
@@ -251,6 +269,10 @@ class ControlConfig(_Model):
 
 class SafetyConfig(_Model):
     """The collision monitor's circles and what happens when robots meet."""
+
+    filter: Annotated[str, _registered(SAFETY_FILTERS)] = "circle_rules"
+    """A name from the safety-filter registry (:mod:`stack.safety.registry`): "circle_rules"
+    (the reference's collision monitor) or "watchdogs" (stale poses and radio only)."""
 
     circle_radius_m: Positive = 0.045
     front_offset_m: float = 0.025

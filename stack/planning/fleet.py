@@ -23,7 +23,7 @@ from multiprocessing import shared_memory
 import numpy as np
 
 from stack.config.schema import ArenaConfig, PlannerConfig
-from stack.perception.occupancy import build_map, guard_band_m, robot_radius_m
+from stack.perception.occupancy import OccupancyMap, build_map, guard_band_m, robot_radius_m
 from stack.planning.crossings import Crossing, route_crossings
 from stack.planning.planner import plan_route
 from stack.planning.result import PlanningError, PlanResult
@@ -139,19 +139,23 @@ class FleetPlanner:
         seed: int = 0,
         robots_as_obstacles: bool = True,
         margin_m: float | None = None,
+        base: OccupancyMap | None = None,
     ) -> FleetPlan:
-        """Plan every task; each sees the other robots (at their starts) as obstacles."""
+        """Plan every task; each sees the other robots (at their starts) as obstacles.
+        ``base``: the map of ``obstacles_m`` when the caller has built it already."""
         started = time.perf_counter()
         params = params or self.config.planner
         config = self.config
         res = config.perception.grid_resolution_m
-        base = build_map(
-            obstacles_m,
-            width_m=config.table.width_m,
-            height_m=config.table.height_m,
-            resolution_m=res,
-            guard_m=guard_band_m(config, margin_m),
-        )
+        if base is None:
+            base = build_map(
+                obstacles_m,
+                width_m=config.table.width_m,
+                height_m=config.table.height_m,
+                resolution_m=res,
+                guard_m=guard_band_m(config, margin_m),
+            )
+        res = base.resolution_m
         memory = shared_memory.SharedMemory(create=True, size=base.occupied.size)
         try:
             shared = np.ndarray(base.occupied.shape, dtype=np.uint8, buffer=memory.buf)

@@ -1,8 +1,14 @@
-"""Plan one robot's route on the occupancy map: RRT* or Informed RRT*, then post-processing."""
+"""Plan one robot's route on the occupancy map: the registry's tree search, then post-processing.
+
+Every planner of :data:`stack.planning.registry.PLANNERS` gets the same
+frame: the start and goal are checked against the map (off the table, inside
+the guard band: an error that says by how much), a straight free line is
+taken as it is, and a solved route is shortcut (and smoothed) and checked
+against the exact guard band before it is returned.
+"""
 
 from __future__ import annotations
 
-import math
 import time
 
 import numpy as np
@@ -10,22 +16,10 @@ import numpy as np
 from stack.config.schema import PlannerConfig
 from stack.metrics.run_metrics import path_length
 from stack.perception.occupancy import OccupancyMap
-from stack.planning import tree as core
 from stack.planning.collision import jump_grid, route_is_valid, segment_free
 from stack.planning.postprocess import shortcut, smooth
+from stack.planning.registry import PLANNERS
 from stack.planning.result import PlanningError, PlanResult
-
-CHUNK = 32
-"""Iterations per call into the compiled core; time limits are checked between calls."""
-
-PROBE_GUARDS = 2.0
-"""Spacing of the probe that refuses most blocked edges early, in guard bands (see probe_blocked)."""
-
-
-def gamma_rrtstar(free_area_m2: float) -> float:
-    """A radius constant above Karaman and Frazzoli's bound for the plane:
-    gamma > 2 (1 + 1/d)^(1/d) (area / unit-disc area)^(1/d) with d = 2."""
-    return 1.1 * 2.0 * math.sqrt(1.5) * math.sqrt(free_area_m2 / math.pi)
 
 
 def check_endpoint(occupancy: OccupancyMap, name: str, xy: np.ndarray) -> None:
@@ -58,11 +52,12 @@ def plan_route(
     goal = np.asarray(goal_m, dtype=float).reshape(2)
     check_endpoint(occupancy, "start", start)
     check_endpoint(occupancy, "goal", goal)
+    search = PLANNERS.load(params.planner)
     rng = np.random.default_rng(seed)
     started = time.perf_counter()
-    grid, res = jump_grid(occupancy), occupancy.resolution_m
+    grid = jump_grid(occupancy)
 
-    if segment_free(start[0], start[1], goal[0], goal[1], grid, res):
+    if segment_free(start[0], start[1], goal[0], goal[1], grid, occupancy.resolution_m):
         route = np.array([start, goal])
         cost = path_length(route)
         elapsed = time.perf_counter() - started
@@ -81,106 +76,26 @@ def plan_route(
             tree_parents=np.array([-1]),
         )
 
-    tree = core.Tree(params.nodes, occupancy.width_m, occupancy.height_m, params.epsilon_m)
-    core.add_root(
-        tree.nodes,
-        tree.parent,
-        tree.cost,
-        tree.bucket_head,
-        tree.bucket_next,
-        tree.state,
-        start[0],
-        start[1],
-        params.epsilon_m,
-        tree.bx,
-        tree.by,
-    )
-    vector = np.zeros(14)
-    vector[core.P_EPS] = params.epsilon_m
-    vector[core.P_RADIUS] = params.radius_m
-    if params.shrinking_radius:
-        vector[core.P_GAMMA] = gamma_rrtstar(float(occupancy.free.sum()) * res * res)
-    vector[core.P_BIAS] = params.goal_bias
-    vector[core.P_BUCKET] = params.epsilon_m
-    vector[core.P_GX], vector[core.P_GY] = goal
-    vector[core.P_SX], vector[core.P_SY] = start
-    vector[core.P_W], vector[core.P_H] = occupancy.width_m, occupancy.height_m
-    vector[core.P_RES], vector[core.P_GUARD] = res, occupancy.guard_m
-    vector[core.P_PROBE] = max(PROBE_GUARDS * occupancy.guard_m, 2 * res)
-    max_iterations = params.max_iterations or 50 * params.nodes
-    informed = params.planner == "informed"
-    first_solution_s: float | None = None
-
-    while tree.size < params.nodes and tree.state[core.N_ITER] < max_iterations:
-        core.grow(
-            tree.nodes,
-            tree.parent,
-            tree.cost,
-            tree.first_child,
-            tree.next_sibling,
-            tree.bucket_head,
-            tree.bucket_next,
-            tree.goal_nodes,
-            tree.state,
-            tree.scratch,
-            tree.scratch_cost,
-            tree.stack,
-            tree.near_d,
-            rng.random((CHUNK, 3)),
-            vector,
-            grid,
-            tree.bx,
-            tree.by,
-            params.nodes,
-            informed,
-            params.shrinking_radius,
-        )
-        now = time.perf_counter() - started
-        if first_solution_s is None and tree.state[core.N_GOAL] > 0:
-            first_solution_s = now
-        if params.time_limit_s is not None and now >= params.time_limit_s:
-            break
-
-    n = tree.size
-    best_cost, best_node = core.best_goal(
-        tree.nodes, tree.cost, tree.goal_nodes, tree.state, goal[0], goal[1]
-    )
-    solved = best_node >= 0
-    if solved:
-        branch_end = best_node
-        goal_distance = 0.0
-    else:
-        branch_end = int(np.argmin(np.linalg.norm(tree.nodes[:n] - goal, axis=1)))
-        goal_distance = float(np.linalg.norm(tree.nodes[branch_end] - goal))
-    route = _branch(tree, branch_end)
-    if solved:
-        route = np.vstack([route, goal])
+    outcome = search(occupancy, grid, start, goal, params, rng)
+    route = outcome.route
     raw_cost = path_length(route)
-    if solved and params.shortcut:
+    if outcome.solved and params.shortcut:
         route = shortcut(route, occupancy, rng)
-    if solved and params.smooth:
+    if outcome.solved and params.smooth:
         route = smooth(route, occupancy)
     if not route_is_valid(occupancy, route):
         raise AssertionError("planned route fails the exact guard-band check: a bug in the planner")
     return PlanResult(
-        solved=solved,
+        solved=outcome.solved,
         route=route,
         cost=path_length(route),
         raw_cost=raw_cost,
-        iterations=int(tree.state[core.N_ITER]),
-        nodes=n,
+        iterations=outcome.iterations,
+        nodes=outcome.nodes,
         time_s=time.perf_counter() - started,
-        first_solution_s=first_solution_s,
-        goal_distance_m=goal_distance,
+        first_solution_s=outcome.first_solution_s,
+        goal_distance_m=outcome.goal_distance_m,
         planner=params.planner,
-        tree_nodes=tree.nodes[:n].copy(),
-        tree_parents=tree.parent[:n].copy(),
+        tree_nodes=outcome.tree_nodes,
+        tree_parents=outcome.tree_parents,
     )
-
-
-def _branch(tree: core.Tree, node: int) -> np.ndarray:
-    out = []
-    while node >= 0:
-        out.append(tree.nodes[node])
-        node = int(tree.parent[node])
-    return np.array(out[::-1])

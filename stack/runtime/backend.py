@@ -1,16 +1,24 @@
-"""The three interfaces every backend implements: camera, radio and clock.
+"""The three interfaces every backend implements: camera, radio and clock, and their bundle.
 
 The runtime loop only talks to these, so a mission that runs on the twin runs
 on the table. Call order per control round: ``camera.read()``, then
 ``radio.send_wheels(...)``, then ``clock.sleep_until(...)``.
+
+A backend (the registry in :mod:`arena.backends` opens one by name) is a
+:class:`Backend`: the three, the ground truth and contacts where it has them
+(the twin), and how to close its devices.
 """
 
 from __future__ import annotations
 
-from collections.abc import Sequence
-from typing import Protocol, runtime_checkable
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Protocol, runtime_checkable
 
 from stack.runtime.messages import Frame, RadioReport, WheelCommand
+
+if TYPE_CHECKING:
+    import numpy as np
 
 
 @runtime_checkable
@@ -38,6 +46,10 @@ class Radio(Protocol):
         """Delivery statuses and battery replies received since the last poll."""
         ...
 
+    def unreachable(self) -> set[int]:
+        """Robots whose last ``radio.unreachable_after`` frames in a row all failed."""
+        ...
+
 
 @runtime_checkable
 class Clock(Protocol):
@@ -48,3 +60,38 @@ class Clock(Protocol):
     def sleep_until(self, t_s: float) -> None:
         """Return once the backend's time has reached ``t_s`` (the twin steps its physics)."""
         ...
+
+
+class BackendUnavailable(RuntimeError):
+    """A backend cannot be opened (a missing device, a missing option); the message says which."""
+
+
+@dataclass(frozen=True, kw_only=True)
+class BackendOptions:
+    """What opening a backend may need besides the config."""
+
+    seed: int = 0
+    """The twin's noise, losses and drops."""
+    serial_port: str | None = None
+    """Hardware: the coordinator XBee's serial port."""
+    camera_source: str | None = None
+    """Hardware: a camera index, device, file or stream URL."""
+
+
+@dataclass(kw_only=True)
+class Backend:
+    name: str
+    camera: Camera
+    radio: Radio
+    clock: Clock
+    truth: Callable[[], np.ndarray] | None = None
+    """Ground-truth (N, 3) poses in the scenario's robot order, where the backend knows them."""
+    contacts: Callable[[], list[dict]] | None = None
+    """Ground-truth contacts so far, where the backend knows them."""
+    closers: list[Callable[[], None]] = field(default_factory=list)
+    """Called in order by :meth:`close` (the radio first: closing it stops the robots)."""
+
+    def close(self) -> None:
+        for close in self.closers:
+            close()
+        self.closers.clear()

@@ -32,69 +32,27 @@ Every hold, its cause, who caused it, its duration and how it ended is kept.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
-from enum import Enum
+from typing import TYPE_CHECKING
 
 import numba
 import numpy as np
 
 from stack.config.schema import SafetyConfig
+from stack.safety.base import SafetyFilter
+from stack.safety.holds import Hold, HoldReason
+
+if TYPE_CHECKING:
+    from stack.config.schema import ArenaConfig
+
+__all__ = ["CollisionMonitor", "Hold", "HoldReason"]
 
 
-class HoldReason(Enum):
-    FRONT_FRONT = "front-front: the higher id gives way"
-    FOLLOWING = "following: the follower waits"
-    SIDE = "side approach: both wait for the operator"
-    TOO_CLOSE = "another robot is right ahead"
-    YIELD = "another robot is passing round it"
-    STALE_POSE = "no recent pose"
-    CAMERA = "the camera stopped"
-    RADIO = "its radio frames keep failing"
+class CollisionMonitor(SafetyFilter):
+    name = "circle_rules"
 
-
-STOPPING = {
-    HoldReason.YIELD,
-    HoldReason.RADIO,
-    HoldReason.FRONT_FRONT,
-    HoldReason.FOLLOWING,
-    HoldReason.SIDE,
-    HoldReason.STALE_POSE,
-    HoldReason.CAMERA,
-}
-"""Holds that stop the robot; TOO_CLOSE only stops it from driving forward."""
-
-
-@dataclass
-class Hold:
-    robot_id: int
-    reason: HoldReason
-    by: tuple[int, ...]
-    start_s: float
-    end_s: float | None = None
-    ended_by: str | None = None
-    """"cleared", "override", "replanned" or "run ended"."""
-
-    @property
-    def duration_s(self) -> float | None:
-        return None if self.end_s is None else self.end_s - self.start_s
-
-    def as_json(self) -> dict:
-        return {
-            "robot_id": self.robot_id,
-            "reason": self.reason.name.lower(),
-            "by": list(self.by),
-            "start_s": round(self.start_s, 3),
-            "end_s": None if self.end_s is None else round(self.end_s, 3),
-            "duration_s": None if self.duration_s is None else round(self.duration_s, 3),
-            "ended_by": self.ended_by,
-        }
-
-
-class CollisionMonitor:
     def __init__(self, config: SafetyConfig, robot_ids: list[int], body_radius_m: float) -> None:
+        super().__init__(robot_ids)
         self.config = config
-        self.ids = np.array(robot_ids, dtype=int)
-        self._index = {rid: k for k, rid in enumerate(robot_ids)}
         n = len(robot_ids)
         self.body_radius_m = body_radius_m
         # engaged[i, j, a, b]: circle a of i meets circle b of j (a, b: 0 front, 1 rear), with hysteresis
@@ -103,28 +61,22 @@ class CollisionMonitor:
         self._exempt = np.zeros((n, n), bool)
         # yielding[j, i]: j stands still while i, which replanned round it, passes
         self._yielding = np.zeros((n, n), bool)
-        self.open: dict[int, Hold] = {}
-        self.log: list[Hold] = []
-        self.stop = np.zeros(n, bool)
-        """This tick: the robot must not move at all."""
-        self.no_forward = np.zeros(n, bool)
-        """This tick: the robot may turn but not drive forward."""
 
-    # ------------------------------------------------------------------ update
-    def update(
-        self,
-        poses: np.ndarray,
-        seen: np.ndarray,
-        active: np.ndarray,
-        heading_sign: np.ndarray,
-        t_s: float,
-        reachable: np.ndarray | None = None,
-    ) -> None:
-        """Apply the rules to (N, 3) poses. ``seen``: the pose is fresh; ``active``: the robot
-        is following a route; ``heading_sign``: +1 when its last command drove forward, -1 back;
-        ``reachable``: False for a robot whose radio frames keep failing."""
+    @classmethod
+    def from_config(cls, config: ArenaConfig, robot_ids: list[int]) -> CollisionMonitor:
+        from stack.perception.occupancy import robot_radius_m
+
+        return cls(config.safety, robot_ids, robot_radius_m(config))
+
+    # ------------------------------------------------------------------ rules
+    def rules(
+        self, poses: np.ndarray, seen: np.ndarray, active: np.ndarray, t_s: float
+    ) -> dict[int, tuple[HoldReason, set[int]]]:
+        """The circle rules and the gap rule on (N, 3) poses. The lane a robot drives
+        into is ahead of it when the speed this filter last let through was forward
+        (or nil), behind it when it was backward."""
         cfg = self.config
-        n = len(self.ids)
+        heading_sign = np.where(self.last_v < 0, -1.0, 1.0)
         pairs, lane = _circles_and_lanes(
             poses,
             seen,
@@ -144,7 +96,7 @@ class CollisionMonitor:
         def hold(i: int, reason: HoldReason, by: int) -> None:
             if not active[i]:
                 return  # a parked or idle robot has nothing to stop
-            if reason != HoldReason.TOO_CLOSE and self._exempt[i, self._index[by]]:
+            if reason != HoldReason.TOO_CLOSE and self._exempt[i, self.index[by]]:
                 return  # released from this robot's rules (override or new route)
             current = reasons.get(i)
             if current is None or _rank(reason) > _rank(current[0]):
@@ -194,67 +146,30 @@ class CollisionMonitor:
         for i, j in lane:
             if active[i] and i not in reasons:
                 hold(i, HoldReason.TOO_CLOSE, int(self.ids[j]))
-
-        for i in range(n):
-            if active[i] and not seen[i]:
-                reasons[i] = (HoldReason.STALE_POSE, set())
-            if active[i] and reachable is not None and not reachable[i]:
-                reasons[i] = (HoldReason.RADIO, set())
-
-        self._finish(reasons, t_s)
-
-    def _finish(self, reasons: dict[int, tuple[HoldReason, set[int]]], t_s: float) -> None:
-        self._record(reasons, t_s)
-        self.stop[:] = False
-        self.no_forward[:] = False
-        for i, (reason, _) in reasons.items():
-            if reason in STOPPING:
-                self.stop[i] = True
-            else:
-                self.no_forward[i] = True
-
-    def _record(self, reasons: dict[int, tuple[HoldReason, set[int]]], t_s: float) -> None:
-        for i, rid in enumerate(self.ids):
-            rid = int(rid)
-            now = reasons.get(i)
-            held = self.open.get(rid)
-            if held is not None and (now is None or now[0] != held.reason):
-                self._close(rid, t_s, "cleared")
-                held = None
-            if now is not None and held is None:
-                record = Hold(rid, now[0], tuple(sorted(now[1])), t_s)
-                self.open[rid] = record
-                self.log.append(record)
-
-    def _close(self, robot_id: int, t_s: float, how: str) -> None:
-        record = self.open.pop(robot_id, None)
-        if record is not None:
-            record.end_s = t_s
-            record.ended_by = how
+        return reasons
 
     # --------------------------------------------------------------- commands
-    def override(self, robot_id: int, t_s: float) -> None:
+    def override(self, robot_id: int, t_s: float, how: str = "override") -> None:
         """The operator releases a robot: the rules stop holding it for the robots that
         held it, until their circles part; those robots stay bound by the rules."""
-        i = self._index[robot_id]
+        i = self.index[robot_id]
         held = self.open.get(robot_id)
         for other in held.by if held else ():
-            j = self._index[other]
+            j = self.index[other]
             self._exempt[i, j] = True
             self._side_latched[min(i, j), max(i, j)] = False  # the operator has decided
-        self._close(robot_id, t_s, "override")
+        self.holds.close(robot_id, t_s, how)
 
     def replanned(self, robot_id: int, t_s: float) -> None:
         """The robot has a new route around its holders: release it as an override would,
         and have its holders stand still until it has passed (two robots that each
         replan round the other, at once, would meet again on the same side)."""
         held = self.open.get(robot_id)
-        self.override(robot_id, t_s)
+        self.override(robot_id, t_s, "replanned")
         if held is not None:
-            held.ended_by = "replanned"
-            i = self._index[robot_id]
+            i = self.index[robot_id]
             for other in held.by:
-                self._yielding[self._index[other], i] = True
+                self._yielding[self.index[other], i] = True
 
     def due_for_replan(
         self, t_s: float, cooling: set[int] | frozenset[int] = frozenset()
@@ -278,23 +193,6 @@ class CollisionMonitor:
                 continue  # a lower id in the same knot goes first
             due.append((rid, hold.by))
         return due
-
-    def release(self, robot_id: int, t_s: float) -> None:
-        """The robot has arrived (or was taken off its route): end its hold as cleared."""
-        self._close(robot_id, t_s, "cleared")
-
-    def end(self, t_s: float) -> None:
-        for rid in list(self.open):
-            self._close(rid, t_s, "run ended")
-
-    def stop_for(self, robot_id: int, reason: HoldReason, t_s: float) -> None:
-        """Record a hold imposed from outside the rules (camera or pose watchdog)."""
-        held = self.open.get(robot_id)
-        if held is None or held.reason != reason:
-            self._close(robot_id, t_s, "cleared")
-            record = Hold(robot_id, reason, (), t_s)
-            self.open[robot_id] = record
-            self.log.append(record)
 
 
 def _rank(reason: HoldReason) -> int:

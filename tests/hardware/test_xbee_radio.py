@@ -125,7 +125,7 @@ def test_lost_frames_are_counted_and_a_silent_robot_is_unreachable(tmp_path):
             radio.send_wheels([WheelCommand(1, 5.0, 5.0)])
             time.sleep(0.03)
         assert wait_for(lambda: radio.stats[1].failed >= RADIO.unreachable_after)
-        assert radio.unreachable() == [1]
+        assert radio.unreachable() == {1}
         assert all(s.status is Delivery.LOST for s in radio.poll().statuses)
         assert robots.wheels[1] == (0.0, 0.0)  # nothing got through
     finally:

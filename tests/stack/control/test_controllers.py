@@ -8,12 +8,15 @@ import numpy as np
 import pytest
 
 from stack.config import load_config
-from stack.control.controllers import HeadingPID, InverseKinematics, PIDState, make_controller
+from stack.control.heading_pid import HeadingPID
+from stack.control.inverse_kinematics import InverseKinematics
+from stack.control.registry import build_controller
 from stack.control.route import RouteProgress, subdivide
 from stack.kinematics import DiffDrive
+from stack.registry import UnknownEntry
 
-CONTROL = load_config().control
-PID = HeadingPID.from_config(CONTROL)
+CONFIG = load_config()
+CONTROL = CONFIG.control
 IK = InverseKinematics(gain=3.0, offset_m=0.03)
 DRIVE = DiffDrive(wheel_radius_m=0.016, wheel_base_m=0.05, max_wheel_rpm=150.0)
 
@@ -22,47 +25,54 @@ def test_reference_gain_is_converted_from_degrees():
     assert CONTROL.heading_kp == pytest.approx(0.13 * 180 / math.pi, rel=1e-4)
 
 
+def pid() -> HeadingPID:
+    return HeadingPID.from_config(CONFIG, 1)
+
+
 def test_pid_drives_straight_at_its_speed_when_aimed():
-    state = PIDState.zeros(1)
-    state.turning[:] = False
-    v, w, error = PID(np.array([[0.2, 0.2, 0.0]]), np.array([[0.5, 0.2]]), np.array([1 / 30]), state)
+    controller = pid()
+    controller.turning[:] = False
+    v, w, error = controller.step(np.array([[0.2, 0.2, 0.0]]), np.array([[0.5, 0.2]]), np.array([1 / 30]))
     assert v[0] == pytest.approx(0.008) and w[0] == pytest.approx(0.0) and error[0] == pytest.approx(0.0)
 
 
 def test_pid_turns_in_place_towards_a_target_behind():
-    state = PIDState.zeros(1)
-    v, w, error = PID(np.array([[0.2, 0.2, 0.0]]), np.array([[0.2, 0.5]]), np.array([1 / 30]), state)
-    assert v[0] == 0.0 and state.turning[0]
+    controller = pid()
+    v, w, error = controller.step(np.array([[0.2, 0.2, 0.0]]), np.array([[0.2, 0.5]]), np.array([1 / 30]))
+    assert v[0] == 0.0 and controller.turning[0]
     assert error[0] == pytest.approx(math.pi / 2)
-    assert w[0] == pytest.approx(PID.kp * math.pi / 2)  # P only by default
+    assert w[0] == pytest.approx(controller.kp * math.pi / 2)  # P only by default
 
 
 def test_pid_errors_wrap_across_plus_minus_pi():
-    state = PIDState.zeros(1)
     # heading 179 deg, target at -179 deg: the error is +2 deg, not -358
     pose = np.array([[0.5, 0.5, math.radians(179)]])
     target = pose[:, :2] + [math.cos(math.radians(-179)), math.sin(math.radians(-179))]
-    _, w, error = PID(pose, target, np.array([1 / 30]), state)
+    _, w, error = pid().step(pose, target, np.array([1 / 30]))
     assert math.degrees(error[0]) == pytest.approx(2.0)
     assert w[0] > 0
 
 
 def test_pid_integral_is_clamped_and_uses_the_measured_sample_time():
-    pid = HeadingPID(kp=0.0, ki=1.0, kd=0.0, integral_limit=0.3, tolerance_rad=0.1, speed_m_s=0.01)
-    state = PIDState.zeros(1)
+    controller = HeadingPID(
+        kp=0.0, ki=1.0, kd=0.0, integral_limit=0.3, tolerance_rad=0.1, speed_m_s=0.01, n_robots=1
+    )
     pose, target = np.array([[0.0, 0.0, 0.0]]), np.array([[0.0, 1.0]])  # error +pi/2
-    _, w, _ = pid(pose, target, np.array([0.1]), state)
+    _, w, _ = controller.step(pose, target, np.array([0.1]))
     assert w[0] == pytest.approx(math.pi / 2 * 0.1)  # ki * e * dt
     for _ in range(100):
-        _, w, _ = pid(pose, target, np.array([0.1]), state)
+        _, w, _ = controller.step(pose, target, np.array([0.1]))
     assert w[0] == pytest.approx(0.3)  # anti-windup
+    controller.reset(np.array([0]))
+    _, w, _ = controller.step(pose, target, np.array([0.1]))
+    assert w[0] == pytest.approx(math.pi / 2 * 0.1)  # the reset forgot the integral
 
 
 def test_ik_closed_form_ahead_and_to_the_side():
     pose = np.array([[0.2, 0.2, 0.0]])
-    v, w, _ = IK(pose, np.array([[0.2 + 0.03 + 0.02, 0.2]]), np.array([0.03]))
+    v, w, _ = IK.step(pose, np.array([[0.2 + 0.03 + 0.02, 0.2]]), np.array([0.03]))
     assert v[0] == pytest.approx(3.0 * 0.02) and w[0] == pytest.approx(0.0)
-    v, w, _ = IK(pose, np.array([[0.23, 0.21]]), np.array([0.03]))
+    v, w, _ = IK.step(pose, np.array([[0.23, 0.21]]), np.array([0.03]))
     assert v[0] == pytest.approx(0.0, abs=1e-12) and w[0] == pytest.approx(3.0 * 0.01 / 0.03)
 
 
@@ -100,5 +110,11 @@ def test_routes_are_cut_into_short_pieces_and_waypoints_are_taken_in_turn():
 
 
 def test_unknown_controller_is_refused():
-    with pytest.raises(ValueError, match="unknown controller 'mpc': expected 'pid' or 'ik'"):
-        make_controller(CONTROL, 0.03, "mpc")
+    with pytest.raises(UnknownEntry, match="unknown controller 'mpc': expected one of 'ik', 'pid'"):
+        build_controller(CONFIG, 1, "mpc")
+
+
+def test_the_ik_controller_follows_subsegments_and_the_pid_the_plain_route():
+    route = np.array([[0.0, 0.0], [0.1, 0.0]])
+    assert len(build_controller(CONFIG, 1, "ik").prepare_route(route)) == 1 + 5
+    assert build_controller(CONFIG, 1, "pid").prepare_route(route) is route

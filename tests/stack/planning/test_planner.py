@@ -8,7 +8,7 @@ import pytest
 from stack.config.schema import PlannerConfig
 from stack.metrics.run_metrics import path_length
 from stack.perception.occupancy import build_map
-from stack.planning import planner as planner_module
+from stack.planning import rrtstar as rrtstar_module
 from stack.planning.collision import route_is_valid
 from stack.planning.planner import plan_route
 from stack.planning.result import PlanningError
@@ -62,7 +62,7 @@ def test_the_probe_spacing_changes_the_speed_never_the_tree(maze, monkeypatch):
     reference = PlannerConfig(planner="rrtstar", nodes=1500, epsilon_m=0.1, radius_m=0.4, shortcut=False)
     trees = []
     for guards in (0.5, 2.0, 50.0):  # samples far closer, as set, and one per edge
-        monkeypatch.setattr(planner_module, "PROBE_GUARDS", guards)
+        monkeypatch.setattr(rrtstar_module, "PROBE_GUARDS", guards)
         trees.append(plan_route(occupancy, robot.start_xy_m, robot.goal_xy_m, reference, seed=3))
     for other in trees[1:]:
         assert np.array_equal(trees[0].tree_nodes, other.tree_nodes)

@@ -13,7 +13,7 @@ SAFETY = load_config().safety
 RADIUS = 0.06 * math.sqrt(0.5)
 ALL_SEEN = np.array([True, True])
 BOTH_ACTIVE = np.array([True, True])
-FORWARD = np.array([1.0, 1.0])
+STILL = np.zeros(2)
 
 
 def monitor(ids=(1, 2)):
@@ -21,7 +21,7 @@ def monitor(ids=(1, 2)):
 
 
 def update(m, poses, t=0.0, active=BOTH_ACTIVE):
-    m.update(np.array(poses, dtype=float), ALL_SEEN, active, FORWARD, t)
+    m(np.array(poses, dtype=float), STILL, STILL, active, t, seen=ALL_SEEN)
     return m
 
 
@@ -165,5 +165,5 @@ def test_a_robot_that_found_no_way_round_lets_the_next_of_its_group_replan():
 
 def test_parked_robots_are_not_held_and_unseen_ones_are():
     m = monitor()
-    m.update(np.array(PERPENDICULAR), np.array([True, False]), np.array([False, True]), FORWARD, 0.0)
+    m(np.array(PERPENDICULAR), STILL, STILL, np.array([False, True]), 0.0, seen=np.array([True, False]))
     assert reasons(m) == {2: HoldReason.STALE_POSE}

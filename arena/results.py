@@ -1,0 +1,111 @@
+"""A run's results on disk: summary.json, one CSV per robot, the plots.
+
+The summary puts the mission's report beside what only the backend knows
+(the twin's true positions and contacts; on the table, the perceived poses
+stand in and contacts are unknown).
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from stack.config.schema import ArenaConfig
+from stack.geometry import obstacle_outline
+from stack.metrics.run_metrics import min_pairwise_distance
+from stack.perception.occupancy import build_map
+from stack.runtime.events import Ticked
+from stack.runtime.mission import Mission
+from stack.runtime.records import COLUMNS
+from stack.runtime.report import MissionReport
+
+
+@dataclass
+class PositionLog:
+    """Robot positions every tick, for the fleet's figures: the backend's truth where it has
+    one, else the poses the stack used."""
+
+    truth: object = None
+    positions: list[np.ndarray] = field(default_factory=list)
+
+    def on_tick(self, event: Ticked) -> None:
+        poses = self.truth() if callable(self.truth) else event.poses
+        self.positions.append(np.asarray(poses)[:, :2].copy())
+
+
+def summarise(
+    config: ArenaConfig,
+    mission: Mission,
+    report: MissionReport,
+    positions: PositionLog,
+    *,
+    seed: int,
+) -> dict:
+    backend = mission.backend
+    true_map = build_map(
+        [obstacle_outline(o) for o in config.scenario.obstacles],
+        width_m=config.table.width_m,
+        height_m=config.table.height_m,
+        resolution_m=config.perception.grid_resolution_m,
+        guard_m=0.0,
+    )
+    track = np.array(positions.positions)
+    contacts = backend.contacts() if backend.contacts is not None else None
+    clearance = float(true_map.clearance_at(track.reshape(-1, 2)).min()) if len(track) else math.nan
+    return {
+        "scenario": config.scenario.name,
+        "controller": mission.controller.name,
+        "safety_filter": mission.safety.name,
+        "backend": backend.name,
+        "feedback": mission.feedback,
+        "seed": seed,
+        "duration_s": round(report.duration_s, 3),
+        "iterations": report.iterations,
+        "robots": {str(rid): r.as_json() for rid, r in report.robots.items()},
+        "fleet": {
+            "all_reached": all(r.reached for r in report.robots.values()),
+            "min_robot_distance_m": round(min_pairwise_distance(track), 4),
+            "min_obstacle_clearance_m": round(clearance, 4),
+            "contacts": contacts if contacts is not None else "unknown: no ground truth on the table",
+            "real_time_factor": round(report.real_time_factor, 2),
+            "wall_s": round(report.wall_s, 3),
+        },
+        "holds": report.holds,
+        "route_crossings": report.crossings,
+    }
+
+
+def write_results(out: Path, config: ArenaConfig, mission: Mission, summary: dict) -> None:
+    from arena.plots import plot_robot, plot_table
+
+    (out / "summary.json").write_text(json.dumps(summary, indent=2, default=_json_default))
+    records = mission.records
+    for rid in records.robots():
+        with (out / f"robot_{rid}.csv").open("w", newline="") as handle:
+            writer = csv.writer(handle)
+            writer.writerow(COLUMNS)
+            writer.writerows(_fmt(row.as_tuple()) for row in records.rows(rid))
+        plot_robot(out / f"robot_{rid}.png", rid, records)
+    routes = {
+        rid: s.first_plan.route
+        for rid, s in mission.fleet.slots.items()
+        if s.first_plan is not None and s.first_plan.solved
+    }
+    plot_table(out / "table.png", config, mission.routes.obstacles, mission.routes.occupancy, routes, records)
+
+
+def _fmt(row: tuple) -> list:
+    return [f"{v:.6g}" if isinstance(v, float | np.floating) else v for v in row]
+
+
+def _json_default(value):
+    if isinstance(value, np.floating | np.integer):
+        return value.item()
+    if value == math.inf:
+        return None
+    raise TypeError(f"cannot write {type(value).__name__} to JSON")

@@ -1,0 +1,31 @@
+"""The real table as a backend: the overhead camera, the XBee coordinator, the host's clock."""
+
+from __future__ import annotations
+
+from stack.config.schema import ArenaConfig
+from stack.runtime.backend import Backend, BackendOptions, BackendUnavailable
+
+
+def open_hardware(config: ArenaConfig, options: BackendOptions) -> Backend:
+    """Open the camera at ``options.camera_source`` and the coordinator on ``options.serial_port``.
+
+    Raises :class:`BackendUnavailable`, naming the device and why, when either is
+    missing or cannot be opened (and closes what was opened)."""
+    from hardware.camera import CameraError, OpenCVCamera
+    from hardware.clock import RealClock
+    from hardware.xbee_radio import RadioError, XBeeRadio
+
+    if not options.serial_port or options.camera_source is None:
+        raise BackendUnavailable("--backend hardware needs --serial PORT and --camera SOURCE")
+    try:
+        camera = OpenCVCamera(options.camera_source, config.camera)
+    except CameraError as exc:
+        raise BackendUnavailable(str(exc)) from None
+    try:
+        radio = XBeeRadio(options.serial_port, config.radio)
+    except RadioError as exc:
+        camera.close()
+        raise BackendUnavailable(str(exc)) from None
+    return Backend(
+        name="hardware", camera=camera, radio=radio, clock=RealClock(), closers=[radio.close, camera.close]
+    )

@@ -1,0 +1,65 @@
+"""Registries of plug-ins, keyed by the names configs and the command line use.
+
+Each plug-in point (planners, controllers, safety filters, backends) has one
+registry. An entry is a name and the ``"module:attribute"`` path of what it
+builds; the module is imported the first time the entry is used. Configs and
+the CLI check names against a registry without importing any entry, so
+``arena --help`` and loading a config stay cheap while an entry may pull in
+compiled code (numba), the twin or the hardware drivers.
+
+Adding a plug-in is one new module and one line in its registry.
+"""
+
+from __future__ import annotations
+
+import importlib
+from collections.abc import Iterator, Mapping
+from typing import Generic, TypeVar, cast
+
+T = TypeVar("T")
+
+
+class UnknownEntry(ValueError):
+    """A name that is not in the registry; the message lists the names that are."""
+
+
+class Registry(Generic[T]):
+    def __init__(self, kind: str, entries: Mapping[str, str] | None = None) -> None:
+        """``kind`` names what the entries are ("planner"), for messages."""
+        self.kind = kind
+        self._paths: dict[str, str] = {}
+        self._loaded: dict[str, T] = {}
+        for name, path in (entries or {}).items():
+            self.add(name, path)
+
+    def add(self, name: str, path: str) -> None:
+        """Register ``name`` for the object at ``"module:attribute"``; a name is taken once."""
+        if name in self._paths:
+            raise ValueError(f"{self.kind} {name!r} is registered already (as {self._paths[name]})")
+        module, _, attribute = path.partition(":")
+        if not module or not attribute:
+            raise ValueError(f"{self.kind} {name!r}: expected 'module:attribute', got {path!r}")
+        self._paths[name] = path
+
+    def names(self) -> tuple[str, ...]:
+        return tuple(sorted(self._paths))
+
+    def __contains__(self, name: object) -> bool:
+        return name in self._paths
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(self.names())
+
+    def check(self, name: str) -> None:
+        """Raise :class:`UnknownEntry` unless ``name`` is registered."""
+        if name not in self._paths:
+            known = ", ".join(repr(n) for n in self.names())
+            raise UnknownEntry(f"unknown {self.kind} {name!r}: expected one of {known}")
+
+    def load(self, name: str) -> T:
+        """The registered object (a class or a function), imported on first use."""
+        self.check(name)
+        if name not in self._loaded:
+            module, _, attribute = self._paths[name].partition(":")
+            self._loaded[name] = cast(T, getattr(importlib.import_module(module), attribute))
+        return self._loaded[name]

@@ -1,0 +1,194 @@
+"""The command surface: what an operator (the CLI, the console, an environment) may ask.
+
+Plan one robot or all, start, stop, override, drive by hand, ask a battery,
+stop all. Each command checks the robot's shown state against
+:data:`stack.runtime.fleet.RULES` and refuses, with the reason, what does not
+fit (:class:`CommandRefused`); a refusal is also published as an event.
+
+Commands act between iterations of the loop. Code on the loop's thread calls
+the methods directly; another thread (a web server) calls :meth:`submit`,
+which queues the call for the loop to run before its next tick and returns
+a future with the result or the refusal.
+"""
+
+from __future__ import annotations
+
+import logging
+import queue
+from collections.abc import Callable
+from concurrent.futures import Future
+from typing import Any
+
+import numpy as np
+
+from stack.config.schema import ArenaConfig, PlannerConfig
+from stack.kinematics import DiffDrive
+from stack.planning.fleet import FleetPlan, RobotTask
+from stack.planning.result import PlanningError, PlanResult
+from stack.runtime.backend import Clock, Radio
+from stack.runtime.events import CommandRefusedEvent, EventBus
+from stack.runtime.fleet import CommandRefused, Fleet, RobotState
+from stack.runtime.poses import FleetPoses
+from stack.runtime.routes import Routes
+from stack.safety.base import SafetyFilter
+
+log = logging.getLogger(__name__)
+
+__all__ = ["CommandRefused", "CommandSurface"]
+
+
+class CommandSurface:
+    def __init__(
+        self,
+        config: ArenaConfig,
+        fleet: Fleet,
+        poses: FleetPoses,
+        routes: Routes,
+        safety: SafetyFilter,
+        radio: Radio,
+        clock: Clock,
+        bus: EventBus,
+    ) -> None:
+        self.config = config
+        self.fleet, self.poses, self.routes, self.safety = fleet, poses, routes, safety
+        self.radio, self.clock, self.bus = radio, clock, bus
+        self.max_speed_m_s = DiffDrive.from_config(config.robot).max_speed_m_s
+        self._inbox: queue.SimpleQueue[tuple[Callable[[], Any], Future]] = queue.SimpleQueue()
+
+    # --------------------------------------------------------- from threads
+    def submit(self, command: str, *args: Any, **kwargs: Any) -> Future:
+        """Queue ``command(*args, **kwargs)`` for the loop's thread; the future holds its result
+        or its :class:`CommandRefused`."""
+        method = getattr(self, command, None)
+        if command.startswith("_") or command in ("submit", "run_pending") or not callable(method):
+            raise CommandRefused(f"no command {command!r}")
+        future: Future = Future()
+        self._inbox.put((lambda: method(*args, **kwargs), future))
+        return future
+
+    def run_pending(self) -> int:
+        """Run the queued commands (on the loop's thread, between ticks); returns how many."""
+        done = 0
+        while True:
+            try:
+                call, future = self._inbox.get_nowait()
+            except queue.Empty:
+                return done
+            if future.set_running_or_notify_cancel():
+                try:
+                    future.set_result(call())
+                except Exception as exc:  # the caller gets every failure through its future
+                    future.set_exception(exc)
+            done += 1
+
+    # ------------------------------------------------------------- commands
+    def _check(self, command: str, robot_id: int):
+        try:
+            return self.fleet.check(command, robot_id, self.safety.open)
+        except CommandRefused as exc:
+            self._refused(command, str(exc))
+            raise
+
+    def _refused(self, command: str, reason: str) -> None:
+        self.bus.publish(CommandRefusedEvent(self.clock.now(), command, reason))
+
+    def plan(
+        self,
+        robot_id: int,
+        goal_m: tuple[float, float] | np.ndarray,
+        *,
+        start_m: tuple[float, float] | np.ndarray | None = None,
+        params: PlannerConfig | None = None,
+    ) -> PlanResult:
+        """Plan a route to ``goal_m`` from ``start_m`` (default: where the robot stands)."""
+        slot = self._check("plan", robot_id)
+        if self.routes.occupancy is None:
+            self._refused("plan", "no map yet: survey the table first")
+            raise CommandRefused("no map yet: survey the table first")
+        k = self.fleet.index[robot_id]
+        start = np.asarray(start_m if start_m is not None else self.poses.poses[k, :2], dtype=float)
+        goal = np.asarray(goal_m, dtype=float)
+        try:
+            result = self.routes.plan_one(
+                robot_id, start, goal, params or self.config.planner, self.routes.seed
+            )
+        except PlanningError as exc:
+            self._refused("plan", f"robot {robot_id}: {exc}")
+            raise CommandRefused(f"robot {robot_id}: {exc}") from None
+        slot.goal_m = goal
+        slot.first_plan = None
+        self.routes.install(robot_id, result, self.clock.now())
+        return result
+
+    def plan_all(self, params: PlannerConfig | None = None) -> FleetPlan:
+        """Plan every idle or routed robot that has a goal, from where it stands, in parallel."""
+        poses = self.poses.poses
+        tasks = [
+            RobotTask(rid, tuple(poses[self.fleet.index[rid], :2]), tuple(slot.goal_m))
+            for rid, slot in self.fleet.slots.items()
+            if slot.goal_m is not None and slot.state in (RobotState.IDLE, RobotState.ROUTED)
+        ]
+        now = self.clock.now()
+        plan = self.routes.plan_fleet(tasks, params or self.config.planner, now)
+        for rid, result in plan.results.items():
+            self.routes.install(rid, result, now)
+        for rid, error in plan.errors.items():
+            self.fleet.move(rid, RobotState.FAILED, now, f"no route: {error}")
+            log.warning("robot %d failed: no route: %s", rid, error)
+        return plan
+
+    def start(self, robot_id: int) -> None:
+        self._check("start", robot_id)
+        self.fleet.move(robot_id, RobotState.RUNNING, self.clock.now())
+
+    def start_all(self) -> list[int]:
+        """Start every routed robot; returns their ids."""
+        started = [rid for rid, slot in self.fleet.slots.items() if slot.state == RobotState.ROUTED]
+        for rid in started:
+            self.start(rid)
+        return started
+
+    def stop(self, robot_id: int) -> None:
+        slot = self._check("stop", robot_id)
+        self._halt(robot_id)
+        slot.manual = None
+
+    def _halt(self, robot_id: int) -> None:
+        slot = self.fleet.slots[robot_id]
+        now = self.clock.now()
+        self.fleet.move(robot_id, RobotState.ROUTED if slot.progress is not None else RobotState.IDLE, now)
+        self.safety.release(robot_id, now)
+        self.routes.controller.reset(np.array([self.fleet.index[robot_id]]))
+
+    def stop_all(self) -> None:
+        """Every robot gets a stop on the radio now; moving ones become routed (or idle)."""
+        self.radio.stop_all()
+        for rid, slot in self.fleet.slots.items():
+            if slot.state in (RobotState.RUNNING, RobotState.MANUAL):
+                self._halt(rid)
+                slot.manual = None
+
+    def override(self, robot_id: int) -> None:
+        """Release a robot the safety filter holds (the operator has decided)."""
+        self._check("override", robot_id)
+        self.safety.override(robot_id, self.clock.now())
+
+    def drive(self, robot_id: int, v_m_s: float, w_rad_s: float) -> None:
+        """Drive by hand; the command lapses after ``safety.manual_timeout_s`` (dead man)."""
+        slot = self._check("drive", robot_id)
+        for name, value in (("v", v_m_s), ("w", w_rad_s)):
+            if not np.isfinite(value):
+                self._refused("drive", f"{name} must be a finite number, got {value}")
+                raise CommandRefused(f"{name} must be a finite number, got {value}")
+        if abs(v_m_s) > self.max_speed_m_s:
+            reason = f"v = {v_m_s} m/s is beyond the robot's {self.max_speed_m_s:.3f} m/s"
+            self._refused("drive", reason)
+            raise CommandRefused(reason)
+        now = self.clock.now()
+        self.fleet.move(robot_id, RobotState.MANUAL, now)
+        slot.manual = (float(v_m_s), float(w_rad_s), now + self.config.safety.manual_timeout_s)
+
+    def battery(self, robot_id: int) -> None:
+        """Ask a robot for its battery voltage; the reply comes as a BatteryRead event."""
+        self.fleet.slot(robot_id)
+        self.radio.request_battery(robot_id)

@@ -1,0 +1,53 @@
+"""The survey before a mission: frames until the table is calibrated and every robot seen."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from stack.config.schema import ArenaConfig
+from stack.perception.occupancy import OccupancyMap, build_map, guard_band_m
+from stack.perception.pipeline import Perception
+from stack.perception.types import Observation
+from stack.runtime.backend import Camera
+from stack.runtime.errors import SurveyFailed
+from stack.runtime.poses import FleetPoses
+
+__all__ = ["Survey", "SurveyFailed", "survey"]
+
+
+@dataclass(frozen=True)
+class Survey:
+    obstacles: list[np.ndarray]
+    """Obstacle outlines in table metres."""
+    occupancy: OccupancyMap
+    """The map with the guard band, built once from ``obstacles``."""
+    observation: Observation
+
+
+def survey(
+    config: ArenaConfig, camera: Camera, perception: Perception, poses: FleetPoses, max_frames: int = 90
+) -> Survey:
+    """Read up to ``max_frames`` frames; map the obstacles of the first that shows everything."""
+    for _ in range(max_frames):
+        frame = camera.read()
+        if frame is None:
+            continue
+        observation = perception.process(frame, obstacles=True)
+        poses.take_observation(observation, frame.t_s)
+        if observation.calibrated and set(poses.ids) <= set(observation.robots):
+            poses.last_frame_s = frame.t_s
+            occupancy = build_map(
+                observation.obstacles,
+                width_m=config.table.width_m,
+                height_m=config.table.height_m,
+                resolution_m=config.perception.grid_resolution_m,
+                guard_m=guard_band_m(config),
+            )
+            return Survey(observation.obstacles, occupancy, observation)
+    if not perception.calibration.calibrated:
+        why = "the table is not calibrated (fewer than two reference markers seen)"
+    else:
+        why = f"robots {poses.never_seen()} not seen"
+    raise SurveyFailed(f"survey failed after {max_frames} frames: {why}")

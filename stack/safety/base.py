@@ -1,0 +1,124 @@
+"""The contract of a safety filter in the registry, and what every filter shares.
+
+A safety filter maps the commands the controllers want to commands that are
+safe: ``(poses, v, w, active, t) -> (v, w, holds)``, in the manner of a
+barrier certificate (the caller never needs to know which filter ran). It
+alone owns holds (:class:`stack.safety.holds.HoldBook`): why a robot may not
+move, and who caused it. Every filter also applies the watchdogs: a robot
+whose pose is stale never moves, and an active robot whose pose is stale or
+whose radio frames keep failing is held for it.
+
+Subclasses implement :meth:`rules` (the holds between robots) and may take
+part in replanning (:meth:`due_for_replan`, :meth:`replanned`).
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from stack.safety.holds import Hold, HoldBook, HoldReason
+
+if TYPE_CHECKING:
+    from stack.config.schema import ArenaConfig
+
+
+class SafetyFilter:
+    name = ""
+    """The registry name."""
+
+    def __init__(self, robot_ids: list[int]) -> None:
+        self.ids = np.array(robot_ids, dtype=int)
+        self.index = {rid: k for k, rid in enumerate(robot_ids)}
+        self.holds = HoldBook(list(robot_ids))
+        n = len(robot_ids)
+        self.stop = np.zeros(n, bool)
+        """This tick: the robot must not move at all."""
+        self.no_forward = np.zeros(n, bool)
+        """This tick: the robot may turn but not drive forward."""
+        self.last_v = np.zeros(n)
+        """The forward speeds this filter let through last tick [m/s]."""
+
+    @classmethod
+    def from_config(cls, config: ArenaConfig, robot_ids: list[int]) -> SafetyFilter:
+        raise NotImplementedError
+
+    # ---------------------------------------------------------------- filter
+    def __call__(
+        self,
+        poses: np.ndarray,
+        v: np.ndarray,
+        w: np.ndarray,
+        active: np.ndarray,
+        t_s: float,
+        *,
+        seen: np.ndarray | None = None,
+        reachable: np.ndarray | None = None,
+    ) -> tuple[np.ndarray, np.ndarray, dict[int, Hold]]:
+        """Safe (v, w) for the wanted (v [m/s], w [rad/s]) of (N, 3) poses, and the open holds.
+
+        ``active``: the robot follows a route (only those are held); ``seen``: its
+        pose is fresh (default all); ``reachable``: False where its radio frames
+        keep failing (default all)."""
+        n = len(self.ids)
+        seen = np.ones(n, bool) if seen is None else seen
+        reasons = self.rules(poses, seen, active, t_s)
+        for k in range(n):
+            if active[k] and not seen[k]:
+                reasons[k] = (HoldReason.STALE_POSE, set())
+            if active[k] and reachable is not None and not reachable[k]:
+                reasons[k] = (HoldReason.RADIO, set())
+        self.holds.record({int(self.ids[k]): why for k, why in reasons.items()}, t_s)
+        self.stop[:] = False
+        self.no_forward[:] = False
+        for k, (reason, _) in reasons.items():
+            if reason == HoldReason.TOO_CLOSE:
+                self.no_forward[k] = True
+            else:
+                self.stop[k] = True
+        halt = self.stop | ~seen
+        v = np.where(halt, 0.0, np.where(self.no_forward, np.minimum(v, 0.0), v))
+        w = np.where(halt, 0.0, w)
+        self.last_v = v
+        return v, w, self.holds.open
+
+    def rules(
+        self, poses: np.ndarray, seen: np.ndarray, active: np.ndarray, t_s: float
+    ) -> dict[int, tuple[HoldReason, set[int]]]:
+        """This tick's holds between robots: robot index -> (reason, ids of those causing it)."""
+        raise NotImplementedError
+
+    # -------------------------------------------------------------- commands
+    def impose(self, robot_id: int, reason: HoldReason, t_s: float) -> None:
+        """Hold a robot for a cause outside the rules (the camera watchdog)."""
+        self.holds.impose(robot_id, reason, t_s)
+
+    def override(self, robot_id: int, t_s: float, how: str = "override") -> None:
+        """The operator releases a held robot (``how``: what the hold's end is put down to)."""
+        self.holds.close(robot_id, t_s, how)
+
+    def release(self, robot_id: int, t_s: float) -> None:
+        """The robot has arrived (or was taken off its route): its hold ends as cleared."""
+        self.holds.close(robot_id, t_s, "cleared")
+
+    def end(self, t_s: float) -> None:
+        self.holds.end(t_s)
+
+    def due_for_replan(
+        self, t_s: float, cooling: set[int] | frozenset[int] = frozenset()
+    ) -> list[tuple[int, tuple[int, ...]]]:
+        """Robots that should get a route round the robots holding them, with those ids."""
+        return []
+
+    def replanned(self, robot_id: int, t_s: float) -> None:
+        """The robot has a new route round its holders."""
+        self.override(robot_id, t_s, "replanned")
+
+    @property
+    def log(self) -> list[Hold]:
+        return self.holds.log
+
+    @property
+    def open(self) -> dict[int, Hold]:
+        return self.holds.open
