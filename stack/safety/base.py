@@ -64,12 +64,13 @@ class SafetyFilter:
         n = len(self.ids)
         seen = np.ones(n, bool) if seen is None else seen
         reasons = self.rules(poses, seen, active, t_s)
-        for k in range(n):
-            if active[k] and not seen[k]:
-                reasons[k] = (HoldReason.STALE_POSE, set())
-            if active[k] and reachable is not None and not reachable[k]:
-                reasons[k] = (HoldReason.RADIO, set())
-        self.holds.record({int(self.ids[k]): why for k, why in reasons.items()}, t_s)
+        for k in np.flatnonzero(active & ~seen):
+            reasons[int(k)] = (HoldReason.STALE_POSE, set())
+        if reachable is not None:
+            for k in np.flatnonzero(active & ~reachable):
+                reasons[int(k)] = (HoldReason.RADIO, set())
+        ids = self.ids
+        self.holds.record({int(ids[k]): why for k, why in reasons.items()}, t_s)
         self.stop[:] = False
         self.no_forward[:] = False
         for k, (reason, _) in reasons.items():
@@ -78,8 +79,9 @@ class SafetyFilter:
             else:
                 self.stop[k] = True
         halt = self.stop | ~seen
-        v = np.where(halt, 0.0, np.where(self.no_forward, np.minimum(v, 0.0), v))
-        w = np.where(halt, 0.0, w)
+        if halt.any() or self.no_forward.any():
+            v = np.where(halt, 0.0, np.where(self.no_forward, np.minimum(v, 0.0), v))
+            w = np.where(halt, 0.0, w)
         self.last_v = v
         return v, w, self.holds.open
 

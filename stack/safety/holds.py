@@ -80,6 +80,8 @@ class HoldBook:
 
     def record(self, reasons: dict[int, tuple[HoldReason, set[int]]], t_s: float) -> None:
         """This tick's reasons by robot id: a changed reason closes the old hold and opens a new one."""
+        if not reasons and not self.open:
+            return
         for rid in self.ids:
             now = reasons.get(rid)
             held = self.open.get(rid)

@@ -15,6 +15,8 @@ from stack.perception.pipeline import Perception
 from twin.mjpeg import MjpegServer
 from twin.renderer import SyntheticCamera
 
+pytestmark = pytest.mark.realtime
+
 CONFIG = load_config("four_robots")
 POSES = np.array([[*r.start_xy_m, 0.4] for r in CONFIG.scenario.robots])
 

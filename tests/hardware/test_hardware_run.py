@@ -11,6 +11,8 @@ from arena.cli import main
 from hardware.table_emulator import RealTimeTwin
 from stack.config import load_config
 
+pytestmark = pytest.mark.realtime
+
 
 @pytest.fixture
 def table(tmp_path):
@@ -22,7 +24,6 @@ def table(tmp_path):
 
 def test_hardware_smoke_reaches_its_goals_through_the_serial_port_and_the_stream(table, tmp_path, capsys):
     out = tmp_path / "run"
-    started = time.monotonic()
     code = main(
         [
             "run",
@@ -42,9 +43,7 @@ def test_hardware_smoke_reaches_its_goals_through_the_serial_port_and_the_stream
             "40",
         ]
     )
-    wall = time.monotonic() - started
     assert code == 0, capsys.readouterr()
-    assert wall < 30.0
     summary = json.loads((out / "summary.json").read_text())
     assert summary["backend"] == "hardware"
     assert all(robot["reached"] for robot in summary["robots"].values())

@@ -12,6 +12,8 @@ from hardware.xbee_radio import RadioError, XBeeRadio
 from stack.config import load_config
 from stack.runtime.messages import Delivery, WheelCommand
 
+pytestmark = pytest.mark.realtime
+
 RADIO = load_config().radio
 ADDRESS_OF = {int(k): v for k, v in RADIO.addresses.items()}
 
@@ -116,15 +118,24 @@ def test_stop_all_sends_every_robot_a_stop(link):
         radio.close()
 
 
+def test_closing_the_radio_stops_every_robot_first(link):
+    emulator, robots = link
+    radio = XBeeRadio(str(emulator.link), radio_for(emulator))
+    radio.send_wheels([WheelCommand(rid, 30.0, 30.0) for rid in ADDRESS_OF])
+    assert wait_for(lambda: all(w == (30.0, 30.0) for w in robots.wheels.values()))
+    radio.close()
+    assert all(w == (0.0, 0.0) for w in robots.wheels.values())  # out before close returned
+    assert {rid for rid, m in robots.received if isinstance(m, Stop)} == set(ADDRESS_OF)
+
+
 def test_lost_frames_are_counted_and_a_silent_robot_is_unreachable(tmp_path):
     robots = Robots()
     emulator = CoordinatorEmulator(tmp_path / "xbee", robots, loss_prob=1.0, delay_s=0.0)
     radio = XBeeRadio(str(emulator.link), radio_for(emulator))
     try:
-        for _ in range(RADIO.unreachable_after):
+        for k in range(1, RADIO.unreachable_after + 1):
             radio.send_wheels([WheelCommand(1, 5.0, 5.0)])
-            time.sleep(0.03)
-        assert wait_for(lambda: radio.stats[1].failed >= RADIO.unreachable_after)
+            assert wait_for(lambda k=k: radio.stats[1].failed >= k)  # each status before the next send
         assert radio.unreachable() == {1}
         assert all(s.status is Delivery.LOST for s in radio.poll().statuses)
         assert robots.wheels[1] == (0.0, 0.0)  # nothing got through
