@@ -33,7 +33,7 @@ def plot_table(
     if occupancy is not None:
         for edge in guard_band_edges(occupancy):
             ax.plot(*np.vstack([edge, edge[:1]]).T, color="orange", lw=0.6)
-    colors = plt.cm.tab10.colors
+    colors = plt.get_cmap("tab10").colors  # type: ignore[attr-defined]
     for k, rid in enumerate(records.robots()):
         color = colors[k % len(colors)]
         if rid in routes:

@@ -80,7 +80,7 @@ class MultiNavigateEnv(ParallelEnv):
         self._angles = np.linspace(0.0, 2 * np.pi, n_rays, endpoint=False)
         self._obs_space = spaces.Box(-1.0, 1.0, (6 + n_rays,), np.float32)
         self._act_space = spaces.Box(-1.0, 1.0, (2,), np.float32)
-        self.world: TwinWorld | None = None
+        self._world: TwinWorld | None = None
         self._camera: SyntheticCamera | None = None
         self._rng = np.random.default_rng()
 
@@ -89,6 +89,13 @@ class MultiNavigateEnv(ParallelEnv):
 
     def action_space(self, agent: str) -> spaces.Box:
         return self._act_space
+
+    @property
+    def world(self) -> TwinWorld:
+        """The episode's twin (after :meth:`reset`)."""
+        if self._world is None:
+            raise RuntimeError(f"{type(self).__name__}: call reset() before using the episode")
+        return self._world
 
     def reset(self, seed: int | None = None, options: dict | None = None):
         if seed is not None:
@@ -117,7 +124,7 @@ class MultiNavigateEnv(ParallelEnv):
         self.ids = [r.id for r in self.config.scenario.robots]
         self.possible_agents = [f"robot_{rid}" for rid in self.ids]
         self.agents = list(self.possible_agents)
-        self.world = TwinWorld(self.config)
+        self._world = TwinWorld(self.config)
         self.goals = np.array([r.goal_xy_m for r in self.config.scenario.robots], dtype=float)
         self.map = build_map(
             [obstacle_outline(o) for o in self.config.scenario.obstacles],
@@ -139,7 +146,7 @@ class MultiNavigateEnv(ParallelEnv):
         return observations, {a: self._info(k, False) for k, a in enumerate(self.possible_agents)}
 
     def step(self, actions: dict[str, np.ndarray]):
-        if self.world is None:
+        if self._world is None:
             raise RuntimeError("MultiNavigate.step before reset")
         poses = self.world.poses()
         n = len(self.ids)
@@ -210,7 +217,7 @@ class MultiNavigateEnv(ParallelEnv):
         )
 
     def render(self):
-        if self.render_mode != "rgb_array" or self.world is None:
+        if self.render_mode != "rgb_array" or self._world is None:
             return None
         if self._camera is None:
             self._camera = SyntheticCamera(self.config, self.ids, self._rng)
@@ -218,7 +225,7 @@ class MultiNavigateEnv(ParallelEnv):
         return cv2.cvtColor(image, cv2.COLOR_GRAY2RGB)
 
     def close(self) -> None:
-        self.world = None
+        self._world = None
 
 
 def _ray_circles(origin: np.ndarray, angles: np.ndarray, centres: np.ndarray, radius: float) -> np.ndarray:

@@ -118,7 +118,7 @@ class NavigateEnv(gym.Env):
             self.observation_space = spaces.Box(0, 255, (h, w, 3), np.uint8)
         self._ray_angles = np.linspace(0.0, 2 * np.pi, n_rays, endpoint=False)
         self._ray_buffer = np.empty(n_rays)
-        self.world: TwinWorld | None = None
+        self._world: TwinWorld | None = None
         self._camera: SyntheticCamera | None = None
 
     # ---------------------------------------------------------------- set-up
@@ -152,6 +152,13 @@ class NavigateEnv(gym.Env):
         tree["scenario"]["robots"] = [robot]
         return config_from_dict(tree, source="<Navigate episode>")
 
+    @property
+    def world(self) -> TwinWorld:
+        """The episode's twin (after :meth:`reset`)."""
+        if self._world is None:
+            raise RuntimeError(f"{type(self).__name__}: call reset() before using the episode")
+        return self._world
+
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
         super().reset(seed=seed)
         merged = dict(self._options)
@@ -160,7 +167,7 @@ class NavigateEnv(gym.Env):
                 raise ValueError(f"Navigate.reset: unknown option {key!r}; known: {sorted(merged)}")
             merged[key] = value
         self.config = self._episode_config(self.np_random, merged)
-        self.world = TwinWorld(self.config)
+        self._world = TwinWorld(self.config)
         self.goal = np.array(self.config.scenario.robots[0].goal_xy_m)
         outlines = [obstacle_outline(o) for o in self.config.scenario.obstacles]
         self.map: OccupancyMap = build_map(
@@ -178,7 +185,7 @@ class NavigateEnv(gym.Env):
 
     # ------------------------------------------------------------------ step
     def step(self, action):
-        if self.world is None:
+        if self._world is None:
             raise RuntimeError("Navigate.step before reset")
         a = np.clip(np.asarray(action, dtype=np.float64).reshape(2), -1.0, 1.0)
         if self.action_kind == "velocity":
@@ -261,7 +268,7 @@ def random_obstacles(
     ``clearance_m`` from their centres, of the points in ``keep_clear_m`` (robots, goals)."""
     w, h = config.table.width_m, config.table.height_m
     clear = np.asarray(keep_clear_m if keep_clear_m else np.zeros((0, 2)), dtype=float).reshape(-1, 2)
-    out = []
+    out: list[dict[str, Any]] = []
     for _ in range(1000 * max(count, 1)):
         if len(out) == count:
             break

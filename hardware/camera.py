@@ -132,7 +132,7 @@ class OpenCVCamera:
         """Ask for every setting; note the ones the driver does not keep."""
         s, c = self.settings, self.config
         wishes = [
-            ("fourcc", cv2.CAP_PROP_FOURCC, float(cv2.VideoWriter_fourcc(*s.fourcc))),
+            ("fourcc", cv2.CAP_PROP_FOURCC, float(cv2.VideoWriter.fourcc(*s.fourcc))),
             ("width_px", cv2.CAP_PROP_FRAME_WIDTH, float(c.width_px)),
             ("height_px", cv2.CAP_PROP_FRAME_HEIGHT, float(c.height_px)),
             ("fps", cv2.CAP_PROP_FPS, float(c.fps)),
@@ -199,11 +199,12 @@ class OpenCVCamera:
                 lambda: self._newest is not None and self._newest.index != self._returned,
                 self.frame_timeout_s,
             )
-            if not arrived:
+            newest = self._newest
+            if not arrived or newest is None:
                 self.stats.stalls += 1
                 return None
-            self._returned = self._newest.index
-            return self._newest
+            self._returned = newest.index
+            return newest
 
     def close(self) -> None:
         """Stop the reader; it releases the capture once its current read returns."""

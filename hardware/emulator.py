@@ -126,17 +126,17 @@ class CoordinatorEmulator:
                 return None
             if b[0] == START:
                 break
-        raw = [self._read_byte() for _ in range(2)]
-        if None in raw:
+        high, low = self._read_byte(), self._read_byte()
+        if high is None or low is None:
             return None
-        length = (raw[0] << 8) | raw[1]
+        length = (high << 8) | low
         body = []
         for _ in range(length + 1):
             value = self._read_byte()
             if value is None:
                 return None
             body.append(value)
-        return bytearray([START, raw[0], raw[1], *body])
+        return bytearray([START, high, low, *body])
 
     def _send(self, packet: XBeeAPIPacket) -> None:
         data = packet.output(escaped=self.mode == OperatingMode.ESCAPED_API_MODE)

@@ -131,9 +131,10 @@ def decode(payload: bytes) -> Message:
         return Wheels(seq, values[0] / 100, values[1] / 100)
     if kind == MessageType.BATTERY_REPLY:
         return BatteryReply(seq, values[0] / 1000)
-    return {
+    empty: dict[MessageType, type[Stop | BatteryRequest | Ping | Pong]] = {
         MessageType.STOP: Stop,
         MessageType.BATTERY_REQUEST: BatteryRequest,
         MessageType.PING: Ping,
         MessageType.PONG: Pong,
-    }[kind](seq)
+    }
+    return empty[kind](seq)

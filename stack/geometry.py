@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import math
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, overload
 
 import numpy as np
 
@@ -14,8 +14,12 @@ CIRCLE_SEGMENTS = 96
 """Vertices of the polygon that stands for a circle (chord error 0.05 % of r)."""
 
 
+@overload
+def wrap_angle(angle: float) -> float: ...
+@overload
+def wrap_angle(angle: np.ndarray) -> np.ndarray: ...
 def wrap_angle(angle: float | np.ndarray) -> float | np.ndarray:
-    """Wrap angles to (-pi, pi]."""
+    """Wrap angles to (-pi, pi]: a float for a float, an array for an array."""
     wrapped = np.pi - np.mod(np.pi - np.asarray(angle, dtype=float), 2 * np.pi)
     return float(wrapped) if np.ndim(wrapped) == 0 else wrapped
 

@@ -86,4 +86,4 @@ class CameraModel:
         cols, rows = np.meshgrid(np.arange(w, dtype=np.float64), np.arange(h, dtype=np.float64))
         grid = np.stack([cols, rows], axis=-1).reshape(-1, 1, 2)
         source = cv2.undistortPoints(grid, self.K, self.dist, P=self.K).reshape(h, w, 2)
-        return cv2.convertMaps(source.astype(np.float32), None, cv2.CV_16SC2)
+        return cv2.convertMaps(source.astype(np.float32), None, cv2.CV_16SC2)  # type: ignore[call-overload]

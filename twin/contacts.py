@@ -62,7 +62,7 @@ class ContactLog:
         if part_a.kind == "robot" and part_b.kind == "robot" and part_a.index == part_b.index:
             return
         points = arbiter.contact_point_set.points
-        point = points[0].point_a if points else a.body.position
+        point = points[0].point_a if points else a.body.position  # type: ignore[union-attr]
         contact = Contact(
             start_s=self._clock(),
             robot_id=part_a.index,
@@ -73,7 +73,8 @@ class ContactLog:
         self.contacts.append(contact)
 
     def separate(self, arbiter: pymunk.Arbiter, space: pymunk.Space, data: Any) -> None:
-        contact = self._open.pop(tuple(arbiter.shapes), None)
+        a, b = arbiter.shapes
+        contact = self._open.pop((a, b), None)
         if contact is not None:
             contact.end_s = self._clock()
 

@@ -62,6 +62,7 @@ class MjpegServer:
     @property
     def url(self) -> str:
         host, port = self._http.server_address[:2]
+        assert isinstance(host, str), "an IPv4 or IPv6 server has a textual address"
         return f"http://{host}:{port}/stream.mjpg"
 
     def publish(self, image: np.ndarray) -> None:

@@ -118,9 +118,7 @@ class TwinWorld:
         static = self.space.static_body
         for index, obstacle in enumerate(self.config.scenario.obstacles):
             if isinstance(obstacle, CircleObstacle):
-                shapes: list[pymunk.Shape] = [
-                    pymunk.Circle(static, obstacle.radius_m, tuple(obstacle.center_m))
-                ]
+                shapes: list[pymunk.Shape] = [pymunk.Circle(static, obstacle.radius_m, obstacle.center_m)]
             else:
                 outline = [tuple(p) for p in obstacle_outline(obstacle)]
                 pieces = pymunk.autogeometry.convex_decomposition(outline + [outline[0]], 1e-6)
@@ -135,7 +133,7 @@ class TwinWorld:
         robot = self.config.robot
         size = robot.body_size_m
         body = pymunk.Body(robot.mass_kg, pymunk.moment_for_box(robot.mass_kg, (size, size)))
-        body.position = tuple(placement.start_xy_m)
+        body.position = placement.start_xy_m
         body.angle = math.radians(placement.start_heading_deg)
         corner = 0.1 * size
         shape = pymunk.Poly.create_box(body, (size - 2 * corner, size - 2 * corner), corner)

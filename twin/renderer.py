@@ -116,6 +116,7 @@ class SyntheticCamera:
         H = self.model.homography
         w, h = self.model.size
         blur = self.effects.motion_blur and velocities is not None
+        speeds = velocities if velocities is not None else np.zeros_like(poses)
         for i, top in enumerate(self._tops):
             if self.robot_ids[i] in self.hidden:
                 continue
@@ -128,12 +129,12 @@ class SyntheticCamera:
                 u, v = self.model.world_to_undistorted(poses[i, :2]).round().astype(int)[0]
                 scale = float(self._falloff_scale[min(max(v, 0), h - 1), min(max(u, 0), w - 1)])
                 patch = cv2.convertScaleAbs(patch, alpha=scale)
-            margin = 2 + (self._blur_reach(velocities[i]) if blur else 0)
+            margin = 2 + (self._blur_reach(speeds[i]) if blur else 0)
             roi = warp_patch(frame, patch, warp, cv2.INTER_LINEAR, margin)
             if roi is None:
                 continue
             if blur:
-                self._motion_blur(roi, velocities[i])
+                self._motion_blur(roi, speeds[i])
         if self.effects.blur_sigma_px > 0:
             cv2.GaussianBlur(frame, (0, 0), self.effects.blur_sigma_px, dst=frame)
         if self._distortion is not None:

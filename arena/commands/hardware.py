@@ -7,9 +7,13 @@ import signal
 import threading
 import time
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from arena.errors import UsageError
 from stack.config import DEFAULT_SCENARIO, load_config
+
+if TYPE_CHECKING:
+    from stack.runtime.messages import BatteryReading
 
 
 def configure(hardware: argparse.ArgumentParser) -> None:
@@ -53,7 +57,7 @@ def run_check(args: argparse.Namespace) -> int:
             f"{device.get_firmware_version().hex()}, hardware {device.get_hardware_version()}, "
             f"PAN ID {device.get_pan_id().hex().lstrip('0') or '0'}, node '{device.get_node_id()}'"
         )
-        batteries = {}
+        batteries: dict[int, BatteryReading] = {}
         rssi = {}
         for robot_id in sorted(radio.remotes):
             radio.ping(robot_id)
@@ -62,8 +66,8 @@ def run_check(args: argparse.Namespace) -> int:
             while time.monotonic() < deadline and (
                 robot_id not in batteries or radio.stats[robot_id].last_pong_s is None
             ):
-                for reading in radio.poll().batteries:
-                    batteries[reading.robot_id] = reading
+                for answer in radio.poll().batteries:
+                    batteries[answer.robot_id] = answer
                 time.sleep(0.01)
             if robot_id in batteries:
                 rssi[robot_id] = radio.rssi_dbm()  # of the reply just received

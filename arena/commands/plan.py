@@ -188,11 +188,11 @@ def draw_plan(occupancy: OccupancyMap, result: PlanResult, start, goal, px_per_c
     import numpy as np
 
     rows, cols = occupancy.shape
-    image = np.full((rows, cols, 3), 255, np.uint8)
-    image[~occupancy.free] = (200, 200, 200)
-    image[occupancy.occupied] = (30, 30, 30)
+    grid = np.full((rows, cols, 3), 255, np.uint8)
+    grid[~occupancy.free] = (200, 200, 200)
+    grid[occupancy.occupied] = (30, 30, 30)
     image = cv2.resize(
-        np.flipud(image), (cols * px_per_cell, rows * px_per_cell), interpolation=cv2.INTER_NEAREST
+        np.flipud(grid), (cols * px_per_cell, rows * px_per_cell), interpolation=cv2.INTER_NEAREST
     )
     scale = px_per_cell / occupancy.resolution_m
 

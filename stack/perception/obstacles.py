@@ -45,14 +45,17 @@ class ObstacleExtractor:
         """Obstacle outlines in table metres, each (N, 2) counter-clockwise."""
         if not calibration.calibrated:
             return []
-        search = self._search_mask(gray.shape, calibration).copy()
+        static = self._search_mask(gray.shape, calibration)
+        search = static.copy()
         px_per_m = calibration.px_per_m()
         for polygon in self._robot_footprints(robots):
             cv2.fillPoly(search, [np.round(calibration.to_pixels(polygon)).astype(np.int32)], 0)
 
-        threshold = self.config.perception.obstacle_threshold
-        if threshold is None:
-            threshold = otsu_threshold(gray[::4, ::4], self._static_mask[::4, ::4])
+        threshold: float
+        if self.config.perception.obstacle_threshold is None:
+            threshold = otsu_threshold(gray[::4, ::4], static[::4, ::4])
+        else:
+            threshold = self.config.perception.obstacle_threshold
         self.last_threshold = float(threshold)
         # dark where gray < threshold, within the search mask
         _, dark = cv2.threshold(gray, threshold - 0.5, 255, cv2.THRESH_BINARY_INV)
@@ -76,6 +79,7 @@ class ObstacleExtractor:
     def _search_mask(self, shape: tuple[int, ...], calibration: TableCalibration) -> np.ndarray:
         """The table, inset, without the reference markers; cached per homography."""
         H = calibration.homography
+        assert H is not None, "a calibrated table has a homography"
         if (
             self._static_mask is not None
             and self._mask_homography is not None

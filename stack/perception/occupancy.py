@@ -43,7 +43,8 @@ class OccupancyMap:
 
     @property
     def shape(self) -> tuple[int, int]:
-        return self.occupied.shape  # type: ignore[return-value]
+        rows, cols = self.occupied.shape
+        return rows, cols
 
     @property
     def free(self) -> np.ndarray:

@@ -64,11 +64,11 @@ class SafetyFilter:
         n = len(self.ids)
         seen = np.ones(n, bool) if seen is None else seen
         reasons = self.rules(poses, seen, active, t_s)
-        for k in np.flatnonzero(active & ~seen):
-            reasons[int(k)] = (HoldReason.STALE_POSE, set())
+        for stale in np.flatnonzero(active & ~seen):
+            reasons[int(stale)] = (HoldReason.STALE_POSE, set())
         if reachable is not None:
-            for k in np.flatnonzero(active & ~reachable):
-                reasons[int(k)] = (HoldReason.RADIO, set())
+            for cut_off in np.flatnonzero(active & ~reachable):
+                reasons[int(cut_off)] = (HoldReason.RADIO, set())
         ids = self.ids
         self.holds.record({int(ids[k]): why for k, why in reasons.items()}, t_s)
         self.stop[:] = False
