@@ -11,7 +11,8 @@ without it.
 
 Rewards, terminations and truncations are per agent as in ``Navigate``; an
 agent that reaches its goal or touches something leaves ``agents`` and its
-robot stops. ``parallel_env(**kwargs)`` builds one (PettingZoo's convention).
+robot stops, and its last info dict carries its ``figures`` (:mod:`envs.episode`).
+``parallel_env(**kwargs)`` builds one (PettingZoo's convention).
 """
 
 from __future__ import annotations
@@ -25,6 +26,7 @@ import numpy as np
 from gymnasium import spaces
 from pettingzoo import ParallelEnv
 
+from envs.episode import EpisodeLog
 from envs.navigate import NavigateEnv, random_obstacles
 from envs.observation import state_observation
 from stack.config import config_from_dict
@@ -142,6 +144,7 @@ class MultiNavigateEnv(ParallelEnv):
         self._index = {rid: k for k, rid in enumerate(self.ids)}
         poses = self.world.poses()
         self._distance = np.linalg.norm(poses[:, :2] - self.goals, axis=1)
+        self._log = EpisodeLog(len(self.ids))
         observations = {a: self._observe(k, poses) for k, a in enumerate(self.possible_agents)}
         return observations, {a: self._info(k, False) for k, a in enumerate(self.possible_agents)}
 
@@ -161,6 +164,12 @@ class MultiNavigateEnv(ParallelEnv):
         left, right = self.drive.saturate(*self.drive.wheel_rpm(v, w))
         for k, rid in enumerate(self.ids):
             self.world.command_wheels(rid, float(left[k]), float(right[k]))
+        self._log.add(
+            self.world.time_s,
+            poses,
+            np.column_stack([left, right]),
+            np.column_stack(self.drive.body_velocity(left, right)),
+        )
         self.world.step(self.substeps)
         poses = self.world.poses()
         velocities = self.world.velocities()
@@ -187,6 +196,9 @@ class MultiNavigateEnv(ParallelEnv):
             observations[agent] = self._observe(k, poses, velocities)
             infos[agent] = self._info(k, reached)
         self._distance = distance
+        for k, agent in enumerate(self.possible_agents):
+            if agent in terminations and (terminations[agent] or truncations[agent]):
+                infos[agent]["figures"] = self._log.figures(k, self.goals[k], self.world.time_s, poses[k])
         self.agents = [a for a in self.agents if not (terminations[a] or truncations[a])]
         return observations, rewards, terminations, truncations, infos
 

@@ -30,7 +30,8 @@ minus 5 for each new contact; plus 10 on reaching the goal.
 Terminated when the robot's centre is within ``goal_tolerance_m`` of the goal,
 or, with ``end_on_contact=True`` (default), when it touches anything.
 Truncated at ``time_limit_s``. The info dict carries ``distance_m``,
-``contacts`` and ``is_success``.
+``contacts`` and ``is_success``; at the episode's last step also ``figures``,
+the mission report's figures of the episode (:mod:`envs.episode`).
 
 ## Arguments
 ``scenario`` (name or file; its first robot's start and goal, its obstacles),
@@ -51,6 +52,7 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
+from envs.episode import EpisodeLog
 from envs.observation import state_observation
 from stack.config import ArenaConfig, ConfigError, config_from_dict, load_config
 from stack.geometry import obstacle_outline
@@ -181,6 +183,7 @@ class NavigateEnv(gym.Env):
         self.t_s = 0.0
         self._contacts = 0
         self._distance = float(np.linalg.norm(self.world.poses()[0, :2] - self.goal))
+        self._log = EpisodeLog(1)
         return self._observe(), self._info()
 
     # ------------------------------------------------------------------ step
@@ -195,6 +198,9 @@ class NavigateEnv(gym.Env):
         else:
             left, right = a * self.drive.max_wheel_rpm
         self.world.command_wheels(int(self.world.ids[0]), float(left), float(right))
+        self._log.add(
+            self.t_s, self.world.poses(), np.array([left, right]), self.drive.body_velocity(left, right)
+        )
         self.world.step(self.substeps)
         self.t_s = self.world.time_s
         distance = float(np.linalg.norm(self.world.poses()[0, :2] - self.goal))
@@ -208,7 +214,10 @@ class NavigateEnv(gym.Env):
             reward += 10.0
         terminated = reached or (self.end_on_contact and new_contacts > 0)
         truncated = not terminated and self.t_s >= self.time_limit_s - 1e-9
-        return self._observe(), float(reward), terminated, truncated, self._info(reached)
+        info = self._info(reached)
+        if terminated or truncated:
+            info["figures"] = self._log.figures(0, self.goal, self.t_s, self.world.poses()[0])
+        return self._observe(), float(reward), terminated, truncated, info
 
     def _info(self, reached: bool = False) -> dict[str, Any]:
         return {

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import math
 import time
+from functools import partial
 
 import numpy as np
 
@@ -28,30 +29,6 @@ def gamma_rrtstar(free_area_m2: float) -> float:
     """A radius constant above Karaman and Frazzoli's bound for the plane:
     gamma > 2 (1 + 1/d)^(1/d) (area / unit-disc area)^(1/d) with d = 2."""
     return 1.1 * 2.0 * math.sqrt(1.5) * math.sqrt(free_area_m2 / math.pi)
-
-
-def rrtstar(
-    occupancy: OccupancyMap,
-    grid: np.ndarray,
-    start: np.ndarray,
-    goal: np.ndarray,
-    params: PlannerConfig,
-    rng: np.random.Generator,
-) -> SearchOutcome:
-    """RRT* as the reference system used it: uniform samples (and a goal bias)."""
-    return _grow(occupancy, grid, start, goal, params, rng, informed=False)
-
-
-def informed_rrtstar(
-    occupancy: OccupancyMap,
-    grid: np.ndarray,
-    start: np.ndarray,
-    goal: np.ndarray,
-    params: PlannerConfig,
-    rng: np.random.Generator,
-) -> SearchOutcome:
-    """Informed RRT*: once a route exists, samples come only from its ellipse."""
-    return _grow(occupancy, grid, start, goal, params, rng, informed=True)
 
 
 def _grow(
@@ -147,6 +124,12 @@ def _grow(
         tree_nodes=tree.nodes[:n].copy(),
         tree_parents=tree.parent[:n].copy(),
     )
+
+
+rrtstar = partial(_grow, informed=False)
+"""RRT* as the reference system used it: uniform samples (and a goal bias)."""
+informed_rrtstar = partial(_grow, informed=True)
+"""Informed RRT*: once a route exists, samples come only from its ellipse."""
 
 
 def _branch(tree: core.Tree, node: int) -> np.ndarray:

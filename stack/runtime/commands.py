@@ -27,7 +27,7 @@ from stack.planning.fleet import FleetPlan, RobotTask
 from stack.planning.result import PlanningError, PlanResult
 from stack.runtime.backend import Clock, Radio
 from stack.runtime.events import CommandRefusedEvent, EventBus
-from stack.runtime.fleet import CommandRefused, Fleet, RobotState
+from stack.runtime.fleet import CommandRefused, Fleet, RobotSlot, RobotState
 from stack.runtime.poses import FleetPoses
 from stack.runtime.routes import Routes
 from stack.safety.base import SafetyFilter
@@ -82,7 +82,7 @@ class CommandSurface:
             done += 1
 
     # ------------------------------------------------------------- commands
-    def _check(self, command: str, robot_id: int):
+    def _check(self, command: str, robot_id: int) -> RobotSlot:
         try:
             return self.fleet.check(command, robot_id, self.safety.open)
         except CommandRefused as exc:
@@ -139,7 +139,7 @@ class CommandSurface:
 
     def start(self, robot_id: int) -> None:
         self._check("start", robot_id)
-        self.fleet.move(robot_id, RobotState.RUNNING, self.clock.now())
+        self.fleet.apply("start", robot_id, self.clock.now())
 
     def start_all(self) -> list[int]:
         """Start every routed robot; returns their ids."""
@@ -185,7 +185,7 @@ class CommandSurface:
             self._refused("drive", reason)
             raise CommandRefused(reason)
         now = self.clock.now()
-        self.fleet.move(robot_id, RobotState.MANUAL, now)
+        self.fleet.apply("drive", robot_id, now)
         slot.manual = (float(v_m_s), float(w_rad_s), now + self.config.safety.manual_timeout_s)
 
     def battery(self, robot_id: int) -> None:

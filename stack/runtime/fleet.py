@@ -51,7 +51,9 @@ class Rule:
     hints: dict[str, str] = field(default_factory=dict)
     """Extra words for the refusal from some states."""
     to: RobotState | None = None
-    """The state the command leads to (None: the command decides from its outcome)."""
+    """The state an accepted command leads to (None: it depends on the command's outcome:
+    a plan routes or fails the robot, a stop leaves it routed or idle, an override leaves
+    it running)."""
 
 
 _STOPPED = frozenset({"idle", "routed", "done", "failed"})
@@ -66,9 +68,7 @@ RULES: dict[str, Rule] = {
     ),
     "stop": Rule(frozenset({"running", HELD, "manual"}), "robot {robot} is {state}: it is not moving"),
     "override": Rule(
-        frozenset({HELD}),
-        "robot {robot} is {state}: only a robot held by the monitor can be overridden",
-        to=RobotState.RUNNING,
+        frozenset({HELD}), "robot {robot} is {state}: only a robot held by the monitor can be overridden"
     ),
     "drive": Rule(
         _STOPPED | {"manual"},
@@ -128,6 +128,12 @@ class Fleet:
         if state not in rule.accepted:
             raise CommandRefused(rule.refusal.format(robot=robot_id, state=state) + rule.hints.get(state, ""))
         return slot
+
+    def apply(self, command: str, robot_id: int, t_s: float) -> None:
+        """Move the robot to the state an accepted ``command`` leads to."""
+        to = RULES[command].to
+        assert to is not None, f"{command} decides its state from its outcome"
+        self.move(robot_id, to, t_s)
 
     def move(self, robot_id: int, state: RobotState, t_s: float, reason: str = "") -> None:
         slot = self.slots[robot_id]

@@ -7,7 +7,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from stack.config.schema import ArenaConfig
-from stack.perception.occupancy import OccupancyMap, build_map, guard_band_m
+from stack.perception.occupancy import OccupancyMap, map_from_config
 from stack.perception.pipeline import Perception
 from stack.perception.types import Observation
 from stack.runtime.backend import Camera
@@ -38,14 +38,7 @@ def survey(
         poses.take_observation(observation, frame.t_s)
         if observation.calibrated and set(poses.ids) <= set(observation.robots):
             poses.last_frame_s = frame.t_s
-            occupancy = build_map(
-                observation.obstacles,
-                width_m=config.table.width_m,
-                height_m=config.table.height_m,
-                resolution_m=config.perception.grid_resolution_m,
-                guard_m=guard_band_m(config),
-            )
-            return Survey(observation.obstacles, occupancy, observation)
+            return Survey(observation.obstacles, map_from_config(config, observation.obstacles), observation)
     if not perception.calibration.calibrated:
         why = "the table is not calibrated (fewer than two reference markers seen)"
     else:

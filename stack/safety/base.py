@@ -14,6 +14,7 @@ part in replanning (:meth:`due_for_replan`, :meth:`replanned`).
 
 from __future__ import annotations
 
+from abc import ABC, abstractmethod
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -24,7 +25,7 @@ if TYPE_CHECKING:
     from stack.config.schema import ArenaConfig
 
 
-class SafetyFilter:
+class SafetyFilter(ABC):
     name = ""
     """The registry name."""
 
@@ -41,8 +42,9 @@ class SafetyFilter:
         """The forward speeds this filter let through last tick [m/s]."""
 
     @classmethod
+    @abstractmethod
     def from_config(cls, config: ArenaConfig, robot_ids: list[int]) -> SafetyFilter:
-        raise NotImplementedError
+        """The filter for these robots, with its parameters from the config."""
 
     # ---------------------------------------------------------------- filter
     def __call__(
@@ -85,11 +87,11 @@ class SafetyFilter:
         self.last_v = v
         return v, w, self.holds.open
 
+    @abstractmethod
     def rules(
         self, poses: np.ndarray, seen: np.ndarray, active: np.ndarray, t_s: float
     ) -> dict[int, tuple[HoldReason, set[int]]]:
         """This tick's holds between robots: robot index -> (reason, ids of those causing it)."""
-        raise NotImplementedError
 
     # -------------------------------------------------------------- commands
     def impose(self, robot_id: int, reason: HoldReason, t_s: float) -> None:

@@ -89,3 +89,22 @@ def test_random_obstacles_are_seeded_and_keep_clear_of_robots_and_goals():
     assert all(np.array_equal(obs_a[k], obs_b[k]) for k in obs_a)
     a.reset(seed=8)
     assert a.config.scenario.obstacles != b.config.scenario.obstacles
+
+
+def test_each_agent_leaves_with_its_figures():
+    env = multi_navigate_v0.parallel_env(scenario="four_robots", time_limit_s=0.5)
+    env.reset(seed=0)
+    last = {}
+    while env.agents:
+        _, _, _, _, infos = env.step({a: np.array([0.2, 0.0], np.float32) for a in env.agents})
+        last.update({a: i for a, i in infos.items() if "figures" in i})
+    assert set(last) == set(env.possible_agents)
+    for info in last.values():
+        figures = info["figures"]
+        assert figures["iterations"] == 30  # 0.5 s at 60 decisions per second
+        assert figures["max_v_m_s"] == pytest.approx(0.2 * env.drive.max_speed_m_s)
+        # the wheels follow the command through the first-order motor lag tau:
+        # distance = v (T - tau (1 - exp(-T / tau)))
+        tau = env.config.robot.motor_time_constant_s
+        expected = figures["max_v_m_s"] * (0.5 - tau * (1 - math.exp(-0.5 / tau)))
+        assert figures["driven_length_m"] == pytest.approx(expected, rel=0.02)

@@ -83,6 +83,12 @@ def test_reaching_the_goal_terminates_with_the_bonus(tmp_path):
     assert terminated and not truncated and info["is_success"]
     assert reward > 10.0
     assert info["distance_m"] <= env.goal_tolerance_m
+    # the episode's figures, as a mission reports them: 0.6 m from (0.3, 0.4) to (0.9, 0.4)
+    figures = info["figures"]
+    assert 0.6 - env.goal_tolerance_m <= figures["driven_length_m"] < 0.6 * 1.05
+    assert figures["max_v_m_s"] <= env.drive.max_speed_m_s + 1e-9
+    assert figures["max_heading_error_deg"] == pytest.approx(90.0, abs=1.0)  # it starts facing +y
+    assert figures["ise_position_m2s"] > 0 and figures["total_variation_rpm"] > 0
 
 
 def test_a_contact_ends_the_episode_and_costs(tmp_path):
@@ -102,11 +108,16 @@ def test_time_runs_out_as_a_truncation(tmp_path):
     steps = 0
     while True:
         steps += 1
-        _, _, terminated, truncated, _ = env.step(np.zeros(2, np.float32))
+        _, _, terminated, truncated, info = env.step(np.zeros(2, np.float32))
+        assert ("figures" in info) == (terminated or truncated)
         if terminated or truncated:
             break
     assert truncated and not terminated
     assert steps == round(1.0 / (env.substeps * env.world.step_s))
+    # standing still for 1 s 0.6 m from the goal: ISE = 0.36 m^2 s, nothing driven
+    assert info["figures"]["iterations"] == steps
+    assert info["figures"]["ise_position_m2s"] == pytest.approx(0.36, rel=0.02)
+    assert info["figures"]["driven_length_m"] == 0.0
 
 
 def test_range_readings_match_the_distance_to_the_edge(tmp_path):
