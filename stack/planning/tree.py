@@ -315,8 +315,3 @@ def grow(
         if math.hypot(gx - qx, gy - qy) <= eps and segment_free(qx, qy, gx, gy, grid, res):
             goal_nodes[state[N_GOAL]] = n
             state[N_GOAL] += 1
-
-
-@numba.njit(cache=True)
-def nearest_to(nodes, bucket_head, bucket_next, x, y, size, bx, by):
-    return _nearest(nodes, bucket_head, bucket_next, x, y, size, bx, by)

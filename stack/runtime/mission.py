@@ -202,30 +202,41 @@ class Mission:
         right: np.ndarray,
         holds: dict[int, Hold],
     ) -> dict[int, TickRow]:
-        poses = self.poses.poses
-        bearing = poses[:, 2] + heading_error
+        # Python floats for the rows, in one conversion per array
+        poses = self.poses.poses.tolist()
+        unwrapped = self.poses.unwrapped.tolist()
+        bearing = (self.poses.poses[:, 2] + heading_error).tolist()
+        error = np.where(running, heading_error, 0.0).tolist()
+        target, vs, ws, lefts, rights = (
+            targets.tolist(),
+            v.tolist(),
+            w.tolist(),
+            left.tolist(),
+            right.tolist(),
+        )
         t = now - self.started_s
         rows = {}
         for k, rid in enumerate(self.ids):
             slot = self.fleet.slots[rid]
             held = holds.get(rid)
+            (x, y, heading), (tx, ty) = poses[k], target[k]
             row = TickRow(
-                t_s=t,
-                x_m=float(poses[k, 0]),
-                y_m=float(poses[k, 1]),
-                heading_rad=float(poses[k, 2]),
-                heading_unwrapped_rad=float(self.poses.unwrapped[k]),
-                target_x_m=float(targets[k, 0]),
-                target_y_m=float(targets[k, 1]),
-                heading_setpoint_rad=float(bearing[k]),
-                heading_error_rad=float(heading_error[k]) if running[k] else 0.0,
-                position_error_m=slot.progress.cross_track_m(point[k]) if slot.progress is not None else 0.0,
-                v_m_s=float(v[k]),
-                w_rad_s=float(w[k]),
-                left_rpm=float(left[k]),
-                right_rpm=float(right[k]),
-                state=self.fleet.shown(rid, holds),
-                monitor=held.reason.name.lower() if held else "",
+                t,
+                x,
+                y,
+                heading,
+                unwrapped[k],
+                tx,
+                ty,
+                bearing[k],
+                error[k],
+                slot.progress.cross_track_m(point[k]) if slot.progress is not None else 0.0,
+                vs[k],
+                ws[k],
+                lefts[k],
+                rights[k],
+                self.fleet.shown(rid, holds),
+                held.reason.name.lower() if held else "",
             )
             self.records.add(rid, row)
             rows[rid] = row

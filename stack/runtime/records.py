@@ -8,9 +8,11 @@ from dataclasses import astuple, dataclass, fields
 import numpy as np
 
 
-@dataclass(frozen=True, slots=True)
+@dataclass(slots=True)
 class TickRow:
-    """What one control iteration records of one robot (the CSV's columns, in order)."""
+    """What one control iteration records of one robot (the CSV's columns, in order).
+    (Not frozen: a frozen dataclass's constructor costs a call per field, and the loop
+    makes one row per robot every tick.)"""
 
     t_s: float
     """Time since the run started [s]."""

@@ -66,22 +66,24 @@ class SafetyFilter(ABC):
         n = len(self.ids)
         seen = np.ones(n, bool) if seen is None else seen
         reasons = self.rules(poses, seen, active, t_s)
-        for stale in np.flatnonzero(active & ~seen):
-            reasons[int(stale)] = (HoldReason.STALE_POSE, set())
-        if reachable is not None:
+        all_seen = bool(seen.all())
+        if not all_seen:
+            for stale in np.flatnonzero(active & ~seen):
+                reasons[int(stale)] = (HoldReason.STALE_POSE, set())
+        if reachable is not None and not reachable.all():
             for cut_off in np.flatnonzero(active & ~reachable):
                 reasons[int(cut_off)] = (HoldReason.RADIO, set())
         ids = self.ids
         self.holds.record({int(ids[k]): why for k, why in reasons.items()}, t_s)
-        self.stop[:] = False
-        self.no_forward[:] = False
-        for k, (reason, _) in reasons.items():
-            if reason == HoldReason.TOO_CLOSE:
-                self.no_forward[k] = True
-            else:
-                self.stop[k] = True
-        halt = self.stop | ~seen
-        if halt.any() or self.no_forward.any():
+        self.stop.fill(False)
+        self.no_forward.fill(False)
+        if reasons or not all_seen:
+            for k, (reason, _) in reasons.items():
+                if reason == HoldReason.TOO_CLOSE:
+                    self.no_forward[k] = True
+                else:
+                    self.stop[k] = True
+            halt = self.stop | ~seen
             v = np.where(halt, 0.0, np.where(self.no_forward, np.minimum(v, 0.0), v))
             w = np.where(halt, 0.0, w)
         self.last_v = v

@@ -85,3 +85,16 @@ def test_time_running_out_fails_the_run_with_a_non_zero_status(small, tmp_path, 
     summary = json.loads((out / "summary.json").read_text())
     assert summary["robots"]["1"]["state"] == "failed"
     assert "time ran out" in summary["robots"]["1"]["reason"]
+
+
+def test_a_survey_that_cannot_see_the_table_is_one_line_and_exit_status_2(small, tmp_path, capsys):
+    """The camera looks at the floor beside the table: no reference marker, no calibration."""
+    away = tmp_path / "away.toml"
+    away.write_text(f'include = "{small.as_posix()}"\n[camera]\ncenter_xy_m = [3.0, 3.0]\n')
+    out = tmp_path / "away"
+    assert main(["run", str(away), "--out", str(out), "--no-progress", "--rerun", "off"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err == [
+        "arena: error: survey failed after 90 frames: the table is not calibrated "
+        "(fewer than two reference markers seen)"
+    ]

@@ -6,10 +6,11 @@ import cv2
 import numpy as np
 import pytest
 
-from stack.config import config_from_dict, load_config
+from stack.config import load_config
 from stack.markers import reference_marker_corners
 from stack.perception.pipeline import Perception
 from stack.runtime.messages import Frame
+from tests.conftest import build_config
 from twin.renderer import SyntheticCamera
 
 CONFIG = load_config("four_robots")
@@ -68,18 +69,16 @@ def test_the_last_calibration_is_held_while_the_markers_are_hidden():
 def test_a_fixed_calibration_from_config_needs_no_reference_markers():
     renderer = SyntheticCamera(CONFIG, [r.id for r in CONFIG.scenario.robots])
     pixel_to_table = np.linalg.inv(renderer.model.homography)
-    tree = CONFIG.model_dump(mode="json")
-    tree["perception"]["fixed_homography"] = (pixel_to_table / pixel_to_table[2, 2]).tolist()
-    config = config_from_dict(tree)
+    config = build_config(
+        "four_robots", perception={"fixed_homography": (pixel_to_table / pixel_to_table[2, 2]).tolist()}
+    )
     observation = Perception(config).process(frame_without(renderer, set(config.markers.reference_ids)))
     assert observation.calibrated and observation.calibration_source == "fixed"
     assert max(position_errors_mm(observation)) < 0.5
 
 
 def test_lens_distortion_in_the_camera_config_is_taken_out():
-    tree = CONFIG.model_dump(mode="json")
-    tree["camera"].update(k1=-0.08, k2=0.01)
-    config = config_from_dict(tree)
+    config = build_config("four_robots", camera={"k1": -0.08, "k2": 0.01})
     renderer = SyntheticCamera(config, [r.id for r in config.scenario.robots])
     observation = Perception(config).process(Frame(renderer.render(POSES), 0.0, 0))
     assert max(position_errors_mm(observation)) < 0.5
