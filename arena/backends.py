@@ -8,10 +8,14 @@ imported only when their backend is opened.
 from __future__ import annotations
 
 from collections.abc import Callable
+from typing import TYPE_CHECKING
 
-from stack.config.schema import ArenaConfig
 from stack.registry import Registry
-from stack.runtime.backend import Backend, BackendOptions
+from stack.runtime.backend import BackendOptions
+
+if TYPE_CHECKING:
+    from stack.config.schema import ArenaConfig
+    from stack.runtime.backend import Backend
 
 BACKENDS: Registry[Callable[[ArenaConfig, BackendOptions], Backend]] = Registry(
     "backend",

@@ -9,7 +9,7 @@ import sys
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from stack.config import DEFAULT_SCENARIO, load_config
+from stack.config.paths import DEFAULT_SCENARIO
 
 if TYPE_CHECKING:
     from stack.perception.types import Observation
@@ -28,6 +28,7 @@ def configure(detect: argparse.ArgumentParser) -> None:
 def run_detect(args: argparse.Namespace) -> int:
     import cv2
 
+    from stack.config import load_config
     from stack.perception.annotate import annotate
     from stack.perception.occupancy import map_from_config
     from stack.perception.pipeline import Perception

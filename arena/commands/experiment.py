@@ -13,7 +13,6 @@ import json
 import math
 from pathlib import Path
 
-from stack.config import config_from_dict, load_config
 from stack.runtime.pose_source import FEEDBACKS
 
 SETTINGS = [("pid", 0.004), ("pid", 0.008), ("pid", 0.016), ("ik", 3.0), ("ik", 5.0), ("ik", 7.0)]
@@ -34,6 +33,7 @@ def configure(experiment: argparse.ArgumentParser) -> None:
 
 def run_one(scenario: str, kind: str, value: float, feedback: str, seed: int, duration_s: float) -> dict:
     from arena.twin_mission import twin_mission
+    from stack.config import config_from_dict, load_config
 
     tree = load_config(scenario).model_dump(mode="json")
     tree["control"]["controller"] = kind

@@ -10,7 +10,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from arena.errors import UsageError
-from stack.config import DEFAULT_SCENARIO, load_config
+from stack.config.paths import DEFAULT_SCENARIO
 
 if TYPE_CHECKING:
     from stack.runtime.messages import BatteryReading
@@ -44,6 +44,7 @@ def configure(hardware: argparse.ArgumentParser) -> None:
 
 def run_check(args: argparse.Namespace) -> int:
     from hardware.xbee_radio import RadioError, XBeeRadio
+    from stack.config import load_config
 
     config = load_config(args.config)
     try:
@@ -98,6 +99,7 @@ def run_check(args: argparse.Namespace) -> int:
 
 def run_emulate(args: argparse.Namespace) -> int:
     from hardware.table_emulator import RealTimeTwin
+    from stack.config import load_config
 
     config = load_config(args.scenario)
     try:

@@ -8,7 +8,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from arena.errors import UsageError
-from stack.config import DEFAULT_SCENARIO, load_config
+from stack.config.paths import DEFAULT_SCENARIO
 from stack.planning.registry import PLANNERS
 
 if TYPE_CHECKING:
@@ -106,6 +106,7 @@ def map_from_image(
 def run_plan(args: argparse.Namespace) -> int:
     import cv2
 
+    from stack.config import load_config
     from stack.geometry import obstacle_outline
     from stack.perception.occupancy import build_map, guard_band_m
     from stack.planning.planner import plan_route

@@ -8,7 +8,7 @@ from pathlib import Path
 
 from arena.backends import BACKENDS
 from arena.errors import UsageError
-from stack.config import DEFAULT_SCENARIO, load_config
+from stack.config.paths import DEFAULT_SCENARIO
 from stack.control.registry import CONTROLLERS
 from stack.runtime.pose_source import FEEDBACKS
 from stack.safety.registry import SAFETY_FILTERS
@@ -45,6 +45,8 @@ def configure(run: argparse.ArgumentParser) -> None:
 
 
 def run_mission(args: argparse.Namespace) -> int:
+    from stack.config import load_config
+
     if args.duration <= 0:
         raise UsageError(f"--duration must be positive, got {args.duration}")
     if args.backend != "twin" and args.feedback == "truth":

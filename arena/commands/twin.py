@@ -8,7 +8,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from arena.errors import UsageError
-from stack.config import DEFAULT_SCENARIO, load_config
+from stack.config.paths import DEFAULT_SCENARIO
 
 if TYPE_CHECKING:
     from stack.runtime.messages import Frame
@@ -37,6 +37,7 @@ def configure(twin: argparse.ArgumentParser) -> None:
 def run_render(args: argparse.Namespace) -> int:
     import cv2
 
+    from stack.config import load_config
     from twin.backend import TwinBackend
 
     config = load_config(args.scenario)
@@ -60,6 +61,7 @@ def run_drive(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
     from arena.recording import RunRecording
+    from stack.config import load_config
     from twin.backend import TwinBackend
     from twin.drive import WanderPattern, drive_open_loop
 

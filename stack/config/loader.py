@@ -17,12 +17,10 @@ from typing import Any
 from pydantic import ValidationError
 
 from stack.config.checks import semantic_errors
+from stack.config.paths import CONFIG_DIR, DEFAULT_SCENARIO, SCENARIO_DIR
 from stack.config.schema import ArenaConfig
 
-CONFIG_DIR = Path(__file__).resolve().parents[2] / "configs"
-"""The project's own configs/ folder."""
-SCENARIO_DIR = CONFIG_DIR / "scenarios"
-DEFAULT_SCENARIO = "four_robots"
+__all__ = ["CONFIG_DIR", "DEFAULT_SCENARIO", "SCENARIO_DIR", "ConfigError", "config_from_dict", "load_config"]
 
 _DISCRIMINATOR_TAGS = {"circle", "rect", "polygon"}
 

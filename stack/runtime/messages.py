@@ -4,8 +4,10 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from enum import Enum
+from typing import TYPE_CHECKING
 
-import numpy as np
+if TYPE_CHECKING:
+    import numpy as np
 
 
 @dataclass(frozen=True, slots=True)
@@ -54,7 +56,7 @@ class BatteryReading:
 
     def percent(self, empty_v: float, full_v: float) -> float:
         """Charge as the reference's GUI showed it: 0 % at empty_v, 100 % at full_v."""
-        return float(np.clip((self.volts - empty_v) / (full_v - empty_v), 0.0, 1.0) * 100.0)
+        return min(max((self.volts - empty_v) / (full_v - empty_v), 0.0), 1.0) * 100.0
 
 
 @dataclass(slots=True)
