@@ -20,6 +20,7 @@ from stack.planning.collision import jump_grid, route_is_valid, segment_free
 from stack.planning.postprocess import shortcut, smooth
 from stack.planning.registry import PLANNERS
 from stack.planning.result import PlanningError, PlanResult
+from stack.planning.search import ProgressCallback
 
 
 def check_endpoint(occupancy: OccupancyMap, name: str, xy: np.ndarray) -> None:
@@ -46,8 +47,10 @@ def plan_route(
     goal_m: np.ndarray | tuple[float, float],
     params: PlannerConfig,
     seed: int = 0,
+    progress: ProgressCallback | None = None,
 ) -> PlanResult:
-    """Plan from ``start_m`` to ``goal_m``; unreachable goals and spent budgets return solved=False."""
+    """Plan from ``start_m`` to ``goal_m``; unreachable goals and spent budgets return solved=False.
+    ``progress`` is shown the tree as it grows (see :mod:`stack.planning.search`)."""
     start = np.asarray(start_m, dtype=float).reshape(2)
     goal = np.asarray(goal_m, dtype=float).reshape(2)
     check_endpoint(occupancy, "start", start)
@@ -76,7 +79,7 @@ def plan_route(
             tree_parents=np.array([-1]),
         )
 
-    outcome = search(occupancy, grid, start, goal, params, rng)
+    outcome = search(occupancy, grid, start, goal, params, rng, progress)
     route = outcome.route
     raw_cost = path_length(route)
     if outcome.solved and params.shortcut:
@@ -92,7 +95,7 @@ def plan_route(
         raw_cost=raw_cost,
         iterations=outcome.iterations,
         nodes=outcome.nodes,
-        time_s=time.perf_counter() - started,
+        time_s=time.perf_counter() - started - outcome.watched_s,
         first_solution_s=outcome.first_solution_s,
         goal_distance_m=outcome.goal_distance_m,
         planner=params.planner,

@@ -16,10 +16,13 @@ import numpy as np
 from stack.config.schema import PlannerConfig
 from stack.perception.occupancy import OccupancyMap
 from stack.planning import tree as core
-from stack.planning.search import SearchOutcome
+from stack.planning.search import ProgressCallback, SearchOutcome, SearchProgress
 
 CHUNK = 32
 """Iterations per call into the compiled core; time limits are checked between calls."""
+
+PROGRESS_EVERY_S = 0.05
+"""How often a watcher (``progress``) is shown the tree [s of planning]."""
 
 PROBE_GUARDS = 2.0
 """Spacing of the probe that refuses most blocked edges early, in guard bands (see probe_blocked)."""
@@ -38,6 +41,7 @@ def _grow(
     goal: np.ndarray,
     params: PlannerConfig,
     rng: np.random.Generator,
+    progress: ProgressCallback | None = None,
     *,
     informed: bool,
 ) -> SearchOutcome:
@@ -71,6 +75,9 @@ def _grow(
     vector[core.P_PROBE] = max(PROBE_GUARDS * occupancy.guard_m, 2 * res)
     max_iterations = params.max_iterations or 50 * params.nodes
     first_solution_s: float | None = None
+    shown_s = 0.0
+    watched_s = 0.0
+    """Time spent in ``progress``: the operator's watching is not planning time."""
 
     while tree.size < params.nodes and tree.state[core.N_ITER] < max_iterations:
         core.grow(
@@ -96,11 +103,27 @@ def _grow(
             informed,
             params.shrinking_radius,
         )
-        now = time.perf_counter() - started
+        now = time.perf_counter() - started - watched_s
         if first_solution_s is None and tree.state[core.N_GOAL] > 0:
             first_solution_s = now
         if params.time_limit_s is not None and now >= params.time_limit_s:
             break
+        if progress is not None and now - shown_s >= PROGRESS_EVERY_S:
+            shown_s = now
+            before = time.perf_counter()
+            size = tree.size
+            progress(
+                SearchProgress(
+                    iterations=int(tree.state[core.N_ITER]),
+                    nodes=size,
+                    max_nodes=params.nodes,
+                    tree_nodes=tree.nodes[:size],
+                    tree_parents=tree.parent[:size],
+                    solved=bool(tree.state[core.N_GOAL] > 0),
+                    elapsed_s=now,
+                )
+            )
+            watched_s += time.perf_counter() - before
 
     n = tree.size
     _, best_node = core.best_goal(tree.nodes, tree.cost, tree.goal_nodes, tree.state, goal[0], goal[1])
@@ -123,6 +146,7 @@ def _grow(
         goal_distance_m=goal_distance,
         tree_nodes=tree.nodes[:n].copy(),
         tree_parents=tree.parent[:n].copy(),
+        watched_s=watched_s,
     )
 
 

@@ -1,15 +1,18 @@
 """The contract of a planner in the registry: a tree search from start to goal.
 
-An entry is a function ``(occupancy, grid, start, goal, params, rng) ->
-SearchOutcome``: ``grid`` is the map's jump grid for edge checks
-(:func:`stack.planning.collision.jump_grid`), ``rng`` a seeded Generator, and
-``params.time_limit_s`` (when set) bounds the search's own time. Endpoint
+An entry is a function ``(occupancy, grid, start, goal, params, rng, progress)
+-> SearchOutcome``: ``grid`` is the map's jump grid for edge checks
+(:func:`stack.planning.collision.jump_grid`), ``rng`` a seeded Generator,
+``params.time_limit_s`` (when set) bounds the search's own time, and
+``progress`` (when given) is called now and then with the tree so far (an
+operator watching it grow). Endpoint
 checks, the straight-line case, post-processing and the final validity check
 are :func:`stack.planning.planner.plan_route`'s, the same for every entry.
 """
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Protocol
 
@@ -33,6 +36,25 @@ class SearchOutcome:
     goal_distance_m: float
     tree_nodes: np.ndarray
     tree_parents: np.ndarray
+    watched_s: float = 0.0
+    """Time spent showing the tree to ``progress``, not planning [s]."""
+
+
+@dataclass(frozen=True, kw_only=True)
+class SearchProgress:
+    """The tree while it grows. The arrays are views into the planner's own: copy what you keep."""
+
+    iterations: int
+    nodes: int
+    max_nodes: int
+    tree_nodes: np.ndarray
+    """(nodes, 2) [m]."""
+    tree_parents: np.ndarray
+    solved: bool
+    elapsed_s: float
+
+
+ProgressCallback = Callable[[SearchProgress], None]
 
 
 class TreeSearch(Protocol):
@@ -44,4 +66,5 @@ class TreeSearch(Protocol):
         goal: np.ndarray,
         params: PlannerConfig,
         rng: np.random.Generator,
+        progress: ProgressCallback | None = None,
     ) -> SearchOutcome: ...

@@ -25,6 +25,7 @@ from stack.config.schema import ArenaConfig, PlannerConfig
 from stack.kinematics import DiffDrive
 from stack.planning.fleet import FleetPlan, RobotTask
 from stack.planning.result import PlanningError, PlanResult
+from stack.planning.search import ProgressCallback
 from stack.runtime.backend import Clock, Radio
 from stack.runtime.events import CommandRefusedEvent, EventBus
 from stack.runtime.fleet import CommandRefused, Fleet, RobotSlot, RobotState
@@ -99,8 +100,10 @@ class CommandSurface:
         *,
         start_m: tuple[float, float] | np.ndarray | None = None,
         params: PlannerConfig | None = None,
+        progress: ProgressCallback | None = None,
     ) -> PlanResult:
-        """Plan a route to ``goal_m`` from ``start_m`` (default: where the robot stands)."""
+        """Plan a route to ``goal_m`` from ``start_m`` (default: where the robot stands);
+        ``progress`` is shown the tree as it grows."""
         slot = self._check("plan", robot_id)
         if self.routes.occupancy is None:
             self._refused("plan", "no map yet: survey the table first")
@@ -110,7 +113,7 @@ class CommandSurface:
         goal = np.asarray(goal_m, dtype=float)
         try:
             result = self.routes.plan_one(
-                robot_id, start, goal, params or self.config.planner, self.routes.seed
+                robot_id, start, goal, params or self.config.planner, self.routes.seed, progress
             )
         except PlanningError as exc:
             self._refused("plan", f"robot {robot_id}: {exc}")

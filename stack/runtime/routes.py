@@ -20,6 +20,7 @@ from stack.planning.crossings import Crossing
 from stack.planning.fleet import FleetPlan, FleetPlanner, RobotTask
 from stack.planning.planner import plan_route
 from stack.planning.result import PlanResult
+from stack.planning.search import ProgressCallback
 from stack.runtime.events import CrossingsFound, EventBus, RoutePlanned
 from stack.runtime.fleet import Fleet, RobotState
 from stack.runtime.poses import FleetPoses
@@ -60,14 +61,20 @@ class Routes:
         return self.occupancy.with_discs(discs)
 
     def plan_one(
-        self, robot_id: int, start_m: np.ndarray, goal_m: np.ndarray, params: PlannerConfig, seed: int
+        self,
+        robot_id: int,
+        start_m: np.ndarray,
+        goal_m: np.ndarray,
+        params: PlannerConfig,
+        seed: int,
+        progress: ProgressCallback | None = None,
     ) -> PlanResult:
         """One route on the map with the other robots as discs where they stand."""
         radius = robot_radius_m(self.config)
         others = [
             (*self.poses.poses[k, :2], radius) for k, rid in enumerate(self.fleet.ids) if rid != robot_id
         ]
-        return plan_route(self.map_with(others), start_m, goal_m, params, seed=seed)
+        return plan_route(self.map_with(others), start_m, goal_m, params, seed=seed, progress=progress)
 
     def plan_fleet(self, tasks: list[RobotTask], params: PlannerConfig, t_s: float) -> FleetPlan:
         """Every task in parallel (worker processes); then the routes' crossings."""

@@ -8,6 +8,7 @@ import pytest
 from stack.config.schema import PlannerConfig
 from stack.metrics.run_metrics import path_length
 from stack.perception.occupancy import build_map
+from stack.planning import planner as planner_module
 from stack.planning import rrtstar as rrtstar_module
 from stack.planning.collision import route_is_valid
 from stack.planning.planner import plan_route
@@ -151,3 +152,47 @@ def test_coinciding_waypoints_do_not_both_vanish_when_tidying_a_route():
     route = np.array([[0.60, 0.20], corner, corner, [0.65, 0.30], [0.70, 0.30], [0.80, 0.30]])
     tidy = _drop_collinear(route)
     assert tidy.tolist() == [[0.60, 0.20], corner, [0.65, 0.30], [0.80, 0.30]]
+
+
+class FakeClock:
+    """perf_counter for the planner: a millisecond per reading, plus what a test adds."""
+
+    def __init__(self):
+        self.now = 0.0
+
+    def perf_counter(self):
+        self.now += 1e-3
+        return self.now
+
+
+def test_a_watcher_sees_the_tree_grow_and_its_watching_is_not_planning_time(maze, monkeypatch):
+    config, occupancy = maze
+    robot = config.scenario.robots[0]
+    params = PlannerConfig(planner="rrtstar", nodes=3000, epsilon_m=0.1, radius_m=0.4, shortcut=False)
+    clock = FakeClock()
+    monkeypatch.setattr(rrtstar_module, "time", clock)
+    monkeypatch.setattr(planner_module, "time", clock)
+    seen = []
+
+    def watch(progress):
+        seen.append((progress.nodes, progress.tree_nodes.copy()))
+        clock.now += 10.0  # a very slow watcher
+
+    watched = plan_route(occupancy, robot.start_xy_m, robot.goal_xy_m, params, seed=3, progress=watch)
+    plain = plan_route(occupancy, robot.start_xy_m, robot.goal_xy_m, params, seed=3)
+    assert np.array_equal(watched.route, plain.route)  # watching changes nothing
+    sizes = [n for n, _ in seen]
+    assert len(seen) >= 2 and sizes == sorted(sizes) and sizes[-1] <= watched.nodes
+    assert all(len(nodes) == n for n, nodes in seen)
+    assert watched.time_s < 10.0  # the watcher's ten seconds a look are not planning time
+
+
+def test_a_time_limit_counts_planning_only(maze, monkeypatch):
+    config, occupancy = maze
+    robot = config.scenario.robots[0]
+    clock = FakeClock()
+    monkeypatch.setattr(rrtstar_module, "time", clock)
+    monkeypatch.setattr(planner_module, "time", clock)
+    params = PlannerConfig(planner="informed", nodes=3000, time_limit_s=0.2)
+    result = plan_route(occupancy, robot.start_xy_m, robot.goal_xy_m, params, seed=0)
+    assert result.iterations == 32 * round(0.2 / 1e-3)  # one clock reading per chunk of 32
