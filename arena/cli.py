@@ -27,6 +27,10 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "run": ("arena.commands.run", "survey, plan and drive every robot of a scenario; write the results"),
     "experiment": ("arena.commands.experiment", "reproduce the reference study's experiments in the twin"),
     "hardware": ("arena.commands.hardware", "check the radio, or emulate the table for the hardware path"),
+    "console": (
+        "arena.commands.console",
+        "the operator's web console: plan, drive, watch, on the twin or the table",
+    ),
 }
 """Subcommand -> (module with ``configure(parser)``, one line of help)."""
 

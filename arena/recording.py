@@ -90,6 +90,9 @@ class RunRecording:
     def log_event(self, entity: str, text: str) -> None:
         self._rec.log(entity, rr.TextLog(text))
 
+    def flush(self) -> None:
+        self._rec.flush()
+
     def close(self) -> None:
         self._rec.flush()
         self._rec.disconnect()

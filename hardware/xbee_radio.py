@@ -181,6 +181,9 @@ class XBeeRadio:
         """Frames from the coordinator that digi-xbee could not parse (bad checksum or length)."""
         return self._bad_frames.count
 
+    def delivery_rates(self) -> dict[int, float]:
+        return {rid: s.success_rate if s.sent else 1.0 for rid, s in self.stats.items()}
+
     def unreachable(self) -> set[int]:
         return {rid for rid, s in self.stats.items() if s.failed_in_a_row >= self.config.unreachable_after}
 

@@ -13,7 +13,7 @@ import math
 
 import numpy as np
 
-from stack.config.schema import ArenaConfig
+from stack.config.schema import ArenaConfig, Obstacle
 from stack.runtime.backend import Backend, BackendOptions
 from stack.runtime.messages import Frame
 from twin.events import EventQueue
@@ -50,6 +50,15 @@ class TwinBackend:
         """Ground-truth poses (N, 3) [m, m, rad], in the order of ``world.ids``."""
         return self.world.poses()
 
+    def add_obstacle(self, obstacle: Obstacle) -> None:
+        """Lay an obstacle on the table: the physics has it at once, and so has the camera
+        (its static scene is drawn anew); the stack maps it at its next survey."""
+        self.world.add_obstacle(obstacle)
+        self.config = self.world.config
+        old = self.camera.renderer
+        self.camera.renderer = SyntheticCamera(self.config, [int(i) for i in self.world.ids], old.rng)
+        self.camera.renderer.hidden = old.hidden
+
     def contacts(self) -> list[dict]:
         """Every contact so far (ground truth), as plain records."""
         return [c.as_dict() for c in self.world.contacts.contacts]
@@ -62,6 +71,7 @@ class TwinBackend:
             clock=self.clock,
             truth=self.truth,
             contacts=self.contacts,
+            add_obstacle=self.add_obstacle,
             closers=[self.radio.stop_all],
         )
 

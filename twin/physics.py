@@ -25,7 +25,7 @@ import pymunk
 import pymunk.autogeometry
 import pymunk.batch as pb
 
-from stack.config.schema import ArenaConfig, CircleObstacle, RobotPlacement
+from stack.config.schema import ArenaConfig, CircleObstacle, Obstacle, RobotPlacement
 from stack.geometry import obstacle_outline, wrap_angle
 from stack.kinematics import RPM_TO_RAD_S, DiffDrive
 from twin.battery import BatteryModel
@@ -115,19 +115,30 @@ class TwinWorld:
             self.space.add(wall)
 
     def _build_obstacles(self) -> None:
-        static = self.space.static_body
         for index, obstacle in enumerate(self.config.scenario.obstacles):
-            if isinstance(obstacle, CircleObstacle):
-                shapes: list[pymunk.Shape] = [pymunk.Circle(static, obstacle.radius_m, obstacle.center_m)]
-            else:
-                outline = [tuple(p) for p in obstacle_outline(obstacle)]
-                pieces = pymunk.autogeometry.convex_decomposition(outline + [outline[0]], 1e-6)
-                shapes = [pymunk.Poly(static, piece) for piece in pieces]
-            for shape in shapes:
-                shape.collision_type = OBSTACLE
-                shape.friction = 0.3
-                self.contacts.label(shape, ContactPart("obstacle", index))
-                self.space.add(shape)
+            self._add_obstacle(index, obstacle)
+
+    def add_obstacle(self, obstacle: Obstacle) -> None:
+        """Put one more obstacle on the table (an operator lays it down while the twin runs)."""
+        scenario = self.config.scenario
+        self.config = self.config.model_copy(
+            update={"scenario": scenario.model_copy(update={"obstacles": [*scenario.obstacles, obstacle]})}
+        )
+        self._add_obstacle(len(scenario.obstacles), obstacle)
+
+    def _add_obstacle(self, index: int, obstacle: Obstacle) -> None:
+        static = self.space.static_body
+        if isinstance(obstacle, CircleObstacle):
+            shapes: list[pymunk.Shape] = [pymunk.Circle(static, obstacle.radius_m, obstacle.center_m)]
+        else:
+            outline = [tuple(p) for p in obstacle_outline(obstacle)]
+            pieces = pymunk.autogeometry.convex_decomposition(outline + [outline[0]], 1e-6)
+            shapes = [pymunk.Poly(static, piece) for piece in pieces]
+        for shape in shapes:
+            shape.collision_type = OBSTACLE
+            shape.friction = 0.3
+            self.contacts.label(shape, ContactPart("obstacle", index))
+            self.space.add(shape)
 
     def _add_robot(self, placement: RobotPlacement) -> None:
         robot = self.config.robot

@@ -48,6 +48,8 @@ class SimulatedRadio:
         self.superseded = 0
         """Wheel commands that replaced a robot's frame before it went on the air."""
         self.failed_in_a_row = {int(rid): 0 for rid in world.ids}
+        self._frames = {int(rid): [0, 0] for rid in world.ids}
+        """Per robot: frames whose status came back, and of those, delivered."""
 
     # ---------------------------------------------------------- Radio API
     def send_wheels(self, commands: Sequence[WheelCommand]) -> list[int]:
@@ -102,6 +104,9 @@ class SimulatedRadio:
         report, self._report = self._report, RadioReport()
         return report
 
+    def delivery_rates(self) -> dict[int, float]:
+        return {rid: delivered / done if done else 1.0 for rid, (done, delivered) in self._frames.items()}
+
     def unreachable(self) -> set[int]:
         limit = self.config.unreachable_after
         return {rid for rid, failed in self.failed_in_a_row.items() if failed >= limit}
@@ -122,10 +127,13 @@ class SimulatedRadio:
         self.sent += 1
 
         def arrive() -> None:
+            counts = self._frames[robot_id]
+            counts[0] += 1
             if lost:
                 self.lost += 1
                 self.failed_in_a_row[robot_id] += 1
             else:
+                counts[1] += 1
                 self.failed_in_a_row[robot_id] = 0
                 deliver()
             status = DeliveryStatus(

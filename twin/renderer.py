@@ -35,7 +35,7 @@ class SyntheticCamera:
         self.effects = config.effects
         self.model = CameraModel(config.camera)
         self.robot_ids = list(robot_ids)
-        self._rng = rng if rng is not None else np.random.default_rng(0)
+        self.rng = rng if rng is not None else np.random.default_rng(0)
         self._tops = [RobotTop(config, rid, config.camera.px_per_m) for rid in self.robot_ids]
         self.hidden: set[int] = set()
         """Robots out of the camera's sight (an occluded marker): not drawn."""
@@ -102,7 +102,7 @@ class SyntheticCamera:
         frame would cost more than all the rest of the rendering.
         """
         w, h = self.model.size
-        field = self._rng.normal(0.0, self.effects.noise_std, (h + _NOISE_PAD, w + _NOISE_PAD))
+        field = self.rng.normal(0.0, self.effects.noise_std, (h + _NOISE_PAD, w + _NOISE_PAD))
         field = np.clip(np.round(field), -255, 255)
         return np.maximum(field, 0).astype(np.uint8), np.maximum(-field, 0).astype(np.uint8)
 
@@ -140,7 +140,7 @@ class SyntheticCamera:
         if self._distortion is not None:
             frame = cv2.remap(frame, *self._distortion, cv2.INTER_LINEAR)
         if self._noise is not None:
-            dy, dx = self._rng.integers(0, _NOISE_PAD, size=2)
+            dy, dx = self.rng.integers(0, _NOISE_PAD, size=2)
             positive, negative = self._noise
             cv2.add(frame, positive[dy : dy + h, dx : dx + w], dst=frame)
             cv2.subtract(frame, negative[dy : dy + h, dx : dx + w], dst=frame)

@@ -65,6 +65,11 @@ class TableCalibration:
     def calibrated(self) -> bool:
         return self.homography is not None
 
+    @property
+    def table_to_pixels(self) -> np.ndarray | None:
+        """Table metres (x, y, 1) -> undistorted pixels, while calibrated."""
+        return self._inverse
+
     def undistort(self, pixels: np.ndarray) -> np.ndarray:
         p = np.asarray(pixels, dtype=np.float64).reshape(-1, 2)
         if not self._distorted:

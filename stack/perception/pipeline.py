@@ -66,8 +66,9 @@ class Perception:
         self._obstacles: list[np.ndarray] = []
         self._frames = 0
 
-    def process(self, frame: Frame, obstacles: bool = True) -> Observation:
-        """Everything perception can say about one frame."""
+    def process(self, frame: Frame, obstacles: bool = True, *, refresh: bool = False) -> Observation:
+        """Everything perception can say about one frame. Tracking, obstacles are extracted
+        every ``obstacles_every`` frames unless ``refresh`` asks for them now (a survey)."""
         started = time.perf_counter()
         gray = frame.image if frame.image.ndim == 2 else cv2.cvtColor(frame.image, cv2.COLOR_BGR2GRAY)
         markers = self._find_markers(gray)
@@ -83,7 +84,7 @@ class Perception:
         for marker_id, corners in markers.items():
             self._last_px[marker_id] = corners
         if obstacles and calibrated:
-            if not self.track or self._frames % self.obstacles_every == 0 or not self._obstacles:
+            if refresh or not self.track or self._frames % self.obstacles_every == 0 or not self._obstacles:
                 self._obstacles = self.extractor.extract(gray, self.calibration, robots.values())
         lost = frozenset(
             rid

@@ -20,6 +20,8 @@ from stack.runtime.messages import Frame, RadioReport, WheelCommand
 if TYPE_CHECKING:
     import numpy as np
 
+    from stack.config.schema import Obstacle
+
 
 @runtime_checkable
 class Camera(Protocol):
@@ -48,6 +50,10 @@ class Radio(Protocol):
 
     def unreachable(self) -> set[int]:
         """Robots whose last ``radio.unreachable_after`` frames in a row all failed."""
+        ...
+
+    def delivery_rates(self) -> dict[int, float]:
+        """Per robot, the fraction of frames sent so far that were delivered (1.0 before any)."""
         ...
 
 
@@ -88,6 +94,8 @@ class Backend:
     """Ground-truth (N, 3) poses in the scenario's robot order, where the backend knows them."""
     contacts: Callable[[], list[dict]] | None = None
     """Ground-truth contacts so far, where the backend knows them."""
+    add_obstacle: Callable[[Obstacle], None] | None = None
+    """Lay an obstacle on the table, where the backend can (the twin)."""
     closers: list[Callable[[], None]] = field(default_factory=list)
     """Called in order by :meth:`close` (the radio first: closing it stops the robots)."""
 

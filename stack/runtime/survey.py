@@ -34,7 +34,7 @@ def survey(
         frame = camera.read()
         if frame is None:
             continue
-        observation = perception.process(frame, obstacles=True)
+        observation = perception.process(frame, obstacles=True, refresh=True)
         poses.take_observation(observation, frame.t_s)
         if observation.calibrated and set(poses.ids) <= set(observation.robots):
             poses.last_frame_s = frame.t_s

@@ -1,0 +1,85 @@
+"""``arena console``: the operator's web console over the mission, on the twin or the table."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from arena.backends import BACKENDS
+from arena.errors import UsageError
+from stack.config.paths import DEFAULT_SCENARIO
+
+LOCAL_HOSTS = ("127.0.0.1", "localhost", "::1")
+
+
+def configure(console: argparse.ArgumentParser) -> None:
+    console.add_argument("scenario", nargs="?", default=DEFAULT_SCENARIO, help="name or TOML file")
+    console.add_argument("--backend", choices=BACKENDS.names(), default="twin")
+    console.add_argument("--serial", metavar="PATH", help="hardware: the coordinator XBee's serial port")
+    console.add_argument(
+        "--camera", metavar="SOURCE", help="hardware: camera index, device, file or stream URL"
+    )
+    console.add_argument("--host", default="127.0.0.1", help="address to serve on (others need a token)")
+    console.add_argument("--port", type=_port, default=8000)
+    console.add_argument("--token", help="required of every browser (generated when --host is not local)")
+    console.add_argument(
+        "--speed",
+        type=_speed,
+        default=1.0,
+        help="twin: simulated seconds per wall second, or 'max' (default 1)",
+    )
+    console.add_argument("--seed", type=int, default=0)
+    console.add_argument("--out", type=Path, default=Path("runs"), help="folder for the run folders")
+    console.set_defaults(handler=run_console)
+
+
+def _port(text: str) -> int:
+    try:
+        port = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a port number, got {text!r}") from None
+    if not 0 <= port <= 65535:
+        raise argparse.ArgumentTypeError(f"expected a port from 0 to 65535, got {port}")
+    return port
+
+
+def _speed(text: str) -> float | None:
+    if text == "max":
+        return None
+    try:
+        speed = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number or 'max', got {text!r}") from None
+    if not 0 < speed <= 1000:
+        raise argparse.ArgumentTypeError(f"expected a speed above 0 and at most 1000, got {text}")
+    return speed
+
+
+def run_console(args: argparse.Namespace) -> int:
+    import secrets
+
+    import uvicorn
+
+    from arena.console.app import create_app
+    from arena.console.session import ConsoleOptions
+    from stack.config import load_config
+    from stack.runtime.backend import BackendOptions
+
+    load_config(args.scenario)  # a bad scenario is one line now, not a page that says so
+    if args.backend == "hardware" and (not args.serial or args.camera is None):
+        raise UsageError("--backend hardware needs --serial PATH and --camera SOURCE")
+    token = args.token
+    if token is None and args.host not in LOCAL_HOSTS:
+        token = secrets.token_urlsafe(16)
+    options = ConsoleOptions(
+        scenario=args.scenario,
+        backend=args.backend,
+        backend_options=BackendOptions(seed=args.seed, serial_port=args.serial, camera_source=args.camera),
+        speed=args.speed if args.backend == "twin" else 1.0,
+        out_root=args.out,
+    )
+    app = create_app(options, token=token)
+    host = f"[{args.host}]" if ":" in args.host else args.host
+    print(f"console: http://{host}:{args.port}/" + (f"?token={token}" if token else ""), flush=True)
+    uvicorn.run(app, host=args.host, port=args.port, log_level="warning", ws_max_size=65536)
+    return 1 if app.session.error else 0

@@ -1,0 +1,112 @@
+"""What a browser may send the console, validated before anything acts on it.
+
+Every message is a JSON object with a ``type`` and, optionally, an ``id`` that
+the reply repeats. Numbers are checked for type, finiteness and range here;
+whether a command fits a robot's state is the command surface's to say.
+"""
+
+from __future__ import annotations
+
+from typing import Annotated, Any, Literal
+
+from pydantic import BaseModel, ConfigDict, Field, TypeAdapter, ValidationError
+
+Metres = Annotated[float, Field(ge=-10.0, le=10.0, allow_inf_nan=False)]
+Point = tuple[Metres, Metres]
+RobotId = Annotated[int, Field(ge=0, le=1023)]
+
+
+class _Message(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    id: Annotated[int, Field(ge=0)] | None = None
+    """Echoed in the reply, so a page can match replies to what it sent."""
+
+
+class Plan(_Message):
+    type: Literal["plan"]
+    robot: RobotId
+    goal: Point
+    start: Point | None = None
+    """Default: where the robot stands."""
+    planner: str | None = None
+    nodes: Annotated[int, Field(ge=2, le=20000)] | None = None
+    epsilon_m: Annotated[float, Field(gt=0.0, le=1.5, allow_inf_nan=False)] | None = None
+    radius_m: Annotated[float, Field(gt=0.0, le=1.5, allow_inf_nan=False)] | None = None
+    time_limit_s: Annotated[float, Field(gt=0.0, le=10.0, allow_inf_nan=False)] | None = None
+
+
+class PlanAll(_Message):
+    type: Literal["plan_all"]
+
+
+class RobotCommand(_Message):
+    type: Literal["start", "stop", "override", "battery"]
+    robot: RobotId
+
+
+class StartAll(_Message):
+    type: Literal["start_all"]
+
+
+class StopAll(_Message):
+    type: Literal["stop_all"]
+
+
+class Drive(_Message):
+    type: Literal["drive"]
+    robot: RobotId
+    v_m_s: Annotated[float, Field(ge=-1.0, le=1.0, allow_inf_nan=False)]
+    w_rad_s: Annotated[float, Field(ge=-20.0, le=20.0, allow_inf_nan=False)]
+
+
+class Twin(_Message):
+    """The twin's own controls (refused on the hardware backend)."""
+
+    type: Literal["pause", "resume", "reset", "survey"]
+
+
+class Speed(_Message):
+    type: Literal["speed"]
+    speed: Annotated[float, Field(gt=0.0, le=1000.0, allow_inf_nan=False)] | Literal["max"]
+
+
+class Scenario(_Message):
+    type: Literal["scenario"]
+    name: Annotated[str, Field(min_length=1, max_length=64, pattern=r"^[A-Za-z0-9_-]+$")]
+
+
+class AddBox(_Message):
+    type: Literal["add_box"]
+    center_m: Point
+    size_m: tuple[
+        Annotated[float, Field(ge=0.005, le=0.5, allow_inf_nan=False)],
+        Annotated[float, Field(ge=0.005, le=0.5, allow_inf_nan=False)],
+    ]
+    angle_deg: Annotated[float, Field(ge=-360.0, le=360.0, allow_inf_nan=False)] = 0.0
+
+
+ClientMessage = Annotated[
+    Plan | PlanAll | RobotCommand | StartAll | StopAll | Drive | Twin | Speed | Scenario | AddBox,
+    Field(discriminator="type"),
+]
+_ADAPTER: TypeAdapter[Any] = TypeAdapter(ClientMessage)
+
+MAX_MESSAGE_BYTES = 4096
+"""Longer messages are refused unread (nothing a console sends is this long)."""
+
+
+class BadMessage(ValueError):
+    """A message that is not valid JSON, of no known type, or with a bad field; says which."""
+
+
+def parse(text: str | bytes) -> Any:
+    """The validated message, or :class:`BadMessage` naming what is wrong."""
+    if len(text) > MAX_MESSAGE_BYTES:
+        raise BadMessage(f"message of {len(text)} bytes, at most {MAX_MESSAGE_BYTES}")
+    try:
+        return _ADAPTER.validate_json(text)
+    except ValidationError as exc:
+        error = exc.errors()[0]
+        where = ".".join(str(p) for p in error["loc"]) or "message"
+        raise BadMessage(f"{where}: {error['msg']}") from None

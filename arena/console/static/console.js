@@ -1,0 +1,476 @@
+// The operator console's page: one WebSocket to the mission, a canvas with the camera
+// frame and overlays in table metres, the planning and motion panels.
+
+const $ = (id) => document.getElementById(id);
+const token = new URLSearchParams(location.search).get("token");
+const COLORS = ["#1f77b4", "#d62728", "#2ca02c", "#9467bd", "#ff7f0e", "#17becf", "#8c564b", "#e377c2"];
+const HOLD_COLORS = {
+  "": "rgba(60,60,60,0.5)", front_front: "#e0202a", following: "#ff8c00", side: "#c000c0",
+  too_close: "#d8b000", yield: "#00a0c0", stale_pose: "#000", camera: "#000", radio: "#000",
+};
+const DRIVE_PERIOD_MS = 100;
+
+const view = $("view");
+const ctx = view.getContext("2d");
+const ui = {
+  hello: null, state: null, image: null, routes: {}, tree: null, tracks: {}, crossings: [],
+  start: null, goal: null, box: null, plotted: new Set(),
+};
+// what a test or a benchmark reads: frames shown, frame latencies [ms]
+window.consoleStats = { frames: 0, latencies: [], replies: [], states: 0 };
+
+let socket = null;
+let nextId = 1;
+const pending = new Map();
+let frameStamp = null;
+
+function color(rid) { return COLORS[(ui.hello?.robots ?? []).indexOf(rid) % COLORS.length] ?? "#444"; }
+function say(text, refused = false) {
+  const line = $("message");
+  line.textContent = text;
+  line.className = refused ? "refused" : "";
+}
+
+// ------------------------------------------------------------------ socket
+function connect() {
+  const scheme = location.protocol === "https:" ? "wss" : "ws";
+  socket = new WebSocket(`${scheme}://${location.host}/ws${token ? `?token=${encodeURIComponent(token)}` : ""}`);
+  socket.binaryType = "blob";
+  socket.onopen = () => { $("connection").textContent = "connected"; $("connection").className = "badge up"; };
+  socket.onclose = () => {
+    $("connection").textContent = "disconnected"; $("connection").className = "badge down";
+    for (const resolve of pending.values()) resolve({ ok: false, reason: "disconnected" });
+    pending.clear();
+    setTimeout(connect, 1000);
+  };
+  socket.onmessage = (event) => {
+    if (typeof event.data === "string") handle(JSON.parse(event.data));
+    else showFrame(event.data);
+  };
+}
+
+function send(message) {
+  return new Promise((resolve) => {
+    if (!socket || socket.readyState !== WebSocket.OPEN) { resolve({ ok: false, reason: "not connected" }); return; }
+    const id = nextId++;
+    pending.set(id, resolve);
+    socket.send(JSON.stringify({ ...message, id }));
+  });
+}
+
+async function command(message, done) {
+  const reply = await send(message);
+  window.consoleStats.replies.push(reply);
+  if (!reply.ok) say(`${message.type} refused: ${reply.reason}`, true);
+  else if (done) done(reply.result ?? {});
+  return reply;
+}
+
+async function showFrame(blob) {
+  const stamp = frameStamp;
+  const bitmap = await createImageBitmap(blob);
+  if (ui.image) ui.image.close();
+  ui.image = bitmap;
+  window.consoleStats.frames += 1;
+  if (stamp !== null) {
+    window.consoleStats.latencies.push(Date.now() - stamp);
+    if (window.consoleStats.latencies.length > 2000) window.consoleStats.latencies.shift();
+  }
+  draw();
+}
+
+function handle(message) {
+  switch (message.type) {
+    case "hello": setUp(message); break;
+    case "state":
+      ui.state = message;
+      window.consoleStats.states += 1;
+      frameStamp = message.frame ? message.wall_ms : null;
+      updateState(message);
+      if (!message.frame) draw();
+      break;
+    case "route":
+      ui.routes[message.robot] = message;
+      if (ui.tree && ui.tree.robot === message.robot) ui.tree = null;
+      draw();
+      break;
+    case "tree":
+      ui.tree = message;
+      $("plan-progress").max = message.max;
+      $("plan-progress").value = message.count;
+      draw();
+      break;
+    case "crossings": ui.crossings = message.crossings; listCrossings(); break;
+    case "hold":
+      if (message.end_s === null) say(`robot ${message.robot_id} held: ${message.reason.replace("_", " ")}` +
+        (message.by.length ? ` by ${message.by.join(", ")}` : ""));
+      break;
+    case "finished":
+      say(message.reached ? `robot ${message.robot} reached its goal` : `robot ${message.robot}: ${message.reason}`);
+      break;
+    case "plot": showPlot(message.robot, message.url); break;
+    case "error": say(message.message, true); break;
+    case "reply": {
+      const resolve = pending.get(message.id);
+      if (resolve) { pending.delete(message.id); resolve(message); }
+      else if (!message.ok) say(message.reason, true);
+      break;
+    }
+    default: break;
+  }
+}
+
+// ------------------------------------------------------------ set-up
+function fillSelect(select, values, chosen) {
+  const keep = chosen ?? select.value;
+  select.innerHTML = "";
+  for (const value of values) {
+    const option = document.createElement("option");
+    option.value = option.textContent = String(value);
+    select.appendChild(option);
+  }
+  if (values.map(String).includes(String(keep))) select.value = String(keep);
+}
+
+function setUp(hello) {
+  ui.hello = hello;
+  ui.routes = {};
+  for (const route of hello.routes ?? []) ui.routes[route.robot] = route;
+  ui.tracks = {};
+  for (const [rid, points] of Object.entries(hello.tracks ?? {})) ui.tracks[rid] = points;
+  ui.crossings = hello.crossings ?? [];
+  ui.tree = null;
+  fillSelect($("plan-robot"), hello.robots ?? []);
+  fillSelect($("drive-robot"), hello.robots ?? []);
+  fillSelect($("planner"), hello.planners ?? [], hello.planner?.planner);
+  fillSelect($("scenario"), hello.scenarios ?? [], hello.scenario);
+  if (hello.planner) {
+    $("nodes").value = hello.planner.nodes;
+    $("epsilon").value = hello.planner.epsilon_m;
+    $("radius").value = hello.planner.radius_m;
+    $("time-limit").value = hello.planner.time_limit_s ?? "";
+  }
+  if (hello.image_px) {
+    view.width = hello.frame_width_px;
+    view.height = Math.round(hello.image_px[1] * hello.frame_width_px / hello.image_px[0]);
+  }
+  const twin = hello.backend === "twin";
+  $("twin").style.display = twin ? "" : "none";
+  $("box-mode-label").style.display = twin ? "" : "none";
+  $("plots").innerHTML = "";
+  ui.plotted.clear();
+  for (const rid of hello.plots ?? []) showPlot(rid, `/plots/${rid}.png?v=${Date.now()}`);
+  $("robots").querySelector("tbody").innerHTML = "";
+  listCrossings();
+  if (hello.error) say(hello.error, true);
+  draw();
+}
+
+// ---------------------------------------------------------- geometry
+function tableToPixels() {
+  const h = ui.hello;
+  if (h?.table_to_pixel) return h.table_to_pixel;
+  // no calibration yet: the whole table over the whole image, y up
+  const [w, t] = h?.table_m ?? [1.2, 0.8];
+  const [iw, ih] = h?.image_px ?? [1280, 720];
+  return [[iw / w, 0, 0], [0, -ih / t, ih], [0, 0, 1]];
+}
+
+function apply(m, [x, y]) {
+  const d = m[2][0] * x + m[2][1] * y + m[2][2];
+  return [(m[0][0] * x + m[0][1] * y + m[0][2]) / d, (m[1][0] * x + m[1][1] * y + m[1][2]) / d];
+}
+
+function invert(m) {
+  const [a, b, c] = m[0], [d, e, f] = m[1], [g, h, i] = m[2];
+  const A = e * i - f * h, B = -(d * i - f * g), C = d * h - e * g;
+  const det = a * A + b * B + c * C;
+  return [
+    [A / det, -(b * i - c * h) / det, (b * f - c * e) / det],
+    [B / det, (a * i - c * g) / det, -(a * f - c * d) / det],
+    [C / det, -(a * h - b * g) / det, (a * e - b * d) / det],
+  ];
+}
+
+function scale() { return view.width / (ui.hello?.image_px?.[0] ?? view.width); }
+function toCanvas(point) { const [u, v] = apply(tableToPixels(), point); return [u * scale(), v * scale()]; }
+function toTable(cx, cy) { return apply(invert(tableToPixels()), [cx / scale(), cy / scale()]); }
+
+function eventTable(event) {
+  const rect = view.getBoundingClientRect();
+  return toTable((event.clientX - rect.left) * view.width / rect.width, (event.clientY - rect.top) * view.height / rect.height);
+}
+
+// ------------------------------------------------------------- drawing
+function polyline(points, stroke, width = 1, closed = false, fill = null) {
+  if (!points || points.length < 2) return;
+  ctx.beginPath();
+  points.forEach((p, k) => { const [x, y] = toCanvas(p); if (k === 0) ctx.moveTo(x, y); else ctx.lineTo(x, y); });
+  if (closed) ctx.closePath();
+  if (fill) { ctx.fillStyle = fill; ctx.fill(); }
+  ctx.strokeStyle = stroke; ctx.lineWidth = width; ctx.stroke();
+}
+
+function dot(point, radiusPx, fill, stroke = null) {
+  const [x, y] = toCanvas(point);
+  ctx.beginPath(); ctx.arc(x, y, radiusPx, 0, 2 * Math.PI);
+  ctx.fillStyle = fill; ctx.fill();
+  if (stroke) { ctx.strokeStyle = stroke; ctx.lineWidth = 1.5; ctx.stroke(); }
+}
+
+function circleMetres(centre, radiusM, stroke) {
+  const [x, y] = toCanvas(centre);
+  const [x2] = toCanvas([centre[0] + radiusM, centre[1]]);
+  ctx.beginPath(); ctx.arc(x, y, Math.abs(x2 - x), 0, 2 * Math.PI);
+  ctx.strokeStyle = stroke; ctx.lineWidth = 2; ctx.stroke();
+}
+
+function drawTree(tree, stroke) {
+  const { nodes, parents } = tree;
+  ctx.beginPath();
+  for (let k = 1; k < parents.length; k++) {
+    if (parents[k] < 0) continue;
+    const [x0, y0] = toCanvas(nodes[parents[k]]);
+    const [x1, y1] = toCanvas(nodes[k]);
+    ctx.moveTo(x0, y0); ctx.lineTo(x1, y1);
+  }
+  ctx.strokeStyle = stroke; ctx.lineWidth = 0.7; ctx.stroke();
+}
+
+function draw() {
+  const h = ui.hello;
+  ctx.fillStyle = "#333"; ctx.fillRect(0, 0, view.width, view.height);
+  if (ui.image) ctx.drawImage(ui.image, 0, 0, view.width, view.height);
+  if (!h) return;
+  for (const edge of h.guard_band ?? []) polyline(edge, "rgba(255,150,0,0.9)", 1, true);
+  for (const outline of h.obstacles ?? []) polyline(outline, "#c03030", 1.5, true);
+  if (ui.tree) drawTree(ui.tree, "rgba(60,170,60,0.8)");
+  for (const [rid, route] of Object.entries(ui.routes)) {
+    if (Number(rid) === Number($("plan-robot").value) && !ui.tree && route.tree_nodes) drawTree({ nodes: route.tree_nodes, parents: route.tree_parents }, "rgba(120,200,120,0.35)");
+    polyline(route.route, color(Number(rid)), 2.5);
+  }
+  for (const [rid, points] of Object.entries(ui.tracks)) polyline(points, color(Number(rid)), 1.5);
+  for (const crossing of ui.crossings) {
+    const [x, y] = toCanvas(crossing.point_m);
+    ctx.strokeStyle = "#ff0"; ctx.lineWidth = 3;
+    ctx.beginPath(); ctx.moveTo(x - 7, y - 7); ctx.lineTo(x + 7, y + 7); ctx.moveTo(x + 7, y - 7); ctx.lineTo(x - 7, y + 7); ctx.stroke();
+  }
+  const circles = h.circles;
+  for (const robot of ui.state?.robots ?? []) {
+    const [x, y, phi] = robot.pose;
+    const c = Math.cos(phi), s = Math.sin(phi);
+    const hold = HOLD_COLORS[robot.hold] ?? "#000";
+    circleMetres([x + circles.front_m * c, y + circles.front_m * s], circles.radius_m, hold);
+    circleMetres([x - circles.rear_m * c, y - circles.rear_m * s], circles.radius_m, hold);
+    dot([x, y], 6, color(robot.id), "#fff");
+    polyline([[x, y], [x + 0.05 * c, y + 0.05 * s]], "#fff", 2.5);
+    const [lx, ly] = toCanvas([x, y]);
+    ctx.fillStyle = "#fff"; ctx.font = "bold 13px system-ui"; ctx.fillText(String(robot.id), lx + 9, ly - 9);
+    if (robot.goal) dot(robot.goal, 4, color(robot.id));
+  }
+  if (ui.start) dot(ui.start, 7, "#1060ff", "#fff");
+  if (ui.goal) dot(ui.goal, 7, "#e01010", "#fff");
+  if (ui.box?.to) {
+    const [a, b] = [ui.box.from, ui.box.to];
+    polyline([[a[0], a[1]], [b[0], a[1]], [b[0], b[1]], [a[0], b[1]]], "#000", 2, true, "rgba(30,30,30,0.5)");
+  }
+}
+
+// --------------------------------------------------------------- state
+function fmt(value, digits) { return value === null || value === undefined ? "-" : Number(value).toFixed(digits); }
+
+function updateState(state) {
+  $("clock").textContent = `t = ${fmt(state.t_s ?? 0, 1)} s${state.paused ? " (paused)" : ""}`;
+  if (!state.robots) return;
+  const body = $("robots").querySelector("tbody");
+  for (const robot of state.robots) {
+    let row = body.querySelector(`tr[data-robot="${robot.id}"]`);
+    if (!row) {
+      row = document.createElement("tr");
+      row.dataset.robot = robot.id;
+      row.innerHTML = `<td style="color:${color(robot.id)};font-weight:700">${robot.id}</td><td class="state"></td>` +
+        `<td class="pose"></td><td class="speed"></td><td class="battery"></td><td class="radio"></td>` +
+        `<td><button data-do="start">start</button><button data-do="stop">stop</button>` +
+        `<button data-do="override">override</button><button data-do="battery">battery</button></td>`;
+      row.querySelectorAll("button").forEach((button) =>
+        button.addEventListener("click", () => command({ type: button.dataset.do, robot: robot.id })));
+      body.appendChild(row);
+    }
+    const stateCell = row.querySelector(".state");
+    stateCell.textContent = robot.state + (robot.hold ? `: ${robot.hold_text}` : "") + (robot.reason ? ` (${robot.reason})` : "");
+    stateCell.className = `state state-${robot.state}`;
+    const [x, y, phi] = robot.pose;
+    row.querySelector(".pose").textContent = `${fmt(x, 3)}, ${fmt(y, 3)}, ${fmt(phi * 180 / Math.PI, 0)}`;
+    row.querySelector(".speed").textContent = `${fmt(robot.v_m_s * 1000, 0)} mm/s, ${fmt(robot.w_rad_s, 2)}`;
+    row.querySelector(".battery").textContent = robot.battery_v === null ? "-" : `${robot.battery_pct} % (${fmt(robot.battery_v, 2)} V)`;
+    row.querySelector(".radio").textContent = robot.delivery === null || robot.delivery === undefined ? "-" : `${fmt(robot.delivery * 100, 0)} %`;
+    const track = (ui.tracks[robot.id] ??= []);
+    const last = track[track.length - 1];
+    if (!last || Math.hypot(last[0] - x, last[1] - y) > 0.003) track.push([x, y]);
+  }
+}
+
+function listCrossings() {
+  const list = $("crossings");
+  list.innerHTML = "";
+  for (const c of ui.crossings) {
+    const item = document.createElement("li");
+    item.textContent = `robots ${c.robots[0]} and ${c.robots[1]} ${c.kind === "cross" ? "cross" : "pass close"} at ` +
+      `(${fmt(c.point_m[0], 3)}, ${fmt(c.point_m[1], 3)}) m`;
+    list.appendChild(item);
+  }
+}
+
+function showPlot(rid, url) {
+  let img = document.querySelector(`#plots img[data-robot="${rid}"]`);
+  if (!img) {
+    img = document.createElement("img");
+    img.dataset.robot = rid;
+    img.alt = `robot ${rid}: heading, position error, wheel speeds`;
+    $("plots").appendChild(img);
+  }
+  img.src = url + (token ? `&token=${encodeURIComponent(token)}` : "");
+  ui.plotted.add(rid);
+}
+
+// ------------------------------------------------------------ planning
+function number(id) { const v = $(id).value; return v === "" ? null : Number(v); }
+
+function setPoint(which, point) {
+  ui[which] = point;
+  $(`${which}-x`).value = point ? point[0].toFixed(3) : "";
+  $(`${which}-y`).value = point ? point[1].toFixed(3) : "";
+  draw();
+}
+
+for (const which of ["start", "goal"]) {
+  for (const axis of ["x", "y"]) {
+    $(`${which}-${axis}`).addEventListener("change", () => {
+      const x = number(`${which}-x`), y = number(`${which}-y`);
+      ui[which] = x === null || y === null ? null : [x, y];
+      draw();
+    });
+  }
+}
+
+$("plan").addEventListener("click", async () => {
+  if (!ui.goal) { say("click a goal on the table, or type its x and y", true); return; }
+  $("plan-progress").value = 0;
+  $("plan-result").textContent = "planning...";
+  const message = {
+    type: "plan", robot: Number($("plan-robot").value), goal: ui.goal, start: ui.start,
+    planner: $("planner").value, nodes: number("nodes"), epsilon_m: number("epsilon"), radius_m: number("radius"),
+    time_limit_s: number("time-limit"),
+  };
+  const reply = await command(message, (r) => {
+    $("plan-progress").value = $("plan-progress").max;
+    $("plan-result").textContent = `${r.solved ? "solved" : "NOT solved"}: route ${fmt(r.cost_m, 3)} m, ` +
+      `${fmt(r.time_s * 1000, 1)} ms, ${r.nodes} nodes, ${r.iterations} iterations, ` +
+      `last node ${fmt(r.goal_distance_m * 1000, 1)} mm from the goal`;
+    say(`robot ${message.robot}: route planned`);
+  });
+  if (!reply.ok) $("plan-result").textContent = reply.reason;
+});
+
+$("plan-all").addEventListener("click", () => command({ type: "plan_all" }, (r) => {
+  say(`planned robots ${r.planned.join(", ") || "none"}` + (r.crossings.length ? `; ${r.crossings.length} crossings` : ""));
+}));
+
+// -------------------------------------------------------------- motion
+$("start-all").addEventListener("click", () => command({ type: "start_all" }, (r) => say(`started ${r.started.join(", ") || "none"}`)));
+$("stop-all").addEventListener("click", () => command({ type: "stop_all" }, () => say("every robot stopped")));
+
+const held = new Set();
+let driving = false;
+
+function wish() {
+  const v = Number($("drive-speed").value) || 0.04;
+  const forward = (held.has("w") ? 1 : 0) - (held.has("s") ? 1 : 0);
+  const turn = (held.has("a") ? 1 : 0) - (held.has("d") ? 1 : 0);
+  return { v_m_s: forward * v, w_rad_s: turn * 1.5 };
+}
+
+function stopDriving() {
+  held.clear();
+  if (!driving) return;
+  driving = false;
+  $("drive-state").textContent = "stopped";
+  const robot = Number($("drive-robot").value);
+  command({ type: "drive", robot, v_m_s: 0, w_rad_s: 0 }).then(() => command({ type: "stop", robot }));
+}
+
+setInterval(() => {
+  if (held.size === 0) return;
+  driving = true;
+  const { v_m_s, w_rad_s } = wish();
+  $("drive-state").textContent = `driving robot ${$("drive-robot").value}: ${fmt(v_m_s, 3)} m/s, ${fmt(w_rad_s, 1)} rad/s`;
+  command({ type: "drive", robot: Number($("drive-robot").value), v_m_s, w_rad_s });
+}, DRIVE_PERIOD_MS);
+
+function typing(event) { return ["INPUT", "SELECT", "TEXTAREA"].includes(event.target.tagName); }
+
+document.addEventListener("keydown", (event) => {
+  if (event.code === "Space" && !typing(event)) {
+    event.preventDefault();
+    stopDriving();
+    command({ type: "stop_all" }, () => say("every robot stopped"));
+    return;
+  }
+  if (event.key === "Shift") { stopDriving(); return; }
+  const key = event.key.toLowerCase();
+  if ("wasd".includes(key) && key.length === 1 && !typing(event)) { event.preventDefault(); held.add(key); }
+});
+document.addEventListener("keyup", (event) => {
+  const key = event.key.toLowerCase();
+  if (!held.has(key)) return;
+  held.delete(key);
+  if (held.size === 0) stopDriving();
+});
+window.addEventListener("blur", stopDriving);
+document.addEventListener("visibilitychange", () => { if (document.hidden) stopDriving(); });
+
+// ---------------------------------------------------------------- twin
+$("pause").addEventListener("click", () => command({ type: "pause" }, () => say("paused")));
+$("resume").addEventListener("click", () => command({ type: "resume" }, () => say("running")));
+$("speed").addEventListener("change", () => {
+  const value = $("speed").value;
+  command({ type: "speed", speed: value === "max" ? "max" : Number(value) }, () => say(`speed ${value}`));
+});
+$("reset").addEventListener("click", () => command({ type: "reset" }, () => say("reset")));
+$("survey").addEventListener("click", () => command({ type: "survey" }, (r) => say(`surveyed: ${r.obstacles} obstacles mapped`)));
+$("scenario").addEventListener("change", () => command({ type: "scenario", name: $("scenario").value }, () => say(`scenario ${$("scenario").value}`)));
+
+// ------------------------------------------------------------ the view
+function clickMode() { return document.querySelector("input[name=click]:checked").value; }
+
+view.addEventListener("mousemove", (event) => {
+  const [x, y] = eventTable(event);
+  $("cursor").textContent = `x ${x.toFixed(3)}, y ${y.toFixed(3)} m`;
+  if (ui.box) { ui.box.to = [x, y]; draw(); }
+});
+view.addEventListener("mousedown", (event) => {
+  view.focus();
+  const point = eventTable(event);
+  if (clickMode() === "box") ui.box = { from: point, to: null };
+  else setPoint(clickMode(), point);
+});
+view.addEventListener("mouseup", (event) => {
+  if (!ui.box) return;
+  const a = ui.box.from, b = eventTable(event);
+  ui.box = null;
+  const size = [Math.abs(b[0] - a[0]), Math.abs(b[1] - a[1])];
+  if (size[0] < 0.005 || size[1] < 0.005) { say("drag to give the box a size", true); draw(); return; }
+  command({ type: "add_box", center_m: [(a[0] + b[0]) / 2, (a[1] + b[1]) / 2], size_m: size },
+    () => say("box laid on the table: press Survey to map it"));
+  draw();
+});
+
+let shown = 0;
+setInterval(() => {
+  const frames = window.consoleStats.frames;
+  $("fps").textContent = `${frames - shown} frames/s`;
+  shown = frames;
+}, 1000);
+
+if (token) $("download").href = `/download?token=${encodeURIComponent(token)}`;
+connect();

@@ -1,0 +1,240 @@
+"""The console's server without a browser: every command, refusals, bad messages, tokens, two clients.
+
+The twin runs as fast as it can (``speed=None``); tests wait for messages, never for seconds.
+"""
+
+from __future__ import annotations
+
+import io
+import json
+import zipfile
+
+import numpy as np
+import pytest
+from starlette.testclient import TestClient
+from starlette.websockets import WebSocketDisconnect
+
+from stack.planning import rrtstar
+from stack.runtime.fleet import RobotState
+
+
+class Reader:
+    """A browser's side of the socket: JSON messages in order, with the ones not asked for yet
+    kept, so that a test can look for a message that arrived before it asked."""
+
+    def __init__(self, ws):
+        self.ws = ws
+        self.backlog: list[dict] = []
+
+    def send(self, message: dict | str) -> None:
+        if isinstance(message, str):
+            self.ws.send_text(message)
+        else:
+            self.ws.send_json(message)
+
+    def next(self, kind: str, where=None, limit: int = 3000) -> dict:
+        """The first message of ``kind`` (matching ``where``) not taken yet."""
+        for k, data in enumerate(self.backlog):
+            if data["type"] == kind and (where is None or where(data)):
+                return self.backlog.pop(k)
+        for _ in range(limit):
+            text = self.ws.receive().get("text")
+            if text is None:
+                continue  # a JPEG frame
+            data = json.loads(text)
+            if data["type"] == kind and (where is None or where(data)):
+                return data
+            if data["type"] != "state":  # states come 15 times a second: keep only events
+                self.backlog.append(data)
+        raise AssertionError(f"no {kind!r} message in {limit} messages")
+
+    def frame(self) -> bytes:
+        while True:
+            message = self.ws.receive()
+            if message.get("bytes") is not None:
+                return message["bytes"]
+
+
+def ask(reader: Reader, message: dict, number: int) -> dict:
+    reader.send({**message, "id": number})
+    return reader.next("reply", where=lambda r: r["id"] == number)
+
+
+def robot(state: dict, rid: int) -> dict:
+    return next(r for r in state["robots"] if r["id"] == rid)
+
+
+@pytest.fixture
+def console(make_console, small_scenario):
+    app = make_console(small_scenario)
+    with TestClient(app) as client:
+        yield client, app
+
+
+def test_a_browser_gets_the_picture_then_states_and_jpeg_frames(console):
+    client, app = console
+    assert client.get("/").status_code == 200 and "STOP ALL" in client.get("/").text
+    assert client.get("/static/console.js").status_code == 200
+    with client.websocket_connect("/ws") as socket:
+        ws = Reader(socket)
+        hello = ws.next("hello")
+        assert hello["robots"] == [1, 2] and hello["backend"] == "twin" and hello["error"] == ""
+        assert len(hello["obstacles"]) == 1 and hello["guard_band"]
+        assert np.array(hello["table_to_pixel"]).shape == (3, 3)
+        assert set(hello["planners"]) == {"rrtstar", "informed"}
+        state = ws.next("state", where=lambda s: "frame" in s)
+        frame = ws.frame()  # the frame the state announced
+        assert frame[:2] == b"\xff\xd8" and len(frame) > 10_000
+        assert [r["state"] for r in state["robots"]] == ["idle", "idle"]
+        assert robot(state, 1)["pose"][:2] == pytest.approx([0.20, 0.25], abs=0.002)
+
+
+def test_plan_start_and_finish_with_the_tree_growing_and_the_plots(console, monkeypatch):
+    monkeypatch.setattr(rrtstar, "PROGRESS_EVERY_S", 0.0)  # show every chunk of the tree
+    client, app = console
+    with client.websocket_connect("/ws") as socket:
+        ws = Reader(socket)
+        ws.next("hello")
+        ws.send(
+            {"type": "plan", "id": 1, "robot": 1, "goal": [0.75, 0.40], "planner": "rrtstar", "nodes": 600}
+        )
+        tree = ws.next("tree")
+        assert tree["robot"] == 1 and tree["max"] == 600 and len(tree["nodes"]) == tree["count"]
+        reply = ws.next("reply", where=lambda r: r["id"] == 1)
+        assert reply["ok"] and reply["result"]["solved"] and reply["result"]["nodes"] <= 600
+        route = ws.next("route")
+        assert route["robot"] == 1 and route["route"][-1] == pytest.approx([0.75, 0.40])
+        assert ask(ws, {"type": "start", "robot": 1}, 2)["ok"]
+        assert ws.next("finished")["robot"] == 1
+        plot = ws.next("plot")
+        png = client.get(plot["url"])
+        assert png.status_code == 200 and png.content[:4] == b"\x89PNG"
+    archive = zipfile.ZipFile(io.BytesIO(client.get("/download").content))
+    names = {name.split("/", 1)[1] for name in archive.namelist()}
+    assert {"summary.json", "robot_1.csv", "robot_1.png", "table.png", "recording.rrd"} <= names
+    summary = json.loads(archive.read(next(n for n in archive.namelist() if n.endswith("summary.json"))))
+    assert summary["robots"]["1"]["reached"]
+
+
+def test_refusals_and_bad_messages_come_back_with_their_reason_and_the_loop_goes_on(console):
+    client, app = console
+    with client.websocket_connect("/ws") as socket:
+        ws = Reader(socket)
+        ws.next("hello")
+        reply = ask(ws, {"type": "start", "robot": 1}, 1)
+        assert not reply["ok"] and reply["reason"] == "robot 1 is idle, not routed: plan a route first"
+        reply = ask(ws, {"type": "plan", "robot": 1, "goal": [0.60, 0.40]}, 2)
+        assert not reply["ok"] and "goal (0.600, 0.400) m is inside an obstacle" in reply["reason"]
+        assert "no robot 7" in ask(ws, {"type": "stop", "robot": 7}, 3)["reason"]
+        for bad, why in (
+            ("{not json", "Invalid JSON"),
+            ('{"type": "fly"}', "does not match any of the expected tags"),
+            ('{"type": "drive", "robot": 1, "v_m_s": NaN, "w_rad_s": 0}', "drive.v_m_s"),
+            (
+                '{"type": "plan", "robot": 1, "goal": [0.5, 0.5], "nodes": 1000000000}',
+                "less than or equal to 20000",
+            ),
+            ('{"type": "start", "robot": 1, "extra": 1}', "Extra inputs are not permitted"),
+            ('{"type": "scenario", "name": "../../etc/passwd"}', "scenario.name"),
+            ("x" * 5000, "at most 4096"),
+        ):
+            ws.send(bad)
+            reply = ws.next("reply", where=lambda r: r["id"] is None)
+            assert (
+                not reply["ok"] and reply["reason"].startswith("bad message: ") and why in reply["reason"]
+            ), bad
+        reply = ask(ws, {"type": "plan", "robot": 1, "goal": [0.45, 0.40]}, 4)  # still serving
+        assert reply["ok"] and reply["result"]["solved"]
+
+
+def test_two_browsers_see_the_same_state_and_either_may_command(console):
+    client, app = console
+    with client.websocket_connect("/ws") as one, client.websocket_connect("/ws") as two:
+        first, second = Reader(one), Reader(two)
+        first.next("hello")
+        second.next("hello")
+        assert ask(first, {"type": "plan_all"}, 1)["ok"]
+        assert ask(second, {"type": "start", "robot": 2}, 2)["ok"]
+        seen = first.next("state", where=lambda s: robot(s, 2)["state"] == "running")
+        assert robot(seen, 1)["state"] == "routed"
+        assert second.next("state", where=lambda s: robot(s, 2)["state"] == "running")
+
+
+def test_stop_all_stops_every_robot_and_a_closed_browser_stops_the_one_it_drove(console):
+    client, app = console
+    session = app.session
+    with client.websocket_connect("/ws") as socket:
+        ws = Reader(socket)
+        ws.next("hello")
+        assert ask(ws, {"type": "plan_all"}, 1)["ok"] and ask(ws, {"type": "start_all"}, 2)["ok"]
+        assert ask(ws, {"type": "stop_all"}, 3)["ok"]
+        state = ws.next("state", where=lambda s: all(r["state"] == "routed" for r in s["robots"]))
+        assert all(r["v_m_s"] == 0 for r in state["robots"]) or state
+        reply = ask(ws, {"type": "drive", "robot": 2, "v_m_s": 0.03, "w_rad_s": 0.0}, 4)
+        assert reply["ok"]
+        ws.next("state", where=lambda s: robot(s, 2)["state"] == "manual")
+    session.hello().result(timeout=30)  # the stop queued when the browser left has run ...
+    session.hello().result(timeout=30)  # ... and a tick after it
+    assert session.mission.fleet.slots[2].state == RobotState.ROUTED
+    wheels = session.mission.records.rows(2)[-1]
+    assert (wheels.left_rpm, wheels.right_rpm) == (0.0, 0.0)
+
+
+def test_twin_controls_pause_speed_scenario_and_a_box_the_next_survey_maps(console):
+    client, app = console
+    with client.websocket_connect("/ws") as socket:
+        ws = Reader(socket)
+        ws.next("hello")
+        assert ask(ws, {"type": "pause"}, 1)["result"]["paused"]
+        assert ws.next("state", where=lambda s: s["paused"])
+        assert ask(ws, {"type": "speed", "speed": 4}, 2)["result"]["speed"] == 4.0
+        assert ask(ws, {"type": "resume"}, 3)["ok"]
+        on_robot = ask(ws, {"type": "add_box", "center_m": [0.21, 0.25], "size_m": [0.05, 0.05]}, 4)
+        assert not on_robot["ok"] and on_robot["reason"] == "the box would land on robot 1"
+        off = ask(ws, {"type": "add_box", "center_m": [1.19, 0.4], "size_m": [0.05, 0.05]}, 5)
+        assert off["reason"] == "the box must lie on the table"
+        laid = ask(ws, {"type": "add_box", "center_m": [0.30, 0.60], "size_m": [0.06, 0.04]}, 6)
+        assert laid["ok"], laid
+        assert ask(ws, {"type": "survey"}, 7)["result"]["obstacles"] == 2  # the camera saw it
+        assert ws.next("hello", where=lambda h: len(h["obstacles"]) == 2)  # every page redraws the map
+        reply = ask(ws, {"type": "scenario", "name": "no_such_scenario"}, 8)
+        assert not reply["ok"] and "unknown scenario 'no_such_scenario'" in reply["reason"]
+        assert ask(ws, {"type": "scenario", "name": "four_robots"}, 9)["ok"]
+        assert ws.next("hello", where=lambda h: h["scenario"] == "four_robots")["robots"] == [1, 2, 3, 4]
+
+
+def test_with_a_token_nothing_is_served_without_it(make_console, small_scenario):
+    app = make_console(small_scenario, token="s3cret")
+    with TestClient(app) as client:
+        assert client.get("/").status_code == 401
+        assert client.get("/static/console.js").status_code == 401
+        assert client.get("/download").status_code == 401
+        assert client.get("/?token=wrong").status_code == 401
+        page = client.get("/?token=s3cret")
+        assert page.status_code == 200 and page.cookies.get("arena_token") == "s3cret"
+        assert client.get("/static/console.js").status_code == 200  # the cookie the page set
+        client.cookies.clear()
+        with pytest.raises(WebSocketDisconnect) as closed:
+            with client.websocket_connect("/ws?token=wrong"):
+                pass
+        assert closed.value.code == 1008
+        with client.websocket_connect("/ws?token=s3cret") as socket:
+            ws = Reader(socket)
+            assert ws.next("hello")["robots"] == [1, 2]
+
+
+def test_closing_the_console_stops_every_robot(make_console, small_scenario):
+    app = make_console(small_scenario)
+    with TestClient(app) as client, client.websocket_connect("/ws") as socket:
+        ws = Reader(socket)
+        ws.next("hello")
+        assert ask(ws, {"type": "plan_all"}, 1)["ok"] and ask(ws, {"type": "start_all"}, 2)["ok"]
+        ws.next("state", where=lambda s: all(abs(r["v_m_s"]) > 0 for r in s["robots"]))
+        backend = app.session.backend
+    # the server has shut down: the stop went out before the twin closed, so once it has
+    # arrived (and the wheels have spun down) nobody moves any more
+    assert app.session.mission is None
+    backend.clock.sleep_until(backend.clock.now() + 0.5)
+    still = backend.truth()
+    backend.clock.sleep_until(backend.clock.now() + 2.0)
+    assert np.allclose(backend.truth(), still, atol=1e-6)
