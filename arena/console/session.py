@@ -535,8 +535,11 @@ class ConsoleSession:
         hello: dict[str, Any] = {
             "type": "hello",
             "backend": self.options.backend,
-            "scenario": self._scenario,
-            "scenarios": sorted(p.stem for p in SCENARIO_DIR.glob("*.toml")),
+            "scenario": self.config.scenario.name if self.config is not None else self._scenario,
+            "scenarios": sorted(
+                {p.stem for p in SCENARIO_DIR.glob("*.toml")}
+                | ({self.config.scenario.name} if self.config is not None else set())
+            ),
             "planners": list(PLANNERS.names()),
             "error": self.error,
             "paused": self.paused,

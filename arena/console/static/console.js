@@ -472,5 +472,13 @@ setInterval(() => {
   shown = frames;
 }, 1000);
 
+// what a test reads of the page
+window.consoleView = {
+  toCanvas,
+  toTable,
+  get state() { return ui.state; },
+  get routes() { return ui.routes; },
+};
+
 if (token) $("download").href = `/download?token=${encodeURIComponent(token)}`;
 connect();

@@ -201,6 +201,7 @@ def test_twin_controls_pause_speed_scenario_and_a_box_the_next_survey_maps(conso
         assert not reply["ok"] and "unknown scenario 'no_such_scenario'" in reply["reason"]
         assert ask(ws, {"type": "scenario", "name": "four_robots"}, 9)["ok"]
         assert ws.next("hello", where=lambda h: h["scenario"] == "four_robots")["robots"] == [1, 2, 3, 4]
+        assert ask(ws, {"type": "reset"}, 10)["ok"]
 
 
 def test_with_a_token_nothing_is_served_without_it(make_console, small_scenario):

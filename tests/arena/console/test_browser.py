@@ -1,0 +1,181 @@
+"""The console in a real Chromium (Debian's, driven by Playwright): what an operator does.
+
+The twin runs as fast as it can; the tests wait for what the page shows (Playwright's
+waits on the page's own state), never for a number of seconds. Screenshots of the main
+states go to ``runs/screenshots/`` (not committed).
+"""
+
+from __future__ import annotations
+
+import os
+import shutil
+from pathlib import Path
+
+import pytest
+
+pytestmark = pytest.mark.realtime
+
+CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
+SHOTS = Path(__file__).resolve().parents[3] / "runs" / "screenshots"
+
+if CHROMIUM is None:
+    if os.environ.get("CI"):
+        raise RuntimeError(
+            "the browser tests need Debian's chromium: .ci/run installs it (apt-get install chromium)"
+        )
+    pytest.skip("no chromium on this machine (apt-get install chromium)", allow_module_level=True)
+
+WAIT_MS = 60_000
+
+
+@pytest.fixture(scope="module")
+def browser():
+    from playwright.sync_api import sync_playwright
+
+    with sync_playwright() as playwright:
+        browser = playwright.chromium.launch(executable_path=CHROMIUM, args=["--no-sandbox"])
+        yield browser
+        browser.close()
+
+
+@pytest.fixture
+def page(browser):
+    context = browser.new_context(viewport={"width": 1500, "height": 950})
+    page = context.new_page()
+    errors: list[str] = []
+    page.on("pageerror", lambda error: errors.append(str(error)))
+    yield page
+    context.close()
+    assert errors == [], errors
+
+
+def shot(page, name: str) -> None:
+    SHOTS.mkdir(parents=True, exist_ok=True)
+    page.screenshot(path=str(SHOTS / f"{name}.png"))
+
+
+def open_console(page, url: str) -> None:
+    page.goto(url)
+    page.wait_for_function("window.consoleStats.frames >= 3", timeout=WAIT_MS)
+
+
+def robot_state(page, rid: int) -> str:
+    return page.locator(f'#robots tr[data-robot="{rid}"] .state').inner_text()
+
+
+def click_table(page, x_m: float, y_m: float) -> None:
+    """Click the canvas where the table point (x, y) shows."""
+    px, py = page.evaluate(
+        """([x, y]) => {
+            const m = window.consoleView.toCanvas([x, y]);
+            const view = document.getElementById('view');
+            const box = view.getBoundingClientRect();
+            return [box.left + m[0] * box.width / view.width, box.top + m[1] * box.height / view.height];
+        }""",
+        [x_m, y_m],
+    )
+    page.mouse.click(px, py)
+
+
+def test_the_page_shows_frames_and_the_table_under_the_mouse(page, served):
+    url, app = served()
+    open_console(page, url)
+    assert page.locator("#connection").inner_text() == "connected"
+    assert robot_state(page, 1).startswith("idle") and robot_state(page, 2).startswith("idle")
+    click_table(page, 0.60, 0.60)
+    text = page.locator("#cursor").inner_text()
+    x, y = (float(v) for v in text.removeprefix("x ").removesuffix(" m").split(", y "))
+    assert x == pytest.approx(0.60, abs=0.003) and y == pytest.approx(0.60, abs=0.003)
+    shot(page, "console_start")
+
+
+def test_click_start_and_goal_plan_start_and_the_plots_appear(page, served):
+    url, app = served()
+    open_console(page, url)
+    page.select_option("#plan-robot", "1")
+    page.check("input[name=click][value=goal]")
+    click_table(page, 0.45, 0.60)
+    assert float(page.input_value("#goal-x")) == pytest.approx(0.45, abs=0.003)
+    page.click("#plan")
+    page.wait_for_function(
+        "document.getElementById('plan-result').textContent.startsWith('solved')", timeout=WAIT_MS
+    )
+    assert "m," in page.locator("#plan-result").inner_text()
+    page.wait_for_function("window.consoleView.routes[1] !== undefined", timeout=WAIT_MS)
+    shot(page, "console_planned")
+    page.click('#robots tr[data-robot="1"] button[data-do="start"]')
+    page.wait_for_selector('#plots img[data-robot="1"]', timeout=WAIT_MS)
+    page.wait_for_function(
+        "document.querySelector('#plots img[data-robot=\"1\"]').naturalWidth > 100", timeout=WAIT_MS
+    )
+    assert robot_state(page, 1).startswith("done")
+    shot(page, "console_finished")
+
+
+def test_manual_drive_moves_a_robot_and_releasing_the_key_stops_it(page, served):
+    url, app = served(speed=1.0)  # real time: the keys are held for real milliseconds
+    open_console(page, url)
+    page.select_option("#drive-robot", "2")
+    page.focus("#view")
+    start_x = app.session.mission.poses.poses[1, 0]
+    page.keyboard.down("w")
+    page.wait_for_function(
+        "window.consoleView.state.robots[1].state === 'manual' && window.consoleView.state.robots[1].v_m_s > 0",
+        timeout=WAIT_MS,
+    )
+    page.keyboard.up("w")
+    page.wait_for_function(
+        "window.consoleView.state.robots[1].state === 'routed'"
+        " || window.consoleView.state.robots[1].state === 'idle'",
+        timeout=WAIT_MS,
+    )
+    page.wait_for_function("window.consoleView.state.robots[1].v_m_s === 0", timeout=WAIT_MS)
+    assert app.session.mission.poses.poses[1, 0] != pytest.approx(
+        start_x, abs=1e-4
+    )  # it did move (it faces -x)
+
+
+def test_space_is_stop_all_and_a_refused_command_shows_its_reason(page, served):
+    url, app = served(speed=1.0)
+    open_console(page, url)
+    page.click("#plan-all")
+    page.wait_for_function("Object.keys(window.consoleView.routes).length === 2", timeout=WAIT_MS)
+    page.click("#start-all")
+    page.wait_for_function(
+        "window.consoleView.state.robots.every(r => r.state === 'running')", timeout=WAIT_MS
+    )
+    page.focus("#view")
+    page.keyboard.press("Space")
+    page.wait_for_function(
+        "window.consoleView.state.robots.every(r => r.state === 'routed')", timeout=WAIT_MS
+    )
+    page.click('#robots tr[data-robot="2"] button[data-do="override"]')
+    message = page.locator("#message")
+    message.filter(has_text="only a robot held by the monitor can be overridden").wait_for(timeout=WAIT_MS)
+    assert "override refused: robot 2 is routed" in message.inner_text()
+    shot(page, "console_refused")
+
+
+def test_a_second_page_sees_the_same_state(browser, page, served):
+    url, app = served()
+    open_console(page, url)
+    other = browser.new_page()
+    try:
+        open_console(other, url)
+        page.click("#plan-all")
+        other.wait_for_function("Object.keys(window.consoleView.routes).length === 2", timeout=WAIT_MS)
+        other.wait_for_function(
+            "window.consoleView.state.robots.every(r => r.state === 'routed')", timeout=WAIT_MS
+        )
+    finally:
+        other.close()
+
+
+def test_a_wrong_token_is_refused(page, served):
+    url, app = served(token="lab-token")
+    response = page.goto(url)
+    assert response is not None and response.status == 401
+    response = page.goto(url + "/?token=nope")
+    assert response is not None and response.status == 401
+    open_console(page, url + "/?token=lab-token")
+    assert page.locator("#connection").inner_text() == "connected"
