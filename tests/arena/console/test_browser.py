@@ -120,7 +120,7 @@ def test_manual_drive_moves_a_robot_and_releasing_the_key_stops_it(page, served)
     start_x = app.session.mission.poses.poses[1, 0]
     page.keyboard.down("w")
     page.wait_for_function(
-        "window.consoleView.state.robots[1].state === 'manual' && window.consoleView.state.robots[1].v_m_s > 0",
+        "(r => r.state === 'manual' && r.v_m_s > 0)(window.consoleView.state.robots[1])",
         timeout=WAIT_MS,
     )
     page.keyboard.up("w")
