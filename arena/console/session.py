@@ -492,7 +492,7 @@ class ConsoleSession:
     def _send_state(self, idle: bool = False) -> None:
         now = time.perf_counter()
         period = 1.0 / (2.0 if idle else self.options.frame_hz)
-        if now - self._last_sent_s < period:
+        if now - self._last_sent_s < 0.9 * period:  # ticks come on a grid: do not miss one by jitter
             return
         self._last_sent_s = now
         state = self._state()

@@ -11,7 +11,12 @@ const HOLD_COLORS = {
 const DRIVE_PERIOD_MS = 100;
 
 const view = $("view");
-const ctx = view.getContext("2d");
+const screen = view.getContext("2d");
+// what changes seldom (map, guard band, trees, routes) is drawn once into its own canvas
+const layer = document.createElement("canvas");
+const layerCtx = layer.getContext("2d");
+let layerStale = true;
+let ctx = screen;
 const ui = {
   hello: null, state: null, image: null, routes: {}, tree: null, tracks: {}, crossings: [],
   start: null, goal: null, box: null, plotted: new Set(),
@@ -92,10 +97,12 @@ function handle(message) {
     case "route":
       ui.routes[message.robot] = message;
       if (ui.tree && ui.tree.robot === message.robot) ui.tree = null;
+      restyle();
       draw();
       break;
     case "tree":
       ui.tree = message;
+      restyle();
       $("plan-progress").max = message.max;
       $("plan-progress").value = message.count;
       draw();
@@ -154,6 +161,9 @@ function setUp(hello) {
     view.width = hello.frame_width_px;
     view.height = Math.round(hello.image_px[1] * hello.frame_width_px / hello.image_px[0]);
   }
+  const speed = hello.speed === null ? "max" : String(hello.speed);
+  if (![...$("speed").options].some((o) => o.value === speed)) $("speed").add(new Option(`${speed}x`, speed));
+  $("speed").value = speed;
   const twin = hello.backend === "twin";
   $("twin").style.display = twin ? "" : "none";
   $("box-mode-label").style.display = twin ? "" : "none";
@@ -163,10 +173,13 @@ function setUp(hello) {
   $("robots").querySelector("tbody").innerHTML = "";
   listCrossings();
   if (hello.error) say(hello.error, true);
+  restyle();
   draw();
 }
 
 // ---------------------------------------------------------- geometry
+$("plan-robot").addEventListener("change", () => { restyle(); draw(); });
+
 function tableToPixels() {
   const h = ui.hello;
   if (h?.table_to_pixel) return h.table_to_pixel;
@@ -237,18 +250,31 @@ function drawTree(tree, stroke) {
   ctx.strokeStyle = stroke; ctx.lineWidth = 0.7; ctx.stroke();
 }
 
+function restyle() { layerStale = true; }
+
+function drawLayer() {
+  const h = ui.hello;
+  layer.width = view.width; layer.height = view.height;
+  ctx = layerCtx;
+  for (const edge of h.guard_band ?? []) polyline(edge, "rgba(255,150,0,0.9)", 1, true);
+  for (const outline of h.obstacles ?? []) polyline(outline, "#c03030", 1.5, true);
+  if (ui.tree) drawTree(ui.tree, "rgba(60,170,60,0.8)");
+  for (const [rid, route] of Object.entries(ui.routes)) {
+    const chosen = Number(rid) === Number($("plan-robot").value);
+    if (chosen && !ui.tree && route.tree_nodes) drawTree({ nodes: route.tree_nodes, parents: route.tree_parents }, "rgba(120,200,120,0.25)");
+    polyline(route.route, color(Number(rid)), 2.5);
+  }
+  ctx = screen;
+  layerStale = false;
+}
+
 function draw() {
   const h = ui.hello;
   ctx.fillStyle = "#333"; ctx.fillRect(0, 0, view.width, view.height);
   if (ui.image) ctx.drawImage(ui.image, 0, 0, view.width, view.height);
   if (!h) return;
-  for (const edge of h.guard_band ?? []) polyline(edge, "rgba(255,150,0,0.9)", 1, true);
-  for (const outline of h.obstacles ?? []) polyline(outline, "#c03030", 1.5, true);
-  if (ui.tree) drawTree(ui.tree, "rgba(60,170,60,0.8)");
-  for (const [rid, route] of Object.entries(ui.routes)) {
-    if (Number(rid) === Number($("plan-robot").value) && !ui.tree && route.tree_nodes) drawTree({ nodes: route.tree_nodes, parents: route.tree_parents }, "rgba(120,200,120,0.35)");
-    polyline(route.route, color(Number(rid)), 2.5);
-  }
+  if (layerStale) drawLayer();
+  ctx.drawImage(layer, 0, 0);
   for (const [rid, points] of Object.entries(ui.tracks)) polyline(points, color(Number(rid)), 1.5);
   for (const crossing of ui.crossings) {
     const [x, y] = toCanvas(crossing.point_m);
@@ -297,7 +323,10 @@ function updateState(state) {
       body.appendChild(row);
     }
     const stateCell = row.querySelector(".state");
-    stateCell.textContent = robot.state + (robot.hold ? `: ${robot.hold_text}` : "") + (robot.reason ? ` (${robot.reason})` : "");
+    const by = robot.hold_by.length ? ` by ${robot.hold_by.join(", ")}` : "";
+    stateCell.textContent = robot.state + (robot.hold ? ` (${robot.hold.replace("_", " ")}${by})` : "");
+    stateCell.title = robot.hold ? robot.hold_text : robot.reason;
+    if (robot.reason) stateCell.textContent += `: ${robot.reason}`;
     stateCell.className = `state state-${robot.state}`;
     const [x, y, phi] = robot.pose;
     row.querySelector(".pose").textContent = `${fmt(x, 3)}, ${fmt(y, 3)}, ${fmt(phi * 180 / Math.PI, 0)}`;
