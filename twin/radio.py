@@ -95,9 +95,12 @@ class SimulatedRadio:
         for start_s, event in self._queued:
             if start_s > now:
                 event.cancelled = True
+        # The frame on the air goes on to the end of its slot: a stop sent sooner could
+        # arrive before it (latency jitter) and be overridden by the older command.
+        on_air = [s + self.config.frame_spacing_s for s, e in self._queued if s <= now]
         self._queued = [(s, e) for s, e in self._queued if not e.cancelled]
         self._waiting_wheels.clear()
-        self._line_free_s = now
+        self._line_free_s = max([now, *on_air])
         self.send_wheels([WheelCommand(int(rid), 0.0, 0.0) for rid in self._world.ids])
 
     def poll(self) -> RadioReport:
@@ -145,6 +148,7 @@ class SimulatedRadio:
             self._report.statuses.append(status)
 
         event = self._events.schedule(arrive_s, arrive)
-        self._queued = [(s, e) for s, e in self._queued if s > now]
+        spacing = self.config.frame_spacing_s
+        self._queued = [(s, e) for s, e in self._queued if s + spacing > now]  # waiting, or on the air
         self._queued.append((start_s, event))
         return seq

@@ -65,6 +65,8 @@ class ConsoleOptions:
     frame_width_px: int = 960
     """Frames are scaled to this width for the browser."""
     out_root: Path = Path("runs")
+    battery_every_s: float = 10.0
+    """Ask every robot for its battery this often (wall time), as the reference's GUI showed it."""
 
 
 def _round(points: Any, digits: int = 4) -> list:
@@ -97,6 +99,7 @@ class ConsoleSession:
         self._recording: RunRecording | None = None
         self._positions: PositionLog | None = None
         self._opened_wall = 0.0
+        self._batteries_asked_s = -math.inf
         self._last_sent_s = -math.inf
         self._pace_origin: tuple[float, float] | None = None
         self._frames_sent = 0
@@ -156,6 +159,7 @@ class ConsoleSession:
                     self._stop.wait(0.02)
                     continue
                 mission.commands.run_pending()
+                self._ask_batteries(mission)
                 mission.tick()
                 self._pace()
                 self._send_state()
@@ -189,6 +193,13 @@ class ConsoleSession:
                 return
             if future.set_running_or_notify_cancel():
                 future.set_exception(CommandRefused("the console is shutting down"))
+
+    def _ask_batteries(self, mission: Mission) -> None:
+        now = time.perf_counter()
+        if now - self._batteries_asked_s >= self.options.battery_every_s:
+            self._batteries_asked_s = now
+            for rid in mission.ids:
+                mission.commands.battery(rid)
 
     def _pace(self) -> None:
         """Twin: hold the loop to ``speed`` simulated seconds per wall second."""
@@ -335,7 +346,7 @@ class ConsoleSession:
     def _twin_control(self, message: Any) -> dict[str, Any]:
         kind = message.type
         if self.options.backend != "twin":
-            raise CommandRefused(f"{kind}: only the twin can be {kind}d; this console drives the real table")
+            raise CommandRefused(f"{kind}: a control of the twin's; this console drives the real table")
         if kind == "pause":
             self.paused = True
             if self.mission is not None:

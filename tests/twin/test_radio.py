@@ -110,6 +110,17 @@ def test_stop_all_overtakes_queued_frames(make_config):
     assert len(statuses) == 2 + 4  # the two sent before, then four stops
 
 
+def test_a_stop_is_never_overtaken_by_the_frame_already_on_the_air(make_config):
+    """A frame on the air keeps its slot: the stop goes out after it, so the older command
+    can never arrive after the stop (the latency jitter would let it, otherwise)."""
+    for seed in range(20):
+        backend = backend_with(make_config, seed=seed, latency_s=0.001, latency_jitter_s=0.008)
+        backend.radio.send_wheels([WheelCommand(rid, 80.0, 80.0) for rid in (1, 2, 3, 4)])
+        backend.radio.stop_all()  # at the same instant: robot 1's frame has just gone on the air
+        backend.clock.sleep_until(0.5)
+        assert np.all(backend.world.wheel_target_rpm == 0.0), seed
+
+
 def test_unknown_robot_is_refused_by_name(make_config):
     backend = backend_with(make_config)
     with pytest.raises(KeyError, match="no robot with id 9"):

@@ -82,11 +82,14 @@ def test_a_browser_gets_the_picture_then_states_and_jpeg_frames(console):
         assert len(hello["obstacles"]) == 1 and hello["guard_band"]
         assert np.array(hello["table_to_pixel"]).shape == (3, 3)
         assert set(hello["planners"]) == {"rrtstar", "informed"}
-        state = ws.next("state", where=lambda s: "frame" in s)
+        state = ws.next("state", where=lambda s: "frame" in s and robot(s, 2)["battery_v"] is not None)
         frame = ws.frame()  # the frame the state announced
         assert frame[:2] == b"\xff\xd8" and len(frame) > 10_000
         assert [r["state"] for r in state["robots"]] == ["idle", "idle"]
         assert robot(state, 1)["pose"][:2] == pytest.approx([0.20, 0.25], abs=0.002)
+        assert robot(state, 2)["battery_pct"] == 100 and robot(state, 2)["battery_v"] == pytest.approx(
+            4.2, abs=0.01
+        )
 
 
 def test_plan_start_and_finish_with_the_tree_growing_and_the_plots(console, monkeypatch):
@@ -232,10 +235,44 @@ def test_closing_the_console_stops_every_robot(make_console, small_scenario):
         assert ask(ws, {"type": "plan_all"}, 1)["ok"] and ask(ws, {"type": "start_all"}, 2)["ok"]
         ws.next("state", where=lambda s: all(abs(r["v_m_s"]) > 0 for r in s["robots"]))
         backend = app.session.backend
-    # the server has shut down: the stop went out before the twin closed, so once it has
-    # arrived (and the wheels have spun down) nobody moves any more
-    assert app.session.mission is None
-    backend.clock.sleep_until(backend.clock.now() + 0.5)
+    # the server has shut down: the stop went out before the twin closed. Driving on, robot 1
+    # would cover 6 cm/s x 2 s = 12 cm; stopped, it only settles onto its drive's pivot (mm)
+    assert app.session.mission is None and app.session.error == ""
+    assert not app.session._thread.is_alive()
+    backend.clock.sleep_until(backend.clock.now() + 0.1)
     still = backend.truth()
     backend.clock.sleep_until(backend.clock.now() + 2.0)
-    assert np.allclose(backend.truth(), still, atol=1e-6)
+    assert np.abs(backend.truth()[:, :2] - still[:, :2]).max() < 0.01
+
+
+@pytest.mark.realtime
+def test_the_same_console_drives_the_emulated_table_and_refuses_the_twins_controls(tmp_path):
+    from arena.console.app import create_app
+    from arena.console.session import ConsoleOptions
+    from hardware.table_emulator import RealTimeTwin
+    from stack.config import load_config
+    from stack.runtime.backend import BackendOptions
+
+    table = RealTimeTwin(load_config("hardware_smoke"), tmp_path / "xbee")
+    try:
+        options = ConsoleOptions(
+            scenario="hardware_smoke",
+            backend="hardware",
+            backend_options=BackendOptions(serial_port=str(table.link), camera_source=table.url),
+            out_root=tmp_path / "runs",
+        )
+        app = create_app(options)
+        with TestClient(app) as client, client.websocket_connect("/ws") as socket:
+            ws = Reader(socket)
+            hello = ws.next("hello", where=lambda h: h["error"] == "")
+            assert hello["backend"] == "hardware" and hello["robots"] == [1, 2]
+            reply = ask(ws, {"type": "pause"}, 1)
+            assert not reply["ok"] and reply["reason"] == (
+                "pause: a control of the twin's; this console drives the real table"
+            )
+            assert ask(ws, {"type": "plan_all"}, 2)["ok"] and ask(ws, {"type": "start_all"}, 3)["ok"]
+            ws.next("state", where=lambda s: all(r["state"] == "running" for r in s["robots"]))
+            assert ask(ws, {"type": "stop_all"}, 4)["ok"]
+            ws.next("state", where=lambda s: all(r["state"] == "routed" for r in s["robots"]))
+    finally:
+        table.close()
