@@ -24,8 +24,8 @@ from stack.geometry import obstacle_outline  # noqa: E402
 from stack.metrics.run_metrics import path_length  # noqa: E402
 from stack.perception.occupancy import map_from_config  # noqa: E402
 from stack.planning.collision import jump_grid, route_is_valid, segment_free  # noqa: E402
-from stack.planning.fleet import FleetPlanner, RobotTask, warm_up  # noqa: E402
-from stack.planning.planner import plan_route  # noqa: E402
+from stack.planning.fleet import FleetPlanner, RobotTask  # noqa: E402
+from stack.planning.planner import load_compiled, plan_route  # noqa: E402
 from stack.planning.visibility import shortest_route  # noqa: E402
 
 SCENARIOS = ("maze", "geometric", "concave_rooms")
@@ -200,7 +200,7 @@ def section_ompl() -> None:
 
 
 def main() -> None:
-    warm_up()
+    load_compiled()
     section_reference()
     section_default()
     section_fleet()

@@ -25,7 +25,7 @@ import numpy as np
 from stack.config.schema import ArenaConfig, PlannerConfig
 from stack.perception.occupancy import OccupancyMap, build_map, guard_band_m, robot_radius_m
 from stack.planning.crossings import Crossing, route_crossings
-from stack.planning.planner import plan_route
+from stack.planning.planner import load_compiled, plan_route
 from stack.planning.result import PlanningError, PlanResult
 
 
@@ -83,21 +83,6 @@ def _plan_one(
         memory.close()
 
 
-def warm_up() -> None:
-    """Load (or compile) the planner's compiled functions in this process with a tiny plan."""
-    occupancy = build_map([], width_m=0.2, height_m=0.2, resolution_m=0.01, guard_m=0.02)
-    blocked = build_map(
-        [np.array([[0.09, 0.0], [0.11, 0.0], [0.11, 0.15], [0.09, 0.15]])],
-        width_m=0.2,
-        height_m=0.2,
-        resolution_m=0.01,
-        guard_m=0.02,
-    )
-    params = PlannerConfig(nodes=50, smooth=True)
-    plan_route(occupancy, (0.05, 0.05), (0.15, 0.15), params)
-    plan_route(blocked, (0.05, 0.05), (0.15, 0.05), params)
-
-
 def _robot_seed(seed: int, robot_id: int) -> int:
     return int(np.random.SeedSequence([seed, robot_id]).generate_state(1)[0])
 
@@ -123,7 +108,7 @@ class FleetPlanner:
 
     def _executor(self) -> Executor:
         if self._pool is None:
-            warm_up()  # compiled code loads once here; forked workers inherit it
+            load_compiled()  # compiled code loads once here; forked workers inherit it
             method = "fork" if "fork" in multiprocessing.get_all_start_methods() else "spawn"
             self._pool = ProcessPoolExecutor(
                 max_workers=self.workers, mp_context=multiprocessing.get_context(method)

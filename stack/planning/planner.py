@@ -23,6 +23,25 @@ from stack.planning.result import PlanningError, PlanResult
 from stack.planning.search import ProgressCallback
 
 
+_loaded = False
+
+
+def load_compiled() -> None:
+    """Load (or compile) every compiled function of the planners in this process, with a tiny
+    plan of each kind, so that no planning time limit pays for it. Once per process."""
+    global _loaded
+    if _loaded:
+        return
+    _loaded = True
+    from stack.perception.occupancy import build_map
+
+    wall = [np.array([[0.09, 0.0], [0.11, 0.0], [0.11, 0.15], [0.09, 0.15]])]
+    blocked = build_map(wall, width_m=0.2, height_m=0.2, resolution_m=0.01, guard_m=0.02)
+    for planner in PLANNERS.names():
+        params = PlannerConfig(planner=planner, nodes=50, smooth=True)
+        plan_route(blocked, (0.05, 0.05), (0.15, 0.05), params)
+
+
 def check_endpoint(occupancy: OccupancyMap, name: str, xy: np.ndarray) -> None:
     """Refuse a start or goal off the table or inside the guard band, saying by how much."""
     x, y = float(xy[0]), float(xy[1])
@@ -50,7 +69,9 @@ def plan_route(
     progress: ProgressCallback | None = None,
 ) -> PlanResult:
     """Plan from ``start_m`` to ``goal_m``; unreachable goals and spent budgets return solved=False.
-    ``progress`` is shown the tree as it grows (see :mod:`stack.planning.search`)."""
+    ``progress`` is shown the tree as it grows (see :mod:`stack.planning.search`). The compiled
+    code is loaded first, outside the clock: ``time_s`` and the time limit are planning alone."""
+    load_compiled()
     start = np.asarray(start_m, dtype=float).reshape(2)
     goal = np.asarray(goal_m, dtype=float).reshape(2)
     check_endpoint(occupancy, "start", start)

@@ -74,3 +74,21 @@ def test_a_malformed_point_is_refused_by_the_parser(capsys):
         main(["plan", "--scenario", "maze", "--start", "0.2;0.2"])
     assert exit_info.value.code == 2
     assert "expected X,Y in metres, got '0.2;0.2'" in capsys.readouterr().err
+
+
+def test_a_fresh_process_plans_for_its_whole_budget():
+    """Loading the compiled planner is not planning time: a new process with a small budget
+    still grows its tree past the first chunk and solves the maze (the benchmark measures
+    how fast; this only catches a budget eaten by loading)."""
+    import json
+    import subprocess
+    import sys
+
+    def fresh(budget_s: str) -> dict:
+        command = [sys.executable, "-m", "arena.cli", "plan", "--scenario", "maze", "--time-limit", budget_s]
+        result = subprocess.run([*command, "--json"], capture_output=True, text=True)
+        assert result.returncode in (0, 1), result.stderr
+        return json.loads(result.stdout)
+
+    assert fresh("0.1")["solved"]
+    assert fresh("0.005")["iterations"] > 32  # loading alone took longer than this budget
