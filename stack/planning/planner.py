@@ -22,7 +22,6 @@ from stack.planning.registry import PLANNERS
 from stack.planning.result import PlanningError, PlanResult
 from stack.planning.search import ProgressCallback
 
-
 _loaded = False
 
 
