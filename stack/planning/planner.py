@@ -9,6 +9,7 @@ against the exact guard band before it is returned.
 
 from __future__ import annotations
 
+import functools
 import time
 
 import numpy as np
@@ -22,23 +23,18 @@ from stack.planning.registry import PLANNERS
 from stack.planning.result import PlanningError, PlanResult
 from stack.planning.search import ProgressCallback
 
-_loaded = False
 
-
+@functools.cache
 def load_compiled() -> None:
     """Load (or compile) every compiled function of the planners in this process, with a tiny
     plan of each kind, so that no planning time limit pays for it. Once per process."""
-    global _loaded
-    if _loaded:
-        return
-    _loaded = True
     from stack.perception.occupancy import build_map
 
     wall = [np.array([[0.09, 0.0], [0.11, 0.0], [0.11, 0.15], [0.09, 0.15]])]
     blocked = build_map(wall, width_m=0.2, height_m=0.2, resolution_m=0.01, guard_m=0.02)
     for planner in PLANNERS.names():
         params = PlannerConfig(planner=planner, nodes=50, smooth=True)
-        plan_route(blocked, (0.05, 0.05), (0.15, 0.05), params)
+        _plan(blocked, np.array([0.05, 0.05]), np.array([0.15, 0.05]), params, 0, None)
 
 
 def check_endpoint(occupancy: OccupancyMap, name: str, xy: np.ndarray) -> None:
@@ -73,6 +69,17 @@ def plan_route(
     load_compiled()
     start = np.asarray(start_m, dtype=float).reshape(2)
     goal = np.asarray(goal_m, dtype=float).reshape(2)
+    return _plan(occupancy, start, goal, params, seed, progress)
+
+
+def _plan(
+    occupancy: OccupancyMap,
+    start: np.ndarray,
+    goal: np.ndarray,
+    params: PlannerConfig,
+    seed: int,
+    progress: ProgressCallback | None,
+) -> PlanResult:
     check_endpoint(occupancy, "start", start)
     check_endpoint(occupancy, "goal", goal)
     search = PLANNERS.load(params.planner)
