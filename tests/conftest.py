@@ -3,11 +3,40 @@
 from __future__ import annotations
 
 from collections.abc import Callable, Iterator
+from pathlib import Path
 from typing import Any
 
 import pytest
 
-from stack.config import ArenaConfig, config_from_dict, load_config
+from stack.config import CONFIG_DIR, ArenaConfig, config_from_dict, load_config
+
+SMALL = f"""
+include = "{(CONFIG_DIR / "arena.toml").as_posix()}"
+
+[control]
+linear_speed_m_s = 0.05
+
+[scenario]
+name = "small"
+
+[[scenario.robots]]
+id = 1
+start_xy_m = [0.20, 0.25]
+start_heading_deg = 0.0
+goal_xy_m = [0.55, 0.30]
+
+[[scenario.robots]]
+id = 2
+start_xy_m = [0.95, 0.55]
+start_heading_deg = 180.0
+goal_xy_m = [0.70, 0.45]
+
+[[scenario.obstacles]]
+kind = "circle"
+center_m = [0.40, 0.30]
+radius_m = 0.04
+"""
+"""Two robots, one obstacle, short routes: a whole mission in a few seconds of wall time."""
 
 
 def build_config(
@@ -53,3 +82,11 @@ def twin_mission() -> Iterator[Callable[..., Any]]:
     yield make
     for mission in missions:
         mission.close()
+
+
+@pytest.fixture
+def small(tmp_path) -> Path:
+    """:data:`SMALL` as a scenario file."""
+    path = tmp_path / "small.toml"
+    path.write_text(SMALL)
+    return path

@@ -5,45 +5,9 @@ from __future__ import annotations
 import csv
 import json
 
-import pytest
 import rerun.chunk
 
 from arena.cli import main
-from stack.config import CONFIG_DIR
-
-SMALL = f"""
-include = "{(CONFIG_DIR / "arena.toml").as_posix()}"
-
-[control]
-linear_speed_m_s = 0.05
-
-[scenario]
-name = "small"
-
-[[scenario.robots]]
-id = 1
-start_xy_m = [0.20, 0.25]
-start_heading_deg = 0.0
-goal_xy_m = [0.55, 0.30]
-
-[[scenario.robots]]
-id = 2
-start_xy_m = [0.95, 0.55]
-start_heading_deg = 180.0
-goal_xy_m = [0.70, 0.45]
-
-[[scenario.obstacles]]
-kind = "circle"
-center_m = [0.40, 0.30]
-radius_m = 0.04
-"""
-
-
-@pytest.fixture
-def small(tmp_path):
-    path = tmp_path / "small.toml"
-    path.write_text(SMALL)
-    return path
 
 
 def test_a_small_run_reaches_the_goals_and_writes_every_result(small, tmp_path, capsys):

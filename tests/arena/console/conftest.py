@@ -11,41 +11,11 @@ import pytest
 
 from arena.console.app import ConsoleApp, create_app
 from arena.console.session import ConsoleOptions
-from stack.config import CONFIG_DIR
-
-SMALL = f"""
-include = "{(CONFIG_DIR / "arena.toml").as_posix()}"
-
-[control]
-linear_speed_m_s = 0.06
-
-[scenario]
-name = "small"
-
-[[scenario.robots]]
-id = 1
-start_xy_m = [0.20, 0.25]
-start_heading_deg = 0.0
-goal_xy_m = [0.45, 0.25]
-
-[[scenario.robots]]
-id = 2
-start_xy_m = [0.95, 0.55]
-start_heading_deg = 180.0
-goal_xy_m = [0.75, 0.55]
-
-[[scenario.obstacles]]
-kind = "circle"
-center_m = [0.60, 0.40]
-radius_m = 0.05
-"""
 
 
 @pytest.fixture
-def small_scenario(tmp_path: Path) -> str:
-    path = tmp_path / "small.toml"
-    path.write_text(SMALL)
-    return str(path)
+def small_scenario(small: Path) -> str:
+    return str(small)
 
 
 @pytest.fixture

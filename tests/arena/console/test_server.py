@@ -126,8 +126,8 @@ def test_refusals_and_bad_messages_come_back_with_their_reason_and_the_loop_goes
         ws.next("hello")
         reply = ask(ws, {"type": "start", "robot": 1}, 1)
         assert not reply["ok"] and reply["reason"] == "robot 1 is idle, not routed: plan a route first"
-        reply = ask(ws, {"type": "plan", "robot": 1, "goal": [0.60, 0.40]}, 2)
-        assert not reply["ok"] and "goal (0.600, 0.400) m is inside an obstacle" in reply["reason"]
+        reply = ask(ws, {"type": "plan", "robot": 1, "goal": [0.40, 0.30]}, 2)
+        assert not reply["ok"] and "goal (0.400, 0.300) m is inside an obstacle" in reply["reason"]
         assert "no robot 7" in ask(ws, {"type": "stop", "robot": 7}, 3)["reason"]
         for bad, why in (
             ("{not json", "Invalid JSON"),
@@ -236,7 +236,7 @@ def test_closing_the_console_stops_every_robot(make_console, small_scenario):
         ws.next("state", where=lambda s: all(abs(r["v_m_s"]) > 0 for r in s["robots"]))
         backend = app.session.backend
     # the server has shut down: the stop went out before the twin closed. Driving on, robot 1
-    # would cover 6 cm/s x 2 s = 12 cm; stopped, it only settles onto its drive's pivot (mm)
+    # would cover 5 cm/s x 2 s = 10 cm; stopped, it only coasts out its motor lag (mm)
     assert app.session.mission is None and app.session.error == ""
     assert not app.session._thread.is_alive()
     backend.clock.sleep_until(backend.clock.now() + 0.1)
