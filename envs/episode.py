@@ -30,10 +30,10 @@ class EpisodeLog:
 
     def add(self, t_s: float, poses: np.ndarray, wheels_rpm: np.ndarray, velocity: np.ndarray) -> None:
         """``poses`` (N, 3), ``wheels_rpm`` (N, 2) commanded (left, right), ``velocity`` (N, 2) (v, w)."""
-        self._t.append(t_s)
-        self._poses.append(np.array(poses, dtype=float))
-        self._wheels.append(np.array(wheels_rpm, dtype=float).reshape(self.n, 2))
-        self._velocity.append(np.array(velocity, dtype=float).reshape(self.n, 2))
+        self._t.append(t_s)  # the callers hand over fresh arrays: kept as they are, not copied
+        self._poses.append(poses)
+        self._wheels.append(np.asarray(wheels_rpm).reshape(self.n, 2))
+        self._velocity.append(np.asarray(velocity).reshape(self.n, 2))
 
     def figures(self, k: int, goal_m: np.ndarray, t_s: float, pose: np.ndarray) -> dict[str, Any]:
         """Robot ``k``'s figures towards ``goal_m`` as a plain dict, its run ending at ``t_s``
