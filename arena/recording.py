@@ -59,6 +59,29 @@ class RunRecording:
     def log_frame(self, image: np.ndarray, jpeg_quality: int = 75) -> None:
         self._rec.log("camera/image", rr.Image(image).compress(jpeg_quality=jpeg_quality))
 
+    def log_frame_at(
+        self, t_s: float, image: np.ndarray, jpeg_quality: int = 75, width_px: int = 640
+    ) -> None:
+        """A camera frame at ``t_s``, scaled to ``width_px`` for the viewer, from any thread
+        (rerun's time is per thread)."""
+        import cv2
+
+        h, w = image.shape[:2]
+        if w > width_px:
+            image = cv2.resize(image, (width_px, round(h * width_px / w)), interpolation=cv2.INTER_AREA)
+        ok, jpeg = cv2.imencode(".jpg", image, [cv2.IMWRITE_JPEG_QUALITY, jpeg_quality])
+        if ok:
+            self._rec.set_time(TIMELINE, duration=t_s)
+            self._rec.log("camera/image", rr.EncodedImage(contents=jpeg.tobytes(), media_type="image/jpeg"))
+
+    def send_series(self, entity: str, times_s: np.ndarray, values: np.ndarray) -> None:
+        """A scalar time series, many samples in one message."""
+        self._rec.send_columns(
+            entity,
+            indexes=[rr.TimeColumn(TIMELINE, duration=times_s)],
+            columns=rr.Scalars.columns(scalars=values),
+        )
+
     def log_poses(self, entity: str, ids: Sequence[int], poses: np.ndarray, arrow_m: float = 0.04) -> None:
         """Robot poses (N, 3) [m, m, rad] as labelled points with heading arrows."""
         labels = [str(i) for i in ids]
@@ -98,20 +121,42 @@ class RunRecording:
         self._rec.disconnect()
 
 
+SERIES = ("heading_error_deg", "position_error_mm", "left_rpm", "right_rpm")
+"""Each robot's time series in a recording."""
+
+
 class RecordingListener:
-    """Logs a mission's events to a :class:`RunRecording`: poses every tick, every
-    ``frame_every``-th camera frame, the error and wheel series, routes and trees as
-    they are planned, holds as they open and close.
+    """Logs a mission's events to a :class:`RunRecording`, at the rate a viewer needs:
+    poses ``pose_hz`` times a simulated second, every ``frame_every``-th camera frame
+    (JPEG-encoded on a worker thread, off the loop's), each robot's error and wheel
+    series sent as columns once a simulated second, routes and trees as they are
+    planned, holds as they open and close. :meth:`close` sends what is left.
 
     ``truth``: the backend's ground truth, logged beside what the stack saw."""
 
     def __init__(
-        self, recording: RunRecording, ids: Sequence[int], *, truth=None, frame_every: int = 10
+        self,
+        recording: RunRecording,
+        ids: Sequence[int],
+        *,
+        truth=None,
+        frame_every: int = 10,
+        pose_hz: float = 10.0,
+        series_every_s: float = 1.0,
     ) -> None:
+        from concurrent.futures import ThreadPoolExecutor
+
         self.recording = recording
         self.ids = list(ids)
         self.truth = truth
         self.frame_every = max(frame_every, 1)
+        self.pose_period_s = 1.0 / pose_hz
+        self.series_every_s = series_every_s
+        self._next_pose_s = -np.inf
+        self._times: list[float] = []
+        self._series: dict[int, list[tuple[float, float, float, float]]] = {rid: [] for rid in self.ids}
+        self._encoder = ThreadPoolExecutor(max_workers=1, thread_name_prefix="recording-jpeg")
+        self._pending: list = []
 
     def subscribe(self, bus) -> None:
         from stack.runtime.events import HoldChanged, RoutePlanned, Ticked
@@ -121,6 +166,27 @@ class RecordingListener:
         bus.subscribe(self.on_hold, HoldChanged)
 
     def on_tick(self, event) -> None:
+        if event.rows:
+            self._times.append(event.t_s)
+            for rid, row in event.rows.items():
+                self._series[rid].append(
+                    (
+                        np.degrees(row.heading_error_rad),
+                        row.position_error_m * 1e3,
+                        row.left_rpm,
+                        row.right_rpm,
+                    )
+                )
+            if self._times[-1] - self._times[0] >= self.series_every_s:
+                self._send_series()
+        if event.frame is not None and event.frame.index % self.frame_every == 0:
+            self._pending = [f for f in self._pending if not f.done()]
+            self._pending.append(
+                self._encoder.submit(self.recording.log_frame_at, event.t_s, event.frame.image)
+            )
+        if event.t_s < self._next_pose_s:
+            return
+        self._next_pose_s = event.t_s + self.pose_period_s
         rec = self.recording
         rec.set_time(event.t_s)
         if self.truth is not None:
@@ -134,13 +200,30 @@ class RecordingListener:
                 rec.log_poses(
                     "table/robots/seen", seen, np.array([observation.robots[i].as_array() for i in seen])
                 )
-        if event.frame is not None and event.frame.index % self.frame_every == 0:
-            rec.log_frame(event.frame.image)
-        for rid, row in event.rows.items():
-            rec.log_scalars(f"robots/{rid}/heading_error_deg", [np.degrees(row.heading_error_rad)])
-            rec.log_scalars(f"robots/{rid}/position_error_mm", [row.position_error_m * 1e3])
-            rec.log_scalars(f"robots/{rid}/left_rpm", [row.left_rpm])
-            rec.log_scalars(f"robots/{rid}/right_rpm", [row.right_rpm])
+
+    def _send_series(self) -> None:
+        if not self._times:
+            return
+        times = np.array(self._times)
+        for rid, rows in self._series.items():
+            if not rows:
+                continue
+            values = np.array(rows)
+            for k, name in enumerate(SERIES):
+                self.recording.send_series(f"robots/{rid}/{name}", times[-len(rows) :], values[:, k])
+            rows.clear()
+        self._times.clear()
+
+    def flush(self) -> None:
+        """Send the series not sent yet and wait for the frames being encoded."""
+        self._send_series()
+        for pending in self._pending:
+            pending.result()
+        self._pending.clear()
+
+    def close(self) -> None:
+        self.flush()
+        self._encoder.shutdown(wait=True)
 
     def on_route(self, event) -> None:
         self.recording.set_time(event.t_s)

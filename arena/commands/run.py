@@ -77,7 +77,7 @@ def execute(config, args: argparse.Namespace, out: Path) -> tuple[bool, str]:
         BackendOptions(seed=args.seed, serial_port=args.serial, camera_source=args.camera),
     )
     out.mkdir(parents=True, exist_ok=True)
-    recording = None
+    recording = listener = None
     try:
         mission = Mission(
             config,
@@ -93,9 +93,10 @@ def execute(config, args: argparse.Namespace, out: Path) -> tuple[bool, str]:
             recording = RunRecording(
                 out / "recording.rrd", config, name=f"run {config.scenario.name}", mode=args.rerun
             )
-            RecordingListener(
+            listener = RecordingListener(
                 recording, mission.ids, truth=backend.truth, frame_every=args.record_every
-            ).subscribe(mission.bus)
+            )
+            listener.subscribe(mission.bus)
         try:
             mission.survey()
             if recording is not None:
@@ -123,7 +124,8 @@ def execute(config, args: argparse.Namespace, out: Path) -> tuple[bool, str]:
         backend.close()
     summary = summarise(config, mission, report, positions, seed=args.seed)
     write_results(out, config, mission, summary)
-    if recording is not None:
+    if listener is not None and recording is not None:
+        listener.close()
         recording.close()
     fleet = summary["fleet"]
     contacts = fleet["contacts"] if isinstance(fleet["contacts"], list) else None

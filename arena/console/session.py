@@ -44,7 +44,7 @@ from stack.runtime.messages import Frame
 from stack.runtime.mission import Mission
 
 if TYPE_CHECKING:
-    from arena.recording import RunRecording
+    from arena.recording import RecordingListener, RunRecording
     from arena.results import PositionLog
 
 log = logging.getLogger(__name__)
@@ -97,6 +97,7 @@ class ConsoleSession:
         self._plots = ThreadPoolExecutor(max_workers=1, thread_name_prefix="console-plots")
         self._last_frame: Frame | None = None
         self._recording: RunRecording | None = None
+        self._listener: RecordingListener | None = None
         self._positions: PositionLog | None = None
         self._opened_wall = 0.0
         self._batteries_asked_s = -math.inf
@@ -237,7 +238,8 @@ class ConsoleSession:
         self._recording = RunRecording(
             self.out / "recording.rrd", config, name=f"console {config.scenario.name}"
         )
-        RecordingListener(self._recording, mission.ids, truth=backend.truth).subscribe(mission.bus)
+        self._listener = RecordingListener(self._recording, mission.ids, truth=backend.truth)
+        self._listener.subscribe(mission.bus)
         bus = mission.bus
         bus.subscribe(self._positions.on_tick, Ticked)
         bus.subscribe(self._on_tick, Ticked)
@@ -270,9 +272,11 @@ class ConsoleSession:
                 mission.close()
         if backend is not None:
             backend.close()
-        recording = getattr(self, "_recording", None)
-        if recording is not None:
-            recording.close()
+        if self._listener is not None:
+            self._listener.close()
+            self._listener = None
+        if self._recording is not None:
+            self._recording.close()
             self._recording = None
 
     # ------------------------------------------------------------- commands
@@ -609,7 +613,8 @@ class ConsoleSession:
             self.config, mission, report, self._positions, seed=self.options.backend_options.seed
         )
         write_results(self.out, self.config, mission, summary)
-        if self._recording is not None:
+        if self._listener is not None and self._recording is not None:
+            self._listener.flush()
             self._recording.flush()
         buffer = io.BytesIO()
         with zipfile.ZipFile(buffer, "w", zipfile.ZIP_DEFLATED) as archive:

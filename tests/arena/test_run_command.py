@@ -30,14 +30,19 @@ def test_a_small_run_reaches_the_goals_and_writes_every_result(small, tmp_path, 
     assert len(rows) > 30 and {"t_s", "heading_error_rad", "left_rpm", "monitor"} <= set(rows[0])
     for name in ("table.png", "robot_1.png", "robot_2.png"):
         assert (out / name).stat().st_size > 10_000
-    entities = {str(c.entity_path) for c in rerun.chunk.RrdReader(out / "recording.rrd").stream()}
+    chunks = list(rerun.chunk.RrdReader(out / "recording.rrd").stream())
+    entities = {str(c.entity_path) for c in chunks}
     assert {
         "/camera/image",
         "/table/robots/truth",
         "/table/routes/1",
         "/table/routes/2",
         "/table/trees/1",
+        "/robots/1/heading_error_deg",
     } <= entities
+    # the series go in as columns a second at a time, and every tick's sample is there
+    samples = sum(c.num_rows for c in chunks if str(c.entity_path) == "/robots/1/left_rpm")
+    assert samples == len(rows)
 
 
 def test_time_running_out_fails_the_run_with_a_non_zero_status(small, tmp_path, capsys):
