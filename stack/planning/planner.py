@@ -30,11 +30,12 @@ def load_compiled() -> None:
     plan of each kind, so that no planning time limit pays for it. Once per process."""
     from stack.perception.occupancy import build_map
 
-    wall = [np.array([[0.09, 0.0], [0.11, 0.0], [0.11, 0.15], [0.09, 0.15]])]
-    blocked = build_map(wall, width_m=0.2, height_m=0.2, resolution_m=0.01, guard_m=0.02)
+    wall = [np.array([[0.09, 0.0], [0.11, 0.0], [0.11, 0.1], [0.09, 0.1]])]
+    blocked = build_map(wall, width_m=0.2, height_m=0.2, resolution_m=0.005, guard_m=0.02)
     for planner in PLANNERS.names():
-        params = PlannerConfig(planner=planner, nodes=50, smooth=True)
-        _plan(blocked, np.array([0.05, 0.05]), np.array([0.15, 0.05]), params, 0, None)
+        params = PlannerConfig(planner=planner, nodes=300, smooth=True)
+        result = _plan(blocked, np.array([0.05, 0.05]), np.array([0.15, 0.05]), params, 0, None)
+        assert result.solved, "the warm-up plan goes round the wall (and so through post-processing)"
 
 
 def check_endpoint(occupancy: OccupancyMap, name: str, xy: np.ndarray) -> None:
