@@ -60,3 +60,9 @@ def test_the_choices_come_from_the_registries(capsys):
     with pytest.raises(SystemExit):
         main(["plan", "--planner", "prm", "--map", "x.png"])
     assert "(choose from 'informed', 'rrtstar')" in capsys.readouterr().err
+
+
+def test_precompile_fills_the_compiled_code_cache():
+    result = subprocess.run([sys.executable, "-m", "arena.precompile"], capture_output=True, text=True)
+    assert result.returncode == 0, result.stderr
+    assert result.stdout.startswith("compiled code ready")
