@@ -276,3 +276,18 @@ def test_the_same_console_drives_the_emulated_table_and_refuses_the_twins_contro
             ws.next("state", where=lambda s: all(r["state"] == "routed" for r in s["robots"]))
     finally:
         table.close()
+
+
+def test_the_console_command_refuses_a_bad_scenario_or_missing_devices_in_one_line(capsys):
+    from arena.cli import main
+
+    assert main(["console", "no_such_scenario"]) == 2
+    assert "arena: error: unknown scenario 'no_such_scenario'" in capsys.readouterr().err
+    assert main(["console", "hardware_smoke", "--backend", "hardware"]) == 2
+    assert "--backend hardware needs --serial PATH and --camera SOURCE" in capsys.readouterr().err
+    with pytest.raises(SystemExit):
+        main(["console", "--port", "70000"])
+    assert "expected a port from 0 to 65535, got 70000" in capsys.readouterr().err
+    with pytest.raises(SystemExit):
+        main(["console", "--speed", "fast"])
+    assert "expected a number or 'max', got 'fast'" in capsys.readouterr().err
