@@ -54,7 +54,8 @@ def plot_table(
     ax.set_aspect("equal")
     ax.set_xlabel("x [m]")
     ax.set_ylabel("y [m]")
-    ax.legend(fontsize=7, loc="upper center", ncol=4, bbox_to_anchor=(0.5, -0.1))
+    if records.robots():
+        ax.legend(fontsize=7, loc="upper center", ncol=4, bbox_to_anchor=(0.5, -0.1))
     ax.set_title("planned (dashed) and driven paths; guard band in orange")
     fig.tight_layout()
     fig.savefig(path, dpi=110)

@@ -12,6 +12,7 @@ import json
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -57,6 +58,8 @@ def summarise(
     track = np.array(positions.positions)
     contacts = backend.contacts() if backend.contacts is not None else None
     clearance = float(true_map.clearance_at(track.reshape(-1, 2)).min()) if len(track) else math.nan
+    # the robots given a goal: each must reach it for the run to have reached them all
+    asked = [r.id for r in config.scenario.robots if r.goal_xy_m is not None]
     return {
         "scenario": config.scenario.name,
         "controller": mission.controller.name,
@@ -68,7 +71,8 @@ def summarise(
         "iterations": report.iterations,
         "robots": {str(rid): r.as_json() for rid, r in report.robots.items()},
         "fleet": {
-            "all_reached": all(r.reached for r in report.robots.values()),
+            "all_reached": bool(asked)
+            and all(rid in report.robots and report.robots[rid].reached for rid in asked),
             "min_robot_distance_m": round(min_pairwise_distance(track), 4),
             "min_obstacle_clearance_m": round(clearance, 4),
             "contacts": contacts if contacts is not None else "unknown: no ground truth on the table",
@@ -83,7 +87,10 @@ def summarise(
 def write_results(out: Path, config: ArenaConfig, mission: Mission, summary: dict) -> None:
     from arena.plots import plot_robot, plot_table
 
-    (out / "summary.json").write_text(json.dumps(summary, indent=2, default=_json_default))
+    text = json.dumps(_finite(summary), indent=2, allow_nan=False, default=_json_default)
+    partial = out / "summary.json.partial"
+    partial.write_text(text)
+    partial.replace(out / "summary.json")  # a reader never sees half a summary
     records = mission.records
     for rid in records.robots():
         with (out / f"robot_{rid}.csv").open("w", newline="") as handle:
@@ -97,6 +104,17 @@ def write_results(out: Path, config: ArenaConfig, mission: Mission, summary: dic
         if s.first_plan is not None and s.first_plan.solved
     }
     plot_table(out / "table.png", config, mission.routes.obstacles, mission.routes.occupancy, routes, records)
+
+
+def _finite(value: Any) -> Any:
+    """The summary with every NaN or infinity as null: strict JSON, which every reader takes."""
+    if isinstance(value, dict):
+        return {k: _finite(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [_finite(v) for v in value]
+    if isinstance(value, float | np.floating) and not math.isfinite(value):
+        return None
+    return value
 
 
 def _fmt(row: tuple) -> list:

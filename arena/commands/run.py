@@ -44,24 +44,41 @@ def configure(run: argparse.ArgumentParser) -> None:
     run.set_defaults(handler=run_mission)
 
 
-def run_mission(args: argparse.Namespace) -> int:
-    from stack.config import load_config
+EXIT_STATUS = {"interrupt": 130, "terminate": 143}
+"""How a run that did not finish exits (128 + the signal's number, as shells do)."""
 
+
+class Terminated(BaseException):
+    """SIGTERM arrived: the run ends as an interrupt does, its results written. (A BaseException,
+    as KeyboardInterrupt is, so that no library's "except Exception" swallows it.)"""
+
+
+def _terminate(signum: int, frame: object) -> None:
+    raise Terminated()
+
+
+def run_mission(args: argparse.Namespace) -> int:
     if args.duration <= 0:
         raise UsageError(f"--duration must be positive, got {args.duration}")
     if args.backend != "twin" and args.feedback == "truth":
         raise UsageError(f"--feedback truth needs the twin: the {args.backend} backend has no ground truth")
+    from stack.config import load_config
+
     config = load_config(args.scenario)
     if not config.scenario.robots:
         raise UsageError(f"scenario {config.scenario.name!r} has no robots to run")
     out: Path = args.out or Path("runs") / time.strftime("%Y%m%d-%H%M%S")
-    ok, line = execute(config, args, out)
-    print(line)
-    return 0 if ok else 1
+    status, lines = execute(config, args, out)
+    print("\n".join(lines))
+    return status
 
 
-def execute(config, args: argparse.Namespace, out: Path) -> tuple[bool, str]:
-    """One mission with everything written to ``out``; (every robot reached and no contact, summary line)."""
+def execute(config, args: argparse.Namespace, out: Path) -> tuple[int, list[str]]:
+    """One mission with everything written to ``out``, however it ends; returns the exit status
+    (0: every robot given a goal reached it with no contact) and the lines to print."""
+    import signal
+    import threading
+
     from tqdm import tqdm
 
     from arena.backends import open_backend
@@ -78,6 +95,10 @@ def execute(config, args: argparse.Namespace, out: Path) -> tuple[bool, str]:
     )
     out.mkdir(parents=True, exist_ok=True)
     recording = listener = None
+    main_thread = threading.current_thread() is threading.main_thread()
+    previous = signal.signal(signal.SIGTERM, _terminate) if main_thread else None
+    ended_by = "finished"
+    wall = time.perf_counter()
     try:
         mission = Mission(
             config,
@@ -97,6 +118,7 @@ def execute(config, args: argparse.Namespace, out: Path) -> tuple[bool, str]:
                 recording, mission.ids, truth=backend.truth, frame_every=args.record_every
             )
             listener.subscribe(mission.bus)
+        report = None
         try:
             mission.survey()
             if recording is not None:
@@ -107,35 +129,58 @@ def execute(config, args: argparse.Namespace, out: Path) -> tuple[bool, str]:
                 how = "cross" if crossing.kind == "cross" else f"pass within {crossing.distance_m:.3f} m"
                 print(
                     f"routes of robots {crossing.robot_a} and {crossing.robot_b} {how} "
-                    f"at ({crossing.point_m[0]:.3f}, {crossing.point_m[1]:.3f}) m"
+                    f"at ({crossing.point_m[0]:.3f}, {crossing.point_m[1]:.3f}) m",
+                    flush=True,
                 )
-            mission.commands.start_all()
-            bar = tqdm(
+            started = mission.commands.start_all()
+            print(f"started robots {', '.join(map(str, started)) or 'none'}", flush=True)
+            with tqdm(
                 total=args.duration,
                 disable=True if args.no_progress else None,
                 unit="sim s",
                 bar_format="{l_bar}{bar}| {n:.0f}/{total:.0f} sim s [{elapsed}]",
-            )
-            report = mission.run(args.duration, lambda t_s: bar.update(t_s - bar.n))
-            bar.close()
+            ) as bar:
+                report = mission.run(args.duration, lambda t_s: bar.update(t_s - bar.n))
+            ended_by = mission.ended_by
+        except KeyboardInterrupt:
+            ended_by = "interrupt"
+        except Terminated:
+            ended_by = "terminate"
         finally:
             mission.close()
+        if report is None:  # interrupted: the figures of what was run
+            mission.radio.stop_all()
+            report = mission.report(mission.clock.now() - mission.started_s, time.perf_counter() - wall)
     finally:
         backend.close()
+        if previous is not None:
+            signal.signal(signal.SIGTERM, previous)
     summary = summarise(config, mission, report, positions, seed=args.seed)
+    summary["complete"] = ended_by in ("finished", "time ran out")
+    summary["ended_by"] = ended_by
     write_results(out, config, mission, summary)
     if listener is not None and recording is not None:
         listener.close()
         recording.close()
     fleet = summary["fleet"]
     contacts = fleet["contacts"] if isinstance(fleet["contacts"], list) else None
-    reached = sum(r.reached for r in report.robots.values())
+    asked = [r.id for r in config.scenario.robots if r.goal_xy_m is not None]
+    reached = [rid for rid in asked if rid in report.robots and report.robots[rid].reached]
     simulated = " simulated" if backend.name == "twin" else ""
-    line = (
-        f"{config.scenario.name}: {reached}/{len(report.robots)} robots reached their goals in "
+    lines = [
+        f"robot {rid} failed: {slot.reason}"
+        for rid, slot in mission.fleet.slots.items()
+        if slot.reason and rid in asked and rid not in reached
+    ]
+    lines.append(
+        f"{config.scenario.name}: {len(reached)}/{len(asked)} robots reached their goals in "
         f"{report.duration_s:.1f} s{simulated} ({report.wall_s:.1f} s wall, "
         f"{report.real_time_factor:.1f}x real time), "
         f"{'no ground truth of contacts' if contacts is None else f'{len(contacts)} contacts'}, "
-        f"closest robots {fleet['min_robot_distance_m']:.3f} m apart; wrote {out}/"
+        f"closest robots {fleet['min_robot_distance_m']:.3f} m apart; "
+        + ("" if summary["complete"] else f"ended by {ended_by}; ")
+        + f"wrote {out}/"
     )
-    return reached == len(report.robots) and not contacts, line
+    if ended_by in EXIT_STATUS:
+        return EXIT_STATUS[ended_by], lines
+    return (0 if asked and len(reached) == len(asked) and not contacts else 1), lines

@@ -231,7 +231,11 @@ class ConsoleSession:
         self._scenario = scenario
         backend = open_backend(self.options.backend, config, self.options.backend_options)
         self.backend = backend
-        mission = Mission(config, backend, feedback="camera", seed=self.options.backend_options.seed)
+        # One planning process: forking a pool from a process with the web server's threads
+        # running could copy a lock some thread holds into the child.
+        mission = Mission(
+            config, backend, feedback="camera", seed=self.options.backend_options.seed, planner_workers=1
+        )
         self.mission = mission
         self.out = _new_run_folder(self.options.out_root, config.scenario.name)
         self._positions = PositionLog(truth=backend.truth)

@@ -110,6 +110,9 @@ class Mission:
         self.iterations = 0
         self.started_s = 0.0
         self.camera_stopped = False
+        self.ended_by = ""
+        """How the last :meth:`run` ended: "finished" (every robot done, failed or idle) or
+        "time ran out"; "" while it runs, or when it raised."""
         self._last_tick_s = np.full(len(self.ids), math.nan)
 
     # ------------------------------------------------------------ set-up
@@ -251,10 +254,12 @@ class Mission:
         passes. Every robot gets a stop however the loop ends."""
         wall = time.perf_counter()
         self.started_s = self.clock.now()
+        self.ended_by = ""
         try:
             while self.clock.now() - self.started_s < duration_s:
                 self.commands.run_pending()
                 if self.fleet.settled():
+                    self.ended_by = "finished"
                     break
                 self.tick()
                 if progress is not None:
@@ -262,6 +267,7 @@ class Mission:
         finally:
             self.radio.stop_all()
             self.safety.end(self.clock.now())
+        self.ended_by = self.ended_by or "time ran out"
         now = self.clock.now()
         for rid, slot in self.fleet.slots.items():
             if slot.state in (RobotState.RUNNING, RobotState.MANUAL):

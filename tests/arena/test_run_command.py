@@ -5,6 +5,7 @@ from __future__ import annotations
 import csv
 import json
 
+import pytest
 import rerun.chunk
 
 from arena.cli import main
@@ -67,3 +68,67 @@ def test_a_survey_that_cannot_see_the_table_is_one_line_and_exit_status_2(small,
         "arena: error: survey failed after 90 frames: the table is not calibrated "
         "(fewer than two reference markers seen)"
     ]
+
+
+ENCLOSED = "".join(
+    f'[[scenario.obstacles]]\nkind = "rect"\ncenter_m = [{x}, {y}]\nsize_m = [{w}, {h}]\n'
+    for x, y, w, h in (
+        (0.55, 0.21, 0.20, 0.02),
+        (0.55, 0.39, 0.20, 0.02),
+        (0.46, 0.30, 0.02, 0.20),
+        (0.64, 0.30, 0.02, 0.20),
+    )
+)
+"""Four walls round robot 1's goal (0.55, 0.30): a room nothing outside reaches."""
+
+
+def test_a_run_in_which_no_robot_can_reach_its_goal_fails_and_says_why(small, tmp_path, capsys):
+    """Robot 1's goal sits in a walled room; robot 2 is given no goal: nothing to drive."""
+    walled = tmp_path / "walled.toml"
+    text = small.read_text().replace("goal_xy_m = [0.70, 0.45]\n", "")
+    walled.write_text(text + ENCLOSED)
+    out = tmp_path / "walled"
+    assert main(["run", str(walled), "--out", str(out), "--no-progress", "--rerun", "off"]) == 1
+    printed = capsys.readouterr().out
+    # the camera sees the room's outline as one dark shape: its inside is mapped as obstacle
+    assert "robot 1 failed: no route: goal (0.550, 0.300) m is inside an obstacle" in printed
+    assert "0/1 robots reached their goals" in printed
+    summary = json.loads((out / "summary.json").read_text())  # strict JSON: no NaN, no Infinity
+    assert summary["complete"] and summary["ended_by"] == "finished"
+    assert summary["fleet"]["all_reached"] is False
+
+
+@pytest.mark.realtime
+@pytest.mark.parametrize(
+    ("sent", "status", "ended_by"), [("SIGINT", 130, "interrupt"), ("SIGTERM", 143, "terminate")]
+)
+def test_a_signal_ends_the_run_with_every_robot_stopped_and_its_results_written(
+    tmp_path, sent, status, ended_by
+):
+    """A real process and a real signal, sent once the robots drive."""
+    import os
+    import signal
+    import subprocess
+    import sys
+
+    out = tmp_path / "run"
+    process = subprocess.Popen(
+        [sys.executable, "-m", "arena.cli", "run", "four_robots", "--out", str(out), "--no-progress"],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        env={**os.environ, "PYTHONUNBUFFERED": "1"},
+    )
+    assert process.stdout is not None
+    for line in process.stdout:
+        if line.startswith("started robots"):
+            break
+    process.send_signal(getattr(signal, sent))
+    rest, errors = process.communicate(timeout=120)
+    assert process.returncode == status, errors
+    assert "Traceback" not in errors
+    assert f"ended by {ended_by}" in rest
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["complete"] is False and summary["ended_by"] == ended_by
+    assert (out / "table.png").is_file()
+    assert not any(h["end_s"] is None for h in summary["holds"])
