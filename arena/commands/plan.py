@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -33,7 +34,7 @@ def configure(plan: argparse.ArgumentParser) -> None:
     plan.add_argument("--radius", type=_positive_float, metavar="M", help="R, the rewiring radius [m]")
     plan.add_argument("--shrinking-radius", action="store_true", help="Karaman-Frazzoli radius instead of R")
     plan.add_argument("--time-limit", type=_positive_float, metavar="S", help="stop growing after S seconds")
-    plan.add_argument("--margin", type=float, metavar="M", help="guard band beyond the robot radius [m]")
+    plan.add_argument("--margin", type=_margin, metavar="M", help="guard band beyond the robot radius [m]")
     plan.add_argument("--no-shortcut", action="store_true", help="keep the tree's route as it is")
     plan.add_argument("--smooth", action="store_true", help="round the route's corners")
     plan.add_argument(
@@ -54,13 +55,33 @@ def _point(text: str) -> tuple[float, float]:
     return x, y
 
 
-def _positive_float(text: str) -> float:
+MAX_NODES = 200_000
+"""The largest tree the command grows (about 20 MB; a billion nodes would take all memory)."""
+
+
+def _finite(text: str) -> float:
     try:
         value = float(text)
     except ValueError:
         raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+    if not math.isfinite(value):
+        raise argparse.ArgumentTypeError(f"expected a finite number, got {text}")
+    return value
+
+
+def _positive_float(text: str) -> float:
+    value = _finite(text)
     if value <= 0:
         raise argparse.ArgumentTypeError(f"expected a positive number, got {text}")
+    return value
+
+
+def _margin(text: str) -> float:
+    value = _finite(text)
+    if not 0 <= value <= 0.5:
+        raise argparse.ArgumentTypeError(
+            f"expected a margin from 0 to 0.5 m, got {text} (a negative one would let routes touch obstacles)"
+        )
     return value
 
 
@@ -69,8 +90,8 @@ def _positive_int(text: str) -> int:
         value = int(text)
     except ValueError:
         raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
-    if value < 2:
-        raise argparse.ArgumentTypeError(f"expected at least 2, got {text}")
+    if not 2 <= value <= MAX_NODES:
+        raise argparse.ArgumentTypeError(f"expected from 2 to {MAX_NODES:,} nodes, got {text}")
     return value
 
 

@@ -21,7 +21,10 @@ def configure(run: argparse.ArgumentParser) -> None:
         "--safety", choices=SAFETY_FILTERS.names(), help="safety filter (default: from the config)"
     )
     run.add_argument("--seed", type=int, default=0)
-    run.add_argument("--out", type=Path, help="output folder (default runs/<timestamp>)")
+    run.add_argument(
+        "--out", type=Path, help="output folder, new or empty (default runs/<scenario>-<timestamp>)"
+    )
+    run.add_argument("--force", action="store_true", help="write into --out even if it holds files")
     run.add_argument(
         "--feedback",
         choices=FEEDBACKS,
@@ -67,7 +70,16 @@ def run_mission(args: argparse.Namespace) -> int:
     config = load_config(args.scenario)
     if not config.scenario.robots:
         raise UsageError(f"scenario {config.scenario.name!r} has no robots to run")
-    out: Path = args.out or Path("runs") / time.strftime("%Y%m%d-%H%M%S")
+    if args.out is None:
+        from arena.results import new_run_folder
+
+        out = new_run_folder(Path("runs"), config.scenario.name)
+    else:
+        out = args.out
+        if out.exists() and not out.is_dir():
+            raise UsageError(f"--out {out}: not a folder")
+        if out.is_dir() and any(out.iterdir()) and not args.force:
+            raise UsageError(f"--out {out}: the folder holds files of another run (--force writes over them)")
     status, lines = execute(config, args, out)
     print("\n".join(lines))
     return status

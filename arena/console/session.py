@@ -221,7 +221,7 @@ class ConsoleSession:
     def _open(self, scenario: str) -> None:
         from arena.backends import open_backend
         from arena.recording import RecordingListener, RunRecording
-        from arena.results import PositionLog
+        from arena.results import PositionLog, new_run_folder
         from stack.config import load_config
 
         self._shut()
@@ -237,7 +237,7 @@ class ConsoleSession:
             config, backend, feedback="camera", seed=self.options.backend_options.seed, planner_workers=1
         )
         self.mission = mission
-        self.out = _new_run_folder(self.options.out_root, config.scenario.name)
+        self.out = new_run_folder(self.options.out_root, f"console-{config.scenario.name}")
         self._positions = PositionLog(truth=backend.truth)
         self._recording = RunRecording(
             self.out / "recording.rrd", config, name=f"console {config.scenario.name}"
@@ -641,15 +641,3 @@ def _route_message(robot_id: int, result: Any, route_m: np.ndarray, replanned: b
         "goal_distance_m": round(result.goal_distance_m, 4),
         "replanned": replanned,
     }
-
-
-def _new_run_folder(root: Path, name: str) -> Path:
-    stamp = time.strftime("%Y%m%d-%H%M%S")
-    for k in range(1000):
-        path = root / f"console-{name}-{stamp}" if k == 0 else root / f"console-{name}-{stamp}-{k}"
-        try:
-            path.mkdir(parents=True)
-            return path
-        except FileExistsError:
-            continue
-    raise RuntimeError(f"no free run folder under {root}")

@@ -218,7 +218,7 @@ class PlannerConfig(_Model):
 
     planner: Annotated[str, _registered(PLANNERS)] = "informed"
     """A name from the planner registry (:mod:`stack.planning.registry`)."""
-    nodes: Annotated[int, Field(ge=2)] = 3000
+    nodes: Annotated[int, Field(ge=2, le=200_000)] = 3000
     """N: the tree stops growing at this many nodes."""
     epsilon_m: Positive = 0.10
     """Longest edge the tree grows by [m]."""

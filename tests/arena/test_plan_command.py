@@ -92,3 +92,18 @@ def test_a_fresh_process_plans_for_its_whole_budget():
 
     assert fresh("0.1")["solved"]
     assert fresh("0.005")["iterations"] > 32  # loading alone took longer than this budget
+
+
+@pytest.mark.parametrize(
+    ("argv", "why"),
+    [
+        (["--margin=-1"], "expected a margin from 0 to 0.5 m, got -1 (a negative one would let routes touch"),
+        (["--nodes", "1000000000"], "expected from 2 to 200,000 nodes, got 1000000000"),
+        (["--time-limit", "nan"], "expected a finite number, got nan"),
+        (["--epsilon", "inf"], "expected a finite number, got inf"),
+    ],
+)
+def test_out_of_range_numbers_are_refused_before_any_work(argv, why, capsys):
+    with pytest.raises(SystemExit) as exit:
+        main(["plan", "--scenario", "maze", *argv])
+    assert exit.value.code == 2 and why in capsys.readouterr().err

@@ -132,3 +132,22 @@ def test_a_signal_ends_the_run_with_every_robot_stopped_and_its_results_written(
     assert summary["complete"] is False and summary["ended_by"] == ended_by
     assert (out / "table.png").is_file()
     assert not any(h["end_s"] is None for h in summary["holds"])
+
+
+def test_a_run_never_writes_into_another_runs_folder(small, tmp_path, capsys):
+    used = tmp_path / "used"
+    used.mkdir()
+    (used / "summary.json").write_text("{}")
+    assert main(["run", str(small), "--out", str(used), "--no-progress", "--rerun", "off"]) == 2
+    assert "--out " + str(used) + ": the folder holds files of another run (--force writes over them)" in (
+        capsys.readouterr().err
+    )
+    assert (used / "summary.json").read_text() == "{}"  # nothing was touched
+
+
+def test_default_run_folders_are_new_even_in_the_same_second(tmp_path):
+    from arena.results import new_run_folder
+
+    first, second = new_run_folder(tmp_path, "small"), new_run_folder(tmp_path, "small")
+    assert first != second and first.is_dir() and second.is_dir()
+    assert second.name.startswith(first.name)
