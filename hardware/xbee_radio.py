@@ -50,6 +50,25 @@ class _BadFrameCounter(logging.Handler):
             self.count += 1
 
 
+def _tolerate_empty_payloads() -> None:
+    """digi-xbee 1.5 formats every received payload for a debug line, even with debug logging
+    off, and its formatter fails on the None it makes of an empty payload: its reader thread
+    then stops and the device closes, for every robot. An empty payload is formatted as
+    empty instead; the payload itself reaches :meth:`XBeeRadio._received` and is counted
+    there as a bad one."""
+    from digi.xbee.util import utils
+
+    original = utils.hex_to_string
+    if getattr(original, "tolerates_none", False):
+        return
+
+    def hex_to_string(data: bytes | None, pretty: bool = True) -> str:
+        return original(b"" if data is None else data, pretty)
+
+    hex_to_string.tolerates_none = True  # type: ignore[attr-defined]
+    utils.hex_to_string = hex_to_string
+
+
 class RadioError(RuntimeError):
     """The coordinator cannot be opened or used; the message says which port and why."""
 
@@ -78,6 +97,7 @@ class XBeeRadio:
         self.config = config
         if not config.addresses:
             raise RadioError("radio.addresses is empty: the config must give each robot's 64-bit address")
+        _tolerate_empty_payloads()
         self._bad_frames = _BadFrameCounter()
         logging.getLogger("digi.xbee.reader").addHandler(self._bad_frames)
         self.device = XBeeDevice(port, config.baud)
@@ -253,7 +273,9 @@ class XBeeRadio:
         """digi-xbee's callback thread: decode and queue, nothing more."""
         robot_id = self._by_address.get(str(xbee_message.remote_device.get_64bit_addr()))
         try:
-            message = decode_payload(bytes(xbee_message.data))
+            # digi-xbee hands over None for an empty payload; bytes(None) raising here closed
+            # the whole device (its reader stops on a callback's exception)
+            message = decode_payload(bytes(xbee_message.data or b""))
         except ProtocolError as exc:
             self.bad_payloads += 1
             log.warning("radio: a bad payload from %s: %s", robot_id, exc)

@@ -162,6 +162,25 @@ def test_garbage_on_the_line_and_bad_payloads_are_survived(link):
         radio.close()
 
 
+def test_an_empty_reply_is_a_bad_payload_and_the_radio_goes_on(link):
+    """One robot answering once with a 0-byte payload used to close the whole device."""
+    emulator, robots = link
+    radio = XBeeRadio(str(emulator.link), radio_for(emulator))
+    try:
+        emulator.handler = lambda address, payload: b""
+        radio.request_battery(2)
+        assert wait_for(lambda: radio.bad_payloads == 1)
+        emulator.handler = robots
+        radio.send_wheels([WheelCommand(2, 7.0, 7.0)])
+        assert wait_for(lambda: robots.wheels[2] == (7.0, 7.0))
+        radio.request_battery(3)
+        readings: list = []
+        assert wait_for(lambda: readings.extend(radio.poll().batteries) or readings)
+        assert readings[0].robot_id == 3
+    finally:
+        radio.close()
+
+
 def test_an_api_mode_other_than_the_configs_is_refused(tmp_path):
     emulator = CoordinatorEmulator(tmp_path / "xbee", Robots(), escaped=True)
     try:
