@@ -140,6 +140,4 @@ def _fmt(row: tuple) -> list:
 def _json_default(value):
     if isinstance(value, np.floating | np.integer):
         return value.item()
-    if value == math.inf:
-        return None
     raise TypeError(f"cannot write {type(value).__name__} to JSON")

@@ -17,7 +17,6 @@ from __future__ import annotations
 import io
 import logging
 import math
-import queue
 import threading
 import time
 import zipfile
@@ -32,6 +31,7 @@ import numpy as np
 from stack.config.schema import ArenaConfig, PlannerConfig, RectObstacle
 from stack.planning.search import SearchProgress
 from stack.runtime.backend import Backend, BackendOptions
+from stack.runtime.call_queue import CallQueue
 from stack.runtime.events import (
     CrossingsFound,
     HoldChanged,
@@ -88,7 +88,7 @@ class ConsoleSession:
         self.config: ArenaConfig | None = None
         self.out: Path | None = None
         self._scenario = options.scenario
-        self._controls: queue.SimpleQueue[tuple[Callable[[], Any], Future]] = queue.SimpleQueue()
+        self._controls = CallQueue()
         self._stop = threading.Event()
         self._thread = threading.Thread(target=self._loop, name="console-loop", daemon=True)
         self._frame_slot: tuple[np.ndarray, dict] | None = None
@@ -125,21 +125,15 @@ class ConsoleSession:
     def submit(self, message: Any) -> Future:
         """Queue a validated client message for the loop thread; the future holds the reply's
         result (a dict) or the refusal."""
-        future: Future = Future()
-        self._controls.put((lambda: self._handle(message), future))
-        return future
+        return self._controls.put(lambda: self._handle(message))
 
     def hello(self) -> Future:
         """The full picture a newly connected browser needs, built on the loop thread."""
-        future: Future = Future()
-        self._controls.put((self._hello, future))
-        return future
+        return self._controls.put(self._hello)
 
     def download(self) -> Future:
         """The run folder as a zip archive (results written first), built on the loop thread."""
-        future: Future = Future()
-        self._controls.put((self._archive, future))
-        return future
+        return self._controls.put(self._archive)
 
     def plot_path(self, robot_id: int) -> Path | None:
         if self.out is None:
@@ -153,7 +147,7 @@ class ConsoleSession:
             self._open(self._scenario)
             self.ready.set()
             while not self._stop.is_set():
-                self._run_controls()
+                self._controls.run_pending()
                 mission = self.mission
                 if mission is None or self.paused:
                     self._send_state(idle=True)
@@ -171,29 +165,7 @@ class ConsoleSession:
         finally:
             self.ready.set()
             self._shut()
-            self._fail_pending()
-
-    def _run_controls(self) -> None:
-        while True:
-            try:
-                call, future = self._controls.get_nowait()
-            except queue.Empty:
-                return
-            if not future.set_running_or_notify_cancel():
-                continue
-            try:
-                future.set_result(call())
-            except Exception as exc:  # the browser gets the refusal in its reply
-                future.set_exception(exc)
-
-    def _fail_pending(self) -> None:
-        while True:
-            try:
-                _, future = self._controls.get_nowait()
-            except queue.Empty:
-                return
-            if future.set_running_or_notify_cancel():
-                future.set_exception(CommandRefused("the console is shutting down"))
+            self._controls.fail_pending(CommandRefused("the console is shutting down"))
 
     def _ask_batteries(self, mission: Mission) -> None:
         now = time.perf_counter()
@@ -509,6 +481,8 @@ class ConsoleSession:
         return state
 
     def _send_state(self, idle: bool = False) -> None:
+        if self.watchers == 0:  # nobody to tell: no state built, no frame encoded
+            return
         now = time.perf_counter()
         period = 1.0 / (2.0 if idle else self.options.frame_hz)
         if now - self._last_sent_s < 0.9 * period:  # ticks come on a grid: do not miss one by jitter
@@ -516,7 +490,7 @@ class ConsoleSession:
         self._last_sent_s = now
         state = self._state()
         frame = self._last_frame
-        if frame is not None and self.watchers > 0 and not idle:
+        if frame is not None and not idle:
             self._frame_slot = (frame.image, state)
             self._last_frame = None
             self._frame_ready.set()

@@ -14,8 +14,6 @@ a future with the result or the refusal.
 from __future__ import annotations
 
 import logging
-import queue
-from collections.abc import Callable
 from concurrent.futures import Future
 from typing import Any
 
@@ -27,6 +25,7 @@ from stack.planning.fleet import FleetPlan, RobotTask
 from stack.planning.result import PlanningError, PlanResult
 from stack.planning.search import ProgressCallback
 from stack.runtime.backend import Clock, Radio
+from stack.runtime.call_queue import CallQueue
 from stack.runtime.events import CommandRefusedEvent, EventBus
 from stack.runtime.fleet import CommandRefused, Fleet, RobotSlot, RobotState
 from stack.runtime.poses import FleetPoses
@@ -54,7 +53,7 @@ class CommandSurface:
         self.fleet, self.poses, self.routes, self.safety = fleet, poses, routes, safety
         self.radio, self.clock, self.bus = radio, clock, bus
         self.max_speed_m_s = DiffDrive.from_config(config.robot).max_speed_m_s
-        self._inbox: queue.SimpleQueue[tuple[Callable[[], Any], Future]] = queue.SimpleQueue()
+        self._inbox = CallQueue()
 
     # --------------------------------------------------------- from threads
     def submit(self, command: str, *args: Any, **kwargs: Any) -> Future:
@@ -63,24 +62,11 @@ class CommandSurface:
         method = getattr(self, command, None)
         if command.startswith("_") or command in ("submit", "run_pending") or not callable(method):
             raise CommandRefused(f"no command {command!r}")
-        future: Future = Future()
-        self._inbox.put((lambda: method(*args, **kwargs), future))
-        return future
+        return self._inbox.put(lambda: method(*args, **kwargs))
 
     def run_pending(self) -> int:
         """Run the queued commands (on the loop's thread, between ticks); returns how many."""
-        done = 0
-        while True:
-            try:
-                call, future = self._inbox.get_nowait()
-            except queue.Empty:
-                return done
-            if future.set_running_or_notify_cancel():
-                try:
-                    future.set_result(call())
-                except Exception as exc:  # the caller gets every failure through its future
-                    future.set_exception(exc)
-            done += 1
+        return self._inbox.run_pending()
 
     # ------------------------------------------------------------- commands
     def _check(self, command: str, robot_id: int) -> RobotSlot:
@@ -90,8 +76,10 @@ class CommandSurface:
             self._refused(command, str(exc))
             raise
 
-    def _refused(self, command: str, reason: str) -> None:
+    def _refused(self, command: str, reason: str) -> CommandRefused:
+        """Publish the refusal; returns the exception to raise."""
         self.bus.publish(CommandRefusedEvent(self.clock.now(), command, reason))
+        return CommandRefused(reason)
 
     def plan(
         self,
@@ -106,8 +94,7 @@ class CommandSurface:
         ``progress`` is shown the tree as it grows."""
         slot = self._check("plan", robot_id)
         if self.routes.occupancy is None:
-            self._refused("plan", "no map yet: survey the table first")
-            raise CommandRefused("no map yet: survey the table first")
+            raise self._refused("plan", "no map yet: survey the table first")
         k = self.fleet.index[robot_id]
         start = np.asarray(start_m if start_m is not None else self.poses.poses[k, :2], dtype=float)
         goal = np.asarray(goal_m, dtype=float)
@@ -116,8 +103,7 @@ class CommandSurface:
                 robot_id, start, goal, params or self.config.planner, self.routes.seed, progress
             )
         except PlanningError as exc:
-            self._refused("plan", f"robot {robot_id}: {exc}")
-            raise CommandRefused(f"robot {robot_id}: {exc}") from None
+            raise self._refused("plan", f"robot {robot_id}: {exc}") from None
         slot.goal_m = goal
         slot.first_plan = None
         self.routes.install(robot_id, result, self.clock.now())
@@ -152,12 +138,12 @@ class CommandSurface:
         return started
 
     def stop(self, robot_id: int) -> None:
-        slot = self._check("stop", robot_id)
+        self._check("stop", robot_id)
         self._halt(robot_id)
-        slot.manual = None
 
     def _halt(self, robot_id: int) -> None:
         slot = self.fleet.slots[robot_id]
+        slot.manual = None
         now = self.clock.now()
         self.fleet.move(robot_id, RobotState.ROUTED if slot.progress is not None else RobotState.IDLE, now)
         self.safety.release(robot_id, now)
@@ -169,7 +155,6 @@ class CommandSurface:
         for rid, slot in self.fleet.slots.items():
             if slot.state in (RobotState.RUNNING, RobotState.MANUAL):
                 self._halt(rid)
-                slot.manual = None
 
     def override(self, robot_id: int) -> None:
         """Release a robot the safety filter holds (the operator has decided)."""
@@ -181,12 +166,11 @@ class CommandSurface:
         slot = self._check("drive", robot_id)
         for name, value in (("v", v_m_s), ("w", w_rad_s)):
             if not np.isfinite(value):
-                self._refused("drive", f"{name} must be a finite number, got {value}")
-                raise CommandRefused(f"{name} must be a finite number, got {value}")
+                raise self._refused("drive", f"{name} must be a finite number, got {value}")
         if abs(v_m_s) > self.max_speed_m_s:
-            reason = f"v = {v_m_s} m/s is beyond the robot's {self.max_speed_m_s:.3f} m/s"
-            self._refused("drive", reason)
-            raise CommandRefused(reason)
+            raise self._refused(
+                "drive", f"v = {v_m_s} m/s is beyond the robot's {self.max_speed_m_s:.3f} m/s"
+            )
         now = self.clock.now()
         self.fleet.apply("drive", robot_id, now)
         slot.manual = (float(v_m_s), float(w_rad_s), now + self.config.safety.manual_timeout_s)
