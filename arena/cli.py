@@ -26,6 +26,8 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "plan": ("arena.commands.plan", "plan one route with RRT* or Informed RRT*"),
     "run": ("arena.commands.run", "survey, plan and drive every robot of a scenario; write the results"),
     "experiment": ("arena.commands.experiment", "reproduce the reference study's experiments in the twin"),
+    "sweep": ("arena.commands.sweep", "many seeded cells over a grid of parameters, locally or on Ray"),
+    "report": ("arena.commands.report", "a sweep's report: its figures beside the reference's"),
     "hardware": ("arena.commands.hardware", "check the radio, or emulate the table for the hardware path"),
     "console": (
         "arena.commands.console",

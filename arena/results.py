@@ -106,22 +106,6 @@ def write_results(out: Path, config: ArenaConfig, mission: Mission, summary: dic
     plot_table(out / "table.png", config, mission.routes.obstacles, mission.routes.occupancy, routes, records)
 
 
-def new_run_folder(root: Path, stem: str) -> Path:
-    """A new, empty folder ``root/stem-<timestamp>`` (with ``-1``, ``-2``... when runs start in
-    the same second): two runs never write into one folder."""
-    import time
-
-    stamp = time.strftime("%Y%m%d-%H%M%S")
-    for k in range(1000):
-        path = root / (f"{stem}-{stamp}" if k == 0 else f"{stem}-{stamp}-{k}")
-        try:
-            path.mkdir(parents=True)
-            return path
-        except FileExistsError:
-            continue
-    raise RuntimeError(f"no free run folder under {root}")
-
-
 def _finite(value: Any) -> Any:
     """The summary with every NaN or infinity as null: strict JSON, which every reader takes."""
     if isinstance(value, dict):

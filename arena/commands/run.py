@@ -8,6 +8,8 @@ from pathlib import Path
 
 from arena.backends import BACKENDS
 from arena.errors import UsageError
+from arena.run_folders import check_empty_out, new_run_folder
+from arena.signals import EXIT_STATUS, Terminated, sigterm_raises
 from stack.config.paths import DEFAULT_SCENARIO
 from stack.control.registry import CONTROLLERS
 from stack.runtime.pose_source import FEEDBACKS
@@ -47,19 +49,6 @@ def configure(run: argparse.ArgumentParser) -> None:
     run.set_defaults(handler=run_mission)
 
 
-EXIT_STATUS = {"interrupt": 130, "terminate": 143}
-"""How a run that did not finish exits (128 + the signal's number, as shells do)."""
-
-
-class Terminated(BaseException):
-    """SIGTERM arrived: the run ends as an interrupt does, its results written. (A BaseException,
-    as KeyboardInterrupt is, so that no library's "except Exception" swallows it.)"""
-
-
-def _terminate(signum: int, frame: object) -> None:
-    raise Terminated()
-
-
 def run_mission(args: argparse.Namespace) -> int:
     if args.duration <= 0:
         raise UsageError(f"--duration must be positive, got {args.duration}")
@@ -71,15 +60,11 @@ def run_mission(args: argparse.Namespace) -> int:
     if not config.scenario.robots:
         raise UsageError(f"scenario {config.scenario.name!r} has no robots to run")
     if args.out is None:
-        from arena.results import new_run_folder
-
         out = new_run_folder(Path("runs"), config.scenario.name)
     else:
         out = args.out
-        if out.exists() and not out.is_dir():
-            raise UsageError(f"--out {out}: not a folder")
-        if out.is_dir() and any(out.iterdir()) and not args.force:
-            raise UsageError(f"--out {out}: the folder holds files of another run (--force writes over them)")
+        if not args.force:
+            check_empty_out(out, "--force writes over them")
     status, lines = execute(config, args, out)
     print("\n".join(lines))
     return status
@@ -88,9 +73,6 @@ def run_mission(args: argparse.Namespace) -> int:
 def execute(config, args: argparse.Namespace, out: Path) -> tuple[int, list[str]]:
     """One mission with everything written to ``out``, however it ends; returns the exit status
     (0: every robot given a goal reached it with no contact) and the lines to print."""
-    import signal
-    import threading
-
     from tqdm import tqdm
 
     from arena.backends import open_backend
@@ -107,66 +89,63 @@ def execute(config, args: argparse.Namespace, out: Path) -> tuple[int, list[str]
     )
     out.mkdir(parents=True, exist_ok=True)
     recording = listener = None
-    main_thread = threading.current_thread() is threading.main_thread()
-    previous = signal.signal(signal.SIGTERM, _terminate) if main_thread else None
     ended_by = "finished"
     wall = time.perf_counter()
-    try:
-        mission = Mission(
-            config,
-            backend,
-            feedback=args.feedback,
-            controller=args.controller,
-            safety=args.safety,
-            seed=args.seed,
-        )
-        positions = PositionLog(truth=backend.truth)
-        mission.bus.subscribe(positions.on_tick, Ticked)
-        if args.rerun != "off":
-            recording = RunRecording(
-                out / "recording.rrd", config, name=f"run {config.scenario.name}", mode=args.rerun
-            )
-            listener = RecordingListener(
-                recording, mission.ids, truth=backend.truth, frame_every=args.record_every
-            )
-            listener.subscribe(mission.bus)
-        report = None
+    with sigterm_raises():
         try:
-            mission.survey()
-            if recording is not None:
-                recording.set_time(mission.clock.now())
-                recording.log_outlines("table/perceived_obstacles", mission.routes.obstacles)
-            mission.commands.plan_all()
-            for crossing in mission.routes.crossings:
-                how = "cross" if crossing.kind == "cross" else f"pass within {crossing.distance_m:.3f} m"
-                print(
-                    f"routes of robots {crossing.robot_a} and {crossing.robot_b} {how} "
-                    f"at ({crossing.point_m[0]:.3f}, {crossing.point_m[1]:.3f}) m",
-                    flush=True,
+            mission = Mission(
+                config,
+                backend,
+                feedback=args.feedback,
+                controller=args.controller,
+                safety=args.safety,
+                seed=args.seed,
+            )
+            positions = PositionLog(truth=backend.truth)
+            mission.bus.subscribe(positions.on_tick, Ticked)
+            if args.rerun != "off":
+                recording = RunRecording(
+                    out / "recording.rrd", config, name=f"run {config.scenario.name}", mode=args.rerun
                 )
-            started = mission.commands.start_all()
-            print(f"started robots {', '.join(map(str, started)) or 'none'}", flush=True)
-            with tqdm(
-                total=args.duration,
-                disable=True if args.no_progress else None,
-                unit="sim s",
-                bar_format="{l_bar}{bar}| {n:.0f}/{total:.0f} sim s [{elapsed}]",
-            ) as bar:
-                report = mission.run(args.duration, lambda t_s: bar.update(t_s - bar.n))
-            ended_by = mission.ended_by
-        except KeyboardInterrupt:
-            ended_by = "interrupt"
-        except Terminated:
-            ended_by = "terminate"
+                listener = RecordingListener(
+                    recording, mission.ids, truth=backend.truth, frame_every=args.record_every
+                )
+                listener.subscribe(mission.bus)
+            report = None
+            try:
+                mission.survey()
+                if recording is not None:
+                    recording.set_time(mission.clock.now())
+                    recording.log_outlines("table/perceived_obstacles", mission.routes.obstacles)
+                mission.commands.plan_all()
+                for crossing in mission.routes.crossings:
+                    how = "cross" if crossing.kind == "cross" else f"pass within {crossing.distance_m:.3f} m"
+                    print(
+                        f"routes of robots {crossing.robot_a} and {crossing.robot_b} {how} "
+                        f"at ({crossing.point_m[0]:.3f}, {crossing.point_m[1]:.3f}) m",
+                        flush=True,
+                    )
+                started = mission.commands.start_all()
+                print(f"started robots {', '.join(map(str, started)) or 'none'}", flush=True)
+                with tqdm(
+                    total=args.duration,
+                    disable=True if args.no_progress else None,
+                    unit="sim s",
+                    bar_format="{l_bar}{bar}| {n:.0f}/{total:.0f} sim s [{elapsed}]",
+                ) as bar:
+                    report = mission.run(args.duration, lambda t_s: bar.update(t_s - bar.n))
+                ended_by = mission.ended_by
+            except KeyboardInterrupt:
+                ended_by = "interrupt"
+            except Terminated:
+                ended_by = "terminate"
+            finally:
+                mission.close()
+            if report is None:  # interrupted: the figures of what was run
+                mission.radio.stop_all()
+                report = mission.report(mission.clock.now() - mission.started_s, time.perf_counter() - wall)
         finally:
-            mission.close()
-        if report is None:  # interrupted: the figures of what was run
-            mission.radio.stop_all()
-            report = mission.report(mission.clock.now() - mission.started_s, time.perf_counter() - wall)
-    finally:
-        backend.close()
-        if previous is not None:
-            signal.signal(signal.SIGTERM, previous)
+            backend.close()
     summary = summarise(config, mission, report, positions, seed=args.seed)
     summary["complete"] = ended_by in ("finished", "time ran out")
     summary["ended_by"] = ended_by

@@ -193,7 +193,8 @@ class ConsoleSession:
     def _open(self, scenario: str) -> None:
         from arena.backends import open_backend
         from arena.recording import RecordingListener, RunRecording
-        from arena.results import PositionLog, new_run_folder
+        from arena.results import PositionLog
+        from arena.run_folders import new_run_folder
         from stack.config import load_config
 
         self._shut()

@@ -59,9 +59,8 @@ def _validate(data: dict[str, Any], origins: dict[str, Path], path: Path) -> Are
     try:
         config = ArenaConfig.model_validate_json(json.dumps(data, default=str), strict=True)
     except ValidationError as exc:
-        first = exc.errors()[0]
-        key = _dotted(first["loc"])
-        raise ConfigError(f"{_origin(origins, key, path)}: {key}: {_describe(first)}") from None
+        key, message = first_error(exc)
+        raise ConfigError(f"{_origin(origins, key, path)}: {key}: {message}") from None
     problems = semantic_errors(config)
     if problems:
         key, message = problems[0]
@@ -126,6 +125,12 @@ def _origin(origins: dict[str, Path], key: str, default: Path) -> Path:
         cut = max(probe.rfind("."), probe.rfind("["))
         probe = probe[:cut] if cut > 0 else ""
     return default.resolve() if default.exists() else default
+
+
+def first_error(exc: ValidationError) -> tuple[str, str]:
+    """The dotted key of a validation error's first problem, and one line saying what is wrong."""
+    first = exc.errors()[0]
+    return _dotted(first["loc"]), _describe(first)
 
 
 def _dotted(loc: tuple[Any, ...]) -> str:

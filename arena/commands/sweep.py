@@ -1,0 +1,88 @@
+"""``arena sweep SPEC``: many seeded cells over a grid of parameters, in a local process pool or
+on Ray; one table of rows (Parquet and CSV), the spec's plots and a Markdown report."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from arena.errors import UsageError
+from arena.run_folders import check_empty_out, new_run_folder
+from arena.signals import EXIT_STATUS
+
+
+def configure(sweep: argparse.ArgumentParser) -> None:
+    sweep.add_argument("spec", help="a spec's TOML file, or the name of a shipped one (sweeps/)")
+    sweep.add_argument(
+        "--workers", type=int, help="cells at once (default: every core, or the Ray cluster's)"
+    )
+    sweep.add_argument(
+        "--ray",
+        nargs="?",
+        const="",
+        metavar="ADDRESS",
+        help="run the cells as Ray tasks: on a Ray started here, or on the cluster at ADDRESS",
+    )
+    sweep.add_argument("--out", type=Path, help="output folder (default runs/sweep-<name>-<timestamp>)")
+    sweep.add_argument(
+        "--resume", action="store_true", help="continue the sweep in --out: run the cells it lacks"
+    )
+    sweep.add_argument("--no-progress", action="store_true")
+    sweep.set_defaults(handler=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    from arena.sweep.report import write_report
+    from arena.sweep.runner import run_sweep
+    from arena.sweep.spec import SPEC_COPY, SpecError, load_spec, resolve_spec
+    from arena.sweep.version import code_version
+
+    if args.workers is not None and args.workers < 1:
+        raise UsageError(f"--workers must be at least 1, got {args.workers}")
+    try:
+        loaded = load_spec(resolve_spec(args.spec), code_version())
+    except SpecError as exc:
+        raise UsageError(str(exc)) from None
+    name = loaded.spec.sweep.name
+    if args.resume:
+        if args.out is None or not (args.out / SPEC_COPY).is_file():
+            raise UsageError("--resume needs --out: the folder of the sweep to continue")
+        out = args.out
+    elif args.out is None:
+        out = new_run_folder(Path("runs"), f"sweep-{name}")
+    else:
+        check_empty_out(args.out, "--resume continues the sweep in it")
+        out = args.out
+    executor = "ray" if args.ray is not None else "local"
+    where = (
+        "Ray" + (f" at {args.ray}" if args.ray else " (started here)")
+        if args.ray is not None
+        else "local pool"
+    )
+    print(f"sweep {name}: {len(loaded.cells)} {loaded.spec.sweep.cell} cells, {where} -> {out}", flush=True)
+    outcome = run_sweep(
+        loaded,
+        out,
+        executor=executor,
+        workers=args.workers,
+        address=args.ray or None,
+        resume=args.resume,
+        progress=not args.no_progress,
+    )
+    print(
+        f"{outcome.cells} cells: {outcome.ran} ran, {outcome.kept} kept from before, {outcome.failed} failed"
+        + (
+            f"; {outcome.superseded} rows of other code or spec moved to superseded.parquet"
+            if outcome.superseded
+            else ""
+        )
+    )
+    if outcome.ran or outcome.kept:
+        report = write_report(out)
+        print(f"table: {out / 'results.parquet'} (and results.csv)")
+        print(f"report: {report.path}")
+    if outcome.ended_by in EXIT_STATUS:
+        left = outcome.cells - outcome.ran - outcome.kept
+        print(f"stopped by {outcome.ended_by}: {left} cells not run; --resume runs them")
+        return EXIT_STATUS[outcome.ended_by]
+    return 1 if outcome.failed else 0

@@ -1,0 +1,282 @@
+"""``arena report``: a sweep folder's table, grouped over seeds, beside the reference's figures,
+with the spec's plots and a verdict on each of its findings.
+
+A group is every cell with the same parameters but the seed; its figure is
+the mean over the cells that ran (``±`` the standard deviation over seeds).
+A bool figure's mean is the fraction of cells where it held. The ratio is
+ours over the reference's.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+import statistics
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from arena.sweep.spec import (
+    FindingSpec,
+    PlotSpec,
+    ReferenceRow,
+    Scalar,
+    SweepSpec,
+    same_value,
+    spec_of_folder,
+)
+from arena.sweep.table import RESULTS
+
+REPORT = "report.md"
+BOOKKEEPING = {"seed", "cell_key", "cell", "code_version", "worker", "wall_s", "error", "traceback"}
+
+
+@dataclass
+class Group:
+    params: dict[str, Any]
+    """The group's parameters (a column a row lacks is None)."""
+    rows: list[dict[str, Any]] = field(default_factory=list)
+    failed: int = 0
+
+    def values(self, figure: str) -> list[float]:
+        return [float(r[figure]) for r in self.rows if r.get(figure) is not None]
+
+
+@dataclass(frozen=True)
+class FindingResult:
+    finding: str
+    reproduced: bool | None
+    """None: there were no rows to judge it on."""
+    verdict: str
+    evidence: str
+
+
+@dataclass(frozen=True)
+class SweepReport:
+    path: Path
+    groups: list[Group]
+    findings: list[FindingResult]
+
+
+def read_rows(folder: Path) -> list[dict[str, Any]]:
+    import pyarrow.parquet as pq
+
+    path = folder / RESULTS
+    if not path.exists():
+        raise FileNotFoundError(f"{path}: no results table (is {folder} a sweep folder?)")
+    return pq.read_table(path).to_pylist()
+
+
+def param_names(spec: SweepSpec) -> list[str]:
+    return ["scenario", "feedback", *(k for k in spec.grid if k not in ("scenario", "feedback"))]
+
+
+def group_rows(rows: list[dict[str, Any]], spec: SweepSpec) -> list[Group]:
+    """Rows grouped by their parameters but the seed, in the table's order."""
+    names = param_names(spec)
+    groups: dict[tuple, Group] = {}
+    for row in rows:
+        params = {n: row.get(n) for n in names}
+        group = groups.setdefault(tuple(params.values()), Group(params))
+        if row.get("error") is None:
+            group.rows.append(row)
+        else:
+            group.failed += 1
+    return list(groups.values())
+
+
+def matches(params: dict[str, Any], where: dict[str, Scalar]) -> bool:
+    return all(k in params and params[k] is not None and same_value(params[k], v) for k, v in where.items())
+
+
+def reference_for(group: Group, references: list[ReferenceRow]) -> ReferenceRow | None:
+    return next((ref for ref in references if matches(group.params, ref.where)), None)
+
+
+def mean_sd(values: list[float]) -> tuple[float, float] | None:
+    if not values:
+        return None
+    return statistics.fmean(values), statistics.stdev(values) if len(values) > 1 else 0.0
+
+
+def fmt(value: float | None) -> str:
+    if value is None or not math.isfinite(value):
+        return "-"
+    size = abs(value)
+    if size >= 1000:
+        return f"{value:,.0f}"
+    if size >= 10:
+        return f"{value:.1f}"
+    return f"{value:.3g}"
+
+
+def evaluate(finding: FindingSpec, rows: list[dict[str, Any]]) -> FindingResult:
+    """Judge one finding on the rows that ran."""
+    chosen = [r for r in rows if r.get("error") is None and matches(r, finding.where)]
+    chosen = [r for r in chosen if r.get(finding.y) is not None]
+    trend = finding.increases_with or finding.decreases_with
+    if trend is not None:
+        by_x: dict[Any, list[float]] = {}
+        for row in chosen:
+            by_x.setdefault(row[trend], []).append(float(row[finding.y]))
+        if len(by_x) < 2:
+            return FindingResult(finding.text, None, "not judged", f"fewer than two values of {trend} ran")
+        xs = sorted(by_x)
+        means = [statistics.fmean(by_x[x]) for x in xs]
+        sign = 1.0 if finding.increases_with else -1.0
+        steps = [sign * (b - a) > 0 for a, b in zip(means, means[1:], strict=False)]
+        evidence = f"{finding.y} " + ", ".join(f"{fmt(m)} at {x}" for x, m in zip(xs, means, strict=True))
+        if all(steps):
+            return FindingResult(finding.text, True, "holds", evidence)
+        if max(means) - min(means) <= 1e-12 * max(1.0, max(abs(m) for m in means)):
+            return FindingResult(finding.text, False, "does not hold: no change", evidence)
+        if sign * (means[-1] - means[0]) > 0:
+            return FindingResult(finding.text, False, "holds end to end, not at every step", evidence)
+        return FindingResult(finding.text, False, "does not hold", evidence)
+    side = finding.lower if finding.lower is not None else finding.higher
+    assert side is not None and finding.than is not None
+    ours = [float(r[finding.y]) for r in chosen if matches(r, side)]
+    theirs = [float(r[finding.y]) for r in chosen if matches(r, finding.than)]
+    if not ours or not theirs:
+        return FindingResult(finding.text, None, "not judged", "no rows ran on one side of the comparison")
+    a, b = statistics.fmean(ours), statistics.fmean(theirs)
+    held = a < b if finding.lower is not None else a > b
+    evidence = (
+        f"{finding.y} {fmt(a)} (n {len(ours)}, {_where(side)}) against {fmt(b)} (n {len(theirs)}, "
+        f"{_where(finding.than)})"
+    )
+    return FindingResult(finding.text, held, "holds" if held else "does not hold", evidence)
+
+
+def _where(where: dict[str, Any]) -> str:
+    return ", ".join(f"{k} {v}" for k, v in where.items())
+
+
+def write_report(folder: Path) -> SweepReport:
+    """``folder/report.md`` and its plots, from the spec the folder ran and its results table."""
+    spec = spec_of_folder(folder)
+    rows = read_rows(folder)
+    groups = group_rows(rows, spec)
+    findings = [evaluate(f, rows) for f in spec.finding]
+    plots = [_plot(folder, k, plot, groups, spec) for k, plot in enumerate(spec.plot)]
+    path = folder / REPORT
+    text = _markdown(spec, rows, groups, findings, plots)
+    tmp = path.with_name(f".{path.name}.tmp")
+    tmp.write_text(text, encoding="utf-8")
+    tmp.replace(path)
+    return SweepReport(path, groups, findings)
+
+
+def _markdown(
+    spec: SweepSpec,
+    rows: list[dict[str, Any]],
+    groups: list[Group],
+    findings: list[FindingResult],
+    plots: list[str],
+) -> str:
+    failed = sum(g.failed for g in groups)
+    versions = sorted({str(r["code_version"]) for r in rows})
+    lines = [f"# Sweep `{spec.sweep.name}`", ""]
+    if spec.sweep.description:
+        lines += [spec.sweep.description, ""]
+    lines += [
+        f"{len(rows)} cells ({spec.sweep.cell}, {len(groups)} settings over seeds), {failed} failed; "
+        f"code {', '.join(versions)}.",
+        "",
+    ]
+    varied = [n for n in param_names(spec) if len({_key(g.params[n]) for g in groups}) > 1]
+    figures = spec.report.figures
+    referenced = {name for ref in spec.reference for name in ref.figures}
+    header = [*varied, "cells"]
+    for figure in figures:
+        header += [figure, "reference", "ratio"] if figure in referenced else [figure]
+    lines += ["| " + " | ".join(header) + " |", "|" + " --- |" * len(header)]
+    for group in groups:
+        reference = reference_for(group, spec.reference)
+        cells = [str(group.params[n]) for n in varied]
+        cells.append(f"{len(group.rows)}" + (f" ({group.failed} failed)" if group.failed else ""))
+        for figure in figures:
+            stats = mean_sd(group.values(figure))
+            cells.append("-" if stats is None else f"{fmt(stats[0])} ± {fmt(stats[1])}")
+            if figure in referenced:
+                ref = None if reference is None else reference.figures.get(figure)
+                cells.append(fmt(ref))
+                ratio = stats[0] / ref if stats is not None and ref else None
+                cells.append(fmt(ratio))
+        lines.append("| " + " | ".join(cells) + " |")
+    lines.append("")
+    if referenced:
+        lines += [f"Reference: {spec.sweep.reference or 'the spec'}; ratio = ours / reference.", ""]
+        notes = [(ref.where, ref.note) for ref in spec.reference if ref.note]
+        lines += [f"- {_where(where)}: {note}" for where, note in notes]
+        if notes:
+            lines.append("")
+    if findings:
+        lines += ["## Findings", ""]
+        for result in findings:
+            lines.append(f"- **{result.verdict}**: {result.finding} ({result.evidence})")
+        lines.append("")
+    if plots:
+        lines += ["## Plots", ""] + [f"![{name}]({name})" for name in plots] + [""]
+    failures = [r for r in rows if r.get("error") is not None]
+    if failures:
+        lines += ["## Failed cells", ""]
+        for row in failures[:20]:
+            where = _where({n: row.get(n) for n in (*varied, "seed")})
+            lines.append(f"- {where}: {row['error']}")
+        if len(failures) > 20:
+            lines.append(f"- and {len(failures) - 20} more (the table's `error` column)")
+        lines.append("")
+    return "\n".join(lines)
+
+
+def _key(value: Any) -> Any:
+    return round(value, 12) if isinstance(value, float) else value
+
+
+def _plot(folder: Path, index: int, plot: PlotSpec, groups: list[Group], spec: SweepSpec) -> str:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    lines: dict[Any, list[tuple[Any, float, float]]] = {}
+    for group in groups:
+        stats = mean_sd(group.values(plot.y))
+        if stats is None:
+            continue
+        label = group.params.get(plot.group) if plot.group else None
+        lines.setdefault(label, []).append((group.params[plot.x], *stats))
+    fig, ax = plt.subplots(figsize=(6.4, 4.2))
+    for label, points in lines.items():
+        points.sort(key=lambda p: p[0])
+        xs, means, sds = zip(*points, strict=True)
+        name = f"{plot.group} {label}" if plot.group else "ours"
+        ax.errorbar(_axis(xs), means, yerr=sds, marker="o", capsize=3, label=name)
+    refs = [
+        (ref.where[plot.x], ref.figures[plot.y])
+        for ref in spec.reference
+        if plot.x in ref.where and plot.y in ref.figures
+    ]
+    if refs:
+        ax.plot(_axis([x for x, _ in refs]), [y for _, y in refs], "kx", markersize=9, label="reference")
+    if plot.log_y:
+        ax.set_yscale("log")
+    ax.set_xlabel(plot.x)
+    ax.set_ylabel(plot.y)
+    ax.set_title(f"{spec.sweep.name}: {plot.y} against {plot.x} (mean ± sd over seeds)", fontsize=9)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    name = f"plot_{index}_" + re.sub(r"[^A-Za-z0-9_]+", "_", f"{plot.y}_vs_{plot.x}") + ".png"
+    fig.tight_layout()
+    fig.savefig(folder / name, dpi=100)
+    plt.close(fig)
+    return name
+
+
+def _axis(values: Any) -> list[Any]:
+    """Numbers stay numbers (a numeric axis); anything else becomes a category."""
+    values = list(values)
+    if all(isinstance(v, int | float) and not isinstance(v, bool) for v in values):
+        return values
+    return [str(v) for v in values]

@@ -1,0 +1,91 @@
+"""``arena sweep``: a spec's cells through an executor into the table, then the report.
+
+However the sweep ends (every cell done, Ctrl-C, SIGTERM), the workers are
+stopped and every finished row is written; ``--resume`` then runs only the
+cells the table lacks (and those that failed).
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass
+from pathlib import Path
+
+from arena.signals import Terminated, sigterm_raises
+from arena.sweep.executors import EXECUTORS
+from arena.sweep.spec import SPEC_COPY, LoadedSpec
+from arena.sweep.table import ResultTable
+from arena.sweep.worker import CellTask
+
+
+@dataclass(frozen=True)
+class SweepOutcome:
+    folder: Path
+    cells: int
+    ran: int
+    """Cells run by this sweep."""
+    kept: int
+    """Cells a previous run of the sweep had finished (--resume)."""
+    failed: int
+    """Cells of this sweep that ended with an error."""
+    superseded: int
+    """Rows of a previous run moved aside: another spec or code version."""
+    ended_by: str
+    """"finished", "interrupt" or "terminate"."""
+
+
+def run_sweep(
+    loaded: LoadedSpec,
+    folder: Path,
+    *,
+    executor: str = "local",
+    workers: int | None = None,
+    address: str | None = None,
+    resume: bool = False,
+    progress: bool = True,
+) -> SweepOutcome:
+    from tqdm import tqdm
+
+    spec, cells = loaded.spec, loaded.cells
+    folder.mkdir(parents=True, exist_ok=True)
+    tmp = folder / f".{SPEC_COPY}.tmp"
+    tmp.write_text(spec.model_dump_json(indent=2), encoding="utf-8")
+    os.replace(tmp, folder / SPEC_COPY)
+    table = ResultTable(folder, spec, order={cell.key: k for k, cell in enumerate(cells)})
+    superseded = table.load({cell.key for cell in cells}) if resume else 0
+    done = table.finished()
+    tasks = [
+        CellTask(cell.key, spec.sweep.cell, cell.params, spec.sweep.duration_s, loaded.code_version)
+        for cell in cells
+        if cell.key not in done
+    ]
+    ran = failed = 0
+    ended_by = "finished"
+    pool = None
+    with sigterm_raises():
+        try:
+            if tasks:
+                pool = EXECUTORS.load(executor)(spec.sweep.cell, workers, address)
+                with tqdm(
+                    total=len(cells),
+                    initial=len(cells) - len(tasks),
+                    unit="cell",
+                    disable=not progress,
+                    dynamic_ncols=True,
+                ) as bar:
+                    bar.set_postfix(failed=0)
+                    for row in pool.results(tasks):
+                        table.add(row)
+                        ran += 1
+                        failed += row.get("error") is not None
+                        bar.set_postfix(failed=failed, refresh=False)
+                        bar.update(1)
+        except KeyboardInterrupt:
+            ended_by = "interrupt"
+        except Terminated:
+            ended_by = "terminate"
+        finally:
+            if pool is not None:
+                pool.close()
+            table.flush()
+    return SweepOutcome(folder, len(cells), ran, len(cells) - len(tasks), failed, superseded, ended_by)
