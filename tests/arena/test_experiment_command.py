@@ -1,45 +1,33 @@
-"""``arena experiment controllers`` writes its table and its findings."""
+"""``arena experiment controllers`` is the controllers sweep on one seed: its report and exit
+status."""
 
 from __future__ import annotations
 
-import json
+import pyarrow.parquet as pq
 
-from arena.commands.experiment import findings, table
-
-
-def row(controller, setting, **values):
-    base = {
-        "controller": controller,
-        "setting": setting,
-        "reached": True,
-        "iterations": 100,
-        "time_s": 10.0,
-        "max_heading_error_deg": 10.0,
-        "ise_heading_deg2s": 100.0,
-        "ise_position_mm2s": 10.0,
-        "max_position_error_mm": 5.0,
-        "total_variation_rpm": 1000.0,
-        "max_v_mm_s": 10.0,
-        "max_w_rad_s": 1.0,
-        "contacts": 0,
-    }
-    base.update(values)
-    return base
+from arena.cli import main
+from tests.conftest import SMALL
 
 
-def test_findings_say_reproduced_or_not_from_the_numbers():
-    rows = [
-        row("pid", "4 mm/s", max_heading_error_deg=10.0, ise_heading_deg2s=100.0, time_s=20.0),
-        row("pid", "8 mm/s", max_heading_error_deg=20.0, ise_heading_deg2s=100.0, total_variation_rpm=5000.0),
-        row("pid", "16 mm/s", max_heading_error_deg=40.0, ise_heading_deg2s=100.0, time_s=5.0),
-        row("ik", "k = 3", total_variation_rpm=2000.0, ise_position_mm2s=50.0, max_position_error_mm=4.0),
-        row("ik", "k = 5", max_position_error_mm=6.0, max_v_mm_s=20.0),
-        row("ik", "k = 7", max_position_error_mm=9.0, max_v_mm_s=30.0, contacts=1),
+def test_the_controller_study_runs_six_settings_and_judges_the_findings(tmp_path, capsys):
+    scenario = tmp_path / "small.toml"
+    scenario.write_text(SMALL)
+    out = tmp_path / "study"
+    status = main(
+        ["experiment", "controllers", "--scenario", str(scenario), "--out", str(out), "--workers", "2"]
+    )
+    printed = capsys.readouterr().out
+    rows = pq.read_table(out / "results.parquet").to_pylist()
+    assert [(r["control.controller"], r["control.linear_speed_m_s"], r["control.ik_gain"]) for r in rows] == [
+        ("pid", 0.004, 3.0),
+        ("pid", 0.008, 3.0),
+        ("pid", 0.016, 3.0),
+        ("ik", 0.008, 3.0),
+        ("ik", 0.008, 5.0),
+        ("ik", 0.008, 7.0),
     ]
-    lines = findings(rows)
-    assert all("NOT" not in line for line in lines[:6]), lines
-    assert lines[-1].endswith("it does too")
-    text = table(rows)
-    assert text.splitlines()[0].startswith("| controller | setting | reached |")
-    assert len(text.splitlines()) == 2 + len(rows)
-    json.dumps({"rows": rows, "findings": lines})
+    assert status == (0 if all(r["reached"] for r in rows) else 1)
+    pid = [r["time_s"] for r in rows[:3]]
+    assert pid[0] > pid[1] > pid[2], "at constant speed, twice as fast is about half the time"
+    assert printed.startswith("# Sweep `controllers`")
+    assert printed.count("- **") == 7, "every finding of the spec gets a verdict"

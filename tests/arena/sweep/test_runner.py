@@ -1,0 +1,118 @@
+"""Sweeps end to end in a local pool: every cell a row, failures as rows, resume, a worker that
+dies, and the same rows from Ray as from the pool."""
+
+from __future__ import annotations
+
+import pyarrow.csv as pcsv
+import pyarrow.parquet as pq
+import pytest
+
+from arena.sweep.cells.registry import CELL_KINDS
+from arena.sweep.runner import run_sweep
+from arena.sweep.spec import load_spec
+from arena.sweep.table import RESULTS, SUPERSEDED
+from arena.sweep.version import code_version
+from arena.sweep.worker import CellTask, run_cell
+from tests.arena.sweep.conftest import PLAN_SPEC
+
+VERSION = code_version()
+TIMING = {"wall_s", "worker", "time_s", "first_solution_s"}
+"""Columns that depend on the machine; everything else must be the same wherever cells run."""
+
+
+def rows(folder):
+    return pq.read_table(folder / RESULTS).to_pylist()
+
+
+def test_every_cell_is_a_row_and_resume_runs_only_what_is_missing(tmp_path, write_spec):
+    loaded = load_spec(write_spec(), VERSION)
+    out = tmp_path / "out"
+    first = run_sweep(loaded, out, workers=2, progress=False)
+    assert (first.ran, first.kept, first.failed, first.ended_by) == (12, 0, 0, "finished")
+    table = rows(out)
+    assert [r["cell_key"] for r in table] == [c.key for c in loaded.cells], "rows in the sweep's order"
+    assert all(r["solved"] and 0.99 < r["cost_ratio"] < 1.5 and r["error"] is None for r in table)
+    assert pcsv.read_csv(out / "results.csv").num_rows == 12
+    again = run_sweep(loaded, out, workers=2, resume=True, progress=False)
+    assert (again.ran, again.kept) == (0, 12)
+    assert rows(out) == table
+
+
+def test_a_failed_cell_is_a_row_with_its_error_and_is_run_again_on_resume(tmp_path, write_spec):
+    text = PLAN_SPEC.replace(
+        '"planner.nodes" = [300, 600]', '"planner.nodes" = [300]\n"perception.guard_margin_m" = [0.0, 0.3]'
+    )
+    loaded = load_spec(write_spec(text), VERSION)
+    out = tmp_path / "out"
+    outcome = run_sweep(loaded, out, workers=2, progress=False)
+    assert (outcome.ran, outcome.failed) == (12, 6)
+    failed = [r for r in rows(out) if r["error"]]
+    assert {r["perception.guard_margin_m"] for r in failed} == {0.3}
+    assert all("PlanningError: start" in r["error"] and "guard band" in r["error"] for r in failed)
+    assert all("Traceback" in r["traceback"] for r in failed)
+    resumed = run_sweep(loaded, out, workers=2, resume=True, progress=False)
+    assert (resumed.ran, resumed.kept, resumed.failed) == (6, 6, 6)
+
+
+def test_rows_of_cells_no_longer_in_the_sweep_move_aside_on_resume(tmp_path, write_spec):
+    out = tmp_path / "out"
+    run_sweep(load_spec(write_spec(), VERSION), out, workers=1, progress=False)
+    changed = write_spec(PLAN_SPEC.replace("[300, 600]", "[300, 900]"), name="changed.toml")
+    outcome = run_sweep(load_spec(changed, VERSION), out, workers=1, resume=True, progress=False)
+    assert (outcome.superseded, outcome.ran, outcome.kept) == (6, 6, 6)
+    assert {r["planner.nodes"] for r in pq.read_table(out / SUPERSEDED).to_pylist()} == {600}
+    assert {r["planner.nodes"] for r in rows(out)} == {300, 900}
+
+
+def test_a_worker_on_other_code_refuses_its_cell():
+    task = CellTask("k", "plan", {"scenario": "maze", "feedback": "truth", "seed": 0}, 1.0, "0.0.1+other")
+    row = run_cell(task)
+    assert row["error"].startswith(f"RuntimeError: this worker runs code {VERSION}, the sweep 0.0.1+other")
+    assert row["cost_m"] is None
+
+
+@pytest.fixture
+def crash_kind():
+    if "crash" not in CELL_KINDS:
+        CELL_KINDS.add("crash", "tests.arena.sweep.crashing_cell:CRASH")
+
+
+def test_a_worker_that_dies_costs_its_own_cell_only(tmp_path, write_spec, crash_kind):
+    text = '[sweep]\nname = "crash"\ncell = "crash"\nseeds = 6\n[grid]\nscenario = ["{scenario}"]\n'
+    loaded = load_spec(write_spec(text), VERSION)
+    outcome = run_sweep(loaded, tmp_path / "out", workers=2, progress=False)
+    table = {r["seed"]: r for r in rows(tmp_path / "out")}
+    assert outcome.ran == 6
+    assert table[1]["error"] == "the worker process died while running this cell"
+    assert all(table[s]["value"] == s and table[s]["error"] is None for s in (0, 2, 3, 4, 5))
+
+
+MISSION_SPEC = """
+[sweep]
+name = "small_mission"
+cell = "mission"
+seeds = 2
+duration_s = 120.0
+
+[grid]
+scenario = ["{scenario}"]
+"control.controller" = ["pid", "ik"]
+"""
+
+
+def test_ray_gives_the_rows_the_pool_gives(tmp_path, write_spec):
+    ray = pytest.importorskip("ray")
+    for name, text in (("plan", PLAN_SPEC), ("mission", MISSION_SPEC)):
+        loaded = load_spec(write_spec(text, name=f"{name}.toml"), VERSION)
+        run_sweep(loaded, tmp_path / f"{name}-pool", workers=2, progress=False)
+        ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
+        try:
+            run_sweep(loaded, tmp_path / f"{name}-ray", executor="ray", workers=2, progress=False)
+        finally:
+            ray.shutdown()
+        pool, on_ray = rows(tmp_path / f"{name}-pool"), rows(tmp_path / f"{name}-ray")
+        assert all(r["error"] is None for r in pool + on_ray)
+        strip = [{k: v for k, v in r.items() if k not in TIMING} for r in pool]
+        assert strip == [{k: v for k, v in r.items() if k not in TIMING} for r in on_ray]
+        if name == "mission":
+            assert all(r["reached"] and r["contacts"] == 0 for r in pool)
