@@ -116,3 +116,71 @@ def test_ray_gives_the_rows_the_pool_gives(tmp_path, write_spec):
         assert strip == [{k: v for k, v in r.items() if k not in TIMING} for r in on_ray]
         if name == "mission":
             assert all(r["reached"] and r["contacts"] == 0 for r in pool)
+
+
+def test_a_sweep_runs_on_a_ray_cluster_at_an_address(tmp_path, write_spec):
+    """A Ray head started as a cluster's would be (``ray start --head``), and the sweep sent to
+    its address."""
+    import shutil
+    import socket
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    pytest.importorskip("ray")
+    ray_cli = shutil.which("ray") or str(Path(sys.executable).with_name("ray"))
+    with socket.socket() as probe:
+        probe.bind(("127.0.0.1", 0))
+        port = probe.getsockname()[1]
+    start = [
+        ray_cli,
+        "start",
+        "--head",
+        "--port",
+        str(port),
+        "--num-cpus",
+        "2",
+        "--include-dashboard",
+        "false",
+    ]
+    subprocess.run([*start, "--disable-usage-stats"], check=True, capture_output=True, timeout=120)
+    try:
+        out = tmp_path / "out"
+        command = [sys.executable, "-m", "arena.cli", "sweep", str(write_spec()), "--out", str(out)]
+        done = subprocess.run(
+            [*command, "--ray", f"127.0.0.1:{port}", "--no-progress"],
+            capture_output=True,
+            text=True,
+            timeout=300,
+        )
+        assert done.returncode == 0, done.stderr
+        assert f"Ray at 127.0.0.1:{port}" in done.stdout
+        table = rows(out)
+        assert len(table) == 12 and all(r["error"] is None for r in table)
+    finally:
+        subprocess.run([ray_cli, "stop", "--force"], capture_output=True, timeout=120)
+
+
+def test_plan_cells_on_the_surveyed_map_and_the_twin_s_fault_settings(tmp_path, write_spec):
+    text = PLAN_SPEC.replace(
+        '"planner.planner" = ["rrtstar", "informed"]', '"planner.planner" = ["informed"]'
+    )
+    text = text.replace(
+        '"planner.nodes" = [300, 600]', '"planner.nodes" = [300]\n"effects.noise_std" = [0.0, 6.0]'
+    )
+    text = text.replace("seeds = 3", 'seeds = 1\nfeedback = "camera"')
+    loaded = load_spec(write_spec(text), VERSION)
+    run_sweep(loaded, tmp_path / "out", workers=2, progress=False)
+    table = rows(tmp_path / "out")
+    assert [(r["feedback"], r["effects.noise_std"]) for r in table] == [("camera", 0.0), ("camera", 6.0)]
+    assert all(r["error"] is None and r["solved"] and r["cost_ratio"] < 1.2 for r in table)
+    faults = text.replace('"effects.noise_std" = [0.0, 6.0]', FAULTS)
+    assert len(load_spec(write_spec(faults, name="faults.toml"), VERSION).cells) == 2**6
+
+
+FAULTS = """"effects.noise_std" = [0.0, 6.0]
+"effects.drop_prob" = [0.0, 0.2]
+"radio.loss_prob" = [0.0, 0.1]
+"radio.latency_s" = [0.004, 0.05]
+"planner.time_limit_s" = [0.05, 0.2]
+"planner.shrinking_radius" = [false, true]"""
