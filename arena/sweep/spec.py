@@ -53,6 +53,7 @@ from pydantic import AfterValidator, BaseModel, ConfigDict, Field, ValidationErr
 
 from arena.sweep.cells.registry import CELL_KINDS
 from stack.config.loader import ConfigError, config_from_dict, first_error, load_config
+from stack.config.paths import named_toml
 
 Scalar = bool | int | float | str
 RESERVED = ("scenario", "feedback", "seed")
@@ -167,16 +168,10 @@ class LoadedSpec:
 
 def resolve_spec(name_or_path: str) -> Path:
     """A shipped spec's name (``rrt_nodes``) or a path to a TOML file."""
-    candidate = Path(name_or_path)
-    if candidate.suffix == ".toml" or candidate.parent != Path("."):
-        if not candidate.is_file():
-            raise SpecError(f"{candidate}: no such sweep spec")
-        return candidate
-    named = SWEEP_DIR / f"{name_or_path}.toml"
-    if not named.is_file():
-        known = ", ".join(sorted(p.stem for p in SWEEP_DIR.glob("*.toml")))
-        raise SpecError(f"unknown sweep spec {name_or_path!r}; shipped specs: {known}")
-    return named
+    found = named_toml(name_or_path, SWEEP_DIR, "sweep spec")
+    if isinstance(found, str):
+        raise SpecError(found)
+    return found
 
 
 def spec_of_folder(folder: Path) -> SweepSpec:

@@ -17,7 +17,7 @@ from typing import Any
 from pydantic import ValidationError
 
 from stack.config.checks import semantic_errors
-from stack.config.paths import CONFIG_DIR, DEFAULT_SCENARIO, SCENARIO_DIR
+from stack.config.paths import CONFIG_DIR, DEFAULT_SCENARIO, SCENARIO_DIR, named_toml
 from stack.config.schema import ArenaConfig
 
 __all__ = ["CONFIG_DIR", "DEFAULT_SCENARIO", "SCENARIO_DIR", "ConfigError", "config_from_dict", "load_config"]
@@ -31,16 +31,10 @@ class ConfigError(ValueError):
 
 def resolve_scenario(name_or_path: str | Path) -> Path:
     """Map a scenario name (``maze``) or a path to an existing file."""
-    candidate = Path(name_or_path)
-    if candidate.suffix == ".toml" or candidate.parent != Path("."):
-        if not candidate.is_file():
-            raise ConfigError(f"{candidate}: no such config file")
-        return candidate
-    named = SCENARIO_DIR / f"{name_or_path}.toml"
-    if not named.is_file():
-        known = ", ".join(sorted(p.stem for p in SCENARIO_DIR.glob("*.toml")))
-        raise ConfigError(f"unknown scenario {name_or_path!r}; known scenarios: {known}")
-    return named
+    found = named_toml(name_or_path, SCENARIO_DIR, "scenario")
+    if isinstance(found, str):
+        raise ConfigError(found)
+    return found
 
 
 def load_config(name_or_path: str | Path = DEFAULT_SCENARIO) -> ArenaConfig:

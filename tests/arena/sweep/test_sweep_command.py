@@ -39,7 +39,7 @@ def test_a_sweep_writes_its_table_and_report(write_spec, tmp_path, capsys):
     [
         (
             ["sweep", "no_such_spec"],
-            "arena: error: unknown sweep spec 'no_such_spec'; shipped specs: controllers,",
+            "arena: error: unknown sweep spec 'no_such_spec'; known: controllers,",
         ),
         (["sweep", "rrt_nodes", "--workers", "0"], "arena: error: --workers must be at least 1, got 0"),
         (

@@ -185,9 +185,9 @@ def test_the_error_names_the_included_file_that_holds_the_mistake(tmp_path):
 
 
 def test_missing_files_bad_toml_and_include_loops_are_reported(tmp_path):
-    with pytest.raises(ConfigError, match="unknown scenario 'nowhere'; known scenarios: .*maze"):
+    with pytest.raises(ConfigError, match="unknown scenario 'nowhere'; known: .*maze"):
         load_config("nowhere")
-    with pytest.raises(ConfigError, match="missing.toml: no such config file"):
+    with pytest.raises(ConfigError, match="missing.toml: no such scenario"):
         load_config(tmp_path / "missing.toml")
     bad = write(tmp_path, "bad.toml", "[camera\nfps = 3\n")
     with pytest.raises(ConfigError, match="bad.toml: not valid TOML"):
