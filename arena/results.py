@@ -79,6 +79,7 @@ def summarise(
             "real_time_factor": round(report.real_time_factor, 2),
             "wall_s": round(report.wall_s, 3),
         },
+        "timing": report.timing,
         "holds": report.holds,
         "route_crossings": report.crossings,
     }

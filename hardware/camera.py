@@ -206,6 +206,15 @@ class OpenCVCamera:
             self._returned = newest.index
             return newest
 
+    def poll(self) -> Frame | None:
+        """The newest frame not returned yet, or None at once when none has arrived."""
+        with self._condition:
+            newest = self._newest
+            if newest is None or newest.index == self._returned:
+                return None
+            self._returned = newest.index
+            return newest
+
     def close(self) -> None:
         """Stop the reader; it releases the capture once its current read returns."""
         self._stop.set()

@@ -9,13 +9,17 @@ offered by :meth:`TwinBackend.truth` to callers that ask for it by name
 
 from __future__ import annotations
 
+import functools
 import math
+from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
 from stack.config.schema import ArenaConfig, Obstacle
 from stack.runtime.backend import Backend, BackendOptions
 from stack.runtime.messages import Frame
+from twin.deliveries import Delivery, DeliverySchedule
 from twin.events import EventQueue
 from twin.physics import TwinWorld
 from twin.radio import SimulatedRadio
@@ -46,6 +50,12 @@ class TwinBackend:
                 steps = 1
             world.step(steps)
 
+    @functools.cached_property
+    def truth_feed(self) -> TwinTruthFeed:
+        """The true poses on the camera's timing chain (made when first asked for: a camera
+        run does not keep a second schedule)."""
+        return TwinTruthFeed(self)
+
     def truth(self) -> np.ndarray:
         """Ground-truth poses (N, 3) [m, m, rad], in the order of ``world.ids``."""
         return self.world.poses()
@@ -70,14 +80,23 @@ class TwinBackend:
             radio=self.radio,
             clock=self.clock,
             truth=self.truth,
+            truth_feed=self.truth_feed,
             contacts=self.contacts,
             add_obstacle=self.add_obstacle,
             closers=[self.radio.stop_all],
         )
 
 
+@dataclass(frozen=True, slots=True)
+class _Exposure:
+    poses: np.ndarray
+    velocities: np.ndarray
+    dropped: bool
+
+
 class TwinCamera:
-    """Implements :class:`stack.runtime.backend.Camera`: frames at the configured rate."""
+    """Implements :class:`stack.runtime.backend.Camera`: frames of what each exposure saw,
+    delivered on the timing chain of ``config.timing``."""
 
     def __init__(self, backend: TwinBackend, rng: np.random.Generator) -> None:
         self._backend = backend
@@ -85,20 +104,58 @@ class TwinCamera:
         config = backend.config
         self.period_s = 1.0 / config.camera.fps
         self.renderer = SyntheticCamera(config, [int(i) for i in backend.world.ids], rng)
-        self._next_index = 0
         self.dropped = 0
+        self._schedule = DeliverySchedule(config, backend.events, self._expose)
+
+    def _expose(self) -> _Exposure:
+        world = self._backend.world
+        dropped = bool(self._rng.random() < self._backend.config.effects.drop_prob)
+        self.dropped += dropped
+        return _Exposure(world.poses(), world.velocities(), dropped)
 
     def read(self) -> Frame | None:
-        index = self._next_index
-        self._next_index += 1
-        t_s = index * self.period_s
-        self._backend.advance_to(t_s)
-        if self._rng.random() < self._backend.config.effects.drop_prob:
-            self.dropped += 1
+        """The newest frame delivered and not read yet, waiting (in simulated time) for the
+        next one when there is none; None when the camera dropped it."""
+        return self._frame(_wait(self._backend, self._schedule))
+
+    def poll(self) -> Frame | None:
+        """The newest frame delivered by now and not read yet, without waiting."""
+        due = self._schedule.newest_due(self._backend.world.time_s)
+        return None if due is None else self._frame(due)
+
+    def _frame(self, delivery: Delivery[_Exposure]) -> Frame | None:
+        shot = delivery.payload
+        if shot.dropped:
             return None
-        world = self._backend.world
-        image = self.renderer.render(world.poses(), world.velocities())
-        return Frame(image=image, t_s=world.time_s, index=index)
+        image = self.renderer.render(shot.poses, shot.velocities)
+        return Frame(image=image, t_s=delivery.exposure_s, index=delivery.frame_index)
+
+
+class TwinTruthFeed:
+    """Implements :class:`stack.runtime.backend.PoseFeed`: the true poses of each exposure, on
+    the camera's timing chain (state-feedback runs see what the camera would, as late)."""
+
+    def __init__(self, backend: TwinBackend) -> None:
+        self._backend = backend
+        world = backend.world
+        self._schedule = DeliverySchedule(backend.config, backend.events, world.poses, world.time_s)
+
+    def read(self) -> tuple[float, np.ndarray]:
+        due = _wait(self._backend, self._schedule)
+        return due.exposure_s, due.payload
+
+    def poll(self) -> tuple[float, np.ndarray] | None:
+        due = self._schedule.newest_due(self._backend.world.time_s)
+        return None if due is None else (due.exposure_s, due.payload)
+
+
+def _wait(backend: TwinBackend, schedule: DeliverySchedule[Any]) -> Delivery[Any]:
+    due = schedule.newest_due(backend.world.time_s)
+    if due is None:
+        backend.advance_to(schedule.next_delivery_s(backend.world.time_s))
+        due = schedule.newest_due(backend.world.time_s)
+    assert due is not None, "the physics reached the delivery's time"
+    return due
 
 
 class TwinClock:

@@ -35,6 +35,7 @@ class EventQueue:
         return self._heap[0].t_s if self._heap else math.inf
 
     def run_due(self, now_s: float) -> None:
-        """Fire every event due at or before ``now_s``."""
-        while self.next_time() <= now_s:
+        """Fire every event due at or before ``now_s`` (within a nanosecond: an event on a
+        physics step's time fires on that step, whatever the rounding of the two sums)."""
+        while self.next_time() <= now_s + 1e-9:
             heapq.heappop(self._heap).action()

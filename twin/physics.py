@@ -90,10 +90,14 @@ class TwinWorld:
         self._robot_rows, self._control_rows = self._batch_rows()
         r, base = self.drive.wheel_radius_m, self.drive.wheel_base_m
         half_step = self.step_s / 2
-        self._wheels_to_vwh = RPM_TO_RAD_S * np.array(
-            [[r / 2, -r / base, -r / base * half_step], [r / 2, r / base, r / base * half_step]]
+        grip = 1.0 - config.robot.wheel_slip
+        self._wheels_to_vwh = (
+            grip
+            * RPM_TO_RAD_S
+            * np.array([[r / 2, -r / base, -r / base * half_step], [r / 2, r / base, r / base * half_step]])
         )
-        """(left, right) [RPM] @ this = (v [m/s], w [rad/s], w * step / 2 [rad])."""
+        """(left, right) [RPM] @ this = (v [m/s], w [rad/s], w * step / 2 [rad]), less the
+        wheels' slip."""
 
     # ----------------------------------------------------------------- build
     def _build_walls(self) -> None:
@@ -199,13 +203,14 @@ class TwinWorld:
         """A wheel command reached robot ``robot_id``: new setpoint, watchdog fed.
 
         The on-board loop cannot exceed the motor limit, so the setpoint is
-        clipped to it wheel by wheel, as the firmware does.
+        clipped to it wheel by wheel, as the firmware does; a setpoint inside the
+        motor's dead band does not turn the wheel.
         """
         i = self.index(robot_id)
-        limit = self.drive.max_wheel_rpm
+        limit, dead = self.drive.max_wheel_rpm, self.config.robot.motor_dead_band_rpm
         self.wheel_target_rpm[i] = (
-            min(max(left_rpm, -limit), limit),
-            min(max(right_rpm, -limit), limit),
+            0.0 if abs(left_rpm) < dead else min(max(left_rpm, -limit), limit),
+            0.0 if abs(right_rpm) < dead else min(max(right_rpm, -limit), limit),
         )
         self.last_command_s[i] = self.time_s
         self._watchdog_due_s = float(self.last_command_s.min()) + self.config.robot.firmware_watchdog_s

@@ -16,7 +16,21 @@ from stack.geometry import obstacle_outline, polygon_is_simple, signed_distance_
 
 
 def semantic_errors(config: ArenaConfig) -> list[tuple[str, str]]:
-    return [*_battery(config), *_obstacles(config), *_robots(config)]
+    return [*_battery(config), *_obstacles(config), *_robots(config), *_timing(config)]
+
+
+def _timing(config: ArenaConfig) -> Iterator[tuple[str, str]]:
+    timing, fps = config.timing, config.camera.fps
+    if timing.perception_rate_hz is not None and timing.perception_rate_hz > fps:
+        yield (
+            "timing.perception_rate_hz",
+            f"expected at most the camera's {fps} frames/s, got {timing.perception_rate_hz}",
+        )
+    period, step = timing.control_period_s, config.physics.step_s
+    if period is not None and period < step:
+        yield "timing.control_period_s", f"expected at least the physics step {step:.6f} s, got {period}"
+    if timing.predict_poses and timing.control_period_s is None:
+        yield "timing.predict_poses", "needs timing.control_period_s: prediction runs between pose updates"
 
 
 def _battery(config: ArenaConfig) -> Iterator[tuple[str, str]]:

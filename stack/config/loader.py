@@ -17,7 +17,7 @@ from typing import Any
 from pydantic import ValidationError
 
 from stack.config.checks import semantic_errors
-from stack.config.paths import CONFIG_DIR, DEFAULT_SCENARIO, SCENARIO_DIR, named_toml
+from stack.config.paths import CONFIG_DIR, DEFAULT_SCENARIO, PROFILE_DIR, SCENARIO_DIR, named_toml
 from stack.config.schema import ArenaConfig
 
 __all__ = ["CONFIG_DIR", "DEFAULT_SCENARIO", "SCENARIO_DIR", "ConfigError", "config_from_dict", "load_config"]
@@ -37,10 +37,20 @@ def resolve_scenario(name_or_path: str | Path) -> Path:
     return found
 
 
-def load_config(name_or_path: str | Path = DEFAULT_SCENARIO) -> ArenaConfig:
-    """Load, merge and validate a config file (a scenario name or a path)."""
+def load_config(
+    name_or_path: str | Path = DEFAULT_SCENARIO, profile: str | Path | None = None
+) -> ArenaConfig:
+    """Load, merge and validate a config file (a scenario name or a path); ``profile`` (a name
+    from ``configs/profiles/`` or a path) is laid over it key by key, as an include is."""
     path = resolve_scenario(name_or_path)
     data, origins = _load_tree(path, chain=())
+    if profile is not None:
+        found = named_toml(profile, PROFILE_DIR, "profile")
+        if isinstance(found, str):
+            raise ConfigError(found)
+        overlay, overlay_origins = _load_tree(found, chain=())
+        _merge(data, overlay)
+        origins.update(overlay_origins)
     return _validate(data, origins, path)
 
 

@@ -6,6 +6,8 @@ from pathlib import Path
 CONFIG_DIR = Path(__file__).resolve().parents[2] / "configs"
 """The project's own configs/ folder."""
 SCENARIO_DIR = CONFIG_DIR / "scenarios"
+PROFILE_DIR = CONFIG_DIR / "profiles"
+"""Partial configs laid over a scenario: the timing of a table (``reference_table``)."""
 DEFAULT_SCENARIO = "four_robots"
 
 

@@ -142,6 +142,11 @@ class RobotConfig(_Model):
     max_wheel_rpm: Positive = 150.0
     motor_time_constant_s: NonNegative = 0.05
     """First-order lag of the on-board wheel-speed loop; 0 means none [s]."""
+    motor_dead_band_rpm: NonNegative = 0.0
+    """The twin: a wheel setpoint smaller than this does not turn the wheel (the motor's
+    static friction and the on-board loop's resolution) [RPM]."""
+    wheel_slip: Annotated[float, Field(ge=0, lt=1)] = 0.0
+    """The twin: fraction of a wheel's speed lost to slip on the table."""
     traction_force_n: Positive = 1.0
     """Largest force the wheels can push with before slipping [N]."""
     control_offset_m: Positive = 0.03
@@ -267,6 +272,24 @@ class ControlConfig(_Model):
     """The goal counts as reached within this distance."""
 
 
+class TimingConfig(_Model):
+    """The table's timing chain: how old a pose is when the stack uses it, how often poses
+    come, how often the loop runs. The defaults are the ideal (every frame, at once, one
+    iteration per frame); ``configs/profiles/reference_table.toml`` sets the reference's."""
+
+    pose_latency_s: NonNegative = 0.0
+    """The twin: from a frame's exposure to its pose reaching the stack (capture, transfer,
+    perception) [s]."""
+    perception_rate_hz: Positive | None = None
+    """The twin: poses per second the stack gets; each is the newest camera frame at the time
+    (None: every frame) [Hz]."""
+    control_period_s: Positive | None = None
+    """The loop's own period, between pose updates (None: one iteration per pose update) [s]."""
+    predict_poses: bool = False
+    """With a control period: move each pose forward from its exposure to now by the (v, w)
+    commanded since, instead of using it as it is."""
+
+
 class SafetyConfig(_Model):
     """The collision monitor's circles and what happens when robots meet."""
 
@@ -349,4 +372,5 @@ class ArenaConfig(_Model):
     planner: PlannerConfig = PlannerConfig()
     control: ControlConfig = ControlConfig()
     safety: SafetyConfig = SafetyConfig()
+    timing: TimingConfig = TimingConfig()
     scenario: Scenario = Scenario()

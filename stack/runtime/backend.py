@@ -26,7 +26,26 @@ if TYPE_CHECKING:
 @runtime_checkable
 class Camera(Protocol):
     def read(self) -> Frame | None:
-        """The newest frame not read yet, or None when the camera dropped it."""
+        """The newest frame not read yet, waiting for one; None when the camera dropped it
+        (or, on a real camera, gave none in time)."""
+        ...
+
+    def poll(self) -> Frame | None:
+        """The newest frame not read yet if one has arrived, else None at once (a loop that
+        runs at its own rate takes frames as they come)."""
+        ...
+
+
+@runtime_checkable
+class PoseFeed(Protocol):
+    """Ground-truth poses delivered as the camera's frames are (a backend with a truth)."""
+
+    def read(self) -> tuple[float, np.ndarray]:
+        """(exposure time [s], (N, 3) poses) of the next delivery, waiting for it."""
+        ...
+
+    def poll(self) -> tuple[float, np.ndarray] | None:
+        """The newest delivery not read yet if one has arrived, else None at once."""
         ...
 
 
@@ -92,6 +111,8 @@ class Backend:
     clock: Clock
     truth: Callable[[], np.ndarray] | None = None
     """Ground-truth (N, 3) poses in the scenario's robot order, where the backend knows them."""
+    truth_feed: PoseFeed | None = None
+    """The ground truth delivered on the camera's timing (state-feedback runs)."""
     contacts: Callable[[], list[dict]] | None = None
     """Ground-truth contacts so far, where the backend knows them."""
     add_obstacle: Callable[[Obstacle], None] | None = None

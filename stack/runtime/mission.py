@@ -38,13 +38,15 @@ from stack.runtime.commands import CommandSurface
 from stack.runtime.events import BatteryRead, EventBus, HoldChanged, RobotFinished, Ticked
 from stack.runtime.fleet import Fleet, RobotState
 from stack.runtime.messages import BatteryReading, WheelCommand
-from stack.runtime.pose_source import FEEDBACKS, CameraPoses, PoseSource, TruthPoses
+from stack.runtime.pose_source import FEEDBACKS, CameraPoses, PoseSource, Sensing, TruthPoses
 from stack.runtime.poses import FleetPoses
+from stack.runtime.prediction import PosePredictor
 from stack.runtime.records import RunRecords, TickRow
 from stack.runtime.replanner import Replanner
 from stack.runtime.report import MissionReport, robot_report
 from stack.runtime.routes import Routes
 from stack.runtime.survey import Survey, survey
+from stack.runtime.timing_log import TimingLog
 from stack.safety.holds import Hold, HoldReason
 from stack.safety.registry import build_safety_filter
 
@@ -68,7 +70,7 @@ class Mission:
         ``controller`` and ``safety``: registry names instead of the config's."""
         if feedback not in FEEDBACKS:
             raise ValueError(f"feedback must be one of {FEEDBACKS}, got {feedback!r}")
-        if feedback == "truth" and backend.truth is None:
+        if feedback == "truth" and backend.truth_feed is None:
             raise ValueError(f"the {backend.name} backend has no ground truth: use camera feedback")
         self.config = config
         self.backend = backend
@@ -82,7 +84,7 @@ class Mission:
         self.source: PoseSource = (
             CameraPoses(self.camera, self.perception, self.clock)
             if feedback == "camera"
-            else TruthPoses(backend.truth, self.clock, 1.0 / config.camera.fps)  # type: ignore[arg-type]
+            else TruthPoses(backend.truth_feed, self.clock)  # type: ignore[arg-type]
         )
         goals = {
             r.id: None if r.goal_xy_m is None else np.array(r.goal_xy_m, dtype=float)
@@ -114,6 +116,9 @@ class Mission:
         """How the last :meth:`run` ended: "finished" (every robot done, failed or idle) or
         "time ran out"; "" while it runs, or when it raised."""
         self._last_tick_s = np.full(len(self.ids), math.nan)
+        self._next_tick_s: float | None = None
+        self.predictor = PosePredictor(len(self.ids)) if config.timing.predict_poses else None
+        self.timing = TimingLog()
 
     # ------------------------------------------------------------ set-up
     def survey(self, max_frames: int = 90) -> Survey:
@@ -125,7 +130,7 @@ class Mission:
     # -------------------------------------------------------------- loop
     def tick(self) -> None:
         """One iteration: sense -> control -> safety -> actuate -> record."""
-        sensing = self.source.sense(self.poses)
+        sensing = self._sense()
         now = sensing.t_s
         self.iterations += 1
         if now - self.poses.last_frame_s > self.config.safety.camera_timeout_s:
@@ -133,8 +138,11 @@ class Mission:
             self.bus.publish(Ticked(now, self.iterations, self.poses.poses.copy(), {}, sensing.frame))
             return
         self.camera_stopped = False
-        poses = self.poses.poses
         seen = self.poses.seen(now, self.config.safety.pose_timeout_s)
+        if self.predictor is not None:
+            self.poses.poses[:] = self.predictor.predict(self.poses.measured, self.poses.last_seen_s, now)
+        poses = self.poses.poses
+        self.timing.tick(now, self.poses.last_frame_s, self.poses.last_seen_s, seen)
 
         point, targets = self._advance(now)
         dt = np.where(np.isnan(self._last_tick_s), 1.0 / self.config.camera.fps, now - self._last_tick_s)
@@ -154,6 +162,8 @@ class Mission:
         self.replanner.step(now)
 
         left, right = self.kinematics.saturate(*self.kinematics.wheel_rpm(v, w))
+        if self.predictor is not None:
+            self.predictor.record(now, *self.kinematics.body_velocity(left, right))
         self.radio.send_wheels(
             [WheelCommand(rid, float(left[k]), float(right[k])) for k, rid in enumerate(self.ids)]
         )
@@ -163,6 +173,19 @@ class Mission:
 
         rows = self._record(now, point, targets, heading_error, running, v, w, left, right, holds)
         self.bus.publish(Ticked(now, self.iterations, poses.copy(), rows, sensing.frame, sensing.observation))
+
+    def _sense(self) -> Sensing:
+        """The loop's pace: the pose source's (wait for the next poses), or the loop's own
+        period (``timing.control_period_s``: take the poses that have come meanwhile)."""
+        period = self.config.timing.control_period_s
+        if period is None:
+            return self.source.sense(self.poses)
+        if self._next_tick_s is None:
+            self._next_tick_s = self.clock.now()
+        else:
+            self._next_tick_s += period
+            self.clock.sleep_until(self._next_tick_s)
+        return self.source.poll(self.poses)
 
     def _camera_lost(self, now: float) -> None:
         if not self.camera_stopped:
@@ -289,6 +312,11 @@ class Mission:
             holds=[h.as_json() for h in self.safety.log],
             crossings=[c.as_json() for c in self.routes.crossings],
             real_time_factor=duration_s / wall_s if wall_s > 0 else math.inf,
+            timing={
+                **self.timing.as_json(),
+                "predict_poses": self.predictor is not None,
+                "configured": self.config.timing.model_dump(),
+            },
         )
 
     def close(self) -> None:

@@ -16,7 +16,10 @@ class FleetPoses:
         self._index = {rid: k for k, rid in enumerate(robot_ids)}
         n = len(robot_ids)
         self.poses = np.zeros((n, 3))
-        """(N, 3) last known poses [m, m, rad]."""
+        """(N, 3) the poses the loop uses: the measured ones, or those moved forward to now
+        (timing.predict_poses) [m, m, rad]."""
+        self.measured = np.zeros((n, 3))
+        """(N, 3) the last poses seen, each at its ``last_seen_s`` [m, m, rad]."""
         self.unwrapped = np.zeros(n)
         """Headings made continuous across +-pi, for plots [rad]."""
         self.last_seen_s = np.full(n, -math.inf)
@@ -29,7 +32,7 @@ class FleetPoses:
             k = self._index.get(rid)
             if k is None:
                 continue
-            self.poses[k] = pose.x_m, pose.y_m, pose.heading_rad
+            self.poses[k] = self.measured[k] = pose.x_m, pose.y_m, pose.heading_rad
             self.unwrapped[k] = (
                 pose.heading_unwrapped_rad if pose.heading_unwrapped_rad is not None else pose.heading_rad
             )
@@ -38,6 +41,7 @@ class FleetPoses:
     def take_truth(self, poses: np.ndarray, t_s: float) -> None:
         """Every robot's true pose at ``t_s`` (state-feedback runs)."""
         self.poses[:] = poses
+        self.measured[:] = poses
         self.unwrapped += wrap_angle(poses[:, 2] - self.unwrapped)
         self.last_seen_s[:] = t_s
         self.last_frame_s = t_s

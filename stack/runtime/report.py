@@ -78,6 +78,9 @@ class MissionReport:
     holds: list[dict]
     crossings: list[dict]
     real_time_factor: float = field(default=math.inf)
+    timing: dict = field(default_factory=dict)
+    """The loop's timing as it ran (:class:`~stack.runtime.timing_log.TimingLog`), whether poses
+    were predicted, and the config's timing."""
 
 
 def robot_report(records: RunRecords, fleet: Fleet, robot_id: int, holds: list[Hold]) -> RobotReport:
