@@ -28,6 +28,10 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "experiment": ("arena.commands.experiment", "reproduce the reference study's experiments in the twin"),
     "sweep": ("arena.commands.sweep", "many seeded cells over a grid of parameters, locally or on Ray"),
     "report": ("arena.commands.report", "a sweep's report: its figures beside the reference's"),
+    "sysid": (
+        "arena.commands.sysid",
+        "fit a robot's motor lag, dead band, latency and slip from a run's log",
+    ),
     "hardware": ("arena.commands.hardware", "check the radio, or emulate the table for the hardware path"),
     "console": (
         "arena.commands.console",

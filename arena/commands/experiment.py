@@ -9,12 +9,18 @@ and the report says which of the reference's findings the twin reproduces.
 from __future__ import annotations
 
 import argparse
+import json
+import statistics
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from arena.errors import UsageError
 from arena.run_folders import new_run_folder
 from arena.signals import EXIT_STATUS
 from stack.runtime.pose_source import FEEDBACKS
+
+if TYPE_CHECKING:
+    from arena.sweep.report import SweepReport
 
 
 def configure(experiment: argparse.ArgumentParser) -> None:
@@ -31,7 +37,52 @@ def configure(experiment: argparse.ArgumentParser) -> None:
     controllers.add_argument(
         "--out", type=Path, help="sweep folder (default runs/sweep-controllers-<timestamp>)"
     )
+    controllers.add_argument(
+        "--profile", help="lay a timing profile over the scenario (configs/profiles/: reference_table)"
+    )
+    controllers.add_argument(
+        "--json", action="store_true", help="print the rows and the findings as one JSON object"
+    )
     controllers.set_defaults(handler=run_controllers)
+
+
+FIGURES = {
+    "reached": "reached",
+    "time_s": "time_s",
+    "iterations": "iterations",
+    "max_heading_error_deg": "max_heading_error_deg",
+    "ise_heading": "ise_heading_deg2s",
+    "ise_position": "ise_position_mm2s",
+    "total_variation_rpm": "total_variation_rpm",
+    "max_position_error_mm": "max_position_error_mm",
+    "max_v_mm_s": "max_v_mm_s",
+    "max_w_rad_s": "max_w_rad_s",
+    "contacts": "contacts",
+}
+"""The JSON's names -> the sweep's figures (ISE of heading in deg^2 s, of position in mm^2 s)."""
+
+
+def as_json(report: SweepReport) -> dict:
+    """``{"rows": [{"controller", "speed_m_s" or "gain", figures...}], "findings": [{"finding",
+    "reproduced", "evidence"}]}``; each figure is the mean over the seeds that ran."""
+    rows = []
+    for group in report.groups:
+        controller = group.params["control.controller"]
+        row: dict = {"controller": controller, "profile": group.params.get("profile", "none")}
+        if controller == "pid":
+            row["speed_m_s"] = group.params["control.linear_speed_m_s"]
+        else:
+            row["gain"] = group.params["control.ik_gain"]
+        for name, figure in FIGURES.items():
+            values = group.values(figure)
+            row[name] = statistics.fmean(values) if values else None
+        row["seeds"] = len(group.rows)
+        rows.append(row)
+    findings = [
+        {"finding": f.finding, "reproduced": f.reproduced, "verdict": f.verdict, "evidence": f.evidence}
+        for f in report.findings
+    ]
+    return {"rows": rows, "findings": findings}
 
 
 def run_controllers(args: argparse.Namespace) -> int:
@@ -53,7 +104,7 @@ def run_controllers(args: argparse.Namespace) -> int:
                     "duration_s": args.duration,
                 }
             ),
-            "grid": {**spec.grid, "scenario": [args.scenario]},
+            "grid": {**spec.grid, "scenario": [args.scenario], "profile": [args.profile or "none"]},
         }
     )
     try:
@@ -63,7 +114,10 @@ def run_controllers(args: argparse.Namespace) -> int:
     out = args.out or new_run_folder(Path("runs"), "sweep-controllers")
     outcome = run_sweep(loaded, out, workers=args.workers, progress=False)
     report = write_report(out)
-    print(report.path.read_text(encoding="utf-8"))
+    if args.json:
+        print(json.dumps(as_json(report), indent=2))
+    else:
+        print(report.path.read_text(encoding="utf-8"))
     if outcome.ended_by in EXIT_STATUS:
         return EXIT_STATUS[outcome.ended_by]
     reached = all(row.get("reached") for group in report.groups for row in group.rows)

@@ -7,7 +7,7 @@ cell = "plan"                      # a kind from arena.sweep.cells.registry
 feedback = "truth"                 # or "camera"; a grid key "feedback" may vary it
 seeds = 10                         # seeds 0..9 (or a list)
 
-[grid]                             # "scenario", "feedback", or any dotted config key
+[grid]                             # "scenario", "profile", "feedback", or a dotted config key
 scenario = ["maze"]
 "planner.nodes" = [500, 1000, 1500]
 "control.controller" = ["pid", "ik"]
@@ -32,6 +32,9 @@ y = "time_s"
 increases_with = "planner.nodes"
 ```
 
+A spec may start with ``include = "other.toml"``, as a config does: its tables
+then override the other's key by key.
+
 Every mistake is one line naming the file and the key, like a config's: an
 unknown key, a config key the scenario does not have, a value the config
 refuses, a figure the cell kind does not compute.
@@ -44,7 +47,6 @@ import functools
 import hashlib
 import itertools
 import json
-import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Annotated, Any, Literal
@@ -52,12 +54,13 @@ from typing import Annotated, Any, Literal
 from pydantic import AfterValidator, BaseModel, ConfigDict, Field, ValidationError, model_validator
 
 from arena.sweep.cells.registry import CELL_KINDS
-from stack.config.loader import ConfigError, config_from_dict, first_error, load_config
+from stack.config.loader import ConfigError, config_from_dict, first_error, load_config, load_tree
 from stack.config.paths import named_toml
 
 Scalar = bool | int | float | str
-RESERVED = ("scenario", "feedback", "seed")
-"""Parameters that are not config keys: the scenario to load, how the stack sees, the seed."""
+RESERVED = ("scenario", "profile", "feedback", "seed")
+"""Parameters that are not config keys: the scenario to load, the profile laid over it
+(``configs/profiles/``; "none" for none), how the stack sees, the seed."""
 FEEDBACKS = ("truth", "camera")
 
 
@@ -191,13 +194,13 @@ def spec_of_folder(folder: Path) -> SweepSpec:
 def read_spec(path: Path) -> SweepSpec:
     """Read and check a spec, without expanding the grid."""
     try:
-        text = path.read_text(encoding="utf-8")
+        path.read_text(encoding="utf-8")
     except (OSError, UnicodeDecodeError) as exc:
         raise SpecError(f"{path}: cannot read the sweep spec: {exc}") from None
     try:
-        raw = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise SpecError(f"{path}: not valid TOML: {exc}") from None
+        raw = load_tree(path)
+    except ConfigError as exc:
+        raise SpecError(str(exc)) from None
     try:
         spec = SweepSpec.model_validate(raw)
     except ValidationError as exc:
@@ -344,7 +347,8 @@ def _describe(params: dict[str, Scalar]) -> str:
 
 def cell_config(params: dict[str, Scalar]) -> Any:
     """The scenario's config with the cell's config keys set (an :class:`ArenaConfig`)."""
-    tree = copy.deepcopy(_scenario_tree(str(params["scenario"])))
+    profile = params.get("profile", "none")
+    tree = copy.deepcopy(_scenario_tree(str(params["scenario"]), None if profile == "none" else str(profile)))
     for key, value in params.items():
         if key in RESERVED:
             continue
@@ -363,5 +367,5 @@ def cell_config(params: dict[str, Scalar]) -> Any:
 
 
 @functools.lru_cache(maxsize=32)
-def _scenario_tree(scenario: str) -> dict[str, Any]:
-    return load_config(scenario).model_dump(mode="json")
+def _scenario_tree(scenario: str, profile: str | None) -> dict[str, Any]:
+    return load_config(scenario, profile=profile).model_dump(mode="json")

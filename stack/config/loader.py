@@ -72,6 +72,12 @@ def _validate(data: dict[str, Any], origins: dict[str, Path], path: Path) -> Are
     return config
 
 
+def load_tree(path: Path) -> dict[str, Any]:
+    """A TOML file with its includes merged, unvalidated (for files that are not configs but
+    use the same includes, such as sweep specs)."""
+    return _load_tree(path, chain=())[0]
+
+
 def _load_tree(path: Path, chain: tuple[Path, ...]) -> tuple[dict[str, Any], dict[str, Path]]:
     path = path.resolve()
     if path in chain:

@@ -167,3 +167,25 @@ def test_runs_are_bitwise_deterministic(make_config):
         return world.poses()
 
     assert np.array_equal(run(), run())
+
+
+def test_a_setpoint_inside_the_dead_band_does_not_turn_the_wheel(make_config):
+    config = make_config(robots=[START], robot={"motor_time_constant_s": 0.0, "motor_dead_band_rpm": 8.0})
+    world = TwinWorld(config)
+    world.command_wheels(1, 7.9, -7.9)
+    world.step(round(0.5 / world.step_s))
+    assert np.allclose(world.poses()[0], [0.6, 0.4, math.radians(30.0)], atol=1e-9)
+    world.command_wheels(1, 8.0, 8.0)
+    world.step(round(0.5 / world.step_s))
+    assert world.poses()[0][0] > 0.6
+
+
+def test_slipping_wheels_drive_that_much_shorter(make_config):
+    distances = []
+    for slip in (0.0, 0.2):
+        config = make_config(robots=[START], robot={"motor_time_constant_s": 0.0, "wheel_slip": slip})
+        world = TwinWorld(config)
+        world.command_wheels(1, 60.0, 60.0)
+        world.step(round(0.4 / world.step_s))
+        distances.append(math.hypot(*(world.poses()[0][:2] - [0.6, 0.4])))
+    assert distances[1] == pytest.approx(0.8 * distances[0], rel=0.01)
