@@ -24,6 +24,10 @@ def configure(run: argparse.ArgumentParser) -> None:
     )
     run.add_argument("--seed", type=int, default=0)
     run.add_argument(
+        "--profile",
+        help="lay a profile over the scenario (configs/profiles/: reference_table, the table's timing)",
+    )
+    run.add_argument(
         "--out", type=Path, help="output folder, new or empty (default runs/<scenario>-<timestamp>)"
     )
     run.add_argument("--force", action="store_true", help="write into --out even if it holds files")
@@ -56,7 +60,7 @@ def run_mission(args: argparse.Namespace) -> int:
         raise UsageError(f"--feedback truth needs the twin: the {args.backend} backend has no ground truth")
     from stack.config import load_config
 
-    config = load_config(args.scenario)
+    config = load_config(args.scenario, profile=args.profile)
     if not config.scenario.robots:
         raise UsageError(f"scenario {config.scenario.name!r} has no robots to run")
     if args.out is None:

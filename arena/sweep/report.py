@@ -111,41 +111,99 @@ def fmt(value: float | None) -> str:
 
 
 def evaluate(finding: FindingSpec, rows: list[dict[str, Any]]) -> FindingResult:
-    """Judge one finding on the rows that ran."""
+    """Judge one finding on the rows that ran. A trend holds when the means move the right way
+    at every step and the change from the first value to the last is more than twice its
+    standard error; a comparison, when the difference is. Rows are paired by seed where both
+    sides ran the same seeds (a seed is the same route and noise): the spread between routes
+    then does not hide a change every route shows."""
     chosen = [r for r in rows if r.get("error") is None and matches(r, finding.where)]
     chosen = [r for r in chosen if r.get(finding.y) is not None]
     trend = finding.increases_with or finding.decreases_with
     if trend is not None:
-        by_x: dict[Any, list[float]] = {}
+        by_x: dict[Any, list[dict[str, Any]]] = {}
         for row in chosen:
-            by_x.setdefault(row[trend], []).append(float(row[finding.y]))
+            by_x.setdefault(row[trend], []).append(row)
         if len(by_x) < 2:
             return FindingResult(finding.text, None, "not judged", f"fewer than two values of {trend} ran")
         xs = sorted(by_x)
-        means = [statistics.fmean(by_x[x]) for x in xs]
+        means = [statistics.fmean(float(r[finding.y]) for r in by_x[x]) for x in xs]
         sign = 1.0 if finding.increases_with else -1.0
         steps = [sign * (b - a) > 0 for a, b in zip(means, means[1:], strict=False)]
-        evidence = f"{finding.y} " + ", ".join(f"{fmt(m)} at {x}" for x, m in zip(xs, means, strict=True))
-        if all(steps):
-            return FindingResult(finding.text, True, "holds", evidence)
+        change = _difference(by_x[xs[-1]], by_x[xs[0]], finding.y)
+        evidence = (
+            f"{finding.y} "
+            + ", ".join(f"{fmt(m)} at {x}" for x, m in zip(xs, means, strict=True))
+            + f"; {change.describe()}"
+        )
         if max(means) - min(means) <= 1e-12 * max(1.0, max(abs(m) for m in means)):
             return FindingResult(finding.text, False, "does not hold: no change", evidence)
-        if sign * (means[-1] - means[0]) > 0:
-            return FindingResult(finding.text, False, "holds end to end, not at every step", evidence)
-        return FindingResult(finding.text, False, "does not hold", evidence)
+        if sign * change.mean <= 0:
+            return FindingResult(finding.text, False, "does not hold", evidence)
+        if not change.clear():
+            return FindingResult(finding.text, False, "does not hold: within the seeds' spread", evidence)
+        if all(steps):
+            return FindingResult(finding.text, True, "holds", evidence)
+        return FindingResult(finding.text, False, "holds end to end, not at every step", evidence)
     side = finding.lower if finding.lower is not None else finding.higher
     assert side is not None and finding.than is not None
-    ours = [float(r[finding.y]) for r in chosen if matches(r, side)]
-    theirs = [float(r[finding.y]) for r in chosen if matches(r, finding.than)]
+    ours = [r for r in chosen if matches(r, side)]
+    theirs = [r for r in chosen if matches(r, finding.than)]
     if not ours or not theirs:
         return FindingResult(finding.text, None, "not judged", "no rows ran on one side of the comparison")
-    a, b = statistics.fmean(ours), statistics.fmean(theirs)
-    held = a < b if finding.lower is not None else a > b
+    a = statistics.fmean(float(r[finding.y]) for r in ours)
+    b = statistics.fmean(float(r[finding.y]) for r in theirs)
+    difference = _difference(ours, theirs, finding.y)
     evidence = (
         f"{finding.y} {fmt(a)} (n {len(ours)}, {_where(side)}) against {fmt(b)} (n {len(theirs)}, "
-        f"{_where(finding.than)})"
+        f"{_where(finding.than)}); {difference.describe()}"
     )
-    return FindingResult(finding.text, held, "holds" if held else "does not hold", evidence)
+    right_way = a < b if finding.lower is not None else a > b
+    if not right_way:
+        return FindingResult(finding.text, False, "does not hold", evidence)
+    if not difference.clear():
+        return FindingResult(finding.text, False, "does not hold: within the seeds' spread", evidence)
+    return FindingResult(finding.text, True, "holds", evidence)
+
+
+@dataclass(frozen=True)
+class Difference:
+    mean: float
+    """Mean of one side less the other's."""
+    se: float | None
+    """Its standard error (None: one cell a side, nothing to tell the spread by)."""
+    pairs: int
+    """Seeds both sides ran (0: the sides were compared unpaired)."""
+
+    def clear(self) -> bool:
+        """More than twice its standard error (or, with no spread to judge, any change)."""
+        return self.se is None or abs(self.mean) > 2 * self.se
+
+    def describe(self) -> str:
+        how = f"paired over {self.pairs} seeds" if self.pairs else "unpaired"
+        spread = "one cell a side" if self.se is None else f"± {fmt(2 * self.se)} (2 s.e.)"
+        return f"difference {fmt(self.mean)} {spread}, {how}"
+
+
+def _difference(a_rows: list[dict[str, Any]], b_rows: list[dict[str, Any]], y: str) -> Difference:
+    def by_seed(rows: list[dict[str, Any]]) -> dict[Any, float]:
+        seeds: dict[Any, list[float]] = {}
+        for row in rows:
+            seeds.setdefault(row.get("seed"), []).append(float(row[y]))
+        return {seed: statistics.fmean(values) for seed, values in seeds.items()}
+
+    a, b = by_seed(a_rows), by_seed(b_rows)
+    common = sorted(set(a) & set(b), key=str)
+    if len(common) >= 2:
+        diffs = [a[s] - b[s] for s in common]
+        return Difference(
+            statistics.fmean(diffs), statistics.stdev(diffs) / math.sqrt(len(diffs)), len(common)
+        )
+    va, vb = [float(r[y]) for r in a_rows], [float(r[y]) for r in b_rows]
+    mean = statistics.fmean(va) - statistics.fmean(vb)
+    if len(va) < 2 or len(vb) < 2:
+        return Difference(mean, None, 0)
+    se = math.sqrt(statistics.variance(va) / len(va) + statistics.variance(vb) / len(vb))
+    return Difference(mean, se, 0)
 
 
 def _where(where: dict[str, Any]) -> str:

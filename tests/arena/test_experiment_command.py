@@ -31,3 +31,31 @@ def test_the_controller_study_runs_six_settings_and_judges_the_findings(tmp_path
     assert pid[0] > pid[1] > pid[2], "at constant speed, twice as fast is about half the time"
     assert printed.startswith("# Sweep `controllers`")
     assert printed.count("- **") == 7, "every finding of the spec gets a verdict"
+
+
+def test_on_the_reference_profile_the_json_has_the_rows_and_every_finding(tmp_path, capsys):
+    import json
+
+    scenario = tmp_path / "small.toml"
+    scenario.write_text(SMALL)
+    out = tmp_path / "study"
+    args = ["experiment", "controllers", "--scenario", str(scenario), "--out", str(out), "--workers", "2"]
+    main([*args, "--profile", "reference_table", "--json"])
+    printed = json.loads(capsys.readouterr().out)
+    rows = printed["rows"]
+    assert [(r["controller"], r.get("speed_m_s"), r.get("gain")) for r in rows] == [
+        ("pid", 0.004, None),
+        ("pid", 0.008, None),
+        ("pid", 0.016, None),
+        ("ik", None, 3.0),
+        ("ik", None, 5.0),
+        ("ik", None, 7.0),
+    ]
+    assert all(r["profile"] == "reference_table" and r["seeds"] == 1 for r in rows)
+    for key in ("max_heading_error_deg", "ise_heading", "ise_position", "total_variation_rpm", "time_s"):
+        assert all(isinstance(r[key], float) for r in rows), key
+    assert len(printed["findings"]) == 7
+    assert {f["reproduced"] for f in printed["findings"]} <= {True, False, None}
+    assert all(f["finding"] and f["evidence"] for f in printed["findings"])
+    table = pq.read_table(out / "results.parquet").to_pylist()
+    assert {r["profile"] for r in table} == {"reference_table"}

@@ -20,6 +20,12 @@ FIGURES = (
     Figure("time_s", float, "simulated time until the last robot reached its goal [s]"),
     Figure("iterations", int, "control iterations of the robot that took longest"),
     Figure("max_heading_error_deg", float, "largest heading error [deg]"),
+    Figure(
+        "max_route_turn_deg",
+        float,
+        "the planned route's sharpest turn, from the start heading on: what a robot that re-aims at "
+        "every waypoint has as its heading error there [deg]",
+    ),
     Figure("ise_heading_deg2s", float, "ISE of the heading error [deg^2 s]"),
     Figure("ise_position_mm2s", float, "ISE of the position error [mm^2 s]"),
     Figure("max_position_error_mm", float, "largest distance from the route [mm]"),
@@ -60,6 +66,7 @@ def run(cell: CellInput) -> dict[str, Any]:
         float(mission.records.column(rid, "position_error_m").max(initial=0.0)) for rid in goals
     )
     reached = all(r.reached for r in robots)
+    turns = [_sharpest_turn_deg(mission, rid) for rid in goals]
 
     def mean(values: list[float]) -> float:
         return sum(values) / len(values)
@@ -70,6 +77,7 @@ def run(cell: CellInput) -> dict[str, Any]:
         "time_s": max(r.time_to_goal_s or 0.0 for r in robots) if reached else None,
         "iterations": max(r.iterations for r in robots),
         "max_heading_error_deg": max(r.max_heading_error_deg for r in robots),
+        "max_route_turn_deg": max(turns),
         "ise_heading_deg2s": mean([r.ise_heading_rad2s * math.degrees(1) ** 2 for r in robots]),
         "ise_position_mm2s": mean([r.ise_position_m2s * 1e6 for r in robots]),
         "max_position_error_mm": position_error * 1e3,
@@ -81,6 +89,19 @@ def run(cell: CellInput) -> dict[str, Any]:
         "replans": sum(r.replans for r in robots),
         "sim_duration_s": report.duration_s,
     }
+
+
+def _sharpest_turn_deg(mission: Any, robot_id: int) -> float:
+    import numpy as np
+
+    plan = mission.fleet.slots[robot_id].first_plan
+    start = next(r for r in mission.config.scenario.robots if r.id == robot_id)
+    if plan is None:
+        return 0.0
+    steps = np.diff(plan.route, axis=0)
+    bearings = np.r_[math.radians(start.start_heading_deg), np.arctan2(steps[:, 1], steps[:, 0])]
+    turns = np.abs((np.diff(bearings) + math.pi) % (2 * math.pi) - math.pi)
+    return float(np.degrees(turns.max())) if len(turns) else 0.0
 
 
 MISSION = CellKind("mission", FIGURES, run, prepare)

@@ -62,7 +62,7 @@ def test_the_report_puts_the_reference_beside_the_means(tmp_path, write_spec):
     for planner in ("rrtstar", "informed"):
         for s in range(3):
             table.add(row(300, s, 0.01, 0.4 + 0.1 * s, planner=planner))
-            table.add(row(600, s, 0.02, 0.45, planner=planner))
+            table.add(row(600, s, 0.02, 0.35 + 0.1 * s, planner=planner))  # 5 cm shorter on every seed
     table.add(row(600, 9, 0.0, 0.0, error="PlanningError: start inside an obstacle", planner="informed"))
     table.flush()
     report = write_report(folder)
@@ -73,6 +73,7 @@ def test_the_report_puts_the_reference_beside_the_means(tmp_path, write_spec):
     rrt300 = next(line for line in lines if line.startswith("| rrtstar | 300 |"))
     # cost 0.4, 0.5, 0.6: mean 0.5, sd 0.1, reference 0.5, ratio 1
     assert rrt300.endswith("| 0.5 ± 0.1 | 0.5 | 1 |")
+    assert "difference -0.05 ± 0 (2 s.e.), paired over 3 seeds" in text
     assert (
         next(line for line in lines if line.startswith("| informed | 600 |")).split(" | ")[2]
         == "3 (1 failed)"
@@ -81,6 +82,19 @@ def test_the_report_puts_the_reference_beside_the_means(tmp_path, write_spec):
     assert "PlanningError: start inside an obstacle" in text
     assert (folder / "plot_0_cost_m_vs_planner_nodes.png").stat().st_size > 5000
     assert [f.verdict for f in report.findings] == ["holds"]
+
+
+def test_a_change_inside_the_spread_of_the_seeds_does_not_hold():
+    noisy = [row(300, s, 1.0, c) for s, c in enumerate([0.9, 0.5, 0.7])]
+    noisy += [row(600, s, 1.0, c) for s, c in enumerate([0.6, 0.7, 0.6])]  # mean 0.03 lower
+    finding = FindingSpec(text="c", y="cost_m", decreases_with="planner.nodes")
+    result = evaluate(finding, noisy)
+    assert (result.reproduced, result.verdict) == (False, "does not hold: within the seeds' spread")
+    # the same means, but every seed's route 0.03 shorter: paired, the change is clear
+    steady = [row(300, s, 1.0, 0.63 + 0.1 * s) for s in range(3)] + [
+        row(600, s, 1.0, 0.6 + 0.1 * s) for s in range(3)
+    ]
+    assert evaluate(finding, steady).verdict == "holds"
 
 
 @pytest.mark.parametrize("broken", ["", "{not json"])

@@ -101,15 +101,31 @@ scenario = ["{scenario}"]
 
 
 def test_ray_gives_the_rows_the_pool_gives(tmp_path, write_spec):
-    ray = pytest.importorskip("ray")
+    """The pool in this process; Ray as a user starts it, ``arena sweep --ray`` on two CPUs (in
+    its own process: a process that has run Ray is no parent to fork pool workers from)."""
+    import subprocess
+    import sys
+
+    pytest.importorskip("ray")
     for name, text in (("plan", PLAN_SPEC), ("mission", MISSION_SPEC)):
-        loaded = load_spec(write_spec(text, name=f"{name}.toml"), VERSION)
-        run_sweep(loaded, tmp_path / f"{name}-pool", workers=2, progress=False)
-        ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
-        try:
-            run_sweep(loaded, tmp_path / f"{name}-ray", executor="ray", workers=2, progress=False)
-        finally:
-            ray.shutdown()
+        spec = write_spec(text, name=f"{name}.toml")
+        run_sweep(load_spec(spec, VERSION), tmp_path / f"{name}-pool", workers=2, progress=False)
+        command = [
+            sys.executable,
+            "-m",
+            "arena.cli",
+            "sweep",
+            str(spec),
+            "--out",
+            str(tmp_path / f"{name}-ray"),
+        ]
+        done = subprocess.run(
+            [*command, "--ray", "--workers", "2", "--no-progress"],
+            capture_output=True,
+            text=True,
+            timeout=300,
+        )
+        assert done.returncode == 0, done.stderr
         pool, on_ray = rows(tmp_path / f"{name}-pool"), rows(tmp_path / f"{name}-ray")
         assert all(r["error"] is None for r in pool + on_ray)
         strip = [{k: v for k, v in r.items() if k not in TIMING} for r in pool]

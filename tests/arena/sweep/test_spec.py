@@ -111,3 +111,22 @@ def test_every_shipped_spec_expands_into_valid_cells(path):
     loaded = load_spec(path, "v1")
     assert len(loaded.cells) >= 10
     assert loaded.spec.finding, "each shipped spec says which of the reference's trends it checks"
+
+
+def test_a_spec_may_include_another_and_lay_a_profile_over_its_scenarios(write_spec, tmp_path):
+    write_spec(name="base.toml")
+    child = tmp_path / "child.toml"
+    child.write_text(
+        'include = "base.toml"\n[sweep]\nname = "child"\n[grid]\nprofile = ["reference_table"]\n'
+    )
+    loaded = load_spec(child, "v1")
+    assert loaded.spec.sweep.name == "child" and loaded.spec.sweep.cell == "plan"
+    assert len(loaded.cells) == 12 and {c.params["profile"] for c in loaded.cells} == {"reference_table"}
+    from arena.sweep.spec import cell_config
+
+    assert cell_config(loaded.cells[0].params).timing.control_period_s == 0.0122
+    child.write_text('include = "base.toml"\n[grid]\nprofile = ["none", "tabel"]\n')
+    with pytest.raises(
+        SpecError, match=r"grid.profile = 'tabel': unknown profile 'tabel'; known: reference_table"
+    ):
+        load_spec(child, "v1")

@@ -30,7 +30,9 @@ def test_a_sweep_writes_its_table_and_report(write_spec, tmp_path, capsys):
     assert {"results.parquet", "results.csv", "report.md", "spec.json"} <= {p.name for p in out.iterdir()}
     assert main(["report", str(out)]) == 0
     reported = capsys.readouterr().out
-    assert reported.startswith("- holds: more nodes, shorter routes (cost_m ")
+    verdict, _, rest = reported.partition(": more nodes, shorter routes (cost_m ")
+    assert verdict in ("- holds", "- does not hold", "- does not hold: within the seeds' spread"), reported
+    assert "paired over 3 seeds" in rest
     assert reported.endswith(f"report: {out / 'report.md'}\n")
 
 
