@@ -36,16 +36,17 @@ class PosePredictor:
         count = min(self._next, HISTORY)
         if count == 0:
             return out
-        order = (np.arange(self._next - count, self._next)) % HISTORY
+        order = np.arange(self._next - count, self._next) % HISTORY
         starts = self._t[order]
         ends = np.append(starts[1:], now_s)
-        for start, end, v, w in zip(starts, ends, self._v[order], self._w[order], strict=True):
-            dt = np.clip(end - np.maximum(start, since_s), 0.0, None)
-            if not dt.any():
-                continue
-            mid = out[:, 2] + 0.5 * w * dt
-            out[:, 0] += v * dt * np.cos(mid)
-            out[:, 1] += v * dt * np.sin(mid)
-            out[:, 2] += w * dt
-        out[:, 2] = wrap_angle(out[:, 2])
+        recent = ends > since_s.min()  # the few commands sent since the oldest pose
+        starts, ends = starts[recent], ends[recent]
+        v, w = self._v[order[recent]], self._w[order[recent]]
+        # (H, N): how long each command drove each robot after its pose was taken
+        dt = np.clip(ends[:, None] - np.maximum(starts[:, None], since_s[None, :]), 0.0, None)
+        turn = w * dt
+        heading_mid = out[:, 2] + np.cumsum(turn, axis=0) - 0.5 * turn
+        out[:, 0] += np.sum(v * dt * np.cos(heading_mid), axis=0)
+        out[:, 1] += np.sum(v * dt * np.sin(heading_mid), axis=0)
+        out[:, 2] = wrap_angle(out[:, 2] + turn.sum(axis=0))
         return out
