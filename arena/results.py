@@ -80,6 +80,7 @@ def summarise(
             "wall_s": round(report.wall_s, 3),
         },
         "timing": report.timing,
+        "lost": report.lost,
         "holds": report.holds,
         "route_crossings": report.crossings,
     }

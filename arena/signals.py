@@ -8,8 +8,9 @@ import signal
 import threading
 from collections.abc import Iterator
 
-EXIT_STATUS = {"interrupt": 130, "terminate": 143}
-"""How a job that did not finish exits (128 + the signal's number, as shells do)."""
+EXIT_STATUS = {"coordinator lost": 3, "camera lost": 4, "error": 5, "interrupt": 130, "terminate": 143}
+"""How a job that did not finish exits: a device it lost, an error of its own, or a signal
+(128 + the signal's number, as shells do)."""
 
 
 class Terminated(BaseException):

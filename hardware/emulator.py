@@ -41,6 +41,17 @@ RobotHandler = Callable[[str, bytes], bytes | None]
 """(64-bit address as 16 hex digits, payload) -> reply payload or None."""
 
 
+def check_link(link: Path) -> None:
+    """Refuse a link path that holds anything but a stale emulator link: a file, a folder, or a
+    link to a device that is there (another emulator's, or a real port)."""
+    if link.is_symlink():
+        target = Path(os.readlink(link))
+        if target.exists():
+            raise ValueError(f"--link {link}: a link to {target}, which is in use (another emulator?)")
+    elif link.exists():
+        raise ValueError(f"--link {link}: exists and is not a link an emulator made; choose a new path")
+
+
 class CoordinatorEmulator:
     def __init__(
         self,
@@ -82,11 +93,12 @@ class CoordinatorEmulator:
         self.transmits = 0
         self.lost = 0
         self.bad_frames = 0
+        check_link(self.link)
         self._master, slave = os.openpty()
         tty.setraw(slave)
         self._slave_name = os.ttyname(slave)
         self._slave = slave
-        if self.link.is_symlink() or self.link.exists():
+        if self.link.is_symlink():  # a stale link of an emulator gone
             self.link.unlink()
         self.link.symlink_to(self._slave_name)
         self._write_lock = threading.Lock()
@@ -218,6 +230,6 @@ class CoordinatorEmulator:
                 os.close(fd)
             except OSError:
                 pass
-        if self.link.is_symlink():
-            self.link.unlink()
+        if self.link.is_symlink() and os.readlink(self.link) == self._slave_name:
+            self.link.unlink()  # only the link this emulator made
         self._thread.join(timeout=2.0)

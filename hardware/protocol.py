@@ -34,7 +34,12 @@ class MessageType(IntEnum):
 
 
 class ProtocolError(ValueError):
-    """A payload that cannot be encoded or decoded; the message says what was wrong."""
+    """A payload that cannot be encoded or decoded; the message says what was wrong, ``cause``
+    which kind of wrong (for counting: "short", "version", "type", "length", "range")."""
+
+    def __init__(self, message: str, cause: str = "range") -> None:
+        super().__init__(message)
+        self.cause = cause
 
 
 @dataclass(frozen=True, slots=True)
@@ -114,18 +119,20 @@ def encode(message: Message) -> bytes:
 def decode(payload: bytes) -> Message:
     data = bytes(payload)
     if len(data) < _HEADER.size:
-        raise ProtocolError(f"payload of {len(data)} bytes is shorter than the {_HEADER.size}-byte header")
+        raise ProtocolError(
+            f"payload of {len(data)} bytes is shorter than the {_HEADER.size}-byte header", "short"
+        )
     version, kind_byte, seq = _HEADER.unpack_from(data)
     if version != VERSION:
-        raise ProtocolError(f"protocol version {version}, this host speaks version {VERSION}")
+        raise ProtocolError(f"protocol version {version}, this host speaks version {VERSION}", "version")
     try:
         kind = MessageType(kind_byte)
     except ValueError:
-        raise ProtocolError(f"unknown message type 0x{kind_byte:02x}") from None
+        raise ProtocolError(f"unknown message type 0x{kind_byte:02x}", "type") from None
     body = _BODY[kind]
     expected = _HEADER.size + body.size
     if len(data) != expected:
-        raise ProtocolError(f"{kind.name} payload of {len(data)} bytes, expected {expected}")
+        raise ProtocolError(f"{kind.name} payload of {len(data)} bytes, expected {expected}", "length")
     values = body.unpack_from(data, _HEADER.size)
     if kind == MessageType.WHEELS:
         return Wheels(seq, values[0] / 100, values[1] / 100)

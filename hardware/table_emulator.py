@@ -16,7 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
-from hardware.emulator import CoordinatorEmulator
+from hardware.emulator import CoordinatorEmulator, check_link
 from hardware.protocol import (
     BatteryReply,
     BatteryRequest,
@@ -48,6 +48,7 @@ class RealTimeTwin:
         delay_s: float = 0.002,
         seed: int = 0,
     ) -> None:
+        check_link(Path(link))  # before anything opens: a port, a stream
         self.config = config
         self.world = TwinWorld(config)
         self._addresses = {address.upper(): int(rid) for rid, address in config.radio.addresses.items()}

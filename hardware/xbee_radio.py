@@ -18,6 +18,7 @@ import logging
 import queue
 import threading
 import time
+from collections import Counter
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -32,22 +33,9 @@ from hardware.protocol import decode as decode_payload
 from hardware.protocol import encode as encode_payload
 from stack.config.schema import RadioConfig
 from stack.runtime.messages import BatteryReading, Delivery, DeliveryStatus, RadioReport, WheelCommand
+from stack.runtime.rate_limit import RateLimitedLog, RateLimitFilter
 
 log = logging.getLogger(__name__)
-
-
-class _BadFrameCounter(logging.Handler):
-    """digi-xbee drops a frame that fails to parse (a bad checksum, a broken length)
-    and says so on its reader's logger; counting those records is how the host
-    learns of them."""
-
-    def __init__(self) -> None:
-        super().__init__(level=logging.ERROR)
-        self.count = 0
-
-    def emit(self, record: logging.LogRecord) -> None:
-        if "Error processing packet" in record.getMessage():
-            self.count += 1
 
 
 def _tolerate_empty_payloads() -> None:
@@ -98,19 +86,25 @@ class XBeeRadio:
         if not config.addresses:
             raise RadioError("radio.addresses is empty: the config must give each robot's 64-bit address")
         _tolerate_empty_payloads()
-        self._bad_frames = _BadFrameCounter()
-        logging.getLogger("digi.xbee.reader").addHandler(self._bad_frames)
+        self._lost: str | None = None
+        self.faults: Counter[str] = Counter()
+        """What went wrong on the link, per cause: "bad frame" (digi-xbee dropped a frame that
+        failed to parse), "bad payload: <cause>", "port error"."""
+        # digi-xbee's reader says on its logger what it dropped, and logs every failed read
+        # of a dead port: thousands of lines a second
+        self._reader_filter = RateLimitFilter(on_record=self._reader_said)
+        logging.getLogger("digi.xbee.reader").addFilter(self._reader_filter)
         self.device = XBeeDevice(port, config.baud)
         try:
             self.device.open()
         except (SerialException, XBeeException, OSError) as exc:
-            logging.getLogger("digi.xbee.reader").removeHandler(self._bad_frames)
+            self._release_reader_log()
             raise RadioError(f"coordinator on {port}: cannot open it ({exc})") from None
         self.device.set_sync_ops_timeout(status_timeout_s)
         found = "escaped" if self.device.operating_mode == OperatingMode.ESCAPED_API_MODE else "api"
         if found != config.api_mode:
             self.device.close()
-            logging.getLogger("digi.xbee.reader").removeHandler(self._bad_frames)
+            self._release_reader_log()
             raise RadioError(
                 f"coordinator on {port}: it runs API mode {found!r} (AP), the config says radio.api_mode = "
                 f"{config.api_mode!r}"
@@ -122,6 +116,7 @@ class XBeeRadio:
         self._by_address = {str(r.get_64bit_addr()): rid for rid, r in self.remotes.items()}
         self.stats = {rid: LinkStats() for rid in self.remotes}
         self.bad_payloads = 0
+        self._log = RateLimitedLog(log)
         self._seq = 0
         self._lock = threading.Lock()
         self._wheels: dict[int, tuple[int, WheelCommand]] = {}
@@ -199,10 +194,28 @@ class XBeeRadio:
     @property
     def bad_frames(self) -> int:
         """Frames from the coordinator that digi-xbee could not parse (bad checksum or length)."""
-        return self._bad_frames.count
+        return self.faults["bad frame"]
 
     def delivery_rates(self) -> dict[int, float]:
         return {rid: s.success_rate if s.sent else 1.0 for rid, s in self.stats.items()}
+
+    def lost(self) -> str | None:
+        """The coordinator is gone: a send failed on the port itself, or its reader stopped."""
+        if self._lost is None and not self._stop.is_set() and not self.device.is_open():
+            self._lost = f"coordinator on {self.port} lost: the port closed"
+        return self._lost
+
+    def _release_reader_log(self) -> None:
+        logging.getLogger("digi.xbee.reader").removeFilter(self._reader_filter)
+
+    def _reader_said(self, record: logging.LogRecord) -> None:
+        said = str(record.msg)
+        if "Error processing packet" in said:
+            self.faults["bad frame"] += 1
+        elif "Serial exception while reading" in said:
+            self.faults["port error"] += 1
+            if self._lost is None:
+                self._lost = f"coordinator on {self.port} lost: {record.getMessage()}"
 
     def unreachable(self) -> set[int]:
         return {rid for rid, s in self.stats.items() if s.failed_in_a_row >= self.config.unreachable_after}
@@ -238,21 +251,11 @@ class XBeeRadio:
     def _send_one(self, robot_id: int, message: Message) -> None:
         stats = self.stats[robot_id]
         stats.sent += 1
-        try:
-            status = self.device.send_data(self.remotes[robot_id], encode_payload(message))
-            delivered = True
-            stats.retries += int(getattr(status, "transmit_retry_count", 0) or 0)
-            stats.last_status = str(status.transmit_status)
-        except TransmitException as exc:
-            delivered = False
-            stats.last_status = str(exc)
-        except TimeoutException:
-            delivered = False
-            stats.last_status = "no transmit status"
-        except (XBeeException, SerialException, OSError) as exc:
-            delivered = False
-            stats.last_status = f"port error: {exc}"
-            log.error("coordinator on %s: %s", self.port, exc)
+        delivered = False
+        if self._lost is not None:  # a dead port fails every write: the frame is lost unsent
+            stats.last_status = "coordinator lost"
+        else:
+            delivered = self._transmit(robot_id, message, stats)
         if delivered:
             stats.delivered += 1
             stats.failed_in_a_row = 0
@@ -268,6 +271,27 @@ class XBeeRadio:
             )
         )
 
+    def _transmit(self, robot_id: int, message: Message, stats: LinkStats) -> bool:
+        """One frame to the coordinator; True if the robot's module acknowledged it."""
+        try:
+            status = self.device.send_data(self.remotes[robot_id], encode_payload(message))
+        except TransmitException as exc:
+            stats.last_status = str(exc)
+            return False
+        except TimeoutException:
+            stats.last_status = "no transmit status"
+            return False
+        except (XBeeException, SerialException, OSError) as exc:
+            stats.last_status = f"port error: {exc}"
+            self.faults["port error"] += 1
+            if self._lost is None:
+                self._lost = f"coordinator on {self.port} lost: {exc}"
+            self._log.error("port", "coordinator on %s: %s", self.port, exc)
+            return False
+        stats.retries += int(getattr(status, "transmit_retry_count", 0) or 0)
+        stats.last_status = str(status.transmit_status)
+        return True
+
     # ---------------------------------------------------------- receiving
     def _received(self, xbee_message) -> None:
         """digi-xbee's callback thread: decode and queue, nothing more."""
@@ -278,7 +302,8 @@ class XBeeRadio:
             message = decode_payload(bytes(xbee_message.data or b""))
         except ProtocolError as exc:
             self.bad_payloads += 1
-            log.warning("radio: a bad payload from %s: %s", robot_id, exc)
+            self.faults[f"bad payload: {exc.cause}"] += 1
+            self._log.warning("payload", "radio: a bad payload from robot %s: %s", robot_id, exc)
             return
         if robot_id is None:
             return
@@ -301,4 +326,4 @@ class XBeeRadio:
         self._thread.join(timeout=2.0)
         if self.device.is_open():
             self.device.close()
-        logging.getLogger("digi.xbee.reader").removeHandler(self._bad_frames)
+        self._release_reader_log()

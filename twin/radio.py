@@ -44,7 +44,7 @@ class SimulatedRadio:
         self._report = RadioReport()
         self._waiting_wheels: dict[int, tuple[float, int, list[WheelCommand]]] = {}
         self.sent = 0
-        self.lost = 0
+        self.frames_lost = 0
         self.superseded = 0
         """Wheel commands that replaced a robot's frame before it went on the air."""
         self.failed_in_a_row = {int(rid): 0 for rid in world.ids}
@@ -110,6 +110,10 @@ class SimulatedRadio:
     def delivery_rates(self) -> dict[int, float]:
         return {rid: delivered / done if done else 1.0 for rid, (done, delivered) in self._frames.items()}
 
+    def lost(self) -> str | None:
+        """The twin's coordinator never goes away."""
+        return None
+
     def unreachable(self) -> set[int]:
         limit = self.config.unreachable_after
         return {rid for rid, failed in self.failed_in_a_row.items() if failed >= limit}
@@ -133,7 +137,7 @@ class SimulatedRadio:
             counts = self._frames[robot_id]
             counts[0] += 1
             if lost:
-                self.lost += 1
+                self.frames_lost += 1
                 self.failed_in_a_row[robot_id] += 1
             else:
                 counts[1] += 1

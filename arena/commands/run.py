@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import time
+import traceback
 from pathlib import Path
 
 from arena.backends import BACKENDS
@@ -82,7 +83,8 @@ def execute(config, args: argparse.Namespace, out: Path) -> tuple[int, list[str]
     from arena.backends import open_backend
     from arena.recording import RecordingListener, RunRecording
     from arena.results import PositionLog, summarise, write_results
-    from stack.runtime.backend import BackendOptions
+    from stack.runtime.backend import BackendOptions, BackendUnavailable
+    from stack.runtime.errors import SurveyFailed
     from stack.runtime.events import Ticked
     from stack.runtime.mission import Mission
 
@@ -94,6 +96,7 @@ def execute(config, args: argparse.Namespace, out: Path) -> tuple[int, list[str]
     out.mkdir(parents=True, exist_ok=True)
     recording = listener = None
     ended_by = "finished"
+    error = None
     wall = time.perf_counter()
     with sigterm_raises():
         try:
@@ -143,6 +146,11 @@ def execute(config, args: argparse.Namespace, out: Path) -> tuple[int, list[str]
                 ended_by = "interrupt"
             except Terminated:
                 ended_by = "terminate"
+            except (SurveyFailed, BackendUnavailable):
+                raise  # no robot moved yet: one line and exit status 2 (arena.cli)
+            except Exception:  # a fault of the stack's own: the run's results still go to disk
+                ended_by = "error"
+                error = traceback.format_exc()
             finally:
                 mission.close()
             if report is None:  # interrupted: the figures of what was run
@@ -153,6 +161,9 @@ def execute(config, args: argparse.Namespace, out: Path) -> tuple[int, list[str]
     summary = summarise(config, mission, report, positions, seed=args.seed)
     summary["complete"] = ended_by in ("finished", "time ran out")
     summary["ended_by"] = ended_by
+    summary["error"] = None if error is None else error.strip().splitlines()[-1]
+    if error is not None:
+        (out / "error.txt").write_text(error, encoding="utf-8")
     write_results(out, config, mission, summary)
     if listener is not None and recording is not None:
         listener.close()
@@ -167,6 +178,13 @@ def execute(config, args: argparse.Namespace, out: Path) -> tuple[int, list[str]
         for rid, slot in mission.fleet.slots.items()
         if slot.reason and rid in asked and rid not in reached
     ]
+    if summary["lost"] is not None:
+        lost = summary["lost"]
+        lines.append(f"{lost['what']} lost at {lost['t_s']:.2f} s: {lost['why']}")
+    if error is not None:
+        lines.append(
+            f"the run stopped on an error: {summary['error']} (the traceback is in {out / 'error.txt'})"
+        )
     lines.append(
         f"{config.scenario.name}: {len(reached)}/{len(asked)} robots reached their goals in "
         f"{report.duration_s:.1f} s{simulated} ({report.wall_s:.1f} s wall, "

@@ -75,6 +75,10 @@ class Radio(Protocol):
         """Per robot, the fraction of frames sent so far that were delivered (1.0 before any)."""
         ...
 
+    def lost(self) -> str | None:
+        """Why the radio can reach no robot any more (its coordinator is gone), or None."""
+        ...
+
 
 @runtime_checkable
 class Clock(Protocol):

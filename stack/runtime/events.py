@@ -66,6 +66,20 @@ class RobotFinished:
 
 
 @dataclass(frozen=True, slots=True)
+class DeviceLost:
+    """The camera or the radio's coordinator is gone: every robot was sent a stop, and a run
+    ends (:meth:`~stack.runtime.mission.Mission.run`)."""
+
+    t_s: float
+    what: str
+    """"camera" or "coordinator"."""
+    why: str
+
+    def as_json(self) -> dict:
+        return {"what": self.what, "t_s": round(self.t_s, 3), "why": self.why}
+
+
+@dataclass(frozen=True, slots=True)
 class CommandRefusedEvent:
     t_s: float
     command: str
@@ -100,6 +114,7 @@ Event = (
     | CommandRefusedEvent
     | BatteryRead
     | Ticked
+    | DeviceLost
 )
 Listener = Callable[[Any], None]
 

@@ -35,7 +35,7 @@ from stack.kinematics import DiffDrive
 from stack.perception.pipeline import Perception
 from stack.runtime.backend import Backend
 from stack.runtime.commands import CommandSurface
-from stack.runtime.events import BatteryRead, EventBus, HoldChanged, RobotFinished, Ticked
+from stack.runtime.events import BatteryRead, DeviceLost, EventBus, HoldChanged, RobotFinished, Ticked
 from stack.runtime.fleet import Fleet, RobotState
 from stack.runtime.messages import BatteryReading, WheelCommand
 from stack.runtime.pose_source import FEEDBACKS, CameraPoses, PoseSource, Sensing, TruthPoses
@@ -112,6 +112,8 @@ class Mission:
         self.iterations = 0
         self.started_s = 0.0
         self.camera_stopped = False
+        self.lost: DeviceLost | None = None
+        """The device whose loss ended (or, for a loop driven tick by tick, stopped) the mission."""
         self.ended_by = ""
         """How the last :meth:`run` ended: "finished" (every robot done, failed or idle) or
         "time ran out"; "" while it runs, or when it raised."""
@@ -133,6 +135,9 @@ class Mission:
         sensing = self._sense()
         now = sensing.t_s
         self.iterations += 1
+        gone = self.radio.lost()
+        if gone is not None and self.lost is None:
+            self._device_lost(now, "coordinator", gone)
         if now - self.poses.last_frame_s > self.config.safety.camera_timeout_s:
             self._camera_lost(now)
             self.bus.publish(Ticked(now, self.iterations, self.poses.poses.copy(), {}, sensing.frame))
@@ -187,9 +192,21 @@ class Mission:
             self.clock.sleep_until(self._next_tick_s)
         return self.source.poll(self.poses)
 
+    def _device_lost(self, now: float, what: str, why: str) -> None:
+        self.lost = DeviceLost(now - self.started_s, what, why)
+        log.error("%s lost at %.2f s: %s; stopping every robot", what, self.lost.t_s, why)
+        self.radio.stop_all()
+        self.bus.publish(self.lost)
+
     def _camera_lost(self, now: float) -> None:
         if not self.camera_stopped:
-            log.warning("no camera frame for %.2f s: stopping every robot", now - self.poses.last_frame_s)
+            last = self.poses.last_frame_s
+            if self.lost is None:
+                self._device_lost(
+                    now,
+                    "camera",
+                    f"no frame for {now - last:.2f} s (the last exposed at {last - self.started_s:.2f} s)",
+                )
             self.radio.stop_all()
             self.camera_stopped = True
         for rid, slot in self.fleet.slots.items():
@@ -285,6 +302,9 @@ class Mission:
                     self.ended_by = "finished"
                     break
                 self.tick()
+                if self.lost is not None:
+                    self.ended_by = f"{self.lost.what} lost"
+                    break
                 if progress is not None:
                     progress(self.clock.now() - self.started_s)
         finally:
@@ -294,7 +314,8 @@ class Mission:
         now = self.clock.now()
         for rid, slot in self.fleet.slots.items():
             if slot.state in (RobotState.RUNNING, RobotState.MANUAL):
-                self.fleet.move(rid, RobotState.FAILED, now, f"time ran out after {duration_s:.0f} s")
+                why = f"time ran out after {duration_s:.0f} s" if self.lost is None else self.ended_by
+                self.fleet.move(rid, RobotState.FAILED, now, why)
                 self.bus.publish(RobotFinished(now, rid, False, slot.reason))
         return self.report(now - self.started_s, time.perf_counter() - wall)
 
@@ -317,6 +338,7 @@ class Mission:
                 "predict_poses": self.predictor is not None,
                 "configured": self.config.timing.model_dump(),
             },
+            lost=None if self.lost is None else self.lost.as_json(),
         )
 
     def close(self) -> None:

@@ -79,6 +79,8 @@ class MissionReport:
     crossings: list[dict]
     real_time_factor: float = field(default=math.inf)
     timing: dict = field(default_factory=dict)
+    lost: dict | None = None
+    """The camera or coordinator whose loss ended the run: what, when [s into the run], why."""
     """The loop's timing as it ran (:class:`~stack.runtime.timing_log.TimingLog`), whether poses
     were predicted, and the config's timing."""
 

@@ -151,3 +151,30 @@ def test_default_run_folders_are_new_even_in_the_same_second(tmp_path):
     first, second = new_run_folder(tmp_path, "small"), new_run_folder(tmp_path, "small")
     assert first != second and first.is_dir() and second.is_dir()
     assert second.name.startswith(first.name)
+
+
+def test_a_fault_in_the_loop_still_writes_the_results_and_exits_5(small, tmp_path, capsys, monkeypatch):
+    from stack.runtime.mission import Mission
+
+    real_tick = Mission.tick
+    calls = {"n": 0}
+
+    def failing_tick(self):
+        calls["n"] += 1
+        if calls["n"] == 40:
+            raise ZeroDivisionError("a bug in the loop")
+        real_tick(self)
+
+    monkeypatch.setattr(Mission, "tick", failing_tick)
+    out = tmp_path / "run"
+    status = main(
+        ["run", str(small), "--out", str(out), "--no-progress", "--rerun", "off", "--feedback", "truth"]
+    )
+    assert status == 5
+    printed = capsys.readouterr().out
+    assert "the run stopped on an error: ZeroDivisionError: a bug in the loop" in printed
+    summary = json.loads((out / "summary.json").read_text())
+    assert (summary["ended_by"], summary["complete"]) == ("error", False)
+    assert summary["error"] == "ZeroDivisionError: a bug in the loop"
+    assert "Traceback" in (out / "error.txt").read_text()
+    assert (out / "robot_1.csv").is_file() and (out / "table.png").is_file()

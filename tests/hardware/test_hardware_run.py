@@ -87,3 +87,33 @@ def test_a_missing_port_or_camera_is_one_line_and_exit_status_2(tmp_path, capsys
     assert "camera 'http://127.0.0.1:9/stream.mjpg': cannot open it" in capsys.readouterr().err
     assert main(["run", "hardware_smoke", "--backend", "hardware", "--out", str(tmp_path)]) == 2
     assert "--backend hardware needs --serial PORT and --camera SOURCE" in capsys.readouterr().err
+
+
+def test_a_coordinator_gone_mid_run_ends_it_in_one_line_with_its_own_status(table, tmp_path):
+    """A real process on a real pseudo-terminal whose other end closes once the robots drive."""
+    import os
+    import subprocess
+    import sys
+
+    out = tmp_path / "run"
+    command = [sys.executable, "-m", "arena.cli", "run", "hardware_smoke", "--backend", "hardware"]
+    command += ["--serial", str(table.link), "--camera", table.url, "--out", str(out)]
+    process = subprocess.Popen(
+        [*command, "--no-progress", "--rerun", "off", "--duration", "60"],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        env={**os.environ, "PYTHONUNBUFFERED": "1"},
+    )
+    assert process.stdout is not None
+    for line in process.stdout:
+        if line.startswith("started robots"):
+            break
+    table.emulator.close()  # the coordinator is unplugged
+    printed, errors = process.communicate(timeout=60)
+    assert process.returncode == 3, errors
+    assert "coordinator lost at " in printed and "ended by coordinator lost" in printed
+    assert len(errors.splitlines()) < 20, errors  # rate-limited: not thousands of lines a second
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["ended_by"] == "coordinator lost" and summary["complete"] is False
+    assert summary["lost"]["what"] == "coordinator" and "lost" in summary["lost"]["why"]

@@ -223,3 +223,43 @@ def test_an_unplugged_coordinator_is_reported_and_nothing_crashes(tmp_path):
         assert wait_for(lambda: radio.stats[1].failed >= 2)
     finally:
         radio.close()
+
+
+def test_the_emulator_never_takes_over_a_path_it_did_not_make(tmp_path, capsys):
+    from arena.cli import main
+
+    regular = tmp_path / "notes.txt"
+    regular.write_text("mine")
+    with pytest.raises(ValueError, match="exists and is not a link an emulator made"):
+        CoordinatorEmulator(regular, Robots())
+    assert regular.read_text() == "mine"
+    first = CoordinatorEmulator(tmp_path / "xbee", Robots())
+    try:
+        with pytest.raises(ValueError, match="which is in use"):
+            CoordinatorEmulator(tmp_path / "xbee", Robots())
+        assert main(["hardware", "emulate", "hardware_smoke", "--link", str(tmp_path / "xbee")]) == 2
+        assert "which is in use (another emulator?)" in capsys.readouterr().err
+    finally:
+        first.close()
+    stale = tmp_path / "stale"
+    stale.symlink_to("/dev/pts/no-such-terminal")
+    second = CoordinatorEmulator(stale, Robots())  # a link of an emulator gone is taken over
+    second.close()
+    assert not stale.exists() and not stale.is_symlink()
+
+
+def test_a_coordinator_gone_is_found_at_the_next_send(link):
+    emulator, _ = link
+    radio = XBeeRadio(str(emulator.link), radio_for(emulator))
+    try:
+        assert radio.lost() is None
+        emulator.close()  # the port hangs up; the next write fails
+
+        def lost_after_a_send() -> bool:
+            radio.send_wheels([WheelCommand(1, 10.0, 10.0)])
+            return radio.lost() is not None
+
+        assert wait_for(lost_after_a_send)
+        assert radio.lost().startswith(f"coordinator on {emulator.link} lost: ")
+    finally:
+        radio.close()

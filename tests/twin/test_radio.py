@@ -78,7 +78,7 @@ def test_lost_frames_come_out_at_the_configured_rate_and_never_reach_the_robot(m
     assert lost / 2000 == pytest.approx(0.2, abs=0.03)
     # a lost frame leaves the previous setpoint in place
     assert delivered == 2000 - lost
-    assert backend.radio.lost == lost
+    assert backend.radio.frames_lost == lost
 
 
 def test_battery_replies_follow_the_discharge_model(make_config):
