@@ -31,6 +31,7 @@ from serial import SerialException
 from hardware.protocol import BatteryReply, BatteryRequest, Message, Ping, Pong, ProtocolError, Stop, Wheels
 from hardware.protocol import decode as decode_payload
 from hardware.protocol import encode as encode_payload
+from hardware.serial_sync import SyncingSerialPort
 from stack.config.schema import RadioConfig
 from stack.runtime.messages import BatteryReading, Delivery, DeliveryStatus, RadioReport, WheelCommand
 from stack.runtime.rate_limit import RateLimitedLog, RateLimitFilter
@@ -87,14 +88,13 @@ class XBeeRadio:
             raise RadioError("radio.addresses is empty: the config must give each robot's 64-bit address")
         _tolerate_empty_payloads()
         self._lost: str | None = None
-        self.faults: Counter[str] = Counter()
-        """What went wrong on the link, per cause: "bad frame" (digi-xbee dropped a frame that
-        failed to parse), "bad payload: <cause>", "port error"."""
+        self._faults: Counter[str] = Counter()
         # digi-xbee's reader says on its logger what it dropped, and logs every failed read
         # of a dead port: thousands of lines a second
         self._reader_filter = RateLimitFilter(on_record=self._reader_said)
         logging.getLogger("digi.xbee.reader").addFilter(self._reader_filter)
-        self.device = XBeeDevice(port, config.baud)
+        self.line = SyncingSerialPort(config.baud, port)
+        self.device = XBeeDevice(comm_iface=self.line)
         try:
             self.device.open()
         except (SerialException, XBeeException, OSError) as exc:
@@ -193,8 +193,17 @@ class XBeeRadio:
 
     @property
     def bad_frames(self) -> int:
-        """Frames from the coordinator that digi-xbee could not parse (bad checksum or length)."""
-        return self.faults["bad frame"]
+        """Frames from the coordinator that were dropped: a false start, a bad checksum, a
+        frame digi-xbee could not parse."""
+        return sum(n for cause, n in self.faults.items() if cause.startswith("bad frame"))
+
+    @property
+    def faults(self) -> Counter[str]:
+        """What went wrong on the link, per cause: "bad frame: length" (a false start),
+        "bad frame: checksum", "bad frame: parse" (digi-xbee could not make a packet of it),
+        "bad payload: <cause>" (see :class:`~hardware.protocol.ProtocolError`), "port error"."""
+        line = Counter({f"bad frame: {cause}": n for cause, n in self.line.dropped.items()})
+        return self._faults + line
 
     def delivery_rates(self) -> dict[int, float]:
         return {rid: s.success_rate if s.sent else 1.0 for rid, s in self.stats.items()}
@@ -211,9 +220,9 @@ class XBeeRadio:
     def _reader_said(self, record: logging.LogRecord) -> None:
         said = str(record.msg)
         if "Error processing packet" in said:
-            self.faults["bad frame"] += 1
+            self._faults["bad frame: parse"] += 1
         elif "Serial exception while reading" in said:
-            self.faults["port error"] += 1
+            self._faults["port error"] += 1
             if self._lost is None:
                 self._lost = f"coordinator on {self.port} lost: {record.getMessage()}"
 
@@ -283,7 +292,7 @@ class XBeeRadio:
             return False
         except (XBeeException, SerialException, OSError) as exc:
             stats.last_status = f"port error: {exc}"
-            self.faults["port error"] += 1
+            self._faults["port error"] += 1
             if self._lost is None:
                 self._lost = f"coordinator on {self.port} lost: {exc}"
             self._log.error("port", "coordinator on %s: %s", self.port, exc)
@@ -302,7 +311,7 @@ class XBeeRadio:
             message = decode_payload(bytes(xbee_message.data or b""))
         except ProtocolError as exc:
             self.bad_payloads += 1
-            self.faults[f"bad payload: {exc.cause}"] += 1
+            self._faults[f"bad payload: {exc.cause}"] += 1
             self._log.warning("payload", "radio: a bad payload from robot %s: %s", robot_id, exc)
             return
         if robot_id is None:
