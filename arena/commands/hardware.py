@@ -60,7 +60,11 @@ def run_check(args: argparse.Namespace) -> int:
         )
         batteries: dict[int, BatteryReading] = {}
         rssi = {}
-        for robot_id in sorted(radio.remotes):
+        in_scenario = {r.id for r in config.scenario.robots}
+        # the scenario's robots (all of radio.addresses when it names none): a robot of the
+        # table that is not in this scenario may well be switched off
+        checked = sorted(r for r in radio.remotes if not in_scenario or r in in_scenario)
+        for robot_id in checked:
             radio.ping(robot_id)
             radio.request_battery(robot_id)
             deadline = time.monotonic() + args.wait
@@ -74,7 +78,7 @@ def run_check(args: argparse.Namespace) -> int:
                 rssi[robot_id] = radio.rssi_dbm()  # of the reply just received
         empty, full = config.robot.battery.empty_v, config.robot.battery.full_v
         unreachable = 0
-        for robot_id in sorted(radio.remotes):
+        for robot_id in checked:
             stats = radio.stats[robot_id]
             reading = batteries.get(robot_id)
             reachable = stats.last_pong_s is not None
@@ -92,6 +96,10 @@ def run_check(args: argparse.Namespace) -> int:
                 f"{stats.delivered}/{stats.sent} frames delivered, "
                 f"{stats.retries} retries, {battery}"
             )
+        skipped = sorted(set(radio.remotes) - set(checked))
+        if skipped:
+            listed = ", ".join(map(str, skipped))
+            print(f"  robots {listed}: in radio.addresses, not in the scenario: not checked")
         return 1 if unreachable else 0
     finally:
         radio.close()

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import csv
 import json
+from pathlib import Path
 
 import pytest
 import rerun.chunk
@@ -132,6 +133,21 @@ def test_a_signal_ends_the_run_with_every_robot_stopped_and_its_results_written(
     assert summary["complete"] is False and summary["ended_by"] == ended_by
     assert (out / "table.png").is_file()
     assert not any(h["end_s"] is None for h in summary["holds"])
+    # the recording is closed whole, and no worker process (the planner's pool, forked with
+    # the run's command line) outlives the run
+    rerun_cli = Path(sys.executable).with_name("rerun")
+    verified = subprocess.run(
+        [str(rerun_cli), "rrd", "verify", str(out / "recording.rrd")], capture_output=True
+    )
+    assert verified.returncode == 0, verified.stderr
+    left = []
+    for cmdline in Path("/proc").glob("[0-9]*/cmdline"):
+        try:
+            if str(out).encode() in cmdline.read_bytes():
+                left.append(cmdline.parent.name)
+        except OSError:
+            continue
+    assert not left, f"processes of the run still alive: {left}"
 
 
 def test_a_run_never_writes_into_another_runs_folder(small, tmp_path, capsys):
