@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from arena.arguments import port, seed
 from arena.backends import BACKENDS
 from arena.errors import UsageError
 from stack.config.paths import DEFAULT_SCENARIO
@@ -20,7 +21,7 @@ def configure(console: argparse.ArgumentParser) -> None:
         "--camera", metavar="SOURCE", help="hardware: camera index, device, file or stream URL"
     )
     console.add_argument("--host", default="127.0.0.1", help="address to serve on (others need a token)")
-    console.add_argument("--port", type=_port, default=8000)
+    console.add_argument("--port", type=port, default=8000)
     console.add_argument("--token", help="required of every browser (generated when --host is not local)")
     console.add_argument(
         "--speed",
@@ -28,19 +29,9 @@ def configure(console: argparse.ArgumentParser) -> None:
         default=1.0,
         help="twin: simulated seconds per wall second, or 'max' (default 1)",
     )
-    console.add_argument("--seed", type=int, default=0)
+    console.add_argument("--seed", type=seed, default=0)
     console.add_argument("--out", type=Path, default=Path("runs"), help="folder for the run folders")
     console.set_defaults(handler=run_console)
-
-
-def _port(text: str) -> int:
-    try:
-        port = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a port number, got {text!r}") from None
-    if not 0 <= port <= 65535:
-        raise argparse.ArgumentTypeError(f"expected a port from 0 to 65535, got {port}")
-    return port
 
 
 def _speed(text: str) -> float | None:

@@ -9,9 +9,12 @@ import sys
 from pathlib import Path
 from typing import TYPE_CHECKING
 
+from arena.run_folders import output_folder, write_image
 from stack.config.paths import DEFAULT_SCENARIO
 
 if TYPE_CHECKING:
+    import numpy as np
+
     from stack.perception.types import Observation
 
 
@@ -36,7 +39,7 @@ def run_detect(args: argparse.Namespace) -> int:
 
     config = load_config(args.config)
     if args.annotate is not None:
-        args.annotate.mkdir(parents=True, exist_ok=True)
+        output_folder(args.annotate, "--annotate")
     failures = 0
     for path in args.images:
         image = cv2.imread(str(path), cv2.IMREAD_UNCHANGED) if path.is_file() else None
@@ -45,8 +48,11 @@ def run_detect(args: argparse.Namespace) -> int:
             print(f"arena detect: {path}: {reason}", file=sys.stderr)
             failures += 1
             continue
-        if image.ndim == 3 and image.shape[2] == 4:
-            image = cv2.cvtColor(image, cv2.COLOR_BGRA2BGR)
+        image, refused = _eight_bit(image)
+        if image is None:
+            print(f"arena detect: {path}: {refused}", file=sys.stderr)
+            failures += 1
+            continue
         # Each image is calibrated from its own reference markers: a fresh pipeline.
         perception = Perception(config)
         observation = perception.process(Frame(image=image, t_s=0.0, index=0))
@@ -66,8 +72,33 @@ def run_detect(args: argparse.Namespace) -> int:
         if args.annotate is not None:
             occupancy = map_from_config(config, observation.obstacles) if observation.calibrated else None
             drawn = annotate(image, observation, perception.calibration, occupancy)
-            cv2.imwrite(str(args.annotate / f"{path.stem}_annotated.png"), drawn)
+            try:
+                write_image(args.annotate / f"{path.stem}_annotated.png", drawn)
+            except OSError as exc:
+                print(f"arena detect: {exc}", file=sys.stderr)
+                failures += 1
     return 1 if failures else 0
+
+
+def _eight_bit(image: np.ndarray) -> tuple[np.ndarray | None, str]:
+    """The image as 8-bit grey or BGR, whatever depth and channels OpenCV read it with; or None
+    and why it cannot be."""
+    import cv2
+    import numpy as np
+
+    if image.ndim == 3 and image.shape[2] == 1:
+        image = image[:, :, 0]
+    if image.ndim == 3 and image.shape[2] not in (3, 4):
+        return None, f"an image of {image.shape[2]} channels: expected grey, BGR or BGRA"
+    if image.dtype == np.uint16:
+        image = (image >> 8).astype(np.uint8)
+    elif image.dtype in (np.float32, np.float64):
+        image = np.clip(np.nan_to_num(image) * 255.0, 0, 255).astype(np.uint8)
+    elif image.dtype != np.uint8:
+        return None, f"an image of {image.dtype} pixels: expected 8 or 16 bits, or floats from 0 to 1"
+    if image.ndim == 3 and image.shape[2] == 4:
+        image = cv2.cvtColor(image, cv2.COLOR_BGRA2BGR)
+    return image, ""
 
 
 def _as_json(path: Path, observation: Observation, error: str | None) -> dict:

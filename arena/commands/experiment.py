@@ -14,6 +14,7 @@ import statistics
 from pathlib import Path
 from typing import TYPE_CHECKING
 
+from arena.arguments import positive, seed, whole
 from arena.errors import UsageError
 from arena.run_folders import new_run_folder
 from arena.signals import EXIT_STATUS
@@ -30,10 +31,12 @@ def configure(experiment: argparse.ArgumentParser) -> None:
     )
     controllers.add_argument("--scenario", default="maze")
     controllers.add_argument("--feedback", choices=FEEDBACKS, default="truth")
-    controllers.add_argument("--seed", type=int, default=0, help="the first seed")
-    controllers.add_argument("--seeds", type=int, default=1, help="how many seeds, from --seed on")
-    controllers.add_argument("--duration", type=float, default=1200.0, help="give up after this long [s]")
-    controllers.add_argument("--workers", type=int, help="cells at once (default: every core)")
+    controllers.add_argument("--seed", type=seed, default=0, help="the first seed")
+    controllers.add_argument(
+        "--seeds", type=whole(1, 10_000), default=1, help="how many seeds, from --seed on"
+    )
+    controllers.add_argument("--duration", type=positive, default=1200.0, help="give up after this long [s]")
+    controllers.add_argument("--workers", type=whole(1, 1024), help="cells at once (default: every core)")
     controllers.add_argument(
         "--out", type=Path, help="sweep folder (default runs/sweep-controllers-<timestamp>)"
     )
@@ -91,8 +94,6 @@ def run_controllers(args: argparse.Namespace) -> int:
     from arena.sweep.spec import SWEEP_DIR, SpecError, load_spec, read_spec
     from arena.sweep.version import code_version
 
-    if args.seeds < 1 or args.duration <= 0:
-        raise UsageError("--seeds must be at least 1 and --duration positive")
     path = SWEEP_DIR / "controllers.toml"
     spec = read_spec(path)
     spec = spec.model_copy(

@@ -9,6 +9,7 @@ import time
 from pathlib import Path
 from typing import TYPE_CHECKING
 
+from arena.arguments import non_negative, port, positive, probability, seed
 from arena.errors import UsageError
 from stack.config.paths import DEFAULT_SCENARIO
 
@@ -24,7 +25,7 @@ def configure(hardware: argparse.ArgumentParser) -> None:
     check.add_argument(
         "--config", default=DEFAULT_SCENARIO, help="scenario or TOML file with radio.addresses"
     )
-    check.add_argument("--wait", type=float, default=1.0, help="seconds to wait for the answers")
+    check.add_argument("--wait", type=positive, default=1.0, help="seconds to wait for the answers")
     check.set_defaults(handler=run_check)
 
     emulate = sub.add_parser("emulate", help="the twin in real time behind a serial port and an MJPEG stream")
@@ -33,12 +34,14 @@ def configure(hardware: argparse.ArgumentParser) -> None:
         "--link", type=Path, required=True, help="path of the symbolic link to the serial device"
     )
     emulate.add_argument(
-        "--camera-port", type=int, default=8080, help="TCP port of http://127.0.0.1:N/stream.mjpg"
+        "--camera-port", type=port, default=8080, help="TCP port of http://127.0.0.1:N/stream.mjpg"
     )
     emulate.add_argument("--escaped", action="store_true", help="API mode with escaped characters (AP = 2)")
-    emulate.add_argument("--loss", type=float, default=0.0, help="probability that a frame is lost")
-    emulate.add_argument("--delay", type=float, default=0.002, help="seconds before each transmit status")
-    emulate.add_argument("--seed", type=int, default=0)
+    emulate.add_argument("--loss", type=probability, default=0.0, help="probability that a frame is lost")
+    emulate.add_argument(
+        "--delay", type=non_negative, default=0.002, help="seconds before each transmit status"
+    )
+    emulate.add_argument("--seed", type=seed, default=0)
     emulate.set_defaults(handler=run_emulate)
 
 

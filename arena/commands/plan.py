@@ -4,11 +4,12 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 from pathlib import Path
 from typing import TYPE_CHECKING
 
+from arena.arguments import finite, positive, seed, whole
 from arena.errors import UsageError
+from arena.run_folders import image_file, write_image
 from stack.config.paths import DEFAULT_SCENARIO
 from stack.planning.registry import PLANNERS
 
@@ -26,21 +27,23 @@ def configure(plan: argparse.ArgumentParser) -> None:
     plan.add_argument("--start", type=_point, metavar="X,Y", help="start [m] (default: the scenario's robot)")
     plan.add_argument("--goal", type=_point, metavar="X,Y", help="goal [m] (default: the scenario's robot)")
     plan.add_argument(
-        "--robot", type=int, help="with --scenario: whose start and goal to use (default: the first)"
+        "--robot",
+        type=whole(0, 2**31, " (a robot id)"),
+        help="with --scenario: whose start and goal to use (default: the first)",
     )
     plan.add_argument("--planner", choices=PLANNERS.names())
-    plan.add_argument("--nodes", type=_positive_int, help="N, the tree's size")
-    plan.add_argument("--epsilon", type=_positive_float, metavar="M", help="longest edge [m]")
-    plan.add_argument("--radius", type=_positive_float, metavar="M", help="R, the rewiring radius [m]")
+    plan.add_argument("--nodes", type=whole(2, MAX_NODES, " nodes"), help="N, the tree's size")
+    plan.add_argument("--epsilon", type=positive, metavar="M", help="longest edge [m]")
+    plan.add_argument("--radius", type=positive, metavar="M", help="R, the rewiring radius [m]")
     plan.add_argument("--shrinking-radius", action="store_true", help="Karaman-Frazzoli radius instead of R")
-    plan.add_argument("--time-limit", type=_positive_float, metavar="S", help="stop growing after S seconds")
+    plan.add_argument("--time-limit", type=positive, metavar="S", help="stop growing after S seconds")
     plan.add_argument("--margin", type=_margin, metavar="M", help="guard band beyond the robot radius [m]")
     plan.add_argument("--no-shortcut", action="store_true", help="keep the tree's route as it is")
     plan.add_argument("--smooth", action="store_true", help="round the route's corners")
     plan.add_argument(
-        "--scale", type=_positive_float, metavar="PX_PER_M", help="map image scale (default width/1.20 m)"
+        "--scale", type=positive, metavar="PX_PER_M", help="map image scale (default width/1.20 m)"
     )
-    plan.add_argument("--seed", type=int, default=0)
+    plan.add_argument("--seed", type=seed, default=0)
     plan.add_argument("--config", default=DEFAULT_SCENARIO, help="config for robot size and planner defaults")
     plan.add_argument("--json", action="store_true", help="print the result as JSON")
     plan.add_argument("--image", type=Path, metavar="OUT.png", help="draw the tree and the route")
@@ -59,39 +62,12 @@ MAX_NODES = 200_000
 """The largest tree the command grows (about 20 MB; a billion nodes would take all memory)."""
 
 
-def _finite(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
-    if not math.isfinite(value):
-        raise argparse.ArgumentTypeError(f"expected a finite number, got {text}")
-    return value
-
-
-def _positive_float(text: str) -> float:
-    value = _finite(text)
-    if value <= 0:
-        raise argparse.ArgumentTypeError(f"expected a positive number, got {text}")
-    return value
-
-
 def _margin(text: str) -> float:
-    value = _finite(text)
+    value = finite(text)
     if not 0 <= value <= 0.5:
         raise argparse.ArgumentTypeError(
             f"expected a margin from 0 to 0.5 m, got {text} (a negative one would let routes touch obstacles)"
         )
-    return value
-
-
-def _positive_int(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
-    if not 2 <= value <= MAX_NODES:
-        raise argparse.ArgumentTypeError(f"expected from 2 to {MAX_NODES:,} nodes, got {text}")
     return value
 
 
@@ -125,8 +101,6 @@ def map_from_image(
 
 
 def run_plan(args: argparse.Namespace) -> int:
-    import cv2
-
     from stack.config import load_config
     from stack.geometry import obstacle_outline
     from stack.perception.occupancy import build_map, guard_band_m
@@ -134,6 +108,8 @@ def run_plan(args: argparse.Namespace) -> int:
     from stack.planning.result import PlanningError
 
     config = load_config(args.scenario or args.config)
+    if args.image is not None:
+        image_file(args.image, "--image")
     guard = guard_band_m(config, args.margin)
     if args.map is not None:
         occupancy = map_from_image(args.map, args.scale, guard, config.table.width_m)
@@ -183,8 +159,7 @@ def run_plan(args: argparse.Namespace) -> int:
             f"{'-' if result.first_solution_s is None else f'{result.first_solution_s * 1e3:.1f} ms'})"
         )
     if args.image is not None:
-        args.image.parent.mkdir(parents=True, exist_ok=True)
-        cv2.imwrite(str(args.image), draw_plan(occupancy, result, start, goal))
+        write_image(args.image, draw_plan(occupancy, result, start, goal))
     return 0 if result.solved else 1
 
 

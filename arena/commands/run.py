@@ -7,6 +7,7 @@ import time
 import traceback
 from pathlib import Path
 
+from arena.arguments import positive, seed, whole
 from arena.backends import BACKENDS
 from arena.errors import UsageError
 from arena.run_folders import check_empty_out, new_run_folder
@@ -23,7 +24,7 @@ def configure(run: argparse.ArgumentParser) -> None:
     run.add_argument(
         "--safety", choices=SAFETY_FILTERS.names(), help="safety filter (default: from the config)"
     )
-    run.add_argument("--seed", type=int, default=0)
+    run.add_argument("--seed", type=seed, default=0)
     run.add_argument(
         "--profile",
         help="lay a profile over the scenario (configs/profiles/: reference_table, the table's timing)",
@@ -45,18 +46,19 @@ def configure(run: argparse.ArgumentParser) -> None:
     run.add_argument("--serial", metavar="PORT", help="hardware: the coordinator XBee's serial port")
     run.add_argument("--camera", metavar="SOURCE", help="hardware: camera index, device, file or stream URL")
     run.add_argument(
-        "--duration", type=float, default=600.0, help="give up after this much simulated time [s]"
+        "--duration", type=positive, default=600.0, help="give up after this much simulated time [s]"
     )
     run.add_argument(
-        "--record-every", type=int, default=10, help="camera frames: log every k-th to the recording"
+        "--record-every",
+        type=whole(1, 10_000),
+        default=10,
+        help="camera frames: log every k-th to the recording",
     )
     run.add_argument("--no-progress", action="store_true")
     run.set_defaults(handler=run_mission)
 
 
 def run_mission(args: argparse.Namespace) -> int:
-    if args.duration <= 0:
-        raise UsageError(f"--duration must be positive, got {args.duration}")
     if args.backend != "twin" and args.feedback == "truth":
         raise UsageError(f"--feedback truth needs the twin: the {args.backend} backend has no ground truth")
     from stack.config import load_config

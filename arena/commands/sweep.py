@@ -6,6 +6,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from arena.arguments import whole
 from arena.errors import UsageError
 from arena.run_folders import check_empty_out, new_run_folder
 from arena.signals import EXIT_STATUS
@@ -14,7 +15,7 @@ from arena.signals import EXIT_STATUS
 def configure(sweep: argparse.ArgumentParser) -> None:
     sweep.add_argument("spec", help="a spec's TOML file, or the name of a shipped one (sweeps/)")
     sweep.add_argument(
-        "--workers", type=int, help="cells at once (default: every core, or the Ray cluster's)"
+        "--workers", type=whole(1, 1024), help="cells at once (default: every core, or the Ray cluster's)"
     )
     sweep.add_argument(
         "--ray",
@@ -37,8 +38,6 @@ def run(args: argparse.Namespace) -> int:
     from arena.sweep.spec import SPEC_COPY, SpecError, load_spec, resolve_spec
     from arena.sweep.version import code_version
 
-    if args.workers is not None and args.workers < 1:
-        raise UsageError(f"--workers must be at least 1, got {args.workers}")
     try:
         loaded = load_spec(resolve_spec(args.spec), code_version())
     except SpecError as exc:

@@ -7,7 +7,8 @@ import json
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from arena.errors import UsageError
+from arena.arguments import positive, seed, whole
+from arena.run_folders import image_file, output_folder, write_image
 from stack.config.paths import DEFAULT_SCENARIO
 
 if TYPE_CHECKING:
@@ -20,35 +21,35 @@ def configure(twin: argparse.ArgumentParser) -> None:
     render = sub.add_parser("render", help="render one camera frame of a scenario")
     render.add_argument("scenario", nargs="?", default=DEFAULT_SCENARIO, help="name or TOML file")
     render.add_argument("--out", type=Path, default=Path("frame.png"), help="PNG to write")
-    render.add_argument("--seed", type=int, default=0)
+    render.add_argument("--seed", type=seed, default=0)
     render.set_defaults(handler=run_render)
 
     drive = sub.add_parser("drive", help="drive the robots open-loop; write frames and a recording")
     drive.add_argument("scenario", nargs="?", default=DEFAULT_SCENARIO, help="name or TOML file")
-    drive.add_argument("--duration", type=float, default=10.0, help="simulated seconds")
+    drive.add_argument("--duration", type=positive, default=10.0, help="simulated seconds")
     drive.add_argument("--out", type=Path, default=Path("runs/drive"), help="output folder")
-    drive.add_argument("--seed", type=int, default=0)
-    drive.add_argument("--frames", type=int, default=5, help="PNG snapshots to write")
-    drive.add_argument("--record-every", type=int, default=3, help="log every k-th frame to the recording")
+    drive.add_argument("--seed", type=seed, default=0)
+    drive.add_argument("--frames", type=whole(0, 1000), default=5, help="PNG snapshots to write")
+    drive.add_argument(
+        "--record-every", type=whole(1, 10_000), default=3, help="log every k-th frame to the recording"
+    )
     drive.add_argument("--no-progress", action="store_true", help="hide the progress bar")
     drive.set_defaults(handler=run_drive)
 
 
 def run_render(args: argparse.Namespace) -> int:
-    import cv2
-
     from stack.config import load_config
     from twin.backend import TwinBackend
 
     config = load_config(args.scenario)
+    image_file(args.out, "--out")
     backend = TwinBackend(config, seed=args.seed)
     frame = backend.camera.read()
     if frame is None:
         frame_image = backend.camera.renderer.render(backend.truth())
     else:
         frame_image = frame.image
-    args.out.parent.mkdir(parents=True, exist_ok=True)
-    cv2.imwrite(str(args.out), frame_image)
+    write_image(args.out, frame_image)
     print(
         f"wrote {args.out} ({frame_image.shape[1]}x{frame_image.shape[0]}, scenario {config.scenario.name})"
     )
@@ -56,7 +57,6 @@ def run_render(args: argparse.Namespace) -> int:
 
 
 def run_drive(args: argparse.Namespace) -> int:
-    import cv2
     import numpy as np
     from tqdm import tqdm
 
@@ -65,14 +65,11 @@ def run_drive(args: argparse.Namespace) -> int:
     from twin.backend import TwinBackend
     from twin.drive import WanderPattern, drive_open_loop
 
-    if args.duration <= 0:
-        raise UsageError(f"--duration must be positive, got {args.duration}")
     config = load_config(args.scenario)
+    out: Path = output_folder(args.out, "--out")
     backend = TwinBackend(config, seed=args.seed)
     ids = [int(i) for i in backend.world.ids]
     pattern = WanderPattern.seeded(ids, config.robot.max_wheel_rpm, np.random.default_rng(args.seed))
-    out: Path = args.out
-    out.mkdir(parents=True, exist_ok=True)
     recording = RunRecording(out / "recording.rrd", config, name=f"drive {config.scenario.name}")
     snapshot_times = set(np.linspace(0, args.duration, max(args.frames, 1)).round(6))
     snapshot_period = 1.0 / config.camera.fps
@@ -88,7 +85,7 @@ def run_drive(args: argparse.Namespace) -> int:
         for t in due:
             snapshot_times.discard(t)
             name = f"frame_{frame.index:05d}.png"
-            cv2.imwrite(str(out / name), frame.image)
+            write_image(out / name, frame.image)
             written.append(name)
 
     bar = tqdm(

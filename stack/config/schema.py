@@ -41,7 +41,7 @@ Point = tuple[float, float]
 class _Model(BaseModel):
     """Base: frozen, unknown keys refused, no silent type coercion."""
 
-    model_config = ConfigDict(extra="forbid", frozen=True, strict=True)
+    model_config = ConfigDict(extra="forbid", frozen=True, strict=True, allow_inf_nan=False)
 
 
 class TableConfig(_Model):

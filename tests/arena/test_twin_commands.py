@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 
 import cv2
+import pytest
 import rerun.chunk
 
 from arena.cli import main
@@ -60,5 +61,7 @@ def test_a_bad_scenario_is_one_line_and_exit_status_2(tmp_path, capsys):
 
 
 def test_a_non_positive_duration_is_refused(tmp_path, capsys):
-    assert main(["twin", "drive", "--duration", "0", "--out", str(tmp_path), "--no-progress"]) == 2
-    assert "--duration must be positive, got 0.0" in capsys.readouterr().err
+    with pytest.raises(SystemExit) as exit_info:
+        main(["twin", "drive", "--duration", "0", "--out", str(tmp_path), "--no-progress"])
+    assert exit_info.value.code == 2
+    assert "argument --duration: expected a positive number, got 0" in capsys.readouterr().err

@@ -287,7 +287,7 @@ def test_the_console_command_refuses_a_bad_scenario_or_missing_devices_in_one_li
     assert "--backend hardware needs --serial PATH and --camera SOURCE" in capsys.readouterr().err
     with pytest.raises(SystemExit):
         main(["console", "--port", "70000"])
-    assert "expected a port from 0 to 65535, got 70000" in capsys.readouterr().err
+    assert "expected from 0 to 65,535 (a TCP port; 0: any free one), got 70000" in capsys.readouterr().err
     with pytest.raises(SystemExit):
         main(["console", "--speed", "fast"])
     assert "expected a number or 'max', got 'fast'" in capsys.readouterr().err

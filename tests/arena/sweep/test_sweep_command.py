@@ -43,7 +43,6 @@ def test_a_sweep_writes_its_table_and_report(write_spec, tmp_path, capsys):
             ["sweep", "no_such_spec"],
             "arena: error: unknown sweep spec 'no_such_spec'; known: controllers,",
         ),
-        (["sweep", "rrt_nodes", "--workers", "0"], "arena: error: --workers must be at least 1, got 0"),
         (
             ["sweep", "rrt_nodes", "--resume"],
             "arena: error: --resume needs --out: the folder of the sweep to continue",
@@ -55,6 +54,28 @@ def test_mistakes_are_one_line_and_exit_status_2(args, expected, capsys, tmp_pat
     monkeypatch.chdir(tmp_path)
     assert main(args) == 2
     assert error_line(capsys).startswith(expected)
+
+
+def test_numbers_out_of_range_are_refused_before_any_work(capsys):
+    for args, expected in (
+        (["sweep", "rrt_nodes", "--workers", "0"], "argument --workers: expected from 1 to 1,024, got 0"),
+        (["run", "maze", "--duration", "nan"], "argument --duration: expected a finite number, got nan"),
+        (["run", "maze", "--duration", "-3"], "argument --duration: expected a positive number, got -3"),
+        (
+            ["hardware", "emulate", "--link", "x", "--camera-port", "70000"],
+            "expected from 0 to 65,535 (a TCP port",
+        ),
+        (
+            ["hardware", "emulate", "--link", "x", "--loss", "1.5"],
+            "expected a probability from 0 to 1, got 1.5",
+        ),
+        (["console", "--port", "-1"], "expected from 0 to 65,535"),
+        (["twin", "drive", "--duration", "inf"], "expected a finite number, got inf"),
+    ):
+        with pytest.raises(SystemExit) as exit_info:
+            main(args)
+        assert exit_info.value.code == 2
+        assert expected in capsys.readouterr().err, args
 
 
 def test_a_bad_spec_and_a_used_folder_are_refused(write_spec, tmp_path, capsys):
