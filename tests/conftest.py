@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import os
+import subprocess
+import sys
 from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import Any
@@ -90,3 +93,20 @@ def small(tmp_path) -> Path:
     path = tmp_path / "small.toml"
     path.write_text(SMALL)
     return path
+
+
+def run_until_robots_start(args: list[str]) -> subprocess.Popen:
+    """``arena ARGS`` in a process of its own, returned once it says it started the robots
+    (the moment to send a signal or unplug a device)."""
+    process = subprocess.Popen(
+        [sys.executable, "-m", "arena.cli", *args],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        env={**os.environ, "PYTHONUNBUFFERED": "1"},
+    )
+    assert process.stdout is not None
+    for line in process.stdout:
+        if line.startswith("started robots"):
+            break
+    return process

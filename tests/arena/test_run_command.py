@@ -107,23 +107,14 @@ def test_a_signal_ends_the_run_with_every_robot_stopped_and_its_results_written(
     tmp_path, sent, status, ended_by
 ):
     """A real process and a real signal, sent once the robots drive."""
-    import os
     import signal
     import subprocess
     import sys
 
+    from tests.conftest import run_until_robots_start
+
     out = tmp_path / "run"
-    process = subprocess.Popen(
-        [sys.executable, "-m", "arena.cli", "run", "four_robots", "--out", str(out), "--no-progress"],
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-        text=True,
-        env={**os.environ, "PYTHONUNBUFFERED": "1"},
-    )
-    assert process.stdout is not None
-    for line in process.stdout:
-        if line.startswith("started robots"):
-            break
+    process = run_until_robots_start(["run", "four_robots", "--out", str(out), "--no-progress"])
     process.send_signal(getattr(signal, sent))
     rest, errors = process.communicate(timeout=120)
     assert process.returncode == status, errors

@@ -97,24 +97,12 @@ def test_a_missing_port_or_camera_is_one_line_and_exit_status_2(tmp_path, capsys
 
 def test_a_coordinator_gone_mid_run_ends_it_in_one_line_with_its_own_status(table, tmp_path):
     """A real process on a real pseudo-terminal whose other end closes once the robots drive."""
-    import os
-    import subprocess
-    import sys
+    from tests.conftest import run_until_robots_start
 
     out = tmp_path / "run"
-    command = [sys.executable, "-m", "arena.cli", "run", "hardware_smoke", "--backend", "hardware"]
-    command += ["--serial", str(table.link), "--camera", table.url, "--out", str(out)]
-    process = subprocess.Popen(
-        [*command, "--no-progress", "--rerun", "off", "--duration", "60"],
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-        text=True,
-        env={**os.environ, "PYTHONUNBUFFERED": "1"},
-    )
-    assert process.stdout is not None
-    for line in process.stdout:
-        if line.startswith("started robots"):
-            break
+    command = ["run", "hardware_smoke", "--backend", "hardware", "--serial", str(table.link)]
+    command += ["--camera", table.url, "--out", str(out), "--no-progress", "--rerun", "off"]
+    process = run_until_robots_start([*command, "--duration", "60"])
     table.emulator.close()  # the coordinator is unplugged
     printed, errors = process.communicate(timeout=60)
     assert process.returncode == 3, errors
