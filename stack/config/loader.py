@@ -87,6 +87,11 @@ def _load_tree(path: Path, chain: tuple[Path, ...]) -> tuple[dict[str, Any], dic
     except FileNotFoundError:
         where = f" (included from {chain[-1]})" if chain else ""
         raise ConfigError(f"{path}: no such config file{where}") from None
+    except UnicodeDecodeError as exc:
+        raise ConfigError(f"{path}: not UTF-8 text (byte {exc.start}): configs are TOML in UTF-8") from None
+    except OSError as exc:
+        where = f" (included from {chain[-1]})" if chain else ""
+        raise ConfigError(f"{path}: cannot read it{where}: {exc.strerror}") from None
     except tomllib.TOMLDecodeError as exc:
         raise ConfigError(f"{path}: not valid TOML: {exc}") from None
 

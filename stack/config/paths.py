@@ -15,6 +15,8 @@ def named_toml(name_or_path: str | Path, folder: Path, kind: str) -> Path | str:
     """A TOML file given by path, or by the name of one in ``folder``: the file, or (when there is
     no such file) one line saying so, naming the ``kind`` of file and the names ``folder`` has."""
     candidate = Path(name_or_path)
+    if len(str(name_or_path)) > 255:
+        return f"a {kind} name of {len(str(name_or_path))} characters: no file has a name that long"
     if candidate.suffix == ".toml" or candidate.parent != Path("."):
         return candidate if candidate.is_file() else f"{candidate}: no such {kind}"
     named = folder / f"{name_or_path}.toml"

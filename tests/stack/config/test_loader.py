@@ -199,3 +199,20 @@ def test_missing_files_bad_toml_and_include_loops_are_reported(tmp_path):
     gone = write(tmp_path, "gone.toml", 'include = "nothing_here.toml"\n')
     with pytest.raises(ConfigError, match=r"nothing_here.toml: no such config file \(included from"):
         load_config(gone)
+
+
+def test_unreadable_configs_are_one_line(tmp_path):
+    folder = tmp_path / "folder"
+    folder.mkdir()
+    includes_a_folder = tmp_path / "a.toml"
+    includes_a_folder.write_text('include = "folder"\n')
+    with pytest.raises(
+        ConfigError, match=r"folder: cannot read it \(included from .*a.toml\): Is a directory"
+    ):
+        load_config(includes_a_folder)
+    latin = tmp_path / "latin.toml"
+    latin.write_bytes(b'[scenario]\nname = "caf\xe9"\n')
+    with pytest.raises(ConfigError, match=r"latin.toml: not UTF-8 text \(byte 22\)"):
+        load_config(latin)
+    with pytest.raises(ConfigError, match="a scenario name of 300 characters: no file has a name that long"):
+        load_config("x" * 300)
