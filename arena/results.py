@@ -16,6 +16,7 @@ from typing import Any
 
 import numpy as np
 
+from arena.run_folders import write_text_atomically
 from stack.config.schema import ArenaConfig
 from stack.geometry import obstacle_outline
 from stack.metrics.run_metrics import min_pairwise_distance
@@ -90,9 +91,7 @@ def write_results(out: Path, config: ArenaConfig, mission: Mission, summary: dic
     from arena.plots import plot_robot, plot_table
 
     text = json.dumps(_finite(summary), indent=2, allow_nan=False, default=_json_default)
-    partial = out / "summary.json.partial"
-    partial.write_text(text)
-    partial.replace(out / "summary.json")  # a reader never sees half a summary
+    write_text_atomically(out / "summary.json", text)
     records = mission.records
     for rid in records.robots():
         with (out / f"robot_{rid}.csv").open("w", newline="") as handle:

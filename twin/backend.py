@@ -52,8 +52,8 @@ class TwinBackend:
 
     @functools.cached_property
     def truth_feed(self) -> TwinTruthFeed:
-        """The true poses on the camera's timing chain (made when first asked for: a camera
-        run does not keep a second schedule)."""
+        """The true poses on the camera's timing chain, from the first exposure after it is
+        first asked for (:meth:`as_backend` asks; a bare twin that only renders never does)."""
         return TwinTruthFeed(self)
 
     def truth(self) -> np.ndarray:

@@ -16,6 +16,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from arena.run_folders import write_text_atomically
 from arena.sweep.spec import (
     FindingSpec,
     PlotSpec,
@@ -219,9 +220,7 @@ def write_report(folder: Path) -> SweepReport:
     plots = [_plot(folder, k, plot, groups, spec) for k, plot in enumerate(spec.plot)]
     path = folder / REPORT
     text = _markdown(spec, rows, groups, findings, plots)
-    tmp = path.with_name(f".{path.name}.tmp")
-    tmp.write_text(text, encoding="utf-8")
-    tmp.replace(path)
+    write_text_atomically(path, text)
     return SweepReport(path, groups, findings)
 
 

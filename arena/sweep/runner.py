@@ -7,10 +7,10 @@ cells the table lacks (and those that failed).
 
 from __future__ import annotations
 
-import os
 from dataclasses import dataclass
 from pathlib import Path
 
+from arena.run_folders import write_text_atomically
 from arena.signals import Terminated, sigterm_raises
 from arena.sweep.executors import EXECUTORS
 from arena.sweep.spec import SPEC_COPY, LoadedSpec
@@ -48,9 +48,7 @@ def run_sweep(
 
     spec, cells = loaded.spec, loaded.cells
     folder.mkdir(parents=True, exist_ok=True)
-    tmp = folder / f".{SPEC_COPY}.tmp"
-    tmp.write_text(spec.model_dump_json(indent=2), encoding="utf-8")
-    os.replace(tmp, folder / SPEC_COPY)
+    write_text_atomically(folder / SPEC_COPY, spec.model_dump_json(indent=2))
     table = ResultTable(folder, spec, order={cell.key: k for k, cell in enumerate(cells)})
     superseded = table.load({cell.key for cell in cells}) if resume else 0
     done = table.finished()

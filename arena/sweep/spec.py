@@ -171,10 +171,7 @@ class LoadedSpec:
 
 def resolve_spec(name_or_path: str) -> Path:
     """A shipped spec's name (``rrt_nodes``) or a path to a TOML file."""
-    found = named_toml(name_or_path, SWEEP_DIR, "sweep spec")
-    if isinstance(found, str):
-        raise SpecError(found)
-    return found
+    return named_toml(name_or_path, SWEEP_DIR, "sweep spec", SpecError)
 
 
 def spec_of_folder(folder: Path) -> SweepSpec:

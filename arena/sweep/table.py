@@ -9,12 +9,11 @@ another code version) are moved to ``superseded.parquet``, never dropped.
 
 from __future__ import annotations
 
-import os
 import time
-from collections.abc import Callable
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
+from arena.run_folders import write_atomically
 from arena.sweep.spec import SweepSpec
 from arena.sweep.worker import META
 
@@ -97,8 +96,8 @@ class ResultTable:
         import pyarrow.parquet as pq
 
         table = self.arrow()
-        _atomic(self.folder / RESULTS, lambda tmp: pq.write_table(table, tmp))
-        _atomic(self.folder / CSV, lambda tmp: pcsv.write_csv(table, tmp))
+        write_atomically(self.folder / RESULTS, lambda tmp: pq.write_table(table, tmp))
+        write_atomically(self.folder / CSV, lambda tmp: pcsv.write_csv(table, tmp))
         self._dirty = False
         self._flushed_at = time.monotonic()
 
@@ -117,10 +116,4 @@ class ResultTable:
         every = (pq.read_table(path).to_pylist() if path.exists() else []) + rows
         names = list(dict.fromkeys(name for row in every for name in row))
         table = pa.Table.from_pylist([{n: row.get(n) for n in names} for row in every])
-        _atomic(path, lambda tmp: pq.write_table(table, tmp))
-
-
-def _atomic(path: Path, write: Callable[[str], object]) -> None:
-    tmp = path.with_name(f".{path.name}.tmp")
-    write(str(tmp))
-    os.replace(tmp, path)
+        write_atomically(path, lambda tmp: pq.write_table(table, tmp))

@@ -31,10 +31,7 @@ class ConfigError(ValueError):
 
 def resolve_scenario(name_or_path: str | Path) -> Path:
     """Map a scenario name (``maze``) or a path to an existing file."""
-    found = named_toml(name_or_path, SCENARIO_DIR, "scenario")
-    if isinstance(found, str):
-        raise ConfigError(found)
-    return found
+    return named_toml(name_or_path, SCENARIO_DIR, "scenario", ConfigError)
 
 
 def load_config(
@@ -45,10 +42,9 @@ def load_config(
     path = resolve_scenario(name_or_path)
     data, origins = _load_tree(path, chain=())
     if profile is not None:
-        found = named_toml(profile, PROFILE_DIR, "profile")
-        if isinstance(found, str):
-            raise ConfigError(found)
-        overlay, overlay_origins = _load_tree(found, chain=())
+        overlay, overlay_origins = _load_tree(
+            named_toml(profile, PROFILE_DIR, "profile", ConfigError), chain=()
+        )
         _merge(data, overlay)
         origins.update(overlay_origins)
     return _validate(data, origins, path)

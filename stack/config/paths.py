@@ -11,16 +11,18 @@ PROFILE_DIR = CONFIG_DIR / "profiles"
 DEFAULT_SCENARIO = "four_robots"
 
 
-def named_toml(name_or_path: str | Path, folder: Path, kind: str) -> Path | str:
-    """A TOML file given by path, or by the name of one in ``folder``: the file, or (when there is
-    no such file) one line saying so, naming the ``kind`` of file and the names ``folder`` has."""
+def named_toml(name_or_path: str | Path, folder: Path, kind: str, error: type[Exception]) -> Path:
+    """A TOML file given by path, or by the name of one in ``folder``. When there is no such
+    file, raises ``error`` with one line naming the ``kind`` of file and the names ``folder`` has."""
     candidate = Path(name_or_path)
     if len(str(name_or_path)) > 255:
-        return f"a {kind} name of {len(str(name_or_path))} characters: no file has a name that long"
+        raise error(f"a {kind} name of {len(str(name_or_path))} characters: no file has a name that long")
     if candidate.suffix == ".toml" or candidate.parent != Path("."):
-        return candidate if candidate.is_file() else f"{candidate}: no such {kind}"
+        if not candidate.is_file():
+            raise error(f"{candidate}: no such {kind}")
+        return candidate
     named = folder / f"{name_or_path}.toml"
-    if named.is_file():
-        return named
-    known = ", ".join(sorted(p.stem for p in folder.glob("*.toml")))
-    return f"unknown {kind} {str(name_or_path)!r}; known: {known}"
+    if not named.is_file():
+        known = ", ".join(sorted(p.stem for p in folder.glob("*.toml")))
+        raise error(f"unknown {kind} {str(name_or_path)!r}; known: {known}")
+    return named

@@ -201,13 +201,11 @@ class Mission:
     def _camera_lost(self, now: float) -> None:
         if not self.camera_stopped:
             last = self.poses.last_frame_s
-            if self.lost is None:
-                self._device_lost(
-                    now,
-                    "camera",
-                    f"no frame for {now - last:.2f} s (the last exposed at {last - self.started_s:.2f} s)",
-                )
-            self.radio.stop_all()
+            if self.lost is None:  # which sends the stop
+                why = f"no frame for {now - last:.2f} s (the last exposed at {last - self.started_s:.2f} s)"
+                self._device_lost(now, "camera", why)
+            else:
+                self.radio.stop_all()
             self.camera_stopped = True
         for rid, slot in self.fleet.slots.items():
             if slot.state == RobotState.RUNNING:
