@@ -27,6 +27,10 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "run": ("arena.commands.run", "survey, plan and drive every robot of a scenario; write the results"),
     "experiment": ("arena.commands.experiment", "reproduce the reference study's experiments in the twin"),
     "sweep": ("arena.commands.sweep", "many seeded cells over a grid of parameters, locally or on Ray"),
+    "soak": (
+        "arena.commands.soak",
+        "seeded twin episodes with faults injected: contacts, stops, crashes, in one JSON summary",
+    ),
     "report": ("arena.commands.report", "a sweep's report: its figures beside the reference's"),
     "sysid": (
         "arena.commands.sysid",

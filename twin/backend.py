@@ -16,11 +16,12 @@ from typing import Any
 
 import numpy as np
 
-from stack.config.schema import ArenaConfig, Obstacle
+from stack.config.schema import ArenaConfig, FaultConfig, Obstacle
 from stack.runtime.backend import Backend, BackendOptions
 from stack.runtime.messages import Frame
 from twin.deliveries import Delivery, DeliverySchedule
 from twin.events import EventQueue
+from twin.faults import EpisodeFaults
 from twin.physics import TwinWorld
 from twin.radio import SimulatedRadio
 from twin.renderer import SyntheticCamera
@@ -28,12 +29,25 @@ from twin.renderer import SyntheticCamera
 
 class TwinBackend:
     def __init__(self, config: ArenaConfig, seed: int = 0) -> None:
+        ids = [r.id for r in config.scenario.robots]
+        self.faults = EpisodeFaults(config.faults, ids, seed) if config.faults != FaultConfig() else None
+        """This episode's injected faults (``config.faults``), None when it has none."""
+        if self.faults is not None:
+            config = self.faults.apply(config)
         self.config = config
         root = np.random.SeedSequence(seed)
         camera_seed, radio_seed = root.spawn(2)
         self.world = TwinWorld(config)
         self.events = EventQueue()
-        self.radio = SimulatedRadio(config.radio, self.world, self.events, np.random.default_rng(radio_seed))
+        self.radio = SimulatedRadio(
+            config.radio,
+            self.world,
+            self.events,
+            np.random.default_rng(radio_seed),
+            extra_latency_s=None if self.faults is None else self.faults.extra_latency_s,
+        )
+        if self.faults is not None:
+            self.world.sag_batteries(self.faults.battery_sag)
         self.camera = TwinCamera(self, np.random.default_rng(camera_seed))
         self.clock = TwinClock(self)
 
@@ -108,8 +122,10 @@ class TwinCamera:
         self._schedule = DeliverySchedule(config, backend.events, self._expose)
 
     def _expose(self) -> _Exposure:
-        world = self._backend.world
+        world, faults = self._backend.world, self._backend.faults
         dropped = bool(self._rng.random() < self._backend.config.effects.drop_prob)
+        if faults is not None:
+            dropped = faults.drops(world.time_s) or dropped
         self.dropped += dropped
         return _Exposure(world.poses(), world.velocities(), dropped)
 
@@ -127,7 +143,9 @@ class TwinCamera:
         shot = delivery.payload
         if shot.dropped:
             return None
-        image = self.renderer.render(shot.poses, shot.velocities)
+        faults = self._backend.faults
+        hide = () if faults is None else faults.hidden(delivery.exposure_s)
+        image = self.renderer.render(shot.poses, shot.velocities, hide=hide)
         return Frame(image=image, t_s=delivery.exposure_s, index=delivery.frame_index)
 
 

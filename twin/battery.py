@@ -17,6 +17,8 @@ class BatteryModel:
         self.soc = np.full(n_robots, config.initial_soc)
         """State of charge per robot, 1 full .. 0 empty."""
         self._capacity_as = config.capacity_mah * 3.6  # ampere-seconds
+        self.sag = np.zeros(n_robots)
+        """Per robot, the fraction of the voltage range lost to a sagging battery (0: none)."""
 
     def drain(self, wheel_load: np.ndarray, dt_s: float) -> None:
         """Draw charge for ``dt_s`` seconds; ``wheel_load`` is (N, 2) of |speed| / max."""
@@ -25,4 +27,4 @@ class BatteryModel:
 
     def volts(self) -> np.ndarray:
         c = self.config
-        return c.empty_v + (c.full_v - c.empty_v) * self.soc
+        return c.empty_v + (c.full_v - c.empty_v) * (self.soc - self.sag)

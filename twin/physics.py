@@ -81,10 +81,14 @@ class TwinWorld:
         self.last_command_s = np.full(n, math.inf)
         """When each robot last heard a command; inf until its first one [s]."""
         self._watchdog_due_s = math.inf
+        self.watchdog_stops = 0
+        """Times the firmware watchdog stopped a robot that was driving (no command in time)."""
         tau = robot.motor_time_constant_s
         self._lag_alpha = 1.0 if tau == 0 else 1.0 - math.exp(-self.step_s / tau)
         self.battery = BatteryModel(robot.battery, n)
         self._undrained_s = 0.0
+        self.motor_scale = np.ones(n)
+        """Fraction of its setpoint each robot's wheels reach (a sagging battery: below 1)."""
 
         self._buffer = pb.Buffer()
         self._robot_rows, self._control_rows = self._batch_rows()
@@ -208,12 +212,22 @@ class TwinWorld:
         """
         i = self.index(robot_id)
         limit, dead = self.drive.max_wheel_rpm, self.config.robot.motor_dead_band_rpm
+        scale = self.motor_scale[i]
         self.wheel_target_rpm[i] = (
-            0.0 if abs(left_rpm) < dead else min(max(left_rpm, -limit), limit),
-            0.0 if abs(right_rpm) < dead else min(max(right_rpm, -limit), limit),
+            0.0 if abs(left_rpm) < dead else scale * min(max(left_rpm, -limit), limit),
+            0.0 if abs(right_rpm) < dead else scale * min(max(right_rpm, -limit), limit),
         )
         self.last_command_s[i] = self.time_s
         self._watchdog_due_s = float(self.last_command_s.min()) + self.config.robot.firmware_watchdog_s
+
+    def sag_batteries(self, sag: dict[int, float]) -> None:
+        """Robot id -> fraction of its motors' voltage lost to a sagging battery: its wheels
+        reach that much less of each setpoint, and its battery reads that much of its range
+        lower."""
+        for robot_id, fraction in sag.items():
+            i = self.index(robot_id)
+            self.motor_scale[i] = 1.0 - fraction
+            self.battery.sag[i] = fraction
 
     def poses(self) -> np.ndarray:
         """Ground-truth poses, (N, 3) of x [m], y [m], heading [rad] wrapped to (-pi, pi]."""
@@ -264,6 +278,7 @@ class TwinWorld:
     def _fire_watchdog(self) -> None:
         timeout = self.config.robot.firmware_watchdog_s
         stale = self.time_s - self.last_command_s >= timeout
+        self.watchdog_stops += int(np.count_nonzero(stale & (self.wheel_target_rpm != 0.0).any(axis=1)))
         self.wheel_target_rpm[stale] = 0.0
         # Stopped robots re-arm only with their next command.
         self.last_command_s[stale] = math.inf

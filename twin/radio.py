@@ -33,8 +33,13 @@ class SimulatedRadio:
         world: TwinWorld,
         events: EventQueue,
         rng: np.random.Generator,
+        extra_latency_s: Callable[[float], float] | None = None,
     ) -> None:
+        """``extra_latency_s(t)``: delay added to a frame that goes on the air at ``t`` (the
+        soak's latency spikes); frames still arrive in the order they were sent."""
         self.config = config
+        self._extra_latency_s = extra_latency_s
+        self._last_arrival_s = 0.0
         self._world = world
         self._events = events
         self._rng = rng
@@ -128,6 +133,9 @@ class SimulatedRadio:
         start_s = max(now, self._line_free_s)
         self._line_free_s = start_s + self.config.frame_spacing_s
         arrive_s = start_s + self._delay()
+        if self._extra_latency_s is not None:
+            arrive_s = max(arrive_s + self._extra_latency_s(start_s), self._last_arrival_s)
+            self._last_arrival_s = arrive_s
         lost = self._rng.random() < self.config.loss_prob
         seq = self._seq
         self._seq += 1

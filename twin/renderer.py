@@ -11,6 +11,7 @@ same calibration and detection a real camera does.
 from __future__ import annotations
 
 import math
+from collections.abc import Collection
 
 import cv2
 import numpy as np
@@ -107,8 +108,11 @@ class SyntheticCamera:
         return np.maximum(field, 0).astype(np.uint8), np.maximum(-field, 0).astype(np.uint8)
 
     # ------------------------------------------------------------ per frame
-    def render(self, poses: np.ndarray, velocities: np.ndarray | None = None) -> np.ndarray:
+    def render(
+        self, poses: np.ndarray, velocities: np.ndarray | None = None, hide: Collection[int] = ()
+    ) -> np.ndarray:
         """Draw a frame for robot poses (N, 3) [m, m, rad]; velocities (N, 3) drive motion blur.
+        Robots in ``hide`` or :attr:`hidden` are not drawn (an occluded marker).
 
         Returns a new uint8 array, grey (H, W) or BGR (H, W, 3) as configured.
         """
@@ -118,7 +122,7 @@ class SyntheticCamera:
         blur = self.effects.motion_blur and velocities is not None
         speeds = velocities if velocities is not None else np.zeros_like(poses)
         for i, top in enumerate(self._tops):
-            if self.robot_ids[i] in self.hidden:
+            if self.robot_ids[i] in self.hidden or self.robot_ids[i] in hide:
                 continue
             x, y, phi = poses[i]
             c, s = math.cos(phi), math.sin(phi)

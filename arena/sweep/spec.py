@@ -7,7 +7,7 @@ cell = "plan"                      # a kind from arena.sweep.cells.registry
 feedback = "truth"                 # or "camera"; a grid key "feedback" may vary it
 seeds = 10                         # seeds 0..9 (or a list)
 
-[grid]                             # "scenario", "profile", "feedback", or a dotted config key
+[grid]                             # "scenario", "profile", "faults", "feedback", or a config key
 scenario = ["maze"]
 "planner.nodes" = [500, 1000, 1500]
 "control.controller" = ["pid", "ik"]
@@ -58,9 +58,10 @@ from stack.config.loader import ConfigError, config_from_dict, first_error, load
 from stack.config.paths import named_toml
 
 Scalar = bool | int | float | str
-RESERVED = ("scenario", "profile", "feedback", "seed")
+RESERVED = ("scenario", "profile", "faults", "feedback", "seed")
 """Parameters that are not config keys: the scenario to load, the profile laid over it
-(``configs/profiles/``; "none" for none), how the stack sees, the seed."""
+(``configs/profiles/``; "none" for none), the fault profile laid over that
+(``configs/faults/``), how the stack sees, the seed."""
 FEEDBACKS = ("truth", "camera")
 
 
@@ -345,7 +346,14 @@ def _describe(params: dict[str, Scalar]) -> str:
 def cell_config(params: dict[str, Scalar]) -> Any:
     """The scenario's config with the cell's config keys set (an :class:`ArenaConfig`)."""
     profile = params.get("profile", "none")
-    tree = copy.deepcopy(_scenario_tree(str(params["scenario"]), None if profile == "none" else str(profile)))
+    faults = params.get("faults")
+    tree = copy.deepcopy(
+        _scenario_tree(
+            str(params["scenario"]),
+            None if profile == "none" else str(profile),
+            None if faults is None else str(faults),
+        )
+    )
     for key, value in params.items():
         if key in RESERVED:
             continue
@@ -364,5 +372,5 @@ def cell_config(params: dict[str, Scalar]) -> Any:
 
 
 @functools.lru_cache(maxsize=32)
-def _scenario_tree(scenario: str, profile: str | None) -> dict[str, Any]:
-    return load_config(scenario, profile=profile).model_dump(mode="json")
+def _scenario_tree(scenario: str, profile: str | None, faults: str | None) -> dict[str, Any]:
+    return load_config(scenario, profile=profile, faults=faults).model_dump(mode="json")

@@ -9,6 +9,7 @@ a user has to edit.
 
 from __future__ import annotations
 
+import copy
 import json
 import tomllib
 from pathlib import Path
@@ -17,7 +18,7 @@ from typing import Any
 from pydantic import ValidationError
 
 from stack.config.checks import semantic_errors
-from stack.config.paths import CONFIG_DIR, DEFAULT_SCENARIO, PROFILE_DIR, SCENARIO_DIR, named_toml
+from stack.config.paths import CONFIG_DIR, DEFAULT_SCENARIO, FAULTS_DIR, PROFILE_DIR, SCENARIO_DIR, named_toml
 from stack.config.schema import ArenaConfig
 
 __all__ = ["CONFIG_DIR", "DEFAULT_SCENARIO", "SCENARIO_DIR", "ConfigError", "config_from_dict", "load_config"]
@@ -35,19 +36,31 @@ def resolve_scenario(name_or_path: str | Path) -> Path:
 
 
 def load_config(
-    name_or_path: str | Path = DEFAULT_SCENARIO, profile: str | Path | None = None
+    name_or_path: str | Path = DEFAULT_SCENARIO,
+    profile: str | Path | None = None,
+    faults: str | Path | None = None,
 ) -> ArenaConfig:
     """Load, merge and validate a config file (a scenario name or a path); ``profile`` (a name
-    from ``configs/profiles/`` or a path) is laid over it key by key, as an include is."""
+    from ``configs/profiles/`` or a path) is laid over it key by key, as an include is, and
+    then ``faults`` (a name from ``configs/faults/`` or a path: a ``[faults]`` table only)."""
     path = resolve_scenario(name_or_path)
     data, origins = _load_tree(path, chain=())
     if profile is not None:
-        overlay, overlay_origins = _load_tree(
-            named_toml(profile, PROFILE_DIR, "profile", ConfigError), chain=()
-        )
-        _merge(data, overlay)
-        origins.update(overlay_origins)
+        _overlay(data, origins, named_toml(profile, PROFILE_DIR, "profile", ConfigError))
+    if faults is not None:
+        fault_path = named_toml(faults, FAULTS_DIR, "fault profile", ConfigError)
+        overlay = _overlay(data, origins, fault_path)
+        others = sorted(set(overlay) - {"faults"})
+        if others:
+            raise ConfigError(f"{fault_path}: a fault profile sets [faults] only, not {', '.join(others)}")
     return _validate(data, origins, path)
+
+
+def _overlay(data: dict[str, Any], origins: dict[str, Path], path: Path) -> dict[str, Any]:
+    overlay, overlay_origins = _load_tree(path, chain=())
+    _merge(data, copy.deepcopy(overlay))
+    origins.update(overlay_origins)
+    return overlay
 
 
 def config_from_dict(data: dict[str, Any], source: str = "<dict>") -> ArenaConfig:

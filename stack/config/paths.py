@@ -8,6 +8,8 @@ CONFIG_DIR = Path(__file__).resolve().parents[2] / "configs"
 SCENARIO_DIR = CONFIG_DIR / "scenarios"
 PROFILE_DIR = CONFIG_DIR / "profiles"
 """Partial configs laid over a scenario: the timing of a table (``reference_table``)."""
+FAULTS_DIR = CONFIG_DIR / "faults"
+"""Fault profiles: a ``[faults]`` table laid over a scenario (``arena soak --faults``)."""
 DEFAULT_SCENARIO = "four_robots"
 
 

@@ -319,6 +319,51 @@ class SafetyConfig(_Model):
     """Dead-man: a manual drive command holds for this long [s]."""
 
 
+def _ordered(span: tuple[float, float]) -> tuple[float, float]:
+    if span[0] > span[1]:
+        raise ValueError(f"a range [low, high] with low {span[0]} above high {span[1]}")
+    return span
+
+
+Span = Annotated[tuple[NonNegative, NonNegative], AfterValidator(_ordered)]
+"""[low, high]: each episode draws a value uniformly in it."""
+
+
+class FaultConfig(_Model):
+    """The twin: faults injected into a run (``arena soak``), drawn anew for every seed; all
+    off by default. Windows (stalls, occlusions, latency spikes) come as a Poisson process
+    at the given rate, each lasting a duration drawn from its span."""
+
+    frame_drop_prob: Annotated[Span, AfterValidator(lambda s: _at_most(s, 1.0))] = (0.0, 0.0)
+    """Probability that a frame is dropped, drawn per episode (on top of ``effects.drop_prob``)."""
+    stalls_per_min: Annotated[float, Field(ge=0, le=60)] = 0.0
+    """The camera delivers nothing for a while (a USB hiccup, a busy host)."""
+    stall_s: Span = (0.2, 0.8)
+    occlusions_per_min: Annotated[float, Field(ge=0, le=60)] = 0.0
+    """Per robot: its marker is hidden (a hand, a cable, glare)."""
+    occlusion_s: Span = (0.2, 1.5)
+    radio_loss_prob: Annotated[Span, AfterValidator(lambda s: _at_most(s, 0.5))] = (0.0, 0.0)
+    """Probability that a radio frame is lost, drawn per episode (instead of ``radio.loss_prob``
+    when the high end is above 0)."""
+    latency_spikes_per_min: Annotated[float, Field(ge=0, le=60)] = 0.0
+    """Radio frames are late for a while (a busy channel, retries)."""
+    latency_spike_s: Span = (0.1, 0.5)
+    latency_spike_extra_s: Span = (0.05, 0.3)
+    """Delay added to every frame sent during a spike [s]."""
+    wheel_slip: Annotated[Span, AfterValidator(lambda s: _at_most(s, 0.9))] = (0.0, 0.0)
+    """Fraction of the wheels' speed lost to slip, drawn per episode (instead of
+    ``robot.wheel_slip`` when the high end is above 0)."""
+    battery_sag: Annotated[Span, AfterValidator(lambda s: _at_most(s, 0.9))] = (0.0, 0.0)
+    """Per robot: fraction of the motors' voltage lost to a sagging battery (the wheels turn
+    that much slower, the battery reads that much of its range lower), drawn per episode."""
+
+
+def _at_most(span: tuple[float, float], limit: float) -> tuple[float, float]:
+    if span[1] > limit:
+        raise ValueError(f"a range [low, high] with high {span[1]} above {limit}")
+    return span
+
+
 class CircleObstacle(_Model):
     kind: Literal["circle"]
     center_m: Point
@@ -373,4 +418,5 @@ class ArenaConfig(_Model):
     control: ControlConfig = ControlConfig()
     safety: SafetyConfig = SafetyConfig()
     timing: TimingConfig = TimingConfig()
+    faults: FaultConfig = FaultConfig()
     scenario: Scenario = Scenario()

@@ -14,5 +14,6 @@ CELL_KINDS: Registry[CellKind] = Registry(
     {
         "plan": "arena.sweep.cells.plan:PLAN",
         "mission": "arena.sweep.cells.mission:MISSION",
+        "soak": "arena.sweep.cells.soak:SOAK",
     },
 )

@@ -1,0 +1,102 @@
+"""``arena soak [SCENARIO]``: seeded twin episodes with faults injected, one JSON summary.
+
+Each episode is a sweep cell of kind "soak" (:mod:`arena.sweep.cells.soak`):
+the scenario with seed k's faults from ``configs/faults/PROFILE.toml`` (frame
+drops and stalls, marker occlusions, radio loss and latency spikes, wheel slip,
+battery sag), surveyed, planned and driven. The rows go to a sweep folder
+(so ``--resume`` continues a soak that was stopped) and the summary counts
+episodes, contacts, robots that reached their goals, each fault and how it
+was handled, and crashes. Exit 0 when there were no crashes and no contacts,
+every robot left blind stopped within its timeout and every robot was at rest
+when its episode ended.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+from pathlib import Path
+
+from arena.arguments import positive, seed, whole
+from arena.errors import UsageError
+from arena.run_folders import check_empty_out, new_run_folder, write_text_atomically
+from arena.signals import EXIT_STATUS
+from stack.config.paths import DEFAULT_SCENARIO
+
+SUMMARY = "soak.json"
+
+
+def configure(soak: argparse.ArgumentParser) -> None:
+    soak.add_argument("scenario", nargs="?", default=DEFAULT_SCENARIO, help="scenario name or TOML file")
+    soak.add_argument("--episodes", type=whole(1, 100_000), default=100, help="how many seeded episodes")
+    soak.add_argument(
+        "--faults", default="default", help="fault profile (configs/faults/: none, default, harsh)"
+    )
+    soak.add_argument("--workers", type=whole(1, 1024), help="episodes at once (default: every core)")
+    soak.add_argument("--seed", type=seed, default=0, help="the first episode's seed")
+    soak.add_argument(
+        "--speed", type=positive, default=0.04, help="the robots' cruising speed [m/s] (the soak's pace)"
+    )
+    soak.add_argument("--duration", type=positive, default=300.0, help="give up on an episode after [s]")
+    soak.add_argument("--out", type=Path, help="output folder (default runs/soak-<scenario>-<timestamp>)")
+    soak.add_argument("--resume", action="store_true", help="continue the soak in --out")
+    soak.add_argument("--no-progress", action="store_true")
+    soak.set_defaults(handler=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    from arena.soak.summary import soak_passed, soak_summary
+    from arena.sweep.runner import run_sweep
+    from arena.sweep.spec import SPEC_COPY, SpecError, SweepSettings, SweepSpec, load_spec
+    from arena.sweep.table import ResultTable
+    from arena.sweep.version import code_version
+    from stack.config import load_config
+
+    config = load_config(args.scenario, faults=args.faults)  # one line for a bad name, before any work
+    spec = SweepSpec(
+        sweep=SweepSettings(
+            name="soak",
+            description=f"{args.episodes} episodes of {args.scenario} with the {args.faults!r} faults",
+            cell="soak",
+            feedback="camera",
+            seeds=list(range(args.seed, args.seed + args.episodes)),
+            duration_s=args.duration,
+        ),
+        grid={
+            "scenario": [args.scenario],
+            "faults": [args.faults],
+            "control.linear_speed_m_s": [args.speed],
+        },
+    )
+    try:
+        loaded = load_spec(Path(f"<arena soak {args.scenario}>"), code_version(), spec)
+    except SpecError as exc:
+        raise UsageError(str(exc)) from None
+    if args.resume:
+        if args.out is None or not (args.out / SPEC_COPY).is_file():
+            raise UsageError("--resume needs --out: the folder of the soak to continue")
+        out = args.out
+    elif args.out is None:
+        out = new_run_folder(Path("runs"), f"soak-{config.scenario.name}")
+    else:
+        check_empty_out(args.out, "--resume continues the soak in it")
+        out = args.out
+    started = time.perf_counter()
+    outcome = run_sweep(loaded, out, workers=args.workers, resume=args.resume, progress=not args.no_progress)
+    table = ResultTable(out, spec)
+    table.load({cell.key for cell in loaded.cells})
+    summary = soak_summary(
+        list(table.rows.values()),
+        faults=args.faults,
+        scenario=config.scenario.name,
+        wall_s=time.perf_counter() - started,
+    )
+    summary.update(complete=outcome.ended_by == "finished", ended_by=outcome.ended_by, folder=str(out))
+    summary["passed"] = soak_passed(summary)
+    text = json.dumps(summary, indent=2)
+    write_text_atomically(out / SUMMARY, text + "\n")
+    print(text)
+    if outcome.ended_by in EXIT_STATUS:
+        return EXIT_STATUS[outcome.ended_by]
+    return 0 if summary["passed"] else 1

@@ -1,0 +1,93 @@
+"""One soak episode: the scenario on the twin with this seed's faults, surveyed, planned and
+driven; then what the faults were and how the stack came through them.
+
+The twin's true speeds are sampled at every control tick (and, after the loop
+ends, for as long as a stop may take to land), so every check is against
+ground truth, not against what the stack believed.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+from arena.soak.stops import OUTCOMES, SpeedTrace, check_stops, stop_budget
+from stack.runtime.events import Ticked
+
+SURVEY_FRAMES = 150
+"""Frames the survey may take: occlusions may hide a robot for part of it."""
+
+
+def run_episode(config: Any, seed: int, duration_s: float, feedback: str = "camera") -> dict[str, Any]:
+    """The figures of :data:`arena.sweep.cells.soak.FIGURES` for one episode."""
+    from arena.twin_mission import twin_mission
+    from stack.runtime.errors import SurveyFailed
+
+    twin, mission = twin_mission(config, feedback=feedback, seed=seed, planner_workers=1)
+    ids = [int(i) for i in twin.world.ids]
+    trace = SpeedTrace(ids)
+    mission.bus.subscribe(lambda event: trace.sample(event.t_s, twin.world.velocities()), Ticked)
+    goals = [r.id for r in config.scenario.robots if r.goal_xy_m is not None]
+    ended_by, report = "", None
+    try:
+        try:
+            mission.survey(SURVEY_FRAMES)
+        except SurveyFailed as exc:
+            ended_by = str(exc)
+        if not ended_by:
+            mission.commands.plan_all()
+            for rid in ids:
+                mission.commands.battery(rid)
+            mission.commands.start_all()
+            report = mission.run(duration_s)
+            ended_by = mission.ended_by
+    finally:
+        mission.close()
+    started = mission.started_s if report is not None else twin.world.time_s
+    ended = twin.world.time_s
+    faults = twin.faults
+    windows = faults.windows(ended) if faults is not None else {}
+    spike_max = max((w.extra_s for w in windows.get("latency_spike", [])), default=0.0)
+    budget = stop_budget(twin.config, len(ids), spike_max)
+    _settle(twin, trace, budget.by_watchdog_s)
+    t, still = trace.stopped()
+    checks = check_stops(trace, windows, budget, started, ended)
+    outcomes = {o: sum(c.outcome == o for c in checks) for o in OUTCOMES}
+    rests = [c.stopped_after_s for c in checks if c.stopped_after_s is not None]
+    reached = [] if report is None else [rid for rid in goals if report.robots[rid].reached]
+    cell = config.robot.battery
+    batteries = [r.percent(cell.empty_v, cell.full_v) for r in mission.batteries.values()]
+    return {
+        "ended_by": ended_by,
+        "robots": len(goals),
+        "robots_reached": len(reached),
+        "reached": len(reached) == len(goals),
+        "contacts": len(twin.world.contacts.contacts),
+        "sim_duration_s": ended - started,
+        "frames_dropped": 0 if faults is None else faults.frames_dropped,
+        "frames_stalled": 0 if faults is None else faults.frames_stalled,
+        "stalls": len(windows.get("stall", [])),
+        "longest_stall_s": max((w.end_s - w.start_s for w in windows.get("stall", [])), default=0.0),
+        "occlusions": len(windows.get("occlusion", [])),
+        "latency_spikes": len(windows.get("latency_spike", [])),
+        "radio_loss_prob": twin.config.radio.loss_prob,
+        "radio_frames_sent": twin.radio.sent,
+        "radio_frames_lost": twin.radio.frames_lost,
+        "wheel_slip": twin.config.robot.wheel_slip,
+        "battery_sag_max": max(faults.battery_sag.values(), default=0.0) if faults is not None else 0.0,
+        "battery_low_pct": min(batteries, default=None),
+        "watchdog_stops": twin.world.watchdog_stops,
+        "stop_checks": len(checks),
+        **{f"stops_{o}": n for o, n in outcomes.items()},
+        "worst_stop_s": max(rests, default=None),
+        "stop_budget_s": budget.by_stack_s,
+        "stopped_at_end": bool(still.size and still[-1].all()),
+    }
+
+
+def _settle(twin: Any, trace: SpeedTrace, for_s: float) -> None:
+    """Let the twin run on after the loop for as long as a stop may take, sampling speeds."""
+    step = 1.0 / twin.config.camera.fps
+    end = twin.world.time_s + for_s
+    while twin.world.time_s < end:
+        twin.advance_to(twin.world.time_s + step)
+        trace.sample(twin.world.time_s, twin.world.velocities())
