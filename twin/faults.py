@@ -10,6 +10,7 @@ its stop checks.
 
 from __future__ import annotations
 
+import bisect
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -33,7 +34,7 @@ class Window:
 @dataclass
 class WindowProcess:
     """Windows opening at ``rate_per_s`` (exponential gaps), each lasting a duration drawn
-    from ``span_s``; asked about times that never go back, it draws as it goes."""
+    from ``span_s``, drawn as the times asked about reach them."""
 
     rate_per_s: float
     span_s: tuple[float, float]
@@ -41,6 +42,7 @@ class WindowProcess:
     robot_id: int | None = None
     extra_span_s: tuple[float, float] = (0.0, 0.0)
     opened: list[Window] = field(default_factory=list)
+    _starts: list[float] = field(default_factory=list)
     _next: Window | None = None
 
     def __post_init__(self) -> None:
@@ -56,10 +58,10 @@ class WindowProcess:
         """The window open at ``t_s``, if any."""
         while self._next is not None and self._next.start_s <= t_s:
             self.opened.append(self._next)
+            self._starts.append(self._next.start_s)
             self._next = self._draw(self._next.end_s)
-        if self.opened and self.opened[-1].covers(t_s):
-            return self.opened[-1]
-        return None
+        k = bisect.bisect_right(self._starts, t_s) - 1
+        return self.opened[k] if k >= 0 and self.opened[k].covers(t_s) else None
 
 
 class EpisodeFaults:

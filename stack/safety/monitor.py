@@ -14,6 +14,9 @@ again (hysteresis), except the side approach.
 
 Past the reference's rules, which only settle crossing paths:
 
+- a robot the camera has lost sight of still blocks the lanes of the others
+  (the gap rule below) where it was last seen, grown by as far as it may have
+  driven on before its own stop took hold: it is blind, not gone;
 - a moving robot never drives on into a robot in its lane ahead nearer than
   ``min_gap_m`` (a head-on meeting, a robot parked on the route): it may only
   turn; this alone keeps bodies from touching;
@@ -46,6 +49,11 @@ if TYPE_CHECKING:
 
 __all__ = ["CollisionMonitor", "Hold", "HoldReason"]
 
+STOP_LAG_S = 0.35
+"""From a robot's pose going stale to its wheels at rest: a control tick, the radio's path
+and the motors' spin-down [s]. A blind robot may have driven on this long past the pose
+timeout at its last speed."""
+
 
 class CollisionMonitor(SafetyFilter):
     name = "circle_rules"
@@ -61,6 +69,8 @@ class CollisionMonitor(SafetyFilter):
         self._exempt = np.zeros((n, n), bool)
         # yielding[j, i]: j stands still while i, which replanned round it, passes
         self._yielding = np.zeros((n, n), bool)
+        self._speed_when_seen = np.zeros(n)
+        """Each robot's forward speed [m/s] on the last tick its pose was fresh."""
 
     @classmethod
     def from_config(cls, config: ArenaConfig, robot_ids: list[int]) -> CollisionMonitor:
@@ -77,9 +87,12 @@ class CollisionMonitor(SafetyFilter):
         (or nil), behind it when it was backward."""
         cfg = self.config
         heading_sign = np.where(self.last_v < 0, -1.0, 1.0)
+        self._speed_when_seen = np.where(seen, np.abs(self.last_v), self._speed_when_seen)
+        drift = np.where(seen, 0.0, self._speed_when_seen * (cfg.pose_timeout_s + STOP_LAG_S))
         pairs, lane = _circles_and_lanes(
             poses,
             seen,
+            drift,
             heading_sign,
             self._engaged,
             self._side_latched,
@@ -202,7 +215,7 @@ def _rank(reason: HoldReason) -> int:
 
 @numba.njit(cache=True)
 def _circles_and_lanes(
-    poses, seen, heading_sign, engaged, side_latched, exempt, front, rear, meet, part, reach, min_gap
+    poses, seen, drift, heading_sign, engaged, side_latched, exempt, front, rear, meet, part, reach, min_gap
 ):
     """The geometry of every pair, compiled: which circles meet, and who is in whose lane.
 
@@ -210,10 +223,12 @@ def _circles_and_lanes(
     and 1 rear, with hysteresis: set below ``meet``, cleared beyond ``part``)
     and ends the ``exempt``ions of pairs whose circles have parted. Returns the
     pairs i < j, both seen, with meeting circles (or a latched side approach,
-    seen or not), and the pairs (i, j), both seen, where j's body is
-    in the lane i drives into: within ``reach`` (two body radii) of the line
-    i travels along, and less than ``reach + min_gap`` ahead, so that driving
-    on would close the gap.
+    seen or not), and the pairs (i, j), i seen, where j's body is in the lane i
+    drives into: within ``reach`` (two body radii) of the line i travels along,
+    and less than ``reach + min_gap`` ahead, so that driving on would close the
+    gap. A robot that is not seen stands in the lanes at its last pose, every
+    distance to it shortened by its ``drift`` [m], how far it may have gone
+    since; the circle rules, which need its heading and its motion, leave it out.
     """
     n = poses.shape[0]
     centres = np.empty((n, 2, 2))
@@ -245,7 +260,8 @@ def _circles_and_lanes(
             ox = poses[j, 0] - poses[i, 0]
             oy = poses[j, 1] - poses[i, 1]
             along = ox * tx + oy * ty
-            across = abs(ox * ty - oy * tx)
-            if seen[i] and seen[j] and 0.0 < along < reach + min_gap and across < reach:
+            across = abs(ox * ty - oy * tx) - drift[j]
+            ahead = along + drift[j] > 0.0 and along - drift[j] < reach + min_gap
+            if seen[i] and ahead and across < reach:
                 lane.append((i, j))
     return pairs, lane

@@ -167,3 +167,32 @@ def test_parked_robots_are_not_held_and_unseen_ones_are():
     m = monitor()
     m(np.array(PERPENDICULAR), STILL, STILL, np.array([False, True]), 0.0, seen=np.array([True, False]))
     assert reasons(m) == {2: HoldReason.STALE_POSE}
+
+
+def test_a_robot_the_camera_lost_still_blocks_the_lane_where_it_was_last_seen():
+    # 2 stands in 1's lane; then its marker is hidden: 1 must still not drive into it
+    m = monitor()
+    poses = np.array(HEAD_ON)
+    m(poses, np.array([0.04, 0.0]), STILL, BOTH_ACTIVE, 0.0, seen=ALL_SEEN)
+    blind = np.array([True, False])
+    v, _, _ = m(poses, np.array([0.04, 0.0]), STILL, BOTH_ACTIVE, 0.1, seen=blind)
+    assert reasons(m) == {1: HoldReason.TOO_CLOSE, 2: HoldReason.STALE_POSE}
+    assert v[0] <= 0.0
+
+
+def test_a_blind_robot_counts_as_far_as_it_may_have_driven_on():
+    # 2 crossed 1's lane at 40 mm/s when it went unseen: its last pose is out of 1's reach,
+    # the distance it may have covered since brings it within
+    from stack.safety.monitor import STOP_LAG_S
+
+    drift = 0.04 * (SAFETY.pose_timeout_s + STOP_LAG_S)
+    gap = 2 * RADIUS + SAFETY.min_gap_m + drift / 2
+    poses = np.array([[0.40, 0.4, 0.0], [0.40 + gap, 0.4, math.pi / 2]])
+    seen_m = monitor()
+    seen_m(poses, STILL, np.zeros(2), BOTH_ACTIVE, 0.0, seen=ALL_SEEN)
+    assert 1 not in seen_m.open, "seen where it is, 2 is beyond the gap rule's reach"
+    m = monitor()
+    for t in (0.0, 0.033):  # the speed 2 was let through while seen
+        m(poses, np.array([0.0, 0.04]), STILL, BOTH_ACTIVE, t, seen=ALL_SEEN)
+    m(poses, np.array([0.04, 0.04]), STILL, BOTH_ACTIVE, 0.1, seen=np.array([True, False]))
+    assert reasons(m)[1] == HoldReason.TOO_CLOSE

@@ -1,0 +1,160 @@
+"""The soak: stop checks against synthetic speed traces, the summary's counts, and ``arena soak``
+end to end on the twin (episodes, a crashing episode, a bad profile)."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from arena.cli import main
+from arena.soak.stops import SpeedTrace, StopBudget, check_stops, stop_budget
+from arena.soak.summary import soak_passed, soak_summary
+from arena.sweep.cells.soak import FIGURES
+from stack.config import load_config
+from twin.faults import Window
+
+BUDGET = StopBudget(by_stack_s=1.0, by_watchdog_s=1.5)
+
+
+def trace_stopping_at(rest_s: dict[int, float | None], until_s: float = 10.0) -> SpeedTrace:
+    """Robots driving at 40 mm/s until their rest time (None: never), sampled at 30 Hz."""
+    trace = SpeedTrace(list(rest_s))
+    for t in np.arange(0.0, until_s, 1 / 30):
+        v = np.zeros((len(rest_s), 3))
+        for k, rest in enumerate(rest_s.values()):
+            if rest is None or t < rest:
+                v[k] = 0.04, 0.0, 0.0
+        trace.sample(float(t), v)
+    return trace
+
+
+def test_the_stack_s_budget_adds_up_its_timing_chain():
+    config = load_config("four_robots")
+    budget = stop_budget(config, n_robots=4, extra_latency_s=0.1)
+    radio = config.radio
+    expected = (
+        config.safety.pose_timeout_s
+        + 1 / config.camera.fps
+        + 4 * radio.frame_spacing_s
+        + radio.latency_s
+        + radio.latency_jitter_s
+        + 0.1
+        + 5 * config.robot.motor_time_constant_s
+    )
+    assert budget.by_stack_s == pytest.approx(expected)
+    assert budget.by_watchdog_s == pytest.approx(expected + config.robot.firmware_watchdog_s)
+
+
+def test_each_blinded_robot_s_stop_is_judged_against_the_two_budgets():
+    # a stall from 2 s to 5 s blinds both robots; robot 1 rests 0.6 s in, robot 2 1.2 s in
+    trace = trace_stopping_at({1: 2.6, 2: 3.2})
+    (one, two) = check_stops(trace, {"stall": [Window(2.0, 5.0)]}, BUDGET, 0.0, 10.0)
+    assert (one.robot_id, one.outcome, one.stopped_after_s) == (1, "stack", pytest.approx(0.6, abs=0.04))
+    assert (two.robot_id, two.outcome, two.stopped_after_s) == (2, "watchdog", pytest.approx(1.2, abs=0.04))
+
+
+def test_a_robot_still_driving_past_the_watchdog_s_budget_fails_and_only_the_hidden_one_counts():
+    trace = trace_stopping_at({1: None, 2: None})
+    (check,) = check_stops(trace, {"occlusion": [Window(2.0, 5.0, robot_id=2)]}, BUDGET, 0.0, 10.0)
+    assert (check.robot_id, check.outcome, check.stopped_after_s) == (2, "late", None)
+
+
+def test_short_windows_are_not_judged_or_judged_undecided():
+    trace = trace_stopping_at({1: None})
+    short = Window(2.0, 2.9, robot_id=1)  # over before the stack's deadline: nothing to check
+    between = Window(4.0, 5.2, robot_id=1)  # past the stack's deadline, over before the watchdog's
+    before = Window(0.5, 3.0, robot_id=1)  # opened before the drive began
+    checks = check_stops(trace, {"occlusion": [short, between, before]}, BUDGET, 1.0, 10.0)
+    assert [(c.window, c.outcome) for c in checks] == [(between, "undecided")]
+
+
+def test_a_window_cut_short_by_the_episode_s_end_is_judged_up_to_it():
+    trace = trace_stopping_at({1: 2.4}, until_s=4.0)
+    (check,) = check_stops(trace, {"stall": [Window(2.0, 9.0)]}, BUDGET, 0.0, 4.0)
+    assert check.outcome == "stack"
+
+
+def row(**figures):
+    base = {f.name: (0 if f.kind is int else 0.0 if f.kind is float else False) for f in FIGURES}
+    base.update(ended_by="finished", robots=4, robots_reached=4, reached=True, stopped_at_end=True)
+    base.update(battery_low_pct=90.0, worst_stop_s=0.5, stop_budget_s=1.0, error=None)
+    base.update(figures)
+    return base
+
+
+def test_the_summary_counts_every_fault_and_how_it_ended():
+    rows = [
+        row(stalls=2, frames_stalled=30, stop_checks=8, stops_stack=8, longest_stall_s=0.7),
+        row(occlusions=3, stop_checks=1, stops_watchdog=1, robots_reached=3, reached=False, worst_stop_s=1.3),
+        row(ended_by="camera lost", stalls=1, robots_reached=0, reached=False, radio_frames_lost=12),
+        {**row(), "error": "RuntimeError: boom"},
+    ]
+    summary = soak_summary(rows, faults="default", scenario="four_robots", wall_s=1.0)
+    assert (summary["episodes"], summary["crashes"], summary["crash_errors"]) == (
+        4,
+        1,
+        ["RuntimeError: boom"],
+    )
+    assert (summary["robots"], summary["robots_reached"], summary["episodes_all_reached"]) == (12, 7, 1)
+    assert summary["episodes_ended_by"] == {"finished": 2, "camera lost": 1}
+    assert summary["stops"] == {
+        "checks": 9,
+        "stack": 8,
+        "watchdog": 1,
+        "late": 0,
+        "undecided": 0,
+        "worst_s": 1.3,
+        "stack_budget_s": 1.0,
+    }
+    seen = summary["faults_seen"]
+    assert seen["stall"]["count"] == 3 and seen["stall"]["ended_as_camera_lost"] == 1
+    assert (seen["occlusion"]["robots"], seen["occlusion"]["reached"]) == (4, 3)
+    assert seen["radio_loss"]["frames_lost"] == 12
+    assert not soak_passed(summary), "a crash fails the soak"
+    assert soak_passed(soak_summary(rows[:3], faults="default", scenario="four_robots", wall_s=1.0))
+    assert not soak_passed(soak_summary([row(contacts=1)], faults="none", scenario="s", wall_s=1.0))
+    assert not soak_passed(soak_summary([row(stops_late=1)], faults="none", scenario="s", wall_s=1.0))
+
+
+def test_arena_soak_runs_faulted_episodes_and_prints_one_json_summary(tmp_path, capsys):
+    out = tmp_path / "soak"
+    status = main(["soak", "--episodes", "2", "--workers", "1", "--out", str(out), "--no-progress"])
+    summary = json.loads(capsys.readouterr().out)
+    assert status == 0, summary
+    assert summary == json.loads((out / "soak.json").read_text())
+    assert (summary["episodes"], summary["crashes"], summary["contacts"], summary["passed"]) == (
+        2,
+        0,
+        0,
+        True,
+    )
+    assert summary["stopped_at_end"] == 2 and summary["complete"]
+    seen = summary["faults_seen"]
+    assert seen["radio_loss"]["frames_lost"] > 0 and seen["frame_drop"]["count"] > 0
+    assert seen["battery_sag"]["lowest_read_pct"] < 100.0, "the sag shows in the battery the stack reads"
+    again = main(
+        ["soak", "--episodes", "2", "--workers", "1", "--out", str(out), "--resume", "--no-progress"]
+    )
+    assert again == 0 and json.loads(capsys.readouterr().out)["episodes"] == 2
+
+
+def test_a_crashing_episode_is_counted_and_fails_the_soak(tmp_path, capsys, monkeypatch):
+    def crash(*args, **kwargs):
+        raise RuntimeError("the episode blew up")
+
+    monkeypatch.setattr("arena.soak.episode.run_episode", crash)
+    status = main(
+        ["soak", "--episodes", "1", "--workers", "1", "--out", str(tmp_path / "s"), "--no-progress"]
+    )
+    summary = json.loads(capsys.readouterr().out)
+    assert status == 1
+    assert summary["crashes"] == 1 and summary["crash_errors"] == ["RuntimeError: the episode blew up"]
+
+
+def test_an_unknown_fault_profile_is_one_line_before_any_episode(tmp_path, capsys):
+    assert main(["soak", "--faults", "nope", "--out", str(tmp_path / "s")]) == 2
+    err = capsys.readouterr().err
+    assert err.strip() == "arena: error: unknown fault profile 'nope'; known: default, harsh, none"
+    assert not (tmp_path / "s").exists()
