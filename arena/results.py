@@ -82,6 +82,7 @@ def summarise(
         },
         "timing": report.timing,
         "lost": report.lost,
+        "stops": {str(rid): stop for rid, stop in report.stops.items()},
         "holds": report.holds,
         "route_crossings": report.crossings,
     }

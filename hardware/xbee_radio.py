@@ -19,7 +19,7 @@ import queue
 import threading
 import time
 from collections import Counter
-from collections.abc import Sequence
+from collections.abc import Collection, Sequence
 from dataclasses import dataclass
 
 from digi.xbee.devices import RemoteXBeeDevice, XBeeDevice
@@ -28,6 +28,7 @@ from digi.xbee.models.address import XBee64BitAddress
 from digi.xbee.models.mode import OperatingMode
 from serial import SerialException
 
+from hardware.clock import RealClock
 from hardware.protocol import BatteryReply, BatteryRequest, Message, Ping, Pong, ProtocolError, Stop, Wheels
 from hardware.protocol import decode as decode_payload
 from hardware.protocol import encode as encode_payload
@@ -35,6 +36,7 @@ from hardware.serial_sync import SyncingSerialPort
 from stack.config.schema import RadioConfig
 from stack.runtime.messages import BatteryReading, Delivery, DeliveryStatus, RadioReport, WheelCommand
 from stack.runtime.rate_limit import RateLimitedLog, RateLimitFilter
+from stack.runtime.stopping import StopOutcome, stop_and_confirm
 
 log = logging.getLogger(__name__)
 
@@ -116,6 +118,8 @@ class XBeeRadio:
         self._by_address = {str(r.get_64bit_addr()): rid for rid, r in self.remotes.items()}
         self.stats = {rid: LinkStats() for rid in self.remotes}
         self.bad_payloads = 0
+        self.stops: dict[int, StopOutcome] = {}
+        """How each robot's stop went when the radio closed."""
         self._log = RateLimitedLog(log)
         self._seq = 0
         self._lock = threading.Lock()
@@ -165,14 +169,18 @@ class XBeeRadio:
             self._urgent.append((robot_id, Ping(self._next_seq())))
         self._wake.set()
 
-    def stop_all(self) -> None:
+    def stop_all(self, robot_ids: Collection[int] | None = None) -> dict[int, int]:
+        ids = list(self.remotes) if robot_ids is None else list(robot_ids)
+        for rid in ids:
+            self._check(rid)
         with self._lock:
             self._sent_all.clear()
-            self._wheels.clear()
-            self._urgent = [(rid, Stop(self._next_seq())) for rid in self.remotes] + [
-                u for u in self._urgent if not isinstance(u[1], Wheels)
-            ]
+            for rid in ids:
+                self._wheels.pop(rid, None)
+            stops = [(rid, Stop(self._next_seq())) for rid in ids]
+            self._urgent = stops + [u for u in self._urgent if not (u[0] in ids and isinstance(u[1], Wheels))]
         self._wake.set()
+        return {rid: stop.seq for rid, stop in stops}
 
     def poll(self) -> RadioReport:
         report = RadioReport()
@@ -322,14 +330,11 @@ class XBeeRadio:
             self.stats[robot_id].last_pong_s = time.monotonic()
 
     def close(self) -> None:
-        """Send every robot a stop, wait (boundedly) until it is out, then close the port."""
+        """Send every robot a stop and wait (boundedly) until each is confirmed, resending
+        lost ones; then close the port. :attr:`stops` says how each robot's stop went."""
         if self._thread.is_alive():
-            self.stop_all()
             per_robot = self.config.frame_spacing_s + self.device.get_sync_ops_timeout()
-            if not self._sent_all.wait(0.5 + len(self.remotes) * per_robot):
-                log.warning(
-                    "coordinator on %s: the stop did not go out to every robot before closing", self.port
-                )
+            self.stops = stop_and_confirm(self, RealClock(), 0.5 + len(self.remotes) * per_robot)
         self._stop.set()
         self._wake.set()
         self._thread.join(timeout=2.0)

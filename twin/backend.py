@@ -83,6 +83,10 @@ class TwinBackend:
         self.camera.renderer = SyntheticCamera(self.config, [int(i) for i in self.world.ids], old.rng)
         self.camera.renderer.hidden = old.hidden
 
+    def stop_robots(self) -> None:
+        """Closing the twin stops its robots, as closing the real radio does."""
+        self.radio.stop_all()
+
     def contacts(self) -> list[dict]:
         """Every contact so far (ground truth), as plain records."""
         return [c.as_dict() for c in self.world.contacts.contacts]
@@ -97,7 +101,7 @@ class TwinBackend:
             truth_feed=self.truth_feed,
             contacts=self.contacts,
             add_obstacle=self.add_obstacle,
-            closers=[self.radio.stop_all],
+            closers=[self.stop_robots],
         )
 
 

@@ -8,7 +8,7 @@ comes back. A robot answers a battery request with a frame of its own.
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Collection, Sequence
 
 import numpy as np
 
@@ -95,7 +95,12 @@ class SimulatedRadio:
 
         self._transmit(robot_id, robot_answers)
 
-    def stop_all(self) -> None:
+    def stop_all(self, robot_ids: Collection[int] | None = None) -> dict[int, int]:
+        if robot_ids is not None:  # stops again for some: the first stop cleared the queue
+            for rid in robot_ids:
+                self._waiting_wheels.pop(rid, None)
+            commands = [WheelCommand(int(rid), 0.0, 0.0) for rid in robot_ids]
+            return dict(zip(robot_ids, self.send_wheels(commands), strict=True))
         now = self._world.time_s
         for start_s, event in self._queued:
             if start_s > now:
@@ -106,7 +111,8 @@ class SimulatedRadio:
         self._queued = [(s, e) for s, e in self._queued if not e.cancelled]
         self._waiting_wheels.clear()
         self._line_free_s = max([now, *on_air])
-        self.send_wheels([WheelCommand(int(rid), 0.0, 0.0) for rid in self._world.ids])
+        ids = [int(rid) for rid in self._world.ids]
+        return dict(zip(ids, self.send_wheels([WheelCommand(rid, 0.0, 0.0) for rid in ids]), strict=True))
 
     def poll(self) -> RadioReport:
         report, self._report = self._report, RadioReport()

@@ -156,7 +156,8 @@ def execute(config, args: argparse.Namespace, out: Path) -> tuple[int, list[str]
             finally:
                 mission.close()
             if report is None:  # interrupted: the figures of what was run
-                mission.radio.stop_all()
+                if not mission.stops:  # before the loop began
+                    mission.stop_robots()
                 report = mission.report(mission.clock.now() - mission.started_s, time.perf_counter() - wall)
         finally:
             backend.close()

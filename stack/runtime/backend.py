@@ -11,7 +11,7 @@ A backend (the registry in :mod:`arena.backends` opens one by name) is a
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Collection, Sequence
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Protocol, runtime_checkable
 
@@ -59,8 +59,10 @@ class Radio(Protocol):
         """Ask one robot for its battery voltage; the reply arrives through :meth:`poll`."""
         ...
 
-    def stop_all(self) -> None:
-        """Send every robot a stop, ahead of anything queued."""
+    def stop_all(self, robot_ids: Collection[int] | None = None) -> dict[int, int]:
+        """Send every robot (or those of ``robot_ids``) a stop, ahead of anything queued;
+        returns each one's stop frame's sequence number (its delivery status says whether
+        it arrived: :func:`stack.runtime.stopping.stop_and_confirm`)."""
         ...
 
     def poll(self) -> RadioReport:

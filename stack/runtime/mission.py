@@ -45,6 +45,7 @@ from stack.runtime.records import RunRecords, TickRow
 from stack.runtime.replanner import Replanner
 from stack.runtime.report import MissionReport, robot_report
 from stack.runtime.routes import Routes
+from stack.runtime.stopping import StopOutcome, stop_and_confirm
 from stack.runtime.survey import Survey, survey
 from stack.runtime.timing_log import TimingLog
 from stack.safety.holds import Hold, HoldReason
@@ -113,6 +114,8 @@ class Mission:
         self.started_s = 0.0
         self.camera_stopped = False
         self.lost: DeviceLost | None = None
+        self.stops: dict[int, StopOutcome] = {}
+        """How each robot's stop went when the loop last ended (sent, resent, confirmed)."""
         """The device whose loss ended (or, for a loop driven tick by tick, stopped) the mission."""
         self.ended_by = ""
         """How the last :meth:`run` ended: "finished" (every robot done, failed or idle) or
@@ -306,16 +309,21 @@ class Mission:
                 if progress is not None:
                     progress(self.clock.now() - self.started_s)
         finally:
-            self.radio.stop_all()
-            self.safety.end(self.clock.now())
+            now = self.clock.now()
+            self.stop_robots()
+            self.safety.end(now)
         self.ended_by = self.ended_by or "time ran out"
-        now = self.clock.now()
         for rid, slot in self.fleet.slots.items():
             if slot.state in (RobotState.RUNNING, RobotState.MANUAL):
                 why = f"time ran out after {duration_s:.0f} s" if self.lost is None else self.ended_by
                 self.fleet.move(rid, RobotState.FAILED, now, why)
                 self.bus.publish(RobotFinished(now, rid, False, slot.reason))
         return self.report(now - self.started_s, time.perf_counter() - wall)
+
+    def stop_robots(self) -> None:
+        """Stop every robot and confirm it (:attr:`stops`); however the loop ends, or when
+        it never began."""
+        self.stops = stop_and_confirm(self.radio, self.clock)
 
     def report(self, duration_s: float, wall_s: float) -> MissionReport:
         robots = {
@@ -337,6 +345,7 @@ class Mission:
                 "configured": self.config.timing.model_dump(),
             },
             lost=None if self.lost is None else self.lost.as_json(),
+            stops={rid: outcome.as_json() for rid, outcome in self.stops.items()},
         )
 
     def close(self) -> None:

@@ -79,10 +79,12 @@ class MissionReport:
     crossings: list[dict]
     real_time_factor: float = field(default=math.inf)
     timing: dict = field(default_factory=dict)
-    lost: dict | None = None
-    """The camera or coordinator whose loss ended the run: what, when [s into the run], why."""
     """The loop's timing as it ran (:class:`~stack.runtime.timing_log.TimingLog`), whether poses
     were predicted, and the config's timing."""
+    lost: dict | None = None
+    """The camera or coordinator whose loss ended the run: what, when [s into the run], why."""
+    stops: dict[int, dict] = field(default_factory=dict)
+    """Robot id -> how its stop at the end went: confirmed, attempts, last delivery status."""
 
 
 def robot_report(records: RunRecords, fleet: Fleet, robot_id: int, holds: list[Hold]) -> RobotReport:

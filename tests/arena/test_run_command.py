@@ -22,6 +22,7 @@ def test_a_small_run_reaches_the_goals_and_writes_every_result(small, tmp_path, 
     summary = json.loads((out / "summary.json").read_text())
     assert summary["feedback"] == "camera"
     assert summary["fleet"]["all_reached"] and summary["fleet"]["contacts"] == []
+    assert {rid: stop["confirmed"] for rid, stop in summary["stops"].items()} == {"1": True, "2": True}
     for rid in ("1", "2"):
         robot = summary["robots"][rid]
         assert robot["reached"] and robot["time_to_goal_s"] > 0
@@ -124,6 +125,7 @@ def test_a_signal_ends_the_run_with_every_robot_stopped_and_its_results_written(
     assert summary["complete"] is False and summary["ended_by"] == ended_by
     assert (out / "table.png").is_file()
     assert not any(h["end_s"] is None for h in summary["holds"])
+    assert all(stop["confirmed"] for stop in summary["stops"].values()) and len(summary["stops"]) == 4
     # the recording is closed whole, and no worker process (the planner's pool, forked with
     # the run's command line) outlives the run
     rerun_cli = Path(sys.executable).with_name("rerun")

@@ -111,3 +111,4 @@ def test_a_coordinator_gone_mid_run_ends_it_in_one_line_with_its_own_status(tabl
     summary = json.loads((out / "summary.json").read_text())
     assert summary["ended_by"] == "coordinator lost" and summary["complete"] is False
     assert summary["lost"]["what"] == "coordinator" and "lost" in summary["lost"]["why"]
+    assert not any(stop["confirmed"] for stop in summary["stops"].values()), "no coordinator to confirm"

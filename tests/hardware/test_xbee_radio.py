@@ -263,3 +263,30 @@ def test_a_coordinator_gone_is_found_at_the_next_send(link):
         assert radio.lost().startswith(f"coordinator on {emulator.link} lost: ")
     finally:
         radio.close()
+
+
+def test_closing_over_a_lossy_link_resends_each_lost_stop_until_it_is_confirmed(tmp_path):
+    robots = Robots()
+    emulator = CoordinatorEmulator(tmp_path / "xbee", robots, loss_prob=0.5, delay_s=0.0, seed=4)
+    radio = XBeeRadio(str(emulator.link), radio_for(emulator))
+    try:
+        radio.close()
+        assert all(stop.confirmed for stop in radio.stops.values()), radio.stops
+        assert set(radio.stops) == set(ADDRESS_OF)
+        assert sum(stop.attempts for stop in radio.stops.values()) > len(ADDRESS_OF), "some stops went twice"
+        stops_heard = [rid for rid, m in robots.received if isinstance(m, Stop)]
+        assert set(stops_heard) == set(ADDRESS_OF)
+    finally:
+        emulator.close()
+
+
+def test_a_stop_no_robot_confirms_is_reported_and_close_still_returns(tmp_path, caplog):
+    robots = Robots()
+    emulator = CoordinatorEmulator(tmp_path / "xbee", robots, loss_prob=1.0, delay_s=0.0)
+    radio = XBeeRadio(str(emulator.link), radio_for(emulator))
+    try:
+        radio.close()
+        assert not any(stop.confirmed for stop in radio.stops.values())
+        assert "their firmware watchdogs stop them" in caplog.text
+    finally:
+        emulator.close()

@@ -8,8 +8,10 @@ import pytest
 
 from stack.runtime.events import HoldChanged, RobotFinished, RoutePlanned, StateChanged
 from stack.runtime.fleet import CommandRefused, RobotState
+from stack.runtime.messages import WheelCommand
 from stack.safety.holds import HoldReason
 from tests.conftest import build_config
+from twin.backend import TwinBackend
 
 FAST = {"linear_speed_m_s": 0.04}
 CORRIDOR = [
@@ -196,10 +198,39 @@ def test_every_robot_gets_a_stop_when_the_loop_dies(twin_mission):
     mission.bus.subscribe(explode, Ticked)
     with pytest.raises(Boom):
         mission.run(60.0)
-    assert np.any(twin.world.wheel_target_rpm != 0.0)  # they were driving ...
-    mission.clock.sleep_until(mission.clock.now() + 0.1)
+    assert any(row.left_rpm != 0.0 for row in ticks[-1].rows.values())  # they were driving ...
     assert np.all(twin.world.wheel_target_rpm == 0.0)  # ... and the stop reached every one
+    assert all(stop.confirmed for stop in mission.stops.values()) and set(mission.stops) == {1, 2, 3, 4}
     assert all(h.end_s is not None for h in mission.safety.log)
+
+
+def test_a_stop_lost_on_the_air_is_sent_again_until_it_is_confirmed(make_config):
+    from stack.runtime.stopping import stop_and_confirm
+
+    config = make_config(
+        robots=[r.model_dump() for r in four_robots().scenario.robots], radio={"loss_prob": 0.5}
+    )
+    twin = TwinBackend(config, seed=3)
+    twin.radio.send_wheels([WheelCommand(rid, 40.0, 40.0) for rid in (1, 2, 3, 4)])
+    twin.advance_to(0.2)
+    stops = stop_and_confirm(twin.radio, twin.clock)
+    assert all(s.confirmed for s in stops.values()), stops
+    assert sum(s.attempts for s in stops.values()) > 4, "half the frames are lost: some stops went twice"
+    assert np.all(twin.world.wheel_target_rpm == 0.0)
+
+
+def test_a_stop_that_cannot_be_confirmed_says_so(make_config):
+    from stack.runtime.stopping import stop_and_confirm
+
+    config = make_config(
+        robots=[r.model_dump() for r in four_robots().scenario.robots], radio={"loss_prob": 1.0}
+    )
+    twin = TwinBackend(config)
+    started = twin.clock.now()
+    stops = stop_and_confirm(twin.radio, twin.clock, timeout_s=0.5)
+    assert not any(s.confirmed for s in stops.values())
+    assert all(s.last_status == "lost" and s.attempts > 1 for s in stops.values())
+    assert twin.clock.now() - started == pytest.approx(0.5, abs=0.02)
 
 
 def test_a_failed_survey_says_what_was_missing(twin_mission):
