@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 import json
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 from arena.arguments import finite, positive, seed, whole
 from arena.errors import UsageError
@@ -125,21 +125,7 @@ def run_plan(args: argparse.Namespace) -> int:
             guard_m=guard,
         )
         start, goal = _scenario_endpoints(config, args)
-    updates = {
-        "planner": args.planner,
-        "nodes": args.nodes,
-        "epsilon_m": args.epsilon,
-        "radius_m": args.radius,
-        "time_limit_s": args.time_limit,
-    }
-    params = config.planner.model_copy(update={k: v for k, v in updates.items() if v is not None})
-    params = params.model_copy(
-        update={
-            "shrinking_radius": args.shrinking_radius or params.shrinking_radius,
-            "shortcut": params.shortcut and not args.no_shortcut,
-            "smooth": args.smooth or params.smooth,
-        }
-    )
+    params = _planner_params(config.planner, args)
     try:
         result = plan_route(occupancy, start, goal, params, seed=args.seed)
     except PlanningError as exc:
@@ -161,6 +147,41 @@ def run_plan(args: argparse.Namespace) -> int:
     if args.image is not None:
         write_image(args.image, draw_plan(occupancy, result, start, goal))
     return 0 if result.solved else 1
+
+
+OPTION_OF = {
+    "planner": "--planner",
+    "nodes": "--nodes",
+    "epsilon_m": "--epsilon",
+    "radius_m": "--radius",
+    "time_limit_s": "--time-limit",
+}
+
+
+def _planner_params(base: Any, args: argparse.Namespace) -> Any:
+    """The config's planner with the options given, validated as a config's would be."""
+    from pydantic import ValidationError
+
+    from stack.config.loader import first_error
+    from stack.config.schema import PlannerConfig
+
+    given = {
+        "planner": args.planner,
+        "nodes": args.nodes,
+        "epsilon_m": args.epsilon,
+        "radius_m": args.radius,
+        "time_limit_s": args.time_limit,
+    }
+    tree = base.model_dump()
+    tree.update({k: v for k, v in given.items() if v is not None})
+    tree["shrinking_radius"] = args.shrinking_radius or base.shrinking_radius
+    tree["shortcut"] = base.shortcut and not args.no_shortcut
+    tree["smooth"] = args.smooth or base.smooth
+    try:
+        return PlannerConfig.model_validate(tree)
+    except ValidationError as exc:
+        key, message = first_error(exc)
+        raise UsageError(f"{OPTION_OF.get(key, key)}: {message}") from None
 
 
 def _scenario_endpoints(config, args) -> tuple[tuple[float, float], tuple[float, float]]:

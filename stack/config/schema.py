@@ -45,9 +45,9 @@ class _Model(BaseModel):
 
 
 class TableConfig(_Model):
-    width_m: Positive = 1.20
+    width_m: Annotated[float, Field(gt=0, le=10)] = 1.20
     """Table extent along x [m]."""
-    height_m: Positive = 0.80
+    height_m: Annotated[float, Field(gt=0, le=10)] = 0.80
     """Table extent along y [m]."""
     wall_thickness_m: Positive = 0.02
     """Thickness of the twin's border walls, outside the table [m]."""
@@ -69,12 +69,12 @@ class MarkerLayout(_Model):
 class CameraConfig(_Model):
     """An overhead pinhole camera looking down on the table centre."""
 
-    width_px: Annotated[int, Field(gt=0)] = 1280
-    height_px: Annotated[int, Field(gt=0)] = 720
-    fps: Positive = 30.0
-    height_m: Positive = 1.0
+    width_px: Annotated[int, Field(gt=0, le=8192)] = 1280
+    height_px: Annotated[int, Field(gt=0, le=8192)] = 720
+    fps: Annotated[float, Field(gt=0, le=1000)] = 30.0
+    height_m: Annotated[float, Field(gt=0, le=10)] = 1.0
     """Height of the optical centre above the table [m]."""
-    px_per_m: Positive = 800.0
+    px_per_m: Annotated[float, Field(gt=0, le=20_000)] = 800.0
     """Image scale at the table centre [px/m]; the focal length is px_per_m * height_m."""
     center_xy_m: Point = (0.60, 0.40)
     """Table point under the optical axis before tilt [m]."""
@@ -101,7 +101,7 @@ class CameraEffects(_Model):
     """Gaussian blur of the whole frame (defocus) [px]."""
     motion_blur: bool = False
     """Smear moving robots along their velocity over the exposure time."""
-    exposure_s: Positive = 0.016
+    exposure_s: Annotated[float, Field(gt=0, le=1)] = 0.016
     lighting_falloff: Probability = 0.0
     """Brightness lost at the frame corners relative to the centre (0..1)."""
     drop_prob: Probability = 0.0
@@ -139,7 +139,7 @@ class RobotConfig(_Model):
     wheel_radius_m: Positive = 0.016
     wheel_base_m: Positive = 0.05
     """Separation of the two wheels [m]."""
-    max_wheel_rpm: Positive = 150.0
+    max_wheel_rpm: Annotated[float, Field(gt=0, le=10_000)] = 150.0
     motor_time_constant_s: NonNegative = 0.05
     """First-order lag of the on-board wheel-speed loop; 0 means none [s]."""
     motor_dead_band_rpm: NonNegative = 0.0
@@ -153,7 +153,7 @@ class RobotConfig(_Model):
     """Offset of the inverse-kinematics control point ahead of the axle [m]."""
     marker_paper_m: Positive = 0.05
     """Side of the white paper square the marker is printed on [m]."""
-    firmware_watchdog_s: Positive = 0.5
+    firmware_watchdog_s: Annotated[float, Field(gt=0, le=60)] = 0.5
     """A robot stops by itself when no command arrived for this long [s]."""
     battery: BatteryConfig = BatteryConfig()
 
@@ -173,20 +173,20 @@ class RadioConfig(_Model):
     """Robot id -> its XBee's 64-bit address as 16 hex digits (hardware backend)."""
     api_mode: Literal["api", "escaped"] = "api"
     """The coordinator's API mode (its AP register: 1 plain, 2 escaped); checked when the port opens."""
-    baud: Annotated[int, Field(gt=0)] = 115200
+    baud: Annotated[int, Field(ge=1200, le=4_000_000)] = 115200
     """Serial speed to the coordinator (9600 does not carry four robots at 20 Hz)."""
-    unreachable_after: Annotated[int, Field(ge=1)] = 5
+    unreachable_after: Annotated[int, Field(ge=1, le=1000)] = 5
     """A robot whose frames failed this many times in a row is reported unreachable."""
 
 
 class PhysicsConfig(_Model):
-    step_s: Positive = 1.0 / 240.0
+    step_s: Annotated[float, Field(ge=1e-5, le=0.1)] = 1.0 / 240.0
     """Fixed physics step [s]; camera, radio and control events fall on step boundaries."""
-    iterations: Annotated[int, Field(gt=0)] = 10
+    iterations: Annotated[int, Field(gt=0, le=1000)] = 10
     """Constraint solver iterations per step."""
     collision_slop_m: Positive = 1e-3
     """Overlap pymunk allows before pushing shapes apart [m]."""
-    env_substeps: Annotated[int, Field(ge=1)] = 4
+    env_substeps: Annotated[int, Field(ge=1, le=1000)] = 4
     """Physics steps per step of the gymnasium and PettingZoo environments."""
 
 
@@ -202,9 +202,9 @@ class PerceptionConfig(_Model):
     """Keep the last good calibration this long while the reference markers are hidden [s]."""
     lost_after_s: Positive = 0.5
     """A robot unseen for this long is reported lost [s]."""
-    track_window_m: Positive = 0.07
+    track_window_m: Annotated[float, Field(gt=0, le=1)] = 0.07
     """Half-size of the window searched around a robot's last pose in tracking mode [m]."""
-    full_search_every: Annotated[int, Field(ge=1)] = 30
+    full_search_every: Annotated[int, Field(ge=1, le=10_000)] = 30
     """In tracking mode, search the whole frame every this many frames (new robots)."""
     obstacle_threshold: Annotated[int, Field(ge=0, le=255)] | None = None
     """Grey level below which the table is an obstacle; None: Otsu's threshold per frame."""
@@ -212,7 +212,7 @@ class PerceptionConfig(_Model):
     """Dark regions smaller than this are noise, not obstacles [m^2]."""
     robot_mask_margin_m: NonNegative = 0.006
     """Extra band around a detected robot's body that is not searched for obstacles [m]."""
-    grid_resolution_m: Positive = 0.002
+    grid_resolution_m: Annotated[float, Field(ge=0.0005, le=0.05)] = 0.002
     """Cell size of the occupancy grid [m]."""
     guard_margin_m: NonNegative = 0.0
     """Guard band beyond the robot radius (half the body diagonal) [m]."""
@@ -225,18 +225,18 @@ class PlannerConfig(_Model):
     """A name from the planner registry (:mod:`stack.planning.registry`)."""
     nodes: Annotated[int, Field(ge=2, le=200_000)] = 3000
     """N: the tree stops growing at this many nodes."""
-    epsilon_m: Positive = 0.10
+    epsilon_m: Annotated[float, Field(gt=0, le=2)] = 0.10
     """Longest edge the tree grows by [m]."""
-    radius_m: Positive = 0.20
+    radius_m: Annotated[float, Field(gt=0, le=2)] = 0.20
     """R: rewiring radius [m] (unless shrinking_radius)."""
     shrinking_radius: bool = False
     """Use Karaman and Frazzoli's radius min(gamma sqrt(log n / n), epsilon) instead of R."""
     goal_bias: Probability = 0.05
     """Fraction of samples taken at the goal."""
-    time_limit_s: Positive | None = None
+    time_limit_s: Annotated[float, Field(gt=0, le=3600)] | None = None
     """Stop growing after this long even below N nodes [s]. None: only N counts, and the
     same seed gives the same route on any machine."""
-    max_iterations: Annotated[int, Field(ge=1)] | None = None
+    max_iterations: Annotated[int, Field(ge=1, le=100_000_000)] | None = None
     """Stop after this many samples (None: 50 per node of N)."""
     shortcut: bool = True
     """Shorten the route by straight cuts between points along it (never through the guard band)."""
@@ -260,11 +260,11 @@ class ControlConfig(_Model):
     """Anti-windup clamp of the integral term's contribution [rad/s]."""
     heading_tolerance_deg: Positive = 5.0
     """Turn in place until the heading error is inside this, then drive."""
-    linear_speed_m_s: Positive = 0.008
+    linear_speed_m_s: Annotated[float, Field(gt=0, le=1)] = 0.008
     """The heading PID's constant driving speed (the reference tried 4, 8 and 16 mm/s)."""
     ik_gain: Positive = 3.0
     """k of the inverse-kinematics controller, K = k I [1/s]."""
-    ik_segment_m: Positive = 0.02
+    ik_segment_m: Annotated[float, Field(ge=0.001, le=1)] = 0.02
     """Long route segments are cut into sub-segments of at most this length for the IK controller."""
     waypoint_radius_m: Positive = 0.01
     """A waypoint counts as reached within this distance."""
@@ -280,10 +280,10 @@ class TimingConfig(_Model):
     pose_latency_s: NonNegative = 0.0
     """The twin: from a frame's exposure to its pose reaching the stack (capture, transfer,
     perception) [s]."""
-    perception_rate_hz: Positive | None = None
+    perception_rate_hz: Annotated[float, Field(gt=0, le=1000)] | None = None
     """The twin: poses per second the stack gets; each is the newest camera frame at the time
     (None: every frame) [Hz]."""
-    control_period_s: Positive | None = None
+    control_period_s: Annotated[float, Field(ge=0.001, le=1)] | None = None
     """The loop's own period, between pose updates (None: one iteration per pose update) [s]."""
     predict_poses: bool = False
     """With a control period: move each pose forward from its exposure to now by the (v, w)
@@ -306,16 +306,16 @@ class SafetyConfig(_Model):
     """Hysteresis: circles must be this far apart before a hold is released [m]."""
     min_gap_m: Positive = 0.02
     """A robot never drives on towards another robot whose body is closer than this [m]."""
-    replan_after_s: Positive = 3.0
+    replan_after_s: Annotated[float, Field(gt=0, le=3600)] = 3.0
     """A robot held longer than this replans around the robots that hold it [s]."""
     pass_clearance_m: NonNegative = 0.01
     """A replanned route passes the robots it goes round this far outside the gap rule's
     lane (two body radii), so that the rule does not stop it on the way [m]."""
-    pose_timeout_s: Positive = 0.5
+    pose_timeout_s: Annotated[float, Field(gt=0, le=60)] = 0.5
     """A robot whose pose is older than this is stopped [s]."""
-    camera_timeout_s: Positive = 1.0
+    camera_timeout_s: Annotated[float, Field(gt=0, le=60)] = 1.0
     """The whole fleet stops when no frame arrived for this long [s]."""
-    manual_timeout_s: Positive = 0.5
+    manual_timeout_s: Annotated[float, Field(gt=0, le=60)] = 0.5
     """Dead-man: a manual drive command holds for this long [s]."""
 
 

@@ -107,3 +107,15 @@ def test_out_of_range_numbers_are_refused_before_any_work(argv, why, capsys):
     with pytest.raises(SystemExit) as exit:
         main(["plan", "--scenario", "maze", *argv])
     assert exit.value.code == 2 and why in capsys.readouterr().err
+
+
+@pytest.mark.parametrize(
+    ("argv", "why"),
+    [
+        (["--time-limit", "5000"], "arena: error: --time-limit: Input should be less than or equal to 3600"),
+        (["--radius", "3"], "arena: error: --radius: Input should be less than or equal to 2"),
+    ],
+)
+def test_options_are_checked_as_the_config_s_own_values_are(argv, why, capsys):
+    assert main(["plan", "--scenario", "maze", *argv]) == 2
+    assert capsys.readouterr().err.strip().startswith(why)

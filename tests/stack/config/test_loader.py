@@ -216,3 +216,25 @@ def test_unreadable_configs_are_one_line(tmp_path):
         load_config(latin)
     with pytest.raises(ConfigError, match="a scenario name of 300 characters: no file has a name that long"):
         load_config("x" * 300)
+
+
+@pytest.mark.parametrize(
+    "body, message",
+    [
+        (
+            "[perception]\ngrid_resolution_m = 1e-6\n",
+            r"perception\.grid_resolution_m: .*greater than or equal to 0\.0005",
+        ),
+        ("[camera]\nwidth_px = 100000\n", r"camera\.width_px: .*less than or equal to 8192"),
+        ("[physics]\nstep_s = 1e-9\n", r"physics\.step_s: .*greater than or equal to 0\.00001"),
+        ("[radio]\nbaud = 10\n", r"radio\.baud: .*greater than or equal to 1200"),
+        ("[safety]\npose_timeout_s = 1e9\n", r"safety\.pose_timeout_s: .*less than or equal to 60"),
+        ("[control]\nlinear_speed_m_s = 50.0\n", r"control\.linear_speed_m_s: .*less than or equal to 1"),
+        ("[planner]\nmax_iterations = 10000000000\n", r"planner\.max_iterations: .*less than or equal to"),
+    ],
+    ids=["grid-cells", "image-size", "physics-step", "baud", "timeout", "speed", "iterations"],
+)
+def test_values_that_would_exhaust_memory_or_never_end_are_refused(tmp_path, body, message):
+    with pytest.raises(ConfigError, match=message) as caught:
+        load_config(scenario(tmp_path, body))
+    assert "\n" not in str(caught.value)
