@@ -3,6 +3,9 @@ PYTHON ?= python3
 VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
+COMPILED := $(VENV)/.compiled
+KERNELS := stack/compiled.py stack/planning/collision.py stack/planning/tree.py \
+	stack/planning/postprocess.py stack/perception/occupancy.py
 
 .PHONY: run test lint bench clean
 
@@ -12,13 +15,18 @@ $(BIN)/python:
 
 $(STAMP): pyproject.toml | $(BIN)/python
 	$(BIN)/python -m pip install --quiet -e ".[test,cluster]"
-	$(BIN)/python -m arena.precompile
 	touch $(STAMP)
 
-run: $(STAMP)
+# The kernels again whenever their source changes (a stale build is never used: see
+# stack/compiled.py).
+$(COMPILED): $(STAMP) $(KERNELS)
+	$(BIN)/python -m arena.precompile
+	touch $(COMPILED)
+
+run: $(COMPILED)
 	$(BIN)/arena run four_robots
 
-test: $(STAMP)
+test: $(COMPILED)
 	$(BIN)/ruff check .
 	$(BIN)/ruff format --check .
 	$(BIN)/mypy
@@ -29,9 +37,9 @@ lint: $(STAMP)
 	$(BIN)/ruff format --check .
 	$(BIN)/mypy
 
-bench: $(STAMP)
+bench: $(COMPILED)
 	$(BIN)/python -m pip install --quiet -e ".[test,cluster,bench]"
 	for b in bench/bench_*.py; do $(BIN)/python $$b || exit 1; done
 
 clean:
-	rm -rf $(VENV) runs .pytest_cache
+	rm -rf $(VENV) runs .pytest_cache stack/_aot_kernels.*

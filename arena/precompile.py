@@ -1,19 +1,68 @@
-"""Compile every numba function of the project once, at installation, into numba's cache.
+"""Compile the project's kernels at installation: ahead of time where they can be, into numba's
+cache the rest.
 
-``make`` runs ``python -m arena.precompile`` after installing, so that the first
-``arena run`` on a fresh clone does not pay for compilation (about 12 s here)
-and a fresh process only loads the cached machine code.
+``make`` runs ``python -m arena.precompile`` after installing. The planners'
+kernels (:data:`stack.compiled.KERNEL_MODULES`) become one extension module
+for this machine's CPU, which a fresh ``arena plan`` loads in milliseconds
+without importing numba; every other kernel (the safety filter, the physics,
+the visibility graph) is compiled into numba's cache, so that the first
+``arena run`` on a fresh clone does not pay for compilation and a fresh
+process only loads the cached machine code.
 """
 
 from __future__ import annotations
 
+import importlib
+import os
 import time
+import warnings
+from pathlib import Path
 
 import numpy as np
 
 
+def compile_ahead() -> Path:
+    """Build :data:`stack.compiled.AOT_MODULE` from every entry kernel; returns its file."""
+    from numba.core.errors import NumbaPendingDeprecationWarning
+    from numba.pycc import CC
+
+    import stack
+    from stack import compiled
+
+    for name in compiled.KERNEL_MODULES:
+        importlib.import_module(name)
+    package, module = compiled.AOT_MODULE.rsplit(".", 1)
+    assert package == stack.__name__
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", NumbaPendingDeprecationWarning)
+        cc = CC(module)
+    cc.output_dir = str(Path(stack.__file__).parent)
+    cc.target_cpu = "host"
+    cc.verbose = False
+    for name, (function, signature) in sorted(compiled.ENTRIES.items()):
+        cc.export(name, signature)(function)
+    digest = compiled.source_digest()
+    cc.export("source_digest", "i8()")(_constant(digest))
+    cc.compile()
+    return next(Path(cc.output_dir).glob(f"{module}.*"))
+
+
+def _constant(value: int):  # noqa: ANN202  (a kernel for pycc)
+    def source_digest() -> int:
+        return value
+
+    return source_digest
+
+
 def main() -> None:
     started = time.perf_counter()
+    os.environ["MICROBOT_ARENA_JIT"] = "1"  # the build compiles from the JIT's kernels
+    try:
+        built = compile_ahead()
+    except Exception as exc:  # no C compiler, no Python headers: numba's JIT serves instead
+        print(f"ahead-of-time kernels not built ({type(exc).__name__}: {exc}); the planners use numba's JIT")
+    else:
+        print(f"ahead-of-time kernels: {built.name} ({time.perf_counter() - started:.1f} s)")
     from stack.config import load_config
     from stack.perception.occupancy import build_map, robot_radius_m
     from stack.perception.rays import cast_rays
@@ -22,7 +71,7 @@ def main() -> None:
     from stack.safety.monitor import CollisionMonitor
     from twin.physics import TwinWorld
 
-    load_compiled()  # the tree searches, edge checks and post-processing
+    load_compiled()  # the tree searches, edge checks and post-processing (numba's JIT, cached)
     wall = [np.array([[0.09, 0.0], [0.11, 0.0], [0.11, 0.15], [0.09, 0.15]])]
     occupancy = build_map(wall, width_m=0.2, height_m=0.2, resolution_m=0.01, guard_m=0.02)
     occupancy = occupancy.with_discs([(0.15, 0.15, 0.01)])

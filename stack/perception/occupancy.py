@@ -20,9 +20,9 @@ from collections.abc import Sequence
 from dataclasses import dataclass, replace
 
 import cv2
-import numba
 import numpy as np
 
+from stack.compiled import entry
 from stack.config.schema import ArenaConfig
 
 _SHIFT = 8
@@ -104,7 +104,7 @@ class OccupancyMap:
         return on_table & self.free[r, c]
 
 
-@numba.njit(cache=True)
+@entry("Tuple((b1[:, ::1], f4[:, ::1]))(b1[:, ::1], f4[:, ::1], f8[:, ::1], f8)")
 def _add_discs(occupied, clearance, discs, res):
     rows, cols = occupied.shape
     out_occupied = occupied.copy()

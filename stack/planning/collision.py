@@ -22,9 +22,9 @@ from __future__ import annotations
 import math
 import weakref
 
-import numba
 import numpy as np
 
+from stack.compiled import entry, inner
 from stack.perception.occupancy import OccupancyMap
 
 SQRT2 = math.sqrt(2.0)
@@ -40,7 +40,7 @@ def jump_grid(occupancy: OccupancyMap) -> np.ndarray:
     return grid
 
 
-@numba.njit(cache=True)
+@entry("u1[:, ::1](f4[:, ::1], f8, f8)")
 def _jump_cells(clearance: np.ndarray, guard: float, res: float) -> np.ndarray:
     rows, cols = clearance.shape
     out = np.empty((rows, cols), np.uint8)
@@ -54,7 +54,7 @@ def _jump_cells(clearance: np.ndarray, guard: float, res: float) -> np.ndarray:
     return out
 
 
-@numba.njit(cache=True)
+@entry("b1(f8, f8, u1[:, ::1], f8)")
 def point_free(x: float, y: float, grid: np.ndarray, res: float) -> bool:
     rows, cols = grid.shape
     if x < 0.0 or y < 0.0:
@@ -64,7 +64,7 @@ def point_free(x: float, y: float, grid: np.ndarray, res: float) -> bool:
     return r < rows and c < cols and grid[r, c] != 0
 
 
-@numba.njit(cache=True)
+@inner
 def _walk(x0: float, y0: float, x1: float, y1: float, grid: np.ndarray, res: float, dense: bool) -> bool:
     if not point_free(x1, y1, grid, res):
         return False
@@ -121,7 +121,7 @@ def _walk(x0: float, y0: float, x1: float, y1: float, grid: np.ndarray, res: flo
     return True
 
 
-@numba.njit(cache=True)
+@inner
 def probe_blocked(
     x0: float, y0: float, x1: float, y1: float, length: float, grid: np.ndarray, res: float, spacing: float
 ) -> bool:
@@ -145,19 +145,19 @@ def probe_blocked(
     return False
 
 
-@numba.njit(cache=True)
+@entry("b1(f8, f8, f8, f8, u1[:, ::1], f8)")
 def segment_free(x0: float, y0: float, x1: float, y1: float, grid: np.ndarray, res: float) -> bool:
     """Whether every cell the segment passes through is free (see the module docstring)."""
     return _walk(x0, y0, x1, y1, grid, res, False)
 
 
-@numba.njit(cache=True)
+@entry("b1(f8, f8, f8, f8, u1[:, ::1], f8)")
 def segment_free_dense(x0: float, y0: float, x1: float, y1: float, grid: np.ndarray, res: float) -> bool:
     """The same verdict by visiting every cell along the segment (the reference check)."""
     return _walk(x0, y0, x1, y1, grid, res, True)
 
 
-@numba.njit(cache=True)
+@entry("b1(f8[:, ::1], u1[:, ::1], f8, b1)")
 def path_free(path: np.ndarray, grid: np.ndarray, res: float, dense: bool) -> bool:
     for k in range(path.shape[0] - 1):
         if not _walk(path[k, 0], path[k, 1], path[k + 1, 0], path[k + 1, 1], grid, res, dense):

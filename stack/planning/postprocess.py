@@ -21,14 +21,14 @@ from __future__ import annotations
 
 import math
 
-import numba
 import numpy as np
 
+from stack.compiled import entry, inner
 from stack.perception.occupancy import OccupancyMap
 from stack.planning.collision import jump_grid, segment_free
 
 
-@numba.njit(cache=True)
+@entry("f8[:, ::1](f8[:, ::1], u1[:, ::1], f8)")
 def _greedy(route, grid, res):
     n = route.shape[0]
     keep = np.zeros(n, np.int64)
@@ -49,7 +49,7 @@ def _greedy(route, grid, res):
     return out
 
 
-@numba.njit(cache=True)
+@inner
 def _point_at(route, lengths, s):
     """The point at arc length s along the route, and the segment it lies on."""
     k = 0
@@ -64,7 +64,7 @@ def _point_at(route, lengths, s):
     )
 
 
-@numba.njit(cache=True)
+@entry("f8[:, ::1](f8[:, ::1], f8[:, ::1], u1[:, ::1], f8)")
 def _partial_shortcuts(route, randoms, grid, res):
     for row in range(randoms.shape[0]):
         n = route.shape[0]
@@ -101,7 +101,7 @@ def _partial_shortcuts(route, randoms, grid, res):
     return route
 
 
-@numba.njit(cache=True)
+@entry("f8[:, ::1](f8[:, ::1], u1[:, ::1], f8, i8)")
 def _tighten(route, grid, res, passes):
     """Pull each interior waypoint towards the chord of its neighbours as far as stays free."""
     for _ in range(passes):
@@ -137,7 +137,7 @@ def _subdivide(route: np.ndarray) -> np.ndarray:
     return out
 
 
-@numba.njit(cache=True)
+@inner
 def _drop_collinear(route):
     """Drop repeated waypoints and waypoints on the straight line through their neighbours.
 
@@ -159,7 +159,7 @@ def _drop_collinear(route):
     return route[keep]
 
 
-@numba.njit(cache=True)
+@entry("f8[:, ::1](f8[:, ::1], u1[:, ::1], f8)")
 def _chaikin(route, grid, res):
     n = route.shape[0]
     out = np.empty((2 * n, 2))

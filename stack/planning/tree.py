@@ -23,9 +23,9 @@ from __future__ import annotations
 
 import math
 
-import numba
 import numpy as np
 
+from stack.compiled import entry, inner
 from stack.planning.collision import point_free, probe_blocked, segment_free
 
 # Indices into the int state vector.
@@ -61,14 +61,14 @@ class Tree:
         return int(self.state[N_NODES])
 
 
-@numba.njit(cache=True)
+@inner
 def _bucket_of(x: float, y: float, size: float, bx: int, by: int) -> int:
     i = min(max(int(x / size), 0), bx - 1)
     j = min(max(int(y / size), 0), by - 1)
     return j * bx + i
 
 
-@numba.njit(cache=True)
+@entry("void(f8[:, ::1], i8[::1], f8[::1], i8[::1], i8[::1], i8[::1], f8, f8, f8, i8, i8)")
 def add_root(nodes, parent, cost, bucket_head, bucket_next, state, x, y, size, bx, by):
     nodes[0, 0] = x
     nodes[0, 1] = y
@@ -80,7 +80,7 @@ def add_root(nodes, parent, cost, bucket_head, bucket_next, state, x, y, size, b
     state[N_NODES] = 1
 
 
-@numba.njit(cache=True)
+@inner
 def _nearest(nodes, bucket_head, bucket_next, x, y, size, bx, by):
     ci = min(max(int(x / size), 0), bx - 1)
     cj = min(max(int(y / size), 0), by - 1)
@@ -111,7 +111,7 @@ def _nearest(nodes, bucket_head, bucket_next, x, y, size, bx, by):
     return best
 
 
-@numba.njit(cache=True)
+@inner
 def _near(nodes, bucket_head, bucket_next, x, y, radius, size, bx, by, out, out_d):
     """Nodes within ``radius`` of (x, y) into ``out``, their distances into ``out_d``; returns how many."""
     reach = int(math.ceil(radius / size))
@@ -132,7 +132,7 @@ def _near(nodes, bucket_head, bucket_next, x, y, radius, size, bx, by, out, out_
     return count
 
 
-@numba.njit(cache=True)
+@inner
 def _unlink_child(first_child, next_sibling, parent_node, child):
     k = first_child[parent_node]
     if k == child:
@@ -145,7 +145,7 @@ def _unlink_child(first_child, next_sibling, parent_node, child):
         k = next_sibling[k]
 
 
-@numba.njit(cache=True)
+@inner
 def _shift_subtree_costs(first_child, next_sibling, cost, root, delta, stack):
     top = 0
     k = first_child[root]
@@ -164,7 +164,7 @@ def _shift_subtree_costs(first_child, next_sibling, cost, root, delta, stack):
             k = next_sibling[k]
 
 
-@numba.njit(cache=True)
+@entry("Tuple((f8, i8))(f8[:, ::1], f8[::1], i8[::1], i8[::1], f8, f8)")
 def best_goal(nodes, cost, goal_nodes, state, gx, gy):
     """Cheapest route cost through a node that connects to the goal, and that node."""
     best = math.inf
@@ -178,7 +178,10 @@ def best_goal(nodes, cost, goal_nodes, state, gx, gy):
     return best, which
 
 
-@numba.njit(cache=True)
+@entry(
+    "void(f8[:, ::1], i8[::1], f8[::1], i8[::1], i8[::1], i8[::1], i8[::1], i8[::1], i8[::1],"
+    " i8[::1], f8[::1], i8[::1], f8[::1], f8[:, ::1], f8[::1], u1[:, ::1], i8, i8, i8, b1, b1)"
+)
 def grow(
     nodes,
     parent,

@@ -1,0 +1,105 @@
+"""Compiled kernels: compiled ahead of time where installed, numba's JIT otherwise.
+
+A hot loop is written once, in numba's subset of Python, and marked
+``@entry("signature")`` when Python calls it, ``@inner`` when only other
+kernels do. At installation (``make``, ``python -m arena.precompile``) every
+entry of :data:`KERNEL_MODULES` is compiled ahead of time (``numba.pycc``)
+into one extension module, :data:`AOT_MODULE`, for this machine's CPU. A
+process that finds it, built from the kernels' current source, takes each
+entry from it and never imports numba: in a fresh process numba's import and
+its type system's set-up on the first call cost about 0.6 s, more than the
+planning they serve. Without it (a checkout installed without ``make``, a
+kernel edited since, or ``MICROBOT_ARENA_JIT=1`` in the environment), each
+kernel is numba's ``njit(cache=True)``, as the build itself needs.
+"""
+
+from __future__ import annotations
+
+import functools
+import hashlib
+import importlib
+import importlib.util
+import logging
+import os
+from collections.abc import Callable
+from pathlib import Path
+from types import ModuleType
+from typing import Any, TypeVar, cast
+
+log = logging.getLogger(__name__)
+
+F = TypeVar("F", bound=Callable[..., Any])
+
+AOT_MODULE = "stack._aot_kernels"
+KERNEL_MODULES = (
+    "stack.planning.collision",
+    "stack.planning.tree",
+    "stack.planning.postprocess",
+    "stack.perception.occupancy",
+)
+"""The modules whose kernels are compiled ahead of time: the planners' whole path."""
+JIT_ONLY = "MICROBOT_ARENA_JIT"
+"""Set (to anything but "" or "0") to use numba's JIT even where the compiled module exists."""
+
+ENTRIES: dict[str, tuple[Callable[..., Any], str]] = {}
+"""Export name -> (the Python function, its signature): what the build compiles."""
+
+
+def export_name(function: Callable[..., Any]) -> str:
+    return f"{function.__module__.replace('.', '_')}__{function.__name__}"
+
+
+def source_digest() -> int:
+    """A digest of the kernel modules' source, as a positive int64 (the compiled module
+    carries the one it was built from)."""
+    digest = hashlib.sha256()
+    for name in KERNEL_MODULES:
+        spec = importlib.util.find_spec(name)
+        assert spec is not None and spec.origin is not None, name
+        digest.update(Path(spec.origin).read_bytes())
+    return int.from_bytes(digest.digest()[:8], "little") >> 1
+
+
+@functools.cache
+def aot_module() -> ModuleType | None:
+    """The compiled module, when it exists, is wanted and matches the source."""
+    if os.environ.get(JIT_ONLY, "") not in ("", "0"):
+        return None
+    try:
+        module = importlib.import_module(AOT_MODULE)
+    except ImportError:
+        return None
+    if module.source_digest() != source_digest():
+        log.warning(
+            "the compiled kernels are older than their source: using numba's JIT "
+            "(run `make` or `python -m arena.precompile` to compile them again)"
+        )
+        return None
+    return module
+
+
+def entry(signature: str) -> Callable[[F], F]:
+    """A kernel Python calls, with its numba signature (the types of the arguments the
+    callers pass, and of the result)."""
+
+    def mark(function: F) -> F:
+        name = export_name(function)
+        ENTRIES[name] = (function, signature)
+        compiled = aot_module()
+        if compiled is not None:
+            return getattr(compiled, name)
+        return _jit(function)
+
+    return mark
+
+
+def inner(function: F) -> F:
+    """A kernel only other kernels call: compiled into them (a plain function where the
+    compiled module serves every entry)."""
+    return function if aot_module() is not None else _jit(function)
+
+
+def _jit(function: F) -> F:
+    import numba
+
+    return cast(F, numba.njit(cache=True)(function))
