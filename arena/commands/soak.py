@@ -20,7 +20,7 @@ from pathlib import Path
 
 from arena.arguments import positive, seed, whole
 from arena.errors import UsageError
-from arena.run_folders import check_empty_out, new_run_folder, write_text_atomically
+from arena.run_folders import write_text_atomically
 from arena.signals import EXIT_STATUS
 from stack.config.paths import DEFAULT_SCENARIO
 
@@ -47,8 +47,8 @@ def configure(soak: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from arena.soak.summary import soak_passed, soak_summary
-    from arena.sweep.runner import run_sweep
-    from arena.sweep.spec import SPEC_COPY, SpecError, SweepSettings, SweepSpec, load_spec
+    from arena.sweep.runner import run_sweep, sweep_folder
+    from arena.sweep.spec import SpecError, SweepSettings, SweepSpec, load_spec
     from arena.sweep.table import ResultTable
     from arena.sweep.version import code_version
     from stack.config import load_config
@@ -73,15 +73,7 @@ def run(args: argparse.Namespace) -> int:
         loaded = load_spec(Path(f"<arena soak {args.scenario}>"), code_version(), spec)
     except SpecError as exc:
         raise UsageError(str(exc)) from None
-    if args.resume:
-        if args.out is None or not (args.out / SPEC_COPY).is_file():
-            raise UsageError("--resume needs --out: the folder of the soak to continue")
-        out = args.out
-    elif args.out is None:
-        out = new_run_folder(Path("runs"), f"soak-{config.scenario.name}")
-    else:
-        check_empty_out(args.out, "--resume continues the soak in it")
-        out = args.out
+    out = sweep_folder(args.out, args.resume, f"soak-{config.scenario.name}", "soak")
     started = time.perf_counter()
     outcome = run_sweep(loaded, out, workers=args.workers, resume=args.resume, progress=not args.no_progress)
     table = ResultTable(out, spec)

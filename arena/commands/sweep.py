@@ -8,7 +8,6 @@ from pathlib import Path
 
 from arena.arguments import whole
 from arena.errors import UsageError
-from arena.run_folders import check_empty_out, new_run_folder
 from arena.signals import EXIT_STATUS
 
 
@@ -34,8 +33,8 @@ def configure(sweep: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from arena.sweep.report import write_report
-    from arena.sweep.runner import run_sweep
-    from arena.sweep.spec import SPEC_COPY, SpecError, load_spec, resolve_spec
+    from arena.sweep.runner import run_sweep, sweep_folder
+    from arena.sweep.spec import SpecError, load_spec, resolve_spec
     from arena.sweep.version import code_version
 
     try:
@@ -43,15 +42,7 @@ def run(args: argparse.Namespace) -> int:
     except SpecError as exc:
         raise UsageError(str(exc)) from None
     name = loaded.spec.sweep.name
-    if args.resume:
-        if args.out is None or not (args.out / SPEC_COPY).is_file():
-            raise UsageError("--resume needs --out: the folder of the sweep to continue")
-        out = args.out
-    elif args.out is None:
-        out = new_run_folder(Path("runs"), f"sweep-{name}")
-    else:
-        check_empty_out(args.out, "--resume continues the sweep in it")
-        out = args.out
+    out = sweep_folder(args.out, args.resume, f"sweep-{name}")
     executor = "ray" if args.ray is not None else "local"
     where = (
         "Ray" + (f" at {args.ray}" if args.ray else " (started here)")

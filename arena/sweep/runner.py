@@ -10,7 +10,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 from pathlib import Path
 
-from arena.run_folders import write_text_atomically
+from arena.errors import UsageError
+from arena.run_folders import check_empty_out, new_run_folder, write_text_atomically
 from arena.signals import Terminated, sigterm_raises
 from arena.sweep.executors import EXECUTORS
 from arena.sweep.spec import SPEC_COPY, LoadedSpec
@@ -32,6 +33,19 @@ class SweepOutcome:
     """Rows of a previous run moved aside: another spec or code version."""
     ended_by: str
     """"finished", "interrupt" or "terminate"."""
+
+
+def sweep_folder(out: Path | None, resume: bool, stem: str, what: str = "sweep") -> Path:
+    """Where a sweep writes: ``out`` to continue it (``resume``), a new or empty ``out``, or a
+    new ``runs/<stem>-<timestamp>``."""
+    if resume:
+        if out is None or not (out / SPEC_COPY).is_file():
+            raise UsageError(f"--resume needs --out: the folder of the {what} to continue")
+        return out
+    if out is None:
+        return new_run_folder(Path("runs"), stem)
+    check_empty_out(out, f"--resume continues the {what} in it")
+    return out
 
 
 def run_sweep(
