@@ -71,6 +71,29 @@ class CollisionMonitor(SafetyFilter):
         self._yielding = np.zeros((n, n), bool)
         self._speed_when_seen = np.zeros(n)
         """Each robot's forward speed [m/s] on the last tick its pose was fresh."""
+        self._load_compiled()
+
+    @staticmethod
+    def _load_compiled() -> None:
+        """Load the compiled geometry now, not on the first tick: with the robots driving, a
+        fresh process would otherwise stall its loop for as long as loading takes."""
+        poses, flags = np.zeros((2, 3)), np.zeros((2, 2, 2, 2), bool)
+        pairs = np.zeros((2, 2), bool)
+        _circles_and_lanes(
+            poses,
+            np.ones(2, bool),
+            np.zeros(2),
+            np.ones(2),
+            flags,
+            pairs,
+            pairs.copy(),
+            0.0,
+            0.0,
+            0.1,
+            0.1,
+            0.1,
+            0.0,
+        )
 
     @classmethod
     def from_config(cls, config: ArenaConfig, robot_ids: list[int]) -> CollisionMonitor:
