@@ -43,6 +43,34 @@ def test_a_head_on_swap_in_a_corridor_ends_without_contact(twin_mission):
     assert sum(r.replans for r in report.robots.values()) == 1  # not round and round each other
 
 
+def test_a_robot_boxed_in_a_parked_one_s_lane_steps_back_before_it_goes_round(twin_mission):
+    # 2 is parked right in 1's lane, nearer than a full-width pass round it can begin
+    from stack.perception.occupancy import robot_radius_m
+
+    robots = [
+        {"id": 1, "start_xy_m": [0.40, 0.40], "start_heading_deg": 0.0, "goal_xy_m": [0.90, 0.40]},
+        {"id": 2, "start_xy_m": [0.49, 0.42], "start_heading_deg": 90.0},
+    ]
+    config = build_config("four_robots", robots, [], control=FAST)
+    twin, mission = twin_mission(config)
+    planned = []
+    mission.bus.subscribe(planned.append, RoutePlanned)
+    mission.survey()
+    mission.commands.plan_all()
+    mission.commands.start_all()
+    report = mission.run(120.0)
+    assert report.robots[1].reached and len(twin.world.contacts) == 0
+    replans = [e for e in planned if e.replanned]
+    assert len(replans) == 1, "one replan, not one every few seconds"
+    first, second = replans[0].result.route[:2]
+    parked = np.array([0.49, 0.42])
+    safety = config.safety
+    pass_from = 2 * robot_radius_m(config) + safety.min_gap_m + safety.pass_clearance_m
+    assert np.linalg.norm(second - parked) == pytest.approx(pass_from, abs=1e-6)
+    away = (first - parked) / np.linalg.norm(first - parked)
+    assert np.dot(second - first, away) == pytest.approx(np.linalg.norm(second - first)), "straight back"
+
+
 def test_four_robots_crossing_reach_their_goals_without_contact(twin_mission):
     twin, mission = twin_mission(four_robots())
     events = []
