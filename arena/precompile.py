@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import importlib
 import os
+import tempfile
 import time
 import warnings
 from pathlib import Path
@@ -22,7 +23,9 @@ import numpy as np
 
 
 def compile_ahead() -> Path:
-    """Build :data:`stack.compiled.AOT_MODULE` from every entry kernel; returns its file."""
+    """Build :data:`stack.compiled.AOT_MODULE` from every entry kernel; returns its file. The
+    build goes to a folder of its own and is then renamed into place, so that a process that
+    has the old one loaded keeps it whole."""
     from numba.core.errors import NumbaPendingDeprecationWarning
     from numba.pycc import CC
 
@@ -36,15 +39,30 @@ def compile_ahead() -> Path:
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", NumbaPendingDeprecationWarning)
         cc = CC(module)
-    cc.output_dir = str(Path(stack.__file__).parent)
-    cc.target_cpu = "host"
-    cc.verbose = False
-    for name, (function, signature) in sorted(compiled.ENTRIES.items()):
-        cc.export(name, signature)(function)
-    digest = compiled.source_digest()
-    cc.export("source_digest", "i8()")(_constant(digest))
-    cc.compile()
-    return next(Path(cc.output_dir).glob(f"{module}.*"))
+    home = Path(stack.__file__).parent
+    with tempfile.TemporaryDirectory(dir=home, prefix=".build-") as build:
+        cc.output_dir = build
+        cc.target_cpu = "host"
+        cc.verbose = False
+        for name, (function, signature) in sorted(compiled.ENTRIES.items()):
+            cc.export(name, signature)(function)
+        cc.export("source_digest", "i8()")(_constant(compiled.source_digest()))
+        cc.compile()
+        built = next(Path(build).glob(f"{module}.*"))
+        target = home / built.name
+        os.replace(built, target)
+    return target
+
+
+def up_to_date() -> bool:
+    """Whether the compiled kernels exist and were built from the kernels' current source."""
+    from stack import compiled
+
+    try:
+        module = importlib.import_module(compiled.AOT_MODULE)
+    except ImportError:
+        return False
+    return bool(module.source_digest() == compiled.source_digest())
 
 
 def _constant(value: int):  # noqa: ANN202  (a kernel for pycc)
@@ -58,11 +76,12 @@ def main() -> None:
     started = time.perf_counter()
     os.environ["MICROBOT_ARENA_JIT"] = "1"  # the build compiles from the JIT's kernels
     try:
-        built = compile_ahead()
+        built = None if up_to_date() else compile_ahead()
     except Exception as exc:  # no C compiler, no Python headers: numba's JIT serves instead
         print(f"ahead-of-time kernels not built ({type(exc).__name__}: {exc}); the planners use numba's JIT")
     else:
-        print(f"ahead-of-time kernels: {built.name} ({time.perf_counter() - started:.1f} s)")
+        what = "up to date" if built is None else f"{built.name} built"
+        print(f"ahead-of-time kernels: {what} ({time.perf_counter() - started:.1f} s)")
     from stack.config import load_config
     from stack.perception.occupancy import build_map, robot_radius_m
     from stack.perception.rays import cast_rays

@@ -153,7 +153,7 @@ class RobotConfig(_Model):
     """Offset of the inverse-kinematics control point ahead of the axle [m]."""
     marker_paper_m: Positive = 0.05
     """Side of the white paper square the marker is printed on [m]."""
-    firmware_watchdog_s: Annotated[float, Field(gt=0, le=60)] = 0.5
+    firmware_watchdog_s: Positive = 0.5
     """A robot stops by itself when no command arrived for this long [s]."""
     battery: BatteryConfig = BatteryConfig()
 

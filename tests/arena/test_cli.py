@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import shutil
 import subprocess
 import sys
 
@@ -62,7 +63,10 @@ def test_the_choices_come_from_the_registries(capsys):
     assert "(choose from 'informed', 'rrtstar')" in capsys.readouterr().err
 
 
-def test_precompile_fills_the_compiled_code_cache():
+def test_precompile_builds_the_kernels_once_and_fills_the_compiled_code_cache():
     result = subprocess.run([sys.executable, "-m", "arena.precompile"], capture_output=True, text=True)
     assert result.returncode == 0, result.stderr
-    assert result.stdout.startswith("compiled code ready")
+    first, last = result.stdout.splitlines()
+    if shutil.which("cc") is not None:
+        assert first.startswith("ahead-of-time kernels: up to date"), "make built them from this source"
+    assert last.startswith("compiled code ready")
