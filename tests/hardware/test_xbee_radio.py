@@ -71,8 +71,8 @@ def test_wheel_commands_reach_each_robot_with_a_delivery_status(link):
         radio.send_wheels([WheelCommand(rid, 10.0 * rid, -5.0 * rid) for rid in ADDRESS_OF])
         assert wait_for(lambda: robots.wheels[4] == (40.0, -20.0))
         assert robots.wheels[1] == (10.0, -10.0 / 2)
-        assert wait_for(lambda: sum(s.sent for s in radio.stats.values()) == 4)
-        statuses = radio.poll().statuses
+        statuses = []  # a frame counts as sent before its status comes back: wait for the statuses
+        assert wait_for(lambda: statuses.extend(radio.poll().statuses) or len(statuses) >= 4)
         assert sorted(s.robot_id for s in statuses) == [1, 2, 3, 4]
         assert all(s.status is Delivery.SUCCESS for s in statuses)
     finally:
