@@ -97,7 +97,7 @@ def _partial_shortcuts(route, randoms, grid, res):
         out[ka + 2, 0] = bx
         out[ka + 2, 1] = by
         out[ka + 3 :] = route[kb + 1 :]
-        route = _drop_collinear(out)
+        route = _drop_collinear(out, grid, res)
     return route
 
 
@@ -125,7 +125,7 @@ def _tighten(route, grid, res, passes):
                     hi = mid
             route[k, 0] = px + lo * (cx - px)
             route[k, 1] = py + lo * (cy - py)
-    return _drop_collinear(route)
+    return _drop_collinear(route, grid, res)
 
 
 def _subdivide(route: np.ndarray) -> np.ndarray:
@@ -138,11 +138,15 @@ def _subdivide(route: np.ndarray) -> np.ndarray:
 
 
 @inner
-def _drop_collinear(route):
-    """Drop repeated waypoints and waypoints on the straight line through their neighbours.
+def _drop_collinear(route, grid, res):
+    """Drop repeated waypoints and waypoints on the straight line through their neighbours,
+    where the one segment that replaces their two is itself free.
 
     Each waypoint is judged against the last one kept (not its original
-    neighbour), so that two coinciding corners do not both vanish.
+    neighbour), so that two coinciding corners do not both vanish. "On the
+    line" is to within 1e-9 rad, and a route pulled taut runs along the guard
+    band's cells: through a cell's corner the two segments can pass where the
+    one does not, so the one is checked before it replaces them.
     """
     n = route.shape[0]
     keep = np.ones(n, np.bool_)
@@ -152,7 +156,9 @@ def _drop_collinear(route):
         vx, vy = route[k + 1, 0] - route[k, 0], route[k + 1, 1] - route[k, 1]
         lu, lv = math.hypot(ux, uy), math.hypot(vx, vy)
         straight = abs(ux * vy - uy * vx) < 1e-9 * lu * lv and ux * vx + uy * vy > 0
-        if lu < 1e-9 or lv < 1e-9 or straight:
+        if (lu < 1e-9 or lv < 1e-9 or straight) and segment_free(
+            route[last, 0], route[last, 1], route[k + 1, 0], route[k + 1, 1], grid, res
+        ):
             keep[k] = False
         else:
             last = k

@@ -150,8 +150,35 @@ def test_coinciding_waypoints_do_not_both_vanish_when_tidying_a_route():
 
     corner = [0.65, 0.20]
     route = np.array([[0.60, 0.20], corner, corner, [0.65, 0.30], [0.70, 0.30], [0.80, 0.30]])
-    tidy = _drop_collinear(route)
+    free = np.full((400, 600), 255, np.uint8)
+    tidy = _drop_collinear(route, free, 0.002)
     assert tidy.tolist() == [[0.60, 0.20], corner, [0.65, 0.30], [0.80, 0.30]]
+
+
+GUARD_BAND_EDGE = [  # blocked cells (#) of a guard band's edge, from row 269, column 277, 2 mm cells
+    "............#####",
+    "........#########",
+    ".....############",
+    "..###############",
+    "#################",
+]
+"""Where a soak episode's replan was pulled taut along the band (seed 575 of the default faults)."""
+
+
+def test_a_waypoint_on_the_line_stays_where_the_one_segment_would_cross_a_blocked_cell():
+    # two segments that each keep out of the band, through a waypoint on their line (to 1e-9
+    # rad); the one segment that would replace them clips a blocked cell's corner
+    from stack.planning.collision import segment_free_dense
+    from stack.planning.postprocess import _drop_collinear
+
+    res = 0.002
+    grid = np.ones((400, 600), np.uint8)
+    for k, row in enumerate(GUARD_BAND_EDGE):
+        grid[269 + k, 277 : 277 + len(row)] = [0 if c == "#" else 1 for c in row]
+    route = np.array([[0.56818926, 0.54054513], [0.57198695, 0.53940182], [0.57578464, 0.53825852]])
+    halves = [segment_free_dense(*route[k], *route[k + 1], grid, res) for k in (0, 1)]
+    assert halves == [True, True] and not segment_free_dense(*route[0], *route[2], grid, res)
+    assert _drop_collinear(route, grid, res).tolist() == route.tolist()
 
 
 class FakeClock:
