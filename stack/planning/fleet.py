@@ -25,7 +25,7 @@ import numpy as np
 from stack.config.schema import ArenaConfig, PlannerConfig
 from stack.perception.occupancy import OccupancyMap, build_map, guard_band_m, robot_radius_m
 from stack.planning.crossings import Crossing, route_crossings
-from stack.planning.planner import load_compiled, plan_route
+from stack.planning.planner import plan_route
 from stack.planning.result import PlanningError, PlanResult
 
 
@@ -108,11 +108,14 @@ class FleetPlanner:
 
     def _executor(self) -> Executor:
         if self._pool is None:
-            load_compiled()  # compiled code loads once here; forked workers inherit it
-            method = "fork" if "fork" in multiprocessing.get_all_start_methods() else "spawn"
-            self._pool = ProcessPoolExecutor(
-                max_workers=self.workers, mp_context=multiprocessing.get_context(method)
-            )
+            # Workers fork from a fresh single-threaded server, never from this process: a
+            # child forked while one of OpenCV's threads here held its pool's lock waits on
+            # that lock for good (seen in the test suite, under load).
+            method = "forkserver" if "forkserver" in multiprocessing.get_all_start_methods() else "spawn"
+            context = multiprocessing.get_context(method)
+            if method == "forkserver":
+                context.set_forkserver_preload(["stack.planning.fleet"])
+            self._pool = ProcessPoolExecutor(max_workers=self.workers, mp_context=context)
         return self._pool
 
     def plan(
