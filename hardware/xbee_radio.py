@@ -126,8 +126,6 @@ class XBeeRadio:
         self._wheels: dict[int, tuple[int, WheelCommand]] = {}
         self._urgent: list[tuple[int, Message]] = []
         self._wake = threading.Event()
-        self._sent_all = threading.Event()
-        """Set while nothing waits to be sent."""
         self._stop = threading.Event()
         self._report: queue.SimpleQueue = queue.SimpleQueue()
         self.device.add_data_received_callback(self._received)
@@ -146,7 +144,6 @@ class XBeeRadio:
     def send_wheels(self, commands: Sequence[WheelCommand]) -> list[int]:
         seqs = []
         with self._lock:
-            self._sent_all.clear()
             for command in commands:
                 self._check(command.robot_id)
                 seq = self._next_seq()
@@ -158,14 +155,12 @@ class XBeeRadio:
     def request_battery(self, robot_id: int) -> None:
         self._check(robot_id)
         with self._lock:
-            self._sent_all.clear()
             self._urgent.append((robot_id, BatteryRequest(self._next_seq())))
         self._wake.set()
 
     def ping(self, robot_id: int) -> None:
         self._check(robot_id)
         with self._lock:
-            self._sent_all.clear()
             self._urgent.append((robot_id, Ping(self._next_seq())))
         self._wake.set()
 
@@ -174,7 +169,6 @@ class XBeeRadio:
         for rid in ids:
             self._check(rid)
         with self._lock:
-            self._sent_all.clear()
             for rid in ids:
                 self._wheels.pop(rid, None)
             stops = [(rid, Stop(self._next_seq())) for rid in ids]
@@ -261,9 +255,6 @@ class XBeeRadio:
                 rest = spacing - (time.monotonic() - started)
                 if rest > 0:
                     time.sleep(rest)
-            with self._lock:
-                if not self._urgent and not self._wheels:
-                    self._sent_all.set()
 
     def _send_one(self, robot_id: int, message: Message) -> None:
         stats = self.stats[robot_id]

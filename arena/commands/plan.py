@@ -149,13 +149,14 @@ def run_plan(args: argparse.Namespace) -> int:
     return 0 if result.solved else 1
 
 
-OPTION_OF = {
-    "planner": "--planner",
-    "nodes": "--nodes",
-    "epsilon_m": "--epsilon",
-    "radius_m": "--radius",
-    "time_limit_s": "--time-limit",
+OPTIONS = {
+    "planner": "planner",
+    "nodes": "nodes",
+    "epsilon_m": "epsilon",
+    "radius_m": "radius",
+    "time_limit_s": "time_limit",
 }
+"""Planner config keys -> the options that set them (their argparse names)."""
 
 
 def _planner_params(base: Any, args: argparse.Namespace) -> Any:
@@ -165,15 +166,10 @@ def _planner_params(base: Any, args: argparse.Namespace) -> Any:
     from stack.config.loader import first_error
     from stack.config.schema import PlannerConfig
 
-    given = {
-        "planner": args.planner,
-        "nodes": args.nodes,
-        "epsilon_m": args.epsilon,
-        "radius_m": args.radius,
-        "time_limit_s": args.time_limit,
-    }
     tree = base.model_dump()
-    tree.update({k: v for k, v in given.items() if v is not None})
+    tree.update(
+        {key: getattr(args, name) for key, name in OPTIONS.items() if getattr(args, name) is not None}
+    )
     tree["shrinking_radius"] = args.shrinking_radius or base.shrinking_radius
     tree["shortcut"] = base.shortcut and not args.no_shortcut
     tree["smooth"] = args.smooth or base.smooth
@@ -181,7 +177,8 @@ def _planner_params(base: Any, args: argparse.Namespace) -> Any:
         return PlannerConfig.model_validate(tree)
     except ValidationError as exc:
         key, message = first_error(exc)
-        raise UsageError(f"{OPTION_OF.get(key, key)}: {message}") from None
+        option = f"--{OPTIONS[key].replace('_', '-')}" if key in OPTIONS else key
+        raise UsageError(f"{option}: {message}") from None
 
 
 def _scenario_endpoints(config, args) -> tuple[tuple[float, float], tuple[float, float]]:

@@ -49,7 +49,6 @@ def run(args: argparse.Namespace) -> int:
     from arena.soak.summary import soak_passed, soak_summary
     from arena.sweep.runner import run_sweep, sweep_folder
     from arena.sweep.spec import SpecError, SweepSettings, SweepSpec, load_spec
-    from arena.sweep.table import ResultTable
     from arena.sweep.version import code_version
     from stack.config import load_config
 
@@ -76,10 +75,8 @@ def run(args: argparse.Namespace) -> int:
     out = sweep_folder(args.out, args.resume, f"soak-{config.scenario.name}", "soak")
     started = time.perf_counter()
     outcome = run_sweep(loaded, out, workers=args.workers, resume=args.resume, progress=not args.no_progress)
-    table = ResultTable(out, spec)
-    table.load({cell.key for cell in loaded.cells})
     summary = soak_summary(
-        list(table.rows.values()),
+        outcome.rows,
         faults=args.faults,
         scenario=config.scenario.name,
         wall_s=time.perf_counter() - started,

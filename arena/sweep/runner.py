@@ -33,6 +33,8 @@ class SweepOutcome:
     """Rows of a previous run moved aside: another spec or code version."""
     ended_by: str
     """"finished", "interrupt" or "terminate"."""
+    rows: list[dict]
+    """Every row the table holds: this sweep's and those a previous run finished."""
 
 
 def sweep_folder(out: Path | None, resume: bool, stem: str, what: str = "sweep") -> Path:
@@ -100,4 +102,5 @@ def run_sweep(
             if pool is not None:
                 pool.close()
             table.flush()
-    return SweepOutcome(folder, len(cells), ran, len(cells) - len(tasks), failed, superseded, ended_by)
+    rows = list(table.rows.values())
+    return SweepOutcome(folder, len(cells), ran, len(cells) - len(tasks), failed, superseded, ended_by, rows)

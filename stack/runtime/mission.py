@@ -114,9 +114,9 @@ class Mission:
         self.started_s = 0.0
         self.camera_stopped = False
         self.lost: DeviceLost | None = None
+        """The device whose loss ended (or, for a loop driven tick by tick, stopped) the mission."""
         self.stops: dict[int, StopOutcome] = {}
         """How each robot's stop went when the loop last ended (sent, resent, confirmed)."""
-        """The device whose loss ended (or, for a loop driven tick by tick, stopped) the mission."""
         self.ended_by = ""
         """How the last :meth:`run` ended: "finished" (every robot done, failed or idle) or
         "time ran out"; "" while it runs, or when it raised."""

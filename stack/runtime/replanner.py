@@ -22,7 +22,7 @@ import logging
 import numpy as np
 
 from stack.config.schema import ArenaConfig
-from stack.perception.occupancy import guard_band_m, robot_radius_m
+from stack.perception.occupancy import OccupancyMap, guard_band_m, robot_radius_m
 from stack.planning.collision import jump_grid, point_free, segment_free
 from stack.planning.planner import plan_route
 from stack.planning.result import PlanningError
@@ -73,10 +73,13 @@ class Replanner:
             slot.next_replan_s = now_s + REPLAN_RETRY_S
             here = poses[self.fleet.index[rid], :2]
             centres = [poses[self.fleet.index[h], :2] for h in holders]
-            start = self._step_back(here, centres)
+            occupancy = self.routes.map_with(self._discs(here, centres))
+            start = self._step_back(here, centres, occupancy)
+            if start is not here:
+                occupancy = self.routes.map_with(self._discs(start, centres))
             try:
                 result = plan_route(
-                    self.routes.map_with(self._discs(start, centres)),
+                    occupancy,
                     start,
                     slot.goal_m,
                     self.params,
@@ -107,16 +110,16 @@ class Replanner:
             discs.append((float(centre[0]), float(centre[1]), max(min(self.disc_radius_m, room), 0.0)))
         return discs
 
-    def _step_back(self, here: np.ndarray, centres: list[np.ndarray]) -> np.ndarray:
+    def _step_back(self, here: np.ndarray, centres: list[np.ndarray], occupancy: OccupancyMap) -> np.ndarray:
         """Where the new route starts: ``here``, or, inside the lane of the nearest holder,
-        the point straight back from it where a full-width pass begins (when the map and the
-        other holders leave the way there free)."""
+        the point straight back from it where a full-width pass begins (when ``occupancy``,
+        the map with the holders as seen from ``here``, and the other holders leave the way
+        there free)."""
         nearest = min(centres, key=lambda c: float(np.linalg.norm(c - here)))
         gap = float(np.linalg.norm(nearest - here))
         if gap >= self.pass_from_m or gap == 0.0:
             return here
         back = here + (here - nearest) / gap * (self.pass_from_m - gap)
-        occupancy = self.routes.map_with(self._discs(here, centres))
         grid, res = jump_grid(occupancy), occupancy.resolution_m
         others = [c for c in centres if c is not nearest]
         if (
