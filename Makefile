@@ -5,7 +5,7 @@ BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 COMPILED := $(VENV)/.compiled
 KERNELS := stack/compiled.py stack/planning/collision.py stack/planning/tree.py \
-	stack/planning/postprocess.py stack/perception/occupancy.py
+	stack/planning/postprocess.py stack/perception/occupancy.py stack/perception/edges.py
 
 .PHONY: run test lint bench clean
 

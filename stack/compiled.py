@@ -36,8 +36,10 @@ KERNEL_MODULES = (
     "stack.planning.tree",
     "stack.planning.postprocess",
     "stack.perception.occupancy",
+    "stack.perception.edges",
 )
-"""The modules whose kernels are compiled ahead of time: the planners' whole path."""
+"""The modules whose kernels are compiled ahead of time: the planners' whole path and the
+per-frame marker work."""
 JIT_ONLY = "MICROBOT_ARENA_JIT"
 """Set (to anything but "" or "0") to use numba's JIT even where the compiled module exists."""
 

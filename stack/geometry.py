@@ -20,6 +20,8 @@ def wrap_angle(angle: float) -> float: ...
 def wrap_angle(angle: np.ndarray) -> np.ndarray: ...
 def wrap_angle(angle: float | np.ndarray) -> float | np.ndarray:
     """Wrap angles to (-pi, pi]: a float for a float, an array for an array."""
+    if isinstance(angle, float | int):
+        return math.pi - (math.pi - angle) % (2 * math.pi)
     wrapped = np.pi - np.mod(np.pi - np.asarray(angle, dtype=float), 2 * np.pi)
     return float(wrapped) if np.ndim(wrapped) == 0 else wrapped
 

@@ -1,9 +1,14 @@
 """The synthetic overhead camera: renders the table as the real camera sees it.
 
 The static scene (floor, table, lighting falloff, obstacles, reference
-markers) is drawn once; each frame copies it and warps one pre-drawn patch per
-robot into place, then applies the optional optics and sensor effects:
-motion blur of moving robots, defocus blur, lens distortion, sensor noise.
+markers) is drawn once. Robots are warped into place as pre-drawn patches on
+a canvas that is kept from frame to frame: only robots that moved (or were
+hidden or shown) are drawn again, over the static scene restored where they
+were, together with any robot whose window touches that region (so the
+canvas is what drawing every robot afresh would give, pixel for pixel). With
+motion blur, which smears each robot into its surroundings, every frame is
+drawn afresh. Each frame then copies the canvas and applies the optional
+optics and sensor effects: defocus blur, lens distortion, sensor noise.
 Everything is drawn through :class:`CameraModel`, so the frames exercise the
 same calibration and detection a real camera does.
 """
@@ -26,6 +31,11 @@ _SHIFT = 4
 """Sub-pixel bits of OpenCV's polygon fill: coordinates in 1/16 px."""
 _NOISE_PAD = 64
 _SUPERSAMPLE = 8
+_MARGIN_PX = 2
+"""Pixels around a warped patch that its window includes."""
+
+Window = tuple[int, int, int, int]
+"""A pixel window (x0, y0, x1, y1), end exclusive."""
 
 
 class SyntheticCamera:
@@ -44,6 +54,10 @@ class SyntheticCamera:
         self.background = self._render_static()
         self._distortion = self.model.distortion_maps()
         self._noise = self._noise_bank() if self.effects.noise_std > 0 else None
+        self._canvas = self.background.copy()
+        self._drawn: list[tuple[float, float, float] | None] = [None] * len(self.robot_ids)
+        """The pose each robot is drawn at on the canvas (None: not drawn)."""
+        self._windows: list[Window | None] = [None] * len(self.robot_ids)
 
     # ---------------------------------------------------------- static scene
     def _render_static(self) -> np.ndarray:
@@ -116,29 +130,19 @@ class SyntheticCamera:
 
         Returns a new uint8 array, grey (H, W) or BGR (H, W, 3) as configured.
         """
-        frame = self.background.copy()
-        H = self.model.homography
+        wanted = [
+            None if rid in self.hidden or rid in hide else (float(p[0]), float(p[1]), float(p[2]))
+            for rid, p in zip(self.robot_ids, poses, strict=True)
+        ]
+        if self.effects.motion_blur and velocities is not None:
+            frame = self.background.copy()
+            for i, pose in enumerate(wanted):
+                if pose is not None:
+                    self._draw(frame, i, pose, velocities[i])
+        else:
+            self._update_canvas(wanted)
+            frame = self._canvas.copy()
         w, h = self.model.size
-        blur = self.effects.motion_blur and velocities is not None
-        speeds = velocities if velocities is not None else np.zeros_like(poses)
-        for i, top in enumerate(self._tops):
-            if self.robot_ids[i] in self.hidden or self.robot_ids[i] in hide:
-                continue
-            x, y, phi = poses[i]
-            c, s = math.cos(phi), math.sin(phi)
-            pose = np.array([[c, -s, x], [s, c, y], [0.0, 0.0, 1.0]])
-            warp = H @ pose @ top.patch_to_robot
-            patch = top.image
-            if self._falloff_scale is not None:
-                u, v = self.model.world_to_undistorted(poses[i, :2]).round().astype(int)[0]
-                scale = float(self._falloff_scale[min(max(v, 0), h - 1), min(max(u, 0), w - 1)])
-                patch = cv2.convertScaleAbs(patch, alpha=scale)
-            margin = 2 + (self._blur_reach(speeds[i]) if blur else 0)
-            roi = warp_patch(frame, patch, warp, cv2.INTER_LINEAR, margin)
-            if roi is None:
-                continue
-            if blur:
-                self._motion_blur(roi, speeds[i])
         if self.effects.blur_sigma_px > 0:
             cv2.GaussianBlur(frame, (0, 0), self.effects.blur_sigma_px, dst=frame)
         if self._distortion is not None:
@@ -151,6 +155,64 @@ class SyntheticCamera:
         if self.config.camera.color:
             return cv2.cvtColor(frame, cv2.COLOR_GRAY2BGR)
         return frame
+
+    def _update_canvas(self, wanted: list[tuple[float, float, float] | None]) -> None:
+        """Draw again the robots whose pose or visibility changed, and every robot whose
+        window touches the region that restores (in index order, as a fresh frame would)."""
+        changed = {i for i, pose in enumerate(wanted) if pose != self._drawn[i]}
+        if not changed:
+            return
+        region: list[Window] = [w for i in changed if (w := self._windows[i]) is not None]
+        redraw = set(changed)
+        for i in changed:
+            pose = wanted[i]
+            window = None if pose is None else self._window(i, pose)
+            self._windows[i] = window
+            if window is not None:
+                region.append(window)
+        grown = True
+        while grown:  # every robot drawn where the region restores is drawn again
+            grown = False
+            for i, window in enumerate(self._windows):
+                if i not in redraw and window is not None and any(_overlap(window, r) for r in region):
+                    redraw.add(i)
+                    region.append(window)
+                    grown = True
+        for x0, y0, x1, y1 in region:
+            self._canvas[y0:y1, x0:x1] = self.background[y0:y1, x0:x1]
+        for i in sorted(redraw):
+            pose = wanted[i]
+            if pose is not None:
+                self._draw(self._canvas, i, pose)
+            self._drawn[i] = pose
+
+    def _patch_warp(self, i: int, pose: tuple[float, float, float]) -> np.ndarray:
+        """Robot i's patch pixels -> image pixels at ``pose``."""
+        x, y, phi = pose
+        c, s = math.cos(phi), math.sin(phi)
+        return (
+            self.model.homography
+            @ np.array([[c, -s, x], [s, c, y], [0.0, 0.0, 1.0]])
+            @ self._tops[i].patch_to_robot
+        )
+
+    def _window(self, i: int, pose: tuple[float, float, float], margin: int = _MARGIN_PX) -> Window | None:
+        return patch_window(self._canvas.shape, self._tops[i].image.shape, self._patch_warp(i, pose), margin)
+
+    def _draw(
+        self, image: np.ndarray, i: int, pose: tuple[float, float, float], velocity: np.ndarray | None = None
+    ) -> None:
+        """Warp robot i's patch into ``image`` at ``pose``, smeared along ``velocity`` if given."""
+        patch = self._tops[i].image
+        if self._falloff_scale is not None:
+            w, h = self.model.size
+            u, v = self.model.world_to_undistorted(np.array(pose[:2])).round().astype(int)[0]
+            scale = float(self._falloff_scale[min(max(v, 0), h - 1), min(max(u, 0), w - 1)])
+            patch = cv2.convertScaleAbs(patch, alpha=scale)
+        margin = _MARGIN_PX + (self._blur_reach(velocity) if velocity is not None else 0)
+        roi = warp_patch(image, patch, self._patch_warp(i, pose), cv2.INTER_LINEAR, margin)
+        if roi is not None and velocity is not None:
+            self._motion_blur(roi, velocity)
 
     def _blur_reach(self, velocity: np.ndarray) -> int:
         """Half the length of a robot's smear during the exposure [px]."""
@@ -179,6 +241,28 @@ class SyntheticCamera:
         cv2.filter2D(roi, -1, kernel, dst=roi, borderType=cv2.BORDER_REPLICATE)
 
 
+def patch_window(
+    shape: tuple[int, ...], patch_shape: tuple[int, ...], warp: np.ndarray, margin: int
+) -> Window | None:
+    """The window of an image of ``shape`` that a patch warped through ``warp`` (patch ->
+    image) lands on, grown by ``margin``; None when it falls off the image."""
+    h, w = shape[:2]
+    high_y, high_x = patch_shape[0] - 0.5, patch_shape[1] - 0.5
+    (a, b, c), (d, e, f), (g, k, m) = warp.tolist()  # plain floats: for four points, cheaper
+    px, py = [], []
+    for u, v in ((-0.5, -0.5), (high_x, -0.5), (high_x, high_y), (-0.5, high_y)):
+        z = g * u + k * v + m
+        px.append((a * u + b * v + c) / z)
+        py.append((d * u + e * v + f) / z)
+    x0 = max(math.floor(min(px)) - margin, 0)
+    y0 = max(math.floor(min(py)) - margin, 0)
+    x1 = min(math.ceil(max(px)) + margin + 1, w)
+    y1 = min(math.ceil(max(py)) + margin + 1, h)
+    if x1 <= x0 or y1 <= y0:
+        return None
+    return x0, y0, x1, y1
+
+
 def warp_patch(
     image: np.ndarray, patch: np.ndarray, warp: np.ndarray, flags: int, margin: int = 1
 ) -> np.ndarray | None:
@@ -187,22 +271,19 @@ def warp_patch(
     Only the window the patch lands on is touched (pixels around it keep their
     values); returns that window, or None when the patch falls off the image.
     """
-    h, w = image.shape[:2]
-    side_y, side_x = patch.shape[:2]
-    corners = np.array(
-        [[-0.5, -0.5], [side_x - 0.5, -0.5], [side_x - 0.5, side_y - 0.5], [-0.5, side_y - 0.5]]
-    )
-    q = corners @ warp[:2, :2].T + warp[:2, 2]
-    q /= (corners @ warp[2, :2] + warp[2, 2])[:, None]
-    x0 = max(int(math.floor(q[:, 0].min())) - margin, 0)
-    y0 = max(int(math.floor(q[:, 1].min())) - margin, 0)
-    x1 = min(int(math.ceil(q[:, 0].max())) + margin + 1, w)
-    y1 = min(int(math.ceil(q[:, 1].max())) + margin + 1, h)
-    if x1 <= x0 or y1 <= y0:
+    window = patch_window(image.shape, patch.shape, warp, margin)
+    if window is None:
         return None
+    x0, y0, x1, y1 = window
     roi = image[y0:y1, x0:x1]
-    to_roi = np.array([[1.0, 0.0, -x0], [0.0, 1.0, -y0], [0.0, 0.0, 1.0]]) @ warp
+    to_roi = warp.copy()
+    to_roi[0] -= x0 * warp[2]
+    to_roi[1] -= y0 * warp[2]
     cv2.warpPerspective(
         patch, to_roi, (x1 - x0, y1 - y0), dst=roi, flags=flags, borderMode=cv2.BORDER_TRANSPARENT
     )
     return roi
+
+
+def _overlap(a: Window, b: Window) -> bool:
+    return a[0] < b[2] and b[0] < a[2] and a[1] < b[3] and b[1] < a[3]

@@ -20,8 +20,8 @@ import cv2
 import numpy as np
 
 from stack.config.schema import MarkerLayout
-from stack.markers import ARUCO_CELLS, aruco_dictionary
-from stack.perception.edges import refine_corners, sample_bilinear
+from stack.markers import aruco_dictionary
+from stack.perception.edges import DECODE_MIN_CONTRAST, read_cells, refine_corners
 
 Window = tuple[int, int, int, int]
 """A pixel window (x0, y0, x1, y1), end exclusive."""
@@ -29,8 +29,6 @@ Window = tuple[int, int, int, int]
 MARKER_SIDE_PX = (12.0, 120.0)
 """Marker sizes the fast reader looks for [px]."""
 _NEXT = np.array([1, 2, 3, 0])
-_SUB = np.array([0.3, 0.7])
-"""Sample points inside each cell (2 x 2), as fractions of the cell."""
 
 
 class MarkerDetector:
@@ -52,21 +50,6 @@ class MarkerDetector:
         params.adaptiveThreshWinSizeMax = 17
         params.adaptiveThreshWinSizeStep = 10
         self._robust = cv2.aruco.ArucoDetector(dictionary, params)
-        # sample grid of a marker in unit coordinates: 7 x 7 cells of 2 x 2 points
-        cells = (np.arange(ARUCO_CELLS)[:, None] + _SUB[None, :]).ravel() / ARUCO_CELLS
-        v, u = np.meshgrid(cells, cells, indexing="ij")
-        self._grid_uv = np.column_stack([u.ravel(), v.ravel()])
-        # a ring of points half a cell outside the marker: the light surround
-        ring = np.linspace(0.1, 0.9, 8)
-        out = -0.5 / ARUCO_CELLS
-        self._ring_uv = np.concatenate(
-            [
-                np.column_stack([ring, np.full(8, out)]),
-                np.column_stack([np.full(8, 1 - out), ring]),
-                np.column_stack([ring, np.full(8, 1 - out)]),
-                np.column_stack([np.full(8, out), ring]),
-            ]
-        )
 
     # ------------------------------------------------------------ fast path
     def detect(self, gray: np.ndarray, windows: Sequence[Window] | None = None) -> dict[int, np.ndarray]:
@@ -90,23 +73,17 @@ class MarkerDetector:
 
     def _decode(self, gray: np.ndarray, corners: np.ndarray) -> dict[int, np.ndarray]:
         """Markers among the candidate quads, id -> corners put in ArUco order."""
-        m = len(corners)
-        cells = _quad_points(corners, self._grid_uv)  # (M, 441, 2)
-        values = sample_bilinear(gray, cells.reshape(-1, 2)).reshape(
-            m, ARUCO_CELLS, len(_SUB), ARUCO_CELLS, len(_SUB)
-        )
-        cell_means = values.mean(axis=(2, 4))  # (M, 7, 7), row = v, column = u
-        ring = sample_bilinear(gray, _quad_points(corners, self._ring_uv).reshape(-1, 2)).reshape(m, -1)
+        cell_means, ring = read_cells(np.ascontiguousarray(gray), np.ascontiguousarray(corners))
         border = np.concatenate(
             [cell_means[:, 0, :], cell_means[:, -1, :], cell_means[:, 1:-1, 0], cell_means[:, 1:-1, -1]],
             axis=1,
         )
         dark = np.median(border, axis=1)
         light = np.median(ring, axis=1)
-        level = (0.5 * (dark + light))[:, None, None]
+        level = 0.5 * (dark + light)
         found: dict[int, np.ndarray] = {}
-        for k in range(m):
-            if light[k] - dark[k] < 25 or border[k].max() >= level[k, 0, 0]:
+        for k in range(len(corners)):
+            if light[k] - dark[k] < DECODE_MIN_CONTRAST or border[k].max() >= level[k]:
                 continue
             bits = (cell_means[k, 1:-1, 1:-1] >= level[k]).astype(np.uint8)
             match = self._lookup.get(bits.tobytes())
@@ -195,13 +172,6 @@ def _outer_corners(q: np.ndarray) -> np.ndarray:
     centre = q.mean(axis=1, keepdims=True)
     out = q - centre
     return centre + out * (1 + 0.7 / np.maximum(np.linalg.norm(out, axis=2, keepdims=True), 1e-9))
-
-
-def _quad_points(corners: np.ndarray, uv: np.ndarray) -> np.ndarray:
-    """Points at unit-square coordinates (u right, v down) of each quad, bilinearly."""
-    u, v = uv[:, 0][None, :, None], uv[:, 1][None, :, None]
-    c0, c1, c2, c3 = (corners[:, i][:, None, :] for i in range(4))
-    return (1 - u) * (1 - v) * c0 + u * (1 - v) * c1 + u * v * c2 + (1 - u) * v * c3
 
 
 def _subpix(gray: np.ndarray, corners: np.ndarray) -> np.ndarray:

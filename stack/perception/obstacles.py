@@ -22,7 +22,7 @@ from stack.config.schema import ArenaConfig
 from stack.geometry import polygon_area
 from stack.markers import reference_marker_corners
 from stack.perception.calibration import TableCalibration
-from stack.perception.edges import ACROSS_PX, crossing_offsets
+from stack.perception.edges import crossing_offsets
 from stack.perception.types import RobotPose
 
 TABLE_INSET_M = 0.004
@@ -139,8 +139,7 @@ def _refine_outlines(gray: np.ndarray, contours: list[np.ndarray]) -> list[np.nd
     lengths = [len(c) for c in contours]
     points = np.concatenate(contours)
     normals = np.concatenate([_outward_normals(c) for c in contours])
-    samples = points[:, None, :] + ACROSS_PX[None, :, None] * normals[:, None, :]
-    offsets, crossed, contrast = crossing_offsets(gray, samples, per_group_levels=False)
+    offsets, crossed, contrast = crossing_offsets(gray, points, normals)
     offsets = np.where(crossed & contrast, offsets, 0.5)  # no clean profile: the half-pixel shift alone
     moved = points + offsets[:, None] * normals
     return np.split(moved, np.cumsum(lengths)[:-1])

@@ -1,13 +1,14 @@
 """Frame -> Observation: calibration, robot poses and obstacles, from scratch or tracking.
 
 From scratch (``track=False``) every frame is searched whole. Tracking
-(``track=True``), the run loop's mode, searches only windows around where each
-robot was last seen (the calibration is held between full searches: camera
-and reference markers stay put), falls back to the whole frame when one is
-missing (and every ``full_search_every`` frames, to pick up new robots and
-refresh the calibration),
-re-extracts obstacles every ``obstacles_every`` frames, reports robots unseen
-for ``lost_after_s`` as lost, and keeps headings continuous across +-pi.
+(``track=True``), the run loop's mode, follows each robot's marker from where
+its last two sightings predict it (:mod:`stack.perception.tracking`), searches
+windows around the last sightings of those it could not follow, and the whole
+frame when one is still missing (and every ``full_search_every`` frames, to
+pick up new robots and refresh the calibration; between those the
+calibration is held: camera and reference markers stay put). It re-extracts
+obstacles every ``obstacles_every`` frames, reports robots unseen for
+``lost_after_s`` as lost, and keeps headings continuous across +-pi.
 """
 
 from __future__ import annotations
@@ -23,29 +24,26 @@ from stack.geometry import wrap_angle
 from stack.perception.calibration import TableCalibration
 from stack.perception.detector import MarkerDetector, Window
 from stack.perception.obstacles import ObstacleExtractor
+from stack.perception.tracking import MarkerTracker
 from stack.perception.types import Observation, RobotPose
 from stack.runtime.messages import Frame
 
 
-def pose_from_corners(marker_id: int, corners_m: np.ndarray, t_s: float) -> RobotPose:
-    """A robot pose from its marker's corners in table metres (ArUco order).
+def pose_from_corners(corners_m: np.ndarray) -> tuple[float, float, float]:
+    """A robot's position and heading from its marker's (4, 2) corners in table metres
+    (ArUco order): x, y [m] and heading [rad].
 
     Position: the corners' mean (the square's centre). Heading: the mean of the
     directions the marker's sides give, front edge midpoint minus back edge
-    midpoint, and the left-right axis turned by 90 degrees.
+    midpoint, and the left-right axis turned by 90 degrees. (Plain floats: for a
+    few robots a frame, numpy's per-call cost is most of the work.)
     """
-    c0, c1, c2, c3 = corners_m
-    forward = (c0 + c1) / 2 - (c3 + c2) / 2
-    right = (c1 + c2) / 2 - (c0 + c3) / 2
-    ahead = forward / np.linalg.norm(forward) + np.array([-right[1], right[0]]) / np.linalg.norm(right)
-    centre = corners_m.mean(axis=0)
-    return RobotPose(
-        id=marker_id,
-        x_m=float(centre[0]),
-        y_m=float(centre[1]),
-        heading_rad=float(math.atan2(ahead[1], ahead[0])),
-        t_s=t_s,
-    )
+    (x0, y0), (x1, y1), (x2, y2), (x3, y3) = corners_m.tolist()
+    fx, fy = x0 + x1 - x3 - x2, y0 + y1 - y3 - y2
+    rx, ry = x1 + x2 - x0 - x3, y1 + y2 - y0 - y3
+    forward, right = math.hypot(fx, fy), math.hypot(rx, ry)
+    ax, ay = fx / forward - ry / right, fy / forward + rx / right
+    return (x0 + x1 + x2 + x3) / 4, (y0 + y1 + y2 + y3) / 4, wrap_angle(math.atan2(ay, ax))
 
 
 class Perception:
@@ -60,7 +58,7 @@ class Perception:
         self._expected = {r.id for r in config.scenario.robots}
         if config.perception.fixed_homography is None:
             self._expected |= self._reference_ids
-        self._last_px: dict[int, np.ndarray] = {}
+        self.tracker = MarkerTracker(config.markers.dictionary)
         self._last_seen_s: dict[int, float] = {}
         self._unwrapped: dict[int, float] = {}
         self._obstacles: list[np.ndarray] = []
@@ -71,18 +69,16 @@ class Perception:
         every ``obstacles_every`` frames unless ``refresh`` asks for them now (a survey)."""
         started = time.perf_counter()
         gray = frame.image if frame.image.ndim == 2 else cv2.cvtColor(frame.image, cv2.COLOR_BGR2GRAY)
-        markers = self._find_markers(gray)
+        markers = self._find_markers(gray, frame.t_s)
         calibrated = self.calibration.update(markers, frame.t_s)
         robots: dict[int, RobotPose] = {}
-        if calibrated:
-            for marker_id, corners in markers.items():
-                if marker_id in self._reference_ids:
-                    continue
-                pose = pose_from_corners(marker_id, self.calibration.to_table(corners), frame.t_s)
-                robots[marker_id] = self._continuous(pose)
+        ids = [i for i in markers if i not in self._reference_ids]
+        if calibrated and ids:
+            corners_m = self.calibration.to_table(np.concatenate([markers[i] for i in ids])).reshape(-1, 4, 2)
+            for marker_id, corners in zip(ids, corners_m, strict=True):
+                robots[marker_id] = self._pose(marker_id, *pose_from_corners(corners), frame.t_s)
                 self._last_seen_s[marker_id] = frame.t_s
-        for marker_id, corners in markers.items():
-            self._last_px[marker_id] = corners
+        self.tracker.saw(markers, frame.t_s)
         if obstacles and calibrated:
             if refresh or not self.track or self._frames % self.obstacles_every == 0 or not self._obstacles:
                 self._obstacles = self.extractor.extract(gray, self.calibration, robots.values())
@@ -103,21 +99,26 @@ class Perception:
             elapsed_ms=(time.perf_counter() - started) * 1e3,
         )
 
-    def _find_markers(self, gray: np.ndarray) -> dict[int, np.ndarray]:
-        """The fast reader in windows at the last sightings (tracking), then over the
-        whole frame; OpenCV's detector when an expected marker is still missing.
+    def _find_markers(self, gray: np.ndarray, t_s: float) -> dict[int, np.ndarray]:
+        """Tracking, the markers followed from their last sightings, the fast reader in
+        windows there for the rest; then the fast reader over the whole frame, and
+        OpenCV's detector when an expected marker is still missing.
 
         Expected: the reference markers (unless a fixed calibration is used) and
         every robot of the scenario that is not lost.
         """
         lost = self._lost_ids()
-        expected = (self._expected | set(self._last_px)) - lost
+        expected = (self._expected | set(self.tracker.last)) - lost
         periodic = self._frames % self.config.perception.full_search_every == 0
-        if self.track and self._last_px and not periodic:
+        if self.track and self.tracker.last and not periodic:
             # The camera and the reference markers stay put: between the periodic
             # full searches the calibration is held and only robots are looked for.
             skip = self._reference_ids if self.calibration.calibrated else set()
-            found = self.detector.detect(gray, self._windows(gray.shape, lost | skip))
+            followed = self.tracker.follow(gray, expected - skip, t_s)
+            if expected - skip <= set(followed):
+                return followed
+            windows = self._windows(gray.shape, lost | skip | set(followed))
+            found = {**self.detector.detect(gray, windows), **followed}
             if expected - skip <= set(found):
                 return found
         found = self.detector.detect(gray)
@@ -134,13 +135,15 @@ class Perception:
         limit = self.config.perception.lost_after_s
         return {rid for rid, seen in self._last_seen_s.items() if newest - seen > limit}
 
-    def _windows(self, shape: tuple[int, ...], lost: set[int]) -> list[Window]:
-        """A window around each marker's last corners, grown by the robots' reach."""
+    def _windows(self, shape: tuple[int, ...], skip: set[int]) -> list[Window]:
+        """A window around the last corners of each marker not in ``skip``, grown by the
+        robots' reach."""
         h, w = shape[:2]
         windows = []
-        for marker_id, corners in self._last_px.items():
-            if marker_id in lost:
+        for marker_id, sighting in self.tracker.last.items():
+            if marker_id in skip:
                 continue
+            corners = sighting.corners
             side = float(np.linalg.norm(corners[1] - corners[0]))
             reach = side / self.config.markers.robot_marker_m * self.config.perception.track_window_m
             low = corners.min(axis=0)
@@ -151,17 +154,9 @@ class Perception:
             windows.append((max(x0, 0), max(y0, 0), min(x1, w), min(y1, h)))
         return windows
 
-    def _continuous(self, pose: RobotPose) -> RobotPose:
-        previous = self._unwrapped.get(pose.id)
-        unwrapped = (
-            pose.heading_rad if previous is None else previous + wrap_angle(pose.heading_rad - previous)
-        )
-        self._unwrapped[pose.id] = unwrapped
-        return RobotPose(
-            id=pose.id,
-            x_m=pose.x_m,
-            y_m=pose.y_m,
-            heading_rad=float(wrap_angle(pose.heading_rad)),
-            t_s=pose.t_s,
-            heading_unwrapped_rad=unwrapped,
-        )
+    def _pose(self, marker_id: int, x_m: float, y_m: float, heading_rad: float, t_s: float) -> RobotPose:
+        """A robot's pose, its heading also made continuous with the one seen before."""
+        previous = self._unwrapped.get(marker_id)
+        unwrapped = heading_rad if previous is None else previous + wrap_angle(heading_rad - previous)
+        self._unwrapped[marker_id] = unwrapped
+        return RobotPose(marker_id, x_m, y_m, heading_rad, t_s, heading_unwrapped_rad=unwrapped)

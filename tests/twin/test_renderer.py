@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import copy
+
 import cv2
 import numpy as np
 import pytest
@@ -134,3 +136,26 @@ def test_motion_blur_smears_a_moving_robot_along_its_motion():
         return int(np.count_nonzero((line > 60) & (line < 190)))
 
     assert edge_width(moving[row, :]) > edge_width(still[row, :]) + 6
+
+
+def test_a_kept_canvas_renders_what_drawing_afresh_does():
+    """Robots that stay, move, crowd each other (windows and bodies overlapping) and are
+    hidden and shown again: every frame equals a fresh camera's first, byte for byte."""
+    config = FOUR.model_copy(update={"effects": FOUR.effects.model_copy(update={"lighting_falloff": 0.2})})
+    ids = [r.id for r in config.scenario.robots]
+    fresh = SyntheticCamera(config, ids)
+    kept = copy.deepcopy(fresh)
+    rng = np.random.default_rng(3)
+    poses = np.array([[0.50, 0.40, 0.0], [0.545, 0.40, 0.7], [0.50, 0.445, -0.4], [0.9, 0.6, 2.0]])
+    for k in range(40):
+        moving = rng.random(len(ids)) < 0.5
+        poses[moving] += rng.normal(0.0, [0.004, 0.004, 0.1], (int(moving.sum()), 3))
+        hide = {ids[1]} if 10 <= k < 20 else set()
+        if k >= 30:
+            kept.hidden = {ids[2]}
+        expected = copy.deepcopy(fresh)
+        expected.hidden = set(kept.hidden)
+        frame = kept.render(poses, hide=hide)
+        assert np.array_equal(frame, expected.render(poses, hide=hide)), f"frame {k}"
+        frame[:] = 0  # a frame is the caller's own: the canvas does not change with it
+    assert np.array_equal(kept.render(poses), expected.render(poses))

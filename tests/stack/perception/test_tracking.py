@@ -1,4 +1,5 @@
-"""Tracking mode over a twin drive: same poses as from scratch, lost robots, continuous headings."""
+"""Tracking mode: markers followed as accurately as a search finds them, never taken for
+one another; lost robots; continuous headings."""
 
 from __future__ import annotations
 
@@ -6,10 +7,12 @@ import cv2
 import numpy as np
 
 from stack.config import load_config
+from stack.geometry import wrap_angle
 from stack.markers import robot_marker_corners
 from stack.perception.pipeline import Perception
 from stack.runtime.messages import Frame, WheelCommand
 from twin.backend import TwinBackend
+from twin.renderer import SyntheticCamera
 
 CONFIG = load_config("four_robots")
 
@@ -24,22 +27,83 @@ def drive(seconds, commands):
     return frames
 
 
-def test_tracking_reports_what_a_full_search_reports():
-    frames = drive(2.0, [WheelCommand(i, 60.0 + 10 * i, 70.0) for i in (1, 2, 3, 4)])
+def trajectory(n, speed_m_s=0.06, turn_rad_s=1.2, fps=30.0):
+    """n frames of the four robots driving arcs from their starts, with the poses drawn."""
+    ids = [r.id for r in CONFIG.scenario.robots]
+    camera = SyntheticCamera(CONFIG, ids)
+    pose = np.array([[*r.start_xy_m, 0.5 * k] for k, r in enumerate(CONFIG.scenario.robots)])
+    turn = turn_rad_s * np.array([1.0, -1.0, 0.5, -0.5])
+    out = []
+    for k in range(n):
+        out.append((Frame(camera.render(pose), k / fps, k), pose.copy()))
+        pose[:, 0] += speed_m_s / fps * np.cos(pose[:, 2])
+        pose[:, 1] += speed_m_s / fps * np.sin(pose[:, 2])
+        pose[:, 2] += turn / fps
+    return out
+
+
+def errors(observation, truth):
+    """Position [mm] and heading [deg] errors of robots 1..4 against their true poses."""
+    out = []
+    for k, rid in enumerate((1, 2, 3, 4)):
+        pose = observation.robots[rid]
+        out.append(
+            (
+                np.hypot(pose.x_m - truth[k, 0], pose.y_m - truth[k, 1]) * 1e3,
+                abs(np.degrees(wrap_angle(pose.heading_rad - truth[k, 2]))),
+            )
+        )
+    return out
+
+
+def test_tracking_follows_every_marker_as_accurately_as_a_full_search():
     tracking = Perception(CONFIG, track=True)
-    for frame, truth in frames:
-        tracked = tracking.process(frame, obstacles=False)
-        scratch = Perception(CONFIG).process(frame, obstacles=False)
-        assert set(tracked.robots) == {1, 2, 3, 4}
-        for rid, pose in tracked.robots.items():
-            # the same markers, refined from rough corners found in a window or in the
-            # whole frame: equal to within the refinement's own accuracy
-            assert abs(pose.x_m - scratch.robots[rid].x_m) < 1e-4
-            assert abs(np.degrees(pose.heading_rad - scratch.robots[rid].heading_rad)) < 0.1
-        for k, rid in enumerate((1, 2, 3, 4)):
-            pose = tracked.robots[rid]
-            assert np.hypot(pose.x_m - truth[k, 0], pose.y_m - truth[k, 1]) < 5e-4
-            assert abs(np.degrees(np.angle(np.exp(1j * (pose.heading_rad - truth[k, 2]))))) < 0.3
+    tracked, searched = [], []
+    for frame, truth in trajectory(60):
+        tracked += errors(tracking.process(frame, obstacles=False), truth)
+        searched += errors(Perception(CONFIG).process(frame, obstacles=False), truth)
+    tracked_mm, tracked_deg = np.array(tracked).T
+    searched_mm, searched_deg = np.array(searched).T
+    assert tracked_mm.max() < 0.1 and tracked_deg.max() < 0.3
+    assert np.mean(tracked_mm) <= 1.2 * np.mean(searched_mm) + 0.005
+    assert np.mean(tracked_deg) <= 1.2 * np.mean(searched_deg) + 0.01
+    # every frame but the periodic full searches (and the first two, before a
+    # velocity is known) follows all four markers without searching
+    searches = 60 // CONFIG.perception.full_search_every + 1
+    assert tracking.tracker.followed >= 4 * (60 - searches - 2)
+
+
+def test_robots_that_swap_places_are_not_followed_as_each_other():
+    """At robot 1's predicted corners lies robot 2's marker, edges and all: only its
+    cells tell them apart, and the search then finds both where they are."""
+    frames = trajectory(6, speed_m_s=0.0, turn_rad_s=0.0)
+    tracking = Perception(CONFIG, track=True)
+    for frame, _ in frames[1:]:
+        tracking.process(frame, obstacles=False)
+    ids = [r.id for r in CONFIG.scenario.robots]
+    swapped = frames[0][1].copy()
+    swapped[[0, 1]] = swapped[[1, 0]]
+    image = SyntheticCamera(CONFIG, ids).render(swapped)
+    followed = tracking.tracker.followed
+    observation = tracking.process(Frame(image, 6 / 30, 6), obstacles=False)
+    assert tracking.tracker.followed - followed == 2  # robots 3 and 4
+    for mm, deg in errors(observation, swapped):
+        assert mm < 0.1 and deg < 0.3
+
+
+def test_a_robot_that_jumps_further_than_predicted_is_found_by_the_search():
+    frames = trajectory(5, speed_m_s=0.0, turn_rad_s=0.0)
+    tracking = Perception(CONFIG, track=True)
+    for frame, _ in frames[1:]:
+        tracking.process(frame, obstacles=False)
+    moved = frames[0][1].copy()
+    moved[2] += (0.02, -0.01, 0.4)  # 16 px and 23 degrees in one frame
+    image = SyntheticCamera(CONFIG, [r.id for r in CONFIG.scenario.robots]).render(moved)
+    followed = tracking.tracker.followed
+    observation = tracking.process(Frame(image, 5 / 30, 5), obstacles=False)
+    assert tracking.tracker.followed - followed == 3
+    for mm, deg in errors(observation, moved):
+        assert mm < 0.1 and deg < 0.3
 
 
 def test_a_robot_out_of_sight_is_reported_lost_then_found_again():
