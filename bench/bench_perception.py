@@ -31,6 +31,9 @@ from twin.backend import TwinBackend  # noqa: E402
 from twin.dataset import quality_set, score  # noqa: E402
 from twin.drive import WanderPattern  # noqa: E402
 
+OPENCV_THREADS = cv2.getNumThreads()
+"""OpenCV's own thread count, before perception sets the project's."""
+
 
 def hard_config():
     base = load_config("four_robots").model_dump(mode="json")
@@ -178,11 +181,12 @@ def main() -> None:
     poses_only = Perception(config, track=False)
     tracking = Perception(config, track=True)
     tracking_poses = Perception(config, track=True)
+    ours = cv2.getNumThreads()  # as perception set it (perception.opencv_threads)
+    cv2.setNumThreads(OPENCV_THREADS)  # the plain pipeline as OpenCV runs it by default
+    plain_ms = per_frame_ms(plain_opencv(config), sample)
+    cv2.setNumThreads(ours)
     rows = [
-        (
-            "plain OpenCV pipeline (detect whole frame, Otsu, contours)",
-            per_frame_ms(plain_opencv(config), sample),
-        ),
+        (f"plain OpenCV pipeline (detect whole frame, Otsu, contours; {OPENCV_THREADS} threads)", plain_ms),
         ("from scratch: poses + obstacles", per_frame_ms(lambda f: scratch.process(f), sample)),
         ("from scratch: poses only", per_frame_ms(lambda f: poses_only.process(f, obstacles=False), sample)),
     ]
@@ -199,8 +203,9 @@ def main() -> None:
         rows.append((label, statistics.median(times) * 1e3))
         rows.append((label.replace("tracking", "tracking mean"), statistics.fmean(times) * 1e3))
     report(
-        "perception, 1280x720 twin frames with noise, blur, falloff, tilt (median ms per frame)",
-        [(name, f"{ms:.2f} ms") for name, ms in rows],
+        "perception, 1280x720 twin frames with noise, blur, falloff, tilt (median ms per frame; "
+        f"the project's own with {ours} OpenCV thread)",
+        [(name, f"{ms:.2f} ms = {ms / plain_ms:.2f}x the plain pipeline") for name, ms in rows],
     )
 
 

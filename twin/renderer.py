@@ -58,6 +58,8 @@ class SyntheticCamera:
         self._drawn: list[tuple[float, float, float] | None] = [None] * len(self.robot_ids)
         """The pose each robot is drawn at on the canvas (None: not drawn)."""
         self._windows: list[Window | None] = [None] * len(self.robot_ids)
+        self._warps: list[np.ndarray] = [np.eye(3)] * len(self.robot_ids)
+        """Where each robot is drawn: its window on the canvas and its patch -> image warp."""
 
     # ---------------------------------------------------------- static scene
     def _render_static(self) -> np.ndarray:
@@ -131,14 +133,14 @@ class SyntheticCamera:
         Returns a new uint8 array, grey (H, W) or BGR (H, W, 3) as configured.
         """
         wanted = [
-            None if rid in self.hidden or rid in hide else (float(p[0]), float(p[1]), float(p[2]))
-            for rid, p in zip(self.robot_ids, poses, strict=True)
+            None if rid in self.hidden or rid in hide else (x, y, phi)
+            for rid, (x, y, phi) in zip(self.robot_ids, np.asarray(poses, dtype=float).tolist(), strict=True)
         ]
         if self.effects.motion_blur and velocities is not None:
             frame = self.background.copy()
             for i, pose in enumerate(wanted):
                 if pose is not None:
-                    self._draw(frame, i, pose, velocities[i])
+                    self._draw_smeared(frame, i, pose, velocities[i])
         else:
             self._update_canvas(wanted)
             frame = self._canvas.copy()
@@ -159,14 +161,18 @@ class SyntheticCamera:
     def _update_canvas(self, wanted: list[tuple[float, float, float] | None]) -> None:
         """Draw again the robots whose pose or visibility changed, and every robot whose
         window touches the region that restores (in index order, as a fresh frame would)."""
-        changed = {i for i, pose in enumerate(wanted) if pose != self._drawn[i]}
+        changed = [i for i, pose in enumerate(wanted) if pose != self._drawn[i]]
         if not changed:
             return
         region: list[Window] = [w for i in changed if (w := self._windows[i]) is not None]
         redraw = set(changed)
         for i in changed:
             pose = wanted[i]
-            window = None if pose is None else self._window(i, pose)
+            if pose is None:
+                self._windows[i] = None
+                continue
+            self._warps[i] = self._patch_warp(i, pose)
+            window = patch_window(self._canvas.shape, self._tops[i].image.shape, self._warps[i], _MARGIN_PX)
             self._windows[i] = window
             if window is not None:
                 region.append(window)
@@ -181,10 +187,10 @@ class SyntheticCamera:
         for x0, y0, x1, y1 in region:
             self._canvas[y0:y1, x0:x1] = self.background[y0:y1, x0:x1]
         for i in sorted(redraw):
-            pose = wanted[i]
-            if pose is not None:
-                self._draw(self._canvas, i, pose)
-            self._drawn[i] = pose
+            window = self._windows[i]
+            if window is not None:
+                _warp_into(self._canvas, self._patch(i, wanted[i]), self._warps[i], window, cv2.INTER_LINEAR)
+            self._drawn[i] = wanted[i]
 
     def _patch_warp(self, i: int, pose: tuple[float, float, float]) -> np.ndarray:
         """Robot i's patch pixels -> image pixels at ``pose``."""
@@ -196,22 +202,23 @@ class SyntheticCamera:
             @ self._tops[i].patch_to_robot
         )
 
-    def _window(self, i: int, pose: tuple[float, float, float], margin: int = _MARGIN_PX) -> Window | None:
-        return patch_window(self._canvas.shape, self._tops[i].image.shape, self._patch_warp(i, pose), margin)
-
-    def _draw(
-        self, image: np.ndarray, i: int, pose: tuple[float, float, float], velocity: np.ndarray | None = None
-    ) -> None:
-        """Warp robot i's patch into ``image`` at ``pose``, smeared along ``velocity`` if given."""
+    def _patch(self, i: int, pose: tuple[float, float, float] | None) -> np.ndarray:
+        """Robot i's patch, dimmed by the lighting where it stands."""
         patch = self._tops[i].image
-        if self._falloff_scale is not None:
-            w, h = self.model.size
-            u, v = self.model.world_to_undistorted(np.array(pose[:2])).round().astype(int)[0]
-            scale = float(self._falloff_scale[min(max(v, 0), h - 1), min(max(u, 0), w - 1)])
-            patch = cv2.convertScaleAbs(patch, alpha=scale)
-        margin = _MARGIN_PX + (self._blur_reach(velocity) if velocity is not None else 0)
-        roi = warp_patch(image, patch, self._patch_warp(i, pose), cv2.INTER_LINEAR, margin)
-        if roi is not None and velocity is not None:
+        if self._falloff_scale is None or pose is None:
+            return patch
+        w, h = self.model.size
+        u, v = self.model.world_to_undistorted(np.array(pose[:2])).round().astype(int)[0]
+        scale = float(self._falloff_scale[min(max(v, 0), h - 1), min(max(u, 0), w - 1)])
+        return cv2.convertScaleAbs(patch, alpha=scale)
+
+    def _draw_smeared(
+        self, image: np.ndarray, i: int, pose: tuple[float, float, float], velocity: np.ndarray
+    ) -> None:
+        """Warp robot i's patch into ``image`` at ``pose``, smeared along ``velocity``."""
+        margin = _MARGIN_PX + self._blur_reach(velocity)
+        roi = warp_patch(image, self._patch(i, pose), self._patch_warp(i, pose), cv2.INTER_LINEAR, margin)
+        if roi is not None:
             self._motion_blur(roi, velocity)
 
     def _blur_reach(self, velocity: np.ndarray) -> int:
@@ -272,8 +279,12 @@ def warp_patch(
     values); returns that window, or None when the patch falls off the image.
     """
     window = patch_window(image.shape, patch.shape, warp, margin)
-    if window is None:
-        return None
+    return None if window is None else _warp_into(image, patch, warp, window, flags)
+
+
+def _warp_into(
+    image: np.ndarray, patch: np.ndarray, warp: np.ndarray, window: Window, flags: int
+) -> np.ndarray:
     x0, y0, x1, y1 = window
     roi = image[y0:y1, x0:x1]
     to_roi = warp.copy()

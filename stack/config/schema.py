@@ -206,6 +206,11 @@ class PerceptionConfig(_Model):
     """Half-size of the window searched around a robot's last pose in tracking mode [m]."""
     full_search_every: Annotated[int, Field(ge=1, le=10_000)] = 30
     """In tracking mode, search the whole frame every this many frames (new robots)."""
+    opencv_threads: Annotated[int, Field(ge=0, le=256)] = 1
+    """Threads OpenCV may use, for the whole process, set when perception starts. The
+    loop's per-frame calls work on windows a few dozen pixels wide, where waking
+    worker threads costs more than they save (single-threaded, the camera-fed loop
+    runs about 13 % faster on two cores); 0 leaves OpenCV its own choice."""
     obstacle_threshold: Annotated[int, Field(ge=0, le=255)] | None = None
     """Grey level below which the table is an obstacle; None: Otsu's threshold per frame."""
     min_obstacle_area_m2: Positive = 2e-5

@@ -50,13 +50,14 @@ class MarkerDetector:
         params.adaptiveThreshWinSizeMax = 17
         params.adaptiveThreshWinSizeStep = 10
         self._robust = cv2.aruco.ArucoDetector(dictionary, params)
+        self._dark = np.empty((0, 0), np.uint8)
 
     # ------------------------------------------------------------ fast path
     def detect(self, gray: np.ndarray, windows: Sequence[Window] | None = None) -> dict[int, np.ndarray]:
         """The fast reader over the whole frame or only over ``windows``."""
         quads = []
         for x0, y0, x1, y1 in windows if windows is not None else [(0, 0, gray.shape[1], gray.shape[0])]:
-            quads.extend(_find_quads(gray[y0:y1, x0:x1], (x0, y0)))
+            quads.extend(_find_quads(gray[y0:y1, x0:x1], (x0, y0), self._scratch(y1 - y0, x1 - x0)))
         if not quads:
             return {}
         # Read the cells through the rough corners, then refine only the markers.
@@ -70,6 +71,13 @@ class MarkerDetector:
         elif self.refinement == "subpix":
             corners = _subpix(gray, corners)
         return dict(zip(ids, corners, strict=True))
+
+    def _scratch(self, rows: int, cols: int) -> np.ndarray:
+        """A (rows, cols) uint8 buffer for a threshold, kept between frames: a frame-sized
+        array allocated anew each time costs more in page faults than thresholding it."""
+        if self._dark.shape[0] < rows or self._dark.shape[1] < cols:
+            self._dark = np.empty((rows, cols), np.uint8)
+        return self._dark[:rows, :cols]
 
     def _decode(self, gray: np.ndarray, corners: np.ndarray) -> dict[int, np.ndarray]:
         """Markers among the candidate quads, id -> corners put in ArUco order."""
@@ -130,10 +138,10 @@ def _bit_lookup(dictionary: cv2.aruco.Dictionary) -> dict[bytes, tuple[int, int]
     return lookup
 
 
-def _find_quads(gray: np.ndarray, offset: tuple[int, int]) -> list[np.ndarray]:
-    """Dark convex quadrilaterals of marker size, corners clockwise in the image [px]."""
-    threshold = fast_otsu(gray)
-    _, dark = cv2.threshold(gray, threshold, 255, cv2.THRESH_BINARY_INV)
+def _find_quads(gray: np.ndarray, offset: tuple[int, int], dark: np.ndarray) -> list[np.ndarray]:
+    """Dark convex quadrilaterals of marker size, corners clockwise in the image [px].
+    ``dark`` is a buffer of ``gray``'s shape for the thresholded image."""
+    _, dark = cv2.threshold(gray, fast_otsu(gray), 255, cv2.THRESH_BINARY_INV, dst=dark)
     contours, _ = cv2.findContours(dark, cv2.RETR_LIST, cv2.CHAIN_APPROX_SIMPLE)
     low, high = MARKER_SIDE_PX
     candidates = []

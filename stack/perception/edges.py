@@ -34,7 +34,7 @@ MARKER_MIN_CONTRAST = 20.0
 MAX_SHIFT_PX = 3.0
 """A refined corner further than this from where the search started is not trusted."""
 MAX_PASSES = 4
-SETTLED_PX = 0.01
+SETTLED_PX = 0.05
 """Refinement stops when no corner moves further than this in a pass (or after
 :data:`MAX_PASSES` passes)."""
 SUB = np.array([0.3, 0.7])
@@ -259,13 +259,12 @@ def _refine_converged(gray, quad, along, across, scratch, out):  # noqa: ANN001,
     """
     if not _refine_quad(gray, quad, along, across, out):
         return False
+    shift = np.abs(out - quad).max()  # a start already in place (a good prediction) settles at once
     for _ in range(MAX_PASSES - 1):
-        if not _refine_quad(gray, out, along, across, scratch):
+        if shift < SETTLED_PX or not _refine_quad(gray, out, along, across, scratch):
             break
         shift = np.abs(scratch - out).max()
         out[:, :] = scratch
-        if shift < SETTLED_PX:
-            break
     return bool(np.abs(out - quad).max() < MAX_SHIFT_PX)
 
 

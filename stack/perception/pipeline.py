@@ -9,6 +9,9 @@ pick up new robots and refresh the calibration; between those the
 calibration is held: camera and reference markers stay put). It re-extracts
 obstacles every ``obstacles_every`` frames, reports robots unseen for
 ``lost_after_s`` as lost, and keeps headings continuous across +-pi.
+
+Building a Perception sets OpenCV's thread count for the process
+(``perception.opencv_threads``, one by default: see its doc).
 """
 
 from __future__ import annotations
@@ -50,6 +53,8 @@ class Perception:
     def __init__(self, config: ArenaConfig, track: bool = False, obstacles_every: int = 15) -> None:
         self.config = config
         self.track = track
+        if config.perception.opencv_threads:
+            cv2.setNumThreads(config.perception.opencv_threads)
         self.obstacles_every = obstacles_every
         self.detector = MarkerDetector(config.markers, config.perception.corner_refinement)
         self.calibration = TableCalibration(config)
