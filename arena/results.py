@@ -69,6 +69,8 @@ def summarise(
         "feedback": mission.feedback,
         "seed": seed,
         "duration_s": round(report.duration_s, 3),
+        "wall_s": round(report.wall_s, 3),
+        "real_time_factor": round(report.real_time_factor, 2),
         "iterations": report.iterations,
         "robots": {str(rid): r.as_json() for rid, r in report.robots.items()},
         "fleet": {

@@ -4,14 +4,21 @@
 
 Control tick = collision monitor + controllers + wheel conversion for the whole
 fleet (no perception, no radio). Loop real-time factor = simulated seconds per
-wall second of Mission.run on the twin, four_robots at 40 mm/s.
+wall second of Mission.run on the twin, four_robots at 40 mm/s, with camera
+feedback (every frame rendered and perceived) and with truth feedback; their
+ratio is what the camera costs a tick. Then the same ratio from the summaries
+of two whole ``arena run four_robots`` processes (survey, planning, the loop
+and the results; no recording), as a user meets it.
 """
 
 from __future__ import annotations
 
+import json
 import logging
 import statistics
+import subprocess
 import sys
+import tempfile
 import time
 from pathlib import Path
 
@@ -77,11 +84,32 @@ def main() -> None:
         rows.append((f"{n} robots, heading PID", f"{pid_ms:.3f} ms"))
         rows.append((f"{n} robots, inverse kinematics", f"{ik_ms:.3f} ms"))
     report("control tick: monitor + controllers + wheel RPM (median of 2000)", rows)
-    rows = [
-        (f"{fb} feedback", f"{statistics.median(loop(fb) for _ in range(3)):.1f}x real time")
-        for fb in ("camera", "truth")
-    ]
+    factors = {fb: statistics.median(loop(fb) for _ in range(3)) for fb in ("camera", "truth")}
+    rows = [(f"{fb} feedback", f"{rtf:.1f}x real time") for fb, rtf in factors.items()]
+    rows.append(
+        ("camera / truth, time per tick", f"{factors['truth'] / factors['camera']:.2f}x (aim: at most 3x)")
+    )
     report("mission loop, four_robots, 28 s of the meeting in the middle (median of 3)", rows)
+    summaries = {fb: whole_run(fb) for fb in ("camera", "truth")}
+    rows = [
+        (f"{fb} feedback", f"{s['real_time_factor']:.1f}x real time ({s['wall_s']:.1f} s wall)")
+        for fb, s in summaries.items()
+    ]
+    ratio = summaries["truth"]["real_time_factor"] / summaries["camera"]["real_time_factor"]
+    rows.append(("camera / truth", f"{ratio:.2f}x (aim: at most 3x)"))
+    report("arena run four_robots --rerun off, the summaries' real-time factors", rows)
+
+
+def whole_run(feedback: str) -> dict:
+    """The summary of a fresh ``arena run four_robots`` process with this feedback."""
+    with tempfile.TemporaryDirectory() as out:
+        subprocess.run(
+            [sys.executable, "-m", "arena.cli", "run", "four_robots", "--feedback", feedback]
+            + ["--rerun", "off", "--no-progress", "--out", out, "--force"],
+            check=True,
+            capture_output=True,
+        )
+        return json.loads((Path(out) / "summary.json").read_text())
 
 
 if __name__ == "__main__":
