@@ -2,12 +2,13 @@
 cache the rest.
 
 ``make`` runs ``python -m arena.precompile`` after installing. The planners'
-kernels (:data:`stack.compiled.KERNEL_MODULES`) become one extension module
-for this machine's CPU, which a fresh ``arena plan`` loads in milliseconds
-without importing numba; every other kernel (the safety filter, the physics,
-the visibility graph) is compiled into numba's cache, so that the first
-``arena run`` on a fresh clone does not pay for compilation and a fresh
-process only loads the cached machine code.
+and the per-frame marker kernels (:data:`stack.compiled.KERNEL_MODULES`)
+become one extension module for this machine's CPU, which a fresh ``arena
+plan`` loads in milliseconds without importing numba; every other kernel (the
+safety filter, the physics, the visibility graph) is compiled into numba's
+cache, so that the first ``arena run`` on a fresh clone does not pay for
+compilation and a fresh process only loads the cached machine code. The
+project's modules are byte-compiled too.
 """
 
 from __future__ import annotations
@@ -20,6 +21,9 @@ import warnings
 from pathlib import Path
 
 import numpy as np
+
+PACKAGES = ("stack", "twin", "hardware", "envs", "arena")
+"""The project's top-level packages."""
 
 
 def compile_ahead() -> Path:
@@ -87,8 +91,11 @@ def main() -> None:
     from stack.perception.rays import cast_rays
     from stack.planning.planner import load_compiled
     from stack.planning.visibility import shortest_route
+    from stack.perception.pipeline import Perception
+    from stack.runtime.messages import Frame
     from stack.safety.monitor import CollisionMonitor
     from twin.physics import TwinWorld
+    from twin.renderer import SyntheticCamera
 
     load_compiled()  # the tree searches, edge checks and post-processing (numba's JIT, cached)
     wall = [np.array([[0.09, 0.0], [0.11, 0.0], [0.11, 0.15], [0.09, 0.15]])]
@@ -103,7 +110,22 @@ def main() -> None:
     zeros = np.zeros(len(ids))
     monitor(poses, zeros, zeros, np.ones(len(ids), bool), 0.0)
     TwinWorld(config).step(2)
+    image = SyntheticCamera(config, ids).render(poses)
+    perception = Perception(config, track=True)  # the marker kernels: search, then follow
+    for k in range(2):
+        perception.process(Frame(image, k / 30, k))
+    compile_bytecode()
     print(f"compiled code ready ({time.perf_counter() - started:.1f} s)")
+
+
+def compile_bytecode() -> None:
+    """Byte-compile the project's packages, so that a process started where bytecode is not
+    written (``PYTHONDONTWRITEBYTECODE``) need not compile them each time."""
+    import compileall
+
+    root = Path(__file__).resolve().parents[1]
+    for package in PACKAGES:
+        compileall.compile_dir(root / package, quiet=1)
 
 
 if __name__ == "__main__":

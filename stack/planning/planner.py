@@ -27,8 +27,13 @@ from stack.planning.search import ProgressCallback
 @functools.cache
 def load_compiled() -> None:
     """Load (or compile) every compiled function of the planners in this process, with a tiny
-    plan of each kind, so that no planning time limit pays for it. Once per process."""
+    plan of each kind, so that no planning time limit pays for it. Once per process; nothing
+    to do where the kernels were compiled ahead of time (they are ready when imported)."""
+    from stack.compiled import aot_module
     from stack.perception.occupancy import build_map
+
+    if aot_module() is not None:
+        return
 
     wall = [np.array([[0.09, 0.0], [0.11, 0.0], [0.11, 0.1], [0.09, 0.1]])]
     blocked = build_map(wall, width_m=0.2, height_m=0.2, resolution_m=0.005, guard_m=0.02)
