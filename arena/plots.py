@@ -15,6 +15,12 @@ from stack.perception.annotate import guard_band_edges  # noqa: E402
 from stack.perception.occupancy import OccupancyMap  # noqa: E402
 from stack.runtime.records import RunRecords  # noqa: E402
 
+ROBOT_LAYOUT = {"left": 0.09, "right": 0.98, "top": 0.95, "bottom": 0.07, "hspace": 0.12}
+"""Fixed margins of a robot's plot: ``tight_layout`` would draw each figure once more to
+measure its labels, half the time a plot takes."""
+PNG = {"compress_level": 3}
+"""PNG compression: a third of the default's time for files a few per cent larger."""
+
 
 def plot_table(
     path: Path,
@@ -67,7 +73,7 @@ def plot_robot(path: Path, robot_id: int, records: RunRecords) -> None:
     t = records.column(robot_id, "t_s")
     heading = records.column(robot_id, "heading_unwrapped_rad")
     setpoint = heading + records.column(robot_id, "heading_error_rad")
-    fig, axes = plt.subplots(3, 1, figsize=(9, 8), sharex=True)
+    fig, axes = plt.subplots(3, 1, figsize=(9, 8), sharex=True, gridspec_kw=ROBOT_LAYOUT)
     axes[0].plot(t, np.degrees(heading), label="heading (unwrapped)")
     axes[0].plot(t, np.degrees(setpoint), "--", label="setpoint (bearing of the target)")
     axes[0].set_ylabel("deg")
@@ -80,6 +86,5 @@ def plot_robot(path: Path, robot_id: int, records: RunRecords) -> None:
     axes[2].set_xlabel("time [s]")
     axes[2].legend(fontsize=8)
     axes[0].set_title(f"robot {robot_id}")
-    fig.tight_layout()
-    fig.savefig(path, dpi=100)
+    fig.savefig(path, dpi=100, pil_kwargs=PNG)
     plt.close(fig)

@@ -88,10 +88,10 @@ def main() -> None:
         print(f"ahead-of-time kernels: {what} ({time.perf_counter() - started:.1f} s)")
     from stack.config import load_config
     from stack.perception.occupancy import build_map, robot_radius_m
+    from stack.perception.pipeline import Perception
     from stack.perception.rays import cast_rays
     from stack.planning.planner import load_compiled
     from stack.planning.visibility import shortest_route
-    from stack.perception.pipeline import Perception
     from stack.runtime.messages import Frame
     from stack.safety.monitor import CollisionMonitor
     from twin.physics import TwinWorld

@@ -6,7 +6,9 @@ table then shows as the camera sees it, lower-left corner at the bottom left.
 
 from __future__ import annotations
 
+import time
 from collections.abc import Iterable, Sequence
+from concurrent.futures import Future, ThreadPoolExecutor
 from pathlib import Path
 
 import numpy as np
@@ -59,20 +61,13 @@ class RunRecording:
     def log_frame(self, image: np.ndarray, jpeg_quality: int = 75) -> None:
         self._rec.log("camera/image", rr.Image(image).compress(jpeg_quality=jpeg_quality))
 
-    def log_frame_at(
-        self, t_s: float, image: np.ndarray, jpeg_quality: int = 75, width_px: int = 640
-    ) -> None:
-        """A camera frame at ``t_s``, scaled to ``width_px`` for the viewer, from any thread
-        (rerun's time is per thread)."""
-        import cv2
-
-        h, w = image.shape[:2]
-        if w > width_px:
-            image = cv2.resize(image, (width_px, round(h * width_px / w)), interpolation=cv2.INTER_AREA)
-        ok, jpeg = cv2.imencode(".jpg", image, [cv2.IMWRITE_JPEG_QUALITY, jpeg_quality])
-        if ok:
-            self._rec.set_time(TIMELINE, duration=t_s)
-            self._rec.log("camera/image", rr.EncodedImage(contents=jpeg.tobytes(), media_type="image/jpeg"))
+    def send_frames(self, times_s: Sequence[float], jpegs: Sequence[bytes]) -> None:
+        """JPEG-encoded camera frames over time (:func:`encode_frame`), in one message."""
+        self._rec.send_columns(
+            "camera/image",
+            indexes=[rr.TimeColumn(TIMELINE, duration=np.asarray(times_s, dtype=float))],
+            columns=rr.EncodedImage.columns(blob=list(jpegs), media_type=["image/jpeg"] * len(jpegs)),
+        )
 
     def send_series(self, entity: str, times_s: np.ndarray, values: np.ndarray) -> None:
         """A scalar time series, many samples in one message."""
@@ -89,6 +84,34 @@ class RunRecording:
         heading = arrow_m * np.column_stack([np.cos(poses[:, 2]), np.sin(poses[:, 2])])
         self._rec.log(
             entity + "/heading", rr.Arrows2D(origins=to_view(poses[:, :2]), vectors=to_view(heading))
+        )
+
+    def send_poses(
+        self,
+        entity: str,
+        times_s: Sequence[float],
+        samples: Sequence[tuple[Sequence[int], np.ndarray]],
+        arrow_m: float = 0.04,
+    ) -> None:
+        """Robot poses over time, as :meth:`log_poses` draws them, in one message per
+        entity: ``samples`` holds, for each time, the robots' ids and their (N, 3) poses."""
+        lengths = [len(ids) for ids, _ in samples]
+        poses = np.concatenate([p for _, p in samples]).reshape(-1, 3)
+        at = to_view(poses[:, :2])
+        heading = to_view(arrow_m * np.column_stack([np.cos(poses[:, 2]), np.sin(poses[:, 2])]))
+        labels = [str(i) for ids, _ in samples for i in ids]
+        times = [rr.TimeColumn(TIMELINE, duration=np.asarray(times_s, dtype=float))]
+        self._rec.send_columns(
+            entity,
+            indexes=times,
+            columns=rr.Points2D.columns(positions=at, radii=np.full(len(at), 0.01), labels=labels).partition(
+                lengths
+            ),
+        )
+        self._rec.send_columns(
+            entity + "/heading",
+            indexes=times,
+            columns=rr.Arrows2D.columns(origins=at, vectors=heading).partition(lengths),
         )
 
     def log_outlines(
@@ -121,16 +144,33 @@ class RunRecording:
         self._rec.disconnect()
 
 
+def encode_frame(image: np.ndarray, jpeg_quality: int = 75, width_px: int = 640) -> bytes:
+    """A camera frame scaled to ``width_px`` for the viewer, as JPEG (OpenCV only: it lets
+    other threads run meanwhile)."""
+    import cv2
+
+    h, w = image.shape[:2]
+    if w > width_px:
+        image = cv2.resize(image, (width_px, round(h * width_px / w)), interpolation=cv2.INTER_AREA)
+    ok, jpeg = cv2.imencode(".jpg", image, [cv2.IMWRITE_JPEG_QUALITY, jpeg_quality])
+    if not ok:
+        raise ValueError(f"a {image.shape} {image.dtype} frame could not be JPEG-encoded")
+    return jpeg.tobytes()
+
+
 SERIES = ("heading_error_deg", "position_error_mm", "left_rpm", "right_rpm")
 """Each robot's time series in a recording."""
 
 
 class RecordingListener:
     """Logs a mission's events to a :class:`RunRecording`, at the rate a viewer needs:
-    poses ``pose_hz`` times a simulated second, every ``frame_every``-th camera frame
-    (JPEG-encoded on a worker thread, off the loop's), each robot's error and wheel
-    series sent as columns once a simulated second, routes and trees as they are
-    planned, holds as they open and close. :meth:`close` sends what is left.
+    poses ``pose_hz`` times a simulated second and each robot's error and wheel series,
+    gathered on the loop and sent as columns every ``send_every_s`` of wall time (a
+    viewer watching live sees them that fresh; each message costs the loop the same
+    whatever it holds, so a run many times faster than real time sends few, large
+    ones); every ``frame_every``-th camera frame (JPEG-encoded on a worker thread, off
+    the loop's); routes and trees as they are planned, holds as they open and close.
+    :meth:`close` sends what is left.
 
     ``truth``: the backend's ground truth, logged beside what the stack saw."""
 
@@ -142,21 +182,23 @@ class RecordingListener:
         truth=None,
         frame_every: int = 10,
         pose_hz: float = 10.0,
-        series_every_s: float = 1.0,
+        send_every_s: float = 1.0,
     ) -> None:
-        from concurrent.futures import ThreadPoolExecutor
-
         self.recording = recording
         self.ids = list(ids)
         self.truth = truth
         self.frame_every = max(frame_every, 1)
         self.pose_period_s = 1.0 / pose_hz
-        self.series_every_s = series_every_s
+        self.send_every_s = send_every_s
         self._next_pose_s = -np.inf
+        self._sent_wall_s = time.perf_counter()
         self._times: list[float] = []
         self._series: dict[int, list[tuple[float, float, float, float]]] = {rid: [] for rid in self.ids}
+        self._poses: dict[str, tuple[list[float], list[tuple[Sequence[int], np.ndarray]]]] = {}
+        """Entity -> the times and (ids, poses) samples not sent yet."""
         self._encoder = ThreadPoolExecutor(max_workers=1, thread_name_prefix="recording-jpeg")
-        self._pending: list = []
+        self._frames: list[tuple[float, Future[bytes]]] = []
+        """Frames being encoded or encoded, not sent yet, in order."""
 
     def subscribe(self, bus) -> None:
         from stack.runtime.events import HoldChanged, RoutePlanned, Ticked
@@ -177,49 +219,57 @@ class RecordingListener:
                         row.right_rpm,
                     )
                 )
-            if self._times[-1] - self._times[0] >= self.series_every_s:
-                self._send_series()
         if event.frame is not None and event.frame.index % self.frame_every == 0:
-            self._pending = [f for f in self._pending if not f.done()]
-            self._pending.append(
-                self._encoder.submit(self.recording.log_frame_at, event.t_s, event.frame.image)
-            )
-        if event.t_s < self._next_pose_s:
-            return
-        self._next_pose_s = event.t_s + self.pose_period_s
-        rec = self.recording
-        rec.set_time(event.t_s)
-        if self.truth is not None:
-            rec.log_poses("table/robots/truth", self.ids, self.truth())
-        else:
-            rec.log_poses("table/robots/estimate", self.ids, event.poses)
-        observation = event.observation
-        if observation is not None:
-            seen = sorted(observation.robots)
-            if seen:
-                rec.log_poses(
-                    "table/robots/seen", seen, np.array([observation.robots[i].as_array() for i in seen])
-                )
+            self._frames.append((event.t_s, self._encoder.submit(encode_frame, event.frame.image)))
+        if event.t_s >= self._next_pose_s - 1e-9:  # on the rate's grid, not drifting behind it
+            due = self._next_pose_s + self.pose_period_s
+            self._next_pose_s = due if due > event.t_s else event.t_s + self.pose_period_s
+            if self.truth is not None:
+                self._keep("table/robots/truth", event.t_s, self.ids, self.truth())
+            else:
+                self._keep("table/robots/estimate", event.t_s, self.ids, event.poses)
+            observation = event.observation
+            if observation is not None and observation.robots:
+                seen = sorted(observation.robots)
+                poses = np.array([observation.robots[i].as_array() for i in seen])
+                self._keep("table/robots/seen", event.t_s, seen, poses)
+        if time.perf_counter() - self._sent_wall_s >= self.send_every_s:
+            self._send()
 
-    def _send_series(self) -> None:
-        if not self._times:
-            return
-        times = np.array(self._times)
-        for rid, rows in self._series.items():
-            if not rows:
-                continue
-            values = np.array(rows)
-            for k, name in enumerate(SERIES):
-                self.recording.send_series(f"robots/{rid}/{name}", times[-len(rows) :], values[:, k])
-            rows.clear()
-        self._times.clear()
+    def _keep(self, entity: str, t_s: float, ids: Sequence[int], poses: np.ndarray) -> None:
+        times, samples = self._poses.setdefault(entity, ([], []))
+        times.append(t_s)
+        samples.append((list(ids), np.array(poses, dtype=float)))
+
+    def _send(self, wait: bool = False) -> None:
+        """Send the series, poses and encoded frames gathered since the last time (with
+        ``wait``, every frame, once encoded)."""
+        self._sent_wall_s = time.perf_counter()
+        if self._times:
+            times = np.array(self._times)
+            for rid, rows in self._series.items():
+                if not rows:
+                    continue
+                values = np.array(rows)
+                for k, name in enumerate(SERIES):
+                    self.recording.send_series(f"robots/{rid}/{name}", times[-len(rows) :], values[:, k])
+                rows.clear()
+            self._times.clear()
+        for entity, (pose_times, samples) in self._poses.items():
+            if samples:
+                self.recording.send_poses(entity, pose_times, samples)
+                pose_times.clear()
+                samples.clear()
+        done = 0
+        while done < len(self._frames) and (wait or self._frames[done][1].done()):
+            done += 1
+        if done:
+            sent, self._frames = self._frames[:done], self._frames[done:]
+            self.recording.send_frames([t for t, _ in sent], [f.result() for _, f in sent])
 
     def flush(self) -> None:
-        """Send the series not sent yet and wait for the frames being encoded."""
-        self._send_series()
-        for pending in self._pending:
-            pending.result()
-        self._pending.clear()
+        """Send everything gathered, waiting for the frames being encoded."""
+        self._send(wait=True)
 
     def close(self) -> None:
         self.flush()

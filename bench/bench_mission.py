@@ -6,9 +6,10 @@ Control tick = collision monitor + controllers + wheel conversion for the whole
 fleet (no perception, no radio). Loop real-time factor = simulated seconds per
 wall second of Mission.run on the twin, four_robots at 40 mm/s, with camera
 feedback (every frame rendered and perceived) and with truth feedback; their
-ratio is what the camera costs a tick. Then the same ratio from the summaries
-of two whole ``arena run four_robots`` processes (survey, planning, the loop
-and the results; no recording), as a user meets it.
+ratio is what the camera costs a tick. Then whole ``arena run four_robots``
+processes as a user meets them: the loop's wall time from their summaries,
+camera against truth feedback (no recording), and what writing the recording
+adds to it (``make run`` writes one).
 """
 
 from __future__ import annotations
@@ -90,26 +91,44 @@ def main() -> None:
         ("camera / truth, time per tick", f"{factors['truth'] / factors['camera']:.2f}x (aim: at most 3x)")
     )
     report("mission loop, four_robots, 28 s of the meeting in the middle (median of 3)", rows)
-    summaries = {fb: whole_run(fb) for fb in ("camera", "truth")}
+    runs: dict[tuple[str, str], list[dict]] = {}
+    for _ in range(3):  # interleaved: the machine's drift falls on every kind alike
+        for kind in (("camera", "off"), ("truth", "off"), ("camera", "save")):
+            runs.setdefault(kind, []).append(whole_run(*kind))
+    loop_s = {kind: statistics.median(r["wall_s"] for r in rs) for kind, rs in runs.items()}
+    process_s = {kind: statistics.median(r["process_s"] for r in rs) for kind, rs in runs.items()}
     rows = [
-        (f"{fb} feedback", f"{s['real_time_factor']:.1f}x real time ({s['wall_s']:.1f} s wall)")
-        for fb, s in summaries.items()
+        (
+            f"{fb} feedback, recording {rerun}",
+            f"loop {loop_s[fb, rerun]:.2f} s = {runs[fb, rerun][0]['duration_s'] / loop_s[fb, rerun]:.1f}x "
+            f"real time; whole process {process_s[fb, rerun]:.2f} s",
+        )
+        for fb, rerun in runs
     ]
-    ratio = summaries["truth"]["real_time_factor"] / summaries["camera"]["real_time_factor"]
-    rows.append(("camera / truth", f"{ratio:.2f}x (aim: at most 3x)"))
-    report("arena run four_robots --rerun off, the summaries' real-time factors", rows)
+    rows.append(
+        (
+            "camera / truth, the loop",
+            f"{loop_s['camera', 'off'] / loop_s['truth', 'off']:.2f}x (aim: at most 3x)",
+        )
+    )
+    added = loop_s["camera", "save"] / loop_s["camera", "off"] - 1
+    rows.append(("the recording, added to the loop", f"{100 * added:+.0f} % (aim: at most +10 %)"))
+    report("arena run four_robots, fresh processes (medians of 3): the summaries' loop times", rows)
 
 
-def whole_run(feedback: str) -> dict:
-    """The summary of a fresh ``arena run four_robots`` process with this feedback."""
+def whole_run(feedback: str, rerun: str) -> dict:
+    """The summary of a fresh ``arena run four_robots`` process, and its wall time."""
     with tempfile.TemporaryDirectory() as out:
+        started = time.perf_counter()
         subprocess.run(
             [sys.executable, "-m", "arena.cli", "run", "four_robots", "--feedback", feedback]
-            + ["--rerun", "off", "--no-progress", "--out", out, "--force"],
+            + ["--rerun", rerun, "--no-progress", "--out", out, "--force"],
             check=True,
             capture_output=True,
         )
-        return json.loads((Path(out) / "summary.json").read_text())
+        summary = json.loads((Path(out) / "summary.json").read_text())
+        summary["process_s"] = time.perf_counter() - started
+        return summary
 
 
 if __name__ == "__main__":

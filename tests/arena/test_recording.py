@@ -1,0 +1,65 @@
+"""The run recording: what the listener gathers on the loop reaches the file, whole and in
+order, however it is batched."""
+
+from __future__ import annotations
+
+import numpy as np
+import rerun
+
+from arena.recording import RecordingListener, RunRecording
+from stack.config import load_config
+from stack.runtime.events import Ticked
+from stack.runtime.messages import Frame
+from stack.runtime.records import TickRow
+
+CONFIG = load_config("four_robots")
+
+
+def row(t_s: float, k: int) -> TickRow:
+    return TickRow(
+        t_s, 0.1 * k, 0.2, 0.0, 0.0, 0.3, 0.2, 0.1, 0.05 * k, 0.001, 0.02, 0.1, 10.0 + k, 12.0, "running", ""
+    )
+
+
+def entity_rows(path) -> dict[str, list]:
+    """Entity -> the sim_time of every row, in file order."""
+    out: dict[str, list] = {}
+    for chunk in rerun.chunk.RrdReader(path).stream():
+        out.setdefault(str(chunk.entity_path), []).append(chunk.num_rows)
+    return {entity: sum(rows) for entity, rows in out.items()}
+
+
+def test_every_tick_pose_sample_and_kept_frame_is_in_the_file(tmp_path):
+    ids = [1, 2]
+    recording = RunRecording(tmp_path / "run.rrd", CONFIG, name="test")
+    truth = np.array([[0.1, 0.2, 0.0], [0.5, 0.4, 1.0]])
+    # send_every_s=0: a message each tick, the most batches there can be
+    listener = RecordingListener(recording, ids, truth=lambda: truth, frame_every=5, send_every_s=0.0)
+    image = np.full((72, 128), 120, np.uint8)
+    ticks = 60
+    for k in range(ticks):
+        t = k / 30
+        listener.on_tick(Ticked(t, k, truth, {rid: row(t, rid) for rid in ids}, frame=Frame(image, t, k)))
+    listener.close()
+    recording.close()
+    rows = entity_rows(tmp_path / "run.rrd")
+    assert rows["/robots/1/left_rpm"] == rows["/robots/2/right_rpm"] == ticks
+    assert rows["/camera/image"] == ticks // 5
+    # poses 10 times a simulated second: every third of the 30 Hz ticks
+    assert rows["/table/robots/truth"] == rows["/table/robots/truth/heading"] == 20
+
+
+def test_a_slow_batch_holds_everything_until_close(tmp_path):
+    ids = [1]
+    recording = RunRecording(tmp_path / "run.rrd", CONFIG, name="test")
+    poses = np.array([[0.1, 0.2, 0.0]])
+    listener = RecordingListener(recording, ids, frame_every=1, send_every_s=3600.0)
+    for k in range(10):
+        listener.on_tick(
+            Ticked(k / 30, k, poses, {1: row(k / 30, 1)}, frame=Frame(np.zeros((8, 8), np.uint8), k / 30, k))
+        )
+    listener.close()
+    recording.close()
+    rows = entity_rows(tmp_path / "run.rrd")
+    assert rows["/robots/1/heading_error_deg"] == 10 and rows["/camera/image"] == 10
+    assert rows["/table/robots/estimate"] == 4  # at 0, 0.1, 0.2 and 0.3 s
