@@ -78,7 +78,9 @@ def physics(config, spin: bool, duration_s: float = 10.0) -> tuple[float, float,
     return steps / seconds, duration_s / seconds, contacts
 
 
-def render(effects: dict) -> float:
+def render(effects: dict, moving: bool = True) -> float:
+    """ms per frame for four robots driving (each frame a new pose for every robot: all are
+    drawn again) or standing still (the camera's kept canvas draws nothing anew)."""
     base = load_config("four_robots").model_dump(mode="json")
     base["effects"].update(effects)
     camera_updates = effects.pop("camera", None)
@@ -88,10 +90,12 @@ def render(effects: dict) -> float:
     config = config_from_dict(base)
     ids = [r.id for r in config.scenario.robots]
     camera = SyntheticCamera(config, ids, np.random.default_rng(0))
-    poses = np.array([[*r.start_xy_m, 0.3] for r in config.scenario.robots])
+    start = np.array([[*r.start_xy_m, 0.3] for r in config.scenario.robots])
     velocities = np.tile([0.2, 0.05, 1.0], (len(ids), 1))
     frames = 200
-    seconds = median_seconds(lambda: [camera.render(poses, velocities) for _ in range(frames)], repeats=5)
+    steps = np.arange(frames)[:, None, None] / 30.0 if moving else np.zeros((frames, 1, 1))
+    poses = start[None] + steps * 0.05 * velocities[None]  # 10 mm/s and 3 deg/s: a few px a frame
+    seconds = median_seconds(lambda: [camera.render(p, velocities) for p in poses], repeats=5)
     return seconds / frames * 1e3
 
 
@@ -148,10 +152,9 @@ def main() -> None:
             "camera": {"k1": -0.05},
         },
     }
-    report(
-        "render 1280x720, four robots (median of 5 x 200 frames)",
-        [(name, f"{render(dict(effects)):.3f} ms/frame") for name, effects in cases.items()],
-    )
+    rows = [(f"{name}, moving", f"{render(dict(effects)):.3f} ms/frame") for name, effects in cases.items()]
+    rows.insert(1, ("clean, standing still", f"{render({}, moving=False):.3f} ms/frame"))
+    report("render 1280x720, four robots (median of 5 x 200 frames)", rows)
     report(
         "arena twin drive, four robots, 20 s simulated",
         [
