@@ -95,8 +95,12 @@ def render(effects: dict, moving: bool = True) -> float:
     frames = 200
     steps = np.arange(frames)[:, None, None] / 30.0 if moving else np.zeros((frames, 1, 1))
     poses = start[None] + steps * 0.05 * velocities[None]  # 10 mm/s and 3 deg/s: a few px a frame
-    seconds = median_seconds(lambda: [camera.render(p, velocities) for p in poses], repeats=5)
-    return seconds / frames * 1e3
+
+    def run() -> None:
+        for p in poses:  # each frame dropped before the next, as the loop does
+            camera.render(p, velocities)
+
+    return median_seconds(run, repeats=5) / frames * 1e3
 
 
 def drive(duration_s: float = 20.0) -> float:
