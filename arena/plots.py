@@ -1,7 +1,10 @@
-"""Result plots of a run (matplotlib, written as PNG files)."""
+"""Result plots of a run (matplotlib, written as PNG files), drawn from plain arrays
+(:mod:`arena.plot_data` takes them out of a run's records) so that another process can
+draw them."""
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from pathlib import Path
 
 import matplotlib
@@ -13,7 +16,6 @@ import numpy as np  # noqa: E402
 from stack.config.schema import ArenaConfig  # noqa: E402
 from stack.perception.annotate import guard_band_edges  # noqa: E402
 from stack.perception.occupancy import OccupancyMap  # noqa: E402
-from stack.runtime.records import RunRecords  # noqa: E402
 
 ROBOT_LAYOUT = {"left": 0.09, "right": 0.98, "top": 0.95, "bottom": 0.07, "hspace": 0.12}
 """Fixed margins of a robot's plot: ``tight_layout`` would draw each figure once more to
@@ -27,10 +29,10 @@ def plot_table(
     config: ArenaConfig,
     obstacles: list[np.ndarray],
     occupancy: OccupancyMap | None,
-    routes: dict[int, np.ndarray],
-    records: RunRecords,
+    routes: Mapping[int, np.ndarray],
+    driven: Mapping[int, np.ndarray],
 ) -> None:
-    """The table seen from above: obstacles, guard band, planned and driven paths."""
+    """The table seen from above: obstacles, guard band, planned and driven (N, 2) paths."""
     fig, ax = plt.subplots(figsize=(9, 6.4))
     w, h = config.table.width_m, config.table.height_m
     ax.add_patch(plt.Rectangle((0, 0), w, h, fill=False, lw=1.5, color="k"))
@@ -40,19 +42,12 @@ def plot_table(
         for edge in guard_band_edges(occupancy):
             ax.plot(*np.vstack([edge, edge[:1]]).T, color="orange", lw=0.6)
     colors = plt.get_cmap("tab10").colors  # type: ignore[attr-defined]
-    for k, rid in enumerate(records.robots()):
+    for k, (rid, xy) in enumerate(sorted(driven.items())):
         color = colors[k % len(colors)]
         if rid in routes:
             ax.plot(*routes[rid].T, "--", color=color, lw=1.2, label=f"robot {rid} planned")
-        ax.plot(
-            records.column(rid, "x_m"),
-            records.column(rid, "y_m"),
-            color=color,
-            lw=1.8,
-            label=f"robot {rid} driven",
-        )
-        x0, y0 = records.column(rid, "x_m")[0], records.column(rid, "y_m")[0]
-        ax.plot(x0, y0, "o", color=color)
+        ax.plot(xy[:, 0], xy[:, 1], color=color, lw=1.8, label=f"robot {rid} driven")
+        ax.plot(xy[0, 0], xy[0, 1], "o", color=color)
         if rid in routes:
             ax.plot(*routes[rid][-1], "*", color=color, ms=12)
     ax.set_xlim(-0.02, w + 0.02)
@@ -60,7 +55,7 @@ def plot_table(
     ax.set_aspect("equal")
     ax.set_xlabel("x [m]")
     ax.set_ylabel("y [m]")
-    if records.robots():
+    if driven:
         ax.legend(fontsize=7, loc="upper center", ncol=4, bbox_to_anchor=(0.5, -0.1))
     ax.set_title("planned (dashed) and driven paths; guard band in orange")
     fig.tight_layout()
@@ -68,20 +63,21 @@ def plot_table(
     plt.close(fig)
 
 
-def plot_robot(path: Path, robot_id: int, records: RunRecords) -> None:
-    """Heading against its setpoint, position error and wheel speeds over time."""
-    t = records.column(robot_id, "t_s")
-    heading = records.column(robot_id, "heading_unwrapped_rad")
-    setpoint = heading + records.column(robot_id, "heading_error_rad")
+def plot_robot(path: Path, robot_id: int, series: Mapping[str, np.ndarray]) -> None:
+    """Heading against its setpoint, position error and wheel speeds over time; ``series``
+    holds the columns :data:`arena.plot_data.ROBOT_SERIES` names."""
+    t = series["t_s"]
+    heading = series["heading_unwrapped_rad"]
+    setpoint = heading + series["heading_error_rad"]
     fig, axes = plt.subplots(3, 1, figsize=(9, 8), sharex=True, gridspec_kw=ROBOT_LAYOUT)
     axes[0].plot(t, np.degrees(heading), label="heading (unwrapped)")
     axes[0].plot(t, np.degrees(setpoint), "--", label="setpoint (bearing of the target)")
     axes[0].set_ylabel("deg")
     axes[0].legend(fontsize=8)
-    axes[1].plot(t, records.column(robot_id, "position_error_m") * 1e3, color="tab:red")
+    axes[1].plot(t, series["position_error_m"] * 1e3, color="tab:red")
     axes[1].set_ylabel("position error [mm]")
-    axes[2].plot(t, records.column(robot_id, "left_rpm"), label="left")
-    axes[2].plot(t, records.column(robot_id, "right_rpm"), label="right")
+    axes[2].plot(t, series["left_rpm"], label="left")
+    axes[2].plot(t, series["right_rpm"], label="right")
     axes[2].set_ylabel("wheel [RPM]")
     axes[2].set_xlabel("time [s]")
     axes[2].legend(fontsize=8)

@@ -12,7 +12,7 @@ import json
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -25,6 +25,9 @@ from stack.runtime.events import Ticked
 from stack.runtime.mission import Mission
 from stack.runtime.records import COLUMNS
 from stack.runtime.report import MissionReport
+
+if TYPE_CHECKING:
+    from arena.plot_worker import PlotWorker
 
 
 @dataclass
@@ -90,24 +93,30 @@ def summarise(
     }
 
 
-def write_results(out: Path, config: ArenaConfig, mission: Mission, summary: dict) -> None:
-    from arena.plots import plot_robot, plot_table
+def write_results(
+    out: Path, config: ArenaConfig, mission: Mission, summary: dict, plots: PlotWorker | None = None
+) -> None:
+    """summary.json, one CSV per robot, and the plots: finished by ``plots`` (the worker the
+    run started, :mod:`arena.plot_worker`) while the CSVs are written here, or drawn here."""
+    from arena.plot_data import TablePlot, draw_robot, draw_table, robot_series
 
     text = json.dumps(_finite(summary), indent=2, allow_nan=False, default=_json_default)
     write_text_atomically(out / "summary.json", text)
     records = mission.records
+    table = TablePlot.of(config, mission)
+    if plots is not None:
+        plots.finish(out, records, table)
     for rid in records.robots():
         with (out / f"robot_{rid}.csv").open("w", newline="") as handle:
             writer = csv.writer(handle)
             writer.writerow(COLUMNS)
             writer.writerows(_fmt(row.as_tuple()) for row in records.rows(rid))
-        plot_robot(out / f"robot_{rid}.png", rid, records)
-    routes = {
-        rid: s.first_plan.route
-        for rid, s in mission.fleet.slots.items()
-        if s.first_plan is not None and s.first_plan.solved
-    }
-    plot_table(out / "table.png", config, mission.routes.obstacles, mission.routes.occupancy, routes, records)
+    if plots is not None:
+        plots.wait()
+        return
+    for rid in records.robots():
+        draw_robot(out / f"robot_{rid}.png", rid, robot_series(records, rid))
+    draw_table(out / "table.png", table)
 
 
 def _finite(value: Any) -> Any:

@@ -6,6 +6,7 @@ import argparse
 import time
 import traceback
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from arena.arguments import positive, seed, whole
 from arena.backends import BACKENDS
@@ -16,6 +17,9 @@ from stack.config.paths import DEFAULT_SCENARIO
 from stack.control.registry import CONTROLLERS
 from stack.runtime.pose_source import FEEDBACKS
 from stack.safety.registry import SAFETY_FILTERS
+
+if TYPE_CHECKING:
+    from arena.plot_worker import PlotWorker
 
 
 def configure(run: argparse.ArgumentParser) -> None:
@@ -80,6 +84,16 @@ def run_mission(args: argparse.Namespace) -> int:
 def execute(config, args: argparse.Namespace, out: Path) -> tuple[int, list[str]]:
     """One mission with everything written to ``out``, however it ends; returns the exit status
     (0: every robot given a goal reached it with no contact) and the lines to print."""
+    from arena.plot_worker import PlotWorker
+
+    plots = PlotWorker()  # it imports matplotlib while the run sets up
+    try:
+        return _execute(config, args, out, plots)
+    finally:
+        plots.close()
+
+
+def _execute(config, args: argparse.Namespace, out: Path, plots: PlotWorker) -> tuple[int, list[str]]:
     from tqdm import tqdm
 
     from arena.backends import open_backend
@@ -87,7 +101,7 @@ def execute(config, args: argparse.Namespace, out: Path) -> tuple[int, list[str]
     from arena.results import PositionLog, summarise, write_results
     from stack.runtime.backend import BackendOptions, BackendUnavailable
     from stack.runtime.errors import SurveyFailed
-    from stack.runtime.events import Ticked
+    from stack.runtime.events import RobotFinished, Ticked
     from stack.runtime.mission import Mission
 
     backend = open_backend(
@@ -112,6 +126,8 @@ def execute(config, args: argparse.Namespace, out: Path) -> tuple[int, list[str]
             )
             positions = PositionLog(truth=backend.truth)
             mission.bus.subscribe(positions.on_tick, Ticked)
+            records = mission.records
+            mission.bus.subscribe(lambda e: plots.robot(out, records, e.robot_id), RobotFinished)
             if args.rerun != "off":
                 recording = RunRecording(
                     out / "recording.rrd", config, name=f"run {config.scenario.name}", mode=args.rerun
@@ -167,7 +183,7 @@ def execute(config, args: argparse.Namespace, out: Path) -> tuple[int, list[str]
     summary["error"] = None if error is None else error.strip().splitlines()[-1]
     if error is not None:
         (out / "error.txt").write_text(error, encoding="utf-8")
-    write_results(out, config, mission, summary)
+    write_results(out, config, mission, summary, plots)
     if listener is not None and recording is not None:
         listener.close()
         recording.close()

@@ -425,13 +425,13 @@ class ConsoleSession:
             self._plots.submit(self._plot, event.robot_id, rows, self.out)
 
     def _plot(self, robot_id: int, rows: list, out: Path) -> None:
-        from arena.plots import plot_robot
+        from arena.plot_data import draw_robot, robot_series
         from stack.runtime.records import RunRecords
 
         records = RunRecords()
         for row in rows:
             records.add(robot_id, row)
-        plot_robot(out / f"robot_{robot_id}.png", robot_id, records)
+        draw_robot(out / f"robot_{robot_id}.png", robot_id, robot_series(records, robot_id))
         self.publish({"type": "plot", "robot": robot_id, "url": f"/plots/{robot_id}.png?v={len(rows)}"})
 
     # --------------------------------------------------------------- state
