@@ -58,9 +58,6 @@ class RunRecording:
     def set_time(self, t_s: float) -> None:
         self._rec.set_time(TIMELINE, duration=t_s)
 
-    def log_frame(self, image: np.ndarray, jpeg_quality: int = 75) -> None:
-        self._rec.log("camera/image", rr.Image(image).compress(jpeg_quality=jpeg_quality))
-
     def send_frames(self, times_s: Sequence[float], jpegs: Sequence[bytes]) -> None:
         """JPEG-encoded camera frames over time (:func:`encode_frame`), in one message."""
         self._rec.send_columns(
@@ -77,15 +74,6 @@ class RunRecording:
             columns=rr.Scalars.columns(scalars=values),
         )
 
-    def log_poses(self, entity: str, ids: Sequence[int], poses: np.ndarray, arrow_m: float = 0.04) -> None:
-        """Robot poses (N, 3) [m, m, rad] as labelled points with heading arrows."""
-        labels = [str(i) for i in ids]
-        self._rec.log(entity, rr.Points2D(to_view(poses[:, :2]), radii=0.01, labels=labels))
-        heading = arrow_m * np.column_stack([np.cos(poses[:, 2]), np.sin(poses[:, 2])])
-        self._rec.log(
-            entity + "/heading", rr.Arrows2D(origins=to_view(poses[:, :2]), vectors=to_view(heading))
-        )
-
     def send_poses(
         self,
         entity: str,
@@ -93,7 +81,7 @@ class RunRecording:
         samples: Sequence[tuple[Sequence[int], np.ndarray]],
         arrow_m: float = 0.04,
     ) -> None:
-        """Robot poses over time, as :meth:`log_poses` draws them, in one message per
+        """Robot poses over time as labelled points with heading arrows, in one message per
         entity: ``samples`` holds, for each time, the robots' ids and their (N, 3) poses."""
         lengths = [len(ids) for ids, _ in samples]
         poses = np.concatenate([p for _, p in samples]).reshape(-1, 3)
@@ -156,6 +144,38 @@ def encode_frame(image: np.ndarray, jpeg_quality: int = 75, width_px: int = 640)
     if not ok:
         raise ValueError(f"a {image.shape} {image.dtype} frame could not be JPEG-encoded")
     return jpeg.tobytes()
+
+
+class FrameBatch:
+    """Frames' poses and images gathered on a loop and sent as columns once a wall second
+    (:meth:`send` the rest at the end): ``arena twin drive``'s recording."""
+
+    def __init__(self, recording: RunRecording, entity: str, send_every_s: float = 1.0) -> None:
+        self.recording, self.entity, self.send_every_s = recording, entity, send_every_s
+        self._times: list[float] = []
+        self._poses: list[tuple[Sequence[int], np.ndarray]] = []
+        self._image_times: list[float] = []
+        self._jpegs: list[bytes] = []
+        self._sent_wall_s = time.perf_counter()
+
+    def add(self, frame, ids: Sequence[int], poses: np.ndarray, keep_image: bool) -> None:
+        """The poses at a frame's time, and its image at full resolution if ``keep_image``."""
+        self._times.append(frame.t_s)
+        self._poses.append((list(ids), np.array(poses, dtype=float)))
+        if keep_image:
+            self._image_times.append(frame.t_s)
+            self._jpegs.append(encode_frame(frame.image, width_px=frame.image.shape[1]))
+        if time.perf_counter() - self._sent_wall_s >= self.send_every_s:
+            self.send()
+
+    def send(self) -> None:
+        self._sent_wall_s = time.perf_counter()
+        if self._times:
+            self.recording.send_poses(self.entity, self._times, self._poses)
+        if self._jpegs:
+            self.recording.send_frames(self._image_times, self._jpegs)
+        for gathered in (self._times, self._poses, self._image_times, self._jpegs):
+            gathered.clear()
 
 
 SERIES = ("heading_error_deg", "position_error_mm", "left_rpm", "right_rpm")

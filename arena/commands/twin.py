@@ -60,7 +60,7 @@ def run_drive(args: argparse.Namespace) -> int:
     import numpy as np
     from tqdm import tqdm
 
-    from arena.recording import RunRecording
+    from arena.recording import FrameBatch, RunRecording
     from stack.config import load_config
     from twin.backend import TwinBackend
     from twin.drive import WanderPattern, drive_open_loop
@@ -75,12 +75,10 @@ def run_drive(args: argparse.Namespace) -> int:
     snapshot_period = 1.0 / config.camera.fps
     written: list[str] = []
 
+    batch = FrameBatch(recording, "table/robots/truth")
+
     def on_frame(frame: Frame) -> None:
-        recording.set_time(frame.t_s)
-        poses = backend.truth()
-        recording.log_poses("table/robots/truth", ids, poses)
-        if frame.index % max(args.record_every, 1) == 0:
-            recording.log_frame(frame.image)
+        batch.add(frame, ids, backend.truth(), keep_image=frame.index % max(args.record_every, 1) == 0)
         due = [t for t in snapshot_times if abs(t - frame.t_s) <= snapshot_period / 2]
         for t in due:
             snapshot_times.discard(t)
@@ -100,6 +98,7 @@ def run_drive(args: argparse.Namespace) -> int:
 
     result = drive_open_loop(backend, pattern, args.duration, on_frame, on_progress)
     bar.close()
+    batch.send()
     for contact in result.contacts:
         recording.set_time(contact.start_s)
         recording.log_event("events/contacts", f"robot {contact.robot_id} touched {contact.other}")
