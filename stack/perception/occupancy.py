@@ -185,7 +185,11 @@ def build_map(
         )
         cv2.circle(grid, centre, int(round(r * scale)), 1, thickness=-1, lineType=cv2.LINE_8, shift=_SHIFT)
     distance = cv2.distanceTransform((grid == 0).astype(np.uint8), cv2.DIST_L2, cv2.DIST_MASK_PRECISE)
-    clearance = np.maximum(distance[1:-1, 1:-1] * resolution_m - resolution_m * math.sqrt(0.5), 0.0)
+    # OpenCV's float32 result can differ by an ulp with the threads that computed it; the
+    # true distances between cell centres are square roots of whole numbers: snapped to
+    # them, the map is the same whoever built it.
+    exact = np.sqrt(np.rint(np.square(distance[1:-1, 1:-1], dtype=np.float64)))
+    clearance = np.maximum(exact * resolution_m - resolution_m * math.sqrt(0.5), 0.0)
     return OccupancyMap(
         resolution_m=resolution_m,
         width_m=width_m,

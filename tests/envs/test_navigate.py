@@ -46,7 +46,9 @@ def test_same_seed_same_trajectory():
     a = rollout(3, random_obstacles=5)
     b = rollout(3, random_obstacles=5)
     c = rollout(4, random_obstacles=5)
-    assert len(a) == len(b) and all(np.array_equal(x, y) for x, y in zip(a, b, strict=True))
+    assert len(a) == len(b)
+    diverged = [k for k, (x, y) in enumerate(zip(a, b, strict=True)) if not np.array_equal(x, y)]
+    assert not diverged, f"step {diverged[0]}: {a[diverged[0]]} against {b[diverged[0]]}"
     assert not np.array_equal(a[0], c[0])
 
 
