@@ -188,8 +188,9 @@ def build_map(
     # OpenCV's float32 result can differ by an ulp with the threads that computed it; the
     # true distances between cell centres are square roots of whole numbers: snapped to
     # them, the map is the same whoever built it.
-    exact = np.sqrt(np.rint(np.square(distance[1:-1, 1:-1], dtype=np.float64)))
-    clearance = np.maximum(exact * resolution_m - resolution_m * math.sqrt(0.5), 0.0)
+    # (In float32, in place: squares below 2**24 whose error is far below half a unit.)
+    exact = np.sqrt(np.rint(np.multiply(distance, distance, out=distance), out=distance), out=distance)
+    clearance = np.maximum(exact[1:-1, 1:-1] * resolution_m - resolution_m * math.sqrt(0.5), 0.0)
     return OccupancyMap(
         resolution_m=resolution_m,
         width_m=width_m,
