@@ -7,7 +7,7 @@ table then shows as the camera sees it, lower-left corner at the bottom left.
 from __future__ import annotations
 
 import time
-from collections.abc import Iterable, Sequence
+from collections.abc import Sequence
 from concurrent.futures import Future, ThreadPoolExecutor
 from pathlib import Path
 
@@ -118,9 +118,6 @@ class RunRecording:
             segments = np.stack([to_view(nodes[parents[children]]), to_view(nodes[children])], axis=1)
             self._rec.log(entity, rr.LineStrips2D(segments, colors=[[150, 200, 150]], radii=0.0005))
 
-    def log_scalars(self, entity: str, values: Iterable[float]) -> None:
-        self._rec.log(entity, rr.Scalars(np.asarray(list(values), dtype=float)))
-
     def log_event(self, entity: str, text: str) -> None:
         self._rec.log(entity, rr.TextLog(text))
 
@@ -146,36 +143,54 @@ def encode_frame(image: np.ndarray, jpeg_quality: int = 75, width_px: int = 640)
     return jpeg.tobytes()
 
 
-class FrameBatch:
-    """Frames' poses and images gathered on a loop and sent as columns once a wall second
-    (:meth:`send` the rest at the end): ``arena twin drive``'s recording."""
+class ColumnBatch:
+    """Robot poses and camera frames gathered on a loop, sent as columns when :meth:`due`
+    (every ``send_every_s`` of wall time: a viewer watching live sees them that fresh, and
+    each message costs the loop the same whatever it holds, so a run many times faster
+    than real time sends few, large ones)."""
 
-    def __init__(self, recording: RunRecording, entity: str, send_every_s: float = 1.0) -> None:
-        self.recording, self.entity, self.send_every_s = recording, entity, send_every_s
-        self._times: list[float] = []
-        self._poses: list[tuple[Sequence[int], np.ndarray]] = []
-        self._image_times: list[float] = []
-        self._jpegs: list[bytes] = []
+    def __init__(self, recording: RunRecording, send_every_s: float = 1.0) -> None:
+        self.recording, self.send_every_s = recording, send_every_s
+        self._poses: dict[str, tuple[list[float], list[tuple[Sequence[int], np.ndarray]]]] = {}
+        """Entity -> the times and (ids, poses) samples not sent yet."""
+        self._frames: list[tuple[float, bytes | Future[bytes]]] = []
+        """JPEG frames (or their encoding under way), not sent yet, in order."""
         self._sent_wall_s = time.perf_counter()
 
-    def add(self, frame, ids: Sequence[int], poses: np.ndarray, keep_image: bool) -> None:
-        """The poses at a frame's time, and its image at full resolution if ``keep_image``."""
-        self._times.append(frame.t_s)
-        self._poses.append((list(ids), np.array(poses, dtype=float)))
-        if keep_image:
-            self._image_times.append(frame.t_s)
-            self._jpegs.append(encode_frame(frame.image, width_px=frame.image.shape[1]))
-        if time.perf_counter() - self._sent_wall_s >= self.send_every_s:
-            self.send()
+    def poses(self, entity: str, t_s: float, ids: Sequence[int], poses: np.ndarray) -> None:
+        times, samples = self._poses.setdefault(entity, ([], []))
+        times.append(t_s)
+        samples.append((list(ids), np.array(poses, dtype=float)))
 
-    def send(self) -> None:
+    def frame(self, t_s: float, jpeg: bytes | Future[bytes]) -> None:
+        self._frames.append((t_s, jpeg))
+
+    def due(self) -> bool:
+        return time.perf_counter() - self._sent_wall_s >= self.send_every_s
+
+    def send(self, wait: bool = False) -> None:
+        """Send the poses and the encoded frames gathered since the last time (with ``wait``,
+        every frame, once encoded)."""
         self._sent_wall_s = time.perf_counter()
-        if self._times:
-            self.recording.send_poses(self.entity, self._times, self._poses)
-        if self._jpegs:
-            self.recording.send_frames(self._image_times, self._jpegs)
-        for gathered in (self._times, self._poses, self._image_times, self._jpegs):
-            gathered.clear()
+        for entity, (times, samples) in self._poses.items():
+            if samples:
+                self.recording.send_poses(entity, times, samples)
+                times.clear()
+                samples.clear()
+        done = 0
+        while done < len(self._frames) and (wait or _ready(self._frames[done][1])):
+            done += 1
+        if done:
+            sent, self._frames = self._frames[:done], self._frames[done:]
+            self.recording.send_frames([t for t, _ in sent], [_bytes(jpeg) for _, jpeg in sent])
+
+
+def _ready(jpeg: bytes | Future[bytes]) -> bool:
+    return not isinstance(jpeg, Future) or jpeg.done()
+
+
+def _bytes(jpeg: bytes | Future[bytes]) -> bytes:
+    return jpeg.result() if isinstance(jpeg, Future) else jpeg
 
 
 SERIES = ("heading_error_deg", "position_error_mm", "left_rpm", "right_rpm")
@@ -184,12 +199,11 @@ SERIES = ("heading_error_deg", "position_error_mm", "left_rpm", "right_rpm")
 
 class RecordingListener:
     """Logs a mission's events to a :class:`RunRecording`, at the rate a viewer needs:
-    poses ``pose_hz`` times a simulated second and each robot's error and wheel series,
-    gathered on the loop and sent as columns every ``send_every_s`` of wall time (a
-    viewer watching live sees them that fresh; each message costs the loop the same
-    whatever it holds, so a run many times faster than real time sends few, large
-    ones); every ``frame_every``-th camera frame (JPEG-encoded on a worker thread, off
-    the loop's); routes and trees as they are planned, holds as they open and close.
+    poses ``pose_hz`` times a simulated second, each robot's error and wheel series and
+    every ``frame_every``-th camera frame (JPEG-encoded on a worker thread, off the
+    loop's), gathered on the loop and sent as columns every ``send_every_s`` of wall
+    time (:class:`ColumnBatch`); routes and trees as they are planned, holds as they
+    open and close.
     :meth:`close` sends what is left.
 
     ``truth``: the backend's ground truth, logged beside what the stack saw."""
@@ -209,16 +223,11 @@ class RecordingListener:
         self.truth = truth
         self.frame_every = max(frame_every, 1)
         self.pose_period_s = 1.0 / pose_hz
-        self.send_every_s = send_every_s
         self._next_pose_s = -np.inf
-        self._sent_wall_s = time.perf_counter()
+        self._batch = ColumnBatch(recording, send_every_s)
         self._times: list[float] = []
         self._series: dict[int, list[tuple[float, float, float, float]]] = {rid: [] for rid in self.ids}
-        self._poses: dict[str, tuple[list[float], list[tuple[Sequence[int], np.ndarray]]]] = {}
-        """Entity -> the times and (ids, poses) samples not sent yet."""
         self._encoder = ThreadPoolExecutor(max_workers=1, thread_name_prefix="recording-jpeg")
-        self._frames: list[tuple[float, Future[bytes]]] = []
-        """Frames being encoded or encoded, not sent yet, in order."""
 
     def subscribe(self, bus) -> None:
         from stack.runtime.events import HoldChanged, RoutePlanned, Ticked
@@ -240,31 +249,25 @@ class RecordingListener:
                     )
                 )
         if event.frame is not None and event.frame.index % self.frame_every == 0:
-            self._frames.append((event.t_s, self._encoder.submit(encode_frame, event.frame.image)))
+            self._batch.frame(event.t_s, self._encoder.submit(encode_frame, event.frame.image))
         if event.t_s >= self._next_pose_s - 1e-9:  # on the rate's grid, not drifting behind it
             due = self._next_pose_s + self.pose_period_s
             self._next_pose_s = due if due > event.t_s else event.t_s + self.pose_period_s
             if self.truth is not None:
-                self._keep("table/robots/truth", event.t_s, self.ids, self.truth())
+                self._batch.poses("table/robots/truth", event.t_s, self.ids, self.truth())
             else:
-                self._keep("table/robots/estimate", event.t_s, self.ids, event.poses)
+                self._batch.poses("table/robots/estimate", event.t_s, self.ids, event.poses)
             observation = event.observation
             if observation is not None and observation.robots:
                 seen = sorted(observation.robots)
                 poses = np.array([observation.robots[i].as_array() for i in seen])
-                self._keep("table/robots/seen", event.t_s, seen, poses)
-        if time.perf_counter() - self._sent_wall_s >= self.send_every_s:
+                self._batch.poses("table/robots/seen", event.t_s, seen, poses)
+        if self._batch.due():
             self._send()
-
-    def _keep(self, entity: str, t_s: float, ids: Sequence[int], poses: np.ndarray) -> None:
-        times, samples = self._poses.setdefault(entity, ([], []))
-        times.append(t_s)
-        samples.append((list(ids), np.array(poses, dtype=float)))
 
     def _send(self, wait: bool = False) -> None:
         """Send the series, poses and encoded frames gathered since the last time (with
         ``wait``, every frame, once encoded)."""
-        self._sent_wall_s = time.perf_counter()
         if self._times:
             times = np.array(self._times)
             for rid, rows in self._series.items():
@@ -275,17 +278,7 @@ class RecordingListener:
                     self.recording.send_series(f"robots/{rid}/{name}", times[-len(rows) :], values[:, k])
                 rows.clear()
             self._times.clear()
-        for entity, (pose_times, samples) in self._poses.items():
-            if samples:
-                self.recording.send_poses(entity, pose_times, samples)
-                pose_times.clear()
-                samples.clear()
-        done = 0
-        while done < len(self._frames) and (wait or self._frames[done][1].done()):
-            done += 1
-        if done:
-            sent, self._frames = self._frames[:done], self._frames[done:]
-            self.recording.send_frames([t for t, _ in sent], [f.result() for _, f in sent])
+        self._batch.send(wait)
 
     def flush(self) -> None:
         """Send everything gathered, waiting for the frames being encoded."""

@@ -60,7 +60,7 @@ def run_drive(args: argparse.Namespace) -> int:
     import numpy as np
     from tqdm import tqdm
 
-    from arena.recording import FrameBatch, RunRecording
+    from arena.recording import ColumnBatch, RunRecording, encode_frame
     from stack.config import load_config
     from twin.backend import TwinBackend
     from twin.drive import WanderPattern, drive_open_loop
@@ -75,10 +75,14 @@ def run_drive(args: argparse.Namespace) -> int:
     snapshot_period = 1.0 / config.camera.fps
     written: list[str] = []
 
-    batch = FrameBatch(recording, "table/robots/truth")
+    batch = ColumnBatch(recording)
 
     def on_frame(frame: Frame) -> None:
-        batch.add(frame, ids, backend.truth(), keep_image=frame.index % max(args.record_every, 1) == 0)
+        batch.poses("table/robots/truth", frame.t_s, ids, backend.truth())
+        if frame.index % max(args.record_every, 1) == 0:
+            batch.frame(frame.t_s, encode_frame(frame.image, width_px=frame.image.shape[1]))
+        if batch.due():
+            batch.send()
         due = [t for t in snapshot_times if abs(t - frame.t_s) <= snapshot_period / 2]
         for t in due:
             snapshot_times.discard(t)

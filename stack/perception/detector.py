@@ -21,7 +21,7 @@ import numpy as np
 
 from stack.config.schema import MarkerLayout
 from stack.markers import aruco_dictionary
-from stack.perception.edges import DECODE_MIN_CONTRAST, read_cells, refine_corners
+from stack.perception.edges import read_bits, refine_corners
 
 Window = tuple[int, int, int, int]
 """A pixel window (x0, y0, x1, y1), end exclusive."""
@@ -81,20 +81,10 @@ class MarkerDetector:
 
     def _decode(self, gray: np.ndarray, corners: np.ndarray) -> dict[int, np.ndarray]:
         """Markers among the candidate quads, id -> corners put in ArUco order."""
-        cell_means, ring = read_cells(np.ascontiguousarray(gray), np.ascontiguousarray(corners))
-        border = np.concatenate(
-            [cell_means[:, 0, :], cell_means[:, -1, :], cell_means[:, 1:-1, 0], cell_means[:, 1:-1, -1]],
-            axis=1,
-        )
-        dark = np.median(border, axis=1)
-        light = np.median(ring, axis=1)
-        level = 0.5 * (dark + light)
+        bits, readable = read_bits(np.ascontiguousarray(gray), np.ascontiguousarray(corners))
         found: dict[int, np.ndarray] = {}
-        for k in range(len(corners)):
-            if light[k] - dark[k] < DECODE_MIN_CONTRAST or border[k].max() >= level[k]:
-                continue
-            bits = (cell_means[k, 1:-1, 1:-1] >= level[k]).astype(np.uint8)
-            match = self._lookup.get(bits.tobytes())
+        for k in np.flatnonzero(readable):
+            match = self._lookup.get(bits[k].tobytes())
             if match is None:
                 continue
             marker_id, rotation = match

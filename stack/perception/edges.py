@@ -29,7 +29,7 @@ ALONG = np.linspace(0.15, 0.85, 16)
 clear of the corners where the neighbouring edge would disturb them."""
 ACROSS_PX = np.linspace(-2.5, 2.5, 11)
 """Sample offsets of a profile across the edge, outward positive [px]."""
-MARKER_MIN_CONTRAST = 20.0
+EDGE_MIN_CONTRAST = 20.0
 """Grey levels between an edge's dark and light sides for it to be fitted."""
 MAX_SHIFT_PX = 3.0
 """A refined corner further than this from where the search started is not trusted."""
@@ -72,7 +72,7 @@ def crossing_offsets(
         np.ascontiguousarray(points, dtype=np.float64),
         np.ascontiguousarray(normals, dtype=np.float64),
         ACROSS_PX,
-        MARKER_MIN_CONTRAST,
+        EDGE_MIN_CONTRAST,
     )
 
 
@@ -204,7 +204,7 @@ def _refine_quad(gray, quad, along, across, out):  # noqa: ANN001, ANN202
             ends[2 * i] = profiles[i, s - 2]
             ends[2 * i + 1] = profiles[i, s - 1]
         light = np.median(ends)
-        if light - dark <= MARKER_MIN_CONTRAST:
+        if light - dark <= EDGE_MIN_CONTRAST:
             return False
         _steps(profiles, dark, light, across, offsets, crossed)
         # Total least squares through the edge points of the profiles that crossed.
@@ -322,21 +322,12 @@ def _read_one(gray, quad, cells, ring):  # noqa: ANN001, ANN202
         ring[24 + i] = _bilinear(gray, x, y)
 
 
-@entry("Tuple((f8[:, :, ::1], f8[:, ::1]))(u1[:, ::1], f8[:, :, ::1])")
-def read_cells(gray, quads):  # noqa: ANN001, ANN201
-    """Cell means (M, 7, 7) and surround samples (M, 32) of (M, 4, 2) quads."""
-    m = quads.shape[0]
-    cells = np.empty((m, CELLS, CELLS))
-    ring = np.empty((m, 32))
-    for k in range(m):
-        _read_one(gray, quads[k], cells[k], ring[k])
-    return cells, ring
-
-
 @inner
-def _reads_as(cells, ring, bits):  # noqa: ANN001, ANN202
-    """Whether cells read as the 5 x 5 ``bits`` (1 = light) inside an all-dark border with a
-    light surround."""
+def _read_bits(gray, quad, cells, ring, bits):  # noqa: ANN001, ANN202
+    """A quad's 5 x 5 data bits (1 = light) into ``bits``, read through its corners
+    (``cells`` and ``ring`` are scratch); whether it reads as a marker at all: an all-dark
+    border inside a light surround, with contrast between them."""
+    _read_one(gray, quad, cells, ring)
     border = np.empty(4 * (CELLS - 1))
     n = 0
     for i in range(CELLS):
@@ -354,9 +345,21 @@ def _reads_as(cells, ring, bits):  # noqa: ANN001, ANN202
         return False
     for r in range(CELLS - 2):
         for c in range(CELLS - 2):
-            if (cells[r + 1, c + 1] >= level) != (bits[r, c] != 0):
-                return False
+            bits[r, c] = 1 if cells[r + 1, c + 1] >= level else 0
     return True
+
+
+@entry("Tuple((u1[:, :, ::1], b1[::1]))(u1[:, ::1], f8[:, :, ::1])")
+def read_bits(gray, quads):  # noqa: ANN001, ANN201
+    """The data bits (M, 5, 5) of (M, 4, 2) quads, and which quads read as markers."""
+    m = quads.shape[0]
+    bits = np.zeros((m, CELLS - 2, CELLS - 2), np.uint8)
+    readable = np.zeros(m, np.bool_)
+    cells = np.empty((CELLS, CELLS))
+    ring = np.empty(32)
+    for k in range(m):
+        readable[k] = _read_bits(gray, quads[k], cells, ring, bits[k])
+    return bits, readable
 
 
 @inner
@@ -385,13 +388,13 @@ def track_quads(gray, predicted, bits, along, across):  # noqa: ANN001, ANN201
     second = np.empty((4, 2))
     cells = np.empty((CELLS, CELLS))
     ring = np.empty(32)
+    read = np.empty((CELLS - 2, CELLS - 2), np.uint8)
     for k in range(m):
         if not _refine_converged(gray, predicted[k], along, across, first, second):
             continue
         if not _sides_agree(second, predicted[k]):
             continue
-        _read_one(gray, second, cells, ring)
-        if _reads_as(cells, ring, bits[k]):
+        if _read_bits(gray, second, cells, ring, read) and (read == bits[k]).all():
             out[k] = second
             kept[k] = True
     return out, kept

@@ -11,7 +11,7 @@ from stack.perception.edges import (
     ACROSS_PX,
     ALONG,
     crossing_offsets,
-    read_cells,
+    read_bits,
     refine_corners,
     track_quads,
 )
@@ -71,12 +71,9 @@ def test_corners_off_the_image_are_kept_as_given():
 
 def test_cells_read_through_the_corners_give_the_markers_bits():
     image, true_px, marker_id = rendered_marker()
-    cells, ring = read_cells(image, true_px[None].copy())
-    level = 0.5 * (np.median(cells[0, 0]) + np.median(ring[0]))
-    assert (cells[0, 0] < level).all() and (cells[0, :, 0] < level).all()  # dark border
-    assert (ring[0] > level).all()  # light surround
-    bits = (cells[0, 1:-1, 1:-1] >= level).astype(np.uint8)
-    np.testing.assert_array_equal(bits, _marker_bits(CONFIG.markers.dictionary, marker_id))
+    bits, readable = read_bits(image, true_px[None].copy())  # dark border, light surround
+    assert readable[0]
+    np.testing.assert_array_equal(bits[0], _marker_bits(CONFIG.markers.dictionary, marker_id))
 
 
 def test_a_marker_is_followed_only_as_itself():
