@@ -3,19 +3,25 @@ PYTHON ?= python3
 VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
+TEST_STAMP := $(VENV)/.installed-test
 COMPILED := $(VENV)/.compiled
 KERNELS := stack/compiled.py stack/planning/collision.py stack/planning/tree.py \
 	stack/planning/postprocess.py stack/perception/occupancy.py stack/perception/edges.py
 
-.PHONY: run test lint bench clean
+.PHONY: run test lint docs wheel-check bench clean
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
 
+# The main job needs the package alone; the tests add their tools, the docs' and Ray.
 $(STAMP): pyproject.toml | $(BIN)/python
-	$(BIN)/python -m pip install --quiet -e ".[test,cluster]"
+	$(BIN)/python -m pip install --quiet -e .
 	touch $(STAMP)
+
+$(TEST_STAMP): $(STAMP)
+	$(BIN)/python -m pip install --quiet -e ".[test,docs,cluster]"
+	touch $(TEST_STAMP)
 
 # The kernels again whenever their source changes (a stale build is never used: see
 # stack/compiled.py).
@@ -26,20 +32,30 @@ $(COMPILED): $(STAMP) $(KERNELS)
 run: $(COMPILED)
 	$(BIN)/arena run four_robots
 
-test: $(COMPILED)
+test: $(COMPILED) $(TEST_STAMP)
 	$(BIN)/ruff check .
 	$(BIN)/ruff format --check .
 	$(BIN)/mypy
+	$(BIN)/mkdocs build --strict --quiet --site-dir .venv/site
 	$(BIN)/python -m pytest -q
 
-lint: $(STAMP)
+lint: $(TEST_STAMP)
 	$(BIN)/ruff check .
 	$(BIN)/ruff format --check .
 	$(BIN)/mypy
 
-bench: $(COMPILED)
+# The site in site/ (`mkdocs serve` shows it as it is edited).
+docs: $(TEST_STAMP)
+	$(BIN)/mkdocs build --strict
+
+# The wheel as a user gets it: built, installed in a clean environment, the main job run from
+# another folder (CI runs this after the tests).
+wheel-check: $(TEST_STAMP)
+	$(BIN)/python tests/packaging/wheel_check.py
+
+bench: $(COMPILED) $(TEST_STAMP)
 	$(BIN)/python -m pip install --quiet -e ".[test,cluster,bench]"
 	for b in bench/bench_*.py; do $(BIN)/python $$b || exit 1; done
 
 clean:
-	rm -rf $(VENV) runs .pytest_cache stack/_aot_kernels.*
+	rm -rf $(VENV) runs site dist build .pytest_cache stack/_aot_kernels.*

@@ -41,6 +41,14 @@ COMMANDS: dict[str, tuple[str, str]] = {
         "arena.commands.console",
         "the operator's web console: plan, drive, watch, on the twin or the table",
     ),
+    "configs": (
+        "arena.commands.configs",
+        "the configs that ship (scenarios, profiles, sweeps), to list or copy",
+    ),
+    "precompile": (
+        "arena.commands.precompile",
+        "compile the kernels for this machine (done at installation or on first use otherwise)",
+    ),
 }
 """Subcommand -> (module with ``configure(parser)``, one line of help)."""
 
@@ -51,6 +59,7 @@ def build_parser(argv: Sequence[str] = ()) -> argparse.ArgumentParser:
         prog="arena", description="microbot-arena: a multi-robot testbed and its digital twin."
     )
     parser.add_argument("-v", "--verbose", action="store_true", help="log progress details")
+    parser.add_argument("--version", action=_Version, help="print the version and exit")
     commands = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     chosen = next((a for a in argv if not a.startswith("-")), None)
     for name, (module, summary) in COMMANDS.items():
@@ -58,6 +67,20 @@ def build_parser(argv: Sequence[str] = ()) -> argparse.ArgumentParser:
         if name == chosen:
             importlib.import_module(module).configure(sub)
     return parser
+
+
+class _Version(argparse.Action):
+    """``--version``, read from the installed package's metadata (the one source: the
+    project's ``pyproject.toml``) only when asked for."""
+
+    def __init__(self, option_strings: Sequence[str], dest: str, help: str | None = None) -> None:
+        super().__init__(option_strings, dest, nargs=0, default=argparse.SUPPRESS, help=help)
+
+    def __call__(self, parser: argparse.ArgumentParser, *_: object) -> None:
+        from importlib import metadata
+
+        print(f"arena (microbot-arena) {metadata.version('microbot-arena')}")
+        parser.exit()
 
 
 def main(argv: Sequence[str] | None = None) -> int:

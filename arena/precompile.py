@@ -1,23 +1,23 @@
-"""Compile the project's kernels at installation: ahead of time where they can be, into numba's
+"""Compile the project's kernels for this machine: ahead of time where they can be, into numba's
 cache the rest.
 
-``make`` runs ``python -m arena.precompile`` after installing. The planners'
-and the per-frame marker kernels (:data:`stack.compiled.KERNEL_MODULES`)
-become one extension module for this machine's CPU, which a fresh ``arena
-plan`` loads in milliseconds without importing numba; every other kernel (the
-safety filter, the physics, the visibility graph) is compiled into numba's
-cache, so that the first ``arena run`` on a fresh clone does not pay for
-compilation and a fresh process only loads the cached machine code. The
-project's modules are byte-compiled too.
+``make`` runs ``python -m arena.precompile`` after installing, and ``arena
+precompile`` does the same for an installed package. The planners' and the
+per-frame marker kernels (:data:`stack.compiled.KERNEL_MODULES`) become one
+extension module for this machine's CPU (:mod:`stack.kernel_build`): beside
+the package in a checkout, in the user's kernel cache for an installed
+package. A fresh ``arena plan`` loads it in milliseconds without importing
+numba. Every other kernel (the safety filter, the physics, the visibility
+graph) is compiled into numba's cache, so that the first ``arena run`` does
+not pay for compilation and a fresh process only loads the cached machine
+code. The project's modules are byte-compiled too, where they can be written.
 """
 
 from __future__ import annotations
 
 import importlib
 import os
-import tempfile
 import time
-import warnings
 from pathlib import Path
 
 import numpy as np
@@ -26,66 +26,60 @@ PACKAGES = ("stack", "twin", "hardware", "envs", "arena")
 """The project's top-level packages."""
 
 
-def compile_ahead() -> Path:
-    """Build :data:`stack.compiled.AOT_MODULE` from every entry kernel; returns its file. The
-    build goes to a folder of its own and is then renamed into place, so that a process that
-    has the old one loaded keeps it whole."""
-    from numba.core.errors import NumbaPendingDeprecationWarning
-    from numba.pycc import CC
+def build_kernels() -> str:
+    """Build the ahead-of-time kernels unless a build of this source is found; one line saying
+    what happened."""
+    from stack import kernel_build
 
-    import stack
-    from stack import compiled
-
-    for name in compiled.KERNEL_MODULES:
-        importlib.import_module(name)
-    package, module = compiled.AOT_MODULE.rsplit(".", 1)
-    assert package == stack.__name__
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", NumbaPendingDeprecationWarning)
-        cc = CC(module)
-    home = Path(stack.__file__).parent
-    with tempfile.TemporaryDirectory(dir=home, prefix=".build-") as build:
-        cc.output_dir = build
-        cc.target_cpu = "host"
-        cc.verbose = False
-        for name, (function, signature) in sorted(compiled.ENTRIES.items()):
-            cc.export(name, signature)(function)
-        cc.export("source_digest", "i8()")(_constant(compiled.source_digest()))
-        cc.compile()
-        built = next(Path(build).glob(f"{module}.*"))
-        target = home / built.name
-        os.replace(built, target)
-    return target
+    started = time.perf_counter()
+    if up_to_date():
+        return "ahead-of-time kernels: up to date"
+    try:
+        if kernel_build.in_checkout():
+            built: Path | None = kernel_build.compile_ahead(kernel_build.package_folder())
+        else:
+            built = kernel_build.build_into_cache()
+    except Exception as exc:  # no C compiler, no Python headers, no numba.pycc: the JIT serves
+        return f"ahead-of-time kernels not built ({type(exc).__name__}: {exc}); the planners use numba's JIT"
+    if built is None:
+        return f"ahead-of-time kernels not built: {kernels_source()}"
+    return f"ahead-of-time kernels: {built.name} built ({time.perf_counter() - started:.1f} s)"
 
 
 def up_to_date() -> bool:
-    """Whether the compiled kernels exist and were built from the kernels' current source."""
-    from stack import compiled
+    """Whether a build of the kernels' current source exists, beside the package or in the
+    user's kernel cache."""
+    from stack import compiled, kernel_build
 
+    digest = compiled.source_digest()
     try:
         module = importlib.import_module(compiled.AOT_MODULE)
     except ImportError:
-        return False
-    return bool(module.source_digest() == compiled.source_digest())
+        module = None
+    if module is not None and module.source_digest() == digest:
+        return True
+    return not kernel_build.in_checkout() and kernel_build.cached_module(digest) is not None
 
 
-def _constant(value: int):  # noqa: ANN202  (a kernel for pycc)
-    def source_digest() -> int:
-        return value
+def kernels_source() -> str:
+    """Where this process takes its kernels from, in one line."""
+    from stack import compiled, kernel_build
 
-    return source_digest
+    module = compiled.aot_module()
+    if module is not None:
+        return f"compiled ahead of time: {module.__file__}"
+    if os.environ.get(compiled.JIT_ONLY, "") not in ("", "0"):
+        return f"numba's JIT ({compiled.JIT_ONLY} is set)"
+    folder = kernel_build.cache_folder(compiled.source_digest())
+    why = folder / kernel_build.UNAVAILABLE
+    if why.is_file():
+        return f"numba's JIT: {why.read_text(encoding='utf-8').strip()} (from {why})"
+    return "numba's JIT: no build of this source for this machine yet"
 
 
-def main() -> None:
-    started = time.perf_counter()
-    os.environ["MICROBOT_ARENA_JIT"] = "1"  # the build compiles from the JIT's kernels
-    try:
-        built = None if up_to_date() else compile_ahead()
-    except Exception as exc:  # no C compiler, no Python headers: numba's JIT serves instead
-        print(f"ahead-of-time kernels not built ({type(exc).__name__}: {exc}); the planners use numba's JIT")
-    else:
-        what = "up to date" if built is None else f"{built.name} built"
-        print(f"ahead-of-time kernels: {what} ({time.perf_counter() - started:.1f} s)")
+def warm_caches() -> None:
+    """Compile every other numba function into numba's cache, and each kernel the loop calls
+    once, with tiny inputs."""
     from stack.config import load_config
     from stack.perception.occupancy import build_map, robot_radius_m
     from stack.perception.pipeline import Perception
@@ -114,18 +108,26 @@ def main() -> None:
     perception = Perception(config, track=True)  # the marker kernels: search, then follow
     for k in range(2):
         perception.process(Frame(image, k / 30, k))
+
+
+def main() -> None:
+    started = time.perf_counter()
+    os.environ["MICROBOT_ARENA_JIT"] = "1"  # the build compiles from the JIT's kernels
+    print(build_kernels(), flush=True)
+    warm_caches()
     compile_bytecode()
     print(f"compiled code ready ({time.perf_counter() - started:.1f} s)")
 
 
 def compile_bytecode() -> None:
-    """Byte-compile the project's packages, so that a process started where bytecode is not
-    written (``PYTHONDONTWRITEBYTECODE``) need not compile them each time."""
+    """Byte-compile the project's packages where they can be written, so that a process started
+    where bytecode is not written (``PYTHONDONTWRITEBYTECODE``) need not compile them each time."""
     import compileall
 
     root = Path(__file__).resolve().parents[1]
     for package in PACKAGES:
-        compileall.compile_dir(root / package, quiet=1)
+        if os.access(root / package, os.W_OK):
+            compileall.compile_dir(root / package, quiet=1)
 
 
 if __name__ == "__main__":

@@ -1,16 +1,27 @@
-"""Compiled kernels: compiled ahead of time where installed, numba's JIT otherwise.
+"""Compiled kernels: compiled ahead of time for this machine where they can be, numba's JIT
+otherwise.
 
 A hot loop is written once, in numba's subset of Python, and marked
 ``@entry("signature")`` when Python calls it, ``@inner`` when only other
-kernels do. At installation (``make``, ``python -m arena.precompile``) every
-entry of :data:`KERNEL_MODULES` is compiled ahead of time (``numba.pycc``)
-into one extension module, :data:`AOT_MODULE`, for this machine's CPU. A
-process that finds it, built from the kernels' current source, takes each
-entry from it and never imports numba: in a fresh process numba's import and
-its type system's set-up on the first call cost about 0.6 s, more than the
-planning they serve. Without it (a checkout installed without ``make``, a
-kernel edited since, or ``MICROBOT_ARENA_JIT=1`` in the environment), each
-kernel is numba's ``njit(cache=True)``, as the build itself needs.
+kernels do. Every entry of :data:`KERNEL_MODULES` is compiled ahead of time
+(``numba.pycc``, :mod:`stack.kernel_build`) into one extension module,
+:data:`AOT_MODULE`, for this machine's CPU. A process that finds it, built
+from the kernels' current source, takes each entry from it and never imports
+numba: in a fresh process numba's import and its type system's set-up on the
+first call cost about 0.6 s, more than the planning they serve.
+
+Where the module is looked for, in order:
+
+1. beside this file: a checkout's ``make`` builds it there;
+2. in the user's kernel cache (:func:`stack.kernel_build.cache_folder`, one
+   folder per source digest and CPU), where an installed wheel keeps it.
+
+When neither has it, the kernels are numba's ``njit(cache=True)`` for this
+process, and an installed package starts one build into the cache in the
+background (:func:`stack.kernel_build.start_background_build`), so the next
+process finds it; where no compiler is found the build says why once and the
+JIT stays. A checkout never builds in the background (``make`` does), and
+``MICROBOT_ARENA_JIT=1`` in the environment means the JIT and no build.
 """
 
 from __future__ import annotations
@@ -64,20 +75,35 @@ def source_digest() -> int:
 
 @functools.cache
 def aot_module() -> ModuleType | None:
-    """The compiled module, when it exists, is wanted and matches the source."""
+    """The compiled module, when it exists, is wanted and matches the source; else None (and,
+    for an installed package, a build into the user's cache is started for later processes)."""
     if os.environ.get(JIT_ONLY, "") not in ("", "0"):
         return None
+    from stack import kernel_build
+
+    digest = source_digest()
+    beside = _import(AOT_MODULE)
+    if beside is not None and beside.source_digest() == digest:
+        return beside
+    if kernel_build.in_checkout():
+        if beside is not None:
+            log.warning(
+                "the compiled kernels are older than their source: using numba's JIT "
+                "(run `make` or `arena precompile` to compile them again)"
+            )
+        return None
+    cached = kernel_build.cached_module(digest)
+    if cached is not None:
+        return cached
+    kernel_build.start_background_build(digest)
+    return None
+
+
+def _import(name: str) -> ModuleType | None:
     try:
-        module = importlib.import_module(AOT_MODULE)
+        return importlib.import_module(name)
     except ImportError:
         return None
-    if module.source_digest() != source_digest():
-        log.warning(
-            "the compiled kernels are older than their source: using numba's JIT "
-            "(run `make` or `python -m arena.precompile` to compile them again)"
-        )
-        return None
-    return module
 
 
 def entry(signature: str) -> Callable[[F], F]:

@@ -1,6 +1,6 @@
 """``arena experiment controllers``: the reference study's controller comparison, in the twin.
 
-It is the sweep ``sweeps/controllers.toml`` (the heading PID at 4, 8 and 16
+It is the sweep ``configs/sweeps/controllers.toml`` (the heading PID at 4, 8 and 16
 mm/s against the inverse-kinematics controller at k = 3, 5 and 7 on the maze
 route) on one seed, or on the seeds asked for: the rows go to a sweep folder,
 and the report says which of the reference's findings the twin reproduces.
@@ -91,8 +91,9 @@ def as_json(report: SweepReport) -> dict:
 def run_controllers(args: argparse.Namespace) -> int:
     from arena.sweep.report import write_report
     from arena.sweep.runner import run_sweep
-    from arena.sweep.spec import SWEEP_DIR, SpecError, load_spec, read_spec
+    from arena.sweep.spec import SpecError, load_spec, read_spec
     from arena.sweep.version import code_version
+    from stack.config.paths import SWEEP_DIR
 
     path = SWEEP_DIR / "controllers.toml"
     spec = read_spec(path)

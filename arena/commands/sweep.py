@@ -12,7 +12,9 @@ from arena.signals import EXIT_STATUS
 
 
 def configure(sweep: argparse.ArgumentParser) -> None:
-    sweep.add_argument("spec", help="a spec's TOML file, or the name of a shipped one (sweeps/)")
+    sweep.add_argument(
+        "spec", help="a spec's TOML file, or the name of a shipped one (configs/sweeps/, `arena configs`)"
+    )
     sweep.add_argument(
         "--workers", type=whole(1, 1024), help="cells at once (default: every core, or the Ray cluster's)"
     )

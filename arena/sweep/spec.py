@@ -55,7 +55,7 @@ from pydantic import AfterValidator, BaseModel, ConfigDict, Field, ValidationErr
 
 from arena.sweep.cells.registry import CELL_KINDS
 from stack.config.loader import ConfigError, config_from_dict, first_error, load_config, load_tree
-from stack.config.paths import named_toml
+from stack.config.paths import SWEEP_DIR, named_toml
 
 Scalar = bool | int | float | str
 RESERVED = ("scenario", "profile", "faults", "feedback", "seed")
@@ -63,10 +63,6 @@ RESERVED = ("scenario", "profile", "faults", "feedback", "seed")
 (``configs/profiles/``; "none" for none), the fault profile laid over that
 (``configs/faults/``), how the stack sees, the seed."""
 FEEDBACKS = ("truth", "camera")
-
-
-SWEEP_DIR = Path(__file__).resolve().parents[2] / "sweeps"
-"""The shipped specs: the reference's studies."""
 
 
 SPEC_COPY = "spec.json"

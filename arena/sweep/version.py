@@ -8,6 +8,8 @@ import hashlib
 from importlib import metadata
 from pathlib import Path
 
+from stack.config.paths import CONFIG_DIR
+
 ROOT = Path(__file__).resolve().parents[2]
 PACKAGES = ("stack", "twin", "hardware", "envs", "arena")
 
@@ -16,7 +18,7 @@ PACKAGES = ("stack", "twin", "hardware", "envs", "arena")
 def code_version() -> str:
     digest = hashlib.sha256()
     files = [p for package in PACKAGES for p in sorted((ROOT / package).rglob("*.py"))]
-    files += sorted((ROOT / "configs").rglob("*.toml"))
+    files += sorted(CONFIG_DIR.rglob("*.toml"))
     for path in files:
         digest.update(str(path.relative_to(ROOT)).encode())
         digest.update(path.read_bytes())

@@ -1,10 +1,11 @@
 """Load TOML configuration files into an :class:`ArenaConfig`.
 
 A file may start with ``include = "other.toml"`` (or a list of files), paths
-relative to the including file. Included files load first, in order; the
-including file's tables then override them key by key (arrays are replaced
-whole). Every leaf remembers the file that set it, so an error names the file
-a user has to edit.
+relative to the including file, or ``"shipped:arena.toml"`` for a file that ships
+with the package (:mod:`stack.config.paths`), wherever the including file lives.
+Included files load first, in order; the including file's tables then override
+them key by key (arrays are replaced whole). Every leaf remembers the file that
+set it, so an error names the file a user has to edit.
 """
 
 from __future__ import annotations
@@ -18,7 +19,15 @@ from typing import Any
 from pydantic import ValidationError
 
 from stack.config.checks import semantic_errors
-from stack.config.paths import CONFIG_DIR, DEFAULT_SCENARIO, FAULTS_DIR, PROFILE_DIR, SCENARIO_DIR, named_toml
+from stack.config.paths import (
+    CONFIG_DIR,
+    DEFAULT_SCENARIO,
+    FAULTS_DIR,
+    PROFILE_DIR,
+    SCENARIO_DIR,
+    named_toml,
+    shipped_path,
+)
 from stack.config.schema import ArenaConfig
 
 __all__ = ["CONFIG_DIR", "DEFAULT_SCENARIO", "SCENARIO_DIR", "ConfigError", "config_from_dict", "load_config"]
@@ -113,7 +122,7 @@ def _load_tree(path: Path, chain: tuple[Path, ...]) -> tuple[dict[str, Any], dic
     merged: dict[str, Any] = {}
     origins: dict[str, Path] = {}
     for include in includes:
-        sub, sub_origins = _load_tree(path.parent / include, chain + (path,))
+        sub, sub_origins = _load_tree(shipped_path(include) or path.parent / include, chain + (path,))
         _merge(merged, sub)
         origins.update(sub_origins)
     _merge(merged, raw)

@@ -5,7 +5,8 @@ from __future__ import annotations
 
 import pytest
 
-from arena.sweep.spec import SWEEP_DIR, SpecError, load_spec
+from arena.sweep.spec import SpecError, load_spec
+from stack.config.paths import SWEEP_DIR
 from tests.arena.sweep.conftest import PLAN_SPEC
 
 

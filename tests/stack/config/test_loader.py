@@ -201,6 +201,16 @@ def test_missing_files_bad_toml_and_include_loops_are_reported(tmp_path):
         load_config(gone)
 
 
+def test_a_file_anywhere_includes_the_shipped_configs_by_name(tmp_path):
+    mine = write(tmp_path, "mine.toml", 'include = "shipped:scenarios/maze.toml"\n[camera]\nfps = 15.0\n')
+    config = load_config(mine)
+    assert config.scenario == load_config("maze").scenario and config.camera.fps == 15.0
+    assert load_config("shipped:scenarios/maze.toml") == load_config("maze")
+    wrong = write(tmp_path, "wrong.toml", 'include = "shipped:scenarios/nowhere.toml"\n')
+    with pytest.raises(ConfigError, match=r"scenarios/nowhere.toml: no such config file \(included from"):
+        load_config(wrong)
+
+
 def test_unreadable_configs_are_one_line(tmp_path):
     folder = tmp_path / "folder"
     folder.mkdir()

@@ -1,0 +1,138 @@
+"""The kernels' build for an installed package: found in the user's kernel cache, made there
+once in the background, and, where it cannot be made (numba.pycc gone, no compiler), the JIT
+with the reason kept. The wheel's whole path (a real background build from a clean install)
+is ``make wheel-check``, which CI runs."""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import subprocess
+import sys
+import textwrap
+from pathlib import Path
+
+import pytest
+
+from stack import compiled, kernel_build
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+def run_as_installed(script: str, cache: Path) -> subprocess.CompletedProcess:
+    """``script`` in a fresh interpreter that takes the package for an installed one with no
+    build beside it (its kernels come from ``cache`` or the JIT)."""
+    prelude = textwrap.dedent(
+        """
+        import stack.kernel_build as kernel_build, stack.compiled as compiled
+        kernel_build.in_checkout = lambda: False
+        compiled._import = lambda name: None
+        """
+    )
+    env = {k: v for k, v in os.environ.items() if k != compiled.JIT_ONLY}
+    env[kernel_build.CACHE_ENV] = str(cache)
+    return subprocess.run(
+        [sys.executable, "-c", prelude + textwrap.dedent(script)],
+        capture_output=True,
+        text=True,
+        env=env,
+        cwd=ROOT,
+        timeout=300,
+    )
+
+
+def test_the_cache_is_keyed_by_source_and_cpu(monkeypatch, tmp_path):
+    monkeypatch.setenv(kernel_build.CACHE_ENV, str(tmp_path))
+    folder = kernel_build.cache_folder(0x1234)
+    assert folder.parent == tmp_path / "kernels"
+    assert folder.name.startswith("0000000000001234-") and kernel_build.cpu_tag() in folder.name
+    monkeypatch.delenv(kernel_build.CACHE_ENV)
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "xdg"))
+    assert kernel_build.cache_root() == tmp_path / "xdg" / "microbot-arena"
+
+
+@pytest.mark.skipif(compiled.aot_module() is None, reason="no compiled kernels in this checkout (make)")
+def test_an_installed_package_loads_its_build_from_the_cache_without_numba(tmp_path):
+    folder = kernel_build.cache_folder(compiled.source_digest()).relative_to(kernel_build.cache_root())
+    built = Path(compiled.aot_module().__file__)  # type: ignore[union-attr,arg-type]
+    (tmp_path / folder).mkdir(parents=True)
+    shutil.copy(built, tmp_path / folder / built.name)
+    result = run_as_installed(
+        """
+        import sys
+        import stack.planning.planner
+        module = compiled.aot_module()
+        print(module.__file__, "numba" in sys.modules)
+        """,
+        tmp_path,
+    )
+    assert result.returncode == 0, result.stderr
+    path, numba = result.stdout.split()
+    assert Path(path) == tmp_path / folder / built.name and numba == "False"
+    assert "in the background" not in result.stderr
+
+
+def test_without_numba_pycc_the_build_leaves_its_reason_and_the_jit_plans(tmp_path):
+    result = run_as_installed(
+        """
+        import sys
+        sys.modules["numba.pycc"] = None  # the day numba drops it
+        assert kernel_build.build_into_cache() is None
+        folder = kernel_build.cache_folder(compiled.source_digest())
+        print((folder / kernel_build.UNAVAILABLE).read_text().strip())
+        print(sorted(p.name for p in folder.iterdir()))
+        """,
+        tmp_path,
+    )
+    assert result.returncode == 0, result.stderr
+    reason, files = result.stdout.splitlines()
+    assert reason.startswith("ModuleNotFoundError") and "numba.pycc" in reason
+    assert files == "['unavailable.txt']", "no lock or half-made build is left"
+
+    plan = run_as_installed(
+        """
+        import logging
+        logging.basicConfig(level=logging.INFO)
+        assert compiled.aot_module() is None
+        from arena.cli import main
+        main(["plan", "--scenario", "maze", "--time-limit", "0.5", "--json", "--seed", "2"])
+        """,
+        tmp_path,
+    )
+    assert plan.returncode == 0, plan.stderr
+    assert json.loads(plan.stdout.splitlines()[-1])["solved"]
+    assert "compiled kernels unavailable here (ModuleNotFoundError" in plan.stderr
+    assert "in the background" not in plan.stderr, "no build is tried again"
+
+
+def test_precompile_check_says_why_the_jit_serves(tmp_path):
+    from stack.compiled import source_digest
+
+    result = run_as_installed(
+        f"""
+        import os
+        folder = kernel_build.cache_folder({source_digest()})
+        folder.mkdir(parents=True)
+        (folder / kernel_build.UNAVAILABLE).write_text("CompileError: no C compiler\\n")
+        from arena import precompile
+        print(precompile.kernels_source())
+        """,
+        tmp_path,
+    )
+    assert result.returncode == 0, result.stderr
+    assert result.stdout.startswith("numba's JIT: CompileError: no C compiler (from ")
+
+
+def test_one_background_build_at_a_time(tmp_path, monkeypatch):
+    monkeypatch.setenv(kernel_build.CACHE_ENV, str(tmp_path))
+    folder = kernel_build.cache_folder(7)
+    folder.mkdir(parents=True)
+    (folder / kernel_build.LOCK).write_text(str(os.getpid()))  # a live builder
+    started = []
+    monkeypatch.setattr(kernel_build.subprocess, "Popen", lambda *a, **k: started.append(a))
+    kernel_build.start_background_build(7)
+    assert started == []
+    (folder / kernel_build.LOCK).write_text("999999999")  # a builder that died
+    kernel_build.start_background_build(7)
+    assert len(started) == 1 and started[0][0][1:] == ["-m", "stack.kernel_build", "--cache", "--nice"]
