@@ -4,6 +4,8 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 TEST_STAMP := $(VENV)/.installed-test
+# (Material's banner about its successor, on every build, says nothing about this site.)
+MKDOCS := NO_MKDOCS_2_WARNING=1 $(BIN)/mkdocs
 COMPILED := $(VENV)/.compiled
 KERNELS := stack/compiled.py stack/planning/collision.py stack/planning/tree.py \
 	stack/planning/postprocess.py stack/perception/occupancy.py stack/perception/edges.py
@@ -36,7 +38,7 @@ test: $(COMPILED) $(TEST_STAMP)
 	$(BIN)/ruff check .
 	$(BIN)/ruff format --check .
 	$(BIN)/mypy
-	$(BIN)/mkdocs build --strict --quiet --site-dir .venv/site
+	$(MKDOCS) build --strict --quiet --site-dir .venv/site
 	$(BIN)/python -m pytest -q
 
 lint: $(TEST_STAMP)
@@ -46,7 +48,7 @@ lint: $(TEST_STAMP)
 
 # The site in site/ (`mkdocs serve` shows it as it is edited).
 docs: $(TEST_STAMP)
-	$(BIN)/mkdocs build --strict
+	$(MKDOCS) build --strict
 
 # The wheel as a user gets it: built, installed in a clean environment, the main job run from
 # another folder (CI runs this after the tests).

@@ -57,11 +57,13 @@ class MarkerLayout(_Model):
     """Where the ArUco markers sit: the contract between renderer and perception."""
 
     dictionary: Literal["DICT_ARUCO_ORIGINAL"] = "DICT_ARUCO_ORIGINAL"
+    """The ArUco dictionary of every marker, as OpenCV names it."""
     robot_marker_m: Positive = 0.04
     """Side of each robot's marker, centred on its reference point [m]."""
     reference_ids: tuple[int, int, int, int] = (100, 101, 102, 103)
     """Reference markers at the lower-left, lower-right, upper-right, upper-left corners."""
     reference_marker_m: Positive = 0.04
+    """Side of each reference marker [m]."""
     reference_inset_m: Positive = 0.03
     """Distance of each reference marker centre from its table corner, along x and y [m]."""
 
@@ -70,8 +72,11 @@ class CameraConfig(_Model):
     """An overhead pinhole camera looking down on the table centre."""
 
     width_px: Annotated[int, Field(gt=0, le=8192)] = 1280
+    """Frame width [px]."""
     height_px: Annotated[int, Field(gt=0, le=8192)] = 720
+    """Frame height [px]."""
     fps: Annotated[float, Field(gt=0, le=1000)] = 30.0
+    """Frames per second the camera delivers [Hz]."""
     height_m: Annotated[float, Field(gt=0, le=10)] = 1.0
     """Height of the optical centre above the table [m]."""
     px_per_m: Annotated[float, Field(gt=0, le=20_000)] = 800.0
@@ -102,6 +107,7 @@ class CameraEffects(_Model):
     motion_blur: bool = False
     """Smear moving robots along their velocity over the exposure time."""
     exposure_s: Annotated[float, Field(gt=0, le=1)] = 0.016
+    """Exposure time a moving robot is smeared over (``motion_blur``) [s]."""
     lighting_falloff: Probability = 0.0
     """Brightness lost at the frame corners relative to the centre (0..1)."""
     drop_prob: Probability = 0.0
@@ -112,16 +118,24 @@ class SceneLook(_Model):
     """Grey levels of the rendered scene (0 black .. 255 white)."""
 
     floor: Annotated[int, Field(ge=0, le=255)] = 70
+    """The floor around the table."""
     table: Annotated[int, Field(ge=0, le=255)] = 205
+    """The table's surface."""
     obstacle: Annotated[int, Field(ge=0, le=255)] = 35
+    """Obstacles on the table."""
     robot_body: Annotated[int, Field(ge=0, le=255)] = 45
+    """A robot's body around its marker's paper."""
     paper: Annotated[int, Field(ge=0, le=255)] = 235
+    """The white paper markers are printed on."""
 
 
 class BatteryConfig(_Model):
     full_v: Positive = 4.2
+    """Cell voltage when full [V]."""
     empty_v: Positive = 3.6
+    """Cell voltage when empty [V]."""
     capacity_mah: Positive = 400.0
+    """Charge of a full battery [mAh]."""
     idle_current_a: NonNegative = 0.08
     """Current drawn by the board and radio [A]."""
     motor_current_a: NonNegative = 0.25
@@ -136,10 +150,13 @@ class RobotConfig(_Model):
     body_size_m: Positive = 0.06
     """Side of the square body [m]."""
     mass_kg: Positive = 0.12
+    """A robot's mass, for the twin's physics [kg]."""
     wheel_radius_m: Positive = 0.016
+    """[m]"""
     wheel_base_m: Positive = 0.05
     """Separation of the two wheels [m]."""
     max_wheel_rpm: Annotated[float, Field(gt=0, le=10_000)] = 150.0
+    """Fastest wheel speed; a faster command scales both wheels down, keeping the curvature [RPM]."""
     motor_time_constant_s: NonNegative = 0.05
     """First-order lag of the on-board wheel-speed loop; 0 means none [s]."""
     motor_dead_band_rpm: NonNegative = 0.0
@@ -303,6 +320,7 @@ class SafetyConfig(_Model):
     (the reference's collision monitor) or "watchdogs" (stale poses and radio only)."""
 
     circle_radius_m: Positive = 0.045
+    """Radius of each robot's front and rear monitor circles [m]."""
     front_offset_m: float = 0.025
     """Centre of the front circle ahead of the robot's reference point [m]."""
     rear_offset_m: float = 0.025
@@ -344,15 +362,18 @@ class FaultConfig(_Model):
     stalls_per_min: Annotated[float, Field(ge=0, le=60)] = 0.0
     """The camera delivers nothing for a while (a USB hiccup, a busy host)."""
     stall_s: Span = (0.2, 0.8)
+    """How long a stall lasts [s]."""
     occlusions_per_min: Annotated[float, Field(ge=0, le=60)] = 0.0
     """Per robot: its marker is hidden (a hand, a cable, glare)."""
     occlusion_s: Span = (0.2, 1.5)
+    """How long an occlusion lasts [s]."""
     radio_loss_prob: Annotated[Span, AfterValidator(lambda s: _at_most(s, 0.5))] = (0.0, 0.0)
     """Probability that a radio frame is lost, drawn per episode (instead of ``radio.loss_prob``
     when the high end is above 0)."""
     latency_spikes_per_min: Annotated[float, Field(ge=0, le=60)] = 0.0
     """Radio frames are late for a while (a busy channel, retries)."""
     latency_spike_s: Span = (0.1, 0.5)
+    """How long a latency spike lasts [s]."""
     latency_spike_extra_s: Span = (0.05, 0.3)
     """Delay added to every frame sent during a spike [s]."""
     wheel_slip: Annotated[Span, AfterValidator(lambda s: _at_most(s, 0.9))] = (0.0, 0.0)
@@ -372,14 +393,19 @@ def _at_most(span: tuple[float, float], limit: float) -> tuple[float, float]:
 class CircleObstacle(_Model):
     kind: Literal["circle"]
     center_m: Point
+    """[m]"""
     radius_m: Positive
+    """[m]"""
 
 
 class RectObstacle(_Model):
     kind: Literal["rect"]
     center_m: Point
+    """[m]"""
     size_m: tuple[Positive, Positive]
+    """Extent along its own x and y [m]."""
     angle_deg: float = 0.0
+    """Rotation counter-clockwise from the table's x axis [deg]."""
 
 
 class PolygonObstacle(_Model):
@@ -395,14 +421,20 @@ class RobotPlacement(_Model):
     """One robot of a scenario: its id (= its marker id), start pose and goal."""
 
     id: Annotated[int, Field(ge=0, le=1023)]
+    """The robot's id and its marker's id in the dictionary."""
     start_xy_m: Point
+    """Where the robot starts (the twin puts it there; the table's robot is found there) [m]."""
     start_heading_deg: float = 0.0
+    """Its heading at the start, counter-clockwise from +x [deg]."""
     goal_xy_m: Point | None = None
+    """Where it is sent; not set: it has no goal and stays [m]."""
 
 
 class Scenario(_Model):
     name: str = "unnamed"
+    """The scenario's name, in run folders and summaries."""
     description: str = ""
+    """One line saying what it is for."""
     robots: list[RobotPlacement] = []
     obstacles: list[Obstacle] = []
 

@@ -1,0 +1,91 @@
+"""The plug-ins of docs/extending.md are real: each, registered as the page says, passes the
+contract every entry of its registry passes (tests/test_plugins.py) and does its job on the
+twin."""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from stack.control.registry import CONTROLLERS
+from stack.perception.occupancy import build_map
+from stack.planning.collision import route_is_valid
+from stack.planning.planner import plan_route
+from stack.planning.registry import PLANNERS
+from stack.registry import Registry
+from stack.runtime.mission import Mission
+from stack.safety.registry import SAFETY_FILTERS
+from tests import test_plugins
+from tests.conftest import build_config
+from twin.backend import TwinBackend
+
+EXAMPLES = Path(__file__).resolve().parents[1] / "docs" / "examples"
+
+
+@pytest.fixture
+def register(monkeypatch) -> Iterator[None]:
+    """The three examples in their registries, as docs/extending.md registers them, for one test."""
+    monkeypatch.syspath_prepend(str(EXAMPLES))
+    entries: list[tuple[Registry, str, str]] = [
+        (PLANNERS, "plain_rrt", "plain_rrt:plain_rrt"),
+        (CONTROLLERS, "go_to_point", "go_to_point:GoToPoint"),
+        (SAFETY_FILTERS, "keep_distance", "keep_distance:KeepDistance"),
+    ]
+    for registry, name, path in entries:
+        monkeypatch.setitem(registry._paths, name, path)
+    yield
+    for registry, name, _ in entries:
+        registry._loaded.pop(name, None)
+
+
+def test_the_plain_rrt_passes_the_planner_contract(register):
+    test_plugins.test_every_planner_finds_a_valid_route_round_a_wall_and_repeats_it_per_seed("plain_rrt")
+    test_plugins.test_every_planner_reports_an_enclosed_goal_as_unsolved_with_the_closest_branch("plain_rrt")
+
+
+def test_the_plain_rrt_plans_through_the_maze(register):
+    config = build_config("maze")
+    outlines = [np.array(o.points_m) for o in config.scenario.obstacles if o.kind == "polygon"]
+    occupancy = build_map(outlines, width_m=1.2, height_m=0.8, resolution_m=0.004, guard_m=0.04)
+    params = config.planner.model_copy(update={"planner": "plain_rrt", "nodes": 4000})
+    robot = config.scenario.robots[0]
+    result = plan_route(occupancy, robot.start_xy_m, robot.goal_xy_m, params, seed=3)
+    assert result.solved and route_is_valid(occupancy, result.route)
+
+
+def test_go_to_point_passes_the_controller_contract_and_brings_four_robots_home(register, twin_mission):
+    test_plugins.test_every_controller_brings_a_fleet_of_unicycles_to_its_targets("go_to_point")
+    test_plugins.test_every_controller_keeps_a_routes_ends("go_to_point")
+    twin, mission = twin_mission(build_config("four_robots"), controller="go_to_point")
+    mission.survey()
+    mission.commands.plan_all()
+    mission.commands.start_all()
+    report = mission.run(300.0)
+    assert all(r.reached for r in report.robots.values()), report.robots
+    assert len(twin.world.contacts) == 0
+
+
+def test_keep_distance_passes_the_filter_contract_and_keeps_a_head_on_pair_apart(register):
+    test_plugins.test_every_safety_filter_lets_robots_far_apart_drive("keep_distance")
+    test_plugins.test_every_safety_filter_stops_a_robot_it_cannot_see_or_reach("keep_distance")
+    robots = [
+        {"id": 1, "start_xy_m": [0.30, 0.40], "start_heading_deg": 0.0, "goal_xy_m": [0.90, 0.40]},
+        {"id": 2, "start_xy_m": [0.90, 0.40], "start_heading_deg": 180.0, "goal_xy_m": [0.30, 0.40]},
+    ]
+    config = build_config("four_robots", robots, [], control={"linear_speed_m_s": 0.04})
+    twin = TwinBackend(config, seed=0)
+    mission = Mission(config, twin.as_backend(), feedback="truth", safety="keep_distance", planner_workers=1)
+    try:
+        mission.survey()
+        mission.commands.plan_all()
+        mission.commands.start_all()
+        report = mission.run(30.0)
+    finally:
+        mission.close()
+    assert len(twin.world.contacts) == 0
+    assert {h["reason"] for h in report.holds} == {"too_close"}  # they met, and waited
+    gap = np.hypot(*(twin.world.poses()[0, :2] - twin.world.poses()[1, :2]))
+    assert gap > config.robot.body_size_m
