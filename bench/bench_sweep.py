@@ -95,7 +95,7 @@ def main() -> None:
     timed_sweep(spec, work / "warmup", "local")
     rows.append(
         row(
-            "local pool, 2 workers (libraries loaded before the fork)",
+            "local pool, 2 workers (forked from the forkserver, cell code loaded as they start)",
             *timed_sweep(spec, work / "pool", "local"),
             serial_own,
         )

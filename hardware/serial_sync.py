@@ -8,6 +8,11 @@ length no XBee frame has, checks the checksum itself, and after a false start
 looks for the next delimiter among the bytes it had taken, so the next good
 frame is never lost; it passes on only the frame types a coordinator sends
 this host. What it drops is counted per cause.
+
+A port whose device is gone (unplugged, or the other end of a pseudo-terminal
+closed) reports data and gives none, at once and for ever: digi-xbee's reader
+logs that and reads again, some 80,000 times a second on one core. This reader
+raises :class:`PortGone` instead, once, which ends digi-xbee's reader.
 """
 
 from __future__ import annotations
@@ -17,6 +22,7 @@ from collections import Counter
 from digi.xbee.exception import TimeoutException
 from digi.xbee.models.mode import OperatingMode
 from digi.xbee.serial import XBeeSerialPort
+from serial import SerialException
 
 START = 0x7E
 ESCAPE = 0x7D
@@ -26,6 +32,10 @@ EXPECTED_TYPES = frozenset({0x88, 0x8A, 0x8B, 0x90, 0x91, 0x97})
 """What a Zigbee coordinator sends this host: AT command responses, modem status, transmit
 status, received data (plain and explicit), remote AT responses. digi-xbee's reader stops
 for good on some frames of other types (an IP packet with no protocol raises in it)."""
+
+
+class PortGone(SerialException):
+    """The port's device is gone: it reports data and gives none."""
 
 
 class SyncingSerialPort(XBeeSerialPort):
@@ -78,3 +88,7 @@ class SyncingSerialPort(XBeeSerialPort):
             return None
         except TimeoutException:
             return None
+        except SerialException as exc:
+            if "returned no data" not in str(exc):
+                raise
+            raise PortGone("the port's device is gone (it reports data and gives none)") from None

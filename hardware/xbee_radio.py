@@ -32,7 +32,7 @@ from hardware.clock import RealClock
 from hardware.protocol import BatteryReply, BatteryRequest, Message, Ping, Pong, ProtocolError, Stop, Wheels
 from hardware.protocol import decode as decode_payload
 from hardware.protocol import encode as encode_payload
-from hardware.serial_sync import SyncingSerialPort
+from hardware.serial_sync import PortGone, SyncingSerialPort
 from stack.config.schema import RadioConfig
 from stack.runtime.messages import BatteryReading, Delivery, DeliveryStatus, RadioReport, WheelCommand
 from stack.runtime.rate_limit import RateLimitedLog, RateLimitFilter
@@ -219,7 +219,14 @@ class XBeeRadio:
     def _release_reader_log(self) -> None:
         logging.getLogger("digi.xbee.reader").removeFilter(self._reader_filter)
 
-    def _reader_said(self, record: logging.LogRecord) -> None:
+    def _reader_said(self, record: logging.LogRecord) -> bool:
+        """Count what digi-xbee's reader logs; a port gone ends the reader, and is said here in
+        one line instead of its traceback."""
+        if record.exc_info and isinstance(record.exc_info[1], PortGone):
+            if self._lost is None:
+                self._lost = f"coordinator on {self.port} lost: {record.exc_info[1]}"
+            log.error("%s; the reader stopped", self._lost)
+            return False
         said = str(record.msg)
         if "Error processing packet" in said:
             self._faults["bad frame: parse"] += 1
@@ -227,6 +234,7 @@ class XBeeRadio:
             self._faults["port error"] += 1
             if self._lost is None:
                 self._lost = f"coordinator on {self.port} lost: {record.getMessage()}"
+        return True
 
     def unreachable(self) -> set[int]:
         return {rid for rid, s in self.stats.items() if s.failed_in_a_row >= self.config.unreachable_after}

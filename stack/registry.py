@@ -32,13 +32,16 @@ class Registry(Generic[T]):
         for name, path in (entries or {}).items():
             self.add(name, path)
 
-    def add(self, name: str, path: str) -> None:
-        """Register ``name`` for the object at ``"module:attribute"``; a name is taken once."""
-        if name in self._paths:
+    def add(self, name: str, path: str, *, replace: bool = False) -> None:
+        """Register ``name`` for the object at ``"module:attribute"``; a name is taken once,
+        unless ``replace`` (a worker process taking its parent's entries)."""
+        if name in self._paths and not replace:
             raise ValueError(f"{self.kind} {name!r} is registered already (as {self._paths[name]})")
         module, _, attribute = path.partition(":")
         if not module or not attribute:
             raise ValueError(f"{self.kind} {name!r}: expected 'module:attribute', got {path!r}")
+        if self._paths.get(name) != path:
+            self._loaded.pop(name, None)
         self._paths[name] = path
 
     def names(self) -> tuple[str, ...]:
@@ -49,6 +52,11 @@ class Registry(Generic[T]):
 
     def __iter__(self) -> Iterator[str]:
         return iter(self.names())
+
+    def path(self, name: str) -> str:
+        """The ``"module:attribute"`` an entry was registered with (nothing is imported)."""
+        self.check(name)
+        return self._paths[name]
 
     def check(self, name: str) -> None:
         """Raise :class:`UnknownEntry` unless ``name`` is registered."""

@@ -1,7 +1,9 @@
 """Cells in a pool of processes on this machine, one per core by default.
 
-The parent loads the cell kind's libraries and compiled code before it forks
-the workers, so they start warm. A worker that dies (a crash in compiled
+Workers are forked from a forkserver (:mod:`stack.worker_processes`), never
+from the sweep's own process and its threads; the server imports the cell
+kind's module first, and each worker loads the cell kind's libraries and
+compiled code as it starts, so cells find them warm. A worker that dies (a crash in compiled
 code, the kernel's out-of-memory killer) breaks the pool: the cells that were
 in it run again, one at a time, and a cell that breaks a pool it is alone in
 gets a row saying so.
@@ -9,7 +11,6 @@ gets a row saying so.
 
 from __future__ import annotations
 
-import multiprocessing
 import os
 from collections import deque
 from collections.abc import Iterable, Iterator
@@ -17,7 +18,9 @@ from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wai
 from concurrent.futures.process import BrokenProcessPool
 from typing import Any
 
+from arena.sweep.cells.registry import CELL_KINDS
 from arena.sweep.worker import CellTask, failed_row, ignore_interrupts, prepare_cells, run_cell
+from stack.worker_processes import clean_context
 
 
 class LocalPool:
@@ -25,17 +28,18 @@ class LocalPool:
         if address:
             raise ValueError("a local pool has no address (that is for --ray)")
         self.workers = workers or os.cpu_count() or 1
-        prepare_cells(cell)
+        self.cell = cell
         self._pool: ProcessPoolExecutor | None = None
         self._in_flight: dict[Future, CellTask] = {}
 
     def _executor(self) -> ProcessPoolExecutor:
         if self._pool is None:
-            method = "fork" if "fork" in multiprocessing.get_all_start_methods() else "spawn"
+            entry = CELL_KINDS.path(self.cell)
             self._pool = ProcessPoolExecutor(
                 max_workers=self.workers,
-                mp_context=multiprocessing.get_context(method),
-                initializer=ignore_interrupts,
+                mp_context=clean_context(preload=["arena.sweep.worker", entry.partition(":")[0]]),
+                initializer=start_worker,
+                initargs=(self.cell, entry),
             )
         return self._pool
 
@@ -83,3 +87,12 @@ class LocalPool:
             self._in_flight.clear()
         self._pool.shutdown(wait=True, cancel_futures=True)
         self._pool = None
+
+
+def start_worker(cell: str, entry: str) -> None:
+    """A pool worker's initializer: interrupts are the sweep's; the cell kind is the one the
+    sweep's process has under that name (registered or replaced there at run time, perhaps),
+    and its code is loaded before the first cell, not in it."""
+    ignore_interrupts()
+    CELL_KINDS.add(cell, entry, replace=True)
+    prepare_cells(cell)

@@ -157,6 +157,18 @@ def segment_free_dense(x0: float, y0: float, x1: float, y1: float, grid: np.ndar
     return _walk(x0, y0, x1, y1, grid, res, True)
 
 
+@entry("b1[:, ::1](f8[:, ::1], u1[:, ::1], f8)")
+def free_pairs(points: np.ndarray, grid: np.ndarray, res: float) -> np.ndarray:
+    """(K, K) upper triangle: whether the segment between points i < j is free (the
+    visibility graph's edges)."""
+    n = points.shape[0]
+    free = np.zeros((n, n), dtype=np.bool_)
+    for i in range(n):
+        for j in range(i + 1, n):
+            free[i, j] = _walk(points[i, 0], points[i, 1], points[j, 0], points[j, 1], grid, res, False)
+    return free
+
+
 @entry("b1(f8[:, ::1], u1[:, ::1], f8, b1)")
 def path_free(path: np.ndarray, grid: np.ndarray, res: float, dense: bool) -> bool:
     for k in range(path.shape[0] - 1):

@@ -12,7 +12,6 @@ Afterwards the routes are checked for crossings.
 from __future__ import annotations
 
 import math
-import multiprocessing
 import os
 import time
 from collections.abc import Sequence
@@ -27,6 +26,7 @@ from stack.perception.occupancy import OccupancyMap, build_map, guard_band_m, ro
 from stack.planning.crossings import Crossing, route_crossings
 from stack.planning.planner import plan_route
 from stack.planning.result import PlanningError, PlanResult
+from stack.worker_processes import clean_context
 
 
 @dataclass(frozen=True)
@@ -108,13 +108,7 @@ class FleetPlanner:
 
     def _executor(self) -> Executor:
         if self._pool is None:
-            # Workers fork from a fresh single-threaded server, never from this process: a
-            # child forked while one of OpenCV's threads here held its pool's lock waits on
-            # that lock for good (seen in the test suite, under load).
-            method = "forkserver" if "forkserver" in multiprocessing.get_all_start_methods() else "spawn"
-            context = multiprocessing.get_context(method)
-            if method == "forkserver":
-                context.set_forkserver_preload(["stack.planning.fleet"])
+            context = clean_context(preload=["stack.planning.fleet"])
             self._pool = ProcessPoolExecutor(max_workers=self.workers, mp_context=context)
         return self._pool
 

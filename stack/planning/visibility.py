@@ -14,14 +14,13 @@ planners against.
 from __future__ import annotations
 
 import cv2
-import numba
 import numpy as np
 from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import dijkstra
 
 from stack.metrics.run_metrics import path_length
 from stack.perception.occupancy import OccupancyMap
-from stack.planning.collision import jump_grid, point_free, segment_free
+from stack.planning.collision import free_pairs, jump_grid, point_free
 
 NUDGE_CELLS = 1.0
 
@@ -60,22 +59,6 @@ def corner_vertices(occupancy: OccupancyMap) -> np.ndarray:
     return np.array(out).reshape(-1, 2)
 
 
-@numba.njit(cache=True)
-def _edges(points, grid, res):
-    n = points.shape[0]
-    rows = []
-    cols = []
-    weights = []
-    for i in range(n):
-        for j in range(i + 1, n):
-            if segment_free(points[i, 0], points[i, 1], points[j, 0], points[j, 1], grid, res):
-                w = np.hypot(points[i, 0] - points[j, 0], points[i, 1] - points[j, 1])
-                rows.append(i)
-                cols.append(j)
-                weights.append(w)
-    return np.array(rows), np.array(cols), np.array(weights)
-
-
 def shortest_route(
     occupancy: OccupancyMap, start_m: np.ndarray, goal_m: np.ndarray
 ) -> tuple[np.ndarray, float] | None:
@@ -85,7 +68,8 @@ def shortest_route(
     start = np.asarray(start_m, dtype=float)
     goal = np.asarray(goal_m, dtype=float)
     points = np.vstack([start, goal, corner_vertices(occupancy)])
-    rows, cols, weights = _edges(points, grid, res)
+    rows, cols = np.nonzero(free_pairs(np.ascontiguousarray(points, dtype=float), grid, res))
+    weights = np.hypot(*(points[rows] - points[cols]).T)
     n = len(points)
     graph = csr_matrix((weights, (rows, cols)), shape=(n, n))
     distances, predecessors = dijkstra(graph, directed=False, indices=0, return_predecessors=True)

@@ -41,13 +41,14 @@ class RateLimitedLog:
 class RateLimitFilter(logging.Filter):
     """The same limit for a library's logger: records of one message template pass once per
     period, the next that passes saying how many were held back. ``on_record`` sees every
-    record first (a device's driver says in its log lines that the port is gone)."""
+    record first (a device's driver says in its log lines that the port is gone), and drops it
+    by returning False (one the device's owner reports in its own words)."""
 
     def __init__(
         self,
         period_s: float = 1.0,
         clock: Callable[[], float] = time.monotonic,
-        on_record: Callable[[logging.LogRecord], None] | None = None,
+        on_record: Callable[[logging.LogRecord], bool | None] | None = None,
     ) -> None:
         super().__init__()
         self.period_s, self.clock, self.on_record = period_s, clock, on_record
@@ -55,8 +56,8 @@ class RateLimitFilter(logging.Filter):
         self._held: dict[str, int] = {}
 
     def filter(self, record: logging.LogRecord) -> bool:
-        if self.on_record is not None:
-            self.on_record(record)
+        if self.on_record is not None and self.on_record(record) is False:
+            return False
         cause = str(record.msg)
         now = self.clock()
         if now - self._last.get(cause, -float("inf")) < self.period_s:

@@ -141,10 +141,11 @@ def test_arena_soak_runs_faulted_episodes_and_prints_one_json_summary(tmp_path, 
 
 
 def test_a_crashing_episode_is_counted_and_fails_the_soak(tmp_path, capsys, monkeypatch):
-    def crash(*args, **kwargs):
-        raise RuntimeError("the episode blew up")
+    from arena.sweep.cells.registry import CELL_KINDS
 
-    monkeypatch.setattr("arena.soak.episode.run_episode", crash)
+    # the soak's cell kind replaced in this process: the workers take it from here
+    monkeypatch.setitem(CELL_KINDS._paths, "soak", "tests.arena.sweep.crashing_cell:RAISING_SOAK")
+    monkeypatch.setattr(CELL_KINDS, "_loaded", {})
     status = main(
         ["soak", "--episodes", "1", "--workers", "1", "--out", str(tmp_path / "s"), "--no-progress"]
     )

@@ -290,3 +290,40 @@ def test_a_stop_no_robot_confirms_is_reported_and_close_still_returns(tmp_path, 
         assert "their firmware watchdogs stop them" in caplog.text
     finally:
         emulator.close()
+
+
+def test_a_coordinator_whose_process_dies_stops_the_reader_in_one_line(tmp_path, caplog):
+    """A killed emulator's pseudo-terminal reports data and gives none, for ever: the reader
+    stops at once, with one line, instead of reading (and logging) again 80,000 times a
+    second."""
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    link = tmp_path / "xbee"
+    script = (
+        "import time\n"
+        "from hardware.emulator import CoordinatorEmulator\n"
+        "from tests.hardware.test_xbee_radio import Robots\n"
+        f"emulator = CoordinatorEmulator({str(link)!r}, Robots(), delay_s=0.0)\n"
+        "print('ready', flush=True)\n"
+        "time.sleep(600)\n"
+    )
+    root = Path(__file__).resolve().parents[2]
+    process = subprocess.Popen([sys.executable, "-c", script], stdout=subprocess.PIPE, text=True, cwd=root)
+    try:
+        assert process.stdout is not None and process.stdout.readline().strip() == "ready"
+        radio = XBeeRadio(str(link), RADIO, status_timeout_s=0.1)
+        reader = radio.device._packet_listener
+        with caplog.at_level("DEBUG"):
+            process.kill()
+            process.wait()
+            assert wait_for(lambda: radio.lost() is not None)
+            assert wait_for(lambda: not reader.is_alive())
+        assert "the port's device is gone" in str(radio.lost())
+        said = [r for r in caplog.records if r.name.startswith(("digi.xbee.reader", "hardware"))]
+        assert [r.getMessage() for r in said] == [f"{radio.lost()}; the reader stopped"]
+        assert not any(r.exc_info for r in caplog.records)
+    finally:
+        process.kill()
+        radio.close()

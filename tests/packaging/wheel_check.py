@@ -21,12 +21,16 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[2]
 BUILD_WAIT_S = 600.0
+BASELINE_S: list[float] = []
+"""``python -c "import numpy, cv2"`` in the clean environment, once it is measured."""
 
 
 def step(what: str, argv: list[str], cwd: Path, env: dict[str, str]) -> subprocess.CompletedProcess:
     started = time.perf_counter()
     result = subprocess.run(argv, cwd=cwd, env=env, capture_output=True, text=True)
-    print(f"{what}: exit {result.returncode} in {time.perf_counter() - started:.1f} s", flush=True)
+    wall = time.perf_counter() - started
+    ratio = f" = {wall / BASELINE_S[0]:.0f}x the baseline" if BASELINE_S else ""
+    print(f"{what}: exit {result.returncode} in {wall:.1f} s{ratio}", flush=True)
     if result.returncode != 0:
         print(result.stdout[-4000:], result.stderr[-4000:], sep="\n", file=sys.stderr)
         raise SystemExit(1)
@@ -55,6 +59,11 @@ def main() -> int:
         step("install the wheel", [str(bin_dir / "pip"), "install", "--quiet", str(wheel)], tmp, env)
         elsewhere = tmp / "elsewhere"
         elsewhere.mkdir()
+        baseline = [str(bin_dir / "python"), "-c", "import numpy, cv2"]
+        step("baseline: import numpy, cv2 (a first time)", baseline, elsewhere, env)
+        started = time.perf_counter()
+        step("baseline: import numpy, cv2", baseline, elsewhere, env)
+        BASELINE_S.append(time.perf_counter() - started)
         arena = str(bin_dir / "arena")
 
         shown = step("arena --version", [arena, "--version"], elsewhere, env).stdout.strip()

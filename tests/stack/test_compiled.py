@@ -73,3 +73,25 @@ def test_every_entry_has_a_signature_and_every_kernel_module_has_entries():
     modules = {function.__module__ for function, _ in compiled.ENTRIES.values()}
     assert modules == set(compiled.KERNEL_MODULES)
     assert all(re.fullmatch(r"[\w(]+.*\)", signature) for _, signature in compiled.ENTRIES.values())
+
+
+def test_jit_kernels_outside_the_compiled_module_compile_beside_it(tmp_path):
+    """numba's JIT cannot call into the compiled module: a JIT kernel that calls an entry
+    compiles only where the entries are JIT too. Every JIT kernel the loop, the envs or the
+    reference planner use must compile, from an empty cache, where the build serves."""
+    probe = (
+        "import numpy as np\n"
+        "from stack import compiled\n"
+        "assert compiled.aot_module() is not None\n"
+        "from arena.precompile import warm_caches\n"
+        "warm_caches()\n"
+        "print('ok')\n"
+    )
+    env = {k: v for k, v in os.environ.items() if k != compiled.JIT_ONLY}
+    env["NUMBA_CACHE_DIR"] = str(tmp_path)
+    if compiled.aot_module() is None:
+        pytest.skip("no compiled kernels in this checkout (make)")
+    result = subprocess.run(
+        [sys.executable, "-c", probe], capture_output=True, text=True, env=env, cwd=ROOT, timeout=300
+    )
+    assert result.returncode == 0 and result.stdout.strip() == "ok", result.stderr[-3000:]

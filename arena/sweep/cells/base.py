@@ -40,8 +40,8 @@ class CellKind:
     run: Callable[[CellInput], dict[str, Any]]
     """The cell's figures, a value (or None) for every name of ``figures``."""
     prepare: Callable[[], None] = field(default=lambda: None)
-    """Import and load compiled code once per process, before the first cell (a local pool
-    calls it before it forks its workers, so they start warm)."""
+    """Import and load compiled code once per process, before the first cell (a local pool's
+    workers call it as they start, so cells find it warm)."""
 
     def figure_names(self) -> tuple[str, ...]:
         return tuple(f.name for f in self.figures)
