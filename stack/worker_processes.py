@@ -15,10 +15,10 @@ from __future__ import annotations
 
 import multiprocessing
 from collections.abc import Sequence
-from multiprocessing.context import BaseContext
+from multiprocessing.context import ForkServerContext, SpawnContext
 
 
-def clean_context(preload: Sequence[str] = ()) -> BaseContext:
+def clean_context(preload: Sequence[str] = ()) -> ForkServerContext | SpawnContext:
     """The context for a pool whose workers are forked from the forkserver (or spawned)."""
     if "forkserver" not in multiprocessing.get_all_start_methods():
         return multiprocessing.get_context("spawn")

@@ -41,7 +41,7 @@ class PlanAll(_Message):
 
 
 class RobotCommand(_Message):
-    type: Literal["start", "stop", "override", "battery"]
+    type: Literal["start", "stop", "override", "battery", "cancel_plan"]
     robot: RobotId
 
 
@@ -66,6 +66,12 @@ class Twin(_Message):
     type: Literal["pause", "resume", "reset", "survey"]
 
 
+class Reconnect(_Message):
+    """Open the devices again after one was lost."""
+
+    type: Literal["reconnect"]
+
+
 class Speed(_Message):
     type: Literal["speed"]
     speed: Annotated[float, Field(gt=0.0, le=1000.0, allow_inf_nan=False)] | Literal["max"]
@@ -87,7 +93,7 @@ class AddBox(_Message):
 
 
 ClientMessage = Annotated[
-    Plan | PlanAll | RobotCommand | StartAll | StopAll | Drive | Twin | Speed | Scenario | AddBox,
+    Plan | PlanAll | RobotCommand | StartAll | StopAll | Drive | Twin | Reconnect | Speed | Scenario | AddBox,
     Field(discriminator="type"),
 ]
 _ADAPTER: TypeAdapter[Any] = TypeAdapter(ClientMessage)

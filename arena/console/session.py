@@ -30,10 +30,11 @@ import numpy as np
 
 from stack.config.schema import ArenaConfig, PlannerConfig, RectObstacle
 from stack.planning.search import SearchProgress
-from stack.runtime.backend import Backend, BackendOptions
+from stack.runtime.backend import Backend, BackendOptions, BackendUnavailable
 from stack.runtime.call_queue import CallQueue
 from stack.runtime.events import (
     CrossingsFound,
+    DeviceLost,
     HoldChanged,
     RobotFinished,
     RoutePlanned,
@@ -67,6 +68,37 @@ class ConsoleOptions:
     out_root: Path = Path("runs")
     battery_every_s: float = 10.0
     """Ask every robot for its battery this often (wall time), as the reference's GUI showed it."""
+
+
+def _settle(target: Future, done: Future) -> None:
+    """Give ``target`` what ``done`` ended with."""
+    if target.done():
+        return
+    error = done.exception()
+    if error is not None:
+        target.set_exception(error)
+    else:
+        target.set_result(done.result())
+
+
+def _then(future: Future, reply: Callable[[Any], dict[str, Any]]) -> Future:
+    """A future of ``reply(result)`` once ``future`` has its result (or its refusal)."""
+    replied: Future = Future()
+
+    def done(finished: Future) -> None:
+        error = finished.exception()
+        if error is not None:
+            replied.set_exception(error)
+        else:
+            replied.set_result(reply(finished.result()))
+
+    future.add_done_callback(done)
+    return replied
+
+
+def _age(now_s: float, then_s: float) -> float | None:
+    """Seconds since ``then_s``, or None before the first (JSON has no infinity)."""
+    return round(now_s - then_s, 3) if math.isfinite(then_s) else None
 
 
 def _round(points: Any, digits: int = 4) -> list:
@@ -124,8 +156,23 @@ class ConsoleSession:
     # ------------------------------------------------------- from the web side
     def submit(self, message: Any) -> Future:
         """Queue a validated client message for the loop thread; the future holds the reply's
-        result (a dict) or the refusal."""
-        return self._controls.put(lambda: self._handle(message))
+        result (a dict) or the refusal. A plan's reply comes when the plan is installed, while
+        the loop goes on ticking."""
+        reply: Future = Future()
+
+        def handle() -> None:
+            outcome = self._handle(message)
+            if isinstance(outcome, Future):
+                outcome.add_done_callback(lambda done: _settle(reply, done))
+            else:
+                reply.set_result(outcome)
+
+        def refused(queued: Future) -> None:
+            if queued.exception() is not None:
+                _settle(reply, queued)
+
+        self._controls.put(handle).add_done_callback(refused)
+        return reply
 
     def hello(self) -> Future:
         """The full picture a newly connected browser needs, built on the loop thread."""
@@ -202,10 +249,16 @@ class ConsoleSession:
         config = load_config(scenario)
         self.config = config
         self._scenario = scenario
-        backend = open_backend(self.options.backend, config, self.options.backend_options)
+        try:
+            backend = open_backend(self.options.backend, config, self.options.backend_options)
+        except BackendUnavailable as exc:
+            self.error = str(exc)
+            log.warning("console: %s", exc)
+            self.publish(self._hello())
+            return
         self.backend = backend
-        # One planning process: forking a pool from a process with the web server's threads
-        # running could copy a lock some thread holds into the child.
+        # Plans run on the mission's planning thread beside the loop, in this process: worker
+        # processes would take the cores the loop and the browsers need.
         mission = Mission(
             config, backend, feedback="camera", seed=self.options.backend_options.seed, planner_workers=1
         )
@@ -224,12 +277,14 @@ class ConsoleSession:
         bus.subscribe(self._on_hold, HoldChanged)
         bus.subscribe(self._on_crossings, CrossingsFound)
         bus.subscribe(self._on_finished, RobotFinished)
+        bus.subscribe(self._on_lost, DeviceLost)
         self._pace_origin = None
         self._opened_wall = time.perf_counter()
         self.paused = False
         try:
             mission.survey()
             mission.started_s = mission.clock.now()
+            mission.settle_heap()
         except Exception as exc:
             self.error = str(exc)
             log.warning("console: %s", exc)
@@ -257,10 +312,12 @@ class ConsoleSession:
             self._recording = None
 
     # ------------------------------------------------------------- commands
-    def _handle(self, message: Any) -> dict[str, Any]:
+    def _handle(self, message: Any) -> dict[str, Any] | Future:
         kind = message.type
         if kind in ("pause", "resume", "reset", "speed", "scenario", "add_box"):
             return self._twin_control(message)
+        if kind == "reconnect":
+            return self._reconnect()
         if kind == "survey":
             return self._survey()
         mission = self._need_mission()
@@ -271,28 +328,33 @@ class ConsoleSession:
             def watch(progress: SearchProgress) -> None:
                 self._on_progress(robot, progress)
 
-            result = commands.plan(
+            planned = commands.plan_later(
                 robot,
                 message.goal,
                 start_m=message.start,
                 params=self._planner_params(message),
                 progress=watch,
             )
-            return {
-                "solved": result.solved,
-                "cost_m": round(result.cost, 4),
-                "time_s": round(result.time_s, 4),
-                "goal_distance_m": round(result.goal_distance_m, 4),
-                "iterations": result.iterations,
-                "nodes": result.nodes,
-            }
+            return _then(
+                planned,
+                lambda result: {
+                    "solved": result.solved,
+                    "cost_m": round(result.cost, 4),
+                    "time_s": round(result.time_s, 4),
+                    "goal_distance_m": round(result.goal_distance_m, 4),
+                    "iterations": result.iterations,
+                    "nodes": result.nodes,
+                },
+            )
         if kind == "plan_all":
-            plan = commands.plan_all()
-            return {
-                "planned": sorted(plan.results),
-                "failed": {str(k): v for k, v in plan.errors.items()},
-                "crossings": [c.as_json() for c in plan.crossings],
-            }
+            return _then(
+                commands.plan_all_later(),
+                lambda plan: {
+                    "planned": sorted(plan.results),
+                    "failed": {str(k): v for k, v in plan.errors.items()},
+                    "crossings": [c.as_json() for c in plan.crossings],
+                },
+            )
         if kind == "start_all":
             return {"started": commands.start_all()}
         if kind == "stop_all":
@@ -301,7 +363,7 @@ class ConsoleSession:
         if kind == "drive":
             commands.drive(message.robot, message.v_m_s, message.w_rad_s)
             return {}
-        getattr(commands, kind)(message.robot)  # start, stop, override, battery
+        getattr(commands, kind)(message.robot)  # start, stop, override, battery, cancel_plan
         return {}
 
     def _need_mission(self) -> Mission:
@@ -378,6 +440,15 @@ class ConsoleSession:
         assert self.backend is not None and self.backend.add_obstacle is not None
         self.backend.add_obstacle(box)
 
+    def _reconnect(self) -> dict[str, Any]:
+        """Open the devices again after one was lost (a new mission, robots stopped)."""
+        if self.mission is not None and self.mission.lost is None:
+            raise CommandRefused("nothing is lost: the devices are open")
+        self._open(self._scenario)
+        if self.mission is None:
+            raise CommandRefused(f"reconnect: {self.error}")
+        return {"reconnected": True}
+
     def _survey(self) -> dict[str, Any]:
         mission = self._need_mission()
         if mission.fleet.running().any():
@@ -409,6 +480,16 @@ class ConsoleSession:
 
     def _on_hold(self, event: HoldChanged) -> None:
         self.publish({"type": "hold", "t_s": round(event.t_s, 3), **event.hold.as_json()})
+
+    def _on_lost(self, event: DeviceLost) -> None:
+        """Every robot stops where it is (routed robots stay routed, to start again once the
+        devices are back), confirmed where the radio still can; the page is told at once."""
+        self.publish({"type": "lost", **event.as_json()})
+        mission = self.mission
+        if mission is not None:
+            mission.commands.stop_all()
+            if event.what != "coordinator":
+                mission.stop_robots()
 
     def _on_crossings(self, event: CrossingsFound) -> None:
         self.publish({"type": "crossings", "crossings": [c.as_json() for c in event.crossings]})
@@ -478,7 +559,13 @@ class ConsoleSession:
                     "replans": slot.replans,
                 }
             )
-        state.update(t_s=round(mission.clock.now() - mission.started_s, 3), robots=robots)
+        now = mission.clock.now()
+        state.update(
+            t_s=round(now - mission.started_s, 3),
+            robots=robots,
+            lost=None if mission.lost is None else mission.lost.as_json(),
+            frame_age_s=_age(now, mission.poses.last_frame_s),
+        )
         return state
 
     def _send_state(self, idle: bool = False) -> None:

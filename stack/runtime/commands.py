@@ -9,6 +9,12 @@ Commands act between iterations of the loop. Code on the loop's thread calls
 the methods directly; another thread (a web server) calls :meth:`submit`,
 which queues the call for the loop to run before its next tick and returns
 a future with the result or the refusal.
+
+Planning takes seconds where a tick takes milliseconds: :meth:`plan_later` and
+:meth:`plan_all_later` check the command now, plan beside the loop
+(:mod:`stack.runtime.planning_jobs`) and install the route between two ticks
+when it is ready; :meth:`cancel_plan` stops one. :meth:`plan` and
+:meth:`plan_all` plan at once, for a caller with no loop running yet.
 """
 
 from __future__ import annotations
@@ -21,13 +27,16 @@ import numpy as np
 
 from stack.config.schema import ArenaConfig, PlannerConfig
 from stack.kinematics import DiffDrive
-from stack.planning.fleet import FleetPlan, RobotTask
+from stack.perception.occupancy import OccupancyMap
+from stack.planning.fleet import FleetPlan, FleetPlanner, RobotTask
+from stack.planning.planner import plan_route
 from stack.planning.result import PlanningError, PlanResult
 from stack.planning.search import ProgressCallback
 from stack.runtime.backend import Clock, Radio
 from stack.runtime.call_queue import CallQueue
-from stack.runtime.events import CommandRefusedEvent, EventBus
+from stack.runtime.events import CommandRefusedEvent, DeviceLost, EventBus
 from stack.runtime.fleet import CommandRefused, Fleet, RobotSlot, RobotState
+from stack.runtime.planning_jobs import PlanningJobs
 from stack.runtime.poses import FleetPoses
 from stack.runtime.routes import Routes
 from stack.safety.base import SafetyFilter
@@ -35,6 +44,16 @@ from stack.safety.base import SafetyFilter
 log = logging.getLogger(__name__)
 
 __all__ = ["CommandRefused", "CommandSurface"]
+
+NEEDS: dict[str, frozenset[str]] = {
+    "coordinator": frozenset({"start", "drive", "override", "battery"}),
+    "camera": frozenset({"plan", "start", "drive", "override"}),
+}
+"""The commands a lost device takes away: without the coordinator no robot can be told to
+move; without the camera nobody knows where they are."""
+
+_PLANNABLE = (RobotState.IDLE, RobotState.ROUTED, RobotState.FAILED, RobotState.DONE)
+"""The states a finished plan may still be installed in."""
 
 
 class CommandSurface:
@@ -54,6 +73,11 @@ class CommandSurface:
         self.radio, self.clock, self.bus = radio, clock, bus
         self.max_speed_m_s = DiffDrive.from_config(config.robot).max_speed_m_s
         self._inbox = CallQueue()
+        self.jobs = PlanningJobs(self._inbox.put)
+        """Plans running beside the loop."""
+        self.lost: DeviceLost | None = None
+        """The device the mission lost (set by the mission): the commands it takes away are
+        refused, saying so, until the devices are opened again."""
 
     # --------------------------------------------------------- from threads
     def submit(self, command: str, *args: Any, **kwargs: Any) -> Future:
@@ -69,7 +93,17 @@ class CommandSurface:
         return self._inbox.run_pending()
 
     # ------------------------------------------------------------- commands
+    def _devices(self, command: str, robot_id: int) -> None:
+        """Refuse a command the lost device took away."""
+        lost = self.lost
+        if lost is not None and command in NEEDS[lost.what]:
+            self.fleet.slot(robot_id)
+            raise self._refused(
+                command, f"robot {robot_id}: the {lost.what} was lost at {lost.t_s:.2f} s: reconnect first"
+            )
+
     def _check(self, command: str, robot_id: int) -> RobotSlot:
+        self._devices(command, robot_id)
         try:
             return self.fleet.check(command, robot_id, self.safety.open)
         except CommandRefused as exc:
@@ -90,44 +124,121 @@ class CommandSurface:
         params: PlannerConfig | None = None,
         progress: ProgressCallback | None = None,
     ) -> PlanResult:
-        """Plan a route to ``goal_m`` from ``start_m`` (default: where the robot stands);
+        """Plan a route to ``goal_m`` from ``start_m`` (default: where the robot stands) now;
         ``progress`` is shown the tree as it grows."""
-        slot = self._check("plan", robot_id)
-        if self.routes.occupancy is None:
-            raise self._refused("plan", "no map yet: survey the table first")
-        k = self.fleet.index[robot_id]
-        start = np.asarray(start_m if start_m is not None else self.poses.poses[k, :2], dtype=float)
-        goal = np.asarray(goal_m, dtype=float)
+        start, goal = self._plan_request(robot_id, goal_m, start_m)
         try:
             result = self.routes.plan_one(
                 robot_id, start, goal, params or self.config.planner, self.routes.seed, progress
             )
         except PlanningError as exc:
             raise self._refused("plan", f"robot {robot_id}: {exc}") from None
+        self._install(robot_id, goal, result)
+        return result
+
+    def plan_later(
+        self,
+        robot_id: int,
+        goal_m: tuple[float, float] | np.ndarray,
+        *,
+        start_m: tuple[float, float] | np.ndarray | None = None,
+        params: PlannerConfig | None = None,
+        progress: ProgressCallback | None = None,
+    ) -> Future[PlanResult]:
+        """:meth:`plan` beside the loop: checked now, planned on the map as it is now (the
+        other robots where they stand), installed between two ticks when it is ready. The
+        future holds the result, or the refusal (the plan failed, was cancelled, or the robot
+        moved on meanwhile)."""
+        start, goal = self._plan_request(robot_id, goal_m, start_m)
+        problem = self.routes.map_for(robot_id)
+        settings, seed = params or self.config.planner, self.routes.seed
+
+        def install(result: PlanResult) -> None:
+            self._check("plan", robot_id)
+            self._install(robot_id, goal, result)
+
+        args = (problem, start, goal, settings, seed, robot_id)
+        return self.jobs.start((robot_id,), plan_one_route, args, install, progress).future
+
+    def _plan_request(
+        self,
+        robot_id: int,
+        goal_m: tuple[float, float] | np.ndarray,
+        start_m: tuple[float, float] | np.ndarray | None,
+    ) -> tuple[np.ndarray, np.ndarray]:
+        self._check("plan", robot_id)
+        self._not_planning("plan", robot_id)
+        if self.routes.occupancy is None:
+            raise self._refused("plan", "no map yet: survey the table first")
+        k = self.fleet.index[robot_id]
+        start = np.asarray(start_m if start_m is not None else self.poses.poses[k, :2], dtype=float)
+        return start, np.asarray(goal_m, dtype=float)
+
+    def _install(self, robot_id: int, goal: np.ndarray, result: PlanResult) -> None:
+        slot = self.fleet.slots[robot_id]
         slot.goal_m = goal
         slot.first_plan = None
         self.routes.install(robot_id, result, self.clock.now())
-        return result
+
+    def _not_planning(self, command: str, robot_id: int) -> None:
+        if self.jobs.busy(robot_id):
+            raise self._refused(
+                command, f"robot {robot_id}: its route is still being planned (cancel the plan or wait)"
+            )
+
+    def cancel_plan(self, robot_id: int) -> None:
+        """Stop the plan running for this robot; nothing of it is installed."""
+        self.fleet.slot(robot_id)
+        if not self.jobs.cancel(robot_id):
+            raise self._refused("cancel_plan", f"robot {robot_id}: no plan is running for it")
+
+    def _fleet_tasks(self) -> list[RobotTask]:
+        poses = self.poses.poses
+        return [
+            RobotTask(rid, tuple(poses[self.fleet.index[rid], :2]), tuple(slot.goal_m))
+            for rid, slot in self.fleet.slots.items()
+            if slot.goal_m is not None
+            and slot.state in (RobotState.IDLE, RobotState.ROUTED)
+            and not self.jobs.busy(rid)
+        ]
 
     def plan_all(self, params: PlannerConfig | None = None) -> FleetPlan:
         """Plan every idle or routed robot that has a goal, from where it stands, in parallel."""
-        poses = self.poses.poses
-        tasks = [
-            RobotTask(rid, tuple(poses[self.fleet.index[rid], :2]), tuple(slot.goal_m))
-            for rid, slot in self.fleet.slots.items()
-            if slot.goal_m is not None and slot.state in (RobotState.IDLE, RobotState.ROUTED)
-        ]
         now = self.clock.now()
-        plan = self.routes.plan_fleet(tasks, params or self.config.planner, now)
+        plan = self.routes.plan_fleet(self._fleet_tasks(), params or self.config.planner, now)
+        self._install_fleet(plan, now)
+        return plan
+
+    def plan_all_later(self, params: PlannerConfig | None = None) -> Future[FleetPlan]:
+        """:meth:`plan_all` beside the loop; a robot that started or was driven meanwhile keeps
+        what it had and its route is left out."""
+        tasks = self._fleet_tasks()
+        settings = params or self.config.planner
+
+        def install(plan: FleetPlan) -> None:
+            now = self.clock.now()
+            self.routes.take_fleet_plan(plan, now)
+            moved_on = {rid for rid in robots if self.fleet.slots[rid].state not in _PLANNABLE}
+            for outcomes in (plan.results, plan.errors):
+                for rid in moved_on & set(outcomes):
+                    del outcomes[rid]
+            self._install_fleet(plan, now)
+
+        robots = tuple(task.robot_id for task in tasks)
+        routes = self.routes
+        args = (self.config, routes.obstacles, tasks, settings, routes.seed, routes.occupancy)
+        return self.jobs.start(robots, plan_fleet_routes, args, install).future
+
+    def _install_fleet(self, plan: FleetPlan, now: float) -> None:
         for rid, result in plan.results.items():
             self.routes.install(rid, result, now)
         for rid, error in plan.errors.items():
             self.fleet.move(rid, RobotState.FAILED, now, f"no route: {error}")
             log.warning("robot %d failed: no route: %s", rid, error)
-        return plan
 
     def start(self, robot_id: int) -> None:
         self._check("start", robot_id)
+        self._not_planning("start", robot_id)
         self.fleet.apply("start", robot_id, self.clock.now())
 
     def start_all(self) -> list[int]:
@@ -177,5 +288,38 @@ class CommandSurface:
 
     def battery(self, robot_id: int) -> None:
         """Ask a robot for its battery voltage; the reply comes as a BatteryRead event."""
-        self.fleet.slot(robot_id)
+        self._devices("battery", robot_id)
         self.radio.request_battery(robot_id)
+
+
+def plan_one_route(
+    problem: OccupancyMap,
+    start: np.ndarray,
+    goal: np.ndarray,
+    settings: PlannerConfig,
+    seed: int,
+    robot_id: int,
+    *,
+    progress: ProgressCallback | None = None,
+) -> PlanResult:
+    """One robot's route, in a planning process (:meth:`CommandSurface.plan_later`)."""
+    try:
+        return plan_route(problem, start, goal, settings, seed=seed, progress=progress)
+    except PlanningError as exc:
+        raise CommandRefused(f"robot {robot_id}: {exc}") from None
+
+
+def plan_fleet_routes(
+    config: ArenaConfig,
+    obstacles: list[np.ndarray],
+    tasks: list[RobotTask],
+    settings: PlannerConfig,
+    seed: int,
+    base: OccupancyMap | None,
+    *,
+    progress: ProgressCallback | None = None,
+) -> FleetPlan:
+    """The fleet's routes, one after another in a planning process
+    (:meth:`CommandSurface.plan_all_later`)."""
+    with FleetPlanner(config, workers=1) as planner:
+        return planner.plan(obstacles, tasks, params=settings, seed=seed, base=base)

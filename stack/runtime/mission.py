@@ -22,6 +22,7 @@ every robot is sent a stop.
 
 from __future__ import annotations
 
+import gc
 import logging
 import math
 import time
@@ -197,6 +198,7 @@ class Mission:
 
     def _device_lost(self, now: float, what: str, why: str) -> None:
         self.lost = DeviceLost(now - self.started_s, what, why)
+        self.commands.lost = self.lost
         log.error("%s lost at %.2f s: %s; stopping every robot", what, self.lost.t_s, why)
         self.radio.stop_all()
         self.bus.publish(self.lost)
@@ -296,6 +298,7 @@ class Mission:
         wall = time.perf_counter()
         self.started_s = self.clock.now()
         self.ended_by = ""
+        self.settle_heap()
         try:
             while self.clock.now() - self.started_s < duration_s:
                 self.commands.run_pending()
@@ -319,6 +322,14 @@ class Mission:
                 self.fleet.move(rid, RobotState.FAILED, now, why)
                 self.bus.publish(RobotFinished(now, rid, False, slot.reason))
         return self.report(now - self.started_s, time.perf_counter() - wall)
+
+    def settle_heap(self) -> None:
+        """Before the loop: what set-up made goes to the garbage collector's permanent
+        generation (``gc.freeze``), so that a full collection no longer walks it. Over the
+        twin's and the stack's 140,000 objects one took 50-100 ms, two or three ticks' gap,
+        whenever it came; :meth:`close` gives them back."""
+        gc.collect()
+        gc.freeze()
 
     def stop_robots(self) -> None:
         """Stop every robot and confirm it (:attr:`stops`); however the loop ends, or when
@@ -349,4 +360,6 @@ class Mission:
         )
 
     def close(self) -> None:
+        self.commands.jobs.close()
         self.routes.close()
+        gc.unfreeze()

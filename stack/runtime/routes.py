@@ -60,6 +60,15 @@ class Routes:
             raise RuntimeError("no map yet: survey the table first")
         return self.occupancy.with_discs(discs)
 
+    def map_for(self, robot_id: int) -> OccupancyMap:
+        """The map a route for this robot is planned on: the surveyed one with the other robots
+        as discs where they stand now."""
+        radius = robot_radius_m(self.config)
+        others = [
+            (*self.poses.poses[k, :2], radius) for k, rid in enumerate(self.fleet.ids) if rid != robot_id
+        ]
+        return self.map_with(others)
+
     def plan_one(
         self,
         robot_id: int,
@@ -70,17 +79,18 @@ class Routes:
         progress: ProgressCallback | None = None,
     ) -> PlanResult:
         """One route on the map with the other robots as discs where they stand."""
-        radius = robot_radius_m(self.config)
-        others = [
-            (*self.poses.poses[k, :2], radius) for k, rid in enumerate(self.fleet.ids) if rid != robot_id
-        ]
-        return plan_route(self.map_with(others), start_m, goal_m, params, seed=seed, progress=progress)
+        return plan_route(self.map_for(robot_id), start_m, goal_m, params, seed=seed, progress=progress)
 
     def plan_fleet(self, tasks: list[RobotTask], params: PlannerConfig, t_s: float) -> FleetPlan:
         """Every task in parallel (worker processes); then the routes' crossings."""
         plan = self.fleet_planner.plan(
             self.obstacles, tasks, params=params, seed=self.seed, base=self.occupancy
         )
+        self.take_fleet_plan(plan, t_s)
+        return plan
+
+    def take_fleet_plan(self, plan: FleetPlan, t_s: float) -> None:
+        """Keep a fleet plan's crossings and say them (on the loop's thread)."""
         self.crossings = plan.crossings
         for crossing in plan.crossings:
             log.info(
@@ -91,7 +101,6 @@ class Routes:
                 *crossing.point_m,
             )
         self.bus.publish(CrossingsFound(t_s, plan.crossings))
-        return plan
 
     def install(self, robot_id: int, result: PlanResult, t_s: float, *, replanned: bool = False) -> None:
         """Make ``result`` the robot's route. A first route (not a replan) leaves the robot

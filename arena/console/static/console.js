@@ -28,6 +28,7 @@ let socket = null;
 let nextId = 1;
 const pending = new Map();
 let frameStamp = null;
+let lastFrameWall = null;
 
 function color(rid) { return COLORS[(ui.hello?.robots ?? []).indexOf(rid) % COLORS.length] ?? "#444"; }
 function say(text, refused = false) {
@@ -76,6 +77,7 @@ async function showFrame(blob) {
   const bitmap = await createImageBitmap(blob);
   if (ui.image) ui.image.close();
   ui.image = bitmap;
+  lastFrameWall = Date.now();
   window.consoleStats.frames += 1;
   if (stamp !== null) {
     window.consoleStats.latencies.push(Date.now() - stamp);
@@ -116,6 +118,7 @@ function handle(message) {
       say(message.reached ? `robot ${message.robot} reached its goal` : `robot ${message.robot}: ${message.reason}`);
       break;
     case "plot": showPlot(message.robot, message.url); break;
+    case "lost": showLost(message); break;
     case "error": say(message.message, true); break;
     case "reply": {
       const resolve = pending.get(message.id);
@@ -305,8 +308,36 @@ function draw() {
 // --------------------------------------------------------------- state
 function fmt(value, digits) { return value === null || value === undefined ? "-" : Number(value).toFixed(digits); }
 
+function showLost(lost) {
+  // A lost camera or coordinator: every robot was sent a stop; the operator reconnects here.
+  const banner = $("lost");
+  if (!lost) { banner.hidden = true; document.body.classList.remove("device-lost"); return; }
+  $("lost-text").textContent = `${lost.what} lost at ${fmt(lost.t_s, 2)} s: ${lost.why}. ` +
+    "Every robot was sent a stop.";
+  banner.hidden = false;
+  document.body.classList.add("device-lost");
+}
+
+$("reconnect").addEventListener("click", () => command({ type: "reconnect" }, () => say("devices open again")));
+
+function showStale(age) {
+  // The view is marked stale when no camera frame came for a second: the server's frames are
+  // that old, or none reached this page (unless the twin is paused).
+  const stale = $("stale");
+  const unseen = lastFrameWall === null || ui.state?.paused ? null : (Date.now() - lastFrameWall) / 1000;
+  const staleFor = Math.max(age ?? 0, unseen ?? 0) || null;
+  if (staleFor !== null && staleFor > 1.0) {
+    stale.textContent = `no camera frame for ${fmt(staleFor, 1)} s`;
+    stale.hidden = false;
+  } else {
+    stale.hidden = true;
+  }
+}
+
 function updateState(state) {
   $("clock").textContent = `t = ${fmt(state.t_s ?? 0, 1)} s${state.paused ? " (paused)" : ""}`;
+  showLost(state.lost);
+  showStale(state.frame_age_s);
   if (!state.robots) return;
   const body = $("robots").querySelector("tbody");
   for (const robot of state.robots) {
@@ -328,6 +359,10 @@ function updateState(state) {
     stateCell.title = robot.hold ? robot.hold_text : robot.reason;
     if (robot.reason) stateCell.textContent += `: ${robot.reason}`;
     stateCell.className = `state state-${robot.state}`;
+    if (state.lost) {
+      stateCell.textContent += ` (${state.lost.what} lost: stopped)`;
+      stateCell.classList.add("lost");
+    }
     const [x, y, phi] = robot.pose;
     row.querySelector(".pose").textContent = `${fmt(x, 3)}, ${fmt(y, 3)}, ${fmt(phi * 180 / Math.PI, 0)}`;
     row.querySelector(".speed").textContent = `${fmt(robot.v_m_s * 1000, 0)} mm/s, ${fmt(robot.w_rad_s, 2)}`;
@@ -391,6 +426,8 @@ $("plan").addEventListener("click", async () => {
     planner: $("planner").value, nodes: number("nodes"), epsilon_m: number("epsilon"), radius_m: number("radius"),
     time_limit_s: number("time-limit"),
   };
+  $("plan-cancel").disabled = false;
+  $("plan-cancel").dataset.robot = String(message.robot);
   const reply = await command(message, (r) => {
     $("plan-progress").value = $("plan-progress").max;
     $("plan-result").textContent = `${r.solved ? "solved" : "NOT solved"}: route ${fmt(r.cost_m, 3)} m, ` +
@@ -398,8 +435,15 @@ $("plan").addEventListener("click", async () => {
       `last node ${fmt(r.goal_distance_m * 1000, 1)} mm from the goal`;
     say(`robot ${message.robot}: route planned`);
   });
+  $("plan-cancel").disabled = true;
   if (!reply.ok) $("plan-result").textContent = reply.reason;
 });
+
+// the plan runs beside the loop: the robots keep driving and it can be cancelled
+$("plan-cancel").addEventListener("click", () => command(
+  { type: "cancel_plan", robot: Number($("plan-cancel").dataset.robot) },
+  () => say(`robot ${$("plan-cancel").dataset.robot}: plan cancelled`),
+));
 
 $("plan-all").addEventListener("click", () => command({ type: "plan_all" }, (r) => {
   say(`planned robots ${r.planned.join(", ") || "none"}` + (r.crossings.length ? `; ${r.crossings.length} crossings` : ""));
@@ -500,6 +544,7 @@ setInterval(() => {
   $("fps").textContent = `${frames - shown} frames/s`;
   shown = frames;
 }, 1000);
+setInterval(() => showStale(ui.state?.frame_age_s), 250);
 
 // what a test reads of the page
 window.consoleView = {

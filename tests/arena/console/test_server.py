@@ -14,7 +14,6 @@ import pytest
 from starlette.testclient import TestClient
 from starlette.websockets import WebSocketDisconnect
 
-from stack.planning import rrtstar
 from stack.runtime.fleet import RobotState
 
 
@@ -92,8 +91,7 @@ def test_a_browser_gets_the_picture_then_states_and_jpeg_frames(console):
         )
 
 
-def test_plan_start_and_finish_with_the_tree_growing_and_the_plots(console, monkeypatch):
-    monkeypatch.setattr(rrtstar, "PROGRESS_EVERY_S", 0.0)  # show every chunk of the tree
+def test_plan_start_and_finish_with_the_tree_growing_and_the_plots(console):
     client, app = console
     with client.websocket_connect("/ws") as socket:
         ws = Reader(socket)
@@ -101,8 +99,8 @@ def test_plan_start_and_finish_with_the_tree_growing_and_the_plots(console, monk
         ws.send(
             {"type": "plan", "id": 1, "robot": 1, "goal": [0.75, 0.40], "planner": "rrtstar", "nodes": 600}
         )
-        tree = ws.next("tree")
-        assert tree["robot"] == 1 and tree["max"] == 600 and len(tree["nodes"]) == tree["count"]
+        tree = ws.next("tree")  # a short plan's is its whole tree, shown before the reply
+        assert tree["robot"] == 1 and tree["max"] <= 600 and len(tree["nodes"]) == tree["count"]
         reply = ws.next("reply", where=lambda r: r["id"] == 1)
         assert reply["ok"] and reply["result"]["solved"] and reply["result"]["nodes"] <= 600
         route = ws.next("route")
@@ -117,6 +115,29 @@ def test_plan_start_and_finish_with_the_tree_growing_and_the_plots(console, monk
     assert {"summary.json", "robot_1.csv", "robot_1.png", "table.png", "recording.rrd"} <= names
     summary = json.loads(archive.read(next(n for n in archive.namelist() if n.endswith("summary.json"))))
     assert summary["robots"]["1"]["reached"]
+
+
+def test_a_long_plan_runs_beside_the_loop_and_can_be_cancelled(console):
+    """The reference's kind of plan (N = 20,000, no time limit) takes seconds: meanwhile the
+    loop goes on (states with a moving clock, a robot driven by hand) and the plan can be
+    cancelled; a second plan is then answered."""
+    client, _ = console
+    with client.websocket_connect("/ws") as socket:
+        ws = Reader(socket)
+        ws.next("hello")
+        long_plan = {"type": "plan", "robot": 1, "goal": [0.75, 0.40], "nodes": 20000, "radius_m": 1.0}
+        ws.send({**long_plan, "id": 1})
+        before = ws.next("state", where=lambda s: "t_s" in s)
+        assert ask(ws, {"type": "drive", "robot": 2, "v_m_s": 0.05, "w_rad_s": 0.0}, 2)["ok"]
+        later = ws.next("state", where=lambda s: s.get("t_s", 0) > before["t_s"] + 1.0)
+        moved = np.hypot(*np.subtract(robot(later, 2)["pose"][:2], robot(before, 2)["pose"][:2]))
+        assert robot(later, 2)["state"] == "manual" and moved > 0.005  # driven while the plan runs
+        refused = ask(ws, {"type": "start", "robot": 1}, 3)
+        assert not refused["ok"] and "robot 1 is idle, not routed" in refused["reason"]
+        assert ask(ws, {"type": "cancel_plan", "robot": 1}, 4)["ok"]
+        reply = ws.next("reply", where=lambda r: r["id"] == 1)
+        assert not reply["ok"] and reply["reason"] == "robot 1: the plan was cancelled"
+        assert ask(ws, {"type": "plan", "robot": 1, "goal": [0.75, 0.40], "nodes": 600}, 5)["ok"]
 
 
 def test_refusals_and_bad_messages_come_back_with_their_reason_and_the_loop_goes_on(console):
@@ -291,3 +312,59 @@ def test_the_console_command_refuses_a_bad_scenario_or_missing_devices_in_one_li
     with pytest.raises(SystemExit):
         main(["console", "--speed", "fast"])
     assert "expected a number or 'max', got 'fast'" in capsys.readouterr().err
+
+
+@pytest.mark.realtime
+def test_on_the_table_a_lost_device_is_said_at_once_refuses_what_needs_it_and_reconnects(tmp_path):
+    """The emulated table: the coordinator unplugged (its pseudo-terminal closed), then the
+    camera's stream gone, then both back, and the operator reconnecting from the page."""
+    from arena.console.app import create_app
+    from arena.console.session import ConsoleOptions
+    from hardware.table_emulator import RealTimeTwin
+    from stack.config import load_config
+    from stack.runtime.backend import BackendOptions
+
+    config = load_config("hardware_smoke")
+    table = RealTimeTwin(config, tmp_path / "xbee")
+    port = int(table.url.rsplit(":", 1)[1].split("/")[0])
+    options = ConsoleOptions(
+        scenario="hardware_smoke",
+        backend="hardware",
+        backend_options=BackendOptions(serial_port=str(table.link), camera_source=table.url),
+        out_root=tmp_path / "runs",
+    )
+    app = create_app(options)
+    try:
+        with TestClient(app) as client, client.websocket_connect("/ws") as socket:
+            ws = Reader(socket)
+            ws.next("hello", where=lambda h: h["error"] == "")
+            assert ask(ws, {"type": "plan_all"}, 1)["ok"] and ask(ws, {"type": "start_all"}, 2)["ok"]
+            ws.next("state", where=lambda s: all(r["state"] == "running" for r in s["robots"]))
+
+            table.emulator.close()  # the coordinator is gone
+            lost = ws.next("lost")
+            assert lost["what"] == "coordinator" and lost["t_s"] > 0 and str(table.link) in lost["why"]
+            state = ws.next("state", where=lambda s: s.get("lost") is not None)
+            assert state["lost"]["what"] == "coordinator"
+            assert all(r["state"] == "routed" for r in state["robots"])  # every robot stopped
+            refused = ask(ws, {"type": "start", "robot": 1}, 3)
+            assert not refused["ok"] and refused["reason"].startswith("robot 1: the coordinator was lost at")
+            assert refused["reason"].endswith("reconnect first")
+
+            table.stream.close()  # and the camera
+            stale = ws.next("state", where=lambda s: (s.get("frame_age_s") or 0) > 1.0)
+            assert stale["lost"]["what"] == "coordinator"  # the first loss is the one named
+
+            table.close()
+            table = RealTimeTwin(config, tmp_path / "xbee", camera_port=port)  # plugged in again
+            reply = ask(ws, {"type": "reconnect"}, 4)
+            assert reply["ok"], reply
+            hello = ws.next("hello", where=lambda h: h["error"] == "")
+            assert hello["robots"] == [1, 2]
+            fresh = ws.next("state", where=lambda s: "robots" in s and s.get("lost") is None)
+            assert (fresh["frame_age_s"] or 0) < 1.0
+            nothing = ask(ws, {"type": "reconnect"}, 5)
+            assert not nothing["ok"] and nothing["reason"] == "nothing is lost: the devices are open"
+            assert ask(ws, {"type": "plan_all"}, 6)["ok"] and ask(ws, {"type": "start_all"}, 7)["ok"]
+    finally:
+        table.close()
