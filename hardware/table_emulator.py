@@ -58,7 +58,9 @@ class RealTimeTwin:
         self.camera = SyntheticCamera(config, [int(i) for i in self.world.ids], np.random.default_rng(seed))
         self.stream = MjpegServer(port=camera_port)
         self._lock = threading.Lock()
-        self._pending: list[tuple[int, float, float]] = []
+        self._started = time.monotonic()
+        self._pending: list[tuple[float, int, float, float]] = []
+        """Wheel setpoints as they arrived: (arrival [s since the start], robot, left, right)."""
         self._last_seq: dict[int, int] = {}
         self.rejected = 0
         self.emulator = CoordinatorEmulator(
@@ -94,7 +96,7 @@ class RealTimeTwin:
             self._last_seq[rid] = message.seq
             left, right = (message.left_rpm, message.right_rpm) if isinstance(message, Wheels) else (0.0, 0.0)
             with self._lock:
-                self._pending.append((rid, left, right))
+                self._pending.append((time.monotonic() - self._started, rid, left, right))
             return None
         if isinstance(message, BatteryRequest):
             with self._lock:
@@ -105,23 +107,29 @@ class RealTimeTwin:
         return None
 
     def _run(self) -> None:
-        started = time.monotonic()
         period = 1.0 / self.config.camera.fps
         next_frame = 0.0
         while not self._stop.is_set():
-            elapsed = time.monotonic() - started
+            elapsed = time.monotonic() - self._started
             with self._lock:
-                for rid, left, right in self._pending:
+                # Each setpoint takes effect at the time it arrived, as on the robot: a burst
+                # of steps after this thread was held up must not run the firmware's watchdog
+                # past commands that had come meanwhile.
+                for arrived_s, rid, left, right in self._pending:
+                    self._step_to(arrived_s)
                     self.world.command_wheels(rid, left, right)
                 self._pending.clear()
-                steps = int((elapsed - self.world.time_s) / self.world.step_s)
-                if steps > 0:
-                    self.world.step(steps)
+                self._step_to(elapsed)
                 poses, velocities = self.world.poses(), self.world.velocities()
             if elapsed >= next_frame:
                 self.stream.publish(self.camera.render(poses, velocities))
                 next_frame += period
             time.sleep(0.002)
+
+    def _step_to(self, t_s: float) -> None:
+        steps = int((t_s - self.world.time_s) / self.world.step_s)
+        if steps > 0:
+            self.world.step(steps)
 
     def truth(self) -> np.ndarray:
         with self._lock:

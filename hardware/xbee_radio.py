@@ -83,7 +83,8 @@ class LinkStats:
 class XBeeRadio:
     """Implements :class:`stack.runtime.backend.Radio` on the real (or emulated) coordinator."""
 
-    def __init__(self, port: str, config: RadioConfig, *, status_timeout_s: float = 0.5) -> None:
+    def __init__(self, port: str, config: RadioConfig, *, status_timeout_s: float | None = None) -> None:
+        """``status_timeout_s``: instead of ``radio.status_timeout_s``."""
         self.port = port
         self.config = config
         if not config.addresses:
@@ -102,7 +103,7 @@ class XBeeRadio:
         except (SerialException, XBeeException, OSError) as exc:
             self._release_reader_log()
             raise RadioError(f"coordinator on {port}: cannot open it ({exc})") from None
-        self.device.set_sync_ops_timeout(status_timeout_s)
+        self.device.set_sync_ops_timeout(status_timeout_s or config.status_timeout_s)
         found = "escaped" if self.device.operating_mode == OperatingMode.ESCAPED_API_MODE else "api"
         if found != config.api_mode:
             self.device.close()

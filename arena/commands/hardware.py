@@ -137,6 +137,7 @@ def run_emulate(args: argparse.Namespace) -> int:
         table.close()
         print(
             f"stopped: {table.emulator.transmits} frames received, {table.emulator.lost} lost on purpose, "
-            f"{table.emulator.bad_frames} bad frames, {len(table.world.contacts)} contacts"
+            f"{table.emulator.bad_frames} bad frames, {len(table.world.contacts)} contacts, "
+            f"{table.world.watchdog_stops} firmware watchdog stops"
         )
     return 0

@@ -14,6 +14,7 @@ of the loop every robot is sent a stop.
 
 from __future__ import annotations
 
+import base64
 import io
 import logging
 import math
@@ -96,6 +97,23 @@ def _then(future: Future, reply: Callable[[Any], dict[str, Any]]) -> Future:
     return replied
 
 
+TREE_EVERY_S = 0.5
+"""Shortest wall time between two trees sent to the pages while a plan grows one."""
+
+
+def _packed_tree(nodes: np.ndarray, parents: np.ndarray) -> dict[str, Any]:
+    """A tree for the page: its nodes as little-endian float32 (x, y) pairs and its parents as
+    int32, each base64 in the JSON. 20,000 nodes as JSON numbers were a megabyte to format in
+    the console's process and to parse in the page, four times a second: enough to hold up
+    the radio's frames past the firmware's watchdog, which stopped a robot driven by hand."""
+    count = len(parents)
+    return {
+        "count": count,
+        "nodes": base64.b64encode(np.asarray(nodes[:count], dtype="<f4").tobytes()).decode("ascii"),
+        "parents": base64.b64encode(np.asarray(parents[:count], dtype="<i4").tobytes()).decode("ascii"),
+    }
+
+
 def _age(now_s: float, then_s: float) -> float | None:
     """Seconds since ``then_s``, or None before the first (JSON has no infinity)."""
     return round(now_s - then_s, 3) if math.isfinite(then_s) else None
@@ -136,6 +154,7 @@ class ConsoleSession:
         self._last_sent_s = -math.inf
         self._pace_origin: tuple[float, float] | None = None
         self._frames_sent = 0
+        self._tree_sent_s = -math.inf
         self.ready = threading.Event()
         """Set once the first mission is up (or failed to come up)."""
 
@@ -284,6 +303,7 @@ class ConsoleSession:
         try:
             mission.survey()
             mission.started_s = mission.clock.now()
+            mission.commands.jobs.prestart()
             mission.settle_heap()
         except Exception as exc:
             self.error = str(exc)
@@ -463,13 +483,17 @@ class ConsoleSession:
             self._last_frame = event.frame
 
     def _on_progress(self, robot_id: int, progress: SearchProgress) -> None:
+        """The tree as it grows, at most :data:`TREE_EVERY_S` apart (the route's message
+        carries the final one)."""
+        now = time.perf_counter()
+        if now - self._tree_sent_s < TREE_EVERY_S:
+            return
+        self._tree_sent_s = now
         self.publish(
             {
                 "type": "tree",
                 "robot": robot_id,
-                "nodes": _round(progress.tree_nodes, 3),
-                "parents": progress.tree_parents.tolist(),
-                "count": progress.nodes,
+                **_packed_tree(progress.tree_nodes, progress.tree_parents),
                 "max": progress.max_nodes,
                 "solved": progress.solved,
             }
@@ -695,8 +719,7 @@ def _route_message(robot_id: int, result: Any, route_m: np.ndarray, replanned: b
         "robot": robot_id,
         "route": _round(result.route),
         "waypoints": len(route_m),
-        "tree_nodes": _round(result.tree_nodes, 3),
-        "tree_parents": result.tree_parents.tolist(),
+        "tree": _packed_tree(result.tree_nodes, result.tree_parents),
         "solved": result.solved,
         "cost_m": round(result.cost, 4),
         "time_s": round(result.time_s, 4),

@@ -192,6 +192,10 @@ class RadioConfig(_Model):
     """The coordinator's API mode (its AP register: 1 plain, 2 escaped); checked when the port opens."""
     baud: Annotated[int, Field(ge=1200, le=4_000_000)] = 115200
     """Serial speed to the coordinator (9600 does not carry four robots at 20 Hz)."""
+    status_timeout_s: Annotated[float, Field(gt=0, le=5)] = 0.2
+    """How long the XBee radio waits for a frame's transmit status before it counts the frame
+    lost and sends the next. Frames go one after another, so a wait as long as the firmware's
+    watchdog stops every robot: keep it well below ``robot.firmware_watchdog_s`` [s]."""
     unreachable_after: Annotated[int, Field(ge=1, le=1000)] = 5
     """A robot whose frames failed this many times in a row is reported unreachable."""
 

@@ -23,6 +23,7 @@ installed.
 from __future__ import annotations
 
 import logging
+import os
 import threading
 import traceback
 from collections.abc import Callable
@@ -52,6 +53,11 @@ Work = Callable[..., Any]
 PRELOAD = ["stack.planning.planner", "stack.planning.fleet"]
 """What the forkserver imports before it forks a planning process."""
 
+NICENESS = 19
+"""How far below the loop a planning process runs: on a machine whose cores are all busy (two
+cores, a browser drawing the tree), the loop and the radio's thread come first, so that the
+robots' commands keep arriving within their firmware's watchdog."""
+
 
 @dataclass(eq=False)
 class PlanJob(Generic[T]):
@@ -73,6 +79,14 @@ class PlanningJobs:
         """Queued or running, oldest first (added and removed on the loop's thread)."""
         self._lock = threading.Lock()
         """Between a job's process starting (the waiting thread) and its cancelling."""
+
+    def prestart(self) -> None:
+        """Start the forkserver now (it imports the planners, about a second of a core), so
+        that the first plan an operator asks for does not pay for it while robots drive."""
+        context = clean_context(preload=PRELOAD)
+        process = context.Process(target=_nothing, name="planner-warm-up", daemon=True)
+        process.start()
+        process.join()
 
     def busy(self, robot_id: int) -> bool:
         """Whether a plan for this robot is queued or running."""
@@ -181,8 +195,15 @@ class PlanningJobs:
         self._jobs.clear()
 
 
+def _nothing() -> None:
+    """A process that only proves the forkserver is up."""
+
+
 def _plan_in_process(out: Connection, work: Work, args: tuple[Any, ...], watched: bool) -> None:
-    """The planning process: the plan, its tree as it grows when ``watched``, its outcome."""
+    """The planning process: the plan, its tree as it grows when ``watched``, its outcome. It
+    runs below the loop's priority (:data:`NICENESS`)."""
+    if hasattr(os, "nice"):
+        os.nice(NICENESS)
 
     def show(tree: SearchProgress) -> None:
         out.send(

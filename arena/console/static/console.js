@@ -97,13 +97,14 @@ function handle(message) {
       if (!message.frame) draw();
       break;
     case "route":
+      message.tree = unpackTree(message.tree);
       ui.routes[message.robot] = message;
       if (ui.tree && ui.tree.robot === message.robot) ui.tree = null;
       restyle();
       draw();
       break;
     case "tree":
-      ui.tree = message;
+      ui.tree = { ...message, ...unpackTree(message) };
       restyle();
       $("plan-progress").max = message.max;
       $("plan-progress").value = message.count;
@@ -241,13 +242,20 @@ function circleMetres(centre, radiusM, stroke) {
   ctx.strokeStyle = stroke; ctx.lineWidth = 2; ctx.stroke();
 }
 
+// a tree as the server packs it: base64 of float32 (x, y) pairs and of int32 parents
+function unpackTree(packed) {
+  const bytes = (text) => Uint8Array.from(atob(text), (c) => c.charCodeAt(0)).buffer;
+  return { nodes: new Float32Array(bytes(packed.nodes)), parents: new Int32Array(bytes(packed.parents)) };
+}
+
 function drawTree(tree, stroke) {
   const { nodes, parents } = tree;
   ctx.beginPath();
   for (let k = 1; k < parents.length; k++) {
-    if (parents[k] < 0) continue;
-    const [x0, y0] = toCanvas(nodes[parents[k]]);
-    const [x1, y1] = toCanvas(nodes[k]);
+    const p = parents[k];
+    if (p < 0) continue;
+    const [x0, y0] = toCanvas([nodes[2 * p], nodes[2 * p + 1]]);
+    const [x1, y1] = toCanvas([nodes[2 * k], nodes[2 * k + 1]]);
     ctx.moveTo(x0, y0); ctx.lineTo(x1, y1);
   }
   ctx.strokeStyle = stroke; ctx.lineWidth = 0.7; ctx.stroke();
@@ -264,7 +272,7 @@ function drawLayer() {
   if (ui.tree) drawTree(ui.tree, "rgba(60,170,60,0.8)");
   for (const [rid, route] of Object.entries(ui.routes)) {
     const chosen = Number(rid) === Number($("plan-robot").value);
-    if (chosen && !ui.tree && route.tree_nodes) drawTree({ nodes: route.tree_nodes, parents: route.tree_parents }, "rgba(120,200,120,0.25)");
+    if (chosen && !ui.tree && route.tree) drawTree(route.tree, "rgba(120,200,120,0.25)");
     polyline(route.route, color(Number(rid)), 2.5);
   }
   ctx = screen;

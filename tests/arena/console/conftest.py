@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import socket
+import subprocess
+import sys
 import threading
 from collections.abc import Iterator
 from pathlib import Path
@@ -59,3 +61,96 @@ def served(make_console, small_scenario) -> Iterator:
     for server, thread in servers:
         server.should_exit = True
         thread.join(30)
+
+
+class EmulatedTable:
+    """The emulated table for a console test: in this process (its parts reachable: the
+    coordinator, the stream, the physics), or as ``arena hardware emulate`` in a process of
+    its own, as the real devices are (what it printed once stopped: its watchdog stops)."""
+
+    def __init__(self, folder: Path, own_process: bool) -> None:
+        from stack.config import load_config
+
+        self.config = load_config("hardware_smoke")
+        self.link = folder / "xbee"
+        self.own_process = own_process
+        self.camera_port = free_port()
+        self.url = f"http://127.0.0.1:{self.camera_port}/stream.mjpg"
+        self.process: subprocess.Popen | None = None
+        self.table = None
+        self.start()
+
+    def start(self) -> None:
+        from hardware.table_emulator import RealTimeTwin
+
+        if not self.own_process:
+            self.table = RealTimeTwin(self.config, self.link, camera_port=self.camera_port)
+            return
+        argv = ["hardware", "emulate", "hardware_smoke", "--link", str(self.link)]
+        argv += ["--camera-port", str(self.camera_port)]
+        self.process = subprocess.Popen(
+            [sys.executable, "-m", "arena.cli", *argv], stdout=subprocess.PIPE, text=True
+        )
+        assert self.process.stdout is not None
+        for line in self.process.stdout:  # ready once it says where its camera is
+            if line.startswith("camera:"):
+                return
+        raise AssertionError("the emulated table did not start")
+
+    def kill(self) -> None:
+        """Unplug everything at once: the process is killed (no goodbye on the line)."""
+        assert self.process is not None
+        self.process.kill()
+        self.process.wait(30)
+
+    def stop(self) -> str:
+        """End it; what it printed as it stopped."""
+        if self.table is not None:
+            self.table.close()
+            self.table = None
+            return ""
+        if self.process is None or self.process.poll() is not None:
+            return ""
+        self.process.terminate()
+        out, _ = self.process.communicate(timeout=30)
+        return out
+
+
+@pytest.fixture
+def table_console(tmp_path: Path) -> Iterator:
+    """``table_console(own_process=False)`` -> (base URL, app, table): the console on the
+    hardware backend against the emulated table (``hardware_smoke``: the coordinator on a
+    pseudo-terminal, the camera as an MJPEG stream, the twin in real time), served on a free
+    port; the table (:class:`EmulatedTable`) is stopped at the end."""
+    import uvicorn
+
+    from stack.runtime.backend import BackendOptions
+
+    servers, tables = [], []
+
+    def serve(own_process: bool = False):
+        table = EmulatedTable(tmp_path, own_process)
+        tables.append(table)
+        options = ConsoleOptions(
+            scenario="hardware_smoke",
+            backend="hardware",
+            backend_options=BackendOptions(serial_port=str(table.link), camera_source=table.url),
+            out_root=tmp_path / "runs",
+        )
+        app = create_app(options)
+        port = free_port()
+        server = uvicorn.Server(uvicorn.Config(app, host="127.0.0.1", port=port, log_level="warning"))
+        thread = threading.Thread(target=server.run, daemon=True)
+        thread.start()
+        servers.append((server, thread))
+        assert app.session.ready.wait(60), "the console's mission did not come up"
+        while not server.started:
+            threading.Event().wait(0.01)
+        return f"http://127.0.0.1:{port}", app, table
+
+    yield serve
+    for server, thread in servers:
+        server.should_exit = True
+        thread.join(30)
+    for table in tables:
+        table.stop()

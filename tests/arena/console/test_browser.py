@@ -186,3 +186,122 @@ def test_a_wrong_token_is_refused(page, served):
     assert response is not None and response.status == 401
     open_console(page, url + "/?token=lab-token")
     assert page.locator("#connection").inner_text() == "connected"
+
+
+# ------------------------------------------------------- on the emulated table
+def hold_drive(page, rid: int, key: str = "d") -> None:
+    """Hold a drive key for robot ``rid`` on the table view (turning in place: it stays on the
+    table however long the key is held)."""
+    page.select_option("#drive-robot", str(rid))
+    page.focus("#view")
+    page.keyboard.down(key)
+
+
+def test_on_the_table_a_long_plan_leaves_the_drive_and_the_clock_going(page, table_console, monkeypatch):
+    """A plan of seconds (N = 20,000, R = 1.5) for robot 1 while robot 2 is driven by hand:
+    the page's clock moves, robot 2 turns, and the radio sends it a command at least once
+    within every firmware watchdog period the whole time."""
+    import time
+
+    from hardware.xbee_radio import XBeeRadio
+
+    sent: list[float] = []
+    send_one = XBeeRadio._send_one
+
+    def stamped(radio, robot_id, message):
+        if robot_id == 2:
+            sent.append(time.monotonic())
+        send_one(radio, robot_id, message)
+
+    monkeypatch.setattr(XBeeRadio, "_send_one", stamped)
+    url, app, table = table_console(own_process=True)
+    open_console(page, url)
+    page.wait_for_function("window.consoleView.state?.robots?.length === 2", timeout=WAIT_MS)
+    page.select_option("#plan-robot", "1")
+    page.check('input[name="click"][value="goal"]')
+    click_table(page, 0.45, 0.30)  # behind the obstacle: the whole search, seconds of it
+    page.fill("#nodes", "20000")
+    page.fill("#radius", "1.5")
+    page.fill("#time-limit", "")
+    hold_drive(page, 2)
+    page.click("#plan")
+    page.focus("#view")
+    page.wait_for_function("!document.getElementById('plan-cancel').disabled", timeout=WAIT_MS)
+    planning_from = time.monotonic()
+    clock = page.locator("#clock").inner_text()
+    # while the plan runs: the page's clock moves, robot 2 turns under the held key
+    page.wait_for_function(
+        f"document.getElementById('clock').innerText !== {clock!r}"
+        " && !document.getElementById('plan-cancel').disabled",
+        timeout=WAIT_MS,
+    )
+    page.wait_for_function(
+        "(r => r.state === 'manual' && Math.abs(r.w_rad_s) > 0)(window.consoleView.state.robots[1])"
+        " && !document.getElementById('plan-cancel').disabled",
+        timeout=WAIT_MS,
+    )
+    shot(page, "table-plan-while-driving")
+    page.wait_for_function(
+        "document.getElementById('plan-result').textContent.startsWith('solved')", timeout=WAIT_MS
+    )
+    planning_to = time.monotonic()
+    page.keyboard.up("d")
+    during = [t for t in sent if planning_from <= t <= planning_to]
+    gaps = [b - a for a, b in zip([planning_from, *during], [*during, planning_to], strict=True)]
+    assert max(gaps) < table.config.robot.firmware_watchdog_s, max(gaps)
+    said = table.stop().strip()
+    print(
+        f"robot 2: {len(during)} commands in {planning_to - planning_from:.1f} s of planning, "
+        f"largest gap {max(gaps) * 1e3:.0f} ms; the emulated table: {said}"
+    )
+    assert said.endswith(", 0 firmware watchdog stops"), said
+
+
+def test_on_the_table_a_dead_coordinator_shows_its_banner_and_a_restart_reconnects(page, table_console):
+    url, app, table = table_console(own_process=True)
+    open_console(page, url)
+    page.wait_for_function("window.consoleView.state?.robots?.length === 2", timeout=WAIT_MS)
+    table.kill()  # the table's devices are gone: the coordinator's port and the camera's stream
+    page.wait_for_selector("#lost:not([hidden])", timeout=WAIT_MS)
+    assert page.locator("#lost-text").inner_text().startswith("coordinator lost at ")
+    page.wait_for_function(
+        "window.consoleView.state.robots.every((r, k) =>"
+        " document.querySelectorAll('#robots tbody tr .state')[k].textContent.includes('coordinator lost'))",
+        timeout=WAIT_MS,
+    )
+    page.wait_for_selector("#stale:not([hidden])", timeout=WAIT_MS)
+    assert page.locator("#stale").inner_text().startswith("no camera frame for ")
+    shot(page, "table-coordinator-lost")
+    table.start()  # plugged in again
+    page.click("#reconnect")
+    page.wait_for_selector("#lost", state="hidden", timeout=WAIT_MS)
+    page.wait_for_selector("#stale", state="hidden", timeout=WAIT_MS)
+    page.click("#plan-all")
+    every_routed = "window.consoleView.state.robots.every(r => r.state === 'routed')"
+    page.wait_for_function(every_routed, timeout=WAIT_MS)
+    page.click("#start-all")
+    page.wait_for_function(
+        "window.consoleView.state.robots.every(r => r.state === 'running' || r.state === 'done')",
+        timeout=WAIT_MS,
+    )
+
+
+def test_on_the_table_a_dead_camera_marks_the_view_stale_and_stops_the_robots(page, table_console):
+    url, app, table = table_console()
+    open_console(page, url)
+    page.wait_for_function("window.consoleView.state?.robots?.length === 2", timeout=WAIT_MS)
+    page.click("#plan-all")
+    every_routed = "window.consoleView.state.robots.every(r => r.state === 'routed')"
+    page.wait_for_function(every_routed, timeout=WAIT_MS)
+    page.click("#start-all")
+    page.wait_for_function(
+        "window.consoleView.state.robots.every(r => r.state === 'running')", timeout=WAIT_MS
+    )
+    table.table.stream.close()  # the camera's stream is gone; the radio is not
+    page.wait_for_selector("#stale:not([hidden])", timeout=WAIT_MS)
+    page.wait_for_selector("#lost:not([hidden])", timeout=WAIT_MS)
+    assert page.locator("#lost-text").inner_text().startswith("camera lost at ")
+    page.wait_for_function(
+        "window.consoleView.state.robots.every(r => r.state === 'routed')", timeout=WAIT_MS
+    )
+    shot(page, "table-camera-lost")

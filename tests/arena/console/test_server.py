@@ -5,6 +5,7 @@ The twin runs as fast as it can (``speed=None``); tests wait for messages, never
 
 from __future__ import annotations
 
+import base64
 import io
 import json
 import zipfile
@@ -100,7 +101,12 @@ def test_plan_start_and_finish_with_the_tree_growing_and_the_plots(console):
             {"type": "plan", "id": 1, "robot": 1, "goal": [0.75, 0.40], "planner": "rrtstar", "nodes": 600}
         )
         tree = ws.next("tree")  # a short plan's is its whole tree, shown before the reply
-        assert tree["robot"] == 1 and tree["max"] <= 600 and len(tree["nodes"]) == tree["count"]
+        assert tree["robot"] == 1 and tree["max"] <= 600
+        nodes = np.frombuffer(base64.b64decode(tree["nodes"]), dtype="<f4").reshape(-1, 2)
+        parents = np.frombuffer(base64.b64decode(tree["parents"]), dtype="<i4")
+        assert len(nodes) == len(parents) == tree["count"] > 1 and parents[0] == -1
+        assert np.all((nodes >= 0) & (nodes <= [1.2, 0.8]))
+        assert np.all((parents[1:] >= 0) & (parents[1:] < len(parents)))  # one root: the start
         reply = ws.next("reply", where=lambda r: r["id"] == 1)
         assert reply["ok"] and reply["result"]["solved"] and reply["result"]["nodes"] <= 600
         route = ws.next("route")
