@@ -20,6 +20,7 @@ nav:
   - Configuration: configuration.md
   - The arena command: commands.md
   - Extending: extending.md
+  - Bringing your own code: lab.md
   - The console: console.md
   - Hardware: hardware.md
   - Environments: environments.md

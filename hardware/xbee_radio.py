@@ -298,7 +298,9 @@ class XBeeRadio:
         except TimeoutException:
             stats.last_status = "no transmit status"
             return False
-        except (XBeeException, SerialException, OSError) as exc:
+        except (XBeeException, SerialException, OSError, TypeError) as exc:
+            # (pyserial raises TypeError writing to a port closed under it: the reader closes
+            # the port when it finds the device gone)
             stats.last_status = f"port error: {exc}"
             self._faults["port error"] += 1
             if self._lost is None:

@@ -295,10 +295,10 @@ class Mission:
     def run(self, duration_s: float, progress: Callable[[float], None] | None = None) -> MissionReport:
         """Loop until every robot is done, failed or idle, or ``duration_s`` of backend time
         passes. Every robot gets a stop however the loop ends."""
+        self.settle_heap()
         wall = time.perf_counter()
         self.started_s = self.clock.now()
         self.ended_by = ""
-        self.settle_heap()
         try:
             while self.clock.now() - self.started_s < duration_s:
                 self.commands.run_pending()
@@ -327,8 +327,8 @@ class Mission:
         """Before the loop: what set-up made goes to the garbage collector's permanent
         generation (``gc.freeze``), so that a full collection no longer walks it. Over the
         twin's and the stack's 140,000 objects one took 50-100 ms, two or three ticks' gap,
-        whenever it came; :meth:`close` gives them back."""
-        gc.collect()
+        whenever it came; :meth:`close` gives them back. (No collection first: one costs as
+        much as the gap it saves, and set-up leaves little garbage.)"""
         gc.freeze()
 
     def stop_robots(self) -> None:

@@ -80,13 +80,13 @@ def main() -> int:
             check((kind, name) in names, f"the wheel ships the {kind} {name}")
         step("arena configs copy", [arena, "configs", "copy", "maze", "mine.toml"], elsewhere, env)
 
-        run = step(
-            "arena run four_robots (first run: the JIT)",
-            [arena, "run", "four_robots", "--no-progress", "--rerun", "off", "--out", "run"],
-            elsewhere,
-            env,
-        )
-        check("4/4 robots reached their goals" in run.stdout, f"four robots home: {run.stdout.strip()}")
+        def main_job(what: str, out: str) -> subprocess.CompletedProcess:
+            argv = [arena, "run", "four_robots", "--no-progress", "--rerun", "off", "--out", out]
+            run = step(f"arena run four_robots ({what})", argv, elsewhere, env)
+            check("4/4 robots reached their goals" in run.stdout, f"four robots home: {run.stdout.strip()}")
+            return run
+
+        run = main_job("first run: the JIT", "run")
         check("in the background" in run.stderr, "the first run started the kernels' build")
         summary = json.loads((elsewhere / "run" / "summary.json").read_text())
         check(summary["complete"] and not summary["fleet"]["contacts"], "complete, no contact")
@@ -102,13 +102,7 @@ def main() -> int:
         print(f"background build found after {time.perf_counter() - started:.0f} s more: {source.strip()}")
         check(str(tmp / "cache") in source, "the build is in the kernel cache")
 
-        again = step(
-            "arena run four_robots (second run: the build)",
-            [arena, "run", "four_robots", "--no-progress", "--rerun", "off", "--out", "again"],
-            elsewhere,
-            env,
-        )
-        check("4/4 robots reached their goals" in again.stdout, f"four robots home: {again.stdout.strip()}")
+        again = main_job("second run: the build", "again")
         check("in the background" not in again.stderr, "no second build")
 
         probe = (

@@ -37,30 +37,53 @@ def free_port() -> int:
         return s.getsockname()[1]
 
 
+def table_app(link: Path, camera_url: str, out_root: Path) -> ConsoleApp:
+    """The console on the hardware backend (``hardware_smoke``) for an emulated table."""
+    from stack.runtime.backend import BackendOptions
+
+    options = ConsoleOptions(
+        scenario="hardware_smoke",
+        backend="hardware",
+        backend_options=BackendOptions(serial_port=str(link), camera_source=camera_url),
+        out_root=out_root,
+    )
+    return create_app(options)
+
+
+def serve_on_a_port(app: ConsoleApp, servers: list) -> str:
+    """Serve ``app`` with uvicorn on a free port of 127.0.0.1 once its mission is up; its base
+    URL. ``servers`` collects what to stop at the end (:func:`stop_serving`)."""
+    import uvicorn
+
+    port = free_port()
+    server = uvicorn.Server(uvicorn.Config(app, host="127.0.0.1", port=port, log_level="warning"))
+    thread = threading.Thread(target=server.run, daemon=True)
+    thread.start()
+    servers.append((server, thread))
+    assert app.session.ready.wait(60), "the console's mission did not come up"
+    while not server.started:
+        threading.Event().wait(0.01)
+    return f"http://127.0.0.1:{port}"
+
+
+def stop_serving(servers: list) -> None:
+    for server, thread in servers:
+        server.should_exit = True
+        thread.join(30)
+
+
 @pytest.fixture
 def served(make_console, small_scenario) -> Iterator:
     """``served(token=None, speed=None, scenario=None)`` -> (base URL, app), served by uvicorn on a
     free port of 127.0.0.1 until the test ends."""
-    import uvicorn
-
-    servers = []
+    servers: list = []
 
     def serve(token: str | None = None, speed: float | None = None, scenario: str | None = None):
         app = make_console(scenario or small_scenario, token=token, speed=speed)
-        port = free_port()
-        server = uvicorn.Server(uvicorn.Config(app, host="127.0.0.1", port=port, log_level="warning"))
-        thread = threading.Thread(target=server.run, daemon=True)
-        thread.start()
-        servers.append((server, thread))
-        assert app.session.ready.wait(60), "the console's mission did not come up"
-        while not server.started:
-            threading.Event().wait(0.01)
-        return f"http://127.0.0.1:{port}", app
+        return serve_on_a_port(app, servers), app
 
     yield serve
-    for server, thread in servers:
-        server.should_exit = True
-        thread.join(30)
+    stop_serving(servers)
 
 
 class EmulatedTable:
@@ -122,35 +145,16 @@ def table_console(tmp_path: Path) -> Iterator:
     hardware backend against the emulated table (``hardware_smoke``: the coordinator on a
     pseudo-terminal, the camera as an MJPEG stream, the twin in real time), served on a free
     port; the table (:class:`EmulatedTable`) is stopped at the end."""
-    import uvicorn
-
-    from stack.runtime.backend import BackendOptions
-
-    servers, tables = [], []
+    servers: list = []
+    tables: list[EmulatedTable] = []
 
     def serve(own_process: bool = False):
         table = EmulatedTable(tmp_path, own_process)
         tables.append(table)
-        options = ConsoleOptions(
-            scenario="hardware_smoke",
-            backend="hardware",
-            backend_options=BackendOptions(serial_port=str(table.link), camera_source=table.url),
-            out_root=tmp_path / "runs",
-        )
-        app = create_app(options)
-        port = free_port()
-        server = uvicorn.Server(uvicorn.Config(app, host="127.0.0.1", port=port, log_level="warning"))
-        thread = threading.Thread(target=server.run, daemon=True)
-        thread.start()
-        servers.append((server, thread))
-        assert app.session.ready.wait(60), "the console's mission did not come up"
-        while not server.started:
-            threading.Event().wait(0.01)
-        return f"http://127.0.0.1:{port}", app, table
+        app = table_app(table.link, table.url, tmp_path / "runs")
+        return serve_on_a_port(app, servers), app, table
 
     yield serve
-    for server, thread in servers:
-        server.should_exit = True
-        thread.join(30)
+    stop_serving(servers)
     for table in tables:
         table.stop()

@@ -16,6 +16,7 @@ from starlette.testclient import TestClient
 from starlette.websockets import WebSocketDisconnect
 
 from stack.runtime.fleet import RobotState
+from tests.arena.console.conftest import table_app
 
 
 class Reader:
@@ -274,21 +275,12 @@ def test_closing_the_console_stops_every_robot(make_console, small_scenario):
 
 @pytest.mark.realtime
 def test_the_same_console_drives_the_emulated_table_and_refuses_the_twins_controls(tmp_path):
-    from arena.console.app import create_app
-    from arena.console.session import ConsoleOptions
     from hardware.table_emulator import RealTimeTwin
     from stack.config import load_config
-    from stack.runtime.backend import BackendOptions
 
     table = RealTimeTwin(load_config("hardware_smoke"), tmp_path / "xbee")
     try:
-        options = ConsoleOptions(
-            scenario="hardware_smoke",
-            backend="hardware",
-            backend_options=BackendOptions(serial_port=str(table.link), camera_source=table.url),
-            out_root=tmp_path / "runs",
-        )
-        app = create_app(options)
+        app = table_app(table.link, table.url, tmp_path / "runs")
         with TestClient(app) as client, client.websocket_connect("/ws") as socket:
             ws = Reader(socket)
             hello = ws.next("hello", where=lambda h: h["error"] == "")
@@ -324,22 +316,13 @@ def test_the_console_command_refuses_a_bad_scenario_or_missing_devices_in_one_li
 def test_on_the_table_a_lost_device_is_said_at_once_refuses_what_needs_it_and_reconnects(tmp_path):
     """The emulated table: the coordinator unplugged (its pseudo-terminal closed), then the
     camera's stream gone, then both back, and the operator reconnecting from the page."""
-    from arena.console.app import create_app
-    from arena.console.session import ConsoleOptions
     from hardware.table_emulator import RealTimeTwin
     from stack.config import load_config
-    from stack.runtime.backend import BackendOptions
 
     config = load_config("hardware_smoke")
     table = RealTimeTwin(config, tmp_path / "xbee")
     port = int(table.url.rsplit(":", 1)[1].split("/")[0])
-    options = ConsoleOptions(
-        scenario="hardware_smoke",
-        backend="hardware",
-        backend_options=BackendOptions(serial_port=str(table.link), camera_source=table.url),
-        out_root=tmp_path / "runs",
-    )
-    app = create_app(options)
+    app = table_app(table.link, table.url, tmp_path / "runs")
     try:
         with TestClient(app) as client, client.websocket_connect("/ws") as socket:
             ws = Reader(socket)
