@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 
 from stack.config.schema import ArenaConfig
-from stack.perception.occupancy import OccupancyMap
+from stack.occupancy import OccupancyMap
 from stack.runtime.mission import Mission
 from stack.runtime.records import RunRecords
 

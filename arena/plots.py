@@ -14,8 +14,8 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from stack.config.schema import ArenaConfig  # noqa: E402
+from stack.occupancy import OccupancyMap  # noqa: E402
 from stack.perception.annotate import guard_band_edges  # noqa: E402
-from stack.perception.occupancy import OccupancyMap  # noqa: E402
 
 ROBOT_LAYOUT = {"left": 0.09, "right": 0.98, "top": 0.95, "bottom": 0.07, "hspace": 0.12}
 """Fixed margins of a robot's plot: ``tight_layout`` would draw each figure once more to

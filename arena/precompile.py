@@ -81,12 +81,12 @@ def warm_caches() -> None:
     """Compile every other numba function into numba's cache, and each kernel the loop calls
     once, with tiny inputs."""
     from stack.config import load_config
-    from stack.perception.occupancy import build_map, robot_radius_m
+    from stack.messages import Frame
+    from stack.occupancy import build_map, robot_radius_m
     from stack.perception.pipeline import Perception
     from stack.perception.rays import cast_rays
     from stack.planning.planner import load_compiled
     from stack.planning.visibility import shortest_route
-    from stack.runtime.messages import Frame
     from stack.safety.monitor import CollisionMonitor
     from twin.physics import TwinWorld
     from twin.renderer import SyntheticCamera

@@ -20,7 +20,7 @@ from arena.run_folders import write_text_atomically
 from stack.config.schema import ArenaConfig
 from stack.geometry import obstacle_outline
 from stack.metrics.run_metrics import min_pairwise_distance
-from stack.perception.occupancy import build_map
+from stack.occupancy import build_map
 from stack.runtime.events import Ticked
 from stack.runtime.mission import Mission
 from stack.runtime.records import COLUMNS

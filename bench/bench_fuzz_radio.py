@@ -25,7 +25,7 @@ from hardware.line_faults import faults, flush, receive_frame  # noqa: E402
 from hardware.protocol import BatteryReply, ProtocolError, decode, encode  # noqa: E402
 from hardware.xbee_radio import XBeeRadio  # noqa: E402
 from stack.config import load_config  # noqa: E402
-from stack.runtime.messages import WheelCommand  # noqa: E402
+from stack.messages import WheelCommand  # noqa: E402
 
 
 def wait_for(condition, timeout_s: float = 10.0) -> bool:

@@ -21,7 +21,7 @@ from hardware.camera import OpenCVCamera  # noqa: E402
 from hardware.emulator import CoordinatorEmulator  # noqa: E402
 from hardware.xbee_radio import XBeeRadio  # noqa: E402
 from stack.config import load_config  # noqa: E402
-from stack.runtime.messages import WheelCommand  # noqa: E402
+from stack.messages import WheelCommand  # noqa: E402
 from twin.mjpeg import MjpegServer  # noqa: E402
 from twin.renderer import SyntheticCamera  # noqa: E402
 

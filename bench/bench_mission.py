@@ -33,7 +33,7 @@ from stack.config import config_from_dict, load_config  # noqa: E402
 from stack.control.heading_pid import HeadingPID  # noqa: E402
 from stack.control.inverse_kinematics import InverseKinematics  # noqa: E402
 from stack.kinematics import DiffDrive  # noqa: E402
-from stack.perception.occupancy import robot_radius_m  # noqa: E402
+from stack.occupancy import robot_radius_m  # noqa: E402
 from stack.safety.monitor import CollisionMonitor  # noqa: E402
 
 

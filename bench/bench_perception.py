@@ -24,9 +24,9 @@ from common import median_seconds, report  # noqa: E402
 from stack.config import config_from_dict, load_config  # noqa: E402
 from stack.geometry import obstacle_outline  # noqa: E402
 from stack.markers import reference_marker_corners  # noqa: E402
-from stack.perception.occupancy import map_from_config  # noqa: E402
+from stack.messages import Frame  # noqa: E402
+from stack.occupancy import map_from_config  # noqa: E402
 from stack.perception.pipeline import Perception  # noqa: E402
-from stack.runtime.messages import Frame  # noqa: E402
 from twin.backend import TwinBackend  # noqa: E402
 from twin.dataset import quality_set, score  # noqa: E402
 from twin.drive import WanderPattern  # noqa: E402

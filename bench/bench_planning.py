@@ -22,7 +22,7 @@ from common import report  # noqa: E402
 from stack.config import load_config  # noqa: E402
 from stack.geometry import obstacle_outline  # noqa: E402
 from stack.metrics.run_metrics import path_length  # noqa: E402
-from stack.perception.occupancy import map_from_config  # noqa: E402
+from stack.occupancy import map_from_config  # noqa: E402
 from stack.planning.collision import jump_grid, route_is_valid, segment_free  # noqa: E402
 from stack.planning.fleet import FleetPlanner, RobotTask  # noqa: E402
 from stack.planning.planner import load_compiled, plan_route  # noqa: E402

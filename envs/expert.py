@@ -15,7 +15,7 @@ from stack.config.schema import ControlConfig
 from stack.control.inverse_kinematics import InverseKinematics
 from stack.control.route import RouteProgress
 from stack.geometry import obstacle_outline
-from stack.perception.occupancy import build_map, robot_radius_m
+from stack.occupancy import build_map, robot_radius_m
 from stack.planning.planner import plan_route
 from stack.planning.result import PlanningError
 

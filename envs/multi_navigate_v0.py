@@ -32,7 +32,7 @@ from envs.observation import state_observation
 from stack.config import config_from_dict
 from stack.geometry import obstacle_outline
 from stack.kinematics import DiffDrive
-from stack.perception.occupancy import build_map, robot_radius_m
+from stack.occupancy import build_map, robot_radius_m
 from stack.perception.rays import cast_rays
 from stack.safety.base import SafetyFilter
 from stack.safety.registry import build_safety_filter

@@ -57,7 +57,7 @@ from envs.observation import state_observation
 from stack.config import ArenaConfig, ConfigError, config_from_dict, load_config
 from stack.geometry import obstacle_outline
 from stack.kinematics import DiffDrive
-from stack.perception.occupancy import OccupancyMap, build_map, robot_radius_m
+from stack.occupancy import OccupancyMap, build_map, robot_radius_m
 from stack.perception.rays import cast_rays
 from twin.physics import TwinWorld
 from twin.renderer import SyntheticCamera

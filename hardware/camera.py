@@ -22,7 +22,7 @@ import cv2
 import numpy as np
 
 from stack.config.schema import CameraConfig
-from stack.runtime.messages import Frame
+from stack.messages import Frame
 
 log = logging.getLogger(__name__)
 

@@ -34,7 +34,7 @@ from hardware.protocol import decode as decode_payload
 from hardware.protocol import encode as encode_payload
 from hardware.serial_sync import PortGone, SyncingSerialPort
 from stack.config.schema import RadioConfig
-from stack.runtime.messages import BatteryReading, Delivery, DeliveryStatus, RadioReport, WheelCommand
+from stack.messages import BatteryReading, Delivery, DeliveryStatus, RadioReport, WheelCommand
 from stack.runtime.rate_limit import RateLimitedLog, RateLimitFilter
 from stack.runtime.stopping import StopOutcome, stop_and_confirm
 

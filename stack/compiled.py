@@ -46,7 +46,7 @@ KERNEL_MODULES = (
     "stack.planning.collision",
     "stack.planning.tree",
     "stack.planning.postprocess",
-    "stack.perception.occupancy",
+    "stack.occupancy",
     "stack.perception.edges",
 )
 """The modules whose kernels are compiled ahead of time: the planners' whole path and the

@@ -38,11 +38,50 @@ def test_the_twin_does_not_reach_into_the_hardware_or_the_application(path):
     assert not imported_roots(path) & {"hardware", "arena", "envs"}
 
 
+def imported_modules(path: Path) -> set[str]:
+    """Every absolute module name ``path`` imports (``from a.b import c`` counts ``a.b``)."""
+    tree = ast.parse(path.read_text(), filename=str(path))
+    names = set()
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Import):
+            names.update(alias.name for alias in node.names)
+        elif isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
+            names.add(node.module)
+    return names
+
+
+INSIDE_THE_STACK = {
+    "planning": ("stack.perception", "stack.runtime"),
+    "safety": ("stack.perception", "stack.runtime", "stack.planning"),
+    "control": ("stack.perception", "stack.runtime", "stack.planning", "stack.safety"),
+    "perception": ("stack.runtime", "stack.planning", "stack.safety", "stack.control"),
+}
+"""Seams inside the stack: planning and safety read the map (``stack.occupancy``) that
+perception builds, never perception itself; perception hands frames' results to whoever asks
+and imports no part that uses them; messages that cross (``stack.messages``) have their own
+module."""
+
+
+@pytest.mark.parametrize(
+    ("package", "path"),
+    [
+        (package, path)
+        for package in INSIDE_THE_STACK
+        for path in sorted((ROOT / "stack" / package).rglob("*.py"))
+    ],
+    ids=lambda value: value if isinstance(value, str) else str(value.relative_to(ROOT)),
+)
+def test_the_parts_of_the_stack_keep_their_seams(package, path):
+    forbidden = INSIDE_THE_STACK[package]
+    crossing = sorted(m for m in imported_modules(path) if m.startswith(forbidden))
+    assert crossing == [], f"stack.{package} imports {crossing}"
+
+
 @pytest.mark.parametrize(
     "module",
     [
         "stack.geometry",
-        "stack.perception.occupancy",
+        "stack.occupancy",
         "stack.planning.planner",
         "envs.observation",
         "twin.physics",

@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from stack.control.registry import CONTROLLERS
-from stack.perception.occupancy import build_map
+from stack.occupancy import build_map
 from stack.planning.collision import route_is_valid
 from stack.planning.planner import plan_route
 from stack.planning.registry import PLANNERS

@@ -10,13 +10,13 @@ import pytest
 
 from arena.backends import BACKENDS, open_backend
 from stack.control.registry import CONTROLLERS, build_controller
-from stack.perception.occupancy import build_map
+from stack.messages import WheelCommand
+from stack.occupancy import build_map
 from stack.planning.collision import route_is_valid
 from stack.planning.planner import plan_route
 from stack.planning.registry import PLANNERS
 from stack.registry import Registry, UnknownEntry
 from stack.runtime.backend import Backend, BackendOptions, BackendUnavailable, Camera, Clock, Radio
-from stack.runtime.messages import WheelCommand
 from stack.safety.base import SafetyFilter
 from stack.safety.holds import Hold, HoldReason
 from stack.safety.registry import SAFETY_FILTERS, build_safety_filter

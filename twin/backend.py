@@ -17,8 +17,8 @@ from typing import Any
 import numpy as np
 
 from stack.config.schema import ArenaConfig, FaultConfig, Obstacle
+from stack.messages import Frame
 from stack.runtime.backend import Backend, BackendOptions
-from stack.runtime.messages import Frame
 from twin.deliveries import Delivery, DeliverySchedule
 from twin.events import EventQueue
 from twin.faults import EpisodeFaults

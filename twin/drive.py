@@ -13,7 +13,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from stack.runtime.messages import Frame, WheelCommand
+from stack.messages import Frame, WheelCommand
 from twin.backend import TwinBackend
 from twin.contacts import Contact
 

@@ -13,7 +13,7 @@ from collections.abc import Callable, Collection, Sequence
 import numpy as np
 
 from stack.config.schema import RadioConfig
-from stack.runtime.messages import (
+from stack.messages import (
     BatteryReading,
     Delivery,
     DeliveryStatus,

@@ -32,10 +32,10 @@ def run_detect(args: argparse.Namespace) -> int:
     import cv2
 
     from stack.config import load_config
+    from stack.messages import Frame
+    from stack.occupancy import map_from_config
     from stack.perception.annotate import annotate
-    from stack.perception.occupancy import map_from_config
     from stack.perception.pipeline import Perception
-    from stack.runtime.messages import Frame
 
     config = load_config(args.config)
     if args.annotate is not None:

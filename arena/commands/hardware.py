@@ -14,7 +14,7 @@ from arena.errors import UsageError
 from stack.config.paths import DEFAULT_SCENARIO
 
 if TYPE_CHECKING:
-    from stack.runtime.messages import BatteryReading
+    from stack.messages import BatteryReading
 
 
 def configure(hardware: argparse.ArgumentParser) -> None:

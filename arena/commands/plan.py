@@ -16,7 +16,7 @@ from stack.planning.registry import PLANNERS
 if TYPE_CHECKING:
     import numpy as np
 
-    from stack.perception.occupancy import OccupancyMap
+    from stack.occupancy import OccupancyMap
     from stack.planning.result import PlanResult
 
 
@@ -81,7 +81,7 @@ def map_from_image(
     import cv2
     import numpy as np
 
-    from stack.perception.occupancy import build_map
+    from stack.occupancy import build_map
 
     image = cv2.imread(str(path), cv2.IMREAD_GRAYSCALE) if path.is_file() else None
     if image is None:
@@ -103,7 +103,7 @@ def map_from_image(
 def run_plan(args: argparse.Namespace) -> int:
     from stack.config import load_config
     from stack.geometry import obstacle_outline
-    from stack.perception.occupancy import build_map, guard_band_m
+    from stack.occupancy import build_map, guard_band_m
     from stack.planning.planner import plan_route
     from stack.planning.result import PlanningError
 

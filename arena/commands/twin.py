@@ -12,7 +12,7 @@ from arena.run_folders import image_file, output_folder, write_image
 from stack.config.paths import DEFAULT_SCENARIO
 
 if TYPE_CHECKING:
-    from stack.runtime.messages import Frame
+    from stack.messages import Frame
 
 
 def configure(twin: argparse.ArgumentParser) -> None:

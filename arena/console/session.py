@@ -30,6 +30,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from stack.config.schema import ArenaConfig, PlannerConfig, RectObstacle
+from stack.messages import Frame
 from stack.planning.search import SearchProgress
 from stack.runtime.backend import Backend, BackendOptions, BackendUnavailable
 from stack.runtime.call_queue import CallQueue
@@ -42,7 +43,6 @@ from stack.runtime.events import (
     Ticked,
 )
 from stack.runtime.fleet import CommandRefused
-from stack.runtime.messages import Frame
 from stack.runtime.mission import Mission
 
 if TYPE_CHECKING:

@@ -12,7 +12,7 @@ import time
 import numpy as np
 
 from stack.config.schema import PlannerConfig
-from stack.perception.occupancy import OccupancyMap
+from stack.occupancy import OccupancyMap
 from stack.planning.collision import segment_free
 from stack.planning.search import ProgressCallback, SearchOutcome
 

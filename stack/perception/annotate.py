@@ -7,8 +7,8 @@ import math
 import cv2
 import numpy as np
 
+from stack.occupancy import OccupancyMap
 from stack.perception.calibration import TableCalibration
-from stack.perception.occupancy import OccupancyMap
 from stack.perception.types import Observation
 
 MARKER = (0, 200, 0)

@@ -24,12 +24,12 @@ import numpy as np
 
 from stack.config.schema import ArenaConfig
 from stack.geometry import wrap_angle
+from stack.messages import Frame
 from stack.perception.calibration import TableCalibration
 from stack.perception.detector import MarkerDetector, Window
 from stack.perception.obstacles import ObstacleExtractor
 from stack.perception.tracking import MarkerTracker
 from stack.perception.types import Observation, RobotPose
-from stack.runtime.messages import Frame
 
 
 def pose_from_corners(corners_m: np.ndarray) -> tuple[float, float, float]:

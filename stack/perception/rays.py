@@ -7,7 +7,7 @@ import math
 import numba
 import numpy as np
 
-from stack.perception.occupancy import OccupancyMap
+from stack.occupancy import OccupancyMap
 
 
 @numba.njit(cache=True)

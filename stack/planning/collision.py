@@ -1,7 +1,7 @@
 """Edge checks against the occupancy map, exact at the map's resolution, compiled.
 
 A point is valid when the grid cell holding it is free (its clearance is at
-least the guard band, see :mod:`stack.perception.occupancy`); a segment is
+least the guard band, see :mod:`stack.occupancy`); a segment is
 valid when every cell it passes through is free. ``segment_free`` decides
 that without visiting every cell: where the clearance leaves slack s beyond
 the guard band, every point within s - sqrt(2) res of the current point lies
@@ -25,7 +25,7 @@ import weakref
 import numpy as np
 
 from stack.compiled import entry, inner
-from stack.perception.occupancy import OccupancyMap
+from stack.occupancy import OccupancyMap
 
 SQRT2 = math.sqrt(2.0)
 _JUMP_GRIDS: weakref.WeakKeyDictionary[OccupancyMap, np.ndarray] = weakref.WeakKeyDictionary()

@@ -22,7 +22,7 @@ from multiprocessing import shared_memory
 import numpy as np
 
 from stack.config.schema import ArenaConfig, PlannerConfig
-from stack.perception.occupancy import OccupancyMap, build_map, guard_band_m, robot_radius_m
+from stack.occupancy import OccupancyMap, build_map, guard_band_m, robot_radius_m
 from stack.planning.crossings import Crossing, route_crossings
 from stack.planning.planner import plan_route
 from stack.planning.result import PlanningError, PlanResult

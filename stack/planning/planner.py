@@ -16,7 +16,7 @@ import numpy as np
 
 from stack.config.schema import PlannerConfig
 from stack.metrics.run_metrics import path_length
-from stack.perception.occupancy import OccupancyMap
+from stack.occupancy import OccupancyMap
 from stack.planning.collision import jump_grid, route_is_valid, segment_free
 from stack.planning.postprocess import shortcut, smooth
 from stack.planning.registry import PLANNERS
@@ -30,7 +30,7 @@ def load_compiled() -> None:
     plan of each kind, so that no planning time limit pays for it. Once per process; nothing
     to do where the kernels were compiled ahead of time (they are ready when imported)."""
     from stack.compiled import aot_module
-    from stack.perception.occupancy import build_map
+    from stack.occupancy import build_map
 
     if aot_module() is not None:
         return

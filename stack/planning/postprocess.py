@@ -24,7 +24,7 @@ import math
 import numpy as np
 
 from stack.compiled import entry, inner
-from stack.perception.occupancy import OccupancyMap
+from stack.occupancy import OccupancyMap
 from stack.planning.collision import jump_grid, segment_free
 
 

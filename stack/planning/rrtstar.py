@@ -14,7 +14,7 @@ from functools import partial
 import numpy as np
 
 from stack.config.schema import PlannerConfig
-from stack.perception.occupancy import OccupancyMap
+from stack.occupancy import OccupancyMap
 from stack.planning import tree as core
 from stack.planning.search import ProgressCallback, SearchOutcome, SearchProgress
 

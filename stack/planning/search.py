@@ -20,7 +20,7 @@ if TYPE_CHECKING:
     import numpy as np
 
     from stack.config.schema import PlannerConfig
-    from stack.perception.occupancy import OccupancyMap
+    from stack.occupancy import OccupancyMap
 
 
 @dataclass(frozen=True, kw_only=True)

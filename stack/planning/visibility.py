@@ -19,7 +19,7 @@ from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import dijkstra
 
 from stack.metrics.run_metrics import path_length
-from stack.perception.occupancy import OccupancyMap
+from stack.occupancy import OccupancyMap
 from stack.planning.collision import free_pairs, jump_grid, point_free
 
 NUDGE_CELLS = 1.0

@@ -15,7 +15,7 @@ from collections.abc import Callable, Collection, Sequence
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Protocol, runtime_checkable
 
-from stack.runtime.messages import Frame, RadioReport, WheelCommand
+from stack.messages import Frame, RadioReport, WheelCommand
 
 if TYPE_CHECKING:
     import numpy as np

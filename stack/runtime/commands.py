@@ -27,7 +27,7 @@ import numpy as np
 
 from stack.config.schema import ArenaConfig, PlannerConfig
 from stack.kinematics import DiffDrive
-from stack.perception.occupancy import OccupancyMap
+from stack.occupancy import OccupancyMap
 from stack.planning.fleet import FleetPlan, FleetPlanner, RobotTask
 from stack.planning.planner import plan_route
 from stack.planning.result import PlanningError, PlanResult

@@ -16,10 +16,10 @@ from typing import TYPE_CHECKING, Any
 if TYPE_CHECKING:
     import numpy as np
 
+    from stack.messages import BatteryReading, Frame
     from stack.perception.types import Observation
     from stack.planning.crossings import Crossing
     from stack.planning.result import PlanResult
-    from stack.runtime.messages import BatteryReading, Frame
     from stack.runtime.records import TickRow
     from stack.safety.holds import Hold
 

@@ -33,12 +33,12 @@ import numpy as np
 from stack.config.schema import ArenaConfig
 from stack.control.registry import build_controller
 from stack.kinematics import DiffDrive
+from stack.messages import BatteryReading, WheelCommand
 from stack.perception.pipeline import Perception
 from stack.runtime.backend import Backend
 from stack.runtime.commands import CommandSurface
 from stack.runtime.events import BatteryRead, DeviceLost, EventBus, HoldChanged, RobotFinished, Ticked
 from stack.runtime.fleet import Fleet, RobotState
-from stack.runtime.messages import BatteryReading, WheelCommand
 from stack.runtime.pose_source import FEEDBACKS, CameraPoses, PoseSource, Sensing, TruthPoses
 from stack.runtime.poses import FleetPoses
 from stack.runtime.prediction import PosePredictor

@@ -13,10 +13,10 @@ from dataclasses import dataclass
 from typing import TYPE_CHECKING, Protocol
 
 if TYPE_CHECKING:
+    from stack.messages import Frame
     from stack.perception.pipeline import Perception
     from stack.perception.types import Observation
     from stack.runtime.backend import Camera, Clock, PoseFeed
-    from stack.runtime.messages import Frame
     from stack.runtime.poses import FleetPoses
 
 FEEDBACKS = ("camera", "truth")

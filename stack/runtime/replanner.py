@@ -22,7 +22,7 @@ import logging
 import numpy as np
 
 from stack.config.schema import ArenaConfig
-from stack.perception.occupancy import OccupancyMap, guard_band_m, robot_radius_m
+from stack.occupancy import OccupancyMap, guard_band_m, robot_radius_m
 from stack.planning.collision import jump_grid, point_free, segment_free
 from stack.planning.planner import plan_route
 from stack.planning.result import PlanningError

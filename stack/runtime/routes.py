@@ -15,7 +15,7 @@ import numpy as np
 from stack.config.schema import ArenaConfig, PlannerConfig
 from stack.control.base import Controller
 from stack.control.route import RouteProgress
-from stack.perception.occupancy import OccupancyMap, robot_radius_m
+from stack.occupancy import OccupancyMap, robot_radius_m
 from stack.planning.crossings import Crossing
 from stack.planning.fleet import FleetPlan, FleetPlanner, RobotTask
 from stack.planning.planner import plan_route

@@ -12,8 +12,8 @@ from __future__ import annotations
 import logging
 from dataclasses import dataclass
 
+from stack.messages import Delivery
 from stack.runtime.backend import Clock, Radio
-from stack.runtime.messages import Delivery
 
 log = logging.getLogger(__name__)
 

@@ -7,7 +7,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from stack.config.schema import ArenaConfig
-from stack.perception.occupancy import OccupancyMap, map_from_config
+from stack.occupancy import OccupancyMap, map_from_config
 from stack.perception.pipeline import Perception
 from stack.perception.types import Observation
 from stack.runtime.backend import Camera

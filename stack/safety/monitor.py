@@ -97,7 +97,7 @@ class CollisionMonitor(SafetyFilter):
 
     @classmethod
     def from_config(cls, config: ArenaConfig, robot_ids: list[int]) -> CollisionMonitor:
-        from stack.perception.occupancy import robot_radius_m
+        from stack.occupancy import robot_radius_m
 
         return cls(config.safety, robot_ids, robot_radius_m(config))
 

@@ -8,8 +8,8 @@ import rerun
 
 from arena.recording import RecordingListener, RunRecording
 from stack.config import load_config
+from stack.messages import Frame
 from stack.runtime.events import Ticked
-from stack.runtime.messages import Frame
 from stack.runtime.records import TickRow
 
 CONFIG = load_config("four_robots")

@@ -14,7 +14,7 @@ from hardware.emulator import CoordinatorEmulator
 from hardware.line_faults import KINDS, faults, flush, receive_frame
 from hardware.protocol import BatteryReply, Message, ProtocolError, Wheels, decode, encode
 from hardware.xbee_radio import XBeeRadio
-from stack.runtime.messages import WheelCommand
+from stack.messages import WheelCommand
 from tests.hardware.test_xbee_radio import ADDRESS_OF, RADIO, Robots, wait_for
 
 

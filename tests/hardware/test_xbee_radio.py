@@ -10,7 +10,7 @@ from hardware.emulator import CoordinatorEmulator
 from hardware.protocol import BatteryReply, BatteryRequest, Ping, Pong, Stop, Wheels, decode, encode
 from hardware.xbee_radio import RadioError, XBeeRadio
 from stack.config import load_config
-from stack.runtime.messages import Delivery, WheelCommand
+from stack.messages import Delivery, WheelCommand
 
 pytestmark = pytest.mark.realtime
 

@@ -105,9 +105,7 @@ def main() -> int:
         again = main_job("second run: the build", "again")
         check("in the background" not in again.stderr, "no second build")
 
-        probe = (
-            "import sys, stack.planning.planner, stack.perception.occupancy; print('numba' in sys.modules)"
-        )
+        probe = "import sys, stack.planning.planner, stack.occupancy; print('numba' in sys.modules)"
         numba = step(
             "a fresh process loads the build", [str(bin_dir / "python"), "-c", probe], elsewhere, env
         )

@@ -32,7 +32,7 @@ def fresh(*argv: str, jit: bool = False) -> subprocess.CompletedProcess:
 @pytest.mark.skipif(shutil.which("cc") is None, reason="no C compiler: the kernels cannot be built here")
 def test_installation_built_the_kernels_and_a_fresh_plan_never_imports_numba():
     assert compiled.aot_module() is not None or os.environ.get(compiled.JIT_ONLY), "run make: it builds them"
-    probe = "import sys, stack.planning.planner, stack.perception.occupancy; print('numba' in sys.modules)"
+    probe = "import sys, stack.planning.planner, stack.occupancy; print('numba' in sys.modules)"
     assert fresh("-c", probe).stdout.strip() == "False"
 
 

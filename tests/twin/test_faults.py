@@ -8,8 +8,8 @@ import pytest
 
 from stack.config import ConfigError, load_config
 from stack.config.schema import FaultConfig
+from stack.messages import WheelCommand
 from stack.perception.detector import MarkerDetector
-from stack.runtime.messages import WheelCommand
 from twin.backend import TwinBackend
 from twin.faults import EpisodeFaults, WindowProcess
 

@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from stack.messages import Delivery, WheelCommand
 from stack.runtime.backend import Camera, Clock, Radio
-from stack.runtime.messages import Delivery, WheelCommand
 from twin.backend import TwinBackend
 
 ROBOTS = [

@@ -17,7 +17,7 @@ from arena.sweep.cells.base import CellInput, CellKind, Figure
 
 if TYPE_CHECKING:
     from stack.config.schema import ArenaConfig, Point
-    from stack.perception.occupancy import OccupancyMap
+    from stack.occupancy import OccupancyMap
 
 FIGURES = (
     Figure("solved", bool, "a route reaches the goal"),
@@ -70,7 +70,7 @@ def _problem_key(config: ArenaConfig, start: Point, goal: Point) -> str:
     """What the map and the optimum depend on, as a string (the cache's key: cells of one
     scenario share them, whatever their planner parameters)."""
     from stack.geometry import obstacle_outline
-    from stack.perception.occupancy import guard_band_m
+    from stack.occupancy import guard_band_m
 
     return json.dumps(
         {
@@ -90,7 +90,7 @@ def _truth_problem(key: str) -> tuple[OccupancyMap, float | None]:
     """The map of the scenario's own obstacles, and the exact shortest route's length on it."""
     import numpy as np
 
-    from stack.perception.occupancy import build_map
+    from stack.occupancy import build_map
 
     problem = json.loads(key)
     occupancy = build_map(

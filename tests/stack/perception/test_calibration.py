@@ -8,8 +8,8 @@ import pytest
 
 from stack.config import load_config
 from stack.markers import reference_marker_corners
+from stack.messages import Frame
 from stack.perception.pipeline import Perception
-from stack.runtime.messages import Frame
 from tests.conftest import build_config
 from twin.renderer import SyntheticCamera
 

@@ -9,8 +9,8 @@ from __future__ import annotations
 
 import pytest
 
+from stack.messages import Frame
 from stack.perception.pipeline import Perception
-from stack.runtime.messages import Frame
 from twin.dataset import quality_set, score
 
 

@@ -9,8 +9,8 @@ import numpy as np
 from stack.config import load_config
 from stack.geometry import wrap_angle
 from stack.markers import robot_marker_corners
+from stack.messages import Frame, WheelCommand
 from stack.perception.pipeline import Perception
-from stack.runtime.messages import Frame, WheelCommand
 from twin.backend import TwinBackend
 from twin.renderer import SyntheticCamera
 

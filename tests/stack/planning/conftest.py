@@ -4,7 +4,7 @@ import pytest
 
 from stack.config import load_config
 from stack.geometry import obstacle_outline
-from stack.perception.occupancy import map_from_config
+from stack.occupancy import map_from_config
 
 
 def scenario_map(name: str):

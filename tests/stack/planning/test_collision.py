@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from stack.perception.occupancy import build_map
+from stack.occupancy import build_map
 from stack.planning.collision import (
     jump_grid,
     probe_blocked,

@@ -6,7 +6,7 @@ import numpy as np
 
 from stack.config import load_config
 from stack.geometry import obstacle_outline
-from stack.perception.occupancy import guard_band_m, robot_radius_m
+from stack.occupancy import guard_band_m, robot_radius_m
 from stack.planning.fleet import FleetPlanner, RobotTask
 
 CONFIG = load_config("four_robots")

@@ -7,7 +7,7 @@ import pytest
 
 from stack.config.schema import PlannerConfig
 from stack.metrics.run_metrics import path_length
-from stack.perception.occupancy import build_map
+from stack.occupancy import build_map
 from stack.planning import planner as planner_module
 from stack.planning import rrtstar as rrtstar_module
 from stack.planning.collision import route_is_valid

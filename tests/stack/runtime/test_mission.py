@@ -6,9 +6,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from stack.messages import WheelCommand
 from stack.runtime.events import HoldChanged, RobotFinished, RoutePlanned, StateChanged
 from stack.runtime.fleet import CommandRefused, RobotState
-from stack.runtime.messages import WheelCommand
 from stack.safety.holds import HoldReason
 from tests.conftest import build_config
 from twin.backend import TwinBackend
@@ -45,7 +45,7 @@ def test_a_head_on_swap_in_a_corridor_ends_without_contact(twin_mission):
 
 def test_a_robot_boxed_in_a_parked_one_s_lane_steps_back_before_it_goes_round(twin_mission):
     # 2 is parked right in 1's lane, nearer than a full-width pass round it can begin
-    from stack.perception.occupancy import robot_radius_m
+    from stack.occupancy import robot_radius_m
 
     robots = [
         {"id": 1, "start_xy_m": [0.40, 0.40], "start_heading_deg": 0.0, "goal_xy_m": [0.90, 0.40]},

@@ -9,7 +9,7 @@ import pytest
 
 from stack.config import load_config
 from stack.geometry import obstacle_outline
-from stack.perception.occupancy import build_map, guard_band_m, map_from_config
+from stack.occupancy import build_map, guard_band_m, map_from_config
 
 RES = 0.002
 GUARD = 0.045
