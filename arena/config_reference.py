@@ -21,7 +21,7 @@ from pydantic import BaseModel
 from pydantic.fields import FieldInfo
 
 from stack.config import schema
-from stack.registry import Registry
+from stack.config.checks import REGISTERED
 
 HEADER = """\
 # Config reference
@@ -89,7 +89,8 @@ def section(path: str, model: type[BaseModel], how: str, docs: dict[tuple[str, s
             continue  # a table of its own
         doc = _cell(docs.get((model.__name__, name), ""))
         default = "required" if field.is_required() else _default(field.default)
-        lines.append(f"| `{name}` | {type_text(field.annotation)} | {default} | {allowed(field)} | {doc} |")
+        limits = allowed(field, f"{path}.{name}")
+        lines.append(f"| `{name}` | {type_text(field.annotation)} | {default} | {limits} | {doc} |")
     return "\n".join(lines) + "\n"
 
 
@@ -115,10 +116,10 @@ def type_text(annotation: Any) -> str:
     return names.get(annotation, getattr(annotation, "__name__", str(annotation)))
 
 
-def allowed(field: FieldInfo) -> str:
-    """The value's range and the registry its name must be in, from the field's constraints."""
+def allowed(field: FieldInfo, key: str) -> str:
+    """The value's range, from the field's constraints, and the registry its name must be in."""
     bounds = []
-    registry = None
+    registry = REGISTERED.get(key)
     for item in [*field.metadata, *_inner_metadata(field.annotation)]:
         for attribute, sign in (("gt", ">"), ("ge", "≥"), ("lt", "<"), ("le", "≤")):
             value = getattr(item, attribute, None)
@@ -126,7 +127,6 @@ def allowed(field: FieldInfo) -> str:
                 bounds.append(f"{sign} {_number(value)}")
         if isinstance(item, annotated_types.MinLen):
             bounds.append(f"at least {item.min_length} items")
-        registry = registry or _registry_of(item)
     if registry is not None:
         bounds.append(f"a {registry.kind}: " + ", ".join(f"`{n}`" for n in registry.names()))
     return ", ".join(dict.fromkeys(bounds))
@@ -141,11 +141,6 @@ def _inner_metadata(annotation: Any) -> list[Any]:
             for item in member.__metadata__:
                 found += getattr(item, "metadata", [item])
     return found
-
-
-def _registry_of(item: Any) -> Registry | None:
-    closure = getattr(getattr(item, "func", None), "__closure__", None) or ()
-    return next((c.cell_contents for c in closure if isinstance(c.cell_contents, Registry)), None)
 
 
 def _default(value: Any) -> str:

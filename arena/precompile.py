@@ -79,15 +79,19 @@ def kernels_source() -> str:
 
 def warm_caches() -> None:
     """Compile every other numba function into numba's cache, and each kernel the loop calls
-    once, with tiny inputs."""
+    once, with tiny inputs: every registered planner, controller and safety filter (so that a
+    new entry is warmed the day it is registered), the map, the physics, the camera and the
+    perception."""
     from stack.config import load_config
+    from stack.control.registry import CONTROLLERS, build_controller
     from stack.messages import Frame
-    from stack.occupancy import build_map, robot_radius_m
+    from stack.occupancy import build_map
     from stack.perception.pipeline import Perception
     from stack.perception.rays import cast_rays
-    from stack.planning.planner import load_compiled
+    from stack.planning.planner import load_compiled, plan_route
+    from stack.planning.registry import PLANNERS
     from stack.planning.visibility import shortest_route
-    from stack.safety.monitor import CollisionMonitor
+    from stack.safety.registry import SAFETY_FILTERS, build_safety_filter
     from twin.physics import TwinWorld
     from twin.renderer import SyntheticCamera
 
@@ -98,11 +102,17 @@ def warm_caches() -> None:
     cast_rays(occupancy, np.array([0.05, 0.05]), 0.0, np.linspace(0, 6, 4), 0.1)
     shortest_route(occupancy, np.array([0.05, 0.05]), np.array([0.15, 0.05]))
     config = load_config("four_robots")
+    for planner in PLANNERS.names():
+        settings = config.planner.model_copy(update={"planner": planner, "nodes": 200})
+        plan_route(occupancy, (0.05, 0.05), (0.15, 0.05), settings)
     ids = [r.id for r in config.scenario.robots]
-    monitor = CollisionMonitor(config.safety, ids, robot_radius_m(config))
     poses = np.array([[*r.start_xy_m, 0.0] for r in config.scenario.robots])
-    zeros = np.zeros(len(ids))
-    monitor(poses, zeros, zeros, np.ones(len(ids), bool), 0.0)
+    zeros, targets = np.zeros(len(ids)), poses[:, :2] + 0.05
+    for name in CONTROLLERS.names():
+        controller = build_controller(config, len(ids), name)
+        controller.step(poses, targets, np.full(len(ids), 1 / 30))
+    for name in SAFETY_FILTERS.names():
+        build_safety_filter(config, ids, name)(poses, zeros, zeros, np.ones(len(ids), bool), 0.0)
     TwinWorld(config).step(2)
     image = SyntheticCamera(config, ids).render(poses)
     perception = Perception(config, track=True)  # the marker kernels: search, then follow

@@ -71,6 +71,10 @@ def test_go_to_point_passes_the_controller_contract_and_brings_four_robots_home(
 def test_keep_distance_passes_the_filter_contract_and_keeps_a_head_on_pair_apart(register):
     test_plugins.test_every_safety_filter_lets_robots_far_apart_drive("keep_distance")
     test_plugins.test_every_safety_filter_stops_a_robot_it_cannot_see_or_reach("keep_distance")
+    for meeting in test_plugins.MEETINGS:
+        test_plugins.test_every_filter_that_keeps_robots_apart_does_so_where_they_meet(
+            "keep_distance", meeting
+        )
     robots = [
         {"id": 1, "start_xy_m": [0.30, 0.40], "start_heading_deg": 0.0, "goal_xy_m": [0.90, 0.40]},
         {"id": 2, "start_xy_m": [0.90, 0.40], "start_heading_deg": 180.0, "goal_xy_m": [0.30, 0.40]},

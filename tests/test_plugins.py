@@ -17,6 +17,8 @@ from stack.planning.planner import plan_route
 from stack.planning.registry import PLANNERS
 from stack.registry import Registry, UnknownEntry
 from stack.runtime.backend import Backend, BackendOptions, BackendUnavailable, Camera, Clock, Radio
+from stack.runtime.events import Ticked
+from stack.runtime.mission import Mission
 from stack.safety.base import SafetyFilter
 from stack.safety.holds import Hold, HoldReason
 from stack.safety.registry import SAFETY_FILTERS, build_safety_filter
@@ -136,6 +138,63 @@ def test_every_safety_filter_stops_a_robot_it_cannot_see_or_reach(name):
     safety.impose(1, HoldReason.CAMERA, 0.3)
     safety.end(0.4)
     assert all(h.end_s is not None for h in safety.log) and safety.log[-1].ended_by == "run ended"
+
+
+MEETINGS = {
+    "head-on": [
+        {"id": 1, "start_xy_m": [0.30, 0.40], "start_heading_deg": 0.0, "goal_xy_m": [0.90, 0.40]},
+        {"id": 2, "start_xy_m": [0.90, 0.40], "start_heading_deg": 180.0, "goal_xy_m": [0.30, 0.40]},
+    ],
+    "crossing": [
+        {"id": 1, "start_xy_m": [0.30, 0.40], "start_heading_deg": 0.0, "goal_xy_m": [0.90, 0.40]},
+        {"id": 2, "start_xy_m": [0.60, 0.10], "start_heading_deg": 90.0, "goal_xy_m": [0.60, 0.70]},
+    ],
+}
+"""Two robots sent through the same point at the same time, on an empty table."""
+
+
+def meet(filter_name: str, robots: list[dict]) -> tuple[int, float]:
+    """The meeting on the twin (truth-fed, 40 mm/s) with this filter: the contacts the
+    physics recorded and the closest the two came [m]."""
+    from twin.backend import TwinBackend
+
+    config = build_config("four_robots", robots, [], control={"linear_speed_m_s": 0.04})
+    twin = TwinBackend(config, seed=0)
+    mission = Mission(config, twin.as_backend(), feedback="truth", safety=filter_name, planner_workers=1)
+    closest = [math.inf]
+
+    def watch(event: Ticked) -> None:
+        closest[0] = min(
+            closest[0], float(np.hypot(*(twin.world.poses()[0, :2] - twin.world.poses()[1, :2])))
+        )
+
+    mission.bus.subscribe(watch, Ticked)
+    try:
+        mission.survey()
+        mission.commands.plan_all()
+        mission.commands.start_all()
+        mission.run(60.0)
+    finally:
+        mission.close()
+    return len(twin.world.contacts), closest[0]
+
+
+@pytest.mark.parametrize("meeting", sorted(MEETINGS))
+@pytest.mark.parametrize("name", SAFETY_FILTERS.names())
+def test_every_filter_that_keeps_robots_apart_does_so_where_they_meet(name, meeting):
+    if not SAFETY_FILTERS.load(name).keeps_robots_apart:
+        pytest.skip(f"{name} has no rule between robots (its own test says so)")
+    contacts, closest = meet(name, MEETINGS[meeting])
+    assert contacts == 0 and closest > CONFIG.robot.body_size_m, (contacts, closest)
+
+
+def test_the_watchdogs_say_they_keep_no_robots_apart_and_do_not():
+    """A filter that does not filter robots from each other says so (and the meeting shows it)."""
+    from stack.safety.watchdogs import Watchdogs
+
+    assert Watchdogs.keeps_robots_apart is False
+    contacts, closest = meet("watchdogs", MEETINGS["head-on"])
+    assert contacts > 0 and closest < CONFIG.robot.body_size_m
 
 
 # ------------------------------------------------------------------ backends

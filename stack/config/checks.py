@@ -12,11 +12,31 @@ from collections.abc import Iterator
 import numpy as np
 
 from stack.config.schema import ArenaConfig
+from stack.control.registry import CONTROLLERS
 from stack.geometry import obstacle_outline, polygon_is_simple, signed_distance_to_polygon
+from stack.planning.registry import PLANNERS
+from stack.registry import Registry, UnknownEntry
+from stack.safety.registry import SAFETY_FILTERS
+
+REGISTERED: dict[str, Registry] = {
+    "planner.planner": PLANNERS,
+    "control.controller": CONTROLLERS,
+    "safety.filter": SAFETY_FILTERS,
+}
+"""The keys that name a registry's entry (checked without importing the entry)."""
 
 
 def semantic_errors(config: ArenaConfig) -> list[tuple[str, str]]:
-    return [*_battery(config), *_obstacles(config), *_robots(config), *_timing(config)]
+    return [*_registered(config), *_battery(config), *_obstacles(config), *_robots(config), *_timing(config)]
+
+
+def _registered(config: ArenaConfig) -> Iterator[tuple[str, str]]:
+    for key, registry in REGISTERED.items():
+        table, name = key.split(".")
+        try:
+            registry.check(getattr(getattr(config, table), name))
+        except UnknownEntry as exc:
+            yield key, str(exc)
 
 
 def _timing(config: ArenaConfig) -> Iterator[tuple[str, str]]:

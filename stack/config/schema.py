@@ -6,8 +6,9 @@ corner, x along the long side, y along the short side, headings counter-
 clockwise from +x.
 
 The models only check types and single-value ranges; checks that need more
-than one value (an obstacle off the table, a robot id used twice) live in
-:mod:`stack.config.checks` so that every error can name its file and key.
+than one value (an obstacle off the table, a robot id used twice) or a
+registry (a planner's name) live in :mod:`stack.config.checks`, so that every
+error can name its file and key and the models import no plug-in's registry.
 """
 
 from __future__ import annotations
@@ -15,22 +16,6 @@ from __future__ import annotations
 from typing import Annotated, Literal
 
 from pydantic import AfterValidator, BaseModel, ConfigDict, Field
-
-from stack.control.registry import CONTROLLERS
-from stack.planning.registry import PLANNERS
-from stack.registry import Registry
-from stack.safety.registry import SAFETY_FILTERS
-
-
-def _registered(registry: Registry) -> AfterValidator:
-    """A name that must be in ``registry`` (checked without importing the entry)."""
-
-    def check(name: str) -> str:
-        registry.check(name)
-        return name
-
-    return AfterValidator(check)
-
 
 Positive = Annotated[float, Field(gt=0)]
 NonNegative = Annotated[float, Field(ge=0)]
@@ -247,7 +232,7 @@ class PerceptionConfig(_Model):
 class PlannerConfig(_Model):
     """Route planning; the reference system's parameters were N 1000, epsilon and R 100 px."""
 
-    planner: Annotated[str, _registered(PLANNERS)] = "informed"
+    planner: str = "informed"
     """A name from the planner registry (:mod:`stack.planning.registry`)."""
     nodes: Annotated[int, Field(ge=2, le=200_000)] = 3000
     """N: the tree stops growing at this many nodes."""
@@ -273,7 +258,7 @@ class PlannerConfig(_Model):
 class ControlConfig(_Model):
     """Route following: the reference system's two controllers, in SI units."""
 
-    controller: Annotated[str, _registered(CONTROLLERS)] = "pid"
+    controller: str = "pid"
     """A name from the controller registry (:mod:`stack.control.registry`)."""
     heading_kp: float = Field(default=7.448, ge=0)
     """Turn rate per heading error [(rad/s)/rad]. The reference's Kp 0.13 took the error in
@@ -319,7 +304,7 @@ class TimingConfig(_Model):
 class SafetyConfig(_Model):
     """The collision monitor's circles and what happens when robots meet."""
 
-    filter: Annotated[str, _registered(SAFETY_FILTERS)] = "circle_rules"
+    filter: str = "circle_rules"
     """A name from the safety-filter registry (:mod:`stack.safety.registry`): "circle_rules"
     (the reference's collision monitor) or "watchdogs" (stale poses and radio only)."""
 

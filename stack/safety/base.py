@@ -28,6 +28,9 @@ if TYPE_CHECKING:
 class SafetyFilter(ABC):
     name = ""
     """The registry name."""
+    keeps_robots_apart = True
+    """Whether the filter's rules keep robots from driving into each other (the plug-in
+    contract runs a head-on meeting and a crossing through every filter that says so)."""
 
     def __init__(self, robot_ids: list[int]) -> None:
         self.ids = np.array(robot_ids, dtype=int)

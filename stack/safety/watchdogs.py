@@ -20,6 +20,8 @@ if TYPE_CHECKING:
 
 class Watchdogs(SafetyFilter):
     name = "watchdogs"
+    keeps_robots_apart = False
+    """No rule between robots: two robots sent at each other meet."""
 
     @classmethod
     def from_config(cls, config: ArenaConfig, robot_ids: list[int]) -> Watchdogs:
