@@ -1,5 +1,6 @@
 """One contract over every entry of every registry: planners, controllers, safety filters,
-backends. A new entry is tested the day it is registered."""
+backends (the twin, and the hardware backend on the emulated table), sweep cell kinds. A new
+entry is tested the day it is registered."""
 
 from __future__ import annotations
 
@@ -9,6 +10,7 @@ import numpy as np
 import pytest
 
 from arena.backends import BACKENDS, open_backend
+from arena.sweep.cells.registry import CELL_KINDS
 from stack.control.registry import CONTROLLERS, build_controller
 from stack.messages import WheelCommand
 from stack.occupancy import build_map
@@ -197,6 +199,24 @@ def test_the_watchdogs_say_they_keep_no_robots_apart_and_do_not():
     assert contacts > 0 and closest < CONFIG.robot.body_size_m
 
 
+# ---------------------------------------------------------------- cell kinds
+@pytest.mark.parametrize("kind", CELL_KINDS.names())
+def test_every_cell_kind_returns_the_figures_it_declares_of_their_types(kind):
+    """One short cell of each kind, as a sweep's worker runs it: its figures are exactly the
+    declared ones, each None or of its declared type."""
+    from arena.sweep.cells.base import CellInput
+
+    cell = CELL_KINDS.load(kind)
+    cell.prepare()
+    config = build_config("hardware_smoke")
+    figures = cell.run(CellInput(config=config, feedback="truth", seed=1, duration_s=20.0))
+    assert set(figures) == set(cell.figure_names())
+    for figure in cell.figures:
+        value = figures[figure.name]
+        wanted = (int, float) if figure.kind is float else figure.kind
+        assert value is None or isinstance(value, wanted), (figure.name, value)
+
+
 # ------------------------------------------------------------------ backends
 def test_the_twin_backend_bundles_working_devices_and_its_truth():
     backend = open_backend("twin", CONFIG, BackendOptions(seed=1))
@@ -211,6 +231,57 @@ def test_the_twin_backend_bundles_working_devices_and_its_truth():
         assert [s.robot_id for s in backend.radio.poll().statuses] == [1]
         assert backend.truth is not None and backend.truth().shape == (4, 3)
         assert backend.contacts is not None and backend.contacts() == []
+    finally:
+        backend.close()
+
+
+@pytest.fixture(
+    params=[pytest.param(n, marks=[pytest.mark.realtime] if n != "twin" else []) for n in BACKENDS.names()]
+)
+def any_backend(request, tmp_path):
+    """Each registered backend opened as a user would: the twin, and the hardware backend on
+    the emulated table (its coordinator on a pseudo-terminal, its camera an MJPEG stream)."""
+    if request.param == "twin":
+        yield open_backend("twin", CONFIG, BackendOptions(seed=1)), CONFIG
+        return
+    from hardware.table_emulator import RealTimeTwin
+
+    config = build_config("hardware_smoke")
+    table = RealTimeTwin(config, tmp_path / "xbee")
+    try:
+        options = BackendOptions(serial_port=str(table.link), camera_source=table.url)
+        yield open_backend(request.param, config, options), config
+    finally:
+        table.close()
+
+
+def test_every_backend_brings_a_camera_a_radio_and_a_clock_that_work(any_backend):
+    """The contract the mission relies on, whatever the backend: a frame of the configured
+    size with its exposure on the backend's clock, a wheel command's delivery status, a
+    battery reply, stops for every robot, a clock that moves, and a close that stops all."""
+    backend, config = any_backend
+    ids = [r.id for r in config.scenario.robots]
+    try:
+        assert isinstance(backend, Backend) and backend.name in BACKENDS
+        assert isinstance(backend.camera, Camera) and isinstance(backend.radio, Radio)
+        assert isinstance(backend.clock, Clock)
+        frame = next(f for f in iter(backend.camera.read, "never") if f is not None)
+        assert frame.image.shape[:2] == (config.camera.height_px, config.camera.width_px)
+        assert frame.t_s <= backend.clock.now()
+        backend.radio.send_wheels([WheelCommand(ids[0], 10.0, 10.0)])
+        backend.radio.request_battery(ids[0])
+        statuses, batteries = [], []
+        started = backend.clock.now()
+        while not (statuses and batteries):
+            backend.clock.sleep_until(backend.clock.now() + 0.05)
+            report = backend.radio.poll()
+            statuses += report.statuses
+            batteries += report.batteries
+            assert backend.clock.now() - started < 30, "no delivery status or battery reply"
+        assert statuses[0].robot_id == ids[0] and batteries[0].robot_id == ids[0]
+        assert config.robot.battery.empty_v <= batteries[0].volts <= config.robot.battery.full_v
+        assert set(ids) <= set(backend.radio.stop_all())  # (the radio may know more robots)
+        assert backend.radio.lost() is None and set(backend.radio.delivery_rates()) >= set(ids)
     finally:
         backend.close()
 
