@@ -24,6 +24,13 @@ def configure(console: argparse.ArgumentParser) -> None:
     console.add_argument("--port", type=port, default=8000)
     console.add_argument("--token", help="required of every browser (generated when --host is not local)")
     console.add_argument(
+        "--allow-origin",
+        action="append",
+        default=[],
+        metavar="URL",
+        help="another origin whose pages may drive the robots (the console's own always may)",
+    )
+    console.add_argument(
         "--speed",
         type=_speed,
         default=1.0,
@@ -69,7 +76,12 @@ def run_console(args: argparse.Namespace) -> int:
         speed=args.speed if args.backend == "twin" else 1.0,
         out_root=args.out,
     )
-    app = create_app(options, token=token)
+    for origin in args.allow_origin:
+        if not origin.startswith(("http://", "https://")) or origin.count("/") != 2:
+            raise UsageError(
+                f"--allow-origin {origin!r}: expected scheme://host[:port], as a browser sends it"
+            )
+    app = create_app(options, token=token, allowed_origins=tuple(args.allow_origin))
     host = f"[{args.host}]" if ":" in args.host else args.host
     print(f"console: http://{host}:{args.port}/" + (f"?token={token}" if token else ""), flush=True)
     uvicorn.run(app, host=args.host, port=args.port, log_level="warning", ws_max_size=65536)

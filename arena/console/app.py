@@ -94,13 +94,32 @@ class Hub:
 
 
 class ConsoleApp:
-    """The console as an ASGI application; with a token set, nothing is served without it."""
+    """The console as an ASGI application; with a token set, nothing is served without it.
 
-    def __init__(self, app: ASGIApp, token: str | None, session: ConsoleSession, hub: Hub) -> None:
+    The WebSocket drives the robots, so it takes only the console's own page: a browser sends
+    the page's origin with every WebSocket it opens, and one from another origin (any other
+    site, or another port of this host) is refused, token or not (a cookie rides along to
+    any port of the host). A client that sends no origin is not a browser page (a script, a
+    test) and is let through, under the token where there is one."""
+
+    def __init__(
+        self,
+        app: ASGIApp,
+        token: str | None,
+        session: ConsoleSession,
+        hub: Hub,
+        allowed_origins: tuple[str, ...] = (),
+    ) -> None:
         self.app, self.token = app, token
         self.session, self.hub = session, hub
+        self.allowed_origins = frozenset(o.rstrip("/").lower() for o in allowed_origins)
+        """Other origins whose pages may drive the robots (a lab's dashboard)."""
 
     async def __call__(self, scope: Scope, receive: Receive, send: Send) -> None:
+        if scope["type"] == "websocket" and not self._same_origin(scope):
+            log.warning("console: refused a WebSocket from %s", _header(scope, b"origin"))
+            await send({"type": "websocket.close", "code": 1008, "reason": "another origin's page"})
+            return
         if self.token is None or scope["type"] not in ("http", "websocket") or self._allowed(scope):
             await self.app(scope, receive, send)
             return
@@ -110,6 +129,15 @@ class ConsoleApp:
         await PlainTextResponse("401: a valid token is needed (?token=...)", status_code=401)(
             scope, receive, send
         )
+
+    def _same_origin(self, scope: Scope) -> bool:
+        origin = _header(scope, b"origin")
+        if origin is None:
+            return True
+        origin = origin.rstrip("/").lower()
+        host = (_header(scope, b"host") or "").lower()
+        scheme = "https" if scope.get("scheme") in ("wss", "https") else "http"
+        return origin == f"{scheme}://{host}" or origin in self.allowed_origins
 
     def _allowed(self, scope: Scope) -> bool:
         assert self.token is not None
@@ -124,7 +152,16 @@ class ConsoleApp:
         return secrets.compare_digest(given.encode(), self.token.encode())
 
 
-def create_app(options: ConsoleOptions, *, token: str | None = None) -> ConsoleApp:
+def _header(scope: Scope, name: bytes) -> str | None:
+    for key, value in scope.get("headers", []):
+        if key == name:
+            return value.decode("latin-1")
+    return None
+
+
+def create_app(
+    options: ConsoleOptions, *, token: str | None = None, allowed_origins: tuple[str, ...] = ()
+) -> ConsoleApp:
     """The console for ``options``; its mission starts with the server and stops with it."""
     hub = Hub()
     session = ConsoleSession(options, hub.publish)
@@ -216,7 +253,7 @@ def create_app(options: ConsoleOptions, *, token: str | None = None) -> ConsoleA
         ],
         lifespan=lifespan,
     )
-    return ConsoleApp(app, token, session, hub)
+    return ConsoleApp(app, token, session, hub, allowed_origins)
 
 
 async def _reply(client: Client, message: Any, session: ConsoleSession) -> None:

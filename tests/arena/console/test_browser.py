@@ -305,3 +305,29 @@ def test_on_the_table_a_dead_camera_marks_the_view_stale_and_stops_the_robots(pa
         "window.consoleView.state.robots.every(r => r.state === 'routed')", timeout=WAIT_MS
     )
     shot(page, "table-camera-lost")
+
+
+def test_a_page_of_another_origin_cannot_drive_the_robots(page, served, tmp_path):
+    """A page served from another port of this host opens the console's socket and asks for a
+    pause: the socket is refused before any message, and the twin runs on."""
+    import http.server
+    import threading
+
+    url, app = served()
+    (tmp_path / "index.html").write_text(
+        "<script>const ws = new WebSocket('" + url.replace("http", "ws") + "/ws');"
+        "window.seen = [];"
+        "ws.onopen = () => ws.send(JSON.stringify({type: 'pause', id: 1}));"
+        "ws.onmessage = (e) => window.seen.push(e.data);"
+        "ws.onclose = (e) => { window.closed = e.code; };</script>"
+    )
+    handler = lambda *a, **k: http.server.SimpleHTTPRequestHandler(*a, directory=str(tmp_path), **k)  # noqa: E731
+    other = http.server.ThreadingHTTPServer(("127.0.0.1", 0), handler)
+    threading.Thread(target=other.serve_forever, daemon=True).start()
+    try:
+        page.goto(f"http://127.0.0.1:{other.server_address[1]}/index.html")
+        page.wait_for_function("window.closed !== undefined", timeout=WAIT_MS)
+        assert page.evaluate("window.seen") == []  # not even the hello
+        assert app.session.paused is False
+    finally:
+        other.shutdown()

@@ -357,3 +357,35 @@ def test_on_the_table_a_lost_device_is_said_at_once_refuses_what_needs_it_and_re
             assert ask(ws, {"type": "plan_all"}, 6)["ok"] and ask(ws, {"type": "start_all"}, 7)["ok"]
     finally:
         table.close()
+
+
+def test_only_the_console_s_own_page_drives_the_robots(make_console, small_scenario):
+    """A page of another origin (another site, or another port of this host) gets no socket,
+    token or not; the console's own page, a client that is no page (no Origin) and an origin
+    the operator allowed do."""
+    for token in (None, "lab-token"):
+        app = make_console(small_scenario, token=token)
+        query = f"?token={token}" if token else ""
+        with TestClient(app) as client:  # its sockets say Host: testserver
+            for foreign in ("http://evil.example", "http://testserver:9999", "https://testserver", "null"):
+                with (
+                    pytest.raises(WebSocketDisconnect) as refused,
+                    client.websocket_connect(f"/ws{query}", headers={"origin": foreign}) as socket,
+                ):
+                    socket.receive_json()
+                assert refused.value.code == 1008
+            for own in ("http://testserver", None):
+                headers = {"origin": own} if own else {}
+                with client.websocket_connect(f"/ws{query}", headers=headers) as socket:
+                    assert Reader(socket).next("hello")["robots"] == [1, 2]
+
+
+def test_an_origin_the_operator_allows_may_drive_the_robots(small, tmp_path):
+    from arena.console.app import create_app
+    from arena.console.session import ConsoleOptions
+
+    options = ConsoleOptions(scenario=str(small), out_root=tmp_path / "runs")
+    app = create_app(options, allowed_origins=("https://dashboard.lab:8443",))
+    with TestClient(app) as client:
+        with client.websocket_connect("/ws", headers={"origin": "https://dashboard.lab:8443"}) as socket:
+            assert Reader(socket).next("hello")["robots"] == [1, 2]
