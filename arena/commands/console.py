@@ -48,8 +48,10 @@ def _speed(text: str) -> float | None:
         speed = float(text)
     except ValueError:
         raise argparse.ArgumentTypeError(f"expected a number or 'max', got {text!r}") from None
-    if not 0 < speed <= 1000:
-        raise argparse.ArgumentTypeError(f"expected a speed above 0 and at most 1000, got {text}")
+    from arena.console.messages import FASTEST, SLOWEST
+
+    if not SLOWEST <= speed <= FASTEST:
+        raise argparse.ArgumentTypeError(f"expected a speed from {SLOWEST} to {FASTEST:g}, got {text}")
     return speed
 
 

@@ -226,7 +226,8 @@ def create_app(
                 try:
                     message = parse(text)
                 except BadMessage as exc:
-                    client.offer({"type": "reply", "id": None, "ok": False, "reason": f"bad message: {exc}"})
+                    reason = f"bad message: {exc}"
+                    client.offer({"type": "reply", "id": exc.message_id, "ok": False, "reason": reason})
                     continue
                 if message.type == "drive":
                     driving.add(message.robot)

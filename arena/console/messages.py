@@ -7,6 +7,7 @@ whether a command fits a robot's state is the command surface's to say.
 
 from __future__ import annotations
 
+import json
 from typing import Annotated, Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, TypeAdapter, ValidationError
@@ -72,9 +73,15 @@ class Reconnect(_Message):
     type: Literal["reconnect"]
 
 
+SLOWEST, FASTEST = 0.05, 1000.0
+"""The twin's speed factor: a twentieth of real time (a second of the twin in 20 s) up to a
+thousand times it ("max" runs as fast as the loop can). Slower would leave the loop asleep for
+minutes between ticks (1e-6 froze it; 1e-300 overflowed its pacing)."""
+
+
 class Speed(_Message):
     type: Literal["speed"]
-    speed: Annotated[float, Field(gt=0.0, le=1000.0, allow_inf_nan=False)] | Literal["max"]
+    speed: Annotated[float, Field(ge=SLOWEST, le=FASTEST, allow_inf_nan=False)] | Literal["max"]
 
 
 class Scenario(_Message):
@@ -105,6 +112,19 @@ MAX_MESSAGE_BYTES = 4096
 class BadMessage(ValueError):
     """A message that is not valid JSON, of no known type, or with a bad field; says which."""
 
+    def __init__(self, reason: str, message_id: int | None = None) -> None:
+        super().__init__(reason)
+        self.message_id = message_id
+        """The refused message's ``id`` where it had a whole number there, for the reply."""
+
+
+def _id_of(text: str | bytes) -> int | None:
+    try:
+        value = json.loads(text).get("id")
+    except (ValueError, AttributeError):
+        return None
+    return value if type(value) is int and value >= 0 else None
+
 
 def parse(text: str | bytes) -> Any:
     """The validated message, or :class:`BadMessage` naming what is wrong."""
@@ -115,4 +135,4 @@ def parse(text: str | bytes) -> Any:
     except ValidationError as exc:
         error = exc.errors()[0]
         where = ".".join(str(p) for p in error["loc"]) or "message"
-        raise BadMessage(f"{where}: {error['msg']}") from None
+        raise BadMessage(f"{where}: {error['msg']}", _id_of(text)) from None

@@ -389,3 +389,17 @@ def test_an_origin_the_operator_allows_may_drive_the_robots(small, tmp_path):
     with TestClient(app) as client:
         with client.websocket_connect("/ws", headers={"origin": "https://dashboard.lab:8443"}) as socket:
             assert Reader(socket).next("hello")["robots"] == [1, 2]
+
+
+def test_a_speed_that_would_stop_the_loop_is_refused_and_the_loop_goes_on(console):
+    client, _ = console
+    with client.websocket_connect("/ws") as socket:
+        ws = Reader(socket)
+        ws.next("hello")
+        for absurd in (1e-300, 1e-6, 0.01, 1e9):
+            reply = ask(ws, {"type": "speed", "speed": absurd}, 1)
+            assert not reply["ok"] and "speed" in reply["reason"], reply
+        before = ws.next("state", where=lambda s: "t_s" in s)["t_s"]
+        ws.next("state", where=lambda s: s.get("t_s", 0) > before + 1.0)  # still ticking
+        assert ask(ws, {"type": "speed", "speed": 0.05}, 2)["ok"]
+        assert ask(ws, {"type": "speed", "speed": "max"}, 3)["ok"]
