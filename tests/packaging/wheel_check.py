@@ -29,7 +29,7 @@ def step(what: str, argv: list[str], cwd: Path, env: dict[str, str]) -> subproce
     started = time.perf_counter()
     result = subprocess.run(argv, cwd=cwd, env=env, capture_output=True, text=True)
     wall = time.perf_counter() - started
-    ratio = f" = {wall / BASELINE_S[0]:.0f}x the baseline" if BASELINE_S else ""
+    ratio = f" = {wall / BASELINE_S[0]:.1f}x the baseline" if BASELINE_S else ""
     print(f"{what}: exit {result.returncode} in {wall:.1f} s{ratio}", flush=True)
     if result.returncode != 0:
         print(result.stdout[-4000:], result.stderr[-4000:], sep="\n", file=sys.stderr)
