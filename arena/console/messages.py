@@ -14,7 +14,9 @@ from pydantic import BaseModel, ConfigDict, Field, TypeAdapter, ValidationError
 
 Metres = Annotated[float, Field(ge=-10.0, le=10.0, allow_inf_nan=False)]
 Point = tuple[Metres, Metres]
-RobotId = Annotated[int, Field(ge=0, le=1023)]
+RobotId = Annotated[int, Field(strict=True, ge=0, le=1023)]
+"""A whole JSON number: "1", true and 1.0 are not robot ids (the scenario's ids are checked
+by the command surface)."""
 
 
 class _Message(BaseModel):

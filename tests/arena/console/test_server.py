@@ -403,3 +403,12 @@ def test_a_speed_that_would_stop_the_loop_is_refused_and_the_loop_goes_on(consol
         ws.next("state", where=lambda s: s.get("t_s", 0) > before + 1.0)  # still ticking
         assert ask(ws, {"type": "speed", "speed": 0.05}, 2)["ok"]
         assert ask(ws, {"type": "speed", "speed": "max"}, 3)["ok"]
+
+
+@pytest.mark.parametrize("robot", ['"1"', "true", "1.0", "1" + "0" * 400])
+def test_a_robot_id_is_a_whole_number_in_range(robot):
+    from arena.console.messages import BadMessage, parse
+
+    with pytest.raises(BadMessage, match=r"^start\.robot: "):
+        parse('{"type": "start", "id": 3, "robot": ' + robot + "}")
+    assert parse('{"type": "start", "robot": 1}').robot == 1
