@@ -153,7 +153,12 @@ class CoordinatorEmulator:
     def _send(self, packet: XBeeAPIPacket) -> None:
         data = packet.output(escaped=self.mode == OperatingMode.ESCAPED_API_MODE)
         with self._write_lock:
-            os.write(self._master, bytes(data))
+            try:
+                os.write(self._master, bytes(data))
+            except OSError:
+                if self._stop.is_set():
+                    return  # the line was closed under this thread: the module is unplugged
+                raise
 
     def inject(self, raw: bytes) -> None:
         """Put raw bytes on the host's side of the line (garbage, broken frames)."""
