@@ -15,7 +15,6 @@ code. The project's modules are byte-compiled too, where they can be written.
 
 from __future__ import annotations
 
-import importlib
 import os
 import time
 from pathlib import Path
@@ -49,16 +48,9 @@ def build_kernels() -> str:
 def up_to_date() -> bool:
     """Whether a build of the kernels' current source exists, beside the package or in the
     user's kernel cache."""
-    from stack import compiled, kernel_build
+    from stack import compiled
 
-    digest = compiled.source_digest()
-    try:
-        module = importlib.import_module(compiled.AOT_MODULE)
-    except ImportError:
-        module = None
-    if module is not None and module.source_digest() == digest:
-        return True
-    return not kernel_build.in_checkout() and kernel_build.cached_module(digest) is not None
+    return compiled.find_build(compiled.source_digest()) is not None
 
 
 def kernels_source() -> str:

@@ -82,21 +82,31 @@ def aot_module() -> ModuleType | None:
     from stack import kernel_build
 
     digest = source_digest()
-    beside = _import(AOT_MODULE)
-    if beside is not None and beside.source_digest() == digest:
-        return beside
+    found = find_build(digest)
+    if found is not None:
+        return found
     if kernel_build.in_checkout():
-        if beside is not None:
+        if _import(AOT_MODULE) is not None:
             log.warning(
                 "the compiled kernels are older than their source: using numba's JIT "
                 "(run `make` or `arena precompile` to compile them again)"
             )
         return None
-    cached = kernel_build.cached_module(digest)
-    if cached is not None:
-        return cached
     kernel_build.start_background_build(digest)
     return None
+
+
+def find_build(digest: int) -> ModuleType | None:
+    """A build of the kernels from source ``digest``, if there is one (none is started):
+    beside this file, or, for an installed package, in the user's kernel cache."""
+    from stack import kernel_build
+
+    beside = _import(AOT_MODULE)
+    if beside is not None and beside.source_digest() == digest:
+        return beside
+    if kernel_build.in_checkout():
+        return None
+    return kernel_build.cached_module(digest)
 
 
 def _import(name: str) -> ModuleType | None:

@@ -71,29 +71,23 @@ class ConsoleOptions:
     """Ask every robot for its battery this often (wall time), as the reference's GUI showed it."""
 
 
-def _settle(target: Future, done: Future) -> None:
-    """Give ``target`` what ``done`` ended with."""
-    if target.done():
-        return
-    error = done.exception()
-    if error is not None:
-        target.set_exception(error)
-    else:
-        target.set_result(done.result())
+def _forward(source: Future, target: Future, reply: Callable[[Any], Any] = lambda result: result) -> None:
+    """Once ``source`` ends, ``target`` gets ``reply(result)``, or the exception."""
+
+    def done(finished: Future) -> None:
+        error = finished.exception()
+        if error is not None:
+            target.set_exception(error)
+        else:
+            target.set_result(reply(finished.result()))
+
+    source.add_done_callback(done)
 
 
 def _then(future: Future, reply: Callable[[Any], dict[str, Any]]) -> Future:
     """A future of ``reply(result)`` once ``future`` has its result (or its refusal)."""
     replied: Future = Future()
-
-    def done(finished: Future) -> None:
-        error = finished.exception()
-        if error is not None:
-            replied.set_exception(error)
-        else:
-            replied.set_result(reply(finished.result()))
-
-    future.add_done_callback(done)
+    _forward(future, replied, reply)
     return replied
 
 
@@ -179,18 +173,16 @@ class ConsoleSession:
         the loop goes on ticking."""
         reply: Future = Future()
 
-        def handle() -> None:
-            outcome = self._handle(message)
-            if isinstance(outcome, Future):
-                outcome.add_done_callback(lambda done: _settle(reply, done))
+        def answered(queued: Future) -> None:
+            error = queued.exception()
+            if error is not None:
+                reply.set_exception(error)
+            elif isinstance(queued.result(), Future):  # a plan: answered once it is installed
+                _forward(queued.result(), reply)
             else:
-                reply.set_result(outcome)
+                reply.set_result(queued.result())
 
-        def refused(queued: Future) -> None:
-            if queued.exception() is not None:
-                _settle(reply, queued)
-
-        self._controls.put(handle).add_done_callback(refused)
+        self._controls.put(lambda: self._handle(message)).add_done_callback(answered)
         return reply
 
     def hello(self) -> Future:
@@ -276,8 +268,8 @@ class ConsoleSession:
             self.publish(self._hello())
             return
         self.backend = backend
-        # Plans run on the mission's planning thread beside the loop, in this process: worker
-        # processes would take the cores the loop and the browsers need.
+        # The operator's plans run in the mission's planning process (plan_later), so the fleet
+        # planner's own pool of workers would stand idle.
         mission = Mission(
             config, backend, feedback="camera", seed=self.options.backend_options.seed, planner_workers=1
         )

@@ -35,7 +35,7 @@ from stack.planning.search import ProgressCallback
 from stack.runtime.backend import Clock, Radio
 from stack.runtime.call_queue import CallQueue
 from stack.runtime.events import CommandRefusedEvent, DeviceLost, EventBus
-from stack.runtime.fleet import CommandRefused, Fleet, RobotSlot, RobotState
+from stack.runtime.fleet import RULES, CommandRefused, Fleet, RobotSlot, RobotState
 from stack.runtime.planning_jobs import PlanningJobs
 from stack.runtime.poses import FleetPoses
 from stack.runtime.routes import Routes
@@ -51,9 +51,6 @@ NEEDS: dict[str, frozenset[str]] = {
 }
 """The commands a lost device takes away: without the coordinator no robot can be told to
 move; without the camera nobody knows where they are."""
-
-_PLANNABLE = (RobotState.IDLE, RobotState.ROUTED, RobotState.FAILED, RobotState.DONE)
-"""The states a finished plan may still be installed in."""
 
 
 class CommandSurface:
@@ -218,7 +215,8 @@ class CommandSurface:
         def install(plan: FleetPlan) -> None:
             now = self.clock.now()
             self.routes.take_fleet_plan(plan, now)
-            moved_on = {rid for rid in robots if self.fleet.slots[rid].state not in _PLANNABLE}
+            plannable = RULES["plan"].accepted
+            moved_on = {rid for rid in robots if self.fleet.shown(rid, self.safety.open) not in plannable}
             for outcomes in (plan.results, plan.errors):
                 for rid in moved_on & set(outcomes):
                     del outcomes[rid]

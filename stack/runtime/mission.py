@@ -114,8 +114,6 @@ class Mission:
         self.iterations = 0
         self.started_s = 0.0
         self.camera_stopped = False
-        self.lost: DeviceLost | None = None
-        """The device whose loss ended (or, for a loop driven tick by tick, stopped) the mission."""
         self.stops: dict[int, StopOutcome] = {}
         """How each robot's stop went when the loop last ended (sent, resent, confirmed)."""
         self.ended_by = ""
@@ -197,11 +195,10 @@ class Mission:
         return self.source.poll(self.poses)
 
     def _device_lost(self, now: float, what: str, why: str) -> None:
-        self.lost = DeviceLost(now - self.started_s, what, why)
-        self.commands.lost = self.lost
-        log.error("%s lost at %.2f s: %s; stopping every robot", what, self.lost.t_s, why)
+        lost = self.commands.lost = DeviceLost(now - self.started_s, what, why)
+        log.error("%s lost at %.2f s: %s; stopping every robot", what, lost.t_s, why)
         self.radio.stop_all()
-        self.bus.publish(self.lost)
+        self.bus.publish(lost)
 
     def _camera_lost(self, now: float) -> None:
         if not self.camera_stopped:
@@ -322,6 +319,12 @@ class Mission:
                 self.fleet.move(rid, RobotState.FAILED, now, why)
                 self.bus.publish(RobotFinished(now, rid, False, slot.reason))
         return self.report(now - self.started_s, time.perf_counter() - wall)
+
+    @property
+    def lost(self) -> DeviceLost | None:
+        """The device whose loss ended (or, for a loop driven tick by tick, stopped) the
+        mission; the command surface keeps it, and refuses what the device took away."""
+        return self.commands.lost
 
     def settle_heap(self) -> None:
         """Before the loop: what set-up made goes to the garbage collector's permanent
