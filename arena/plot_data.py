@@ -10,8 +10,8 @@ import numpy as np
 
 from stack.config.schema import ArenaConfig
 from stack.occupancy import OccupancyMap
-from stack.runtime.mission import Mission
 from stack.runtime.records import RunRecords
+from stack.runtime.snapshot import MissionSnapshot
 
 ROBOT_SERIES = (
     "t_s",
@@ -42,18 +42,18 @@ class TablePlot:
     """Each robot's driven path, (N, 2) [m]."""
 
     @classmethod
-    def of(cls, config: ArenaConfig, mission: Mission) -> TablePlot:
+    def of(cls, config: ArenaConfig, mission: MissionSnapshot) -> TablePlot:
         records = mission.records
         routes = {
             rid: s.first_plan.route
-            for rid, s in mission.fleet.slots.items()
+            for rid, s in mission.slots.items()
             if s.first_plan is not None and s.first_plan.solved
         }
         driven = {
             rid: np.column_stack([records.column(rid, "x_m"), records.column(rid, "y_m")])
             for rid in records.robots()
         }
-        return cls(config, list(mission.routes.obstacles), mission.routes.occupancy, routes, driven)
+        return cls(config, mission.obstacles, mission.occupancy, routes, driven)
 
 
 def draw_robot(path: Path, robot_id: int, series: dict[str, np.ndarray]) -> None:

@@ -22,9 +22,9 @@ from stack.geometry import obstacle_outline
 from stack.metrics.run_metrics import min_pairwise_distance
 from stack.occupancy import build_map
 from stack.runtime.events import Ticked
-from stack.runtime.mission import Mission
 from stack.runtime.records import COLUMNS
 from stack.runtime.report import MissionReport
+from stack.runtime.snapshot import MissionSnapshot
 
 if TYPE_CHECKING:
     from arena.plot_worker import PlotWorker
@@ -45,13 +45,12 @@ class PositionLog:
 
 def summarise(
     config: ArenaConfig,
-    mission: Mission,
+    mission: MissionSnapshot,
     report: MissionReport,
     positions: PositionLog,
     *,
     seed: int,
 ) -> dict:
-    backend = mission.backend
     true_map = build_map(
         [obstacle_outline(o) for o in config.scenario.obstacles],
         width_m=config.table.width_m,
@@ -59,16 +58,16 @@ def summarise(
         resolution_m=config.perception.grid_resolution_m,
         guard_m=0.0,
     )
-    track = np.array(positions.positions)
-    contacts = backend.contacts() if backend.contacts is not None else None
+    track = np.array(positions.positions[:])
+    contacts = mission.contacts
     clearance = float(true_map.clearance_at(track.reshape(-1, 2)).min()) if len(track) else math.nan
     # the robots given a goal: each must reach it for the run to have reached them all
     asked = [r.id for r in config.scenario.robots if r.goal_xy_m is not None]
     return {
         "scenario": config.scenario.name,
-        "controller": mission.controller.name,
-        "safety_filter": mission.safety.name,
-        "backend": backend.name,
+        "controller": mission.controller,
+        "safety_filter": mission.safety_filter,
+        "backend": mission.backend,
         "feedback": mission.feedback,
         "seed": seed,
         "duration_s": round(report.duration_s, 3),
@@ -94,7 +93,7 @@ def summarise(
 
 
 def write_results(
-    out: Path, config: ArenaConfig, mission: Mission, summary: dict, plots: PlotWorker | None = None
+    out: Path, config: ArenaConfig, mission: MissionSnapshot, summary: dict, plots: PlotWorker | None = None
 ) -> None:
     """summary.json, one CSV per robot, and the plots: finished by ``plots`` (the worker the
     run started, :mod:`arena.plot_worker`) while the CSVs are written here, or drawn here."""

@@ -101,6 +101,7 @@ class TwinBackend:
             truth_feed=self.truth_feed,
             contacts=self.contacts,
             add_obstacle=self.add_obstacle,
+            simulated_clock=True,
             closers=[self.stop_robots],
         )
 

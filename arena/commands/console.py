@@ -58,9 +58,8 @@ def _speed(text: str) -> float | None:
 def run_console(args: argparse.Namespace) -> int:
     import secrets
 
-    import uvicorn
-
-    from arena.console.app import create_app
+    from arena.console.app import LOCAL_NAMES, create_app
+    from arena.console.server import serve
     from arena.console.session import ConsoleOptions
     from stack.config import load_config
     from stack.runtime.backend import BackendOptions
@@ -75,7 +74,7 @@ def run_console(args: argparse.Namespace) -> int:
         scenario=args.scenario,
         backend=args.backend,
         backend_options=BackendOptions(seed=args.seed, serial_port=args.serial, camera_source=args.camera),
-        speed=args.speed if args.backend == "twin" else 1.0,
+        speed=args.speed,
         out_root=args.out,
     )
     for origin in args.allow_origin:
@@ -83,8 +82,12 @@ def run_console(args: argparse.Namespace) -> int:
             raise UsageError(
                 f"--allow-origin {origin!r}: expected scheme://host[:port], as a browser sends it"
             )
-    app = create_app(options, token=token, allowed_origins=tuple(args.allow_origin))
+    app = create_app(
+        options,
+        token=token,
+        allowed_origins=tuple(args.allow_origin),
+        allowed_hosts=LOCAL_NAMES if args.host in LOCAL_HOSTS else None,
+    )
     host = f"[{args.host}]" if ":" in args.host else args.host
     print(f"console: http://{host}:{args.port}/" + (f"?token={token}" if token else ""), flush=True)
-    uvicorn.run(app, host=args.host, port=args.port, log_level="warning", ws_max_size=65536)
-    return 1 if app.session.error else 0
+    return serve(app, args.host, args.port)

@@ -174,16 +174,17 @@ def _execute(config, args: argparse.Namespace, out: Path, plots: PlotWorker) -> 
             if report is None:  # interrupted: the figures of what was run
                 if not mission.stops:  # before the loop began
                     mission.stop_robots()
-                report = mission.report(mission.clock.now() - mission.started_s, time.perf_counter() - wall)
+                report = mission.report(time.perf_counter() - wall)
+            snapshot = mission.snapshot()
         finally:
             backend.close()
-    summary = summarise(config, mission, report, positions, seed=args.seed)
+    summary = summarise(config, snapshot, report, positions, seed=args.seed)
     summary["complete"] = ended_by in ("finished", "time ran out")
     summary["ended_by"] = ended_by
     summary["error"] = None if error is None else error.strip().splitlines()[-1]
     if error is not None:
         (out / "error.txt").write_text(error, encoding="utf-8")
-    write_results(out, config, mission, summary, plots)
+    write_results(out, config, snapshot, summary, plots)
     if listener is not None and recording is not None:
         listener.close()
         recording.close()
@@ -191,7 +192,7 @@ def _execute(config, args: argparse.Namespace, out: Path, plots: PlotWorker) -> 
     contacts = fleet["contacts"] if isinstance(fleet["contacts"], list) else None
     asked = [r.id for r in config.scenario.robots if r.goal_xy_m is not None]
     reached = [rid for rid in asked if rid in report.robots and report.robots[rid].reached]
-    simulated = " simulated" if backend.name == "twin" else ""
+    simulated = " simulated" if backend.simulated_clock else ""
     lines = [
         f"robot {rid} failed: {slot.reason}"
         for rid, slot in mission.fleet.slots.items()

@@ -2,13 +2,21 @@
 
 Every browser gets the loop's events in order, and of the state messages and
 camera frames only the newest (a slow browser skips frames; it never holds
-up the loop or another browser). What a browser sends is validated
-(:mod:`arena.console.messages`) and queued for the loop's thread; the reply
-says what happened or why it was refused. When a browser goes away, the
-robots it was driving by hand are stopped.
+up the loop or another browser). A browser that leaves more than
+:data:`~arena.console.limits.OUTBOX_LIMIT` events unread is told so in the
+close frame and disconnected: no event is dropped unsaid. What a browser
+sends is validated (:mod:`arena.console.messages`), held to a budget
+(:class:`~arena.console.limits.CommandBudget`; stops are never limited) and
+queued for the loop's thread; the reply says what happened or why it was
+refused. A frame that is not a command (binary, too long, not UTF-8) closes
+the socket with the WebSocket close code that says why, and one log line.
+When a browser goes away, the robots it was driving by hand are stopped.
 
 With a token, every HTTP route and the WebSocket need it (``?token=`` or the
 cookie the page sets); anything else gets 401, or the WebSocket is closed.
+Served on a local address, the console answers only to local host names, so a
+page of another site whose name is made to point at 127.0.0.1 (DNS rebinding)
+gets 421.
 """
 
 from __future__ import annotations
@@ -33,8 +41,10 @@ from starlette.staticfiles import StaticFiles
 from starlette.types import ASGIApp, Receive, Scope, Send
 from starlette.websockets import WebSocket, WebSocketDisconnect
 
-from arena.console.messages import BadMessage, RobotCommand, parse
-from arena.console.session import ConsoleOptions, ConsoleSession
+from arena.console.limits import OUTBOX_LIMIT, CommandBudget
+from arena.console.messages import MAX_MESSAGE_BYTES, BadMessage, RobotCommand, parse
+from arena.console.outbound import Reply
+from arena.console.session import URGENT, ConsoleOptions, ConsoleSession
 from stack.runtime.fleet import CommandRefused
 
 log = logging.getLogger(__name__)
@@ -43,20 +53,30 @@ STATIC = Path(__file__).parent / "static"
 TOKEN_COOKIE = "arena_token"
 
 
+LOCAL_NAMES = ("localhost", "127.0.0.1", "::1")
+"""The host names a console served on a local address answers to."""
+
+
 class Client:
     """One browser's outbox: every event, and the newest state and frame."""
 
     def __init__(self) -> None:
-        self.events: deque[dict[str, Any]] = deque(maxlen=500)
+        self.events: deque[dict[str, Any]] = deque()
         self.state: dict[str, Any] | None = None
         self.frame: bytes | None = None
         self.wake = asyncio.Event()
+        self.too_slow = asyncio.Event()
+        """Set once :data:`OUTBOX_LIMIT` events are waiting: the browser is disconnected."""
+        self.budget = CommandBudget()
 
     def offer(self, message: dict[str, Any] | bytes) -> None:
         if isinstance(message, bytes):
             self.frame = message
         elif message.get("type") == "state":
             self.state = message
+        elif len(self.events) >= OUTBOX_LIMIT:
+            self.too_slow.set()
+            return
         else:
             self.events.append(message)
         self.wake.set()
@@ -109,13 +129,27 @@ class ConsoleApp:
         session: ConsoleSession,
         hub: Hub,
         allowed_origins: tuple[str, ...] = (),
+        allowed_hosts: tuple[str, ...] | None = None,
     ) -> None:
         self.app, self.token = app, token
         self.session, self.hub = session, hub
         self.allowed_origins = frozenset(o.rstrip("/").lower() for o in allowed_origins)
         """Other origins whose pages may drive the robots (a lab's dashboard)."""
+        self.allowed_hosts = None if allowed_hosts is None else frozenset(h.lower() for h in allowed_hosts)
+        """The host names it answers to (None: any, as on a public address, under a token)."""
 
     async def __call__(self, scope: Scope, receive: Receive, send: Send) -> None:
+        if scope["type"] in ("http", "websocket") and not self._known_host(scope):
+            host = _header(scope, b"host")
+            log.warning("console: refused a request for host %r", host)
+            if scope["type"] == "websocket":
+                await send({"type": "websocket.close", "code": 1008, "reason": "unknown host"})
+                return
+            await PlainTextResponse(
+                f"421: this console answers to {', '.join(sorted(self.allowed_hosts or ()))}, not {host!r}",
+                status_code=421,
+            )(scope, receive, send)
+            return
         if scope["type"] == "websocket" and not self._same_origin(scope):
             log.warning("console: refused a WebSocket from %s", _header(scope, b"origin"))
             await send({"type": "websocket.close", "code": 1008, "reason": "another origin's page"})
@@ -129,6 +163,19 @@ class ConsoleApp:
         await PlainTextResponse("401: a valid token is needed (?token=...)", status_code=401)(
             scope, receive, send
         )
+
+    def _known_host(self, scope: Scope) -> bool:
+        if self.allowed_hosts is None:
+            return True
+        host = (_header(scope, b"host") or "").lower()
+        name = (
+            host[1:].split("]")[0]
+            if host.startswith("[")
+            else host.rsplit(":", 1)[0]
+            if ":" in host
+            else host
+        )
+        return name in self.allowed_hosts
 
     def _same_origin(self, scope: Scope) -> bool:
         origin = _header(scope, b"origin")
@@ -160,9 +207,14 @@ def _header(scope: Scope, name: bytes) -> str | None:
 
 
 def create_app(
-    options: ConsoleOptions, *, token: str | None = None, allowed_origins: tuple[str, ...] = ()
+    options: ConsoleOptions,
+    *,
+    token: str | None = None,
+    allowed_origins: tuple[str, ...] = (),
+    allowed_hosts: tuple[str, ...] | None = None,
 ) -> ConsoleApp:
-    """The console for ``options``; its mission starts with the server and stops with it."""
+    """The console for ``options``; its mission starts with the server and stops with it.
+    ``allowed_hosts``: the host names it answers to (:data:`LOCAL_NAMES` for a local bind)."""
     hub = Hub()
     session = ConsoleSession(options, hub.publish)
 
@@ -216,28 +268,22 @@ def create_app(
         driving: set[int] = set()
         replies: set[asyncio.Task] = set()
         pump = asyncio.create_task(client.pump(websocket))
+        reader = asyncio.create_task(_read(websocket, client, session, driving, replies))
+        watchdog = asyncio.create_task(client.too_slow.wait())
         try:
             client.offer(await asyncio.wrap_future(session.hello()))
-            while True:
-                received = await websocket.receive()
-                if received["type"] == "websocket.disconnect":
-                    break
-                text: str | bytes = received.get("text") or received.get("bytes") or b""
-                try:
-                    message = parse(text)
-                except BadMessage as exc:
-                    reason = f"bad message: {exc}"
-                    client.offer({"type": "reply", "id": exc.message_id, "ok": False, "reason": reason})
-                    continue
-                if message.type == "drive":
-                    driving.add(message.robot)
-                task = asyncio.create_task(_reply(client, message, session))
-                replies.add(task)
-                task.add_done_callback(replies.discard)
-        except WebSocketDisconnect:
-            pass
+            await asyncio.wait((reader, watchdog), return_when=asyncio.FIRST_COMPLETED)
+            if client.too_slow.is_set():
+                log.warning("console: a browser left %d events unread: disconnected", OUTBOX_LIMIT)
+                pump.cancel()
+                with contextlib.suppress(Exception):
+                    await asyncio.wait_for(
+                        websocket.close(1008, f"too slow: {OUTBOX_LIMIT} messages unread; reload the page"),
+                        5.0,
+                    )
         finally:
-            pump.cancel()
+            for task in (pump, reader, watchdog):
+                task.cancel()
             hub.clients.discard(client)
             session.watchers -= 1
             for robot in driving:  # a browser gone never leaves a robot driving
@@ -254,27 +300,67 @@ def create_app(
         ],
         lifespan=lifespan,
     )
-    return ConsoleApp(app, token, session, hub, allowed_origins)
+    return ConsoleApp(app, token, session, hub, allowed_origins, allowed_hosts)
+
+
+async def _read(
+    websocket: WebSocket,
+    client: Client,
+    session: ConsoleSession,
+    driving: set[int],
+    replies: set[asyncio.Task],
+) -> None:
+    """The browser's commands, until it goes away or sends a frame that is not one."""
+    while True:
+        try:
+            received = await websocket.receive()
+        except WebSocketDisconnect:
+            return
+        if received["type"] == "websocket.disconnect":
+            if received.get("code") == 1007:
+                log.warning("console: closed a WebSocket (1007): a text frame that was not UTF-8")
+            return
+        if received.get("bytes") is not None:
+            await _refuse_frame(websocket, 1003, "binary frames are not commands")
+            return
+        text: str = received.get("text") or ""
+        if len(text) > MAX_MESSAGE_BYTES:
+            await _refuse_frame(
+                websocket, 1009, f"a message of {len(text)} characters; at most {MAX_MESSAGE_BYTES}"
+            )
+            return
+        try:
+            message = parse(text)
+        except BadMessage as exc:
+            client.offer(Reply(id=exc.message_id, ok=False, reason=f"bad message: {exc}").json_dict())
+            continue
+        if message.type not in URGENT and not client.budget.take():
+            client.offer(
+                Reply(
+                    id=message.id, command=message.type, ok=False, reason=client.budget.refusal()
+                ).json_dict()
+            )
+            continue
+        if message.type == "drive":
+            driving.add(message.robot)
+        task = asyncio.create_task(_reply(client, message, session))
+        replies.add(task)
+        task.add_done_callback(replies.discard)
+
+
+async def _refuse_frame(websocket: WebSocket, code: int, reason: str) -> None:
+    log.warning("console: closed a WebSocket (%d): %s", code, reason)
+    with contextlib.suppress(Exception):
+        await websocket.close(code, reason)
 
 
 async def _reply(client: Client, message: Any, session: ConsoleSession) -> None:
+    reply = Reply(id=message.id, command=message.type, ok=True)
     try:
-        result = await asyncio.wrap_future(session.submit(message))
-        client.offer(
-            {"type": "reply", "id": message.id, "command": message.type, "ok": True, "result": result}
-        )
+        reply.result = await asyncio.wrap_future(session.submit(message))
     except CommandRefused as exc:
-        client.offer(
-            {"type": "reply", "id": message.id, "command": message.type, "ok": False, "reason": str(exc)}
-        )
+        reply.ok, reply.reason = False, str(exc)
     except Exception as exc:  # a bug must not kill the browser's connection; it is logged and said
         log.exception("console command %s failed", message.type)
-        client.offer(
-            {
-                "type": "reply",
-                "id": message.id,
-                "command": message.type,
-                "ok": False,
-                "reason": f"error: {exc}",
-            }
-        )
+        reply.ok, reply.reason = False, f"error: {exc}"
+    client.offer(reply.json_dict())

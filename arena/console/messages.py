@@ -64,7 +64,8 @@ class Drive(_Message):
 
 
 class Twin(_Message):
-    """The twin's own controls (refused on the hardware backend)."""
+    """Pause and resume (the twin's: refused where the clock is the wall's), a fresh mission,
+    the table surveyed again."""
 
     type: Literal["pause", "resume", "reset", "survey"]
 

@@ -1,57 +1,67 @@
-"""The console's mission: the loop in its own thread, and what a browser sees of it.
+"""The console's mission: one thread that opens it, drives its loop, and ends it.
 
-One thread owns the mission. It runs the queued commands between ticks (the
-operator's, through the command surface, and the twin's own: pause, speed,
-reset, scenario, a box laid on the table), ticks, paces the twin to
-``speed`` times real time, and turns the mission's events into messages.
+The thread drives the mission through :class:`~stack.runtime.loop.MissionLoop`
+(the loop ``arena run`` drives), with the console's hooks: between ticks, the
+browsers' commands; after a tick, the state for the pages. A mission runs
+until a reset, a scenario switch, a reconnect or the console's end; then its
+robots are stopped, its results written (:mod:`arena.console.archive`) and the
+next one opened. A mission whose tick raises ends the same way, and the
+console waits for a reset.
+
+Commands come in two lanes. Stops (``stop_all``, ``stop``) go in the urgent
+lane: run first at the next round of the loop, never refused for load, and
+a paced twin's wait is cut short for them. Everything else waits in a bounded
+queue, a few per round, and is refused at once, saying so, when it is full.
+
 Frames are JPEG-encoded on a second thread, only while a browser watches, at
-``frame_hz``: the loop never waits for a browser.
-
-Messages go out through ``publish(message)``: a dict (sent as JSON) or bytes
-(a JPEG frame, announced by the state message before it). On every way out
-of the loop every robot is sent a stop.
+``frame_hz``: the loop never waits for a browser. Messages go out through
+``publish(message)``: a dict (sent as JSON) or bytes (a JPEG frame, announced
+by the state message before it).
 """
 
 from __future__ import annotations
 
-import base64
-import io
 import logging
 import math
 import threading
 import time
-import zipfile
 from collections.abc import Callable
-from concurrent.futures import Future, ThreadPoolExecutor
+from concurrent.futures import Future
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from stack.config.schema import ArenaConfig, PlannerConfig, RectObstacle
-from stack.messages import Frame
-from stack.planning.search import SearchProgress
+from arena.console.outbound import Crossings, Error, Finished, Hello, Hold, Lost, Plot, Route, State, Tree
+from arena.console.twin_controls import TwinControls
 from stack.runtime.backend import Backend, BackendOptions, BackendUnavailable
-from stack.runtime.call_queue import CallQueue
-from stack.runtime.events import (
-    CrossingsFound,
-    DeviceLost,
-    HoldChanged,
-    RobotFinished,
-    RoutePlanned,
-    Ticked,
-)
+from stack.runtime.call_queue import CallQueue, QueueFull
+from stack.runtime.events import CrossingsFound, DeviceLost, HoldChanged, RobotFinished, RoutePlanned, Ticked
 from stack.runtime.fleet import CommandRefused
+from stack.runtime.loop import CONSOLE, MissionLoop, Pacing
 from stack.runtime.mission import Mission
 
 if TYPE_CHECKING:
-    from arena.recording import RecordingListener, RunRecording
-    from arena.results import PositionLog
+    from arena.console.archive import ConsoleRun
+    from stack.config.schema import ArenaConfig, PlannerConfig
+    from stack.messages import Frame
+    from stack.planning.search import SearchProgress
 
 log = logging.getLogger(__name__)
 
 Publish = Callable[[dict[str, Any] | bytes], None]
+
+URGENT = frozenset({"stop_all", "stop"})
+"""Commands that go ahead of every queue."""
+QUEUE_LIMIT = 64
+"""Commands (other than stops) waiting for the loop, from every browser together."""
+PER_ROUND = 8
+"""Queued commands the loop runs between two ticks: a burst is spread over ticks, not one gap."""
+TREE_EVERY_S = 0.5
+"""Shortest wall time between two trees sent to the pages while a plan grows one."""
+IDLE_WAIT_S = 0.02
+"""How long the thread sleeps between two rounds of commands when no mission runs."""
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -91,30 +101,10 @@ def _then(future: Future, reply: Callable[[Any], dict[str, Any]]) -> Future:
     return replied
 
 
-TREE_EVERY_S = 0.5
-"""Shortest wall time between two trees sent to the pages while a plan grows one."""
-
-
-def _packed_tree(nodes: np.ndarray, parents: np.ndarray) -> dict[str, Any]:
-    """A tree for the page: its nodes as little-endian float32 (x, y) pairs and its parents as
-    int32, each base64 in the JSON. 20,000 nodes as JSON numbers were a megabyte to format in
-    the console's process and to parse in the page, four times a second: enough to hold up
-    the radio's frames past the firmware's watchdog, which stopped a robot driven by hand."""
-    count = len(parents)
-    return {
-        "count": count,
-        "nodes": base64.b64encode(np.asarray(nodes[:count], dtype="<f4").tobytes()).decode("ascii"),
-        "parents": base64.b64encode(np.asarray(parents[:count], dtype="<i4").tobytes()).decode("ascii"),
-    }
-
-
-def _age(now_s: float, then_s: float) -> float | None:
-    """Seconds since ``then_s``, or None before the first (JSON has no infinity)."""
-    return round(now_s - then_s, 3) if math.isfinite(then_s) else None
-
-
-def _round(points: Any, digits: int = 4) -> list:
-    return np.round(np.asarray(points, dtype=float), digits).tolist()
+def _refused(reason: str) -> Future:
+    refused: Future = Future()
+    refused.set_exception(CommandRefused(reason))
+    return refused
 
 
 class ConsoleSession:
@@ -123,143 +113,189 @@ class ConsoleSession:
         self.publish = publish
         self.watchers = 0
         """Browsers connected (frames are encoded only while there is one)."""
-        self.speed = options.speed
-        self.paused = False
+        self.pacing = Pacing(options.speed)
+        self.twin = TwinControls(self.pacing)
         self.error = ""
-        """Why there is no mission (a survey that failed), or ""."""
+        """Why there is no mission (a survey that failed, a device missing), or ""."""
+        self.ended_by = "console closed"
+        """How the last mission ends when the console closes (a signal says which)."""
         self.mission: Mission | None = None
         self.backend: Backend | None = None
         self.config: ArenaConfig | None = None
-        self.out: Path | None = None
+        self.run: ConsoleRun | None = None
+        self._loop: MissionLoop | None = None
         self._scenario = options.scenario
-        self._controls = CallQueue()
-        self._stop = threading.Event()
-        self._thread = threading.Thread(target=self._loop, name="console-loop", daemon=True)
-        self._frame_slot: tuple[np.ndarray, dict] | None = None
+        self._next: tuple[str, Future] | None = None
+        """The scenario to open once the running mission has ended, and who waits for it."""
+        self._urgent = CallQueue()
+        self._urgent_lock = threading.Lock()
+        self._urgent_pending: dict[tuple, Future] = {}
+        self._controls = CallQueue(QUEUE_LIMIT)
+        self._closing = threading.Event()
+        self._thread = threading.Thread(target=self._main, name="console-loop", daemon=True)
+        self._frame_slot: tuple[np.ndarray, State] | None = None
         self._frame_ready = threading.Event()
         self._encoder = threading.Thread(target=self._encode_loop, name="console-jpeg", daemon=True)
-        self._plots = ThreadPoolExecutor(max_workers=1, thread_name_prefix="console-plots")
         self._last_frame: Frame | None = None
-        self._recording: RunRecording | None = None
-        self._listener: RecordingListener | None = None
-        self._positions: PositionLog | None = None
-        self._opened_wall = 0.0
         self._batteries_asked_s = -math.inf
         self._last_sent_s = -math.inf
-        self._pace_origin: tuple[float, float] | None = None
         self._frames_sent = 0
         self._tree_sent_s = -math.inf
         self.ready = threading.Event()
         """Set once the first mission is up (or failed to come up)."""
+
+    @property
+    def out(self) -> Path | None:
+        return None if self.run is None else self.run.out
 
     # ------------------------------------------------------------ lifecycle
     def start(self) -> None:
         self._thread.start()
         self._encoder.start()
 
-    def close(self, timeout_s: float = 10.0) -> None:
-        """Stop the loop (every robot gets a stop) and the helper threads."""
-        self._stop.set()
+    def close(self, timeout_s: float = 30.0) -> None:
+        """End the mission (every robot gets a stop, its results are written) and the threads."""
+        self._closing.set()
+        loop = self._loop
+        if loop is not None:
+            loop.stop(self.ended_by)
         self._frame_ready.set()
         if self._thread.is_alive():
             self._thread.join(timeout_s)
         self._encoder.join(timeout_s)
-        self._plots.shutdown(wait=True)
 
     # ------------------------------------------------------- from the web side
     def submit(self, message: Any) -> Future:
         """Queue a validated client message for the loop thread; the future holds the reply's
         result (a dict) or the refusal. A plan's reply comes when the plan is installed, while
         the loop goes on ticking."""
+        if message.type in URGENT:
+            return self._urgently(message)
+        try:
+            queued = self._controls.put(lambda: self._handle(message))
+        except QueueFull:
+            return _refused(
+                f"busy: {QUEUE_LIMIT} commands are waiting for the loop; this one was not queued"
+                " (stops always are)"
+            )
         reply: Future = Future()
 
         def answered(queued: Future) -> None:
             error = queued.exception()
             if error is not None:
                 reply.set_exception(error)
-            elif isinstance(queued.result(), Future):  # a plan: answered once it is installed
+            elif isinstance(queued.result(), Future):  # a plan, a reset: answered once it is done
                 _forward(queued.result(), reply)
             else:
                 reply.set_result(queued.result())
 
-        self._controls.put(lambda: self._handle(message)).add_done_callback(answered)
+        queued.add_done_callback(answered)
         return reply
 
+    def _urgently(self, message: Any) -> Future:
+        """A stop, ahead of every queue. The same stop asked again before it ran shares its
+        future (a flood of stops costs one)."""
+        key = (message.type, getattr(message, "robot", None))
+        with self._urgent_lock:
+            pending = self._urgent_pending.get(key)
+            if pending is not None:
+                return pending
+
+            def run() -> dict[str, Any]:
+                with self._urgent_lock:
+                    self._urgent_pending.pop(key, None)
+                return self._stop(message)
+
+            future = self._urgent.put(run)
+            self._urgent_pending[key] = future
+        loop = self._loop
+        if loop is not None:
+            loop.wake()
+        return future
+
     def hello(self) -> Future:
-        """The full picture a newly connected browser needs, built on the loop thread."""
-        return self._controls.put(self._hello)
+        """The full picture a newly connected browser needs, built on the loop thread (in the
+        urgent lane: a flood of commands never keeps a new page waiting)."""
+        return self._urgent.put(self._hello)
 
     def download(self) -> Future:
-        """The run folder as a zip archive (results written first), built on the loop thread."""
-        return self._controls.put(self._archive)
+        """The run folder as a zip archive, results written first from a snapshot the loop
+        takes; the writing and zipping are done off the loop."""
+        run = self.run
+        if run is None:
+            return _refused(f"no mission: {self.error or 'the console is starting'}")
+        return run.archive_later(self._urgent.put)
 
     def plot_path(self, robot_id: int) -> Path | None:
-        if self.out is None:
-            return None
-        path = self.out / f"robot_{robot_id}.png"
-        return path if path.is_file() else None
+        return None if self.run is None else self.run.plot_path(robot_id)
 
-    # ------------------------------------------------------------------ loop
-    def _loop(self) -> None:
+    # ------------------------------------------------------------------ thread
+    def _main(self) -> None:
+        from stack.config import load_config
+
         try:
-            self._open(self._scenario)
+            self._open(load_config(self._scenario))
             self.ready.set()
-            while not self._stop.is_set():
-                self._controls.run_pending()
-                mission = self.mission
-                if mission is None or self.paused:
+            while not self._closing.is_set():
+                loop = self._loop
+                if loop is not None:
+                    self._drive(loop)
+                else:
+                    self._take_commands()
                     self._send_state(idle=True)
-                    self._stop.wait(0.02)
-                    continue
-                mission.commands.run_pending()
-                self._ask_batteries(mission)
-                mission.tick()
-                self._pace()
-                self._send_state()
+                    self._closing.wait(IDLE_WAIT_S)
+                if self._next is not None and not self._closing.is_set():
+                    self._open_next()
         except Exception as exc:
             log.exception("the console's loop stopped")
             self.error = f"the loop stopped: {exc}"
-            self.publish({"type": "error", "message": self.error})
+            self.publish(Error(message=self.error).json_dict())
         finally:
             self.ready.set()
             self._shut()
-            self._controls.fail_pending(CommandRefused("the console is shutting down"))
+            refusal = CommandRefused("the console is shutting down")
+            self._controls.fail_pending(refusal)
+            self._urgent.fail_pending(refusal)
+            if self._next is not None:
+                self._next[1].set_exception(refusal)
 
-    def _ask_batteries(self, mission: Mission) -> None:
+    def _drive(self, loop: MissionLoop) -> None:
+        """Run the mission's loop until it is stopped; then end the mission, its results written."""
+        mission = loop.mission
+        try:
+            report = loop.run()
+        except Exception as exc:  # the mission ends (its robots stopped); the console goes on
+            log.exception("the console's mission stopped on an error")
+            self.error = f"the mission stopped on an error: {exc}; reset to open it again"
+            self.publish(Error(message=self.error).json_dict())
+            report = mission.report(time.perf_counter() - (self.run.opened_wall if self.run else 0.0))
+            mission.ended_by = "error"
+        if self.run is not None:
+            self.run.finish(report, mission.ended_by)
+        self._shut()
+        if self.error:
+            self.publish(self._hello())
+
+    def _take_commands(self) -> None:
+        """Between two ticks: every stop, then a few queued commands."""
+        self._urgent.run_pending()
+        self._controls.run_pending(PER_ROUND)
+
+    def _ask_batteries(self) -> None:
+        mission = self.mission
         now = time.perf_counter()
-        if now - self._batteries_asked_s >= self.options.battery_every_s:
+        if mission is not None and now - self._batteries_asked_s >= self.options.battery_every_s:
             self._batteries_asked_s = now
             for rid in mission.ids:
                 mission.commands.battery(rid)
 
-    def _pace(self) -> None:
-        """Twin: hold the loop to ``speed`` simulated seconds per wall second."""
-        if self.speed is None or self.mission is None or self.options.backend != "twin":
-            return
-        now_sim, now_wall = self.mission.clock.now(), time.perf_counter()
-        if self._pace_origin is None:
-            self._pace_origin = (now_sim, now_wall)
-            return
-        sim0, wall0 = self._pace_origin
-        ahead = wall0 + (now_sim - sim0) / self.speed - now_wall
-        if ahead > 0:
-            self._stop.wait(ahead)
-        elif ahead < -0.5:  # far behind (a long plan): start pacing anew, do not race
-            self._pace_origin = (now_sim, now_wall)
-
     # --------------------------------------------------------------- missions
-    def _open(self, scenario: str) -> None:
+    def _open(self, config: ArenaConfig) -> None:
         from arena.backends import open_backend
-        from arena.recording import RecordingListener, RunRecording
-        from arena.results import PositionLog
-        from arena.run_folders import new_run_folder
-        from stack.config import load_config
+        from arena.console.archive import ConsoleRun
 
-        self._shut()
         self.error = ""
-        config = load_config(scenario)
         self.config = config
-        self._scenario = scenario
         try:
             backend = open_backend(self.options.backend, config, self.options.backend_options)
         except BackendUnavailable as exc:
@@ -270,66 +306,91 @@ class ConsoleSession:
         self.backend = backend
         # The operator's plans run in the mission's planning process (plan_later), so the fleet
         # planner's own pool of workers would stand idle.
-        mission = Mission(
-            config, backend, feedback="camera", seed=self.options.backend_options.seed, planner_workers=1
-        )
+        seed = self.options.backend_options.seed
+        mission = Mission(config, backend, feedback="camera", seed=seed, planner_workers=1)
         self.mission = mission
-        self.out = new_run_folder(self.options.out_root, f"console-{config.scenario.name}")
-        self._positions = PositionLog(truth=backend.truth)
-        self._recording = RunRecording(
-            self.out / "recording.rrd", config, name=f"console {config.scenario.name}"
-        )
-        self._listener = RecordingListener(self._recording, mission.ids, truth=backend.truth)
-        self._listener.subscribe(mission.bus)
+        self.run = ConsoleRun(self.options.out_root, config, mission, seed, self._plotted)
         bus = mission.bus
-        bus.subscribe(self._positions.on_tick, Ticked)
         bus.subscribe(self._on_tick, Ticked)
         bus.subscribe(self._on_route, RoutePlanned)
         bus.subscribe(self._on_hold, HoldChanged)
         bus.subscribe(self._on_crossings, CrossingsFound)
         bus.subscribe(self._on_finished, RobotFinished)
         bus.subscribe(self._on_lost, DeviceLost)
-        self._pace_origin = None
-        self._opened_wall = time.perf_counter()
-        self.paused = False
+        self.pacing.resume()
         try:
             mission.survey()
-            mission.started_s = mission.clock.now()
             mission.commands.jobs.prestart()
-            mission.settle_heap()
         except Exception as exc:
             self.error = str(exc)
             log.warning("console: %s", exc)
             self._shut()
+            self.publish(self._hello())
+            return
+        loop = MissionLoop(mission, pacing=self.pacing if backend.simulated_clock else None, ending=CONSOLE)
+        loop.between_ticks += [self._take_commands, self._ask_batteries]
+        loop.after_tick.append(self._send_state)
+        loop.while_paused.append(lambda: self._send_state(idle=True))
+        self._loop = loop
         self.publish(self._hello())
 
+    def _open_next(self) -> None:
+        from stack.config import load_config
+
+        assert self._next is not None
+        scenario, waiting = self._next
+        self._next = None
+        self._shut()
+        try:
+            self._open(load_config(scenario))
+        except Exception as exc:
+            waiting.set_exception(exc)
+            raise
+        self._scenario = scenario
+        if self.mission is None:
+            waiting.set_exception(CommandRefused(self.error))
+        else:
+            waiting.set_result(None)
+
+    def _reopen(self, scenario: str, why: str) -> Future:
+        """End the running mission (its robots stopped, its results written) and open
+        ``scenario``; the future is done once the new one is up."""
+        opened: Future = Future()
+        self._next = (scenario, opened)
+        if self._loop is not None:
+            self._loop.stop(why)
+        return opened
+
     def _shut(self) -> None:
-        """Stop every robot and close the current mission, its recording and its backend."""
-        mission, backend = self.mission, self.backend
-        self.mission = None
-        self.backend = None
-        if mission is not None:
-            try:
-                mission.commands.stop_all()
-                mission.safety.end(mission.clock.now())
-            finally:
+        """Close the mission (its loop has stopped every robot), its run folder and its backend."""
+        mission, backend, run = self.mission, self.backend, self.run
+        self.mission, self.backend, self._loop = None, None, None
+        try:
+            if mission is not None:
                 mission.close()
-        if backend is not None:
-            backend.close()
-        if self._listener is not None:
-            self._listener.close()
-            self._listener = None
-        if self._recording is not None:
-            self._recording.close()
-            self._recording = None
+        finally:
+            if backend is not None:
+                backend.close()
+            if run is not None:
+                run.close()
 
     # ------------------------------------------------------------- commands
+    def _stop(self, message: Any) -> dict[str, Any]:
+        mission = self.mission
+        if mission is None:
+            return {"stopped": "no mission is running: its robots were stopped as it ended"}
+        if message.type == "stop_all":
+            mission.commands.stop_all()
+        else:
+            mission.commands.stop(message.robot)
+        return {"iteration": mission.iterations}
+
     def _handle(self, message: Any) -> dict[str, Any] | Future:
         kind = message.type
-        if kind in ("pause", "resume", "reset", "speed", "scenario", "add_box"):
-            return self._twin_control(message)
-        if kind == "reconnect":
-            return self._reconnect()
+        if kind in ("pause", "resume", "speed", "add_box"):
+            return self.twin.handle(message, self.mission, self.backend)
+        if kind in ("reset", "scenario", "reconnect"):
+            return self._switch(message)
         if kind == "survey":
             return self._survey()
         mission = self._need_mission()
@@ -369,14 +430,28 @@ class ConsoleSession:
             )
         if kind == "start_all":
             return {"started": commands.start_all()}
-        if kind == "stop_all":
-            commands.stop_all()
-            return {}
         if kind == "drive":
             commands.drive(message.robot, message.v_m_s, message.w_rad_s)
             return {}
-        getattr(commands, kind)(message.robot)  # start, stop, override, battery, cancel_plan
+        getattr(commands, kind)(message.robot)  # start, override, battery, cancel_plan
         return {}
+
+    def _switch(self, message: Any) -> Future:
+        """Reset, another scenario, or the devices opened again (on any backend: on the table
+        a reset is a fresh mission and run folder, its robots stopped): checked first (a
+        refusal changes nothing), then the running mission ends and the next one opens."""
+        from stack.config import ConfigError, load_config
+
+        kind = message.type
+        if kind == "reconnect" and self.mission is not None and self.mission.lost is None:
+            raise CommandRefused("nothing is lost: the devices are open")
+        scenario = message.name if kind == "scenario" else self._scenario
+        try:
+            load_config(scenario)
+        except ConfigError as exc:
+            raise CommandRefused(str(exc)) from None
+        reply = {"reconnected": True} if kind == "reconnect" else self.twin.state()
+        return _then(self._reopen(scenario, kind), lambda _: reply)
 
     def _need_mission(self) -> Mission:
         if self.mission is None:
@@ -384,6 +459,8 @@ class ConsoleSession:
         return self.mission
 
     def _planner_params(self, message: Any) -> PlannerConfig:
+        from stack.config.schema import PlannerConfig
+
         assert self.config is not None
         wanted = {
             "planner": message.planner,
@@ -397,69 +474,6 @@ class ConsoleSession:
             return PlannerConfig.model_validate(tree)
         except ValueError as exc:
             raise CommandRefused(f"planner settings: {exc.errors()[0]['msg']}") from None  # type: ignore[attr-defined]
-
-    def _twin_control(self, message: Any) -> dict[str, Any]:
-        kind = message.type
-        if self.options.backend != "twin":
-            raise CommandRefused(f"{kind}: a control of the twin's; this console drives the real table")
-        if kind == "pause":
-            self.paused = True
-            if self.mission is not None:
-                self.mission.commands.stop_all()
-        elif kind == "resume":
-            self.paused = False
-            self._pace_origin = None
-        elif kind == "speed":
-            self.speed = None if message.speed == "max" else float(message.speed)
-            self._pace_origin = None
-        elif kind == "reset":
-            self._open(self._scenario)
-        elif kind == "scenario":
-            from stack.config import ConfigError
-
-            try:
-                self._open(message.name)
-            except ConfigError as exc:
-                raise CommandRefused(str(exc)) from None
-        elif kind == "add_box":
-            self._add_box(message)
-        return {"paused": self.paused, "speed": self.speed}
-
-    def _add_box(self, message: Any) -> None:
-        assert self.config is not None
-        mission = self._need_mission()
-        box = RectObstacle(
-            kind="rect", center_m=message.center_m, size_m=message.size_m, angle_deg=message.angle_deg
-        )
-        from stack.geometry import obstacle_outline, signed_distance_to_polygon
-
-        outline = obstacle_outline(box)
-        w, h = self.config.table.width_m, self.config.table.height_m
-        if (
-            outline[:, 0].min() < 0
-            or outline[:, 1].min() < 0
-            or outline[:, 0].max() > w
-            or outline[:, 1].max() > h
-        ):
-            raise CommandRefused("the box must lie on the table")
-        reach = self.config.robot.body_size_m * math.sqrt(0.5)
-        truth = (
-            self.backend.truth() if self.backend is not None and self.backend.truth else mission.poses.poses
-        )
-        for rid, pose in zip(mission.ids, truth, strict=True):
-            if signed_distance_to_polygon(pose[:2], outline) < reach:
-                raise CommandRefused(f"the box would land on robot {rid}")
-        assert self.backend is not None and self.backend.add_obstacle is not None
-        self.backend.add_obstacle(box)
-
-    def _reconnect(self) -> dict[str, Any]:
-        """Open the devices again after one was lost (a new mission, robots stopped)."""
-        if self.mission is not None and self.mission.lost is None:
-            raise CommandRefused("nothing is lost: the devices are open")
-        self._open(self._scenario)
-        if self.mission is None:
-            raise CommandRefused(f"reconnect: {self.error}")
-        return {"reconnected": True}
 
     def _survey(self) -> dict[str, Any]:
         mission = self._need_mission()
@@ -481,108 +495,30 @@ class ConsoleSession:
         if now - self._tree_sent_s < TREE_EVERY_S:
             return
         self._tree_sent_s = now
-        self.publish(
-            {
-                "type": "tree",
-                "robot": robot_id,
-                **_packed_tree(progress.tree_nodes, progress.tree_parents),
-                "max": progress.max_nodes,
-                "solved": progress.solved,
-            }
-        )
+        self.publish(Tree.of(robot_id, progress).json_dict())
 
     def _on_route(self, event: RoutePlanned) -> None:
-        self.publish(_route_message(event.robot_id, event.result, event.route_m, event.replanned))
+        self.publish(Route.of(event.robot_id, event.result, event.route_m, event.replanned).json_dict())
 
     def _on_hold(self, event: HoldChanged) -> None:
-        self.publish({"type": "hold", "t_s": round(event.t_s, 3), **event.hold.as_json()})
+        self.publish(Hold(t_s=round(event.t_s, 3), **event.hold.as_json()).json_dict())
 
     def _on_lost(self, event: DeviceLost) -> None:
-        """Every robot stops where it is (routed robots stay routed, to start again once the
-        devices are back), confirmed where the radio still can; the page is told at once."""
-        self.publish({"type": "lost", **event.as_json()})
-        mission = self.mission
-        if mission is not None:
-            mission.commands.stop_all()
-            if event.what != "coordinator":
-                mission.stop_robots()
+        """The page is told at once (the loop stops the robots: :class:`MissionLoop`)."""
+        self.publish(Lost(**event.as_json()).json_dict())
 
     def _on_crossings(self, event: CrossingsFound) -> None:
-        self.publish({"type": "crossings", "crossings": [c.as_json() for c in event.crossings]})
+        self.publish(Crossings(crossings=[c.as_json() for c in event.crossings]).json_dict())
 
     def _on_finished(self, event: RobotFinished) -> None:
-        mission = self.mission
-        if mission is None or self.out is None:
-            return
-        self.publish(
-            {"type": "finished", "robot": event.robot_id, "reached": event.reached, "reason": event.reason}
-        )
-        if event.reached:
-            rows = list(mission.records.rows(event.robot_id))
-            self._plots.submit(self._plot, event.robot_id, rows, self.out)
+        self.publish(Finished(robot=event.robot_id, reached=event.reached, reason=event.reason).json_dict())
 
-    def _plot(self, robot_id: int, rows: list, out: Path) -> None:
-        from arena.plot_data import draw_robot, robot_series
-        from stack.runtime.records import RunRecords
-
-        records = RunRecords()
-        for row in rows:
-            records.add(robot_id, row)
-        draw_robot(out / f"robot_{robot_id}.png", robot_id, robot_series(records, robot_id))
-        self.publish({"type": "plot", "robot": robot_id, "url": f"/plots/{robot_id}.png?v={len(rows)}"})
+    def _plotted(self, robot_id: int, rows: int) -> None:
+        self.publish(Plot(robot=robot_id, url=f"/plots/{robot_id}.png?v={rows}").json_dict())
 
     # --------------------------------------------------------------- state
-    def _state(self) -> dict[str, Any]:
-        mission = self.mission
-        state: dict[str, Any] = {
-            "type": "state",
-            "paused": self.paused,
-            "speed": self.speed,
-            "error": self.error,
-            "wall_ms": time.time() * 1e3,
-        }
-        if mission is None:
-            return state
-        assert self.config is not None
-        holds = mission.safety.open
-        battery = self.config.robot.battery
-        stats = mission.radio.delivery_rates()
-        robots = []
-        for k, rid in enumerate(mission.ids):
-            slot = mission.fleet.slots[rid]
-            hold = holds.get(rid)
-            rows = mission.records.rows(rid)
-            last = rows[-1] if rows else None
-            reading = mission.batteries.get(rid)
-            robots.append(
-                {
-                    "id": rid,
-                    "state": mission.fleet.shown(rid, holds),
-                    "reason": slot.reason,
-                    "hold": hold.reason.name.lower() if hold else "",
-                    "hold_text": hold.reason.value if hold else "",
-                    "hold_by": list(hold.by) if hold else [],
-                    "pose": _round(mission.poses.poses[k], 4),
-                    "seen": bool(mission.clock.now() - mission.poses.last_seen_s[k] <= 0.5),
-                    "v_m_s": round(last.v_m_s, 4) if last else 0.0,
-                    "w_rad_s": round(last.w_rad_s, 3) if last else 0.0,
-                    "goal": None if slot.goal_m is None else _round(slot.goal_m, 4),
-                    "battery_v": None if reading is None else round(reading.volts, 3),
-                    "battery_pct": None
-                    if reading is None
-                    else round(reading.percent(battery.empty_v, battery.full_v)),
-                    "delivery": stats.get(rid),
-                    "replans": slot.replans,
-                }
-            )
-        now = mission.clock.now()
-        state.update(
-            t_s=round(now - mission.started_s, 3),
-            robots=robots,
-            lost=None if mission.lost is None else mission.lost.as_json(),
-            frame_age_s=_age(now, mission.poses.last_frame_s),
-        )
-        return state
+    def _state(self) -> State:
+        return State.of(self.mission, paused=self.pacing.paused, speed=self.pacing.speed, error=self.error)
 
     def _send_state(self, idle: bool = False) -> None:
         if self.watchers == 0:  # nobody to tell: no state built, no frame encoded
@@ -599,12 +535,12 @@ class ConsoleSession:
             self._last_frame = None
             self._frame_ready.set()
         else:
-            self.publish(state)
+            self.publish(state.json_dict())
 
     def _encode_loop(self) -> None:
         import cv2
 
-        while not self._stop.is_set():
+        while not self._closing.is_set():
             self._frame_ready.wait()
             self._frame_ready.clear()
             slot, self._frame_slot = self._frame_slot, None
@@ -618,103 +554,30 @@ class ConsoleSession:
             if not ok:
                 continue
             self._frames_sent += 1
-            state["frame"] = self._frames_sent
-            state["wall_ms"] = time.time() * 1e3
-            self.publish(state)
+            state.frame = self._frames_sent
+            state.wall_ms = time.time() * 1e3
+            self.publish(state.json_dict())
             self.publish(jpeg.tobytes())
 
     def _hello(self) -> dict[str, Any]:
-        """Everything a page draws that changes seldom: table, homography, map, routes."""
         from stack.config import SCENARIO_DIR
-        from stack.perception.annotate import guard_band_edges
         from stack.planning.registry import PLANNERS
 
-        hello: dict[str, Any] = {
-            "type": "hello",
-            "backend": self.options.backend,
-            "scenario": self.config.scenario.name if self.config is not None else self._scenario,
-            "scenarios": sorted(
-                {p.stem for p in SCENARIO_DIR.glob("*.toml")}
-                | ({self.config.scenario.name} if self.config is not None else set())
-            ),
-            "planners": list(PLANNERS.names()),
-            "error": self.error,
-            "paused": self.paused,
-            "speed": self.speed,
-        }
         config, mission = self.config, self.mission
-        if config is None:
-            return hello
-        inverse = mission.perception.calibration.table_to_pixels if mission is not None else None
-        hello.update(
-            table_m=[config.table.width_m, config.table.height_m],
-            image_px=[config.camera.width_px, config.camera.height_px],
-            frame_width_px=min(self.options.frame_width_px, config.camera.width_px),
-            table_to_pixel=None if inverse is None else np.asarray(inverse).tolist(),
-            circles={
-                "radius_m": config.safety.circle_radius_m,
-                "front_m": config.safety.front_offset_m,
-                "rear_m": config.safety.rear_offset_m,
-            },
-            robot_size_m=config.robot.body_size_m,
-            planner=config.planner.model_dump(),
-            drive={"max_v_m_s": round(mission.commands.max_speed_m_s, 4) if mission else 0.25},
-            manual_timeout_s=config.safety.manual_timeout_s,
+        hello = Hello(
+            backend=self.options.backend,
+            scenario=config.scenario.name if config is not None else self._scenario,
+            scenarios=sorted(
+                {p.stem for p in SCENARIO_DIR.glob("*.toml")}
+                | ({config.scenario.name} if config is not None else set())
+            ),
+            planners=list(PLANNERS.names()),
+            error=self.error,
+            paused=self.pacing.paused,
+            speed=self.pacing.speed,
         )
-        if mission is None:
-            return hello
-        occupancy = mission.routes.occupancy
-        hello.update(
-            robots=mission.ids,
-            obstacles=[_round(o) for o in mission.routes.obstacles],
-            guard_band=[_round(e) for e in guard_band_edges(occupancy)] if occupancy is not None else [],
-            routes=[
-                _route_message(rid, slot.plan, slot.progress.route, slot.replans > 0)
-                for rid, slot in mission.fleet.slots.items()
-                if slot.plan is not None and slot.progress is not None
-            ],
-            tracks={
-                str(rid): _round([[r.x_m, r.y_m] for r in mission.records.rows(rid)[::10]], 4)
-                for rid in mission.ids
-            },
-            crossings=[c.as_json() for c in mission.routes.crossings],
-            plots=[rid for rid in mission.ids if self.plot_path(rid) is not None],
-        )
-        return hello
-
-    def _archive(self) -> bytes:
-        from arena.results import summarise, write_results
-
-        mission = self._need_mission()
-        assert self.config is not None and self.out is not None
-        report = mission.report(
-            mission.clock.now() - mission.started_s, time.perf_counter() - self._opened_wall
-        )
-        assert self._positions is not None
-        summary = summarise(
-            self.config, mission, report, self._positions, seed=self.options.backend_options.seed
-        )
-        write_results(self.out, self.config, mission, summary)
-        if self._listener is not None and self._recording is not None:
-            self._listener.flush()
-            self._recording.flush()
-        buffer = io.BytesIO()
-        with zipfile.ZipFile(buffer, "w", zipfile.ZIP_DEFLATED) as archive:
-            for path in sorted(self.out.iterdir()):
-                archive.write(path, f"{self.out.name}/{path.name}")
-        return buffer.getvalue()
-
-
-def _route_message(robot_id: int, result: Any, route_m: np.ndarray, replanned: bool) -> dict[str, Any]:
-    return {
-        "type": "route",
-        "robot": robot_id,
-        "route": _round(result.route),
-        "waypoints": len(route_m),
-        "tree": _packed_tree(result.tree_nodes, result.tree_parents),
-        "solved": result.solved,
-        "cost_m": round(result.cost, 4),
-        "time_s": round(result.time_s, 4),
-        "goal_distance_m": round(result.goal_distance_m, 4),
-        "replanned": replanned,
-    }
+        if config is not None:
+            hello.describe_table(config, mission, self.options.frame_width_px)
+        if mission is not None:
+            hello.describe_mission(mission, [rid for rid in mission.ids if self.plot_path(rid) is not None])
+        return hello.json_dict()

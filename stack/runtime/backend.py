@@ -123,6 +123,9 @@ class Backend:
     """Ground-truth contacts so far, where the backend knows them."""
     add_obstacle: Callable[[Obstacle], None] | None = None
     """Lay an obstacle on the table, where the backend can (the twin)."""
+    simulated_clock: bool = False
+    """Its clock is simulated (the twin): the loop may pace it to a speed, or pause it. A real
+    table's clock is the wall's, and its devices pace the loop."""
     closers: list[Callable[[], None]] = field(default_factory=list)
     """Called in order by :meth:`close` (the radio first: closing it stops the robots)."""
 

@@ -13,20 +13,34 @@ from concurrent.futures import Future
 from typing import Any
 
 
+class QueueFull(RuntimeError):
+    """A bounded queue holds as many calls as it may: this one was not queued."""
+
+
 class CallQueue:
-    def __init__(self) -> None:
-        self._calls: queue.SimpleQueue[tuple[Callable[[], Any], Future]] = queue.SimpleQueue()
+    def __init__(self, limit: int | None = None) -> None:
+        """``limit``: the most calls it holds (None: no bound)."""
+        self.limit = limit
+        self._calls: queue.Queue[tuple[Callable[[], Any], Future]] = queue.Queue(limit or 0)
 
     def put(self, call: Callable[[], Any]) -> Future:
-        """Queue ``call()`` (from any thread); the future completes when the loop has run it."""
+        """Queue ``call()`` (from any thread); the future completes when the loop has run it.
+        Raises :class:`QueueFull` when the queue is at its limit."""
         future: Future = Future()
-        self._calls.put((call, future))
+        try:
+            self._calls.put_nowait((call, future))
+        except queue.Full:
+            raise QueueFull(f"{self.limit} calls are queued already") from None
         return future
 
-    def run_pending(self) -> int:
-        """Run the queued calls (on the loop's thread); returns how many were taken."""
+    def __len__(self) -> int:
+        return self._calls.qsize()
+
+    def run_pending(self, most: int | None = None) -> int:
+        """Run the queued calls (on the loop's thread), at most ``most`` of them (None: all
+        queued); returns how many were taken."""
         done = 0
-        while True:
+        while most is None or done < most:
             try:
                 call, future = self._calls.get_nowait()
             except queue.Empty:
@@ -38,6 +52,7 @@ class CallQueue:
                 future.set_result(call())
             except Exception as exc:  # the caller gets every failure through its future
                 future.set_exception(exc)
+        return done
 
     def fail_pending(self, error: Exception) -> None:
         """Refuse every call still queued with ``error`` (the loop is going away)."""

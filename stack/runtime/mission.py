@@ -16,8 +16,9 @@ robots are), :class:`~stack.runtime.fleet.Fleet` (their states),
 :class:`~stack.runtime.commands.CommandSurface`,
 :class:`~stack.runtime.records.RunRecords` and the report builder.
 
-On every way out of :meth:`Mission.run` (the end, an exception, Ctrl-C)
-every robot is sent a stop.
+The mission knows how to tick; :mod:`stack.runtime.loop` is what ticks it,
+for every way a mission is run. On every way out of the loop (the end, an
+exception, Ctrl-C) every robot is sent a stop.
 """
 
 from __future__ import annotations
@@ -25,7 +26,6 @@ from __future__ import annotations
 import gc
 import logging
 import math
-import time
 from collections.abc import Callable
 
 import numpy as np
@@ -44,8 +44,9 @@ from stack.runtime.poses import FleetPoses
 from stack.runtime.prediction import PosePredictor
 from stack.runtime.records import RunRecords, TickRow
 from stack.runtime.replanner import Replanner
-from stack.runtime.report import MissionReport, robot_report
+from stack.runtime.report import MissionReport
 from stack.runtime.routes import Routes
+from stack.runtime.snapshot import MissionSnapshot
 from stack.runtime.stopping import StopOutcome, stop_and_confirm
 from stack.runtime.survey import Survey, survey
 from stack.runtime.timing_log import TimingLog
@@ -290,35 +291,12 @@ class Mission:
 
     # ------------------------------------------------------------- runs
     def run(self, duration_s: float, progress: Callable[[float], None] | None = None) -> MissionReport:
-        """Loop until every robot is done, failed or idle, or ``duration_s`` of backend time
-        passes. Every robot gets a stop however the loop ends."""
-        self.settle_heap()
-        wall = time.perf_counter()
-        self.started_s = self.clock.now()
-        self.ended_by = ""
-        try:
-            while self.clock.now() - self.started_s < duration_s:
-                self.commands.run_pending()
-                if self.fleet.settled():
-                    self.ended_by = "finished"
-                    break
-                self.tick()
-                if self.lost is not None:
-                    self.ended_by = f"{self.lost.what} lost"
-                    break
-                if progress is not None:
-                    progress(self.clock.now() - self.started_s)
-        finally:
-            now = self.clock.now()
-            self.stop_robots()
-            self.safety.end(now)
-        self.ended_by = self.ended_by or "time ran out"
-        for rid, slot in self.fleet.slots.items():
-            if slot.state in (RobotState.RUNNING, RobotState.MANUAL):
-                why = f"time ran out after {duration_s:.0f} s" if self.lost is None else self.ended_by
-                self.fleet.move(rid, RobotState.FAILED, now, why)
-                self.bus.publish(RobotFinished(now, rid, False, slot.reason))
-        return self.report(now - self.started_s, time.perf_counter() - wall)
+        """Loop until every robot is done, failed or idle, a device is lost, or ``duration_s``
+        of backend time passes (:class:`~stack.runtime.loop.MissionLoop` with a run's ending).
+        Every robot gets a stop however the loop ends."""
+        from stack.runtime.loop import MissionLoop
+
+        return MissionLoop(self).run(duration_s, progress)
 
     @property
     def lost(self) -> DeviceLost | None:
@@ -339,28 +317,14 @@ class Mission:
         it never began."""
         self.stops = stop_and_confirm(self.radio, self.clock)
 
-    def report(self, duration_s: float, wall_s: float) -> MissionReport:
-        robots = {
-            rid: robot_report(self.records, self.fleet, rid, self.safety.log)
-            for rid in self.ids
-            if rid in self.records.robots()
-        }
-        return MissionReport(
-            duration_s=duration_s,
-            wall_s=wall_s,
-            iterations=self.iterations,
-            robots=robots,
-            holds=[h.as_json() for h in self.safety.log],
-            crossings=[c.as_json() for c in self.routes.crossings],
-            real_time_factor=duration_s / wall_s if wall_s > 0 else math.inf,
-            timing={
-                **self.timing.as_json(),
-                "predict_poses": self.predictor is not None,
-                "configured": self.config.timing.model_dump(),
-            },
-            lost=None if self.lost is None else self.lost.as_json(),
-            stops={rid: outcome.as_json() for rid, outcome in self.stops.items()},
-        )
+    def snapshot(self, now_s: float | None = None) -> MissionSnapshot:
+        """What the mission has done up to ``now_s`` (default: now), to read off the loop
+        (:mod:`stack.runtime.snapshot`)."""
+        return MissionSnapshot.of(self, now_s)
+
+    def report(self, wall_s: float, now_s: float | None = None) -> MissionReport:
+        """The figures up to ``now_s`` (default: now); ``wall_s``: the wall time they took."""
+        return self.snapshot(now_s).report(wall_s)
 
     def close(self) -> None:
         self.commands.jobs.close()

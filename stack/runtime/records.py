@@ -53,6 +53,13 @@ class RunRecords:
     def add(self, robot_id: int, row: TickRow) -> None:
         self._rows[robot_id].append(row)
 
+    def copy(self) -> RunRecords:
+        """The rows so far, in lists of their own (the rows are shared: none changes once added)."""
+        copied = RunRecords()
+        for rid, rows in self._rows.items():
+            copied._rows[rid] = rows.copy()
+        return copied
+
     def robots(self) -> list[int]:
         return sorted(self._rows)
 

@@ -14,7 +14,7 @@ from dataclasses import asdict, dataclass, field
 import numpy as np
 
 from stack.metrics.run_metrics import ise, path_length, total_variation
-from stack.runtime.fleet import Fleet, RobotState
+from stack.runtime.fleet import RobotSlot, RobotState
 from stack.runtime.records import RunRecords
 from stack.safety.holds import Hold
 
@@ -87,9 +87,9 @@ class MissionReport:
     """Robot id -> how its stop at the end went: confirmed, attempts, last delivery status."""
 
 
-def robot_report(records: RunRecords, fleet: Fleet, robot_id: int, holds: list[Hold]) -> RobotReport:
+def robot_report(records: RunRecords, slot: RobotSlot, holds: list[Hold]) -> RobotReport:
     """One robot's figures up to its arrival (or the end of the run)."""
-    slot = fleet.slots[robot_id]
+    robot_id = slot.robot_id
     r = records
     t = r.column(robot_id, "t_s")
     until = slice(None) if slot.finished_s is None else t <= slot.finished_s + 1e-9

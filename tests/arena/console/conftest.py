@@ -31,6 +31,16 @@ def make_console(tmp_path: Path):
     return make
 
 
+@pytest.fixture
+def console(make_console, small_scenario):
+    """(TestClient, app): the console on the small scenario, the twin as fast as it runs."""
+    from starlette.testclient import TestClient
+
+    app = make_console(small_scenario)
+    with TestClient(app) as client:
+        yield client, app
+
+
 def free_port() -> int:
     with socket.socket() as s:
         s.bind(("127.0.0.1", 0))
@@ -55,8 +65,10 @@ def serve_on_a_port(app: ConsoleApp, servers: list) -> str:
     URL. ``servers`` collects what to stop at the end (:func:`stop_serving`)."""
     import uvicorn
 
+    from arena.console.server import server_config
+
     port = free_port()
-    server = uvicorn.Server(uvicorn.Config(app, host="127.0.0.1", port=port, log_level="warning"))
+    server = uvicorn.Server(server_config(app, "127.0.0.1", port))
     thread = threading.Thread(target=server.run, daemon=True)
     thread.start()
     servers.append((server, thread))

@@ -328,6 +328,6 @@ def test_a_page_of_another_origin_cannot_drive_the_robots(page, served, tmp_path
         page.goto(f"http://127.0.0.1:{other.server_address[1]}/index.html")
         page.wait_for_function("window.closed !== undefined", timeout=WAIT_MS)
         assert page.evaluate("window.seen") == []  # not even the hello
-        assert app.session.paused is False
+        assert app.session.pacing.paused is False
     finally:
         other.shutdown()

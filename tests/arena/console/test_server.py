@@ -65,13 +65,6 @@ def robot(state: dict, rid: int) -> dict:
     return next(r for r in state["robots"] if r["id"] == rid)
 
 
-@pytest.fixture
-def console(make_console, small_scenario):
-    app = make_console(small_scenario)
-    with TestClient(app) as client:
-        yield client, app
-
-
 def test_a_browser_gets_the_picture_then_states_and_jpeg_frames(console):
     client, app = console
     assert client.get("/").status_code == 200 and "STOP ALL" in client.get("/").text
@@ -167,7 +160,6 @@ def test_refusals_and_bad_messages_come_back_with_their_reason_and_the_loop_goes
             ),
             ('{"type": "start", "robot": 1, "extra": 1}', "Extra inputs are not permitted"),
             ('{"type": "scenario", "name": "../../etc/passwd"}', "scenario.name"),
-            ("x" * 5000, "at most 4096"),
         ):
             ws.send(bad)
             reply = ws.next("reply", where=lambda r: r["id"] is None)

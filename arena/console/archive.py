@@ -1,0 +1,149 @@
+"""A console mission's run folder: its recording, its results, and the zip a browser downloads.
+
+The loop's thread only takes snapshots (:class:`~stack.runtime.snapshot.MissionSnapshot`,
+a fraction of a millisecond); one worker thread turns them into files (summary.json,
+the CSVs, the plots) and archives. Downloads asked for while one is being built share
+it: ten browsers at once cost one archive, and none of it the loop's time.
+"""
+
+from __future__ import annotations
+
+import io
+import logging
+import threading
+import time
+import zipfile
+from collections.abc import Callable
+from concurrent.futures import Future, ThreadPoolExecutor
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+from stack.runtime.events import RobotFinished, Ticked
+
+if TYPE_CHECKING:
+    from stack.config.schema import ArenaConfig
+    from stack.runtime.mission import Mission
+    from stack.runtime.report import MissionReport
+    from stack.runtime.snapshot import MissionSnapshot
+
+log = logging.getLogger(__name__)
+
+
+class ConsoleRun:
+    """One mission's folder under ``out_root``: opened with the mission, closed with it."""
+
+    def __init__(
+        self,
+        out_root: Path,
+        config: ArenaConfig,
+        mission: Mission,
+        seed: int,
+        on_plot: Callable[[int, int], None],
+    ) -> None:
+        from arena.recording import RecordingListener, RunRecording
+        from arena.results import PositionLog
+        from arena.run_folders import new_run_folder
+
+        self.config, self.mission, self.seed = config, mission, seed
+        self.out = new_run_folder(out_root, f"console-{config.scenario.name}")
+        self.opened_wall = time.perf_counter()
+        self._on_plot = on_plot
+        self.positions = PositionLog(truth=mission.backend.truth)
+        self.recording = RunRecording(
+            self.out / "recording.rrd", config, name=f"console {config.scenario.name}"
+        )
+        self.listener = RecordingListener(self.recording, mission.ids, truth=mission.backend.truth)
+        self.listener.subscribe(mission.bus)
+        mission.bus.subscribe(self.positions.on_tick, Ticked)
+        mission.bus.subscribe(self._on_finished, RobotFinished)
+        self._worker = ThreadPoolExecutor(max_workers=1, thread_name_prefix="console-results")
+        self._lock = threading.Lock()
+        self._next_archive: Future | None = None
+        """An archive asked for and not yet begun: later requests share it."""
+
+    def plot_path(self, robot_id: int) -> Path | None:
+        path = self.out / f"robot_{robot_id}.png"
+        return path if path.is_file() else None
+
+    # ------------------------------------------------------- on the loop's thread
+    def snapshot(self) -> tuple[MissionSnapshot, list]:
+        """What the mission has done so far, and the positions logged (the loop's thread)."""
+        self.listener.flush()
+        return self.mission.snapshot(), list(self.positions.positions)
+
+    def archive_later(self, take_snapshot: Callable[[Callable[[], object]], Future]) -> Future:
+        """A future of the run folder as a zip, results written first from a snapshot that
+        ``take_snapshot`` has the loop's thread take; shared with any request not begun yet."""
+        with self._lock:
+            if self._next_archive is not None:
+                return self._next_archive
+            archive: Future = Future()
+            self._next_archive = archive
+
+        def taken(snapshot: Future) -> None:
+            with self._lock:
+                self._next_archive = None
+            error = snapshot.exception()
+            if error is not None:
+                archive.set_exception(error)
+                return
+            mission, positions = snapshot.result()
+            self._worker.submit(self._archive, mission, positions, archive)
+
+        take_snapshot(self.snapshot).add_done_callback(taken)
+        return archive
+
+    def finish(self, report: MissionReport, ended_by: str) -> Future:
+        """The mission's loop ended: write its results (on the worker); the future is done
+        once they are on disk."""
+        snapshot, positions = self.snapshot()
+        return self._worker.submit(self._write, snapshot, positions, report, ended_by)
+
+    def close(self) -> None:
+        """Wait for the results being written, then close the recording."""
+        self._worker.shutdown(wait=True)
+        self.listener.close()
+        self.recording.close()
+
+    # --------------------------------------------------------------- on the worker
+    def _write(
+        self, snapshot: MissionSnapshot, positions: list, report: MissionReport, ended_by: str
+    ) -> None:
+        from arena.results import PositionLog, summarise, write_results
+
+        summary = summarise(self.config, snapshot, report, PositionLog(positions=positions), seed=self.seed)
+        summary["ended_by"] = ended_by
+        write_results(self.out, self.config, snapshot, summary)
+        self.recording.flush()
+
+    def _archive(self, snapshot: MissionSnapshot, positions: list, archive: Future) -> None:
+        if not archive.set_running_or_notify_cancel():
+            return
+        try:
+            report = snapshot.report(time.perf_counter() - self.opened_wall)
+            self._write(
+                snapshot, positions, report, "" if snapshot.lost is None else f"{snapshot.lost['what']} lost"
+            )
+            buffer = io.BytesIO()
+            with zipfile.ZipFile(buffer, "w", zipfile.ZIP_DEFLATED) as zipped:
+                for path in sorted(self.out.iterdir()):
+                    zipped.write(path, f"{self.out.name}/{path.name}")
+            archive.set_result(buffer.getvalue())
+        except Exception as exc:  # the browser is told; the console goes on
+            log.exception("console: the run's archive failed")
+            archive.set_exception(exc)
+
+    def _on_finished(self, event: RobotFinished) -> None:
+        if event.reached:
+            rows = list(self.mission.records.rows(event.robot_id))
+            self._worker.submit(self._plot, event.robot_id, rows)
+
+    def _plot(self, robot_id: int, rows: list) -> None:
+        from arena.plot_data import draw_robot, robot_series
+        from stack.runtime.records import RunRecords
+
+        records = RunRecords()
+        for row in rows:
+            records.add(robot_id, row)
+        draw_robot(self.out / f"robot_{robot_id}.png", robot_id, robot_series(records, robot_id))
+        self._on_plot(robot_id, len(rows))
