@@ -74,6 +74,30 @@ def start_console(code: Path, out: Path) -> tuple[subprocess.Popen, str]:
             time.sleep(0.1)
 
 
+def end(process: subprocess.Popen) -> str:
+    """SIGTERM, and how the console took it."""
+    start = time.perf_counter()
+    process.terminate()
+    try:
+        status = process.wait(60)
+    except subprocess.TimeoutExpired:
+        process.kill()
+        process.wait()
+        return "still running 60 s after SIGTERM: killed"
+    return f"exit {status} {time.perf_counter() - start:.1f} s after SIGTERM"
+
+
+def measured(code: Path, out: Path, job) -> dict:
+    """``job(url, pid)``'s figures on a fresh console, and how it took SIGTERM after."""
+    process, url = start_console(code, out)
+    figures: dict = {}
+    try:
+        figures = asyncio.run(job(url, process.pid))
+    finally:
+        figures["sigterm"] = end(process)
+    return figures
+
+
 def rss_mb(pid: int) -> float:
     for line in Path(f"/proc/{pid}/status").read_text().splitlines():
         if line.startswith("VmRSS:"):
@@ -85,20 +109,23 @@ class States:
     """The states one browser saw: wall time and the twin's clock."""
 
     def __init__(self) -> None:
-        self.seen: list[tuple[float, float]] = []
+        self.seen: list[tuple[float, float, float]] = []
+        self.closed = ""
 
     def add(self, message: dict) -> None:
         if message.get("type") == "state" and message.get("t_s") is not None:
-            self.seen.append((time.perf_counter(), message["t_s"]))
+            self.seen.append((time.perf_counter(), message["t_s"], message["wall_ms"] / 1e3))
 
-    def between(self, start: float, end: float) -> tuple[float, float]:
-        """(twin speed, largest gap between states [s]) over the wall span."""
-        inside = [(w, t) for w, t in self.seen if start <= w <= end]
+    def between(self, start: float, end: float) -> tuple[float, float, float]:
+        """(twin speed, largest gap between states received [s], largest gap between the
+        server's stamps of the states received [s]) over the wall span."""
+        inside = [s for s in self.seen if start <= s[0] <= end]
         if len(inside) < 2:
-            return float("nan"), float("inf")
+            return float("nan"), float("inf"), float("inf")
         speed = (inside[-1][1] - inside[0][1]) / (inside[-1][0] - inside[0][0])
         gap = max(b[0] - a[0] for a, b in zip(inside, inside[1:], strict=False))
-        return speed, gap
+        stamped = max(b[2] - a[2] for a, b in zip(inside, inside[1:], strict=False))
+        return speed, gap, stamped
 
 
 async def drain(ws, states: States, replies: dict, stop: asyncio.Event) -> None:
@@ -113,8 +140,10 @@ async def drain(ws, states: States, replies: dict, stop: asyncio.Event) -> None:
             states.add(data)
             if data.get("type") == "reply":
                 replies[data.get("id")] = data
-    except websockets.ConnectionClosed:
-        pass
+    except websockets.ConnectionClosed as closed:
+        states.closed = (
+            f"{closed.rcvd.code} {closed.rcvd.reason}" if closed.rcvd else "closed, no close frame"
+        )
 
 
 async def ask(ws, replies: dict, message: dict, number: int, timeout_s: float = 120.0) -> tuple[dict, float]:
@@ -142,7 +171,7 @@ async def stop_behind_plans(url: str) -> dict:
             await ws.send(json.dumps(plan))
         reply, took = await ask(ws, replies, {"type": "stop_all"}, 3)
         await asyncio.sleep(3.0)
-        _, gap = states.between(start, time.perf_counter())
+        _, gap, _ = states.between(start, time.perf_counter())
         stop.set()
         reader.cancel()
         return {
@@ -180,21 +209,24 @@ async def flood(url: str, browsers: int, commands: int, pid: int) -> dict:
                 draining = asyncio.create_task(drain(ws, mine, got, done))
                 for n in range(commands):
                     await ws.send(json.dumps({"type": "battery", "robot": 1 + n % 4, "id": n}))
+                    if n % 50 == 0:  # a browser reads on a thread of its own: let the reader run
+                        await asyncio.sleep(0)
                 deadline = time.perf_counter() + 60
-                while len(got) < commands and time.perf_counter() < deadline:
+                while len(got) < commands and time.perf_counter() < deadline and not mine.closed:
                     await asyncio.sleep(0.05)
                 done.set()
                 draining.cancel()
         except websockets.ConnectionClosed as closed:
-            return {"replies": len(got), "closed": str(closed)}
+            mine.closed = str(closed)
         refused = sum(1 for r in got.values() if not r["ok"])
-        return {"replies": len(got), "refused": refused}
+        limited = sum(1 for r in got.values() if not r["ok"] and r["reason"].startswith("too many"))
+        return {"replies": len(got), "refused": refused, "rate_limited": limited, "closed": mine.closed}
 
     start = time.perf_counter()
     results = await asyncio.gather(*(one(k) for k in range(browsers)))
     end = time.perf_counter()
     await asyncio.sleep(5.0)
-    speed, gap = states.between(start, end)
+    speed, gap, stamped = states.between(start, end)
     stop.set()
     reader.cancel()
     await watcher.close()
@@ -203,6 +235,7 @@ async def flood(url: str, browsers: int, commands: int, pid: int) -> dict:
         "flood_s": round(end - start, 1),
         "twin_speed": round(speed, 2),
         "largest_state_gap_ms": round(gap * 1e3),
+        "largest_state_gap_server_ms": round(stamped * 1e3),
         "browsers": results,
         "rss_before_mb": round(before),
         "rss_peak_mb": round(peak[0]),
@@ -217,18 +250,11 @@ def main() -> None:
     parser.add_argument("--browsers", type=int, default=5)
     args = parser.parse_args()
     with tempfile.TemporaryDirectory() as out:
-        process, url = start_console(args.code, Path(out))
-        try:
-            stopping = asyncio.run(stop_behind_plans(url))
-        finally:
-            process.terminate()
-            process.wait(60)
-        process, url = start_console(args.code, Path(out) / "flood")
-        try:
-            flooded = asyncio.run(flood(url, args.browsers, args.commands, process.pid))
-        finally:
-            process.terminate()
-            process.wait(60)
+        stopping = measured(args.code, Path(out) / "stop", lambda url, pid: stop_behind_plans(url))
+        print(json.dumps({"stop_behind_plans": stopping}), flush=True)
+        flooded = measured(
+            args.code, Path(out) / "flood", lambda url, pid: flood(url, args.browsers, args.commands, pid)
+        )
     figures = {
         "code": str(args.code),
         "baseline_import_numpy_cv2_s": round(baseline_import_s(), 3),

@@ -312,6 +312,9 @@ async def _read(
 ) -> None:
     """The browser's commands, until it goes away or sends a frame that is not one."""
     while True:
+        # A queued frame is received without a pause: yield, or a flooding browser would keep
+        # every other browser's messages waiting (850 ms between two states under 5 floods).
+        await asyncio.sleep(0)
         try:
             received = await websocket.receive()
         except WebSocketDisconnect:

@@ -13,8 +13,9 @@ lane: run first at the next round of the loop, never refused for load, and
 a paced twin's wait is cut short for them. Everything else waits in a bounded
 queue, a few per round, and is refused at once, saying so, when it is full.
 
-Frames are JPEG-encoded on a second thread, only while a browser watches, at
-``frame_hz``: the loop never waits for a browser. Messages go out through
+Frames are JPEG-encoded on a second thread (:mod:`arena.console.frames`),
+only while a browser watches, at ``frame_hz``: the loop never waits for a
+browser. Messages go out through
 ``publish(message)``: a dict (sent as JSON) or bytes (a JPEG frame, announced
 by the state message before it).
 """
@@ -31,8 +32,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-import numpy as np
-
+from arena.console.frames import FrameEncoder
 from arena.console.outbound import Crossings, Error, Finished, Hello, Hold, Lost, Plot, Route, State, Tree
 from arena.console.twin_controls import TwinControls
 from stack.runtime.backend import Backend, BackendOptions, BackendUnavailable
@@ -133,13 +133,10 @@ class ConsoleSession:
         self._controls = CallQueue(QUEUE_LIMIT)
         self._closing = threading.Event()
         self._thread = threading.Thread(target=self._main, name="console-loop", daemon=True)
-        self._frame_slot: tuple[np.ndarray, State] | None = None
-        self._frame_ready = threading.Event()
-        self._encoder = threading.Thread(target=self._encode_loop, name="console-jpeg", daemon=True)
+        self._frames = FrameEncoder(publish, options.frame_width_px, options.jpeg_quality)
         self._last_frame: Frame | None = None
         self._batteries_asked_s = -math.inf
         self._last_sent_s = -math.inf
-        self._frames_sent = 0
         self._tree_sent_s = -math.inf
         self.ready = threading.Event()
         """Set once the first mission is up (or failed to come up)."""
@@ -151,7 +148,7 @@ class ConsoleSession:
     # ------------------------------------------------------------ lifecycle
     def start(self) -> None:
         self._thread.start()
-        self._encoder.start()
+        self._frames.start()
 
     def close(self, timeout_s: float = 30.0) -> None:
         """End the mission (every robot gets a stop, its results are written) and the threads."""
@@ -159,10 +156,9 @@ class ConsoleSession:
         loop = self._loop
         if loop is not None:
             loop.stop(self.ended_by)
-        self._frame_ready.set()
         if self._thread.is_alive():
             self._thread.join(timeout_s)
-        self._encoder.join(timeout_s)
+        self._frames.close(timeout_s)
 
     # ------------------------------------------------------- from the web side
     def submit(self, message: Any) -> Future:
@@ -531,33 +527,10 @@ class ConsoleSession:
         state = self._state()
         frame = self._last_frame
         if frame is not None and not idle:
-            self._frame_slot = (frame.image, state)
+            self._frames.offer(frame.image, state)
             self._last_frame = None
-            self._frame_ready.set()
         else:
             self.publish(state.json_dict())
-
-    def _encode_loop(self) -> None:
-        import cv2
-
-        while not self._closing.is_set():
-            self._frame_ready.wait()
-            self._frame_ready.clear()
-            slot, self._frame_slot = self._frame_slot, None
-            if slot is None:
-                continue
-            image, state = slot
-            h, w = image.shape[:2]
-            width = min(self.options.frame_width_px, w)
-            small = cv2.resize(image, (width, round(h * width / w)), interpolation=cv2.INTER_AREA)
-            ok, jpeg = cv2.imencode(".jpg", small, [cv2.IMWRITE_JPEG_QUALITY, self.options.jpeg_quality])
-            if not ok:
-                continue
-            self._frames_sent += 1
-            state.frame = self._frames_sent
-            state.wall_ms = time.time() * 1e3
-            self.publish(state.json_dict())
-            self.publish(jpeg.tobytes())
 
     def _hello(self) -> dict[str, Any]:
         from stack.config import SCENARIO_DIR

@@ -19,18 +19,18 @@ class QueueFull(RuntimeError):
 
 class CallQueue:
     def __init__(self, limit: int | None = None) -> None:
-        """``limit``: the most calls it holds (None: no bound)."""
+        """``limit``: the most calls it holds (None: no bound; put from several threads at once,
+        it may take a few more)."""
         self.limit = limit
-        self._calls: queue.Queue[tuple[Callable[[], Any], Future]] = queue.Queue(limit or 0)
+        self._calls: queue.SimpleQueue[tuple[Callable[[], Any], Future]] = queue.SimpleQueue()
 
     def put(self, call: Callable[[], Any]) -> Future:
         """Queue ``call()`` (from any thread); the future completes when the loop has run it.
         Raises :class:`QueueFull` when the queue is at its limit."""
+        if self.limit is not None and self._calls.qsize() >= self.limit:
+            raise QueueFull(f"{self.limit} calls are queued already")
         future: Future = Future()
-        try:
-            self._calls.put_nowait((call, future))
-        except queue.Full:
-            raise QueueFull(f"{self.limit} calls are queued already") from None
+        self._calls.put((call, future))
         return future
 
     def __len__(self) -> int:
@@ -39,6 +39,8 @@ class CallQueue:
     def run_pending(self, most: int | None = None) -> int:
         """Run the queued calls (on the loop's thread), at most ``most`` of them (None: all
         queued); returns how many were taken."""
+        if self._calls.empty():  # the loop asks every tick: the usual answer, at once
+            return 0
         done = 0
         while most is None or done < most:
             try:
