@@ -6,7 +6,7 @@ import argparse
 from pathlib import Path
 
 from arena.arguments import port, seed
-from arena.backends import BACKENDS
+from arena.backends import add_backend_arguments, backend_options
 from arena.errors import UsageError
 from stack.config.paths import DEFAULT_SCENARIO
 
@@ -15,11 +15,7 @@ LOCAL_HOSTS = ("127.0.0.1", "localhost", "::1")
 
 def configure(console: argparse.ArgumentParser) -> None:
     console.add_argument("scenario", nargs="?", default=DEFAULT_SCENARIO, help="name or TOML file")
-    console.add_argument("--backend", choices=BACKENDS.names(), default="twin")
-    console.add_argument("--serial", metavar="PATH", help="hardware: the coordinator XBee's serial port")
-    console.add_argument(
-        "--camera", metavar="SOURCE", help="hardware: camera index, device, file or stream URL"
-    )
+    add_backend_arguments(console)
     console.add_argument("--host", default="127.0.0.1", help="address to serve on (others need a token)")
     console.add_argument("--port", type=port, default=8000)
     console.add_argument("--token", help="required of every browser (generated when --host is not local)")
@@ -62,18 +58,16 @@ def run_console(args: argparse.Namespace) -> int:
     from arena.console.server import serve
     from arena.console.session import ConsoleOptions
     from stack.config import load_config
-    from stack.runtime.backend import BackendOptions
 
     load_config(args.scenario)  # a bad scenario is one line now, not a page that says so
-    if args.backend == "hardware" and (not args.serial or args.camera is None):
-        raise UsageError("--backend hardware needs --serial PATH and --camera SOURCE")
+    backend = backend_options(args)
     token = args.token
     if token is None and args.host not in LOCAL_HOSTS:
         token = secrets.token_urlsafe(16)
     options = ConsoleOptions(
         scenario=args.scenario,
         backend=args.backend,
-        backend_options=BackendOptions(seed=args.seed, serial_port=args.serial, camera_source=args.camera),
+        backend_options=backend,
         speed=args.speed,
         out_root=args.out,
     )

@@ -9,7 +9,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from arena.arguments import positive, seed, whole
-from arena.backends import BACKENDS
+from arena.backends import add_backend_arguments, backend_options, has_ground_truth
 from arena.errors import UsageError
 from arena.run_folders import check_empty_out, new_run_folder
 from arena.signals import EXIT_STATUS, Terminated, sigterm_raises
@@ -20,6 +20,7 @@ from stack.safety.registry import SAFETY_FILTERS
 
 if TYPE_CHECKING:
     from arena.plot_worker import PlotWorker
+    from stack.runtime.backend import BackendOptions
 
 
 def configure(run: argparse.ArgumentParser) -> None:
@@ -44,11 +45,7 @@ def configure(run: argparse.ArgumentParser) -> None:
         help="camera: the stack sees only rendered frames; truth: the twin's poses (fast experiments)",
     )
     run.add_argument("--rerun", choices=("save", "serve", "off"), default="save", help="the rerun recording")
-    run.add_argument(
-        "--backend", choices=BACKENDS.names(), default="twin", help="the twin, or the real devices"
-    )
-    run.add_argument("--serial", metavar="PORT", help="hardware: the coordinator XBee's serial port")
-    run.add_argument("--camera", metavar="SOURCE", help="hardware: camera index, device, file or stream URL")
+    add_backend_arguments(run)
     run.add_argument(
         "--duration", type=positive, default=600.0, help="give up after this much simulated time [s]"
     )
@@ -63,8 +60,9 @@ def configure(run: argparse.ArgumentParser) -> None:
 
 
 def run_mission(args: argparse.Namespace) -> int:
-    if args.backend != "twin" and args.feedback == "truth":
-        raise UsageError(f"--feedback truth needs the twin: the {args.backend} backend has no ground truth")
+    if args.feedback == "truth" and not has_ground_truth(args.backend):
+        raise UsageError(f"--feedback truth needs ground truth: the {args.backend} backend has none")
+    options = backend_options(args)
     from stack.config import load_config
 
     config = load_config(args.scenario, profile=args.profile)
@@ -76,66 +74,59 @@ def run_mission(args: argparse.Namespace) -> int:
         out = args.out
         if not args.force:
             check_empty_out(out, "--force writes over them")
-    status, lines = execute(config, args, out)
+    status, lines = execute(config, args, options, out)
     print("\n".join(lines))
     return status
 
 
-def execute(config, args: argparse.Namespace, out: Path) -> tuple[int, list[str]]:
+def execute(config, args: argparse.Namespace, options: BackendOptions, out: Path) -> tuple[int, list[str]]:
     """One mission with everything written to ``out``, however it ends; returns the exit status
     (0: every robot given a goal reached it with no contact) and the lines to print."""
     from arena.plot_worker import PlotWorker
 
     plots = PlotWorker()  # it imports matplotlib while the run sets up
     try:
-        return _execute(config, args, out, plots)
+        return _execute(config, args, options, out, plots)
     finally:
         plots.close()
 
 
-def _execute(config, args: argparse.Namespace, out: Path, plots: PlotWorker) -> tuple[int, list[str]]:
+def _execute(
+    config, args: argparse.Namespace, options: BackendOptions, out: Path, plots: PlotWorker
+) -> tuple[int, list[str]]:
     from tqdm import tqdm
 
-    from arena.backends import open_backend
-    from arena.recording import RecordingListener, RunRecording
-    from arena.results import PositionLog, summarise, write_results
-    from stack.runtime.backend import BackendOptions, BackendUnavailable
+    from arena.results import summarise, write_results
+    from arena.wiring import MissionOptions, RunOutput, open_mission
+    from stack.runtime.backend import BackendUnavailable
     from stack.runtime.errors import SurveyFailed
-    from stack.runtime.events import RobotFinished, Ticked
-    from stack.runtime.mission import Mission
+    from stack.runtime.events import RobotFinished
 
-    backend = open_backend(
-        args.backend,
-        config,
-        BackendOptions(seed=args.seed, serial_port=args.serial, camera_source=args.camera),
+    wiring = MissionOptions(
+        backend=args.backend,
+        backend_options=options,
+        feedback=args.feedback,
+        controller=args.controller,
+        safety=args.safety,
     )
+    backend, mission = open_mission(config, wiring)
     out.mkdir(parents=True, exist_ok=True)
-    recording = listener = None
     ended_by = "finished"
     error = None
     wall = time.perf_counter()
     with sigterm_raises():
         try:
-            mission = Mission(
+            output = RunOutput(
+                out,
                 config,
-                backend,
-                feedback=args.feedback,
-                controller=args.controller,
-                safety=args.safety,
-                seed=args.seed,
+                mission,
+                name=f"run {config.scenario.name}",
+                rerun=args.rerun,
+                frame_every=args.record_every,
             )
-            positions = PositionLog(truth=backend.truth)
-            mission.bus.subscribe(positions.on_tick, Ticked)
+            recording = output.recording
             records = mission.records
             mission.bus.subscribe(lambda e: plots.robot(out, records, e.robot_id), RobotFinished)
-            if args.rerun != "off":
-                recording = RunRecording(
-                    out / "recording.rrd", config, name=f"run {config.scenario.name}", mode=args.rerun
-                )
-                listener = RecordingListener(
-                    recording, mission.ids, truth=backend.truth, frame_every=args.record_every
-                )
-                listener.subscribe(mission.bus)
             report = None
             try:
                 mission.survey()
@@ -178,16 +169,14 @@ def _execute(config, args: argparse.Namespace, out: Path, plots: PlotWorker) -> 
             snapshot = mission.snapshot()
         finally:
             backend.close()
-    summary = summarise(config, snapshot, report, positions, seed=args.seed)
+    summary = summarise(config, snapshot, report, output.positions, seed=args.seed)
     summary["complete"] = ended_by in ("finished", "time ran out")
     summary["ended_by"] = ended_by
     summary["error"] = None if error is None else error.strip().splitlines()[-1]
     if error is not None:
         (out / "error.txt").write_text(error, encoding="utf-8")
     write_results(out, config, snapshot, summary, plots)
-    if listener is not None and recording is not None:
-        listener.close()
-        recording.close()
+    output.close()
     fleet = summary["fleet"]
     contacts = fleet["contacts"] if isinstance(fleet["contacts"], list) else None
     asked = [r.id for r in config.scenario.robots if r.goal_xy_m is not None]

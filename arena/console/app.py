@@ -120,7 +120,9 @@ class ConsoleApp:
     the page's origin with every WebSocket it opens, and one from another origin (any other
     site, or another port of this host) is refused, token or not (a cookie rides along to
     any port of the host). A client that sends no origin is not a browser page (a script, a
-    test) and is let through, under the token where there is one."""
+    test) and is let through, under the token where there is one. Over HTTP, a request a page
+    of another site or port made (its Sec-Fetch-Site says so) is refused too, but for a link
+    followed to the console."""
 
     def __init__(
         self,
@@ -150,6 +152,12 @@ class ConsoleApp:
                 status_code=421,
             )(scope, receive, send)
             return
+        if scope["type"] == "http" and not self._from_this_site(scope):
+            log.warning("console: refused %s from another site's page", scope.get("path"))
+            await PlainTextResponse("403: another site's page may not use this console", status_code=403)(
+                scope, receive, send
+            )
+            return
         if scope["type"] == "websocket" and not self._same_origin(scope):
             log.warning("console: refused a WebSocket from %s", _header(scope, b"origin"))
             await send({"type": "websocket.close", "code": 1008, "reason": "another origin's page"})
@@ -176,6 +184,17 @@ class ConsoleApp:
             else host
         )
         return name in self.allowed_hosts
+
+    def _from_this_site(self, scope: Scope) -> bool:
+        """An HTTP request that a page of another origin made (a script's fetch, an image, a
+        form), with the token's cookie riding along: browsers say so in Sec-Fetch-Site, and it
+        is refused. Following a link to the console (a navigation) is let through, as is any
+        client that is no browser (no such header)."""
+        site = _header(scope, b"sec-fetch-site")
+        if site in (None, "same-origin", "none") or _header(scope, b"sec-fetch-mode") == "navigate":
+            return True
+        origin = (_header(scope, b"origin") or "").rstrip("/").lower()
+        return origin in self.allowed_origins
 
     def _same_origin(self, scope: Scope) -> bool:
         origin = _header(scope, b"origin")

@@ -18,7 +18,7 @@ from concurrent.futures import Future, ThreadPoolExecutor
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from stack.runtime.events import RobotFinished, Ticked
+from stack.runtime.events import RobotFinished
 
 if TYPE_CHECKING:
     from stack.config.schema import ArenaConfig
@@ -40,21 +40,14 @@ class ConsoleRun:
         seed: int,
         on_plot: Callable[[int, int], None],
     ) -> None:
-        from arena.recording import RecordingListener, RunRecording
-        from arena.results import PositionLog
         from arena.run_folders import new_run_folder
+        from arena.wiring import RunOutput
 
         self.config, self.mission, self.seed = config, mission, seed
         self.out = new_run_folder(out_root, f"console-{config.scenario.name}")
         self.opened_wall = time.perf_counter()
         self._on_plot = on_plot
-        self.positions = PositionLog(truth=mission.backend.truth)
-        self.recording = RunRecording(
-            self.out / "recording.rrd", config, name=f"console {config.scenario.name}"
-        )
-        self.listener = RecordingListener(self.recording, mission.ids, truth=mission.backend.truth)
-        self.listener.subscribe(mission.bus)
-        mission.bus.subscribe(self.positions.on_tick, Ticked)
+        self.output = RunOutput(self.out, config, mission, name=f"console {config.scenario.name}")
         mission.bus.subscribe(self._on_finished, RobotFinished)
         self._worker = ThreadPoolExecutor(max_workers=1, thread_name_prefix="console-results")
         self._lock = threading.Lock()
@@ -68,8 +61,8 @@ class ConsoleRun:
     # ------------------------------------------------------- on the loop's thread
     def snapshot(self) -> tuple[MissionSnapshot, list]:
         """What the mission has done so far, and the positions logged (the loop's thread)."""
-        self.listener.flush()
-        return self.mission.snapshot(), list(self.positions.positions)
+        self.output.flush()
+        return self.mission.snapshot(), list(self.output.positions.positions)
 
     def archive_later(self, take_snapshot: Callable[[Callable[[], object]], Future]) -> Future:
         """A future of the run folder as a zip, results written first from a snapshot that
@@ -102,8 +95,7 @@ class ConsoleRun:
     def close(self) -> None:
         """Wait for the results being written, then close the recording."""
         self._worker.shutdown(wait=True)
-        self.listener.close()
-        self.recording.close()
+        self.output.close()
 
     # --------------------------------------------------------------- on the worker
     def _write(
@@ -114,7 +106,8 @@ class ConsoleRun:
         summary = summarise(self.config, snapshot, report, PositionLog(positions=positions), seed=self.seed)
         summary["ended_by"] = ended_by
         write_results(self.out, self.config, snapshot, summary)
-        self.recording.flush()
+        if self.output.recording is not None:
+            self.output.recording.flush()
 
     def _archive(self, snapshot: MissionSnapshot, positions: list, archive: Future) -> None:
         if not archive.set_running_or_notify_cancel():

@@ -9,7 +9,6 @@ camera frames go as binary JPEGs, each announced by the state before it.
 from __future__ import annotations
 
 import base64
-import math
 import time
 from typing import TYPE_CHECKING, Any, Literal
 
@@ -17,10 +16,11 @@ import numpy as np
 from pydantic import BaseModel, ConfigDict
 
 if TYPE_CHECKING:
-    from stack.config.schema import ArenaConfig
+    from stack.config.schema import ArenaConfig, BatteryConfig
     from stack.planning.result import PlanResult
     from stack.planning.search import SearchProgress
     from stack.runtime.mission import Mission
+    from stack.runtime.view import MissionView
 
 Points = list[list[float]]
 
@@ -187,48 +187,46 @@ class State(_Out):
         return self.model_dump(exclude_none=self.robots is None)
 
     @classmethod
-    def of(cls, mission: Mission | None, *, paused: bool, speed: float | None, error: str) -> State:
+    def of(
+        cls,
+        view: MissionView | None,
+        battery: BatteryConfig | None,
+        *,
+        paused: bool,
+        speed: float | None,
+        error: str,
+    ) -> State:
+        """The state of the mission's ``view`` (None: no mission), its batteries as a share of
+        ``battery``'s range."""
         state = cls(paused=paused, speed=speed, error=error, wall_ms=time.time() * 1e3)
-        if mission is None:
+        if view is None or battery is None:
             return state
-        config = mission.config
-        holds = mission.safety.open
-        battery = config.robot.battery
-        stats = mission.radio.delivery_rates()
-        now = mission.clock.now()
-        robots = []
-        for k, rid in enumerate(mission.ids):
-            slot = mission.fleet.slots[rid]
-            hold = holds.get(rid)
-            rows = mission.records.rows(rid)
-            last = rows[-1] if rows else None
-            reading = mission.batteries.get(rid)
-            robots.append(
-                RobotRow(
-                    id=rid,
-                    state=mission.fleet.shown(rid, holds),
-                    reason=slot.reason,
-                    hold=hold.reason.name.lower() if hold else "",
-                    hold_text=hold.reason.value if hold else "",
-                    hold_by=list(hold.by) if hold else [],
-                    pose=rounded(mission.poses.poses[k]),
-                    seen=bool(now - mission.poses.last_seen_s[k] <= 0.5),
-                    v_m_s=round(last.v_m_s, 4) if last else 0.0,
-                    w_rad_s=round(last.w_rad_s, 3) if last else 0.0,
-                    goal=None if slot.goal_m is None else rounded(slot.goal_m),
-                    battery_v=None if reading is None else round(reading.volts, 3),
-                    battery_pct=None
-                    if reading is None
-                    else round(reading.percent(battery.empty_v, battery.full_v)),
-                    delivery=stats.get(rid),
-                    replans=slot.replans,
-                )
+        state.robots = [
+            RobotRow(
+                id=robot.id,
+                state=robot.state,
+                reason=robot.reason,
+                hold=robot.hold.reason.name.lower() if robot.hold else "",
+                hold_text=robot.hold.reason.value if robot.hold else "",
+                hold_by=list(robot.hold.by) if robot.hold else [],
+                pose=[round(v, 4) for v in robot.pose],
+                seen=robot.seen,
+                v_m_s=round(robot.v_m_s, 4),
+                w_rad_s=round(robot.w_rad_s, 3),
+                goal=None if robot.goal_m is None else [round(v, 4) for v in robot.goal_m],
+                battery_v=None if robot.battery is None else round(robot.battery.volts, 3),
+                battery_pct=None
+                if robot.battery is None
+                else round(robot.battery.percent(battery.empty_v, battery.full_v)),
+                delivery=robot.delivery,
+                replans=robot.replans,
             )
-        state.t_s = round(now - mission.started_s, 3)
-        state.iteration = mission.iterations
-        state.robots = robots
-        state.lost = None if mission.lost is None else mission.lost.as_json()
-        state.frame_age_s = _age(now, mission.poses.last_frame_s)
+            for robot in view.robots
+        ]
+        state.t_s = round(view.t_s, 3)
+        state.iteration = view.iteration
+        state.lost = None if view.lost is None else view.lost.as_json()
+        state.frame_age_s = None if view.frame_age_s is None else round(view.frame_age_s, 3)
         return state
 
 
@@ -319,8 +317,3 @@ OUTBOUND: tuple[type[_Out], ...] = (
 
 def rounded(points: Any, digits: int = 4) -> Any:
     return np.round(np.asarray(points, dtype=float), digits).tolist()
-
-
-def _age(now_s: float, then_s: float) -> float | None:
-    """Seconds since ``then_s``, or None before the first (JSON has no infinity)."""
-    return round(now_s - then_s, 3) if math.isfinite(then_s) else None

@@ -40,13 +40,13 @@ from stack.runtime.call_queue import CallQueue, QueueFull
 from stack.runtime.events import CrossingsFound, DeviceLost, HoldChanged, RobotFinished, RoutePlanned, Ticked
 from stack.runtime.fleet import CommandRefused
 from stack.runtime.loop import CONSOLE, MissionLoop, Pacing
-from stack.runtime.mission import Mission
 
 if TYPE_CHECKING:
     from arena.console.archive import ConsoleRun
     from stack.config.schema import ArenaConfig, PlannerConfig
     from stack.messages import Frame
     from stack.planning.search import SearchProgress
+    from stack.runtime.mission import Mission
 
 log = logging.getLogger(__name__)
 
@@ -287,24 +287,25 @@ class ConsoleSession:
 
     # --------------------------------------------------------------- missions
     def _open(self, config: ArenaConfig) -> None:
-        from arena.backends import open_backend
         from arena.console.archive import ConsoleRun
+        from arena.wiring import MissionOptions, open_mission
 
         self.error = ""
         self.config = config
+        # The operator's plans run in the mission's planning process (plan_later), so the fleet
+        # planner's own pool of workers would stand idle.
+        wiring = MissionOptions(
+            backend=self.options.backend, backend_options=self.options.backend_options, planner_workers=1
+        )
         try:
-            backend = open_backend(self.options.backend, config, self.options.backend_options)
+            backend, mission = open_mission(config, wiring)
         except BackendUnavailable as exc:
             self.error = str(exc)
             log.warning("console: %s", exc)
             self.publish(self._hello())
             return
-        self.backend = backend
-        # The operator's plans run in the mission's planning process (plan_later), so the fleet
-        # planner's own pool of workers would stand idle.
+        self.backend, self.mission = backend, mission
         seed = self.options.backend_options.seed
-        mission = Mission(config, backend, feedback="camera", seed=seed, planner_workers=1)
-        self.mission = mission
         self.run = ConsoleRun(self.options.out_root, config, mission, seed, self._plotted)
         bus = mission.bus
         bus.subscribe(self._on_tick, Ticked)
@@ -514,7 +515,14 @@ class ConsoleSession:
 
     # --------------------------------------------------------------- state
     def _state(self) -> State:
-        return State.of(self.mission, paused=self.pacing.paused, speed=self.pacing.speed, error=self.error)
+        mission = self.mission
+        return State.of(
+            None if mission is None else mission.view(),
+            None if mission is None else mission.config.robot.battery,
+            paused=self.pacing.paused,
+            speed=self.pacing.speed,
+            error=self.error,
+        )
 
     def _send_state(self, idle: bool = False) -> None:
         if self.watchers == 0:  # nobody to tell: no state built, no frame encoded

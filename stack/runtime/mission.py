@@ -50,6 +50,7 @@ from stack.runtime.snapshot import MissionSnapshot
 from stack.runtime.stopping import StopOutcome, stop_and_confirm
 from stack.runtime.survey import Survey, survey
 from stack.runtime.timing_log import TimingLog
+from stack.runtime.view import MissionView, view_of
 from stack.safety.holds import Hold, HoldReason
 from stack.safety.registry import build_safety_filter
 
@@ -316,6 +317,10 @@ class Mission:
         """Stop every robot and confirm it (:attr:`stops`); however the loop ends, or when
         it never began."""
         self.stops = stop_and_confirm(self.radio, self.clock)
+
+    def view(self) -> MissionView:
+        """What the mission is doing now, for a page or a dashboard (:mod:`stack.runtime.view`)."""
+        return view_of(self)
 
     def snapshot(self, now_s: float | None = None) -> MissionSnapshot:
         """What the mission has done up to ``now_s`` (default: now), to read off the loop

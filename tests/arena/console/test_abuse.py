@@ -275,3 +275,17 @@ def test_a_browser_that_does_not_read_is_told_in_the_close_frame_and_disconnecte
     assert close["type"] == "websocket.close" and close["code"] == 1008
     assert close["reason"] == f"too slow: {OUTBOX_LIMIT} messages unread; reload the page"
     assert app.session.watchers == 0
+
+
+def test_another_port_s_page_cannot_ride_the_token_s_cookie_over_http(make_console, small_scenario):
+    app = make_console(small_scenario, token="s3cret")
+    with TestClient(app) as client:
+        assert client.get("/?token=s3cret").status_code == 200  # the page sets the cookie
+        assert client.get("/health").status_code == 200  # no browser headers: a script
+        own = {"sec-fetch-site": "same-origin", "sec-fetch-mode": "cors"}
+        assert client.get("/health", headers=own).status_code == 200
+        for site in ("same-site", "cross-site"):  # another port of this host; another site
+            ridden = client.get("/download", headers={"sec-fetch-site": site, "sec-fetch-mode": "no-cors"})
+            assert ridden.status_code == 403 and "another site's page" in ridden.text
+        followed = client.get("/", headers={"sec-fetch-site": "cross-site", "sec-fetch-mode": "navigate"})
+        assert followed.status_code == 200  # a link followed to the console

@@ -295,7 +295,7 @@ def test_the_console_command_refuses_a_bad_scenario_or_missing_devices_in_one_li
     assert main(["console", "no_such_scenario"]) == 2
     assert "arena: error: unknown scenario 'no_such_scenario'" in capsys.readouterr().err
     assert main(["console", "hardware_smoke", "--backend", "hardware"]) == 2
-    assert "--backend hardware needs --serial PATH and --camera SOURCE" in capsys.readouterr().err
+    assert "--backend hardware needs --serial PORT and --camera SOURCE" in capsys.readouterr().err
     with pytest.raises(SystemExit):
         main(["console", "--port", "70000"])
     assert "expected from 0 to 65,535 (a TCP port; 0: any free one), got 70000" in capsys.readouterr().err
