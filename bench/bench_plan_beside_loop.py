@@ -29,6 +29,7 @@ sys.path.insert(0, str(Path(__file__).parent))
 from common import report  # noqa: E402
 
 from arena.console.messages import parse  # noqa: E402
+from arena.console.robot_commands import planner_params  # noqa: E402
 from arena.console.session import ConsoleOptions, ConsoleSession  # noqa: E402
 from stack.runtime.backend import BackendOptions  # noqa: E402
 from stack.runtime.events import Ticked  # noqa: E402
@@ -85,7 +86,7 @@ def gaps_while_planning(session: ConsoleSession, beside: bool) -> tuple[np.ndarr
         session.submit(parse(PLAN)).result(120)
     else:
         message = parse(PLAN)
-        params = session._planner_params(message)
+        params = planner_params(mission.config, message)
         session._controls.put(lambda: mission.commands.plan(2, message.goal, params=params)).result(120)
     ended = time.perf_counter()
     took = ended - started

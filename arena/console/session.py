@@ -34,6 +34,7 @@ from typing import TYPE_CHECKING, Any
 
 from arena.console.frames import FrameEncoder
 from arena.console.outbound import Crossings, Error, Finished, Hello, Hold, Lost, Plot, Route, State, Tree
+from arena.console.robot_commands import forward, refused, robot_command, stop, then
 from arena.console.twin_controls import TwinControls
 from stack.runtime.backend import Backend, BackendOptions, BackendUnavailable
 from stack.runtime.call_queue import CallQueue, QueueFull
@@ -43,7 +44,7 @@ from stack.runtime.loop import CONSOLE, MissionLoop, Pacing
 
 if TYPE_CHECKING:
     from arena.console.archive import ConsoleRun
-    from stack.config.schema import ArenaConfig, PlannerConfig
+    from stack.config.schema import ArenaConfig
     from stack.messages import Frame
     from stack.planning.search import SearchProgress
     from stack.runtime.mission import Mission
@@ -79,32 +80,6 @@ class ConsoleOptions:
     out_root: Path = Path("runs")
     battery_every_s: float = 10.0
     """Ask every robot for its battery this often (wall time), as the reference's GUI showed it."""
-
-
-def _forward(source: Future, target: Future, reply: Callable[[Any], Any] = lambda result: result) -> None:
-    """Once ``source`` ends, ``target`` gets ``reply(result)``, or the exception."""
-
-    def done(finished: Future) -> None:
-        error = finished.exception()
-        if error is not None:
-            target.set_exception(error)
-        else:
-            target.set_result(reply(finished.result()))
-
-    source.add_done_callback(done)
-
-
-def _then(future: Future, reply: Callable[[Any], dict[str, Any]]) -> Future:
-    """A future of ``reply(result)`` once ``future`` has its result (or its refusal)."""
-    replied: Future = Future()
-    _forward(future, replied, reply)
-    return replied
-
-
-def _refused(reason: str) -> Future:
-    refused: Future = Future()
-    refused.set_exception(CommandRefused(reason))
-    return refused
 
 
 class ConsoleSession:
@@ -170,7 +145,7 @@ class ConsoleSession:
         try:
             queued = self._controls.put(lambda: self._handle(message))
         except QueueFull:
-            return _refused(
+            return refused(
                 f"busy: {QUEUE_LIMIT} commands are waiting for the loop; this one was not queued"
                 " (stops always are)"
             )
@@ -181,7 +156,7 @@ class ConsoleSession:
             if error is not None:
                 reply.set_exception(error)
             elif isinstance(queued.result(), Future):  # a plan, a reset: answered once it is done
-                _forward(queued.result(), reply)
+                forward(queued.result(), reply)
             else:
                 reply.set_result(queued.result())
 
@@ -219,7 +194,7 @@ class ConsoleSession:
         takes; the writing and zipping are done off the loop."""
         run = self.run
         if run is None:
-            return _refused(f"no mission: {self.error or 'the console is starting'}")
+            return refused(f"no mission: {self.error or 'the console is starting'}")
         return run.archive_later(self._urgent.put)
 
     def plot_path(self, robot_id: int) -> Path | None:
@@ -373,14 +348,9 @@ class ConsoleSession:
 
     # ------------------------------------------------------------- commands
     def _stop(self, message: Any) -> dict[str, Any]:
-        mission = self.mission
-        if mission is None:
+        if self.mission is None:
             return {"stopped": "no mission is running: its robots were stopped as it ended"}
-        if message.type == "stop_all":
-            mission.commands.stop_all()
-        else:
-            mission.commands.stop(message.robot)
-        return {"iteration": mission.iterations}
+        return stop(message, self.mission)
 
     def _handle(self, message: Any) -> dict[str, Any] | Future:
         kind = message.type
@@ -390,48 +360,7 @@ class ConsoleSession:
             return self._switch(message)
         if kind == "survey":
             return self._survey()
-        mission = self._need_mission()
-        commands = mission.commands
-        if kind == "plan":
-            robot = message.robot
-
-            def watch(progress: SearchProgress) -> None:
-                self._on_progress(robot, progress)
-
-            planned = commands.plan_later(
-                robot,
-                message.goal,
-                start_m=message.start,
-                params=self._planner_params(message),
-                progress=watch,
-            )
-            return _then(
-                planned,
-                lambda result: {
-                    "solved": result.solved,
-                    "cost_m": round(result.cost, 4),
-                    "time_s": round(result.time_s, 4),
-                    "goal_distance_m": round(result.goal_distance_m, 4),
-                    "iterations": result.iterations,
-                    "nodes": result.nodes,
-                },
-            )
-        if kind == "plan_all":
-            return _then(
-                commands.plan_all_later(),
-                lambda plan: {
-                    "planned": sorted(plan.results),
-                    "failed": {str(k): v for k, v in plan.errors.items()},
-                    "crossings": [c.as_json() for c in plan.crossings],
-                },
-            )
-        if kind == "start_all":
-            return {"started": commands.start_all()}
-        if kind == "drive":
-            commands.drive(message.robot, message.v_m_s, message.w_rad_s)
-            return {}
-        getattr(commands, kind)(message.robot)  # start, override, battery, cancel_plan
-        return {}
+        return robot_command(message, self._need_mission(), self._on_progress)
 
     def _switch(self, message: Any) -> Future:
         """Reset, another scenario, or the devices opened again (on any backend: on the table
@@ -448,29 +377,12 @@ class ConsoleSession:
         except ConfigError as exc:
             raise CommandRefused(str(exc)) from None
         reply = {"reconnected": True} if kind == "reconnect" else self.twin.state()
-        return _then(self._reopen(scenario, kind), lambda _: reply)
+        return then(self._reopen(scenario, kind), lambda _: reply)
 
     def _need_mission(self) -> Mission:
         if self.mission is None:
             raise CommandRefused(f"no mission: {self.error or 'the console is starting'}")
         return self.mission
-
-    def _planner_params(self, message: Any) -> PlannerConfig:
-        from stack.config.schema import PlannerConfig
-
-        assert self.config is not None
-        wanted = {
-            "planner": message.planner,
-            "nodes": message.nodes,
-            "epsilon_m": message.epsilon_m,
-            "radius_m": message.radius_m,
-            "time_limit_s": message.time_limit_s,
-        }
-        tree = self.config.planner.model_dump() | {k: v for k, v in wanted.items() if v is not None}
-        try:
-            return PlannerConfig.model_validate(tree)
-        except ValueError as exc:
-            raise CommandRefused(f"planner settings: {exc.errors()[0]['msg']}") from None  # type: ignore[attr-defined]
 
     def _survey(self) -> dict[str, Any]:
         mission = self._need_mission()
