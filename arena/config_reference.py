@@ -21,7 +21,7 @@ from pydantic import BaseModel
 from pydantic.fields import FieldInfo
 
 from stack.config import schema
-from stack.config.checks import REGISTERED
+from stack.config.checks import PLUGIN_TABLES, REGISTERED
 
 HEADER = """\
 # Config reference
@@ -37,11 +37,25 @@ key the table does not list is refused, with the file and the dotted key named.
 
 def reference() -> str:
     """The whole reference as Markdown."""
-    docs = attribute_docs()
+    docs = attribute_docs(schema)
     parts = [HEADER]
     for path, model, how in sections(schema.ArenaConfig):
         parts.append(section(path, model, how, docs))
+        for name, plugin in plugin_settings(path):
+            module = sys.modules[plugin.__module__]
+            parts.append(section(f"{path}.{name}", plugin, "table", attribute_docs(module)))
     return "\n".join(parts)
+
+
+def plugin_settings(table: str) -> Iterator[tuple[str, type[BaseModel]]]:
+    """(registry name, settings model) of every plug-in of ``table`` that has settings."""
+    registry = PLUGIN_TABLES.get(table)
+    if registry is None:
+        return
+    for name in registry.names():
+        model = registry.settings_model(name)
+        if model is not None:
+            yield name, model
 
 
 def sections(model: type[BaseModel], prefix: str = "") -> Iterator[tuple[str, type[BaseModel], str]]:
@@ -166,9 +180,9 @@ def _number(value: float) -> str:
     return text if any(c in text for c in ".en") else f"{text}.0"
 
 
-def attribute_docs() -> dict[tuple[str, str], str]:
-    """(class, attribute) -> the docstring written under the attribute in the schema's source."""
-    tree = ast.parse(inspect.getsource(schema))
+def attribute_docs(module: types.ModuleType) -> dict[tuple[str, str], str]:
+    """(class, attribute) -> the docstring written under the attribute in ``module``'s source."""
+    tree = ast.parse(inspect.getsource(module))
     docs = {}
     for node in tree.body:
         if not isinstance(node, ast.ClassDef):

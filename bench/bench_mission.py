@@ -63,7 +63,7 @@ def control_tick(n: int, repeats: int = 2000) -> tuple[float, float]:
 
 def loop(feedback: str, sim_s: float = 28.0) -> float:
     tree = load_config("four_robots").model_dump(mode="json")
-    tree["control"]["linear_speed_m_s"] = 0.04
+    tree["control"]["pid"]["linear_speed_m_s"] = 0.04
     config = config_from_dict(tree)
     _, mission = twin_mission(config, feedback=feedback)
     try:

@@ -40,7 +40,7 @@ CROSSING = [
 
 
 def timed_replans(robots: list, obstacles: list, seed: int) -> tuple[list[float], int]:
-    config = build_config("four_robots", robots, obstacles, control={"linear_speed_m_s": 0.04})
+    config = build_config("four_robots", robots, obstacles, control={"pid": {"linear_speed_m_s": 0.04}})
     _, mission = twin_mission(config, feedback="truth", seed=seed, planner_workers=1)
     replanner, times = mission.replanner, []
     step = replanner.step

@@ -34,7 +34,7 @@ MODES = {
 
 def config_for(timing: dict, feedback_speed: float = 0.016):
     tree = load_config("maze").model_dump(mode="json")
-    tree["control"]["linear_speed_m_s"] = feedback_speed
+    tree["control"]["pid"]["linear_speed_m_s"] = feedback_speed
     tree["timing"].update(timing)
     return config_from_dict(tree)
 

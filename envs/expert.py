@@ -12,7 +12,7 @@ import numpy as np
 
 from envs.navigate import NavigateEnv
 from stack.config.schema import ControlConfig
-from stack.control.inverse_kinematics import InverseKinematics
+from stack.control.inverse_kinematics import IKSettings, InverseKinematics
 from stack.control.route import RouteProgress
 from stack.geometry import obstacle_outline
 from stack.occupancy import build_map, robot_radius_m
@@ -26,7 +26,8 @@ class Expert:
         self.margin_m = margin_m
         self.seed = seed
         self.control = ControlConfig()
-        self.controller = InverseKinematics(gain=gain, offset_m=0.03, segment_m=self.control.ik_segment_m)
+        self.ik = IKSettings()
+        self.controller = InverseKinematics(gain=gain, offset_m=0.03, segment_m=self.ik.segment_m)
 
         self.progress: RouteProgress | None = None
 
@@ -51,7 +52,7 @@ class Expert:
         self.controller = InverseKinematics(
             gain=self.controller.gain,
             offset_m=config.robot.control_offset_m,
-            segment_m=self.control.ik_segment_m,
+            segment_m=self.ik.segment_m,
         )
         route = self.controller.prepare_route(result.route)
         self.progress = RouteProgress(route, self.control.waypoint_radius_m, env.goal_tolerance_m / 3)

@@ -7,14 +7,16 @@ the CLI check names against a registry without importing any entry, so
 ``arena --help`` and loading a config stay cheap while an entry may pull in
 compiled code (numba), the twin or the hardware drivers.
 
-Adding a plug-in is one new module and one line in its registry.
+Adding a plug-in is one new module and one line in its registry. A plug-in
+with settings of its own declares their model as ``settings_model`` in its
+module; its table in the config (``[control.pid]``) is checked against it.
 """
 
 from __future__ import annotations
 
 import importlib
 from collections.abc import Iterator, Mapping
-from typing import Generic, TypeVar, cast
+from typing import Any, Generic, TypeVar, cast
 
 T = TypeVar("T")
 
@@ -63,6 +65,13 @@ class Registry(Generic[T]):
         if name not in self._paths:
             known = ", ".join(repr(n) for n in self.names())
             raise UnknownEntry(f"unknown {self.kind} {name!r}: expected one of {known}")
+
+    def settings_model(self, name: str) -> Any:
+        """The model of the entry's own settings (its ``settings_model``: a
+        :class:`~stack.config.schema.PluginSettings`), or None when it takes none. Imports the
+        entry, so a plug-in whose settings a config gives keeps its module cheap to import
+        (compiled code imported where it is built)."""
+        return getattr(self.load(name), "settings_model", None)
 
     def load(self, name: str) -> T:
         """The registered object (a class or a function), imported on first use."""

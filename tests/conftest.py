@@ -16,7 +16,7 @@ from stack.config import CONFIG_DIR, ArenaConfig, config_from_dict, load_config
 SMALL = f"""
 include = "{(CONFIG_DIR / "arena.toml").as_posix()}"
 
-[control]
+[control.pid]
 linear_speed_m_s = 0.05
 
 [scenario]
@@ -52,15 +52,25 @@ def build_config(
 
     ``scenario=None``: the project's base config with no robots and no obstacles
     unless given; a scenario name keeps that scenario's robots and obstacles unless
-    given. ``build_config("maze", control={"linear_speed_m_s": 0.04})``."""
+    given. ``build_config("maze", control={"pid": {"linear_speed_m_s": 0.04}})``."""
     base = load_config(scenario or "four_robots").model_dump(mode="json")
     if scenario is None or robots is not None:
         base["scenario"]["robots"] = robots or []
     if scenario is None or obstacles is not None:
         base["scenario"]["obstacles"] = obstacles or []
     for name, values in sections.items():
-        base[name].update(values)
+        _merge(base[name], values)
     return config_from_dict(base, source="<test config>")
+
+
+def _merge(tree: dict[str, Any], values: dict[str, Any]) -> None:
+    """``values`` over ``tree``, table by table (``control={"pid": {...}}`` keeps the other
+    keys of ``[control.pid]``)."""
+    for key, value in values.items():
+        if isinstance(value, dict) and isinstance(tree.get(key), dict):
+            _merge(tree[key], value)
+        else:
+            tree[key] = value
 
 
 @pytest.fixture

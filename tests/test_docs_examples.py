@@ -79,7 +79,7 @@ def test_keep_distance_passes_the_filter_contract_and_keeps_a_head_on_pair_apart
         {"id": 1, "start_xy_m": [0.30, 0.40], "start_heading_deg": 0.0, "goal_xy_m": [0.90, 0.40]},
         {"id": 2, "start_xy_m": [0.90, 0.40], "start_heading_deg": 180.0, "goal_xy_m": [0.30, 0.40]},
     ]
-    config = build_config("four_robots", robots, [], control={"linear_speed_m_s": 0.04})
+    config = build_config("four_robots", robots, [], control={"pid": {"linear_speed_m_s": 0.04}})
     twin = TwinBackend(config, seed=0)
     mission = Mission(config, twin.as_backend(), feedback="truth", safety="keep_distance", planner_workers=1)
     try:
@@ -93,3 +93,21 @@ def test_keep_distance_passes_the_filter_contract_and_keeps_a_head_on_pair_apart
     assert {h["reason"] for h in report.holds} == {"too_close"}  # they met, and waited
     gap = np.hypot(*(twin.world.poses()[0, :2] - twin.world.poses()[1, :2]))
     assert gap > config.robot.body_size_m
+
+
+def test_the_examples_own_their_settings_tables(register):
+    """A new plug-in is its module (with its settings model) and a registry line: its table
+    in a config reaches it, checked as strictly as every table."""
+    from stack.config import ConfigError
+    from stack.control.registry import build_controller
+    from stack.safety.registry import build_safety_filter
+
+    config = build_config(
+        "four_robots",
+        control={"go_to_point": {"top_speed_m_s": 0.05}},
+        safety={"keep_distance": {"distance_m": 0.12}},
+    )
+    assert build_controller(config, 4, "go_to_point").top_speed_m_s == 0.05
+    assert build_safety_filter(config, [1, 2], "keep_distance").distance_m == 0.12
+    with pytest.raises(ConfigError, match=r"safety\.keep_distance\.distance: Extra inputs are not permitted"):
+        build_config("four_robots", safety={"keep_distance": {"distance": 0.12}})

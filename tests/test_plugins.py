@@ -160,7 +160,7 @@ def meet(filter_name: str, robots: list[dict]) -> tuple[int, float]:
     physics recorded and the closest the two came [m]."""
     from twin.backend import TwinBackend
 
-    config = build_config("four_robots", robots, [], control={"linear_speed_m_s": 0.04})
+    config = build_config("four_robots", robots, [], control={"pid": {"linear_speed_m_s": 0.04}})
     twin = TwinBackend(config, seed=0)
     mission = Mission(config, twin.as_backend(), feedback="truth", safety=filter_name, planner_workers=1)
     closest = [math.inf]

@@ -73,9 +73,9 @@ def as_json(report: SweepReport) -> dict:
         controller = group.params["control.controller"]
         row: dict = {"controller": controller, "profile": group.params.get("profile", "none")}
         if controller == "pid":
-            row["speed_m_s"] = group.params["control.linear_speed_m_s"]
+            row["speed_m_s"] = group.params["control.pid.linear_speed_m_s"]
         else:
-            row["gain"] = group.params["control.ik_gain"]
+            row["gain"] = group.params["control.ik.gain"]
         for name, figure in FIGURES.items():
             values = group.values(figure)
             row[name] = statistics.fmean(values) if values else None

@@ -65,7 +65,7 @@ def run(args: argparse.Namespace) -> int:
         grid={
             "scenario": [args.scenario],
             "faults": [args.faults],
-            "control.linear_speed_m_s": [args.speed],
+            "control.pid.linear_speed_m_s": [args.speed],
         },
     )
     try:

@@ -268,11 +268,10 @@ class Hello(_Out):
         self.image_px = [config.camera.width_px, config.camera.height_px]
         self.frame_width_px = min(frame_width_px, config.camera.width_px)
         self.table_to_pixel = None if inverse is None else np.asarray(inverse).tolist()
-        self.circles = {
-            "radius_m": config.safety.circle_radius_m,
-            "front_m": config.safety.front_offset_m,
-            "rear_m": config.safety.rear_offset_m,
-        }
+        drawn = mission.safety.drawn_circles if mission is not None else None
+        self.circles = (
+            None if drawn is None else dict(zip(("radius_m", "front_m", "rear_m"), drawn, strict=True))
+        )
         self.robot_size_m = config.robot.body_size_m
         self.planner = config.planner.model_dump()
         self.drive = {"max_v_m_s": round(mission.commands.max_speed_m_s, 4) if mission else 0.25}

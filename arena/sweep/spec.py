@@ -11,8 +11,8 @@ seeds = 10                         # seeds 0..9 (or a list)
 scenario = ["maze"]
 "planner.nodes" = [500, 1000, 1500]
 "control.controller" = ["pid", "ik"]
-"control.ik_gain" = [3.0, 5.0]
-# zip = [["control.controller", "control.ik_gain"]] in [sweep] pairs lists instead of
+"control.ik.gain" = [3.0, 5.0]
+# zip = [["control.controller", "control.ik.gain"]] in [sweep] pairs lists instead of
 # combining them; everything else is combined as a product.
 
 [report]

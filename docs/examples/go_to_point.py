@@ -2,18 +2,31 @@
 
 The whole fleet is driven at once over (N, ...) arrays. Registered as ``"go_to_point":
 "go_to_point:GoToPoint"`` it is ``control.controller = "go_to_point"`` in a config and
-``arena run --controller go_to_point``.
+``arena run --controller go_to_point``; its settings are the config's
+``[control.go_to_point]`` table, checked against :class:`GoToPointSettings`.
 """
 
 from __future__ import annotations
 
-import numpy as np
+from typing import Annotated
 
-from stack.config.schema import ArenaConfig
+import numpy as np
+from pydantic import Field
+
+from stack.config.schema import ArenaConfig, PluginSettings
+
+
+class GoToPointSettings(PluginSettings):
+    top_speed_m_s: Annotated[float, Field(gt=0, le=1)] = 0.032
+    speed_gain: Annotated[float, Field(gt=0)] = 3.0
+    """Forward speed per metre to the target [1/s]."""
+    turn_gain: Annotated[float, Field(gt=0)] = 7.448
+    """Turn rate per radian of heading error [1/s]."""
 
 
 class GoToPoint:
     name = "go_to_point"
+    settings_model = GoToPointSettings
 
     def __init__(self, n_robots: int, top_speed_m_s: float, speed_gain: float, turn_gain: float) -> None:
         self.n = n_robots
@@ -25,8 +38,8 @@ class GoToPoint:
 
     @classmethod
     def from_config(cls, config: ArenaConfig, n_robots: int) -> GoToPoint:
-        control = config.control
-        return cls(n_robots, 4 * control.linear_speed_m_s, control.ik_gain, control.heading_kp)
+        own = config.control.settings(GoToPointSettings, cls.name)
+        return cls(n_robots, own.top_speed_m_s, own.speed_gain, own.turn_gain)
 
     def reset(self, which: np.ndarray) -> None:
         """Nothing to forget: the controller has no memory."""

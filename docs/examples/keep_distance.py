@@ -7,20 +7,30 @@ the shipped ``circle_rules`` resolve that by priority and replanning).
 Every filter inherits the watchdogs (a stale pose or a robot the radio cannot reach is
 held) and the hold book; it writes only :meth:`rules`. Registered as ``"keep_distance":
 "keep_distance:KeepDistance"`` it is ``safety.filter = "keep_distance"`` in a config and
-``arena run --safety keep_distance``.
+``arena run --safety keep_distance``; its settings are the config's
+``[safety.keep_distance]`` table, checked against :class:`KeepDistanceSettings`.
 """
 
 from __future__ import annotations
 
-import numpy as np
+from typing import Annotated
 
-from stack.config.schema import ArenaConfig
+import numpy as np
+from pydantic import Field
+
+from stack.config.schema import ArenaConfig, PluginSettings
 from stack.safety.base import SafetyFilter
 from stack.safety.holds import HoldReason
 
 
+class KeepDistanceSettings(PluginSettings):
+    distance_m: Annotated[float, Field(gt=0, le=1)] = 0.09
+    """Another robot's centre closer than this, and ahead, stops the robot [m]."""
+
+
 class KeepDistance(SafetyFilter):
     name = "keep_distance"
+    settings_model = KeepDistanceSettings
 
     def __init__(self, robot_ids: list[int], distance_m: float) -> None:
         super().__init__(robot_ids)
@@ -29,7 +39,7 @@ class KeepDistance(SafetyFilter):
 
     @classmethod
     def from_config(cls, config: ArenaConfig, robot_ids: list[int]) -> KeepDistance:
-        return cls(robot_ids, 2 * config.safety.circle_radius_m)
+        return cls(robot_ids, config.safety.settings(KeepDistanceSettings, cls.name).distance_m)
 
     def rules(
         self, poses: np.ndarray, seen: np.ndarray, active: np.ndarray, t_s: float

@@ -10,6 +10,7 @@ import math
 from collections.abc import Iterator
 
 import numpy as np
+from pydantic import ValidationError
 
 from stack.config.schema import ArenaConfig
 from stack.control.registry import CONTROLLERS
@@ -26,8 +27,41 @@ REGISTERED: dict[str, Registry] = {
 """The keys that name a registry's entry (checked without importing the entry)."""
 
 
+PLUGIN_TABLES: dict[str, Registry] = {"control": CONTROLLERS, "safety": SAFETY_FILTERS}
+"""The tables whose sub-tables are their plug-ins' settings (``[control.pid]``)."""
+
+
 def semantic_errors(config: ArenaConfig) -> list[tuple[str, str]]:
-    return [*_registered(config), *_battery(config), *_obstacles(config), *_robots(config), *_timing(config)]
+    return [
+        *_registered(config),
+        *_plugin_settings(config),
+        *_battery(config),
+        *_obstacles(config),
+        *_robots(config),
+        *_timing(config),
+    ]
+
+
+def _plugin_settings(config: ArenaConfig) -> Iterator[tuple[str, str]]:
+    """Every sub-table of a plug-in table is the settings of a registered plug-in, checked
+    against its model; any other key is refused as in every table."""
+    for table, registry in PLUGIN_TABLES.items():
+        for name, section in getattr(config, table).sections().items():
+            key = f"{table}.{name}"
+            if name not in registry or not isinstance(section, dict):
+                known = ", ".join(f"[{table}.{n}]" for n in registry.names())
+                yield key, f"unknown key: not a setting of [{table}], nor a {registry.kind}'s table ({known})"
+                continue
+            model = registry.settings_model(name)
+            if model is None:
+                yield key, f"the {registry.kind} {name!r} takes no settings"
+                continue
+            try:
+                model.model_validate(section)
+            except ValidationError as exc:
+                error = exc.errors()[0]
+                where = ".".join(str(p) for p in error["loc"])
+                yield f"{key}.{where}" if where else key, error["msg"]
 
 
 def _registered(config: ArenaConfig) -> Iterator[tuple[str, str]]:

@@ -13,7 +13,7 @@ error can name its file and key and the models import no plug-in's registry.
 
 from __future__ import annotations
 
-from typing import Annotated, Literal
+from typing import Annotated, Literal, TypeVar
 
 from pydantic import AfterValidator, BaseModel, ConfigDict, Field
 
@@ -21,12 +21,36 @@ Positive = Annotated[float, Field(gt=0)]
 NonNegative = Annotated[float, Field(ge=0)]
 Probability = Annotated[float, Field(ge=0, le=1)]
 Point = tuple[float, float]
+S = TypeVar("S", bound="PluginSettings")
 
 
 class _Model(BaseModel):
     """Base: frozen, unknown keys refused, no silent type coercion."""
 
     model_config = ConfigDict(extra="forbid", frozen=True, strict=True, allow_inf_nan=False)
+
+
+class PluginSettings(_Model):
+    """Base of a plug-in's own settings (``[control.pid]``, ``[safety.circle_rules]``): a
+    plug-in declares its model as ``settings_model`` on its class, and the config checks
+    each such table against the model of the registry entry it is named after."""
+
+
+class _WithPlugins(_Model):
+    """A table whose sub-tables, each named after an entry of its registry, are that
+    plug-in's settings; :mod:`stack.config.checks` validates them against the plug-in's
+    model, and refuses any other key as strictly as every table."""
+
+    model_config = ConfigDict(extra="allow", frozen=True, strict=True, allow_inf_nan=False)
+
+    def settings(self, model: type[S], name: str) -> S:
+        """The settings of the plug-in ``name``: its table, over ``model``'s defaults."""
+        section = (self.model_extra or {}).get(name, {})
+        return model.model_validate(section)
+
+    def sections(self) -> dict[str, object]:
+        """The plug-in tables the config gave, by name (unchecked)."""
+        return dict(self.model_extra or {})
 
 
 class TableConfig(_Model):
@@ -255,28 +279,12 @@ class PlannerConfig(_Model):
     """Round the route's corners (Chaikin) where that stays clear of the guard band."""
 
 
-class ControlConfig(_Model):
-    """Route following: the reference system's two controllers, in SI units."""
+class ControlConfig(_WithPlugins):
+    """Route following, whichever controller follows: each controller's own settings are its
+    table (``[control.pid]``, ``[control.ik]``; :mod:`stack.control.registry`)."""
 
     controller: str = "pid"
     """A name from the controller registry (:mod:`stack.control.registry`)."""
-    heading_kp: float = Field(default=7.448, ge=0)
-    """Turn rate per heading error [(rad/s)/rad]. The reference's Kp 0.13 took the error in
-    degrees and gave a turn rate in rad/s: 0.13 x 180/pi = 7.448 here."""
-    heading_ki: float = Field(default=0.0, ge=0)
-    """[(rad/s)/(rad s)]; the reference's 0.001 per degree-second is 0.0573."""
-    heading_kd: float = Field(default=0.0, ge=0)
-    """[(rad/s)/(rad/s)]"""
-    integral_limit: Positive = 0.5
-    """Anti-windup clamp of the integral term's contribution [rad/s]."""
-    heading_tolerance_deg: Positive = 5.0
-    """Turn in place until the heading error is inside this, then drive."""
-    linear_speed_m_s: Annotated[float, Field(gt=0, le=1)] = 0.008
-    """The heading PID's constant driving speed (the reference tried 4, 8 and 16 mm/s)."""
-    ik_gain: Positive = 3.0
-    """k of the inverse-kinematics controller, K = k I [1/s]."""
-    ik_segment_m: Annotated[float, Field(ge=0.001, le=1)] = 0.02
-    """Long route segments are cut into sub-segments of at most this length for the IK controller."""
     waypoint_radius_m: Positive = 0.01
     """A waypoint counts as reached within this distance."""
     goal_tolerance_m: Positive = 0.01
@@ -301,21 +309,14 @@ class TimingConfig(_Model):
     commanded since, instead of using it as it is."""
 
 
-class SafetyConfig(_Model):
-    """The collision monitor's circles and what happens when robots meet."""
+class SafetyConfig(_WithPlugins):
+    """What happens when robots meet, whichever filter keeps them apart, and the watchdogs:
+    each filter's own settings are its table (``[safety.circle_rules]``;
+    :mod:`stack.safety.registry`)."""
 
     filter: str = "circle_rules"
     """A name from the safety-filter registry (:mod:`stack.safety.registry`): "circle_rules"
     (the reference's collision monitor) or "watchdogs" (stale poses and radio only)."""
-
-    circle_radius_m: Positive = 0.045
-    """Radius of each robot's front and rear monitor circles [m]."""
-    front_offset_m: float = 0.025
-    """Centre of the front circle ahead of the robot's reference point [m]."""
-    rear_offset_m: float = 0.025
-    """Centre of the rear circle behind it [m]."""
-    release_margin_m: NonNegative = 0.01
-    """Hysteresis: circles must be this far apart before a hold is released [m]."""
     min_gap_m: Positive = 0.02
     """A robot never drives on towards another robot whose body is closer than this [m]."""
     replan_after_s: Annotated[float, Field(gt=0, le=3600)] = 3.0

@@ -10,15 +10,36 @@ the measured sample time, the integral clamped (anti-windup).
 from __future__ import annotations
 
 import math
+from typing import Annotated
 
 import numpy as np
+from pydantic import Field
 
-from stack.config.schema import ArenaConfig
+from stack.config.schema import ArenaConfig, PluginSettings
 from stack.geometry import wrap_angle
+
+
+class PIDSettings(PluginSettings):
+    """The reference system's heading PID, in SI units (the table `[control.pid]`)."""
+
+    heading_kp: Annotated[float, Field(ge=0)] = 7.448
+    """Turn rate per heading error [(rad/s)/rad]. The reference's Kp 0.13 took the error in
+    degrees and gave a turn rate in rad/s: 0.13 x 180/pi = 7.448 here."""
+    heading_ki: Annotated[float, Field(ge=0)] = 0.0
+    """[(rad/s)/(rad s)]; the reference's 0.001 per degree-second is 0.0573."""
+    heading_kd: Annotated[float, Field(ge=0)] = 0.0
+    """[(rad/s)/(rad/s)]"""
+    integral_limit: Annotated[float, Field(gt=0)] = 0.5
+    """Anti-windup clamp of the integral term's contribution [rad/s]."""
+    heading_tolerance_deg: Annotated[float, Field(gt=0)] = 5.0
+    """Turn in place until the heading error is inside this, then drive."""
+    linear_speed_m_s: Annotated[float, Field(gt=0, le=1)] = 0.008
+    """The constant driving speed (the reference tried 4, 8 and 16 mm/s)."""
 
 
 class HeadingPID:
     name = "pid"
+    settings_model = PIDSettings
 
     def __init__(
         self,
@@ -44,14 +65,14 @@ class HeadingPID:
 
     @classmethod
     def from_config(cls, config: ArenaConfig, n_robots: int) -> HeadingPID:
-        control = config.control
+        pid = config.control.settings(PIDSettings, cls.name)
         return cls(
-            kp=control.heading_kp,
-            ki=control.heading_ki,
-            kd=control.heading_kd,
-            integral_limit=control.integral_limit,
-            tolerance_rad=math.radians(control.heading_tolerance_deg),
-            speed_m_s=control.linear_speed_m_s,
+            kp=pid.heading_kp,
+            ki=pid.heading_ki,
+            kd=pid.heading_kd,
+            integral_limit=pid.integral_limit,
+            tolerance_rad=math.radians(pid.heading_tolerance_deg),
+            speed_m_s=pid.linear_speed_m_s,
             n_robots=n_robots,
         )
 

@@ -9,15 +9,28 @@ K = k I. Long route segments are cut into sub-segments of at most
 
 from __future__ import annotations
 
-import numpy as np
+from typing import Annotated
 
-from stack.config.schema import ArenaConfig
+import numpy as np
+from pydantic import Field
+
+from stack.config.schema import ArenaConfig, PluginSettings
 from stack.control.route import subdivide
 from stack.geometry import wrap_angle
 
 
+class IKSettings(PluginSettings):
+    """The reference system's inverse-kinematics controller (the table `[control.ik]`)."""
+
+    gain: Annotated[float, Field(gt=0)] = 3.0
+    """k, K = k I [1/s]."""
+    segment_m: Annotated[float, Field(ge=0.001, le=1)] = 0.02
+    """Long route segments are cut into sub-segments of at most this length [m]."""
+
+
 class InverseKinematics:
     name = "ik"
+    settings_model = IKSettings
 
     def __init__(self, *, gain: float, offset_m: float, segment_m: float = 0.02) -> None:
         if not (gain > 0 and offset_m > 0 and segment_m > 0):
@@ -31,11 +44,8 @@ class InverseKinematics:
 
     @classmethod
     def from_config(cls, config: ArenaConfig, n_robots: int) -> InverseKinematics:
-        return cls(
-            gain=config.control.ik_gain,
-            offset_m=config.robot.control_offset_m,
-            segment_m=config.control.ik_segment_m,
-        )
+        ik = config.control.settings(IKSettings, cls.name)
+        return cls(gain=ik.gain, offset_m=config.robot.control_offset_m, segment_m=ik.segment_m)
 
     def reset(self, which: np.ndarray) -> None:
         """Nothing to forget: the control law has no memory."""

@@ -15,14 +15,14 @@ part in replanning (:meth:`due_for_replan`, :meth:`replanned`).
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, ClassVar
 
 import numpy as np
 
 from stack.safety.holds import Hold, HoldBook, HoldReason
 
 if TYPE_CHECKING:
-    from stack.config.schema import ArenaConfig
+    from stack.config.schema import ArenaConfig, PluginSettings
 
 
 class SafetyFilter(ABC):
@@ -31,6 +31,11 @@ class SafetyFilter(ABC):
     keeps_robots_apart = True
     """Whether the filter's rules keep robots from driving into each other (the plug-in
     contract runs a head-on meeting and a crossing through every filter that says so)."""
+    settings_model: ClassVar[type[PluginSettings] | None] = None
+    """The model of its ``[safety.<name>]`` table, where it has settings of its own."""
+    drawn_circles: tuple[float, float, float] | None = None
+    """(radius, front offset, rear offset) [m] of the circles a page draws round each robot,
+    where the filter's rules are circles."""
 
     def __init__(self, robot_ids: list[int]) -> None:
         self.ids = np.array(robot_ids, dtype=int)

@@ -34,13 +34,12 @@ Every hold, its cause, who caused it, its duration and how it ended is kept.
 
 from __future__ import annotations
 
-import math
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Annotated
 
-import numba
 import numpy as np
+from pydantic import Field
 
-from stack.config.schema import SafetyConfig
+from stack.config.schema import PluginSettings, SafetyConfig
 from stack.safety.base import SafetyFilter
 from stack.safety.holds import Hold, HoldReason
 
@@ -55,12 +54,41 @@ and the motors' spin-down [s]. A blind robot may have driven on this long past t
 timeout at its last speed."""
 
 
+class CircleRules(PluginSettings):
+    """Each robot's two monitor circles (the table `[safety.circle_rules]`)."""
+
+    circle_radius_m: Annotated[float, Field(gt=0)] = 0.045
+    """Radius of each robot's front and rear monitor circles [m]."""
+    front_offset_m: float = 0.025
+    """Centre of the front circle ahead of the robot's reference point [m]."""
+    rear_offset_m: float = 0.025
+    """Centre of the rear circle behind it [m]."""
+    release_margin_m: Annotated[float, Field(ge=0)] = 0.01
+    """Hysteresis: circles must be this far apart before a hold is released [m]."""
+
+
 class CollisionMonitor(SafetyFilter):
     name = "circle_rules"
+    settings_model = CircleRules
 
-    def __init__(self, config: SafetyConfig, robot_ids: list[int], body_radius_m: float) -> None:
+    def __init__(
+        self,
+        config: SafetyConfig,
+        robot_ids: list[int],
+        body_radius_m: float,
+        circles: CircleRules | None = None,
+    ) -> None:
+        from stack.safety.circle_kernel import circles_and_lanes
+
         super().__init__(robot_ids)
         self.config = config
+        self.circles = circles or config.settings(CircleRules, self.name)
+        self.drawn_circles = (
+            self.circles.circle_radius_m,
+            self.circles.front_offset_m,
+            self.circles.rear_offset_m,
+        )
+        self._circles_and_lanes = circles_and_lanes
         n = len(robot_ids)
         self.body_radius_m = body_radius_m
         # engaged[i, j, a, b]: circle a of i meets circle b of j (a, b: 0 front, 1 rear), with hysteresis
@@ -73,13 +101,12 @@ class CollisionMonitor(SafetyFilter):
         """Each robot's forward speed [m/s] on the last tick its pose was fresh."""
         self._load_compiled()
 
-    @staticmethod
-    def _load_compiled() -> None:
+    def _load_compiled(self) -> None:
         """Load the compiled geometry now, not on the first tick: with the robots driving, a
         fresh process would otherwise stall its loop for as long as loading takes."""
         poses, flags = np.zeros((2, 3)), np.zeros((2, 2, 2, 2), bool)
         pairs = np.zeros((2, 2), bool)
-        _circles_and_lanes(
+        self._circles_and_lanes(
             poses,
             np.ones(2, bool),
             np.zeros(2),
@@ -108,11 +135,11 @@ class CollisionMonitor(SafetyFilter):
         """The circle rules and the gap rule on (N, 3) poses. The lane a robot drives
         into is ahead of it when the speed this filter last let through was forward
         (or nil), behind it when it was backward."""
-        cfg = self.config
+        cfg, circles = self.config, self.circles
         heading_sign = np.where(self.last_v < 0, -1.0, 1.0)
         self._speed_when_seen = np.where(seen, np.abs(self.last_v), self._speed_when_seen)
         drift = np.where(seen, 0.0, self._speed_when_seen * (cfg.pose_timeout_s + STOP_LAG_S))
-        pairs, lane = _circles_and_lanes(
+        pairs, lane = self._circles_and_lanes(
             poses,
             seen,
             drift,
@@ -120,10 +147,10 @@ class CollisionMonitor(SafetyFilter):
             self._engaged,
             self._side_latched,
             self._exempt,
-            cfg.front_offset_m,
-            cfg.rear_offset_m,
-            2 * cfg.circle_radius_m,
-            2 * cfg.circle_radius_m + cfg.release_margin_m,
+            circles.front_offset_m,
+            circles.rear_offset_m,
+            2 * circles.circle_radius_m,
+            2 * circles.circle_radius_m + circles.release_margin_m,
             2 * self.body_radius_m,
             cfg.min_gap_m,
         )
@@ -145,7 +172,9 @@ class CollisionMonitor(SafetyFilter):
         # that time (only the gap rule binds it). A pass held up for as long as it
         # takes to replan has failed, and the next round of replanning decides anew.
         circle_reach = (
-            2 * cfg.circle_radius_m + cfg.release_margin_m + 2 * max(cfg.front_offset_m, cfg.rear_offset_m)
+            2 * circles.circle_radius_m
+            + circles.release_margin_m
+            + 2 * max(circles.front_offset_m, circles.rear_offset_m)
         )
         for j, i in zip(*np.nonzero(self._yielding), strict=True):
             j, i = int(j), int(i)
@@ -234,57 +263,3 @@ class CollisionMonitor(SafetyFilter):
 def _rank(reason: HoldReason) -> int:
     order = [HoldReason.TOO_CLOSE, HoldReason.FOLLOWING, HoldReason.FRONT_FRONT, HoldReason.SIDE]
     return order.index(reason) if reason in order else len(order)
-
-
-@numba.njit(cache=True)
-def _circles_and_lanes(
-    poses, seen, drift, heading_sign, engaged, side_latched, exempt, front, rear, meet, part, reach, min_gap
-):
-    """The geometry of every pair, compiled: which circles meet, and who is in whose lane.
-
-    Updates ``engaged[i, j, a, b]`` (circle a of i meets circle b of j, 0 front
-    and 1 rear, with hysteresis: set below ``meet``, cleared beyond ``part``)
-    and ends the ``exempt``ions of pairs whose circles have parted. Returns the
-    pairs i < j, both seen, with meeting circles (or a latched side approach,
-    seen or not), and the pairs (i, j), i seen, where j's body is in the lane i
-    drives into: within ``reach`` (two body radii) of the line i travels along,
-    and less than ``reach + min_gap`` ahead, so that driving on would close the
-    gap. A robot that is not seen stands in the lanes at its last pose, every
-    distance to it shortened by its ``drift`` [m], how far it may have gone
-    since; the circle rules, which need its heading and its motion, leave it out.
-    """
-    n = poses.shape[0]
-    centres = np.empty((n, 2, 2))
-    for i in range(n):
-        c, s = math.cos(poses[i, 2]), math.sin(poses[i, 2])
-        centres[i, 0, 0] = poses[i, 0] + front * c
-        centres[i, 0, 1] = poses[i, 1] + front * s
-        centres[i, 1, 0] = poses[i, 0] - rear * c
-        centres[i, 1, 1] = poses[i, 1] - rear * s
-    pairs = []
-    lane = []
-    for i in range(n):
-        tx = heading_sign[i] * math.cos(poses[i, 2])
-        ty = heading_sign[i] * math.sin(poses[i, 2])
-        for j in range(n):
-            if i == j:
-                continue
-            touching = False
-            for a in range(2):
-                for b in range(2):
-                    gap = math.hypot(centres[i, a, 0] - centres[j, b, 0], centres[i, a, 1] - centres[j, b, 1])
-                    on = (engaged[i, j, a, b] or gap < meet) and gap <= part
-                    engaged[i, j, a, b] = on
-                    touching = touching or on
-            if not touching:
-                exempt[i, j] = False
-            if i < j and ((touching and seen[i] and seen[j]) or side_latched[i, j]):
-                pairs.append((i, j))
-            ox = poses[j, 0] - poses[i, 0]
-            oy = poses[j, 1] - poses[i, 1]
-            along = ox * tx + oy * ty
-            across = abs(ox * ty - oy * tx) - drift[j]
-            ahead = along + drift[j] > 0.0 and along - drift[j] < reach + min_gap
-            if seen[i] and ahead and across < reach:
-                lane.append((i, j))
-    return pairs, lane

@@ -18,7 +18,9 @@ def test_the_controller_study_runs_six_settings_and_judges_the_findings(tmp_path
     )
     printed = capsys.readouterr().out
     rows = pq.read_table(out / "results.parquet").to_pylist()
-    assert [(r["control.controller"], r["control.linear_speed_m_s"], r["control.ik_gain"]) for r in rows] == [
+    assert [
+        (r["control.controller"], r["control.pid.linear_speed_m_s"], r["control.ik.gain"]) for r in rows
+    ] == [
         ("pid", 0.004, 3.0),
         ("pid", 0.008, 3.0),
         ("pid", 0.016, 3.0),

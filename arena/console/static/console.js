@@ -297,8 +297,10 @@ function draw() {
     const [x, y, phi] = robot.pose;
     const c = Math.cos(phi), s = Math.sin(phi);
     const hold = HOLD_COLORS[robot.hold] ?? "#000";
-    circleMetres([x + circles.front_m * c, y + circles.front_m * s], circles.radius_m, hold);
-    circleMetres([x - circles.rear_m * c, y - circles.rear_m * s], circles.radius_m, hold);
+    if (circles) {  // the safety filter's rules are circles: draw them
+      circleMetres([x + circles.front_m * c, y + circles.front_m * s], circles.radius_m, hold);
+      circleMetres([x - circles.rear_m * c, y - circles.rear_m * s], circles.radius_m, hold);
+    }
     dot([x, y], 6, color(robot.id), "#fff");
     polyline([[x, y], [x + 0.05 * c, y + 0.05 * s]], "#fff", 2.5);
     const [lx, ly] = toCanvas([x, y]);

@@ -239,7 +239,10 @@ def test_unreadable_configs_are_one_line(tmp_path):
         ("[physics]\nstep_s = 1e-9\n", r"physics\.step_s: .*greater than or equal to 0\.00001"),
         ("[radio]\nbaud = 10\n", r"radio\.baud: .*greater than or equal to 1200"),
         ("[safety]\npose_timeout_s = 1e9\n", r"safety\.pose_timeout_s: .*less than or equal to 60"),
-        ("[control]\nlinear_speed_m_s = 50.0\n", r"control\.linear_speed_m_s: .*less than or equal to 1"),
+        (
+            "[control.pid]\nlinear_speed_m_s = 50.0\n",
+            r"control\.pid\.linear_speed_m_s: .*less than or equal to 1",
+        ),
         ("[planner]\nmax_iterations = 10000000000\n", r"planner\.max_iterations: .*less than or equal to"),
     ],
     ids=["grid-cells", "image-size", "physics-step", "baud", "timeout", "speed", "iterations"],

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from stack.config import load_config
-from stack.control.heading_pid import HeadingPID
+from stack.control.heading_pid import HeadingPID, PIDSettings
 from stack.control.inverse_kinematics import InverseKinematics
 from stack.control.registry import build_controller
 from stack.control.route import RouteProgress, subdivide
@@ -22,7 +22,7 @@ DRIVE = DiffDrive(wheel_radius_m=0.016, wheel_base_m=0.05, max_wheel_rpm=150.0)
 
 
 def test_reference_gain_is_converted_from_degrees():
-    assert CONTROL.heading_kp == pytest.approx(0.13 * 180 / math.pi, rel=1e-4)
+    assert CONTROL.settings(PIDSettings, "pid").heading_kp == pytest.approx(0.13 * 180 / math.pi, rel=1e-4)
 
 
 def pid() -> HeadingPID:

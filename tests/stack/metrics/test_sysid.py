@@ -21,7 +21,7 @@ def maze_log(twin_mission, tau, dead, slip, latency, seconds=60.0):
         "maze",
         robot={"motor_time_constant_s": tau, "motor_dead_band_rpm": dead, "wheel_slip": slip},
         timing={"pose_latency_s": latency},
-        control={"linear_speed_m_s": 0.016},
+        control={"pid": {"linear_speed_m_s": 0.016}},
     )
     _, mission = twin_mission(config, feedback="truth")
     mission.survey()

@@ -21,7 +21,7 @@ ROBOTS = [
 
 @pytest.fixture
 def mission(twin_mission):
-    config = build_config("four_robots", ROBOTS, [], control={"linear_speed_m_s": 0.05})
+    config = build_config("four_robots", ROBOTS, [], control={"pid": {"linear_speed_m_s": 0.05}})
     twin, mission = twin_mission(config)
     mission.survey()
     mission.commands.plan_all()

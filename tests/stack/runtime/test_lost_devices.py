@@ -28,7 +28,7 @@ class DeadCamera:
 
 
 def started(twin_mission, feedback="camera"):
-    config = build_config("four_robots", ROBOT, [], control={"linear_speed_m_s": 0.04})
+    config = build_config("four_robots", ROBOT, [], control={"pid": {"linear_speed_m_s": 0.04}})
     twin, mission = twin_mission(config, feedback=feedback)
     mission.survey()
     mission.commands.plan_all()

@@ -13,7 +13,7 @@ from stack.safety.holds import HoldReason
 from tests.conftest import build_config
 from twin.backend import TwinBackend
 
-FAST = {"linear_speed_m_s": 0.04}
+FAST = {"pid": {"linear_speed_m_s": 0.04}}
 CORRIDOR = [
     {"kind": "rect", "center_m": [0.60, 0.24], "size_m": [0.70, 0.02]},
     {"kind": "rect", "center_m": [0.60, 0.56], "size_m": [0.70, 0.02]},

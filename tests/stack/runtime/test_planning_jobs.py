@@ -13,7 +13,7 @@ BIG = {"nodes": 20000, "time_limit_s": None}
 
 
 def surveyed(twin_mission):
-    _, mission = twin_mission(build_config("four_robots", control={"linear_speed_m_s": 0.04}))
+    _, mission = twin_mission(build_config("four_robots", control={"pid": {"linear_speed_m_s": 0.04}}))
     mission.survey()
     mission.started_s = mission.clock.now()
     return mission

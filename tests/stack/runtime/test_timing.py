@@ -35,7 +35,9 @@ def test_prediction_follows_a_constant_arc():
 
 
 def run_with(twin_mission, seconds: float, **timing):
-    config = build_config("four_robots", ROBOT, [], control={"linear_speed_m_s": 0.04}, timing=timing)
+    config = build_config(
+        "four_robots", ROBOT, [], control={"pid": {"linear_speed_m_s": 0.04}}, timing=timing
+    )
     twin, mission = twin_mission(config, feedback="truth")
     errors = []
 

@@ -15,7 +15,9 @@ ROBOTS = [
 
 
 def test_the_view_says_what_the_mission_holds_and_cannot_be_changed(twin_mission):
-    twin, mission = twin_mission(build_config("four_robots", ROBOTS, [], control={"linear_speed_m_s": 0.05}))
+    twin, mission = twin_mission(
+        build_config("four_robots", ROBOTS, [], control={"pid": {"linear_speed_m_s": 0.05}})
+    )
     before = mission.view()
     assert before.frame_age_s is None and before.iteration == 0 and before.lost is None
     mission.survey()

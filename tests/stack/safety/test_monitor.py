@@ -7,9 +7,10 @@ import math
 import numpy as np
 
 from stack.config import load_config
-from stack.safety.monitor import CollisionMonitor, HoldReason
+from stack.safety.monitor import CircleRules, CollisionMonitor, HoldReason
 
 SAFETY = load_config().safety
+CIRCLES = SAFETY.settings(CircleRules, "circle_rules")
 RADIUS = 0.06 * math.sqrt(0.5)
 ALL_SEEN = np.array([True, True])
 BOTH_ACTIVE = np.array([True, True])
@@ -68,18 +69,18 @@ def test_a_side_approach_stops_both_until_the_operator_decides():
 
 def test_holds_release_with_hysteresis():
     m = update(monitor(), PERPENDICULAR)
-    front1 = np.array([0.40 + SAFETY.front_offset_m, 0.50])
+    front1 = np.array([0.40 + CIRCLES.front_offset_m, 0.50])
     front2_x = 0.47
 
     def robot2_with_front_gap(gap):
         """2 moved straight back until its front circle centre is ``gap`` from 1's."""
         dy = math.sqrt(gap**2 - (front2_x - front1[0]) ** 2)
-        return [front2_x, front1[1] - dy - SAFETY.front_offset_m, math.pi / 2]
+        return [front2_x, front1[1] - dy - CIRCLES.front_offset_m, math.pi / 2]
 
-    meet = 2 * SAFETY.circle_radius_m
-    update(m, [PERPENDICULAR[0], robot2_with_front_gap(meet + SAFETY.release_margin_m / 2)], t=1.0)
+    meet = 2 * CIRCLES.circle_radius_m
+    update(m, [PERPENDICULAR[0], robot2_with_front_gap(meet + CIRCLES.release_margin_m / 2)], t=1.0)
     assert 2 in m.open  # apart, but not by the release margin yet
-    update(m, [PERPENDICULAR[0], robot2_with_front_gap(meet + 2 * SAFETY.release_margin_m)], t=2.0)
+    update(m, [PERPENDICULAR[0], robot2_with_front_gap(meet + 2 * CIRCLES.release_margin_m)], t=2.0)
     assert m.open == {}
     [hold] = [h for h in m.log if h.robot_id == 2]
     assert hold.ended_by == "cleared" and hold.duration_s == 2.0
