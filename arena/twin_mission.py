@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+from arena.wiring import MissionOptions, mission_on
 from stack.config.schema import ArenaConfig
+from stack.runtime.backend import BackendOptions
 from stack.runtime.mission import Mission
 from twin.backend import TwinBackend
 
@@ -18,12 +20,10 @@ def twin_mission(
     """``feedback``: "camera" (the stack sees only frames) or "truth" (the twin's poses).
     Returns the twin itself too, for callers that read its ground truth."""
     twin = TwinBackend(config, seed=seed)
-    mission = Mission(
-        config,
-        twin.as_backend(),
+    options = MissionOptions(
+        backend_options=BackendOptions(seed=seed),
         feedback=feedback,
         controller=controller,
-        seed=seed,
         planner_workers=planner_workers,
     )
-    return twin, mission
+    return twin, mission_on(twin.as_backend(), config, options)

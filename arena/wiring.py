@@ -3,8 +3,9 @@ leaves behind as it runs (the positions for the fleet's figures, the rerun recor
 
 ``arena run`` and the console both open their missions here, so a mission on
 the table or the twin, from the command line or the page, is put together the
-same way. (Tests and experiments that read the twin's physics build theirs with
-:func:`arena.twin_mission.twin_mission`, which hands them the twin itself.)
+same way; tests, cells and experiments that read the twin's physics build theirs
+with :func:`arena.twin_mission.twin_mission`, which hands them the twin itself
+and builds the mission with :func:`mission_on`, as :func:`open_mission` does.
 """
 
 from __future__ import annotations
@@ -42,23 +43,29 @@ def open_mission(config: ArenaConfig, options: MissionOptions) -> tuple[Backend,
     missing) and build the mission on it; the backend is closed again if the mission cannot
     be built."""
     from arena.backends import open_backend
-    from stack.runtime.mission import Mission
 
     backend = open_backend(options.backend, config, options.backend_options)
     try:
-        mission = Mission(
-            config,
-            backend,
-            feedback=options.feedback,
-            controller=options.controller,
-            safety=options.safety,
-            seed=options.backend_options.seed,
-            planner_workers=options.planner_workers,
-        )
+        mission = mission_on(backend, config, options)
     except BaseException:
         backend.close()
         raise
     return backend, mission
+
+
+def mission_on(backend: Backend, config: ArenaConfig, options: MissionOptions) -> Mission:
+    """The mission on an open backend (:func:`open_mission`, and the twin's own for tests)."""
+    from stack.runtime.mission import Mission
+
+    return Mission(
+        config,
+        backend,
+        feedback=options.feedback,
+        controller=options.controller,
+        safety=options.safety,
+        seed=options.backend_options.seed,
+        planner_workers=options.planner_workers,
+    )
 
 
 class RunOutput:
