@@ -23,6 +23,7 @@ from arena.errors import UsageError
 COMMANDS: dict[str, tuple[str, str]] = {
     "twin": ("arena.commands.twin", "render or drive the digital twin"),
     "detect": ("arena.commands.detect", "robot poses and obstacle outlines from overhead images"),
+    "calibrate": ("arena.commands.calibrate", "a printable ChArUco board for calibrating a camera's lens"),
     "plan": ("arena.commands.plan", "plan one route with RRT* or Informed RRT*"),
     "run": ("arena.commands.run", "survey, plan and drive every robot of a scenario; write the results"),
     "experiment": ("arena.commands.experiment", "reproduce the reference study's experiments in the twin"),

@@ -1,0 +1,1 @@
+"""Calibrating a camera: the printable board (:mod:`arena.calibration.sheet`)."""
