@@ -58,7 +58,7 @@ def summarise(
         resolution_m=config.perception.grid_resolution_m,
         guard_m=0.0,
     )
-    track = np.array(positions.positions[:])
+    track = np.array(positions.positions)
     contacts = mission.contacts
     clearance = float(true_map.clearance_at(track.reshape(-1, 2)).min()) if len(track) else math.nan
     # the robots given a goal: each must reach it for the run to have reached them all

@@ -33,9 +33,6 @@ class CallQueue:
         self._calls.put((call, future))
         return future
 
-    def __len__(self) -> int:
-        return self._calls.qsize()
-
     def run_pending(self, most: int | None = None) -> int:
         """Run the queued calls (on the loop's thread), at most ``most`` of them (None: all
         queued); returns how many were taken."""

@@ -58,11 +58,9 @@ class Pacing:
     or a resume starts pacing anew from where the clocks are then."""
 
     def __init__(self, speed: float | None = None) -> None:
-        if speed is not None and not (math.isfinite(speed) and speed > 0):
-            raise ValueError(f"speed must be a positive number or None, got {speed!r}")
-        self._speed = speed
         self.paused = False
         self._origin: tuple[float, float] | None = None
+        self.speed = speed
 
     @property
     def speed(self) -> float | None:
@@ -131,7 +129,8 @@ class MissionLoop:
         self._stopped_by = ""
         self.running = False
         """True from the first tick until every robot has been sent its stop at the end."""
-        mission.bus.subscribe(self._on_lost, DeviceLost)
+        if not ending.on_loss:
+            mission.bus.subscribe(self._on_lost, DeviceLost)
 
     def stop(self, why: str) -> None:
         """End the loop before its next tick (from any thread); ``why`` is how it ended."""
@@ -143,10 +142,6 @@ class MissionLoop:
         """Cut short the loop's wait for the wall (pacing, or a pause), from any thread: what
         was queued for it (an operator's stop) runs now, not after a slow twin's next tick."""
         self._wake.set()
-
-    @property
-    def stopping(self) -> bool:
-        return self._stop.is_set()
 
     def run(
         self, duration_s: float = math.inf, progress: Callable[[float], None] | None = None
@@ -211,8 +206,6 @@ class MissionLoop:
         """A loop that goes on after a loss: every robot stops where it is (routed robots stay
         routed, to start again once the devices are back), confirmed where the radio still
         can. (A loop that ends on a loss stops them as it ends.)"""
-        if self.ending.on_loss:
-            return
         self.mission.commands.stop_all()
         if event.what != "coordinator":
             self.mission.stop_robots()
