@@ -56,3 +56,17 @@ def whole(low: int, high: int, what: str = "") -> Callable[[str], int]:
 
 port = whole(0, 65535, " (a TCP port; 0: any free one)")
 seed = whole(0, 2**32 - 1, " (a seed)")
+
+
+def add_profile_argument(parser: argparse.ArgumentParser) -> None:
+    """``--profile NAME|FILE``: a partial config laid over the scenario, the same flag on every
+    command that opens a camera or a mission (a shipped name, or a camera profile that
+    ``arena calibrate camera --out`` wrote)."""
+    from stack.config.paths import PROFILE_DIR
+
+    shipped = ", ".join(sorted(p.stem for p in PROFILE_DIR.glob("*.toml")))
+    parser.add_argument(
+        "--profile",
+        metavar="NAME|FILE",
+        help=f"lay a profile over the scenario: a TOML file, or one of configs/profiles/ ({shipped})",
+    )

@@ -50,6 +50,22 @@ def rotation(angle: float) -> np.ndarray:
     return np.array([[c, -s], [s, c]])
 
 
+def subdivide(route: np.ndarray, max_segment_m: float) -> np.ndarray:
+    """The route with every segment cut into pieces of at most ``max_segment_m``."""
+    points = [route[0]]
+    for a, b in zip(route[:-1], route[1:], strict=True):
+        pieces = max(1, math.ceil(float(np.linalg.norm(b - a)) / max_segment_m))
+        for k in range(1, pieces + 1):
+            points.append(a + (b - a) * k / pieces)
+    return np.array(points)
+
+
+def densify(polygon: np.ndarray, max_segment_m: float) -> np.ndarray:
+    """A closed (N, 2) polygon with every edge, the closing one too, cut into pieces of at
+    most ``max_segment_m`` (the first point not repeated at the end)."""
+    return subdivide(np.vstack([polygon, polygon[:1]]), max_segment_m)[:-1]
+
+
 def polygon_area(points: np.ndarray) -> float:
     """Signed area (shoelace): positive when the vertices run counter-clockwise [m^2]."""
     x, y = points[:, 0], points[:, 1]

@@ -1,5 +1,6 @@
-"""The twin's overhead camera: a pinhole over the table, optionally tilted,
-rolled and radially distorted (OpenCV's model).
+"""The twin's overhead camera: a pinhole over the table, optionally tilted and
+rolled, seen through the config's lens (:class:`stack.camera.Lens`: OpenCV's
+model, fx, fy, cx, cy, k1, k2, p1, p2, k3).
 
 Pixel coordinates follow OpenCV: pixel (col, row) has its centre at the
 integer point (col, row). The table plane z = 0 maps to undistorted pixels by
@@ -14,7 +15,7 @@ import math
 import cv2
 import numpy as np
 
-from stack.camera import intrinsics
+from stack.camera import Lens
 from stack.config.schema import CameraConfig
 
 
@@ -37,7 +38,8 @@ class CameraModel:
     def __init__(self, config: CameraConfig) -> None:
         self.config = config
         self.size = (config.width_px, config.height_px)
-        self.K, self.dist = intrinsics(config)
+        self.lens = Lens(config)
+        self.K = self.lens.K
         # World -> camera for a camera looking straight down, image up = world +y;
         # then the optical axis tilted about the world axes and the image rolled.
         looking_down = np.diag([1.0, -1.0, -1.0])
@@ -48,7 +50,6 @@ class CameraModel:
         H = self.K @ np.column_stack([self.R[:, 0], self.R[:, 1], t])
         self.homography = H / H[2, 2]
         """Table metres (x, y, 1) -> undistorted pixels."""
-        self.distorted = bool(config.k1 or config.k2)
 
     def world_to_undistorted(self, points_m: np.ndarray) -> np.ndarray:
         """(N, 2) table points [m] -> (N, 2) pixels before lens distortion."""
@@ -58,32 +59,17 @@ class CameraModel:
 
     def project(self, points_m: np.ndarray) -> np.ndarray:
         """(N, 2) table points [m] -> (N, 2) pixels in the delivered image."""
-        undistorted = self.world_to_undistorted(points_m)
-        if not self.distorted:
-            return undistorted
-        normalised = cv2.undistortPoints(undistorted.reshape(-1, 1, 2), self.K, None)
-        distorted, _ = cv2.projectPoints(
-            np.concatenate([normalised.reshape(-1, 2), np.ones((len(undistorted), 1))], axis=1),
-            np.zeros(3),
-            np.zeros(3),
-            self.K,
-            self.dist,
-        )
-        return distorted.reshape(-1, 2)
+        return self.lens.distort(self.world_to_undistorted(points_m))
 
     def pixel_to_world(self, pixels: np.ndarray) -> np.ndarray:
         """(N, 2) delivered pixels -> (N, 2) table points [m] (the inverse of :meth:`project`)."""
-        px = np.asarray(pixels, dtype=float).reshape(-1, 1, 2)
-        if self.distorted:
-            px = cv2.undistortPoints(px, self.K, self.dist, P=self.K)
+        px = self.lens.undistort(pixels).reshape(-1, 1, 2)
         return cv2.perspectiveTransform(px, np.linalg.inv(self.homography)).reshape(-1, 2)
 
     def distortion_maps(self) -> tuple[np.ndarray, np.ndarray] | None:
         """remap() tables taking the undistorted rendering to the distorted image."""
-        if not self.distorted:
-            return None
         w, h = self.size
-        cols, rows = np.meshgrid(np.arange(w, dtype=np.float64), np.arange(h, dtype=np.float64))
-        grid = np.stack([cols, rows], axis=-1).reshape(-1, 1, 2)
-        source = cv2.undistortPoints(grid, self.K, self.dist, P=self.K).reshape(h, w, 2)
-        return cv2.convertMaps(source.astype(np.float32), None, cv2.CV_16SC2)  # type: ignore[call-overload]
+        source = self.lens.undistortion_source(w, h)
+        if source is None:
+            return None
+        return cv2.convertMaps(source, None, cv2.CV_16SC2)  # type: ignore[call-overload]

@@ -8,7 +8,8 @@ were, together with any robot whose window touches that region (so the
 canvas is what drawing every robot afresh would give, pixel for pixel). With
 motion blur, which smears each robot into its surroundings, every frame is
 drawn afresh. Each frame then copies the canvas and applies the optional
-optics and sensor effects: defocus blur, lens distortion, sensor noise.
+optics and sensor effects: defocus blur, lens distortion, sensor noise, and
+the JPEG compression of a camera's MJPEG stream.
 Everything is drawn through :class:`CameraModel`, so the frames exercise the
 same calibration and detection a real camera does.
 """
@@ -47,7 +48,7 @@ class SyntheticCamera:
         self.model = CameraModel(config.camera)
         self.robot_ids = list(robot_ids)
         self.rng = rng if rng is not None else np.random.default_rng(0)
-        self._tops = [RobotTop(config, rid, config.camera.px_per_m) for rid in self.robot_ids]
+        self._tops = [RobotTop(config, rid, config.camera.scale_px_per_m()) for rid in self.robot_ids]
         self.hidden: set[int] = set()
         """Robots out of the camera's sight (an occluded marker): not drawn."""
         self._falloff_scale = self._falloff_field()
@@ -155,7 +156,9 @@ class SyntheticCamera:
             cv2.add(frame, positive[dy : dy + h, dx : dx + w], dst=frame)
             cv2.subtract(frame, negative[dy : dy + h, dx : dx + w], dst=frame)
         if self.config.camera.color:
-            return cv2.cvtColor(frame, cv2.COLOR_GRAY2BGR)
+            frame = cv2.cvtColor(frame, cv2.COLOR_GRAY2BGR)
+        if self.effects.jpeg_quality is not None:
+            frame = _through_jpeg(frame, self.effects.jpeg_quality)
         return frame
 
     def _update_canvas(self, wanted: list[tuple[float, float, float] | None]) -> None:
@@ -224,7 +227,7 @@ class SyntheticCamera:
     def _blur_reach(self, velocity: np.ndarray) -> int:
         """Half the length of a robot's smear during the exposure [px]."""
         speed = math.hypot(velocity[0], velocity[1])
-        return int(math.ceil(speed * self.effects.exposure_s * self.config.camera.px_per_m / 2))
+        return int(math.ceil(speed * self.effects.exposure_s * self.config.camera.scale_px_per_m() / 2))
 
     def _motion_blur(self, roi: np.ndarray, velocity: np.ndarray) -> None:
         """Average the robot's image along its image-plane velocity over the exposure.
@@ -294,6 +297,16 @@ def _warp_into(
         patch, to_roi, (x1 - x0, y1 - y0), dst=roi, flags=flags, borderMode=cv2.BORDER_TRANSPARENT
     )
     return roi
+
+
+def _through_jpeg(image: np.ndarray, quality: int) -> np.ndarray:
+    """The image as a camera's MJPEG stream delivers it: JPEG-encoded and decoded again."""
+    ok, encoded = cv2.imencode(".jpg", image, [cv2.IMWRITE_JPEG_QUALITY, quality])
+    if not ok:
+        raise ValueError("the frame could not be JPEG-encoded")
+    decoded = cv2.imdecode(encoded, cv2.IMREAD_UNCHANGED)
+    assert decoded is not None, "OpenCV decodes what it has just encoded"
+    return decoded
 
 
 def _overlap(a: Window, b: Window) -> bool:

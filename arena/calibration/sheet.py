@@ -39,7 +39,10 @@ def write_sheet(spec: BoardSpec, out: Path, *, paper: str = "a4", dpi: int = 300
     if suffix == ".png":
         from PIL import Image
 
-        Image.fromarray(image).save(out, dpi=(dpi, dpi))
+        # A whole number of pixels per square: the resolution written is the one at which
+        # they print at their true size (PNG stores it as pixels per metre).
+        true_dpi = spec.square_px(dpi / MM_PER_INCH * 1000) / spec.square_m * MM_PER_INCH / 1000
+        Image.fromarray(image).save(out, dpi=(true_dpi, true_dpi))
     else:
         _pdf(spec, image, out, paper)
     params = parameters_path(out)

@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from arena.arguments import port, seed
+from arena.arguments import add_profile_argument, port, seed
 from arena.backends import add_backend_arguments, backend_options
 from arena.errors import UsageError
 from stack.config.paths import DEFAULT_SCENARIO
@@ -15,6 +15,7 @@ LOCAL_HOSTS = ("127.0.0.1", "localhost", "::1")
 
 def configure(console: argparse.ArgumentParser) -> None:
     console.add_argument("scenario", nargs="?", default=DEFAULT_SCENARIO, help="name or TOML file")
+    add_profile_argument(console)
     add_backend_arguments(console)
     console.add_argument("--host", default="127.0.0.1", help="address to serve on (others need a token)")
     console.add_argument("--port", type=port, default=8000)
@@ -59,13 +60,16 @@ def run_console(args: argparse.Namespace) -> int:
     from arena.console.session import ConsoleOptions
     from stack.config import load_config
 
-    load_config(args.scenario)  # a bad scenario is one line now, not a page that says so
+    load_config(
+        args.scenario, profile=args.profile
+    )  # a bad scenario or profile is one line now, not a page that says so
     backend = backend_options(args)
     token = args.token
     if token is None and args.host not in LOCAL_HOSTS:
         token = secrets.token_urlsafe(16)
     options = ConsoleOptions(
         scenario=args.scenario,
+        profile=args.profile,
         backend=args.backend,
         backend_options=backend,
         speed=args.speed,

@@ -9,6 +9,7 @@ import sys
 from pathlib import Path
 from typing import TYPE_CHECKING
 
+from arena.arguments import add_profile_argument
 from arena.run_folders import output_folder, write_image
 from stack.config.paths import DEFAULT_SCENARIO
 
@@ -23,6 +24,7 @@ def configure(detect: argparse.ArgumentParser) -> None:
     detect.add_argument(
         "--config", default=DEFAULT_SCENARIO, help="scenario name or TOML file (markers, camera, robot sizes)"
     )
+    add_profile_argument(detect)
     detect.add_argument("--json", action="store_true", help="one JSON object per image and line")
     detect.add_argument("--annotate", type=Path, metavar="DIR", help="write annotated images here")
     detect.set_defaults(handler=run_detect)
@@ -37,7 +39,7 @@ def run_detect(args: argparse.Namespace) -> int:
     from stack.perception.annotate import annotate
     from stack.perception.pipeline import Perception
 
-    config = load_config(args.config)
+    config = load_config(args.config, profile=args.profile)
     if args.annotate is not None:
         output_folder(args.annotate, "--annotate")
     failures = 0

@@ -9,7 +9,7 @@ import time
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from arena.arguments import non_negative, port, positive, probability, seed
+from arena.arguments import add_profile_argument, non_negative, port, positive, probability, seed
 from arena.errors import UsageError
 from stack.config.paths import DEFAULT_SCENARIO
 
@@ -25,6 +25,7 @@ def configure(hardware: argparse.ArgumentParser) -> None:
     check.add_argument(
         "--config", default=DEFAULT_SCENARIO, help="scenario or TOML file with radio.addresses"
     )
+    add_profile_argument(check)
     check.add_argument("--wait", type=positive, default=1.0, help="seconds to wait for the answers")
     check.set_defaults(handler=run_check)
 
@@ -49,7 +50,7 @@ def run_check(args: argparse.Namespace) -> int:
     from hardware.xbee_radio import RadioError, XBeeRadio
     from stack.config import load_config
 
-    config = load_config(args.config)
+    config = load_config(args.config, profile=args.profile)
     try:
         radio = XBeeRadio(args.serial, config.radio)
     except RadioError as exc:

@@ -8,7 +8,7 @@ import traceback
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from arena.arguments import positive, seed, whole
+from arena.arguments import add_profile_argument, positive, seed, whole
 from arena.backends import add_backend_arguments, backend_options, has_ground_truth
 from arena.errors import UsageError
 from arena.run_folders import check_empty_out, new_run_folder
@@ -30,10 +30,7 @@ def configure(run: argparse.ArgumentParser) -> None:
         "--safety", choices=SAFETY_FILTERS.names(), help="safety filter (default: from the config)"
     )
     run.add_argument("--seed", type=seed, default=0)
-    run.add_argument(
-        "--profile",
-        help="lay a profile over the scenario (configs/profiles/: reference_table, the table's timing)",
-    )
+    add_profile_argument(run)
     run.add_argument(
         "--out", type=Path, help="output folder, new or empty (default runs/<scenario>-<timestamp>)"
     )

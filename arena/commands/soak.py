@@ -18,7 +18,7 @@ import json
 import time
 from pathlib import Path
 
-from arena.arguments import positive, seed, whole
+from arena.arguments import add_profile_argument, positive, seed, whole
 from arena.errors import UsageError
 from arena.run_folders import write_text_atomically
 from arena.signals import EXIT_STATUS
@@ -33,6 +33,7 @@ def configure(soak: argparse.ArgumentParser) -> None:
     soak.add_argument(
         "--faults", default="default", help="fault profile (configs/faults/: none, default, harsh)"
     )
+    add_profile_argument(soak)
     soak.add_argument("--workers", type=whole(1, 1024), help="episodes at once (default: every core)")
     soak.add_argument("--seed", type=seed, default=0, help="the first episode's seed")
     soak.add_argument(
@@ -52,11 +53,15 @@ def run(args: argparse.Namespace) -> int:
     from arena.sweep.version import code_version
     from stack.config import load_config
 
-    config = load_config(args.scenario, faults=args.faults)  # one line for a bad name, before any work
+    # one line for a bad name, before any work
+    config = load_config(args.scenario, profile=args.profile, faults=args.faults)
     spec = SweepSpec(
         sweep=SweepSettings(
             name="soak",
-            description=f"{args.episodes} episodes of {args.scenario} with the {args.faults!r} faults",
+            description=(
+                f"{args.episodes} episodes of {args.scenario} with the {args.faults!r} faults"
+                + (f" and the {args.profile!r} profile" if args.profile else "")
+            ),
             cell="soak",
             feedback="camera",
             seeds=list(range(args.seed, args.seed + args.episodes)),
@@ -65,6 +70,7 @@ def run(args: argparse.Namespace) -> int:
         grid={
             "scenario": [args.scenario],
             "faults": [args.faults],
+            "profile": [args.profile or "none"],
             "control.pid.linear_speed_m_s": [args.speed],
         },
     )
@@ -79,6 +85,7 @@ def run(args: argparse.Namespace) -> int:
         outcome.rows,
         faults=args.faults,
         scenario=config.scenario.name,
+        profile=args.profile,
         wall_s=time.perf_counter() - started,
     )
     summary.update(complete=outcome.ended_by == "finished", ended_by=outcome.ended_by, folder=str(out))

@@ -68,6 +68,8 @@ IDLE_WAIT_S = 0.02
 @dataclass(frozen=True, kw_only=True)
 class ConsoleOptions:
     scenario: str
+    profile: str | None = None
+    """Laid over every scenario the console opens (``--profile``)."""
     backend: str = "twin"
     backend_options: BackendOptions = field(default_factory=BackendOptions)
     speed: float | None = 1.0
@@ -205,7 +207,7 @@ class ConsoleSession:
         from stack.config import load_config
 
         try:
-            self._open(load_config(self._scenario))
+            self._open(load_config(self._scenario, profile=self.options.profile))
             self.ready.set()
             while not self._closing.is_set():
                 loop = self._loop
@@ -314,7 +316,7 @@ class ConsoleSession:
         self._next = None
         self._shut()
         try:
-            self._open(load_config(scenario))
+            self._open(load_config(scenario, profile=self.options.profile))
         except Exception as exc:
             waiting.set_exception(exc)
             raise
@@ -373,7 +375,7 @@ class ConsoleSession:
             raise CommandRefused("nothing is lost: the devices are open")
         scenario = message.name if kind == "scenario" else self._scenario
         try:
-            load_config(scenario)
+            load_config(scenario, profile=self.options.profile)
         except ConfigError as exc:
             raise CommandRefused(str(exc)) from None
         reply = {"reconnected": True} if kind == "reconnect" else self.twin.state()

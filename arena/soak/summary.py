@@ -25,7 +25,9 @@ def _reached(rows: list[dict[str, Any]]) -> dict[str, int]:
     return {"robots": _total(rows, "robots"), "reached": _total(rows, "robots_reached")}
 
 
-def soak_summary(rows: list[dict[str, Any]], *, faults: str, scenario: str, wall_s: float) -> dict[str, Any]:
+def soak_summary(
+    rows: list[dict[str, Any]], *, faults: str, scenario: str, wall_s: float, profile: str | None = None
+) -> dict[str, Any]:
     """``rows``: one per episode, the soak cell's figures plus the sweep's ``error`` column."""
     crashed = [row for row in rows if row.get("error") is not None]
     done = [row for row in rows if row.get("error") is None]
@@ -36,6 +38,7 @@ def soak_summary(rows: list[dict[str, Any]], *, faults: str, scenario: str, wall
     slipping, sagging = _with(done, "wheel_slip"), _with(done, "battery_sag_max")
     return {
         "scenario": scenario,
+        "profile": profile,
         "faults": faults,
         "episodes": len(rows),
         "crashes": len(crashed),

@@ -89,7 +89,8 @@ class CameraConfig(_Model):
     height_m: Annotated[float, Field(gt=0, le=10)] = 1.0
     """Height of the optical centre above the table [m]."""
     px_per_m: Annotated[float, Field(gt=0, le=20_000)] = 800.0
-    """Image scale at the table centre [px/m]; the focal length is px_per_m * height_m."""
+    """Image scale at the table centre [px/m] of a camera without a measured focal length:
+    its focal length is then px_per_m * height_m (``fx`` overrides)."""
     center_xy_m: Point = (0.60, 0.40)
     """Table point under the optical axis before tilt [m]."""
     roll_deg: float = 0.0
@@ -98,12 +99,41 @@ class CameraConfig(_Model):
     """Tilt of the optical axis about the table x axis [deg]."""
     tilt_y_deg: float = 0.0
     """Tilt of the optical axis about the table y axis [deg]."""
+    fx: Annotated[float, Field(gt=0, le=100_000)] | None = None
+    """Focal length along image x [px], as ``arena calibrate camera`` measures it; unset:
+    ``px_per_m * height_m``."""
+    fy: Annotated[float, Field(gt=0, le=100_000)] | None = None
+    """Focal length along image y [px]; unset: the same as along x."""
+    cx: float | None = None
+    """Principal point, image x [px] (pixel centres at integers); unset: the image centre."""
+    cy: float | None = None
+    """Principal point, image y [px]; unset: the image centre."""
     k1: float = 0.0
-    """First radial distortion coefficient (OpenCV model)."""
+    """First radial distortion coefficient (OpenCV's model: k1, k2, p1, p2, k3)."""
     k2: float = 0.0
-    """Second radial distortion coefficient (OpenCV model)."""
+    """Second radial distortion coefficient."""
+    p1: float = 0.0
+    """First tangential distortion coefficient."""
+    p2: float = 0.0
+    """Second tangential distortion coefficient."""
+    k3: float = 0.0
+    """Third radial distortion coefficient."""
     color: bool = False
     """Deliver BGR frames (True) or single-channel grey frames (False)."""
+
+    def focal_px(self) -> tuple[float, float]:
+        """The focal lengths (fx, fy) [px]: measured, or derived from the table's scale."""
+        fx = self.fx if self.fx is not None else self.px_per_m * self.height_m
+        return fx, self.fy if self.fy is not None else fx
+
+    def principal_point_px(self) -> tuple[float, float]:
+        """The principal point (cx, cy) [px], the image centre where unset."""
+        cx = self.cx if self.cx is not None else (self.width_px - 1) / 2
+        return cx, self.cy if self.cy is not None else (self.height_px - 1) / 2
+
+    def scale_px_per_m(self) -> float:
+        """The image scale at the table for sizes in pixels (patches, smears) [px/m]."""
+        return sum(self.focal_px()) / 2 / self.height_m
 
 
 class CameraEffects(_Model):
@@ -121,6 +151,9 @@ class CameraEffects(_Model):
     """Brightness lost at the frame corners relative to the centre (0..1)."""
     drop_prob: Probability = 0.0
     """Probability that a frame is dropped."""
+    jpeg_quality: Annotated[int, Field(ge=1, le=100)] | None = None
+    """Compress each frame as a camera's MJPEG stream does, at this JPEG quality (1..100;
+    unset: frames arrive as rendered)."""
 
 
 class SceneLook(_Model):

@@ -15,8 +15,7 @@ import numpy as np
 from pydantic import Field
 
 from stack.config.schema import ArenaConfig, PluginSettings
-from stack.control.route import subdivide
-from stack.geometry import wrap_angle
+from stack.geometry import subdivide, wrap_angle
 
 
 class IKSettings(PluginSettings):

@@ -7,16 +7,6 @@ import math
 import numpy as np
 
 
-def subdivide(route: np.ndarray, max_segment_m: float) -> np.ndarray:
-    """The route with every segment cut into pieces of at most ``max_segment_m``."""
-    points = [route[0]]
-    for a, b in zip(route[:-1], route[1:], strict=True):
-        pieces = max(1, math.ceil(float(np.linalg.norm(b - a)) / max_segment_m))
-        for k in range(1, pieces + 1):
-            points.append(a + (b - a) * k / pieces)
-    return np.array(points)
-
-
 class RouteProgress:
     """Waypoint bookkeeping for one robot: the current target, reached or not."""
 

@@ -7,7 +7,7 @@ import math
 import cv2
 import numpy as np
 
-from stack.camera import intrinsics
+from stack.camera import Lens
 from stack.config.schema import ArenaConfig
 from stack.markers import reference_marker_corners
 
@@ -25,8 +25,7 @@ class TableCalibration:
     def __init__(self, config: ArenaConfig) -> None:
         self._reference = reference_marker_corners(config)
         self._centre_m = np.array([config.table.width_m, config.table.height_m]) / 2
-        self._K, self._dist = intrinsics(config.camera)
-        self._distorted = bool(np.any(self._dist))
+        self.lens = Lens(config.camera)
         self._hold_s = config.perception.calibration_hold_s
         fixed = config.perception.fixed_homography
         self._fixed = np.array(fixed, dtype=float) if fixed is not None else None
@@ -71,10 +70,8 @@ class TableCalibration:
         return self._inverse
 
     def undistort(self, pixels: np.ndarray) -> np.ndarray:
-        p = np.asarray(pixels, dtype=np.float64).reshape(-1, 2)
-        if not self._distorted:
-            return p
-        return cv2.undistortPoints(p.reshape(-1, 1, 2), self._K, self._dist, P=self._K).reshape(-1, 2)
+        """(N, 2) image pixels -> (N, 2) undistorted pixels, the homography's input."""
+        return self.lens.undistort(pixels)
 
     def to_table(self, pixels: np.ndarray) -> np.ndarray:
         """(N, 2) image pixels -> (N, 2) table metres."""
@@ -90,13 +87,7 @@ class TableCalibration:
             raise RuntimeError("the table is not calibrated: no reference markers and no fixed homography")
         p = np.asarray(points_m, dtype=np.float64).reshape(-1, 2)
         q = p @ self._inverse[:, :2].T + self._inverse[:, 2]
-        undistorted = q[:, :2] / q[:, 2:3]
-        if not self._distorted:
-            return undistorted
-        rays = cv2.undistortPoints(undistorted.reshape(-1, 1, 2), self._K, None).reshape(-1, 2)
-        points = np.column_stack([rays, np.ones(len(rays))])
-        distorted, _ = cv2.projectPoints(points, np.zeros(3), np.zeros(3), self._K, self._dist)
-        return distorted.reshape(-1, 2)
+        return self.lens.distort(q[:, :2] / q[:, 2:3])
 
     def px_per_m(self) -> float:
         """The image scale near the table centre [px/m] (for sizes in pixels)."""

@@ -75,10 +75,15 @@ class BoardSpec:
         )
 
     def image(self, px_per_m: float) -> np.ndarray:
-        """The board alone, white on black as printed, at ``px_per_m`` (uint8, one channel)."""
-        width, height = self.size_m
-        size = (round(width * px_per_m), round(height * px_per_m))
+        """The board alone, as printed, at about ``px_per_m`` (uint8, one channel): a whole
+        number of pixels per square (:meth:`square_px`), so every square is the same size."""
+        side = self.square_px(px_per_m)
+        size = (self.squares_x * side, self.squares_y * side)
         return self.board().generateImage(size, marginSize=0, borderBits=1)
+
+    def square_px(self, px_per_m: float) -> int:
+        """The pixels of one square in :meth:`image` at ``px_per_m``."""
+        return max(round(self.square_m * px_per_m), 4)
 
     def as_dict(self) -> dict[str, int | float | str]:
         return asdict(self)

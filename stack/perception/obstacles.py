@@ -19,7 +19,7 @@ import cv2
 import numpy as np
 
 from stack.config.schema import ArenaConfig
-from stack.geometry import polygon_area
+from stack.geometry import densify, polygon_area
 from stack.markers import reference_marker_corners
 from stack.perception.calibration import TableCalibration
 from stack.perception.edges import crossing_offsets
@@ -29,6 +29,8 @@ TABLE_INSET_M = 0.004
 """The table's own edge is not searched: the floor beyond it is dark too."""
 NORMAL_SPAN = 2
 """Contour points on each side used for a point's normal."""
+EDGE_STEP_M = 0.01
+"""Spacing of the points the table's edge is drawn through in the search mask [m]."""
 
 
 class ObstacleExtractor:
@@ -97,7 +99,9 @@ class ObstacleExtractor:
             ]
         )
         mask = np.zeros(shape[:2], np.uint8)
-        cv2.fillPoly(mask, [np.round(calibration.to_pixels(outline)).astype(np.int32)], 255)
+        # Densified: through a distorting lens the table's straight edges are curves.
+        edge = np.round(calibration.to_pixels(densify(outline, EDGE_STEP_M))).astype(np.int32)
+        cv2.fillPoly(mask, [edge], 255)
         margin = self.config.perception.robot_mask_margin_m
         for corners in self._reference.values():
             centre = corners.mean(axis=0)

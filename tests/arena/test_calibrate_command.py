@@ -25,8 +25,13 @@ def test_the_png_is_a_board_opencv_detects_whole_at_the_stated_resolution(tmp_pa
     spec = BoardSpec(**params)
     assert (spec.squares_x, spec.squares_y, spec.square_m, spec.marker_m) == (6, 4, 0.03, 0.022)
     with Image.open(out) as png:
-        assert png.info["dpi"] == pytest.approx((200, 200), abs=0.01)
-        assert png.size == (round(180 / 25.4 * 200), round(120 / 25.4 * 200))
+        # a whole number of pixels per square (236 at 200 dpi), the resolution they print true at
+        dpi = png.info["dpi"]
+        assert dpi == pytest.approx((200, 200), abs=0.5)
+        assert png.size == (6 * 236, 4 * 236)
+        assert (png.size[0] / dpi[0] * 25.4, png.size[1] / dpi[1] * 25.4) == pytest.approx(
+            (180, 120), abs=0.02
+        )
         image = np.asarray(png.convert("L"))
     framed = cv2.copyMakeBorder(image, 40, 40, 40, 40, cv2.BORDER_CONSTANT, value=255)  # the paper round it
     corners, ids, _, _ = cv2.aruco.CharucoDetector(spec.board()).detectBoard(framed)

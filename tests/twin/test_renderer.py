@@ -39,8 +39,23 @@ def with_camera(config, **camera):
 
 @pytest.mark.parametrize(
     "camera",
-    [{}, {"roll_deg": 3.0, "tilt_x_deg": 1.5, "tilt_y_deg": -1.0}, {"k1": -0.08, "k2": 0.01}],
-    ids=["straight", "tilted", "distorted"],
+    [
+        {},
+        {"roll_deg": 3.0, "tilt_x_deg": 1.5, "tilt_y_deg": -1.0},
+        {"k1": -0.08, "k2": 0.01},
+        {
+            "fx": 930.0,
+            "fy": 931.5,
+            "cx": 645.3,
+            "cy": 357.8,
+            "k1": 0.1,
+            "k2": -0.2,
+            "p1": 0.001,
+            "k3": 0.1,
+            "height_m": 1.16,
+        },
+    ],
+    ids=["straight", "tilted", "distorted", "full lens"],
 )
 def test_markers_are_found_where_the_robots_are(camera):
     config = with_camera(FOUR, **camera)
@@ -109,6 +124,17 @@ def test_sensor_noise_has_the_configured_spread():
     table_patch = image[r0:r1, c0:c1] - config.look.table  # a plain stretch of table
     assert table_patch.std() == pytest.approx(5.0, rel=0.1)
     assert abs(table_patch.mean()) < 0.3
+
+
+def test_jpeg_compression_is_what_a_cameras_mjpeg_stream_delivers():
+    config = FOUR.model_copy(update={"effects": FOUR.effects.model_copy(update={"jpeg_quality": 80})})
+    poses = random_poses(FOUR, np.random.default_rng(2))
+    plain = SyntheticCamera(FOUR, [r.id for r in FOUR.scenario.robots]).render(poses)
+    compressed = SyntheticCamera(config, [r.id for r in FOUR.scenario.robots]).render(poses)
+    _, encoded = cv2.imencode(".jpg", plain, [cv2.IMWRITE_JPEG_QUALITY, 80])
+    assert np.array_equal(compressed, cv2.imdecode(encoded, cv2.IMREAD_UNCHANGED))
+    difference = np.abs(compressed.astype(int) - plain)
+    assert 0 < difference.mean() < 2 and difference.max() > 5  # ringing at the edges
 
 
 def test_lighting_falloff_darkens_the_corners():

@@ -11,7 +11,8 @@ from stack.config import load_config
 from stack.control.heading_pid import HeadingPID, PIDSettings
 from stack.control.inverse_kinematics import InverseKinematics
 from stack.control.registry import build_controller
-from stack.control.route import RouteProgress, subdivide
+from stack.control.route import RouteProgress
+from stack.geometry import subdivide
 from stack.kinematics import DiffDrive
 from stack.registry import UnknownEntry
 

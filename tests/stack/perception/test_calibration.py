@@ -82,3 +82,19 @@ def test_lens_distortion_in_the_camera_config_is_taken_out():
     renderer = SyntheticCamera(config, [r.id for r in config.scenario.robots])
     observation = Perception(config).process(Frame(renderer.render(POSES), 0.0, 0))
     assert max(position_errors_mm(observation)) < 0.5
+
+
+def test_a_c920_class_lens_with_its_calibration_is_as_good_as_a_perfect_camera():
+    from twin.dataset import render_frames, score
+
+    webcam = load_config("four_robots", profile="webcam")
+    frames = render_frames(webcam, 3, np.random.default_rng(5), "webcam")
+
+    def perceive(item):
+        observation = Perception(item.config).process(Frame(item.image, 0.0, 0))
+        robots = {r.id: (r.x_m, r.y_m, r.heading_rad) for r in observation.robots.values()}
+        return robots, observation.obstacles, observation.calibrated
+
+    figures = score(frames, perceive).summary()
+    assert figures["missing"] == 0 and figures["position_p95_mm"] < 0.5 and figures["heading_p95_deg"] < 0.5
+    assert figures["iou_median"] > 0.98 and figures["iou_worst"] > 0.95
