@@ -1,11 +1,14 @@
 """Perception speed: frame -> poses and obstacles, from scratch and tracking; map rebuild.
 
-    python bench/bench_perception.py
+    python bench/bench_perception.py          # everything
+    python bench/bench_perception.py --lens   # the lens section alone
 
 Frames come from the twin (four_robots, with noise, blur, lighting falloff and
 a slight tilt); the plain OpenCV pipeline (ArucoDetector with default
 parameters on the whole frame, Otsu threshold, contours) is timed on the
-same frames for comparison.
+same frames for comparison. The lens section does the same through a
+C920-class lens (``--profile webcam``: distortion, noise, blur, falloff,
+motion blur, MJPEG), perception told the lens, beside the perfect camera.
 """
 
 from __future__ import annotations
@@ -28,7 +31,7 @@ from stack.messages import Frame  # noqa: E402
 from stack.occupancy import map_from_config  # noqa: E402
 from stack.perception.pipeline import Perception  # noqa: E402
 from twin.backend import TwinBackend  # noqa: E402
-from twin.dataset import quality_set, score  # noqa: E402
+from twin.dataset import SCENARIOS, quality_set, render_frames, score  # noqa: E402
 from twin.drive import WanderPattern  # noqa: E402
 
 OPENCV_THREADS = cv2.getNumThreads()
@@ -172,8 +175,85 @@ def map_rebuild() -> None:
     report("map rebuild (median of 15)", rows)
 
 
+def webcam(name: str, lensed: bool):
+    """The scenario seen by the webcam profile, through its lens or (``lensed=False``) through a
+    perfect one at the same scale: the same noise, blur, falloff, motion blur and MJPEG."""
+    tree = load_config(name, profile="webcam").model_dump(mode="json")
+    if not lensed:
+        scale = tree["camera"]["fx"] / tree["camera"]["height_m"]
+        tree["camera"].update(dict.fromkeys(("fx", "fy", "cx", "cy")), px_per_m=scale)
+        tree["camera"].update(dict.fromkeys(("k1", "k2", "p1", "p2", "k3"), 0.0))
+    return config_from_dict(tree, source=f"<{name}, webcam{'' if lensed else ' without its lens'}>")
+
+
+def lens() -> None:
+    """Quality and time per frame through a C920-class lens, beside the perfect camera."""
+    rows = []
+    rng = np.random.default_rng(11)
+    for label, lensed in (("perfect lens", False), ("C920-class lens", True)):
+        items = []
+        for name in SCENARIOS:
+            items += render_frames(webcam(name, lensed), 4, rng, name)
+        for who, perceive in (("microbot-arena", project_perceive), ("plain OpenCV", plain_opencv_perceive)):
+            s = score(items, perceive).summary()
+            rows.append(
+                (
+                    f"{label}, {who} ({len(items)} frames)",
+                    f"position p95 {s['position_p95_mm']:.3f} mm, "
+                    f"heading p95 {s['heading_p95_deg']:.3f} deg, "
+                    f"IoU median {s['iou_median']:.4f} worst {s['iou_worst']:.4f}, "
+                    f"missing {int(s['missing'])}",
+                )
+            )
+    report(
+        "perception quality, webcam profile with and without its lens (twin ground truth; "
+        "microbot-arena told the lens)",
+        rows,
+    )
+    timing = {}
+    for label, config in (
+        ("perfect lens", webcam("four_robots", False)),
+        ("C920 lens", webcam("four_robots", True)),
+    ):
+        sample = frames(config, 120)
+        scratch, tracking = Perception(config, track=False), Perception(config, track=True)
+        ours = cv2.getNumThreads()
+        cv2.setNumThreads(OPENCV_THREADS)
+        plain = per_frame_ms(plain_opencv(config), sample)
+        cv2.setNumThreads(ours)
+        times = []
+        for frame in sample:
+            started = time.perf_counter()
+            tracking.process(frame)
+            times.append(time.perf_counter() - started)
+        timing[label] = (
+            plain,
+            per_frame_ms(lambda f, p=scratch: p.process(f), sample),
+            statistics.fmean(times) * 1e3,
+        )
+    base = timing["perfect lens"]
+    report(
+        "perception time, webcam profile with and without its lens (median ms per frame; mean for tracking)",
+        [
+            (
+                f"{label}: {what}",
+                f"{ms:.2f} ms = {ms / base[k]:.2f}x the perfect lens's, "
+                f"{ms / figures[0]:.2f}x the plain pipeline",
+            )
+            for label, figures in timing.items()
+            for k, (what, ms) in enumerate(
+                zip(("plain OpenCV pipeline", "from scratch", "tracking mean"), figures, strict=True)
+            )
+        ],
+    )
+
+
 def main() -> None:
+    if "--lens" in sys.argv:
+        lens()
+        return
     quality()
+    lens()
     map_rebuild()
     config = hard_config()
     sample = frames(config, 120)

@@ -52,12 +52,14 @@ def rotation(angle: float) -> np.ndarray:
 
 def subdivide(route: np.ndarray, max_segment_m: float) -> np.ndarray:
     """The route with every segment cut into pieces of at most ``max_segment_m``."""
-    points = [route[0]]
-    for a, b in zip(route[:-1], route[1:], strict=True):
-        pieces = max(1, math.ceil(float(np.linalg.norm(b - a)) / max_segment_m))
-        for k in range(1, pieces + 1):
-            points.append(a + (b - a) * k / pieces)
-    return np.array(points)
+    route = np.asarray(route, dtype=float)
+    starts, steps = route[:-1], np.diff(route, axis=0)
+    pieces = np.maximum(np.ceil(np.linalg.norm(steps, axis=1) / max_segment_m), 1).astype(int)
+    segment = np.repeat(np.arange(len(steps)), pieces)
+    # k / pieces for k = 1 .. pieces within each segment
+    k = np.arange(len(segment)) - np.repeat(np.cumsum(pieces) - pieces, pieces) + 1
+    fraction = (k / pieces[segment])[:, None]
+    return np.vstack([route[:1], starts[segment] + steps[segment] * fraction])
 
 
 def densify(polygon: np.ndarray, max_segment_m: float) -> np.ndarray:
