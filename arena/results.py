@@ -43,6 +43,20 @@ class PositionLog:
         self.positions.append(np.asarray(poses)[:, :2].copy())
 
 
+def _camera(config: ArenaConfig) -> dict:
+    """The camera the stack was told of: its resolution and lens."""
+    camera = config.camera
+    (fx, fy), (cx, cy) = camera.focal_px(), camera.principal_point_px()
+    return {
+        "size_px": [camera.width_px, camera.height_px],
+        "fx": fx,
+        "fy": fy,
+        "cx": cx,
+        "cy": cy,
+        "dist": [camera.k1, camera.k2, camera.p1, camera.p2, camera.k3],
+    }
+
+
 def summarise(
     config: ArenaConfig,
     mission: MissionSnapshot,
@@ -50,7 +64,10 @@ def summarise(
     positions: PositionLog,
     *,
     seed: int,
+    profile: str | None = None,
 ) -> dict:
+    """The run's ``summary.json``: what ran (scenario, profile, camera, plug-ins, backend), and
+    how each robot and the fleet did."""
     true_map = build_map(
         [obstacle_outline(o) for o in config.scenario.obstacles],
         width_m=config.table.width_m,
@@ -65,6 +82,8 @@ def summarise(
     asked = [r.id for r in config.scenario.robots if r.goal_xy_m is not None]
     return {
         "scenario": config.scenario.name,
+        "profile": profile,
+        "camera": _camera(config),
         "controller": mission.controller,
         "safety_filter": mission.safety_filter,
         "backend": mission.backend,

@@ -166,7 +166,7 @@ def _execute(
             snapshot = mission.snapshot()
         finally:
             backend.close()
-    summary = summarise(config, snapshot, report, output.positions, seed=args.seed)
+    summary = summarise(config, snapshot, report, output.positions, seed=args.seed, profile=args.profile)
     summary["complete"] = ended_by in ("finished", "time ran out")
     summary["ended_by"] = ended_by
     summary["error"] = None if error is None else error.strip().splitlines()[-1]

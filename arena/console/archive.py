@@ -39,11 +39,12 @@ class ConsoleRun:
         mission: Mission,
         seed: int,
         on_plot: Callable[[int, int], None],
+        profile: str | None = None,
     ) -> None:
         from arena.run_folders import new_run_folder
         from arena.wiring import RunOutput
 
-        self.config, self.mission, self.seed = config, mission, seed
+        self.config, self.mission, self.seed, self.profile = config, mission, seed, profile
         self.out = new_run_folder(out_root, f"console-{config.scenario.name}")
         self.opened_wall = time.perf_counter()
         self._on_plot = on_plot
@@ -103,7 +104,14 @@ class ConsoleRun:
     ) -> None:
         from arena.results import PositionLog, summarise, write_results
 
-        summary = summarise(self.config, snapshot, report, PositionLog(positions=positions), seed=self.seed)
+        summary = summarise(
+            self.config,
+            snapshot,
+            report,
+            PositionLog(positions=positions),
+            seed=self.seed,
+            profile=self.profile,
+        )
         summary["ended_by"] = ended_by
         write_results(self.out, self.config, snapshot, summary)
         if self.output.recording is not None:

@@ -245,6 +245,10 @@ class Hello(_Out):
     image_px: list[int] | None = None
     frame_width_px: int | None = None
     table_to_pixel: Points | None = None
+    """Table metres -> undistorted pixels; the page then bends them through ``lens``."""
+    lens: dict[str, list[float]] | None = None
+    """The camera's lens, ``{"k": [fx, fy, cx, cy], "dist": [k1, k2, p1, p2, k3]}``, or None for a
+    lens without distortion: the page draws its overlays through it onto the delivered frame."""
     circles: dict[str, float] | None = None
     robot_size_m: float | None = None
     planner: dict[str, Any] | None = None
@@ -268,6 +272,10 @@ class Hello(_Out):
         self.image_px = [config.camera.width_px, config.camera.height_px]
         self.frame_width_px = min(frame_width_px, config.camera.width_px)
         self.table_to_pixel = None if inverse is None else np.asarray(inverse).tolist()
+        camera = config.camera
+        distortion = [camera.k1, camera.k2, camera.p1, camera.p2, camera.k3]
+        if any(distortion):
+            self.lens = {"k": [*camera.focal_px(), *camera.principal_point_px()], "dist": distortion}
         drawn = mission.safety.drawn_circles if mission is not None else None
         self.circles = (
             None if drawn is None else dict(zip(("radius_m", "front_m", "rear_m"), drawn, strict=True))

@@ -283,7 +283,9 @@ class ConsoleSession:
             return
         self.backend, self.mission = backend, mission
         seed = self.options.backend_options.seed
-        self.run = ConsoleRun(self.options.out_root, config, mission, seed, self._plotted)
+        self.run = ConsoleRun(
+            self.options.out_root, config, mission, seed, self._plotted, profile=self.options.profile
+        )
         bus = mission.bus
         bus.subscribe(self._on_tick, Ticked)
         bus.subscribe(self._on_route, RoutePlanned)

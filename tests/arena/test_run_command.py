@@ -187,3 +187,13 @@ def test_a_fault_in_the_loop_still_writes_the_results_and_exits_5(small, tmp_pat
     assert summary["error"] == "ZeroDivisionError: a bug in the loop"
     assert "Traceback" in (out / "error.txt").read_text()
     assert (out / "robot_1.csv").is_file() and (out / "table.png").is_file()
+
+
+def test_a_run_through_the_webcam_profile_reaches_the_goals_without_contact(small, tmp_path, capsys):
+    out = tmp_path / "run"
+    argv = ["run", str(small), "--profile", "webcam", "--out", str(out), "--no-progress", "--rerun", "off"]
+    assert main(argv) == 0
+    assert "small: 2/2 robots reached their goals" in capsys.readouterr().out
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["fleet"]["all_reached"] and summary["fleet"]["contacts"] == []
+    assert summary["profile"] == "webcam"

@@ -165,7 +165,7 @@ function setUp(hello) {
     view.width = hello.frame_width_px;
     view.height = Math.round(hello.image_px[1] * hello.frame_width_px / hello.image_px[0]);
   }
-  const speed = hello.speed === null ? "max" : String(hello.speed);
+  const speed = hello.speed == null ? "max" : String(hello.speed);  // none sent: as fast as it runs
   if (![...$("speed").options].some((o) => o.value === speed)) $("speed").add(new Option(`${speed}x`, speed));
   $("speed").value = speed;
   const twin = hello.backend === "twin";
@@ -209,9 +209,52 @@ function invert(m) {
   ];
 }
 
+// The camera's lens (OpenCV's model), as the stack's: undistorted pixels -> delivered ones.
+function distort([u, v]) {
+  const lens = ui.hello?.lens;
+  if (!lens) return [u, v];
+  const [fx, fy, cx, cy] = lens.k, [k1, k2, p1, p2, k3] = lens.dist;
+  const x = (u - cx) / fx, y = (v - cy) / fy, r2 = x * x + y * y;
+  const radial = 1 + r2 * (k1 + r2 * (k2 + r2 * k3));
+  return [
+    (x * radial + 2 * p1 * x * y + p2 * (r2 + 2 * x * x)) * fx + cx,
+    (y * radial + p1 * (r2 + 2 * y * y) + 2 * p2 * x * y) * fy + cy,
+  ];
+}
+
+// Its inverse, by the fixed-point iteration OpenCV uses (a click needs no better than 0.01 px).
+function undistort([u, v]) {
+  const lens = ui.hello?.lens;
+  if (!lens) return [u, v];
+  const [fx, fy, cx, cy] = lens.k, [k1, k2, p1, p2, k3] = lens.dist;
+  const xd = (u - cx) / fx, yd = (v - cy) / fy;
+  let x = xd, y = yd;
+  for (let k = 0; k < 30; k++) {
+    const r2 = x * x + y * y, radial = 1 + r2 * (k1 + r2 * (k2 + r2 * k3));
+    x = (xd - 2 * p1 * x * y - p2 * (r2 + 2 * x * x)) / radial;
+    y = (yd - p1 * (r2 + 2 * y * y) - 2 * p2 * x * y) / radial;
+  }
+  return [x * fx + cx, y * fy + cy];
+}
+
 function scale() { return view.width / (ui.hello?.image_px?.[0] ?? view.width); }
-function toCanvas(point) { const [u, v] = apply(tableToPixels(), point); return [u * scale(), v * scale()]; }
-function toTable(cx, cy) { return apply(invert(tableToPixels()), [cx / scale(), cy / scale()]); }
+function toCanvas(point) { const [u, v] = distort(apply(tableToPixels(), point)); return [u * scale(), v * scale()]; }
+function toTable(cx, cy) { return apply(invert(tableToPixels()), undistort([cx / scale(), cy / scale()])); }
+
+// Through a distorting lens a straight line on the table is a curve in the frame: long
+// segments are drawn through points 1 cm apart.
+function bent(points, closed) {
+  if (!ui.hello?.lens) return points;
+  const out = [];
+  const ends = closed ? [...points, points[0]] : points;
+  for (let k = 0; k + 1 < ends.length; k++) {
+    const [ax, ay] = ends[k], [bx, by] = ends[k + 1];
+    const pieces = Math.max(1, Math.ceil(Math.hypot(bx - ax, by - ay) / 0.01));
+    for (let j = 0; j < pieces; j++) out.push([ax + (bx - ax) * j / pieces, ay + (by - ay) * j / pieces]);
+  }
+  if (!closed) out.push(ends[ends.length - 1]);
+  return out;
+}
 
 function eventTable(event) {
   const rect = view.getBoundingClientRect();
@@ -222,7 +265,7 @@ function eventTable(event) {
 function polyline(points, stroke, width = 1, closed = false, fill = null) {
   if (!points || points.length < 2) return;
   ctx.beginPath();
-  points.forEach((p, k) => { const [x, y] = toCanvas(p); if (k === 0) ctx.moveTo(x, y); else ctx.lineTo(x, y); });
+  bent(points, closed).forEach((p, k) => { const [x, y] = toCanvas(p); if (k === 0) ctx.moveTo(x, y); else ctx.lineTo(x, y); });
   if (closed) ctx.closePath();
   if (fill) { ctx.fillStyle = fill; ctx.fill(); }
   ctx.strokeStyle = stroke; ctx.lineWidth = width; ctx.stroke();
@@ -560,6 +603,7 @@ setInterval(() => showStale(ui.state?.frame_age_s), 250);
 window.consoleView = {
   toCanvas,
   toTable,
+  get hello() { return ui.hello; },
   get state() { return ui.state; },
   get routes() { return ui.routes; },
 };

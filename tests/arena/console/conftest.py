@@ -22,10 +22,13 @@ def small_scenario(small: Path) -> str:
 
 @pytest.fixture
 def make_console(tmp_path: Path):
-    """``make_console(scenario, token=None, speed=None)`` -> the ASGI app (not yet started)."""
+    """``make_console(scenario, token=None, speed=None, profile=None)`` -> the ASGI app (not yet
+    started)."""
 
-    def make(scenario: str, token: str | None = None, speed: float | None = None) -> ConsoleApp:
-        options = ConsoleOptions(scenario=scenario, speed=speed, out_root=tmp_path / "runs")
+    def make(
+        scenario: str, token: str | None = None, speed: float | None = None, profile: str | None = None
+    ) -> ConsoleApp:
+        options = ConsoleOptions(scenario=scenario, profile=profile, speed=speed, out_root=tmp_path / "runs")
         return create_app(options, token=token)
 
     return make
@@ -86,12 +89,17 @@ def stop_serving(servers: list) -> None:
 
 @pytest.fixture
 def served(make_console, small_scenario) -> Iterator:
-    """``served(token=None, speed=None, scenario=None)`` -> (base URL, app), served by uvicorn on a
-    free port of 127.0.0.1 until the test ends."""
+    """``served(token=None, speed=None, scenario=None, profile=None)`` -> (base URL, app), served by
+    uvicorn on a free port of 127.0.0.1 until the test ends."""
     servers: list = []
 
-    def serve(token: str | None = None, speed: float | None = None, scenario: str | None = None):
-        app = make_console(scenario or small_scenario, token=token, speed=speed)
+    def serve(
+        token: str | None = None,
+        speed: float | None = None,
+        scenario: str | None = None,
+        profile: str | None = None,
+    ):
+        app = make_console(scenario or small_scenario, token=token, speed=speed, profile=profile)
         return serve_on_a_port(app, servers), app
 
     yield serve

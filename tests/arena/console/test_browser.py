@@ -11,6 +11,7 @@ import os
 import shutil
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 pytestmark = pytest.mark.realtime
@@ -87,6 +88,35 @@ def test_the_page_shows_frames_and_the_table_under_the_mouse(page, served):
     x, y = (float(v) for v in text.removeprefix("x ").removesuffix(" m").split(", y "))
     assert x == pytest.approx(0.60, abs=0.003) and y == pytest.approx(0.60, abs=0.003)
     shot(page, "console_start")
+
+
+def test_through_a_webcams_lens_the_overlays_bend_with_the_frame(page, served):
+    from stack.config import load_config
+    from twin.camera_model import CameraModel
+
+    url, app = served(profile="webcam")
+    open_console(page, url)
+    config = load_config(app.session.options.scenario, profile="webcam")
+    points = [[0.05, 0.05], [1.15, 0.75], [0.60, 0.40], [0.20, 0.70]]  # the frame's corners bend most
+    drawn = page.evaluate(
+        """(points) => {
+            const view = document.getElementById('view');
+            const scale = view.width / window.consoleView.hello.image_px[0];
+            return points.map((p) => window.consoleView.toCanvas(p).map((c) => c / scale));
+        }""",
+        points,
+    )
+    model = CameraModel(config.camera)
+    # the page's table -> pixel mapping comes from the reference markers, the twin's from its pose
+    assert np.abs(np.array(drawn) - model.project(np.array(points))).max() < 0.5
+    straight = model.lens.undistort(model.project(np.array(points[:2])))
+    assert np.abs(straight - model.project(np.array(points[:2]))).max() > 3  # the lens bends there
+    click_table(page, 0.05, 0.05)
+    text = page.locator("#cursor").inner_text()
+    x, y = (float(v) for v in text.removeprefix("x ").removesuffix(" m").split(", y "))
+    assert x == pytest.approx(0.05, abs=0.003) and y == pytest.approx(0.05, abs=0.003)
+    assert page.input_value("#speed") == "max"  # the twin as fast as it runs
+    shot(page, "console_webcam")
 
 
 def test_click_start_and_goal_plan_start_and_the_plots_appear(page, served):
