@@ -126,7 +126,7 @@ class MultiNavigateEnv(ParallelEnv):
         self.ids = [r.id for r in self.config.scenario.robots]
         self.possible_agents = [f"robot_{rid}" for rid in self.ids]
         self.agents = list(self.possible_agents)
-        self._world = TwinWorld(self.config)
+        self._world = TwinWorld(self.config, rng=self._rng)
         self.goals = np.array([r.goal_xy_m for r in self.config.scenario.robots], dtype=float)
         self.map = build_map(
             [obstacle_outline(o) for o in self.config.scenario.obstacles],

@@ -169,7 +169,7 @@ class NavigateEnv(gym.Env):
                 raise ValueError(f"Navigate.reset: unknown option {key!r}; known: {sorted(merged)}")
             merged[key] = value
         self.config = self._episode_config(self.np_random, merged)
-        self._world = TwinWorld(self.config)
+        self._world = TwinWorld(self.config, rng=self.np_random)
         self.goal = np.array(self.config.scenario.robots[0].goal_xy_m)
         outlines = [obstacle_outline(o) for o in self.config.scenario.obstacles]
         self.map: OccupancyMap = build_map(

@@ -50,12 +50,15 @@ class RealTimeTwin:
     ) -> None:
         check_link(Path(link))  # before anything opens: a port, a stream
         self.config = config
-        self.world = TwinWorld(config)
+        camera_seed, fleet_seed = np.random.SeedSequence(seed).spawn(2)
+        self.world = TwinWorld(config, rng=np.random.default_rng(fleet_seed))
         self._addresses = {address.upper(): int(rid) for rid, address in config.radio.addresses.items()}
         missing = [r.id for r in config.scenario.robots if str(r.id) not in config.radio.addresses]
         if missing:
             raise ValueError(f"radio.addresses has no address for robots {missing}")
-        self.camera = SyntheticCamera(config, [int(i) for i in self.world.ids], np.random.default_rng(seed))
+        self.camera = SyntheticCamera(
+            config, [int(i) for i in self.world.ids], np.random.default_rng(camera_seed)
+        )
         self.stream = MjpegServer(port=camera_port)
         self._lock = threading.Lock()
         self._started = time.monotonic()

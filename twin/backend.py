@@ -36,8 +36,9 @@ class TwinBackend:
             config = self.faults.apply(config)
         self.config = config
         root = np.random.SeedSequence(seed)
-        camera_seed, radio_seed = root.spawn(2)
-        self.world = TwinWorld(config)
+        # a third child leaves the first two as they were
+        camera_seed, radio_seed, fleet_seed = root.spawn(3)
+        self.world = TwinWorld(config, rng=np.random.default_rng(fleet_seed))
         self.events = EventQueue()
         self.radio = SimulatedRadio(
             config.radio,

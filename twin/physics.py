@@ -30,6 +30,7 @@ from stack.geometry import obstacle_outline, wrap_angle
 from stack.kinematics import RPM_TO_RAD_S, DiffDrive
 from twin.battery import BatteryModel
 from twin.contacts import ContactLog, ContactPart
+from twin.robot_units import build_fleet
 
 ROBOT, OBSTACLE, WALL = 1, 2, 3
 """pymunk collision types."""
@@ -51,7 +52,14 @@ class TwinWorld:
     index to the robot's id (= its marker id).
     """
 
-    def __init__(self, config: ArenaConfig, placements: Sequence[RobotPlacement] | None = None) -> None:
+    def __init__(
+        self,
+        config: ArenaConfig,
+        placements: Sequence[RobotPlacement] | None = None,
+        rng: np.random.Generator | None = None,
+    ) -> None:
+        """``rng`` draws how each robot is built (:mod:`twin.robot_units`) where the config
+        spreads its wheels or motors."""
         self.config = config
         placements = list(config.scenario.robots if placements is None else placements)
         robot = config.robot
@@ -89,6 +97,9 @@ class TwinWorld:
         self._undrained_s = 0.0
         self.motor_scale = np.ones(n)
         """Fraction of its setpoint each robot's wheels reach (a sagging battery: below 1)."""
+        self.build = build_fleet(robot, [int(i) for i in self.ids], rng or np.random.default_rng(0))
+        """Each robot's wheel radii and motor gains."""
+        self._radius_ratio = self.build.wheel_radius_m / self.drive.wheel_radius_m
 
         self._buffer = pb.Buffer()
         self._robot_rows, self._control_rows = self._batch_rows()
@@ -213,9 +224,10 @@ class TwinWorld:
         i = self.index(robot_id)
         limit, dead = self.drive.max_wheel_rpm, self.config.robot.motor_dead_band_rpm
         scale = self.motor_scale[i]
+        gain_left, gain_right = self.build.motor_gain[i]
         self.wheel_target_rpm[i] = (
-            0.0 if abs(left_rpm) < dead else scale * min(max(left_rpm, -limit), limit),
-            0.0 if abs(right_rpm) < dead else scale * min(max(right_rpm, -limit), limit),
+            0.0 if abs(left_rpm) < dead else scale * gain_left * min(max(left_rpm, -limit), limit),
+            0.0 if abs(right_rpm) < dead else scale * gain_right * min(max(right_rpm, -limit), limit),
         )
         self.last_command_s[i] = self.time_s
         self._watchdog_due_s = float(self.last_command_s.min()) + self.config.robot.firmware_watchdog_s
@@ -254,7 +266,7 @@ class TwinWorld:
             self.steps += n
             return
         wheels, targets, lag = self.wheel_rpm, self.wheel_target_rpm, self._lag_alpha
-        to_vwh = self._wheels_to_vwh
+        to_vwh, ratio = self._wheels_to_vwh, self._radius_ratio
         rows, controls = self._robot_rows, self._control_rows
         buffer, space, step_s = self._buffer, self.space, self.step_s
         for _ in range(n):
@@ -263,7 +275,7 @@ class TwinWorld:
             buffer.clear()
             pb.get_space_bodies(space, _FIELDS, buffer)
             table = np.frombuffer(buffer.float_buf(), dtype=np.float64).reshape(-1, _STRIDE)
-            _drive_control_bodies(table, rows, controls, wheels, targets, lag, to_vwh)
+            _drive_control_bodies(table, rows, controls, wheels, targets, lag, to_vwh, ratio)
             pb.set_space_bodies(space, _FIELDS, buffer)
             space.step(step_s)
             self.steps += 1
@@ -287,8 +299,9 @@ class TwinWorld:
 
 
 @numba.njit(cache=True)
-def _drive_control_bodies(table, rows, controls, wheels, targets, lag, to_vwh):
-    """One step of the motor lag, then each control body's velocity from the wheel speeds.
+def _drive_control_bodies(table, rows, controls, wheels, targets, lag, to_vwh, ratio):
+    """One step of the motor lag, then each control body's velocity from the wheel speeds
+    (each wheel's rim speed scaled by its radius over the nominal one, ``ratio``).
 
     ``table`` is pymunk's batch table of (angle, velocity, angular velocity)
     rows; the control body takes the robot's midpoint heading over the step,
@@ -299,6 +312,8 @@ def _drive_control_bodies(table, rows, controls, wheels, targets, lag, to_vwh):
         right = wheels[i, 1] + lag * (targets[i, 1] - wheels[i, 1])
         wheels[i, 0] = left
         wheels[i, 1] = right
+        left *= ratio[i, 0]
+        right *= ratio[i, 1]
         v = left * to_vwh[0, 0] + right * to_vwh[1, 0]
         w = left * to_vwh[0, 1] + right * to_vwh[1, 1]
         heading = table[rows[i], _ANGLE] + left * to_vwh[0, 2] + right * to_vwh[1, 2]

@@ -54,6 +54,10 @@ class SyntheticCamera:
         self._falloff_scale = self._falloff_field()
         self.background = self._render_static()
         self._distortion = self.model.distortion_maps()
+        self._blur_reach_px = _gaussian_radius(self.effects.blur_sigma_px)
+        self._blurred, self._delivered = self._optics_of(self.background)
+        self._optics_windows: list[Window] = []
+        """The windows where the last frame's scene differed from the static one."""
         self._noise = self._noise_bank() if self.effects.noise_std > 0 else None
         self._canvas = self.background.copy()
         self._drawn: list[tuple[float, float, float] | None] = [None] * len(self.robot_ids)
@@ -138,18 +142,17 @@ class SyntheticCamera:
             for rid, (x, y, phi) in zip(self.robot_ids, np.asarray(poses, dtype=float).tolist(), strict=True)
         ]
         if self.effects.motion_blur and velocities is not None:
-            frame = self.background.copy()
+            scene = self.background.copy()
+            windows = []
             for i, pose in enumerate(wanted):
-                if pose is not None:
-                    self._draw_smeared(frame, i, pose, velocities[i])
+                if pose is not None and (window := self._draw_smeared(scene, i, pose, velocities[i])):
+                    windows.append(window)
         else:
             self._update_canvas(wanted)
-            frame = self._canvas.copy()
+            scene = self._canvas
+            windows = [w for w in self._windows if w is not None]
+        frame = self._optics(scene, windows)
         w, h = self.model.size
-        if self.effects.blur_sigma_px > 0:
-            cv2.GaussianBlur(frame, (0, 0), self.effects.blur_sigma_px, dst=frame)
-        if self._distortion is not None:
-            frame = cv2.remap(frame, *self._distortion, cv2.INTER_LINEAR)
         if self._noise is not None:
             dy, dx = self.rng.integers(0, _NOISE_PAD, size=2)
             positive, negative = self._noise
@@ -160,6 +163,70 @@ class SyntheticCamera:
         if self.effects.jpeg_quality is not None:
             frame = _through_jpeg(frame, self.effects.jpeg_quality)
         return frame
+
+    # ---------------------------------------------------------------- optics
+    def _optics_of(self, scene: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The whole scene defocused, then bent through the lens."""
+        blurred = scene.copy()
+        if self.effects.blur_sigma_px > 0:
+            cv2.GaussianBlur(blurred, (0, 0), self.effects.blur_sigma_px, dst=blurred)
+        delivered = (
+            blurred if self._distortion is None else cv2.remap(blurred, *self._distortion, cv2.INTER_LINEAR)
+        )
+        return blurred, delivered
+
+    def _optics(self, scene: np.ndarray, windows: list[Window]) -> np.ndarray:
+        """The delivered frame of ``scene``, which differs from the static scene only inside
+        ``windows``: defocus and lens are applied again only where this frame or the last one
+        differed from the static scene (a full frame's blur and remap cost more than all the
+        drawing), with the same result, pixel for pixel, as applying them to the whole."""
+        if self.effects.blur_sigma_px == 0 and self._distortion is None:
+            return scene.copy()
+        changed = [self._reblur(scene, window) for window in (*self._optics_windows, *windows)]
+        if self._distortion is not None:
+            for region in changed:
+                self._redistort(region)
+        self._optics_windows = list(windows)
+        return self._delivered.copy()
+
+    def _reblur(self, scene: np.ndarray, window: Window) -> Window:
+        """Defocus again the pixels that ``window`` of the scene reaches; returns them."""
+        if self.effects.blur_sigma_px == 0:
+            self._blurred[window[1] : window[3], window[0] : window[2]] = scene[
+                window[1] : window[3], window[0] : window[2]
+            ]
+            return window
+        r = self._blur_reach_px
+        x0, y0, x1, y1 = _grow(window, r, scene.shape)
+        sx0, sy0, sx1, sy1 = _grow((x0, y0, x1, y1), r, scene.shape)  # what those pixels see
+        block = cv2.GaussianBlur(scene[sy0:sy1, sx0:sx1], (0, 0), self.effects.blur_sigma_px)
+        self._blurred[y0:y1, x0:x1] = block[y0 - sy0 : y1 - sy0, x0 - sx0 : x1 - sx0]
+        return x0, y0, x1, y1
+
+    def _redistort(self, region: Window) -> None:
+        """Bend again the delivered pixels whose source reaches ``region`` (undistorted pixels)."""
+        assert self._distortion is not None
+        x0, y0, x1, y1 = _grow(region, 1, self._blurred.shape)  # a bilinear sample's reach
+        steps = max(x1 - x0, y1 - y0) // 4 + 2
+        xs, ys = np.linspace(x0, x1, steps), np.linspace(y0, y1, steps)
+        edge = np.concatenate(
+            [
+                np.column_stack([xs, np.full(steps, y0)]),
+                np.column_stack([xs, np.full(steps, y1)]),
+                np.column_stack([np.full(steps, x0), ys]),
+                np.column_stack([np.full(steps, x1), ys]),
+            ]
+        )
+        bent = self.model.lens.distort(edge)
+        h, w = self._delivered.shape[:2]
+        dx0, dy0 = np.maximum(np.floor(bent.min(axis=0)).astype(int) - 2, 0)
+        dx1, dy1 = np.minimum(np.ceil(bent.max(axis=0)).astype(int) + 3, (w, h))
+        if dx1 <= dx0 or dy1 <= dy0:
+            return
+        map1, map2 = self._distortion
+        self._delivered[dy0:dy1, dx0:dx1] = cv2.remap(
+            self._blurred, map1[dy0:dy1, dx0:dx1], map2[dy0:dy1, dx0:dx1], cv2.INTER_LINEAR
+        )
 
     def _update_canvas(self, wanted: list[tuple[float, float, float] | None]) -> None:
         """Draw again the robots whose pose or visibility changed, and every robot whose
@@ -217,12 +284,16 @@ class SyntheticCamera:
 
     def _draw_smeared(
         self, image: np.ndarray, i: int, pose: tuple[float, float, float], velocity: np.ndarray
-    ) -> None:
-        """Warp robot i's patch into ``image`` at ``pose``, smeared along ``velocity``."""
+    ) -> Window | None:
+        """Warp robot i's patch into ``image`` at ``pose``, smeared along ``velocity``; returns
+        the window drawn (None: off the image)."""
         margin = _MARGIN_PX + self._blur_reach(velocity)
-        roi = warp_patch(image, self._patch(i, pose), self._patch_warp(i, pose), cv2.INTER_LINEAR, margin)
-        if roi is not None:
-            self._motion_blur(roi, velocity)
+        warp = self._patch_warp(i, pose)
+        window = patch_window(image.shape, self._tops[i].image.shape, warp, margin)
+        if window is None:
+            return None
+        self._motion_blur(_warp_into(image, self._patch(i, pose), warp, window, cv2.INTER_LINEAR), velocity)
+        return window
 
     def _blur_reach(self, velocity: np.ndarray) -> int:
         """Half the length of a robot's smear during the exposure [px]."""
@@ -297,6 +368,20 @@ def _warp_into(
         patch, to_roi, (x1 - x0, y1 - y0), dst=roi, flags=flags, borderMode=cv2.BORDER_TRANSPARENT
     )
     return roi
+
+
+def _gaussian_radius(sigma: float) -> int:
+    """The reach of OpenCV's Gaussian blur of 8-bit images at ``sigma`` [px] (its kernel is
+    round(6 sigma + 1), made odd, wide)."""
+    if sigma <= 0:
+        return 0
+    return (int(round(sigma * 6 + 1)) | 1) // 2
+
+
+def _grow(window: Window, by: int, shape: tuple[int, ...]) -> Window:
+    x0, y0, x1, y1 = window
+    h, w = shape[:2]
+    return max(x0 - by, 0), max(y0 - by, 0), min(x1 + by, w), min(y1 + by, h)
 
 
 def _through_jpeg(image: np.ndarray, quality: int) -> np.ndarray:

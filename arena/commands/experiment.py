@@ -14,7 +14,7 @@ import statistics
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from arena.arguments import positive, seed, whole
+from arena.arguments import add_profile_argument, positive, seed, whole
 from arena.errors import UsageError
 from arena.run_folders import new_run_folder
 from arena.signals import EXIT_STATUS
@@ -40,9 +40,7 @@ def configure(experiment: argparse.ArgumentParser) -> None:
     controllers.add_argument(
         "--out", type=Path, help="sweep folder (default runs/sweep-controllers-<timestamp>)"
     )
-    controllers.add_argument(
-        "--profile", help="lay a timing profile over the scenario (configs/profiles/: reference_table)"
-    )
+    add_profile_argument(controllers)
     controllers.add_argument(
         "--json", action="store_true", help="print the rows and the findings as one JSON object"
     )

@@ -38,6 +38,7 @@ def semantic_errors(config: ArenaConfig) -> list[tuple[str, str]]:
         *_battery(config),
         *_obstacles(config),
         *_robots(config),
+        *_units(config),
         *_timing(config),
     ]
 
@@ -110,6 +111,16 @@ def _obstacles(config: ArenaConfig) -> Iterator[tuple[str, str]]:
                 key,
                 f"obstacle reaches off the table: spans x {low[0]:.3f}..{high[0]:.3f} m, "
                 f"y {low[1]:.3f}..{high[1]:.3f} m; the table is {width} x {height} m",
+            )
+
+
+def _units(config: ArenaConfig) -> Iterator[tuple[str, str]]:
+    """``[robot.units.<id>]``: each key a robot's id, as the markers number them."""
+    for key in config.robot.units:
+        if not (key.isdigit() and int(key) <= 1023):
+            yield (
+                f"robot.units.{key}",
+                "expected a robot's id (a marker id from 0 to 1023) as the table's name",
             )
 
 

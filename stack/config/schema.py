@@ -186,6 +186,18 @@ class BatteryConfig(_Model):
     """State of charge at the start of a run (0 empty .. 1 full)."""
 
 
+class RobotUnit(_Model):
+    """One robot as built, where it differs from the fleet's nominal robot (``[robot.units.<id>]``):
+    the twin builds that robot so, and ``arena sysid`` measures it."""
+
+    wheel_radius_m: tuple[Positive, Positive] | None = None
+    """(left, right) wheel radii [m]; unset: ``robot.wheel_radius_m``, or drawn
+    (``robot.wheel_radius_spread``)."""
+    motor_gain: tuple[Positive, Positive] | None = None
+    """(left, right): the fraction of a speed setpoint each wheel's motor reaches; unset: 1, or
+    drawn (``robot.motor_gain_spread``)."""
+
+
 class RobotConfig(_Model):
     """Geometry and limits shared by every robot of the fleet."""
 
@@ -215,6 +227,14 @@ class RobotConfig(_Model):
     firmware_watchdog_s: Positive = 0.5
     """A robot stops by itself when no command arrived for this long [s]."""
     battery: BatteryConfig = BatteryConfig()
+    wheel_radius_spread: Annotated[float, Field(ge=0, le=0.2)] = 0.0
+    """The twin: relative standard deviation of a wheel's radius across the fleet (wheels cut
+    and tyres worn unequally); each wheel's is drawn from the run's seed unless ``units`` sets it."""
+    motor_gain_spread: Annotated[float, Field(ge=0, le=0.5)] = 0.0
+    """The twin: relative standard deviation of a motor's gain across the fleet (motors and
+    their speed loops differ); drawn per wheel from the run's seed unless ``units`` sets it."""
+    units: dict[str, RobotUnit] = {}
+    """Robot id -> how that robot is built, where it is not the nominal robot."""
 
 
 class RadioConfig(_Model):

@@ -1,12 +1,17 @@
 """System identification of a robot's drive from a run's log: the motor's first-order lag, its
-dead band, the loop's latency and the wheels' slip, so a lab can calibrate the twin to its own
-robots (``arena sysid``).
+dead band, the loop's latency, and each wheel's gain (the fraction of a commanded speed its
+rim reaches), so a lab can calibrate the twin to its own robots (``arena sysid``).
 
 The log is a run's ``robot_<id>.csv``: the wheel speeds the stack commanded
 (``left_rpm``, ``right_rpm``) and the poses it saw (``x_m``, ``y_m``,
 ``heading_unwrapped_rad``), row by row. The model from command to seen motion:
 
-    command --dead band--> --latency--> --first-order lag (tau)--> x (1 - slip) --> wheel speed
+    command --dead band--> --latency--> --first-order lag (tau)--> x gain (per wheel) --> rim speed
+
+A wheel's gain is its radius over the nominal one, times its motor's gain, times one
+less its slip: from poses alone these are one number per wheel. ``wheel_slip`` is one
+less the mean of the two; the twin's ``[robot.units]`` ``motor_gain`` the two about
+that mean.
 
 The wheel speeds seen are the poses' differences turned into wheels with the
 robot's geometry. The latency found is everything between a command leaving
@@ -15,7 +20,7 @@ pose's own age (for the twin: ``radio.latency_s`` plus ``timing.pose_latency_s``
 plus about half the radio's jitter).
 
 The fit: on a 1 ms grid, for each latency and dead band of a grid the lag and
-the grip are fitted (a bounded scalar search on tau, grip by least squares),
+each wheel's gain are fitted (a bounded scalar search on tau, the gains by least squares),
 then the best point is polished by Nelder-Mead.
 """
 
@@ -37,13 +42,26 @@ class DriveFit:
     motor_dead_band_rpm: float
     latency_s: float
     wheel_slip: float
+    """One less the mean of the two wheels' gains."""
+    wheel_gain: tuple[float, float]
+    """(left, right): the fraction of a commanded speed each wheel's rim reaches."""
     rms_error_rpm: float
     """Root-mean-square misfit of the seen wheel speeds [RPM]."""
     samples: int
     """Seen wheel speeds the fit used."""
 
+    @property
+    def motor_gain(self) -> tuple[float, float]:
+        """The wheels' gains about their mean: ``[robot.units.<id>] motor_gain``, with
+        ``robot.wheel_slip`` = :attr:`wheel_slip`, gives the twin this robot's rim speeds."""
+        mean = (self.wheel_gain[0] + self.wheel_gain[1]) / 2
+        return self.wheel_gain[0] / mean, self.wheel_gain[1] / mean
+
     def as_json(self) -> dict:
-        return {k: round(v, 6) if isinstance(v, float) else v for k, v in asdict(self).items()}
+        out = {k: round(v, 6) if isinstance(v, float) else v for k, v in asdict(self).items()}
+        out["wheel_gain"] = [round(g, 6) for g in self.wheel_gain]
+        out["motor_gain"] = [round(g, 6) for g in self.motor_gain]
+        return out
 
 
 class SysidError(ValueError):
@@ -108,8 +126,8 @@ def fit_drive(
     start = np.searchsorted(grid, t0)
     stop = np.searchsorted(grid, t1)
 
-    def misfit(latency_s: float, dead_rpm: float, tau_s: float) -> tuple[float, float]:
-        """Sum of squared errors at the best grip, and that grip."""
+    def misfit(latency_s: float, dead_rpm: float, tau_s: float) -> tuple[float, np.ndarray]:
+        """Sum of squared errors at each wheel's best gain, and those (2,) gains."""
         u = np.where(np.abs(commands) < dead_rpm, 0.0, commands)
         shift = int(round(latency_s / GRID_S))
         u = np.vstack([np.zeros((shift, 2)), u[: len(u) - shift]]) if shift else u
@@ -117,8 +135,8 @@ def fit_drive(
         # mean model speed over each seen interval
         span = np.maximum(stop - start, 1)[:, None]
         model = (y[np.minimum(stop, len(y) - 1)] - y[np.minimum(start, len(y) - 1)]) / span
-        denom = float(np.sum(model * model))
-        grip = float(np.sum(model * seen) / denom) if denom > 0 else 1.0
+        denom = np.sum(model * model, axis=0)
+        grip = np.where(denom > 0, np.sum(model * seen, axis=0) / np.maximum(denom, 1e-300), 1.0)
         residual = seen - grip * model
         return float(np.sum(residual * residual)), grip
 
@@ -150,7 +168,8 @@ def fit_drive(
         motor_time_constant_s=tau,
         motor_dead_band_rpm=dead,
         latency_s=latency,
-        wheel_slip=1.0 - grip,
+        wheel_slip=1.0 - float(grip.mean()),
+        wheel_gain=(float(grip[0]), float(grip[1])),
         rms_error_rpm=math.sqrt(sse / seen.size),
         samples=len(seen),
     )

@@ -189,3 +189,55 @@ def test_slipping_wheels_drive_that_much_shorter(make_config):
         world.step(round(0.4 / world.step_s))
         distances.append(math.hypot(*(world.poses()[0][:2] - [0.6, 0.4])))
     assert distances[1] == pytest.approx(0.8 * distances[0], rel=0.01)
+
+
+def test_a_robot_with_unequal_wheels_curves_on_the_arc_its_wheels_give(make_config):
+    """Equal commands, a larger right wheel and a weaker right motor: the arc of the wheels'
+    actual rim speeds, not the commanded straight line."""
+    unit = {"wheel_radius_m": [0.0160, 0.0165], "motor_gain": [1.0, 0.98]}
+    config = make_config(
+        robots=[START],
+        robot={"motor_time_constant_s": 0.0, "firmware_watchdog_s": 5.0, "units": {"1": unit}},
+    )
+    world = TwinWorld(config)
+    world.command_wheels(1, 80.0, 80.0)
+    world.step(round(0.1 / world.step_s))
+    x0, y0, phi0 = world.poses()[0]
+    t0 = world.time_s
+    world.step(round(1.0 / world.step_s))
+    left = 0.0160 * 1.0 * 80 * RPM_TO_RAD_S
+    right = 0.0165 * 0.98 * 80 * RPM_TO_RAD_S
+    v, w = (left + right) / 2, (right - left) / config.robot.wheel_base_m
+    x, y, phi = unicycle_arc(x0, y0, phi0, v, w, world.time_s - t0)
+    pose = world.poses()[0]
+    assert math.hypot(pose[0] - x, pose[1] - y) < 1e-3
+    assert abs(math.degrees(wrap_angle(pose[2] - phi))) < 0.1
+    assert math.degrees(w) > 1.0  # it curves: a degree a second and more
+
+
+def test_a_spread_fleet_is_drawn_from_the_seed_and_a_unit_set_changes_no_other(make_config):
+    robots = [{"id": k, "start_xy_m": [0.1 + 0.1 * k, 0.4]} for k in range(1, 10)]
+    spread = {"wheel_radius_spread": 0.01, "motor_gain_spread": 0.03}
+    config = make_config(robots=robots, robot=spread)
+    first = TwinWorld(config, rng=np.random.default_rng(7)).build
+    again = TwinWorld(config, rng=np.random.default_rng(7)).build
+    other = TwinWorld(config, rng=np.random.default_rng(8)).build
+    assert np.array_equal(first.motor_gain, again.motor_gain)
+    assert not np.array_equal(first.motor_gain, other.motor_gain)
+    gains = np.concatenate(
+        [TwinWorld(config, rng=np.random.default_rng(s)).build.motor_gain for s in range(40)]
+    )
+    assert gains.std() == pytest.approx(0.03, rel=0.15) and gains.mean() == pytest.approx(1.0, abs=0.005)
+    radii = first.wheel_radius_m / config.robot.wheel_radius_m - 1
+    assert np.abs(radii).max() <= 0.03 and radii.std() > 0.003
+    pinned = make_config(robots=robots, robot={**spread, "units": {"3": {"motor_gain": [1.0, 1.0]}}})
+    build = TwinWorld(pinned, rng=np.random.default_rng(7)).build
+    assert build.motor_gain[2].tolist() == [1.0, 1.0]
+    assert np.array_equal(np.delete(build.motor_gain, 2, axis=0), np.delete(first.motor_gain, 2, axis=0))
+
+
+def test_a_unit_that_is_not_a_robot_id_is_one_line(make_config):
+    from stack.config import ConfigError
+
+    with pytest.raises(ConfigError, match=r"robot\.units\.left: expected a robot's id"):
+        make_config(robot={"units": {"left": {"motor_gain": [1.0, 1.0]}}})

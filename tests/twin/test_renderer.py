@@ -164,10 +164,28 @@ def test_motion_blur_smears_a_moving_robot_along_its_motion():
     assert edge_width(moving[row, :]) > edge_width(still[row, :]) + 6
 
 
-def test_a_kept_canvas_renders_what_drawing_afresh_does():
+OPTICS = {
+    "falloff": ({"lighting_falloff": 0.2}, {}),
+    "defocus and a webcam's lens": (
+        {"lighting_falloff": 0.2, "blur_sigma_px": 0.8},
+        {"fx": 930.0, "fy": 931.5, "cx": 645.3, "cy": 357.8, "k1": 0.1, "k2": -0.2, "p1": 0.001, "k3": 0.1},
+    ),
+    "a strong barrel lens": ({"blur_sigma_px": 1.5}, {"k1": -0.3, "k2": 0.1, "p2": 0.002}),
+}
+
+
+@pytest.mark.parametrize("optics", OPTICS.values(), ids=OPTICS.keys())
+def test_a_kept_canvas_renders_what_drawing_afresh_does(optics):
     """Robots that stay, move, crowd each other (windows and bodies overlapping) and are
-    hidden and shown again: every frame equals a fresh camera's first, byte for byte."""
-    config = FOUR.model_copy(update={"effects": FOUR.effects.model_copy(update={"lighting_falloff": 0.2})})
+    hidden and shown again: every frame equals a fresh camera's first, byte for byte (the
+    defocus and the lens applied again only around the robots, as over the whole frame)."""
+    effects, camera = optics
+    config = FOUR.model_copy(
+        update={
+            "effects": FOUR.effects.model_copy(update=effects),
+            "camera": FOUR.camera.model_copy(update=camera),
+        }
+    )
     ids = [r.id for r in config.scenario.robots]
     fresh = SyntheticCamera(config, ids)
     kept = copy.deepcopy(fresh)
@@ -185,3 +203,28 @@ def test_a_kept_canvas_renders_what_drawing_afresh_does():
         assert np.array_equal(frame, expected.render(poses, hide=hide)), f"frame {k}"
         frame[:] = 0  # a frame is the caller's own: the canvas does not change with it
     assert np.array_equal(kept.render(poses), expected.render(poses))
+    _, whole = kept._optics_of(kept._canvas)  # defocus and lens over the whole frame at once
+    assert np.array_equal(kept.render(poses), whole)
+
+
+@pytest.mark.parametrize("optics", OPTICS.values(), ids=OPTICS.keys())
+def test_smeared_frames_between_still_ones_are_what_drawing_afresh_gives(optics):
+    effects, camera = optics
+    config = FOUR.model_copy(
+        update={
+            "effects": FOUR.effects.model_copy(update={**effects, "motion_blur": True}),
+            "camera": FOUR.camera.model_copy(update=camera),
+        }
+    )
+    ids = [r.id for r in config.scenario.robots]
+    fresh = SyntheticCamera(config, ids)
+    kept = copy.deepcopy(fresh)
+    rng = np.random.default_rng(4)
+    poses = random_poses(config, rng)
+    for k in range(20):
+        poses[:, :2] += rng.normal(0.0, 0.01, (len(ids), 2))
+        velocities = (
+            None if k % 5 == 4 else np.column_stack([rng.normal(0, 0.2, (len(ids), 2)), np.zeros(len(ids))])
+        )
+        frame = kept.render(poses, velocities)
+        assert np.array_equal(frame, copy.deepcopy(fresh).render(poses, velocities)), f"frame {k}"

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import json
+
 import numpy as np
 import pytest
 
@@ -16,10 +18,15 @@ TRUTHS = [
 ]
 
 
-def maze_log(twin_mission, tau, dead, slip, latency, seconds=60.0):
+def maze_log(twin_mission, tau, dead, slip, latency, seconds=60.0, units=None):
     config = build_config(
         "maze",
-        robot={"motor_time_constant_s": tau, "motor_dead_band_rpm": dead, "wheel_slip": slip},
+        robot={
+            "motor_time_constant_s": tau,
+            "motor_dead_band_rpm": dead,
+            "wheel_slip": slip,
+            "units": units or {},
+        },
         timing={"pose_latency_s": latency},
         control={"pid": {"linear_speed_m_s": 0.016}},
     )
@@ -55,6 +62,24 @@ def test_a_twin_run_gives_back_its_own_parameters(twin_mission, tau, dead, slip,
     assert latency + radio - 0.002 < fit.latency_s < latency + radio + 2 * config.physics.step_s
 
 
+def test_unequal_wheels_are_fitted_wheel_by_wheel(twin_mission):
+    units = {"1": {"wheel_radius_m": [0.0158, 0.0163], "motor_gain": [1.02, 0.97]}}
+    config, log = maze_log(twin_mission, 0.05, 0.0, 0.03, 0.0, units=units)
+    fit = fit_drive(
+        log["t_s"],
+        np.column_stack([log["left_rpm"], log["right_rpm"]]),
+        np.column_stack([log["x_m"], log["y_m"]]),
+        log["heading_unwrapped_rad"],
+        wheel_radius_m=config.robot.wheel_radius_m,
+        wheel_base_m=config.robot.wheel_base_m,
+    )
+    # each wheel's rim: its radius over the nominal 16 mm, times its motor's gain, less the slip
+    truth = np.array([0.0158 / 0.016 * 1.02, 0.0163 / 0.016 * 0.97]) * (1 - 0.03)
+    assert fit.wheel_gain == pytest.approx(truth, abs=0.004)
+    assert fit.motor_gain == pytest.approx(truth / truth.mean(), abs=0.004)
+    assert fit.motor_time_constant_s == pytest.approx(0.05, rel=0.1)
+
+
 def test_a_log_with_no_motion_is_refused():
     t = np.arange(100) * 0.03
     still = np.zeros((100, 2))
@@ -77,6 +102,16 @@ def test_the_command_prints_config_lines_and_refuses_bad_logs(twin_mission, tmp_
     assert lines[1] == "[robot]"
     name, value = lines[2].split(" = ")
     assert name == "motor_time_constant_s" and float(value) == pytest.approx(0.05, rel=0.1)
+    assert "[robot.units.1]" in lines
+    gains = lines[lines.index("[robot.units.1]") + 1]
+    assert gains.startswith("motor_gain = [") and all(
+        float(g) == pytest.approx(1.0, abs=0.01) for g in gains.split("[")[1].rstrip("]").split(", ")
+    )
+    # the run's folder stands for its robot logs; --json gives the fleet and each robot
+    assert main(["sysid", str(tmp_path), "--config", "maze", "--json"]) == 0
+    fitted = json.loads(capsys.readouterr().out)
+    assert set(fitted["robots"]) == {"1"} and fitted["fleet"]["wheel_slip"] == pytest.approx(0.0, abs=0.01)
+    assert fitted["robots"]["1"]["motor_gain"] == pytest.approx([1.0, 1.0], abs=0.01)
     broken = tmp_path / "broken.csv"
     broken.write_text("t_s,x_m\n0,0\n")
     assert main(["sysid", str(broken)]) == 2
