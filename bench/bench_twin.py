@@ -78,10 +78,10 @@ def physics(config, spin: bool, duration_s: float = 10.0) -> tuple[float, float,
     return steps / seconds, duration_s / seconds, contacts
 
 
-def render(effects: dict, moving: bool = True) -> float:
+def render(effects: dict, moving: bool = True, profile: str | None = None) -> float:
     """ms per frame for four robots driving (each frame a new pose for every robot: all are
     drawn again) or standing still (the camera's kept canvas draws nothing anew)."""
-    base = load_config("four_robots").model_dump(mode="json")
+    base = load_config("four_robots", profile=profile).model_dump(mode="json")
     base["effects"].update(effects)
     camera_updates = effects.pop("camera", None)
     if camera_updates:
@@ -158,6 +158,13 @@ def main() -> None:
     }
     rows = [(f"{name}, moving", f"{render(dict(effects)):.3f} ms/frame") for name, effects in cases.items()]
     rows.insert(1, ("clean, standing still", f"{render({}, moving=False):.3f} ms/frame"))
+    for effects, label in (({}, "all of it"), ({"jpeg_quality": None}, "all but the MJPEG compression")):
+        rows.append(
+            (
+                f"the webcam profile (C920-class lens, noise, blur, falloff, motion blur, MJPEG): {label}",
+                f"{render(effects, profile='webcam'):.3f} ms/frame",
+            )
+        )
     report("render 1280x720, four robots (median of 5 x 200 frames)", rows)
     report(
         "arena twin drive, four robots, 20 s simulated",
