@@ -18,7 +18,7 @@ import numpy as np
 
 from stack.config.schema import ArenaConfig, FaultConfig, Obstacle
 from stack.messages import Frame
-from stack.runtime.backend import Backend, BackendOptions
+from stack.runtime.backend import Backend, BackendOptions, BackendUnavailable
 from twin.deliveries import Delivery, DeliverySchedule
 from twin.events import EventQueue
 from twin.faults import EpisodeFaults
@@ -196,5 +196,34 @@ class TwinClock:
 
 
 def open_twin(config: ArenaConfig, options: BackendOptions) -> Backend:
-    """The twin as a :class:`~stack.runtime.backend.Backend`, with its truth and contacts."""
+    """The twin as a :class:`~stack.runtime.backend.Backend`, with its truth and contacts.
+    A camera that would not see the whole table is refused, saying why."""
+    problem = table_out_of_view(config)
+    if problem:
+        raise BackendUnavailable(problem)
     return TwinBackend(config, seed=options.seed).as_backend()
+
+
+def table_out_of_view(config: ArenaConfig) -> str:
+    """Why the twin's camera would not see the whole table ("" when it does): a measured lens
+    laid over a scenario (a profile of ``arena calibrate camera``) also needs the camera's
+    height, which a lens calibration cannot see."""
+    from twin.camera_model import CameraModel
+
+    camera = config.camera
+    w, h = config.table.width_m, config.table.height_m
+    corners = CameraModel(camera).project(np.array([[0.0, 0.0], [w, 0.0], [w, h], [0.0, h]]))
+    outside = [
+        (c, p)
+        for c, p in zip(("lower-left", "lower-right", "upper-right", "upper-left"), corners, strict=True)
+        if not (0 <= p[0] < camera.width_px and 0 <= p[1] < camera.height_px)
+    ]
+    if not outside:
+        return ""
+    name, (u, v) = outside[0]
+    fx, _ = camera.focal_px()
+    return (
+        f"the twin's camera does not see the whole table: its {name} corner falls at pixel "
+        f"({u:.0f}, {v:.0f}), outside the {camera.width_px} x {camera.height_px} frame "
+        f"(fx {fx:.0f} px at camera.height_m {camera.height_m} m: raise camera.height_m)"
+    )

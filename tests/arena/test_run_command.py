@@ -197,3 +197,13 @@ def test_a_run_through_the_webcam_profile_reaches_the_goals_without_contact(smal
     summary = json.loads((out / "summary.json").read_text())
     assert summary["fleet"]["all_reached"] and summary["fleet"]["contacts"] == []
     assert summary["profile"] == "webcam"
+
+
+def test_a_lens_profile_without_the_cameras_height_is_one_line_on_the_twin(small, tmp_path, capsys):
+    profile = tmp_path / "lab_camera.toml"
+    profile.write_text("[camera]\nfx = 930.0\nfy = 931.0\nk1 = 0.1\n")  # as a lens calibration writes it
+    argv = ["run", str(small), "--profile", str(profile), "--out", str(tmp_path / "run"), "--no-progress"]
+    assert main([*argv, "--rerun", "off"]) == 2
+    err = capsys.readouterr().err
+    assert "the twin's camera does not see the whole table: its lower-left corner falls at pixel" in err
+    assert "raise camera.height_m" in err

@@ -42,10 +42,8 @@ def maze_log(twin_mission, tau, dead, slip, latency, seconds=60.0, units=None):
     }
 
 
-@pytest.mark.parametrize(("tau", "dead", "slip", "latency"), TRUTHS)
-def test_a_twin_run_gives_back_its_own_parameters(twin_mission, tau, dead, slip, latency):
-    config, log = maze_log(twin_mission, tau, dead, slip, latency)
-    fit = fit_drive(
+def fit_log(config, log):
+    return fit_drive(
         log["t_s"],
         np.column_stack([log["left_rpm"], log["right_rpm"]]),
         np.column_stack([log["x_m"], log["y_m"]]),
@@ -53,6 +51,12 @@ def test_a_twin_run_gives_back_its_own_parameters(twin_mission, tau, dead, slip,
         wheel_radius_m=config.robot.wheel_radius_m,
         wheel_base_m=config.robot.wheel_base_m,
     )
+
+
+@pytest.mark.parametrize(("tau", "dead", "slip", "latency"), TRUTHS)
+def test_a_twin_run_gives_back_its_own_parameters(twin_mission, tau, dead, slip, latency):
+    config, log = maze_log(twin_mission, tau, dead, slip, latency)
+    fit = fit_log(config, log)
     assert fit.motor_time_constant_s == pytest.approx(tau, rel=0.1)
     assert fit.motor_dead_band_rpm == pytest.approx(dead, abs=1.0)
     assert fit.wheel_slip == pytest.approx(slip, abs=0.01)
@@ -65,14 +69,7 @@ def test_a_twin_run_gives_back_its_own_parameters(twin_mission, tau, dead, slip,
 def test_unequal_wheels_are_fitted_wheel_by_wheel(twin_mission):
     units = {"1": {"wheel_radius_m": [0.0158, 0.0163], "motor_gain": [1.02, 0.97]}}
     config, log = maze_log(twin_mission, 0.05, 0.0, 0.03, 0.0, units=units)
-    fit = fit_drive(
-        log["t_s"],
-        np.column_stack([log["left_rpm"], log["right_rpm"]]),
-        np.column_stack([log["x_m"], log["y_m"]]),
-        log["heading_unwrapped_rad"],
-        wheel_radius_m=config.robot.wheel_radius_m,
-        wheel_base_m=config.robot.wheel_base_m,
-    )
+    fit = fit_log(config, log)
     # each wheel's rim: its radius over the nominal 16 mm, times its motor's gain, less the slip
     truth = np.array([0.0158 / 0.016 * 1.02, 0.0163 / 0.016 * 0.97]) * (1 - 0.03)
     assert fit.wheel_gain == pytest.approx(truth, abs=0.004)
