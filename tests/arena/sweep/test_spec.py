@@ -128,6 +128,7 @@ def test_a_spec_may_include_another_and_lay_a_profile_over_its_scenarios(write_s
     assert cell_config(loaded.cells[0].params).timing.control_period_s == 0.0122
     child.write_text('include = "base.toml"\n[grid]\nprofile = ["none", "tabel"]\n')
     with pytest.raises(
-        SpecError, match=r"grid.profile = 'tabel': unknown profile 'tabel'; known: reference_table"
+        SpecError,
+        match=r"grid.profile = 'tabel': unknown profile 'tabel'; known: reference_lab, reference_table",
     ):
         load_spec(child, "v1")

@@ -78,7 +78,9 @@ def test_the_reference_profile_lays_the_table_s_timing_over_a_scenario():
     assert (config.timing.pose_latency_s, config.timing.perception_rate_hz) == (0.076, 23.0)
     assert config.timing.control_period_s == 0.0122
     assert config.scenario.name == "maze"
-    with pytest.raises(ConfigError, match="unknown profile 'table'; known: reference_table"):
+    with pytest.raises(
+        ConfigError, match="unknown profile 'table'; known: reference_lab, reference_table, webcam"
+    ):
         load_config("maze", profile="table")
 
 
