@@ -131,6 +131,7 @@ class Mission:
         """Read frames until the table is calibrated and every robot seen; map it once."""
         result = survey(self.config, self.camera, self.perception, self.poses, max_frames)
         self.routes.take_survey(result)
+        self.safety.use_map(result.occupancy)
         return result
 
     # -------------------------------------------------------------- loop

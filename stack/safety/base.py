@@ -23,6 +23,7 @@ from stack.safety.holds import Hold, HoldBook, HoldReason
 
 if TYPE_CHECKING:
     from stack.config.schema import ArenaConfig, PluginSettings
+    from stack.occupancy import OccupancyMap
 
 
 class SafetyFilter(ABC):
@@ -102,6 +103,10 @@ class SafetyFilter(ABC):
         self, poses: np.ndarray, seen: np.ndarray, active: np.ndarray, t_s: float
     ) -> dict[int, tuple[HoldReason, set[int]]]:
         """This tick's holds between robots: robot index -> (reason, ids of those causing it)."""
+
+    def use_map(self, occupancy: OccupancyMap) -> None:  # noqa: B027 (most filters need no map)
+        """The table's map (the survey's), for a filter that keeps robots off the obstacles
+        itself; the others leave that to the planned routes."""
 
     # -------------------------------------------------------------- commands
     def impose(self, robot_id: int, reason: HoldReason, t_s: float) -> None:

@@ -16,6 +16,7 @@ if TYPE_CHECKING:
 SAFETY_FILTERS: Registry[type[SafetyFilter]] = Registry(
     "safety filter",
     {
+        "barriers": "stack.safety.barriers:BarrierFilter",
         "circle_rules": "stack.safety.monitor:CollisionMonitor",
         "watchdogs": "stack.safety.watchdogs:Watchdogs",
     },

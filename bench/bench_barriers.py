@@ -1,0 +1,68 @@
+"""The barrier filter's time per control tick at 4, 16, 50 and 100 robots, beside a raw pymunk
+step of the same number of bodies timed in the same run.
+
+    python bench/bench_barriers.py
+
+States are random and feasible: robots on a jittered grid over a table scaled to the fleet
+(about 0.12 m apart), each wishing 50 mm/s in a random direction. (Robotarium's own barrier
+certificate, the peer the issue names, is not installed in this bench yet.)
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+from pathlib import Path
+
+import numpy as np
+import pymunk
+
+sys.path.insert(0, str(Path(__file__).parent))
+from common import median_seconds, report  # noqa: E402
+
+from stack.config import load_config  # noqa: E402
+from stack.safety.registry import build_safety_filter  # noqa: E402
+
+CONFIG = load_config("four_robots")
+
+
+def fleet(n: int, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    side = math.ceil(math.sqrt(n))
+    cells = np.array([(i % side, i // side) for i in range(n)], dtype=float)
+    xy = 0.1 + cells * 0.12 + rng.uniform(-0.01, 0.01, (n, 2))
+    poses = np.column_stack([xy, rng.uniform(-math.pi, math.pi, n)])
+    return poses, np.full(n, 0.05), rng.uniform(-1.0, 1.0, n)
+
+
+def pymunk_step(n: int) -> float:
+    space = pymunk.Space()
+    for i in range(n):
+        body = pymunk.Body(0.12, pymunk.moment_for_box(0.12, (0.06, 0.06)))
+        body.position = (0.1 + 0.12 * (i % 10), 0.1 + 0.12 * (i // 10))
+        space.add(body, pymunk.Poly.create_box(body, (0.06, 0.06)))
+    return median_seconds(lambda: space.step(1 / 240), repeats=200, warmup=10)
+
+
+def main() -> None:
+    rng = np.random.default_rng(0)
+    rows = []
+    for n in (4, 16, 50, 100):
+        safety = build_safety_filter(CONFIG, list(range(1, n + 1)), "barriers")
+        poses, v, w = fleet(n, rng)
+        active = np.ones(n, bool)
+        safety(poses, v, w, active, 0.0)  # compiled on first use
+        call = (safety, poses, v, w, active)
+        seconds = median_seconds(lambda c=call: c[0](*c[1:], 0.0), repeats=200, warmup=5)
+        step = pymunk_step(n)
+        rows.append(
+            (
+                f"{n} robots",
+                f"{seconds * 1e3:.3f} ms a tick = {seconds / step:.1f}x a pymunk step of {n} bodies "
+                f"({step * 1e3:.3f} ms)",
+            )
+        )
+    report("barrier filter, one control tick (median of 200)", rows)
+
+
+if __name__ == "__main__":
+    main()

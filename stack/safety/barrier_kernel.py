@@ -1,0 +1,210 @@
+"""Barrier certificates for unicycles, compiled (numba): each robot's (v, w) changed as little as
+keeps it apart from the others, from the obstacles and within its wheels' limits.
+
+Each robot steers a point ``offset`` ahead of its axle, whose velocity ``q`` is any
+vector of the plane (``q = J(phi) (v, w)``, J invertible for an offset above zero).
+In that plane every condition is a half-plane, so each robot's problem is the point
+of a convex polygon nearest its wished ``q``: a two-variable quadratic program,
+solved exactly by looking at the polygon's edges and vertices (a few dozen at most)
+instead of one solver call over the whole fleet. The conditions, for robot i:
+
+- another robot j within ``reach``: h = |p_i - p_j|^2 - D^2, its rate
+  2 (p_i - p_j) . (q_i - q_j) kept at least -gamma h. Robots choose one after
+  another: j's velocity is the one it chose this step, or, for a robot still to
+  choose, last step's (that one, choosing later, keeps the condition exactly,
+  knowing where i goes); zero for a robot that stands. Knowing each other's
+  velocities, neighbours may drive side by side, and a crowd may circle;
+- the obstacles and the table's edge, from the map's clearance at the robot's
+  centre (which moves along its heading at v): h = clearance - radius;
+- the wheels: |v| + |w| b / 2 at most the wheels' top speed.
+
+``coordinated=False`` is the fallback for a step on which a robot is cornered
+(its polygon empty): each robot keeps half of every pair's condition as if the
+other stood, which zero always satisfies while h >= 0, and the two halves make
+the whole whatever the other does. Where even that is empty (a robot already
+inside another's distance, after a delay or a push) its pair conditions are
+relaxed to "come no closer", and its flag says so.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba
+import numpy as np
+
+EPS = 1e-12
+
+
+@numba.njit(cache=True)
+def _feasible(A, b, m, qx, qy):
+    for k in range(m):
+        if A[k, 0] * qx + A[k, 1] * qy > b[k] + 1e-9 * (1.0 + abs(b[k])):
+            return False
+    return True
+
+
+@numba.njit(cache=True)
+def nearest_in_polygon(A, b, m, q0x, q0y):
+    """The point of {q : A[:m] q <= b[:m]} nearest (q0x, q0y), and whether there is one."""
+    if _feasible(A, b, m, q0x, q0y):
+        return q0x, q0y, True
+    best = math.inf
+    bx = 0.0
+    by = 0.0
+    for k in range(m):
+        aa = A[k, 0] * A[k, 0] + A[k, 1] * A[k, 1]
+        if aa < EPS:
+            continue
+        t = (A[k, 0] * q0x + A[k, 1] * q0y - b[k]) / aa
+        qx = q0x - t * A[k, 0]
+        qy = q0y - t * A[k, 1]
+        d = (qx - q0x) ** 2 + (qy - q0y) ** 2
+        if d < best and _feasible(A, b, m, qx, qy):
+            best, bx, by = d, qx, qy
+    for k in range(m):
+        for j in range(k + 1, m):
+            det = A[k, 0] * A[j, 1] - A[k, 1] * A[j, 0]
+            if abs(det) < EPS:
+                continue
+            qx = (b[k] * A[j, 1] - A[k, 1] * b[j]) / det
+            qy = (A[k, 0] * b[j] - b[k] * A[j, 0]) / det
+            d = (qx - q0x) ** 2 + (qy - q0y) ** 2
+            if d < best and _feasible(A, b, m, qx, qy):
+                best, bx, by = d, qx, qy
+    return bx, by, best < math.inf
+
+
+@numba.njit(cache=True)
+def _clearance_and_gradient(grid, res, x, y):
+    """The map's clearance at (x, y), bilinear between cell centres, and its gradient."""
+    rows, cols = grid.shape
+    fx = x / res - 0.5
+    fy = y / res - 0.5
+    x0 = min(max(int(math.floor(fx)), 0), cols - 2)
+    y0 = min(max(int(math.floor(fy)), 0), rows - 2)
+    tx = min(max(fx - x0, 0.0), 1.0)
+    ty = min(max(fy - y0, 0.0), 1.0)
+    g00, g10 = grid[y0, x0], grid[y0, x0 + 1]
+    g01, g11 = grid[y0 + 1, x0], grid[y0 + 1, x0 + 1]
+    value = g00 * (1 - tx) * (1 - ty) + g10 * tx * (1 - ty) + g01 * (1 - tx) * ty + g11 * tx * ty
+    gx = ((g10 - g00) * (1 - ty) + (g11 - g01) * ty) / res
+    gy = ((g01 - g00) * (1 - tx) + (g11 - g10) * tx) / res
+    return value, gx, gy
+
+
+@numba.njit(cache=True)
+def barrier_commands(
+    poses,
+    v_nom,
+    w_nom,
+    filtered,
+    offset,
+    distance,
+    margin,
+    reach,
+    gamma,
+    wheel_speed,
+    half_base,
+    clearance,
+    resolution,
+    radius,
+    q_last,
+    coordinated,
+    v_out,
+    w_out,
+    relaxed,
+):
+    """Safe (v, w) into ``v_out``, ``w_out`` for every robot; ``relaxed[i]`` where robot i's
+    conditions could not all hold. ``filtered``: the robots whose commands may be changed (the
+    others, standing, keep theirs and are kept clear of); ``margin[i]`` [m] is added to the
+    distance of every pair with i (how far it may have gone unseen: the delay times its speed)."""
+    n = poses.shape[0]
+    px = np.empty(n)
+    py = np.empty(n)
+    for i in range(n):
+        px[i] = poses[i, 0] + offset * math.cos(poses[i, 2])
+        py[i] = poses[i, 1] + offset * math.sin(poses[i, 2])
+    cap = n + 8
+    A = np.empty((cap, 2))
+    b = np.empty(cap)
+    pair = np.empty(cap, np.bool_)
+    solved = np.zeros(n, np.bool_)
+    qsx = np.zeros(n)
+    qsy = np.zeros(n)
+    for i in range(n):
+        solved[i] = True
+        relaxed[i] = False
+        c, s = math.cos(poses[i, 2]), math.sin(poses[i, 2])
+        if not filtered[i]:
+            v_out[i] = v_nom[i]
+            w_out[i] = w_nom[i]
+            qsx[i] = c * v_nom[i] - offset * s * w_nom[i]
+            qsy[i] = s * v_nom[i] + offset * c * w_nom[i]
+            continue
+        # q = J u with J = [[c, -offset s], [s, offset c]]; u = M q with M = J^-1
+        q0x = c * v_nom[i] - offset * s * w_nom[i]
+        q0y = s * v_nom[i] + offset * c * w_nom[i]
+        mv0, mv1 = c, s
+        mw0, mw1 = -s / offset, c / offset
+        m = 0
+        for sv in (-1.0, 1.0):
+            for sw in (-1.0, 1.0):
+                A[m, 0] = sv * mv0 + sw * half_base * mw0
+                A[m, 1] = sv * mv1 + sw * half_base * mw1
+                b[m] = wheel_speed
+                pair[m] = False
+                m += 1
+        for j in range(n):
+            if j == i:
+                continue
+            dx = px[i] - px[j]
+            dy = py[i] - py[j]
+            if dx * dx + dy * dy > reach * reach:
+                continue
+            d = distance + margin[i] + margin[j]
+            h = dx * dx + dy * dy - d * d
+            A[m, 0] = -2.0 * dx
+            A[m, 1] = -2.0 * dy
+            if not coordinated:
+                # each robot of a pair keeps half of the pair's condition, as if the other
+                # stood: safe whatever the other does within its own half, zero always allowed
+                b[m] = (0.5 if filtered[j] else 1.0) * gamma * h
+            elif filtered[j] and not solved[j]:
+                # h' = 2 dp . (q_i - q_j) >= -gamma h, with q_j as j went last step (j,
+                # choosing later, keeps the condition exactly, knowing where i goes)
+                b[m] = gamma * h - 2.0 * (dx * q_last[j, 0] + dy * q_last[j, 1])
+            else:
+                # with q_j as j goes this step (zero where it stands)
+                b[m] = gamma * h - 2.0 * (dx * qsx[j] + dy * qsy[j])
+            pair[m] = True
+            m += 1
+        if clearance.shape[0] > 1:
+            value, gx, gy = _clearance_and_gradient(clearance, resolution, poses[i, 0], poses[i, 1])
+            h = value - radius - margin[i]
+            if h < reach:
+                along = gx * c + gy * s  # the clearance's rate per unit of v
+                A[m, 0] = -along * mv0
+                A[m, 1] = -along * mv1
+                b[m] = gamma * h
+                pair[m] = True
+                m += 1
+        if _feasible(A, b, m, q0x, q0y):  # the wish is safe: passed on as it came
+            v_out[i] = v_nom[i]
+            w_out[i] = w_nom[i]
+            qsx[i] = q0x
+            qsy[i] = q0y
+            continue
+        qx, qy, ok = nearest_in_polygon(A, b, m, q0x, q0y)
+        if not ok:
+            relaxed[i] = True
+            for k in range(m):
+                if pair[k] and b[k] < 0.0:
+                    b[k] = 0.0
+            qx, qy, ok = nearest_in_polygon(A, b, m, q0x, q0y)
+            if not ok:
+                qx, qy = 0.0, 0.0
+        qsx[i] = qx
+        qsy[i] = qy
+        v_out[i] = mv0 * qx + mv1 * qy
+        w_out[i] = mw0 * qx + mw1 * qy

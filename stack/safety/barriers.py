@@ -1,0 +1,215 @@
+"""``safety.filter = "barriers"``: barrier certificates that bend each robot's (v, w) as little
+as keeps the fleet apart, off the obstacles and within the wheels' limits.
+
+The circle rules stop and release robots, and a crowd of them can hold each other
+for good. A barrier certificate instead changes every command minimally and
+continuously (:mod:`stack.safety.barrier_kernel`: one exact two-variable problem
+per robot over its neighbours), so any controller, or a learned policy, can be
+made safe without knowing the rules. What it adds around the kernel:
+
+- the distance between robots grows with how far each may have gone unseen: its
+  last speed times the delay from exposure to the wheels (``delay_s``, from the
+  config's timing unless set);
+- robots that are not driving (idle, done, held by a watchdog) stand, and the
+  others keep clear of them;
+- a robot that makes no progress though its controller asks to move, for
+  ``deadlock_after_s``, is deadlocked: its wish is turned to its right, across
+  itself, for ``deadlock_turn_s`` (every stuck robot turning the same way, a
+  jammed crowd circles round itself as at a roundabout), and the event counted;
+- a step on which a robot is cornered falls back to every robot keeping half of
+  each condition (:mod:`stack.safety.barrier_kernel`), and is counted; a robot
+  already too close is held to "come no closer", also counted.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import TYPE_CHECKING, Annotated
+
+import numpy as np
+from pydantic import Field
+
+from stack.config.schema import PluginSettings
+from stack.safety.base import SafetyFilter
+from stack.safety.holds import Hold, HoldReason
+
+if TYPE_CHECKING:
+    from stack.config.schema import ArenaConfig
+    from stack.occupancy import OccupancyMap
+
+
+class BarrierSettings(PluginSettings):
+    offset_m: Annotated[float, Field(gt=0, le=0.1)] = 0.01
+    """The point steered, this far ahead of the axle [m]: shorter keeps the robots' distance
+    tighter, longer turns them more eagerly."""
+    gap_m: Annotated[float, Field(ge=0, le=0.5)] = 0.006
+    """Space kept between two robots' circumscribed circles, and between a robot's and an
+    obstacle [m]."""
+    gamma: Annotated[float, Field(gt=0, le=1000)] = 4.0
+    """How fast a barrier may be approached: its value may fall at most gamma times itself per
+    second [1/s]."""
+    reach_m: Annotated[float, Field(gt=0, le=5)] = 0.3
+    """Robots and obstacles farther than this are not looked at [m]."""
+    delay_s: Annotated[float, Field(ge=0, le=2)] | None = None
+    """From a pose's exposure to the wheels' response [s]; unset: the config's timing (the
+    pose's latency, the radio's, a camera frame)."""
+    deadlock_after_s: Annotated[float, Field(gt=0)] = 3.0
+    """No progress for this long, though the controller asks to move: a deadlock [s]."""
+    deadlock_turn_s: Annotated[float, Field(gt=0)] = 4.0
+    """How long a deadlocked robot's wish is turned [s]."""
+    deadlock_turn_deg: Annotated[float, Field(gt=0, lt=180)] = 90.0
+    """How far to its right [deg]: 90, across its wish, sets a jammed crowd circling."""
+
+
+class BarrierFilter(SafetyFilter):
+    name = "barriers"
+    settings_model = BarrierSettings
+
+    def __init__(
+        self,
+        robot_ids: list[int],
+        settings: BarrierSettings,
+        *,
+        body_radius_m: float,
+        half_base_m: float,
+        wheel_speed_m_s: float,
+        delay_s: float,
+    ) -> None:
+        super().__init__(robot_ids)
+        self.settings = settings
+        self.radius = body_radius_m + settings.gap_m / 2
+        # offset points this far apart keep the robots' circles (centres `offset` behind) apart
+        self.distance = 2 * self.radius + 2 * settings.offset_m
+        self.half_base = half_base_m
+        self.wheel_speed = wheel_speed_m_s
+        self.delay_s = delay_s
+        self._clearance = np.zeros((1, 1), np.float32)
+        self._resolution = 1.0
+        n = len(robot_ids)
+        self._v = np.zeros(n)
+        self._w = np.zeros(n)
+        self._relaxed = np.zeros(n, bool)
+        self._q = np.zeros((n, 2))
+        """Each robot's steered point's velocity last step [m/s]."""
+        self.fallbacks = 0
+        """Steps on which a robot was cornered and every robot kept half of each condition."""
+        self._stalled_since = np.full(n, math.nan)
+        self._turning_until = np.full(n, -math.inf)
+        self.relaxed_steps = 0
+        """Robot-steps whose conditions could not all hold and were relaxed."""
+        self.deadlocks = 0
+        """Deadlocks broken (a robot's wish turned)."""
+
+    @classmethod
+    def from_config(cls, config: ArenaConfig, robot_ids: list[int]) -> BarrierFilter:
+        settings = config.safety.settings(BarrierSettings, cls.name)
+        robot = config.robot
+        timing = config.timing
+        delay = settings.delay_s
+        if delay is None:
+            delay = timing.pose_latency_s + config.radio.latency_s + 1.0 / config.camera.fps
+        return cls(
+            robot_ids,
+            settings,
+            body_radius_m=robot.body_size_m * math.sqrt(0.5),
+            half_base_m=robot.wheel_base_m / 2,
+            wheel_speed_m_s=robot.max_wheel_rpm * 2 * math.pi / 60 * robot.wheel_radius_m,
+            delay_s=delay,
+        )
+
+    def use_map(self, occupancy: OccupancyMap) -> None:
+        self._clearance = np.ascontiguousarray(occupancy.clearance_m, dtype=np.float32)
+        self._resolution = occupancy.resolution_m
+
+    def rules(
+        self, poses: np.ndarray, seen: np.ndarray, active: np.ndarray, t_s: float
+    ) -> dict[int, tuple[HoldReason, set[int]]]:
+        return {}
+
+    def __call__(
+        self,
+        poses: np.ndarray,
+        v: np.ndarray,
+        w: np.ndarray,
+        active: np.ndarray,
+        t_s: float,
+        *,
+        seen: np.ndarray | None = None,
+        reachable: np.ndarray | None = None,
+    ) -> tuple[np.ndarray, np.ndarray, dict[int, Hold]]:
+        from stack.safety.barrier_kernel import barrier_commands
+
+        previous = self.last_v.copy()
+        v, w, holds = super().__call__(poses, v, w, active, t_s, seen=seen, reachable=reachable)
+        # every robot asked to move is filtered: on a route, or driven by the operator
+        moving = ~self.stop & (np.abs(v) + np.abs(w) > 0)
+        margin = np.abs(previous) * self.delay_s
+        s = self.settings
+        vt, wt = self._turned(poses, v, w, t_s)
+        arguments = (
+            np.ascontiguousarray(poses, dtype=np.float64),
+            np.ascontiguousarray(vt, dtype=np.float64),
+            np.ascontiguousarray(wt, dtype=np.float64),
+            moving,
+            s.offset_m,
+            self.distance,
+            margin,
+            s.reach_m,
+            s.gamma,
+            self.wheel_speed,
+            self.half_base,
+            self._clearance,
+            self._resolution,
+            self.radius,
+        )
+        barrier_commands(*arguments, self._q, True, self._v, self._w, self._relaxed)
+        if self._relaxed.any():
+            # someone is cornered: this step every robot keeps its half of each condition
+            self.fallbacks += 1
+            barrier_commands(*arguments, self._q, False, self._v, self._w, self._relaxed)
+        self._q[:] = self._steered(poses, self._v, self._w)
+        self.relaxed_steps += int(self._relaxed.sum())
+        self._watch_for_deadlocks(self._steered(poses, v, w), self._q, moving, t_s)
+        self.last_v = self._v.copy()
+        return self._v.copy(), self._w.copy(), holds
+
+    def _steered(self, poses: np.ndarray, v: np.ndarray, w: np.ndarray) -> np.ndarray:
+        """(N, 2) velocities of the steered points for commands (v, w): q = J(phi) (v, w)."""
+        c, s = np.cos(poses[:, 2]), np.sin(poses[:, 2])
+        ahead = self.settings.offset_m
+        return np.column_stack([c * v - ahead * s * w, s * v + ahead * c * w])
+
+    def _turned(
+        self, poses: np.ndarray, v: np.ndarray, w: np.ndarray, t_s: float
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """The wishes, those of deadlocked robots turned to their right in the plane of the
+        steered point: every stuck robot turning the same way, a crowd circles round itself
+        as a roundabout does, and the conditions, knowing its neighbours go along, let it."""
+        turning = t_s < self._turning_until
+        if not turning.any():
+            return v, w
+        v, w = v.copy(), w.copy()
+        ahead = self.settings.offset_m
+        a = -math.radians(self.settings.deadlock_turn_deg)
+        for k in np.flatnonzero(turning):
+            c, s = math.cos(poses[k, 2]), math.sin(poses[k, 2])
+            qx, qy = c * v[k] - ahead * s * w[k], s * v[k] + ahead * c * w[k]
+            qx, qy = math.cos(a) * qx - math.sin(a) * qy, math.sin(a) * qx + math.cos(a) * qy
+            v[k], w[k] = c * qx + s * qy, (-s * qx + c * qy) / ahead
+        return v, w
+
+    def _watch_for_deadlocks(
+        self, wished: np.ndarray, given: np.ndarray, moving: np.ndarray, t_s: float
+    ) -> None:
+        """``wished``, ``given``: (N, 2) velocities of the steered points [m/s]. A robot whose
+        point gets less than a fifth of the speed its controller asks for is stuck."""
+        asked = np.hypot(*wished.T)
+        stuck = moving & (asked > 1e-3) & (np.hypot(*given.T) < 0.2 * asked)
+        self._stalled_since[~stuck] = math.nan
+        starting = stuck & np.isnan(self._stalled_since)
+        self._stalled_since[starting] = t_s
+        due = stuck & (t_s - self._stalled_since >= self.settings.deadlock_after_s)
+        if due.any():
+            self.deadlocks += int(due.sum())
+            self._turning_until[due] = t_s + self.settings.deadlock_turn_s
+            self._stalled_since[due] = math.nan

@@ -1,0 +1,153 @@
+"""Barrier certificates: the nearest safe command, exactly; robots kept apart, off the walls and
+within their wheels; a crowd that would hold itself for good unwound."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from scipy.optimize import minimize
+
+from stack.occupancy import build_map
+from stack.safety.barrier_kernel import nearest_in_polygon
+from stack.safety.registry import build_safety_filter
+from tests.conftest import build_config
+
+CONFIG = build_config("four_robots")
+STEP_S = 1 / 30
+
+
+def test_the_nearest_point_of_a_polygon_is_what_a_general_solver_finds():
+    rng = np.random.default_rng(0)
+    solved = 0
+    for _ in range(200):
+        m = int(rng.integers(1, 12))
+        A, b = rng.normal(size=(m, 2)), rng.uniform(-0.5, 1.0, m)
+        q0 = rng.normal(size=2) * 2
+        qx, qy, ok = nearest_in_polygon(A, b, m, q0[0], q0[1])
+        if not ok:
+            continue
+        solved += 1
+        assert (A @ np.array([qx, qy]) <= b + 1e-8).all()
+        reference = minimize(
+            lambda q, q0=q0: ((q - q0) ** 2).sum(),
+            np.zeros(2),
+            jac=lambda q, q0=q0: 2 * (q - q0),
+            constraints=[{"type": "ineq", "fun": lambda q, A=A, b=b: b - A @ q, "jac": lambda q, A=A: -A}],
+            method="SLSQP",
+            options={"ftol": 1e-14, "maxiter": 500},
+        )
+        assert (qx - q0[0]) ** 2 + (qy - q0[1]) ** 2 <= reference.fun + 1e-9
+    assert solved > 100
+
+
+def go_to(poses: np.ndarray, goals: np.ndarray, speed: float = 0.05) -> tuple[np.ndarray, np.ndarray]:
+    """A plain go-to-goal unicycle controller: turn towards the goal, drive when facing it."""
+    delta = goals - poses[:, :2]
+    bearing = np.arctan2(delta[:, 1], delta[:, 0])
+    error = np.arctan2(np.sin(bearing - poses[:, 2]), np.cos(bearing - poses[:, 2]))
+    distance = np.hypot(*delta.T)
+    v = np.where(distance > 0.005, speed * np.clip(np.cos(error), 0, 1), 0.0)
+    w = np.where(distance > 0.005, 3.0 * error, 0.0)
+    return v, w
+
+
+def drive(safety, poses: np.ndarray, goals: np.ndarray, seconds: float, speed: float = 0.05):
+    """Unicycles under the filter; returns the poses, the closest two came and the widest wheel."""
+    poses = poses.copy()
+    closest, widest = math.inf, 0.0
+    n = len(poses)
+    for k in range(int(seconds / STEP_S)):
+        v, w = go_to(poses, goals, speed)
+        v, w, _ = safety(poses, v, w, np.ones(n, bool), k * STEP_S)
+        widest = max(widest, float(np.max(np.abs(v) + np.abs(w) * CONFIG.robot.wheel_base_m / 2)))
+        poses[:, 0] += v * np.cos(poses[:, 2]) * STEP_S
+        poses[:, 1] += v * np.sin(poses[:, 2]) * STEP_S
+        poses[:, 2] += w * STEP_S
+        if n > 1:
+            gaps = np.hypot(*(poses[:, None, :2] - poses[None, :, :2]).transpose(2, 0, 1))
+            closest = min(closest, float(gaps[~np.eye(n, dtype=bool)].min()))
+    return poses, closest, widest
+
+
+def swap_circle(n: int, radius: float) -> tuple[np.ndarray, np.ndarray]:
+    angles = np.arange(n) * 2 * math.pi / n
+    centre = np.array([0.6, 0.4])
+    starts = centre + radius * np.column_stack([np.cos(angles), np.sin(angles)])
+    poses = np.column_stack([starts, angles + math.pi])
+    return poses, 2 * centre - starts
+
+
+def test_two_robots_sent_head_on_pass_each_other_at_a_safe_distance():
+    safety = build_safety_filter(CONFIG, [1, 2], "barriers")
+    poses = np.array([[0.3, 0.4, 0.0], [0.9, 0.4001, math.pi]])
+    goals = np.array([[0.9, 0.4], [0.3, 0.4]])
+    poses, closest, _ = drive(safety, poses, goals, 40.0)
+    assert np.hypot(*(poses[:, :2] - goals).T).max() < 0.01
+    assert closest >= 2 * CONFIG.robot.body_size_m * math.sqrt(0.5)  # their circles never met
+
+
+def test_sixteen_robots_swap_across_a_circle_without_touching_or_locking():
+    ids = list(range(1, 17))
+    safety = build_safety_filter(CONFIG, ids, "barriers")
+    poses, goals = swap_circle(16, 0.3)
+    poses, closest, widest = drive(safety, poses, goals, 120.0)
+    home = np.hypot(*(poses[:, :2] - goals).T) < 0.01
+    assert home.all(), f"{int(home.sum())} of 16 home"
+    assert safety.deadlocks > 0  # the crowd jammed at the centre, and was set circling
+    assert closest >= 2 * CONFIG.robot.body_size_m * math.sqrt(0.5)
+    wheel = CONFIG.robot.max_wheel_rpm * 2 * math.pi / 60 * CONFIG.robot.wheel_radius_m
+    assert widest <= wheel + 1e-9
+
+
+def test_a_robot_sent_into_a_wall_stops_short_of_it():
+    wall = [np.array([[0.70, 0.0], [0.80, 0.0], [0.80, 0.8], [0.70, 0.8]])]
+    occupancy = build_map(wall, width_m=1.2, height_m=0.8, resolution_m=0.002, guard_m=0.0)
+    safety = build_safety_filter(CONFIG, [1], "barriers")
+    safety.use_map(occupancy)
+    poses, _, _ = drive(safety, np.array([[0.4, 0.4, 0.0]]), np.array([[1.0, 0.4]]), 20.0)
+    body = CONFIG.robot.body_size_m * math.sqrt(0.5)
+    assert 0.70 - body - 0.01 < poses[0, 0] < 0.70 - body
+
+
+def test_robots_already_too_close_are_pushed_apart():
+    safety = build_safety_filter(CONFIG, [1, 2], "barriers")
+    poses = np.array([[0.50, 0.40, 0.0], [0.58, 0.40, math.pi]])  # 8 cm: inside the distance
+    goals = np.array([[0.9, 0.4], [0.2, 0.4]])
+    after, closest, _ = drive(safety, poses, goals, 0.5)
+    assert closest >= 0.08 - 1e-6 and np.hypot(*(after[0, :2] - after[1, :2])) > 0.085
+
+
+def test_a_robot_cornered_against_a_wall_comes_no_closer_and_it_is_counted():
+    wall = [np.array([[0.30, 0.0], [0.40, 0.0], [0.40, 0.8], [0.30, 0.8]])]
+    occupancy = build_map(wall, width_m=1.2, height_m=0.8, resolution_m=0.002, guard_m=0.0)
+    safety = build_safety_filter(CONFIG, [1, 2], "barriers")
+    safety.use_map(occupancy)
+    body = CONFIG.robot.body_size_m * math.sqrt(0.5)
+    x1 = 0.40 + body + 0.004  # its back to the wall
+    poses = np.array([[x1, 0.40, 0.0], [x1 + 0.09, 0.40, math.pi]])  # 9 cm apart, face to face
+    goals = np.array([[0.9, 0.4], [0.3, 0.4]])
+    after, closest, _ = drive(safety, poses, goals, 1.0)
+    assert closest >= 0.09 - 1e-6 and safety.relaxed_steps > 0 and safety.fallbacks > 0
+    assert after[0, 0] - body > 0.40  # and it stayed off the wall
+
+
+def test_on_the_twin_the_antipodal_swap_moves_without_contact_where_the_circle_rules_gridlock(twin_mission):
+    """The mission's own controller (the heading PID) on the twin, truth-fed, 240 s: the
+    circle rules bring 0 of 16 home; barriers most of them (11 on this seed), with no contact."""
+    from stack.config import load_config
+
+    config = load_config("antipodal_16")
+    home = {}
+    for name in ("circle_rules", "barriers"):
+        twin, mission = twin_mission(
+            config.model_copy(update={"safety": config.safety.model_copy(update={"filter": name})}),
+            feedback="truth",
+        )
+        mission.survey()
+        mission.commands.plan_all()
+        mission.commands.start_all()
+        mission.run(240.0)
+        home[name] = sum(report.reached for report in mission.report(0.0).robots.values())
+        assert len(twin.world.contacts) == 0, name
+    assert home["circle_rules"] == 0 and home["barriers"] >= 10, home
