@@ -31,7 +31,7 @@ from pydantic import Field
 
 from stack.config.schema import PluginSettings
 from stack.safety.base import SafetyFilter
-from stack.safety.holds import Hold, HoldReason
+from stack.safety.holds import HoldReason
 
 if TYPE_CHECKING:
     from stack.config.schema import ArenaConfig
@@ -126,21 +126,12 @@ class BarrierFilter(SafetyFilter):
     ) -> dict[int, tuple[HoldReason, set[int]]]:
         return {}
 
-    def __call__(
-        self,
-        poses: np.ndarray,
-        v: np.ndarray,
-        w: np.ndarray,
-        active: np.ndarray,
-        t_s: float,
-        *,
-        seen: np.ndarray | None = None,
-        reachable: np.ndarray | None = None,
-    ) -> tuple[np.ndarray, np.ndarray, dict[int, Hold]]:
+    def bend(
+        self, poses: np.ndarray, v: np.ndarray, w: np.ndarray, t_s: float
+    ) -> tuple[np.ndarray, np.ndarray]:
         from stack.safety.barrier_kernel import barrier_commands
 
-        previous = self.last_v.copy()
-        v, w, holds = super().__call__(poses, v, w, active, t_s, seen=seen, reachable=reachable)
+        previous = self.last_v
         # every robot asked to move is filtered: on a route, or driven by the operator
         moving = ~self.stop & (np.abs(v) + np.abs(w) > 0)
         margin = np.abs(previous) * self.delay_s
@@ -170,8 +161,7 @@ class BarrierFilter(SafetyFilter):
         self._q[:] = self._steered(poses, self._v, self._w)
         self.relaxed_steps += int(self._relaxed.sum())
         self._watch_for_deadlocks(self._steered(poses, v, w), self._q, moving, t_s)
-        self.last_v = self._v.copy()
-        return self._v.copy(), self._w.copy(), holds
+        return self._v.copy(), self._w.copy()
 
     def _steered(self, poses: np.ndarray, v: np.ndarray, w: np.ndarray) -> np.ndarray:
         """(N, 2) velocities of the steered points for commands (v, w): q = J(phi) (v, w)."""

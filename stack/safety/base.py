@@ -95,8 +95,16 @@ class SafetyFilter(ABC):
             halt = self.stop | ~seen
             v = np.where(halt, 0.0, np.where(self.no_forward, np.minimum(v, 0.0), v))
             w = np.where(halt, 0.0, w)
+        v, w = self.bend(poses, v, w, t_s)
         self.last_v = v
         return v, w, self.holds.open
+
+    def bend(
+        self, poses: np.ndarray, v: np.ndarray, w: np.ndarray, t_s: float
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """The commands after the holds and stops, changed as the filter's own conditions
+        need (a barrier certificate); as they are by default. ``last_v`` is still last tick's."""
+        return v, w
 
     @abstractmethod
     def rules(

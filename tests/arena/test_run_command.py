@@ -59,26 +59,31 @@ def test_time_running_out_fails_the_run_with_a_non_zero_status(small, tmp_path, 
     assert "time ran out" in summary["robots"]["1"]["reason"]
 
 
-def test_a_survey_that_cannot_see_the_table_is_one_line_and_exit_status_2(small, tmp_path, capsys):
-    """Reference markers of 5 mm (4 px): the camera sees the table, but nothing to calibrate it by."""
-    covered = tmp_path / "covered.toml"
-    covered.write_text(f'include = "{small.as_posix()}"\n[markers]\nreference_marker_m = 0.005\n')
-    out = tmp_path / "covered"
-    assert main(["run", str(covered), "--out", str(out), "--no-progress", "--rerun", "off"]) == 2
+@pytest.mark.parametrize(
+    ("setting", "error"),
+    [
+        # reference markers of 5 mm (4 px): the camera sees the table, but nothing to calibrate it by
+        (
+            "[markers]\nreference_marker_m = 0.005\n",
+            "arena: error: survey failed after 90 frames: the table is not calibrated "
+            "(fewer than two reference markers seen)",
+        ),
+        (
+            "[camera]\ncenter_xy_m = [3.0, 3.0]\n",
+            "arena: error: the twin's camera does not see the whole table",
+        ),
+    ],
+    ids=["no reference marker found", "a camera beside the table"],
+)
+def test_a_survey_that_cannot_see_the_table_is_one_line_and_exit_status_2(
+    small, tmp_path, capsys, setting, error
+):
+    blind = tmp_path / "blind.toml"
+    blind.write_text(f'include = "{small.as_posix()}"\n{setting}')
+    out = tmp_path / "blind"
+    assert main(["run", str(blind), "--out", str(out), "--no-progress", "--rerun", "off"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
-    assert err == [
-        "arena: error: survey failed after 90 frames: the table is not calibrated "
-        "(fewer than two reference markers seen)"
-    ]
-
-
-def test_a_camera_that_looks_beside_the_table_is_one_line_and_exit_status_2(small, tmp_path, capsys):
-    away = tmp_path / "away.toml"
-    away.write_text(f'include = "{small.as_posix()}"\n[camera]\ncenter_xy_m = [3.0, 3.0]\n')
-    out = tmp_path / "away"
-    assert main(["run", str(away), "--out", str(out), "--no-progress", "--rerun", "off"]) == 2
-    err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 1 and "the twin's camera does not see the whole table" in err[0]
+    assert len(err) == 1 and err[0].startswith(error)
 
 
 ENCLOSED = "".join(
