@@ -1,15 +1,19 @@
-"""The barrier filter's time per control tick at 4, 16, 50 and 100 robots, beside a raw pymunk
-step of the same number of bodies timed in the same run.
+"""The barrier filter's time per control tick at 4, 16, 50 and 100 robots, beside Robotarium's
+unicycle barrier certificate on the same states and a raw pymunk step, timed in the same run.
 
-    python bench/bench_barriers.py
+    python bench/bench_barriers.py [--robotarium CHECKOUT]
 
-States are random and feasible: robots on a jittered grid over a table scaled to the fleet
-(about 0.12 m apart), each wishing 50 mm/s in a random direction. (Robotarium's own barrier
-certificate, the peer the issue names, is not installed in this bench yet.)
+States are random and feasible: robots on a jittered grid (about 0.12 m apart), each
+wishing 50 mm/s and a random turn. Robotarium's certificate (``rps``, a cvxopt QP over the
+whole fleet) is the peer: it goes into the bench environment only, never the package.
+``CHECKOUT`` is a checkout of its repository (robotarium_python_simulator, whose ``rps``
+folder is put on the path) with ``pip install cvxopt`` done; it is given our robots'
+distance between steered points, steering offset and wheel speed.
 """
 
 from __future__ import annotations
 
+import argparse
 import math
 import sys
 from pathlib import Path
@@ -43,7 +47,22 @@ def pymunk_step(n: int) -> float:
     return median_seconds(lambda: space.step(1 / 240), repeats=200, warmup=10)
 
 
+def robotarium(checkout: Path | None, distance: float, offset: float, speed: float):
+    """Robotarium's unicycle barrier certificate, or None without a checkout."""
+    if checkout is None:
+        return None
+    sys.path.insert(0, str(checkout))
+    from rps.utilities.barrier_certificates import create_uni_barrier_certificate
+
+    return create_uni_barrier_certificate(
+        safety_radius=distance, projection_distance=offset, velocity_magnitude_limit=speed
+    )
+
+
 def main() -> None:
+    parser = argparse.ArgumentParser()
+    parser.add_argument("--robotarium", type=Path, help="a checkout of robotarium_python_simulator")
+    args = parser.parse_args()
     rng = np.random.default_rng(0)
     rows = []
     for n in (4, 16, 50, 100):
@@ -54,14 +73,14 @@ def main() -> None:
         call = (safety, poses, v, w, active)
         seconds = median_seconds(lambda c=call: c[0](*c[1:], 0.0), repeats=200, warmup=5)
         step = pymunk_step(n)
-        rows.append(
-            (
-                f"{n} robots",
-                f"{seconds * 1e3:.3f} ms a tick = {seconds / step:.1f}x a pymunk step of {n} bodies "
-                f"({step * 1e3:.3f} ms)",
-            )
-        )
-    report("barrier filter, one control tick (median of 200)", rows)
+        figure = f"{seconds * 1e3:.3f} ms a tick = {seconds / step:.0f}x a pymunk step of {n} bodies"
+        peer = robotarium(args.robotarium, safety.distance, safety.settings.offset_m, safety.wheel_speed)
+        if peer is not None:
+            dxu, x = np.vstack([v, w]), poses.T.copy()
+            theirs = median_seconds(lambda f=peer, d=dxu, s=x: f(d, s), repeats=20, warmup=2)
+            figure += f"; Robotarium's {theirs * 1e3:.2f} ms: ours is {seconds / theirs:.1%} of it"
+        rows.append((f"{n} robots", figure))
+    report("barrier filter, one control tick (median)", rows)
 
 
 if __name__ == "__main__":
