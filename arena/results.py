@@ -86,6 +86,7 @@ def summarise(
         "camera": _camera(config),
         "controller": mission.controller,
         "safety_filter": mission.safety_filter,
+        "safety_counts": mission.safety_counts,
         "backend": mission.backend,
         "feedback": mission.feedback,
         "seed": seed,

@@ -46,6 +46,8 @@ class MissionSnapshot:
     stops: dict[int, dict]
     controller: str
     safety_filter: str
+    safety_counts: dict[str, int]
+    """What the safety filter counts of its own (a barrier filter's deadlocks broken)."""
     feedback: str
     backend: str
     contacts: list[dict] | None
@@ -77,6 +79,7 @@ class MissionSnapshot:
             stops={rid: outcome.as_json() for rid, outcome in mission.stops.items()},
             controller=mission.controller.name,
             safety_filter=mission.safety.name,
+            safety_counts=mission.safety.counts(),
             feedback=mission.feedback,
             backend=mission.backend.name,
             contacts=None if contacts is None else list(contacts()),

@@ -117,6 +117,13 @@ class BarrierFilter(SafetyFilter):
             delay_s=delay,
         )
 
+    def counts(self) -> dict[str, int]:
+        return {
+            "deadlocks_broken": self.deadlocks,
+            "cornered_steps": self.fallbacks,
+            "relaxed_robot_steps": self.relaxed_steps,
+        }
+
     def use_map(self, occupancy: OccupancyMap) -> None:
         self._clearance = np.ascontiguousarray(occupancy.clearance_m, dtype=np.float32)
         self._resolution = occupancy.resolution_m

@@ -112,6 +112,10 @@ class SafetyFilter(ABC):
     ) -> dict[int, tuple[HoldReason, set[int]]]:
         """This tick's holds between robots: robot index -> (reason, ids of those causing it)."""
 
+    def counts(self) -> dict[str, int]:
+        """What the filter counts of its own work, for the run's summary (none by default)."""
+        return {}
+
     def use_map(self, occupancy: OccupancyMap) -> None:  # noqa: B027 (most filters need no map)
         """The table's map (the survey's), for a filter that keeps robots off the obstacles
         itself; the others leave that to the planned routes."""

@@ -150,4 +150,6 @@ def test_on_the_twin_the_antipodal_swap_moves_without_contact_where_the_circle_r
         mission.run(240.0)
         home[name] = sum(report.reached for report in mission.report(0.0).robots.values())
         assert len(twin.world.contacts) == 0, name
+        if name == "barriers":
+            assert mission.snapshot().safety_counts["deadlocks_broken"] > 0
     assert home["circle_rules"] == 0 and home["barriers"] >= 10, home
