@@ -3,10 +3,12 @@
 One agent per robot, named ``robot_<id>``. Each agent's action and
 observation are those of ``Navigate`` (see :mod:`envs.navigate`), except that
 the range readings also see the other robots (as discs of a robot radius).
-With ``monitor=True`` the project's collision monitor (the safety filter
-named by ``safety.filter``) runs in the loop, as in the mission: each step
-the agents' (v, w) pass through it, so a robot it holds gets zero wheel
-speeds whatever its policy asks, and policies can be studied with and
+With ``monitor=True`` the project's safety filter (``safety``, by default the
+one ``safety.filter`` names) runs in the loop, as in the mission: each step
+the agents' (v, w) pass through it, so a robot the circle rules hold gets
+zero wheel speeds whatever its policy asks, and with ``safety="barriers"``
+every action is bent as little as keeps the robots apart and off the
+obstacles (safe multi-agent learning); policies can be studied with and
 without it.
 
 Rewards, terminations and truncations are per agent as in ``Navigate``; an
@@ -60,6 +62,7 @@ class MultiNavigateEnv(ParallelEnv):
         goal_tolerance_m: float = 0.03,
         end_on_contact: bool = True,
         monitor: bool = False,
+        safety: str | None = None,
         random_obstacles: int = 0,
         render_mode: str | None = None,
     ) -> None:
@@ -72,6 +75,11 @@ class MultiNavigateEnv(ParallelEnv):
         self.substeps = substeps or self.base_config.physics.env_substeps
         self.goal_tolerance_m, self.end_on_contact = goal_tolerance_m, end_on_contact
         self.use_monitor = monitor
+        self.safety = safety
+        if safety is not None:
+            from stack.safety.registry import SAFETY_FILTERS
+
+            SAFETY_FILTERS.check(safety)
         self.random_obstacles = random_obstacles
         self.render_mode = render_mode
         self.ids = [r.id for r in self.base_config.scenario.robots]
@@ -136,8 +144,10 @@ class MultiNavigateEnv(ParallelEnv):
             guard_m=0.0,
         )
         self.monitor: SafetyFilter | None = (
-            build_safety_filter(self.config, self.ids) if self.use_monitor else None
+            build_safety_filter(self.config, self.ids, self.safety) if self.use_monitor else None
         )
+        if self.monitor is not None:
+            self.monitor.use_map(self.map)
         self._camera = None
         self._contacts = np.zeros(len(self.ids), int)
         self._contacts_seen = 0

@@ -25,10 +25,10 @@ def test_one_agent_per_robot_with_navigate_spaces():
     assert env.action_space("robot_3").shape == (2,)
 
 
-def head_on(monitor):
+def head_on(monitor, safety=None):
     """Robots 1 and 2 of a two-robot table driven straight at each other."""
     env = multi_navigate_v0.parallel_env(
-        scenario=TWO, monitor=monitor, end_on_contact=False, time_limit_s=6.0
+        scenario=TWO, monitor=monitor, safety=safety, end_on_contact=False, time_limit_s=6.0
     )
     env.reset(seed=0)
     touched = False
@@ -60,6 +60,38 @@ def two_robot_table(tmp_path):
 def test_the_collision_monitor_in_the_loop_prevents_a_head_on_contact():
     assert head_on(monitor=False)
     assert not head_on(monitor=True)
+    assert not head_on(monitor=True, safety="barriers")
+
+
+def across(monitor: bool) -> bool:
+    """Sixteen agents each driven at full speed at the opposite point of a circle; whether any
+    touched another."""
+    env = multi_navigate_v0.parallel_env(
+        scenario="antipodal_16", monitor=monitor, safety="barriers", end_on_contact=False, time_limit_s=20.0
+    )
+    env.reset(seed=0)
+    touched = False
+    while env.agents:
+        poses = env.world.poses()
+        actions = {}
+        for k, agent in enumerate(env.possible_agents):
+            if agent in env.agents:
+                bearing = math.atan2(*(env.goals[k] - poses[k, :2])[::-1])
+                error = math.atan2(math.sin(bearing - poses[k, 2]), math.cos(bearing - poses[k, 2]))
+                actions[agent] = np.array([0.2 * max(math.cos(error), 0.0), error], np.float32)
+        _, _, _, _, infos = env.step(actions)
+        touched |= any(info["contacts"] > 0 for info in infos.values())
+    return touched
+
+
+def test_sixteen_agents_driven_blindly_across_a_circle_never_touch_through_the_barriers():
+    assert across(monitor=False)  # the policy alone crashes them into each other
+    assert not across(monitor=True)
+
+
+def test_an_unknown_safety_filter_is_refused():
+    with pytest.raises(Exception, match="unknown safety filter 'bariers'"):
+        multi_navigate_v0.parallel_env(scenario=TWO, monitor=True, safety="bariers")
 
 
 def test_other_robots_show_in_the_range_readings():
