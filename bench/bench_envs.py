@@ -35,8 +35,12 @@ def steps_per_second(env, steps: int, repeats: int = 3) -> float:
     return statistics.median(rates)
 
 
-def multi_steps_per_second(monitor: bool, steps: int = 3000) -> float:
-    env = multi_navigate_v0.parallel_env(end_on_contact=False, monitor=monitor)
+def multi_steps_per_second(
+    monitor: bool, steps: int = 3000, scenario: str = "four_robots", safety: str | None = None
+) -> float:
+    env = multi_navigate_v0.parallel_env(
+        scenario=scenario, end_on_contact=False, monitor=monitor, safety=safety
+    )
     rng = np.random.default_rng(0)
     env.reset(seed=0)
     started = time.perf_counter()
@@ -71,6 +75,13 @@ def main() -> None:
             f"{multi_steps_per_second(True):,.0f} steps/s",
         )
     )
+    for monitor, safety, label in (
+        (False, None, "no safety filter"),
+        (True, "circle_rules", "the circle rules"),
+        (True, "barriers", "the barriers"),
+    ):
+        rate16 = multi_steps_per_second(monitor, 1000, "antipodal_16", safety)
+        rows.append((f"MultiNavigate, 16 agents (antipodal_16), {label}", f"{rate16:,.0f} steps/s"))
     rate, outcomes = success_rate(episodes=100)
     rows.append(
         (
