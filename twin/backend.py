@@ -19,6 +19,7 @@ import numpy as np
 from stack.config.schema import ArenaConfig, FaultConfig, Obstacle
 from stack.messages import Frame
 from stack.runtime.backend import Backend, BackendOptions, BackendUnavailable
+from twin.camera_model import CameraModel
 from twin.deliveries import Delivery, DeliverySchedule
 from twin.events import EventQueue
 from twin.faults import EpisodeFaults
@@ -208,8 +209,6 @@ def table_out_of_view(config: ArenaConfig) -> str:
     """Why the twin's camera would not see the whole table ("" when it does): a measured lens
     laid over a scenario (a profile of ``arena calibrate camera``) also needs the camera's
     height, which a lens calibration cannot see."""
-    from twin.camera_model import CameraModel
-
     camera = config.camera
     w, h = config.table.width_m, config.table.height_m
     corners = CameraModel(camera).project(np.array([[0.0, 0.0], [w, 0.0], [w, h], [0.0, h]]))

@@ -39,7 +39,6 @@ class CameraModel:
         self.config = config
         self.size = (config.width_px, config.height_px)
         self.lens = Lens(config)
-        self.K = self.lens.K
         # World -> camera for a camera looking straight down, image up = world +y;
         # then the optical axis tilted about the world axes and the image rolled.
         looking_down = np.diag([1.0, -1.0, -1.0])
@@ -47,7 +46,7 @@ class CameraModel:
         self.R = _rot_z(math.radians(config.roll_deg)) @ looking_down @ tilt.T
         self.center_m = np.array([*config.center_xy_m, config.height_m])
         t = -self.R @ self.center_m
-        H = self.K @ np.column_stack([self.R[:, 0], self.R[:, 1], t])
+        H = self.lens.K @ np.column_stack([self.R[:, 0], self.R[:, 1], t])
         self.homography = H / H[2, 2]
         """Table metres (x, y, 1) -> undistorted pixels."""
 

@@ -15,6 +15,8 @@ from typing import TYPE_CHECKING, Any, Literal
 import numpy as np
 from pydantic import BaseModel, ConfigDict
 
+from stack.camera import Lens
+
 if TYPE_CHECKING:
     from stack.config.schema import ArenaConfig, BatteryConfig
     from stack.planning.result import PlanResult
@@ -272,10 +274,10 @@ class Hello(_Out):
         self.image_px = [config.camera.width_px, config.camera.height_px]
         self.frame_width_px = min(frame_width_px, config.camera.width_px)
         self.table_to_pixel = None if inverse is None else np.asarray(inverse).tolist()
-        camera = config.camera
-        distortion = [camera.k1, camera.k2, camera.p1, camera.p2, camera.k3]
-        if any(distortion):
-            self.lens = {"k": [*camera.focal_px(), *camera.principal_point_px()], "dist": distortion}
+        lens = Lens(config.camera)
+        if lens.distorted:
+            (fx, _, cx), (_, fy, cy), _ = lens.K.tolist()
+            self.lens = {"k": [fx, fy, cx, cy], "dist": lens.dist.tolist()}
         drawn = mission.safety.drawn_circles if mission is not None else None
         self.circles = (
             None if drawn is None else dict(zip(("radius_m", "front_m", "rear_m"), drawn, strict=True))

@@ -42,7 +42,7 @@ class TableCalibration:
             return True
         seen = [i for i in self._reference if i in markers_px]
         if len(seen) >= 2:
-            pixels = self.undistort(np.concatenate([markers_px[i] for i in seen]))
+            pixels = self.lens.undistort(np.concatenate([markers_px[i] for i in seen]))
             table = np.concatenate([self._reference[i] for i in seen])
             H, _ = cv2.findHomography(pixels, table, 0)
             if H is not None:
@@ -69,15 +69,11 @@ class TableCalibration:
         """Table metres (x, y, 1) -> undistorted pixels, while calibrated."""
         return self._inverse
 
-    def undistort(self, pixels: np.ndarray) -> np.ndarray:
-        """(N, 2) image pixels -> (N, 2) undistorted pixels, the homography's input."""
-        return self.lens.undistort(pixels)
-
     def to_table(self, pixels: np.ndarray) -> np.ndarray:
         """(N, 2) image pixels -> (N, 2) table metres."""
         if self.homography is None:
             raise RuntimeError("the table is not calibrated: no reference markers and no fixed homography")
-        p = self.undistort(pixels)
+        p = self.lens.undistort(pixels)
         q = p @ self.homography[:, :2].T + self.homography[:, 2]
         return q[:, :2] / q[:, 2:3]
 

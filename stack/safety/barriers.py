@@ -185,15 +185,14 @@ class BarrierFilter(SafetyFilter):
         turning = t_s < self._turning_until
         if not turning.any():
             return v, w
-        v, w = v.copy(), w.copy()
-        ahead = self.settings.offset_m
+        q = self._steered(poses, v, w)
         a = -math.radians(self.settings.deadlock_turn_deg)
-        for k in np.flatnonzero(turning):
-            c, s = math.cos(poses[k, 2]), math.sin(poses[k, 2])
-            qx, qy = c * v[k] - ahead * s * w[k], s * v[k] + ahead * c * w[k]
-            qx, qy = math.cos(a) * qx - math.sin(a) * qy, math.sin(a) * qx + math.cos(a) * qy
-            v[k], w[k] = c * qx + s * qy, (-s * qx + c * qy) / ahead
-        return v, w
+        q = q @ np.array([[math.cos(a), math.sin(a)], [-math.sin(a), math.cos(a)]])
+        # u = J^-1 q: v along the heading, w the rest over the offset
+        c, s = np.cos(poses[:, 2]), np.sin(poses[:, 2])
+        v_turned = c * q[:, 0] + s * q[:, 1]
+        w_turned = (-s * q[:, 0] + c * q[:, 1]) / self.settings.offset_m
+        return np.where(turning, v_turned, v), np.where(turning, w_turned, w)
 
     def _watch_for_deadlocks(
         self, wished: np.ndarray, given: np.ndarray, moving: np.ndarray, t_s: float
