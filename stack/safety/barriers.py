@@ -8,14 +8,15 @@ per robot over its neighbours), so any controller, or a learned policy, can be
 made safe without knowing the rules. What it adds around the kernel:
 
 - the distance between robots grows with how far each may have gone unseen: its
-  last speed times the delay from exposure to the wheels (``delay_s``, from the
-  config's timing unless set);
+  steered point's last speed times the delay from exposure to the wheels' response
+  (``delay_s``, from the config's timing and the motors' time constant unless set);
 - robots that are not driving (idle, done, held by a watchdog) stand, and the
   others keep clear of them;
 - a robot that makes no progress though its controller asks to move, for
-  ``deadlock_after_s``, is deadlocked: its wish is turned to its right, across
-  itself, for ``deadlock_turn_s`` (every stuck robot turning the same way, a
-  jammed crowd circles round itself as at a roundabout), and the event counted;
+  ``deadlock_after_s``, is deadlocked: it and the stuck robots joined to it turn
+  together about their centre, counter-clockwise, for ``deadlock_circle_s`` (a
+  rigid turn keeps every distance in the crowd, so the conditions let it), and the
+  event is counted;
 - a step on which a robot is cornered falls back to every robot keeping half of
   each condition (:mod:`stack.safety.barrier_kernel`), and is counted; a robot
   already too close is held to "come no closer", also counted.
@@ -52,13 +53,14 @@ class BarrierSettings(PluginSettings):
     """Robots and obstacles farther than this are not looked at [m]."""
     delay_s: Annotated[float, Field(ge=0, le=2)] | None = None
     """From a pose's exposure to the wheels' response [s]; unset: the config's timing (the
-    pose's latency, the radio's, a camera frame)."""
+    pose's latency, the radio's, a camera frame) and the motors' time constant."""
     deadlock_after_s: Annotated[float, Field(gt=0)] = 3.0
     """No progress for this long, though the controller asks to move: a deadlock [s]."""
-    deadlock_turn_s: Annotated[float, Field(gt=0)] = 4.0
-    """How long a deadlocked robot's wish is turned [s]."""
-    deadlock_turn_deg: Annotated[float, Field(gt=0, lt=180)] = 90.0
-    """How far to its right [deg]: 90, across its wish, sets a jammed crowd circling."""
+    deadlock_circle_s: Annotated[float, Field(gt=0)] = 4.0
+    """How long a deadlocked crowd circles before its controllers drive again [s]."""
+    deadlock_speed_m_s: Annotated[float, Field(gt=0, le=1)] = 0.02
+    """How fast the outermost robot of a circling crowd goes [m/s]: slowly, since a crowd
+    circling fast in a jam leaves the conditions' first-order view of it behind."""
 
 
 class BarrierFilter(SafetyFilter):
@@ -94,11 +96,15 @@ class BarrierFilter(SafetyFilter):
         self.fallbacks = 0
         """Steps on which a robot was cornered and every robot kept half of each condition."""
         self._stalled_since = np.full(n, math.nan)
-        self._turning_until = np.full(n, -math.inf)
+        self._circling_until = np.full(n, -math.inf)
+        self._centre = np.zeros((n, 2))
+        """The point a deadlocked robot circles about [m]."""
+        self._omega = np.zeros(n)
+        """Its angular speed about it [rad/s]."""
         self.relaxed_steps = 0
         """Robot-steps whose conditions could not all hold and were relaxed."""
         self.deadlocks = 0
-        """Deadlocks broken (a robot's wish turned)."""
+        """Deadlocks broken (a crowd set circling)."""
 
     @classmethod
     def from_config(cls, config: ArenaConfig, robot_ids: list[int]) -> BarrierFilter:
@@ -107,7 +113,12 @@ class BarrierFilter(SafetyFilter):
         timing = config.timing
         delay = settings.delay_s
         if delay is None:
-            delay = timing.pose_latency_s + config.radio.latency_s + 1.0 / config.camera.fps
+            delay = (
+                timing.pose_latency_s
+                + config.radio.latency_s
+                + 1.0 / config.camera.fps
+                + robot.motor_time_constant_s
+            )
         return cls(
             robot_ids,
             settings,
@@ -138,12 +149,12 @@ class BarrierFilter(SafetyFilter):
     ) -> tuple[np.ndarray, np.ndarray]:
         from stack.safety.barrier_kernel import barrier_commands
 
-        previous = self.last_v
         # every robot asked to move is filtered: on a route, or driven by the operator
         moving = ~self.stop & (np.abs(v) + np.abs(w) > 0)
-        margin = np.abs(previous) * self.delay_s
+        # how far each steered point may have gone unseen: its last speed over the delay
+        margin = np.hypot(*self._q.T) * self.delay_s
         s = self.settings
-        vt, wt = self._turned(poses, v, w, t_s)
+        vt, wt = self._circling(poses, *self._within_wheels(v, w), t_s)
         arguments = (
             np.ascontiguousarray(poses, dtype=np.float64),
             np.ascontiguousarray(vt, dtype=np.float64),
@@ -167,8 +178,16 @@ class BarrierFilter(SafetyFilter):
             barrier_commands(*arguments, self._q, False, self._v, self._w, self._relaxed)
         self._q[:] = self._steered(poses, self._v, self._w)
         self.relaxed_steps += int(self._relaxed.sum())
-        self._watch_for_deadlocks(self._steered(poses, v, w), self._q, moving, t_s)
+        self._watch_for_deadlocks(poses, self._steered(poses, v, w), self._q, moving, t_s)
         return self._v.copy(), self._w.copy()
+
+    def _within_wheels(self, v: np.ndarray, w: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The wishes scaled down, where the wheels could not follow them, to the fastest the
+        wheels can, keeping each robot's curvature. The nearest safe command to a wish far past
+        the limits would lie on their corner, at full speed in some other direction."""
+        wheel = np.abs(v) + np.abs(w) * self.half_base
+        scale = np.minimum(1.0, self.wheel_speed / np.maximum(wheel, 1e-12))
+        return v * scale, w * scale
 
     def _steered(self, poses: np.ndarray, v: np.ndarray, w: np.ndarray) -> np.ndarray:
         """(N, 2) velocities of the steered points for commands (v, w): q = J(phi) (v, w)."""
@@ -176,36 +195,62 @@ class BarrierFilter(SafetyFilter):
         ahead = self.settings.offset_m
         return np.column_stack([c * v - ahead * s * w, s * v + ahead * c * w])
 
-    def _turned(
+    def _circling(
         self, poses: np.ndarray, v: np.ndarray, w: np.ndarray, t_s: float
     ) -> tuple[np.ndarray, np.ndarray]:
-        """The wishes, those of deadlocked robots turned to their right in the plane of the
-        steered point: every stuck robot turning the same way, a crowd circles round itself
-        as a roundabout does, and the conditions, knowing its neighbours go along, let it."""
-        turning = t_s < self._turning_until
-        if not turning.any():
+        """The wishes, those of a deadlocked crowd replaced by one rigid turn of the crowd about
+        its centre, counter-clockwise. A rigid turn keeps every distance within the crowd as it
+        is, so the conditions between its robots let it through whatever the crowd's shape;
+        two robots meeting head on swap places (each passing the other on its right), and a
+        ring of robots sent across it carries every one of them towards the opposite side."""
+        circling = t_s < self._circling_until
+        if not circling.any():
             return v, w
-        q = self._steered(poses, v, w)
-        a = -math.radians(self.settings.deadlock_turn_deg)
-        q = q @ np.array([[math.cos(a), math.sin(a)], [-math.sin(a), math.cos(a)]])
-        # u = J^-1 q: v along the heading, w the rest over the offset
+        arm = self._points(poses) - self._centre
+        q = self._omega[:, None] * np.column_stack([-arm[:, 1], arm[:, 0]])
         c, s = np.cos(poses[:, 2]), np.sin(poses[:, 2])
-        v_turned = c * q[:, 0] + s * q[:, 1]
-        w_turned = (-s * q[:, 0] + c * q[:, 1]) / self.settings.offset_m
-        return np.where(turning, v_turned, v), np.where(turning, w_turned, w)
+        # u = J^-1 q: v along the heading, w the rest over the offset
+        v_circle = c * q[:, 0] + s * q[:, 1]
+        w_circle = (-s * q[:, 0] + c * q[:, 1]) / self.settings.offset_m
+        return np.where(circling, v_circle, v), np.where(circling, w_circle, w)
+
+    def _points(self, poses: np.ndarray) -> np.ndarray:
+        """(N, 2) steered points [m]."""
+        ahead = self.settings.offset_m
+        return poses[:, :2] + ahead * np.column_stack([np.cos(poses[:, 2]), np.sin(poses[:, 2])])
 
     def _watch_for_deadlocks(
-        self, wished: np.ndarray, given: np.ndarray, moving: np.ndarray, t_s: float
+        self, poses: np.ndarray, wished: np.ndarray, given: np.ndarray, moving: np.ndarray, t_s: float
     ) -> None:
         """``wished``, ``given``: (N, 2) velocities of the steered points [m/s]. A robot whose
-        point gets less than a fifth of the speed its controller asks for is stuck."""
+        point gets less than a fifth of the speed its controller asks for is stuck; once one
+        has been for ``deadlock_after_s``, it and every stuck robot joined to it through
+        neighbours within ``reach_m`` circle together."""
         asked = np.hypot(*wished.T)
-        stuck = moving & (asked > 1e-3) & (np.hypot(*given.T) < 0.2 * asked)
+        circling = t_s < self._circling_until
+        stuck = moving & ~circling & (asked > 1e-3) & (np.hypot(*given.T) < 0.2 * asked)
         self._stalled_since[~stuck] = math.nan
         starting = stuck & np.isnan(self._stalled_since)
         self._stalled_since[starting] = t_s
         due = stuck & (t_s - self._stalled_since >= self.settings.deadlock_after_s)
-        if due.any():
-            self.deadlocks += int(due.sum())
-            self._turning_until[due] = t_s + self.settings.deadlock_turn_s
-            self._stalled_since[due] = math.nan
+        if not due.any():
+            return
+        points = self._points(poses)
+        near = (
+            np.hypot(*(points[:, None, :] - points[None, :, :]).transpose(2, 0, 1)) <= self.settings.reach_m
+        )
+        crowd = due.copy()
+        while True:  # grow the crowd through stuck neighbours
+            grown = crowd | (stuck & near[crowd].any(axis=0))
+            if (grown == crowd).all():
+                break
+            crowd = grown
+        # the centre of the crowd and of whoever stands round it: a lone robot turns about the
+        # middle of it and those in its way
+        centre = points[crowd | near[crowd].any(axis=0)].mean(axis=0)
+        arm = np.hypot(*(points[crowd] - centre).T)
+        self._centre[crowd] = centre
+        self._omega[crowd] = self.settings.deadlock_speed_m_s / max(float(arm.max()), 1e-3)
+        self._circling_until[crowd] = t_s + self.settings.deadlock_circle_s
+        self._stalled_since[crowd] = math.nan
+        self.deadlocks += 1

@@ -87,6 +87,45 @@ def test_two_robots_sent_head_on_pass_each_other_at_a_safe_distance():
     assert closest >= 2 * CONFIG.robot.body_size_m * math.sqrt(0.5)  # their circles never met
 
 
+def test_two_robots_exactly_head_on_deadlock_and_are_turned_past_each_other():
+    """Nothing tells two robots on one line which way to give: the filter stops both, sees the
+    deadlock and turns the pair about its middle until they have passed."""
+    safety = build_safety_filter(CONFIG, [1, 2], "barriers")
+    poses = np.array([[0.3, 0.4, 0.0], [0.9, 0.4, math.pi]])
+    goals = np.array([[0.9, 0.4], [0.3, 0.4]])
+    poses, closest, _ = drive(safety, poses, goals, 60.0)
+    assert np.hypot(*(poses[:, :2] - goals).T).max() < 0.01
+    assert safety.deadlocks >= 1
+    assert closest >= 2 * CONFIG.robot.body_size_m * math.sqrt(0.5)
+
+
+def test_a_deadlocked_crowd_turns_rigidly_about_its_centre():
+    """While it circles, no distance within the crowd changes (to first order, per step)."""
+    ids = list(range(1, 9))
+    safety = build_safety_filter(CONFIG, ids, "barriers")
+    poses, goals = swap_circle(8, 0.12)
+    for k in range(int(10.0 / STEP_S)):  # until the jam at the centre is seen and broken
+        v, w = go_to(poses, goals)
+        v, w, _ = safety(poses, v, w, np.ones(8, bool), k * STEP_S)
+        poses[:, 0] += v * np.cos(poses[:, 2]) * STEP_S
+        poses[:, 1] += v * np.sin(poses[:, 2]) * STEP_S
+        poses[:, 2] += w * STEP_S
+        if safety.deadlocks:
+            break
+    assert safety.deadlocks == 1
+    t = k * STEP_S
+    wished_v, wished_w = go_to(poses, goals)
+    v, w = safety._circling(poses, wished_v, wished_w, t + STEP_S)
+    q = safety._steered(poses, v, w)
+    points = safety._points(poses)
+    assert np.ptp(safety._centre, axis=0).max() == 0.0  # all eight in one crowd, one centre
+    arm = points - safety._centre
+    spin = (arm[:, 0] * q[:, 1] - arm[:, 1] * q[:, 0]) / (arm**2).sum(axis=1)
+    np.testing.assert_allclose(spin, spin[0], rtol=1e-9)  # one angular speed, counter-clockwise
+    assert spin[0] > 0
+    np.testing.assert_allclose((arm * q).sum(axis=1), 0.0, atol=1e-12)  # no robot nearer or farther
+
+
 def test_sixteen_robots_swap_across_a_circle_without_touching_or_locking():
     ids = list(range(1, 17))
     safety = build_safety_filter(CONFIG, ids, "barriers")
@@ -134,7 +173,7 @@ def test_a_robot_cornered_against_a_wall_comes_no_closer_and_it_is_counted():
 
 def test_on_the_twin_the_antipodal_swap_moves_without_contact_where_the_circle_rules_gridlock(twin_mission):
     """The mission's own controller (the heading PID) on the twin, truth-fed, 240 s: the
-    circle rules bring 0 of 16 home; barriers most of them (11 on this seed), with no contact."""
+    circle rules bring 0 of 16 home; barriers most of them (14 or 15 over seeds), with no contact."""
     from stack.config import load_config
 
     config = load_config("antipodal_16")
@@ -152,4 +191,4 @@ def test_on_the_twin_the_antipodal_swap_moves_without_contact_where_the_circle_r
         assert len(twin.world.contacts) == 0, name
         if name == "barriers":
             assert mission.snapshot().safety_counts["deadlocks_broken"] > 0
-    assert home["circle_rules"] == 0 and home["barriers"] >= 10, home
+    assert home["circle_rules"] == 0 and home["barriers"] >= 12, home
