@@ -42,20 +42,24 @@ def plot_table(
         for edge in guard_band_edges(occupancy):
             ax.plot(*np.vstack([edge, edge[:1]]).T, color="orange", lw=0.6)
     colors = plt.get_cmap("tab10").colors  # type: ignore[attr-defined]
+    swarm = len(driven) > 8  # no legend past eight robots: each start carries its id instead
+    star = 6 if swarm else 12
     for k, (rid, xy) in enumerate(sorted(driven.items())):
         color = colors[k % len(colors)]
         if rid in routes:
             ax.plot(*routes[rid].T, "--", color=color, lw=1.2, label=f"robot {rid} planned")
         ax.plot(xy[:, 0], xy[:, 1], color=color, lw=1.8, label=f"robot {rid} driven")
-        ax.plot(xy[0, 0], xy[0, 1], "o", color=color)
+        ax.plot(xy[0, 0], xy[0, 1], "o", color=color, ms=3 if swarm else 6)
+        if swarm:
+            ax.annotate(str(rid), xy[0], fontsize=5, color=color, xytext=(2, 2), textcoords="offset points")
         if rid in routes:
-            ax.plot(*routes[rid][-1], "*", color=color, ms=12)
+            ax.plot(*routes[rid][-1], "*", color=color, ms=star)
     ax.set_xlim(-0.02, w + 0.02)
     ax.set_ylim(-0.02, h + 0.02)
     ax.set_aspect("equal")
     ax.set_xlabel("x [m]")
     ax.set_ylabel("y [m]")
-    if driven:
+    if driven and not swarm:
         ax.legend(fontsize=7, loc="upper center", ncol=4, bbox_to_anchor=(0.5, -0.1))
     ax.set_title("planned (dashed) and driven paths; guard band in orange")
     fig.tight_layout()

@@ -13,9 +13,10 @@ error can name its file and key and the models import no plug-in's registry.
 
 from __future__ import annotations
 
+import math
 from typing import Annotated, Literal, TypeVar
 
-from pydantic import AfterValidator, BaseModel, ConfigDict, Field
+from pydantic import AfterValidator, BaseModel, ConfigDict, Field, model_validator
 
 Positive = Annotated[float, Field(gt=0)]
 NonNegative = Annotated[float, Field(ge=0)]
@@ -473,13 +474,61 @@ class RobotPlacement(_Model):
     """Where it is sent; not set: it has no goal and stays [m]."""
 
 
+class AntipodalSwap(_Model):
+    """Robots evenly round a circle, each facing its centre and sent to the point opposite:
+    the standard test of multi-robot safety, every route through the centre at once."""
+
+    robots: Annotated[int, Field(ge=2, le=1000)]
+    """How many; their ids run up from ``first_id``, the first at the circle's +x point,
+    the others counter-clockwise."""
+    radius_m: Positive
+    """The circle's radius [m]."""
+    centre_xy_m: Point
+    """Its centre [m]."""
+    first_id: Annotated[int, Field(ge=0, le=1023)] = 1
+    """The first robot's id (= its marker's)."""
+
+    def placements(self) -> list[RobotPlacement]:
+        """The robots, as ``[[scenario.robots]]`` would list them."""
+        cx, cy = self.centre_xy_m
+        placed = []
+        for k in range(self.robots):
+            angle = 2 * math.pi * k / self.robots
+            # to a tenth of a millimetre, as a written-out scenario would give them
+            x = round(cx + self.radius_m * math.cos(angle), 4)
+            y = round(cy + self.radius_m * math.sin(angle), 4)
+            placed.append(
+                RobotPlacement(
+                    id=self.first_id + k,
+                    start_xy_m=(x, y),
+                    start_heading_deg=round(math.degrees(angle) - 180.0 if k else 180.0, 4),
+                    goal_xy_m=(round(2 * cx - x, 4), round(2 * cy - y, 4)),
+                )
+            )
+        return placed
+
+
 class Scenario(_Model):
     name: str = "unnamed"
     """The scenario's name, in run folders and summaries."""
     description: str = ""
     """One line saying what it is for."""
     robots: list[RobotPlacement] = []
+    antipodal: AntipodalSwap | None = None
+    """Instead of ``robots``: the robots of an antipodal swap (``[scenario.antipodal]``),
+    listed in ``robots`` once loaded."""
     obstacles: list[Obstacle] = []
+
+    @model_validator(mode="after")
+    def _place_antipodal(self) -> Scenario:
+        """A ``[scenario.antipodal]`` table becomes the robots it describes."""
+        if self.antipodal is None:
+            return self
+        if self.robots:
+            raise ValueError("give scenario.robots or scenario.antipodal, not both")
+        # the robots replace the table that described them, so the config saved with a run
+        # (and loaded again) lists them as any scenario would
+        return self.model_copy(update={"robots": self.antipodal.placements(), "antipodal": None})
 
 
 class ArenaConfig(_Model):

@@ -46,7 +46,7 @@ class MissionSnapshot:
     stops: dict[int, dict]
     controller: str
     safety_filter: str
-    safety_counts: dict[str, int]
+    safety_counts: dict[str, float]
     """What the safety filter counts of its own (a barrier filter's deadlocks broken)."""
     feedback: str
     backend: str

@@ -128,8 +128,9 @@ class BarrierFilter(SafetyFilter):
             delay_s=delay,
         )
 
-    def counts(self) -> dict[str, int]:
+    def counts(self) -> dict[str, float]:
         return {
+            **super().counts(),
             "deadlocks_broken": self.deadlocks,
             "cornered_steps": self.fallbacks,
             "relaxed_robot_steps": self.relaxed_steps,

@@ -49,6 +49,9 @@ class SafetyFilter(ABC):
         """This tick: the robot may turn but not drive forward."""
         self.last_v = np.zeros(n)
         """The forward speeds this filter let through last tick [m/s]."""
+        self._changed = np.zeros(2)
+        """Summed |v - v_wished| [m/s] and |w - w_wished| [rad/s] over robot-steps asked to move."""
+        self._asked_steps = 0
 
     @classmethod
     @abstractmethod
@@ -73,6 +76,7 @@ class SafetyFilter(ABC):
         pose is fresh (default all); ``reachable``: False where its radio frames
         keep failing (default all)."""
         n = len(self.ids)
+        wished_v, wished_w = v, w
         seen = np.ones(n, bool) if seen is None else seen
         reasons = self.rules(poses, seen, active, t_s)
         all_seen = bool(seen.all())
@@ -96,6 +100,11 @@ class SafetyFilter(ABC):
             v = np.where(halt, 0.0, np.where(self.no_forward, np.minimum(v, 0.0), v))
             w = np.where(halt, 0.0, w)
         v, w = self.bend(poses, v, w, t_s)
+        asked = np.abs(wished_v) + np.abs(wished_w) > 0
+        if asked.any():
+            self._changed[0] += float(np.abs(v - wished_v)[asked].sum())
+            self._changed[1] += float(np.abs(w - wished_w)[asked].sum())
+            self._asked_steps += int(asked.sum())
         self.last_v = v
         return v, w, self.holds.open
 
@@ -112,9 +121,14 @@ class SafetyFilter(ABC):
     ) -> dict[int, tuple[HoldReason, set[int]]]:
         """This tick's holds between robots: robot index -> (reason, ids of those causing it)."""
 
-    def counts(self) -> dict[str, int]:
-        """What the filter counts of its own work, for the run's summary (none by default)."""
-        return {}
+    def counts(self) -> dict[str, float]:
+        """What the filter counts of its own work, for the run's summary: by default how much
+        it changed the commands of robots asked to move, on average per robot-step."""
+        steps = max(self._asked_steps, 1)
+        return {
+            "mean_change_v_m_s": float(self._changed[0] / steps),
+            "mean_change_w_rad_s": float(self._changed[1] / steps),
+        }
 
     def use_map(self, occupancy: OccupancyMap) -> None:  # noqa: B027 (most filters need no map)
         """The table's map (the survey's), for a filter that keeps robots off the obstacles

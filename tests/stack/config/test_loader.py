@@ -2,9 +2,11 @@
 
 from __future__ import annotations
 
+import math
 import textwrap
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from stack.config import CONFIG_DIR, SCENARIO_DIR, ConfigError, load_config
@@ -34,6 +36,22 @@ def test_the_default_scenario_has_four_robots_with_ids_one_to_four():
     config = load_config()
     assert [r.id for r in config.scenario.robots] == [1, 2, 3, 4]
     assert config.table.width_m == 1.2 and config.camera.width_px == 1280
+
+
+def test_an_antipodal_table_places_each_robot_facing_the_centre_and_sends_it_across():
+    robots = load_config("antipodal_50").scenario.robots
+    assert [r.id for r in robots] == list(range(1, 51))
+    centre = np.array([1.6, 1.0])
+    for k, robot in enumerate(robots):
+        start = np.array(robot.start_xy_m)
+        angle = 2 * math.pi * k / 50
+        np.testing.assert_allclose(
+            start, centre + 0.9 * np.array([math.cos(angle), math.sin(angle)]), atol=1e-4
+        )
+        np.testing.assert_allclose(np.array(robot.goal_xy_m), 2 * centre - start, atol=1e-4)
+        facing = np.radians(robot.start_heading_deg)
+        towards = centre - start
+        assert np.cos(facing) * towards[0] + np.sin(facing) * towards[1] == pytest.approx(0.9, abs=1e-4)
 
 
 def test_a_scenario_overrides_its_base_key_by_key(tmp_path):
@@ -151,6 +169,22 @@ def test_a_scenario_can_build_on_another_scenario(tmp_path):
             "[[scenario.robots]]\nid = 100\nstart_xy_m = [0.5, 0.4]\n",
             r"robot id 100 is a reference marker id",
         ),
+        (
+            """
+            [[scenario.robots]]
+            id = 2
+            start_xy_m = [0.5, 0.4]
+            [scenario.antipodal]
+            robots = 4
+            radius_m = 0.2
+            centre_xy_m = [0.6, 0.4]
+            """,
+            r"s\.toml: scenario: give scenario\.robots or scenario\.antipodal, not both",
+        ),
+        (
+            "[scenario.antipodal]\nrobots = 4\ncentre_xy_m = [0.6, 0.4]\n",
+            r"s\.toml: scenario\.antipodal\.radius_m: required key is missing",
+        ),
     ],
     ids=[
         "unknown-key",
@@ -166,6 +200,8 @@ def test_a_scenario_can_build_on_another_scenario(tmp_path):
         "start-in-obstacle",
         "start-off-table",
         "reference-id",
+        "robots-and-antipodal",
+        "antipodal-without-radius",
     ],
 )
 def test_each_mistake_gives_one_line_naming_file_key_and_expectation(tmp_path, body, message):

@@ -139,6 +139,16 @@ def test_sixteen_robots_swap_across_a_circle_without_touching_or_locking():
     assert widest <= wheel + 1e-9
 
 
+def test_the_filter_reports_how_much_it_changed_the_wished_commands():
+    free = build_safety_filter(CONFIG, [1], "barriers")
+    drive(free, np.array([[0.3, 0.4, 0.0]]), np.array([[0.9, 0.4]]), 5.0)
+    assert free.counts()["mean_change_v_m_s"] == 0.0 and free.counts()["mean_change_w_rad_s"] == 0.0
+    meeting = build_safety_filter(CONFIG, [1, 2], "barriers")
+    poses = np.array([[0.3, 0.4, 0.0], [0.9, 0.4001, math.pi]])
+    drive(meeting, poses, np.array([[0.9, 0.4], [0.3, 0.4]]), 20.0)
+    assert 0.0 < meeting.counts()["mean_change_v_m_s"] < 0.05  # at most the wished 5 cm/s
+
+
 def test_a_robot_sent_into_a_wall_stops_short_of_it():
     wall = [np.array([[0.70, 0.0], [0.80, 0.0], [0.80, 0.8], [0.70, 0.8]])]
     occupancy = build_map(wall, width_m=1.2, height_m=0.8, resolution_m=0.002, guard_m=0.0)
