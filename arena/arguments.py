@@ -70,3 +70,15 @@ def add_profile_argument(parser: argparse.ArgumentParser) -> None:
         metavar="NAME|FILE",
         help=f"lay a profile over the scenario: a TOML file, or one of configs/profiles/ ({shipped})",
     )
+
+
+def add_plugin_arguments(parser: argparse.ArgumentParser) -> None:
+    """``--controller`` and ``--safety``: the registry entries a mission drives with, the same
+    flags on every command that runs one (default: the config's)."""
+    from stack.control.registry import CONTROLLERS
+    from stack.safety.registry import SAFETY_FILTERS
+
+    parser.add_argument("--controller", choices=CONTROLLERS.names(), help="default: from the config")
+    parser.add_argument(
+        "--safety", choices=SAFETY_FILTERS.names(), help="safety filter (default: from the config)"
+    )

@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from arena.arguments import add_profile_argument, port, seed
+from arena.arguments import add_plugin_arguments, add_profile_argument, port, seed
 from arena.backends import add_backend_arguments, backend_options
 from arena.errors import UsageError
 from stack.config.paths import DEFAULT_SCENARIO
@@ -16,6 +16,7 @@ LOCAL_HOSTS = ("127.0.0.1", "localhost", "::1")
 def configure(console: argparse.ArgumentParser) -> None:
     console.add_argument("scenario", nargs="?", default=DEFAULT_SCENARIO, help="name or TOML file")
     add_profile_argument(console)
+    add_plugin_arguments(console)
     add_backend_arguments(console)
     console.add_argument("--host", default="127.0.0.1", help="address to serve on (others need a token)")
     console.add_argument("--port", type=port, default=8000)
@@ -74,6 +75,8 @@ def run_console(args: argparse.Namespace) -> int:
         backend_options=backend,
         speed=args.speed,
         out_root=args.out,
+        controller=args.controller,
+        safety=args.safety,
     )
     for origin in args.allow_origin:
         if not origin.startswith(("http://", "https://")) or origin.count("/") != 2:

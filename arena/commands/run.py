@@ -8,15 +8,13 @@ import traceback
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from arena.arguments import add_profile_argument, positive, seed, whole
+from arena.arguments import add_plugin_arguments, add_profile_argument, positive, seed, whole
 from arena.backends import add_backend_arguments, backend_options, has_ground_truth
 from arena.errors import UsageError
 from arena.run_folders import check_empty_out, new_run_folder
 from arena.signals import EXIT_STATUS, Terminated, sigterm_raises
 from stack.config.paths import DEFAULT_SCENARIO
-from stack.control.registry import CONTROLLERS
 from stack.runtime.pose_source import FEEDBACKS
-from stack.safety.registry import SAFETY_FILTERS
 
 if TYPE_CHECKING:
     from arena.plot_worker import PlotWorker
@@ -25,10 +23,7 @@ if TYPE_CHECKING:
 
 def configure(run: argparse.ArgumentParser) -> None:
     run.add_argument("scenario", nargs="?", default=DEFAULT_SCENARIO, help="name or TOML file")
-    run.add_argument("--controller", choices=CONTROLLERS.names(), help="default: from the config")
-    run.add_argument(
-        "--safety", choices=SAFETY_FILTERS.names(), help="safety filter (default: from the config)"
-    )
+    add_plugin_arguments(run)
     run.add_argument("--seed", type=seed, default=0)
     add_profile_argument(run)
     run.add_argument(

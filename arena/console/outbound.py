@@ -252,6 +252,9 @@ class Hello(_Out):
     """The camera's lens, ``{"k": [fx, fy, cx, cy], "dist": [k1, k2, p1, p2, k3]}``, or None for a
     lens without distortion: the page draws its overlays through it onto the delivered frame."""
     circles: dict[str, float] | None = None
+    controller: str | None = None
+    """The mission's controller and safety filter, by their registry names."""
+    safety: str | None = None
     robot_size_m: float | None = None
     planner: dict[str, Any] | None = None
     drive: dict[str, float] | None = None
@@ -282,6 +285,8 @@ class Hello(_Out):
         self.circles = (
             None if drawn is None else dict(zip(("radius_m", "front_m", "rear_m"), drawn, strict=True))
         )
+        if mission is not None:
+            self.controller, self.safety = mission.controller.name, mission.safety.name
         self.robot_size_m = config.robot.body_size_m
         self.planner = config.planner.model_dump()
         self.drive = {"max_v_m_s": round(mission.commands.max_speed_m_s, 4) if mission else 0.25}

@@ -82,6 +82,10 @@ class ConsoleOptions:
     out_root: Path = Path("runs")
     battery_every_s: float = 10.0
     """Ask every robot for its battery this often (wall time), as the reference's GUI showed it."""
+    controller: str | None = None
+    """The controller every mission drives with (``--controller``); None: the config's."""
+    safety: str | None = None
+    """The safety filter (``--safety``); None: the config's."""
 
 
 class ConsoleSession:
@@ -272,7 +276,11 @@ class ConsoleSession:
         # The operator's plans run in the mission's planning process (plan_later), so the fleet
         # planner's own pool of workers would stand idle.
         wiring = MissionOptions(
-            backend=self.options.backend, backend_options=self.options.backend_options, planner_workers=1
+            backend=self.options.backend,
+            backend_options=self.options.backend_options,
+            planner_workers=1,
+            controller=self.options.controller,
+            safety=self.options.safety,
         )
         try:
             backend, mission = open_mission(config, wiring)

@@ -155,7 +155,7 @@ class BarrierFilter(SafetyFilter):
         # how far each steered point may have gone unseen: its last speed over the delay
         margin = np.hypot(*self._q.T) * self.delay_s
         s = self.settings
-        vt, wt = self._circling(poses, *self._within_wheels(v, w), t_s)
+        vt, wt = self._circling(poses, *self._within_wheels(v, w), moving, t_s)
         arguments = (
             np.ascontiguousarray(poses, dtype=np.float64),
             np.ascontiguousarray(vt, dtype=np.float64),
@@ -197,14 +197,15 @@ class BarrierFilter(SafetyFilter):
         return np.column_stack([c * v - ahead * s * w, s * v + ahead * c * w])
 
     def _circling(
-        self, poses: np.ndarray, v: np.ndarray, w: np.ndarray, t_s: float
+        self, poses: np.ndarray, v: np.ndarray, w: np.ndarray, moving: np.ndarray, t_s: float
     ) -> tuple[np.ndarray, np.ndarray]:
         """The wishes, those of a deadlocked crowd replaced by one rigid turn of the crowd about
         its centre, counter-clockwise. A rigid turn keeps every distance within the crowd as it
         is, so the conditions between its robots let it through whatever the crowd's shape;
         two robots meeting head on swap places (each passing the other on its right), and a
-        ring of robots sent across it carries every one of them towards the opposite side."""
-        circling = t_s < self._circling_until
+        ring of robots sent across it carries every one of them towards the opposite side.
+        Only robots asked to move circle: one held or stopped meanwhile stands."""
+        circling = (t_s < self._circling_until) & moving
         if not circling.any():
             return v, w
         arm = self._points(poses) - self._centre

@@ -18,6 +18,7 @@ SAFETY_FILTERS: Registry[type[SafetyFilter]] = Registry(
     {
         "barriers": "stack.safety.barriers:BarrierFilter",
         "circle_rules": "stack.safety.monitor:CollisionMonitor",
+        "circle_rules_barriers": "stack.safety.rules_over_barriers:RulesOverBarriers",
         "watchdogs": "stack.safety.watchdogs:Watchdogs",
     },
 )

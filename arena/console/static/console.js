@@ -155,6 +155,7 @@ function setUp(hello) {
   fillSelect($("drive-robot"), hello.robots ?? []);
   fillSelect($("planner"), hello.planners ?? [], hello.planner?.planner);
   fillSelect($("scenario"), hello.scenarios ?? [], hello.scenario);
+  $("driving").textContent = hello.controller ? `controller ${hello.controller}, safety ${hello.safety}` : "";
   if (hello.planner) {
     $("nodes").value = hello.planner.nodes;
     $("epsilon").value = hello.planner.epsilon_m;

@@ -26,9 +26,15 @@ def make_console(tmp_path: Path):
     started)."""
 
     def make(
-        scenario: str, token: str | None = None, speed: float | None = None, profile: str | None = None
+        scenario: str,
+        token: str | None = None,
+        speed: float | None = None,
+        profile: str | None = None,
+        safety: str | None = None,
     ) -> ConsoleApp:
-        options = ConsoleOptions(scenario=scenario, profile=profile, speed=speed, out_root=tmp_path / "runs")
+        options = ConsoleOptions(
+            scenario=scenario, profile=profile, speed=speed, out_root=tmp_path / "runs", safety=safety
+        )
         return create_app(options, token=token)
 
     return make

@@ -83,6 +83,7 @@ def test_the_page_shows_frames_and_the_table_under_the_mouse(page, served):
     open_console(page, url)
     assert page.locator("#connection").inner_text() == "connected"
     assert robot_state(page, 1).startswith("idle") and robot_state(page, 2).startswith("idle")
+    assert page.locator("#driving").inner_text() == "controller pid, safety circle_rules"
     click_table(page, 0.60, 0.60)
     text = page.locator("#cursor").inner_text()
     x, y = (float(v) for v in text.removeprefix("x ").removesuffix(" m").split(", y "))

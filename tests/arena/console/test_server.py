@@ -76,6 +76,7 @@ def test_a_browser_gets_the_picture_then_states_and_jpeg_frames(console):
         assert len(hello["obstacles"]) == 1 and hello["guard_band"]
         assert np.array(hello["table_to_pixel"]).shape == (3, 3)
         assert set(hello["planners"]) == {"rrtstar", "informed"}
+        assert (hello["controller"], hello["safety"]) == ("pid", "circle_rules")
         state = ws.next("state", where=lambda s: "frame" in s and robot(s, 2)["battery_v"] is not None)
         frame = ws.frame()  # the frame the state announced
         assert frame[:2] == b"\xff\xd8" and len(frame) > 10_000
@@ -84,6 +85,15 @@ def test_a_browser_gets_the_picture_then_states_and_jpeg_frames(console):
         assert robot(state, 2)["battery_pct"] == 100 and robot(state, 2)["battery_v"] == pytest.approx(
             4.2, abs=0.01
         )
+
+
+def test_the_console_drives_with_the_safety_filter_it_was_started_with(make_console, small_scenario):
+    from starlette.testclient import TestClient
+
+    with TestClient(make_console(small_scenario, safety="barriers")) as client:
+        with client.websocket_connect("/ws") as socket:
+            hello = Reader(socket).next("hello")
+            assert hello["safety"] == "barriers" and "circles" not in hello  # nothing to draw
 
 
 def test_plan_start_and_finish_with_the_tree_growing_and_the_plots(console):

@@ -115,7 +115,7 @@ def test_a_deadlocked_crowd_turns_rigidly_about_its_centre():
     assert safety.deadlocks == 1
     t = k * STEP_S
     wished_v, wished_w = go_to(poses, goals)
-    v, w = safety._circling(poses, wished_v, wished_w, t + STEP_S)
+    v, w = safety._circling(poses, wished_v, wished_w, np.ones(8, bool), t + STEP_S)
     q = safety._steered(poses, v, w)
     points = safety._points(poses)
     assert np.ptp(safety._centre, axis=0).max() == 0.0  # all eight in one crowd, one centre
@@ -124,6 +124,10 @@ def test_a_deadlocked_crowd_turns_rigidly_about_its_centre():
     np.testing.assert_allclose(spin, spin[0], rtol=1e-9)  # one angular speed, counter-clockwise
     assert spin[0] > 0
     np.testing.assert_allclose((arm * q).sum(axis=1), 0.0, atol=1e-12)  # no robot nearer or farther
+    stale = np.ones(8, bool)
+    stale[0] = False  # a circling robot whose pose goes stale is held, and stands
+    v, w, holds = safety(poses, wished_v, wished_w, np.ones(8, bool), t + STEP_S, seen=stale)
+    assert v[0] == 0.0 and w[0] == 0.0 and np.abs(v[1:]).max() > 0
 
 
 def test_sixteen_robots_swap_across_a_circle_without_touching_or_locking():
@@ -183,12 +187,13 @@ def test_a_robot_cornered_against_a_wall_comes_no_closer_and_it_is_counted():
 
 def test_on_the_twin_the_antipodal_swap_moves_without_contact_where_the_circle_rules_gridlock(twin_mission):
     """The mission's own controller (the heading PID) on the twin, truth-fed, 240 s: the
-    circle rules bring 0 of 16 home; barriers most of them (14 or 15 over seeds), with no contact."""
+    circle rules bring 0 of 16 home, with the barriers under them too; barriers alone most of
+    them (14 or 15 over seeds); never a contact."""
     from stack.config import load_config
 
     config = load_config("antipodal_16")
     home = {}
-    for name in ("circle_rules", "barriers"):
+    for name in ("circle_rules", "circle_rules_barriers", "barriers"):
         twin, mission = twin_mission(
             config.model_copy(update={"safety": config.safety.model_copy(update={"filter": name})}),
             feedback="truth",
@@ -201,4 +206,4 @@ def test_on_the_twin_the_antipodal_swap_moves_without_contact_where_the_circle_r
         assert len(twin.world.contacts) == 0, name
         if name == "barriers":
             assert mission.snapshot().safety_counts["deadlocks_broken"] > 0
-    assert home["circle_rules"] == 0 and home["barriers"] >= 12, home
+    assert home["circle_rules"] == home["circle_rules_barriers"] == 0 and home["barriers"] >= 12, home
