@@ -1,5 +1,7 @@
-"""The barrier filter's time per control tick at 4, 16, 50 and 100 robots, beside Robotarium's
-unicycle barrier certificate on the same states and a raw pymunk step, timed in the same run.
+"""The barrier filter's time per control tick at 4 to 500 robots, beside Robotarium's unicycle
+barrier certificate on the same states (up to 100 robots) and a raw pymunk step, timed in the
+same run; and the whole truth-fed control tick (the heading PID, the filter, the wheel
+commands) at the same sizes.
 
     python bench/bench_barriers.py [--robotarium CHECKOUT]
 
@@ -25,6 +27,8 @@ sys.path.insert(0, str(Path(__file__).parent))
 from common import median_seconds, report  # noqa: E402
 
 from stack.config import load_config  # noqa: E402
+from stack.control.heading_pid import HeadingPID  # noqa: E402
+from stack.kinematics import DiffDrive  # noqa: E402
 from stack.safety.registry import build_safety_filter  # noqa: E402
 
 CONFIG = load_config("four_robots")
@@ -65,7 +69,12 @@ def main() -> None:
     args = parser.parse_args()
     rng = np.random.default_rng(0)
     rows = []
-    for n in (4, 16, 50, 100):
+    drive = DiffDrive(
+        wheel_radius_m=CONFIG.robot.wheel_radius_m,
+        wheel_base_m=CONFIG.robot.wheel_base_m,
+        max_wheel_rpm=CONFIG.robot.max_wheel_rpm,
+    )
+    for n in (4, 16, 50, 100, 200, 500):
         safety = build_safety_filter(CONFIG, list(range(1, n + 1)), "barriers")
         poses, v, w = fleet(n, rng)
         active = np.ones(n, bool)
@@ -74,11 +83,27 @@ def main() -> None:
         seconds = median_seconds(lambda c=call: c[0](*c[1:], 0.0), repeats=200, warmup=5)
         step = pymunk_step(n)
         figure = f"{seconds * 1e3:.3f} ms a tick = {seconds / step:.0f}x a pymunk step of {n} bodies"
-        peer = robotarium(args.robotarium, safety.distance, safety.settings.offset_m, safety.wheel_speed)
+        pid = HeadingPID.from_config(CONFIG, n)
+        targets = poses[:, :2] + rng.uniform(-0.05, 0.05, (n, 2))
+        dt = np.full(n, 1 / 30)
+
+        def tick(c=call, pid=pid, targets=targets, dt=dt) -> None:
+            v, w, _ = pid.step(c[1], targets, dt)
+            v, w, _ = c[0](c[1], v, w, c[4], 0.0)
+            drive.saturate(*drive.wheel_rpm(v, w))
+
+        whole = median_seconds(tick, repeats=200, warmup=5)
+        figure += f"; whole control tick {whole * 1e3:.3f} ms"
+        peer = None
+        if n <= 100:
+            peer = robotarium(args.robotarium, safety.distance, safety.settings.offset_m, safety.wheel_speed)
         if peer is not None:
             dxu, x = np.vstack([v, w]), poses.T.copy()
             theirs = median_seconds(lambda f=peer, d=dxu, s=x: f(d, s), repeats=20, warmup=2)
-            figure += f"; Robotarium's {theirs * 1e3:.2f} ms: ours is {seconds / theirs:.1%} of it"
+            figure += (
+                f"; Robotarium's {theirs * 1e3:.2f} ms: the filter is {seconds / theirs:.1%} of it,"
+                f" the whole tick {whole / theirs:.1%}"
+            )
         rows.append((f"{n} robots", figure))
     report("barrier filter, one control tick (median)", rows)
 

@@ -46,32 +46,52 @@ def _feasible(A, b, m, qx, qy):
 
 @numba.njit(cache=True)
 def nearest_in_polygon(A, b, m, q0x, q0y):
-    """The point of {q : A[:m] q <= b[:m]} nearest (q0x, q0y), and whether there is one."""
+    """The point of {q : A[:m] q <= b[:m]} nearest (q0x, q0y), and whether there is one.
+
+    Where the wish itself is outside, the nearest point lies on an edge: for each line
+    A[k] q = b[k], the others cut it to an interval, and the point of that interval nearest
+    the wish's projection is a candidate; the nearest candidate is the answer (m^2 work)."""
     if _feasible(A, b, m, q0x, q0y):
         return q0x, q0y, True
     best = math.inf
     bx = 0.0
     by = 0.0
     for k in range(m):
-        aa = A[k, 0] * A[k, 0] + A[k, 1] * A[k, 1]
+        ax, ay = A[k, 0], A[k, 1]
+        aa = ax * ax + ay * ay
         if aa < EPS:
             continue
-        t = (A[k, 0] * q0x + A[k, 1] * q0y - b[k]) / aa
-        qx = q0x - t * A[k, 0]
-        qy = q0y - t * A[k, 1]
-        d = (qx - q0x) ** 2 + (qy - q0y) ** 2
-        if d < best and _feasible(A, b, m, qx, qy):
-            best, bx, by = d, qx, qy
-    for k in range(m):
-        for j in range(k + 1, m):
-            det = A[k, 0] * A[j, 1] - A[k, 1] * A[j, 0]
-            if abs(det) < EPS:
+        t0 = (ax * q0x + ay * q0y - b[k]) / aa
+        p0x = q0x - t0 * ax  # the wish projected onto the line
+        p0y = q0y - t0 * ay
+        norm = math.sqrt(aa)
+        dx, dy = -ay / norm, ax / norm  # along the line
+        low, high = -math.inf, math.inf
+        empty = False
+        for j in range(m):
+            if j == k:
                 continue
-            qx = (b[k] * A[j, 1] - A[k, 1] * b[j]) / det
-            qy = (A[k, 0] * b[j] - b[k] * A[j, 0]) / det
-            d = (qx - q0x) ** 2 + (qy - q0y) ** 2
-            if d < best and _feasible(A, b, m, qx, qy):
-                best, bx, by = d, qx, qy
+            rate = A[j, 0] * dx + A[j, 1] * dy
+            room = b[j] - (A[j, 0] * p0x + A[j, 1] * p0y)
+            tolerance = 1e-9 * (1.0 + abs(b[j]))
+            if abs(rate) < EPS:
+                if room < -tolerance:
+                    empty = True
+                    break
+            elif rate > 0.0:
+                high = min(high, (room + tolerance) / rate)
+            else:
+                low = max(low, (room + tolerance) / rate)
+            if low > high:
+                empty = True
+                break
+        if empty:
+            continue
+        t = min(max(0.0, low), high)
+        qx, qy = p0x + t * dx, p0y + t * dy
+        d = (qx - q0x) ** 2 + (qy - q0y) ** 2
+        if d < best:
+            best, bx, by = d, qx, qy
     return bx, by, best < math.inf
 
 
@@ -91,6 +111,34 @@ def _clearance_and_gradient(grid, res, x, y):
     gx = ((g10 - g00) * (1 - ty) + (g11 - g01) * ty) / res
     gy = ((g01 - g00) * (1 - tx) + (g11 - g10) * tx) / res
     return value, gx, gy
+
+
+@numba.njit(cache=True)
+def _grid(px, py, reach):
+    """The robots by cells ``reach`` wide (at most 256 a side): robot ``members[k]`` for k in
+    ``start[cell]:start[cell + 1]``, with each robot's cell column and row. A robot's
+    neighbours within ``reach`` are then in its cell and the eight round it."""
+    n = px.shape[0]
+    x0, y0 = px.min(), py.min()
+    size = max(reach, (px.max() - x0) / 255.0, (py.max() - y0) / 255.0, 1e-9)
+    columns = int((px.max() - x0) / size) + 1
+    rows = int((py.max() - y0) / size) + 1
+    cx = np.empty(n, np.int64)
+    cy = np.empty(n, np.int64)
+    start = np.zeros(columns * rows + 1, np.int64)
+    for i in range(n):
+        cx[i] = min(int((px[i] - x0) / size), columns - 1)
+        cy[i] = min(int((py[i] - y0) / size), rows - 1)
+        start[cy[i] * columns + cx[i] + 1] += 1
+    for cell in range(columns * rows):
+        start[cell + 1] += start[cell]
+    filled = start[:-1].copy()
+    members = np.empty(n, np.int64)
+    for i in range(n):
+        cell = cy[i] * columns + cx[i]
+        members[filled[cell]] = i
+        filled[cell] += 1
+    return start, members, cx, cy, columns, rows
 
 
 @numba.njit(cache=True)
@@ -125,6 +173,10 @@ def barrier_commands(
     for i in range(n):
         px[i] = poses[i, 0] + offset * math.cos(poses[i, 2])
         py[i] = poses[i, 1] + offset * math.sin(poses[i, 2])
+    start, members, cx, cy, columns, rows = _grid(px, py, reach)
+    # no command within the wheels moves a steered point faster than this: a condition that
+    # holds for every such velocity can never bind, and is left out of the polygon
+    fastest = wheel_speed * max(1.0, offset / half_base)
     cap = n + 8
     A = np.empty((cap, 2))
     b = np.empty(cap)
@@ -155,30 +207,37 @@ def barrier_commands(
                 b[m] = wheel_speed
                 pair[m] = False
                 m += 1
-        for j in range(n):
-            if j == i:
-                continue
-            dx = px[i] - px[j]
-            dy = py[i] - py[j]
-            if dx * dx + dy * dy > reach * reach:
-                continue
-            d = distance + margin[i] + margin[j]
-            h = dx * dx + dy * dy - d * d
-            A[m, 0] = -2.0 * dx
-            A[m, 1] = -2.0 * dy
-            if not coordinated:
-                # each robot of a pair keeps half of the pair's condition, as if the other
-                # stood: safe whatever the other does within its own half, zero always allowed
-                b[m] = (0.5 if filtered[j] else 1.0) * gamma * h
-            elif filtered[j] and not solved[j]:
-                # h' = 2 dp . (q_i - q_j) >= -gamma h, with q_j as j went last step (j,
-                # choosing later, keeps the condition exactly, knowing where i goes)
-                b[m] = gamma * h - 2.0 * (dx * q_last[j, 0] + dy * q_last[j, 1])
-            else:
-                # with q_j as j goes this step (zero where it stands)
-                b[m] = gamma * h - 2.0 * (dx * qsx[j] + dy * qsy[j])
-            pair[m] = True
-            m += 1
+        for gy in range(max(cy[i] - 1, 0), min(cy[i] + 2, rows)):
+            for gx in range(max(cx[i] - 1, 0), min(cx[i] + 2, columns)):
+                cell = gy * columns + gx
+                for k in range(start[cell], start[cell + 1]):
+                    j = members[k]
+                    if j == i:
+                        continue
+                    dx = px[i] - px[j]
+                    dy = py[i] - py[j]
+                    if dx * dx + dy * dy > reach * reach:
+                        continue
+                    d = distance + margin[i] + margin[j]
+                    h = dx * dx + dy * dy - d * d
+                    A[m, 0] = -2.0 * dx
+                    A[m, 1] = -2.0 * dy
+                    if not coordinated:
+                        # each robot of a pair keeps half of the pair's condition, as if the
+                        # other stood: safe whatever the other does within its own half, zero
+                        # always allowed
+                        b[m] = (0.5 if filtered[j] else 1.0) * gamma * h
+                    elif filtered[j] and not solved[j]:
+                        # h' = 2 dp . (q_i - q_j) >= -gamma h, with q_j as j went last step (j,
+                        # choosing later, keeps the condition exactly, knowing where i goes)
+                        b[m] = gamma * h - 2.0 * (dx * q_last[j, 0] + dy * q_last[j, 1])
+                    else:
+                        # with q_j as j goes this step (zero where it stands)
+                        b[m] = gamma * h - 2.0 * (dx * qsx[j] + dy * qsy[j])
+                    if b[m] >= 2.0 * math.sqrt(dx * dx + dy * dy) * fastest:
+                        continue  # never binds
+                    pair[m] = True
+                    m += 1
         if clearance.shape[0] > 1:
             value, gx, gy = _clearance_and_gradient(clearance, resolution, poses[i, 0], poses[i, 1])
             h = value - radius - margin[i]
