@@ -23,6 +23,7 @@ from arena.errors import UsageError
 from arena.run_folders import write_text_atomically
 from arena.signals import EXIT_STATUS
 from stack.config.paths import DEFAULT_SCENARIO
+from stack.safety.registry import SAFETY_FILTERS
 
 SUMMARY = "soak.json"
 
@@ -34,6 +35,9 @@ def configure(soak: argparse.ArgumentParser) -> None:
         "--faults", default="default", help="fault profile (configs/faults/: none, default, harsh)"
     )
     add_profile_argument(soak)
+    soak.add_argument(
+        "--safety", choices=SAFETY_FILTERS.names(), help="safety filter (default: from the config)"
+    )
     soak.add_argument("--workers", type=whole(1, 1024), help="episodes at once (default: every core)")
     soak.add_argument("--seed", type=seed, default=0, help="the first episode's seed")
     soak.add_argument(
@@ -61,6 +65,7 @@ def run(args: argparse.Namespace) -> int:
             description=(
                 f"{args.episodes} episodes of {args.scenario} with the {args.faults!r} faults"
                 + (f" and the {args.profile!r} profile" if args.profile else "")
+                + (f", safety {args.safety}" if args.safety else "")
             ),
             cell="soak",
             feedback="camera",
@@ -72,6 +77,7 @@ def run(args: argparse.Namespace) -> int:
             "faults": [args.faults],
             "profile": [args.profile or "none"],
             "control.pid.linear_speed_m_s": [args.speed],
+            **({"safety.filter": [args.safety]} if args.safety else {}),
         },
     )
     try:
@@ -88,7 +94,12 @@ def run(args: argparse.Namespace) -> int:
         profile=args.profile,
         wall_s=time.perf_counter() - started,
     )
-    summary.update(complete=outcome.ended_by == "finished", ended_by=outcome.ended_by, folder=str(out))
+    summary.update(
+        safety=args.safety or config.safety.filter,
+        complete=outcome.ended_by == "finished",
+        ended_by=outcome.ended_by,
+        folder=str(out),
+    )
     summary["passed"] = soak_passed(summary)
     text = json.dumps(summary, indent=2)
     write_text_atomically(out / SUMMARY, text + "\n")

@@ -130,7 +130,7 @@ def test_arena_soak_runs_faulted_episodes_and_prints_one_json_summary(tmp_path, 
         0,
         True,
     )
-    assert summary["stopped_at_end"] == 2 and summary["complete"]
+    assert summary["stopped_at_end"] == 2 and summary["complete"] and summary["safety"] == "circle_rules"
     seen = summary["faults_seen"]
     assert seen["radio_loss"]["frames_lost"] > 0 and seen["frame_drop"]["count"] > 0
     assert seen["battery_sag"]["lowest_read_pct"] < 100.0, "the sag shows in the battery the stack reads"
@@ -138,6 +138,16 @@ def test_arena_soak_runs_faulted_episodes_and_prints_one_json_summary(tmp_path, 
         ["soak", "--episodes", "2", "--workers", "1", "--out", str(out), "--resume", "--no-progress"]
     )
     assert again == 0 and json.loads(capsys.readouterr().out)["episodes"] == 2
+
+
+def test_the_soak_drives_with_the_safety_filter_asked_for(tmp_path, capsys):
+    out = tmp_path / "soak"
+    arguments = ["soak", "--episodes", "1", "--workers", "1", "--safety", "barriers", "--duration", "20"]
+    status = main([*arguments, "--out", str(out), "--no-progress"])
+    summary = json.loads(capsys.readouterr().out)
+    assert status == 0 and summary["safety"] == "barriers" and summary["contacts"] == 0, summary
+    spec = json.loads((out / "spec.json").read_text())
+    assert spec["grid"]["safety.filter"] == ["barriers"]
 
 
 def test_a_crashing_episode_is_counted_and_fails_the_soak(tmp_path, capsys, monkeypatch):
