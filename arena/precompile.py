@@ -74,12 +74,13 @@ def warm_caches() -> None:
     once, with tiny inputs: every registered planner, controller and safety filter (so that a
     new entry is warmed the day it is registered), the map, the physics, the camera and the
     perception."""
+    from envs.observation import state_observations
     from stack.config import load_config
     from stack.control.registry import CONTROLLERS, build_controller
     from stack.messages import Frame
     from stack.occupancy import build_map
     from stack.perception.pipeline import Perception
-    from stack.perception.rays import cast_rays
+    from stack.perception.rays import cast_fleet_rays, cast_rays
     from stack.planning.planner import load_compiled, plan_route
     from stack.planning.registry import PLANNERS
     from stack.planning.visibility import shortest_route
@@ -92,6 +93,12 @@ def warm_caches() -> None:
     occupancy = build_map(wall, width_m=0.2, height_m=0.2, resolution_m=0.01, guard_m=0.02)
     occupancy = occupancy.with_discs([(0.15, 0.15, 0.01)])
     cast_rays(occupancy, np.array([0.05, 0.05]), 0.0, np.linspace(0, 6, 4), 0.1)
+    two = np.array([[0.05, 0.05, 0.0], [0.15, 0.05, 1.0]])
+    ranges = cast_fleet_rays(occupancy, two, np.linspace(0, 6, 4), 0.1, 0.02)
+    state_observations(
+        two, np.zeros((2, 3)), two[:, :2], ranges, max_speed_m_s=0.2, max_turn_rad_s=8.0,
+        diagonal_m=0.3, time_left_fraction=1.0, max_range_m=0.1,
+    )  # fmt: skip
     shortest_route(occupancy, np.array([0.05, 0.05]), np.array([0.15, 0.05]))
     config = load_config("four_robots")
     for planner in PLANNERS.names():

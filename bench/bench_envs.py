@@ -1,6 +1,12 @@
-"""Environment steps per second, single process.
+"""Environment steps per second, single process, each beside its physics alone.
 
 python bench/bench_envs.py
+
+The baseline of each environment is the twin's physics stepping the same bodies as one
+environment step does (``TwinWorld.step(substeps)``: pymunk and the wheels' drive on every
+substep, no observation, no reward, no safety filter), timed in the same run; an
+environment's share is its steps per second over that one's. Bare ``pymunk.Space.step``
+alone (no drive) is printed too.
 """
 
 from __future__ import annotations
@@ -35,6 +41,25 @@ def steps_per_second(env, steps: int, repeats: int = 3) -> float:
     return statistics.median(rates)
 
 
+def physics_steps_per_second(world, substeps: int, steps: int = 2000) -> tuple[float, float]:
+    """(twin physics, bare pymunk) steps per second of an environment's world, ``substeps``
+    physics steps to one environment step."""
+    started = time.perf_counter()
+    for _ in range(steps):
+        world.step(substeps)
+    twin = steps / (time.perf_counter() - started)
+    started = time.perf_counter()
+    for _ in range(steps * substeps):
+        world.space.step(world.step_s)
+    return twin, steps / (time.perf_counter() - started)
+
+
+def multi_physics(scenario: str) -> tuple[float, float]:
+    env = multi_navigate_v0.parallel_env(scenario=scenario, end_on_contact=False)
+    env.reset(seed=0)
+    return physics_steps_per_second(env.world, env.substeps)
+
+
 def multi_steps_per_second(
     monitor: bool, steps: int = 3000, scenario: str = "four_robots", safety: str | None = None
 ) -> float:
@@ -52,36 +77,46 @@ def multi_steps_per_second(
 
 
 def main() -> None:
+    navigate = NavigateEnv()
+    navigate.reset(seed=0)
+    physics, bare = physics_steps_per_second(navigate.world, navigate.substeps)
     rows = [
         (
-            "Navigate, state observations (16 rays), episodes reset as they end",
-            f"{steps_per_second(NavigateEnv(), 5000):,.0f} steps/s",
-        ),
-        (
-            "Navigate, state observations, no early ends",
-            f"{steps_per_second(NavigateEnv(end_on_contact=False), 5000):,.0f} steps/s",
-        ),
-        (
-            "Navigate, camera observations (96 x 64)",
-            f"{steps_per_second(NavigateEnv(observation='camera'), 600):,.0f} steps/s",
-        ),
-    ]
-    rows.append(
-        ("MultiNavigate, 4 agents, state observations", f"{multi_steps_per_second(False):,.0f} steps/s")
-    )
-    rows.append(
-        (
-            "MultiNavigate, 4 agents, collision monitor in the loop",
-            f"{multi_steps_per_second(True):,.0f} steps/s",
+            f"Navigate's physics alone ({navigate.substeps} substeps)",
+            f"{physics:,.0f} steps/s (bare pymunk {bare:,.0f})",
         )
-    )
-    for monitor, safety, label in (
-        (False, None, "no safety filter"),
-        (True, "circle_rules", "the circle rules"),
-        (True, "barriers", "the barriers"),
+    ]
+    for label, env, steps in (
+        ("Navigate, state observations (16 rays), episodes reset as they end", NavigateEnv(), 5000),
+        ("Navigate, state observations, no early ends", NavigateEnv(end_on_contact=False), 5000),
+        ("Navigate, camera observations (96 x 64)", NavigateEnv(observation="camera"), 1000),
     ):
-        rate16 = multi_steps_per_second(monitor, 1000, "antipodal_16", safety)
-        rows.append((f"MultiNavigate, 16 agents (antipodal_16), {label}", f"{rate16:,.0f} steps/s"))
+        rate = steps_per_second(env, steps)
+        rows.append((label, f"{rate:,.0f} steps/s = {rate / physics:.2f} of its physics"))
+    for agents, scenario, steps in (
+        (4, "four_robots", 3000),
+        (16, "antipodal_16", 1000),
+        (50, "antipodal_50", 300),
+    ):
+        physics, bare = multi_physics(scenario)
+        rows.append(
+            (
+                f"MultiNavigate {agents} agents' physics alone",
+                f"{physics:,.0f} steps/s (bare pymunk {bare:,.0f})",
+            )
+        )
+        for monitor, safety, label in (
+            (False, None, "no safety filter"),
+            (True, "circle_rules", "the circle rules"),
+            (True, "barriers", "the barriers"),
+        ):
+            rate = multi_steps_per_second(monitor, steps, scenario, safety)
+            rows.append(
+                (
+                    f"MultiNavigate, {agents} agents ({scenario}), {label}",
+                    f"{rate:,.0f} steps/s = {rate / physics:.2f} of its physics",
+                )
+            )
     rate, outcomes = success_rate(episodes=100)
     rows.append(
         (

@@ -30,12 +30,12 @@ from pettingzoo import ParallelEnv
 
 from envs.episode import EpisodeLog
 from envs.navigate import NavigateEnv, random_obstacles
-from envs.observation import state_observation
+from envs.observation import state_observations
 from stack.config import config_from_dict
 from stack.geometry import obstacle_outline
 from stack.kinematics import DiffDrive
 from stack.occupancy import build_map, robot_radius_m
-from stack.perception.rays import cast_rays
+from stack.perception.rays import cast_fleet_rays
 from stack.safety.base import SafetyFilter
 from stack.safety.registry import build_safety_filter
 from twin.physics import TwinWorld
@@ -153,9 +153,11 @@ class MultiNavigateEnv(ParallelEnv):
         self._contacts_seen = 0
         self._index = {rid: k for k, rid in enumerate(self.ids)}
         poses = self.world.poses()
+        self._rows = np.arange(len(self.ids))
         self._distance = np.linalg.norm(poses[:, :2] - self.goals, axis=1)
         self._log = EpisodeLog(len(self.ids))
-        observations = {a: self._observe(k, poses) for k, a in enumerate(self.possible_agents)}
+        seen = self._observe(poses)
+        observations = {a: seen[k] for k, a in enumerate(self.possible_agents)}
         return observations, {a: self._info(k, False) for k, a in enumerate(self.possible_agents)}
 
     def step(self, actions: dict[str, np.ndarray]):
@@ -163,17 +165,18 @@ class MultiNavigateEnv(ParallelEnv):
             raise RuntimeError("MultiNavigate.step before reset")
         poses = self.world.poses()
         n = len(self.ids)
-        active = np.array([a in self.agents for a in self.possible_agents])
-        v, w = np.zeros(n), np.zeros(n)
+        running = set(self.agents)
+        active = np.array([a in running for a in self.possible_agents])
+        wished = np.zeros((n, 2))
         for k, agent in enumerate(self.possible_agents):
             if active[k] and agent in actions:
-                a = np.clip(np.asarray(actions[agent], dtype=np.float64).reshape(2), -1.0, 1.0)
-                v[k], w[k] = a[0] * self.drive.max_speed_m_s, a[1] * self.max_w
+                wished[k] = np.asarray(actions[agent], dtype=np.float64).reshape(2)
+        np.clip(wished, -1.0, 1.0, out=wished)
+        v, w = wished[:, 0] * self.drive.max_speed_m_s, wished[:, 1] * self.max_w
         if self.monitor is not None:
             v, w, _ = self.monitor(poses, v, w, active, self.world.time_s)
         left, right = self.drive.saturate(*self.drive.wheel_rpm(v, w))
-        for k, rid in enumerate(self.ids):
-            self.world.command_wheels(rid, float(left[k]), float(right[k]))
+        self.world.command_fleet(self._rows, left, right)
         self._log.add(
             self.world.time_s,
             poses,
@@ -192,22 +195,22 @@ class MultiNavigateEnv(ParallelEnv):
         self._contacts_seen = len(self.world.contacts)
         self._contacts += new_contacts
         dt = self.substeps * self.world.step_s
-        observations, rewards, terminations, truncations, infos = {}, {}, {}, {}, {}
+        seen = self._observe(poses, velocities)
         out_of_time = self.world.time_s >= self.time_limit_s - 1e-9
+        reached = distance <= self.goal_tolerance_m
+        reward = 10.0 * (self._distance - distance) - dt - 5.0 * new_contacts + 10.0 * reached
+        ended = reached | (self.end_on_contact & (new_contacts > 0))
+        cut = ~ended & out_of_time
+        self._distance = distance  # before the infos: they report where each robot is now
+        observations, rewards, terminations, truncations, infos = {}, {}, {}, {}, {}
         for k, agent in enumerate(self.possible_agents):
-            if agent not in self.agents:
+            if agent not in running:
                 continue
-            reached = bool(distance[k] <= self.goal_tolerance_m)
-            rewards[agent] = float(
-                10.0 * (self._distance[k] - distance[k]) - dt - 5.0 * new_contacts[k] + 10.0 * reached
-            )
-            terminations[agent] = reached or (self.end_on_contact and new_contacts[k] > 0)
-            truncations[agent] = not terminations[agent] and out_of_time
-            observations[agent] = self._observe(k, poses, velocities)
-            infos[agent] = self._info(k, reached)
-        self._distance = distance
-        for k, agent in enumerate(self.possible_agents):
-            if agent in terminations and (terminations[agent] or truncations[agent]):
+            observations[agent] = seen[k]
+            rewards[agent] = float(reward[k])
+            terminations[agent], truncations[agent] = bool(ended[k]), bool(cut[k])
+            infos[agent] = self._info(k, bool(reached[k]))
+            if ended[k] or cut[k]:
                 infos[agent]["figures"] = self._log.figures(k, self.goals[k], self.world.time_s, poses[k])
         self.agents = [a for a in self.agents if not (terminations[a] or truncations[a])]
         return observations, rewards, terminations, truncations, infos
@@ -219,17 +222,13 @@ class MultiNavigateEnv(ParallelEnv):
             "is_success": reached,
         }
 
-    def _observe(self, k: int, poses: np.ndarray, velocities: np.ndarray | None = None) -> np.ndarray:
-        pose = poses[k]
-        rays = cast_rays(self.map, pose[:2], pose[2], self._angles, self.max_range_m)
-        others = np.delete(poses[:, :2], k, axis=0)
-        if len(others):
-            hits = _ray_circles(pose[:2], pose[2] + self._angles, others, robot_radius_m(self.config))
-            rays = np.minimum(rays, hits)
-        return state_observation(
-            pose,
-            (self.world.velocities() if velocities is None else velocities)[k],
-            self.goals[k],
+    def _observe(self, poses: np.ndarray, velocities: np.ndarray | None = None) -> np.ndarray:
+        """(N, 6 + R): every agent's observation, the other robots stopping its rays too."""
+        rays = cast_fleet_rays(self.map, poses, self._angles, self.max_range_m, robot_radius_m(self.config))
+        return state_observations(
+            poses,
+            self.world.velocities() if velocities is None else velocities,
+            self.goals,
             rays,
             max_speed_m_s=self.drive.max_speed_m_s,
             max_turn_rad_s=self.max_w,
@@ -248,15 +247,3 @@ class MultiNavigateEnv(ParallelEnv):
 
     def close(self) -> None:
         self._world = None
-
-
-def _ray_circles(origin: np.ndarray, angles: np.ndarray, centres: np.ndarray, radius: float) -> np.ndarray:
-    """Distance along each ray to the first of the circles, inf when none is hit."""
-    d = np.column_stack([np.cos(angles), np.sin(angles)])  # (R, 2)
-    oc = centres - origin  # (C, 2)
-    along = d @ oc.T  # (R, C)
-    perp2 = (oc**2).sum(axis=1)[None, :] - along**2
-    hit = (along > 0) & (perp2 <= radius**2)
-    t = along - np.sqrt(np.maximum(radius**2 - perp2, 0.0))
-    t = np.where(hit, np.maximum(t, 0.0), np.inf)
-    return t.min(axis=1)

@@ -53,7 +53,7 @@ import numpy as np
 from gymnasium import spaces
 
 from envs.episode import EpisodeLog
-from envs.observation import state_observation
+from envs.observation import observation_camera, state_observations
 from stack.config import ArenaConfig, ConfigError, config_from_dict, load_config
 from stack.geometry import obstacle_outline
 from stack.kinematics import DiffDrive
@@ -122,6 +122,9 @@ class NavigateEnv(gym.Env):
         self._ray_buffer = np.empty(n_rays)
         self._world: TwinWorld | None = None
         self._camera: SyntheticCamera | None = None
+        """The full camera, for render()."""
+        self._eye: SyntheticCamera | None = None
+        """The small camera of camera observations."""
 
     # ---------------------------------------------------------------- set-up
     @staticmethod
@@ -179,10 +182,13 @@ class NavigateEnv(gym.Env):
             resolution_m=0.004,
             guard_m=0.0,
         )
-        self._camera = None
+        self._camera = self._eye = None
         self.t_s = 0.0
         self._contacts = 0
-        self._distance = float(np.linalg.norm(self.world.poses()[0, :2] - self.goal))
+        self._poses = self.world.poses()
+        self._robot_id = int(self.world.ids[0])
+        self._diagonal_m = math.hypot(self.config.table.width_m, self.config.table.height_m)
+        self._distance = float(np.linalg.norm(self._poses[0, :2] - self.goal))
         self._log = EpisodeLog(1)
         return self._observe(), self._info()
 
@@ -197,16 +203,17 @@ class NavigateEnv(gym.Env):
             )
         else:
             left, right = a * self.drive.max_wheel_rpm
-        self.world.command_wheels(int(self.world.ids[0]), float(left), float(right))
-        self._log.add(
-            self.t_s, self.world.poses(), np.array([left, right]), self.drive.body_velocity(left, right)
-        )
-        self.world.step(self.substeps)
-        self.t_s = self.world.time_s
-        distance = float(np.linalg.norm(self.world.poses()[0, :2] - self.goal))
-        new_contacts = len(self.world.contacts) - self._contacts
-        self._contacts = len(self.world.contacts)
-        dt = self.substeps * self.world.step_s
+        left, right = float(left), float(right)
+        world = self.world
+        world.command_wheels(self._robot_id, left, right)
+        self._log.add(self.t_s, self._poses, np.array([left, right]), self.drive.body_velocity(left, right))
+        world.step(self.substeps)
+        self.t_s = world.time_s
+        self._poses = poses = world.poses()  # once a step: the log, the reward, the observation
+        distance = math.hypot(poses[0, 0] - self.goal[0], poses[0, 1] - self.goal[1])
+        new_contacts = len(world.contacts) - self._contacts
+        self._contacts = len(world.contacts)
+        dt = self.substeps * world.step_s
         reward = 10.0 * (self._distance - distance) - dt - 5.0 * new_contacts
         self._distance = distance
         reached = distance <= self.goal_tolerance_m
@@ -216,7 +223,7 @@ class NavigateEnv(gym.Env):
         truncated = not terminated and self.t_s >= self.time_limit_s - 1e-9
         info = self._info(reached)
         if terminated or truncated:
-            info["figures"] = self._log.figures(0, self.goal, self.t_s, self.world.poses()[0])
+            info["figures"] = self._log.figures(0, self.goal, self.t_s, poses[0])
         return self._observe(), float(reward), terminated, truncated, info
 
     def _info(self, reached: bool = False) -> dict[str, Any]:
@@ -230,21 +237,23 @@ class NavigateEnv(gym.Env):
     # ------------------------------------------------------------- observing
     def _observe(self) -> np.ndarray:
         if self.observation_kind == "camera":
-            w, h = self.camera_size
-            frame = self._frame()
-            return cv2.resize(frame, (w, h), interpolation=cv2.INTER_AREA)
-        pose = self.world.poses()[0]
-        return state_observation(
-            pose,
-            self.world.velocities()[0],
-            self.goal,
-            self.ranges(pose[:2], pose[2]),
+            if self._eye is None:
+                small = observation_camera(self.config, self.camera_size)
+                self._eye = SyntheticCamera(small, [int(i) for i in self.world.ids], self.np_random)
+            frame = self._rgb(self._eye.render(self._poses, self.world.velocities()))
+            return cv2.resize(frame, self.camera_size, interpolation=cv2.INTER_AREA)
+        pose = self._poses[0]
+        return state_observations(
+            self._poses,
+            self.world.velocities(),
+            self.goal[None, :],
+            self.ranges(pose[:2], pose[2])[None, :],
             max_speed_m_s=self.drive.max_speed_m_s,
             max_turn_rad_s=self.max_w,
-            diagonal_m=math.hypot(self.config.table.width_m, self.config.table.height_m),
+            diagonal_m=self._diagonal_m,
             time_left_fraction=1.0 - self.t_s / self.time_limit_s,
             max_range_m=self.max_range_m,
-        )
+        )[0]
 
     def ranges(self, point: np.ndarray, heading: float) -> np.ndarray:
         """Distances [m] along the rays to the nearest obstacle or edge, capped at max_range_m."""
@@ -253,7 +262,10 @@ class NavigateEnv(gym.Env):
     def _frame(self) -> np.ndarray:
         if self._camera is None:
             self._camera = SyntheticCamera(self.config, [int(i) for i in self.world.ids], self.np_random)
-        image = self._camera.render(self.world.poses(), self.world.velocities())
+        return self._rgb(self._camera.render(self.world.poses(), self.world.velocities()))
+
+    @staticmethod
+    def _rgb(image: np.ndarray) -> np.ndarray:
         return (
             cv2.cvtColor(image, cv2.COLOR_GRAY2RGB)
             if image.ndim == 2

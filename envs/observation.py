@@ -3,16 +3,42 @@
 from __future__ import annotations
 
 import math
+from typing import TYPE_CHECKING
 
+import numba
 import numpy as np
 
-from stack.geometry import wrap_angle
+if TYPE_CHECKING:
+    from stack.config.schema import ArenaConfig
+
+OVERSAMPLE = 2
+"""A camera observation is rendered at this many times its size, then averaged down."""
 
 
-def state_observation(
-    pose: np.ndarray,
-    velocity: np.ndarray,
-    goal: np.ndarray,
+def observation_camera(config: ArenaConfig, size: tuple[int, int]) -> ArenaConfig:
+    """The config with its camera scaled to frames ``OVERSAMPLE`` times ``size`` (w, h) wide,
+    framing the table as the full camera does: a 96 x 64 observation averaged down from
+    192 x 128 looks as one averaged down from 1280 x 720 does, at a fraction of the work."""
+    camera = config.camera
+    scale = OVERSAMPLE * size[0] / camera.width_px
+    update: dict[str, object] = {
+        "width_px": OVERSAMPLE * size[0],
+        "height_px": max(round(camera.height_px * scale), 1),
+        "px_per_m": camera.px_per_m * scale,
+    }
+    for name in ("fx", "fy"):
+        if getattr(camera, name) is not None:
+            update[name] = getattr(camera, name) * scale
+    for name in ("cx", "cy"):  # pixel centres at integers: the origin moves with the scale
+        if getattr(camera, name) is not None:
+            update[name] = (getattr(camera, name) + 0.5) * scale - 0.5
+    return config.model_copy(update={"camera": camera.model_copy(update=update)})
+
+
+def state_observations(
+    poses: np.ndarray,
+    velocities: np.ndarray,
+    goals: np.ndarray,
     ranges_m: np.ndarray,
     *,
     max_speed_m_s: float,
@@ -21,21 +47,37 @@ def state_observation(
     time_left_fraction: float,
     max_range_m: float,
 ) -> np.ndarray:
-    """[goal distance / diagonal, sin and cos of the goal's bearing, v, w, time left (-1..1),
-    ranges / max range], float32 in [-1, 1]."""
-    x, y, heading = pose
-    vx, vy, w = velocity
-    v = vx * math.cos(heading) + vy * math.sin(heading)
-    dx, dy = goal[0] - x, goal[1] - y
-    bearing = wrap_angle(math.atan2(dy, dx) - heading)
-    head = [
-        min(math.hypot(dx, dy) / diagonal_m, 1.0),
-        math.sin(bearing),
-        math.cos(bearing),
-        float(np.clip(v / max_speed_m_s, -1, 1)),
-        float(np.clip(w / max_turn_rad_s, -1, 1)),
-        max(time_left_fraction, 0.0) * 2 - 1,
-    ]
-    return np.concatenate(
-        [np.asarray(head, np.float32), (np.asarray(ranges_m) / max_range_m).astype(np.float32)]
+    """Per robot of (N, 3) poses and velocities, (N, 2) goals and (N, R) ranges: [goal distance
+    / diagonal, sin and cos of the goal's bearing, v, w, time left (-1..1), ranges / max
+    range], (N, 6 + R) float32 in [-1, 1]."""
+    out = np.empty((len(poses), 6 + ranges_m.shape[1]), np.float32)
+    return _observe(
+        np.ascontiguousarray(poses, dtype=np.float64),
+        np.ascontiguousarray(velocities, dtype=np.float64),
+        np.ascontiguousarray(goals, dtype=np.float64),
+        np.ascontiguousarray(ranges_m, dtype=np.float64),
+        max_speed_m_s,
+        max_turn_rad_s,
+        diagonal_m,
+        time_left_fraction,
+        max_range_m,
+        out,
     )
+
+
+@numba.njit(cache=True)
+def _observe(poses, velocities, goals, ranges, max_speed, max_turn, diagonal, time_left, max_range, out):
+    for i in range(poses.shape[0]):
+        heading = poses[i, 2]
+        v = velocities[i, 0] * math.cos(heading) + velocities[i, 1] * math.sin(heading)
+        dx, dy = goals[i, 0] - poses[i, 0], goals[i, 1] - poses[i, 1]
+        bearing = math.atan2(dy, dx) - heading  # only its sine and cosine are kept: no wrapping
+        out[i, 0] = min(math.hypot(dx, dy) / diagonal, 1.0)
+        out[i, 1] = math.sin(bearing)
+        out[i, 2] = math.cos(bearing)
+        out[i, 3] = min(max(v / max_speed, -1.0), 1.0)
+        out[i, 4] = min(max(velocities[i, 2] / max_turn, -1.0), 1.0)
+        out[i, 5] = max(time_left, 0.0) * 2 - 1
+        for k in range(ranges.shape[1]):
+            out[i, 6 + k] = ranges[i, k] / max_range
+    return out

@@ -43,6 +43,22 @@ _VEL = _LAYOUT[pb.BodyFields.VELOCITY][0]
 _ANGVEL = _LAYOUT[pb.BodyFields.ANGULAR_VELOCITY][0]
 _STRIDE = _LAYOUT.float_stride
 assert _VEL + 2 == _ANGVEL, "velocity and angular velocity must be adjacent in pymunk's batch layout"
+_STATE = _FIELDS | pb.BodyFields.POSITION
+"""What :meth:`TwinWorld._state` reads of every body at once."""
+_STATE_LAYOUT = pb.get_body_layout(_STATE)
+_STATE_STRIDE = _STATE_LAYOUT.float_stride
+_POSITION = _STATE_LAYOUT[pb.BodyFields.POSITION][0]
+_STATE_COLUMNS = np.array(
+    [
+        _POSITION,
+        _POSITION + 1,
+        _STATE_LAYOUT[pb.BodyFields.ANGLE][0],
+        _STATE_LAYOUT[pb.BodyFields.VELOCITY][0],
+        _STATE_LAYOUT[pb.BodyFields.VELOCITY][0] + 1,
+        _STATE_LAYOUT[pb.BodyFields.ANGULAR_VELOCITY][0],
+    ]
+)
+"""x, y, angle, vx, vy, angular rate."""
 
 
 class TwinWorld:
@@ -102,6 +118,7 @@ class TwinWorld:
         self._radius_ratio = self.build.wheel_radius_m / self.drive.wheel_radius_m
 
         self._buffer = pb.Buffer()
+        self._state_buffer = pb.Buffer()
         self._robot_rows, self._control_rows = self._batch_rows()
         r, base = self.drive.wheel_radius_m, self.drive.wheel_base_m
         half_step = self.step_s / 2
@@ -215,21 +232,22 @@ class TwinWorld:
             raise KeyError(f"no robot with id {robot_id} in the twin") from None
 
     def command_wheels(self, robot_id: int, left_rpm: float, right_rpm: float) -> None:
-        """A wheel command reached robot ``robot_id``: new setpoint, watchdog fed.
+        """A wheel command reached robot ``robot_id``: new setpoint, watchdog fed."""
+        self.command_fleet(np.array([self.index(robot_id)]), np.array([left_rpm]), np.array([right_rpm]))
 
-        The on-board loop cannot exceed the motor limit, so the setpoint is
-        clipped to it wheel by wheel, as the firmware does; a setpoint inside the
-        motor's dead band does not turn the wheel.
+    def command_fleet(self, rows: np.ndarray, left_rpm: np.ndarray, right_rpm: np.ndarray) -> None:
+        """Wheel commands reached the robots at ``rows`` (indices into :attr:`ids`) at once: new
+        setpoints, watchdogs fed.
+
+        The on-board loop cannot exceed the motor limit, so each setpoint is clipped to it
+        wheel by wheel, as the firmware does; a setpoint inside the motor's dead band does
+        not turn the wheel.
         """
-        i = self.index(robot_id)
         limit, dead = self.drive.max_wheel_rpm, self.config.robot.motor_dead_band_rpm
-        scale = self.motor_scale[i]
-        gain_left, gain_right = self.build.motor_gain[i]
-        self.wheel_target_rpm[i] = (
-            0.0 if abs(left_rpm) < dead else scale * gain_left * min(max(left_rpm, -limit), limit),
-            0.0 if abs(right_rpm) < dead else scale * gain_right * min(max(right_rpm, -limit), limit),
-        )
-        self.last_command_s[i] = self.time_s
+        wanted = np.column_stack([left_rpm, right_rpm])
+        target = self.motor_scale[rows, None] * self.build.motor_gain[rows] * np.clip(wanted, -limit, limit)
+        self.wheel_target_rpm[rows] = np.where(np.abs(wanted) < dead, 0.0, target)
+        self.last_command_s[rows] = self.time_s
         self._watchdog_due_s = float(self.last_command_s.min()) + self.config.robot.firmware_watchdog_s
 
     def sag_batteries(self, sag: dict[int, float]) -> None:
@@ -241,22 +259,23 @@ class TwinWorld:
             self.motor_scale[i] = 1.0 - fraction
             self.battery.sag[i] = fraction
 
+    def _state(self) -> np.ndarray:
+        """(N, 6): every robot's x, y, angle (unwrapped), vx, vy, angular rate, in one read."""
+        buffer = self._state_buffer
+        buffer.clear()
+        pb.get_space_bodies(self.space, _STATE, buffer)
+        table = np.frombuffer(buffer.float_buf(), dtype=np.float64).reshape(-1, _STATE_STRIDE)
+        return table[np.ix_(self._robot_rows, _STATE_COLUMNS)]
+
     def poses(self) -> np.ndarray:
         """Ground-truth poses, (N, 3) of x [m], y [m], heading [rad] wrapped to (-pi, pi]."""
-        out = np.empty((self.n_robots, 3))
-        for i, body in enumerate(self._bodies):
-            x, y = body.position
-            out[i] = x, y, body.angle
+        out = self._state()[:, :3]
         out[:, 2] = wrap_angle(out[:, 2])
         return out
 
     def velocities(self) -> np.ndarray:
         """Ground-truth velocities, (N, 3) of vx, vy [m/s] and angular rate [rad/s]."""
-        out = np.empty((self.n_robots, 3))
-        for i, body in enumerate(self._bodies):
-            vx, vy = body.velocity
-            out[i] = vx, vy, body.angular_velocity
-        return out
+        return self._state()[:, 3:]
 
     def step(self, n: int = 1) -> None:
         """Advance the physics by ``n`` fixed steps."""

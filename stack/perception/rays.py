@@ -33,6 +33,52 @@ def _cast(x, y, heading, angles, clearance, res, max_range, out):
     return out
 
 
+@numba.njit(cache=True)
+def _cast_fleet(poses, angles, clearance, res, max_range, radius, out):
+    n = poses.shape[0]
+    r2 = radius * radius
+    for i in range(n):
+        x, y, heading = poses[i, 0], poses[i, 1], poses[i, 2]
+        _cast(x, y, heading, angles, clearance, res, max_range, out[i])
+        for k in range(angles.shape[0]):
+            dx = math.cos(heading + angles[k])
+            dy = math.sin(heading + angles[k])
+            best = out[i, k]
+            for j in range(n):
+                if j == i:
+                    continue
+                ox, oy = poses[j, 0] - x, poses[j, 1] - y
+                along = dx * ox + dy * oy
+                perp2 = ox * ox + oy * oy - along * along
+                if along <= 0.0 or perp2 > r2:
+                    continue
+                best = min(best, max(along - math.sqrt(max(r2 - perp2, 0.0)), 0.0))
+            out[i, k] = best
+    return out
+
+
+def cast_fleet_rays(
+    occupancy: OccupancyMap,
+    poses: np.ndarray,
+    angles_rad: np.ndarray,
+    max_range_m: float,
+    robot_radius_m: float,
+    out: np.ndarray | None = None,
+) -> np.ndarray:
+    """(N, R) range readings of every robot of (N, 3) poses, as :func:`cast_rays` reads them,
+    each also stopped by the other robots' circles of ``robot_radius_m``."""
+    result = np.empty((len(poses), len(angles_rad))) if out is None else out
+    return _cast_fleet(
+        np.ascontiguousarray(poses, dtype=np.float64),
+        np.asarray(angles_rad, dtype=np.float64),
+        occupancy.clearance_m,
+        occupancy.resolution_m,
+        float(max_range_m),
+        float(robot_radius_m),
+        result,
+    )
+
+
 def cast_rays(
     occupancy: OccupancyMap,
     point_m: np.ndarray,

@@ -101,6 +101,14 @@ def test_other_robots_show_in_the_range_readings():
     assert ahead == pytest.approx(0.6 - 0.06 * math.sqrt(0.5), abs=0.005)
 
 
+def test_each_agents_info_says_how_far_it_is_now():
+    env = multi_navigate_v0.parallel_env(scenario=TWO)
+    env.reset(seed=0)
+    _, _, _, _, infos = env.step({agent: np.array([1.0, 0.0], np.float32) for agent in env.agents})
+    now = np.linalg.norm(env.world.poses()[:, :2] - env.goals, axis=1)
+    assert [infos[agent]["distance_m"] for agent in env.possible_agents] == pytest.approx(now)
+
+
 def test_unknown_scenario_is_refused():
     with pytest.raises(ValueError, match="unknown scenario 'nowhere'"):
         multi_navigate_v0.parallel_env(scenario="nowhere")

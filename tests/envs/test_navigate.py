@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 import warnings
 
+import cv2
 import gymnasium as gym
 import numpy as np
 import pytest
@@ -154,6 +155,15 @@ def test_async_vector_env_with_two_workers_runs():
         assert obs.shape == (2, 22) and reward.shape == (2,)
     finally:
         vector.close()
+
+
+def test_a_camera_observation_is_the_full_frame_averaged_down():
+    """Rendered small (twice its size) for speed, it looks as the full camera's frame does."""
+    env = NavigateEnv(observation="camera", render_mode="rgb_array")
+    observation, _ = env.reset(seed=0)
+    full = cv2.resize(env.render(), (96, 64), interpolation=cv2.INTER_AREA)
+    difference = np.abs(observation.astype(int) - full.astype(int))
+    assert observation.shape == (64, 96, 3) and difference.mean() < 1.0 and np.median(difference) == 0
 
 
 def test_render_gives_the_camera_frame():

@@ -52,6 +52,22 @@ def test_setpoints_saturate_at_the_motor_limit(make_config):
     np.testing.assert_allclose(world.wheel_rpm[0], [150.0, -150.0])
 
 
+def test_commanding_the_fleet_at_once_sets_what_one_command_at_a_time_does(make_config):
+    robots = [{"id": k + 1, "start_xy_m": [0.2 + 0.2 * k, 0.4]} for k in range(4)]
+    config = make_config(robots=robots, robot={"motor_dead_band_rpm": 5.0, "motor_gain_spread": 0.1})
+    left, right = np.array([400.0, 3.0, -60.0, 20.0]), np.array([-400.0, 80.0, -2.0, 150.0])
+    one_by_one, at_once = (
+        TwinWorld(config, rng=np.random.default_rng(1)),
+        TwinWorld(config, rng=np.random.default_rng(1)),
+    )
+    for k in range(4):
+        one_by_one.command_wheels(k + 1, left[k], right[k])
+    at_once.command_fleet(np.arange(4), left, right)
+    np.testing.assert_array_equal(at_once.wheel_target_rpm, one_by_one.wheel_target_rpm)
+    assert at_once.wheel_target_rpm[1, 0] == 0.0 and at_once.wheel_target_rpm[2, 1] == 0.0  # dead band
+    assert np.abs(at_once.wheel_target_rpm).max() <= 150.0 * 1.1
+
+
 def test_wheel_speed_step_response_is_first_order(make_config):
     tau = 0.05
     config = make_config(robots=[START], robot={"motor_time_constant_s": tau})
