@@ -2,6 +2,7 @@
 
     python bench/bench_perception.py          # everything
     python bench/bench_perception.py --lens   # the lens section alone
+    python bench/bench_perception.py --swarm  # the swarms alone (16, 50 and 100 robots)
 
 Frames come from the twin (four_robots, with noise, blur, lighting falloff and
 a slight tilt); the plain OpenCV pipeline (ArucoDetector with default
@@ -13,6 +14,7 @@ motion blur, MJPEG), perception told the lens, beside the perfect camera.
 
 from __future__ import annotations
 
+import math
 import statistics
 import sys
 import time
@@ -248,12 +250,63 @@ def lens() -> None:
     )
 
 
+def swarm() -> None:
+    """The antipodal swarms' frames (1280 x 720, 2560 x 1600, 2880 x 2880 px; 16, 50 and 100
+    robot markers): our perception from scratch and tracking beside OpenCV's plain detector
+    on the same frames, and how many robots each finds, and how far from the truth."""
+    rows = []
+    for n in (16, 50, 100):
+        config = load_config(f"antipodal_{n}")
+        backend = TwinBackend(config, seed=1)
+        ids = [int(i) for i in backend.world.ids]
+        pattern = WanderPattern.seeded(ids, config.robot.max_wheel_rpm, np.random.default_rng(1))
+        sample = []
+        while len(sample) < 20:  # the robots wandering, so tracking sees them move
+            frame = backend.camera.read()
+            backend.radio.send_wheels(pattern.commands(backend.clock.now()))
+            if frame is not None:
+                sample.append(frame)
+                truth = backend.world.poses()
+        detector = cv2.aruco.ArucoDetector(cv2.aruco.getPredefinedDictionary(cv2.aruco.DICT_ARUCO_ORIGINAL))
+        plain_ms = per_frame_ms(lambda f, d=detector: d.detectMarkers(f.image), sample, repeats=1)
+        corners, ids, _ = detector.detectMarkers(sample[-1].image)
+        plain_found = 0 if ids is None else len(set(ids.ravel()) - set(config.markers.reference_ids))
+        scratch = Perception(config, track=False)
+        scratch_ms = per_frame_ms(lambda f, p=scratch: p.process(f, obstacles=False), sample, repeats=1)
+        tracking = Perception(config, track=True)
+        times = []
+        for frame in sample:
+            started = time.perf_counter()
+            seen = tracking.process(frame, obstacles=False)
+            times.append(time.perf_counter() - started)
+        track_ms = statistics.median(times) * 1e3
+        errors = [
+            math.hypot(seen.robots[rid].x_m - truth[k, 0], seen.robots[rid].y_m - truth[k, 1])
+            for k, rid in enumerate(backend.world.ids)
+            if rid in seen.robots
+        ]
+        rows.append(
+            (
+                f"{n} robots, {config.camera.width_px} x {config.camera.height_px} px",
+                f"plain detector {plain_ms:.1f} ms ({plain_found} robots); ours from scratch "
+                f"{scratch_ms:.1f} ms = {scratch_ms / plain_ms:.2f}x, tracking {track_ms:.1f} ms"
+                f" = {track_ms / plain_ms:.2f}x ({len(seen.robots)} robots, worst "
+                f"{max(errors) * 1000:.2f} mm off)",
+            )
+        )
+    report("perception of the swarms (median ms per frame; poses only, robots wandering)", rows)
+
+
 def main() -> None:
     if "--lens" in sys.argv:
         lens()
         return
+    if "--swarm" in sys.argv:
+        swarm()
+        return
     quality()
     lens()
+    swarm()
     map_rebuild()
     config = hard_config()
     sample = frames(config, 120)
