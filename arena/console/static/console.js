@@ -19,7 +19,7 @@ let layerStale = true;
 let ctx = screen;
 const ui = {
   hello: null, state: null, image: null, routes: {}, tree: null, tracks: {}, crossings: [],
-  start: null, goal: null, box: null, plotted: new Set(),
+  start: null, goal: null, box: null, plotted: new Set(), pinned: new Set(),
 };
 // what a test or a benchmark reads: frames shown, frame latencies [ms]
 window.consoleStats = { frames: 0, latencies: [], replies: [], states: 0 };
@@ -176,6 +176,8 @@ function setUp(hello) {
   ui.plotted.clear();
   for (const rid of hello.plots ?? []) showPlot(rid, `/plots/${rid}.png?v=${Date.now()}`);
   $("robots").querySelector("tbody").innerHTML = "";
+  $("fleet-tiles").innerHTML = "";
+  ui.pinned.clear();
   listCrossings();
   if (hello.error) say(hello.error, true);
   restyle();
@@ -388,13 +390,63 @@ function showStale(age) {
   }
 }
 
+const COMPACT = 16;
+/* Past this many robots the motion section is compact: a tile per robot (its state in
+   colour, its pose and hold in the tooltip) and the table lists only the robots pinned by a
+   click and those that failed, so a swarm of a hundred stays readable and cheap to draw. */
+
+function updateFleet(robots) {
+  const compact = robots.length > COMPACT;
+  $("fleet").hidden = !compact;
+  if (!compact) return;
+  const tiles = $("fleet-tiles");
+  const counts = {};
+  for (const robot of robots) {
+    counts[robot.state] = (counts[robot.state] ?? 0) + 1;
+    let tile = tiles.querySelector(`span[data-robot="${robot.id}"]`);
+    if (!tile) {
+      tile = document.createElement("span");
+      tile.dataset.robot = robot.id;
+      tile.textContent = robot.id;
+      tile.addEventListener("click", () => {
+        if (ui.pinned.has(robot.id)) ui.pinned.delete(robot.id); else ui.pinned.add(robot.id);
+        tile.classList.toggle("pinned", ui.pinned.has(robot.id));
+        listed(robot.id, robot.state, true);
+      });
+      tiles.appendChild(tile);
+    }
+    tile.className = `state-${robot.state}` + (ui.pinned.has(robot.id) ? " pinned" : "");
+    const [x, y, phi] = robot.pose;
+    tile.title = `robot ${robot.id}: ${robot.state}${robot.hold ? ` (${robot.hold_text})` : ""}, ` +
+      `${fmt(x, 3)}, ${fmt(y, 3)} m, ${fmt(phi * 180 / Math.PI, 0)} deg`;
+  }
+  $("fleet-summary").textContent = `${robots.length} robots: ` +
+    Object.entries(counts).sort().map(([name, count]) => `${count} ${name}`).join(", ");
+}
+
+function listed(rid, robotState, compact) {
+  /* whether robot rid's row is shown: always for a small fleet, else when pinned or failed
+     (held robots are red tiles: in a jam most of a swarm is held) */
+  const row = $("robots").querySelector(`tr[data-robot="${rid}"]`);
+  const show = !compact || ui.pinned.has(rid) || robotState === "failed";
+  if (row) row.classList.toggle("hidden", !show);
+  return show;
+}
+
 function updateState(state) {
   $("clock").textContent = `t = ${fmt(state.t_s ?? 0, 1)} s${state.paused ? " (paused)" : ""}`;
   showLost(state.lost);
   showStale(state.frame_age_s);
   if (!state.robots) return;
+  updateFleet(state.robots);
   const body = $("robots").querySelector("tbody");
   for (const robot of state.robots) {
+    const track = (ui.tracks[robot.id] ??= []);
+    const last = track[track.length - 1];
+    if (!last || Math.hypot(last[0] - robot.pose[0], last[1] - robot.pose[1]) > 0.003) {
+      track.push([robot.pose[0], robot.pose[1]]);
+    }
+    if (!listed(robot.id, robot.state, state.robots.length > COMPACT)) continue;  // a swarm's row is filled only when shown
     let row = body.querySelector(`tr[data-robot="${robot.id}"]`);
     if (!row) {
       row = document.createElement("tr");
@@ -422,20 +474,23 @@ function updateState(state) {
     row.querySelector(".speed").textContent = `${fmt(robot.v_m_s * 1000, 0)} mm/s, ${fmt(robot.w_rad_s, 2)}`;
     row.querySelector(".battery").textContent = robot.battery_v === null ? "-" : `${robot.battery_pct} % (${fmt(robot.battery_v, 2)} V)`;
     row.querySelector(".radio").textContent = robot.delivery === null || robot.delivery === undefined ? "-" : `${fmt(robot.delivery * 100, 0)} %`;
-    const track = (ui.tracks[robot.id] ??= []);
-    const last = track[track.length - 1];
-    if (!last || Math.hypot(last[0] - x, last[1] - y) > 0.003) track.push([x, y]);
   }
 }
 
 function listCrossings() {
   const list = $("crossings");
   list.innerHTML = "";
-  for (const c of ui.crossings) {
+  const shown = ui.crossings.slice(0, COMPACT);  // a swarm's hundreds: the first, and a count
+  for (const c of shown) {
     const item = document.createElement("li");
     item.textContent = `robots ${c.robots[0]} and ${c.robots[1]} ${c.kind === "cross" ? "cross" : "pass close"} at ` +
       `(${fmt(c.point_m[0], 3)}, ${fmt(c.point_m[1], 3)}) m`;
     list.appendChild(item);
+  }
+  if (ui.crossings.length > shown.length) {
+    const more = document.createElement("li");
+    more.textContent = `and ${ui.crossings.length - shown.length} more`;
+    list.appendChild(more);
   }
 }
 

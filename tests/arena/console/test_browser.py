@@ -362,3 +362,35 @@ def test_a_page_of_another_origin_cannot_drive_the_robots(page, served, tmp_path
         assert app.session.pacing.paused is False
     finally:
         other.shutdown()
+
+
+def test_a_swarm_has_a_tile_per_robot_and_lists_only_the_pinned(page, served, tmp_path):
+    """Twenty robots sent across a circle under the circle rules: the motion section shows a
+    tile per robot, red once held, and the table only the one clicked; the 190 crossings are
+    the first 16 and a count."""
+    swarm = tmp_path / "swarm.toml"
+    swarm.write_text(
+        'include = "shipped:arena.toml"\n[scenario]\nname = "swarm"\n'
+        "[scenario.antipodal]\nrobots = 20\nradius_m = 0.35\ncentre_xy_m = [0.6, 0.4]\n"
+    )
+    url, app = served(scenario=str(swarm))
+    open_console(page, url)
+    assert page.locator("#fleet-tiles span").count() == 20
+    assert page.locator("#fleet-summary").inner_text() == "20 robots: 20 idle"
+    assert page.locator("#robots tbody tr:not(.hidden)").count() == 0
+    page.click('#fleet-tiles span[data-robot="7"]')
+    page.wait_for_function(
+        "document.querySelectorAll('#robots tbody tr:not(.hidden)').length === 1", timeout=WAIT_MS
+    )
+    assert robot_state(page, 7).startswith("idle")
+    page.click("#plan-all")
+    page.wait_for_function("Object.keys(window.consoleView.routes).length === 20", timeout=WAIT_MS)
+    page.click("#start-all")
+    page.wait_for_function(
+        "document.querySelectorAll('#fleet-tiles span.state-held').length > 5", timeout=WAIT_MS
+    )
+    assert "held" in page.locator("#fleet-summary").inner_text()
+    assert page.locator("#robots tbody tr:not(.hidden)").count() == 1  # robot 7 alone
+    crossings = page.locator("#crossings li")
+    assert crossings.count() == 17 and crossings.last.inner_text() == "and 174 more"
+    shot(page, "console_swarm")
