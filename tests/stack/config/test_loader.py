@@ -46,12 +46,12 @@ def test_an_antipodal_table_places_each_robot_facing_the_centre_and_sends_it_acr
         start = np.array(robot.start_xy_m)
         angle = 2 * math.pi * k / 50
         np.testing.assert_allclose(
-            start, centre + 0.9 * np.array([math.cos(angle), math.sin(angle)]), atol=1e-4
+            start, centre + 0.93 * np.array([math.cos(angle), math.sin(angle)]), atol=1e-4
         )
         np.testing.assert_allclose(np.array(robot.goal_xy_m), 2 * centre - start, atol=1e-4)
         facing = np.radians(robot.start_heading_deg)
         towards = centre - start
-        assert np.cos(facing) * towards[0] + np.sin(facing) * towards[1] == pytest.approx(0.9, abs=1e-4)
+        assert np.cos(facing) * towards[0] + np.sin(facing) * towards[1] == pytest.approx(0.93, abs=1e-4)
 
 
 def test_a_scenario_overrides_its_base_key_by_key(tmp_path):
