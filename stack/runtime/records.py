@@ -3,7 +3,8 @@
 from __future__ import annotations
 
 from collections import defaultdict
-from dataclasses import astuple, dataclass, fields
+from dataclasses import dataclass, fields
+from operator import attrgetter
 
 import numpy as np
 
@@ -38,11 +39,14 @@ class TickRow:
     """The safety filter's open hold of the robot ("front_front", ...), or ""."""
 
     def as_tuple(self) -> tuple:
-        return astuple(self)
+        return _AS_TUPLE(self)
 
 
 COLUMNS = tuple(f.name for f in fields(TickRow))
 """The CSV header."""
+_AS_TUPLE = attrgetter(*COLUMNS)
+"""A row's values in the columns' order (``dataclasses.astuple`` copies each value deeply: a
+hundred robots' ten minutes took 35 s to write out)."""
 TEXT_COLUMNS = ("state", "monitor")
 
 
