@@ -63,11 +63,11 @@ def test_the_collision_monitor_in_the_loop_prevents_a_head_on_contact():
     assert not head_on(monitor=True, safety="barriers")
 
 
-def across(monitor: bool) -> bool:
-    """Sixteen agents each driven at full speed at the opposite point of a circle; whether any
-    touched another."""
+def across(monitor: bool, scenario: str = "antipodal_16", time_limit_s: float = 20.0) -> bool:
+    """Agents each driven at full speed at the opposite point of a circle; whether any touched
+    another."""
     env = multi_navigate_v0.parallel_env(
-        scenario="antipodal_16", monitor=monitor, safety="barriers", end_on_contact=False, time_limit_s=20.0
+        scenario=scenario, monitor=monitor, safety="barriers", end_on_contact=False, time_limit_s=time_limit_s
     )
     env.reset(seed=0)
     touched = False
@@ -87,6 +87,12 @@ def across(monitor: bool) -> bool:
 def test_sixteen_agents_driven_blindly_across_a_circle_never_touch_through_the_barriers():
     assert across(monitor=False)  # the policy alone crashes them into each other
     assert not across(monitor=True)
+
+
+def test_fifty_agents_driven_blindly_into_the_centre_never_touch_through_the_barriers():
+    """antipodal_50's swarm for the 6 s it takes them to meet at the centre, and 4 s more."""
+    assert across(monitor=False, scenario="antipodal_50", time_limit_s=10.0)
+    assert not across(monitor=True, scenario="antipodal_50", time_limit_s=10.0)
 
 
 def test_an_unknown_safety_filter_is_refused():
