@@ -9,7 +9,9 @@ made safe without knowing the rules. What it adds around the kernel:
 
 - the distance between robots grows with how far each may have gone unseen: its
   steered point's last speed times the delay from exposure to the wheels' response
-  (``delay_s``, from the config's timing and the motors' time constant unless set);
+  (``delay_s``, from the config's timing and the motors' time constant unless set),
+  and for a robot whose pose is stale, its speed when last seen times the time since
+  as well, up to its firmware watchdog (its stop may not have reached it);
 - robots that are not driving (idle, done, held by a watchdog) stand, and the
   others keep clear of them;
 - a robot that makes no progress though its controller asks to move, for
@@ -76,6 +78,7 @@ class BarrierFilter(SafetyFilter):
         half_base_m: float,
         wheel_speed_m_s: float,
         delay_s: float,
+        blind_s: float = 0.0,
     ) -> None:
         super().__init__(robot_ids)
         self.settings = settings
@@ -85,6 +88,9 @@ class BarrierFilter(SafetyFilter):
         self.half_base = half_base_m
         self.wheel_speed = wheel_speed_m_s
         self.delay_s = delay_s
+        self.blind_s = blind_s
+        """How long a robot no longer seen may still drive on its last command, at most: until
+        its firmware's watchdog stops it and its motors spin down [s]."""
         self._clearance = np.zeros((1, 1), np.float32)
         self._resolution = 1.0
         n = len(robot_ids)
@@ -93,6 +99,9 @@ class BarrierFilter(SafetyFilter):
         self._relaxed = np.zeros(n, bool)
         self._q = np.zeros((n, 2))
         """Each robot's steered point's velocity last step [m/s]."""
+        self._speed_seen = np.zeros(n)
+        """Each robot's steered point's speed on the last step its pose was fresh [m/s]."""
+        self._unseen_since = np.full(n, math.nan)
         self.fallbacks = 0
         """Steps on which a robot was cornered and every robot kept half of each condition."""
         self._stalled_since = np.full(n, math.nan)
@@ -126,6 +135,7 @@ class BarrierFilter(SafetyFilter):
             half_base_m=robot.wheel_base_m / 2,
             wheel_speed_m_s=robot.max_wheel_rpm * 2 * math.pi / 60 * robot.wheel_radius_m,
             delay_s=delay,
+            blind_s=robot.firmware_watchdog_s + robot.motor_time_constant_s,
         )
 
     def counts(self) -> dict[str, float]:
@@ -152,8 +162,7 @@ class BarrierFilter(SafetyFilter):
 
         # every robot asked to move is filtered: on a route, or driven by the operator
         moving = ~self.stop & (np.abs(v) + np.abs(w) > 0)
-        # how far each steered point may have gone unseen: its last speed over the delay
-        margin = np.hypot(*self._q.T) * self.delay_s
+        margin = self._margins(t_s)
         s = self.settings
         vt, wt = self._circling(poses, *self._within_wheels(v, w), moving, t_s)
         arguments = (
@@ -181,6 +190,21 @@ class BarrierFilter(SafetyFilter):
         self.relaxed_steps += int(self._relaxed.sum())
         self._watch_for_deadlocks(poses, self._steered(poses, v, w), self._q, moving, t_s)
         return self._v.copy(), self._w.copy()
+
+    def _margins(self, t_s: float) -> np.ndarray:
+        """How far each steered point may have gone unseen [m]: its last speed over the delay,
+        and for a robot whose pose is stale, its speed when last seen over the delay and the
+        time since, up to ``blind_s`` (its stop may not have reached it: a lost radio frame,
+        a robot that went out of sight still driving)."""
+        speed = np.hypot(*self._q.T)
+        seen = self.seen
+        self._speed_seen[seen] = speed[seen]
+        self._unseen_since[seen] = math.nan
+        self._unseen_since[~seen & np.isnan(self._unseen_since)] = t_s
+        blind = np.where(
+            seen, 0.0, np.minimum(t_s - np.nan_to_num(self._unseen_since, nan=t_s), self.blind_s)
+        )
+        return np.where(seen, speed * self.delay_s, self._speed_seen * (self.delay_s + blind))
 
     def _within_wheels(self, v: np.ndarray, w: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """The wishes scaled down, where the wheels could not follow them, to the fastest the

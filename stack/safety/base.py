@@ -49,6 +49,8 @@ class SafetyFilter(ABC):
         """This tick: the robot may turn but not drive forward."""
         self.last_v = np.zeros(n)
         """The forward speeds this filter let through last tick [m/s]."""
+        self.seen = np.ones(n, bool)
+        """This tick: the robot's pose is fresh (for :meth:`bend`)."""
         self._changed = np.zeros(2)
         """Summed |v - v_wished| [m/s] and |w - w_wished| [rad/s] over robot-steps asked to move."""
         self._asked_steps = 0
@@ -99,6 +101,7 @@ class SafetyFilter(ABC):
             halt = self.stop | ~seen
             v = np.where(halt, 0.0, np.where(self.no_forward, np.minimum(v, 0.0), v))
             w = np.where(halt, 0.0, w)
+        self.seen = seen
         v, w = self.bend(poses, v, w, t_s)
         asked = np.abs(wished_v) + np.abs(wished_w) > 0
         if asked.any():

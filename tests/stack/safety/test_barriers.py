@@ -153,6 +153,26 @@ def test_the_filter_reports_how_much_it_changed_the_wished_commands():
     assert 0.0 < meeting.counts()["mean_change_v_m_s"] < 0.05  # at most the wished 5 cm/s
 
 
+def test_a_robot_out_of_sight_is_given_room_for_how_far_it_may_have_driven_since():
+    """Robot 2 drives at robot 1 and goes unseen: its stop may not reach it, so for up to its
+    watchdog it may still be coming. Robot 1 is kept as far from where robot 2 may be by
+    now as from a robot in sight, and never touches it, though robot 2 drives on blind."""
+    safety = build_safety_filter(CONFIG, [1, 2], "barriers")
+    poses = np.array([[0.40, 0.40, 0.0], [0.60, 0.40, math.pi]])
+    known = poses.copy()  # what the camera last saw
+    closest = math.inf
+    for k in range(int(1.5 / STEP_S)):
+        t = k * STEP_S
+        seen = np.array([True, t < 0.3])
+        known[seen] = poses[seen]
+        v, w, _ = safety(known, np.array([0.1, 0.15]), np.zeros(2), np.ones(2, bool), t, seen=seen)
+        if not seen[1]:
+            v[1] = 0.15 if t < 0.3 + CONFIG.robot.firmware_watchdog_s else 0.0  # its stop lost
+        poses[:, 0] += v * np.cos(poses[:, 2]) * STEP_S
+        closest = min(closest, float(poses[1, 0] - poses[0, 0]))
+    assert closest >= 2 * CONFIG.robot.body_size_m * math.sqrt(0.5)
+
+
 def test_a_robot_sent_into_a_wall_stops_short_of_it():
     wall = [np.array([[0.70, 0.0], [0.80, 0.0], [0.80, 0.8], [0.70, 0.8]])]
     occupancy = build_map(wall, width_m=1.2, height_m=0.8, resolution_m=0.002, guard_m=0.0)
