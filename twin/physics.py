@@ -232,8 +232,19 @@ class TwinWorld:
             raise KeyError(f"no robot with id {robot_id} in the twin") from None
 
     def command_wheels(self, robot_id: int, left_rpm: float, right_rpm: float) -> None:
-        """A wheel command reached robot ``robot_id``: new setpoint, watchdog fed."""
-        self.command_fleet(np.array([self.index(robot_id)]), np.array([left_rpm]), np.array([right_rpm]))
+        """A wheel command reached robot ``robot_id``: new setpoint, watchdog fed, as
+        :meth:`command_fleet` sets them (in plain floats: the radio delivers a frame at a
+        time, and arrays of one cost this three times as much)."""
+        i = self.index(robot_id)
+        limit, dead = self.drive.max_wheel_rpm, self.config.robot.motor_dead_band_rpm
+        scale = self.motor_scale[i]
+        gain_left, gain_right = self.build.motor_gain[i]
+        self.wheel_target_rpm[i] = (
+            0.0 if abs(left_rpm) < dead else scale * gain_left * min(max(left_rpm, -limit), limit),
+            0.0 if abs(right_rpm) < dead else scale * gain_right * min(max(right_rpm, -limit), limit),
+        )
+        self.last_command_s[i] = self.time_s
+        self._watchdog_due_s = float(self.last_command_s.min()) + self.config.robot.firmware_watchdog_s
 
     def command_fleet(self, rows: np.ndarray, left_rpm: np.ndarray, right_rpm: np.ndarray) -> None:
         """Wheel commands reached the robots at ``rows`` (indices into :attr:`ids`) at once: new
