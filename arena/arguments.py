@@ -76,9 +76,15 @@ def add_plugin_arguments(parser: argparse.ArgumentParser) -> None:
     """``--controller`` and ``--safety``: the registry entries a mission drives with, the same
     flags on every command that runs one (default: the config's)."""
     from stack.control.registry import CONTROLLERS
-    from stack.safety.registry import SAFETY_FILTERS
 
     parser.add_argument("--controller", choices=CONTROLLERS.names(), help="default: from the config")
+    add_safety_argument(parser)
+
+
+def add_safety_argument(parser: argparse.ArgumentParser) -> None:
+    """``--safety NAME``: the safety filter by its registry name (default: the config's)."""
+    from stack.safety.registry import SAFETY_FILTERS
+
     parser.add_argument(
         "--safety", choices=SAFETY_FILTERS.names(), help="safety filter (default: from the config)"
     )

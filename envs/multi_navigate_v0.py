@@ -153,7 +153,6 @@ class MultiNavigateEnv(ParallelEnv):
         self._contacts_seen = 0
         self._index = {rid: k for k, rid in enumerate(self.ids)}
         poses = self.world.poses()
-        self._rows = np.arange(len(self.ids))
         self._distance = np.linalg.norm(poses[:, :2] - self.goals, axis=1)
         self._log = EpisodeLog(len(self.ids))
         seen = self._observe(poses)
@@ -176,7 +175,7 @@ class MultiNavigateEnv(ParallelEnv):
         if self.monitor is not None:
             v, w, _ = self.monitor(poses, v, w, active, self.world.time_s)
         left, right = self.drive.saturate(*self.drive.wheel_rpm(v, w))
-        self.world.command_fleet(self._rows, left, right)
+        self.world.command_fleet(left, right)
         self._log.add(
             self.world.time_s,
             poses,

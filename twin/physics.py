@@ -246,9 +246,9 @@ class TwinWorld:
         self.last_command_s[i] = self.time_s
         self._watchdog_due_s = float(self.last_command_s.min()) + self.config.robot.firmware_watchdog_s
 
-    def command_fleet(self, rows: np.ndarray, left_rpm: np.ndarray, right_rpm: np.ndarray) -> None:
-        """Wheel commands reached the robots at ``rows`` (indices into :attr:`ids`) at once: new
-        setpoints, watchdogs fed.
+    def command_fleet(self, left_rpm: np.ndarray, right_rpm: np.ndarray) -> None:
+        """Wheel commands reached every robot at once ((N,) each, in the order of :attr:`ids`):
+        new setpoints, watchdogs fed.
 
         The on-board loop cannot exceed the motor limit, so each setpoint is clipped to it
         wheel by wheel, as the firmware does; a setpoint inside the motor's dead band does
@@ -256,9 +256,9 @@ class TwinWorld:
         """
         limit, dead = self.drive.max_wheel_rpm, self.config.robot.motor_dead_band_rpm
         wanted = np.column_stack([left_rpm, right_rpm])
-        target = self.motor_scale[rows, None] * self.build.motor_gain[rows] * np.clip(wanted, -limit, limit)
-        self.wheel_target_rpm[rows] = np.where(np.abs(wanted) < dead, 0.0, target)
-        self.last_command_s[rows] = self.time_s
+        target = self.motor_scale[:, None] * self.build.motor_gain * np.clip(wanted, -limit, limit)
+        self.wheel_target_rpm[:] = np.where(np.abs(wanted) < dead, 0.0, target)
+        self.last_command_s[:] = self.time_s
         self._watchdog_due_s = float(self.last_command_s.min()) + self.config.robot.firmware_watchdog_s
 
     def sag_batteries(self, sag: dict[int, float]) -> None:

@@ -18,12 +18,11 @@ import json
 import time
 from pathlib import Path
 
-from arena.arguments import add_profile_argument, positive, seed, whole
+from arena.arguments import add_profile_argument, add_safety_argument, positive, seed, whole
 from arena.errors import UsageError
 from arena.run_folders import write_text_atomically
 from arena.signals import EXIT_STATUS
 from stack.config.paths import DEFAULT_SCENARIO
-from stack.safety.registry import SAFETY_FILTERS
 
 SUMMARY = "soak.json"
 
@@ -35,9 +34,7 @@ def configure(soak: argparse.ArgumentParser) -> None:
         "--faults", default="default", help="fault profile (configs/faults/: none, default, harsh)"
     )
     add_profile_argument(soak)
-    soak.add_argument(
-        "--safety", choices=SAFETY_FILTERS.names(), help="safety filter (default: from the config)"
-    )
+    add_safety_argument(soak)
     soak.add_argument("--workers", type=whole(1, 1024), help="episodes at once (default: every core)")
     soak.add_argument("--seed", type=seed, default=0, help="the first episode's seed")
     soak.add_argument(

@@ -201,9 +201,7 @@ class BarrierFilter(SafetyFilter):
         self._speed_seen[seen] = speed[seen]
         self._unseen_since[seen] = math.nan
         self._unseen_since[~seen & np.isnan(self._unseen_since)] = t_s
-        blind = np.where(
-            seen, 0.0, np.minimum(t_s - np.nan_to_num(self._unseen_since, nan=t_s), self.blind_s)
-        )
+        blind = np.minimum(t_s - self._unseen_since, self.blind_s)  # NaN where seen: not used
         return np.where(seen, speed * self.delay_s, self._speed_seen * (self.delay_s + blind))
 
     def _within_wheels(self, v: np.ndarray, w: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -62,7 +62,7 @@ def test_commanding_the_fleet_at_once_sets_what_one_command_at_a_time_does(make_
     )
     for k in range(4):
         one_by_one.command_wheels(k + 1, left[k], right[k])
-    at_once.command_fleet(np.arange(4), left, right)
+    at_once.command_fleet(left, right)
     np.testing.assert_array_equal(at_once.wheel_target_rpm, one_by_one.wheel_target_rpm)
     assert at_once.wheel_target_rpm[1, 0] == 0.0 and at_once.wheel_target_rpm[2, 1] == 0.0  # dead band
     assert np.abs(at_once.wheel_target_rpm).max() <= 150.0 * 1.1
