@@ -42,7 +42,9 @@ class RulesOverBarriers(CollisionMonitor):
     def bend(
         self, poses: np.ndarray, v: np.ndarray, w: np.ndarray, t_s: float
     ) -> tuple[np.ndarray, np.ndarray]:
-        # held robots come with (0, 0): the barriers let them stand and keep the others clear
+        # held robots come with (0, 0): the barriers let them stand and keep the others clear;
+        # they see this tick as the rules did (which poses are stale, who must not move)
+        self.barriers.seen, self.barriers.stop = self.seen, self.stop
         return self.barriers.bend(poses, v, w, t_s)
 
     def use_map(self, occupancy: OccupancyMap) -> None:
