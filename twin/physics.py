@@ -231,6 +231,16 @@ class TwinWorld:
         except KeyError:
             raise KeyError(f"no robot with id {robot_id} in the twin") from None
 
+    def nudge(self, robot_id: int, dx_m: float, dy_m: float) -> None:
+        """Move a robot by hand, this far across the table (a person nudging it, a test): the
+        body is put there, at rest, and the physics goes on from there."""
+        body = self._bodies[self.index(robot_id)]
+        x, y = body.position
+        body.position = (x + dx_m, y + dy_m)
+        body.velocity = (0.0, 0.0)
+        body.angular_velocity = 0.0
+        self.space.reindex_shapes_for_body(body)
+
     def command_wheels(self, robot_id: int, left_rpm: float, right_rpm: float) -> None:
         """A wheel command reached robot ``robot_id``: new setpoint, watchdog fed, as
         :meth:`command_fleet` sets them (in plain floats: the radio delivers a frame at a

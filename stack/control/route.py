@@ -43,8 +43,11 @@ class RouteProgress:
         return moved
 
     def arrived(self, point: np.ndarray) -> bool:
+        return self.from_goal_m(point) <= self.goal_tolerance_m
+
+    def from_goal_m(self, point: np.ndarray) -> float:
         gx, gy = self._points[-1]
-        return math.hypot(gx - float(point[0]), gy - float(point[1])) <= self.goal_tolerance_m
+        return math.hypot(gx - float(point[0]), gy - float(point[1]))
 
     def cross_track_m(self, point: np.ndarray) -> float:
         """Distance from the point to the route near where the robot is (the position error):

@@ -32,6 +32,7 @@ import numpy as np
 
 from stack.config.schema import ArenaConfig
 from stack.control.registry import build_controller
+from stack.control.route import RouteProgress
 from stack.kinematics import DiffDrive
 from stack.messages import BatteryReading, WheelCommand
 from stack.perception.pipeline import Perception
@@ -122,6 +123,9 @@ class Mission:
         """How the last :meth:`run` ended: "finished" (every robot done, failed or idle) or
         "time ran out"; "" while it runs, or when it raised."""
         self._last_tick_s = np.full(len(self.ids), math.nan)
+        self._returning = np.zeros(len(self.ids), bool)
+        """Robots at their goal once, since pushed off it (making way for another), driving
+        back to it: a robot that is done keeps its place."""
         self._next_tick_s: float | None = None
         self.predictor = PosePredictor(len(self.ids)) if config.timing.predict_poses else None
         self.timing = TimingLog()
@@ -159,16 +163,19 @@ class Mission:
         self._last_tick_s[:] = now
         v, w, heading_error = self.controller.step(poses, targets, dt)
         running = self.fleet.running()
+        driving = running | self._returning
+        home = np.zeros(len(self.ids), bool)
         for k, rid in enumerate(self.ids):
             slot = self.fleet.slots[rid]
             if slot.state == RobotState.MANUAL and slot.manual is not None and now <= slot.manual[2]:
                 v[k], w[k] = slot.manual[0], slot.manual[1]
-            elif not running[k]:
+            elif not driving[k]:
                 v[k] = w[k] = 0.0
+                home[k] = slot.state == RobotState.DONE
 
         unreachable = self.radio.unreachable()
         reachable = np.array([rid not in unreachable for rid in self.ids])
-        v, w, holds = self.safety(poses, v, w, running, now, seen=seen, reachable=reachable)
+        v, w, holds = self.safety(poses, v, w, driving, now, seen=seen, reachable=reachable, yielding=home)
         self.replanner.step(now)
 
         left, right = self.kinematics.saturate(*self.kinematics.wheel_rpm(v, w))
@@ -223,6 +230,10 @@ class Mission:
         targets = point.copy()
         for k, rid in enumerate(self.ids):
             slot = self.fleet.slots[rid]
+            if slot.state == RobotState.DONE and slot.progress is not None:
+                targets[k] = self._keep_station(k, slot.progress, point[k])
+                continue
+            self._returning[k] = False
             if slot.state != RobotState.RUNNING or slot.progress is None:
                 continue
             if slot.progress.advance(point[k]):
@@ -234,6 +245,17 @@ class Mission:
                 self.bus.publish(RobotFinished(now, rid, True))
             targets[k] = slot.progress.target
         return point, targets
+
+    def _keep_station(self, k: int, progress: RouteProgress, point: np.ndarray) -> np.ndarray:
+        """The target of robot ``k``, done: its goal while it drives back there, having been
+        pushed past twice the goal's tolerance off it; else where it is (it stands)."""
+        off = progress.from_goal_m(point)
+        if self._returning[k] and off <= progress.goal_tolerance_m:
+            self._returning[k] = False
+        elif not self._returning[k] and off > 2 * progress.goal_tolerance_m:
+            self._returning[k] = True
+            self.controller.reset(np.array([k]))
+        return progress.goal if self._returning[k] else point
 
     def _record(
         self,

@@ -64,9 +64,8 @@ class Routes:
         """The map a route for this robot is planned on: the surveyed one with the other robots
         as discs where they stand now."""
         radius = robot_radius_m(self.config)
-        others = [
-            (*self.poses.poses[k, :2], radius) for k, rid in enumerate(self.fleet.ids) if rid != robot_id
-        ]
+        xy = self.poses.poses[:, :2].tolist()
+        others = [(xy[k][0], xy[k][1], radius) for k, rid in enumerate(self.fleet.ids) if rid != robot_id]
         return self.map_with(others)
 
     def plan_one(

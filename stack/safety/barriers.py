@@ -12,8 +12,11 @@ made safe without knowing the rules. What it adds around the kernel:
   (``delay_s``, from the config's timing and the motors' time constant unless set),
   and for a robot whose pose is stale, its speed when last seen times the time since
   as well, up to its firmware watchdog (its stop may not have reached it);
-- robots that are not driving (idle, done, held by a watchdog) stand, and the
-  others keep clear of them;
+- robots that are not driving stand, and the others keep clear of them; but one
+  that stands by choice (at its goal: ``yielding``) makes way when another comes
+  (its wish to stand is bent like any other), so a robot home beside another's goal
+  does not keep it out; one stopped for its own state (stale pose, radio) or by the
+  operator never moves;
 - a robot that makes no progress though its controller asks to move, for
   ``deadlock_after_s``, is deadlocked: it and the stuck robots joined to it turn
   together about their centre, counter-clockwise, for ``deadlock_circle_s`` (a
@@ -160,7 +163,8 @@ class BarrierFilter(SafetyFilter):
     ) -> tuple[np.ndarray, np.ndarray]:
         from stack.safety.barrier_kernel import barrier_commands
 
-        # every robot asked to move is filtered: on a route, or driven by the operator
+        # every robot asked to move is filtered (on a route, or driven by the operator), and
+        # so is every one that may make way (at its goal): its wish to stand is bent too
         moving = ~self.stop & (np.abs(v) + np.abs(w) > 0)
         margin = self._margins(t_s)
         s = self.settings
@@ -169,7 +173,7 @@ class BarrierFilter(SafetyFilter):
             np.ascontiguousarray(poses, dtype=np.float64),
             np.ascontiguousarray(vt, dtype=np.float64),
             np.ascontiguousarray(wt, dtype=np.float64),
-            moving,
+            moving | self.yielding,
             s.offset_m,
             self.distance,
             margin,

@@ -19,7 +19,7 @@ from typing import TYPE_CHECKING, ClassVar
 
 import numpy as np
 
-from stack.safety.holds import Hold, HoldBook, HoldReason
+from stack.safety.holds import OWN_STATE, Hold, HoldBook, HoldReason
 
 if TYPE_CHECKING:
     from stack.config.schema import ArenaConfig, PluginSettings
@@ -45,8 +45,14 @@ class SafetyFilter(ABC):
         n = len(robot_ids)
         self.stop = np.zeros(n, bool)
         """This tick: the robot must not move at all."""
+        self.must_stand = np.zeros(n, bool)
+        """This tick: the robot is stopped for its own state (:data:`OWN_STATE`), or its pose is
+        stale; it may not move even to make way."""
         self.no_forward = np.zeros(n, bool)
         """This tick: the robot may turn but not drive forward."""
+        self.yielding = np.zeros(n, bool)
+        """This tick: the robot stands by choice (home, or held by the rules) and a filter that
+        can may move it aside to keep another clear (for :meth:`bend`)."""
         self.last_v = np.zeros(n)
         """The forward speeds this filter let through last tick [m/s]."""
         self.seen = np.ones(n, bool)
@@ -71,12 +77,14 @@ class SafetyFilter(ABC):
         *,
         seen: np.ndarray | None = None,
         reachable: np.ndarray | None = None,
+        yielding: np.ndarray | None = None,
     ) -> tuple[np.ndarray, np.ndarray, dict[int, Hold]]:
         """Safe (v, w) for the wanted (v [m/s], w [rad/s]) of (N, 3) poses, and the open holds.
 
         ``active``: the robot follows a route (only those are held); ``seen``: its
         pose is fresh (default all); ``reachable``: False where its radio frames
-        keep failing (default all)."""
+        keep failing (default all); ``yielding``: the robot stands at its goal and may be
+        moved aside to let another through (default none; an operator's stop never is)."""
         n = len(self.ids)
         wished_v, wished_w = v, w
         seen = np.ones(n, bool) if seen is None else seen
@@ -91,6 +99,7 @@ class SafetyFilter(ABC):
         ids = self.ids
         self.holds.record({int(ids[k]): why for k, why in reasons.items()}, t_s)
         self.stop.fill(False)
+        self.must_stand.fill(False)
         self.no_forward.fill(False)
         if reasons or not all_seen:
             for k, (reason, _) in reasons.items():
@@ -98,10 +107,18 @@ class SafetyFilter(ABC):
                     self.no_forward[k] = True
                 else:
                     self.stop[k] = True
+                    self.must_stand[k] = reason in OWN_STATE
+            self.must_stand |= ~seen
             halt = self.stop | ~seen
             v = np.where(halt, 0.0, np.where(self.no_forward, np.minimum(v, 0.0), v))
             w = np.where(halt, 0.0, w)
         self.seen = seen
+        if yielding is None:
+            self.yielding.fill(False)
+        else:
+            self.yielding = yielding & ~self.must_stand
+            if reachable is not None:
+                self.yielding &= reachable
         v, w = self.bend(poses, v, w, t_s)
         asked = np.abs(wished_v) + np.abs(wished_w) > 0
         if asked.any():

@@ -36,6 +36,10 @@ STOPPING = {
 }
 """Holds that stop the robot; TOO_CLOSE only stops it from driving forward."""
 
+OWN_STATE = {HoldReason.STALE_POSE, HoldReason.CAMERA, HoldReason.RADIO}
+"""Holds for the robot's own state (where it is is not known, or it cannot be told): it may
+not move even to make way for another."""
+
 
 @dataclass
 class Hold:

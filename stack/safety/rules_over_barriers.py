@@ -42,10 +42,13 @@ class RulesOverBarriers(CollisionMonitor):
     def bend(
         self, poses: np.ndarray, v: np.ndarray, w: np.ndarray, t_s: float
     ) -> tuple[np.ndarray, np.ndarray]:
-        # held robots come with (0, 0): the barriers let them stand and keep the others clear;
-        # they see this tick as the rules did (which poses are stale, who must not move)
-        self.barriers.seen, self.barriers.stop = self.seen, self.stop
-        return self.barriers.bend(poses, v, w, t_s)
+        # the barriers see this tick as the rules did (which poses are stale); a robot the
+        # rules hold comes with (0, 0) and, like one at its goal, makes way if it must, but
+        # one stopped for its own state (stale pose, radio) stands
+        barriers = self.barriers
+        barriers.seen, barriers.stop = self.seen, self.must_stand
+        barriers.yielding = self.yielding | (self.stop & ~self.must_stand)
+        return barriers.bend(poses, v, w, t_s)
 
     def use_map(self, occupancy: OccupancyMap) -> None:
         self.barriers.use_map(occupancy)

@@ -93,6 +93,32 @@ def test_four_robots_crossing_reach_their_goals_without_contact(twin_mission):
     assert sum(isinstance(e, HoldChanged) for e in events) == 2 * len(report.holds)
 
 
+def test_a_robot_at_its_goal_keeps_its_place_when_pushed_off_it(twin_mission):
+    """A robot that is done and pushed off its goal (by hand here; in a crowd, by the barriers
+    making way for another) drives back and stands again; it stays done, and a nudge within
+    twice its goal's tolerance does not set it moving."""
+    config = four_robots()
+    twin, mission = twin_mission(config)
+    mission.survey()
+    mission.commands.plan_all()
+    mission.commands.start_all()
+    assert all(r.reached for r in mission.run(240.0).robots.values())
+    goal = np.array(next(r.goal_xy_m for r in config.scenario.robots if r.id == 1))
+    tolerance = config.control.goal_tolerance_m
+    twin.world.nudge(1, 0.0, 1.5 * tolerance)
+    for _ in range(30):
+        mission.tick()
+    assert twin.world.wheel_target_rpm[0].tolist() == [0.0, 0.0]  # within twice: it stands
+    twin.world.nudge(1, 0.06, 0.0)
+    for _ in range(20 * 30):
+        mission.tick()
+    point = mission.controller.control_point(twin.world.poses())[0]
+    assert np.hypot(*(point - goal)) <= tolerance
+    assert mission.fleet.slots[1].state == RobotState.DONE
+    assert twin.world.wheel_target_rpm[0].tolist() == [0.0, 0.0]
+    assert len(twin.world.contacts) == 0
+
+
 def test_commands_refuse_what_does_not_fit_the_state(twin_mission):
     _, mission = twin_mission(four_robots())
     commands = mission.commands

@@ -173,6 +173,34 @@ def test_a_robot_out_of_sight_is_given_room_for_how_far_it_may_have_driven_since
     assert closest >= 2 * CONFIG.robot.body_size_m * math.sqrt(0.5)
 
 
+def test_a_robot_at_its_goal_makes_way_but_one_stopped_for_its_own_state_never_moves():
+    """Robot 1 stands (its wish is zero); robot 2 drives straight at it. At its goal
+    (yielding) robot 1 backs away as robot 2 comes, and the two never come closer than the
+    filter's distance; an operator's stop, or a stale pose, keeps it where it is."""
+    distance = 2 * (CONFIG.robot.body_size_m * math.sqrt(0.5) + 0.003)
+    moved = {}
+    for case, seen, yielding in (("home", True, True), ("stopped", True, False), ("unseen", False, True)):
+        safety = build_safety_filter(CONFIG, [1, 2], "barriers")
+        poses = np.array([[0.60, 0.40, 0.0], [0.40, 0.40, 0.0]])
+        closest = math.inf
+        for k in range(int(8.0 / STEP_S)):
+            v, w, _ = safety(
+                poses,
+                np.array([0.0, 0.05]),
+                np.zeros(2),
+                np.array([False, True]),
+                k * STEP_S,
+                seen=np.array([seen, True]),
+                yielding=np.array([yielding, False]),
+            )
+            poses[:, 0] += v * np.cos(poses[:, 2]) * STEP_S
+            poses[:, 2] += w * STEP_S
+            closest = min(closest, float(poses[0, 0] - poses[1, 0]))
+        moved[case] = float(poses[0, 0] - 0.60)
+        assert closest >= distance - 1e-3, case
+    assert moved["home"] > 0.05 and moved["stopped"] == moved["unseen"] == 0.0, moved
+
+
 def test_a_robot_sent_into_a_wall_stops_short_of_it():
     wall = [np.array([[0.70, 0.0], [0.80, 0.0], [0.80, 0.8], [0.70, 0.8]])]
     occupancy = build_map(wall, width_m=1.2, height_m=0.8, resolution_m=0.002, guard_m=0.0)
@@ -207,8 +235,8 @@ def test_a_robot_cornered_against_a_wall_comes_no_closer_and_it_is_counted():
 
 def test_on_the_twin_the_antipodal_swap_moves_without_contact_where_the_circle_rules_gridlock(twin_mission):
     """The mission's own controller (the heading PID) on the twin, truth-fed, 240 s: the
-    circle rules bring 0 of 16 home, with the barriers under them too; barriers alone most of
-    them (14 or 15 over seeds); never a contact."""
+    circle rules bring 0 of 16 home, with the barriers under them too; barriers alone every
+    one (robots home make way for the last ones); never a contact."""
     from stack.config import load_config
 
     config = load_config("antipodal_16")
@@ -226,4 +254,4 @@ def test_on_the_twin_the_antipodal_swap_moves_without_contact_where_the_circle_r
         assert len(twin.world.contacts) == 0, name
         if name == "barriers":
             assert mission.snapshot().safety_counts["deadlocks_broken"] > 0
-    assert home["circle_rules"] == home["circle_rules_barriers"] == 0 and home["barriers"] >= 12, home
+    assert home["circle_rules"] == home["circle_rules_barriers"] == 0 and home["barriers"] == 16, home
