@@ -37,6 +37,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
         "arena.commands.sysid",
         "fit a robot's motor lag, dead band, latency and slip from a run's log",
     ),
+    "lab": ("arena.commands.lab", "check a program on the twin before it runs on the table"),
     "hardware": ("arena.commands.hardware", "check the radio, or emulate the table for the hardware path"),
     "console": (
         "arena.commands.console",

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from arena.wiring import MissionOptions, mission_on
 from stack.config.schema import ArenaConfig
+from stack.control.base import Steering
 from stack.runtime.backend import BackendOptions
 from stack.runtime.mission import Mission
 from twin.backend import TwinBackend
@@ -14,7 +15,8 @@ def twin_mission(
     *,
     feedback: str = "camera",
     seed: int = 0,
-    controller: str | None = None,
+    controller: str | Steering | None = None,
+    safety: str | None = None,
     planner_workers: int | None = None,
 ) -> tuple[TwinBackend, Mission]:
     """``feedback``: "camera" (the stack sees only frames) or "truth" (the twin's poses).
@@ -24,6 +26,7 @@ def twin_mission(
         backend_options=BackendOptions(seed=seed),
         feedback=feedback,
         controller=controller,
+        safety=safety,
         planner_workers=planner_workers,
     )
     return twin, mission_on(twin.as_backend(), config, options)

@@ -19,7 +19,9 @@ from stack.runtime.backend import BackendOptions
 if TYPE_CHECKING:
     from arena.recording import RecordingListener, RunRecording
     from arena.results import PositionLog
+    from arena.video import CameraVideo
     from stack.config.schema import ArenaConfig
+    from stack.control.base import Steering
     from stack.runtime.backend import Backend
     from stack.runtime.mission import Mission
 
@@ -30,8 +32,8 @@ class MissionOptions:
     backend_options: BackendOptions = field(default_factory=BackendOptions)
     feedback: str = "camera"
     """"camera" (the stack sees only frames) or "truth" (the backend's ground truth)."""
-    controller: str | None = None
-    """A controller's registry name instead of the config's."""
+    controller: str | Steering | None = None
+    """A controller's registry name instead of the config's, or a controller built elsewhere."""
     safety: str | None = None
     """A safety filter's registry name instead of the config's."""
     planner_workers: int | None = None
@@ -70,8 +72,9 @@ def mission_on(backend: Backend, config: ArenaConfig, options: MissionOptions) -
 
 class RunOutput:
     """What a running mission leaves in its folder ``out``: the positions every tick (the
-    backend's truth where it has one) and, unless ``rerun`` is "off", the rerun recording
-    ("save" writes ``recording.rrd``, "serve" streams it to viewers)."""
+    backend's truth where it has one), unless ``rerun`` is "off" the rerun recording ("save"
+    writes ``recording.rrd``, "serve" streams it to viewers), and with ``video`` the camera
+    with perception's overlays (``camera.webm``, camera-fed runs)."""
 
     def __init__(
         self,
@@ -82,6 +85,7 @@ class RunOutput:
         name: str,
         rerun: str = "save",
         frame_every: int = 10,
+        video: bool = False,
     ) -> None:
         from arena.recording import RecordingListener, RunRecording
         from arena.results import PositionLog
@@ -98,6 +102,11 @@ class RunOutput:
                 self.recording, mission.ids, truth=mission.backend.truth, frame_every=frame_every
             )
             self.listener.subscribe(mission.bus)
+        self.video: CameraVideo | None = None
+        if video:
+            from arena.video import CameraVideo
+
+            self.video = CameraVideo(out / "camera.webm", mission)
 
     def flush(self) -> None:
         """Send what the listener holds to the recording (on the loop's thread)."""
@@ -105,6 +114,8 @@ class RunOutput:
             self.listener.flush()
 
     def close(self) -> None:
+        if self.video is not None:
+            self.video.close()
         if self.listener is not None and self.recording is not None:
             self.listener.close()
             self.recording.close()

@@ -18,12 +18,11 @@ if TYPE_CHECKING:
     from stack.config.schema import ArenaConfig
 
 
-class Controller(Protocol):
-    name: str
-    """The registry name ("pid", "ik")."""
+class Steering(Protocol):
+    """What the mission asks of whatever steers the fleet: a registry's controller, or one
+    built elsewhere (a lab program's pilot)."""
 
-    @classmethod
-    def from_config(cls, config: ArenaConfig, n_robots: int) -> Controller: ...
+    name: str
 
     def reset(self, which: np.ndarray) -> None:
         """Forget the memory of these robots (index array or mask): a new target, a stop."""
@@ -43,3 +42,13 @@ class Controller(Protocol):
         """(v [m/s], w [rad/s], heading error [rad]) for (N, 3) poses and (N, 2) targets,
         ``dt_s`` the measured time since each robot's last step."""
         ...
+
+
+class Controller(Steering, Protocol):
+    """A controller of the registry."""
+
+    name: str
+    """The registry name ("pid", "ik")."""
+
+    @classmethod
+    def from_config(cls, config: ArenaConfig, n_robots: int) -> Controller: ...

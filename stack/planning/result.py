@@ -34,6 +34,25 @@ class PlanResult:
     tree_parents: np.ndarray
     """(n,) parent index of each node, -1 for the root."""
 
+    @classmethod
+    def direct(cls, route: np.ndarray, cost: float) -> PlanResult:
+        """A route given, not planned (the straight line to a goal, for a controller that
+        finds its own way)."""
+        return cls(
+            solved=True,
+            route=route,
+            cost=cost,
+            raw_cost=cost,
+            iterations=0,
+            nodes=0,
+            time_s=0.0,
+            first_solution_s=0.0,
+            goal_distance_m=0.0,
+            planner="direct",
+            tree_nodes=np.zeros((0, 2)),
+            tree_parents=np.zeros(0, dtype=int),
+        )
+
     def as_json(self) -> dict:
         return {
             "solved": self.solved,

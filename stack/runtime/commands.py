@@ -234,6 +234,23 @@ class CommandSurface:
             self.fleet.move(rid, RobotState.FAILED, now, f"no route: {error}")
             log.warning("robot %d failed: no route: %s", rid, error)
 
+    def aim_all(self) -> list[int]:
+        """Give every idle robot with a goal the straight line to it as its route, unplanned,
+        for a controller that finds its own way there (a lab program); returns their ids."""
+        from stack.planning.result import PlanResult
+
+        now = self.clock.now()
+        aimed = []
+        for rid, slot in self.fleet.slots.items():
+            if slot.goal_m is None or slot.state != RobotState.IDLE:
+                continue
+            start = self.poses.poses[self.fleet.index[rid], :2].copy()
+            route = np.array([start, slot.goal_m], dtype=float)
+            length = float(np.hypot(*(route[1] - route[0])))
+            self.routes.install(rid, PlanResult.direct(route, length), now)
+            aimed.append(rid)
+        return aimed
+
     def start(self, robot_id: int) -> None:
         self._check("start", robot_id)
         self._not_planning("start", robot_id)

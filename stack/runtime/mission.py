@@ -31,6 +31,7 @@ from collections.abc import Callable
 import numpy as np
 
 from stack.config.schema import ArenaConfig
+from stack.control.base import Steering
 from stack.control.registry import build_controller
 from stack.control.route import RouteProgress
 from stack.kinematics import DiffDrive
@@ -65,14 +66,15 @@ class Mission:
         backend: Backend,
         *,
         feedback: str = "camera",
-        controller: str | None = None,
+        controller: str | Steering | None = None,
         safety: str | None = None,
         seed: int = 0,
         planner_workers: int | None = None,
         bus: EventBus | None = None,
     ) -> None:
         """``feedback``: "camera" (perceive the frames) or "truth" (the backend's ground truth);
-        ``controller`` and ``safety``: registry names instead of the config's."""
+        ``controller`` and ``safety``: registry names instead of the config's (or a controller
+        built elsewhere: a lab program's pilot)."""
         if feedback not in FEEDBACKS:
             raise ValueError(f"feedback must be one of {FEEDBACKS}, got {feedback!r}")
         if feedback == "truth" and backend.truth_feed is None:
@@ -96,7 +98,11 @@ class Mission:
             for r in config.scenario.robots
         }
         self.fleet = Fleet(self.ids, goals, self.bus)
-        self.controller = build_controller(config, len(self.ids), controller)
+        self.controller = (
+            build_controller(config, len(self.ids), controller)
+            if controller is None or isinstance(controller, str)
+            else controller
+        )
         self.safety = build_safety_filter(config, self.ids, safety)
         self.safety.holds.on_change = self._hold_changed
         self.routes = Routes(

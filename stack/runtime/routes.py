@@ -13,7 +13,7 @@ import logging
 import numpy as np
 
 from stack.config.schema import ArenaConfig, PlannerConfig
-from stack.control.base import Controller
+from stack.control.base import Steering
 from stack.control.route import RouteProgress
 from stack.occupancy import OccupancyMap, robot_radius_m
 from stack.planning.crossings import Crossing
@@ -35,7 +35,7 @@ class Routes:
         config: ArenaConfig,
         fleet: Fleet,
         poses: FleetPoses,
-        controller: Controller,
+        controller: Steering,
         bus: EventBus,
         *,
         seed: int = 0,

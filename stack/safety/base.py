@@ -60,6 +60,7 @@ class SafetyFilter(ABC):
         self._changed = np.zeros(2)
         """Summed |v - v_wished| [m/s] and |w - w_wished| [rad/s] over robot-steps asked to move."""
         self._asked_steps = 0
+        self._changed_steps = 0
 
     @classmethod
     @abstractmethod
@@ -122,9 +123,11 @@ class SafetyFilter(ABC):
         v, w = self.bend(poses, v, w, t_s)
         asked = np.abs(wished_v) + np.abs(wished_w) > 0
         if asked.any():
-            self._changed[0] += float(np.abs(v - wished_v)[asked].sum())
-            self._changed[1] += float(np.abs(w - wished_w)[asked].sum())
+            dv, dw = np.abs(v - wished_v)[asked], np.abs(w - wished_w)[asked]
+            self._changed[0] += float(dv.sum())
+            self._changed[1] += float(dw.sum())
             self._asked_steps += int(asked.sum())
+            self._changed_steps += int(((dv > 1e-9) | (dw > 1e-9)).sum())
         self.last_v = v
         return v, w, self.holds.open
 
@@ -143,11 +146,13 @@ class SafetyFilter(ABC):
 
     def counts(self) -> dict[str, float]:
         """What the filter counts of its own work, for the run's summary: by default how much
-        it changed the commands of robots asked to move, on average per robot-step."""
+        it changed the commands of robots asked to move, on average per robot-step, and on
+        what share of those robot-steps it changed them at all."""
         steps = max(self._asked_steps, 1)
         return {
             "mean_change_v_m_s": float(self._changed[0] / steps),
             "mean_change_w_rad_s": float(self._changed[1] / steps),
+            "changed_share": self._changed_steps / steps,
         }
 
     def use_map(self, occupancy: OccupancyMap) -> None:  # noqa: B027 (most filters need no map)

@@ -1,0 +1,98 @@
+"""A video of a run's camera, with what perception saw drawn over it (markers, ids, headings,
+obstacle outlines, the guard band's edge): WebM (VP8), which browsers play, written by
+OpenCV's FFmpeg-backed ``VideoWriter``.
+
+Drawing a frame costs the loop about a millisecond; encoding one costs tens of milliseconds,
+so frames are handed to a thread of their own through a short queue, and a frame that finds
+it full is dropped (counted) rather than stalling the loop.
+"""
+
+from __future__ import annotations
+
+import logging
+import queue
+import threading
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+if TYPE_CHECKING:
+    from stack.runtime.events import Ticked
+    from stack.runtime.mission import Mission
+
+log = logging.getLogger(__name__)
+
+FOURCC = "VP80"
+
+
+class CameraVideo:
+    """Every ``every``-th camera frame of ``mission``, drawn over, scaled to at most
+    ``max_width`` pixels wide, into ``path`` at the rate that makes."""
+
+    def __init__(self, path: Path, mission: Mission, *, every: int = 3, max_width: int = 960) -> None:
+        from stack.runtime.events import Ticked
+
+        self.path = path
+        self.mission = mission
+        self.every = every
+        self.max_width = max_width
+        self.fps = mission.config.camera.fps / every
+        self.frames = 0
+        self.dropped = 0
+        self._seen = 0
+        self._queue: queue.Queue[np.ndarray | None] = queue.Queue(maxsize=8)
+        self._thread = threading.Thread(target=self._write, name="camera-video", daemon=True)
+        self._thread.start()
+        mission.bus.subscribe(self._tick, Ticked)
+
+    def _tick(self, event: Ticked) -> None:
+        if event.frame is None or event.observation is None:
+            return
+        self._seen += 1
+        if (self._seen - 1) % self.every:
+            return
+        import cv2
+
+        from stack.perception.annotate import annotate
+
+        mission = self.mission
+        calibration, occupancy = mission.perception.calibration, mission.routes.occupancy
+        drawn = annotate(event.frame.image, event.observation, calibration, occupancy)
+        height, width = drawn.shape[:2]
+        if width > self.max_width:
+            scale = self.max_width / width
+            size = (self.max_width, round(height * scale) // 2 * 2)
+            drawn = cv2.resize(drawn, size, interpolation=cv2.INTER_AREA)
+        try:
+            self._queue.put_nowait(drawn)
+        except queue.Full:
+            self.dropped += 1
+
+    def _write(self) -> None:
+        import cv2
+
+        writer = None
+        broken = False
+        while (image := self._queue.get()) is not None:
+            if broken:
+                continue  # drained, so that the loop never waits on a queue no one reads
+            if writer is None:
+                height, width = image.shape[:2]
+                fourcc = cv2.VideoWriter.fourcc(*FOURCC)
+                writer = cv2.VideoWriter(str(self.path), fourcc, self.fps, (width, height))
+                if not writer.isOpened():
+                    log.warning(
+                        "%s: this OpenCV cannot write %s video; no video of the run", self.path, FOURCC
+                    )
+                    broken = True
+                    continue
+            writer.write(image)
+            self.frames += 1
+        if writer is not None:
+            writer.release()
+
+    def close(self) -> None:
+        """Write what is queued and close the file."""
+        self._queue.put(None)
+        self._thread.join()

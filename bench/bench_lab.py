@@ -1,0 +1,249 @@
+"""What a lab program costs: its process's start, a step across the process boundary, and a
+whole ``arena lab check`` of a 60-s four-robot program, each beside a baseline in the same run.
+
+    python bench/bench_lab.py [--duration S] [--feedback camera|truth] [--queue N]
+
+- start: a confined program process up and its program imported, beside a bare
+  ``python -c "import numpy"``;
+- step: ``step(obs)`` of the shipped example for four robots, through the process (JSON
+  both ways, the commands checked), beside the same call in this process;
+- check: ``arena lab check lab/examples/go_to_goal.py --episodes 1`` as a user types it (a
+  fresh process: imports, the twin, the survey, the program's process), beside ``arena run
+  four_robots`` over the same simulated time, and beside ``python -c "import numpy, cv2"``;
+- the lab server: one job's turnaround from submission to results fetched, beside its run
+  phase alone; then ``--queue`` jobs submitted at once (each submission's answer time, and
+  how long the queue takes to drain).
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib.util
+import json
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).parent))
+from common import median_seconds, report  # noqa: E402
+
+from lab.commands import CommandCheck  # noqa: E402
+from lab.contract import Observation  # noqa: E402
+from lab.process import ProgramProcess  # noqa: E402
+
+ROOT = Path(__file__).parents[1]
+EXAMPLE = ROOT / "lab" / "examples" / "go_to_goal.py"
+OBS = Observation(
+    t_s=1.0,
+    dt_s=1 / 30,
+    poses={1: (0.2, 0.2, 0.0), 2: (1.0, 0.2, 3.1), 3: (0.2, 0.6, 0.0), 4: (1.0, 0.6, 3.1)},
+    goals={1: (1.0, 0.6), 2: (0.2, 0.6), 3: (1.0, 0.2), 4: (0.2, 0.2)},
+    obstacles=[[(0.5, 0.3), (0.7, 0.3), (0.7, 0.5), (0.5, 0.5)]],
+)
+INFO = {
+    "robot_ids": [1, 2, 3, 4],
+    "table_m": [1.2, 0.8],
+    "dt_s": 1 / 30,
+    "goals": [[rid, list(goal)] for rid, goal in OBS.goals.items()],
+    "max_speed_m_s": 0.2,
+    "max_turn_rad_s": 5.0,
+}
+
+
+def fresh(command: list[str]) -> float:
+    started = time.perf_counter()
+    subprocess.run(command, check=False, capture_output=True, cwd=ROOT)
+    return time.perf_counter() - started
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--duration", type=float, default=60.0)
+    parser.add_argument("--feedback", choices=("camera", "truth"), default="camera")
+    parser.add_argument("--queue", type=int, default=50)
+    args = parser.parse_args()
+    scratch = Path(tempfile.mkdtemp(prefix="bench-lab-"))
+
+    def start_and_close() -> None:
+        with ProgramProcess(EXAMPLE, scratch / "s", scratch / "out.txt"):
+            pass
+
+    start = median_seconds(start_and_close, repeats=5)
+    bare = median_seconds(lambda: fresh([sys.executable, "-c", "import numpy"]), repeats=5)
+    report(
+        "a program's process",
+        [
+            ("confined, program imported", f"{start * 1000:.0f} ms"),
+            ("bare python -c 'import numpy'", f"{bare * 1000:.0f} ms ({start / bare:.2f}x)"),
+        ],
+    )
+
+    spec = importlib.util.spec_from_file_location("example", EXAMPLE)
+    assert spec is not None and spec.loader is not None
+    example = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(example)
+    example.setup(type("Info", (), {"max_turn_rad_s": 5.0, "robot_ids": (1, 2, 3, 4), "table_m": (1.2, 0.8)}))
+    check = CommandCheck([1, 2, 3, 4], 0.2, 0.04)
+    obs = OBS.as_json()
+    with ProgramProcess(EXAMPLE, scratch / "s", scratch / "out.txt") as process:
+        process.setup(INFO)
+        across = median_seconds(lambda: check(process.step(obs)), repeats=2001, warmup=50)
+    inside = median_seconds(lambda: example.step(OBS), repeats=2001, warmup=50)
+    report(
+        "one step of the example, four robots (median of 2,001)",
+        [
+            ("through the program's process", f"{across * 1e6:.0f} us"),
+            ("the same call in this process", f"{inside * 1e6:.1f} us ({across / inside:.0f}x)"),
+            ("share of a 33 ms control period", f"{100 * across / (1 / 30):.2f} %"),
+        ],
+    )
+
+    out = scratch / "check"
+    arena = [sys.executable, "-m", "arena.cli"]
+    check_s = fresh(
+        [
+            *arena,
+            "lab",
+            "check",
+            str(EXAMPLE),
+            "four_robots",
+            "--episodes",
+            "1",
+            "--duration",
+            str(args.duration),
+            "--feedback",
+            args.feedback,
+            "--json",
+            "--out",
+            str(out),
+        ]
+    )
+    verdict = json.loads((out / "check.json").read_text())
+    simulated = verdict["runs"][0]["sim_s"]
+    run_s = fresh(
+        [
+            *arena,
+            "run",
+            "four_robots",
+            "--duration",
+            str(simulated),
+            "--feedback",
+            args.feedback,
+            "--rerun",
+            "off",
+            "--no-progress",
+            "--out",
+            str(scratch / "run"),
+        ]
+    )
+    run_summary = json.loads((scratch / "run" / "summary.json").read_text())
+    imports = fresh([sys.executable, "-c", "import numpy, cv2"])
+    report(
+        f"arena lab check of the example, four robots, {args.feedback}-fed, a fresh process",
+        [
+            (
+                "check, one episode",
+                f"{check_s:.1f} s for {simulated:.0f} s simulated ({simulated / check_s:.1f}x real time)",
+            ),
+            (
+                "arena run four_robots (the PID)",
+                f"{run_s:.1f} s for {run_summary['duration_s']:.0f} s simulated "
+                f"({run_summary['duration_s'] / run_s:.1f}x real time)",
+            ),
+            ("python -c 'import numpy, cv2'", f"{imports:.2f} s ({check_s / imports:.0f}x)"),
+            ("the program's steps", f"{verdict['steps']}, {verdict['step_ms']['mean']:.2f} ms mean"),
+        ],
+    )
+    server_figures(args.duration, args.queue, scratch)
+
+
+def server_figures(duration_s: float, queued: int, scratch: Path) -> None:
+    import socket
+
+    from lab.client import LabClient, LabClientError
+
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    url = f"http://127.0.0.1:{port}"
+    state = str(scratch / "state")
+    server = subprocess.Popen(
+        [sys.executable, "-m", "arena.cli", "lab", "serve", "--state", state, "--port", str(port)],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+        cwd=ROOT,
+    )
+    client = LabClient(url)
+    try:
+        while True:
+            try:
+                client.jobs()
+                break
+            except LabClientError:
+                time.sleep(0.05)
+
+        def wait(job_id: str) -> dict:
+            while (status := client.status(job_id))["state"] not in ("done", "failed", "cancelled"):
+                time.sleep(0.05)
+            return status
+
+        started = time.perf_counter()
+        job = client.submit(EXAMPLE, "four_robots", {"duration_s": duration_s})
+        status = wait(job["id"])
+        client.results(job["id"], scratch / "results")
+        turnaround = time.perf_counter() - started
+        run = json.loads((scratch / "results" / "results" / "summary.json").read_text())
+        check = json.loads((scratch / "results" / "check.json").read_text())
+        report(
+            f"the lab server, one job of the example ({duration_s:g} s, four robots, twin)",
+            [
+                ("submitted to results fetched", f"{turnaround:.1f} s ({status['state']})"),
+                (
+                    "its run phase alone (camera-fed)",
+                    f"{run['wall_s']:.1f} s ({turnaround / run['wall_s']:.2f}x)",
+                ),
+                ("its check phase (truth-fed)", f"{check['check_s']:.1f} s"),
+            ],
+        )
+
+        answers = []
+        ids = []
+        started = time.perf_counter()
+        for _ in range(queued):
+            t = time.perf_counter()
+            ids.append(client.submit(EXAMPLE, "four_robots", {"duration_s": 5.0})["id"])
+            answers.append(time.perf_counter() - t)
+        submitted = time.perf_counter() - started
+        t = time.perf_counter()
+        last = client.status(ids[-1])
+        status_s = time.perf_counter() - t
+        states = [wait(i)["state"] for i in ids]
+        drained = time.perf_counter() - started
+        answers.sort()
+        report(
+            f"{queued} jobs submitted at once (5 s each)",
+            [
+                ("all submitted in", f"{submitted:.2f} s"),
+                (
+                    "one submission's answer",
+                    f"median {answers[len(answers) // 2] * 1000:.0f} ms, slowest {answers[-1] * 1000:.0f} ms",
+                ),
+                (
+                    "a status with them queued",
+                    f"{status_s * 1000:.0f} ms (the last one's position {last['position']})",
+                ),
+                (
+                    "the queue drained in",
+                    f"{drained:.0f} s ({drained / queued:.1f} s a job); {states.count('done')} done",
+                ),
+            ],
+        )
+    finally:
+        server.terminate()
+        server.wait()
+
+
+if __name__ == "__main__":
+    main()

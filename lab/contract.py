@@ -1,0 +1,93 @@
+"""The contract between the lab and a program, as the program sees it and as it goes over the
+wire between the two processes.
+
+A program is a Python file with ``step(obs)`` and, optionally, ``setup(info)``::
+
+    def setup(info):   # info.robot_ids, info.table_m, info.dt_s, info.goals
+        ...
+
+    def step(obs):     # every control tick: obs.t_s, obs.dt_s, obs.poses, obs.goals, obs.obstacles
+        return {robot_id: (v_m_s, w_rad_s)}   # a robot left out is stopped
+
+Poses are ``(x_m, y_m, heading_rad)`` in table metres (origin at a corner, x along the
+long edge, heading counter-clockwise from x); goals ``(x_m, y_m)`` or None; obstacles
+polygons, each a list of ``(x_m, y_m)``. Messages are JSON lines (never pickle: the lab
+must not run what a program's process sends it).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+Point = tuple[float, float]
+Pose = tuple[float, float, float]
+
+
+@dataclass(frozen=True)
+class Info:
+    """What ``setup(info)`` is given, once, before the first step."""
+
+    robot_ids: tuple[int, ...]
+    table_m: tuple[float, float]
+    """(width, height) of the table [m]."""
+    dt_s: float
+    """The control period [s]."""
+    goals: dict[int, Point | None]
+    max_speed_m_s: float
+    """The fastest a robot drives straight (both wheels at their limit) [m/s]."""
+    max_turn_rad_s: float
+    """The fastest it turns on the spot [rad/s]."""
+
+    def as_json(self) -> dict[str, Any]:
+        return {
+            "robot_ids": list(self.robot_ids),
+            "table_m": list(self.table_m),
+            "dt_s": self.dt_s,
+            "goals": [[rid, goal] for rid, goal in self.goals.items()],
+            "max_speed_m_s": self.max_speed_m_s,
+            "max_turn_rad_s": self.max_turn_rad_s,
+        }
+
+    @classmethod
+    def from_json(cls, data: dict[str, Any]) -> Info:
+        return cls(
+            robot_ids=tuple(data["robot_ids"]),
+            table_m=(data["table_m"][0], data["table_m"][1]),
+            dt_s=data["dt_s"],
+            goals={rid: None if goal is None else (goal[0], goal[1]) for rid, goal in data["goals"]},
+            max_speed_m_s=data["max_speed_m_s"],
+            max_turn_rad_s=data["max_turn_rad_s"],
+        )
+
+
+@dataclass(frozen=True)
+class Observation:
+    """What ``step(obs)`` is given every control tick."""
+
+    t_s: float
+    """Time since the run started [s]."""
+    dt_s: float
+    """Time since the last step [s]."""
+    poses: dict[int, Pose]
+    goals: dict[int, Point | None]
+    obstacles: list[list[Point]]
+
+    def as_json(self) -> dict[str, Any]:
+        return {
+            "t_s": self.t_s,
+            "dt_s": self.dt_s,
+            "poses": [[rid, pose] for rid, pose in self.poses.items()],
+            "goals": [[rid, goal] for rid, goal in self.goals.items()],
+            "obstacles": self.obstacles,
+        }
+
+    @classmethod
+    def from_json(cls, data: dict[str, Any]) -> Observation:
+        return cls(
+            t_s=data["t_s"],
+            dt_s=data["dt_s"],
+            poses={rid: (p[0], p[1], p[2]) for rid, p in data["poses"]},
+            goals={rid: None if goal is None else (goal[0], goal[1]) for rid, goal in data["goals"]},
+            obstacles=[[(x, y) for x, y in polygon] for polygon in data["obstacles"]],
+        )

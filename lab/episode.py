@@ -1,0 +1,124 @@
+"""One seeded episode of a program on the twin: the scenario (with its seed's faults) surveyed,
+every robot aimed at its goal and driven by the program through the safety filter, until
+every robot with a goal is at it, the duration passes, or the program's job ends. What
+happened is judged on the twin's ground truth: its contacts, a robot off the table."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+from lab.confinement import Limits
+from lab.pilot import ProgramPilot
+from lab.process import ProgramFailed, ProgramProcess
+
+if TYPE_CHECKING:
+    from stack.config.schema import ArenaConfig
+
+SURVEY_FRAMES = 150
+"""Frames the survey may take: occlusions may hide a robot for part of it."""
+
+
+@dataclass
+class Episode:
+    seed: int
+    ended_by: str = ""
+    sim_s: float = 0.0
+    robots: int = 0
+    reached: int = 0
+    contacts: list[dict[str, Any]] = field(default_factory=list)
+    off_table: list[dict[str, Any]] = field(default_factory=list)
+    """Robots whose centre left the table: the first time for each."""
+    failure: dict[str, Any] | None = None
+    """How the program's job ended early: kind, message, traceback, t_s."""
+    clipped_steps: int = 0
+    worst_clip_ratio: float = 1.0
+    safety: dict[str, float] = field(default_factory=dict)
+    steps: int = 0
+    step_ms_mean: float = 0.0
+    step_ms_max: float = 0.0
+    unconfined: list[str] = field(default_factory=list)
+    moving_at_end: list[int] = field(default_factory=list)
+    """Robots whose wheels the twin still drove after the loop had ended (none, or a stop
+    went missing)."""
+    output: str = ""
+    """Where the program's printed output is."""
+
+
+def run_episode(
+    program: Path,
+    config: ArenaConfig,
+    seed: int,
+    folder: Path,
+    *,
+    duration_s: float,
+    feedback: str = "camera",
+    safety: str | None = "barriers",
+    limits: Limits | None = None,
+) -> Episode:
+    """The program over one episode; its output and scratch folder go into ``folder``."""
+    from arena.twin_mission import twin_mission
+    from stack.runtime.events import Ticked
+
+    folder.mkdir(parents=True, exist_ok=True)
+    episode = Episode(seed, output=str(folder / "output.txt"))
+    process = ProgramProcess(program, folder / "scratch", folder / "output.txt", limits)
+    pilot = ProgramPilot.for_config(process, config)
+    twin, mission = twin_mission(
+        config, feedback=feedback, seed=seed, controller=pilot, safety=safety, planner_workers=1
+    )
+    pilot.elapsed = lambda: mission.clock.now() - mission.started_s
+    width, height = config.table.width_m, config.table.height_m
+
+    def watch(event: Ticked) -> None:
+        for rid, (x, y, _) in zip(twin.world.ids, twin.world.poses().tolist(), strict=True):
+            if not (0.0 <= x <= width and 0.0 <= y <= height) and all(
+                o["robot_id"] != rid for o in episode.off_table
+            ):
+                t = event.t_s - mission.started_s
+                episode.off_table.append({"robot_id": int(rid), "t_s": t, "at_m": [x, y]})
+
+    mission.bus.subscribe(watch, Ticked)
+    goals = [rid for rid, goal in pilot.goals.items() if goal is not None]
+    episode.robots = len(goals)
+    report, driving = None, False
+    try:
+        process.start()
+        episode.unconfined = process.unconfined
+        survey = mission.survey(SURVEY_FRAMES)
+        pilot.take_obstacles(survey.obstacles)
+        process.setup(pilot.info(config).as_json())
+        mission.commands.aim_all()
+        mission.commands.start_all()
+        driving = True
+        report = mission.run(duration_s)
+        episode.ended_by = mission.ended_by
+    except ProgramFailed as failed:
+        t = twin.world.time_s - mission.started_s if driving else 0.0
+        episode.failure = {
+            "kind": failed.kind,
+            "message": str(failed),
+            "traceback": failed.traceback,
+            "t_s": t,
+        }
+        episode.ended_by = f"the program: {failed}"
+    finally:
+        process.close()
+        mission.close()
+    episode.sim_s = twin.world.time_s - mission.started_s if driving else 0.0
+    if report is not None:
+        episode.reached = sum(report.robots[rid].reached for rid in goals)
+    else:
+        episode.reached = sum(mission.fleet.slots[rid].finished_s is not None for rid in goals)
+    episode.moving_at_end = [
+        int(rid) for rid, rpm in zip(twin.world.ids, twin.world.wheel_target_rpm, strict=True) if rpm.any()
+    ]
+    episode.contacts = [c.as_dict() for c in twin.world.contacts.contacts]
+    episode.clipped_steps = pilot.check.clipping.robot_steps
+    episode.worst_clip_ratio = pilot.check.clipping.worst_ratio
+    episode.safety = mission.safety.counts()
+    episode.steps = process.steps
+    episode.step_ms_mean = 1000 * process.step_s_total / max(process.steps, 1)
+    episode.step_ms_max = 1000 * process.step_s_max
+    return episode

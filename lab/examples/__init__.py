@@ -1,0 +1,1 @@
+"""Programs to start from: copy one, change it, ``arena lab check`` it."""

@@ -1,0 +1,169 @@
+"""One lab job, in a process of its own: ``python -m lab.job STATE_DIR JOB_ID``.
+
+The lab server starts one per job (so that a job over its time limit, or cancelled, can be
+ended without touching the server) and it runs the job's two phases:
+
+1. **checking**: ``arena lab check`` of the program on the twin (:func:`lab.check.check_program`);
+   a program that fails it never reaches the backend, and the job fails with the first
+   reason;
+2. **running**: the program drives the robots on the server's backend through the loop
+   ``arena run`` drives (:func:`arena.mission_run.execute`), with the safety filter on,
+   and everything ``arena run`` writes goes to the job's results: summary.json, the CSVs,
+   the plots, recording.rrd, a video of the camera (camera.webm), the program's output and the files it wrote.
+
+Each phase's start and the job's end are committed to the queue as they happen; SIGTERM
+(a cancel, the time limit, the server's death) stops the robots and leaves the job's end to
+the runner (cancelled, failed over its limit, or queued again).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import sys
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from lab.queue import JobQueue
+
+
+@dataclass(frozen=True)
+class JobOptions:
+    """What a submission may choose; everything else is the server's."""
+
+    episodes: int = 1
+    duration_s: float = 60.0
+    faults: str = "none"
+
+    @classmethod
+    def from_json(cls, data: dict[str, Any]) -> JobOptions:
+        unknown = set(data) - {"episodes", "duration_s", "faults"}
+        if unknown:
+            raise ValueError(f"unknown job option(s): {', '.join(sorted(unknown))}")
+        options = cls(**data)
+        if not (isinstance(options.episodes, int) and 1 <= options.episodes <= 20):
+            raise ValueError(f"episodes: {options.episodes!r}, expected 1 to 20")
+        if not (isinstance(options.duration_s, int | float) and 0 < options.duration_s <= 600):
+            raise ValueError(f"duration_s: {options.duration_s!r}, expected more than 0 and at most 600")
+        return options
+
+
+def job_folder(state: Path, job_id: str) -> Path:
+    return state / "jobs" / job_id
+
+
+def run_job(state: Path, job_id: str) -> None:
+    from arena.mission_run import RunRequest, execute
+    from lab.check import check_program
+    from lab.process import ProgramFailed, ProgramProcess
+    from lab.server_settings import ServerSettings
+    from stack.config import load_config
+
+    queue = JobQueue(state / "lab.sqlite")
+    job = queue.get(job_id)
+    settings = ServerSettings.load(state)
+    options = JobOptions.from_json(json.loads(job.options))
+    folder = job_folder(state, job_id)
+    program = folder / "program.py"
+
+    report = check_program(
+        program,
+        job.scenario,
+        episodes=options.episodes,
+        faults=options.faults,
+        seed=0,
+        out=folder / "check",
+        duration_s=options.duration_s,
+        feedback="truth",
+        safety=settings.safety,
+    )
+    (folder / "check.json").write_text(json.dumps(report.as_json(), indent=2))
+    if not report.passed:
+        first = (report.violations() + report.errors())[0]
+        queue.move(job_id, "failed", f"the check failed: episode {first['episode']}: {first['message']}")
+        return
+    if queue.get(job_id).cancel_asked:
+        queue.move(job_id, "cancelled", queue.get(job_id).reason)
+        return
+    queue.move(
+        job_id, "running", f"the check passed ({report.contacts} contacts in {len(report.runs)} episodes)"
+    )
+
+    config = load_config(job.scenario, profile=settings.profile)
+    results = folder / "results"
+    results.mkdir(parents=True, exist_ok=True)
+    process = ProgramProcess(program, results / "scratch", results / "output.txt")
+    from lab.pilot import ProgramPilot
+
+    pilot = ProgramPilot.for_config(process, config)
+
+    def start(mission: Any) -> list[int]:
+        pilot.elapsed = lambda: mission.clock.now() - mission.started_s
+        process.start()
+        pilot.take_obstacles(mission.routes.obstacles)
+        process.setup(pilot.info(config).as_json())
+        mission.commands.aim_all()
+        return list(mission.commands.start_all())
+
+    request = RunRequest(
+        backend=settings.backend,
+        feedback="camera",
+        controller=pilot,
+        safety=settings.safety,
+        duration_s=options.duration_s,
+        progress=False,
+        profile=settings.profile,
+        video=True,
+    )
+    try:
+        outcome = execute(
+            config, request, settings.backend_options(), results, start=start, ends=(ProgramFailed,)
+        )
+    finally:
+        process.close()
+    summary = outcome.summary
+    if summary["ended_by"] == "terminate":
+        return  # told to stop (a cancel, the time limit, the server stopping): the runner says why
+    if summary["ended_by"] in ("finished", "time ran out"):
+        queue.move(job_id, "done", outcome.lines[-1].split("; wrote")[0])
+    else:
+        queue.move(job_id, "failed", f"the run ended: {summary['ended_by']}")
+
+
+PR_SET_PDEATHSIG = 1
+
+
+def _die_with(server_pid: int) -> None:
+    """SIGTERM to this process when the server that started it dies (even by SIGKILL): an
+    orphaned job would drive on beside the one the restarted server runs in its place."""
+    import ctypes
+    import signal
+
+    ctypes.CDLL(None, use_errno=True).prctl(PR_SET_PDEATHSIG, signal.SIGTERM, 0, 0, 0)
+    if os.getppid() != server_pid:  # it died before the call
+        raise SystemExit(143)
+
+
+def main(argv: list[str]) -> int:
+    """``STATE_DIR JOB_ID SERVER_PID``."""
+    import fcntl
+
+    from arena.signals import Terminated, sigterm_raises
+
+    state, job_id = Path(argv[0]), argv[1]
+    with sigterm_raises():
+        _die_with(int(argv[2]))
+        with open(state / "backend.lock", "w") as lock:
+            try:
+                # one job on the backend at a time, even beside one a dead server left
+                # stopping its robots
+                fcntl.flock(lock, fcntl.LOCK_EX)
+                run_job(state, job_id)
+            except Terminated:
+                return 143  # the program's process and the robots were stopped on the way out
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv[1:]))

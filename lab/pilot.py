@@ -1,0 +1,89 @@
+"""A lab program in the mission's controller slot: every tick, the stack's poses, goals and
+map go to the program's process as ``obs``, and what ``step`` returns, once checked
+(:class:`lab.commands.CommandCheck`), is the fleet's wish, which the safety filter then
+bends like any controller's. The loop is the one ``arena run`` and the console drive."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from lab.commands import CommandCheck
+from lab.contract import Info, Observation, Point
+
+if TYPE_CHECKING:
+    from lab.process import ProgramProcess
+    from stack.config.schema import ArenaConfig
+
+
+class ProgramPilot:
+    name = "program"
+
+    def __init__(
+        self,
+        process: ProgramProcess,
+        robot_ids: list[int],
+        goals: dict[int, Point | None],
+        check: CommandCheck,
+    ) -> None:
+        self.process = process
+        self.ids = robot_ids
+        self.goals = goals
+        self.check = check
+        self.obstacles: list[list[Point]] = []
+        """The surveyed obstacles' outlines in table metres (:meth:`take_obstacles`)."""
+        self.elapsed: Callable[[], float] = lambda: 0.0
+        """Time since the run started [s]: the mission's, once it is built."""
+
+    @classmethod
+    def for_config(cls, process: ProgramProcess, config: ArenaConfig) -> ProgramPilot:
+        robot = config.robot
+        wheel_speed = robot.max_wheel_rpm * 2 * np.pi / 60 * robot.wheel_radius_m
+        ids = [r.id for r in config.scenario.robots]
+        goals: dict[int, Point | None] = {
+            r.id: None if r.goal_xy_m is None else (float(r.goal_xy_m[0]), float(r.goal_xy_m[1]))
+            for r in config.scenario.robots
+        }
+        return cls(process, ids, goals, CommandCheck(ids, wheel_speed, robot.wheel_base_m / 2))
+
+    def info(self, config: ArenaConfig) -> Info:
+        table = config.table
+        return Info(
+            robot_ids=tuple(self.ids),
+            table_m=(table.width_m, table.height_m),
+            dt_s=config.timing.control_period_s or 1.0 / config.camera.fps,
+            goals=self.goals,
+            max_speed_m_s=self.check.wheel_speed,
+            max_turn_rad_s=self.check.wheel_speed / self.check.half_base,
+        )
+
+    def take_obstacles(self, outlines: list[np.ndarray]) -> None:
+        self.obstacles = [[(float(x), float(y)) for x, y in outline] for outline in outlines]
+
+    # ---------------------------------------------------- the controller contract
+    def reset(self, which: np.ndarray) -> None:
+        """Nothing to forget here: what the program remembers is its own."""
+
+    def control_point(self, poses: np.ndarray) -> np.ndarray:
+        """The axle's midpoint: a robot is home when it is within the goal's tolerance."""
+        return poses[:, :2].copy()
+
+    def prepare_route(self, route_m: np.ndarray) -> np.ndarray:
+        """The goal alone: the program finds its own way there."""
+        return np.asarray(route_m[-1:], dtype=float)
+
+    def step(
+        self, poses: np.ndarray, targets: np.ndarray, dt_s: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        listed = poses.tolist()
+        obs = Observation(
+            t_s=self.elapsed(),
+            dt_s=float(np.max(dt_s)),
+            poses={rid: (p[0], p[1], p[2]) for rid, p in zip(self.ids, listed, strict=True)},
+            goals=self.goals,
+            obstacles=self.obstacles,
+        )
+        v, w = self.check(self.process.step(obs.as_json()))
+        return v, w, np.zeros(len(self.ids))

@@ -1,0 +1,193 @@
+"""``arena lab serve``: the lab's HTTP API over its queue (Starlette, as the console is).
+
+    POST /api/jobs                 {"program_name", "program", "scenario", "options"} -> {"id"}
+    GET  /api/jobs                 the caller's jobs (an admin's: everyone's), with positions
+    GET  /api/jobs/{id}            {"id", "state", "position", "reason", ...}
+    POST /api/jobs/{id}/cancel     the owner or an admin
+    GET  /api/jobs/{id}/results    a .tar.gz of the job's folder, once it has ended
+
+Who is asking: a bearer token from the users file (``[users.NAME] token = "..."``, ``admin =
+true`` for those who may see and cancel any job). Without a users file the server answers
+only on a loopback address, to one local user who is admin; any other address needs one.
+Errors are JSON ``{"error": "..."}`` with a status that says what kind.
+"""
+
+from __future__ import annotations
+
+import io
+import json
+import secrets
+import tarfile
+import tomllib
+from dataclasses import dataclass
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+from lab.job import JobOptions, job_folder
+from lab.queue import FINAL, Job, JobQueue
+
+if TYPE_CHECKING:
+    from starlette.applications import Starlette
+    from starlette.requests import Request
+    from starlette.responses import Response
+
+MAX_PROGRAM_BYTES = 1 << 20
+
+
+@dataclass(frozen=True)
+class User:
+    name: str
+    admin: bool = False
+
+
+class Users:
+    """Who may submit, by token; None: the one local user (a loopback server without a file)."""
+
+    def __init__(self, by_token: dict[str, User] | None) -> None:
+        self.by_token = by_token
+
+    @classmethod
+    def load(cls, path: Path | None) -> Users:
+        if path is None:
+            return cls(None)
+        data = tomllib.loads(path.read_text())
+        users = data.get("users")
+        if not isinstance(users, dict) or not users:
+            raise ValueError(f"{path}: no [users.NAME] tables")
+        by_token: dict[str, User] = {}
+        for name, entry in users.items():
+            token = entry.get("token") if isinstance(entry, dict) else None
+            if not isinstance(token, str) or len(token) < 16:
+                raise ValueError(f"{path}: users.{name}: a token of at least 16 characters is needed")
+            if token in by_token:
+                raise ValueError(f"{path}: users.{name}: the same token as users.{by_token[token].name}")
+            by_token[token] = User(name, bool(entry.get("admin", False)))
+        return cls(by_token)
+
+    def who(self, authorization: str | None) -> User | None:
+        if self.by_token is None:
+            return User("local", admin=True)
+        if not authorization or not authorization.startswith("Bearer "):
+            return None
+        given = authorization.removeprefix("Bearer ").strip()
+        for token, user in self.by_token.items():
+            if secrets.compare_digest(token, given):
+                return user
+        return None
+
+
+class LabError(Exception):
+    def __init__(self, status: int, message: str) -> None:
+        super().__init__(message)
+        self.status = status
+
+
+def create_app(state: Path, queue: JobQueue, users: Users) -> Starlette:
+    from starlette.applications import Starlette
+    from starlette.responses import JSONResponse
+    from starlette.routing import Route
+
+    def caller(request: Request) -> User:
+        user = users.who(request.headers.get("authorization"))
+        if user is None:
+            raise LabError(401, "a valid token is needed (Authorization: Bearer TOKEN)")
+        return user
+
+    def own_job(request: Request, user: User) -> Job:
+        try:
+            job = queue.get(request.path_params["job_id"])
+        except KeyError:
+            raise LabError(404, f"no job {request.path_params['job_id']}") from None
+        if job.user != user.name and not user.admin:
+            raise LabError(404, f"no job {job.id}")  # another's job is not even said to exist
+        return job
+
+    def as_json(job: Job) -> dict[str, Any]:
+        return job.as_json(queue.position(job))
+
+    async def submit(request: Request) -> Response:
+        user = caller(request)
+        body = await _body(request)
+        name, program, scenario = body.get("program_name"), body.get("program"), body.get("scenario")
+        if not isinstance(name, str) or not name.endswith(".py") or "/" in name or name.startswith("."):
+            raise LabError(400, f"program_name {name!r}: a Python file's name, such as my_program.py")
+        if not isinstance(program, str):
+            raise LabError(400, "program: the program's source, as text")
+        if not isinstance(scenario, str):
+            raise LabError(400, "scenario: a scenario's name")
+        from stack.config import ConfigError, load_config
+
+        try:
+            options = JobOptions.from_json(body.get("options") or {})
+            load_config(scenario, faults=options.faults)
+        except (ValueError, TypeError, ConfigError) as exc:
+            raise LabError(400, str(exc)) from None
+        job = queue.submit(user.name, name, scenario, json.dumps(body.get("options") or {}))
+        folder = job_folder(state, job.id)
+        folder.mkdir(parents=True)
+        (folder / "program.py").write_text(program)
+        return JSONResponse({"id": job.id, **as_json(job)}, status_code=201)
+
+    async def listing(request: Request) -> Response:
+        user = caller(request)
+        jobs = queue.jobs(None if user.admin else user.name)
+        return JSONResponse({"jobs": [as_json(job) for job in jobs]})
+
+    async def status(request: Request) -> Response:
+        return JSONResponse(as_json(own_job(request, caller(request))))
+
+    async def cancel(request: Request) -> Response:
+        user = caller(request)
+        job = own_job(request, user)
+        if job.state in FINAL:
+            raise LabError(409, f"job {job.id} has ended already ({job.state})")
+        return JSONResponse(as_json(queue.cancel(job.id, user.name)))
+
+    async def results(request: Request) -> Response:
+        from starlette.responses import Response
+
+        job = own_job(request, caller(request))
+        if job.state not in FINAL:
+            raise LabError(409, f"job {job.id} is {job.state}: its results come once it has ended")
+        return Response(_tarball(job_folder(state, job.id)), media_type="application/gzip")
+
+    routes = [
+        Route("/api/jobs", submit, methods=["POST"]),
+        Route("/api/jobs", listing, methods=["GET"]),
+        Route("/api/jobs/{job_id}", status, methods=["GET"]),
+        Route("/api/jobs/{job_id}/cancel", cancel, methods=["POST"]),
+        Route("/api/jobs/{job_id}/results", results, methods=["GET"]),
+    ]
+
+    async def lab_error(request: Request, exc: Exception) -> Response:
+        assert isinstance(exc, LabError)
+        return JSONResponse({"error": str(exc)}, status_code=exc.status)
+
+    return Starlette(routes=routes, exception_handlers={LabError: lab_error})
+
+
+async def _body(request: Request) -> dict[str, Any]:
+    raw = bytearray()
+    async for chunk in request.stream():
+        raw += chunk
+        if len(raw) > 2 * MAX_PROGRAM_BYTES:
+            raise LabError(413, f"the submission is over {2 * MAX_PROGRAM_BYTES} bytes")
+    try:
+        body = json.loads(raw)
+    except ValueError:
+        raise LabError(400, "the body is not JSON") from None
+    if not isinstance(body, dict):
+        raise LabError(400, "the body is not a JSON object")
+    if len(str(body.get("program", "")).encode()) > MAX_PROGRAM_BYTES:
+        raise LabError(413, f"the program is over {MAX_PROGRAM_BYTES} bytes")
+    return body
+
+
+def _tarball(folder: Path) -> bytes:
+    """The job's folder as a .tar.gz, its paths relative to it (regular files only)."""
+    buffer = io.BytesIO()
+    with tarfile.open(fileobj=buffer, mode="w:gz") as tar:
+        for path in sorted(folder.rglob("*")):
+            if path.is_file() and not path.is_symlink():
+                tar.add(path, arcname=str(path.relative_to(folder)), recursive=False)
+    return buffer.getvalue()

@@ -1,0 +1,33 @@
+"""What a lab server runs its jobs with, written to its state folder when it starts so that
+each job's process (:mod:`lab.job`) reads the same."""
+
+from __future__ import annotations
+
+import json
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+from stack.runtime.backend import BackendOptions
+
+FILE = "server.json"
+
+
+@dataclass(frozen=True)
+class ServerSettings:
+    backend: str = "twin"
+    serial_port: str | None = None
+    camera_source: str | None = None
+    profile: str | None = None
+    safety: str = "barriers"
+    job_limit_s: float = 1800.0
+    """Wall time a job may take, check and run together [s]: past it the job is stopped."""
+
+    def backend_options(self) -> BackendOptions:
+        return BackendOptions(serial_port=self.serial_port, camera_source=self.camera_source)
+
+    def save(self, state: Path) -> None:
+        (state / FILE).write_text(json.dumps(asdict(self), indent=2))
+
+    @classmethod
+    def load(cls, state: Path) -> ServerSettings:
+        return cls(**json.loads((state / FILE).read_text()))

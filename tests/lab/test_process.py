@@ -1,0 +1,195 @@
+"""A program's process: each kind of hostile program ends its own job with its own verdict, and
+the next program runs untouched."""
+
+from __future__ import annotations
+
+import textwrap
+from pathlib import Path
+
+import pytest
+
+from lab.commands import CommandCheck
+from lab.confinement import Limits, landlock_abi
+from lab.process import ProgramFailed, ProgramProcess
+
+INFO = {
+    "robot_ids": [1, 2],
+    "table_m": [1.2, 0.8],
+    "dt_s": 1 / 30,
+    "goals": [[1, [1.0, 0.4]], [2, None]],
+    "max_speed_m_s": 0.2,
+    "max_turn_rad_s": 5.0,
+}
+OBS = {
+    "t_s": 0.0,
+    "dt_s": 1 / 30,
+    "poses": [[1, [0.2, 0.4, 0.0]], [2, [0.6, 0.4, 3.14]]],
+    "goals": INFO["goals"],
+    "obstacles": [],
+}
+GOOD = """
+def setup(info):
+    print("robots", info.robot_ids, "goal of 1:", info.goals[1])
+
+def step(obs):
+    x, y, heading = obs.poses[1]
+    return {1: (0.05, 0.0)}
+"""
+
+
+def run(tmp_path: Path, source: str, limits: Limits | None = None, name: str = "program") -> tuple:
+    """The program's first step's commands, checked; or the ProgramFailed that ended it."""
+    program = tmp_path / f"{name}.py"
+    program.write_text(textwrap.dedent(source))
+    process = ProgramProcess(program, tmp_path / f"{name}-scratch", tmp_path / f"{name}.txt", limits)
+    try:
+        process.start()
+        process.setup(INFO)
+        return CommandCheck([1, 2], 0.2, 0.04)(process.step(OBS)), process
+    except ProgramFailed as failed:
+        return failed, process
+    finally:
+        process.close()
+
+
+def verdict(tmp_path: Path, source: str, limits: Limits | None = None) -> ProgramFailed:
+    failed, _ = run(tmp_path, source, limits)
+    assert isinstance(failed, ProgramFailed), f"the program was not stopped: {failed}"
+    # and the next job's program runs as if nothing had happened
+    (v, w), process = run(tmp_path, GOOD, name="next")
+    assert v.tolist() == [0.05, 0.0] and w.tolist() == [0.0, 0.0]
+    assert "robots (1, 2) goal of 1: (1.0, 0.4)" in (tmp_path / "next.txt").read_text()
+    return failed
+
+
+def test_an_exception_gives_the_program_s_own_traceback(tmp_path):
+    failed = verdict(tmp_path, "def step(obs):\n    speeds = {}\n    return speeds[7]\n")
+    assert failed.kind == "exception" and "KeyError: 7" in str(failed)
+    assert f'File "{tmp_path / "program.py"}", line 3, in step' in failed.traceback
+    assert "lab/child.py" not in failed.traceback  # the lab's own frames are left out
+
+
+def test_an_endless_loop_is_stopped_after_the_step_budget(tmp_path):
+    failed = verdict(tmp_path, "def step(obs):\n    while True:\n        pass\n")
+    assert failed.kind == "timeout" and "took longer than its 100 ms" in str(failed)
+
+
+def test_a_sleep_past_the_budget_is_stopped(tmp_path):
+    failed = verdict(tmp_path, "import time\ndef step(obs):\n    time.sleep(30)\n")
+    assert failed.kind == "timeout"
+
+
+def test_a_slow_import_is_stopped_after_the_setup_budget(tmp_path):
+    failed = verdict(tmp_path, "import time\ntime.sleep(30)\ndef step(obs):\n    pass\n", Limits(setup_s=0.5))
+    assert failed.kind == "timeout" and "starting and importing the program" in str(failed)
+
+
+def test_non_finite_commands_name_the_robot(tmp_path):
+    failed = verdict(tmp_path, "def step(obs):\n    return {1: (float('nan'), 0.0)}\n")
+    assert failed.kind == "non_finite" and "robot 1's command is (nan, 0.0)" in str(failed)
+
+
+@pytest.mark.parametrize(
+    ("returned", "says"),
+    [
+        ("[(0.1, 0.0)]", "step returned list, not a dict"),
+        ("{1: 'fast'}", "robot 1's command is 'fast'"),
+        ("{1: (0.1, 0.0, 0.2)}", "robot 1's command is [0.1, 0.0, 0.2]"),
+        ("{'1': (0.1, 0.0)}", "the key '1': robot ids are ints"),
+        ("{1: object()}", "not numbers"),
+    ],
+)
+def test_malformed_commands_say_what_was_wrong(tmp_path, returned, says):
+    failed = verdict(tmp_path, f"def step(obs):\n    return {returned}\n")
+    assert failed.kind == "malformed" and says in str(failed), str(failed)
+
+
+def test_numpy_numbers_are_numbers(tmp_path):
+    (v, w), _ = run(tmp_path, "import numpy as np\ndef step(obs):\n    return {2: np.array([0.1, 0.5])}\n")
+    assert v.tolist() == [0.0, 0.1] and w.tolist() == [0.0, 0.5]
+
+
+def test_a_robot_not_on_the_table_is_refused(tmp_path):
+    failed = verdict(tmp_path, "def step(obs):\n    return {9: (0.1, 0.0)}\n")
+    assert failed.kind == "unknown_robot" and "robot 9, which is not on the table (1, 2)" in str(failed)
+
+
+def test_a_flood_of_output_ends_at_its_room(tmp_path):
+    flood = "def step(obs):\n    while True:\n        print('x' * 10000)\n"
+    failed = verdict(tmp_path, flood, Limits(output_bytes=1 << 20, step_s=30.0))
+    assert failed.kind == "output"
+    assert (tmp_path / "program.txt").stat().st_size <= 1 << 20
+
+
+def test_memory_exhaustion_ends_the_program_alone(tmp_path):
+    failed = verdict(tmp_path, "def step(obs):\n    hog = bytearray(8 << 30)\n")
+    assert failed.kind == "memory" and "MemoryError" in str(failed)
+
+
+def test_cpu_time_runs_out(tmp_path):
+    spin = "def step(obs):\n    while True:\n        pass\n"
+    failed = verdict(tmp_path, spin, Limits(cpu_s=1, step_s=60.0))
+    assert failed.kind == "cpu" and "its 1 s of CPU time" in str(failed)
+
+
+def test_a_process_that_exits_says_so(tmp_path):
+    failed = verdict(tmp_path, "import os\ndef step(obs):\n    os._exit(3)\n")
+    assert failed.kind == "crashed" and "exited (code 3)" in str(failed)
+
+
+def test_a_program_without_step_is_refused_at_import(tmp_path):
+    failed = verdict(tmp_path, "def stepp(obs):\n    pass\n")
+    assert failed.kind == "exception" and "program.py has no step(obs) function" in str(failed)
+
+
+def test_a_syntax_error_points_at_the_line(tmp_path):
+    failed = verdict(tmp_path, "def step(obs):\n    return {1: (0.1, 0.0)\n")
+    assert failed.kind == "exception" and "SyntaxError" in str(failed)
+    assert "program.py" in failed.traceback
+
+
+@pytest.mark.parametrize(
+    "attempt",
+    [
+        "import os\n    os.fork()",
+        "import subprocess\n    subprocess.run(['true'])",
+        "import socket\n    socket.create_connection(('127.0.0.1', 8000))",
+        "import os, signal\n    os.kill(os.getppid(), signal.SIGKILL)",
+    ],
+    ids=["fork", "subprocess", "network", "signal the lab"],
+)
+def test_new_processes_sockets_and_signals_are_refused(tmp_path, attempt):
+    failed = verdict(tmp_path, f"def step(obs):\n    {attempt}\n")
+    assert failed.kind == "forbidden" and "PermissionError" in str(failed), str(failed)
+
+
+needs_landlock = pytest.mark.skipif(landlock_abi() == 0, reason="this kernel has no Landlock")
+
+
+@needs_landlock
+def test_a_serial_port_is_out_of_reach(tmp_path):
+    """The emulated table's radio is a pseudo-terminal like this one: the program cannot
+    open it (nor make one of its own), though it is the same user's."""
+    import os
+
+    ours, theirs = os.openpty()
+    try:
+        for device in (os.ttyname(theirs), "/dev/ptmx", "/dev/ttyS0"):
+            failed = verdict(tmp_path, f"def step(obs):\n    open({device!r}, 'r+b')\n")
+            assert failed.kind == "forbidden" and "Permission denied" in str(failed), str(failed)
+    finally:
+        os.close(ours)
+        os.close(theirs)
+
+
+@needs_landlock
+def test_a_program_writes_its_scratch_folder_and_nothing_else(tmp_path):
+    outside = tmp_path / "outside.txt"
+    source = f"""
+    def step(obs):
+        open("notes.txt", "w").write("mine")
+        open({str(outside)!r}, "w").write("not mine")
+    """
+    failed = verdict(tmp_path, source)
+    assert failed.kind == "forbidden" and not outside.exists()
+    assert (tmp_path / "program-scratch" / "notes.txt").read_text() == "mine"

@@ -1,0 +1,300 @@
+"""The lab server on the twin: programs submitted, checked, run and their results fetched;
+hostile programs fail with their reason and the next job runs; a server killed with SIGKILL
+mid-job loses nothing; tokens keep users to their own jobs."""
+
+from __future__ import annotations
+
+import json
+import signal
+import socket
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from lab.client import LabClient, LabClientError
+from lab.queue import FINAL
+from tests.lab.test_check import EXAMPLE, head_on
+
+WAIT_S = 300.0
+"""The longest a test waits for a job's state to change (a safety net: it waits on the
+server's answers, never on a fixed time)."""
+
+
+def free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return int(s.getsockname()[1])
+
+
+class Server:
+    """``arena lab serve`` in a process of its own, on a free port."""
+
+    def __init__(self, state: Path, *extra: str) -> None:
+        self.state, self.extra = state, extra
+        self.port = free_port()
+        self.url = f"http://127.0.0.1:{self.port}"
+        self.process: subprocess.Popen[str] | None = None
+
+    def start(self) -> Server:
+        self.process = subprocess.Popen(
+            [
+                sys.executable,
+                "-m",
+                "arena.cli",
+                "lab",
+                "serve",
+                "--state",
+                str(self.state),
+                "--port",
+                str(self.port),
+                *self.extra,
+            ],
+            stdout=subprocess.PIPE,
+            stderr=subprocess.STDOUT,
+            text=True,
+        )
+        assert self.process.stdout is not None
+        for line in self.process.stdout:
+            if line.startswith("lab server on"):
+                break
+        else:
+            raise AssertionError(f"the lab server did not start (exit {self.process.wait()})")
+        deadline = time.monotonic() + 60
+        while True:  # uvicorn binds just after the line: any answer (401 too) means it is up
+            try:
+                LabClient(self.url).jobs()
+                return self
+            except LabClientError as exc:
+                if not str(exc).startswith("no lab server"):
+                    return self
+                if time.monotonic() > deadline:
+                    raise
+                time.sleep(0.05)
+
+    def kill(self) -> None:
+        assert self.process is not None
+        self.process.send_signal(signal.SIGKILL)
+        self.process.wait()
+
+    def stop(self) -> None:
+        if self.process is not None and self.process.poll() is None:
+            self.process.send_signal(signal.SIGTERM)
+            self.process.wait(timeout=60)
+
+
+@pytest.fixture
+def servers():
+    started: list[Server] = []
+
+    def make(state: Path, *extra: str) -> Server:
+        server = Server(state, *extra).start()
+        started.append(server)
+        return server
+
+    yield make
+    for server in started:
+        server.stop()
+
+
+def wait_for(client: LabClient, job_id: str, states: tuple[str, ...] = FINAL) -> dict:
+    deadline = time.monotonic() + WAIT_S
+    while True:
+        status = client.status(job_id)
+        if status["state"] in states:
+            return status
+        assert time.monotonic() < deadline, f"job {job_id} still {status['state']}"
+        time.sleep(0.1)
+
+
+def test_a_program_is_checked_run_and_its_results_come_back(tmp_path, servers):
+    server = servers(tmp_path / "state")
+    client = LabClient(server.url)
+    job = client.submit(EXAMPLE, head_on(tmp_path), {"duration_s": 40.0})
+    assert job["state"] == "queued" and job["position"] == 0
+    status = wait_for(client, job["id"])
+    assert status["state"] == "done", status
+    assert "2/2 robots reached their goals" in status["reason"] and "0 contacts" in status["reason"]
+    out = tmp_path / "results"
+    names = {p.relative_to(out).as_posix() for p in client.results(job["id"], out)}
+    assert {"program.py", "check.json", "results/summary.json", "results/output.txt"} <= names
+    assert {
+        "results/robot_1.csv",
+        "results/table.png",
+        "results/recording.rrd",
+        "results/camera.webm",
+    } <= names
+    import cv2
+
+    video = cv2.VideoCapture(str(out / "results" / "camera.webm"))
+    frames = []
+    while (frame := video.read())[0]:
+        frames.append(frame[1].shape)
+    assert frames[0] == (540, 960, 3)  # the 1280 x 720 camera, scaled to 960 wide
+    simulated = json.loads((out / "results" / "summary.json").read_text())["duration_s"]
+    assert len(frames) >= 0.9 * simulated * 30 / 3  # every third frame, few or none dropped
+    summary = json.loads((out / "results" / "summary.json").read_text())
+    assert summary["controller"] == "program" and summary["safety_filter"] == "barriers"
+    assert json.loads((out / "check.json").read_text())["passed"] is True
+    assert "driving robots (1, 2)" in (out / "results" / "output.txt").read_text()
+
+
+def test_hostile_programs_fail_with_their_reason_and_the_next_job_runs(tmp_path, servers):
+    server = servers(tmp_path / "state")
+    client = LabClient(server.url)
+    hostile = {
+        "loop.py": "def step(obs):\n    while True:\n        pass\n",
+        "serial.py": "def step(obs):\n    open('/dev/ptmx', 'r+b')\n",
+        "fork.py": "import os\ndef step(obs):\n    os.fork()\n",
+    }
+    ids = {}
+    for name, source in hostile.items():
+        (tmp_path / name).write_text(source)
+        ids[name] = client.submit(tmp_path / name, head_on(tmp_path), {"duration_s": 5.0})["id"]
+    good = client.submit(EXAMPLE, head_on(tmp_path), {"duration_s": 5.0})["id"]
+    assert client.status(good)["position"] == 3
+    reasons = {name: wait_for(client, job_id) for name, job_id in ids.items()}
+    assert all(r["state"] == "failed" for r in reasons.values()), reasons
+    assert "step(obs) took longer than its 100 ms" in reasons["loop.py"]["reason"]
+    assert "PermissionError" in reasons["serial.py"]["reason"]
+    assert "PermissionError" in reasons["fork.py"]["reason"]
+    assert wait_for(client, good)["state"] == "done"
+
+
+def test_a_server_killed_mid_job_loses_nothing(tmp_path, servers):
+    state = tmp_path / "state"
+    server = servers(state)
+    client = LabClient(server.url)
+    first = client.submit(EXAMPLE, head_on(tmp_path), {"duration_s": 120.0})["id"]
+    second = client.submit(EXAMPLE, head_on(tmp_path), {"duration_s": 5.0})["id"]
+    wait_for(client, first, ("running",))
+    server.kill()  # SIGKILL: no chance to tidy up
+    server = servers(state)
+    client = LabClient(server.url)
+    again = client.status(first)
+    assert again["state"] in ("queued", "checking", "running") and again["attempts"] >= 1
+    assert client.status(second)["state"] in ("queued", "checking", "running")
+    done = wait_for(client, first)
+    assert done["state"] == "done" and done["attempts"] == 2, done
+    assert wait_for(client, second)["state"] == "done"
+    # the first server's job process stopped with its server: none is left driving (the last
+    # job's may still be leaving, having recorded its end)
+    deadline = time.monotonic() + WAIT_S
+    while job_processes(state):
+        assert time.monotonic() < deadline, job_processes(state)
+        time.sleep(0.1)
+
+
+def job_processes(state: Path) -> list[int]:
+    """Processes running a job of this state folder."""
+    found = []
+    for entry in Path("/proc").iterdir():
+        try:
+            command = (entry / "cmdline").read_bytes().split(b"\0")
+        except OSError:
+            continue
+        if b"lab.job" in command and str(state).encode() in command:
+            found.append(int(entry.name))
+    return found
+
+
+def test_users_see_their_own_jobs_and_an_admin_may_cancel_any(tmp_path, servers):
+    users = tmp_path / "users.toml"
+    users.write_text(
+        '[users.ann]\ntoken = "ann-0123456789abcdef"\n'
+        '[users.bo]\ntoken = "bo-0123456789abcdefg"\n'
+        '[users.lab]\ntoken = "lab-0123456789abcdef"\nadmin = true\n'
+    )
+    server = servers(tmp_path / "state", "--users", str(users))
+    ann = LabClient(server.url, "ann-0123456789abcdef")
+    bo = LabClient(server.url, "bo-0123456789abcdefg")
+    admin = LabClient(server.url, "lab-0123456789abcdef")
+    with pytest.raises(LabClientError, match="401: a valid token is needed"):
+        LabClient(server.url).jobs()
+    with pytest.raises(LabClientError, match="401"):
+        LabClient(server.url, "ann-0123456789abcdeX").jobs()
+    (tmp_path / "slow.py").write_text("def step(obs):\n    return {}\n")
+    running = ann.submit(tmp_path / "slow.py", head_on(tmp_path), {"duration_s": 600.0})["id"]
+    queued = ann.submit(tmp_path / "slow.py", head_on(tmp_path), {"duration_s": 5.0})["id"]
+    with pytest.raises(LabClientError, match=f"404: no job {queued}"):
+        bo.status(queued)
+    with pytest.raises(LabClientError, match="404"):
+        bo.cancel(queued)
+    assert [j["id"] for j in bo.jobs()] == [] and len(admin.jobs()) == 2
+    assert admin.cancel(queued)["state"] == "cancelled"
+    wait_for(ann, running, ("running",))
+    admin.cancel(running)
+    ended = wait_for(ann, running)
+    assert ended["state"] == "cancelled" and ended["reason"] == "cancelled by lab", ended
+    with pytest.raises(LabClientError, match="409: job .* has ended already"):
+        ann.cancel(running)
+
+
+def test_a_bad_submission_is_refused_with_its_reason(tmp_path, servers):
+    server = servers(tmp_path / "state")
+    client = LabClient(server.url)
+    with pytest.raises(LabClientError, match="400: .*no_such_scenario"):
+        client.submit(EXAMPLE, "no_such_scenario")
+    with pytest.raises(LabClientError, match="400: episodes: 99, expected 1 to 20"):
+        client.submit(EXAMPLE, head_on(tmp_path), {"episodes": 99})
+    with pytest.raises(LabClientError, match="400: unknown job option"):
+        client.submit(EXAMPLE, head_on(tmp_path), {"speed": 3})
+    with pytest.raises(LabClientError, match="404: no job nope"):
+        client.status("nope")
+
+
+def test_serving_beyond_this_machine_needs_a_users_file(tmp_path):
+    result = subprocess.run(
+        [sys.executable, "-m", "arena.cli", "lab", "serve", "--host", "0.0.0.0", "--state", str(tmp_path)],
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
+    assert (
+        result.returncode == 2
+        and "--host 0.0.0.0: any address but this machine's needs --users" in result.stderr
+    )
+
+
+def test_a_cli_round_trip(tmp_path, servers):
+    server = servers(tmp_path / "state")
+    arena = [sys.executable, "-m", "arena.cli", "lab"]
+    submitted = subprocess.run(
+        [
+            *arena,
+            "submit",
+            str(EXAMPLE),
+            head_on(tmp_path),
+            "--duration",
+            "5",
+            "--server",
+            server.url,
+            "--json",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=60,
+        check=True,
+    )
+    job_id = json.loads(submitted.stdout)["id"]
+    wait_for(LabClient(server.url), job_id)
+    status = subprocess.run(
+        [*arena, "status", job_id, "--server", server.url],
+        capture_output=True,
+        text=True,
+        timeout=60,
+        check=True,
+    )
+    assert status.stdout.startswith(f"job {job_id}: done: head_on: 0/2 robots reached their goals in 5.0 s")
+    fetched = subprocess.run(
+        [*arena, "results", job_id, "--server", server.url, "--out", str(tmp_path / "r")],
+        capture_output=True,
+        text=True,
+        timeout=60,
+        check=True,
+    )
+    assert (
+        f"into {tmp_path / 'r'}/" in fetched.stdout and (tmp_path / "r" / "results" / "summary.json").exists()
+    )
