@@ -196,17 +196,18 @@ class NavigateEnv(gym.Env):
     def step(self, action):
         if self._world is None:
             raise RuntimeError("Navigate.step before reset")
-        a = np.clip(np.asarray(action, dtype=np.float64).reshape(2), -1.0, 1.0)
+        first, second = np.asarray(action, dtype=np.float64).reshape(2).tolist()  # floats: one robot
+        first, second = min(max(first, -1.0), 1.0), min(max(second, -1.0), 1.0)
+        drive = self.drive
         if self.action_kind == "velocity":
-            left, right = self.drive.saturate(
-                *self.drive.wheel_rpm(a[0] * self.drive.max_speed_m_s, a[1] * self.max_w)
-            )
+            left, right = drive.saturate(*drive.wheel_rpm(first * drive.max_speed_m_s, second * self.max_w))
         else:
-            left, right = a * self.drive.max_wheel_rpm
-        left, right = float(left), float(right)
+            left, right = first * drive.max_wheel_rpm, second * drive.max_wheel_rpm
         world = self.world
         world.command_wheels(self._robot_id, left, right)
-        self._log.add(self.t_s, self._poses, np.array([left, right]), self.drive.body_velocity(left, right))
+        self._log.add(
+            self.t_s, self._poses, np.array([left, right]), np.array(drive.body_velocity(left, right))
+        )
         world.step(self.substeps)
         self.t_s = world.time_s
         self._poses = poses = world.poses()  # once a step: the log, the reward, the observation

@@ -50,29 +50,37 @@ class DiffDrive:
         """Turn rate on the spot with the wheels at opposite limits [rad/s]."""
         return 2.0 * self.max_speed_m_s / self.wheel_base_m
 
-    def body_velocity(self, left_rpm: np.ndarray, right_rpm: np.ndarray) -> tuple:
+    # Each of these takes arrays (a fleet) or plain floats (one robot: a float for a float,
+    # at a fifth of the cost of arrays of one).
+    def body_velocity(self, left_rpm: np.ndarray | float, right_rpm: np.ndarray | float) -> tuple:
         """Wheel speeds [RPM] -> (v [m/s], w [rad/s])."""
-        wl = np.asarray(left_rpm) * RPM_TO_RAD_S
-        wr = np.asarray(right_rpm) * RPM_TO_RAD_S
+        if not isinstance(left_rpm, float):
+            left_rpm, right_rpm = np.asarray(left_rpm), np.asarray(right_rpm)
+        wl = left_rpm * RPM_TO_RAD_S
+        wr = right_rpm * RPM_TO_RAD_S
         v = 0.5 * self.wheel_radius_m * (wr + wl)
         w = self.wheel_radius_m / self.wheel_base_m * (wr - wl)
         return v, w
 
-    def wheel_rpm(self, v: np.ndarray, w: np.ndarray) -> tuple:
+    def wheel_rpm(self, v: np.ndarray | float, w: np.ndarray | float) -> tuple:
         """(v [m/s], w [rad/s]) -> (left, right) wheel speeds [RPM], unsaturated."""
-        v = np.asarray(v, dtype=float)
-        w = np.asarray(w, dtype=float)
+        if not isinstance(v, float):
+            v, w = np.asarray(v, dtype=float), np.asarray(w, dtype=float)
         scale = 1.0 / (2.0 * self.wheel_radius_m * RPM_TO_RAD_S)
         right = (2.0 * v + w * self.wheel_base_m) * scale
         left = (2.0 * v - w * self.wheel_base_m) * scale
         return left, right
 
-    def saturate(self, left_rpm: np.ndarray, right_rpm: np.ndarray) -> tuple:
+    def saturate(self, left_rpm: np.ndarray | float, right_rpm: np.ndarray | float) -> tuple:
         """Scale both wheels of a robot by the same factor so neither exceeds the limit.
 
         Scaling both keeps the turning curvature w / v; clipping one wheel alone
         would bend the path.
         """
+        if isinstance(left_rpm, float) and isinstance(right_rpm, float):
+            peak_one = max(abs(left_rpm), abs(right_rpm))
+            one = self.max_wheel_rpm / peak_one if peak_one > self.max_wheel_rpm else 1.0
+            return left_rpm * one, right_rpm * one
         left = np.asarray(left_rpm, dtype=float)
         right = np.asarray(right_rpm, dtype=float)
         peak = np.maximum(np.abs(left), np.abs(right))

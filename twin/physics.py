@@ -120,6 +120,9 @@ class TwinWorld:
         self._buffer = pb.Buffer()
         self._state_buffer = pb.Buffer()
         self._robot_rows, self._control_rows = self._batch_rows()
+        self._state_rows = np.ix_(self._robot_rows, _STATE_COLUMNS)
+        self._state_read: np.ndarray | None = None
+        """This physics step's state (:meth:`_state`), read once however often it is asked for."""
         r, base = self.drive.wheel_radius_m, self.drive.wheel_base_m
         half_step = self.step_s / 2
         grip = 1.0 - config.robot.wheel_slip
@@ -240,6 +243,7 @@ class TwinWorld:
         body.velocity = (0.0, 0.0)
         body.angular_velocity = 0.0
         self.space.reindex_shapes_for_body(body)
+        self._state_read = None
 
     def command_wheels(self, robot_id: int, left_rpm: float, right_rpm: float) -> None:
         """A wheel command reached robot ``robot_id``: new setpoint, watchdog fed, as
@@ -281,22 +285,25 @@ class TwinWorld:
             self.battery.sag[i] = fraction
 
     def _state(self) -> np.ndarray:
-        """(N, 6): every robot's x, y, angle (unwrapped), vx, vy, angular rate, in one read."""
-        buffer = self._state_buffer
-        buffer.clear()
-        pb.get_space_bodies(self.space, _STATE, buffer)
-        table = np.frombuffer(buffer.float_buf(), dtype=np.float64).reshape(-1, _STATE_STRIDE)
-        return table[np.ix_(self._robot_rows, _STATE_COLUMNS)]
+        """(N, 6): every robot's x, y, angle (unwrapped), vx, vy, angular rate, in one read a
+        physics step (poses and velocities, asked for one after the other, share it)."""
+        if self._state_read is None:
+            buffer = self._state_buffer
+            buffer.clear()
+            pb.get_space_bodies(self.space, _STATE, buffer)
+            table = np.frombuffer(buffer.float_buf(), dtype=np.float64).reshape(-1, _STATE_STRIDE)
+            self._state_read = table[self._state_rows]
+        return self._state_read
 
     def poses(self) -> np.ndarray:
         """Ground-truth poses, (N, 3) of x [m], y [m], heading [rad] wrapped to (-pi, pi]."""
-        out = self._state()[:, :3]
+        out = self._state()[:, :3].copy()
         out[:, 2] = wrap_angle(out[:, 2])
         return out
 
     def velocities(self) -> np.ndarray:
         """Ground-truth velocities, (N, 3) of vx, vy [m/s] and angular rate [rad/s]."""
-        return self._state()[:, 3:]
+        return self._state()[:, 3:].copy()
 
     def step(self, n: int = 1) -> None:
         """Advance the physics by ``n`` fixed steps."""
@@ -309,6 +316,7 @@ class TwinWorld:
         to_vwh, ratio = self._wheels_to_vwh, self._radius_ratio
         rows, controls = self._robot_rows, self._control_rows
         buffer, space, step_s = self._buffer, self.space, self.step_s
+        self._state_read = None
         for _ in range(n):
             if self.steps * step_s >= self._watchdog_due_s:
                 self._fire_watchdog()

@@ -45,3 +45,15 @@ def test_saturate_keeps_curvature():
 def test_non_positive_geometry_is_named():
     with pytest.raises(ValueError, match="wheel_base_m"):
         DiffDrive(wheel_radius_m=0.016, wheel_base_m=0.0, max_wheel_rpm=150.0)
+
+
+def test_one_robot_in_plain_floats_is_the_fleet_s_arithmetic():
+    drive = DiffDrive.from_config(load_config("four_robots").robot)
+    for v, w in [(0.05, 0.3), (0.5, -4.0), (-0.2, 0.0), (0.0, 9.0)]:
+        left, right = drive.saturate(*drive.wheel_rpm(v, w))
+        assert isinstance(left, float) and isinstance(right, float)
+        fleet = drive.saturate(*drive.wheel_rpm(np.array([v]), np.array([w])))
+        assert (left, right) == (float(fleet[0][0]), float(fleet[1][0]))
+        assert drive.body_velocity(left, right) == pytest.approx(
+            tuple(float(x[0]) for x in drive.body_velocity(np.array([left]), np.array([right])))
+        )
