@@ -2,9 +2,10 @@
 obstacle outlines, the guard band's edge): WebM (VP8), which browsers play, written by
 OpenCV's FFmpeg-backed ``VideoWriter``.
 
-Drawing a frame costs the loop about a millisecond; encoding one costs tens of milliseconds,
-so frames are handed to a thread of their own through a short queue, and a frame that finds
-it full is dropped (counted) rather than stalling the loop.
+Drawing a frame costs the loop about a millisecond; encoding one 640 px wide about 10 ms (at
+960 px, 25 ms; at the camera's 1280, 40), so frames are scaled down and handed to a thread
+of their own through a short queue, and a frame that finds it full is dropped (counted)
+rather than stalling the loop.
 """
 
 from __future__ import annotations
@@ -30,7 +31,7 @@ class CameraVideo:
     """Every ``every``-th camera frame of ``mission``, drawn over, scaled to at most
     ``max_width`` pixels wide, into ``path`` at the rate that makes."""
 
-    def __init__(self, path: Path, mission: Mission, *, every: int = 3, max_width: int = 960) -> None:
+    def __init__(self, path: Path, mission: Mission, *, every: int = 3, max_width: int = 640) -> None:
         from stack.runtime.events import Ticked
 
         self.path = path

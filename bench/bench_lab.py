@@ -4,7 +4,7 @@ whole ``arena lab check`` of a 60-s four-robot program, each beside a baseline i
     python bench/bench_lab.py [--duration S] [--feedback camera|truth] [--queue N]
 
 - start: a confined program process up and its program imported, beside a bare
-  ``python -c "import numpy"``;
+  ``python -c pass``;
 - step: ``step(obs)`` of the shipped example for four robots, through the process (JSON
   both ways, the commands checked), beside the same call in this process;
 - check: ``arena lab check lab/examples/go_to_goal.py --episodes 1`` as a user types it (a
@@ -71,12 +71,12 @@ def main() -> None:
             pass
 
     start = median_seconds(start_and_close, repeats=5)
-    bare = median_seconds(lambda: fresh([sys.executable, "-c", "import numpy"]), repeats=5)
+    bare = median_seconds(lambda: fresh([sys.executable, "-c", "pass"]), repeats=5)
     report(
         "a program's process",
         [
             ("confined, program imported", f"{start * 1000:.0f} ms"),
-            ("bare python -c 'import numpy'", f"{bare * 1000:.0f} ms ({start / bare:.2f}x)"),
+            ("bare python -c pass", f"{bare * 1000:.0f} ms ({start / bare:.2f}x)"),
         ],
     )
 
@@ -208,6 +208,8 @@ def server_figures(duration_s: float, queued: int, scratch: Path) -> None:
             ],
         )
 
+        if not queued:
+            return
         answers = []
         ids = []
         started = time.perf_counter()

@@ -68,7 +68,6 @@ def run_episode(
     twin, mission = twin_mission(
         config, feedback=feedback, seed=seed, controller=pilot, safety=safety, planner_workers=1
     )
-    pilot.elapsed = lambda: mission.clock.now() - mission.started_s
     width, height = config.table.width_m, config.table.height_m
 
     def watch(event: Ticked) -> None:
@@ -84,13 +83,9 @@ def run_episode(
     episode.robots = len(goals)
     report, driving = None, False
     try:
-        process.start()
+        mission.survey(SURVEY_FRAMES)
+        pilot.start(mission)
         episode.unconfined = process.unconfined
-        survey = mission.survey(SURVEY_FRAMES)
-        pilot.take_obstacles(survey.obstacles)
-        process.setup(pilot.info(config).as_json())
-        mission.commands.aim_all()
-        mission.commands.start_all()
         driving = True
         report = mission.run(duration_s)
         episode.ended_by = mission.ended_by

@@ -23,9 +23,12 @@ import os
 import sys
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from lab.queue import JobQueue
+
+if TYPE_CHECKING:
+    from lab.server_settings import ServerSettings
 
 
 @dataclass(frozen=True)
@@ -54,22 +57,37 @@ def job_folder(state: Path, job_id: str) -> Path:
 
 
 def run_job(state: Path, job_id: str) -> None:
-    from arena.mission_run import RunRequest, execute
-    from lab.check import check_program
-    from lab.process import ProgramFailed, ProgramProcess
     from lab.server_settings import ServerSettings
-    from stack.config import load_config
 
     queue = JobQueue(state / "lab.sqlite")
     job = queue.get(job_id)
     settings = ServerSettings.load(state)
     options = JobOptions.from_json(json.loads(job.options))
     folder = job_folder(state, job_id)
-    program = folder / "program.py"
+    failed = check(folder, job.scenario, options, settings)
+    if failed:
+        queue.move(job_id, "failed", failed)
+        return
+    if queue.get(job_id).cancel_asked:
+        queue.move(job_id, "cancelled", queue.get(job_id).reason)
+        return
+    queue.move(job_id, "running", "the check passed")
+    ended_by, said = run(folder, job.scenario, options, settings)
+    if ended_by == "terminate":
+        return  # told to stop (a cancel, the time limit, the server stopping): the runner says why
+    if ended_by in ("finished", "time ran out"):
+        queue.move(job_id, "done", said)
+    else:
+        queue.move(job_id, "failed", f"the run ended: {ended_by}")
+
+
+def check(folder: Path, scenario: str, options: JobOptions, settings: ServerSettings) -> str:
+    """The check on the twin, its verdict into ``check.json``; why it failed ("" if it passed)."""
+    from lab.check import check_program
 
     report = check_program(
-        program,
-        job.scenario,
+        folder / "program.py",
+        scenario,
         episodes=options.episodes,
         faults=options.faults,
         seed=0,
@@ -79,33 +97,25 @@ def run_job(state: Path, job_id: str) -> None:
         safety=settings.safety,
     )
     (folder / "check.json").write_text(json.dumps(report.as_json(), indent=2))
-    if not report.passed:
-        first = (report.violations() + report.errors())[0]
-        queue.move(job_id, "failed", f"the check failed: episode {first['episode']}: {first['message']}")
-        return
-    if queue.get(job_id).cancel_asked:
-        queue.move(job_id, "cancelled", queue.get(job_id).reason)
-        return
-    queue.move(
-        job_id, "running", f"the check passed ({report.contacts} contacts in {len(report.runs)} episodes)"
-    )
+    if report.passed:
+        return ""
+    first = (report.violations() + report.errors())[0]
+    return f"the check failed: episode {first['episode']}: {first['message']}"
 
-    config = load_config(job.scenario, profile=settings.profile)
+
+def run(folder: Path, scenario: str, options: JobOptions, settings: ServerSettings) -> tuple[str, str]:
+    """The program on the server's backend, everything into ``results/``; how the run ended
+    and what it comes to (the line ``arena run`` prints)."""
+    from arena.mission_run import RunRequest, execute
+    from lab.pilot import ProgramPilot
+    from lab.process import ProgramFailed, ProgramProcess
+    from stack.config import load_config
+
+    config = load_config(scenario, profile=settings.profile)
     results = folder / "results"
     results.mkdir(parents=True, exist_ok=True)
-    process = ProgramProcess(program, results / "scratch", results / "output.txt")
-    from lab.pilot import ProgramPilot
-
+    process = ProgramProcess(folder / "program.py", results / "scratch", results / "output.txt")
     pilot = ProgramPilot.for_config(process, config)
-
-    def start(mission: Any) -> list[int]:
-        pilot.elapsed = lambda: mission.clock.now() - mission.started_s
-        process.start()
-        pilot.take_obstacles(mission.routes.obstacles)
-        process.setup(pilot.info(config).as_json())
-        mission.commands.aim_all()
-        return list(mission.commands.start_all())
-
     request = RunRequest(
         backend=settings.backend,
         feedback="camera",
@@ -118,17 +128,11 @@ def run_job(state: Path, job_id: str) -> None:
     )
     try:
         outcome = execute(
-            config, request, settings.backend_options(), results, start=start, ends=(ProgramFailed,)
+            config, request, settings.backend_options(), results, start=pilot.start, ends=(ProgramFailed,)
         )
     finally:
         process.close()
-    summary = outcome.summary
-    if summary["ended_by"] == "terminate":
-        return  # told to stop (a cancel, the time limit, the server stopping): the runner says why
-    if summary["ended_by"] in ("finished", "time ran out"):
-        queue.move(job_id, "done", outcome.lines[-1].split("; wrote")[0])
-    else:
-        queue.move(job_id, "failed", f"the run ended: {summary['ended_by']}")
+    return outcome.summary["ended_by"], outcome.lines[-1].split("; wrote")[0]
 
 
 PR_SET_PDEATHSIG = 1

@@ -16,6 +16,7 @@ from lab.contract import Info, Observation, Point
 if TYPE_CHECKING:
     from lab.process import ProgramProcess
     from stack.config.schema import ArenaConfig
+    from stack.runtime.mission import Mission
 
 
 class ProgramPilot:
@@ -33,9 +34,9 @@ class ProgramPilot:
         self.goals = goals
         self.check = check
         self.obstacles: list[list[Point]] = []
-        """The surveyed obstacles' outlines in table metres (:meth:`take_obstacles`)."""
+        """The surveyed obstacles' outlines in table metres (from :meth:`start` on)."""
         self.elapsed: Callable[[], float] = lambda: 0.0
-        """Time since the run started [s]: the mission's, once it is built."""
+        """Time since the run started [s]: the mission's, from :meth:`start` on."""
 
     @classmethod
     def for_config(cls, process: ProgramProcess, config: ArenaConfig) -> ProgramPilot:
@@ -59,8 +60,15 @@ class ProgramPilot:
             max_turn_rad_s=self.check.wheel_speed / self.check.half_base,
         )
 
-    def take_obstacles(self, outlines: list[np.ndarray]) -> None:
-        self.obstacles = [[(float(x), float(y)) for x, y in outline] for outline in outlines]
+    def start(self, mission: Mission) -> list[int]:
+        """Once the table is surveyed: the program's process started and set up with the map,
+        every robot aimed at its goal and started; returns their ids."""
+        self.elapsed = lambda: mission.clock.now() - mission.started_s
+        self.obstacles = [[(float(x), float(y)) for x, y in outline] for outline in mission.routes.obstacles]
+        self.process.start()
+        self.process.setup(self.info(mission.config).as_json())
+        mission.commands.aim_all()
+        return mission.commands.start_all()
 
     # ---------------------------------------------------- the controller contract
     def reset(self, which: np.ndarray) -> None:

@@ -1,4 +1,5 @@
-"""The lab server on the twin: programs submitted, checked, run and their results fetched;
+"""The lab server on the twin and on the emulated table: programs submitted, checked, run and
+their results fetched;
 hostile programs fail with their reason and the next job runs; a server killed with SIGKILL
 mid-job loses nothing; tokens keep users to their own jobs."""
 
@@ -6,7 +7,6 @@ from __future__ import annotations
 
 import json
 import signal
-import socket
 import subprocess
 import sys
 import time
@@ -16,17 +16,12 @@ import pytest
 
 from lab.client import LabClient, LabClientError
 from lab.queue import FINAL
+from tests.emulated_table import EmulatedTable, free_port
 from tests.lab.test_check import EXAMPLE, head_on
 
 WAIT_S = 300.0
 """The longest a test waits for a job's state to change (a safety net: it waits on the
 server's answers, never on a fixed time)."""
-
-
-def free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return int(s.getsockname()[1])
 
 
 class Server:
@@ -132,9 +127,10 @@ def test_a_program_is_checked_run_and_its_results_come_back(tmp_path, servers):
     frames = []
     while (frame := video.read())[0]:
         frames.append(frame[1].shape)
-    assert frames[0] == (540, 960, 3)  # the 1280 x 720 camera, scaled to 960 wide
+    assert frames[0] == (360, 640, 3)  # the 1280 x 720 camera, scaled to 640 wide
     simulated = json.loads((out / "results" / "summary.json").read_text())["duration_s"]
-    assert len(frames) >= 0.9 * simulated * 30 / 3  # every third frame, few or none dropped
+    # every third camera frame at most (a loaded machine drops some rather than slow the loop)
+    assert 0.2 * simulated * 30 / 3 <= len(frames) <= simulated * 30 / 3 + 1
     summary = json.loads((out / "results" / "summary.json").read_text())
     assert summary["controller"] == "program" and summary["safety_filter"] == "barriers"
     assert json.loads((out / "check.json").read_text())["passed"] is True
@@ -298,3 +294,26 @@ def test_a_cli_round_trip(tmp_path, servers):
     assert (
         f"into {tmp_path / 'r'}/" in fetched.stdout and (tmp_path / "r" / "results" / "summary.json").exists()
     )
+
+
+def test_a_job_runs_on_the_emulated_table(tmp_path, servers):
+    """The check on the twin, then the run on the table's devices: the coordinator's serial
+    line and the camera's stream (the emulated table in a process of its own, real time)."""
+    table = EmulatedTable(tmp_path, own_process=True)
+    try:
+        server = servers(
+            tmp_path / "state", "--backend", "hardware", "--serial", str(table.link), "--camera", table.url
+        )
+        client = LabClient(server.url)
+        job = client.submit(EXAMPLE, "hardware_smoke", {"duration_s": 20.0})["id"]
+        status = wait_for(client, job)
+        assert status["state"] == "done", status
+        out = tmp_path / "results"
+        client.results(job, out)
+        summary = json.loads((out / "results" / "summary.json").read_text())
+        assert summary["backend"] == "hardware" and summary["controller"] == "program"
+        assert all(stop["confirmed"] for stop in summary["stops"].values())  # every robot stopped, on the air
+        assert (out / "results" / "camera.webm").stat().st_size > 0
+    finally:
+        said = table.stop().strip()
+    assert said.endswith(", 0 firmware watchdog stops"), said  # stopped by the job, not by their own

@@ -2,9 +2,6 @@
 
 from __future__ import annotations
 
-import socket
-import subprocess
-import sys
 import threading
 from collections.abc import Iterator
 from pathlib import Path
@@ -13,6 +10,7 @@ import pytest
 
 from arena.console.app import ConsoleApp, create_app
 from arena.console.session import ConsoleOptions
+from tests.emulated_table import EmulatedTable, free_port
 
 
 @pytest.fixture
@@ -48,12 +46,6 @@ def console(make_console, small_scenario):
     app = make_console(small_scenario)
     with TestClient(app) as client:
         yield client, app
-
-
-def free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
 
 
 def table_app(link: Path, camera_url: str, out_root: Path) -> ConsoleApp:
@@ -110,59 +102,6 @@ def served(make_console, small_scenario) -> Iterator:
 
     yield serve
     stop_serving(servers)
-
-
-class EmulatedTable:
-    """The emulated table for a console test: in this process (its parts reachable: the
-    coordinator, the stream, the physics), or as ``arena hardware emulate`` in a process of
-    its own, as the real devices are (what it printed once stopped: its watchdog stops)."""
-
-    def __init__(self, folder: Path, own_process: bool) -> None:
-        from stack.config import load_config
-
-        self.config = load_config("hardware_smoke")
-        self.link = folder / "xbee"
-        self.own_process = own_process
-        self.camera_port = free_port()
-        self.url = f"http://127.0.0.1:{self.camera_port}/stream.mjpg"
-        self.process: subprocess.Popen | None = None
-        self.table = None
-        self.start()
-
-    def start(self) -> None:
-        from hardware.table_emulator import RealTimeTwin
-
-        if not self.own_process:
-            self.table = RealTimeTwin(self.config, self.link, camera_port=self.camera_port)
-            return
-        argv = ["hardware", "emulate", "hardware_smoke", "--link", str(self.link)]
-        argv += ["--camera-port", str(self.camera_port)]
-        self.process = subprocess.Popen(
-            [sys.executable, "-m", "arena.cli", *argv], stdout=subprocess.PIPE, text=True
-        )
-        assert self.process.stdout is not None
-        for line in self.process.stdout:  # ready once it says where its camera is
-            if line.startswith("camera:"):
-                return
-        raise AssertionError("the emulated table did not start")
-
-    def kill(self) -> None:
-        """Unplug everything at once: the process is killed (no goodbye on the line)."""
-        assert self.process is not None
-        self.process.kill()
-        self.process.wait(30)
-
-    def stop(self) -> str:
-        """End it; what it printed as it stopped."""
-        if self.table is not None:
-            self.table.close()
-            self.table = None
-            return ""
-        if self.process is None or self.process.poll() is not None:
-            return ""
-        self.process.terminate()
-        out, _ = self.process.communicate(timeout=30)
-        return out
 
 
 @pytest.fixture
