@@ -10,7 +10,18 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
-FORBIDDEN_IN_STACK = {"twin", "hardware", "envs", "arena", "pymunk", "serial", "rerun", "matplotlib", "tqdm"}
+FORBIDDEN_IN_STACK = {
+    "twin",
+    "hardware",
+    "envs",
+    "arena",
+    "lab",
+    "pymunk",
+    "serial",
+    "rerun",
+    "matplotlib",
+    "tqdm",
+}
 
 
 def imported_roots(path: Path) -> set[str]:
@@ -35,7 +46,16 @@ def test_the_stack_imports_no_backend_adapter_or_gui(path):
     "path", sorted((ROOT / "twin").rglob("*.py")), ids=lambda p: str(p.relative_to(ROOT))
 )
 def test_the_twin_does_not_reach_into_the_hardware_or_the_application(path):
-    assert not imported_roots(path) & {"hardware", "arena", "envs"}
+    assert not imported_roots(path) & {"hardware", "arena", "envs", "lab"}
+
+
+@pytest.mark.parametrize("name", ["child.py", "confinement.py", "contract.py"])
+def test_a_lab_program_s_process_loads_nothing_of_the_loop(name):
+    """What runs beside a program, in its confined process, is the contract and the
+    confinement alone: no part of the stack, the backends or the application, and nothing
+    heavy (the program imports what it needs itself)."""
+    imported = imported_roots(ROOT / "lab" / name)
+    assert not imported & {"stack", "twin", "hardware", "envs", "arena", "numpy", "cv2"}, imported
 
 
 def imported_modules(path: Path) -> set[str]:
