@@ -94,23 +94,7 @@ def _plan(
     grid = jump_grid(occupancy)
 
     if segment_free(start[0], start[1], goal[0], goal[1], grid, occupancy.resolution_m):
-        route = np.array([start, goal])
-        cost = path_length(route)
-        elapsed = time.perf_counter() - started
-        return PlanResult(
-            solved=True,
-            route=route,
-            cost=cost,
-            raw_cost=cost,
-            iterations=0,
-            nodes=1,
-            time_s=elapsed,
-            first_solution_s=elapsed,
-            goal_distance_m=0.0,
-            planner=params.planner,
-            tree_nodes=start.reshape(1, 2),
-            tree_parents=np.array([-1]),
-        )
+        return PlanResult.straight(start, goal, planner=params.planner, time_s=time.perf_counter() - started)
 
     outcome = search(occupancy, grid, start, goal, params, rng, progress)
     route = outcome.route

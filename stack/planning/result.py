@@ -35,22 +35,27 @@ class PlanResult:
     """(n,) parent index of each node, -1 for the root."""
 
     @classmethod
-    def direct(cls, route: np.ndarray, cost: float) -> PlanResult:
-        """A route given, not planned (the straight line to a goal, for a controller that
-        finds its own way)."""
+    def straight(
+        cls, start: np.ndarray, goal: np.ndarray, *, planner: str, time_s: float = 0.0
+    ) -> PlanResult:
+        """The straight line from start to goal as the route, no tree grown: where the line is
+        free (a planner's first look), or for a controller that finds its own way (planner
+        "direct")."""
+        route = np.array([start, goal], dtype=float)
+        cost = float(np.hypot(*(route[1] - route[0])))
         return cls(
             solved=True,
             route=route,
             cost=cost,
             raw_cost=cost,
             iterations=0,
-            nodes=0,
-            time_s=0.0,
-            first_solution_s=0.0,
+            nodes=1,
+            time_s=time_s,
+            first_solution_s=time_s,
             goal_distance_m=0.0,
-            planner="direct",
-            tree_nodes=np.zeros((0, 2)),
-            tree_parents=np.zeros(0, dtype=int),
+            planner=planner,
+            tree_nodes=route[:1].copy(),
+            tree_parents=np.array([-1]),
         )
 
     def as_json(self) -> dict:

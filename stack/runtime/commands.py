@@ -244,10 +244,8 @@ class CommandSurface:
         for rid, slot in self.fleet.slots.items():
             if slot.goal_m is None or slot.state != RobotState.IDLE:
                 continue
-            start = self.poses.poses[self.fleet.index[rid], :2].copy()
-            route = np.array([start, slot.goal_m], dtype=float)
-            length = float(np.hypot(*(route[1] - route[0])))
-            self.routes.install(rid, PlanResult.direct(route, length), now)
+            start = self.poses.poses[self.fleet.index[rid], :2]
+            self.routes.install(rid, PlanResult.straight(start, slot.goal_m, planner="direct"), now)
             aimed.append(rid)
         return aimed
 

@@ -8,7 +8,7 @@ import subprocess
 import sys
 from pathlib import Path
 
-from lab.check import check_program
+from lab.check import CheckReport, check_program
 from lab.confinement import Limits
 from lab.episode import run_episode
 from stack.config import CONFIG_DIR, load_config
@@ -40,17 +40,23 @@ def head_on(tmp_path: Path) -> str:
     return str(path)
 
 
-def test_the_example_drives_two_robots_past_each_other_through_the_barriers(tmp_path):
-    report = check_program(
-        EXAMPLE,
+def check_head_on(tmp_path: Path, program: Path, duration_s: float, **options: str) -> CheckReport:
+    """One truth-fed episode of the head-on scenario, its files under ``tmp_path / "out"``."""
+    return check_program(
+        program,
         head_on(tmp_path),
         episodes=1,
         faults="none",
         seed=0,
         out=tmp_path / "out",
-        duration_s=40.0,
+        duration_s=duration_s,
         feedback="truth",
+        **options,
     )
+
+
+def test_the_example_drives_two_robots_past_each_other_through_the_barriers(tmp_path):
+    report = check_head_on(tmp_path, EXAMPLE, 40.0)
     verdict = report.as_json()
     assert verdict["passed"] and verdict["contacts"] == 0, verdict["violations"]
     assert verdict["robots_home"] == 2
@@ -60,17 +66,7 @@ def test_the_example_drives_two_robots_past_each_other_through_the_barriers(tmp_
 
 
 def test_without_a_filter_between_robots_the_same_program_collides_and_fails(tmp_path):
-    report = check_program(
-        EXAMPLE,
-        head_on(tmp_path),
-        episodes=1,
-        faults="none",
-        seed=0,
-        out=tmp_path / "out",
-        duration_s=20.0,
-        feedback="truth",
-        safety="watchdogs",
-    )
+    report = check_head_on(tmp_path, EXAMPLE, 20.0, safety="watchdogs")
     assert not report.passed and report.contacts > 0
     assert report.violations()[0]["kind"] == "contact"
     assert report.violations()[0]["message"].startswith(
@@ -100,16 +96,7 @@ def test_a_program_that_fails_mid_run_stops_the_robots_and_the_next_episode_star
 def test_commands_past_the_wheels_are_clipped_and_warned_about(tmp_path):
     program = tmp_path / "fast.py"
     program.write_text("def step(obs):\n    return {1: (5.0, 0.0)}\n")
-    report = check_program(
-        program,
-        head_on(tmp_path),
-        episodes=1,
-        faults="none",
-        seed=0,
-        out=tmp_path / "out",
-        duration_s=2.0,
-        feedback="truth",
-    )
+    report = check_head_on(tmp_path, program, 2.0)
     warning = report.warnings()[0]
     assert "commands past the wheels' limits on" in warning and "scaled to the limit" in warning
     assert report.runs[0].worst_clip_ratio > 10
