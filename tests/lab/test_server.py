@@ -75,9 +75,15 @@ class Server:
         self.process.wait()
 
     def stop(self) -> None:
+        """SIGTERM, as a service manager stops it; a server still there a minute later is
+        killed and the test fails."""
         if self.process is not None and self.process.poll() is None:
             self.process.send_signal(signal.SIGTERM)
-            self.process.wait(timeout=60)
+            try:
+                self.process.wait(timeout=60)
+            except subprocess.TimeoutExpired:
+                self.kill()
+                raise AssertionError("the lab server did not stop on SIGTERM") from None
 
 
 @pytest.fixture
