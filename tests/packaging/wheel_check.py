@@ -115,6 +115,17 @@ def main() -> int:
         jit_env = {**env, "MICROBOT_ARENA_JIT": "1"}
         jit = json.loads(step("arena plan (the JIT)", [arena, *plan], elsewhere, jit_env).stdout)
         check(ahead["solved"] and jit["solved"], "both plan the maze")
+
+        find = "import pathlib, lab.examples; print(pathlib.Path(lab.examples.__file__).parent)"
+        examples = Path(
+            step("the lab's examples", [str(bin_dir / "python"), "-c", find], elsewhere, env).stdout.strip()
+        )
+        argv = [arena, "lab", "check", str(examples / "go_to_goal.py"), "--episodes", "1", "--duration", "5"]
+        verdict = json.loads(
+            step("arena lab check (the example)", [*argv, "--json", "--out", "lab"], elsewhere, env).stdout
+        )
+        check(verdict["passed"] and verdict["steps"] > 100, "the shipped example passes its check")
+        print(f"the lab's warnings here: {verdict['warnings'] or 'none (fully confined)'}")
     print("wheel check passed")
     return 0
 
