@@ -39,8 +39,8 @@ class ProgramProcess:
 
     def __init__(self, program: Path, scratch: Path, output: Path, limits: Limits | None = None) -> None:
         self.program = program.resolve()
-        self.scratch = scratch
-        self.output = output
+        self.scratch = scratch.resolve()  # the process starts in it: relative paths would not hold
+        self.output = output.resolve()
         self.limits = limits or Limits()
         self.unconfined: list[str] = []
         """What could not be confined on this machine (empty: everything)."""
@@ -201,11 +201,20 @@ class ProgramProcess:
             return ProgramFailed("output", f"{what}: the program wrote more than {mib:g} MiB of output")
         if code == -signal.SIGKILL and not self._killed_by_us:
             return ProgramFailed("memory", f"{what}: the program's process was killed (out of memory?)")
+        last_words = self._output_tail()
         if code < 0:
-            return ProgramFailed(
-                "crashed", f"{what}: the program's process died of {signal.Signals(-code).name}"
-            )
-        return ProgramFailed("crashed", f"{what}: the program's process exited (code {code})")
+            name = signal.Signals(-code).name
+            return ProgramFailed("crashed", f"{what}: the program's process died of {name}", last_words)
+        return ProgramFailed("crashed", f"{what}: the program's process exited (code {code})", last_words)
+
+    def _output_tail(self, lines: int = 20) -> str:
+        """The end of what the process printed (where it died before it could say why)."""
+        try:
+            with open(self.output, "rb") as out:
+                out.seek(max(out.seek(0, os.SEEK_END) - 8192, 0))
+                return "\n".join(out.read().decode(errors="replace").splitlines()[-lines:])
+        except OSError:
+            return ""
 
 
 def _seconds(budget_s: float) -> str:

@@ -137,6 +137,22 @@ def test_a_process_that_exits_says_so(tmp_path):
     assert failed.kind == "crashed" and "exited (code 3)" in str(failed)
 
 
+def test_relative_folders_are_taken_from_where_the_lab_runs(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "p.py").write_text(GOOD)
+    process = ProgramProcess(Path("p.py"), Path("out/scratch"), Path("out/output.txt"))
+    (tmp_path / "out").mkdir()
+    with process:
+        process.setup(INFO)
+        assert process.step(OBS) == [[1, [0.05, 0.0]]]
+    assert "robots (1, 2)" in (tmp_path / "out" / "output.txt").read_text()
+
+
+def test_a_process_that_dies_on_its_way_up_shows_its_last_words(tmp_path):
+    failed = verdict(tmp_path, "import os, sys\nprint('about to go')\nsys.stdout.flush()\nos._exit(4)\n")
+    assert failed.kind == "crashed" and "exited (code 4)" in str(failed) and "about to go" in failed.traceback
+
+
 def test_a_program_without_step_is_refused_at_import(tmp_path):
     failed = verdict(tmp_path, "def stepp(obs):\n    pass\n")
     assert failed.kind == "exception" and "program.py has no step(obs) function" in str(failed)
