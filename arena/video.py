@@ -97,3 +97,7 @@ class CameraVideo:
         """Write what is queued and close the file."""
         self._queue.put(None)
         self._thread.join()
+        if self.dropped:
+            log.info(
+                "%s: %d frames, %d dropped (the encoder fell behind)", self.path, self.frames, self.dropped
+            )

@@ -11,6 +11,7 @@ from typing import Any
 import numpy as np
 
 from lab.process import ProgramFailed
+from stack.kinematics import within_wheels
 
 
 @dataclass
@@ -62,14 +63,11 @@ class CommandCheck:
         return self._within_wheels(v, w)
 
     def _within_wheels(self, v: np.ndarray, w: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        wheel = np.abs(v) + np.abs(w) * self.half_base
-        ratio = wheel / self.wheel_speed
-        over = ratio > 1.0 + 1e-9
+        v, w, load = within_wheels(v, w, self.wheel_speed, self.half_base)
+        over = load > 1.0 + 1e-9
         if over.any():
             self.clipping.robot_steps += int(over.sum())
-            self.clipping.worst_ratio = max(self.clipping.worst_ratio, float(ratio.max()))
-            scale = np.where(over, 1.0 / np.maximum(ratio, 1e-12), 1.0)
-            v, w = v * scale, w * scale
+            self.clipping.worst_ratio = max(self.clipping.worst_ratio, float(load.max()))
         return v, w
 
 

@@ -9,6 +9,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
+import numpy as np
+
 from lab.confinement import Limits
 from lab.pilot import ProgramPilot
 from lab.process import ProgramFailed, ProgramProcess
@@ -69,14 +71,15 @@ def run_episode(
         config, feedback=feedback, seed=seed, controller=pilot, safety=safety, planner_workers=1
     )
     width, height = config.table.width_m, config.table.height_m
+    gone = np.zeros(len(twin.world.ids), bool)
 
     def watch(event: Ticked) -> None:
-        for rid, (x, y, _) in zip(twin.world.ids, twin.world.poses().tolist(), strict=True):
-            if not (0.0 <= x <= width and 0.0 <= y <= height) and all(
-                o["robot_id"] != rid for o in episode.off_table
-            ):
-                t = event.t_s - mission.started_s
-                episode.off_table.append({"robot_id": int(rid), "t_s": t, "at_m": [x, y]})
+        xy = twin.world.poses()[:, :2]
+        off = (xy[:, 0] < 0.0) | (xy[:, 0] > width) | (xy[:, 1] < 0.0) | (xy[:, 1] > height)
+        for k in np.flatnonzero(off & ~gone):  # the first time each robot leaves
+            gone[k] = True
+            t = event.t_s - mission.started_s
+            episode.off_table.append({"robot_id": int(twin.world.ids[k]), "t_s": t, "at_m": xy[k].tolist()})
 
     mission.bus.subscribe(watch, Ticked)
     goals = [rid for rid, goal in pilot.goals.items() if goal is not None]

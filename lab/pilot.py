@@ -12,6 +12,7 @@ import numpy as np
 
 from lab.commands import CommandCheck
 from lab.contract import Info, Observation, Point
+from stack.kinematics import DiffDrive
 
 if TYPE_CHECKING:
     from lab.process import ProgramProcess
@@ -40,14 +41,13 @@ class ProgramPilot:
 
     @classmethod
     def for_config(cls, process: ProgramProcess, config: ArenaConfig) -> ProgramPilot:
-        robot = config.robot
-        wheel_speed = robot.max_wheel_rpm * 2 * np.pi / 60 * robot.wheel_radius_m
+        drive = DiffDrive.from_config(config.robot)
         ids = [r.id for r in config.scenario.robots]
         goals: dict[int, Point | None] = {
             r.id: None if r.goal_xy_m is None else (float(r.goal_xy_m[0]), float(r.goal_xy_m[1]))
             for r in config.scenario.robots
         }
-        return cls(process, ids, goals, CommandCheck(ids, wheel_speed, robot.wheel_base_m / 2))
+        return cls(process, ids, goals, CommandCheck(ids, drive.max_speed_m_s, drive.wheel_base_m / 2))
 
     def info(self, config: ArenaConfig) -> Info:
         table = config.table

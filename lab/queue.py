@@ -77,6 +77,7 @@ class JobQueue:
         self.path = path
         path.parent.mkdir(parents=True, exist_ok=True)
         with self._db() as db:
+            db.execute("PRAGMA journal_mode=WAL")  # kept in the file: once is enough
             db.executescript(_SCHEMA)
 
     @contextmanager
@@ -85,7 +86,6 @@ class JobQueue:
         server's threads and the job processes apart)."""
         db = sqlite3.connect(self.path, timeout=30.0, isolation_level="IMMEDIATE")
         db.row_factory = sqlite3.Row
-        db.execute("PRAGMA journal_mode=WAL")
         db.execute("PRAGMA synchronous=FULL")
         try:
             yield db
@@ -199,3 +199,12 @@ class JobQueue:
                 (job.seq,),
             ).fetchone()[0]
         return int(ahead)
+
+    def positions(self) -> dict[str, int]:
+        """Every queued job's :meth:`position`, in one read (a listing of many)."""
+        with self._db() as db:
+            active = db.execute(
+                "SELECT COUNT(*) FROM jobs WHERE state IN ('checking', 'running')"
+            ).fetchone()[0]
+            queued = db.execute("SELECT id FROM jobs WHERE state = 'queued' ORDER BY seq").fetchall()
+        return {row["id"]: int(active) + k for k, row in enumerate(queued)}

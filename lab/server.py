@@ -131,7 +131,8 @@ def create_app(state: Path, queue: JobQueue, users: Users) -> Starlette:
     async def listing(request: Request) -> Response:
         user = caller(request)
         jobs = queue.jobs(None if user.admin else user.name)
-        return JSONResponse({"jobs": [as_json(job) for job in jobs]})
+        places = queue.positions()
+        return JSONResponse({"jobs": [job.as_json(places.get(job.id)) for job in jobs]})
 
     async def status(request: Request) -> Response:
         return JSONResponse(as_json(own_job(request, caller(request))))

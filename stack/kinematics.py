@@ -86,3 +86,14 @@ class DiffDrive:
         peak = np.maximum(np.abs(left), np.abs(right))
         factor = np.where(peak > self.max_wheel_rpm, self.max_wheel_rpm / np.maximum(peak, 1e-12), 1.0)
         return left * factor, right * factor
+
+
+def within_wheels(
+    v: np.ndarray, w: np.ndarray, wheel_speed_m_s: float, half_base_m: float
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(v [m/s], w [rad/s]) scaled down, where a wheel would have to turn faster than it can
+    (``wheel_speed_m_s`` at its rim), to the fastest the wheels can, keeping each robot's
+    curvature; and each command's load: its faster wheel over that limit (above 1: scaled)."""
+    load = (np.abs(v) + np.abs(w) * half_base_m) / wheel_speed_m_s
+    scale = np.minimum(1.0, 1.0 / np.maximum(load, 1e-12))
+    return v * scale, w * scale, load

@@ -36,6 +36,7 @@ import numpy as np
 from pydantic import Field
 
 from stack.config.schema import PluginSettings
+from stack.kinematics import within_wheels
 from stack.safety.base import SafetyFilter
 from stack.safety.holds import HoldReason
 
@@ -212,9 +213,8 @@ class BarrierFilter(SafetyFilter):
         """The wishes scaled down, where the wheels could not follow them, to the fastest the
         wheels can, keeping each robot's curvature. The nearest safe command to a wish far past
         the limits would lie on their corner, at full speed in some other direction."""
-        wheel = np.abs(v) + np.abs(w) * self.half_base
-        scale = np.minimum(1.0, self.wheel_speed / np.maximum(wheel, 1e-12))
-        return v * scale, w * scale
+        v, w, _ = within_wheels(v, w, self.wheel_speed, self.half_base)
+        return v, w
 
     def _steered(self, poses: np.ndarray, v: np.ndarray, w: np.ndarray) -> np.ndarray:
         """(N, 2) velocities of the steered points for commands (v, w): q = J(phi) (v, w)."""

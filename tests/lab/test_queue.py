@@ -12,11 +12,13 @@ def test_jobs_are_taken_oldest_first_and_know_their_place(tmp_path):
     queue = JobQueue(tmp_path / "lab.sqlite")
     a, b, c = (queue.submit(user, "p.py", "four_robots", "{}") for user in ("ann", "bo", "ann"))
     assert [queue.position(j) for j in (a, b, c)] == [0, 1, 2]
+    assert queue.positions() == {a.id: 0, b.id: 1, c.id: 2}
     claimed = queue.claim()
     assert (
         claimed is not None and claimed.id == a.id and claimed.state == "checking" and claimed.attempts == 1
     )
     assert queue.position(queue.get(b.id)) == 1  # the job being checked is ahead of it
+    assert queue.positions() == {b.id: 1, c.id: 2}
     assert queue.position(queue.get(a.id)) is None
     assert [j.id for j in queue.jobs("ann")] == [a.id, c.id]
     queue.move(a.id, "running")
