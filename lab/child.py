@@ -1,6 +1,7 @@
 """The process a lab program runs in: ``python -m lab.child FD PROGRAM SCRATCH LIMITS``.
 
-It confines itself (:mod:`lab.confinement`), imports the program, and then answers the
+It confines itself (:mod:`lab.confinement`), imports the program (or loads an ONNX
+policy, :mod:`lab.policy`), and then answers the
 lab's JSON lines on the socket it inherited as ``FD``: ``{"setup": info}`` and
 ``{"step": obs}``, one reply each. A reply is ``{"ok": ...}``, or ``{"error": ...}`` with
 the program's traceback (its own frames only), or ``{"malformed": ...}`` naming what was
@@ -17,7 +18,6 @@ import socket
 import sys
 import traceback
 from pathlib import Path
-from types import ModuleType
 from typing import Any
 
 from lab.confinement import Limits, confine
@@ -53,7 +53,12 @@ def encode(result: Any) -> str:
         return json.dumps({"malformed": f"step returned something that is not numbers: {exc}"})
 
 
-def _load(path: Path) -> ModuleType:
+def _load(path: Path) -> Any:
+    """The program: a Python file's module, or the lab's runner of an ONNX policy."""
+    if path.suffix == ".onnx":
+        from lab.policy import OnnxPolicy
+
+        return OnnxPolicy.load(path)
     spec = importlib.util.spec_from_file_location("program", path)
     if spec is None or spec.loader is None:
         raise ImportError(f"{path} is not a Python file")
@@ -68,7 +73,7 @@ def _send(channel: Any, line: str) -> None:
     channel.flush()
 
 
-def serve(channel: Any, program: ModuleType) -> None:
+def serve(channel: Any, program: Any) -> None:
     """Answer the lab's requests until it closes the socket."""
     setup, step = getattr(program, "setup", None), program.step
     for line in channel:

@@ -3,6 +3,7 @@ standard library's HTTP, no more is needed)."""
 
 from __future__ import annotations
 
+import base64
 import io
 import json
 import tarfile
@@ -42,12 +43,20 @@ class LabClient:
             raise LabClientError(f"no lab server at {self.server} ({reason})") from None
 
     def submit(self, program: Path, scenario: str, options: dict[str, Any] | None = None) -> dict[str, Any]:
-        body = {
-            "program_name": program.name,
-            "program": program.read_text(),
-            "scenario": scenario,
-            "options": options or {},
-        }
+        """A Python program, or an ONNX policy with its manifest beside it."""
+        body = {"program_name": program.name, "scenario": scenario, "options": options or {}}
+        if program.suffix == ".onnx":
+            from lab.policy import manifest_path
+
+            manifest = manifest_path(program)
+            if not manifest.is_file():
+                raise LabClientError(
+                    f"no manifest {manifest.name} beside {program.name} (it names the environment)"
+                )
+            body["program"] = base64.b64encode(program.read_bytes()).decode()
+            body["manifest"] = manifest.read_text()
+        else:
+            body["program"] = program.read_text()
         return dict(json.loads(self._call("POST", "/api/jobs", body)))
 
     def status(self, job_id: str) -> dict[str, Any]:

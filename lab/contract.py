@@ -3,7 +3,7 @@ wire between the two processes.
 
 A program is a Python file with ``step(obs)`` and, optionally, ``setup(info)``::
 
-    def setup(info):   # info.robot_ids, info.table_m, info.dt_s, info.goals
+    def setup(info):   # info.robot_ids, info.table_m, info.dt_s, info.goals, the limits
         ...
 
     def step(obs):     # every control tick: obs.t_s, obs.dt_s, obs.poses, obs.goals, obs.obstacles
@@ -38,6 +38,10 @@ class Info:
     """The fastest a robot drives straight (both wheels at their limit) [m/s]."""
     max_turn_rad_s: float
     """The fastest it turns on the spot [rad/s]."""
+    robot_radius_m: float
+    """The circle a robot sweeps turning on the spot [m]."""
+    goal_tolerance_m: float
+    """A robot is at its goal within this distance of it [m]."""
 
     def as_json(self) -> dict[str, Any]:
         return {
@@ -47,6 +51,8 @@ class Info:
             "goals": [[rid, goal] for rid, goal in self.goals.items()],
             "max_speed_m_s": self.max_speed_m_s,
             "max_turn_rad_s": self.max_turn_rad_s,
+            "robot_radius_m": self.robot_radius_m,
+            "goal_tolerance_m": self.goal_tolerance_m,
         }
 
     @classmethod
@@ -58,6 +64,8 @@ class Info:
             goals={rid: None if goal is None else (goal[0], goal[1]) for rid, goal in data["goals"]},
             max_speed_m_s=data["max_speed_m_s"],
             max_turn_rad_s=data["max_turn_rad_s"],
+            robot_radius_m=data["robot_radius_m"],
+            goal_tolerance_m=data["goal_tolerance_m"],
         )
 
 

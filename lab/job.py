@@ -56,6 +56,12 @@ def job_folder(state: Path, job_id: str) -> Path:
     return state / "jobs" / job_id
 
 
+def program_file(folder: Path) -> Path:
+    """The job's program: a policy's model if it was one, else its Python file."""
+    policy = folder / "program.onnx"
+    return policy if policy.is_file() else folder / "program.py"
+
+
 def run_job(state: Path, job_id: str) -> None:
     from lab.server_settings import ServerSettings
 
@@ -86,7 +92,7 @@ def check(folder: Path, scenario: str, options: JobOptions, settings: ServerSett
     from lab.check import check_program
 
     report = check_program(
-        folder / "program.py",
+        program_file(folder),
         scenario,
         episodes=options.episodes,
         faults=options.faults,
@@ -114,7 +120,7 @@ def run(folder: Path, scenario: str, options: JobOptions, settings: ServerSettin
     config = load_config(scenario, profile=settings.profile)
     results = folder / "results"
     results.mkdir(parents=True, exist_ok=True)
-    process = ProgramProcess(folder / "program.py", results / "scratch", results / "output.txt")
+    process = ProgramProcess(program_file(folder), results / "scratch", results / "output.txt")
     pilot = ProgramPilot.for_config(process, config)
     request = RunRequest(
         backend=settings.backend,

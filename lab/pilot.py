@@ -13,6 +13,7 @@ import numpy as np
 from lab.commands import CommandCheck
 from lab.contract import Info, Observation, Point
 from stack.kinematics import DiffDrive
+from stack.occupancy import robot_radius_m
 
 if TYPE_CHECKING:
     from lab.process import ProgramProcess
@@ -58,6 +59,8 @@ class ProgramPilot:
             goals=self.goals,
             max_speed_m_s=self.check.wheel_speed,
             max_turn_rad_s=self.check.wheel_speed / self.check.half_base,
+            robot_radius_m=robot_radius_m(config),
+            goal_tolerance_m=config.control.goal_tolerance_m,
         )
 
     def start(self, mission: Mission) -> list[int]:

@@ -57,6 +57,13 @@ class ProgramProcess:
         """Start the process and wait until the program is imported (``setup_s``)."""
         if not self.program.is_file():
             raise ProgramFailed("missing", f"no program at {self.program}")
+        if self.program.suffix == ".onnx":
+            from lab.policy import PolicyError, PolicyManifest
+
+            try:
+                PolicyManifest.beside(self.program)
+            except PolicyError as exc:
+                raise ProgramFailed("malformed", str(exc)) from None
         self.scratch.mkdir(parents=True, exist_ok=True)
         ours, theirs = socket.socketpair()
         self._socket = ours

@@ -1,6 +1,7 @@
 """``arena lab serve``: the lab's HTTP API over its queue (Starlette, as the console is).
 
     POST /api/jobs                 {"program_name", "program", "scenario", "options"} -> {"id"}
+                                   (a policy: "program" the model in base64, and "manifest")
     GET  /api/jobs                 the caller's jobs (an admin's: everyone's), with positions
     GET  /api/jobs/{id}            {"id", "state", "position", "reason", ...}
     POST /api/jobs/{id}/cancel     the owner or an admin
@@ -14,6 +15,7 @@ Errors are JSON ``{"error": "..."}`` with a status that says what kind.
 
 from __future__ import annotations
 
+import base64
 import io
 import json
 import secrets
@@ -108,11 +110,8 @@ def create_app(state: Path, queue: JobQueue, users: Users) -> Starlette:
     async def submit(request: Request) -> Response:
         user = caller(request)
         body = await _body(request)
-        name, program, scenario = body.get("program_name"), body.get("program"), body.get("scenario")
-        if not isinstance(name, str) or not name.endswith(".py") or "/" in name or name.startswith("."):
-            raise LabError(400, f"program_name {name!r}: a Python file's name, such as my_program.py")
-        if not isinstance(program, str):
-            raise LabError(400, "program: the program's source, as text")
+        name, scenario = body.get("program_name"), body.get("scenario")
+        files = _program_files(name, body)  # name is a file's name from here on
         if not isinstance(scenario, str):
             raise LabError(400, "scenario: a scenario's name")
         from stack.config import ConfigError, load_config
@@ -122,10 +121,11 @@ def create_app(state: Path, queue: JobQueue, users: Users) -> Starlette:
             load_config(scenario, faults=options.faults)
         except (ValueError, TypeError, ConfigError) as exc:
             raise LabError(400, str(exc)) from None
-        job = queue.submit(user.name, name, scenario, json.dumps(body.get("options") or {}))
+        job = queue.submit(user.name, str(name), scenario, json.dumps(body.get("options") or {}))
         folder = job_folder(state, job.id)
         folder.mkdir(parents=True)
-        (folder / "program.py").write_text(program)
+        for file_name, content in files.items():
+            (folder / file_name).write_bytes(content)
         return JSONResponse({"id": job.id, **as_json(job)}, status_code=201)
 
     async def listing(request: Request) -> Response:
@@ -165,6 +165,38 @@ def create_app(state: Path, queue: JobQueue, users: Users) -> Starlette:
         return JSONResponse({"error": str(exc)}, status_code=exc.status)
 
     return Starlette(routes=routes, exception_handlers={LabError: lab_error})
+
+
+def _program_files(name: Any, body: dict[str, Any]) -> dict[str, bytes]:
+    """The job's program files from a submission: ``program.py``, or a policy's
+    ``program.onnx`` and ``program.toml`` (its manifest, checked here)."""
+    if (
+        not isinstance(name, str)
+        or "/" in name
+        or name.startswith(".")
+        or not name.endswith((".py", ".onnx"))
+    ):
+        raise LabError(
+            400, f"program_name {name!r}: a Python file's name (my_program.py) or a policy's (policy.onnx)"
+        )
+    program = body.get("program")
+    if not isinstance(program, str):
+        raise LabError(400, "program: the program's source as text, or a policy's model in base64")
+    if name.endswith(".py"):
+        return {"program.py": program.encode()}
+    from lab.policy import PolicyError, PolicyManifest
+
+    manifest = body.get("manifest")
+    if not isinstance(manifest, str):
+        raise LabError(400, "manifest: a policy's manifest (the TOML beside its model), as text")
+    try:
+        PolicyManifest.parse(manifest, "manifest")
+        model = base64.b64decode(program, validate=True)
+    except PolicyError as exc:
+        raise LabError(400, str(exc)) from None
+    except ValueError:
+        raise LabError(400, "program: a policy's model must come in base64") from None
+    return {"program.onnx": model, "program.toml": manifest.encode()}
 
 
 async def _body(request: Request) -> dict[str, Any]:

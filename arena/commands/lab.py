@@ -29,7 +29,11 @@ def configure(lab: argparse.ArgumentParser) -> None:
         help="run a program on the twin over seeded episodes and judge it",
         description="run a program on the twin over seeded episodes, with the safety filter on, and judge it",
     )
-    check.add_argument("program", type=Path, help="a Python file with step(obs) (and setup(info))")
+    check.add_argument(
+        "program",
+        type=Path,
+        help="a Python file with step(obs) (and setup(info)), or policy.onnx beside policy.toml",
+    )
     check.add_argument("scenario", nargs="?", default=DEFAULT_SCENARIO, help="scenario name or TOML file")
     check.add_argument("--episodes", type=whole(1, 10_000), default=3, help="seeded episodes")
     check.add_argument(
@@ -83,7 +87,7 @@ def _configure_client(actions: argparse._SubParsersAction) -> None:
         parser.add_argument("--json", action="store_true", help="print the answer as JSON")
 
     submit = actions.add_parser("submit", help="send a program to a lab server's queue")
-    submit.add_argument("program", type=Path)
+    submit.add_argument("program", type=Path, help="a Python file, or policy.onnx beside its policy.toml")
     submit.add_argument("scenario", nargs="?", default=DEFAULT_SCENARIO)
     submit.add_argument("--episodes", type=whole(1, 20), default=1, help="the check's episodes")
     submit.add_argument("--duration", type=positive, default=60.0, help="the run's longest [s] (at most 600)")

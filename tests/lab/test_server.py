@@ -17,6 +17,7 @@ import pytest
 from lab.client import LabClient, LabClientError
 from lab.queue import FINAL
 from tests.emulated_table import EmulatedTable, free_port
+from tests.lab.onnx_models import steer_to_goal
 from tests.lab.test_check import EXAMPLE, head_on
 
 WAIT_S = 300.0
@@ -232,6 +233,39 @@ def test_users_see_their_own_jobs_and_an_admin_may_cancel_any(tmp_path, servers)
     assert ended["state"] == "cancelled" and ended["reason"] == "cancelled by lab", ended
     with pytest.raises(LabClientError, match="409: job .* has ended already"):
         ann.cancel(running)
+
+
+def test_a_trained_policy_is_checked_run_and_its_results_come_back(tmp_path, servers):
+    server = servers(tmp_path / "state")
+    client = LabClient(server.url)
+    model = steer_to_goal(tmp_path / "policy.onnx")
+    (tmp_path / "policy.toml").write_text('env = "Navigate-v0"\n')
+    job = client.submit(model, head_on(tmp_path), {"duration_s": 40.0})
+    status = wait_for(client, job["id"])
+    assert status["state"] == "done", status
+    assert "2/2 robots reached their goals" in status["reason"] and "0 contacts" in status["reason"]
+    out = tmp_path / "results"
+    names = {p.relative_to(out).as_posix() for p in client.results(job["id"], out)}
+    assert {"program.onnx", "program.toml", "check.json", "results/summary.json"} <= names
+    assert (out / "program.onnx").read_bytes() == model.read_bytes()
+    assert json.loads((out / "check.json").read_text())["robots_home"] == 2
+
+
+def test_a_policy_without_a_good_manifest_is_refused(tmp_path, servers):
+    server = servers(tmp_path / "state")
+    client = LabClient(server.url)
+    model = steer_to_goal(tmp_path / "policy.onnx")
+    with pytest.raises(LabClientError, match="no manifest policy.toml beside policy.onnx"):
+        client.submit(model, head_on(tmp_path))
+    (tmp_path / "policy.toml").write_text('env = "Pong-v5"\n')
+    with pytest.raises(LabClientError, match="400: manifest: env: 'Pong-v5'"):
+        client.submit(model, head_on(tmp_path))
+    body = {"program_name": "policy.onnx", "program": "not base64!", "manifest": 'env = "Navigate-v0"\n'}
+    with pytest.raises(LabClientError, match="400: program: a policy's model must come in base64"):
+        client._call("POST", "/api/jobs", {**body, "scenario": head_on(tmp_path)})
+    with pytest.raises(LabClientError, match="400: program_name 'run.sh'"):
+        client._call("POST", "/api/jobs", {**body, "program_name": "run.sh", "scenario": "four_robots"})
+    assert client.jobs() == []
 
 
 def test_a_bad_submission_is_refused_with_its_reason(tmp_path, servers):
