@@ -39,6 +39,8 @@ class RunRequest:
     profile: str | None = None
     video: bool = False
     """A video of the camera with perception's overlays (``camera.webm``)."""
+    live: Path | None = None
+    """A folder for the run's live view (:mod:`arena.live_view`), for a viewer elsewhere."""
 
 
 def plan_and_start(mission: Mission) -> list[int]:
@@ -124,6 +126,7 @@ def _execute(
                 rerun=request.rerun,
                 frame_every=request.record_every,
                 video=request.video,
+                live=request.live,
             )
             recording = output.recording
             records = mission.records

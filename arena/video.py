@@ -27,6 +27,24 @@ log = logging.getLogger(__name__)
 FOURCC = "VP80"
 
 
+def drawn_frame(mission: Mission, event: Ticked, max_width: int) -> np.ndarray:
+    """The tick's camera frame with what perception saw drawn over it, scaled down to at most
+    ``max_width`` pixels wide (an even height: the encoders want one)."""
+    import cv2
+
+    from stack.perception.annotate import annotate
+
+    assert event.frame is not None and event.observation is not None
+    calibration, occupancy = mission.perception.calibration, mission.routes.occupancy
+    drawn = annotate(event.frame.image, event.observation, calibration, occupancy)
+    height, width = drawn.shape[:2]
+    if width > max_width:
+        scale = max_width / width
+        size = (max_width, round(height * scale) // 2 * 2)
+        drawn = cv2.resize(drawn, size, interpolation=cv2.INTER_AREA)
+    return drawn
+
+
 class CameraVideo:
     """Every ``every``-th camera frame of ``mission``, drawn over, scaled to at most
     ``max_width`` pixels wide, into ``path`` at the rate that makes."""
@@ -53,18 +71,7 @@ class CameraVideo:
         self._seen += 1
         if (self._seen - 1) % self.every:
             return
-        import cv2
-
-        from stack.perception.annotate import annotate
-
-        mission = self.mission
-        calibration, occupancy = mission.perception.calibration, mission.routes.occupancy
-        drawn = annotate(event.frame.image, event.observation, calibration, occupancy)
-        height, width = drawn.shape[:2]
-        if width > self.max_width:
-            scale = self.max_width / width
-            size = (self.max_width, round(height * scale) // 2 * 2)
-            drawn = cv2.resize(drawn, size, interpolation=cv2.INTER_AREA)
+        drawn = drawn_frame(self.mission, event, self.max_width)
         try:
             self._queue.put_nowait(drawn)
         except queue.Full:

@@ -74,7 +74,8 @@ class RunOutput:
     """What a running mission leaves in its folder ``out``: the positions every tick (the
     backend's truth where it has one), unless ``rerun`` is "off" the rerun recording ("save"
     writes ``recording.rrd``, "serve" streams it to viewers), and with ``video`` the camera
-    with perception's overlays (``camera.webm``, camera-fed runs)."""
+    with perception's overlays (``camera.webm``, camera-fed runs); with ``live`` a folder, the
+    run's live view in it (:mod:`arena.live_view`)."""
 
     def __init__(
         self,
@@ -86,6 +87,7 @@ class RunOutput:
         rerun: str = "save",
         frame_every: int = 10,
         video: bool = False,
+        live: Path | None = None,
     ) -> None:
         from arena.recording import RecordingListener, RunRecording
         from arena.results import PositionLog
@@ -107,6 +109,10 @@ class RunOutput:
             from arena.video import CameraVideo
 
             self.video = CameraVideo(out / "camera.webm", mission)
+        if live is not None:
+            from arena.live_view import LiveView
+
+            LiveView(live, mission)
 
     def flush(self) -> None:
         """Send what the listener holds to the recording (on the loop's thread)."""

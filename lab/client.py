@@ -14,7 +14,12 @@ from typing import Any
 
 
 class LabClientError(Exception):
-    """The server refused (its message), or could not be reached."""
+    """The server refused (its message, ``status`` its HTTP status), or could not be reached
+    (``status`` None)."""
+
+    def __init__(self, message: str, status: int | None = None) -> None:
+        super().__init__(message)
+        self.status = status
 
 
 class LabClient:
@@ -37,7 +42,7 @@ class LabClient:
                 message = json.loads(exc.read())["error"]
             except (ValueError, KeyError, TypeError):
                 message = exc.reason
-            raise LabClientError(f"{self.server}: {exc.code}: {message}") from None
+            raise LabClientError(f"{self.server}: {exc.code}: {message}", exc.code) from None
         except (urllib.error.URLError, OSError) as exc:
             reason = getattr(exc, "reason", exc)
             raise LabClientError(f"no lab server at {self.server} ({reason})") from None
@@ -68,10 +73,22 @@ class LabClient:
     def cancel(self, job_id: str) -> dict[str, Any]:
         return dict(json.loads(self._call("POST", f"/api/jobs/{job_id}/cancel")))
 
+    def live(self, job_id: str) -> dict[str, Any]:
+        """The running job's robots as its live view last wrote them."""
+        return dict(json.loads(self._call("GET", f"/api/jobs/{job_id}/live")))
+
+    def live_frame(self, job_id: str) -> bytes:
+        """The running job's newest camera frame (JPEG)."""
+        return self._call("GET", f"/api/jobs/{job_id}/live.jpg")
+
+    def archive(self, job_id: str) -> bytes:
+        """The ended job's folder as a .tar.gz."""
+        return self._call("GET", f"/api/jobs/{job_id}/results")
+
     def results(self, job_id: str, out: Path) -> list[Path]:
         """The job's files into ``out``; returns them. Only plain files with paths inside
         ``out`` are taken from the archive."""
-        archive = self._call("GET", f"/api/jobs/{job_id}/results")
+        archive = self.archive(job_id)
         written = []
         with tarfile.open(fileobj=io.BytesIO(archive), mode="r:gz") as tar:
             for member in tar.getmembers():

@@ -131,6 +131,7 @@ def run(folder: Path, scenario: str, options: JobOptions, settings: ServerSettin
         progress=False,
         profile=settings.profile,
         video=True,
+        live=folder / "live",
     )
     try:
         outcome = execute(

@@ -6,6 +6,8 @@
     GET  /api/jobs/{id}            {"id", "state", "position", "reason", ...}
     POST /api/jobs/{id}/cancel     the owner or an admin
     GET  /api/jobs/{id}/results    a .tar.gz of the job's folder, once it has ended
+    GET  /api/jobs/{id}/live       the running job's robots: {"t_s", "robots", "frame", ...}
+    GET  /api/jobs/{id}/live.jpg   its newest camera frame, drawn over (arena.live_view)
 
 Who is asking: a bearer token from the users file (``[users.NAME] token = "..."``, ``admin =
 true`` for those who may see and cancel any job). Without a users file the server answers
@@ -152,12 +154,34 @@ def create_app(state: Path, queue: JobQueue, users: Users) -> Starlette:
             raise LabError(409, f"job {job.id} is {job.state}: its results come once it has ended")
         return Response(_tarball(job_folder(state, job.id)), media_type="application/gzip")
 
+    def live_file(request: Request, name: str) -> Path:
+        job = own_job(request, caller(request))
+        path = job_folder(state, job.id) / "live" / name
+        if not path.is_file():
+            raise LabError(
+                404, f"job {job.id} has no live view (it is {job.state}; the view comes once it runs)"
+            )
+        return path
+
+    async def live(request: Request) -> Response:
+        from starlette.responses import Response
+
+        return Response(live_file(request, "live.json").read_bytes(), media_type="application/json")
+
+    async def live_frame(request: Request) -> Response:
+        from starlette.responses import Response
+
+        data = live_file(request, "live.jpg").read_bytes()
+        return Response(data, media_type="image/jpeg", headers={"Cache-Control": "no-store"})
+
     routes = [
         Route("/api/jobs", submit, methods=["POST"]),
         Route("/api/jobs", listing, methods=["GET"]),
         Route("/api/jobs/{job_id}", status, methods=["GET"]),
         Route("/api/jobs/{job_id}/cancel", cancel, methods=["POST"]),
         Route("/api/jobs/{job_id}/results", results, methods=["GET"]),
+        Route("/api/jobs/{job_id}/live", live, methods=["GET"]),
+        Route("/api/jobs/{job_id}/live.jpg", live_frame, methods=["GET"]),
     ]
 
     async def lab_error(request: Request, exc: Exception) -> Response:

@@ -28,6 +28,10 @@ def configure(console: argparse.ArgumentParser) -> None:
         metavar="URL",
         help="another origin whose pages may drive the robots (the console's own always may)",
     )
+    console.add_argument("--lab", metavar="URL", help="a lab server (arena lab serve) for the Lab panel")
+    console.add_argument(
+        "--lab-token", help="the console's token on that lab server (an admin's sees every job)"
+    )
     console.add_argument(
         "--speed",
         type=_speed,
@@ -83,11 +87,19 @@ def run_console(args: argparse.Namespace) -> int:
             raise UsageError(
                 f"--allow-origin {origin!r}: expected scheme://host[:port], as a browser sends it"
             )
+    lab = None
+    if args.lab is not None:
+        from lab.client import LabClient
+
+        if not args.lab.startswith(("http://", "https://")):
+            raise UsageError(f"--lab {args.lab!r}: expected the lab server's URL, http://HOST:PORT")
+        lab = LabClient(args.lab, args.lab_token, timeout_s=10.0)
     app = create_app(
         options,
         token=token,
         allowed_origins=tuple(args.allow_origin),
         allowed_hosts=LOCAL_NAMES if args.host in LOCAL_HOSTS else None,
+        lab=lab,
     )
     host = f"[{args.host}]" if ":" in args.host else args.host
     print(f"console: http://{host}:{args.port}/" + (f"?token={token}" if token else ""), flush=True)

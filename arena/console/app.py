@@ -30,7 +30,7 @@ from collections import deque
 from collections.abc import AsyncIterator
 from http.cookies import SimpleCookie
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 from urllib.parse import parse_qs
 
 from starlette.applications import Starlette
@@ -41,11 +41,15 @@ from starlette.staticfiles import StaticFiles
 from starlette.types import ASGIApp, Receive, Scope, Send
 from starlette.websockets import WebSocket, WebSocketDisconnect
 
+from arena.console.lab_panel import lab_routes
 from arena.console.limits import OUTBOX_LIMIT, CommandBudget
 from arena.console.messages import MAX_MESSAGE_BYTES, BadMessage, RobotCommand, parse
 from arena.console.outbound import Reply
 from arena.console.session import URGENT, ConsoleOptions, ConsoleSession
 from stack.runtime.fleet import CommandRefused
+
+if TYPE_CHECKING:
+    from lab.client import LabClient
 
 log = logging.getLogger(__name__)
 
@@ -231,9 +235,11 @@ def create_app(
     token: str | None = None,
     allowed_origins: tuple[str, ...] = (),
     allowed_hosts: tuple[str, ...] | None = None,
+    lab: LabClient | None = None,
 ) -> ConsoleApp:
     """The console for ``options``; its mission starts with the server and stops with it.
-    ``allowed_hosts``: the host names it answers to (:data:`LOCAL_NAMES` for a local bind)."""
+    ``allowed_hosts``: the host names it answers to (:data:`LOCAL_NAMES` for a local bind);
+    ``lab``: the lab server its Lab panel shows (:mod:`arena.console.lab_panel`)."""
     hub = Hub()
     session = ConsoleSession(options, hub.publish)
 
@@ -315,6 +321,7 @@ def create_app(
             Route("/plots/{robot}.png", plot),
             Route("/download", download),
             WebSocketRoute("/ws", socket),
+            *lab_routes(lab),
             Mount("/static", StaticFiles(directory=STATIC), name="static"),
         ],
         lifespan=lifespan,

@@ -328,6 +328,7 @@ function drawLayer() {
 function draw() {
   const h = ui.hello;
   ctx.fillStyle = "#333"; ctx.fillRect(0, 0, view.width, view.height);
+  if (lab.watching !== null) { drawLabJob(); return; }
   if (ui.image) ctx.drawImage(ui.image, 0, 0, view.width, view.height);
   if (!h) return;
   if (layerStale) drawLayer();
@@ -359,6 +360,148 @@ function draw() {
     const [a, b] = [ui.box.from, ui.box.to];
     polyline([[a[0], a[1]], [b[0], a[1]], [b[0], b[1]], [a[0], b[1]]], "#000", 2, true, "rgba(30,30,30,0.5)");
   }
+}
+
+// ----------------------------------------------------------------- lab
+/* The Lab panel: the lab server's queue (through this console, which holds the lab's token),
+   polled every second; a running job can be watched: its camera frame, drawn over by the
+   job itself, takes the view while the console's own table waits underneath. */
+const LAB_POLL_MS = 1000;
+const LAB_LIVE_MS = 250;
+const ACTIVE_JOB = new Set(["queued", "checking", "running"]);
+const lab = { watching: null, image: null, frame: 0, live: null };
+window.consoleStats.lab = { polls: 0, frames: 0 };
+
+async function labCall(path, options = {}) {
+  try {
+    const response = await fetch(path, options);
+    const body = await response.json();
+    return response.ok ? { ok: true, body } : { ok: false, status: response.status, error: body.error };
+  } catch (error) {
+    return { ok: false, status: 0, error: `the console did not answer (${error})` };
+  }
+}
+
+async function pollLab() {
+  const answer = await labCall("/lab/jobs");
+  window.consoleStats.lab.polls += 1;
+  if (!answer.ok && answer.status === 404) return;  // no lab behind this console: no panel, no polling
+  $("lab").hidden = false;
+  if (answer.ok) {
+    listJobs(answer.body.jobs);
+    const queued = answer.body.jobs.filter((job) => ACTIVE_JOB.has(job.state)).length;
+    $("lab-status").textContent = `${answer.body.jobs.length} jobs, ${queued} waiting or running`;
+    $("lab-status").className = "";
+  } else {
+    $("lab-status").textContent = `lab: ${answer.error}`;
+    $("lab-status").className = "refused";
+  }
+  setTimeout(pollLab, LAB_POLL_MS);
+}
+
+function jobCell(row, text, className = "") {
+  const cell = document.createElement("td");
+  cell.textContent = text;
+  if (className) cell.className = className;
+  row.appendChild(cell);
+  return cell;
+}
+
+function listJobs(jobs) {
+  const body = $("lab-jobs").querySelector("tbody");
+  body.replaceChildren();
+  for (const job of jobs) {
+    const row = document.createElement("tr");
+    row.dataset.job = job.id;
+    jobCell(row, job.id);
+    jobCell(row, job.user);
+    jobCell(row, `${job.program} on ${job.scenario.split("/").pop()}`, "program").title = job.scenario;
+    jobCell(row, job.state, `state-${job.state}`);
+    jobCell(row, job.position === null || job.position === undefined ? "-" : String(job.position));
+    jobCell(row, job.reason ?? "", "reason");
+    const actions = jobCell(row, "");
+    if (job.state === "running") {
+      const watch = document.createElement("button");
+      watch.textContent = lab.watching === job.id ? "watching" : "watch";
+      watch.dataset.do = "watch";
+      watch.addEventListener("click", () => watchJob(job.id));
+      actions.appendChild(watch);
+    }
+    if (ACTIVE_JOB.has(job.state)) {
+      const cancel = document.createElement("button");
+      cancel.textContent = "cancel";
+      cancel.dataset.do = "cancel";
+      cancel.addEventListener("click", async () => {
+        const answer = await labCall(`/lab/jobs/${encodeURIComponent(job.id)}/cancel`, { method: "POST" });
+        say(answer.ok ? `lab job ${job.id}: cancel asked` : `cancel refused: ${answer.error}`, !answer.ok);
+      });
+      actions.appendChild(cancel);
+    } else {
+      const results = document.createElement("a");
+      results.textContent = "results";
+      results.href = `/lab/jobs/${encodeURIComponent(job.id)}/results${token ? `?token=${encodeURIComponent(token)}` : ""}`;
+      results.setAttribute("download", `job-${job.id}.tar.gz`);
+      actions.appendChild(results);
+    }
+    if (lab.watching === job.id && job.state !== "running") {
+      say(`lab job ${job.id} ended: ${job.state}${job.reason ? `, ${job.reason}` : ""}`);
+      stopWatching();
+    }
+    body.appendChild(row);
+  }
+}
+
+function watchJob(id) {
+  lab.watching = id;
+  lab.frame = 0;
+  $("lab-watching").hidden = false;
+  $("lab-watch-text").textContent = `lab job ${id}: waiting for its first frame`;
+  watchLive(id);
+}
+
+function stopWatching() {
+  lab.watching = null;
+  lab.live = null;
+  if (lab.image) { lab.image.close(); lab.image = null; }
+  $("lab-watching").hidden = true;
+  draw();
+}
+$("lab-unwatch").addEventListener("click", stopWatching);
+
+async function watchLive(id) {
+  while (lab.watching === id) {
+    const answer = await labCall(`/lab/jobs/${encodeURIComponent(id)}/live`);
+    if (lab.watching !== id) return;
+    if (answer.ok) {
+      lab.live = answer.body;
+      if (answer.body.frame !== lab.frame) {
+        const response = await fetch(`/lab/jobs/${encodeURIComponent(id)}/live.jpg`);
+        if (response.ok && lab.watching === id) {
+          const bitmap = await createImageBitmap(await response.blob());
+          if (lab.image) lab.image.close();
+          lab.image = bitmap;
+          lab.frame = answer.body.frame;
+          window.consoleStats.lab.frames += 1;
+        }
+      }
+      const home = answer.body.robots.filter((robot) => robot.state === "done").length;
+      $("lab-watch-text").textContent = `lab job ${id} live: t = ${fmt(answer.body.t_s, 1)} s, ` +
+        `${home}/${answer.body.robots.length} robots home`;
+      draw();
+    }
+    await new Promise((resolve) => setTimeout(resolve, LAB_LIVE_MS));
+  }
+}
+
+function drawLabJob() {
+  if (lab.image) {
+    const fit = Math.min(view.width / lab.image.width, view.height / lab.image.height);
+    const w = lab.image.width * fit, h = lab.image.height * fit;
+    ctx.drawImage(lab.image, (view.width - w) / 2, (view.height - h) / 2, w, h);
+  }
+  ctx.fillStyle = "rgba(20,90,70,0.85)"; ctx.fillRect(0, 0, view.width, 26);
+  ctx.fillStyle = "#fff"; ctx.font = "bold 14px system-ui";
+  ctx.fillText($("lab-watch-text").textContent, 8, 18);
 }
 
 // --------------------------------------------------------------- state
@@ -666,3 +809,4 @@ window.consoleView = {
 
 if (token) $("download").href = `/download?token=${encodeURIComponent(token)}`;
 connect();
+pollLab();

@@ -5,12 +5,16 @@ from __future__ import annotations
 import threading
 from collections.abc import Iterator
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import pytest
 
 from arena.console.app import ConsoleApp, create_app
 from arena.console.session import ConsoleOptions
 from tests.emulated_table import EmulatedTable, free_port
+
+if TYPE_CHECKING:
+    from lab.client import LabClient
 
 
 @pytest.fixture
@@ -20,8 +24,8 @@ def small_scenario(small: Path) -> str:
 
 @pytest.fixture
 def make_console(tmp_path: Path):
-    """``make_console(scenario, token=None, speed=None, profile=None)`` -> the ASGI app (not yet
-    started)."""
+    """``make_console(scenario, token=None, speed=None, profile=None, safety=None, lab=None)`` ->
+    the ASGI app (not yet started)."""
 
     def make(
         scenario: str,
@@ -29,11 +33,12 @@ def make_console(tmp_path: Path):
         speed: float | None = None,
         profile: str | None = None,
         safety: str | None = None,
+        lab: LabClient | None = None,
     ) -> ConsoleApp:
         options = ConsoleOptions(
             scenario=scenario, profile=profile, speed=speed, out_root=tmp_path / "runs", safety=safety
         )
-        return create_app(options, token=token)
+        return create_app(options, token=token, lab=lab)
 
     return make
 
@@ -87,7 +92,7 @@ def stop_serving(servers: list) -> None:
 
 @pytest.fixture
 def served(make_console, small_scenario) -> Iterator:
-    """``served(token=None, speed=None, scenario=None, profile=None)`` -> (base URL, app), served by
+    """``served(token=None, speed=None, scenario=None, profile=None, lab=None)`` -> (base URL, app), served by
     uvicorn on a free port of 127.0.0.1 until the test ends."""
     servers: list = []
 
@@ -96,8 +101,9 @@ def served(make_console, small_scenario) -> Iterator:
         speed: float | None = None,
         scenario: str | None = None,
         profile: str | None = None,
+        lab: LabClient | None = None,
     ):
-        app = make_console(scenario or small_scenario, token=token, speed=speed, profile=profile)
+        app = make_console(scenario or small_scenario, token=token, speed=speed, profile=profile, lab=lab)
         return serve_on_a_port(app, servers), app
 
     yield serve

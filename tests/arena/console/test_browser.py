@@ -394,3 +394,62 @@ def test_a_swarm_has_a_tile_per_robot_and_lists_only_the_pinned(page, served, tm
     crossings = page.locator("#crossings li")
     assert crossings.count() == 17 and crossings.last.inner_text() == "and 174 more"
     shot(page, "console_swarm")
+
+
+STILL = "def step(obs):\n    return {}\n"
+"""A lab program that keeps every robot where it is: its run lasts its whole duration."""
+
+
+def test_the_lab_panel_lists_the_queue_shows_a_running_job_live_cancels_it_and_fetches_results(
+    page, served, tmp_path
+):
+    """A lab server on the twin behind the console: a job that runs its whole duration is
+    watched in the view, frame after frame, then cancelled from the panel; the next job
+    runs to its end and its results download from the panel."""
+    import tarfile
+
+    from lab.client import LabClient
+    from tests.lab.test_check import EXAMPLE, head_on
+    from tests.lab.test_server import Server, wait_for
+
+    server = Server(tmp_path / "lab").start()
+    try:
+        client = LabClient(server.url)
+        url, _ = served(lab=client)
+        still = tmp_path / "still.py"
+        still.write_text(STILL)
+        long_job = client.submit(still, head_on(tmp_path), {"duration_s": 300.0})["id"]
+        short_job = client.submit(EXAMPLE, head_on(tmp_path), {"duration_s": 30.0})["id"]
+        open_console(page, url)
+        row = page.locator(f'#lab-jobs tr[data-job="{long_job}"]')
+        row.locator("td.state-running").wait_for(timeout=WAIT_MS * 3)  # after its check
+        assert page.locator(f'#lab-jobs tr[data-job="{short_job}"] td.state-queued').count() == 1
+        row.locator("button[data-do=watch]").click()
+        page.wait_for_function("window.consoleStats.lab.frames >= 3", timeout=WAIT_MS)
+        assert page.locator("#lab-watch-text").inner_text().startswith(f"lab job {long_job} live: t = ")
+        shot(page, "console_lab_watching")
+        row.locator("button[data-do=cancel]").click()
+        row.locator("td.state-cancelled").wait_for(timeout=WAIT_MS)
+        page.wait_for_function("document.getElementById('lab-watching').hidden", timeout=WAIT_MS)
+        assert page.locator("#message").inner_text().startswith(f"lab job {long_job} ended: cancelled")
+        assert wait_for(client, short_job)["state"] == "done"
+        done = page.locator(f'#lab-jobs tr[data-job="{short_job}"]')
+        done.locator("td.state-done").wait_for(timeout=WAIT_MS)
+        with page.expect_download() as download:
+            done.locator("a", has_text="results").click()
+        archive = tmp_path / "results.tar.gz"
+        download.value.save_as(archive)
+        assert download.value.suggested_filename == f"job-{short_job}.tar.gz"
+        with tarfile.open(archive) as tar:
+            assert {"program.py", "check.json", "results/summary.json", "results/camera.webm"} <= set(
+                tar.getnames()
+            )
+    finally:
+        server.stop()
+
+
+def test_without_a_lab_the_panel_stays_hidden(page, served):
+    url, _ = served()
+    open_console(page, url)
+    page.wait_for_function("window.consoleStats.lab.polls >= 1", timeout=WAIT_MS)
+    assert page.locator("#lab").is_hidden()

@@ -1,0 +1,76 @@
+"""A run seen from another process: the newest camera frame, drawn over as the video's
+(``live.jpg``), and each robot's pose, goal and state (``live.json``), written to a folder a
+few times a second of wall time. The lab server serves them for the console's Lab panel,
+which shows a running job live without a connection into the job's process.
+
+Each file is written whole and then moved into place, so a reader never sees half of one.
+Drawing and encoding a 640 px frame costs the loop about 3 ms, at 4 Hz about 1 % of its time.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import time
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    from stack.runtime.events import Ticked
+    from stack.runtime.mission import Mission
+
+JPEG_QUALITY = 80
+
+
+class LiveView:
+    def __init__(self, folder: Path, mission: Mission, *, hz: float = 4.0, max_width: int = 640) -> None:
+        from stack.runtime.events import Ticked
+
+        self.folder = folder
+        self.mission = mission
+        self.period_s = 1.0 / hz
+        self.max_width = max_width
+        self.written = 0
+        self._last = -float("inf")
+        folder.mkdir(parents=True, exist_ok=True)
+        mission.bus.subscribe(self._tick, Ticked)
+
+    def _tick(self, event: Ticked) -> None:
+        now = time.monotonic()
+        if now - self._last < self.period_s:
+            return
+        self._last = now
+        state = self.state(event)
+        if event.frame is not None and event.observation is not None:
+            import cv2
+
+            from arena.video import drawn_frame
+
+            drawn = drawn_frame(self.mission, event, self.max_width)
+            ok, jpeg = cv2.imencode(".jpg", drawn, [cv2.IMWRITE_JPEG_QUALITY, JPEG_QUALITY])
+            if ok:
+                _replace(self.folder / "live.jpg", jpeg.tobytes())
+                state["frame"] = self.written = self.written + 1
+        _replace(self.folder / "live.json", json.dumps(state).encode())
+
+    def state(self, event: Ticked) -> dict[str, Any]:
+        """The tick's time and every robot's pose [m, m, rad], goal [m] and state."""
+        fleet = self.mission.fleet
+        robots = []
+        for rid, pose in zip(fleet.ids, event.poses.tolist(), strict=True):
+            slot = fleet.slots[rid]
+            goal = None if slot.goal_m is None else [float(v) for v in slot.goal_m]
+            robots.append({"id": rid, "pose": pose, "goal": goal, "state": slot.state.value})
+        table = self.mission.config.table
+        return {
+            "t_s": event.t_s,
+            "table_m": [table.width_m, table.height_m],
+            "robots": robots,
+            "frame": self.written,
+        }
+
+
+def _replace(path: Path, data: bytes) -> None:
+    partial = path.with_name(path.name + ".partial")
+    partial.write_bytes(data)
+    os.replace(partial, path)
