@@ -32,14 +32,27 @@ class LiveView:
         self.max_width = max_width
         self.written = 0
         self._last = -float("inf")
+        self._unwritten: Ticked | None = None
+        """The newest tick, when the rate limit skipped it: :meth:`close` writes it."""
         folder.mkdir(parents=True, exist_ok=True)
         mission.bus.subscribe(self._tick, Ticked)
 
     def _tick(self, event: Ticked) -> None:
         now = time.monotonic()
         if now - self._last < self.period_s:
+            self._unwritten = event
             return
         self._last = now
+        self._write(event)
+
+    def close(self) -> None:
+        """The run's last tick, whatever the rate: a viewer sees how it ended."""
+        if self._unwritten is not None:
+            self._write(self._unwritten)
+            self._unwritten = None
+
+    def _write(self, event: Ticked) -> None:
+        self._unwritten = None
         state = self.state(event)
         if event.frame is not None and event.observation is not None:
             import cv2

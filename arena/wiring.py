@@ -17,6 +17,7 @@ from typing import TYPE_CHECKING
 from stack.runtime.backend import BackendOptions
 
 if TYPE_CHECKING:
+    from arena.live_view import LiveView
     from arena.recording import RecordingListener, RunRecording
     from arena.results import PositionLog
     from arena.video import CameraVideo
@@ -109,10 +110,11 @@ class RunOutput:
             from arena.video import CameraVideo
 
             self.video = CameraVideo(out / "camera.webm", mission)
+        self.live: LiveView | None = None
         if live is not None:
             from arena.live_view import LiveView
 
-            LiveView(live, mission)
+            self.live = LiveView(live, mission)
 
     def flush(self) -> None:
         """Send what the listener holds to the recording (on the loop's thread)."""
@@ -122,6 +124,8 @@ class RunOutput:
     def close(self) -> None:
         if self.video is not None:
             self.video.close()
+        if self.live is not None:
+            self.live.close()
         if self.listener is not None and self.recording is not None:
             self.listener.close()
             self.recording.close()

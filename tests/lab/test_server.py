@@ -142,6 +142,9 @@ def test_a_program_is_checked_run_and_its_results_come_back(tmp_path, servers):
     assert summary["controller"] == "program" and summary["safety_filter"] == "barriers"
     assert json.loads((out / "check.json").read_text())["passed"] is True
     assert "driving robots (1, 2)" in (out / "results" / "output.txt").read_text()
+    live = client.live(job["id"])  # the live view's last: every robot home, a frame drawn
+    assert [(r["id"], r["state"]) for r in live["robots"]] == [(1, "done"), (2, "done")]
+    assert live["frame"] > 0 and client.live_frame(job["id"])[:3] == b"\xff\xd8\xff"  # a JPEG
 
 
 def test_hostile_programs_fail_with_their_reason_and_the_next_job_runs(tmp_path, servers):
