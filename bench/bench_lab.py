@@ -49,6 +49,8 @@ INFO = {
     "goals": [[rid, list(goal)] for rid, goal in OBS.goals.items()],
     "max_speed_m_s": 0.2,
     "max_turn_rad_s": 5.0,
+    "robot_radius_m": 0.042,
+    "goal_tolerance_m": 0.01,
 }
 
 

@@ -2,12 +2,13 @@
 
 ``import envs`` registers ``microbot_arena/Navigate-v0``; without the import,
 ``gym.make("envs:microbot_arena/Navigate-v0")`` imports this module first
-(gymnasium 1.x has no plugin entry points).
+(gymnasium 1.x has no plugin entry points). The environments' modules are imported when
+first used: a lab policy's process needs only :mod:`envs.observation`.
 """
 
-from gymnasium.envs.registration import register, registry
+from typing import Any
 
-from envs.navigate import NavigateEnv
+from gymnasium.envs.registration import register, registry
 
 ENV_ID = "microbot_arena/Navigate-v0"
 
@@ -15,3 +16,11 @@ if ENV_ID not in registry:
     register(id=ENV_ID, entry_point="envs.navigate:NavigateEnv")
 
 __all__ = ["ENV_ID", "NavigateEnv"]
+
+
+def __getattr__(name: str) -> Any:
+    if name == "NavigateEnv":
+        from envs.navigate import NavigateEnv
+
+        return NavigateEnv
+    raise AttributeError(f"module 'envs' has no attribute {name!r}")

@@ -19,6 +19,8 @@ INFO = {
     "goals": [[1, [1.0, 0.4]], [2, None]],
     "max_speed_m_s": 0.2,
     "max_turn_rad_s": 5.0,
+    "robot_radius_m": 0.042,
+    "goal_tolerance_m": 0.01,
 }
 OBS = {
     "t_s": 0.0,
