@@ -59,7 +59,7 @@ class LiveView:
 
             from arena.video import drawn_frame
 
-            drawn = drawn_frame(self.mission, event, self.max_width)
+            drawn = drawn_frame(self.mission, event.frame.image, event.observation, self.max_width)
             ok, jpeg = cv2.imencode(".jpg", drawn, [cv2.IMWRITE_JPEG_QUALITY, JPEG_QUALITY])
             if ok:
                 _replace(self.folder / "live.jpg", jpeg.tobytes())

@@ -2,10 +2,10 @@
 obstacle outlines, the guard band's edge): WebM (VP8), which browsers play, written by
 OpenCV's FFmpeg-backed ``VideoWriter``.
 
-Drawing a frame costs the loop about a millisecond; encoding one 640 px wide about 10 ms (at
-960 px, 25 ms; at the camera's 1280, 40), so frames are scaled down and handed to a thread
-of their own through a short queue, and a frame that finds it full is dropped (counted)
-rather than stalling the loop.
+Drawing a frame costs about 2 ms; encoding one 640 px wide about 10 ms (at 960 px, 25 ms;
+at the camera's 1280, 40), so the loop only hands each frame and what perception saw in it
+to a thread of its own, through a short queue, which draws, scales and encodes; a frame
+that finds the queue full is dropped (counted) rather than stalling the loop.
 """
 
 from __future__ import annotations
@@ -19,6 +19,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 if TYPE_CHECKING:
+    from stack.perception.types import Observation
     from stack.runtime.events import Ticked
     from stack.runtime.mission import Mission
 
@@ -27,16 +28,15 @@ log = logging.getLogger(__name__)
 FOURCC = "VP80"
 
 
-def drawn_frame(mission: Mission, event: Ticked, max_width: int) -> np.ndarray:
-    """The tick's camera frame with what perception saw drawn over it, scaled down to at most
+def drawn_frame(mission: Mission, image: np.ndarray, observation: Observation, max_width: int) -> np.ndarray:
+    """A camera frame with what perception saw in it drawn over it, scaled down to at most
     ``max_width`` pixels wide (an even height: the encoders want one)."""
     import cv2
 
     from stack.perception.annotate import annotate
 
-    assert event.frame is not None and event.observation is not None
     calibration, occupancy = mission.perception.calibration, mission.routes.occupancy
-    drawn = annotate(event.frame.image, event.observation, calibration, occupancy)
+    drawn = annotate(image, observation, calibration, occupancy)
     height, width = drawn.shape[:2]
     if width > max_width:
         scale = max_width / width
@@ -60,7 +60,7 @@ class CameraVideo:
         self.frames = 0
         self.dropped = 0
         self._seen = 0
-        self._queue: queue.Queue[np.ndarray | None] = queue.Queue(maxsize=8)
+        self._queue: queue.Queue[tuple[np.ndarray, Observation] | None] = queue.Queue(maxsize=8)
         self._thread = threading.Thread(target=self._write, name="camera-video", daemon=True)
         self._thread.start()
         mission.bus.subscribe(self._tick, Ticked)
@@ -71,9 +71,8 @@ class CameraVideo:
         self._seen += 1
         if (self._seen - 1) % self.every:
             return
-        drawn = drawn_frame(self.mission, event, self.max_width)
-        try:
-            self._queue.put_nowait(drawn)
+        try:  # a frame is a new array each tick (the camera's, the renderer's): no copy
+            self._queue.put_nowait((event.frame.image, event.observation))
         except queue.Full:
             self.dropped += 1
 
@@ -82,9 +81,10 @@ class CameraVideo:
 
         writer = None
         broken = False
-        while (image := self._queue.get()) is not None:
+        while (seen := self._queue.get()) is not None:
             if broken:
                 continue  # drained, so that the loop never waits on a queue no one reads
+            image = drawn_frame(self.mission, *seen, self.max_width)
             if writer is None:
                 height, width = image.shape[:2]
                 fourcc = cv2.VideoWriter.fourcc(*FOURCC)
