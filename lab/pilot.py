@@ -67,6 +67,7 @@ class ProgramPilot:
         """Once the table is surveyed: the program's process started and set up with the map,
         every robot aimed at its goal and started; returns their ids."""
         self.elapsed = lambda: mission.clock.now() - mission.started_s
+        mission.replanner.rejoins = False  # no route to rejoin: the program finds its own way
         self.obstacles = [[(float(x), float(y)) for x, y in outline] for outline in mission.routes.obstacles]
         self.process.start()
         self.process.setup(self.info(mission.config).as_json())

@@ -83,6 +83,10 @@ class OccupancyMap:
         off = (p[:, 0] < 0) | (p[:, 1] < 0) | (p[:, 0] > self.width_m) | (p[:, 1] > self.height_m)
         return np.where(off, 0.0, np.maximum(value, 0.0))
 
+    def with_guard(self, guard_m: float) -> OccupancyMap:
+        """This map with another guard band (the clearance is the same: nothing is computed)."""
+        return self if guard_m == self.guard_m else replace(self, guard_m=guard_m)
+
     def with_discs(self, discs_m: Sequence[tuple[float, float, float]]) -> OccupancyMap:
         """This map with discs (x, y, r) [m] added as obstacles: other robots, for a replan.
 

@@ -23,6 +23,7 @@ exception, Ctrl-C) every robot is sent a stop.
 
 from __future__ import annotations
 
+import dataclasses
 import gc
 import logging
 import math
@@ -140,6 +141,11 @@ class Mission:
     def survey(self, max_frames: int = 90) -> Survey:
         """Read frames until the table is calibrated and every robot seen; map it once."""
         result = survey(self.config, self.camera, self.perception, self.poses, max_frames)
+        extra = self.safety.route_clearance_m
+        if extra > 0:  # routes the filter lets robots follow
+            result = dataclasses.replace(
+                result, occupancy=result.occupancy.with_guard(result.occupancy.guard_m + extra)
+            )
         self.routes.take_survey(result)
         self.safety.use_map(result.occupancy)
         return result

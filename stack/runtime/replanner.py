@@ -7,6 +7,14 @@ still keeps bodies apart). A detour needs a smaller tree than a route across
 the table. A robot whose attempt finds no way round waits ``REPLAN_RETRY_S``
 before the next, and meanwhile does not hold back the others of its knot.
 
+A filter that bends commands (barriers) may push a robot off its route: made
+way for another, circled out of a deadlock. From where it is, the way to its
+next waypoint may then cut an obstacle's guard band, and the barrier holds it
+against the obstacle for good (four_robots lost two robots to it). A robot
+whose way to its target has crossed the guard band for ``REJOIN_AFTER_S`` gets
+a route to its goal from where it stands (stepping out of the guard band first
+where it is in it): :meth:`Replanner.rejoin`.
+
 A robot that stands inside a holder's lane already (nearer than the gap rule
 lets it pass) would get a route that grazes the holder from where it stands,
 and the gap rule would hold it on it again, replan after replan (the soak
@@ -36,6 +44,10 @@ log = logging.getLogger(__name__)
 REPLAN_NODES = 400
 REPLAN_RETRY_S = 1.0
 """After a replanning attempt finds no way round, wait this long before the next [s]."""
+REJOIN_AFTER_S = 1.0
+"""A robot whose way to its target has crossed the guard band this long is re-routed [s]."""
+STEP_OUT_M = (0.01, 0.02, 0.03, 0.05)
+"""How far a robot in the guard band looks for a free point to start its new route from [m]."""
 
 
 class Replanner:
@@ -60,9 +72,16 @@ class Replanner:
         )
         """How far from a holder a pass round it at full width can begin [m]."""
         self.params = config.planner.model_copy(update={"nodes": min(config.planner.nodes, REPLAN_NODES)})
+        self.rejoins = safety.displaces
+        """Whether robots pushed off their way are re-routed (:meth:`rejoin`): where the filter
+        moves robots, and the controller follows routes (a lab program finds its own way)."""
+        self._blocked_since: dict[int, float] = {}
 
     def step(self, now_s: float) -> None:
-        """Replan every robot the filter reports due, and tell the filter which got a route."""
+        """Replan every robot the filter reports due, and tell the filter which got a route;
+        re-route those pushed off their way."""
+        if self.rejoins:
+            self.rejoin(now_s)
         slots = self.fleet.slots
         cooling = {rid for rid, slot in slots.items() if now_s < slot.next_replan_s}
         poses = self.poses.poses
@@ -97,6 +116,63 @@ class Replanner:
             self.routes.install(rid, result, now_s, replanned=True)
             self.safety.replanned(rid, now_s)
             log.info("robot %d replanned around %s", rid, list(holders))
+
+    def rejoin(self, now_s: float) -> None:
+        """A route from where it stands for every running robot whose straight way to its
+        target has crossed the guard band for ``REJOIN_AFTER_S`` (at most one attempt a
+        ``REPLAN_RETRY_S``)."""
+        occupancy = self.routes.occupancy
+        if occupancy is None:
+            return
+        grid, res = jump_grid(occupancy), occupancy.resolution_m
+        poses = self.poses.poses
+        for rid, slot in self.fleet.slots.items():
+            if slot.state != RobotState.RUNNING or slot.progress is None or slot.goal_m is None:
+                self._blocked_since.pop(rid, None)
+                continue
+            x, y = (float(v) for v in poses[self.fleet.index[rid], :2])
+            tx, ty = (float(v) for v in slot.progress.target)
+            if segment_free(x, y, tx, ty, grid, res):
+                self._blocked_since.pop(rid, None)
+                continue
+            since = self._blocked_since.setdefault(rid, now_s)
+            if now_s - since < REJOIN_AFTER_S or now_s < slot.next_replan_s:
+                continue
+            slot.next_replan_s = now_s + REPLAN_RETRY_S
+            here = np.array([x, y])
+            start = here if point_free(x, y, grid, res) else self._step_out(here, grid, res)
+            if start is None:
+                continue
+            try:
+                result = plan_route(
+                    occupancy, start, slot.goal_m, self.params, seed=self.seed + slot.replans + 1
+                )
+            except PlanningError as exc:
+                log.info("robot %d cannot rejoin yet: %s", rid, exc)
+                continue
+            if not result.solved:
+                continue
+            if start is not here:
+                route = np.vstack([here, result.route])
+                result = dataclasses.replace(
+                    result, route=route, cost=result.cost + float(np.linalg.norm(start - here))
+                )
+            self.routes.install(rid, result, now_s, replanned=True)
+            self._blocked_since.pop(rid, None)
+            log.info(
+                "robot %d was off its way to (%.3f, %.3f): re-routed from (%.3f, %.3f)", rid, tx, ty, x, y
+            )
+
+    @staticmethod
+    def _step_out(here: np.ndarray, grid: np.ndarray, res: float) -> np.ndarray | None:
+        """The nearest free point on rings round ``here`` (inside the guard band), or None."""
+        angles = np.linspace(0.0, 2 * np.pi, 16, endpoint=False)
+        for radius in STEP_OUT_M:
+            for angle in angles:
+                x, y = here[0] + radius * np.cos(angle), here[1] + radius * np.sin(angle)
+                if point_free(float(x), float(y), grid, res):
+                    return np.array([x, y])
+        return None
 
     def _discs(self, at: np.ndarray, centres: list[np.ndarray]) -> list[tuple[float, float, float]]:
         """The holders as discs for a route from ``at``: full width, shrunk where ``at`` is nearer."""

@@ -17,6 +17,10 @@ made safe without knowing the rules. What it adds around the kernel:
   (its wish to stand is bent like any other), so a robot home beside another's goal
   does not keep it out; one stopped for its own state (stale pose, radio) or by the
   operator never moves;
+- routes keep ``route_clearance_m`` more from the obstacles than the guard band (the
+  obstacles' barrier would hold a robot on a route along the band's edge), and a
+  robot the filter pushed off its route is re-routed when its way to its target
+  crosses the band (``displaces``: :class:`~stack.runtime.replanner.Replanner`);
 - a robot that makes no progress though its controller asks to move, for
   ``deadlock_after_s``, is deadlocked: it and the stuck robots joined to it turn
   together about their centre, counter-clockwise, for ``deadlock_circle_s`` (a
@@ -60,6 +64,11 @@ class BarrierSettings(PluginSettings):
     delay_s: Annotated[float, Field(ge=0, le=2)] | None = None
     """From a pose's exposure to the wheels' response [s]; unset: the config's timing (the
     pose's latency, the radio's, a camera frame) and the motors' time constant."""
+    route_clearance_m: Annotated[float, Field(ge=0, le=0.05)] = 0.006
+    """Clearance the routes keep from the obstacles beyond the guard band, under this filter
+    [m]: a route along the guard band's edge runs inside the obstacles' barrier (the gap's
+    half, the margin for the delay), which holds a robot there for good. Half the gap, a
+    cell of the map and the delay's margin at route speeds."""
     deadlock_after_s: Annotated[float, Field(gt=0)] = 3.0
     """No progress for this long, though the controller asks to move: a deadlock [s]."""
     deadlock_circle_s: Annotated[float, Field(gt=0)] = 4.0
@@ -71,6 +80,7 @@ class BarrierSettings(PluginSettings):
 
 class BarrierFilter(SafetyFilter):
     name = "barriers"
+    displaces = True
     settings_model = BarrierSettings
 
     def __init__(
@@ -92,6 +102,7 @@ class BarrierFilter(SafetyFilter):
         self.half_base = half_base_m
         self.wheel_speed = wheel_speed_m_s
         self.delay_s = delay_s
+        self.route_clearance_m = settings.route_clearance_m
         self.blind_s = blind_s
         """How long a robot no longer seen may still drive on its last command, at most: until
         its firmware's watchdog stops it and its motors spin down [s]."""

@@ -32,6 +32,12 @@ class SafetyFilter(ABC):
     keeps_robots_apart = True
     """Whether the filter's rules keep robots from driving into each other (the plug-in
     contract runs a head-on meeting and a crossing through every filter that says so)."""
+    displaces = False
+    """Whether its commands may take a robot off its route (a barrier bends them, a crowd
+    circles): the mission then re-routes a robot whose way to its target the map blocks."""
+    route_clearance_m = 0.0
+    """Clearance from the obstacles that routes keep on top of the map's guard band, so that
+    the filter lets a robot drive along its route [m]."""
     settings_model: ClassVar[type[PluginSettings] | None] = None
     """The model of its ``[safety.<name>]`` table, where it has settings of its own."""
     drawn_circles: tuple[float, float, float] | None = None

@@ -25,12 +25,14 @@ if TYPE_CHECKING:
 
 class RulesOverBarriers(CollisionMonitor):
     name = "circle_rules_barriers"
+    displaces = True
 
     def __init__(
         self, config: SafetyConfig, robot_ids: list[int], body_radius_m: float, barriers: BarrierFilter
     ) -> None:
         super().__init__(config, robot_ids, body_radius_m)
         self.barriers = barriers
+        self.route_clearance_m = barriers.route_clearance_m
 
     @classmethod
     def from_config(cls, config: ArenaConfig, robot_ids: list[int]) -> RulesOverBarriers:
