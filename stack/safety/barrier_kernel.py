@@ -15,7 +15,8 @@ instead of one solver call over the whole fleet. The conditions, for robot i:
   knowing where i goes); zero for a robot that stands. Knowing each other's
   velocities, neighbours may drive side by side, and a crowd may circle;
 - the obstacles and the table's edge, from the map's clearance at the robot's
-  centre (which moves along its heading at v): h = clearance - radius;
+  centre (which moves along its heading at v): h = clearance - radius, less the
+  part of the margin its last velocity carried it towards them;
 - the wheels: |v| + |w| b / 2 at most the wheels' top speed.
 
 ``coordinated=False`` is the fallback for a step on which a robot is cornered
@@ -240,7 +241,13 @@ def barrier_commands(
                     m += 1
         if clearance.shape[0] > 1:
             value, gx, gy = _clearance_and_gradient(clearance, resolution, poses[i, 0], poses[i, 1])
-            h = value - radius - margin[i]
+            # what it may have gone unseen counts as far as it went towards the obstacle: one
+            # driving along an obstacle's edge comes no nearer (a robot at rest: all of it)
+            going = math.sqrt(q_last[i, 0] ** 2 + q_last[i, 1] ** 2)
+            toward = 1.0
+            if going > EPS:
+                toward = min(1.0, max(0.0, -(gx * q_last[i, 0] + gy * q_last[i, 1]) / going))
+            h = value - radius - margin[i] * toward
             if h < reach:
                 along = gx * c + gy * s  # the clearance's rate per unit of v
                 A[m, 0] = -along * mv0

@@ -21,7 +21,8 @@ made safe without knowing the rules. What it adds around the kernel:
   obstacles' barrier would hold a robot on a route along the band's edge), and a
   robot the filter pushed off its route is re-routed when its way to its target
   crosses the band (``displaces``: :class:`~stack.runtime.replanner.Replanner`);
-- a robot that makes no progress though its controller asks to move, for
+- a robot that makes no progress (its steered point stays within
+  ``deadlock_progress_m``) though its controller asks to move, for
   ``deadlock_after_s``, is deadlocked: it and the stuck robots joined to it turn
   together about their centre, counter-clockwise, for ``deadlock_circle_s`` (a
   rigid turn keeps every distance in the crowd, so the conditions let it), and the
@@ -71,6 +72,9 @@ class BarrierSettings(PluginSettings):
     cell of the map and the delay's margin at route speeds."""
     deadlock_after_s: Annotated[float, Field(gt=0)] = 3.0
     """No progress for this long, though the controller asks to move: a deadlock [s]."""
+    deadlock_progress_m: Annotated[float, Field(gt=0, le=0.5)] = 0.01
+    """Progress is the steered point getting this far from where it was [m]: two robots that
+    jostle to and fro in each other's way make none."""
     deadlock_circle_s: Annotated[float, Field(gt=0)] = 4.0
     """How long a deadlocked crowd circles before its controllers drive again [s]."""
     deadlock_speed_m_s: Annotated[float, Field(gt=0, le=1)] = 0.02
@@ -119,6 +123,8 @@ class BarrierFilter(SafetyFilter):
         self._unseen_since = np.full(n, math.nan)
         self.fallbacks = 0
         """Steps on which a robot was cornered and every robot kept half of each condition."""
+        self._anchor = np.zeros((n, 2))
+        """Where each robot's steered point was when it last made progress [m]."""
         self._stalled_since = np.full(n, math.nan)
         self._circling_until = np.full(n, -math.inf)
         self._centre = np.zeros((n, 2))
@@ -261,20 +267,26 @@ class BarrierFilter(SafetyFilter):
     def _watch_for_deadlocks(
         self, poses: np.ndarray, wished: np.ndarray, given: np.ndarray, moving: np.ndarray, t_s: float
     ) -> None:
-        """``wished``, ``given``: (N, 2) velocities of the steered points [m/s]. A robot whose
-        point gets less than a fifth of the speed its controller asks for is stuck; once one
-        has been for ``deadlock_after_s``, it and every stuck robot joined to it through
-        neighbours within ``reach_m`` circle together."""
-        asked = np.hypot(*wished.T)
+        """``wished``, ``given``: (N, 2) velocities of the steered points, asked and let through
+        [m/s]. A robot asked to move whose steered point stays within ``deadlock_progress_m``
+        of where it was is stalled; once one has been for ``deadlock_after_s``, it and every
+        robot joined to it through neighbours within ``reach_m`` that is stuck too (stalled
+        for a second, or let through less than a fifth of what it asks) circle together.
+        Progress, not speed, says when: robots that jostle to and fro in each other's way
+        move, and get nowhere."""
+        points = self._points(poses)
         circling = t_s < self._circling_until
-        stuck = moving & ~circling & (asked > 1e-3) & (np.hypot(*given.T) < 0.2 * asked)
-        self._stalled_since[~stuck] = math.nan
-        starting = stuck & np.isnan(self._stalled_since)
-        self._stalled_since[starting] = t_s
-        due = stuck & (t_s - self._stalled_since >= self.settings.deadlock_after_s)
+        asking = moving & ~circling & (np.hypot(*wished.T) > 1e-3)
+        progressed = np.hypot(*(points - self._anchor).T) > self.settings.deadlock_progress_m
+        fresh = ~asking | progressed | np.isnan(self._stalled_since)
+        self._anchor[fresh] = points[fresh]
+        self._stalled_since[fresh] = t_s
+        self._stalled_since[~asking] = math.nan
+        stalled_s = np.where(asking, t_s - self._stalled_since, 0.0)
+        due = asking & (stalled_s >= self.settings.deadlock_after_s)
         if not due.any():
             return
-        points = self._points(poses)
+        stuck = asking & ((stalled_s >= 1.0) | (np.hypot(*given.T) < 0.2 * np.hypot(*wished.T)))
         near = (
             np.hypot(*(points[:, None, :] - points[None, :, :]).transpose(2, 0, 1)) <= self.settings.reach_m
         )
