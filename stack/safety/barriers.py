@@ -296,12 +296,18 @@ class BarrierFilter(SafetyFilter):
             if (grown == crowd).all():
                 break
             crowd = grown
+        around = crowd | near[crowd].any(axis=0)
+        if around.sum() < 2:
+            # alone, held by an obstacle: nobody to turn about (a turn about its own point would
+            # fling it outwards ever faster); its way round is a new route (the replanner's)
+            self._stalled_since[crowd] = math.nan
+            return
         # the centre of the crowd and of whoever stands round it: a lone robot turns about the
-        # middle of it and those in its way
-        centre = points[crowd | near[crowd].any(axis=0)].mean(axis=0)
+        # middle of it and those in its way, never faster than about a pair's middle
+        centre = points[around].mean(axis=0)
         arm = np.hypot(*(points[crowd] - centre).T)
         self._centre[crowd] = centre
-        self._omega[crowd] = self.settings.deadlock_speed_m_s / max(float(arm.max()), 1e-3)
+        self._omega[crowd] = self.settings.deadlock_speed_m_s / max(float(arm.max()), self.distance / 2)
         self._circling_until[crowd] = t_s + self.settings.deadlock_circle_s
         self._stalled_since[crowd] = math.nan
         self.deadlocks += 1

@@ -211,6 +211,19 @@ def test_a_robot_sent_into_a_wall_stops_short_of_it():
     assert 0.70 - body - 0.01 < poses[0, 0] < 0.70 - body
 
 
+def test_a_robot_held_by_a_wall_alone_is_not_set_circling():
+    """Nobody to turn about: a turn about its own point would fling it outwards ever faster
+    (one did, into the table's edge at top speed). It stands until it gets a new route."""
+    wall = [np.array([[0.70, 0.0], [0.80, 0.0], [0.80, 0.8], [0.70, 0.8]])]
+    occupancy = build_map(wall, width_m=1.2, height_m=0.8, resolution_m=0.002, guard_m=0.0)
+    safety = build_safety_filter(CONFIG, [1], "barriers")
+    safety.use_map(occupancy)
+    poses, _, widest = drive(safety, np.array([[0.4, 0.4, 0.0]]), np.array([[1.0, 0.4]]), 30.0)
+    assert safety.deadlocks == 0
+    body = CONFIG.robot.body_size_m * math.sqrt(0.5)
+    assert 0.70 - body - 0.01 < poses[0, 0] < 0.70 - body and abs(poses[0, 1] - 0.4) < 0.01
+
+
 def test_robots_already_too_close_are_pushed_apart():
     safety = build_safety_filter(CONFIG, [1, 2], "barriers")
     poses = np.array([[0.50, 0.40, 0.0], [0.58, 0.40, math.pi]])  # 8 cm: inside the distance
@@ -235,9 +248,9 @@ def test_a_robot_cornered_against_a_wall_comes_no_closer_and_it_is_counted():
 
 def test_on_the_twin_the_antipodal_swap_moves_without_contact_where_the_circle_rules_gridlock(twin_mission):
     """The mission's own controller (the heading PID) on the twin, truth-fed, 240 s: the
-    circle rules bring 0 of 16 home, and hardly any with the barriers under them (the rules
-    still hold the crowd); barriers alone every one (robots home make way for the last
-    ones); never a contact."""
+    circle rules bring 0 of 16 home, and with the barriers under them not all (the rules
+    still hold much of the crowd); barriers alone every one (robots home make way for the
+    last ones); never a contact."""
     from stack.config import load_config
 
     config = load_config("antipodal_16")
@@ -255,4 +268,4 @@ def test_on_the_twin_the_antipodal_swap_moves_without_contact_where_the_circle_r
         assert len(twin.world.contacts) == 0, name
         if name == "barriers":
             assert mission.snapshot().safety_counts["deadlocks_broken"] > 0
-    assert home["circle_rules"] == 0 and home["circle_rules_barriers"] <= 2 and home["barriers"] == 16, home
+    assert home["circle_rules"] == 0 and home["circle_rules_barriers"] < 16 and home["barriers"] == 16, home
