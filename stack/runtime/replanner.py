@@ -46,6 +46,10 @@ REPLAN_RETRY_S = 1.0
 """After a replanning attempt finds no way round, wait this long before the next [s]."""
 REJOIN_AFTER_S = 1.0
 """A robot whose way to its target has crossed the guard band this long is re-routed [s]."""
+REJOIN_BACKOFF = 5
+"""Re-routes that leave the way blocked double the wait before the next, this many times at
+most (1 s to 32 s): a robot its controller cannot bring onto any route is not replanned
+every second."""
 STEP_OUT_M = (0.01, 0.02, 0.03, 0.05)
 """How far a robot in the guard band looks for a free point to start its new route from [m]."""
 
@@ -76,6 +80,8 @@ class Replanner:
         """Whether robots pushed off their way are re-routed (:meth:`rejoin`): where the filter
         moves robots, and the controller follows routes (a lab program finds its own way)."""
         self._blocked_since: dict[int, float] = {}
+        self._rejoined: dict[int, int] = {}
+        """Re-routes of each robot since its way was last clear."""
 
     def step(self, now_s: float) -> None:
         """Replan every robot the filter reports due, and tell the filter which got a route;
@@ -119,8 +125,8 @@ class Replanner:
 
     def rejoin(self, now_s: float) -> None:
         """A route from where it stands for every running robot whose straight way to its
-        target has crossed the guard band for ``REJOIN_AFTER_S`` (at most one attempt a
-        ``REPLAN_RETRY_S``)."""
+        target has crossed the guard band for ``REJOIN_AFTER_S``: at most one attempt a
+        ``REPLAN_RETRY_S``, doubled after each re-route that left the way blocked."""
         occupancy = self.routes.occupancy
         if occupancy is None:
             return
@@ -134,11 +140,13 @@ class Replanner:
             tx, ty = (float(v) for v in slot.progress.target)
             if segment_free(x, y, tx, ty, grid, res):
                 self._blocked_since.pop(rid, None)
+                self._rejoined.pop(rid, None)
                 continue
             since = self._blocked_since.setdefault(rid, now_s)
             if now_s - since < REJOIN_AFTER_S or now_s < slot.next_replan_s:
                 continue
-            slot.next_replan_s = now_s + REPLAN_RETRY_S
+            tries = self._rejoined.get(rid, 0)
+            slot.next_replan_s = now_s + REPLAN_RETRY_S * 2 ** min(tries, REJOIN_BACKOFF)
             here = np.array([x, y])
             start = here if point_free(x, y, grid, res) else self._step_out(here, grid, res)
             if start is None:
@@ -159,6 +167,7 @@ class Replanner:
                 )
             self.routes.install(rid, result, now_s, replanned=True)
             self._blocked_since.pop(rid, None)
+            self._rejoined[rid] = tries + 1
             log.info(
                 "robot %d was off its way to (%.3f, %.3f): re-routed from (%.3f, %.3f)", rid, tx, ty, x, y
             )

@@ -26,7 +26,8 @@ made safe without knowing the rules. What it adds around the kernel:
   ``deadlock_after_s``, is deadlocked: it and the stuck robots joined to it turn
   together about their centre, counter-clockwise, for ``deadlock_circle_s`` (a
   rigid turn keeps every distance in the crowd, so the conditions let it), and the
-  event is counted;
+  event is counted; a robot held alone, by an obstacle, slides along it instead, turning
+  about the obstacle's nearest point the way its controller asks;
 - a step on which a robot is cornered falls back to every robot keeping half of
   each condition (:mod:`stack.safety.barrier_kernel`), and is counted; a robot
   already too close is held to "come no closer", also counted.
@@ -48,6 +49,10 @@ from stack.safety.holds import HoldReason
 if TYPE_CHECKING:
     from stack.config.schema import ArenaConfig
     from stack.occupancy import OccupancyMap
+
+
+SLIDE_OUTWARD = 0.25
+"""A robot sliding along an obstacle moves away from it at this share of its sliding speed."""
 
 
 class BarrierSettings(PluginSettings):
@@ -130,6 +135,8 @@ class BarrierFilter(SafetyFilter):
         self._centre = np.zeros((n, 2))
         """The point a deadlocked robot circles about [m]."""
         self._omega = np.zeros(n)
+        self._sliding = np.zeros(n, bool)
+        """Circling alone, along an obstacle: its centre follows the obstacle's nearest point."""
         """Its angular speed about it [rad/s]."""
         self.relaxed_steps = 0
         """Robot-steps whose conditions could not all hold and were relaxed."""
@@ -251,13 +258,64 @@ class BarrierFilter(SafetyFilter):
         circling = (t_s < self._circling_until) & moving
         if not circling.any():
             return v, w
-        arm = self._points(poses) - self._centre
+        points = self._points(poses)
+        for k in np.flatnonzero(circling & self._sliding):
+            nearest = self._nearest_obstacle_point(points[k])
+            if nearest is not None:  # turning about the nearest point, tick by tick: along the edge
+                self._centre[k] = nearest
+                reach = max(float(np.hypot(*(points[k] - nearest))), 1e-3)
+                self._omega[k] = math.copysign(self.settings.deadlock_speed_m_s / reach, self._omega[k])
+        arm = points - self._centre
         q = self._omega[:, None] * np.column_stack([-arm[:, 1], arm[:, 0]])
+        # one sliding along an obstacle edges away from it too: a robot the map's cells let a
+        # hair inside the obstacle's barrier may not go along the edge, only away
+        out = circling & self._sliding
+        q[out] += (
+            SLIDE_OUTWARD
+            * self.settings.deadlock_speed_m_s
+            * arm[out]
+            / np.maximum(np.hypot(*arm[out].T), 1e-9)[:, None]
+        )
         c, s = np.cos(poses[:, 2]), np.sin(poses[:, 2])
         # u = J^-1 q: v along the heading, w the rest over the offset
         v_circle = c * q[:, 0] + s * q[:, 1]
         w_circle = (-s * q[:, 0] + c * q[:, 1]) / self.settings.offset_m
         return np.where(circling, v_circle, v), np.where(circling, w_circle, w)
+
+    def _slide(self, points: np.ndarray, wished: np.ndarray, alone: np.ndarray, t_s: float) -> None:
+        """Robots held alone, by an obstacle, turn about the obstacle's nearest point, tick by
+        tick (as a crowd turns about its centre: their distance to it stays as it is, so its
+        barrier lets them), the way round that goes the way their controllers ask: they
+        slide along the obstacle and round its corner for ``deadlock_circle_s``. A turn about
+        a robot's own point would fling it outwards ever faster."""
+        s = self.settings
+        for k in alone:
+            nearest = self._nearest_obstacle_point(points[k])
+            self._stalled_since[k] = math.nan
+            if nearest is None:
+                continue
+            arm = points[k] - nearest
+            turning_left = float(-arm[1] * wished[k, 0] + arm[0] * wished[k, 1]) >= 0.0
+            self._centre[k] = nearest
+            speed = s.deadlock_speed_m_s / max(float(np.hypot(*arm)), 1e-3)
+            self._omega[k] = speed if turning_left else -speed
+            self._sliding[k] = True
+            self._circling_until[k] = t_s + s.deadlock_circle_s
+            self.deadlocks += 1
+
+    def _nearest_obstacle_point(self, point: np.ndarray) -> np.ndarray | None:
+        """The nearest point of an obstacle or the table's edge, down the clearance's slope
+        (central differences a cell either side); None off the map or where it is flat."""
+        grid, res = self._clearance, self._resolution
+        rows, cols = grid.shape
+        c, r = int(point[0] / res), int(point[1] / res)
+        if not (1 <= r < rows - 1 and 1 <= c < cols - 1):
+            return None
+        slope = np.array([grid[r, c + 1] - grid[r, c - 1], grid[r + 1, c] - grid[r - 1, c]]) / (2 * res)
+        norm = float(np.hypot(*slope))
+        if norm < 0.5:
+            return None
+        return point - float(grid[r, c]) * slope / norm
 
     def _points(self, poses: np.ndarray) -> np.ndarray:
         """(N, 2) steered points [m]."""
@@ -298,9 +356,7 @@ class BarrierFilter(SafetyFilter):
             crowd = grown
         around = crowd | near[crowd].any(axis=0)
         if around.sum() < 2:
-            # alone, held by an obstacle: nobody to turn about (a turn about its own point would
-            # fling it outwards ever faster); its way round is a new route (the replanner's)
-            self._stalled_since[crowd] = math.nan
+            self._slide(points, wished, np.flatnonzero(crowd), t_s)
             return
         # the centre of the crowd and of whoever stands round it: a lone robot turns about the
         # middle of it and those in its way, never faster than about a pair's middle
@@ -308,6 +364,7 @@ class BarrierFilter(SafetyFilter):
         arm = np.hypot(*(points[crowd] - centre).T)
         self._centre[crowd] = centre
         self._omega[crowd] = self.settings.deadlock_speed_m_s / max(float(arm.max()), self.distance / 2)
+        self._sliding[crowd] = False
         self._circling_until[crowd] = t_s + self.settings.deadlock_circle_s
         self._stalled_since[crowd] = math.nan
         self.deadlocks += 1

@@ -211,17 +211,26 @@ def test_a_robot_sent_into_a_wall_stops_short_of_it():
     assert 0.70 - body - 0.01 < poses[0, 0] < 0.70 - body
 
 
-def test_a_robot_held_by_a_wall_alone_is_not_set_circling():
-    """Nobody to turn about: a turn about its own point would fling it outwards ever faster
-    (one did, into the table's edge at top speed). It stands until it gets a new route."""
+def test_a_robot_held_by_a_wall_alone_slides_along_it():
+    """Nobody to turn about: it turns about the wall's nearest point instead, at the circling
+    speed, and so slides along the wall, never into it. (A turn about its own point would
+    fling it outwards ever faster: one hit the table's edge so at top speed.)"""
     wall = [np.array([[0.70, 0.0], [0.80, 0.0], [0.80, 0.8], [0.70, 0.8]])]
     occupancy = build_map(wall, width_m=1.2, height_m=0.8, resolution_m=0.002, guard_m=0.0)
     safety = build_safety_filter(CONFIG, [1], "barriers")
     safety.use_map(occupancy)
-    poses, _, widest = drive(safety, np.array([[0.4, 0.4, 0.0]]), np.array([[1.0, 0.4]]), 30.0)
-    assert safety.deadlocks == 0
     body = CONFIG.robot.body_size_m * math.sqrt(0.5)
-    assert 0.70 - body - 0.01 < poses[0, 0] < 0.70 - body and abs(poses[0, 1] - 0.4) < 0.01
+    poses = np.array([[0.4, 0.4, 0.0]])
+    lowest = math.inf
+    for k in range(int(30.0 / STEP_S)):
+        v, w = go_to(poses, np.array([[1.0, 0.45]]))
+        v, w, _ = safety(poses, v, w, np.ones(1, bool), k * STEP_S)
+        poses[:, 0] += v * np.cos(poses[:, 2]) * STEP_S
+        poses[:, 1] += v * np.sin(poses[:, 2]) * STEP_S
+        poses[:, 2] += w * STEP_S
+        lowest = min(lowest, 0.70 - poses[0, 0])
+    assert safety.deadlocks > 0 and lowest > body  # held, set sliding, never touching
+    assert poses[0, 1] > 0.42  # it slid along the wall, the way its goal lies
 
 
 def test_robots_already_too_close_are_pushed_apart():
