@@ -208,7 +208,8 @@ def test_a_robot_sent_into_a_wall_stops_short_of_it():
     safety.use_map(occupancy)
     poses, _, _ = drive(safety, np.array([[0.4, 0.4, 0.0]]), np.array([[1.0, 0.4]]), 20.0)
     body = CONFIG.robot.body_size_m * math.sqrt(0.5)
-    assert 0.70 - body - 0.01 < poses[0, 0] < 0.70 - body
+    # short of it, at most a few centimetres off (held there, it slides along, edging away)
+    assert 0.70 - body - 0.03 < poses[0, 0] < 0.70 - body
 
 
 def test_a_robot_held_by_a_wall_alone_slides_along_it():
