@@ -5,8 +5,8 @@ step across the process boundary, each beside a baseline timed in the same run.
 
 Without ``--model``, the policy is an MLP of SB3's default shape for Navigate-v0 (22 inputs,
 two hidden layers of 64, tanh; random weights: the cost does not depend on them), written
-to ONNX with ``onnx.helper``. With one (``python -m lab.examples.train_navigate`` writes
-``policies/navigate.onnx``), that model.
+to ONNX with ``onnx.helper`` (:mod:`tests.lab.onnx_models`). With one (``python -m
+lab.examples.train_navigate`` writes ``policies/navigate.onnx``), that model.
 
 - inference: ``OnnxPolicy.actions`` (onnxruntime) for 1 and 4 observations, beside the
   same MLP as three numpy matrix products;
@@ -29,44 +29,25 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).parent))
+sys.path.insert(1, str(Path(__file__).parents[1]))  # the repository: the tests' model builder
 from bench_lab import EXAMPLE, INFO, OBS  # noqa: E402
 from common import median_seconds, report  # noqa: E402
 
 from lab.contract import Info  # noqa: E402
 from lab.policy import OnnxPolicy, PolicyManifest  # noqa: E402
 from lab.process import ProgramProcess  # noqa: E402
+from tests.lab.onnx_models import mlp  # noqa: E402
 
 
 def sb3_shaped(path: Path, seed: int = 0) -> list[tuple[np.ndarray, np.ndarray]]:
-    """An MLP 22 -> 64 -> 64 -> 2 with tanh (SB3's MlpPolicy for Navigate-v0) in ``path``;
-    returns its layers."""
-    import onnx
-    from onnx import TensorProto, helper, numpy_helper
-
+    """An MLP 22 -> 64 -> 64 -> 2 with tanh (SB3's MlpPolicy for Navigate-v0) in ``path``,
+    its manifest beside it; returns its layers."""
     rng = np.random.default_rng(seed)
     sizes = [22, 64, 64, 2]
     layers = [
         (rng.normal(0, 0.3, (a, b)), rng.normal(0, 0.1, b)) for a, b in zip(sizes, sizes[1:], strict=False)
     ]
-    nodes, weights, last = [], [], "obs"
-    for k, (w, b) in enumerate(layers):
-        weights += [
-            numpy_helper.from_array(w.astype(np.float32), f"w{k}"),
-            numpy_helper.from_array(b.astype(np.float32), f"b{k}"),
-        ]
-        nodes.append(helper.make_node("Gemm", [last, f"w{k}", f"b{k}"], [f"z{k}"]))
-        last = f"z{k}"
-        if k < len(layers) - 1:
-            nodes.append(helper.make_node("Tanh", [last], [f"h{k}"]))
-            last = f"h{k}"
-    graph = helper.make_graph(
-        [*nodes, helper.make_node("Identity", [last], ["action"])],
-        "navigate",
-        [helper.make_tensor_value_info("obs", TensorProto.FLOAT, ["batch", 22])],
-        [helper.make_tensor_value_info("action", TensorProto.FLOAT, ["batch", 2])],
-        weights,
-    )
-    onnx.save(helper.make_model(graph, opset_imports=[helper.make_opsetid("", 17)]), str(path))
+    mlp(path, layers, activation="Tanh")
     path.with_suffix(".toml").write_text(PolicyManifest("Navigate-v0").dumps())
     return layers
 

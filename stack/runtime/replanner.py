@@ -33,7 +33,7 @@ from stack.config.schema import ArenaConfig
 from stack.occupancy import OccupancyMap, guard_band_m, robot_radius_m
 from stack.planning.collision import jump_grid, point_free, segment_free
 from stack.planning.planner import plan_route
-from stack.planning.result import PlanningError
+from stack.planning.result import PlanningError, PlanResult
 from stack.runtime.fleet import Fleet, RobotState
 from stack.runtime.poses import FleetPoses
 from stack.runtime.routes import Routes
@@ -102,23 +102,9 @@ class Replanner:
             start = self._step_back(here, centres, occupancy)
             if start is not here:
                 occupancy = self.routes.map_with(self._discs(start, centres))
-            try:
-                result = plan_route(
-                    occupancy,
-                    start,
-                    slot.goal_m,
-                    self.params,
-                    seed=self.seed + slot.replans + 1,
-                )
-            except PlanningError as exc:
-                log.info("robot %d cannot replan yet: %s", rid, exc)
+            result = self._route_from(rid, here, start, occupancy, slot.goal_m, slot.replans)
+            if result is None:
                 continue
-            if not result.solved:
-                continue
-            if start is not here:
-                step = float(np.linalg.norm(start - here))
-                route = np.vstack([here, result.route])
-                result = dataclasses.replace(result, route=route, cost=result.cost + step)
             self.routes.install(rid, result, now_s, replanned=True)
             self.safety.replanned(rid, now_s)
             log.info("robot %d replanned around %s", rid, list(holders))
@@ -151,26 +137,38 @@ class Replanner:
             start = here if point_free(x, y, grid, res) else self._step_out(here, grid, res)
             if start is None:
                 continue
-            try:
-                result = plan_route(
-                    occupancy, start, slot.goal_m, self.params, seed=self.seed + slot.replans + 1
-                )
-            except PlanningError as exc:
-                log.info("robot %d cannot rejoin yet: %s", rid, exc)
+            result = self._route_from(rid, here, start, occupancy, slot.goal_m, slot.replans)
+            if result is None:
                 continue
-            if not result.solved:
-                continue
-            if start is not here:
-                route = np.vstack([here, result.route])
-                result = dataclasses.replace(
-                    result, route=route, cost=result.cost + float(np.linalg.norm(start - here))
-                )
             self.routes.install(rid, result, now_s, replanned=True)
             self._blocked_since.pop(rid, None)
             self._rejoined[rid] = tries + 1
             log.info(
                 "robot %d was off its way to (%.3f, %.3f): re-routed from (%.3f, %.3f)", rid, tx, ty, x, y
             )
+
+    def _route_from(
+        self,
+        rid: int,
+        here: np.ndarray,
+        start: np.ndarray,
+        occupancy: OccupancyMap,
+        goal: np.ndarray,
+        replans: int,
+    ) -> PlanResult | None:
+        """A route to ``goal`` from ``start`` on ``occupancy``, from ``here`` where the robot
+        stands if that is not ``start`` (it drives there first); None if none is found yet."""
+        try:
+            result = plan_route(occupancy, start, goal, self.params, seed=self.seed + replans + 1)
+        except PlanningError as exc:
+            log.info("robot %d has no new route yet: %s", rid, exc)
+            return None
+        if not result.solved:
+            return None
+        if start is here:
+            return result
+        step = float(np.linalg.norm(start - here))
+        return dataclasses.replace(result, route=np.vstack([here, result.route]), cost=result.cost + step)
 
     @staticmethod
     def _step_out(here: np.ndarray, grid: np.ndarray, res: float) -> np.ndarray | None:

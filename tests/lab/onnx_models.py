@@ -7,9 +7,16 @@ from pathlib import Path
 import numpy as np
 
 
-def mlp(path: Path, layers: list[tuple[np.ndarray, np.ndarray]], *, inputs: int | None = None) -> Path:
-    """An MLP ``obs -> (Gemm, ReLU)* -> Gemm`` of (weight (in, out), bias (out,)) layers,
-    written to ``path``; its input takes ``inputs`` numbers per row (the first layer's)."""
+def mlp(
+    path: Path,
+    layers: list[tuple[np.ndarray, np.ndarray]],
+    *,
+    inputs: int | None = None,
+    activation: str = "Relu",
+) -> Path:
+    """An MLP ``obs -> (Gemm, activation)* -> Gemm`` of (weight (in, out), bias (out,))
+    layers, written to ``path``; its input takes ``inputs`` numbers per row (the first
+    layer's). ``activation``: an ONNX operator ("Relu", "Tanh")."""
     import onnx
     from onnx import TensorProto, helper, numpy_helper
 
@@ -23,7 +30,7 @@ def mlp(path: Path, layers: list[tuple[np.ndarray, np.ndarray]], *, inputs: int 
         nodes.append(helper.make_node("Gemm", [last, f"w{k}", f"b{k}"], [f"z{k}"]))
         last = f"z{k}"
         if k < len(layers) - 1:
-            nodes.append(helper.make_node("Relu", [last], [f"h{k}"]))
+            nodes.append(helper.make_node(activation, [last], [f"h{k}"]))
             last = f"h{k}"
     nodes.append(helper.make_node("Identity", [last], ["action"]))
     graph = helper.make_graph(
