@@ -12,7 +12,8 @@ whole ``arena lab check`` of a 60-s four-robot program, each beside a baseline i
   four_robots`` over the same simulated time, and beside ``python -c "import numpy, cv2"``;
 - the lab server: one job's turnaround from submission to results fetched, beside its run
   phase alone; then ``--queue`` jobs submitted at once (each submission's answer time, and
-  how long the queue takes to drain).
+  how long the queue takes to drain); then one job's turnaround on the emulated table,
+  where the run takes its real time.
 """
 
 from __future__ import annotations
@@ -29,6 +30,7 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).parent))
 from common import median_seconds, report  # noqa: E402
 
+from lab.client import LabClient  # noqa: E402
 from lab.commands import CommandCheck  # noqa: E402
 from lab.contract import Observation  # noqa: E402
 from lab.process import ProgramProcess  # noqa: E402
@@ -161,7 +163,8 @@ def main() -> None:
     server_figures(args.duration, args.queue, scratch)
 
 
-def server_figures(duration_s: float, queued: int, scratch: Path) -> None:
+def start_server(state: Path, *extra: str) -> tuple[subprocess.Popen[bytes], LabClient]:
+    """``arena lab serve`` on a free port, once it answers."""
     import socket
 
     from lab.client import LabClient, LabClientError
@@ -169,84 +172,139 @@ def server_figures(duration_s: float, queued: int, scratch: Path) -> None:
     with socket.socket() as s:
         s.bind(("127.0.0.1", 0))
         port = s.getsockname()[1]
-    url = f"http://127.0.0.1:{port}"
-    state = str(scratch / "state")
     server = subprocess.Popen(
-        [sys.executable, "-m", "arena.cli", "lab", "serve", "--state", state, "--port", str(port)],
+        [
+            sys.executable,
+            "-m",
+            "arena.cli",
+            "lab",
+            "serve",
+            "--state",
+            str(state),
+            "--port",
+            str(port),
+            *extra,
+        ],
         stdout=subprocess.DEVNULL,
         stderr=subprocess.DEVNULL,
         cwd=ROOT,
     )
-    client = LabClient(url)
+    client = LabClient(f"http://127.0.0.1:{port}")
+    while True:
+        try:
+            client.jobs()
+            return server, client
+        except LabClientError:
+            time.sleep(0.05)
+
+
+def wait(client: LabClient, job_id: str) -> dict:
+    while (status := client.status(job_id))["state"] not in ("done", "failed", "cancelled"):
+        time.sleep(0.05)
+    return status
+
+
+def turnaround(
+    client: LabClient, scenario: str, duration_s: float, out: Path
+) -> tuple[float, dict, dict, dict]:
+    """One job of the example, submitted to results fetched [s]; its status, run summary and
+    check verdict."""
+    started = time.perf_counter()
+    job = client.submit(EXAMPLE, scenario, {"duration_s": duration_s})
+    status = wait(client, job["id"])
+    client.results(job["id"], out)
+    took = time.perf_counter() - started
+    run = json.loads((out / "results" / "summary.json").read_text())
+    return took, status, run, json.loads((out / "check.json").read_text())
+
+
+def server_figures(duration_s: float, queued: int, scratch: Path) -> None:
+    server, client = start_server(scratch / "state")
     try:
-        while True:
-            try:
-                client.jobs()
-                break
-            except LabClientError:
-                time.sleep(0.05)
-
-        def wait(job_id: str) -> dict:
-            while (status := client.status(job_id))["state"] not in ("done", "failed", "cancelled"):
-                time.sleep(0.05)
-            return status
-
-        started = time.perf_counter()
-        job = client.submit(EXAMPLE, "four_robots", {"duration_s": duration_s})
-        status = wait(job["id"])
-        client.results(job["id"], scratch / "results")
-        turnaround = time.perf_counter() - started
-        run = json.loads((scratch / "results" / "results" / "summary.json").read_text())
-        check = json.loads((scratch / "results" / "check.json").read_text())
+        took, status, run, check = turnaround(client, "four_robots", duration_s, scratch / "results")
         report(
             f"the lab server, one job of the example ({duration_s:g} s, four robots, twin)",
             [
-                ("submitted to results fetched", f"{turnaround:.1f} s ({status['state']})"),
-                (
-                    "its run phase alone (camera-fed)",
-                    f"{run['wall_s']:.1f} s ({turnaround / run['wall_s']:.2f}x)",
-                ),
+                ("submitted to results fetched", f"{took:.1f} s ({status['state']})"),
+                ("its run phase alone (camera-fed)", f"{run['wall_s']:.1f} s ({took / run['wall_s']:.2f}x)"),
                 ("its check phase (truth-fed)", f"{check['check_s']:.1f} s"),
             ],
         )
-
-        if not queued:
-            return
-        answers = []
-        ids = []
-        started = time.perf_counter()
-        for _ in range(queued):
-            t = time.perf_counter()
-            ids.append(client.submit(EXAMPLE, "four_robots", {"duration_s": 5.0})["id"])
-            answers.append(time.perf_counter() - t)
-        submitted = time.perf_counter() - started
-        t = time.perf_counter()
-        last = client.status(ids[-1])
-        status_s = time.perf_counter() - t
-        states = [wait(i)["state"] for i in ids]
-        drained = time.perf_counter() - started
-        answers.sort()
-        report(
-            f"{queued} jobs submitted at once (5 s each)",
-            [
-                ("all submitted in", f"{submitted:.2f} s"),
-                (
-                    "one submission's answer",
-                    f"median {answers[len(answers) // 2] * 1000:.0f} ms, slowest {answers[-1] * 1000:.0f} ms",
-                ),
-                (
-                    "a status with them queued",
-                    f"{status_s * 1000:.0f} ms (the last one's position {last['position']})",
-                ),
-                (
-                    "the queue drained in",
-                    f"{drained:.0f} s ({drained / queued:.1f} s a job); {states.count('done')} done",
-                ),
-            ],
-        )
+        if queued:
+            queue_figures(client, queued)
     finally:
         server.terminate()
         server.wait()
+    table_figures(scratch)
+
+
+def queue_figures(client: LabClient, queued: int) -> None:
+    answers = []
+    ids = []
+    started = time.perf_counter()
+    for _ in range(queued):
+        t = time.perf_counter()
+        ids.append(client.submit(EXAMPLE, "four_robots", {"duration_s": 5.0})["id"])
+        answers.append(time.perf_counter() - t)
+    submitted = time.perf_counter() - started
+    t = time.perf_counter()
+    last = client.status(ids[-1])
+    status_s = time.perf_counter() - t
+    states = [wait(client, i)["state"] for i in ids]
+    drained = time.perf_counter() - started
+    answers.sort()
+    report(
+        f"{queued} jobs submitted at once (5 s each)",
+        [
+            ("all submitted in", f"{submitted:.2f} s"),
+            (
+                "one submission's answer",
+                f"median {answers[len(answers) // 2] * 1000:.0f} ms, slowest {answers[-1] * 1000:.0f} ms",
+            ),
+            (
+                "a status with them queued",
+                f"{status_s * 1000:.0f} ms (the last one's position {last['position']})",
+            ),
+            (
+                "the queue drained in",
+                f"{drained:.0f} s ({drained / queued:.1f} s a job); {states.count('done')} done",
+            ),
+        ],
+    )
+
+
+def table_figures(scratch: Path, duration_s: float = 30.0) -> None:
+    """The same on the emulated table (``arena hardware emulate``: the coordinator on a serial
+    line, the camera a stream, the twin in real time), where the run takes its real time."""
+    sys.path.insert(1, str(ROOT))
+    from tests.emulated_table import EmulatedTable
+
+    table = EmulatedTable(scratch, own_process=True)
+    try:
+        server, client = start_server(
+            scratch / "table-state",
+            "--backend",
+            "hardware",
+            "--serial",
+            str(table.link),
+            "--camera",
+            table.url,
+        )
+        try:
+            took, status, run, check = turnaround(client, "hardware_smoke", duration_s, scratch / "table")
+        finally:
+            server.terminate()
+            server.wait()
+    finally:
+        table.stop()
+    report(
+        f"the lab server on the emulated table, one job of the example ({duration_s:g} s, two robots)",
+        [
+            ("submitted to results fetched", f"{took:.1f} s ({status['state']}: {status['reason']})"),
+            ("its run phase alone", f"{run['wall_s']:.1f} s ({took / run['wall_s']:.2f}x)"),
+            ("its check phase (the twin, truth-fed)", f"{check['check_s']:.1f} s"),
+        ],
+    )
 
 
 if __name__ == "__main__":
