@@ -272,8 +272,9 @@ def test_on_the_table_a_long_plan_leaves_the_drive_and_the_clock_going(page, tab
         timeout=WAIT_MS,
     )
     shot(page, "table-plan-while-driving")
+    # the plan of seconds may take minutes on a machine loaded on both cores (seen once)
     page.wait_for_function(
-        "document.getElementById('plan-result').textContent.startsWith('solved')", timeout=WAIT_MS
+        "document.getElementById('plan-result').textContent.startsWith('solved')", timeout=3 * WAIT_MS
     )
     planning_to = time.monotonic()
     page.keyboard.up("d")
