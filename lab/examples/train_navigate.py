@@ -1,7 +1,7 @@
 """From training to the table: a PPO policy on Navigate-v0 (Stable-Baselines3), exported to ONNX
 with its manifest, and the export checked against the training framework's own actions.
 
-    pip install stable-baselines3 onnx          # torch comes with it
+    pip install stable-baselines3 onnx onnxscript    # torch comes with stable-baselines3
     python -m lab.examples.train_navigate --steps 300000 --out policies/
     arena lab check policies/navigate.onnx geometric
     arena lab submit policies/navigate.onnx geometric --server http://lab:8100 --token ...
