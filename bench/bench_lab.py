@@ -90,9 +90,10 @@ def main() -> None:
     spec.loader.exec_module(example)
     example.setup(type("Info", (), {"max_turn_rad_s": 5.0, "robot_ids": (1, 2, 3, 4), "table_m": (1.2, 0.8)}))
     check = CommandCheck([1, 2, 3, 4], 0.2, 0.04)
-    obs = OBS.as_json()
+    obs = OBS.as_json(obstacles=False)  # as the pilot sends a step: the obstacles went with the first
     with ProgramProcess(EXAMPLE, scratch / "s", scratch / "out.txt") as process:
         process.setup(INFO)
+        process.step(OBS.as_json())
         across = median_seconds(lambda: check(process.step(obs)), repeats=2001, warmup=50)
     inside = median_seconds(lambda: example.step(OBS), repeats=2001, warmup=50)
     report(

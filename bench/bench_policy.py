@@ -118,11 +118,12 @@ def main() -> None:
             ("bare python -c pass", f"{bare_start * 1000:.0f} ms ({policy_start / bare_start:.1f}x)"),
         ],
     )
-    obs = OBS.as_json()
+    obs = OBS.as_json(obstacles=False)  # as the pilot sends a step: the obstacles went with the first
     steps = {}
     for name, program in (("policy", model), ("example", EXAMPLE)):
         with ProgramProcess(program, scratch / "s", scratch / "out.txt") as process:
             process.setup(INFO)
+            process.step(OBS.as_json())
             steps[name] = median_seconds(lambda process=process: process.step(obs), repeats=2001, warmup=50)
     report(
         "one step through the process, four robots (median of 2,001)",

@@ -76,6 +76,7 @@ def _send(channel: Any, line: str) -> None:
 def serve(channel: Any, program: Any) -> None:
     """Answer the lab's requests until it closes the socket."""
     setup, step = getattr(program, "setup", None), program.step
+    last: Observation | None = None
     for line in channel:
         request = json.loads(line)
         try:
@@ -84,7 +85,8 @@ def serve(channel: Any, program: Any) -> None:
                     setup(Info.from_json(request["setup"]))
                 reply = json.dumps({"ok": None})
             else:
-                reply = encode(step(Observation.from_json(request["step"])))
+                last = Observation.from_json(request["step"], last)
+                reply = encode(step(last))
         except BaseException as exc:  # the program's, whatever it is: reported, then the end
             _send(channel, json.dumps({"error": _traceback(exc)}))
             return

@@ -12,7 +12,9 @@ A program is a Python file with ``step(obs)`` and, optionally, ``setup(info)``::
 Poses are ``(x_m, y_m, heading_rad)`` in table metres (origin at a corner, x along the
 long edge, heading counter-clockwise from x); goals ``(x_m, y_m)`` or None; obstacles
 polygons, each a list of ``(x_m, y_m)``. Messages are JSON lines (never pickle: the lab
-must not run what a program's process sends it).
+must not run what a program's process sends it). A step's message carries the obstacles
+only when they changed (the first step's does): the program's process keeps the last it
+was sent, and the program sees them every step.
 """
 
 from __future__ import annotations
@@ -81,21 +83,29 @@ class Observation:
     goals: dict[int, Point | None]
     obstacles: list[list[Point]]
 
-    def as_json(self) -> dict[str, Any]:
-        return {
+    def as_json(self, *, obstacles: bool = True) -> dict[str, Any]:
+        """The message; without the obstacles if ``obstacles`` is False (they did not change)."""
+        data: dict[str, Any] = {
             "t_s": self.t_s,
             "dt_s": self.dt_s,
             "poses": [[rid, pose] for rid, pose in self.poses.items()],
             "goals": [[rid, goal] for rid, goal in self.goals.items()],
-            "obstacles": self.obstacles,
         }
+        if obstacles:
+            data["obstacles"] = self.obstacles
+        return data
 
     @classmethod
-    def from_json(cls, data: dict[str, Any]) -> Observation:
+    def from_json(cls, data: dict[str, Any], last: Observation | None = None) -> Observation:
+        """The observation of a message; a message without obstacles keeps ``last``'s."""
+        if "obstacles" in data or last is None:
+            obstacles = [[(x, y) for x, y in polygon] for polygon in data.get("obstacles", [])]
+        else:
+            obstacles = last.obstacles
         return cls(
             t_s=data["t_s"],
             dt_s=data["dt_s"],
             poses={rid: (p[0], p[1], p[2]) for rid, p in data["poses"]},
             goals={rid: None if goal is None else (goal[0], goal[1]) for rid, goal in data["goals"]},
-            obstacles=[[(x, y) for x, y in polygon] for polygon in data["obstacles"]],
+            obstacles=obstacles,
         )

@@ -37,6 +37,9 @@ class ProgramPilot:
         self.check = check
         self.obstacles: list[list[Point]] = []
         """The surveyed obstacles' outlines in table metres (from :meth:`start` on)."""
+        self._obstacles_sent: list[list[Point]] | None = None
+        """The outlines the program's process was last sent (it keeps them: they go again only
+        when they change; encoding them every tick was most of a step's cost)."""
         self.elapsed: Callable[[], float] = lambda: 0.0
         """Time since the run started [s]: the mission's, from :meth:`start` on."""
 
@@ -97,5 +100,7 @@ class ProgramPilot:
             goals=self.goals,
             obstacles=self.obstacles,
         )
-        v, w = self.check(self.process.step(obs.as_json()))
+        sent = self.process.steps > 0 and self.obstacles is self._obstacles_sent
+        self._obstacles_sent = self.obstacles
+        v, w = self.check(self.process.step(obs.as_json(obstacles=not sent)))
         return v, w, np.zeros(len(self.ids))

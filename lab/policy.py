@@ -247,7 +247,7 @@ class OnnxPolicy:
 
     def _occupancy(self, obstacles: list[list[tuple[float, float]]]) -> OccupancyMap:
         """The surveyed obstacles' distance field, built again only when they change."""
-        if self._map is None or obstacles != self._obstacles:
+        if self._map is None or (obstacles is not self._obstacles and obstacles != self._obstacles):
             from stack.occupancy import build_map
 
             width, height = self.info.table_m

@@ -211,3 +211,21 @@ def test_a_program_writes_its_scratch_folder_and_nothing_else(tmp_path):
     failed = verdict(tmp_path, source)
     assert failed.kind == "forbidden" and not outside.exists()
     assert (tmp_path / "program-scratch" / "notes.txt").read_text() == "mine"
+
+
+def test_a_step_without_obstacles_keeps_the_last_ones_the_process_was_sent(tmp_path):
+    """The pilot sends the obstacles with the first step only (they seldom change, and
+    encoding them every tick was most of a step's cost): the program sees them every step."""
+    from lab.contract import Observation
+
+    program = tmp_path / "count.py"
+    program.write_text("def step(obs):\n    return {1: (0.01 * len(obs.obstacles), 0.0)}\n")
+    square = [[0.5, 0.3], [0.7, 0.3], [0.7, 0.5], [0.5, 0.5]]
+    first = Observation.from_json({**OBS, "obstacles": [square, square]})
+    with ProgramProcess(program, tmp_path / "scratch", tmp_path / "out.txt") as process:
+        process.setup(INFO)
+        check = CommandCheck([1, 2], 0.2, 0.04)
+        assert check(process.step(first.as_json()))[0].tolist() == [0.02, 0.0]
+        for _ in range(3):
+            assert check(process.step(first.as_json(obstacles=False)))[0].tolist() == [0.02, 0.0]
+        assert check(process.step({**first.as_json(), "obstacles": []}))[0].tolist() == [0.0, 0.0]
