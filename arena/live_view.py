@@ -49,7 +49,6 @@ class LiveView:
         """The run's last tick, whatever the rate: a viewer sees how it ended."""
         if self._unwritten is not None:
             self._write(self._unwritten)
-            self._unwritten = None
 
     def _write(self, event: Ticked) -> None:
         self._unwritten = None

@@ -169,6 +169,17 @@ def free_pairs(points: np.ndarray, grid: np.ndarray, res: float) -> np.ndarray:
     return free
 
 
+@entry("b1[::1](f8[:, ::1], f8[:, ::1], u1[:, ::1], f8)")
+def segments_free(starts: np.ndarray, ends: np.ndarray, grid: np.ndarray, res: float) -> np.ndarray:
+    """(N,) whether each segment from ``starts[k]`` to ``ends[k]`` is free (a fleet's ways to
+    its targets, in one call)."""
+    n = starts.shape[0]
+    free = np.empty(n, dtype=np.bool_)
+    for k in range(n):
+        free[k] = _walk(starts[k, 0], starts[k, 1], ends[k, 0], ends[k, 1], grid, res, False)
+    return free
+
+
 @entry("b1(f8[:, ::1], u1[:, ::1], f8, b1)")
 def path_free(path: np.ndarray, grid: np.ndarray, res: float, dense: bool) -> bool:
     for k in range(path.shape[0] - 1):

@@ -188,6 +188,8 @@ class Mission:
         unreachable = self.radio.unreachable()
         reachable = np.array([rid not in unreachable for rid in self.ids])
         v, w, holds = self.safety(poses, v, w, driving, now, seen=seen, reachable=reachable, yielding=home)
+        if self.replanner.rejoins:
+            self.replanner.rejoin(now, targets, running)
         self.replanner.step(now)
 
         left, right = self.kinematics.saturate(*self.kinematics.wheel_rpm(v, w))

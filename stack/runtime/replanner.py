@@ -31,7 +31,7 @@ import numpy as np
 
 from stack.config.schema import ArenaConfig
 from stack.occupancy import OccupancyMap, guard_band_m, robot_radius_m
-from stack.planning.collision import jump_grid, point_free, segment_free
+from stack.planning.collision import jump_grid, point_free, segment_free, segments_free
 from stack.planning.planner import plan_route
 from stack.planning.result import PlanningError, PlanResult
 from stack.runtime.fleet import Fleet, RobotState
@@ -79,15 +79,14 @@ class Replanner:
         self.rejoins = safety.displaces
         """Whether robots pushed off their way are re-routed (:meth:`rejoin`): where the filter
         moves robots, and the controller follows routes (a lab program finds its own way)."""
-        self._blocked_since: dict[int, float] = {}
-        self._rejoined: dict[int, int] = {}
+        n = len(fleet.ids)
+        self._blocked_since = np.full(n, np.nan)
+        """Since when each robot's way to its target has been blocked (NaN: it is not) [s]."""
+        self._rejoined = np.zeros(n, int)
         """Re-routes of each robot since its way was last clear."""
 
     def step(self, now_s: float) -> None:
-        """Replan every robot the filter reports due, and tell the filter which got a route;
-        re-route those pushed off their way."""
-        if self.rejoins:
-            self.rejoin(now_s)
+        """Replan every robot the filter reports due, and tell the filter which got a route."""
         slots = self.fleet.slots
         cooling = {rid for rid, slot in slots.items() if now_s < slot.next_replan_s}
         poses = self.poses.poses
@@ -109,40 +108,41 @@ class Replanner:
             self.safety.replanned(rid, now_s)
             log.info("robot %d replanned around %s", rid, list(holders))
 
-    def rejoin(self, now_s: float) -> None:
-        """A route from where it stands for every running robot whose straight way to its
-        target has crossed the guard band for ``REJOIN_AFTER_S``: at most one attempt a
-        ``REPLAN_RETRY_S``, doubled after each re-route that left the way blocked."""
+    def rejoin(self, now_s: float, targets: np.ndarray, running: np.ndarray) -> None:
+        """A route from where it stands for every running robot (``running``, in the fleet's
+        order) whose straight way to its target (``targets``, (N, 2), the tick's) has crossed
+        the guard band for ``REJOIN_AFTER_S``: at most one attempt a ``REPLAN_RETRY_S``,
+        doubled after each re-route that left the way blocked. The ways are checked in one
+        compiled call: every tick, for every robot."""
         occupancy = self.routes.occupancy
         if occupancy is None:
             return
         grid, res = jump_grid(occupancy), occupancy.resolution_m
-        poses = self.poses.poses
-        for rid, slot in self.fleet.slots.items():
-            if slot.state != RobotState.RUNNING or slot.progress is None or slot.goal_m is None:
-                self._blocked_since.pop(rid, None)
+        here = np.ascontiguousarray(self.poses.poses[:, :2], dtype=np.float64)
+        free = segments_free(here, np.ascontiguousarray(targets, dtype=np.float64), grid, res)
+        blocked = running & ~free
+        self._blocked_since[~blocked] = np.nan
+        self._rejoined[running & free] = 0
+        self._blocked_since[blocked & np.isnan(self._blocked_since)] = now_s
+        for k in np.flatnonzero(blocked & (now_s - self._blocked_since >= REJOIN_AFTER_S)):
+            rid = self.fleet.ids[k]
+            slot = self.fleet.slots[rid]
+            if slot.progress is None or slot.goal_m is None or now_s < slot.next_replan_s:
                 continue
-            x, y = (float(v) for v in poses[self.fleet.index[rid], :2])
-            tx, ty = (float(v) for v in slot.progress.target)
-            if segment_free(x, y, tx, ty, grid, res):
-                self._blocked_since.pop(rid, None)
-                self._rejoined.pop(rid, None)
-                continue
-            since = self._blocked_since.setdefault(rid, now_s)
-            if now_s - since < REJOIN_AFTER_S or now_s < slot.next_replan_s:
-                continue
-            tries = self._rejoined.get(rid, 0)
+            tries = int(self._rejoined[k])
             slot.next_replan_s = now_s + REPLAN_RETRY_S * 2 ** min(tries, REJOIN_BACKOFF)
-            here = np.array([x, y])
-            start = here if point_free(x, y, grid, res) else self._step_out(here, grid, res)
+            point = here[k].copy()
+            x, y = float(point[0]), float(point[1])
+            start = point if point_free(x, y, grid, res) else self._step_out(point, grid, res)
             if start is None:
                 continue
-            result = self._route_from(rid, here, start, occupancy, slot.goal_m, slot.replans)
+            result = self._route_from(rid, point, start, occupancy, slot.goal_m, slot.replans)
             if result is None:
                 continue
             self.routes.install(rid, result, now_s, replanned=True)
-            self._blocked_since.pop(rid, None)
-            self._rejoined[rid] = tries + 1
+            self._blocked_since[k] = np.nan
+            self._rejoined[k] = tries + 1
+            tx, ty = targets[k]
             log.info(
                 "robot %d was off its way to (%.3f, %.3f): re-routed from (%.3f, %.3f)", rid, tx, ty, x, y
             )

@@ -97,7 +97,7 @@ def nearest_in_polygon(A, b, m, q0x, q0y):
 
 
 @numba.njit(cache=True)
-def _clearance_and_gradient(grid, res, x, y):
+def clearance_and_gradient(grid, res, x, y):
     """The map's clearance at (x, y), bilinear between cell centres, and its gradient."""
     rows, cols = grid.shape
     fx = x / res - 0.5
@@ -240,7 +240,7 @@ def barrier_commands(
                     pair[m] = True
                     m += 1
         if clearance.shape[0] > 1:
-            value, gx, gy = _clearance_and_gradient(clearance, resolution, poses[i, 0], poses[i, 1])
+            value, gx, gy = clearance_and_gradient(clearance, resolution, poses[i, 0], poses[i, 1])
             # what it may have gone unseen counts as far as it went towards the obstacle: one
             # driving along an obstacle's edge comes no nearer (a robot at rest: all of it)
             going = math.sqrt(q_last[i, 0] ** 2 + q_last[i, 1] ** 2)

@@ -304,18 +304,19 @@ class BarrierFilter(SafetyFilter):
             self.deadlocks += 1
 
     def _nearest_obstacle_point(self, point: np.ndarray) -> np.ndarray | None:
-        """The nearest point of an obstacle or the table's edge, down the clearance's slope
-        (central differences a cell either side); None off the map or where it is flat."""
-        grid, res = self._clearance, self._resolution
-        rows, cols = grid.shape
-        c, r = int(point[0] / res), int(point[1] / res)
-        if not (1 <= r < rows - 1 and 1 <= c < cols - 1):
+        """The nearest point of an obstacle or the table's edge, down the clearance's slope as
+        the obstacles' barrier reads it; None before the map or where the slope is flat."""
+        from stack.safety.barrier_kernel import clearance_and_gradient
+
+        if min(self._clearance.shape) < 2:
             return None
-        slope = np.array([grid[r, c + 1] - grid[r, c - 1], grid[r + 1, c] - grid[r - 1, c]]) / (2 * res)
-        norm = float(np.hypot(*slope))
-        if norm < 0.5:
+        value, gx, gy = clearance_and_gradient(
+            self._clearance, self._resolution, float(point[0]), float(point[1])
+        )
+        slope = float(np.hypot(gx, gy))
+        if slope < 0.5:
             return None
-        return point - float(grid[r, c]) * slope / norm
+        return point - value * np.array([gx, gy]) / slope
 
     def _points(self, poses: np.ndarray) -> np.ndarray:
         """(N, 2) steered points [m]."""

@@ -369,7 +369,7 @@ function draw() {
 const LAB_POLL_MS = 1000;
 const LAB_LIVE_MS = 250;
 const ACTIVE_JOB = new Set(["queued", "checking", "running"]);
-const lab = { watching: null, image: null, frame: 0, live: null };
+const lab = { watching: null, image: null, frame: 0 };
 window.consoleStats.lab = { polls: 0, frames: 0 };
 
 async function labCall(path, options = {}) {
@@ -461,7 +461,6 @@ function watchJob(id) {
 
 function stopWatching() {
   lab.watching = null;
-  lab.live = null;
   if (lab.image) { lab.image.close(); lab.image = null; }
   $("lab-watching").hidden = true;
   draw();
@@ -473,7 +472,6 @@ async function watchLive(id) {
     const answer = await labCall(`/lab/jobs/${encodeURIComponent(id)}/live`);
     if (lab.watching !== id) return;
     if (answer.ok) {
-      lab.live = answer.body;
       if (answer.body.frame !== lab.frame) {
         const response = await fetch(`/lab/jobs/${encodeURIComponent(id)}/live.jpg`);
         if (response.ok && lab.watching === id) {
