@@ -8,7 +8,8 @@ TEST_STAMP := $(VENV)/.installed-test
 MKDOCS := NO_MKDOCS_2_WARNING=1 $(BIN)/mkdocs
 COMPILED := $(VENV)/.compiled
 KERNELS := stack/compiled.py stack/planning/collision.py stack/planning/tree.py \
-	stack/planning/postprocess.py stack/occupancy.py stack/perception/edges.py
+	stack/planning/postprocess.py stack/occupancy.py stack/perception/edges.py \
+	stack/safety/barrier_kernel.py twin/drive_kernel.py
 
 .PHONY: run test lint docs wheel-check bench clean
 

@@ -10,10 +10,11 @@ whole ``arena lab check`` of a 60-s four-robot program, each beside a baseline i
 - check: ``arena lab check lab/examples/go_to_goal.py --episodes 1`` as a user types it (a
   fresh process: imports, the twin, the survey, the program's process), beside ``arena run
   four_robots`` over the same simulated time, and beside ``python -c "import numpy, cv2"``;
-- the lab server: one job's turnaround from submission to results fetched, beside its run
-  phase alone; then ``--queue`` jobs submitted at once (each submission's answer time, and
-  how long the queue takes to drain); then one job's turnaround on the emulated table,
-  where the run takes its real time.
+- the lab server: one job's turnaround from submission to results fetched (on the twin its
+  check goes beside its run), beside its run phase alone in a fresh process; then
+  ``--queue`` jobs submitted at once (each submission's answer time, and how long the queue
+  takes to drain); then one job's turnaround on the emulated table, where the run takes its
+  real time.
 """
 
 from __future__ import annotations
@@ -219,16 +220,53 @@ def turnaround(
     return took, status, run, json.loads((out / "check.json").read_text())
 
 
-def server_figures(duration_s: float, queued: int, scratch: Path) -> None:
+RUN_ALONE = """
+import sys
+from pathlib import Path
+from lab.job import JobOptions, run
+from lab.server_settings import ServerSettings
+run(Path(sys.argv[1]), sys.argv[2], JobOptions(duration_s=float(sys.argv[3])), ServerSettings())
+"""
+"""The job's run phase alone, as its own process would run it without the lab (imports, the
+survey, the run, the results and the video): the baseline of a job's turnaround."""
+
+
+def run_alone(scenario: str, duration_s: float, folder: Path) -> tuple[float, float]:
+    """The run phase alone in a fresh process: its wall time and its loop's [s]."""
+    folder.mkdir(parents=True)
+    (folder / "program.py").write_bytes(EXAMPLE.read_bytes())
+    took = fresh([sys.executable, "-c", RUN_ALONE, str(folder), scenario, str(duration_s)])
+    return took, json.loads((folder / "results" / "summary.json").read_text())["wall_s"]
+
+
+def server_figures(duration_s: float, queued: int, scratch: Path, repeats: int = 3) -> None:
+    """A job's turnaround on a twin server (its check beside its run), beside the run phase
+    alone in a fresh process, taken in turn ``repeats`` times; medians."""
     server, client = start_server(scratch / "state")
     try:
-        took, status, run, check = turnaround(client, "four_robots", duration_s, scratch / "results")
+        jobs, alone, loops, checks = [], [], [], []
+        for k in range(repeats):
+            took, status, run, check = turnaround(client, "four_robots", duration_s, scratch / f"results-{k}")
+            assert status["state"] == "done", status
+            jobs.append(took)
+            checks.append(check["check_s"])
+            took, loop = run_alone("four_robots", run["duration_s"], scratch / f"alone-{k}")
+            alone.append(took)
+            loops.append(loop)
+        job, by_itself, loop = (sorted(x)[len(x) // 2] for x in (jobs, alone, loops))
         report(
-            f"the lab server, one job of the example ({duration_s:g} s, four robots, twin)",
+            f"the lab server, one job of the example ({duration_s:g} s, four robots, twin; "
+            f"medians of {repeats})",
             [
-                ("submitted to results fetched", f"{took:.1f} s ({status['state']})"),
-                ("its run phase alone (camera-fed)", f"{run['wall_s']:.1f} s ({took / run['wall_s']:.2f}x)"),
-                ("its check phase (truth-fed)", f"{check['check_s']:.1f} s"),
+                (
+                    "submitted to results fetched",
+                    f"{job:.1f} s (each: {', '.join(f'{t:.1f}' for t in jobs)})",
+                ),
+                (
+                    "the run phase alone, a fresh process",
+                    f"{by_itself:.1f} s ({job / by_itself:.2f}x); its loop {loop:.1f} s ({job / loop:.2f}x)",
+                ),
+                ("its check (truth-fed, beside the run)", f"{sorted(checks)[len(checks) // 2]:.1f} s"),
             ],
         )
         if queued:

@@ -6,7 +6,8 @@
 ``arena plan`` runs the maze with Informed RRT* at a 0.1 s budget, on ten
 seeds: every one must solve (the budget is planning time, not loading), and
 its whole process is timed with the kernels compiled ahead of time (as ``make``
-installs them) and with numba's JIT from its cache (``MICROBOT_ARENA_JIT=1``).
+installs them) and with numba's JIT from its cache (``MICROBOT_ARENA_JIT=1``); so is
+a short ``arena run`` on the twin under the barriers.
 """
 
 from __future__ import annotations
@@ -25,6 +26,12 @@ from common import report  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 PLAN = ["plan", "--scenario", "maze", "--planner", "informed", "--time-limit", "0.1", "--json"]
+SHORT_RUN = [
+    "run", "four_robots", "--safety", "barriers", "--feedback", "truth", "--duration", "5",
+    "--rerun", "off", "--no-progress", "--force", "--out", "/tmp/bench-startup-run",
+]  # fmt: skip
+"""A short run on the twin: the barrier filter's and the twin's wheel kernels, compiled ahead
+like the planners', load without numba."""
 
 
 def wall(argv: list[str], env: dict[str, str] | None = None) -> tuple[float, subprocess.CompletedProcess]:
@@ -75,6 +82,12 @@ def main() -> None:
             )
         )
     report("fresh processes: a whole arena plan (median of 10 seeds)", rows)
+
+    rows = []
+    for label, env in [("kernels compiled ahead", None), ("numba JIT, cached", jit_env)]:
+        t = median_wall([*arena, *SHORT_RUN], repeats, env)
+        rows.append((f"arena run, {label}", f"{t * 1e3:.0f} ms whole process, {t / base:.2f}x baseline"))
+    report("fresh processes: a 5-s truth-fed arena run of four_robots under the barriers (median)", rows)
 
 
 if __name__ == "__main__":

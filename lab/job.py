@@ -9,7 +9,12 @@ ended without touching the server) and it runs the job's two phases:
 2. **running**: the program drives the robots on the server's backend through the loop
    ``arena run`` drives (:func:`arena.mission_run.execute`), with the safety filter on,
    and everything ``arena run`` writes goes to the job's results: summary.json, the CSVs,
-   the plots, recording.rrd, a video of the camera (camera.webm), the program's output and the files it wrote.
+   the plots, recording.rrd, a video of the camera (camera.webm), the program's output and
+   the files it wrote.
+
+On the table the run waits for the check (:func:`check_then_run`). On a twin server the two
+go at once and a failed check halts the run (:func:`check_beside_run`): nothing physical is
+at stake there, and the job takes the longer of the two rather than both.
 
 Each phase's start and the job's end are committed to the queue as they happen; SIGTERM
 (a cancel, the time limit, the server's death) stops the robots and leaves the job's end to
@@ -25,9 +30,10 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from lab.queue import JobQueue
+from lab.queue import Job, JobQueue
 
 if TYPE_CHECKING:
+    from lab.pilot import Halt
     from lab.server_settings import ServerSettings
 
 
@@ -70,21 +76,67 @@ def run_job(state: Path, job_id: str) -> None:
     settings = ServerSettings.load(state)
     options = JobOptions.from_json(json.loads(job.options))
     folder = job_folder(state, job_id)
+    phases = check_beside_run if settings.backend == "twin" else check_then_run
+    ended = phases(queue, job, folder, options, settings)
+    if ended is not None:
+        queue.move(job_id, *ended)
+
+
+def check_then_run(
+    queue: JobQueue, job: Job, folder: Path, options: JobOptions, settings: ServerSettings
+) -> tuple[str, str] | None:
+    """The check, then, if it passed, the run: the job's end (state and reason), None when it
+    was told to stop (the runner says why)."""
     failed = check(folder, job.scenario, options, settings)
     if failed:
-        queue.move(job_id, "failed", failed)
-        return
-    if queue.get(job_id).cancel_asked:
-        queue.move(job_id, "cancelled", queue.get(job_id).reason)
-        return
-    queue.move(job_id, "running", "the check passed")
-    ended_by, said = run(folder, job.scenario, options, settings)
+        return "failed", failed
+    if queue.get(job.id).cancel_asked:
+        return "cancelled", queue.get(job.id).reason
+    queue.move(job.id, "running", "the check passed")
+    return _ended(*run(folder, job.scenario, options, settings))
+
+
+def check_beside_run(
+    queue: JobQueue, job: Job, folder: Path, options: JobOptions, settings: ServerSettings
+) -> tuple[str, str] | None:
+    """On the twin: the check and the run at once (:mod:`lab.check_beside`). A failed check
+    halts the run, drops its results and fails the job with the check's reason."""
+    import shutil
+
+    from lab.check_beside import CheckBeside
+    from lab.pilot import Halt
+
+    halt = Halt()
+
+    def heard(failed: str) -> None:
+        if failed:
+            halt.reason = failed
+        else:
+            queue.say(job.id, "the check passed")
+
+    queue.move(job.id, "running", "on the twin: its check goes beside the run")
+    beside = CheckBeside(lambda: check(folder, job.scenario, options, settings), heard)
+    try:
+        ended_by, said = run(folder, job.scenario, options, settings, halt)
+        if ended_by == "terminate":
+            return None
+        failed = beside.verdict()
+    finally:
+        beside.stop()  # (a check that has given its verdict has ended already)
+    if failed:
+        if ended_by == halt.reason:
+            print(f"the run was halted: {failed}", flush=True)
+        shutil.rmtree(folder / "results", ignore_errors=True)  # a failed program's run is not its results
+        return "failed", failed
+    return _ended(ended_by, said)
+
+
+def _ended(ended_by: str, said: str) -> tuple[str, str] | None:
     if ended_by == "terminate":
-        return  # told to stop (a cancel, the time limit, the server stopping): the runner says why
+        return None  # told to stop (a cancel, the time limit, the server stopping): the runner says why
     if ended_by in ("finished", "time ran out"):
-        queue.move(job_id, "done", said)
-    else:
-        queue.move(job_id, "failed", f"the run ended: {ended_by}")
+        return "done", said
+    return "failed", f"the run ended: {ended_by}"
 
 
 def check(folder: Path, scenario: str, options: JobOptions, settings: ServerSettings) -> str:
@@ -109,9 +161,12 @@ def check(folder: Path, scenario: str, options: JobOptions, settings: ServerSett
     return f"the check failed: episode {first['episode']}: {first['message']}"
 
 
-def run(folder: Path, scenario: str, options: JobOptions, settings: ServerSettings) -> tuple[str, str]:
+def run(
+    folder: Path, scenario: str, options: JobOptions, settings: ServerSettings, halt: Halt | None = None
+) -> tuple[str, str]:
     """The program on the server's backend, everything into ``results/``; how the run ended
-    and what it comes to (the line ``arena run`` prints)."""
+    and what it comes to (the line ``arena run`` prints). A ``halt`` given a reason ends the
+    run at its next tick."""
     from arena.mission_run import RunRequest, execute
     from lab.pilot import ProgramPilot
     from lab.process import ProgramFailed, ProgramProcess
@@ -121,7 +176,7 @@ def run(folder: Path, scenario: str, options: JobOptions, settings: ServerSettin
     results = folder / "results"
     results.mkdir(parents=True, exist_ok=True)
     process = ProgramProcess(program_file(folder), results / "scratch", results / "output.txt")
-    pilot = ProgramPilot.for_config(process, config)
+    pilot = ProgramPilot.for_config(process, config, halt)
     request = RunRequest(
         backend=settings.backend,
         feedback="camera",
@@ -145,14 +200,15 @@ def run(folder: Path, scenario: str, options: JobOptions, settings: ServerSettin
 PR_SET_PDEATHSIG = 1
 
 
-def _die_with(server_pid: int) -> None:
-    """SIGTERM to this process when the server that started it dies (even by SIGKILL): an
-    orphaned job would drive on beside the one the restarted server runs in its place."""
+def die_with(parent_pid: int) -> None:
+    """SIGTERM to this process when the one that started it dies (even by SIGKILL): a job
+    orphaned by its server would drive on beside the one the restarted server runs in its
+    place."""
     import ctypes
     import signal
 
     ctypes.CDLL(None, use_errno=True).prctl(PR_SET_PDEATHSIG, signal.SIGTERM, 0, 0, 0)
-    if os.getppid() != server_pid:  # it died before the call
+    if os.getppid() != parent_pid:  # it died before the call
         raise SystemExit(143)
 
 
@@ -164,7 +220,7 @@ def main(argv: list[str]) -> int:
 
     state, job_id = Path(argv[0]), argv[1]
     with sigterm_raises():
-        _die_with(int(argv[2]))
+        die_with(int(argv[2]))
         with open(state / "backend.lock", "w") as lock:
             try:
                 # one job on the backend at a time, even beside one a dead server left

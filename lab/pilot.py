@@ -6,12 +6,14 @@ bends like any controller's. The loop is the one ``arena run`` and the console d
 from __future__ import annotations
 
 from collections.abc import Callable
+from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 import numpy as np
 
 from lab.commands import CommandCheck
 from lab.contract import Info, Observation, Point
+from lab.process import ProgramFailed
 from stack.kinematics import DiffDrive
 from stack.occupancy import robot_radius_m
 
@@ -19,6 +21,14 @@ if TYPE_CHECKING:
     from lab.process import ProgramProcess
     from stack.config.schema import ArenaConfig
     from stack.runtime.mission import Mission
+
+
+@dataclass
+class Halt:
+    """Why the run must end at its next tick, once another thread says so (the check beside
+    it on a twin server failed); "" until then."""
+
+    reason: str = ""
 
 
 class ProgramPilot:
@@ -30,8 +40,10 @@ class ProgramPilot:
         robot_ids: list[int],
         goals: dict[int, Point | None],
         check: CommandCheck,
+        halt: Halt | None = None,
     ) -> None:
         self.process = process
+        self.halt = halt or Halt()
         self.ids = robot_ids
         self.goals = goals
         self.check = check
@@ -44,14 +56,16 @@ class ProgramPilot:
         """Time since the run started [s]: the mission's, from :meth:`start` on."""
 
     @classmethod
-    def for_config(cls, process: ProgramProcess, config: ArenaConfig) -> ProgramPilot:
+    def for_config(
+        cls, process: ProgramProcess, config: ArenaConfig, halt: Halt | None = None
+    ) -> ProgramPilot:
         drive = DiffDrive.from_config(config.robot)
         ids = [r.id for r in config.scenario.robots]
         goals: dict[int, Point | None] = {
             r.id: None if r.goal_xy_m is None else (float(r.goal_xy_m[0]), float(r.goal_xy_m[1]))
             for r in config.scenario.robots
         }
-        return cls(process, ids, goals, CommandCheck(ids, drive.max_speed_m_s, drive.wheel_base_m / 2))
+        return cls(process, ids, goals, CommandCheck(ids, drive.max_speed_m_s, drive.wheel_base_m / 2), halt)
 
     def info(self, config: ArenaConfig) -> Info:
         table = config.table
@@ -92,6 +106,8 @@ class ProgramPilot:
     def step(
         self, poses: np.ndarray, targets: np.ndarray, dt_s: np.ndarray
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        if self.halt.reason:
+            raise ProgramFailed("halted", self.halt.reason)
         listed = poses.tolist()
         obs = Observation(
             t_s=self.elapsed(),

@@ -138,6 +138,15 @@ class JobQueue:
             )
         return self.get(job_id)
 
+    def say(self, job_id: str, reason: str) -> Job:
+        """A new reason for an active job, its state and the time it entered it kept."""
+        with self._db() as db:
+            db.execute(
+                "UPDATE jobs SET reason = ? WHERE id = ? AND state IN ('checking', 'running')",
+                (reason, job_id),
+            )
+        return self.get(job_id)
+
     def cancel(self, job_id: str, by: str) -> Job:
         """A queued job is cancelled at once; an active one is asked to stop (its runner ends
         it, stopping the robots, and records it cancelled)."""

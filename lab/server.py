@@ -241,9 +241,10 @@ async def _body(request: Request) -> dict[str, Any]:
 
 
 def _tarball(folder: Path) -> bytes:
-    """The job's folder as a .tar.gz, its paths relative to it (regular files only)."""
+    """The job's folder as a .tar.gz, its paths relative to it (regular files only). The
+    fastest level: the video, the recording and the plots are compressed already."""
     buffer = io.BytesIO()
-    with tarfile.open(fileobj=buffer, mode="w:gz") as tar:
+    with tarfile.open(fileobj=buffer, mode="w:gz", compresslevel=1) as tar:
         for path in sorted(folder.rglob("*")):
             if path.is_file() and not path.is_symlink():
                 tar.add(path, arcname=str(path.relative_to(folder)), recursive=False)

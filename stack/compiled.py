@@ -48,9 +48,12 @@ KERNEL_MODULES = (
     "stack.planning.postprocess",
     "stack.occupancy",
     "stack.perception.edges",
+    "stack.safety.barrier_kernel",
+    "twin.drive_kernel",
 )
-"""The modules whose kernels are compiled ahead of time: the planners' whole path and the
-per-frame marker work."""
+"""The modules whose kernels are compiled ahead of time: the planners' whole path, the
+per-frame marker work, the barrier filter and the twin's wheels (so that a run on the twin,
+a lab job's check and its run import no numba)."""
 JIT_ONLY = "MICROBOT_ARENA_JIT"
 """Set (to anything but "" or "0") to use numba's JIT even where the compiled module exists."""
 

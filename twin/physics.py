@@ -19,7 +19,6 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 
-import numba
 import numpy as np
 import pymunk
 import pymunk.autogeometry
@@ -30,6 +29,7 @@ from stack.geometry import obstacle_outline, wrap_angle
 from stack.kinematics import RPM_TO_RAD_S, DiffDrive
 from twin.battery import BatteryModel
 from twin.contacts import ContactLog, ContactPart
+from twin.drive_kernel import drive_control_bodies
 from twin.robot_units import build_fleet
 
 ROBOT, OBSTACLE, WALL = 1, 2, 3
@@ -323,7 +323,7 @@ class TwinWorld:
             buffer.clear()
             pb.get_space_bodies(space, _FIELDS, buffer)
             table = np.frombuffer(buffer.float_buf(), dtype=np.float64).reshape(-1, _STRIDE)
-            _drive_control_bodies(table, rows, controls, wheels, targets, lag, to_vwh, ratio)
+            drive_control_bodies(table, rows, controls, wheels, targets, lag, to_vwh, ratio, _ANGLE, _VEL)
             pb.set_space_bodies(space, _FIELDS, buffer)
             space.step(step_s)
             self.steps += 1
@@ -344,28 +344,3 @@ class TwinWorld:
         self.last_command_s[stale] = math.inf
         remaining = self.last_command_s[np.isfinite(self.last_command_s)]
         self._watchdog_due_s = float(np.min(remaining)) + timeout if remaining.size else math.inf
-
-
-@numba.njit(cache=True)
-def _drive_control_bodies(table, rows, controls, wheels, targets, lag, to_vwh, ratio):
-    """One step of the motor lag, then each control body's velocity from the wheel speeds
-    (each wheel's rim speed scaled by its radius over the nominal one, ``ratio``).
-
-    ``table`` is pymunk's batch table of (angle, velocity, angular velocity)
-    rows; the control body takes the robot's midpoint heading over the step,
-    so that a free robot follows the arc of its wheel speeds.
-    """
-    for i in range(wheels.shape[0]):
-        left = wheels[i, 0] + lag * (targets[i, 0] - wheels[i, 0])
-        right = wheels[i, 1] + lag * (targets[i, 1] - wheels[i, 1])
-        wheels[i, 0] = left
-        wheels[i, 1] = right
-        left *= ratio[i, 0]
-        right *= ratio[i, 1]
-        v = left * to_vwh[0, 0] + right * to_vwh[1, 0]
-        w = left * to_vwh[0, 1] + right * to_vwh[1, 1]
-        heading = table[rows[i], _ANGLE] + left * to_vwh[0, 2] + right * to_vwh[1, 2]
-        k = controls[i]
-        table[k, _VEL] = v * math.cos(heading)
-        table[k, _VEL + 1] = v * math.sin(heading)
-        table[k, _ANGVEL] = w

@@ -31,13 +31,14 @@ from __future__ import annotations
 
 import math
 
-import numba
 import numpy as np
+
+from stack.compiled import entry, inner
 
 EPS = 1e-12
 
 
-@numba.njit(cache=True)
+@inner
 def _feasible(A, b, m, qx, qy):
     for k in range(m):
         if A[k, 0] * qx + A[k, 1] * qy > b[k] + 1e-9 * (1.0 + abs(b[k])):
@@ -45,7 +46,7 @@ def _feasible(A, b, m, qx, qy):
     return True
 
 
-@numba.njit(cache=True)
+@entry("Tuple((f8, f8, b1))(f8[:, ::1], f8[::1], i8, f8, f8)")
 def nearest_in_polygon(A, b, m, q0x, q0y):
     """The point of {q : A[:m] q <= b[:m]} nearest (q0x, q0y), and whether there is one.
 
@@ -96,7 +97,7 @@ def nearest_in_polygon(A, b, m, q0x, q0y):
     return bx, by, best < math.inf
 
 
-@numba.njit(cache=True)
+@entry("UniTuple(f8, 3)(f4[:, ::1], f8, f8, f8)")
 def clearance_and_gradient(grid, res, x, y):
     """The map's clearance at (x, y), bilinear between cell centres, and its gradient."""
     rows, cols = grid.shape
@@ -114,7 +115,7 @@ def clearance_and_gradient(grid, res, x, y):
     return value, gx, gy
 
 
-@numba.njit(cache=True)
+@inner
 def _grid(px, py, reach):
     """The robots by cells ``reach`` wide (at most 256 a side): robot ``members[k]`` for k in
     ``start[cell]:start[cell + 1]``, with each robot's cell column and row. A robot's
@@ -142,7 +143,10 @@ def _grid(px, py, reach):
     return start, members, cx, cy, columns, rows
 
 
-@numba.njit(cache=True)
+@entry(
+    "void(f8[:, ::1], f8[::1], f8[::1], b1[::1], f8, f8, f8[::1], f8, f8, f8, f8, f4[:, ::1], f8, f8, "
+    "f8[:, ::1], b1, f8[::1], f8[::1], b1[::1])"
+)
 def barrier_commands(
     poses,
     v_nom,

@@ -21,10 +21,13 @@ def test_jobs_are_taken_oldest_first_and_know_their_place(tmp_path):
     assert queue.positions() == {b.id: 1, c.id: 2}
     assert queue.position(queue.get(a.id)) is None
     assert [j.id for j in queue.jobs("ann")] == [a.id, c.id]
-    queue.move(a.id, "running")
+    running = queue.move(a.id, "running", "checked beside the run")
+    said = queue.say(a.id, "the check passed")  # a new reason, the same state since the same time
+    assert (said.state, said.reason, said.state_s) == ("running", "the check passed", running.state_s)
     done = queue.move(a.id, "done", "4 of 4 robots home")
     assert done.ended_s is not None and done.reason == "4 of 4 robots home"
     assert queue.move(a.id, "failed", "late").state == "done"  # a final state stays
+    assert queue.say(a.id, "late").reason == "4 of 4 robots home"
 
 
 def test_a_queued_job_is_cancelled_at_once_and_a_running_one_is_asked_to_stop(tmp_path):

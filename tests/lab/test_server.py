@@ -169,6 +169,30 @@ def test_hostile_programs_fail_with_their_reason_and_the_next_job_runs(tmp_path,
     assert wait_for(client, good)["state"] == "done"
 
 
+def test_on_the_twin_a_check_that_fails_halts_the_run_beside_it(tmp_path, servers):
+    """A twin server checks and runs at once; this program fails only in its check (it tells
+    the two apart by its scratch folder), and only after a while, so the run is going."""
+    server = servers(tmp_path / "state")
+    client = LabClient(server.url)
+    program = tmp_path / "late.py"
+    program.write_text(
+        "import os\n"
+        "def step(obs):\n"
+        "    if '/check/' in os.getcwd() and obs.t_s > 2.0:\n"
+        "        raise RuntimeError('only in the check')\n"
+        "    return {}\n"
+    )
+    job = client.submit(program, head_on(tmp_path), {"duration_s": 600.0})
+    status = wait_for(client, job["id"])
+    assert status["state"] == "failed", status
+    assert status["reason"].startswith("the check failed: episode 0:"), status
+    assert "RuntimeError: only in the check" in status["reason"]
+    out = tmp_path / "results"
+    names = {p.relative_to(out).as_posix() for p in client.results(job["id"], out)}
+    assert "check.json" in names and not any(n.startswith("results/") for n in names), names
+    assert "the run was halted: the check failed" in (out / "job.log").read_text()
+
+
 def test_a_server_killed_mid_job_loses_nothing(tmp_path, servers):
     state = tmp_path / "state"
     server = servers(state)
