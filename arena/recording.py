@@ -66,12 +66,18 @@ class RunRecording:
             columns=rr.EncodedImage.columns(blob=list(jpegs), media_type=["image/jpeg"] * len(jpegs)),
         )
 
+    def name_series(self, entity: str, names: Sequence[str]) -> None:
+        """The names of an entity's lines (one per column of what :meth:`send_series` sends)."""
+        self._rec.log(entity, rr.SeriesLines(names=list(names)), static=True)
+
     def send_series(self, entity: str, times_s: np.ndarray, values: np.ndarray) -> None:
-        """A scalar time series, many samples in one message."""
+        """Time series, many samples in one message: ``values`` (T,) for one line, or (T, L)
+        for L lines at once (NaN where a line has no sample)."""
+        lines = 1 if values.ndim == 1 else values.shape[1]
         self._rec.send_columns(
             entity,
             indexes=[rr.TimeColumn(TIMELINE, duration=times_s)],
-            columns=rr.Scalars.columns(scalars=values),
+            columns=rr.Scalars.columns(scalars=values.reshape(-1)).partition([lines] * len(times_s)),
         )
 
     def send_poses(
@@ -194,7 +200,9 @@ def _bytes(jpeg: bytes | Future[bytes]) -> bytes:
 
 
 SERIES = ("heading_error_deg", "position_error_mm", "left_rpm", "right_rpm")
-"""Each robot's time series in a recording."""
+"""The fleet's time series in a recording: ``robots/<name>``, a line per robot (named "robot
+<id>"), so that a send costs four messages whatever the fleet's size (one a robot and series
+was 3 ms a tick at 100 robots)."""
 
 
 class RecordingListener:
@@ -226,7 +234,12 @@ class RecordingListener:
         self._next_pose_s = -np.inf
         self._batch = ColumnBatch(recording, send_every_s)
         self._times: list[float] = []
-        self._series: dict[int, list[tuple[float, float, float, float]]] = {rid: [] for rid in self.ids}
+        self._index = {rid: k for k, rid in enumerate(self.ids)}
+        self._samples: list[np.ndarray] = []
+        """A tick's (N, 4) heading error [rad], distance from the route [m] and wheel speeds
+        [rpm], a row per robot (NaN for one the tick had no row of), not sent yet."""
+        for name in SERIES:
+            recording.name_series(f"robots/{name}", [f"robot {rid}" for rid in self.ids])
         self._encoder = ThreadPoolExecutor(max_workers=1, thread_name_prefix="recording-jpeg")
 
     def subscribe(self, bus) -> None:
@@ -239,15 +252,12 @@ class RecordingListener:
     def on_tick(self, event) -> None:
         if event.rows:
             self._times.append(event.t_s)
-            for rid, row in event.rows.items():
-                self._series[rid].append(
-                    (
-                        np.degrees(row.heading_error_rad),
-                        row.position_error_m * 1e3,
-                        row.left_rpm,
-                        row.right_rpm,
-                    )
-                )
+            sample = np.full((len(self.ids), len(SERIES)), np.nan)
+            rows = event.rows.values()
+            sample[[self._index[rid] for rid in event.rows]] = [
+                (r.heading_error_rad, r.position_error_m, r.left_rpm, r.right_rpm) for r in rows
+            ]
+            self._samples.append(sample)
         if event.frame is not None and event.frame.index % self.frame_every == 0:
             self._batch.frame(event.t_s, self._encoder.submit(encode_frame, event.frame.image))
         if event.t_s >= self._next_pose_s - 1e-9:  # on the rate's grid, not drifting behind it
@@ -270,14 +280,13 @@ class RecordingListener:
         ``wait``, every frame, once encoded)."""
         if self._times:
             times = np.array(self._times)
-            for rid, rows in self._series.items():
-                if not rows:
-                    continue
-                values = np.array(rows)
-                for k, name in enumerate(SERIES):
-                    self.recording.send_series(f"robots/{rid}/{name}", times[-len(rows) :], values[:, k])
-                rows.clear()
+            values = np.stack(self._samples)  # (T, N, 4)
+            values[:, :, 0] = np.degrees(values[:, :, 0])
+            values[:, :, 1] *= 1e3
+            for k, name in enumerate(SERIES):
+                self.recording.send_series(f"robots/{name}", times, np.ascontiguousarray(values[:, :, k]))
             self._times.clear()
+            self._samples.clear()
         self._batch.send(wait)
 
     def flush(self) -> None:

@@ -21,10 +21,21 @@ def row(t_s: float, k: int) -> TickRow:
     )
 
 
+def scalars(path, entity: str) -> list[list[float]]:
+    """Every row's scalars of ``entity``, in file order (its time-less rows left out)."""
+    out: list[list[float]] = []
+    for chunk in rerun.chunk.RrdReader(path).stream():
+        if str(chunk.entity_path) == entity and not chunk.is_static:
+            out += chunk.to_record_batch().column("Scalars:scalars").to_pylist()
+    return out
+
+
 def entity_rows(path) -> dict[str, list]:
-    """Entity -> the sim_time of every row, in file order."""
+    """Entity -> how many rows it has over time (static ones left out)."""
     out: dict[str, list] = {}
     for chunk in rerun.chunk.RrdReader(path).stream():
+        if chunk.is_static:
+            continue
         out.setdefault(str(chunk.entity_path), []).append(chunk.num_rows)
     return {entity: sum(rows) for entity, rows in out.items()}
 
@@ -43,7 +54,9 @@ def test_every_tick_pose_sample_and_kept_frame_is_in_the_file(tmp_path):
     listener.close()
     recording.close()
     rows = entity_rows(tmp_path / "run.rrd")
-    assert rows["/robots/1/left_rpm"] == rows["/robots/2/right_rpm"] == ticks
+    assert rows["/robots/left_rpm"] == rows["/robots/right_rpm"] == ticks
+    # a line per robot, in the order of ids: robot k's left wheel at 10 + k rpm (row())
+    assert scalars(tmp_path / "run.rrd", "/robots/left_rpm") == [[11.0, 12.0]] * ticks
     assert rows["/camera/image"] == ticks // 5
     # poses 10 times a simulated second: every third of the 30 Hz ticks
     assert rows["/table/robots/truth"] == rows["/table/robots/truth/heading"] == 20
@@ -61,5 +74,28 @@ def test_a_slow_batch_holds_everything_until_close(tmp_path):
     listener.close()
     recording.close()
     rows = entity_rows(tmp_path / "run.rrd")
-    assert rows["/robots/1/heading_error_deg"] == 10 and rows["/camera/image"] == 10
+    assert rows["/robots/heading_error_deg"] == 10 and rows["/camera/image"] == 10
     assert rows["/table/robots/estimate"] == 4  # at 0, 0.1, 0.2 and 0.3 s
+
+
+def test_a_robot_without_a_row_on_a_tick_has_a_gap_in_its_line(tmp_path):
+    ids = [1, 2]
+    recording = RunRecording(tmp_path / "run.rrd", CONFIG, name="test")
+    listener = RecordingListener(recording, ids, send_every_s=0.0)
+    poses = np.zeros((2, 3))
+    for k in range(4):  # robot 2 starts on the third tick
+        rows = {rid: row(k / 30, rid) for rid in ids if rid == 1 or k >= 2}
+        listener.on_tick(Ticked(k / 30, k, poses, rows))
+    listener.close()
+    recording.close()
+    left = scalars(tmp_path / "run.rrd", "/robots/left_rpm")
+    assert [v[0] for v in left] == [11.0] * 4 and [v[1] for v in left][2:] == [12.0, 12.0]
+    assert all(np.isnan(v[1]) for v in left[:2])
+    heading = scalars(tmp_path / "run.rrd", "/robots/heading_error_deg")
+    assert heading[0][0] == np.degrees(0.05)  # sent in degrees (row(): 0.05 rad for robot 1)
+    names = [
+        chunk.to_record_batch().column("SeriesLines:names").to_pylist()
+        for chunk in rerun.chunk.RrdReader(tmp_path / "run.rrd").stream()
+        if str(chunk.entity_path) == "/robots/left_rpm" and chunk.is_static
+    ]
+    assert names == [[["robot 1", "robot 2"]]]

@@ -41,10 +41,10 @@ def test_a_small_run_reaches_the_goals_and_writes_every_result(small, tmp_path, 
         "/table/routes/1",
         "/table/routes/2",
         "/table/trees/1",
-        "/robots/1/heading_error_deg",
+        "/robots/heading_error_deg",
     } <= entities
     # the series go in as columns a second at a time, and every tick's sample is there
-    samples = sum(c.num_rows for c in chunks if str(c.entity_path) == "/robots/1/left_rpm")
+    samples = sum(c.num_rows for c in chunks if str(c.entity_path) == "/robots/left_rpm" and not c.is_static)
     assert samples == len(rows)
 
 
