@@ -9,7 +9,8 @@ MKDOCS := NO_MKDOCS_2_WARNING=1 $(BIN)/mkdocs
 COMPILED := $(VENV)/.compiled
 KERNELS := stack/compiled.py stack/planning/collision.py stack/planning/tree.py \
 	stack/planning/postprocess.py stack/occupancy.py stack/perception/edges.py \
-	stack/safety/barrier_kernel.py twin/drive_kernel.py
+	stack/safety/barrier_kernel.py twin/drive_kernel.py stack/perception/rays.py \
+	envs/observation.py
 
 .PHONY: run test lint docs wheel-check bench clean
 

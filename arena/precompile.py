@@ -3,14 +3,15 @@ cache the rest.
 
 ``make`` runs ``python -m arena.precompile`` after installing, and ``arena
 precompile`` does the same for an installed package. The planners', the
-per-frame marker, the barrier filter's and the twin's wheel kernels
-(:data:`stack.compiled.KERNEL_MODULES`) become one extension module for this
-machine's CPU (:mod:`stack.kernel_build`): beside the package in a checkout,
-in the user's kernel cache for an installed package. A fresh ``arena plan``
-or ``arena run`` loads it in milliseconds without importing numba. Every other
-kernel (the circle rules' geometry, the visibility graph, the environments'
-rays) is compiled into numba's cache, so that their first use does not pay for
-compilation and a fresh process only loads the cached machine code. The project's modules
+per-frame marker, the barrier filter's, the twin's wheel and the environments'
+observation kernels (:data:`stack.compiled.KERNEL_MODULES`) become one
+extension module for this machine's CPU (:mod:`stack.kernel_build`): beside
+the package in a checkout, in the user's kernel cache for an installed
+package. A fresh ``arena plan`` or ``arena run`` loads it in milliseconds
+without importing numba. Every other kernel (the circle rules' geometry, the
+visibility graph) is compiled into numba's cache, so that their first use
+does not pay for compilation and a fresh process only loads the cached
+machine code. The project's modules
 are byte-compiled too, where they can be written.
 """
 

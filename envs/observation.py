@@ -5,8 +5,9 @@ from __future__ import annotations
 import math
 from typing import TYPE_CHECKING
 
-import numba
 import numpy as np
+
+from stack.compiled import entry
 
 if TYPE_CHECKING:
     from stack.config.schema import ArenaConfig
@@ -65,7 +66,7 @@ def state_observations(
     )
 
 
-@numba.njit(cache=True)
+@entry("f4[:, ::1](f8[:, ::1], f8[:, ::1], f8[:, ::1], f8[:, ::1], f8, f8, f8, f8, f8, f4[:, ::1])")
 def _observe(poses, velocities, goals, ranges, max_speed, max_turn, diagonal, time_left, max_range, out):
     for i in range(poses.shape[0]):
         heading = poses[i, 2]

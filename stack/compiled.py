@@ -50,10 +50,13 @@ KERNEL_MODULES = (
     "stack.perception.edges",
     "stack.safety.barrier_kernel",
     "twin.drive_kernel",
+    "stack.perception.rays",
+    "envs.observation",
 )
 """The modules whose kernels are compiled ahead of time: the planners' whole path, the
-per-frame marker work, the barrier filter and the twin's wheels (so that a run on the twin,
-a lab job's check and its run import no numba)."""
+per-frame marker work, the barrier filter, the twin's wheels and the environments'
+observation (so that a run on the twin, a lab job's check and run, a trained policy's
+process and a fresh environment import no numba)."""
 JIT_ONLY = "MICROBOT_ARENA_JIT"
 """Set (to anything but "" or "0") to use numba's JIT even where the compiled module exists."""
 

@@ -4,13 +4,13 @@ from __future__ import annotations
 
 import math
 
-import numba
 import numpy as np
 
+from stack.compiled import entry
 from stack.occupancy import OccupancyMap
 
 
-@numba.njit(cache=True)
+@entry("f8[::1](f8, f8, f8, f8[::1], f4[:, ::1], f8, f8, f8[::1])")
 def _cast(x, y, heading, angles, clearance, res, max_range, out):
     rows, cols = clearance.shape
     floor = 0.5 * res
@@ -33,7 +33,7 @@ def _cast(x, y, heading, angles, clearance, res, max_range, out):
     return out
 
 
-@numba.njit(cache=True)
+@entry("f8[:, ::1](f8[:, ::1], f8[::1], f4[:, ::1], f8, f8, f8, f8[:, ::1])")
 def _cast_fleet(poses, angles, clearance, res, max_range, radius, out):
     n = poses.shape[0]
     r2 = radius * radius
@@ -70,7 +70,7 @@ def cast_fleet_rays(
     result = np.empty((len(poses), len(angles_rad))) if out is None else out
     return _cast_fleet(
         np.ascontiguousarray(poses, dtype=np.float64),
-        np.asarray(angles_rad, dtype=np.float64),
+        np.ascontiguousarray(angles_rad, dtype=np.float64),
         occupancy.clearance_m,
         occupancy.resolution_m,
         float(max_range_m),
@@ -98,7 +98,7 @@ def cast_rays(
         float(point_m[0]),
         float(point_m[1]),
         float(heading_rad),
-        np.asarray(angles_rad, dtype=np.float64),
+        np.ascontiguousarray(angles_rad, dtype=np.float64),
         occupancy.clearance_m,
         occupancy.resolution_m,
         float(max_range_m),
