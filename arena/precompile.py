@@ -11,8 +11,8 @@ package. A fresh ``arena plan`` or ``arena run`` loads it in milliseconds
 without importing numba. Every other kernel (the circle rules' geometry, the
 visibility graph) is compiled into numba's cache, so that their first use
 does not pay for compilation and a fresh process only loads the cached
-machine code. The project's modules
-are byte-compiled too, where they can be written.
+machine code. The project's modules are byte-compiled too, where they can be
+written.
 """
 
 from __future__ import annotations
