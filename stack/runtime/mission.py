@@ -134,7 +134,9 @@ class Mission:
         """Robots at their goal once, since pushed off it (making way for another), driving
         back to it: a robot that is done keeps its place."""
         self._next_tick_s: float | None = None
-        self.predictor = PosePredictor(len(self.ids)) if config.timing.predict_poses else None
+        self._predict_poses = config.timing.predict_poses
+        predictor_needed = self._predict_poses or self.safety.on_predicted_poses
+        self.predictor = PosePredictor(len(self.ids)) if predictor_needed else None
         self.timing = TimingLog()
 
     # ------------------------------------------------------------ set-up
@@ -165,9 +167,13 @@ class Mission:
             return
         self.camera_stopped = False
         seen = self.poses.seen(now, self.config.safety.pose_timeout_s)
+        poses = filtered_poses = self.poses.poses
         if self.predictor is not None:
-            self.poses.poses[:] = self.predictor.predict(self.poses.measured, self.poses.last_seen_s, now)
-        poses = self.poses.poses
+            predicted = self.predictor.predict(self.poses.measured, self.poses.last_seen_s, now)
+            if self._predict_poses:
+                poses[:] = predicted
+            if self.safety.on_predicted_poses:
+                filtered_poses = predicted
         self.timing.tick(now, self.poses.last_frame_s, self.poses.last_seen_s, seen)
 
         point, targets = self._advance(now)
@@ -187,7 +193,9 @@ class Mission:
 
         unreachable = self.radio.unreachable()
         reachable = np.array([rid not in unreachable for rid in self.ids])
-        v, w, holds = self.safety(poses, v, w, driving, now, seen=seen, reachable=reachable, yielding=home)
+        v, w, holds = self.safety(
+            filtered_poses, v, w, driving, now, seen=seen, reachable=reachable, yielding=home
+        )
         if self.replanner.rejoins:
             self.replanner.rejoin(now, targets, running)
         self.replanner.step(now)

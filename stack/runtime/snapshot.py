@@ -72,7 +72,7 @@ class MissionSnapshot:
             occupancy=mission.routes.occupancy,
             timing={
                 **mission.timing.as_json(),
-                "predict_poses": mission.predictor is not None,
+                "predict_poses": mission.config.timing.predict_poses,
                 "configured": mission.config.timing.model_dump(),
             },
             lost=None if mission.lost is None else mission.lost.as_json(),

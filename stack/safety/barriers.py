@@ -90,6 +90,7 @@ class BarrierSettings(PluginSettings):
 class BarrierFilter(SafetyFilter):
     name = "barriers"
     displaces = True
+    on_predicted_poses = True
     settings_model = BarrierSettings
 
     def __init__(

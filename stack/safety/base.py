@@ -38,6 +38,12 @@ class SafetyFilter(ABC):
     route_clearance_m = 0.0
     """Clearance from the obstacles that routes keep on top of the map's guard band, so that
     the filter lets a robot drive along its route [m]."""
+    on_predicted_poses = False
+    """Whether it bends the commands on poses moved forward from their exposure to now by the
+    commands sent since (:class:`~stack.runtime.prediction.PosePredictor`), whatever
+    ``timing.predict_poses`` says for the controllers. A filter that pushes robots aside
+    needs it: while the camera stalls, the pose it sees stands still, and it would push a
+    robot on and on (into the table's edge) for the half second before the pose is stale."""
     settings_model: ClassVar[type[PluginSettings] | None] = None
     """The model of its ``[safety.<name>]`` table, where it has settings of its own."""
     drawn_circles: tuple[float, float, float] | None = None

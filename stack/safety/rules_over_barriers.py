@@ -26,6 +26,7 @@ if TYPE_CHECKING:
 class RulesOverBarriers(CollisionMonitor):
     name = "circle_rules_barriers"
     displaces = True
+    on_predicted_poses = True
 
     def __init__(
         self, config: SafetyConfig, robot_ids: list[int], body_radius_m: float, barriers: BarrierFilter

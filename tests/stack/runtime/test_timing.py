@@ -73,6 +73,38 @@ def test_prediction_takes_most_of_a_pose_s_age_away(twin_mission):
     assert np.median(predicted) < 0.35 * np.median(stale)
 
 
+def test_a_filter_that_pushes_robots_bends_on_poses_moved_to_now(twin_mission):
+    # the barriers push robots aside: on a pose that stands still while the camera stalls
+    # they would push on, so they get the poses moved forward by the commands sent since,
+    # though the controllers (timing.predict_poses off) steer on the measured ones
+    config = build_config(
+        "four_robots",
+        ROBOT,
+        [],
+        control={"pid": {"linear_speed_m_s": 0.04}},
+        timing=TABLE,
+        safety={"filter": "barriers"},
+    )
+    twin, mission = twin_mission(config, feedback="truth")
+    filtered, measured = [], []
+    bend = mission.safety.bend
+
+    def spy(poses, v, w, t_s):
+        filtered.append(float(np.hypot(*(poses[0, :2] - twin.truth()[0, :2]))))
+        measured.append(float(np.hypot(*(mission.poses.poses[0, :2] - twin.truth()[0, :2]))))
+        return bend(poses, v, w, t_s)
+
+    mission.safety.bend = spy
+    mission.survey()
+    mission.commands.plan_all()
+    mission.commands.start_all()
+    report = mission.run(6.0)
+    assert report.timing["predict_poses"] is False
+    filtered_error, measured_error = (np.median(e[len(e) // 4 :]) for e in (filtered, measured))
+    assert 0.002 < measured_error < 0.006  # a 0.1 s old pose, 4 mm behind
+    assert filtered_error < measured_error / 3
+
+
 def test_the_reference_profile_lays_the_table_s_timing_over_a_scenario():
     config = load_config("maze", profile="reference_table")
     assert (config.timing.pose_latency_s, config.timing.perception_rate_hz) == (0.076, 23.0)
