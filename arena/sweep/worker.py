@@ -4,6 +4,7 @@ error if it failed. A cell never raises: a failed cell is a row, and the sweep g
 from __future__ import annotations
 
 import functools
+import gc
 import os
 import platform
 import signal
@@ -91,4 +92,9 @@ def run_cell(task: CellTask) -> dict[str, Any]:
         row["error"] = f"{type(exc).__name__}: {exc}"
         row["traceback"] = traceback.format_exc(limit=8)
     row["wall_s"] = time.perf_counter() - started
+    # A mission's parts refer to each other (the bus's subscribers, the physics' callbacks),
+    # so it ends as a cycle the collector frees only when it gets round to it, and its
+    # records, its twin and the physics' own memory with it: a soak's worker grew by some
+    # 50 MB a cell, to 6 GB. Each cell's leftovers go before the next cell starts.
+    gc.collect()
     return row

@@ -3,6 +3,8 @@ dies, and the same rows from Ray as from the pool."""
 
 from __future__ import annotations
 
+import gc
+
 import pyarrow.csv as pcsv
 import pyarrow.parquet as pq
 import pytest
@@ -69,6 +71,17 @@ def test_a_worker_on_other_code_refuses_its_cell():
     row = run_cell(task)
     assert row["error"].startswith(f"RuntimeError: this worker runs code {VERSION}, the sweep 0.0.1+other")
     assert row["cost_m"] is None
+
+
+def test_a_worker_keeps_nothing_of_a_mission_once_its_cell_is_done():
+    # a mission is a cycle of objects (its bus's subscribers refer back to it): without a
+    # collection it outlives its cell, and a worker running hundreds of them grows by gigabytes
+    from stack.runtime.mission import Mission
+
+    params = {"scenario": "four_robots", "feedback": "truth", "seed": 0}
+    row = run_cell(CellTask("k", "mission", params, 2.0, VERSION))
+    assert row["error"] is None
+    assert not [o for o in gc.get_objects() if isinstance(o, Mission)]
 
 
 @pytest.fixture
