@@ -27,7 +27,11 @@ made safe without knowing the rules. What it adds around the kernel:
   together about their centre, counter-clockwise, for ``deadlock_circle_s`` (a
   rigid turn keeps every distance in the crowd, so the conditions let it), and the
   event is counted; a robot held alone, by an obstacle, slides along it instead, turning
-  about the obstacle's nearest point the way its controller asks;
+  about the obstacle's nearest point the way its controller asks. Where robots at their
+  goals stand beside the stuck ones, they first step ``give_way_m`` aside (a robot
+  that stopped within its goal's tolerance of its goal, on the side of a neighbour's,
+  can keep that neighbour out for good: nothing pushes it); if the crowd is stuck
+  still, it circles next time;
 - a step on which a robot is cornered falls back to every robot keeping half of
   each condition (:mod:`stack.safety.barrier_kernel`), and is counted; a robot
   already too close is held to "come no closer", also counted.
@@ -85,6 +89,10 @@ class BarrierSettings(PluginSettings):
     deadlock_speed_m_s: Annotated[float, Field(gt=0, le=1)] = 0.02
     """How fast the outermost robot of a circling crowd goes [m/s]: slowly, since a crowd
     circling fast in a jam leaves the conditions' first-order view of it behind."""
+    give_way_m: Annotated[float, Field(ge=0, le=0.1)] = 0.01
+    """How far a robot standing at its goal steps aside, at ``deadlock_speed_m_s``, for a
+    stuck robot beside it, away from it [m]: about a goal's tolerance, so that it stays at
+    its goal (0: never; the crowd circles at once)."""
 
 
 class BarrierFilter(SafetyFilter):
@@ -136,9 +144,15 @@ class BarrierFilter(SafetyFilter):
         self._centre = np.zeros((n, 2))
         """The point a deadlocked robot circles about [m]."""
         self._omega = np.zeros(n)
+        """Its angular speed about it [rad/s]."""
         self._sliding = np.zeros(n, bool)
         """Circling alone, along an obstacle: its centre follows the obstacle's nearest point."""
-        """Its angular speed about it [rad/s]."""
+        self._giving_until = np.full(n, -math.inf)
+        self._give_way = np.zeros((n, 2))
+        """The velocity of the steered point of a robot stepping aside [m/s]."""
+        self._helped = np.zeros(n, bool)
+        """A stuck robot whose neighbours at their goals stepped aside for it last time: if
+        it is stuck again, it circles."""
         self.relaxed_steps = 0
         """Robot-steps whose conditions could not all hold and were relaxed."""
         self.deadlocks = 0
@@ -195,6 +209,7 @@ class BarrierFilter(SafetyFilter):
         margin = self._margins(t_s)
         s = self.settings
         vt, wt = self._circling(poses, *self._within_wheels(v, w), moving, t_s)
+        vt, wt = self._stepping_aside(poses, vt, wt, t_s)
         arguments = (
             np.ascontiguousarray(poses, dtype=np.float64),
             np.ascontiguousarray(vt, dtype=np.float64),
@@ -283,6 +298,40 @@ class BarrierFilter(SafetyFilter):
         w_circle = (-s * q[:, 0] + c * q[:, 1]) / self.settings.offset_m
         return np.where(circling, v_circle, v), np.where(circling, w_circle, w)
 
+    def _stepping_aside(
+        self, poses: np.ndarray, v: np.ndarray, w: np.ndarray, t_s: float
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """The wishes, those of robots stepping aside (standing at their goals, beside a stuck
+        robot) replaced by their step's: the filter bends it like any other wish."""
+        aside = (t_s < self._giving_until) & self.yielding
+        if not aside.any():
+            return v, w
+        c, s = np.cos(poses[:, 2]), np.sin(poses[:, 2])
+        q = self._give_way
+        v_aside = c * q[:, 0] + s * q[:, 1]  # u = J^-1 q, as for a circling crowd
+        w_aside = (-s * q[:, 0] + c * q[:, 1]) / self.settings.offset_m
+        return np.where(aside, v_aside, v), np.where(aside, w_aside, w)
+
+    def _step_aside(self, points: np.ndarray, crowd: np.ndarray, t_s: float) -> bool:
+        """Robots at their goals within reach of the stuck ``crowd``'s distance step
+        ``give_way_m`` away from the nearest of it; whether any does."""
+        s = self.settings
+        if s.give_way_m <= 0 or self._helped[crowd].any():
+            self._helped[crowd] = False
+            return False
+        gaps = np.hypot(*(points[:, None, :] - points[None, crowd, :]).transpose(2, 0, 1))
+        beside = self.yielding & ~crowd & (gaps.min(axis=1) <= self.distance + s.give_way_m)
+        if not beside.any():
+            return False
+        for k in np.flatnonzero(beside):
+            away = points[k] - points[crowd][int(np.argmin(gaps[k]))]
+            self._give_way[k] = s.deadlock_speed_m_s * away / max(float(np.hypot(*away)), 1e-9)
+            self._giving_until[k] = t_s + s.give_way_m / s.deadlock_speed_m_s
+        self._helped[crowd] = True
+        self._stalled_since[crowd] = math.nan
+        self.deadlocks += 1
+        return True
+
     def _slide(self, points: np.ndarray, wished: np.ndarray, alone: np.ndarray, t_s: float) -> None:
         """Robots held alone, by an obstacle, turn about the obstacle's nearest point, tick by
         tick (as a crowd turns about its centre: their distance to it stays as it is, so its
@@ -338,6 +387,7 @@ class BarrierFilter(SafetyFilter):
         circling = t_s < self._circling_until
         asking = moving & ~circling & (np.hypot(*wished.T) > 1e-3)
         progressed = np.hypot(*(points - self._anchor).T) > self.settings.deadlock_progress_m
+        self._helped[progressed] = False
         fresh = ~asking | progressed | np.isnan(self._stalled_since)
         self._anchor[fresh] = points[fresh]
         self._stalled_since[fresh] = t_s
@@ -356,6 +406,8 @@ class BarrierFilter(SafetyFilter):
             if (grown == crowd).all():
                 break
             crowd = grown
+        if self._step_aside(points, crowd, t_s):
+            return
         around = crowd | near[crowd].any(axis=0)
         if around.sum() < 2:
             self._slide(points, wished, np.flatnonzero(crowd), t_s)

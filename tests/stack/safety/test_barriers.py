@@ -279,3 +279,38 @@ def test_on_the_twin_the_antipodal_swap_moves_without_contact_where_the_circle_r
         if name == "barriers":
             assert mission.snapshot().safety_counts["deadlocks_broken"] > 0
     assert home["circle_rules"] == 0 and home["circle_rules_barriers"] < 16 and home["barriers"] == 16, home
+
+
+def test_robots_at_their_goals_step_aside_for_a_neighbour_they_keep_from_its_own():
+    """Robots 3 and 5 of an antipodal swap stopped within their goals' tolerance, a little
+    towards robot 4's goal, which is then nearer robot 5 than the filter's distance; robot
+    4, a step short of it, turns on the spot and pushes no one (as a soak's episode ended,
+    300 s in). Left so, it circles and stays out; seen stuck, its neighbours step aside
+    about a goal's tolerance, and it gets home within seconds."""
+    from stack.control.registry import build_controller
+
+    poses = np.array([[0.3799, 0.1861, -2.9535], [0.476, 0.1407, -1.4145], [0.5939, 0.1049, -2.6107]])
+    goals = np.array([[0.3879, 0.1879], [0.4852, 0.1228], [0.6, 0.1]])
+    home = {}
+    for give_way_m in (0.0, 0.01):
+        config = build_config("four_robots", safety={"barriers": {"give_way_m": give_way_m}})
+        safety = build_safety_filter(config, [3, 4, 5], "barriers")
+        controller = build_controller(config, 3, "pid")
+        at = poses.copy()
+        home[give_way_m] = None
+        for k in range(int(30.0 / STEP_S)):
+            if np.hypot(*(at[1, :2] - goals[1])) <= config.control.goal_tolerance_m:
+                home[give_way_m] = k * STEP_S
+                break
+            v, w, _ = controller.step(at, goals, np.full(3, STEP_S))
+            v[[0, 2]] = w[[0, 2]] = 0.0
+            driving, yielding = np.array([False, True, False]), np.array([True, False, True])
+            v, w, _ = safety(at, v, w, driving, k * STEP_S, yielding=yielding)
+            at[:, 0] += v * np.cos(at[:, 2]) * STEP_S
+            at[:, 1] += v * np.sin(at[:, 2]) * STEP_S
+            at[:, 2] += w * STEP_S
+        if give_way_m:
+            aside = np.hypot(*(at[[0, 2], :2] - poses[[0, 2], :2]).T)
+            assert aside.max() < 0.012 and aside.min() >= 0.0  # still within reach of their goals
+    assert home[0.0] is None, "without stepping aside robot 4 never gets home"
+    assert home[0.01] is not None and home[0.01] < 10.0, home
