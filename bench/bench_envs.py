@@ -4,9 +4,10 @@ python bench/bench_envs.py
 
 The baseline of each environment is the twin's physics stepping the same bodies as one
 environment step does (``TwinWorld.step(substeps)``: pymunk and the wheels' drive on every
-substep, no observation, no reward, no safety filter), timed in the same run; an
-environment's share is its steps per second over that one's. Bare ``pymunk.Space.step``
-alone (no drive) is printed too.
+substep, no observation, no reward, no safety filter), timed just before each run of the
+environment; an environment's share is its steps per second over that one's, the median of
+five such pairs. Bare ``pymunk.Space.step`` alone (no drive, the same bodies, 4 substeps)
+is printed too, with the environment's rate over it.
 """
 
 from __future__ import annotations
@@ -26,19 +27,17 @@ from envs.expert import success_rate  # noqa: E402
 from envs.navigate import NavigateEnv  # noqa: E402
 
 
-def steps_per_second(env, steps: int, repeats: int = 3) -> float:
+def steps_per_second(env, steps: int) -> float:
+    """One run of ``steps`` random actions, episodes reset as they end."""
     rng = np.random.default_rng(0)
     actions = rng.uniform(-1, 1, (steps, 2)).astype(np.float32)
-    rates = []
-    for _ in range(repeats):
-        env.reset(seed=0)
-        started = time.perf_counter()
-        for action in actions:
-            _, _, terminated, truncated, _ = env.step(action)
-            if terminated or truncated:
-                env.reset()
-        rates.append(steps / (time.perf_counter() - started))
-    return statistics.median(rates)
+    env.reset(seed=0)
+    started = time.perf_counter()
+    for action in actions:
+        _, _, terminated, truncated, _ = env.step(action)
+        if terminated or truncated:
+            env.reset()
+    return steps / (time.perf_counter() - started)
 
 
 def physics_steps_per_second(world, substeps: int, steps: int = 2000) -> tuple[float, float]:
@@ -54,18 +53,7 @@ def physics_steps_per_second(world, substeps: int, steps: int = 2000) -> tuple[f
     return twin, steps / (time.perf_counter() - started)
 
 
-def multi_physics(scenario: str) -> tuple[float, float]:
-    env = multi_navigate_v0.parallel_env(scenario=scenario, end_on_contact=False)
-    env.reset(seed=0)
-    return physics_steps_per_second(env.world, env.substeps)
-
-
-def multi_steps_per_second(
-    monitor: bool, steps: int = 3000, scenario: str = "four_robots", safety: str | None = None
-) -> float:
-    env = multi_navigate_v0.parallel_env(
-        scenario=scenario, end_on_contact=False, monitor=monitor, safety=safety
-    )
+def multi_steps_per_second(env, steps: int) -> float:
     rng = np.random.default_rng(0)
     env.reset(seed=0)
     started = time.perf_counter()
@@ -76,45 +64,66 @@ def multi_steps_per_second(
     return steps / (time.perf_counter() - started)
 
 
+def paired(world, substeps: int, run, repeats: int = 5) -> tuple[float, float, float, float]:
+    """(environment, twin physics, bare pymunk) steps per second, medians, and the median of
+    the environment's share of the physics, each share from a physics run and an environment
+    run taken one after the other: a machine whose speed drifts (another job starting) moves
+    both of a pair alike."""
+    rates, shares, physics, bare = [], [], [], []
+    for _ in range(repeats):
+        twin, pymunk = physics_steps_per_second(world, substeps)
+        rate = run()
+        rates.append(rate)
+        physics.append(twin)
+        bare.append(pymunk)
+        shares.append(rate / twin)
+    return tuple(statistics.median(x) for x in (rates, physics, bare, shares))  # type: ignore[return-value]
+
+
 def main() -> None:
-    navigate = NavigateEnv()
-    navigate.reset(seed=0)
-    physics, bare = physics_steps_per_second(navigate.world, navigate.substeps)
-    rows = [
-        (
-            f"Navigate's physics alone ({navigate.substeps} substeps)",
-            f"{physics:,.0f} steps/s (bare pymunk {bare:,.0f})",
-        )
-    ]
+    rows = []
     for label, env, steps in (
         ("Navigate, state observations (16 rays), episodes reset as they end", NavigateEnv(), 5000),
         ("Navigate, state observations, no early ends", NavigateEnv(end_on_contact=False), 5000),
         ("Navigate, camera observations (96 x 64)", NavigateEnv(observation="camera"), 1000),
     ):
-        rate = steps_per_second(env, steps)
-        rows.append((label, f"{rate:,.0f} steps/s = {rate / physics:.2f} of its physics"))
+        physics_env = NavigateEnv()
+        physics_env.reset(seed=0)
+        rate, physics, bare, share = paired(
+            physics_env.world, physics_env.substeps, lambda env=env, steps=steps: steps_per_second(env, steps)
+        )
+        rows.append(
+            (
+                label,
+                f"{rate:,.0f} steps/s = {share:.2f} of its physics ({physics:,.0f}; bare pymunk "
+                f"{bare:,.0f}: {rate / bare:.2f})",
+            )
+        )
     for agents, scenario, steps in (
         (4, "four_robots", 3000),
         (16, "antipodal_16", 1000),
         (50, "antipodal_50", 300),
     ):
-        physics, bare = multi_physics(scenario)
-        rows.append(
-            (
-                f"MultiNavigate {agents} agents' physics alone",
-                f"{physics:,.0f} steps/s (bare pymunk {bare:,.0f})",
-            )
-        )
         for monitor, safety, label in (
             (False, None, "no safety filter"),
             (True, "circle_rules", "the circle rules"),
             (True, "barriers", "the barriers"),
         ):
-            rate = multi_steps_per_second(monitor, steps, scenario, safety)
+            physics_env = multi_navigate_v0.parallel_env(scenario=scenario, end_on_contact=False)
+            physics_env.reset(seed=0)
+            env = multi_navigate_v0.parallel_env(
+                scenario=scenario, end_on_contact=False, monitor=monitor, safety=safety
+            )
+            rate, physics, bare, share = paired(
+                physics_env.world,
+                physics_env.substeps,
+                lambda env=env, steps=steps: multi_steps_per_second(env, steps),
+            )
             rows.append(
                 (
                     f"MultiNavigate, {agents} agents ({scenario}), {label}",
-                    f"{rate:,.0f} steps/s = {rate / physics:.2f} of its physics",
+                    f"{rate:,.0f} steps/s = {share:.2f} of its physics ({physics:,.0f}; bare "
+                    f"pymunk {bare:,.0f}: {rate / bare:.2f})",
                 )
             )
     rate, outcomes = success_rate(episodes=100)
@@ -124,7 +133,7 @@ def main() -> None:
             f"{rate:.0%} reach the goal",
         )
     )
-    report("environments, single process (median of 3)", rows)
+    report("environments, single process (medians of 5 pairs of runs)", rows)
 
 
 if __name__ == "__main__":

@@ -19,31 +19,42 @@ from stack.runtime.report import tracking_figures
 
 
 class EpisodeLog:
-    """Per step and robot: time, pose, wheel commands, (v, w); kept in lists, cheap to append."""
+    """Per step and robot: time, pose, wheel commands, (v, w); kept as they come, cheap to
+    append (an environment step's budget is tens of microseconds), and put together in
+    arrays only for a robot's figures, at its episode's end."""
 
     def __init__(self, n_robots: int) -> None:
         self.n = n_robots
         self._t: list[float] = []
         self._poses: list[np.ndarray] = []
-        self._wheels: list[np.ndarray] = []
-        self._velocity: list[np.ndarray] = []
+        self._commands: list[tuple[Any, Any, Any, Any]] = []
 
-    def add(self, t_s: float, poses: np.ndarray, wheels_rpm: np.ndarray, velocity: np.ndarray) -> None:
-        """``poses`` (N, 3), ``wheels_rpm`` (N, 2) commanded (left, right), ``velocity`` (N, 2) (v, w)."""
-        self._t.append(t_s)  # the callers hand over fresh arrays: kept as they are, not copied
+    def add(
+        self,
+        t_s: float,
+        poses: np.ndarray,
+        left_rpm: np.ndarray | float,
+        right_rpm: np.ndarray | float,
+        v_m_s: np.ndarray | float,
+        w_rad_s: np.ndarray | float,
+    ) -> None:
+        """``poses`` (N, 3); the wheel commands sent [RPM] and their (v [m/s], w [rad/s]),
+        each (N,), or a float for one robot. The callers hand over fresh values: kept as
+        they are, not copied."""
+        self._t.append(t_s)
         self._poses.append(poses)
-        self._wheels.append(np.asarray(wheels_rpm).reshape(self.n, 2))
-        self._velocity.append(np.asarray(velocity).reshape(self.n, 2))
+        self._commands.append((left_rpm, right_rpm, v_m_s, w_rad_s))
 
     def figures(self, k: int, goal_m: np.ndarray, t_s: float, pose: np.ndarray) -> dict[str, Any]:
         """Robot ``k``'s figures towards ``goal_m`` as a plain dict, its run ending at ``t_s``
         in ``pose`` (where its last command took it; that command is held to the end)."""
-        held = [self._wheels[-1][k]] if self._wheels else [np.zeros(2)]
-        moving = [self._velocity[-1][k]] if self._velocity else [np.zeros(2)]
+        commands = np.array(self._commands, dtype=float)  # (T, 4), or (T, 4, N) for arrays
+        commands = (commands[:, :, k] if commands.ndim == 3 else commands).reshape(-1, 4)
+        held = commands[-1:] if len(commands) else np.zeros((1, 4))
+        commands = np.vstack([commands, held])
+        wheels, velocity = commands[:, :2], commands[:, 2:]
         t = np.array([*self._t, t_s])
         poses = np.array([*(p[k] for p in self._poses), pose])
-        wheels = np.array([*(w[k] for w in self._wheels), *held])
-        velocity = np.array([*(v[k] for v in self._velocity), *moving])
         to_goal = goal_m - poses[:, :2]
         bearing = np.arctan2(to_goal[:, 1], to_goal[:, 0])
         figures = tracking_figures(

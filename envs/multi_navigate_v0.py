@@ -152,8 +152,8 @@ class MultiNavigateEnv(ParallelEnv):
         self._contacts = np.zeros(len(self.ids), int)
         self._contacts_seen = 0
         self._index = {rid: k for k, rid in enumerate(self.ids)}
-        poses = self.world.poses()
-        self._distance = np.linalg.norm(poses[:, :2] - self.goals, axis=1)
+        self._poses = poses = self.world.poses()
+        self._distance = np.hypot(poses[:, 0] - self.goals[:, 0], poses[:, 1] - self.goals[:, 1])
         self._log = EpisodeLog(len(self.ids))
         seen = self._observe(poses)
         observations = {a: seen[k] for k, a in enumerate(self.possible_agents)}
@@ -162,7 +162,7 @@ class MultiNavigateEnv(ParallelEnv):
     def step(self, actions: dict[str, np.ndarray]):
         if self._world is None:
             raise RuntimeError("MultiNavigate.step before reset")
-        poses = self.world.poses()
+        poses = self._poses  # where the last step left them
         n = len(self.ids)
         running = set(self.agents)
         active = np.array([a in running for a in self.possible_agents])
@@ -176,16 +176,11 @@ class MultiNavigateEnv(ParallelEnv):
             v, w, _ = self.monitor(poses, v, w, active, self.world.time_s)
         left, right = self.drive.saturate(*self.drive.wheel_rpm(v, w))
         self.world.command_fleet(left, right)
-        self._log.add(
-            self.world.time_s,
-            poses,
-            np.column_stack([left, right]),
-            np.column_stack(self.drive.body_velocity(left, right)),
-        )
+        self._log.add(self.world.time_s, poses, left, right, *self.drive.body_velocity(left, right))
         self.world.step(self.substeps)
-        poses = self.world.poses()
+        self._poses = poses = self.world.poses()
         velocities = self.world.velocities()
-        distance = np.linalg.norm(poses[:, :2] - self.goals, axis=1)
+        distance = np.hypot(poses[:, 0] - self.goals[:, 0], poses[:, 1] - self.goals[:, 1])
         new_contacts = np.zeros(len(self.ids), int)
         for contact in self.world.contacts.contacts[self._contacts_seen :]:
             new_contacts[self._index[contact.robot_id]] += 1

@@ -205,9 +205,7 @@ class NavigateEnv(gym.Env):
             left, right = first * drive.max_wheel_rpm, second * drive.max_wheel_rpm
         world = self.world
         world.command_wheels(self._robot_id, left, right)
-        self._log.add(
-            self.t_s, self._poses, np.array([left, right]), np.array(drive.body_velocity(left, right))
-        )
+        self._log.add(self.t_s, self._poses, left, right, *drive.body_velocity(left, right))
         world.step(self.substeps)
         self.t_s = world.time_s
         self._poses = poses = world.poses()  # once a step: the log, the reward, the observation

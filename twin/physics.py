@@ -25,11 +25,11 @@ import pymunk.autogeometry
 import pymunk.batch as pb
 
 from stack.config.schema import ArenaConfig, CircleObstacle, Obstacle, RobotPlacement
-from stack.geometry import obstacle_outline, wrap_angle
+from stack.geometry import obstacle_outline
 from stack.kinematics import RPM_TO_RAD_S, DiffDrive
 from twin.battery import BatteryModel
 from twin.contacts import ContactLog, ContactPart
-from twin.drive_kernel import drive_control_bodies
+from twin.drive_kernel import drive_control_bodies, read_state, wheel_setpoints
 from twin.robot_units import build_fleet
 
 ROBOT, OBSTACLE, WALL = 1, 2, 3
@@ -56,7 +56,8 @@ _STATE_COLUMNS = np.array(
         _STATE_LAYOUT[pb.BodyFields.VELOCITY][0],
         _STATE_LAYOUT[pb.BodyFields.VELOCITY][0] + 1,
         _STATE_LAYOUT[pb.BodyFields.ANGULAR_VELOCITY][0],
-    ]
+    ],
+    dtype=np.int64,
 )
 """x, y, angle, vx, vy, angular rate."""
 
@@ -116,11 +117,11 @@ class TwinWorld:
         self.build = build_fleet(robot, [int(i) for i in self.ids], rng or np.random.default_rng(0))
         """Each robot's wheel radii and motor gains."""
         self._radius_ratio = self.build.wheel_radius_m / self.drive.wheel_radius_m
+        self._motor_gain = np.ascontiguousarray(self.build.motor_gain, dtype=np.float64)
 
         self._buffer = pb.Buffer()
         self._state_buffer = pb.Buffer()
         self._robot_rows, self._control_rows = self._batch_rows()
-        self._state_rows = np.ix_(self._robot_rows, _STATE_COLUMNS)
         self._state_read: np.ndarray | None = None
         """This physics step's state (:meth:`_state`), read once however often it is asked for."""
         r, base = self.drive.wheel_radius_m, self.drive.wheel_base_m
@@ -268,10 +269,15 @@ class TwinWorld:
         wheel by wheel, as the firmware does; a setpoint inside the motor's dead band does
         not turn the wheel.
         """
-        limit, dead = self.drive.max_wheel_rpm, self.config.robot.motor_dead_band_rpm
-        wanted = np.column_stack([left_rpm, right_rpm])
-        target = self.motor_scale[:, None] * self.build.motor_gain * np.clip(wanted, -limit, limit)
-        self.wheel_target_rpm[:] = np.where(np.abs(wanted) < dead, 0.0, target)
+        wheel_setpoints(
+            np.ascontiguousarray(left_rpm, dtype=np.float64),
+            np.ascontiguousarray(right_rpm, dtype=np.float64),
+            float(self.drive.max_wheel_rpm),
+            float(self.config.robot.motor_dead_band_rpm),
+            self.motor_scale,
+            self._motor_gain,
+            self.wheel_target_rpm,
+        )
         self.last_command_s[:] = self.time_s
         self._watchdog_due_s = float(self.last_command_s.min()) + self.config.robot.firmware_watchdog_s
 
@@ -285,21 +291,21 @@ class TwinWorld:
             self.battery.sag[i] = fraction
 
     def _state(self) -> np.ndarray:
-        """(N, 6): every robot's x, y, angle (unwrapped), vx, vy, angular rate, in one read a
-        physics step (poses and velocities, asked for one after the other, share it)."""
+        """(N, 6): every robot's x, y, heading (wrapped to (-pi, pi]), vx, vy, angular rate,
+        in one read a physics step (poses and velocities, asked for one after the other,
+        share it)."""
         if self._state_read is None:
             buffer = self._state_buffer
             buffer.clear()
             pb.get_space_bodies(self.space, _STATE, buffer)
             table = np.frombuffer(buffer.float_buf(), dtype=np.float64).reshape(-1, _STATE_STRIDE)
-            self._state_read = table[self._state_rows]
+            self._state_read = np.empty((self.n_robots, 6))
+            read_state(table, self._robot_rows, _STATE_COLUMNS, self._state_read)
         return self._state_read
 
     def poses(self) -> np.ndarray:
         """Ground-truth poses, (N, 3) of x [m], y [m], heading [rad] wrapped to (-pi, pi]."""
-        out = self._state()[:, :3].copy()
-        out[:, 2] = wrap_angle(out[:, 2])
-        return out
+        return self._state()[:, :3].copy()
 
     def velocities(self) -> np.ndarray:
         """Ground-truth velocities, (N, 3) of vx, vy [m/s] and angular rate [rad/s]."""
