@@ -303,7 +303,7 @@ class BarrierFilter(SafetyFilter):
     ) -> tuple[np.ndarray, np.ndarray]:
         """The wishes, those of robots stepping aside (standing at their goals, beside a stuck
         robot) replaced by their step's: the filter bends it like any other wish."""
-        aside = (t_s < self._giving_until) & self.yielding
+        aside = (t_s < self._giving_until) & self.yielding & self.home
         if not aside.any():
             return v, w
         c, s = np.cos(poses[:, 2]), np.sin(poses[:, 2])
@@ -320,7 +320,7 @@ class BarrierFilter(SafetyFilter):
             self._helped[crowd] = False
             return False
         gaps = np.hypot(*(points[:, None, :] - points[None, crowd, :]).transpose(2, 0, 1))
-        beside = self.yielding & ~crowd & (gaps.min(axis=1) <= self.distance + s.give_way_m)
+        beside = self.home & self.yielding & ~crowd & (gaps.min(axis=1) <= self.distance + s.give_way_m)
         if not beside.any():
             return False
         for k in np.flatnonzero(beside):

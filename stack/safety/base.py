@@ -65,6 +65,8 @@ class SafetyFilter(ABC):
         self.yielding = np.zeros(n, bool)
         """This tick: the robot stands by choice (home, or held by the rules) and a filter that
         can may move it aside to keep another clear (for :meth:`bend`)."""
+        self.home = np.zeros(n, bool)
+        """This tick: the robot stands at its goal (the ``yielding`` the caller passed)."""
         self.last_v = np.zeros(n)
         """The forward speeds this filter let through last tick [m/s]."""
         self.seen = np.ones(n, bool)
@@ -128,7 +130,9 @@ class SafetyFilter(ABC):
         self.seen = seen
         if yielding is None:
             self.yielding.fill(False)
+            self.home.fill(False)
         else:
+            self.home = yielding
             self.yielding = yielding & ~self.must_stand
             if reachable is not None:
                 self.yielding &= reachable

@@ -46,11 +46,13 @@ class RulesOverBarriers(CollisionMonitor):
         self, poses: np.ndarray, v: np.ndarray, w: np.ndarray, t_s: float
     ) -> tuple[np.ndarray, np.ndarray]:
         # the barriers see this tick as the rules did (which poses are stale); a robot the
-        # rules hold comes with (0, 0) and, like one at its goal, makes way if it must, but
-        # one stopped for its own state (stale pose, radio) stands
+        # rules hold comes with (0, 0) and, like one at its goal, makes way if it must (but
+        # does not step aside: the rules hold it for a reason), and one stopped for its own
+        # state (stale pose, radio) stands
         barriers = self.barriers
         barriers.seen, barriers.stop = self.seen, self.must_stand
         barriers.yielding = self.yielding | (self.stop & ~self.must_stand)
+        barriers.home = self.home  # only those step aside for a stuck neighbour
         return barriers.bend(poses, v, w, t_s)
 
     def use_map(self, occupancy: OccupancyMap) -> None:
