@@ -88,3 +88,19 @@ def add_safety_argument(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--safety", choices=SAFETY_FILTERS.names(), help="safety filter (default: from the config)"
     )
+
+
+def add_ray_argument(parser: argparse.ArgumentParser) -> None:
+    """``--ray [ADDRESS]``: a sweep's cells (a soak's episodes) as Ray tasks."""
+    parser.add_argument(
+        "--ray",
+        nargs="?",
+        const="",
+        metavar="ADDRESS",
+        help="run the cells as Ray tasks: on a Ray started here, or on the cluster at ADDRESS",
+    )
+
+
+def ray_executor(address: str | None) -> tuple[str, str | None]:
+    """(executor, address) for :func:`arena.sweep.runner.run_sweep` from ``--ray``'s value."""
+    return ("ray", address or None) if address is not None else ("local", None)

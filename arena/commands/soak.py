@@ -18,7 +18,15 @@ import json
 import time
 from pathlib import Path
 
-from arena.arguments import add_profile_argument, add_safety_argument, positive, seed, whole
+from arena.arguments import (
+    add_profile_argument,
+    add_ray_argument,
+    add_safety_argument,
+    positive,
+    ray_executor,
+    seed,
+    whole,
+)
 from arena.errors import UsageError
 from arena.run_folders import write_text_atomically
 from arena.signals import EXIT_STATUS
@@ -35,7 +43,10 @@ def configure(soak: argparse.ArgumentParser) -> None:
     )
     add_profile_argument(soak)
     add_safety_argument(soak)
-    soak.add_argument("--workers", type=whole(1, 1024), help="episodes at once (default: every core)")
+    soak.add_argument(
+        "--workers", type=whole(1, 1024), help="episodes at once (default: every core, or the Ray cluster's)"
+    )
+    add_ray_argument(soak)
     soak.add_argument("--seed", type=seed, default=0, help="the first episode's seed")
     soak.add_argument(
         "--speed", type=positive, default=0.04, help="the robots' cruising speed [m/s] (the soak's pace)"
@@ -83,7 +94,16 @@ def run(args: argparse.Namespace) -> int:
         raise UsageError(str(exc)) from None
     out = sweep_folder(args.out, args.resume, f"soak-{config.scenario.name}", "soak")
     started = time.perf_counter()
-    outcome = run_sweep(loaded, out, workers=args.workers, resume=args.resume, progress=not args.no_progress)
+    executor, address = ray_executor(args.ray)
+    outcome = run_sweep(
+        loaded,
+        out,
+        executor=executor,
+        workers=args.workers,
+        address=address,
+        resume=args.resume,
+        progress=not args.no_progress,
+    )
     summary = soak_summary(
         outcome.rows,
         faults=args.faults,

@@ -6,7 +6,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from arena.arguments import whole
+from arena.arguments import add_ray_argument, ray_executor, whole
 from arena.errors import UsageError
 from arena.signals import EXIT_STATUS
 
@@ -18,13 +18,7 @@ def configure(sweep: argparse.ArgumentParser) -> None:
     sweep.add_argument(
         "--workers", type=whole(1, 1024), help="cells at once (default: every core, or the Ray cluster's)"
     )
-    sweep.add_argument(
-        "--ray",
-        nargs="?",
-        const="",
-        metavar="ADDRESS",
-        help="run the cells as Ray tasks: on a Ray started here, or on the cluster at ADDRESS",
-    )
+    add_ray_argument(sweep)
     sweep.add_argument("--out", type=Path, help="output folder (default runs/sweep-<name>-<timestamp>)")
     sweep.add_argument(
         "--resume", action="store_true", help="continue the sweep in --out: run the cells it lacks"
@@ -45,7 +39,7 @@ def run(args: argparse.Namespace) -> int:
         raise UsageError(str(exc)) from None
     name = loaded.spec.sweep.name
     out = sweep_folder(args.out, args.resume, f"sweep-{name}")
-    executor = "ray" if args.ray is not None else "local"
+    executor, address = ray_executor(args.ray)
     where = (
         "Ray" + (f" at {args.ray}" if args.ray else " (started here)")
         if args.ray is not None
@@ -57,7 +51,7 @@ def run(args: argparse.Namespace) -> int:
         out,
         executor=executor,
         workers=args.workers,
-        address=args.ray or None,
+        address=address,
         resume=args.resume,
         progress=not args.no_progress,
     )

@@ -150,6 +150,37 @@ def test_the_soak_drives_with_the_safety_filter_asked_for(tmp_path, capsys):
     assert spec["grid"]["safety.filter"] == ["barriers"]
 
 
+def test_a_soak_runs_its_episodes_on_ray_with_the_rows_the_pool_gives(tmp_path, capsys):
+    # the swarms' soaks are more than a machine's day: `--ray ADDRESS` takes them to a cluster;
+    # here Ray is started by the command, in a process of its own (a process that has run Ray
+    # is no parent to fork pool workers from)
+    import subprocess
+    import sys
+
+    import pyarrow.parquet as pq
+
+    pytest.importorskip("ray")
+    arguments = ["soak", "--episodes", "1", "--duration", "3", "--no-progress"]
+    assert main([*arguments, "--workers", "1", "--out", str(tmp_path / "pool")]) == 0
+    capsys.readouterr()
+    command = [sys.executable, "-m", "arena.cli", *arguments, "--ray", "--workers", "1"]
+    done = subprocess.run(
+        [*command, "--out", str(tmp_path / "ray")], capture_output=True, text=True, timeout=300
+    )
+    assert done.returncode == 0, done.stderr
+    summary = json.loads(done.stdout)
+    assert summary["episodes"] == 1 and summary["complete"] and summary["crashes"] == 0, summary
+    timing = {"wall_s", "worker"}
+    pool, ray = (
+        [
+            {k: v for k, v in r.items() if k not in timing}
+            for r in pq.read_table(tmp_path / f / "results.parquet").to_pylist()
+        ]
+        for f in ("pool", "ray")
+    )
+    assert pool == ray
+
+
 def test_a_crashing_episode_is_counted_and_fails_the_soak(tmp_path, capsys, monkeypatch):
     from arena.sweep.cells.registry import CELL_KINDS
 
