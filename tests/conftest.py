@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+import signal
 import subprocess
 import sys
 from collections.abc import Callable, Iterator
@@ -105,6 +106,13 @@ def small(tmp_path) -> Path:
     return path
 
 
+def sigint_at_its_default() -> None:
+    """A child process's ``preexec_fn``: SIGINT as a terminal's Ctrl-C finds it. A suite started
+    in the background by a script (``make test &``) hands its children SIGINT ignored, as
+    shells do for background jobs, and Python then never raises KeyboardInterrupt."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def run_until_robots_start(args: list[str]) -> subprocess.Popen:
     """``arena ARGS`` in a process of its own, returned once it says it started the robots
     (the moment to send a signal or unplug a device)."""
@@ -114,6 +122,7 @@ def run_until_robots_start(args: list[str]) -> subprocess.Popen:
         stderr=subprocess.PIPE,
         text=True,
         env={**os.environ, "PYTHONUNBUFFERED": "1"},
+        preexec_fn=sigint_at_its_default,
     )
     assert process.stdout is not None
     for line in process.stdout:

@@ -23,6 +23,7 @@ from arena.console.limits import BURST
 from arena.console.session import QUEUE_LIMIT
 from tests.arena.console.conftest import free_port, serve_on_a_port, stop_serving
 from tests.arena.console.test_server import Reader, ask
+from tests.conftest import sigint_at_its_default
 
 
 def test_stop_all_goes_ahead_of_queued_plans_and_lands_within_a_tick(make_console, small_scenario):
@@ -212,7 +213,9 @@ def test_a_signal_ends_the_console_with_its_status_and_the_results_written(
         "--out",
         str(tmp_path / "runs"),
     ]
-    process = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    process = subprocess.Popen(
+        argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, preexec_fn=sigint_at_its_default
+    )
     try:
         assert process.stdout is not None
         assert process.stdout.readline().startswith("console: http://127.0.0.1:")

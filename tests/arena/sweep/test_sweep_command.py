@@ -14,6 +14,7 @@ import pytest
 
 from arena.cli import main
 from tests.arena.sweep.conftest import PLAN_SPEC
+from tests.conftest import sigint_at_its_default
 
 
 def error_line(capsys) -> str:
@@ -114,6 +115,7 @@ def test_a_signal_keeps_every_finished_row_and_resume_runs_the_rest(write_spec, 
         stderr=subprocess.PIPE,
         text=True,
         env={**os.environ, "PYTHONUNBUFFERED": "1"},
+        preexec_fn=sigint_at_its_default,
     )
     table = out / "results.parquet"
     deadline = time.monotonic() + 240  # a bound on a stuck test only: the event is the table
