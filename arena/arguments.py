@@ -6,6 +6,7 @@ from __future__ import annotations
 import argparse
 import math
 from collections.abc import Callable
+from typing import Any
 
 
 def finite(text: str) -> float:
@@ -101,6 +102,13 @@ def add_ray_argument(parser: argparse.ArgumentParser) -> None:
     )
 
 
-def ray_executor(address: str | None) -> tuple[str, str | None]:
-    """(executor, address) for :func:`arena.sweep.runner.run_sweep` from ``--ray``'s value."""
-    return ("ray", address or None) if address is not None else ("local", None)
+def sweep_options(args: argparse.Namespace) -> dict[str, Any]:
+    """The keywords of :func:`arena.sweep.runner.run_sweep` that ``--ray``, ``--workers``,
+    ``--resume`` and ``--no-progress`` give (``arena sweep``, ``arena soak``)."""
+    return {
+        "executor": "local" if args.ray is None else "ray",
+        "address": args.ray or None,
+        "workers": args.workers,
+        "resume": args.resume,
+        "progress": not args.no_progress,
+    }

@@ -23,8 +23,8 @@ from arena.arguments import (
     add_ray_argument,
     add_safety_argument,
     positive,
-    ray_executor,
     seed,
+    sweep_options,
     whole,
 )
 from arena.errors import UsageError
@@ -94,16 +94,7 @@ def run(args: argparse.Namespace) -> int:
         raise UsageError(str(exc)) from None
     out = sweep_folder(args.out, args.resume, f"soak-{config.scenario.name}", "soak")
     started = time.perf_counter()
-    executor, address = ray_executor(args.ray)
-    outcome = run_sweep(
-        loaded,
-        out,
-        executor=executor,
-        workers=args.workers,
-        address=address,
-        resume=args.resume,
-        progress=not args.no_progress,
-    )
+    outcome = run_sweep(loaded, out, **sweep_options(args))
     summary = soak_summary(
         outcome.rows,
         faults=args.faults,

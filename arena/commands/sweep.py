@@ -6,7 +6,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from arena.arguments import add_ray_argument, ray_executor, whole
+from arena.arguments import add_ray_argument, sweep_options, whole
 from arena.errors import UsageError
 from arena.signals import EXIT_STATUS
 
@@ -39,22 +39,13 @@ def run(args: argparse.Namespace) -> int:
         raise UsageError(str(exc)) from None
     name = loaded.spec.sweep.name
     out = sweep_folder(args.out, args.resume, f"sweep-{name}")
-    executor, address = ray_executor(args.ray)
     where = (
         "Ray" + (f" at {args.ray}" if args.ray else " (started here)")
         if args.ray is not None
         else "local pool"
     )
     print(f"sweep {name}: {len(loaded.cells)} {loaded.spec.sweep.cell} cells, {where} -> {out}", flush=True)
-    outcome = run_sweep(
-        loaded,
-        out,
-        executor=executor,
-        workers=args.workers,
-        address=address,
-        resume=args.resume,
-        progress=not args.no_progress,
-    )
+    outcome = run_sweep(loaded, out, **sweep_options(args))
     print(
         f"{outcome.cells} cells: {outcome.ran} ran, {outcome.kept} kept from before, {outcome.failed} failed"
         + (
