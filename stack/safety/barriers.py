@@ -256,6 +256,12 @@ class BarrierFilter(SafetyFilter):
         v, w, _ = within_wheels(v, w, self.wheel_speed, self.half_base)
         return v, w
 
+    def _commands_for(self, poses: np.ndarray, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(v, w) that move the steered points at (N, 2) velocities ``q``: u = J^-1 q, v along
+        the heading, w the rest over the offset (the inverse of :meth:`_steered`)."""
+        c, s = np.cos(poses[:, 2]), np.sin(poses[:, 2])
+        return c * q[:, 0] + s * q[:, 1], (-s * q[:, 0] + c * q[:, 1]) / self.settings.offset_m
+
     def _steered(self, poses: np.ndarray, v: np.ndarray, w: np.ndarray) -> np.ndarray:
         """(N, 2) velocities of the steered points for commands (v, w): q = J(phi) (v, w)."""
         c, s = np.cos(poses[:, 2]), np.sin(poses[:, 2])
@@ -292,10 +298,7 @@ class BarrierFilter(SafetyFilter):
             * arm[out]
             / np.maximum(np.hypot(*arm[out].T), 1e-9)[:, None]
         )
-        c, s = np.cos(poses[:, 2]), np.sin(poses[:, 2])
-        # u = J^-1 q: v along the heading, w the rest over the offset
-        v_circle = c * q[:, 0] + s * q[:, 1]
-        w_circle = (-s * q[:, 0] + c * q[:, 1]) / self.settings.offset_m
+        v_circle, w_circle = self._commands_for(poses, q)
         return np.where(circling, v_circle, v), np.where(circling, w_circle, w)
 
     def _stepping_aside(
@@ -306,10 +309,7 @@ class BarrierFilter(SafetyFilter):
         aside = (t_s < self._giving_until) & self.yielding & self.home
         if not aside.any():
             return v, w
-        c, s = np.cos(poses[:, 2]), np.sin(poses[:, 2])
-        q = self._give_way
-        v_aside = c * q[:, 0] + s * q[:, 1]  # u = J^-1 q, as for a circling crowd
-        w_aside = (-s * q[:, 0] + c * q[:, 1]) / self.settings.offset_m
+        v_aside, w_aside = self._commands_for(poses, self._give_way)
         return np.where(aside, v_aside, v), np.where(aside, w_aside, w)
 
     def _step_aside(self, points: np.ndarray, crowd: np.ndarray, t_s: float) -> bool:
