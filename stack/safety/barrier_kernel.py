@@ -17,14 +17,20 @@ instead of one solver call over the whole fleet. The conditions, for robot i:
 - the obstacles and the table's edge, from the map's clearance at the robot's
   centre (which moves along its heading at v): h = clearance - radius, less the
   part of the margin its last velocity carried it towards them;
-- the wheels: |v| + |w| b / 2 at most the wheels' top speed.
+- the wheels: |v| + |w| b / 2 at most the wheels' top speed;
+- the speed of a bent command: its steered point no faster than the wish, or than
+  ``bent_speed`` where the wish is slower (within the octagon round that circle, at most
+  8 % past it). The nearest safe point to a wish may lie far out on an edge of the polygon:
+  a robot asked to creep, and pushed back and then forth by a crowd, was sent 4 times its
+  cruise speed, further than its margin for the delay (the motors' lag) allowed.
 
 ``coordinated=False`` is the fallback for a step on which a robot is cornered
 (its polygon empty): each robot keeps half of every pair's condition as if the
 other stood, which zero always satisfies while h >= 0, and the two halves make
 the whole whatever the other does. Where even that is empty (a robot already
 inside another's distance, after a delay or a push) its pair conditions are
-relaxed to "come no closer", and its flag says so.
+relaxed to "move apart no faster than the cap", or if that is empty too, to "come
+no closer", and its flag says so.
 """
 
 from __future__ import annotations
@@ -145,7 +151,7 @@ def _grid(px, py, reach):
 
 @entry(
     "void(f8[:, ::1], f8[::1], f8[::1], b1[::1], f8, f8, f8[::1], f8, f8, f8, f8, f4[:, ::1], f8, f8, "
-    "f8[:, ::1], b1, f8[::1], f8[::1], b1[::1])"
+    "f8, f8[:, ::1], b1, f8[::1], f8[::1], b1[::1])"
 )
 def barrier_commands(
     poses,
@@ -162,6 +168,7 @@ def barrier_commands(
     clearance,
     resolution,
     radius,
+    bent_speed,
     q_last,
     coordinated,
     v_out,
@@ -182,10 +189,10 @@ def barrier_commands(
     # no command within the wheels moves a steered point faster than this: a condition that
     # holds for every such velocity can never bind, and is left out of the polygon
     fastest = wheel_speed * max(1.0, offset / half_base)
-    cap = n + 8
-    A = np.empty((cap, 2))
-    b = np.empty(cap)
-    pair = np.empty(cap, np.bool_)
+    rows_most = n + 16  # the wheels' 4, the speed's 8, the obstacles' 1, the others' n - 1
+    A = np.empty((rows_most, 2))
+    b = np.empty(rows_most)
+    pair = np.empty(rows_most, np.bool_)
     solved = np.zeros(n, np.bool_)
     qsx = np.zeros(n)
     qsy = np.zeros(n)
@@ -210,6 +217,14 @@ def barrier_commands(
                 A[m, 0] = sv * mv0 + sw * half_base * mw0
                 A[m, 1] = sv * mv1 + sw * half_base * mw1
                 b[m] = wheel_speed
+                pair[m] = False
+                m += 1
+        speed = max(math.sqrt(q0x * q0x + q0y * q0y), bent_speed)
+        if speed < fastest:
+            for k in range(8):
+                A[m, 0] = math.cos(k * math.pi / 4)
+                A[m, 1] = math.sin(k * math.pi / 4)
+                b[m] = speed
                 pair[m] = False
                 m += 1
         for gy in range(max(cy[i] - 1, 0), min(cy[i] + 2, rows)):
@@ -268,10 +283,15 @@ def barrier_commands(
         qx, qy, ok = nearest_in_polygon(A, b, m, q0x, q0y)
         if not ok:
             relaxed[i] = True
-            for k in range(m):
-                if pair[k] and b[k] < 0.0:
-                    b[k] = 0.0
-            qx, qy, ok = nearest_in_polygon(A, b, m, q0x, q0y)
+            # too close already: pushed apart no faster than the cap (faster, its motors' lag
+            # may carry it into another), and where even that cannot be, come no closer
+            for slowest in (speed, 0.0):
+                for k in range(m):
+                    if pair[k]:
+                        b[k] = max(b[k], -slowest * math.sqrt(A[k, 0] ** 2 + A[k, 1] ** 2))
+                qx, qy, ok = nearest_in_polygon(A, b, m, q0x, q0y)
+                if ok:
+                    break
             if not ok:
                 qx, qy = 0.0, 0.0
         qsx[i] = qx

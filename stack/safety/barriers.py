@@ -93,6 +93,11 @@ class BarrierSettings(PluginSettings):
     """How far a robot standing at its goal steps aside, at ``deadlock_speed_m_s``, for a
     stuck robot beside it, away from it [m]: about a goal's tolerance, so that it stays at
     its goal (0: never; the crowd circles at once)."""
+    bent_speed_m_s: Annotated[float, Field(gt=0, le=1)] = 0.06
+    """A bent command moves a robot's steered point no faster than the controller's wish, or
+    than this where the wish is slower [m/s]. The nearest safe command can lie far out on an
+    edge of the safe set: a robot asked to creep, pushed back and forth by a crowd, was sent
+    at 0.18 m/s, and its motors' lag then carried it past its margin for the delay."""
 
 
 class BarrierFilter(SafetyFilter):
@@ -225,6 +230,7 @@ class BarrierFilter(SafetyFilter):
             self._clearance,
             self._resolution,
             self.radius,
+            s.bent_speed_m_s,
         )
         barrier_commands(*arguments, self._q, True, self._v, self._w, self._relaxed)
         if self._relaxed.any():

@@ -314,3 +314,27 @@ def test_robots_at_their_goals_step_aside_for_a_neighbour_they_keep_from_its_own
             assert aside.max() < 0.012 and aside.min() >= 0.0  # still within reach of their goals
     assert home[0.0] is None, "without stepping aside robot 4 never gets home"
     assert home[0.01] is not None and home[0.01] < 10.0, home
+
+
+def test_a_bent_command_is_no_faster_than_the_wish_or_the_bent_speed():
+    """The nearest safe point to a wish may lie far out on an edge of the safe set: in the
+    swap's crowd, robots asked for 3 cm/s are sent up to five times that without the cap.
+    With it, no steered point goes faster than its wish or ``bent_speed_m_s``, whichever is
+    more (within the octagon round that circle: 8 % past it at most)."""
+    ratio = {}
+    for bent_speed in (1.0, 0.06):
+        config = build_config("four_robots", safety={"barriers": {"bent_speed_m_s": bent_speed}})
+        safety = build_safety_filter(config, list(range(1, 17)), "barriers")
+        poses, goals = swap_circle(16, 0.3)
+        ratio[bent_speed] = 0.0
+        for k in range(int(40.0 / STEP_S)):
+            wished_v, wished_w = go_to(poses, goals, 0.03)
+            v, w, _ = safety(poses, wished_v, wished_w, np.ones(16, bool), k * STEP_S)
+            wished = np.hypot(*safety._steered(poses, *safety._within_wheels(wished_v, wished_w)).T)
+            sent = np.hypot(*safety._steered(poses, v, w).T)
+            ratio[bent_speed] = max(ratio[bent_speed], float((sent / np.maximum(wished, 0.06)).max()))
+            poses[:, 0] += v * np.cos(poses[:, 2]) * STEP_S
+            poses[:, 1] += v * np.sin(poses[:, 2]) * STEP_S
+            poses[:, 2] += w * STEP_S
+    assert ratio[1.0] > 2.0, ratio  # uncapped, the crowd flings robots about
+    assert ratio[0.06] <= 1 / math.cos(math.pi / 8) + 1e-9, ratio
