@@ -7,7 +7,8 @@ environment step does (``TwinWorld.step(substeps)``: pymunk and the wheels' driv
 substep, no observation, no reward, no safety filter), timed just before each run of the
 environment; an environment's share is its steps per second over that one's, the median of
 five such pairs. Bare ``pymunk.Space.step`` alone (no drive, the same bodies, 4 substeps)
-is printed too, with the environment's rate over it.
+is printed too, with the environment's rate over it. The vectorised Navigate's figures are
+per sub-environment: its physics steps every table at once.
 """
 
 from __future__ import annotations
@@ -25,6 +26,7 @@ from common import report  # noqa: E402
 from envs import multi_navigate_v0  # noqa: E402
 from envs.expert import success_rate  # noqa: E402
 from envs.navigate import NavigateEnv  # noqa: E402
+from envs.navigate_vector import NavigateVectorEnv  # noqa: E402
 
 
 def steps_per_second(env, steps: int) -> float:
@@ -51,6 +53,17 @@ def physics_steps_per_second(world, substeps: int, steps: int = 2000) -> tuple[f
     for _ in range(steps * substeps):
         world.space.step(world.step_s)
     return twin, steps / (time.perf_counter() - started)
+
+
+def vector_steps_per_second(env, steps: int) -> float:
+    """Sub-environment steps per second: ``steps`` calls of random actions for every one."""
+    rng = np.random.default_rng(0)
+    actions = rng.uniform(-1, 1, (steps, env.num_envs, 2)).astype(np.float32)
+    env.reset(seed=0)
+    started = time.perf_counter()
+    for action in actions:
+        env.step(action)
+    return steps * env.num_envs / (time.perf_counter() - started)
 
 
 def multi_steps_per_second(env, steps: int) -> float:
@@ -97,6 +110,22 @@ def main() -> None:
                 label,
                 f"{rate:,.0f} steps/s = {share:.2f} of its physics ({physics:,.0f}; bare pymunk "
                 f"{bare:,.0f}: {rate / bare:.2f})",
+            )
+        )
+    for num_envs, steps in ((16, 400), (64, 150), (256, 40)):
+        physics_env = NavigateVectorEnv(num_envs)
+        physics_env.reset(seed=0)
+        env = NavigateVectorEnv(num_envs)
+        rate, physics, bare, share = paired(
+            physics_env.world,
+            physics_env.navigate.substeps,
+            lambda env=env, steps=steps: vector_steps_per_second(env, steps),
+        )
+        rows.append(
+            (
+                f"Navigate, vectorised: {num_envs} on one twin (per sub-environment)",
+                f"{rate:,.0f} steps/s = {share / num_envs:.2f} of its physics ({physics * num_envs:,.0f}; "
+                f"bare pymunk {bare * num_envs:,.0f}: {rate / (bare * num_envs):.2f})",
             )
         )
     for agents, scenario, steps in (

@@ -13,9 +13,13 @@ from gymnasium.envs.registration import register, registry
 ENV_ID = "microbot_arena/Navigate-v0"
 
 if ENV_ID not in registry:
-    register(id=ENV_ID, entry_point="envs.navigate:NavigateEnv")
+    register(
+        id=ENV_ID,
+        entry_point="envs.navigate:NavigateEnv",
+        vector_entry_point="envs.navigate_vector:NavigateVectorEnv",
+    )
 
-__all__ = ["ENV_ID", "NavigateEnv"]
+__all__ = ["ENV_ID", "NavigateEnv", "NavigateVectorEnv"]
 
 
 def __getattr__(name: str) -> Any:
@@ -23,4 +27,8 @@ def __getattr__(name: str) -> Any:
         from envs.navigate import NavigateEnv
 
         return NavigateEnv
+    if name == "NavigateVectorEnv":
+        from envs.navigate_vector import NavigateVectorEnv
+
+        return NavigateVectorEnv
     raise AttributeError(f"module 'envs' has no attribute {name!r}")

@@ -118,7 +118,7 @@ class NavigateEnv(gym.Env):
         else:
             w, h = camera_size
             self.observation_space = spaces.Box(0, 255, (h, w, 3), np.uint8)
-        self._ray_angles = np.linspace(0.0, 2 * np.pi, n_rays, endpoint=False)
+        self.ray_angles = np.linspace(0.0, 2 * np.pi, n_rays, endpoint=False)
         self._ray_buffer = np.empty(n_rays)
         self._world: TwinWorld | None = None
         self._camera: SyntheticCamera | None = None
@@ -137,7 +137,18 @@ class NavigateEnv(gym.Env):
             raise ValueError(f"Navigate: scenario {scenario!r} has no robot with a goal")
         return config
 
-    def _episode_config(self, rng: np.random.Generator, options: dict[str, Any]) -> ArenaConfig:
+    def options(self, options: dict[str, Any] | None) -> dict[str, Any]:
+        """The constructor's episode options, overridden by ``options`` (reset's)."""
+        merged = dict(self._options)
+        for key, value in (options or {}).items():
+            if key not in merged:
+                raise ValueError(f"Navigate.reset: unknown option {key!r}; known: {sorted(merged)}")
+            merged[key] = value
+        return merged
+
+    def episode_config(self, rng: np.random.Generator, options: dict[str, Any]) -> ArenaConfig:
+        """An episode's config: its obstacles, and its robot's start and goal, drawn from
+        ``rng`` as ``options`` (the constructor's, overridden by reset's) ask."""
         base = (
             self._load(options["scenario"])
             if options["scenario"] != self._options["scenario"]
@@ -166,22 +177,10 @@ class NavigateEnv(gym.Env):
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
         super().reset(seed=seed)
-        merged = dict(self._options)
-        for key, value in (options or {}).items():
-            if key not in merged:
-                raise ValueError(f"Navigate.reset: unknown option {key!r}; known: {sorted(merged)}")
-            merged[key] = value
-        self.config = self._episode_config(self.np_random, merged)
+        self.config = self.episode_config(self.np_random, self.options(options))
         self._world = TwinWorld(self.config, rng=self.np_random)
         self.goal = np.array(self.config.scenario.robots[0].goal_xy_m)
-        outlines = [obstacle_outline(o) for o in self.config.scenario.obstacles]
-        self.map: OccupancyMap = build_map(
-            outlines,
-            width_m=self.config.table.width_m,
-            height_m=self.config.table.height_m,
-            resolution_m=0.004,
-            guard_m=0.0,
-        )
+        self.map: OccupancyMap = ray_map(self.config)
         self._camera = self._eye = None
         self.t_s = 0.0
         self._contacts = 0
@@ -212,12 +211,9 @@ class NavigateEnv(gym.Env):
         distance = math.hypot(poses[0, 0] - self.goal[0], poses[0, 1] - self.goal[1])
         new_contacts = len(world.contacts) - self._contacts
         self._contacts = len(world.contacts)
-        dt = self.substeps * world.step_s
-        reward = 10.0 * (self._distance - distance) - dt - 5.0 * new_contacts
-        self._distance = distance
         reached = distance <= self.goal_tolerance_m
-        if reached:
-            reward += 10.0
+        reward = step_reward(self._distance - distance, self.substeps * world.step_s, new_contacts, reached)
+        self._distance = distance
         terminated = reached or (self.end_on_contact and new_contacts > 0)
         truncated = not terminated and self.t_s >= self.time_limit_s - 1e-9
         info = self._info(reached)
@@ -256,7 +252,7 @@ class NavigateEnv(gym.Env):
 
     def ranges(self, point: np.ndarray, heading: float) -> np.ndarray:
         """Distances [m] along the rays to the nearest obstacle or edge, capped at max_range_m."""
-        return cast_rays(self.map, point, heading, self._ray_angles, self.max_range_m, self._ray_buffer)
+        return cast_rays(self.map, point, heading, self.ray_angles, self.max_range_m, self._ray_buffer)
 
     def _frame(self) -> np.ndarray:
         if self._camera is None:
@@ -275,6 +271,26 @@ class NavigateEnv(gym.Env):
         if self.render_mode == "rgb_array":
             return self._frame()
         return None
+
+
+def ray_map(config: ArenaConfig) -> OccupancyMap:
+    """The map the range readings are cast on: the episode's obstacles, 4 mm cells."""
+    outlines = [obstacle_outline(o) for o in config.scenario.obstacles]
+    return build_map(
+        outlines,
+        width_m=config.table.width_m,
+        height_m=config.table.height_m,
+        resolution_m=0.004,
+        guard_m=0.0,
+    )
+
+
+def step_reward(
+    progress_m: float | np.ndarray, dt_s: float, new_contacts: int | np.ndarray, reached: bool | np.ndarray
+) -> float | np.ndarray:
+    """A step's reward (floats for one environment, arrays for many): 10 x the progress
+    towards the goal [m], less the seconds spent and 5 a new contact, and 10 on reaching it."""
+    return 10.0 * progress_m - dt_s - 5.0 * new_contacts + 10.0 * reached
 
 
 def random_obstacles(

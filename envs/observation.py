@@ -45,13 +45,18 @@ def state_observations(
     max_speed_m_s: float,
     max_turn_rad_s: float,
     diagonal_m: float,
-    time_left_fraction: float,
+    time_left_fraction: float | np.ndarray,
     max_range_m: float,
 ) -> np.ndarray:
     """Per robot of (N, 3) poses and velocities, (N, 2) goals and (N, R) ranges: [goal distance
     / diagonal, sin and cos of the goal's bearing, v, w, time left (-1..1), ranges / max
-    range], (N, 6 + R) float32 in [-1, 1]."""
+    range], (N, 6 + R) float32 in [-1, 1]. ``time_left_fraction``: one for all, or (N,)."""
     out = np.empty((len(poses), 6 + ranges_m.shape[1]), np.float32)
+    time_left = (
+        np.full(len(poses), time_left_fraction)
+        if np.ndim(time_left_fraction) == 0
+        else np.ascontiguousarray(time_left_fraction, dtype=np.float64)
+    )
     return _observe(
         np.ascontiguousarray(poses, dtype=np.float64),
         np.ascontiguousarray(velocities, dtype=np.float64),
@@ -60,13 +65,13 @@ def state_observations(
         max_speed_m_s,
         max_turn_rad_s,
         diagonal_m,
-        time_left_fraction,
+        time_left,
         max_range_m,
         out,
     )
 
 
-@entry("f4[:, ::1](f8[:, ::1], f8[:, ::1], f8[:, ::1], f8[:, ::1], f8, f8, f8, f8, f8, f4[:, ::1])")
+@entry("f4[:, ::1](f8[:, ::1], f8[:, ::1], f8[:, ::1], f8[:, ::1], f8, f8, f8, f8[::1], f8, f4[:, ::1])")
 def _observe(poses, velocities, goals, ranges, max_speed, max_turn, diagonal, time_left, max_range, out):
     for i in range(poses.shape[0]):
         heading = poses[i, 2]
@@ -78,7 +83,7 @@ def _observe(poses, velocities, goals, ranges, max_speed, max_turn, diagonal, ti
         out[i, 2] = math.cos(bearing)
         out[i, 3] = min(max(v / max_speed, -1.0), 1.0)
         out[i, 4] = min(max(velocities[i, 2] / max_turn, -1.0), 1.0)
-        out[i, 5] = max(time_left, 0.0) * 2 - 1
+        out[i, 5] = max(time_left[i], 0.0) * 2 - 1
         for k in range(ranges.shape[1]):
             out[i, 6 + k] = ranges[i, k] / max_range
     return out

@@ -56,6 +56,10 @@ class ContactLog:
     def label(self, shape: pymunk.Shape, part: ContactPart) -> None:
         self._parts[shape] = part
 
+    def forget(self, shape: pymunk.Shape) -> None:
+        """A shape left the space: its label goes (its contacts stay in the log)."""
+        del self._parts[shape]
+
     def begin(self, arbiter: pymunk.Arbiter, space: pymunk.Space, data: Any) -> None:
         a, b = arbiter.shapes
         part_a, part_b = self._parts[a], self._parts[b]

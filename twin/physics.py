@@ -44,7 +44,7 @@ _ANGVEL = _LAYOUT[pb.BodyFields.ANGULAR_VELOCITY][0]
 _STRIDE = _LAYOUT.float_stride
 assert _VEL + 2 == _ANGVEL, "velocity and angular velocity must be adjacent in pymunk's batch layout"
 _STATE = _FIELDS | pb.BodyFields.POSITION
-"""What :meth:`TwinWorld._state` reads of every body at once."""
+"""What :meth:`TwinWorld.state` reads of every body at once."""
 _STATE_LAYOUT = pb.get_body_layout(_STATE)
 _STATE_STRIDE = _STATE_LAYOUT.float_stride
 _POSITION = _STATE_LAYOUT[pb.BodyFields.POSITION][0]
@@ -92,6 +92,8 @@ class TwinWorld:
         self.space.collision_slop = config.physics.collision_slop_m
         self.contacts = ContactLog(clock=lambda: self.time_s)
         self._build_walls()
+        self._obstacle_shapes: list[list[pymunk.Shape]] = []
+        """Each obstacle's shapes, in the scenario's order."""
         self._build_obstacles()
         self._bodies: list[pymunk.Body] = []
         self._controls: list[pymunk.Body] = []
@@ -123,7 +125,7 @@ class TwinWorld:
         self._state_buffer = pb.Buffer()
         self._robot_rows, self._control_rows = self._batch_rows()
         self._state_read: np.ndarray | None = None
-        """This physics step's state (:meth:`_state`), read once however often it is asked for."""
+        """This physics step's state (:meth:`state`), read once however often it is asked for."""
         r, base = self.drive.wheel_radius_m, self.drive.wheel_base_m
         half_step = self.step_s / 2
         grip = 1.0 - config.robot.wheel_slip
@@ -166,7 +168,7 @@ class TwinWorld:
         )
         self._add_obstacle(len(scenario.obstacles), obstacle)
 
-    def _add_obstacle(self, index: int, obstacle: Obstacle) -> None:
+    def _add_obstacle(self, index: int, obstacle: Obstacle, replacing: bool = False) -> None:
         static = self.space.static_body
         if isinstance(obstacle, CircleObstacle):
             shapes: list[pymunk.Shape] = [pymunk.Circle(static, obstacle.radius_m, obstacle.center_m)]
@@ -179,6 +181,10 @@ class TwinWorld:
             shape.friction = 0.3
             self.contacts.label(shape, ContactPart("obstacle", index))
             self.space.add(shape)
+        if replacing:
+            self._obstacle_shapes[index] = shapes
+        else:
+            self._obstacle_shapes.append(shapes)
 
     def _add_robot(self, placement: RobotPlacement) -> None:
         robot = self.config.robot
@@ -246,6 +252,33 @@ class TwinWorld:
         self.space.reindex_shapes_for_body(body)
         self._state_read = None
 
+    def place(self, robot_id: int, x_m: float, y_m: float, heading_rad: float) -> None:
+        """Put a robot down at rest at a pose, its wheels and their setpoints at zero (a new
+        episode on its part of the table)."""
+        i = self.index(robot_id)
+        body = self._bodies[i]
+        body.position = (x_m, y_m)
+        body.angle = heading_rad
+        body.velocity = (0.0, 0.0)
+        body.angular_velocity = 0.0
+        self.space.reindex_shapes_for_body(body)
+        self.wheel_rpm[i] = 0.0
+        self.wheel_target_rpm[i] = 0.0
+        self._state_read = None
+
+    def replace_obstacle(self, index: int, obstacle: Obstacle) -> None:
+        """Put another obstacle where obstacle ``index`` of the scenario was."""
+        scenario = self.config.scenario
+        obstacles = [*scenario.obstacles]
+        obstacles[index] = obstacle
+        self.config = self.config.model_copy(
+            update={"scenario": scenario.model_copy(update={"obstacles": obstacles})}
+        )
+        for shape in self._obstacle_shapes[index]:
+            self.space.remove(shape)
+            self.contacts.forget(shape)
+        self._add_obstacle(index, obstacle, replacing=True)
+
     def command_wheels(self, robot_id: int, left_rpm: float, right_rpm: float) -> None:
         """A wheel command reached robot ``robot_id``: new setpoint, watchdog fed, as
         :meth:`command_fleet` sets them (in plain floats: the radio delivers a frame at a
@@ -290,10 +323,10 @@ class TwinWorld:
             self.motor_scale[i] = 1.0 - fraction
             self.battery.sag[i] = fraction
 
-    def _state(self) -> np.ndarray:
+    def state(self) -> np.ndarray:
         """(N, 6): every robot's x, y, heading (wrapped to (-pi, pi]), vx, vy, angular rate,
         in one read a physics step (poses and velocities, asked for one after the other,
-        share it)."""
+        share it). The twin's own array until the next step: read it, do not change it."""
         if self._state_read is None:
             buffer = self._state_buffer
             buffer.clear()
@@ -305,11 +338,11 @@ class TwinWorld:
 
     def poses(self) -> np.ndarray:
         """Ground-truth poses, (N, 3) of x [m], y [m], heading [rad] wrapped to (-pi, pi]."""
-        return self._state()[:, :3].copy()
+        return self.state()[:, :3].copy()
 
     def velocities(self) -> np.ndarray:
         """Ground-truth velocities, (N, 3) of vx, vy [m/s] and angular rate [rad/s]."""
-        return self._state()[:, 3:].copy()
+        return self.state()[:, 3:].copy()
 
     def step(self, n: int = 1) -> None:
         """Advance the physics by ``n`` fixed steps."""
