@@ -103,6 +103,17 @@ def nearest_in_polygon(A, b, m, q0x, q0y):
     return bx, by, best < math.inf
 
 
+@inner
+def _nearest_within_speed(A, b, m, capped, q0x, q0y):
+    """The nearest point to the wish of rows ``:capped``, the conditions ``:m`` and the speed's
+    octagon after them: the nearest of the conditions alone where it lies within the octagon
+    (the octagon only cuts away points farther from the wish)."""
+    qx, qy, ok = nearest_in_polygon(A, b, m, q0x, q0y)
+    if ok and capped > m and not _feasible(A[m:capped], b[m:capped], capped - m, qx, qy):
+        qx, qy, ok = nearest_in_polygon(A, b, capped, q0x, q0y)
+    return qx, qy, ok
+
+
 @entry("UniTuple(f8, 3)(f4[:, ::1], f8, f8, f8)")
 def clearance_and_gradient(grid, res, x, y):
     """The map's clearance at (x, y), bilinear between cell centres, and its gradient."""
@@ -219,14 +230,6 @@ def barrier_commands(
                 b[m] = wheel_speed
                 pair[m] = False
                 m += 1
-        speed = max(math.sqrt(q0x * q0x + q0y * q0y), bent_speed)
-        if speed < fastest:
-            for k in range(8):
-                A[m, 0] = math.cos(k * math.pi / 4)
-                A[m, 1] = math.sin(k * math.pi / 4)
-                b[m] = speed
-                pair[m] = False
-                m += 1
         for gy in range(max(cy[i] - 1, 0), min(cy[i] + 2, rows)):
             for gx in range(max(cx[i] - 1, 0), min(cx[i] + 2, columns)):
                 cell = gy * columns + gx
@@ -280,7 +283,18 @@ def barrier_commands(
             qsx[i] = q0x
             qsy[i] = q0y
             continue
-        qx, qy, ok = nearest_in_polygon(A, b, m, q0x, q0y)
+        # the speed's octagon last, after the conditions: where the nearest point without it
+        # lies within it, that point is the answer, and the larger polygon is never solved
+        speed = max(math.sqrt(q0x * q0x + q0y * q0y), bent_speed)
+        capped = m
+        if speed < fastest:
+            for k in range(8):
+                A[capped, 0] = math.cos(k * math.pi / 4)
+                A[capped, 1] = math.sin(k * math.pi / 4)
+                b[capped] = speed
+                pair[capped] = False
+                capped += 1
+        qx, qy, ok = _nearest_within_speed(A, b, m, capped, q0x, q0y)
         if not ok:
             relaxed[i] = True
             # too close already: pushed apart no faster than the cap (faster, its motors' lag
@@ -289,7 +303,7 @@ def barrier_commands(
                 for k in range(m):
                     if pair[k]:
                         b[k] = max(b[k], -slowest * math.sqrt(A[k, 0] ** 2 + A[k, 1] ** 2))
-                qx, qy, ok = nearest_in_polygon(A, b, m, q0x, q0y)
+                qx, qy, ok = _nearest_within_speed(A, b, m, capped, q0x, q0y)
                 if ok:
                     break
             if not ok:
