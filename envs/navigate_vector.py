@@ -71,7 +71,6 @@ class NavigateVectorEnv(VectorEnv):
         self._world: TwinWorld | None = None
         self._clearances = np.zeros((num_envs, 1, 1), np.float32)
         self._resolution_m = 0.0
-        self._maps = np.arange(num_envs)
         self._ranges = np.empty((num_envs, self.navigate.n_rays))
         self._goals = np.zeros((num_envs, 2))
         self._distance = np.zeros(num_envs)
@@ -192,7 +191,7 @@ class NavigateVectorEnv(VectorEnv):
         restarted = self._ended
         left[restarted] = right[restarted] = 0.0
         v, w = drive.body_velocity(left, right)
-        t = (world.steps - self._first_step) * world.step_s
+        t = self._times()
         for i in range(self.num_envs):
             if restarted[i]:
                 self._restart(i)
@@ -241,7 +240,6 @@ class NavigateVectorEnv(VectorEnv):
             self._clearances,
             self._resolution_m,
             self._poses,
-            self._maps,
             navigate.ray_angles,
             navigate.max_range_m,
             self._ranges,

@@ -158,7 +158,7 @@ class TwinWorld:
 
     def _build_obstacles(self) -> None:
         for index, obstacle in enumerate(self.config.scenario.obstacles):
-            self._add_obstacle(index, obstacle)
+            self._obstacle_shapes.append(self._add_obstacle(index, obstacle))
 
     def add_obstacle(self, obstacle: Obstacle) -> None:
         """Put one more obstacle on the table (an operator lays it down while the twin runs)."""
@@ -166,9 +166,10 @@ class TwinWorld:
         self.config = self.config.model_copy(
             update={"scenario": scenario.model_copy(update={"obstacles": [*scenario.obstacles, obstacle]})}
         )
-        self._add_obstacle(len(scenario.obstacles), obstacle)
+        self._obstacle_shapes.append(self._add_obstacle(len(scenario.obstacles), obstacle))
 
-    def _add_obstacle(self, index: int, obstacle: Obstacle, replacing: bool = False) -> None:
+    def _add_obstacle(self, index: int, obstacle: Obstacle) -> list[pymunk.Shape]:
+        """Obstacle ``index``'s shapes, added to the space."""
         static = self.space.static_body
         if isinstance(obstacle, CircleObstacle):
             shapes: list[pymunk.Shape] = [pymunk.Circle(static, obstacle.radius_m, obstacle.center_m)]
@@ -181,10 +182,7 @@ class TwinWorld:
             shape.friction = 0.3
             self.contacts.label(shape, ContactPart("obstacle", index))
             self.space.add(shape)
-        if replacing:
-            self._obstacle_shapes[index] = shapes
-        else:
-            self._obstacle_shapes.append(shapes)
+        return shapes
 
     def _add_robot(self, placement: RobotPlacement) -> None:
         robot = self.config.robot
@@ -246,24 +244,22 @@ class TwinWorld:
         body is put there, at rest, and the physics goes on from there."""
         body = self._bodies[self.index(robot_id)]
         x, y = body.position
-        body.position = (x + dx_m, y + dy_m)
-        body.velocity = (0.0, 0.0)
-        body.angular_velocity = 0.0
-        self.space.reindex_shapes_for_body(body)
-        self._state_read = None
+        self._put_down(body, x + dx_m, y + dy_m, body.angle)
 
     def place(self, robot_id: int, x_m: float, y_m: float, heading_rad: float) -> None:
         """Put a robot down at rest at a pose, its wheels and their setpoints at zero (a new
         episode on its part of the table)."""
         i = self.index(robot_id)
-        body = self._bodies[i]
+        self._put_down(self._bodies[i], x_m, y_m, heading_rad)
+        self.wheel_rpm[i] = 0.0
+        self.wheel_target_rpm[i] = 0.0
+
+    def _put_down(self, body: pymunk.Body, x_m: float, y_m: float, heading_rad: float) -> None:
         body.position = (x_m, y_m)
         body.angle = heading_rad
         body.velocity = (0.0, 0.0)
         body.angular_velocity = 0.0
         self.space.reindex_shapes_for_body(body)
-        self.wheel_rpm[i] = 0.0
-        self.wheel_target_rpm[i] = 0.0
         self._state_read = None
 
     def replace_obstacle(self, index: int, obstacle: Obstacle) -> None:
@@ -277,7 +273,7 @@ class TwinWorld:
         for shape in self._obstacle_shapes[index]:
             self.space.remove(shape)
             self.contacts.forget(shape)
-        self._add_obstacle(index, obstacle, replacing=True)
+        self._obstacle_shapes[index] = self._add_obstacle(index, obstacle)
 
     def command_wheels(self, robot_id: int, left_rpm: float, right_rpm: float) -> None:
         """A wheel command reached robot ``robot_id``: new setpoint, watchdog fed, as

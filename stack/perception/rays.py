@@ -33,10 +33,10 @@ def _cast(x, y, heading, angles, clearance, res, max_range, out):
     return out
 
 
-@entry("f8[:, ::1](f8[:, ::1], i8[::1], f8[::1], f4[:, :, ::1], f8, f8, f8[:, ::1])")
-def _cast_each(poses, maps, angles, clearances, res, max_range, out):
+@entry("f8[:, ::1](f8[:, ::1], f8[::1], f4[:, :, ::1], f8, f8, f8[:, ::1])")
+def _cast_each(poses, angles, clearances, res, max_range, out):
     for i in range(poses.shape[0]):
-        _cast(poses[i, 0], poses[i, 1], poses[i, 2], angles, clearances[maps[i]], res, max_range, out[i])
+        _cast(poses[i, 0], poses[i, 1], poses[i, 2], angles, clearances[i], res, max_range, out[i])
     return out
 
 
@@ -90,16 +90,14 @@ def cast_rays_on_maps(
     clearances_m: np.ndarray,
     resolution_m: float,
     poses: np.ndarray,
-    maps: np.ndarray,
     angles_rad: np.ndarray,
     max_range_m: float,
     out: np.ndarray,
 ) -> np.ndarray:
-    """(N, R) range readings as :func:`cast_rays` reads them, robot i of (N, 3) poses on map
-    ``maps[i]`` of (M, H, W) clearances (maps of one size and resolution), into ``out``."""
+    """(N, R) range readings as :func:`cast_rays` reads them, robot i of (N, 3) poses on map i
+    of (N, H, W) clearances (maps of one size and resolution), into ``out``."""
     return _cast_each(
         np.ascontiguousarray(poses, dtype=np.float64),
-        np.ascontiguousarray(maps, dtype=np.int64),
         np.ascontiguousarray(angles_rad, dtype=np.float64),
         clearances_m,
         float(resolution_m),
