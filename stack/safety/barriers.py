@@ -31,7 +31,10 @@ made safe without knowing the rules. What it adds around the kernel:
   goals stand beside the stuck ones, they first step ``give_way_m`` aside (a robot
   that stopped within its goal's tolerance of its goal, on the side of a neighbour's,
   can keep that neighbour out for good: nothing pushes it); if the crowd is stuck
-  still, it circles next time;
+  still, it circles next time. A crowd stuck again soon after (``half_turn_after``
+  deadlocks running: a short turn brought it back to where it jams, as where one robot
+  stands on another's goal and wants to go past it) turns half round instead, each
+  robot to its mirror point through the centre, however long that takes;
 - a step on which a robot is cornered falls back to every robot keeping half of
   each condition (:mod:`stack.safety.barrier_kernel`), and is counted; a robot
   already too close is held to "come no closer", also counted.
@@ -93,6 +96,15 @@ class BarrierSettings(PluginSettings):
     """How far a robot standing at its goal steps aside, at ``deadlock_speed_m_s``, for a
     stuck robot beside it, away from it [m]: about a goal's tolerance, so that it stays at
     its goal (0: never; the crowd circles at once)."""
+    half_turn_after: Annotated[int, Field(ge=0)] = 2
+    """A crowd one of whose robots is deadlocked for the this-many-th time running (each
+    within ``deadlock_memory_s`` of the last) circles for at least a half turn: each robot
+    to its mirror point through the crowd's centre, where two robots meeting head on want to
+    go (0: never). A pair turned less than that, a quarter in ``deadlock_circle_s``, drives
+    back into its jam, again and again for minutes, where one robot stands on the other's
+    goal and the other wants to go past it."""
+    deadlock_memory_s: Annotated[float, Field(gt=0)] = 20.0
+    """Deadlocks of a robot this close after each other count as running [s]."""
     bent_speed_m_s: Annotated[float, Field(gt=0, le=1)] = 0.06
     """A bent command moves a robot's steered point no faster than the controller's wish, or
     than this where the wish is slower [m/s]. The nearest safe command can lie far out on an
@@ -158,6 +170,11 @@ class BarrierFilter(SafetyFilter):
         self._helped = np.zeros(n, bool)
         """A stuck robot whose neighbours at their goals stepped aside for it last time: if
         it is stuck again, it circles."""
+        self._strikes = np.zeros(n, np.int64)
+        """Deadlocks running (each within ``deadlock_memory_s`` of the last) of each robot."""
+        self._struck_s = np.full(n, -math.inf)
+        self.half_turns = 0
+        """Deadlocks broken by a half turn (of ``deadlocks``)."""
         self.relaxed_steps = 0
         """Robot-steps whose conditions could not all hold and were relaxed."""
         self.deadlocks = 0
@@ -190,6 +207,7 @@ class BarrierFilter(SafetyFilter):
         return {
             **super().counts(),
             "deadlocks_broken": self.deadlocks,
+            "deadlocks_by_half_turns": self.half_turns,
             "cornered_steps": self.fallbacks,
             "relaxed_robot_steps": self.relaxed_steps,
         }
@@ -338,6 +356,14 @@ class BarrierFilter(SafetyFilter):
         self.deadlocks += 1
         return True
 
+    def _strike(self, crowd: np.ndarray, t_s: float) -> int:
+        """Count the deadlock against each robot of ``crowd``; the most deadlocks running (each
+        within ``deadlock_memory_s`` of the last) of any of them."""
+        running = t_s - self._struck_s[crowd] <= self.settings.deadlock_memory_s
+        self._strikes[crowd] = np.where(running, self._strikes[crowd] + 1, 1)
+        self._struck_s[crowd] = t_s
+        return int(self._strikes[crowd].max())
+
     def _slide(self, points: np.ndarray, wished: np.ndarray, alone: np.ndarray, t_s: float) -> None:
         """Robots held alone, by an obstacle, turn about the obstacle's nearest point, tick by
         tick (as a crowd turns about its centre: their distance to it stays as it is, so its
@@ -414,6 +440,7 @@ class BarrierFilter(SafetyFilter):
             crowd = grown
         if self._step_aside(points, crowd, t_s):
             return
+        strikes = self._strike(crowd, t_s)
         around = crowd | near[crowd].any(axis=0)
         if around.sum() < 2:
             self._slide(points, wished, np.flatnonzero(crowd), t_s)
@@ -423,8 +450,14 @@ class BarrierFilter(SafetyFilter):
         centre = points[around].mean(axis=0)
         arm = np.hypot(*(points[crowd] - centre).T)
         self._centre[crowd] = centre
-        self._omega[crowd] = self.settings.deadlock_speed_m_s / max(float(arm.max()), self.distance / 2)
+        s = self.settings
+        omega = s.deadlock_speed_m_s / max(float(arm.max()), self.distance / 2)
+        circle_s = s.deadlock_circle_s
+        if 0 < s.half_turn_after <= strikes and math.pi / omega > circle_s:
+            circle_s = math.pi / omega
+            self.half_turns += 1
+        self._omega[crowd] = omega
         self._sliding[crowd] = False
-        self._circling_until[crowd] = t_s + self.settings.deadlock_circle_s
+        self._circling_until[crowd] = t_s + circle_s
         self._stalled_since[crowd] = math.nan
         self.deadlocks += 1
