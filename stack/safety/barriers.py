@@ -34,7 +34,8 @@ made safe without knowing the rules. What it adds around the kernel:
   still, it circles next time. A crowd stuck again soon after (``half_turn_after``
   deadlocks running: a short turn brought it back to where it jams, as where one robot
   stands on another's goal and wants to go past it) turns half round instead, each
-  robot to its mirror point through the centre, however long that takes;
+  robot to its mirror point through the centre, however long that takes (a lone robot
+  turning about those in its way keeps to the quarter);
 - a step on which a robot is cornered falls back to every robot keeping half of
   each condition (:mod:`stack.safety.barrier_kernel`), and is counted; a robot
   already too close is held to "come no closer", also counted.
@@ -98,11 +99,11 @@ class BarrierSettings(PluginSettings):
     its goal (0: never; the crowd circles at once)."""
     half_turn_after: Annotated[int, Field(ge=0)] = 2
     """A crowd one of whose robots is deadlocked for the this-many-th time running (each
-    within ``deadlock_memory_s`` of the last) circles for at least a half turn: each robot
-    to its mirror point through the crowd's centre, where two robots meeting head on want to
-    go (0: never). A pair turned less than that, a quarter in ``deadlock_circle_s``, drives
-    back into its jam, again and again for minutes, where one robot stands on the other's
-    goal and the other wants to go past it."""
+    within ``deadlock_memory_s`` of the last) circles for at least a half turn, if two or
+    more are stuck: each robot to its mirror point through the crowd's centre, where two
+    robots meeting head on want to go (0: never). A pair turned less than that (a quarter
+    in ``deadlock_circle_s``) drove back into its jam, again and again for minutes, where
+    one robot stood on the other's goal and the other wanted to go past it."""
     deadlock_memory_s: Annotated[float, Field(gt=0)] = 20.0
     """Deadlocks of a robot this close after each other count as running [s]."""
     bent_speed_m_s: Annotated[float, Field(gt=0, le=1)] = 0.06
@@ -453,7 +454,9 @@ class BarrierFilter(SafetyFilter):
         s = self.settings
         omega = s.deadlock_speed_m_s / max(float(arm.max()), self.distance / 2)
         circle_s = s.deadlock_circle_s
-        if 0 < s.half_turn_after <= strikes and math.pi / omega > circle_s:
+        # only robots stuck together swap so: a lone one turning about those in its way (who
+        # stand) would be carried half round them, away from where it was going
+        if 0 < s.half_turn_after <= strikes and crowd.sum() >= 2 and math.pi / omega > circle_s:
             circle_s = math.pi / omega
             self.half_turns += 1
         self._omega[crowd] = omega

@@ -6,6 +6,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+import pytest
 from scipy.optimize import minimize
 
 from stack.occupancy import build_map
@@ -97,6 +98,50 @@ def test_two_robots_exactly_head_on_deadlock_and_are_turned_past_each_other():
     assert np.hypot(*(poses[:, :2] - goals).T).max() < 0.01
     assert safety.deadlocks >= 1
     assert closest >= 2 * CONFIG.robot.body_size_m * math.sqrt(0.5)
+
+
+def test_a_pair_deadlocked_again_soon_after_turns_half_round_onto_each_others_place():
+    """A quarter turn (``deadlock_circle_s``) frees most jams; a pair that jams again within
+    ``deadlock_memory_s`` (two soak episodes drove so into the same jam for minutes) circles
+    for a half turn instead, which puts each robot where the other stood. Here the wheels
+    hold the pair in place until its second deadlock (no progress, whatever it is told),
+    then the half turn is driven; a deadlock long after counts from one again."""
+    safety = build_safety_filter(CONFIG, [1, 2], "barriers")
+    s = safety.settings
+    gap = safety.distance + 0.002  # between the steered points, ``offset_m`` ahead of each axle
+    poses = np.array([[0.5, 0.4, 0.0], [0.5 + gap + 2 * s.offset_m, 0.4, math.pi]])
+    goals = poses[::-1, :2].copy()
+    circles = []
+
+    def step(k: int, integrate: bool) -> None:
+        v, w = go_to(poses, goals)
+        deadlocks = safety.deadlocks
+        v, w, _ = safety(poses, v, w, np.ones(2, bool), k * STEP_S)
+        if safety.deadlocks > deadlocks:
+            circles.append(float(safety._circling_until[0]) - k * STEP_S)
+        if integrate:
+            poses[:, 0] += v * np.cos(poses[:, 2]) * STEP_S
+            poses[:, 1] += v * np.sin(poses[:, 2]) * STEP_S
+            poses[:, 2] += w * STEP_S
+
+    k = 0
+    while len(circles) < 2:
+        step(k, integrate=False)
+        k += 1
+    start = poses.copy()
+    while k * STEP_S < safety._circling_until[0]:
+        step(k, integrate=True)
+        k += 1
+    omega = s.deadlock_speed_m_s / (gap / 2)
+    assert circles[0] == pytest.approx(s.deadlock_circle_s, abs=STEP_S)
+    assert circles[1] == pytest.approx(math.pi / omega, abs=STEP_S) and safety.half_turns == 1
+    points = safety._points(poses)
+    np.testing.assert_allclose(points[::-1], safety._points(start), atol=0.01)  # swapped
+    k += int(s.deadlock_memory_s / STEP_S)  # long after: the next deadlock is a first again
+    while len(circles) < 3:
+        step(k, integrate=False)
+        k += 1
+    assert circles[2] == pytest.approx(s.deadlock_circle_s, abs=STEP_S) and safety.half_turns == 1
 
 
 def test_a_deadlocked_crowd_turns_rigidly_about_its_centre():
