@@ -42,6 +42,16 @@ class RouteProgress:
             moved = True
         return moved
 
+    @property
+    def next_waypoint(self) -> tuple[float, float] | None:
+        """The waypoint after the target; None on the last."""
+        return None if self.on_last else self._points[self.index + 1]
+
+    def take_next(self) -> None:
+        """Make the next waypoint the target (a robot pushed past its target)."""
+        if not self.on_last:
+            self.index += 1
+
     def arrived(self, point: np.ndarray) -> bool:
         return self.from_goal_m(point) <= self.goal_tolerance_m
 

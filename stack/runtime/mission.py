@@ -249,6 +249,10 @@ class Mission:
         """Move every running robot's target past reached waypoints; finish arrivals.
         Returns the control points and the targets (a robot with none targets itself)."""
         point = self.controller.control_point(self.poses.poses)
+        if self.replanner.rejoins:
+            caught = self.replanner.catch_up(point)
+            if caught:
+                self.controller.reset(np.array(caught))
         targets = point.copy()
         for k, rid in enumerate(self.ids):
             slot = self.fleet.slots[rid]

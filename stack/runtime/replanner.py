@@ -13,7 +13,11 @@ next waypoint may then cut an obstacle's guard band, and the barrier holds it
 against the obstacle for good (four_robots lost two robots to it). A robot
 whose way to its target has crossed the guard band for ``REJOIN_AFTER_S`` gets
 a route to its goal from where it stands (stepping out of the guard band first
-where it is in it): :meth:`Replanner.rejoin`.
+where it is in it): :meth:`Replanner.rejoin`. And a robot pushed past its target
+(circled round a crowd with it, nearer the next waypoint now) takes the next one
+where its way there is free: :meth:`Replanner.catch_up`. The inverse-kinematics
+controller's 2 cm sub-segments put targets in the middle of the swap's crowd, which
+circled its robots round them for good: 0 of 16 home in 240 s, and 16 with it.
 
 A robot that stands inside a holder's lane already (nearer than the gap rule
 lets it pass) would get a route that grazes the holder from where it stands,
@@ -30,6 +34,7 @@ import logging
 import numpy as np
 
 from stack.config.schema import ArenaConfig
+from stack.control.route import RouteProgress
 from stack.occupancy import OccupancyMap, guard_band_m, robot_radius_m
 from stack.planning.collision import jump_grid, point_free, segment_free, segments_free
 from stack.planning.planner import plan_route
@@ -146,6 +151,38 @@ class Replanner:
             log.info(
                 "robot %d was off its way to (%.3f, %.3f): re-routed from (%.3f, %.3f)", rid, tx, ty, x, y
             )
+
+    def catch_up(self, points: np.ndarray) -> list[int]:
+        """Running robots (fleet indices) whose control point (``points``, (N, 2)) is nearer
+        their next waypoint than their target, and whose straight way there is free, take
+        it: a waypoint a tick. The controller should forget its old target for those returned."""
+        occupancy = self.routes.occupancy
+        if occupancy is None:
+            return []
+        candidates: list[tuple[int, RouteProgress]] = []
+        nexts = []
+        for k in np.flatnonzero(self.fleet.running()):
+            progress = self.fleet.slots[self.fleet.ids[k]].progress
+            after = None if progress is None else progress.next_waypoint
+            if progress is None or after is None:
+                continue
+            x, y = points[k]
+            tx, ty = progress.target
+            if (after[0] - x) ** 2 + (after[1] - y) ** 2 < (tx - x) ** 2 + (ty - y) ** 2:
+                candidates.append((int(k), progress))
+                nexts.append(after)
+        if not candidates:
+            return []
+        rows = [index for index, _ in candidates]
+        here = np.ascontiguousarray(self.poses.poses[rows, :2], dtype=np.float64)
+        ends = np.ascontiguousarray(nexts, dtype=np.float64)
+        free = segments_free(here, ends, jump_grid(occupancy), occupancy.resolution_m)
+        taken: list[int] = []
+        for (index, progress), ok in zip(candidates, free, strict=True):
+            if ok:
+                progress.take_next()
+                taken.append(index)
+        return taken
 
     def _route_from(
         self,

@@ -31,11 +31,11 @@ made safe without knowing the rules. What it adds around the kernel:
   goals stand beside the stuck ones, they first step ``give_way_m`` aside (a robot
   that stopped within its goal's tolerance of its goal, on the side of a neighbour's,
   can keep that neighbour out for good: nothing pushes it); if the crowd is stuck
-  still, it circles next time. A crowd stuck again soon after (``half_turn_after``
-  deadlocks running: a short turn brought it back to where it jams, as where one robot
-  stands on another's goal and wants to go past it) turns half round instead, each
-  robot to its mirror point through the centre, however long that takes (a lone robot
-  turning about those in its way keeps to the quarter);
+  still, it circles next time. Where ``half_turn_after`` is set, a crowd stuck again
+  soon after (that many deadlocks running: a short turn brought it back to where it
+  jams, as where one robot stands on another's goal and wants to go past it) turns half
+  round instead, each robot to its mirror point through the centre, however long that
+  takes (a lone robot turning about those in its way keeps to the quarter);
 - a step on which a robot is cornered falls back to every robot keeping half of
   each condition (:mod:`stack.safety.barrier_kernel`), and is counted; a robot
   already too close is held to "come no closer", also counted.
@@ -97,13 +97,16 @@ class BarrierSettings(PluginSettings):
     """How far a robot standing at its goal steps aside, at ``deadlock_speed_m_s``, for a
     stuck robot beside it, away from it [m]: about a goal's tolerance, so that it stays at
     its goal (0: never; the crowd circles at once)."""
-    half_turn_after: Annotated[int, Field(ge=0)] = 2
+    half_turn_after: Annotated[int, Field(ge=0)] = 0
     """A crowd one of whose robots is deadlocked for the this-many-th time running (each
     within ``deadlock_memory_s`` of the last) circles for at least a half turn, if two or
     more are stuck: each robot to its mirror point through the crowd's centre, where two
-    robots meeting head on want to go (0: never). A pair turned less than that (a quarter
-    in ``deadlock_circle_s``) drove back into its jam, again and again for minutes, where
-    one robot stood on the other's goal and the other wanted to go past it."""
+    robots meeting head on want to go (0: never, the default). A pair turned less than that
+    (a quarter in ``deadlock_circle_s``) drove back into its jam, again and again for
+    minutes, where one robot stood on the other's goal and the other wanted to go past it
+    (two of 500 soak episodes of the swap); at 2, those two bring every robot home, but a
+    half turn near the table's edge left a robot pinned outside the ring of robots home in
+    two of ten others, so it is off until a turn can tell the edge is in its way."""
     deadlock_memory_s: Annotated[float, Field(gt=0)] = 20.0
     """Deadlocks of a robot this close after each other count as running [s]."""
     bent_speed_m_s: Annotated[float, Field(gt=0, le=1)] = 0.06

@@ -106,7 +106,8 @@ def test_a_pair_deadlocked_again_soon_after_turns_half_round_onto_each_others_pl
     for a half turn instead, which puts each robot where the other stood. Here the wheels
     hold the pair in place until its second deadlock (no progress, whatever it is told),
     then the half turn is driven; a deadlock long after counts from one again."""
-    safety = build_safety_filter(CONFIG, [1, 2], "barriers")
+    config = build_config("four_robots", safety={"barriers": {"half_turn_after": 2}})
+    safety = build_safety_filter(config, [1, 2], "barriers")
     s = safety.settings
     gap = safety.distance + 0.002  # between the steered points, ``offset_m`` ahead of each axle
     poses = np.array([[0.5, 0.4, 0.0], [0.5 + gap + 2 * s.offset_m, 0.4, math.pi]])
