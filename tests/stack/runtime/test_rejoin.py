@@ -85,3 +85,44 @@ def test_four_robots_crossing_under_barriers_all_reach_their_goals(twin_mission)
     report = mission.run(240.0)
     assert [r.reached for r in report.robots.values()] == [True] * 4
     assert len(twin.world.contacts) == 0
+
+
+def test_a_robot_pushed_past_its_target_takes_the_next_waypoint(twin_mission):
+    """The inverse-kinematics controller follows 2 cm sub-segments: a robot the filter carries
+    past its target (circling round a crowd) would turn back for it, and in the swap none got
+    home. Under the barriers it takes the next waypoint instead, one a tick, while its way
+    there is free; under the circle rules (which move no one) a target is taken when reached."""
+    robots = [{"id": 1, "start_xy_m": [0.30, 0.40], "start_heading_deg": 0.0, "goal_xy_m": [0.90, 0.40]}]
+    behind, taken = {}, {}
+    for safety in ("barriers", "circle_rules"):
+        config = build_config("four_robots", robots, [], safety={"filter": safety})
+        twin, mission = twin_mission(config, controller="ik")
+        mission.survey()
+        mission.commands.plan_all()
+        mission.commands.start_all()
+        run_until(mission, lambda twin=twin: twin.world.poses()[0, 0] > 0.40, 30.0)
+        progress = mission.fleet.slots[1].progress
+        before = progress.index
+        twin.world.nudge(1, 0.10, 0.0)  # 10 cm on along its route, five sub-segments
+        run_until(mission, lambda: False, 0.3)
+        point = mission.controller.control_point(twin.world.poses())[0]
+        behind[safety] = float(point[0] - progress.target[0])
+        taken[safety] = progress.index - before
+    assert -0.03 < behind["barriers"] < 0.0 and taken["barriers"] >= 5  # the waypoint just ahead
+    assert behind["circle_rules"] > 0.0 and taken["circle_rules"] == 0  # it turns back for it
+
+
+def test_a_robot_pushed_past_its_target_keeps_it_where_the_way_on_cuts_an_obstacle(twin_mission):
+    twin, mission = twin_mission(one_robot("barriers"))
+    mission.survey()
+    mission.commands.plan_all()
+    mission.commands.start_all()
+    run_until(mission, lambda: twin.world.poses()[0, 0] > 0.40, 30.0)
+    progress = mission.fleet.slots[1].progress
+    target, after = progress.target.copy(), np.array(progress.next_waypoint)
+    x, y = twin.world.poses()[0, :2]
+    twin.world.nudge(1, 0.70 - x, 0.16 - y)  # past the wall: nearer the waypoint after its foot
+    point = mission.controller.control_point(twin.world.poses())[0]
+    assert np.hypot(*(after - point)) < np.hypot(*(target - point))
+    run_until(mission, lambda: False, 0.5)  # before the re-route (after a second)
+    np.testing.assert_array_equal(progress.target, target)
