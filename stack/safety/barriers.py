@@ -31,11 +31,10 @@ made safe without knowing the rules. What it adds around the kernel:
   goals stand beside the stuck ones, they first step ``give_way_m`` aside (a robot
   that stopped within its goal's tolerance of its goal, on the side of a neighbour's,
   can keep that neighbour out for good: nothing pushes it); if the crowd is stuck
-  still, it circles next time. Where ``half_turn_after`` is set, a crowd stuck again
-  soon after (that many deadlocks running: a short turn brought it back to where it
-  jams, as where one robot stands on another's goal and wants to go past it) turns half
-  round instead, each robot to its mirror point through the centre, however long that
-  takes (a lone robot turning about those in its way keeps to the quarter);
+  still, it circles next time. A pair stuck again soon after (``half_turn_after``
+  deadlocks running: a quarter turn brought it back to where it jams, as where one
+  robot stands on the other's goal and the other wants to go past it) turns half round
+  instead, each robot to where the other was, where the map leaves room for the turn;
 - a step on which a robot is cornered falls back to every robot keeping half of
   each condition (:mod:`stack.safety.barrier_kernel`), and is counted; a robot
   already too close is held to "come no closer", also counted.
@@ -97,16 +96,15 @@ class BarrierSettings(PluginSettings):
     """How far a robot standing at its goal steps aside, at ``deadlock_speed_m_s``, for a
     stuck robot beside it, away from it [m]: about a goal's tolerance, so that it stays at
     its goal (0: never; the crowd circles at once)."""
-    half_turn_after: Annotated[int, Field(ge=0)] = 0
-    """A crowd one of whose robots is deadlocked for the this-many-th time running (each
-    within ``deadlock_memory_s`` of the last) circles for at least a half turn, if two or
-    more are stuck: each robot to its mirror point through the crowd's centre, where two
-    robots meeting head on want to go (0: never, the default). A pair turned less than that
-    (a quarter in ``deadlock_circle_s``) drove back into its jam, again and again for
-    minutes, where one robot stood on the other's goal and the other wanted to go past it
-    (two of 500 soak episodes of the swap); at 2, those two bring every robot home, but a
-    half turn near the table's edge left a robot pinned outside the ring of robots home in
-    two of ten others, so it is off until a turn can tell the edge is in its way."""
+    half_turn_after: Annotated[int, Field(ge=0)] = 2
+    """A pair of robots deadlocked together for the this-many-th time running (each within
+    ``deadlock_memory_s`` of the last) turns half round (0: never):
+    each to where the other was, where two robots meeting head on want to go, if the map
+    leaves room for the turn. A pair turned a quarter (``deadlock_circle_s``) drove back
+    into its jam, again and again for minutes, where one robot stood on the other's goal
+    and the other wanted to go past it: two of 500 soak episodes of the swap ran out of
+    time so. Larger crowds keep to the quarter: their half turns, and turns against the
+    table's edge, left robots pinned outside the ring of robots home."""
     deadlock_memory_s: Annotated[float, Field(gt=0)] = 20.0
     """Deadlocks of a robot this close after each other count as running [s]."""
     bent_speed_m_s: Annotated[float, Field(gt=0, le=1)] = 0.06
@@ -175,7 +173,9 @@ class BarrierFilter(SafetyFilter):
         """A stuck robot whose neighbours at their goals stepped aside for it last time: if
         it is stuck again, it circles."""
         self._strikes = np.zeros(n, np.int64)
-        """Deadlocks running (each within ``deadlock_memory_s`` of the last) of each robot."""
+        """Deadlocks running (each within ``deadlock_memory_s`` of the last) of each robot
+        with its ``_partner`` (-1: its last deadlock was not in a pair)."""
+        self._partner = np.full(n, -1, np.int64)
         self._struck_s = np.full(n, -math.inf)
         self.half_turns = 0
         """Deadlocks broken by a half turn (of ``deadlocks``)."""
@@ -361,12 +361,23 @@ class BarrierFilter(SafetyFilter):
         return True
 
     def _strike(self, crowd: np.ndarray, t_s: float) -> int:
-        """Count the deadlock against each robot of ``crowd``; the most deadlocks running (each
-        within ``deadlock_memory_s`` of the last) of any of them."""
-        running = t_s - self._struck_s[crowd] <= self.settings.deadlock_memory_s
-        self._strikes[crowd] = np.where(running, self._strikes[crowd] + 1, 1)
-        self._struck_s[crowd] = t_s
-        return int(self._strikes[crowd].max())
+        """Count the deadlock of ``crowd``: how many times running (each within
+        ``deadlock_memory_s`` of the last) these same two robots have deadlocked together; 0
+        for a crowd that is not a pair."""
+        members = np.flatnonzero(crowd)
+        if len(members) != 2:
+            self._partner[members] = -1
+            return 0
+        a, b = int(members[0]), int(members[1])
+        again = (
+            self._partner[a] == b
+            and self._partner[b] == a
+            and t_s - self._struck_s[a] <= self.settings.deadlock_memory_s
+        )
+        self._strikes[members] = self._strikes[a] + 1 if again else 1
+        self._partner[a], self._partner[b] = b, a
+        self._struck_s[members] = t_s
+        return int(self._strikes[a])
 
     def _slide(self, points: np.ndarray, wished: np.ndarray, alone: np.ndarray, t_s: float) -> None:
         """Robots held alone, by an obstacle, turn about the obstacle's nearest point, tick by
@@ -388,6 +399,18 @@ class BarrierFilter(SafetyFilter):
             self._sliding[k] = True
             self._circling_until[k] = t_s + s.deadlock_circle_s
             self.deadlocks += 1
+
+    def _room_to_turn(self, centre: np.ndarray, arm: float) -> bool:
+        """Whether a crowd turning about ``centre`` with robots out to ``arm`` stays clear of
+        the obstacles and the table's edge (the map's clearance there)."""
+        from stack.safety.barrier_kernel import clearance_and_gradient
+
+        if min(self._clearance.shape) < 2:
+            return True
+        value, _, _ = clearance_and_gradient(
+            self._clearance, self._resolution, float(centre[0]), float(centre[1])
+        )
+        return value >= arm + self.radius
 
     def _nearest_obstacle_point(self, point: np.ndarray) -> np.ndarray | None:
         """The nearest point of an obstacle or the table's edge, down the clearance's slope as
@@ -457,9 +480,15 @@ class BarrierFilter(SafetyFilter):
         s = self.settings
         omega = s.deadlock_speed_m_s / max(float(arm.max()), self.distance / 2)
         circle_s = s.deadlock_circle_s
-        # only robots stuck together swap so: a lone one turning about those in its way (who
-        # stand) would be carried half round them, away from where it was going
-        if 0 < s.half_turn_after <= strikes and crowd.sum() >= 2 and math.pi / omega > circle_s:
+        # only a pair that jams again and again swaps so: a lone robot turning about those in
+        # its way (who stand) would be carried half round them, away from where it was going;
+        # larger crowds' half turns, and a pair's met once, left robots pinned outside the
+        # ring of those home
+        if (
+            0 < s.half_turn_after <= strikes
+            and math.pi / omega > circle_s
+            and self._room_to_turn(centre, float(arm.max()))
+        ):
             circle_s = math.pi / omega
             self.half_turns += 1
         self._omega[crowd] = omega

@@ -145,6 +145,25 @@ def test_a_pair_deadlocked_again_soon_after_turns_half_round_onto_each_others_pl
     assert circles[2] == pytest.approx(s.deadlock_circle_s, abs=STEP_S) and safety.half_turns == 1
 
 
+def test_a_pair_against_the_table_s_edge_keeps_to_the_quarter_turn():
+    """A half turn of a pair beside the table's edge would sweep robots into it: the map's
+    clearance at the pair's centre must hold the turn's reach, else it turns a quarter."""
+    config = build_config("four_robots", safety={"barriers": {"half_turn_after": 2}})
+    table = build_map([], width_m=1.2, height_m=0.8, resolution_m=0.002, guard_m=0.0)
+    for y, half_turns in ((0.40, 1), (0.09, 0)):
+        safety = build_safety_filter(config, [1, 2], "barriers")
+        safety.use_map(table)
+        gap = safety.distance + 0.002
+        poses = np.array([[0.5, y, 0.0], [0.5 + gap + 2 * safety.settings.offset_m, y, math.pi]])
+        goals = poses[::-1, :2].copy()
+        k = 0
+        while safety.deadlocks < 2:  # held in place: the wheels do not move
+            v, w = go_to(poses, goals)
+            safety(poses, v, w, np.ones(2, bool), k * STEP_S)
+            k += 1
+        assert safety.half_turns == half_turns, y
+
+
 def test_a_deadlocked_crowd_turns_rigidly_about_its_centre():
     """While it circles, no distance within the crowd changes (to first order, per step)."""
     ids = list(range(1, 9))
