@@ -43,9 +43,10 @@ class RouteProgress:
         return moved
 
     @property
-    def next_waypoint(self) -> tuple[float, float] | None:
-        """The waypoint after the target; None on the last."""
-        return None if self.on_last else self._points[self.index + 1]
+    def target_and_next(self) -> tuple[tuple[float, float], tuple[float, float]]:
+        """The target and the waypoint after it (the target twice on the last), as floats."""
+        points, k = self._points, self.index
+        return points[k], points[min(k + 1, len(points) - 1)]
 
     def take_next(self) -> None:
         """Make the next waypoint the target (a robot pushed past its target)."""

@@ -159,29 +159,32 @@ class Replanner:
         occupancy = self.routes.occupancy
         if occupancy is None:
             return []
-        candidates: list[tuple[int, RouteProgress]] = []
-        nexts = []
-        for k in np.flatnonzero(self.fleet.running()):
-            progress = self.fleet.slots[self.fleet.ids[k]].progress
-            after = None if progress is None else progress.next_waypoint
-            if progress is None or after is None:
-                continue
-            x, y = points[k]
-            tx, ty = progress.target
-            if (after[0] - x) ** 2 + (after[1] - y) ** 2 < (tx - x) ** 2 + (ty - y) ** 2:
-                candidates.append((int(k), progress))
-                nexts.append(after)
-        if not candidates:
+        rows: list[int] = []
+        progresses: list[RouteProgress] = []
+        ways = []
+        for k, rid in enumerate(self.fleet.ids):
+            slot = self.fleet.slots[rid]
+            progress = slot.progress
+            if slot.state is RobotState.RUNNING and progress is not None and not progress.on_last:
+                rows.append(k)
+                progresses.append(progress)
+                ways.append(progress.target_and_next)
+        if not rows:
             return []
-        rows = [index for index, _ in candidates]
-        here = np.ascontiguousarray(self.poses.poses[rows, :2], dtype=np.float64)
-        ends = np.ascontiguousarray(nexts, dtype=np.float64)
+        way = np.array(ways)  # (M, 2, 2): each robot's target and the waypoint after it
+        at = points[rows]
+        nearer = ((way[:, 1] - at) ** 2).sum(axis=1) < ((way[:, 0] - at) ** 2).sum(axis=1)
+        if not nearer.any():
+            return []
+        chosen = np.flatnonzero(nearer)
+        here = np.ascontiguousarray(self.poses.poses[[rows[c] for c in chosen], :2], dtype=np.float64)
+        ends = np.ascontiguousarray(way[chosen, 1], dtype=np.float64)
         free = segments_free(here, ends, jump_grid(occupancy), occupancy.resolution_m)
         taken: list[int] = []
-        for (index, progress), ok in zip(candidates, free, strict=True):
+        for c, ok in zip(chosen, free, strict=True):
             if ok:
-                progress.take_next()
-                taken.append(index)
+                progresses[c].take_next()
+                taken.append(rows[c])
         return taken
 
     def _route_from(

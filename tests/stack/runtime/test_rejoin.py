@@ -119,7 +119,7 @@ def test_a_robot_pushed_past_its_target_keeps_it_where_the_way_on_cuts_an_obstac
     mission.commands.start_all()
     run_until(mission, lambda: twin.world.poses()[0, 0] > 0.40, 30.0)
     progress = mission.fleet.slots[1].progress
-    target, after = progress.target.copy(), np.array(progress.next_waypoint)
+    target, after = progress.target.copy(), np.array(progress.target_and_next[1])
     x, y = twin.world.poses()[0, :2]
     twin.world.nudge(1, 0.70 - x, 0.16 - y)  # past the wall: nearer the waypoint after its foot
     point = mission.controller.control_point(twin.world.poses())[0]
