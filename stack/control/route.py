@@ -44,14 +44,12 @@ class RouteProgress:
 
     @property
     def target_and_next(self) -> tuple[tuple[float, float], tuple[float, float]]:
-        """The target and the waypoint after it (the target twice on the last), as floats."""
-        points, k = self._points, self.index
-        return points[k], points[min(k + 1, len(points) - 1)]
+        """The target and the waypoint after it, as floats (not on the last)."""
+        return self._points[self.index], self._points[self.index + 1]
 
     def take_next(self) -> None:
-        """Make the next waypoint the target (a robot pushed past its target)."""
-        if not self.on_last:
-            self.index += 1
+        """Make the next waypoint the target (a robot pushed past its target; not on the last)."""
+        self.index += 1
 
     def arrived(self, point: np.ndarray) -> bool:
         return self.from_goal_m(point) <= self.goal_tolerance_m

@@ -174,8 +174,9 @@ class BarrierFilter(SafetyFilter):
         it is stuck again, it circles."""
         self._strikes = np.zeros(n, np.int64)
         """Deadlocks running (each within ``deadlock_memory_s`` of the last) of each robot
-        with its ``_partner`` (-1: its last deadlock was not in a pair)."""
+        with its ``_partner``."""
         self._partner = np.full(n, -1, np.int64)
+        """The other robot of each robot's last deadlock, if that was a pair (else -1)."""
         self._struck_s = np.full(n, -math.inf)
         self.half_turns = 0
         """Deadlocks broken by a half turn (of ``deadlocks``)."""
@@ -400,28 +401,28 @@ class BarrierFilter(SafetyFilter):
             self._circling_until[k] = t_s + s.deadlock_circle_s
             self.deadlocks += 1
 
-    def _room_to_turn(self, centre: np.ndarray, arm: float) -> bool:
-        """Whether a crowd turning about ``centre`` with robots out to ``arm`` stays clear of
-        the obstacles and the table's edge (the map's clearance there)."""
-        from stack.safety.barrier_kernel import clearance_and_gradient
-
-        if min(self._clearance.shape) < 2:
-            return True
-        value, _, _ = clearance_and_gradient(
-            self._clearance, self._resolution, float(centre[0]), float(centre[1])
-        )
-        return value >= arm + self.radius
-
-    def _nearest_obstacle_point(self, point: np.ndarray) -> np.ndarray | None:
-        """The nearest point of an obstacle or the table's edge, down the clearance's slope as
-        the obstacles' barrier reads it; None before the map or where the slope is flat."""
+    def _clearance_at(self, point: np.ndarray) -> tuple[float, float, float] | None:
+        """The map's clearance at ``point`` and its gradient, as the obstacles' barrier reads
+        them; None before the map."""
         from stack.safety.barrier_kernel import clearance_and_gradient
 
         if min(self._clearance.shape) < 2:
             return None
-        value, gx, gy = clearance_and_gradient(
-            self._clearance, self._resolution, float(point[0]), float(point[1])
-        )
+        return clearance_and_gradient(self._clearance, self._resolution, float(point[0]), float(point[1]))
+
+    def _room_to_turn(self, centre: np.ndarray, arm: float) -> bool:
+        """Whether a crowd turning about ``centre`` with robots out to ``arm`` stays clear of
+        the obstacles and the table's edge (the map's clearance there)."""
+        read = self._clearance_at(centre)
+        return read is None or read[0] >= arm + self.radius
+
+    def _nearest_obstacle_point(self, point: np.ndarray) -> np.ndarray | None:
+        """The nearest point of an obstacle or the table's edge, down the clearance's slope as
+        the obstacles' barrier reads it; None before the map or where the slope is flat."""
+        read = self._clearance_at(point)
+        if read is None:
+            return None
+        value, gx, gy = read
         slope = float(np.hypot(gx, gy))
         if slope < 0.5:
             return None
