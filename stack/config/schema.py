@@ -187,6 +187,38 @@ class BatteryConfig(_Model):
     """State of charge at the start of a run (0 empty .. 1 full)."""
 
 
+class FirmwareConfig(_Model):
+    """The reference robot's firmware and board (``[robot.firmware]``): ``make firmware`` bakes
+    these into the firmware's header (``python -m hardware.firmware_constants``); the host and
+    the twin do not read them."""
+
+    xbee_baud: Annotated[int, Field(ge=1200, le=250_000)] = 38400
+    """Serial speed between the board and its XBee (the router's BD); the 8 MHz clock must
+    make it within 2.5 % [baud]."""
+    gear_ratio: Positive = 100.0
+    """Motor turns per wheel turn."""
+    encoder_counts_per_motor_rev: Annotated[int, Field(gt=0)] = 12
+    """Quadrature edges (both channels, both edges) per motor shaft turn."""
+    pid_rate_hz: Annotated[int, Field(ge=20, le=1000)] = 100
+    """Rate of the wheel-speed loop and of the watchdog's clock [Hz]."""
+    pid_kp: NonNegative = 0.006
+    """Proportional gain [duty / RPM]."""
+    pid_ki: NonNegative = 0.03
+    """Integral gain [duty / (RPM s)]."""
+    pid_kd: NonNegative = 0.0
+    """Derivative gain, on the measured speed [duty s / RPM]."""
+    pid_integral_limit: Annotated[float, Field(gt=0, le=1)] = 0.5
+    """Largest share of the duty the integral may hold [duty]."""
+    motor_rated_rpm: Positive = 150.0
+    """Wheel speed at full duty and ``motor_rated_v`` [RPM]."""
+    motor_rated_v: Positive = 4.5
+    """[V]"""
+    adc_reference_v: Positive = 3.3
+    """The ADC's reference, the board's regulated supply (AVCC) [V]."""
+    battery_divider: Annotated[float, Field(gt=0, le=1)] = 0.5
+    """Voltage at the ADC pin over the cell's voltage."""
+
+
 class RobotUnit(_Model):
     """One robot as built, where it differs from the fleet's nominal robot (``[robot.units.<id>]``):
     the twin builds that robot so, and ``arena sysid`` measures it."""
@@ -228,6 +260,7 @@ class RobotConfig(_Model):
     firmware_watchdog_s: Positive = 0.5
     """A robot stops by itself when no command arrived for this long [s]."""
     battery: BatteryConfig = BatteryConfig()
+    firmware: FirmwareConfig = FirmwareConfig()
     wheel_radius_spread: Annotated[float, Field(ge=0, le=0.2)] = 0.0
     """The twin: relative standard deviation of a wheel's radius across the fleet (wheels cut
     and tyres worn unequally); each wheel's is drawn from the run's seed unless ``units`` sets it."""
