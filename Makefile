@@ -12,7 +12,7 @@ KERNELS := stack/compiled.py stack/planning/collision.py stack/planning/tree.py 
 	stack/safety/barrier_kernel.py twin/drive_kernel.py stack/perception/rays.py \
 	envs/observation.py
 
-.PHONY: run test lint docs wheel-check bench clean
+.PHONY: run test lint docs wheel-check bench clean firmware
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -60,6 +60,12 @@ wheel-check: $(TEST_STAMP)
 bench: $(COMPILED) $(TEST_STAMP)
 	$(BIN)/python -m pip install --quiet -e ".[test,cluster,bench]"
 	for b in bench/bench_*.py; do $(BIN)/python $$b || exit 1; done
+
+# The robot's firmware (gcc-avr, avr-libc): its header from the config and the protocol
+# module, then firmware/build/robot.elf and robot.hex, and its size against the budget.
+firmware: $(STAMP)
+	$(BIN)/python -m hardware.firmware_constants --out firmware/build/config.h
+	$(MAKE) -C firmware
 
 clean:
 	rm -rf $(VENV) runs site dist build .pytest_cache stack/_aot_kernels.*
