@@ -62,10 +62,11 @@ bench: $(COMPILED) $(TEST_STAMP)
 	for b in bench/bench_*.py; do $(BIN)/python $$b || exit 1; done
 
 # The robot's firmware (gcc-avr, avr-libc): its header from the config and the protocol
-# module, then firmware/build/robot.elf and robot.hex, and its size against the budget.
+# module, then firmware/build/robot.elf and robot.hex, and its size against the budget; and
+# the board model that runs it under simavr (firmware/build/board).
 firmware: $(STAMP)
 	$(BIN)/python -m hardware.firmware_constants --out firmware/build/config.h
-	$(MAKE) -C firmware
+	$(MAKE) -C firmware all board
 
 clean:
 	rm -rf $(VENV) runs site dist build .pytest_cache stack/_aot_kernels.*

@@ -5,6 +5,7 @@ MCU := atmega32u4
 CC := avr-gcc
 OBJCOPY := avr-objcopy
 SIZE := avr-size
+HOST_CC ?= gcc
 CFLAGS := -mmcu=$(MCU) -Os -std=gnu11 -Wall -Wextra -Werror -ffunction-sections -fdata-sections \
 	-I$(BUILD) -Isrc -Iavr
 LDFLAGS := -mmcu=$(MCU) -Wl,--gc-sections
@@ -17,8 +18,15 @@ SOURCES := $(wildcard src/*.c) $(wildcard avr/*.c)
 HEADERS := $(wildcard src/*.h) $(wildcard avr/*.h) $(BUILD)/config.h
 OBJECTS := $(patsubst %.c,$(BUILD)/obj/%.o,$(SOURCES))
 
-.PHONY: all size
+.PHONY: all size board
 all: $(BUILD)/robot.hex size
+
+# The board model (libsimavr, Debian's libsimavr-dev) that runs robot.elf in the loop.
+board: $(BUILD)/board
+
+$(BUILD)/board: sim/board.c
+	@mkdir -p $(BUILD)
+	$(HOST_CC) -std=gnu11 -O2 -Wall -Wextra -Werror $< -o $@ -lsimavr -lm
 
 $(BUILD)/config.h:
 	@echo "$@ is missing: run make firmware at the top level (it generates it)"; exit 1

@@ -12,6 +12,7 @@ with the key that asked for it.
 from __future__ import annotations
 
 import argparse
+import math
 import sys
 from dataclasses import dataclass
 from pathlib import Path
@@ -51,6 +52,7 @@ class FirmwareConstants:
     pid_ki_per_tick: float
     pid_kd_per_tick: float
     pid_integral_limit: float
+    reference_alpha: float
     motor_rated_rpm: float
     motor_rated_mv: int
     battery_uv_per_count: int
@@ -65,9 +67,15 @@ class FirmwareConstants:
 
 
 def uart_divisor(baud: int, clock_hz: int = CLOCK_HZ) -> tuple[int, float]:
-    """UBRR in double-speed mode (U2X) for ``baud``, and the relative error it leaves."""
-    ubrr = max(round(clock_hz / (8 * baud)) - 1, 0)
-    return ubrr, clock_hz / (8 * (ubrr + 1)) / baud - 1
+    """UBRR in normal mode (16 samples a bit) for ``baud``, and the relative error it leaves."""
+    ubrr = max(round(clock_hz / (16 * baud)) - 1, 0)
+    return ubrr, clock_hz / (16 * (ubrr + 1)) / baud - 1
+
+
+def reference_alpha(time_constant_s: float, rate_hz: int) -> float:
+    """The step of the wheel loop's reference toward the setpoint each period: the discrete
+    first-order lag of ``time_constant_s`` (the twin's ``robot.motor_time_constant_s``)."""
+    return 1.0 if time_constant_s == 0 else 1.0 - math.exp(-1.0 / (rate_hz * time_constant_s))
 
 
 def derive(config: ArenaConfig) -> FirmwareConstants:
@@ -119,6 +127,7 @@ def derive(config: ArenaConfig) -> FirmwareConstants:
         pid_ki_per_tick=firmware.pid_ki / rate,
         pid_kd_per_tick=firmware.pid_kd * rate,
         pid_integral_limit=firmware.pid_integral_limit,
+        reference_alpha=reference_alpha(robot.motor_time_constant_s, rate),
         motor_rated_rpm=firmware.motor_rated_rpm,
         motor_rated_mv=round(firmware.motor_rated_v * 1000),
         battery_uv_per_count=round(firmware.adc_reference_v * 1e6 / ADC_COUNTS / firmware.battery_divider),
@@ -155,6 +164,7 @@ def render_header(constants: FirmwareConstants, source: str) -> str:
         f"#define FW_PID_KI_PER_TICK {_float(c.pid_ki_per_tick)}",
         f"#define FW_PID_KD_PER_TICK {_float(c.pid_kd_per_tick)}",
         f"#define FW_PID_INTEGRAL_LIMIT {_float(c.pid_integral_limit)}",
+        f"#define FW_REFERENCE_ALPHA {_float(c.reference_alpha)}",
         f"#define FW_MOTOR_RATED_RPM {_float(c.motor_rated_rpm)}",
         f"#define FW_MOTOR_RATED_MV {c.motor_rated_mv}",
         f"#define FW_BATTERY_UV_PER_COUNT {c.battery_uv_per_count}UL",

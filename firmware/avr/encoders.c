@@ -22,10 +22,7 @@ static uint8_t read_right(void) {
 }
 
 void encoders_init(void) {
-    /* inputs with pull-ups (the magnetic encoders' outputs are open drain on some boards) */
-    PORTD |= _BV(LEFT_A_BIT) | _BV(LEFT_B_BIT);
-    PORTE |= _BV(RIGHT_A_BIT);
-    PORTB |= _BV(RIGHT_B_BIT);
+    /* plain inputs (reset state): the encoder boards drive their outputs */
     state_left = read_left();
     state_right = read_right();
     EICRA = _BV(ISC00) | _BV(ISC10); /* INT0, INT1: any edge */

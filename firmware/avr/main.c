@@ -3,6 +3,7 @@
 #include <avr/interrupt.h>
 #include <avr/io.h>
 #include <avr/power.h>
+#include <avr/sleep.h>
 #include <avr/wdt.h>
 
 #include "battery_adc.h"
@@ -48,6 +49,7 @@ int main(void) {
     battery_init();
     usart1_init();
     tick_init();
+    set_sleep_mode(SLEEP_MODE_IDLE);
     wdt_enable(WDTO_60MS);
     sei();
     uint8_t frame[XBEE_MAX_TX_FRAME];
@@ -69,5 +71,15 @@ int main(void) {
         for (uint8_t n = tick_take(); n; n--) {
             control_tick();
         }
+        /* idle until an interrupt (a byte, a tick, an encoder edge); sei's next instruction
+         * runs before any interrupt, so none slips in between the check and the sleep */
+        cli();
+        if (!usart1_waiting() && !tick_waiting()) {
+            sleep_enable();
+            sei();
+            sleep_cpu();
+            sleep_disable();
+        }
+        sei();
     }
 }

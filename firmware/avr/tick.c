@@ -28,3 +28,5 @@ uint8_t tick_take(void) {
     SREG = sreg;
     return n;
 }
+
+uint8_t tick_waiting(void) { return pending != 0; }

@@ -14,8 +14,8 @@ static volatile uint8_t tx[TX_SIZE];
 static volatile uint8_t tx_head, tx_tail;
 
 void usart1_init(void) {
-    UBRR1 = FW_XBEE_UBRR;
-    UCSR1A = _BV(U2X1);
+    UBRR1 = FW_XBEE_UBRR; /* normal speed: 16 samples a bit, the most tolerant */
+    UCSR1A = 0;
     UCSR1C = _BV(UCSZ11) | _BV(UCSZ10); /* 8N1 */
     UCSR1B = _BV(RXEN1) | _BV(TXEN1) | _BV(RXCIE1);
 }
@@ -47,6 +47,8 @@ uint8_t usart1_read(uint8_t *byte) {
     rx_tail = (uint8_t)((rx_tail + 1) & (RX_SIZE - 1));
     return 1;
 }
+
+uint8_t usart1_waiting(void) { return rx_head != rx_tail; }
 
 void usart1_write(const uint8_t *bytes, uint16_t n) {
     for (uint16_t i = 0; i < n; i++) {

@@ -8,6 +8,8 @@
 void usart1_init(void);
 /* Returns 1 and the oldest received byte, or 0 when none is waiting. */
 uint8_t usart1_read(uint8_t *byte);
+/* Whether a received byte is waiting (call with interrupts off to sleep on the answer). */
+uint8_t usart1_waiting(void);
 /* Queues n bytes; waits while the send buffer is full. */
 void usart1_write(const uint8_t *bytes, uint16_t n);
 

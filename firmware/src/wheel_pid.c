@@ -6,6 +6,7 @@
 #define UNREAD_BATTERY_MV 2000
 
 void wheel_pid_init(wheel_pid_t *pid) {
+    pid->reference_rpm = 0.0f;
     pid->integral = 0.0f;
     pid->last_rpm = 0.0f;
     pid->duty = 0.0f;
@@ -31,15 +32,18 @@ float wheel_pid_step(wheel_pid_t *pid, int16_t setpoint_centi_rpm, int16_t count
     float derivative = rpm - pid->last_rpm;
     pid->last_rpm = rpm;
     if (setpoint_centi_rpm == 0) {
+        pid->reference_rpm = 0.0f;
         pid->integral = 0.0f;
         pid->duty = 0.0f;
         return 0.0f;
     }
     float setpoint = (float)setpoint_centi_rpm * 0.01f;
+    pid->reference_rpm += (setpoint - pid->reference_rpm) * FW_REFERENCE_ALPHA;
+    float reference = pid->reference_rpm;
     /* RPM at full duty on this battery; an unread battery counts as the rated supply */
     float supply_mv = battery_mv >= UNREAD_BATTERY_MV ? (float)battery_mv : (float)FW_MOTOR_RATED_MV;
-    float feedforward = setpoint * (float)FW_MOTOR_RATED_MV / (FW_MOTOR_RATED_RPM * supply_mv);
-    float error = setpoint - rpm;
+    float feedforward = reference * (float)FW_MOTOR_RATED_MV / (FW_MOTOR_RATED_RPM * supply_mv);
+    float error = reference - rpm;
     float proportional = FW_PID_KP * error - FW_PID_KD_PER_TICK * derivative;
     float step = FW_PID_KI_PER_TICK * error;
     float before = feedforward + proportional + pid->integral;

@@ -194,16 +194,16 @@ class FirmwareConfig(_Model):
 
     xbee_baud: Annotated[int, Field(ge=1200, le=250_000)] = 38400
     """Serial speed between the board and its XBee (the router's BD); the 8 MHz clock must
-    make it within 2.5 % [baud]."""
+    make it within 2.5 % (9600, 19200, 38400) [baud]."""
     gear_ratio: Positive = 100.0
     """Motor turns per wheel turn."""
     encoder_counts_per_motor_rev: Annotated[int, Field(gt=0)] = 12
     """Quadrature edges (both channels, both edges) per motor shaft turn."""
     pid_rate_hz: Annotated[int, Field(ge=20, le=1000)] = 100
     """Rate of the wheel-speed loop and of the watchdog's clock [Hz]."""
-    pid_kp: NonNegative = 0.006
+    pid_kp: NonNegative = 0.01
     """Proportional gain [duty / RPM]."""
-    pid_ki: NonNegative = 0.03
+    pid_ki: NonNegative = 0.2
     """Integral gain [duty / (RPM s)]."""
     pid_kd: NonNegative = 0.0
     """Derivative gain, on the measured speed [duty s / RPM]."""

@@ -61,7 +61,12 @@ class CommandState(ctypes.Structure):
 
 
 class WheelPid(ctypes.Structure):
-    _fields_ = [("integral", ctypes.c_float), ("last_rpm", ctypes.c_float), ("duty", ctypes.c_float)]
+    _fields_ = [
+        ("reference_rpm", ctypes.c_float),
+        ("integral", ctypes.c_float),
+        ("last_rpm", ctypes.c_float),
+        ("duty", ctypes.c_float),
+    ]
 
 
 class Event(ctypes.Structure):

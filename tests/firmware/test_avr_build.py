@@ -41,7 +41,8 @@ def test_the_firmware_builds_within_its_budget(built):
     text, data, bss = (int(v) for v in re.search(r"^\s*(\d+)\s+(\d+)\s+(\d+)\s+\d+", output, re.M).groups())
     assert text + data <= FLASH_BUDGET
     assert data + bss <= RAM_BUDGET
-    assert f"flash {text + data} of {FLASH_BUDGET} bytes, static RAM {data + bss} of {RAM_BUDGET} bytes" in output
+    summary = f"flash {text + data} of {FLASH_BUDGET} bytes, static RAM {data + bss} of {RAM_BUDGET} bytes"
+    assert summary in output
 
 
 def test_the_hex_is_intel_hex_of_the_whole_image(built):

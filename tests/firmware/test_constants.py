@@ -57,7 +57,7 @@ def firmware_config(**firmware):
 @pytest.mark.parametrize(
     "settings, words",
     [
-        ({"xbee_baud": 115200}, "robot.firmware.xbee_baud = 115200: the 8 MHz clock makes it -3.5% off"),
+        ({"xbee_baud": 115200}, "robot.firmware.xbee_baud = 115200: the 8 MHz clock makes it +8.5% off"),
         ({"pid_rate_hz": 300}, "robot.firmware.pid_rate_hz = 300: Timer3 ticks at 1000000 Hz"),
         ({"battery_divider": 0.9}, "robot.firmware.battery_divider = 0.9: a full cell (4.2 V) puts 3.78 V"),
     ],
@@ -70,10 +70,10 @@ def test_a_board_the_config_cannot_make_is_refused_by_key(settings, words):
 
 
 def test_the_uart_divisors_are_the_datasheets():
-    # ATmega32U4 datasheet, table 18-9 (8 MHz, U2X = 1)
-    assert uart_divisor(38400)[0] == 25
-    assert uart_divisor(9600)[0] == 103
-    assert uart_divisor(57600) == (16, pytest.approx(0.0212, abs=1e-3))
+    # ATmega32U4 datasheet, table 18-9 (8 MHz, U2X = 0)
+    assert uart_divisor(38400) == (12, pytest.approx(0.0016, abs=1e-4))
+    assert uart_divisor(9600)[0] == 51
+    assert uart_divisor(57600) == (8, pytest.approx(-0.035, abs=1e-3))
 
 
 def test_the_generator_writes_the_header_once_and_says_so(tmp_path, capsys):

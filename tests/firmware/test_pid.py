@@ -38,15 +38,27 @@ def loop(firmware, base_config):
     return run
 
 
-def test_a_step_settles_at_the_setpoint(loop):
+def test_a_step_follows_the_twins_first_order_lag(loop, base_config):
     n = loop.rate_hz  # one second
     rpm, duty, _ = loop([80.0] * n)
+    tau_s = base_config.robot.motor_time_constant_s
+    t_s = np.arange(1, n + 1) / loop.rate_hz
+    twin = 80.0 * (1.0 - np.exp(-t_s / tau_s))
+    assert np.sqrt(np.mean((rpm - twin) ** 2)) < 0.04 * 80.0
     settled = rpm[n // 2 :]
-    assert settled.mean() == pytest.approx(80.0, rel=0.01)
+    assert settled.mean() == pytest.approx(80.0, rel=0.005)
     assert np.abs(settled - 80.0).max() < 4.0  # the encoder's counts per period, no more
-    assert rpm.max() < 80.0 * 1.10  # overshoot under 10 %
-    rise = np.argmax(rpm > 0.9 * 80.0) / loop.rate_hz
-    assert rise < 0.15  # the motor alone takes 0.07 s to 90 %
+    assert rpm.max() < 80.0 * 1.06
+
+
+def test_a_slower_motor_than_the_model_still_settles(loop, base_config):
+    fw = base_config.robot.firmware
+    slow = Motor(
+        fw.motor_rated_rpm, fw.motor_rated_v, 3.9, fw.encoder_counts_per_motor_rev * fw.gear_ratio, 0.08
+    )
+    rpm, _, _ = loop([80.0] * loop.rate_hz, motor=slow)
+    assert rpm[loop.rate_hz // 2 :].mean() == pytest.approx(80.0, rel=0.01)
+    assert rpm.max() < 80.0 * 1.15  # it lags the model, and the integral makes that up
 
 
 @pytest.mark.parametrize("setpoint", [-120.0, -30.0, 15.0, 100.0])
@@ -59,7 +71,7 @@ def test_either_direction_and_any_speed_settles(loop, setpoint):
 def test_a_weak_battery_is_made_up_for(loop):
     rpm, duty, _ = loop([100.0] * loop.rate_hz, supply_v=3.6)
     assert rpm[-loop.rate_hz // 2 :].mean() == pytest.approx(100.0, rel=0.02)
-    assert duty[-1] == pytest.approx(100.0 / (150.0 * 3.6 / 4.5), rel=0.05)
+    assert duty[-loop.rate_hz // 2 :].mean() == pytest.approx(100.0 / (150.0 * 3.6 / 4.5), rel=0.02)
 
 
 def test_the_integral_does_not_wind_up_while_the_motor_cannot_follow(loop, base_config):
