@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import re
+
 import pytest
 
 from hardware.firmware_constants import FirmwareConfigError, derive, render_header, uart_divisor
@@ -63,9 +65,7 @@ def firmware_config(**firmware):
     ],
 )
 def test_a_board_the_config_cannot_make_is_refused_by_key(settings, words):
-    with pytest.raises(
-        FirmwareConfigError, match=words.replace("(", r"\(").replace(")", r"\)").replace(".", r"\.")
-    ):
+    with pytest.raises(FirmwareConfigError, match=re.escape(words)):
         derive(firmware_config(**settings))
 
 
