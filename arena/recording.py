@@ -2,6 +2,14 @@
 
 Rerun's 2-D views are y-down, so table points are logged as (x, -y): the
 table then shows as the camera sees it, lower-left corner at the bottom left.
+
+Each recording stream runs two native threads of rerun's (its chunk batcher and its
+sink's); rerun's Python bindings keep every stream in a list of their own, and drop
+those no Python object refers to only when asked to
+(``flush_and_cleanup_orphaned_recordings``, which ``rr.init`` calls). Dropping the last
+reference, or ``disconnect()``, leaves the threads running: a console that opens a
+recording per reset would gain two threads a reset. :meth:`RunRecording.close` therefore
+drops the stream and asks for that clean-up.
 """
 
 from __future__ import annotations
@@ -13,6 +21,7 @@ from pathlib import Path
 
 import numpy as np
 import rerun as rr
+import rerun_bindings
 
 from stack.config.schema import ArenaConfig
 from stack.geometry import obstacle_outline
@@ -27,17 +36,40 @@ def to_view(points_m: np.ndarray) -> np.ndarray:
     return np.column_stack([p[:, 0], -p[:, 1]])
 
 
+class RecordingClosed(RuntimeError):
+    """Something was logged to a recording after :meth:`RunRecording.close`."""
+
+
 class RunRecording:
+    """One run's rerun recording stream, open from construction to :meth:`close` (which
+    every way out of a run must reach: it finishes the file and ends the stream's threads)."""
+
     def __init__(self, path: Path, config: ArenaConfig, name: str, mode: str = "save") -> None:
         """``mode``: "save" writes ``path``; "serve" streams to viewers (``rerun --connect``)."""
+        if mode not in ("save", "serve"):
+            raise ValueError(f"a recording's mode is 'save' or 'serve', not {mode!r}")
         self.path = Path(path)
-        self._rec = rr.RecordingStream(APPLICATION_ID)
-        if mode == "serve":
-            self.url = self._rec.serve_grpc()
-        else:
-            self._rec.save(self.path)
-        self._rec.send_recording_name(name)
-        self._log_table(config)
+        self._stream: rr.RecordingStream | None = rr.RecordingStream(APPLICATION_ID)
+        try:
+            if mode == "serve":
+                self.url = self._rec.serve_grpc()
+            else:
+                self._rec.save(self.path)
+            self._rec.send_recording_name(name)
+            self._log_table(config)
+        except BaseException:
+            self.close()
+            raise
+
+    @property
+    def closed(self) -> bool:
+        return self._stream is None
+
+    @property
+    def _rec(self) -> rr.RecordingStream:
+        if self._stream is None:
+            raise RecordingClosed(f"the recording {self.path} is closed: nothing more can be logged to it")
+        return self._stream
 
     def _log_table(self, config: ArenaConfig) -> None:
         w, h = config.table.width_m, config.table.height_m
@@ -128,11 +160,23 @@ class RunRecording:
         self._rec.log(entity, rr.TextLog(text))
 
     def flush(self) -> None:
-        self._rec.flush()
+        """Wait until what was logged has reached the file (or the server); nothing to do once
+        closed."""
+        if self._stream is not None:
+            self._stream.flush()
 
     def close(self) -> None:
-        self._rec.flush()
-        self._rec.disconnect()
+        """Flush, close the file (or the server), and end the stream's native threads (see the
+        module's docstring); a second call does nothing."""
+        stream, self._stream = self._stream, None
+        if stream is None:
+            return
+        try:
+            stream.flush()
+            stream.disconnect()
+        finally:
+            del stream  # the last reference: rerun's list of streams alone holds it now
+            rerun_bindings.flush_and_cleanup_orphaned_recordings()
 
 
 def encode_frame(image: np.ndarray, jpeg_quality: int = 75, width_px: int = 640) -> bytes:

@@ -3,16 +3,24 @@ order, however it is batched."""
 
 from __future__ import annotations
 
+import os
+
 import numpy as np
+import pytest
 import rerun
 
-from arena.recording import RecordingListener, RunRecording
+from arena.recording import RecordingClosed, RecordingListener, RunRecording
 from stack.config import load_config
 from stack.messages import Frame
 from stack.runtime.events import Ticked
 from stack.runtime.records import TickRow
 
 CONFIG = load_config("four_robots")
+
+
+def native_threads() -> int:
+    """Every thread of this process, rerun's native ones too (``threading`` sees only Python's)."""
+    return len(os.listdir("/proc/self/task"))
 
 
 def row(t_s: float, k: int) -> TickRow:
@@ -99,3 +107,37 @@ def test_a_robot_without_a_row_on_a_tick_has_a_gap_in_its_line(tmp_path):
         if str(chunk.entity_path) == "/robots/left_rpm" and chunk.is_static
     ]
     assert names == [[["robot 1", "robot 2"]]]
+
+
+def test_closing_a_recording_ends_its_native_threads_and_finishes_its_file(tmp_path):
+    first = RunRecording(tmp_path / "0.rrd", CONFIG, name="warm-up")  # rerun's pools: started once
+    first.close()
+    before = native_threads()
+    for k in range(1, 9):
+        recording = RunRecording(tmp_path / f"{k}.rrd", CONFIG, name=f"run {k}")
+        assert native_threads() >= before + 2  # its chunk batcher and its sink, while open
+        recording.set_time(0.5)
+        recording.log_event("events/holds", f"run {k}")
+        recording.close()
+        assert native_threads() <= before, k
+    texts = [
+        chunk.to_record_batch().column("TextLog:text").to_pylist()
+        for chunk in rerun.chunk.RrdReader(tmp_path / "8.rrd").stream()
+        if str(chunk.entity_path) == "/events/holds"
+    ]
+    assert texts == [[["run 8"]]]  # one chunk, one row, one text
+
+
+def test_a_closed_recording_refuses_what_is_logged_and_closes_once(tmp_path):
+    recording = RunRecording(tmp_path / "run.rrd", CONFIG, name="test")
+    recording.close()
+    assert recording.closed
+    recording.flush()
+    recording.close()
+    with pytest.raises(RecordingClosed, match=r"run\.rrd is closed: nothing more can be logged"):
+        recording.log_event("events/holds", "too late")
+
+
+def test_a_recording_mode_that_is_neither_save_nor_serve_is_refused(tmp_path):
+    with pytest.raises(ValueError, match="'save' or 'serve', not 'stream'"):
+        RunRecording(tmp_path / "run.rrd", CONFIG, name="test", mode="stream")

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import asyncio
 import json
+import os
 import signal
 import subprocess
 import sys
@@ -106,6 +107,22 @@ def test_ten_resets_leave_no_thread_behind_and_each_mission_writes_its_results(c
         summary = json.loads((folder / "summary.json").read_text())
         assert summary["ended_by"] == "reset"
         assert (folder / "robot_1.csv").is_file() and (folder / "recording.rrd").is_file()
+
+
+def test_resets_leave_no_native_thread_behind(console):
+    """Counted from /proc: rerun's recording streams run native threads ``threading`` cannot see."""
+    client, app = console
+    with client.websocket_connect("/ws") as socket:
+        ws = Reader(socket)
+        ws.next("hello")
+        assert ask(ws, {"type": "reset"}, 0)["ok"]  # the first reset's threads: started once
+        before = len(os.listdir("/proc/self/task"))
+        for k in range(1, 13):
+            assert ask(ws, {"type": "plan_all"}, 100 + k)["ok"]
+            assert ask(ws, {"type": "reset"}, k)["ok"]
+        after = len(os.listdir("/proc/self/task"))
+    # a pool may start a worker late (2 at most); a leak of two a reset would be 24
+    assert after <= before + 2, (before, after)
 
 
 def test_downloads_are_built_off_the_loop_and_ten_at_once_share_the_work(console):
