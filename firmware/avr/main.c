@@ -56,7 +56,8 @@ int main(void) {
     for (;;) {
         wdt_reset();
         uint8_t byte;
-        while (usart1_read(&byte)) {
+        /* a byte a pass: a flood of frames cannot hold up the wheel loop or the watchdog */
+        if (usart1_read(&byte)) {
             uint16_t length = robot_link_feed(&link, byte, battery_mv(), frame);
             if (length) {
                 usart1_write(frame, length);

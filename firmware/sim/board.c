@@ -59,7 +59,7 @@ typedef struct {
     double counts_per_rev, rated_rpm, rated_v, time_constant_s, divider;
     double battery_v;
     avr_irq_t *uart_in, *adc;
-    uint8_t pending[4096];
+    uint8_t pending[1 << 16];
     size_t pending_head, pending_tail;
     int uart_ready; /* the UART's input fifo has room */
     uint8_t out[4096];
@@ -286,7 +286,7 @@ int main(int argc, char **argv) {
             for (uint16_t i = 0; i < length; i++) {
                 size_t next = (board.pending_head + 1) % sizeof board.pending;
                 if (next == board.pending_tail) {
-                    fail("more than 4 KiB waiting for the UART");
+                    fail("more than 64 KiB waiting for the UART");
                 }
                 board.pending[board.pending_head] = body[i];
                 board.pending_head = next;

@@ -156,3 +156,19 @@ def test_a_ping_is_answered_and_garbage_is_not(robot):
 def test_a_missing_build_is_named(base_config, tmp_path):
     with pytest.raises(BoardError, match="is not built: run make firmware"):
         FirmwareBoard(base_config, elf=tmp_path / "robot.elf")
+
+
+def test_a_flood_of_frames_neither_stalls_the_wheels_nor_resets_the_chip(robot):
+    # more PINGs than the line can answer (a PONG is longer than a PING): some are dropped
+    # when the receive buffer is full, but the wheel loop and the chip's watchdog keep going
+    board, line = robot
+    board.send(line.to_robot(encode(Wheels(1, 80.0, 80.0))))
+    board.run(0.2)
+    board.send(b"".join(line.to_robot(encode(Ping(seq))) for seq in range(2, 42)))
+    board.send(line.to_robot(encode(Wheels(42, 60.0, 60.0))))
+    board.run(0.45)
+    pongs = [decode(p) for p in line.from_robot(board.take_sent())]
+    assert line.bad_frames == 0
+    assert 30 <= len(pongs) <= 40
+    assert [p.seq for p in pongs] == sorted(p.seq for p in pongs)
+    assert board.state.left.rpm == pytest.approx(60.0, rel=0.05)  # the last command, and no reset

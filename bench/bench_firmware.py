@@ -1,0 +1,163 @@
+"""The robot's firmware: its size against the budget, its speed in simavr (simulated cycles
+per wall second: one board, and four at once as `arena hardware emulate` would run them),
+the wheel loop's step response fitted by the twin's first-order lag, and the radio frames a
+second the firmware answers before it drops one. Needs `make firmware` first.
+
+python bench/bench_firmware.py
+"""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).parent))
+from common import report  # noqa: E402
+
+from hardware.firmware_board import DEFAULT_BOARD, DEFAULT_ELF, FirmwareBoard  # noqa: E402
+from hardware.protocol import Ping, Pong, Wheels, decode, encode  # noqa: E402
+from hardware.robot_xbee import RobotLine  # noqa: E402
+from stack.config import CONFIG_DIR, load_config  # noqa: E402
+
+FLASH_BUDGET, RAM_BUDGET = 28 * 1024, 1536
+PING_BYTES = 20
+"""A PING's 0x90 frame on the robot's line (its PONG's 0x10 is 22)."""
+
+
+def baseline_s() -> float:
+    """Wall time of a bare interpreter importing numpy: the machine's speed today."""
+    started = time.perf_counter()
+    subprocess.run([sys.executable, "-c", "import numpy"], check=True)
+    return time.perf_counter() - started
+
+
+def sizes() -> tuple[int, int]:
+    out = subprocess.run(["avr-size", str(DEFAULT_ELF)], capture_output=True, text=True, check=True).stdout
+    text, data, bss = (int(v) for v in out.splitlines()[1].split()[:3])
+    return text + data, data + bss
+
+
+def drive(board: FirmwareBoard, line: RobotLine, seconds: float) -> float:
+    """The host's pace: a WHEELS every 10 ms for ``seconds`` of simulated time; returns the
+    wall time it took."""
+    started = time.perf_counter()
+    for seq in range(round(seconds / 0.01)):
+        rpm = 120.0 if seq % 100 < 50 else -60.0
+        board.send(line.to_robot(encode(Wheels(seq & 0xFFFF, rpm, -rpm))))
+        board.run(0.01)
+    return time.perf_counter() - started
+
+
+def speed(config, boards: int, seconds: float = 4.0) -> float:
+    """Simulated cycles per wall second of ``boards`` boards driven at once."""
+    started_cycles, walls = [], []
+    running = [FirmwareBoard(config) for _ in range(boards)]
+    for board in running:
+        board.run(0.05)
+        started_cycles.append(board.state.cycles)
+
+    def one(board: FirmwareBoard) -> None:
+        walls.append(drive(board, RobotLine(escaped=config.radio.api_mode == "escaped"), seconds))
+
+    threads = [threading.Thread(target=one, args=(b,)) for b in running]
+    started = time.perf_counter()
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    wall = time.perf_counter() - started
+    cycles = sum(b.state.cycles - c for b, c in zip(running, started_cycles, strict=True))
+    for board in running:
+        board.close()
+    return cycles / wall
+
+
+def step_fit(config) -> tuple[float, float, float]:
+    """A step to 100 RPM from rest: the time constant and dead time of the first-order lag
+    that fits it best, and the RMS residual [RPM]."""
+    line = RobotLine(escaped=config.radio.api_mode == "escaped")
+    with FirmwareBoard(config, battery_v=3.9) as board:
+        board.run(0.05)
+        frame = line.to_robot(encode(Wheels(1, 100.0, 100.0)))
+        board.send(frame)
+        start = board.state.time_s
+        t, rpm = [], []
+        for _ in range(300):
+            state = board.run(0.001)
+            t.append(state.time_s - start)
+            rpm.append(state.left.rpm)
+    t_s, rpm_a = np.array(t), np.array(rpm)
+    best = (np.inf, 0.0, 0.0)
+    for dead_s in np.arange(0.0, 0.03, 0.0005):
+        for tau_s in np.arange(0.01, 0.12, 0.0005):
+            model = np.where(t_s > dead_s, 100.0 * (1 - np.exp(-(t_s - dead_s) / tau_s)), 0.0)
+            residual = float(np.sqrt(np.mean((rpm_a - model) ** 2)))
+            if residual < best[0]:
+                best = (residual, tau_s, dead_s)
+    return best[1], best[2], best[0]
+
+
+def pings_answered(config, pings: int = 300) -> tuple[int, float]:
+    """PINGs sent back to back at the line's full rate: PONGs back, and their rate [1/s]."""
+    line = RobotLine(escaped=config.radio.api_mode == "escaped")
+    with FirmwareBoard(config) as board:
+        board.run(0.05)
+        board.send(b"".join(line.to_robot(encode(Ping(seq))) for seq in range(pings)))
+        start = last = board.state.time_s
+        answers: list[Pong] = []
+        while board.state.time_s - last < 0.5:  # until half a second passes without an answer
+            board.run(0.01)
+            new = [m for m in map(decode, line.from_robot(board.take_sent())) if isinstance(m, Pong)]
+            if new:
+                answers += new
+                last = board.state.time_s
+    return len(answers), len(answers) / (last - start)
+
+
+def main() -> int:
+    if not (DEFAULT_ELF.is_file() and DEFAULT_BOARD.is_file()):
+        print("the firmware is not built: run make firmware first")
+        return 1
+    config = load_config(CONFIG_DIR / "arena.toml")
+    base = baseline_s()
+    flash, ram = sizes()
+    one = speed(config, 1)
+    four = speed(config, 4)
+    tau_s, dead_s, residual = step_fit(config)
+    answered, rate = pings_answered(config)
+    clock = 8e6
+    line_rate = config.robot.firmware.xbee_baud / 10 / PING_BYTES
+    report(
+        "Firmware (ATmega32U4 at 8 MHz, simavr)",
+        [
+            ("baseline: python -c 'import numpy'", f"{base * 1e3:.0f} ms"),
+            ("flash (text + data)", f"{flash} of {FLASH_BUDGET} bytes ({flash / FLASH_BUDGET:.0%})"),
+            ("static RAM (data + bss)", f"{ram} of {RAM_BUDGET} bytes ({ram / RAM_BUDGET:.0%})"),
+            ("one board, WHEELS every 10 ms", f"{one / 1e6:.0f} M cycles/s = {one / clock:.1f} x real time"),
+            (
+                "four boards at once",
+                f"{four / 1e6:.0f} M cycles/s in all = {four / clock / 4:.1f} x real time each",
+            ),
+            (
+                "one simulated second of one board",
+                f"{clock / one * 1e3:.0f} ms wall = {clock / one / base:.2f} x the baseline",
+            ),
+            (
+                "step to 100 RPM: first-order fit",
+                f"tau {tau_s * 1e3:.1f} ms (twin: {config.robot.motor_time_constant_s * 1e3:.0f} ms), "
+                f"dead time {dead_s * 1e3:.1f} ms, residual {residual:.2f} RPM RMS",
+            ),
+            ("PINGs back to back at the line's rate", f"{answered} of 300 answered, {rate:.0f} a second"),
+            ("the line's rate for PINGs", f"{line_rate:.0f} a second"),
+        ],
+    )
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
