@@ -37,6 +37,7 @@ nav:
       - API:
           - api/index.md
           - api/runtime.md
+          - api/runs.md
           - api/perception.md
           - api/planning.md
           - api/control.md

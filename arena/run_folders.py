@@ -1,11 +1,9 @@
-"""Where a job writes: a new folder per run, the check that ``--out`` holds nothing else, and
-output folders and image files checked before any work starts."""
+"""What a command checks of where it will write before any work starts: that ``--out`` holds
+nothing else, output folders and image files."""
 
 from __future__ import annotations
 
 import os
-import time
-from collections.abc import Callable
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -13,20 +11,6 @@ from arena.errors import UsageError
 
 if TYPE_CHECKING:
     import numpy as np
-
-
-def new_run_folder(root: Path, stem: str) -> Path:
-    """A new, empty folder ``root/stem-<timestamp>`` (with ``-1``, ``-2``... when runs start in
-    the same second): two runs never write into one folder."""
-    stamp = time.strftime("%Y%m%d-%H%M%S")
-    for k in range(1000):
-        path = root / (f"{stem}-{stamp}" if k == 0 else f"{stem}-{stamp}-{k}")
-        try:
-            path.mkdir(parents=True)
-            return path
-        except FileExistsError:
-            continue
-    raise RuntimeError(f"no free run folder under {root}")
 
 
 def check_empty_out(out: Path, hint: str) -> None:
@@ -75,15 +59,3 @@ def write_image(path: Path, image: np.ndarray) -> None:
 
     if not cv2.imwrite(str(path), image):
         raise OSError(f"{path}: could not write the image")
-
-
-def write_atomically(path: Path, write: Callable[[Path], object]) -> None:
-    """``write`` a temporary file beside ``path``, then rename it over ``path``: a reader sees
-    the old file or the new one, never half of one."""
-    tmp = path.with_name(f".{path.name}.tmp")
-    write(tmp)
-    os.replace(tmp, path)
-
-
-def write_text_atomically(path: Path, text: str) -> None:
-    write_atomically(path, lambda tmp: tmp.write_text(text, encoding="utf-8"))

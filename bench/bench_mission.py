@@ -28,7 +28,7 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).parent))
 from common import report  # noqa: E402
 
-from arena.twin_mission import twin_mission  # noqa: E402
+from run.twin import twin_mission  # noqa: E402
 from stack.config import config_from_dict, load_config  # noqa: E402
 from stack.control.heading_pid import HeadingPID  # noqa: E402
 from stack.control.inverse_kinematics import InverseKinematics  # noqa: E402

@@ -20,7 +20,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from arena.twin_mission import twin_mission  # noqa: E402
+from run.twin import twin_mission  # noqa: E402
 from tests.conftest import build_config  # noqa: E402
 
 CORRIDOR = [

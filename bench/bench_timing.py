@@ -19,7 +19,7 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).parent))
 from common import report  # noqa: E402
 
-from arena.twin_mission import twin_mission  # noqa: E402
+from run.twin import twin_mission  # noqa: E402
 from stack.config import config_from_dict, load_config  # noqa: E402
 from twin.physics import TwinWorld  # noqa: E402
 

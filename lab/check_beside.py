@@ -16,9 +16,9 @@ import traceback
 from collections.abc import Callable
 from multiprocessing.connection import Connection
 
-from arena.signals import Terminated
+from run.signals import Terminated
 
-SHARED = ("lab.episode", "arena.twin_mission", "stack.config")
+SHARED = ("lab.episode", "run.opening", "twin.backend", "stack.runtime.mission", "stack.config")
 """What the check and the run both import, imported once before the fork (a second of CPU
 the two would otherwise each spend, on cores they share)."""
 NICE = 10

@@ -17,6 +17,7 @@ from lab.process import ProgramFailed, ProgramProcess
 
 if TYPE_CHECKING:
     from stack.config.schema import ArenaConfig
+    from stack.runtime.mission import Mission
 
 SURVEY_FRAMES = 150
 """Frames the survey may take: occlusions may hide a robot for part of it."""
@@ -60,59 +61,70 @@ def run_episode(
     limits: Limits | None = None,
 ) -> Episode:
     """The program over one episode; its output and scratch folder go into ``folder``."""
-    from arena.twin_mission import twin_mission
+    from run.opening import open_run
+    from run.spec import RunSpec
+    from run.twin import twin_of
     from stack.runtime.events import Ticked
 
     folder.mkdir(parents=True, exist_ok=True)
     episode = Episode(seed, output=str(folder / "output.txt"))
     process = ProgramProcess(program, folder / "scratch", folder / "output.txt", limits)
     pilot = ProgramPilot.for_config(process, config)
-    twin, mission = twin_mission(
-        config, feedback=feedback, seed=seed, controller=pilot, safety=safety, planner_workers=1
+    spec = RunSpec(
+        config=config, feedback=feedback, seed=seed, controller=pilot, safety=safety, planner_workers=1
     )
-    width, height = config.table.width_m, config.table.height_m
-    gone = np.zeros(len(twin.world.ids), bool)
+    with open_run(spec) as run:
+        twin, mission = twin_of(run.backend), run.mission
+        width, height = config.table.width_m, config.table.height_m
+        gone = np.zeros(len(twin.world.ids), bool)
 
-    def watch(event: Ticked) -> None:
-        xy = twin.world.poses()[:, :2]
-        off = (xy[:, 0] < 0.0) | (xy[:, 0] > width) | (xy[:, 1] < 0.0) | (xy[:, 1] > height)
-        for k in np.flatnonzero(off & ~gone):  # the first time each robot leaves
-            gone[k] = True
-            t = event.t_s - mission.started_s
-            episode.off_table.append({"robot_id": int(twin.world.ids[k]), "t_s": t, "at_m": xy[k].tolist()})
+        def watch(event: Ticked) -> None:
+            xy = twin.world.poses()[:, :2]
+            off = (xy[:, 0] < 0.0) | (xy[:, 0] > width) | (xy[:, 1] < 0.0) | (xy[:, 1] > height)
+            for k in np.flatnonzero(off & ~gone):  # the first time each robot leaves
+                gone[k] = True
+                t = event.t_s - mission.started_s
+                episode.off_table.append(
+                    {"robot_id": int(twin.world.ids[k]), "t_s": t, "at_m": xy[k].tolist()}
+                )
 
-    mission.bus.subscribe(watch, Ticked)
-    goals = [rid for rid, goal in pilot.goals.items() if goal is not None]
-    episode.robots = len(goals)
-    report, driving = None, False
-    try:
-        mission.survey(SURVEY_FRAMES)
-        pilot.start(mission)
-        episode.unconfined = process.unconfined
-        driving = True
-        report = mission.run(duration_s)
-        episode.ended_by = mission.ended_by
-    except ProgramFailed as failed:
-        t = twin.world.time_s - mission.started_s if driving else 0.0
-        episode.failure = {
-            "kind": failed.kind,
-            "message": str(failed),
-            "traceback": failed.traceback,
-            "t_s": t,
-        }
-        episode.ended_by = f"the program: {failed}"
-    finally:
-        process.close()
-        mission.close()
-    episode.sim_s = twin.world.time_s - mission.started_s if driving else 0.0
-    if report is not None:
-        episode.reached = sum(report.robots[rid].reached for rid in goals)
-    else:
-        episode.reached = sum(mission.fleet.slots[rid].finished_s is not None for rid in goals)
-    episode.moving_at_end = [
-        int(rid) for rid, rpm in zip(twin.world.ids, twin.world.wheel_target_rpm, strict=True) if rpm.any()
-    ]
-    episode.contacts = [c.as_dict() for c in twin.world.contacts.contacts]
+        mission.bus.subscribe(watch, Ticked)
+        goals = [rid for rid, goal in pilot.goals.items() if goal is not None]
+        episode.robots = len(goals)
+
+        def start(mission: Mission) -> list[int]:
+            started = pilot.start(mission)
+            episode.unconfined = process.unconfined
+            return started
+
+        try:
+            result = run.drive(
+                duration_s,
+                start=start,
+                survey_frames=SURVEY_FRAMES,
+                ends=(ProgramFailed,),
+                interrupts="raise",
+            )
+        finally:
+            process.close()
+        episode.ended_by = result.ended_by
+        failed = result.ending
+        if isinstance(failed, ProgramFailed):
+            episode.failure = {
+                "kind": failed.kind,
+                "message": str(failed),
+                "traceback": failed.traceback,
+                "t_s": result.sim_s,
+            }
+            episode.ended_by = f"the program: {failed}"
+        episode.sim_s = result.sim_s
+        episode.reached = len(set(result.reached) & set(goals))
+        episode.moving_at_end = [
+            int(rid)
+            for rid, rpm in zip(twin.world.ids, twin.world.wheel_target_rpm, strict=True)
+            if rpm.any()
+        ]
+        episode.contacts = [c.as_dict() for c in twin.world.contacts.contacts]
     episode.clipped_steps = pilot.check.clipping.robot_steps
     episode.worst_clip_ratio = pilot.check.clipping.worst_ratio
     episode.safety = mission.safety.counts()

@@ -6,8 +6,8 @@ ended without touching the server) and it runs the job's two phases:
 1. **checking**: ``arena lab check`` of the program on the twin (:func:`lab.check.check_program`);
    a program that fails it never reaches the backend, and the job fails with the first
    reason;
-2. **running**: the program drives the robots on the server's backend through the loop
-   ``arena run`` drives (:func:`arena.mission_run.execute`), with the safety filter on,
+2. **running**: the program drives the robots on the server's backend in a run opened as
+   ``arena run`` opens its own (:func:`run.opening.open_run`), with the safety filter on,
    and everything ``arena run`` writes goes to the job's results: summary.json, the CSVs,
    the plots, recording.rrd, a video of the camera (camera.webm), the program's output and
    the files it wrote.
@@ -165,11 +165,12 @@ def run(
     folder: Path, scenario: str, options: JobOptions, settings: ServerSettings, halt: Halt | None = None
 ) -> tuple[str, str]:
     """The program on the server's backend, everything into ``results/``; how the run ended
-    and what it comes to (the line ``arena run`` prints). A ``halt`` given a reason ends the
-    run at its next tick."""
-    from arena.mission_run import RunRequest, execute
+    and what it comes to (the run's headline). A ``halt`` given a reason ends the run at its
+    next tick."""
     from lab.pilot import ProgramPilot
     from lab.process import ProgramFailed, ProgramProcess
+    from run.opening import open_run
+    from run.spec import OutputSpec, RunSpec
     from stack.config import load_config
 
     config = load_config(scenario, profile=settings.profile)
@@ -177,24 +178,22 @@ def run(
     results.mkdir(parents=True, exist_ok=True)
     process = ProgramProcess(program_file(folder), results / "scratch", results / "output.txt")
     pilot = ProgramPilot.for_config(process, config, halt)
-    request = RunRequest(
+    spec = RunSpec(
+        config=config,
+        profile=settings.profile,
         backend=settings.backend,
+        backend_options=settings.backend_options(),
         feedback="camera",
         controller=pilot,
         safety=settings.safety,
-        duration_s=options.duration_s,
-        progress=False,
-        profile=settings.profile,
-        video=True,
-        live=folder / "live",
+        output=OutputSpec(folder=results, video=True, live=folder / "live"),
     )
     try:
-        outcome = execute(
-            config, request, settings.backend_options(), results, start=pilot.start, ends=(ProgramFailed,)
-        )
+        with open_run(spec) as opened:
+            result = opened.drive(options.duration_s, start=pilot.start, ends=(ProgramFailed,))
     finally:
         process.close()
-    return outcome.summary["ended_by"], outcome.lines[-1].split("; wrote")[0]
+    return result.ended_by, result.headline()
 
 
 PR_SET_PDEATHSIG = 1
@@ -216,7 +215,7 @@ def main(argv: list[str]) -> int:
     """``STATE_DIR JOB_ID SERVER_PID``."""
     import fcntl
 
-    from arena.signals import Terminated, sigterm_raises
+    from run.signals import Terminated, sigterm_raises
 
     state, job_id = Path(argv[0]), argv[1]
     with sigterm_raises():

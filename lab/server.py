@@ -7,7 +7,7 @@
     POST /api/jobs/{id}/cancel     the owner or an admin
     GET  /api/jobs/{id}/results    a .tar.gz of the job's folder, once it has ended
     GET  /api/jobs/{id}/live       the running job's robots: {"t_s", "robots", "frame", ...}
-    GET  /api/jobs/{id}/live.jpg   its newest camera frame, drawn over (arena.live_view)
+    GET  /api/jobs/{id}/live.jpg   its newest camera frame, drawn over (run.live_view)
 
 Who is asking: a bearer token from the users file (``[users.NAME] token = "..."``, ``admin =
 true`` for those who may see and cancel any job). Without a users file the server answers

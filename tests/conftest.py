@@ -84,7 +84,7 @@ def make_config() -> Callable[..., ArenaConfig]:
 def twin_mission() -> Iterator[Callable[..., Any]]:
     """``twin_mission(config, feedback="truth", seed=0, controller=None)`` -> (twin, mission),
     the mission closed at the end of the test."""
-    from arena.twin_mission import twin_mission as build
+    from run.twin import twin_mission as build
 
     missions = []
 

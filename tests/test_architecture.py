@@ -49,6 +49,25 @@ def test_the_twin_does_not_reach_into_the_hardware_or_the_application(path):
     assert not imported_roots(path) & {"hardware", "arena", "envs", "lab"}
 
 
+PACKAGE_RULES = {
+    "run": {"arena", "lab", "envs"},
+    "lab": {"arena"},
+}
+"""Packages that must not import others: the runs layer sits below every way in (the command,
+the console, the lab), and the lab below the command that serves it."""
+
+
+@pytest.mark.parametrize(
+    "path",
+    sorted(path for package in PACKAGE_RULES for path in (ROOT / package).rglob("*.py")),
+    ids=lambda p: str(p.relative_to(ROOT)),
+)
+def test_a_package_imports_nothing_above_it(path):
+    package = path.relative_to(ROOT).parts[0]
+    crossing = imported_roots(path) & PACKAGE_RULES[package]
+    assert not crossing, f"{package}/ imports {sorted(crossing)}"
+
+
 @pytest.mark.parametrize("name", ["child.py", "confinement.py", "contract.py"])
 def test_a_lab_program_s_process_loads_nothing_of_the_loop(name):
     """What runs beside a program, in its confined process, is the contract and the

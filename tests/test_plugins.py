@@ -9,7 +9,7 @@ import math
 import numpy as np
 import pytest
 
-from arena.backends import BACKENDS, open_backend
+from run.backends import BACKENDS, open_backend
 from arena.sweep.cells.registry import CELL_KINDS
 from stack.control.registry import CONTROLLERS, build_controller
 from stack.messages import WheelCommand

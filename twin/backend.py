@@ -104,6 +104,7 @@ class TwinBackend:
             contacts=self.contacts,
             add_obstacle=self.add_obstacle,
             simulated_clock=True,
+            engine=self,
             closers=[self.stop_robots],
         )
 

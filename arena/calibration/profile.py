@@ -6,7 +6,7 @@ from __future__ import annotations
 import datetime
 from pathlib import Path
 
-from arena.run_folders import write_text_atomically
+from run.folders import write_text_atomically
 from stack.perception.lens_calibration import LensCalibration
 
 

@@ -16,8 +16,8 @@ from typing import TYPE_CHECKING
 
 from arena.arguments import add_profile_argument, positive, seed, whole
 from arena.errors import UsageError
-from arena.run_folders import new_run_folder
-from arena.signals import EXIT_STATUS
+from run.folders import new_run_folder
+from run.signals import EXIT_STATUS
 from stack.runtime.pose_source import FEEDBACKS
 
 if TYPE_CHECKING:

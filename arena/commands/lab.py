@@ -16,7 +16,8 @@ from pathlib import Path
 
 from arena.arguments import add_profile_argument, add_safety_argument, positive, seed, whole
 from arena.errors import UsageError
-from arena.run_folders import check_empty_out, new_run_folder, output_folder
+from arena.run_folders import check_empty_out, output_folder
+from run.folders import new_run_folder
 from stack.config.paths import DEFAULT_SCENARIO
 
 LOOPBACK = ("127.0.0.1", "localhost", "::1")

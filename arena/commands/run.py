@@ -7,14 +7,21 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from arena.arguments import add_plugin_arguments, add_profile_argument, positive, seed, whole
-from arena.backends import add_backend_arguments, backend_options, has_ground_truth
+from arena.backends import add_backend_arguments, backend_options
 from arena.errors import UsageError
-from arena.run_folders import check_empty_out, new_run_folder
+from arena.run_folders import check_empty_out
+from run.backends import has_ground_truth
+from run.folders import new_run_folder
+from run.script import plan_and_start
+from run.signals import EXIT_STATUS
+from run.spec import OutputSpec, RunSpec
 from stack.config.paths import DEFAULT_SCENARIO
 from stack.runtime.pose_source import FEEDBACKS
 
 if TYPE_CHECKING:
-    from stack.runtime.backend import BackendOptions
+    from run.script import RunResult
+    from stack.runtime.events import CrossingsFound
+    from stack.runtime.mission import Mission
 
 
 def configure(run: argparse.ArgumentParser) -> None:
@@ -62,28 +69,70 @@ def run_mission(args: argparse.Namespace) -> int:
         out = args.out
         if not args.force:
             check_empty_out(out, "--force writes over them")
-    status, lines = execute(config, args, options, out)
-    print("\n".join(lines))
-    return status
-
-
-def execute(config, args: argparse.Namespace, options: BackendOptions, out: Path) -> tuple[int, list[str]]:
-    """One mission with everything written to ``out``, however it ends; returns the exit status
-    (0: every robot given a goal reached it with no contact) and the lines to print."""
-    from arena.mission_run import RunRequest
-    from arena.mission_run import execute as execute_run
-
-    request = RunRequest(
+    spec = RunSpec(
+        config=config,
+        profile=args.profile,
         backend=args.backend,
+        backend_options=options,
+        seed=args.seed,
         feedback=args.feedback,
         controller=args.controller,
         safety=args.safety,
-        rerun=args.rerun,
-        record_every=args.record_every,
-        duration_s=args.duration,
-        progress=not args.no_progress,
-        seed=args.seed,
-        profile=args.profile,
+        output=OutputSpec(folder=out, rerun=args.rerun, record_every=args.record_every),
     )
-    outcome = execute_run(config, request, options, out)
-    return outcome.status, outcome.lines
+    result = execute(spec, args.duration, progress=not args.no_progress)
+    print("\n".join(outcome_lines(result)))
+    if result.ended_by in EXIT_STATUS:
+        return EXIT_STATUS[result.ended_by]
+    return 0 if result.succeeded else 1
+
+
+def execute(spec: RunSpec, duration_s: float, *, progress: bool = True) -> RunResult:
+    """The run, printing where routes cross and who started, with a progress bar in
+    simulated seconds; its results in its folder however it ends."""
+    from tqdm import tqdm
+
+    from run.opening import open_run
+    from stack.runtime.events import CrossingsFound
+
+    with open_run(spec) as run:
+        run.mission.bus.subscribe(_print_crossings, CrossingsFound)
+
+        def start(mission: Mission) -> list[int]:
+            started = plan_and_start(mission)
+            print(f"started robots {', '.join(map(str, started)) or 'none'}", flush=True)
+            return started
+
+        with tqdm(
+            total=duration_s,
+            disable=True if not progress else None,
+            unit="sim s",
+            bar_format="{l_bar}{bar}| {n:.0f}/{total:.0f} sim s [{elapsed}]",
+        ) as bar:
+            return run.drive(duration_s, start=start, progress=lambda t_s: bar.update(t_s - bar.n))
+
+
+def _print_crossings(event: CrossingsFound) -> None:
+    for crossing in event.crossings:
+        how = "cross" if crossing.kind == "cross" else f"pass within {crossing.distance_m:.3f} m"
+        print(
+            f"routes of robots {crossing.robot_a} and {crossing.robot_b} {how} "
+            f"at ({crossing.point_m[0]:.3f}, {crossing.point_m[1]:.3f}) m",
+            flush=True,
+        )
+
+
+def outcome_lines(result: RunResult) -> list[str]:
+    """What to tell the user: each robot that failed and why, a lost device, an error, and
+    the run in one line."""
+    lines = [f"robot {rid} failed: {reason}" for rid, reason in result.failures.items()]
+    if result.lost is not None:
+        lost = result.lost
+        lines.append(f"{lost['what']} lost at {lost['t_s']:.2f} s: {lost['why']}")
+    if result.error is not None and result.summary is not None:
+        lines.append(
+            f"the run stopped on an error: {result.summary['error']} "
+            f"(the traceback is in {result.folder / 'error.txt' if result.folder else 'error.txt'})"
+        )
+    lines.append(f"{result.headline()}; wrote {result.folder}/")
+    return lines

@@ -28,8 +28,8 @@ from arena.arguments import (
     whole,
 )
 from arena.errors import UsageError
-from arena.run_folders import write_text_atomically
-from arena.signals import EXIT_STATUS
+from run.folders import write_text_atomically
+from run.signals import EXIT_STATUS
 from stack.config.paths import DEFAULT_SCENARIO
 
 SUMMARY = "soak.json"

@@ -8,7 +8,7 @@ from pathlib import Path
 
 from arena.arguments import add_ray_argument, sweep_options, whole
 from arena.errors import UsageError
-from arena.signals import EXIT_STATUS
+from run.signals import EXIT_STATUS
 
 
 def configure(sweep: argparse.ArgumentParser) -> None:

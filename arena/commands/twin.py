@@ -60,7 +60,7 @@ def run_drive(args: argparse.Namespace) -> int:
     import numpy as np
     from tqdm import tqdm
 
-    from arena.recording import ColumnBatch, RunRecording, encode_frame
+    from run.recording import ColumnBatch, RunRecording, encode_frame
     from stack.config import load_config
     from twin.backend import TwinBackend
     from twin.drive import WanderPattern, drive_open_loop

@@ -21,8 +21,7 @@ from typing import TYPE_CHECKING
 from stack.runtime.events import RobotFinished
 
 if TYPE_CHECKING:
-    from stack.config.schema import ArenaConfig
-    from stack.runtime.mission import Mission
+    from run.opening import Run
     from stack.runtime.report import MissionReport
     from stack.runtime.snapshot import MissionSnapshot
 
@@ -30,25 +29,19 @@ log = logging.getLogger(__name__)
 
 
 class ConsoleRun:
-    """One mission's folder under ``out_root``: opened with the mission, closed with it."""
+    """A console mission's run (:func:`run.opening.open_run`) and its folder: opened with the
+    mission, closed with it."""
 
-    def __init__(
-        self,
-        out_root: Path,
-        config: ArenaConfig,
-        mission: Mission,
-        seed: int,
-        on_plot: Callable[[int, int], None],
-        profile: str | None = None,
-    ) -> None:
-        from arena.run_folders import new_run_folder
-        from arena.wiring import RunOutput
-
-        self.config, self.mission, self.seed, self.profile = config, mission, seed, profile
-        self.out = new_run_folder(out_root, f"console-{config.scenario.name}")
-        self.opened_wall = time.perf_counter()
+    def __init__(self, run: Run, on_plot: Callable[[int, int], None]) -> None:
+        assert run.output is not None and run.folder is not None, "a console run writes its folder"
+        self.opened = run
+        spec = run.spec
+        self.config, self.mission, self.seed, self.profile = spec.config, run.mission, spec.seed, spec.profile
+        mission = run.mission
+        self.out: Path = run.folder
+        self.opened_wall = run.opened_wall_s
         self._on_plot = on_plot
-        self.output = RunOutput(self.out, config, mission, name=f"console {config.scenario.name}")
+        self.output = run.output
         mission.bus.subscribe(self._on_finished, RobotFinished)
         self._worker = ThreadPoolExecutor(max_workers=1, thread_name_prefix="console-results")
         self._lock = threading.Lock()
@@ -94,15 +87,19 @@ class ConsoleRun:
         return self._worker.submit(self._write, snapshot, positions, report, ended_by)
 
     def close(self) -> None:
-        """Wait for the results being written, then close the recording."""
-        self._worker.shutdown(wait=True)
-        self.output.close()
+        """Close the mission and the backend, wait for the results being written, then close
+        the recording."""
+        try:
+            self.opened.release()
+        finally:
+            self._worker.shutdown(wait=True)
+            self.opened.close()
 
     # --------------------------------------------------------------- on the worker
     def _write(
         self, snapshot: MissionSnapshot, positions: list, report: MissionReport, ended_by: str
     ) -> None:
-        from arena.results import PositionLog, summarise, write_results
+        from run.results import PositionLog, summarise, write_results
 
         summary = summarise(
             self.config,
@@ -140,7 +137,7 @@ class ConsoleRun:
             self._worker.submit(self._plot, event.robot_id, rows)
 
     def _plot(self, robot_id: int, rows: list) -> None:
-        from arena.plot_data import draw_robot, robot_series
+        from run.plot_data import draw_robot, robot_series
         from stack.runtime.records import RunRecords
 
         records = RunRecords()

@@ -15,7 +15,7 @@ from types import FrameType
 import uvicorn
 
 from arena.console.app import ConsoleApp
-from arena.signals import EXIT_STATUS, Terminated, sigterm_raises
+from run.signals import EXIT_STATUS, Terminated, sigterm_raises
 
 ENDED_BY = {signal.SIGINT: "interrupt", signal.SIGTERM: "terminate"}
 

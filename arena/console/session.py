@@ -269,31 +269,40 @@ class ConsoleSession:
     # --------------------------------------------------------------- missions
     def _open(self, config: ArenaConfig) -> None:
         from arena.console.archive import ConsoleRun
-        from arena.wiring import MissionOptions, open_mission
+        from run.folders import new_run_folder
+        from run.opening import open_run
+        from run.spec import OutputSpec, RunSpec
 
         self.error = ""
         self.config = config
+        options = self.options
         # The operator's plans run in the mission's planning process (plan_later), so the fleet
         # planner's own pool of workers would stand idle.
-        wiring = MissionOptions(
-            backend=self.options.backend,
-            backend_options=self.options.backend_options,
+        spec = RunSpec(
+            config=config,
+            profile=options.profile,
+            backend=options.backend,
+            backend_options=options.backend_options,
+            seed=options.backend_options.seed,
             planner_workers=1,
-            controller=self.options.controller,
-            safety=self.options.safety,
+            controller=options.controller,
+            safety=options.safety,
+            output=OutputSpec(
+                folder=new_run_folder(options.out_root, f"console-{config.scenario.name}"),
+                name=f"console {config.scenario.name}",
+                plots=False,  # drawn by the console's results worker as robots finish
+            ),
         )
         try:
-            backend, mission = open_mission(config, wiring)
+            opened = open_run(spec)
         except BackendUnavailable as exc:
             self.error = str(exc)
             log.warning("console: %s", exc)
             self.publish(self._hello())
             return
+        backend, mission = opened.backend, opened.mission
         self.backend, self.mission = backend, mission
-        seed = self.options.backend_options.seed
-        self.run = ConsoleRun(
-            self.options.out_root, config, mission, seed, self._plotted, profile=self.options.profile
-        )
+        self.run = ConsoleRun(opened, self._plotted)
         bus = mission.bus
         bus.subscribe(self._on_tick, Ticked)
         bus.subscribe(self._on_route, RoutePlanned)
@@ -346,17 +355,12 @@ class ConsoleSession:
         return opened
 
     def _shut(self) -> None:
-        """Close the mission (its loop has stopped every robot), its run folder and its backend."""
-        mission, backend, run = self.mission, self.backend, self.run
+        """Close the mission (its loop has stopped every robot) and its backend, then its run
+        folder once its results are written."""
+        run = self.run
         self.mission, self.backend, self._loop = None, None, None
-        try:
-            if mission is not None:
-                mission.close()
-        finally:
-            if backend is not None:
-                backend.close()
-            if run is not None:
-                run.close()
+        if run is not None:
+            run.close()
 
     # ------------------------------------------------------------- commands
     def _stop(self, message: Any) -> dict[str, Any]:

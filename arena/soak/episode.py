@@ -8,10 +8,14 @@ ground truth, not against what the stack believed.
 
 from __future__ import annotations
 
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from arena.soak.stops import OUTCOMES, SpeedTrace, check_stops, stop_budget
 from stack.runtime.events import Ticked
+
+if TYPE_CHECKING:
+    from run.script import RunResult
+    from stack.runtime.mission import Mission
 
 SURVEY_FRAMES = 150
 """Frames the survey may take: occlusions may hide a robot for part of it."""
@@ -19,41 +23,45 @@ SURVEY_FRAMES = 150
 
 def run_episode(config: Any, seed: int, duration_s: float, feedback: str = "camera") -> dict[str, Any]:
     """The figures of :data:`arena.sweep.cells.soak.FIGURES` for one episode."""
-    from arena.twin_mission import twin_mission
+    from run.opening import open_run
+    from run.spec import RunSpec
+    from run.twin import twin_of
     from stack.runtime.errors import SurveyFailed
 
-    twin, mission = twin_mission(config, feedback=feedback, seed=seed, planner_workers=1)
-    ids = [int(i) for i in twin.world.ids]
-    trace = SpeedTrace(ids)
-    mission.bus.subscribe(lambda event: trace.sample(event.t_s, twin.world.velocities()), Ticked)
-    goals = [r.id for r in config.scenario.robots if r.goal_xy_m is not None]
-    ended_by, report = "", None
-    try:
-        try:
-            mission.survey(SURVEY_FRAMES)
-        except SurveyFailed as exc:
-            ended_by = str(exc)
-        if not ended_by:
+    spec = RunSpec(config=config, feedback=feedback, seed=seed, planner_workers=1)
+    with open_run(spec) as run:
+        twin, mission = twin_of(run.backend), run.mission
+        ids = [int(i) for i in twin.world.ids]
+        trace = SpeedTrace(ids)
+        mission.bus.subscribe(lambda event: trace.sample(event.t_s, twin.world.velocities()), Ticked)
+
+        def start(mission: Mission) -> list[int]:
             mission.commands.plan_all()
             for rid in ids:
                 mission.commands.battery(rid)
-            mission.commands.start_all()
-            report = mission.run(duration_s)
-            ended_by = mission.ended_by
-    finally:
-        mission.close()
-    started = mission.started_s if report is not None else twin.world.time_s
-    ended = twin.world.time_s
-    faults = twin.faults
-    windows = faults.windows(ended) if faults is not None else {}
-    spike_max = max((w.extra_s for w in windows.get("latency_spike", [])), default=0.0)
-    budget = stop_budget(twin.config, len(ids), spike_max)
-    _settle(twin, trace, budget.by_watchdog_s)
+            return mission.commands.start_all()
+
+        result: RunResult | None = None
+        try:
+            result = run.drive(duration_s, start=start, survey_frames=SURVEY_FRAMES, interrupts="raise")
+        except SurveyFailed as exc:
+            ended_by = str(exc)
+        else:
+            result.raise_fault()
+            ended_by = result.ended_by
+        started = mission.started_s if result is not None else twin.world.time_s
+        ended = twin.world.time_s
+        faults = twin.faults
+        windows = faults.windows(ended) if faults is not None else {}
+        spike_max = max((w.extra_s for w in windows.get("latency_spike", [])), default=0.0)
+        budget = stop_budget(twin.config, len(ids), spike_max)
+        _settle(twin, trace, budget.by_watchdog_s)  # before the backend's own stop, as it closes
     t, still = trace.stopped()
     checks = check_stops(trace, windows, budget, started, ended)
     outcomes = {o: sum(c.outcome == o for c in checks) for o in OUTCOMES}
     rests = [c.stopped_after_s for c in checks if c.stopped_after_s is not None]
-    reached = [] if report is None else [rid for rid in goals if report.robots[rid].reached]
+    goals = [r.id for r in config.scenario.robots if r.goal_xy_m is not None]
+    reached = [] if result is None else list(result.reached)
     cell = config.robot.battery
     batteries = [r.percent(cell.empty_v, cell.full_v) for r in mission.batteries.values()]
     return {

@@ -16,7 +16,6 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from arena.run_folders import write_text_atomically
 from arena.sweep.spec import (
     FindingSpec,
     PlotSpec,
@@ -27,6 +26,7 @@ from arena.sweep.spec import (
     spec_of_folder,
 )
 from arena.sweep.table import RESULTS
+from run.folders import write_text_atomically
 
 REPORT = "report.md"
 BOOKKEEPING = {"seed", "cell_key", "cell", "code_version", "worker", "wall_s", "error", "traceback"}

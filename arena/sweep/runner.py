@@ -11,12 +11,13 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from arena.errors import UsageError
-from arena.run_folders import check_empty_out, new_run_folder, write_text_atomically
-from arena.signals import Terminated, sigterm_raises
+from arena.run_folders import check_empty_out
 from arena.sweep.executors import EXECUTORS
 from arena.sweep.spec import SPEC_COPY, LoadedSpec
 from arena.sweep.table import ResultTable
 from arena.sweep.worker import CellTask
+from run.folders import new_run_folder, write_text_atomically
+from run.signals import Terminated, sigterm_raises
 
 
 @dataclass(frozen=True)

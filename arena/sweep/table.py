@@ -13,9 +13,9 @@ import time
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from arena.run_folders import write_atomically
 from arena.sweep.spec import SweepSpec
 from arena.sweep.worker import META
+from run.folders import write_atomically
 
 if TYPE_CHECKING:
     import pyarrow as pa

@@ -4,7 +4,7 @@ The runtime loop only talks to these, so a mission that runs on the twin runs
 on the table. Call order per control round: ``camera.read()``, then
 ``radio.send_wheels(...)``, then ``clock.sleep_until(...)``.
 
-A backend (the registry in :mod:`arena.backends` opens one by name) is a
+A backend (the registry in :mod:`run.backends` opens one by name) is a
 :class:`Backend`: the three, the ground truth and contacts where it has them
 (the twin), and how to close its devices.
 """
@@ -126,6 +126,9 @@ class Backend:
     simulated_clock: bool = False
     """Its clock is simulated (the twin): the loop may pace it to a speed, or pause it. A real
     table's clock is the wall's, and its devices pace the loop."""
+    engine: object | None = None
+    """The simulation behind it (the twin's), for a caller that asks for its ground truth
+    explicitly (tests, soak checks, the lab's check); None on a real table."""
     closers: list[Callable[[], None]] = field(default_factory=list)
     """Called in order by :meth:`close` (the radio first: closing it stops the robots)."""
 

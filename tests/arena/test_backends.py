@@ -7,7 +7,7 @@ from pathlib import Path
 
 import pytest
 
-from arena.backends import BACKEND_SPECS, BACKENDS
+from run.backends import BACKEND_SPECS, BACKENDS
 from arena.cli import main
 
 ARENA = Path(__file__).parents[2] / "arena"

@@ -169,7 +169,7 @@ def test_a_run_never_writes_into_another_runs_folder(small, tmp_path, capsys):
 
 
 def test_default_run_folders_are_new_even_in_the_same_second(tmp_path):
-    from arena.run_folders import new_run_folder
+    from run.folders import new_run_folder
 
     first, second = new_run_folder(tmp_path, "small"), new_run_folder(tmp_path, "small")
     assert first != second and first.is_dir() and second.is_dir()

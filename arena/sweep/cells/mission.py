@@ -40,27 +40,26 @@ FIGURES = (
 
 
 def prepare() -> None:
-    import arena.twin_mission  # noqa: F401  (the twin, physics and perception, once per process)
+    import run.opening  # noqa: F401  (the runs layer, once per process)
+    import twin.backend  # noqa: F401  (the twin, physics and perception)
     from stack.planning.planner import load_compiled
 
     load_compiled()
 
 
 def run(cell: CellInput) -> dict[str, Any]:
-    from arena.twin_mission import twin_mission
+    from run.opening import open_run
+    from run.spec import RunSpec
 
     config = cell.config
     goals = [r.id for r in config.scenario.robots if r.goal_xy_m is not None]
     if not goals:
         raise ValueError(f"scenario {config.scenario.name!r} has no robot with a goal to drive to")
-    twin, mission = twin_mission(config, feedback=cell.feedback, seed=cell.seed, planner_workers=1)
-    try:
-        mission.survey()
-        mission.commands.plan_all()
-        mission.commands.start_all()
-        report = mission.run(cell.duration_s)
-    finally:
-        mission.close()
+    spec = RunSpec(config=config, feedback=cell.feedback, seed=cell.seed, planner_workers=1)
+    with open_run(spec) as opened:
+        result = opened.drive(cell.duration_s, interrupts="raise")
+        result.raise_fault()
+    mission, report = opened.mission, result.report
     robots = [report.robots[rid] for rid in goals]
     position_error = max(
         float(mission.records.column(rid, "position_error_m").max(initial=0.0)) for rid in goals
@@ -84,7 +83,7 @@ def run(cell: CellInput) -> dict[str, Any]:
         "total_variation_rpm": mean([r.total_variation_rpm for r in robots]),
         "max_v_mm_s": max(r.max_v_m_s for r in robots) * 1e3,
         "max_w_rad_s": max(r.max_w_rad_s for r in robots),
-        "contacts": len(twin.world.contacts),
+        "contacts": len(result.contacts or []),
         "monitor_stops": sum(r.monitor_stops for r in robots),
         "replans": sum(r.replans for r in robots),
         "sim_duration_s": report.duration_s,

@@ -105,13 +105,11 @@ def _truth_problem(key: str) -> tuple[OccupancyMap, float | None]:
 
 def _camera_map(config: ArenaConfig, seed: int) -> OccupancyMap:
     """The map a run would plan on: surveyed from the twin's rendered frames."""
-    from arena.twin_mission import twin_mission
+    from run.opening import open_run
+    from run.spec import RunSpec
 
-    twin, mission = twin_mission(config, feedback="camera", seed=seed)
-    try:
-        return mission.survey().occupancy
-    finally:
-        mission.close()
+    with open_run(RunSpec(config=config, seed=seed)) as run:
+        return run.mission.survey().occupancy
 
 
 def _optimum(occupancy: OccupancyMap, start: Point, goal: Point) -> float | None:

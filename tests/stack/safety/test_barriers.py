@@ -11,6 +11,7 @@ from scipy.optimize import minimize
 
 from stack.occupancy import build_map
 from stack.safety.barrier_kernel import nearest_in_polygon
+from stack.safety.deadlocks import steered_points
 from stack.safety.registry import build_safety_filter
 from tests.conftest import build_config
 
@@ -96,7 +97,7 @@ def test_two_robots_exactly_head_on_deadlock_and_are_turned_past_each_other():
     goals = np.array([[0.9, 0.4], [0.3, 0.4]])
     poses, closest, _ = drive(safety, poses, goals, 60.0)
     assert np.hypot(*(poses[:, :2] - goals).T).max() < 0.01
-    assert safety.deadlocks >= 1
+    assert safety.deadlock.deadlocks >= 1
     assert closest >= 2 * CONFIG.robot.body_size_m * math.sqrt(0.5)
 
 
@@ -116,10 +117,10 @@ def test_a_pair_deadlocked_again_soon_after_turns_half_round_onto_each_others_pl
 
     def step(k: int, integrate: bool) -> None:
         v, w = go_to(poses, goals)
-        deadlocks = safety.deadlocks
+        deadlocks = safety.deadlock.deadlocks
         v, w, _ = safety(poses, v, w, np.ones(2, bool), k * STEP_S)
-        if safety.deadlocks > deadlocks:
-            circles.append(float(safety._circling_until[0]) - k * STEP_S)
+        if safety.deadlock.deadlocks > deadlocks:
+            circles.append(float(safety.deadlock.circling_until[0]) - k * STEP_S)
         if integrate:
             poses[:, 0] += v * np.cos(poses[:, 2]) * STEP_S
             poses[:, 1] += v * np.sin(poses[:, 2]) * STEP_S
@@ -130,19 +131,21 @@ def test_a_pair_deadlocked_again_soon_after_turns_half_round_onto_each_others_pl
         step(k, integrate=False)
         k += 1
     start = poses.copy()
-    while k * STEP_S < safety._circling_until[0]:
+    while k * STEP_S < safety.deadlock.circling_until[0]:
         step(k, integrate=True)
         k += 1
     omega = s.deadlock_speed_m_s / (gap / 2)
     assert circles[0] == pytest.approx(s.deadlock_circle_s, abs=STEP_S)
-    assert circles[1] == pytest.approx(math.pi / omega, abs=STEP_S) and safety.half_turns == 1
-    points = safety._points(poses)
-    np.testing.assert_allclose(points[::-1], safety._points(start), atol=0.01)  # swapped
+    assert circles[1] == pytest.approx(math.pi / omega, abs=STEP_S) and safety.deadlock.half_turns == 1
+    points = steered_points(poses, safety.settings.offset_m)
+    np.testing.assert_allclose(
+        points[::-1], steered_points(start, safety.settings.offset_m), atol=0.01
+    )  # swapped
     k += int(s.deadlock_memory_s / STEP_S)  # long after: the next deadlock is a first again
     while len(circles) < 3:
         step(k, integrate=False)
         k += 1
-    assert circles[2] == pytest.approx(s.deadlock_circle_s, abs=STEP_S) and safety.half_turns == 1
+    assert circles[2] == pytest.approx(s.deadlock_circle_s, abs=STEP_S) and safety.deadlock.half_turns == 1
 
 
 def test_a_pair_against_the_table_s_edge_keeps_to_the_quarter_turn():
@@ -157,11 +160,11 @@ def test_a_pair_against_the_table_s_edge_keeps_to_the_quarter_turn():
         poses = np.array([[0.5, y, 0.0], [0.5 + gap + 2 * safety.settings.offset_m, y, math.pi]])
         goals = poses[::-1, :2].copy()
         k = 0
-        while safety.deadlocks < 2:  # held in place: the wheels do not move
+        while safety.deadlock.deadlocks < 2:  # held in place: the wheels do not move
             v, w = go_to(poses, goals)
             safety(poses, v, w, np.ones(2, bool), k * STEP_S)
             k += 1
-        assert safety.half_turns == half_turns, y
+        assert safety.deadlock.half_turns == half_turns, y
 
 
 def test_a_deadlocked_crowd_turns_rigidly_about_its_centre():
@@ -175,16 +178,16 @@ def test_a_deadlocked_crowd_turns_rigidly_about_its_centre():
         poses[:, 0] += v * np.cos(poses[:, 2]) * STEP_S
         poses[:, 1] += v * np.sin(poses[:, 2]) * STEP_S
         poses[:, 2] += w * STEP_S
-        if safety.deadlocks:
+        if safety.deadlock.deadlocks:
             break
-    assert safety.deadlocks == 1
+    assert safety.deadlock.deadlocks == 1
     t = k * STEP_S
     wished_v, wished_w = go_to(poses, goals)
-    v, w = safety._circling(poses, wished_v, wished_w, np.ones(8, bool), t + STEP_S)
+    v, w = safety.deadlock.turning(poses, wished_v, wished_w, np.ones(8, bool), t + STEP_S)
     q = safety._steered(poses, v, w)
-    points = safety._points(poses)
-    assert np.ptp(safety._centre, axis=0).max() == 0.0  # all eight in one crowd, one centre
-    arm = points - safety._centre
+    points = steered_points(poses, safety.settings.offset_m)
+    assert np.ptp(safety.deadlock.centre, axis=0).max() == 0.0  # all eight in one crowd, one centre
+    arm = points - safety.deadlock.centre
     spin = (arm[:, 0] * q[:, 1] - arm[:, 1] * q[:, 0]) / (arm**2).sum(axis=1)
     np.testing.assert_allclose(spin, spin[0], rtol=1e-9)  # one angular speed, counter-clockwise
     assert spin[0] > 0
@@ -202,7 +205,7 @@ def test_sixteen_robots_swap_across_a_circle_without_touching_or_locking():
     poses, closest, widest = drive(safety, poses, goals, 120.0)
     home = np.hypot(*(poses[:, :2] - goals).T) < 0.01
     assert home.all(), f"{int(home.sum())} of 16 home"
-    assert safety.deadlocks > 0  # the crowd jammed at the centre, and was set circling
+    assert safety.deadlock.deadlocks > 0  # the crowd jammed at the centre, and was set circling
     assert closest >= 2 * CONFIG.robot.body_size_m * math.sqrt(0.5)
     wheel = CONFIG.robot.max_wheel_rpm * 2 * math.pi / 60 * CONFIG.robot.wheel_radius_m
     assert widest <= wheel + 1e-9
@@ -295,7 +298,7 @@ def test_a_robot_held_by_a_wall_alone_slides_along_it():
         poses[:, 1] += v * np.sin(poses[:, 2]) * STEP_S
         poses[:, 2] += w * STEP_S
         lowest = min(lowest, 0.70 - poses[0, 0])
-    assert safety.deadlocks > 0 and lowest > body  # held, set sliding, never touching
+    assert safety.deadlock.deadlocks > 0 and lowest > body  # held, set sliding, never touching
     assert poses[0, 1] > 0.42  # it slid along the wall, the way its goal lies
 
 

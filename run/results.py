@@ -16,7 +16,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from arena.run_folders import write_text_atomically
+from run.folders import write_text_atomically
 from stack.config.schema import ArenaConfig
 from stack.geometry import obstacle_outline
 from stack.metrics.run_metrics import min_pairwise_distance
@@ -27,7 +27,7 @@ from stack.runtime.report import MissionReport
 from stack.runtime.snapshot import MissionSnapshot
 
 if TYPE_CHECKING:
-    from arena.plot_worker import PlotWorker
+    from run.plot_worker import PlotWorker
 
 
 @dataclass
@@ -116,8 +116,8 @@ def write_results(
     out: Path, config: ArenaConfig, mission: MissionSnapshot, summary: dict, plots: PlotWorker | None = None
 ) -> None:
     """summary.json, one CSV per robot, and the plots: finished by ``plots`` (the worker the
-    run started, :mod:`arena.plot_worker`) while the CSVs are written here, or drawn here."""
-    from arena.plot_data import TablePlot, draw_robot, draw_table, robot_series
+    run started, :mod:`run.plot_worker`) while the CSVs are written here, or drawn here."""
+    from run.plot_data import TablePlot, draw_robot, draw_table, robot_series
 
     text = json.dumps(_finite(summary), indent=2, allow_nan=False, default=_json_default)
     write_text_atomically(out / "summary.json", text)

@@ -9,8 +9,8 @@ import signal
 import numpy as np
 import pytest
 
-from arena.plot_data import TablePlot
-from arena.plot_worker import PlotWorker
+from run.plot_data import TablePlot
+from run.plot_worker import PlotWorker
 from stack.config import load_config
 from stack.geometry import obstacle_outline
 from stack.runtime.records import RunRecords, TickRow

@@ -20,7 +20,7 @@ from concurrent.futures import Future, ProcessPoolExecutor
 from pathlib import Path
 from typing import Any
 
-from arena.plot_data import TablePlot, draw_robot, draw_table, robot_series
+from run.plot_data import TablePlot, draw_robot, draw_table, robot_series
 from stack.runtime.records import RunRecords
 
 log = logging.getLogger(__name__)
@@ -81,7 +81,7 @@ def _ready() -> None:
     """The worker's start: Ctrl-C is for the run's process (which stops the robots and then
     writes the results, these plots among them); matplotlib is imported now."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
-    import arena.plots  # noqa: F401
+    import run.plots  # noqa: F401
 
 
 def _started() -> None:

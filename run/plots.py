@@ -1,5 +1,5 @@
 """Result plots of a run (matplotlib, written as PNG files), drawn from plain arrays
-(:mod:`arena.plot_data` takes them out of a run's records) so that another process can
+(:mod:`run.plot_data` takes them out of a run's records) so that another process can
 draw them."""
 
 from __future__ import annotations
@@ -69,7 +69,7 @@ def plot_table(
 
 def plot_robot(path: Path, robot_id: int, series: Mapping[str, np.ndarray]) -> None:
     """Heading against its setpoint, position error and wheel speeds over time; ``series``
-    holds the columns :data:`arena.plot_data.ROBOT_SERIES` names."""
+    holds the columns :data:`run.plot_data.ROBOT_SERIES` names."""
     t = series["t_s"]
     heading = series["heading_unwrapped_rad"]
     setpoint = heading + series["heading_error_rad"]

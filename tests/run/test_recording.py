@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 import rerun
 
-from arena.recording import RecordingClosed, RecordingListener, RunRecording
+from run.recording import RecordingClosed, RecordingListener, RunRecording
 from stack.config import load_config
 from stack.messages import Frame
 from stack.runtime.events import Ticked

@@ -56,7 +56,7 @@ class LiveView:
         if event.frame is not None and event.observation is not None:
             import cv2
 
-            from arena.video import drawn_frame
+            from run.video import drawn_frame
 
             drawn = drawn_frame(self.mission, event.frame.image, event.observation, self.max_width)
             ok, jpeg = cv2.imencode(".jpg", drawn, [cv2.IMWRITE_JPEG_QUALITY, JPEG_QUALITY])

@@ -1,5 +1,5 @@
 """What a run's plots are drawn from, taken out of its records as plain arrays: cheap to
-hand to the process that draws them (:mod:`arena.plot_worker`)."""
+hand to the process that draws them (:mod:`run.plot_worker`)."""
 
 from __future__ import annotations
 
@@ -57,12 +57,12 @@ class TablePlot:
 
 
 def draw_robot(path: Path, robot_id: int, series: dict[str, np.ndarray]) -> None:
-    from arena.plots import plot_robot
+    from run.plots import plot_robot
 
     plot_robot(path, robot_id, series)
 
 
 def draw_table(path: Path, table: TablePlot) -> None:
-    from arena.plots import plot_table
+    from run.plots import plot_table
 
     plot_table(path, table.config, table.obstacles, table.occupancy, table.routes, table.driven)

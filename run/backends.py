@@ -1,0 +1,71 @@
+"""The backends, by the names a run's spec, ``arena run --backend`` and the console use, and
+what each says of itself before it is opened.
+
+Each backend is declared once here (:data:`BACKEND_SPECS`): the function that opens it
+(``(config, BackendOptions) -> Backend``, :mod:`stack.runtime.backend`, imported only when it
+is opened), the command-line arguments it takes, and whether it has a ground truth. What a
+backend can do once open (a simulated clock to pace, obstacles to lay) the
+:class:`~stack.runtime.backend.Backend` itself says.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
+
+from stack.registry import Registry
+from stack.runtime.backend import BackendOptions
+
+if TYPE_CHECKING:
+    from stack.config.schema import ArenaConfig
+    from stack.runtime.backend import Backend
+
+
+@dataclass(frozen=True)
+class BackendArgument:
+    """A command-line argument of a backend's, filling one field of :class:`BackendOptions`."""
+
+    flag: str
+    option: str
+    """The :class:`BackendOptions` field it fills."""
+    metavar: str
+    help: str
+
+
+@dataclass(frozen=True)
+class BackendSpec:
+    opener: str
+    """``"module:function"`` that opens it."""
+    summary: str
+    arguments: tuple[BackendArgument, ...] = ()
+    """Its own arguments; each one it needs (no default)."""
+    ground_truth: bool = False
+    """It knows the true poses (state-feedback runs, contacts)."""
+
+
+BACKEND_SPECS: dict[str, BackendSpec] = {
+    "twin": BackendSpec("twin.backend:open_twin", "the digital twin", ground_truth=True),
+    "hardware": BackendSpec(
+        "hardware.backend:open_hardware",
+        "the real table",
+        (
+            BackendArgument("--serial", "serial_port", "PORT", "the coordinator XBee's serial port"),
+            BackendArgument(
+                "--camera", "camera_source", "SOURCE", "camera index, device, file or stream URL"
+            ),
+        ),
+    ),
+}
+
+BACKENDS: Registry[Callable[[ArenaConfig, BackendOptions], Backend]] = Registry(
+    "backend", {name: spec.opener for name, spec in BACKEND_SPECS.items()}
+)
+
+
+def has_ground_truth(name: str) -> bool:
+    return BACKEND_SPECS[name].ground_truth
+
+
+def open_backend(name: str, config: ArenaConfig, options: BackendOptions | None = None) -> Backend:
+    return BACKENDS.load(name)(config, options or BackendOptions())
