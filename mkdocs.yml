@@ -23,6 +23,7 @@ nav:
   - Bringing your own code: lab.md
   - The console: console.md
   - Hardware: hardware.md
+  - The robot's firmware: firmware.md
   - Environments: environments.md
   - Experiments: experiments.md
   - Benchmarks: benchmarks.md

@@ -23,6 +23,10 @@ DEFAULT_BOARD = FIRMWARE_BUILD / "board"
 MOTOR_TIME_CONSTANT_S = 0.03
 """The board model's gearmotor: mechanical time constant of a micro metal gearmotor [s]."""
 
+STARTUP_S = 0.01
+"""Run before the first byte: the chip out of reset, its UART on (bytes sent to a UART not
+yet enabled are lost, as on the board)."""
+
 _HEAD = struct.Struct("<cH")
 _STATE = struct.Struct("<dQdddddd")
 
@@ -81,6 +85,7 @@ class FirmwareBoard:
         self._received = bytearray()
         self.state = BoardState(0.0, 0, WheelState(0.0, 0.0, 0.0), WheelState(0.0, 0.0, 0.0))
         self.set_battery(config.robot.battery.full_v if battery_v is None else battery_v)
+        self.run(STARTUP_S)
 
     def _send(self, kind: bytes, body: bytes) -> None:
         stdin = self._process.stdin
