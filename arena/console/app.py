@@ -241,7 +241,7 @@ def create_app(
     ``allowed_hosts``: the host names it answers to (:data:`LOCAL_NAMES` for a local bind);
     ``lab``: the lab server its Lab panel shows (:mod:`arena.console.lab_panel`)."""
     hub = Hub()
-    session = ConsoleSession(options, hub.publish)
+    session = ConsoleSession(options, hub.publish, lab=lab is not None)
 
     @contextlib.asynccontextmanager
     async def lifespan(app: Starlette) -> AsyncIterator[None]:

@@ -11,8 +11,8 @@ lab token), so the page never holds that token and never calls another origin. R
     GET  /lab/jobs/{id}/results    the ended job's folder, as job-ID.tar.gz
 
 A refusal of the lab server keeps its status and message (``{"error": ...}``); a lab server
-that does not answer is 502, saying so. Without ``--lab`` these routes say 404, and the page
-hides the panel.
+that does not answer is 502, saying so. Without ``--lab`` these routes say 404; the page,
+told by the hello that there is no lab, hides the panel and never asks them.
 """
 
 from __future__ import annotations

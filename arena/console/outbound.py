@@ -243,6 +243,9 @@ class Hello(_Out):
     error: str
     paused: bool
     speed: float | None
+    lab: bool = False
+    """A lab server is behind this console (``--lab``): the page shows its panel and polls it
+    (without one it asks nothing of the ``/lab`` routes)."""
     table_m: list[float] | None = None
     image_px: list[int] | None = None
     frame_width_px: int | None = None

@@ -89,9 +89,11 @@ class ConsoleOptions:
 
 
 class ConsoleSession:
-    def __init__(self, options: ConsoleOptions, publish: Publish) -> None:
+    def __init__(self, options: ConsoleOptions, publish: Publish, *, lab: bool = False) -> None:
+        """``lab``: a lab server is behind the console (the hello says so to the pages)."""
         self.options = options
         self.publish = publish
+        self.lab = lab
         self.watchers = 0
         """Browsers connected (frames are encoded only while there is one)."""
         self.pacing = Pacing(options.speed)
@@ -484,6 +486,7 @@ class ConsoleSession:
             error=self.error,
             paused=self.pacing.paused,
             speed=self.pacing.speed,
+            lab=self.lab,
         )
         if config is not None:
             hello.describe_table(config, mission, self.options.frame_width_px)

@@ -180,6 +180,7 @@ function setUp(hello) {
   ui.pinned.clear();
   listCrossings();
   if (hello.error) say(hello.error, true);
+  attachLab(hello.lab === true);
   restyle();
   draw();
 }
@@ -365,12 +366,21 @@ function draw() {
 // ----------------------------------------------------------------- lab
 /* The Lab panel: the lab server's queue (through this console, which holds the lab's token),
    polled every second; a running job can be watched: its camera frame, drawn over by the
-   job itself, takes the view while the console's own table waits underneath. */
+   job itself, takes the view while the console's own table waits underneath. Only a console
+   with a lab behind it (its hello says so) shows the panel: without one, the page asks
+   nothing of the /lab routes. */
 const LAB_POLL_MS = 1000;
 const LAB_LIVE_MS = 250;
 const ACTIVE_JOB = new Set(["queued", "checking", "running"]);
-const lab = { watching: null, image: null, frame: 0 };
+const lab = { attached: false, polling: false, watching: null, image: null, frame: 0 };
 window.consoleStats.lab = { polls: 0, frames: 0 };
+
+function attachLab(attached) {
+  lab.attached = attached;
+  $("lab").hidden = !attached;
+  if (!attached && lab.watching !== null) stopWatching();
+  if (attached && !lab.polling) pollLab();
+}
 
 async function labCall(path, options = {}) {
   try {
@@ -383,10 +393,10 @@ async function labCall(path, options = {}) {
 }
 
 async function pollLab() {
+  lab.polling = true;
   const answer = await labCall("/lab/jobs");
   window.consoleStats.lab.polls += 1;
-  if (!answer.ok && answer.status === 404) return;  // no lab behind this console: no panel, no polling
-  $("lab").hidden = false;
+  if (!lab.attached) { lab.polling = false; return; }
   if (answer.ok) {
     listJobs(answer.body.jobs);
     const queued = answer.body.jobs.filter((job) => ACTIVE_JOB.has(job.state)).length;
@@ -396,7 +406,7 @@ async function pollLab() {
     $("lab-status").textContent = `lab: ${answer.error}`;
     $("lab-status").className = "refused";
   }
-  setTimeout(pollLab, LAB_POLL_MS);
+  setTimeout(() => (lab.attached ? pollLab() : (lab.polling = false)), LAB_POLL_MS);
 }
 
 function jobCell(row, text, className = "") {
@@ -807,4 +817,3 @@ window.consoleView = {
 
 if (token) $("download").href = `/download?token=${encodeURIComponent(token)}`;
 connect();
-pollLab();

@@ -455,8 +455,31 @@ def test_the_lab_panel_lists_the_queue_shows_a_running_job_live_cancels_it_and_f
         server.stop()
 
 
-def test_without_a_lab_the_panel_stays_hidden(page, served):
+def failures(page) -> list[str]:
+    """What went wrong for the page from now on: requests that failed or were answered with an
+    error status, and the errors its console logged."""
+    seen: list[str] = []
+    page.on("requestfailed", lambda request: seen.append(f"failed: {request.method} {request.url}"))
+    page.on(
+        "response",
+        lambda response: (
+            response.status >= 400
+            and seen.append(f"{response.status}: {response.request.method} {response.url}")
+        ),
+    )
+    page.on("console", lambda message: message.type == "error" and seen.append(f"console: {message.text}"))
+    return seen
+
+
+def test_without_a_lab_the_page_asks_nothing_of_it_and_no_request_fails(page, served):
     url, _ = served()
+    seen = failures(page)
     open_console(page, url)
-    page.wait_for_function("window.consoleStats.lab.polls >= 1", timeout=WAIT_MS)
+    assert page.evaluate("window.consoleView.hello.lab") is False
+    page.click("#reset")  # a new mission, a new hello: still no lab
+    page.locator("#message", has_text="reset").wait_for(timeout=WAIT_MS)
+    frames = page.evaluate("window.consoleStats.frames")
+    page.wait_for_function(f"window.consoleStats.frames >= {frames + 3}", timeout=WAIT_MS)
     assert page.locator("#lab").is_hidden()
+    assert page.evaluate("window.consoleStats.lab.polls") == 0
+    assert seen == []

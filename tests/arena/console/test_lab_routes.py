@@ -21,6 +21,18 @@ def test_without_a_lab_the_routes_say_so(make_console, small_scenario):
     assert answer.json() == {"error": "this console has no lab (arena console --lab URL)"}
 
 
+@pytest.mark.parametrize("behind", [False, True])
+def test_the_hello_tells_the_page_whether_a_lab_is_behind_the_console(make_console, small_scenario, behind):
+    from tests.arena.console.test_server import Reader
+
+    lab = LabClient(f"http://127.0.0.1:{free_port()}", timeout_s=5.0) if behind else None
+    with (
+        TestClient(make_console(small_scenario, lab=lab)) as client,
+        client.websocket_connect("/ws") as socket,
+    ):
+        assert Reader(socket).next("hello")["lab"] is behind
+
+
 def test_a_lab_that_does_not_answer_is_a_502_naming_it(make_console, small_scenario):
     url = f"http://127.0.0.1:{free_port()}"
     with TestClient(make_console(small_scenario, lab=LabClient(url, timeout_s=5.0))) as client:
