@@ -1,9 +1,10 @@
-"""The process a lab program runs in: ``python -m lab.child FD PROGRAM SCRATCH LIMITS``.
+"""The process a lab program runs in: ``python -m lab.child FD PROGRAM SCRATCH SETTINGS``
+(SETTINGS: JSON of its limits, whether it is in the sandbox, the user to become if root).
 
-It confines itself (:mod:`lab.confinement`), imports the program (or loads an ONNX
-policy, :mod:`lab.policy`), and then answers the
-lab's JSON lines on the socket it inherited as ``FD``: ``{"setup": info}`` and
-``{"step": obs}``, one reply each. A reply is ``{"ok": ...}``, or ``{"error": ...}`` with
+In its sandbox (:mod:`lab.sandbox`), it confines itself (:mod:`lab.confinement`), imports
+the program (or loads an ONNX policy, :mod:`lab.policy`), and then answers the lab's JSON
+lines on the socket it inherited as ``FD``: ``{"setup": info}`` and ``{"step": obs}``, one
+reply each. A reply is ``{"ok": ...}``, or ``{"error": ...}`` with
 the program's traceback (its own frames only), or ``{"malformed": ...}`` naming what was
 wrong with what ``step`` returned. The lab trusts none of it: it checks every reply again
 (:mod:`lab.commands`).
@@ -94,10 +95,16 @@ def serve(channel: Any, program: Any) -> None:
 
 
 def main(argv: list[str]) -> int:
-    fd, program, scratch, limits = int(argv[0]), Path(argv[1]), Path(argv[2]), json.loads(argv[3])
+    fd, program, scratch, settings = int(argv[0]), Path(argv[1]), Path(argv[2]), json.loads(argv[3])
     channel = socket.socket(fileno=fd).makefile("rwb")
     os.chdir(scratch)
-    unconfined = confine(Limits(**limits), program.parent, scratch)
+    unconfined = confine(
+        Limits(**settings["limits"]),
+        program.parent,
+        scratch,
+        sandboxed=settings["sandboxed"],
+        uid=settings["uid"],
+    )
     try:
         module = _load(program)
         if not callable(getattr(module, "step", None)):

@@ -2,7 +2,10 @@
 ``step`` within a time budget, and say in one :class:`ProgramFailed` why it ended if it did.
 
 The program never runs in the loop's process: a crash, a hang, a flood of output or
-memory exhausted ends the program's process alone, and the lab stops the robots.
+memory exhausted ends the program's process alone, and the lab stops the robots. The
+process runs in the lab's sandbox (:mod:`lab.sandbox`: bubblewrap, a cgroup where the
+machine delegates one) where this machine has one; its scratch, a tmpfs there, is copied
+out as plain files when it ends (:mod:`lab.sandbox.scratch`).
 """
 
 from __future__ import annotations
@@ -19,6 +22,10 @@ from pathlib import Path
 from typing import Any
 
 from lab.confinement import Limits
+from lab.sandbox.bwrap import PROGRAM_DIR, SANDBOX_UID, SCRATCH, SandboxSpec, bwrap_command
+from lab.sandbox.cgroup import CgroupLimits, CgroupPlace
+from lab.sandbox.probe import Machine, probe
+from lab.sandbox.scratch import MAX_FILES, open_scratch, take_out
 
 MAX_REPLY_BYTES = 1 << 20
 """A reply longer than this is refused unread (four robots' commands take ~100 bytes)."""
@@ -37,11 +44,19 @@ class ProgramFailed(Exception):
 class ProgramProcess:
     """One program, in a process of its own, from :meth:`start` to :meth:`close`."""
 
-    def __init__(self, program: Path, scratch: Path, output: Path, limits: Limits | None = None) -> None:
+    def __init__(
+        self,
+        program: Path,
+        scratch: Path,
+        output: Path,
+        limits: Limits | None = None,
+        machine: Machine | None = None,
+    ) -> None:
         self.program = program.resolve()
         self.scratch = scratch.resolve()  # the process starts in it: relative paths would not hold
         self.output = output.resolve()
         self.limits = limits or Limits()
+        self.machine = machine or probe()
         self.unconfined: list[str] = []
         """What could not be confined on this machine (empty: everything)."""
         self.steps = 0
@@ -51,6 +66,9 @@ class ProgramProcess:
         self._socket: socket.socket | None = None
         self._buffer = bytearray()
         self._killed_by_us = False
+        self._info: int | None = None
+        self._scratch_fd: int | None = None
+        self._cgroup: Path | None = None
 
     # ------------------------------------------------------------- lifetime
     def start(self) -> None:
@@ -67,6 +85,22 @@ class ProgramProcess:
         self.scratch.mkdir(parents=True, exist_ok=True)
         ours, theirs = socket.socketpair()
         self._socket = ours
+        fd = str(theirs.fileno())
+        keep = [theirs.fileno()]
+        sandboxed = self.machine.bwrap is not None
+        settings = {"limits": asdict(self.limits), "sandboxed": sandboxed, "uid": None}
+        if sandboxed:
+            info, info_theirs = os.pipe()
+            self._info = info
+            keep.append(info_theirs)
+            settings["uid"] = SANDBOX_UID if self.machine.as_root else None
+            inner = [sys.executable, "-m", "lab.child", fd, str(PROGRAM_DIR / self.program.name)]
+            command = self._sandbox([*inner, str(SCRATCH), json.dumps(settings)], info_theirs)
+            home = str(SCRATCH)
+        else:
+            command = [sys.executable, "-m", "lab.child", fd, str(self.program), str(self.scratch)]
+            command.append(json.dumps(settings))
+            home = str(self.scratch)
         package_root = str(Path(__file__).resolve().parent.parent)
         env = {
             "PATH": os.defpath,
@@ -75,26 +109,63 @@ class ProgramProcess:
             "PYTHONUNBUFFERED": "1",
             "OPENBLAS_NUM_THREADS": "1",
             "OMP_NUM_THREADS": "1",
-            "HOME": str(self.scratch),
-            "TMPDIR": str(self.scratch),
+            "HOME": home,
+            "TMPDIR": home,
             "LANG": "C.UTF-8",
         }
-        limits = json.dumps(asdict(self.limits))
-        fd = str(theirs.fileno())
-        with open(self.output, "wb") as out:
-            self._process = subprocess.Popen(
-                [sys.executable, "-m", "lab.child", fd, str(self.program), str(self.scratch), limits],
-                stdin=subprocess.DEVNULL,
-                stdout=out,
-                stderr=subprocess.STDOUT,
-                cwd=self.scratch,
-                env=env,
-                pass_fds=(theirs.fileno(),),
-                start_new_session=True,
-            )
-        theirs.close()
+        try:
+            with open(self.output, "wb") as out:
+                self._process = subprocess.Popen(
+                    command,
+                    stdin=subprocess.DEVNULL,
+                    stdout=out,
+                    stderr=subprocess.STDOUT,
+                    cwd=self.scratch,
+                    env=env,
+                    pass_fds=keep,
+                    start_new_session=True,
+                )
+        finally:
+            theirs.close()
+            for kept in keep[1:]:
+                os.close(kept)
         ready = self._reply(self.limits.setup_s, "starting and importing the program")
-        self.unconfined = list(ready.get("ready", {}).get("unconfined", []))
+        self.unconfined = [*self.machine.missing, *ready.get("ready", {}).get("unconfined", [])]
+        if sandboxed:
+            self._scratch_fd = open_scratch(self._sandbox_pid(), SCRATCH)
+
+    def _sandbox(self, inner: list[str], info_fd: int) -> list[str]:
+        """bubblewrap's command for ``inner``, in a cgroup of its own where there is one."""
+        assert self.machine.bwrap is not None
+        files = [self.program]
+        if self.program.suffix == ".onnx":
+            from lab.policy import manifest_path
+
+            files.append(manifest_path(self.program))
+        spec = SandboxSpec(tuple(files), self.limits.scratch_bytes, info_fd, self.machine.as_root)
+        command = bwrap_command(self.machine.bwrap, spec, inner)
+        place: CgroupPlace | None = self.machine.cgroup
+        if place is None:
+            return command
+        limits = self.limits
+        self._cgroup = place.make(
+            CgroupLimits(limits.memory_bytes + limits.scratch_bytes, limits.cpus, limits.processes)
+        )
+        # the shell joins the cgroup, then becomes bubblewrap: all it starts is in it
+        return ["/bin/sh", "-c", 'echo $$ > "$0" && exec "$@"', str(self._cgroup / "cgroup.procs"), *command]
+
+    def _sandbox_pid(self) -> int:
+        """The sandbox's first process (bubblewrap's ``--info-fd``), as this side numbers it."""
+        assert self._info is not None
+        text = b""
+        while True:
+            chunk = os.read(self._info, 4096)
+            text += chunk
+            try:
+                return int(json.loads(text)["child-pid"])
+            except ValueError:
+                if not chunk:
+                    raise ProgramFailed("crashed", "the sandbox did not say which process it is") from None
 
     def setup(self, info: dict[str, Any]) -> None:
         self._ask({"setup": info}, self.limits.setup_s, "setup(info)")
@@ -121,6 +192,29 @@ class ProgramProcess:
                 self._kill()
         if self._process is not None:
             self._process.wait()
+        self._take_scratch()
+
+    def _take_scratch(self) -> None:
+        """The sandbox's scratch into the scratch folder, as plain files (what is left out is
+        said at the end of the program's output), and the sandbox's last traces."""
+        if self._scratch_fd is not None:
+            try:
+                taken = take_out(self._scratch_fd, self.scratch)
+            finally:
+                os.close(self._scratch_fd)
+                self._scratch_fd = None
+            if taken.left_out:
+                with open(self.output, "a") as out:
+                    out.write(
+                        f"[lab] {taken.left_out} entries of the scratch left out: links, devices, "
+                        f"pipes and sockets, and any file past the first {MAX_FILES}\n"
+                    )
+        if self._info is not None:
+            os.close(self._info)
+            self._info = None
+        if self._cgroup is not None:
+            CgroupPlace.remove(self._cgroup)
+            self._cgroup = None
 
     def __enter__(self) -> ProgramProcess:
         self.start()
@@ -200,6 +294,8 @@ class ProgramProcess:
         except subprocess.TimeoutExpired:
             self._kill()
             return ProgramFailed("crashed", f"{what}: the program's process stopped answering")
+        if self.machine.bwrap is not None and code > 128:
+            code = 128 - code  # bubblewrap exits 128 + the signal its program died of
         limits = self.limits
         if code == -signal.SIGXCPU:
             return ProgramFailed("cpu", f"{what}: the program used up its {limits.cpu_s} s of CPU time")

@@ -18,6 +18,8 @@ from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
 
+from lab.results import keep_private
+
 STATES = ("queued", "checking", "running", "done", "failed", "cancelled")
 ACTIVE = ("checking", "running")
 FINAL = ("done", "failed", "cancelled")
@@ -75,7 +77,7 @@ class Job:
 class JobQueue:
     def __init__(self, path: Path) -> None:
         self.path = path
-        path.parent.mkdir(parents=True, exist_ok=True)
+        keep_private(path)
         with self._db() as db:
             db.execute("PRAGMA journal_mode=WAL")  # kept in the file: once is enough
             db.executescript(_SCHEMA)

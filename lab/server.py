@@ -18,10 +18,8 @@ Errors are JSON ``{"error": "..."}`` with a status that says what kind.
 from __future__ import annotations
 
 import base64
-import io
 import json
 import secrets
-import tarfile
 import tomllib
 from dataclasses import dataclass
 from pathlib import Path
@@ -29,6 +27,7 @@ from typing import TYPE_CHECKING, Any
 
 from lab.job import JobOptions, job_folder
 from lab.queue import FINAL, Job, JobQueue
+from lab.results import ResultsArchives
 
 if TYPE_CHECKING:
     from starlette.applications import Starlette
@@ -91,6 +90,8 @@ def create_app(state: Path, queue: JobQueue, users: Users) -> Starlette:
     from starlette.responses import JSONResponse
     from starlette.routing import Route
 
+    archives = ResultsArchives(state)
+
     def caller(request: Request) -> User:
         user = users.who(request.headers.get("authorization"))
         if user is None:
@@ -147,12 +148,14 @@ def create_app(state: Path, queue: JobQueue, users: Users) -> Starlette:
         return JSONResponse(as_json(queue.cancel(job.id, user.name)))
 
     async def results(request: Request) -> Response:
-        from starlette.responses import Response
+        from starlette.responses import FileResponse
 
         job = own_job(request, caller(request))
         if job.state not in FINAL:
             raise LabError(409, f"job {job.id} is {job.state}: its results come once it has ended")
-        return Response(_tarball(job_folder(state, job.id)), media_type="application/gzip")
+        return FileResponse(
+            await archives.archive(job.id, job_folder(state, job.id)), media_type="application/gzip"
+        )
 
     def live_file(request: Request, name: str) -> Path:
         job = own_job(request, caller(request))
@@ -238,14 +241,3 @@ async def _body(request: Request) -> dict[str, Any]:
     if len(str(body.get("program", "")).encode()) > MAX_PROGRAM_BYTES:
         raise LabError(413, f"the program is over {MAX_PROGRAM_BYTES} bytes")
     return body
-
-
-def _tarball(folder: Path) -> bytes:
-    """The job's folder as a .tar.gz, its paths relative to it (regular files only). The
-    fastest level: the video, the recording and the plots are compressed already."""
-    buffer = io.BytesIO()
-    with tarfile.open(fileobj=buffer, mode="w:gz", compresslevel=1) as tar:
-        for path in sorted(folder.rglob("*")):
-            if path.is_file() and not path.is_symlink():
-                tar.add(path, arcname=str(path.relative_to(folder)), recursive=False)
-    return buffer.getvalue()

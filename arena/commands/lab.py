@@ -78,6 +78,11 @@ def _configure_server(actions: argparse._SubParsersAction) -> None:
     serve.add_argument(
         "--job-limit", type=positive, default=1800.0, help="wall time a job may take, check and run [s]"
     )
+    serve.add_argument(
+        "--allow-weaker-sandbox",
+        action="store_true",
+        help="serve other users (--users) though this machine lacks part of the lab's sandbox",
+    )
     serve.set_defaults(handler=run_serve, seed=0)
 
 
@@ -182,6 +187,7 @@ def run_serve(args: argparse.Namespace) -> int:
     from arena.backends import backend_options
     from lab.queue import JobQueue
     from lab.runner import JobRunner
+    from lab.sandbox.probe import probe
     from lab.server import Users, create_app
     from lab.server_settings import ServerSettings
 
@@ -193,6 +199,13 @@ def run_serve(args: argparse.Namespace) -> int:
     if users.by_token is None and args.host not in LOOPBACK:
         raise UsageError(
             f"--host {args.host}: any address but this machine's needs --users FILE (a token each)"
+        )
+    weaker = probe().missing
+    if users.by_token is not None and weaker and not args.allow_weaker_sandbox:
+        raise UsageError(
+            "this machine lacks part of the lab's sandbox: "
+            + "; ".join(weaker)
+            + ". Serving other users so needs --allow-weaker-sandbox"
         )
     state = output_folder(args.state, "--state")
     settings = ServerSettings(

@@ -171,14 +171,15 @@ def test_hostile_programs_fail_with_their_reason_and_the_next_job_runs(tmp_path,
 
 def test_on_the_twin_a_check_that_fails_halts_the_run_beside_it(tmp_path, servers):
     """A twin server checks and runs at once; this program fails only in its check (it tells
-    the two apart by its scratch folder), and only after a while, so the run is going."""
+    the two apart by its niceness: the check runs at nice 10), and only after a while, so the
+    run is going."""
     server = servers(tmp_path / "state")
     client = LabClient(server.url)
     program = tmp_path / "late.py"
     program.write_text(
         "import os\n"
         "def step(obs):\n"
-        "    if '/check/' in os.getcwd() and obs.t_s > 2.0:\n"
+        "    if os.getpriority(os.PRIO_PROCESS, 0) >= 10 and obs.t_s > 2.0:\n"
         "        raise RuntimeError('only in the check')\n"
         "    return {}\n"
     )
@@ -237,7 +238,7 @@ def test_users_see_their_own_jobs_and_an_admin_may_cancel_any(tmp_path, servers)
         '[users.bo]\ntoken = "bo-0123456789abcdefg"\n'
         '[users.lab]\ntoken = "lab-0123456789abcdef"\nadmin = true\n'
     )
-    server = servers(tmp_path / "state", "--users", str(users))
+    server = servers(tmp_path / "state", "--users", str(users), "--allow-weaker-sandbox")
     ann = LabClient(server.url, "ann-0123456789abcdef")
     bo = LabClient(server.url, "bo-0123456789abcdefg")
     admin = LabClient(server.url, "lab-0123456789abcdef")

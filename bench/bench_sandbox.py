@@ -1,0 +1,112 @@
+"""What the lab's sandbox costs a program: its process's start and a step's round trip in the
+bubblewrap sandbox, beside the same under the process's own confinement alone (rlimits,
+Landlock, the seccomp allowlist: the lab before the sandbox, and its fallback without
+bubblewrap), timed in the same run, beside ``python -c "import numpy, cv2"``.
+
+    python bench/bench_sandbox.py [--repeats 7] [--steps 2001]
+
+- start: ``ProgramProcess.start`` to the program imported (the shipped example), and its
+  close (the scratch taken out of the sandbox);
+- step: ``step(obs)`` of the example for four robots, through the process;
+- bubblewrap alone: ``bwrap`` with the sandbox's view running ``true``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).parent))
+from bench_lab import EXAMPLE, INFO, OBS  # noqa: E402
+from common import median_seconds, report  # noqa: E402
+
+from lab.commands import CommandCheck  # noqa: E402
+from lab.process import ProgramProcess  # noqa: E402
+from lab.sandbox.bwrap import SandboxSpec, bwrap_command  # noqa: E402
+from lab.sandbox.probe import Machine, probe  # noqa: E402
+
+ROOT = Path(__file__).parents[1]
+
+
+def fresh(command: list[str]) -> float:
+    started = time.perf_counter()
+    subprocess.run(command, check=False, capture_output=True, cwd=ROOT)
+    return time.perf_counter() - started
+
+
+def costs(machine: Machine, scratch: Path, repeats: int, steps: int) -> tuple[float, float]:
+    """A program's start (and close) and a step's round trip under ``machine`` [s]."""
+
+    def start_and_close() -> None:
+        with ProgramProcess(EXAMPLE, scratch / "s", scratch / "out.txt", machine=machine):
+            pass
+
+    start = median_seconds(start_and_close, repeats=repeats)
+    check = CommandCheck([1, 2, 3, 4], 0.2, 0.04)
+    obs = OBS.as_json(obstacles=False)
+    with ProgramProcess(EXAMPLE, scratch / "s", scratch / "out.txt", machine=machine) as process:
+        process.setup(INFO)
+        process.step(OBS.as_json())
+        step = median_seconds(lambda: check(process.step(obs)), repeats=steps, warmup=50)
+    return start, step
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--repeats", type=int, default=7)
+    parser.add_argument("--steps", type=int, default=2001)
+    args = parser.parse_args()
+    machine = probe()
+    if machine.bwrap is None:
+        raise SystemExit(f"no sandbox on this machine: {'; '.join(machine.missing)}")
+    alone = Machine(bwrap=None, as_root=machine.as_root, cgroup=None)
+    scratch = Path(tempfile.mkdtemp(prefix="bench-sandbox-"))
+    confined = costs(alone, scratch, args.repeats, args.steps)
+    sandboxed = costs(machine, scratch, args.repeats, args.steps)
+    read, write = os.pipe()
+    spec = SandboxSpec((EXAMPLE,), 1 << 20, write, machine.as_root)
+    bwrap_true = median_seconds(
+        lambda: subprocess.run(bwrap_command(machine.bwrap, spec, ["true"]), pass_fds=(write,), check=True),
+        repeats=args.repeats,
+    )
+    os.close(write)
+    os.close(read)
+    bare = median_seconds(lambda: fresh([sys.executable, "-c", "pass"]), repeats=args.repeats)
+    imports = median_seconds(lambda: fresh([sys.executable, "-c", "import numpy, cv2"]), repeats=args.repeats)
+    version = subprocess.run([machine.bwrap, "--version"], capture_output=True, text=True).stdout.strip()
+    print(version)
+    print(f"as root: {machine.as_root}; missing: {'; '.join(machine.missing) or 'nothing'}")
+    report(
+        f"a program's process, the shipped example (medians of {args.repeats})",
+        [
+            ("start and close, process confinement alone", f"{confined[0] * 1000:.0f} ms"),
+            (
+                "start and close, in the sandbox",
+                f"{sandboxed[0] * 1000:.0f} ms ({sandboxed[0] / confined[0]:.2f}x, "
+                f"+{(sandboxed[0] - confined[0]) * 1000:.0f} ms)",
+            ),
+            ("bubblewrap alone, the sandbox's view, `true`", f"{bwrap_true * 1000:.1f} ms"),
+            ("python -c pass", f"{bare * 1000:.0f} ms"),
+            (
+                "python -c 'import numpy, cv2'",
+                f"{imports * 1000:.0f} ms (the sandboxed start is {sandboxed[0] / imports:.2f}x it)",
+            ),
+        ],
+    )
+    report(
+        f"one step of the example, four robots, through the process (median of {args.steps})",
+        [
+            ("process confinement alone", f"{confined[1] * 1e6:.0f} us"),
+            ("in the sandbox", f"{sandboxed[1] * 1e6:.0f} us ({sandboxed[1] / confined[1]:.2f}x)"),
+            ("share of a 33 ms control period", f"{100 * sandboxed[1] / (1 / 30):.2f} %"),
+        ],
+    )
+
+
+if __name__ == "__main__":
+    main()
