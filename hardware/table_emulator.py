@@ -4,7 +4,9 @@ A thread steps the physics to keep up with the wall clock and renders the
 camera at its frame rate into an MJPEG stream; robots take their commands
 from the coordinator emulator as real firmware would (docs/protocol.md):
 wheel setpoints, stops, battery and ping replies, sequence numbers older
-than the last applied ignored. ``arena hardware emulate`` runs one.
+than the last applied ignored; or, with ``firmware``, every robot on its own firmware in
+simavr (:mod:`hardware.firmware_fleet`), whose boards' wheels turn the twin's.
+``arena hardware emulate`` runs one.
 """
 
 from __future__ import annotations
@@ -17,6 +19,7 @@ from pathlib import Path
 import numpy as np
 
 from hardware.emulator import CoordinatorEmulator, check_link
+from hardware.firmware_fleet import FirmwareFleet
 from hardware.protocol import (
     BatteryReply,
     BatteryRequest,
@@ -47,21 +50,41 @@ class RealTimeTwin:
         loss_prob: float = 0.0,
         delay_s: float = 0.002,
         seed: int = 0,
+        firmware: Path | None = None,
     ) -> None:
         check_link(Path(link))  # before anything opens: a port, a stream
         self.config = config
         camera_seed, fleet_seed = np.random.SeedSequence(seed).spawn(2)
-        self.world = TwinWorld(config, rng=np.random.default_rng(fleet_seed))
+        if firmware is not None:
+            # the boards' motors and wheel loops turn the wheels: the twin's own lag and dead
+            # band would come on top of theirs
+            robot = config.robot.model_copy(update={"motor_time_constant_s": 0.0, "motor_dead_band_rpm": 0.0})
+            config = config.model_copy(update={"robot": robot})
         self._addresses = {address.upper(): int(rid) for rid, address in config.radio.addresses.items()}
         missing = [r.id for r in config.scenario.robots if str(r.id) not in config.radio.addresses]
         if missing:
             raise ValueError(f"radio.addresses has no address for robots {missing}")
+        self.world = TwinWorld(config, rng=np.random.default_rng(fleet_seed))
+        self.fleet: FirmwareFleet | None = None
+        """Every robot on its firmware in simavr (``firmware``), instead of the rules here."""
+        if firmware is not None:
+            ids = [int(i) for i in self.world.ids]
+            volts = self.world.battery.volts()
+            self.fleet = FirmwareFleet(
+                config, ids, elf=Path(firmware), battery_v={rid: float(volts[k]) for k, rid in enumerate(ids)}
+            )
         self.camera = SyntheticCamera(
             config, [int(i) for i in self.world.ids], np.random.default_rng(camera_seed)
         )
-        self.stream = MjpegServer(port=camera_port)
+        try:
+            self.stream = MjpegServer(port=camera_port)
+        except BaseException:
+            if self.fleet is not None:
+                self.fleet.close()
+            raise
         self._lock = threading.Lock()
         self._started = time.monotonic()
+        self._next_battery_s = 0.0
         self._pending: list[tuple[float, int, float, float]] = []
         """Wheel setpoints as they arrived: (arrival [s since the start], robot, left, right)."""
         self._last_seq: dict[int, int] = {}
@@ -86,6 +109,8 @@ class RealTimeTwin:
         rid = self._addresses.get(address.upper())
         if rid is None or rid not in self.world.ids:
             return None
+        if self.fleet is not None:
+            return self.fleet.handle(rid, payload)
         try:
             message = decode(payload)
         except ProtocolError as exc:
@@ -122,12 +147,24 @@ class RealTimeTwin:
                     self._step_to(arrived_s)
                     self.world.command_wheels(rid, left, right)
                 self._pending.clear()
+                if self.fleet is not None:
+                    self._follow_firmware(self.fleet)
                 self._step_to(elapsed)
                 poses, velocities = self.world.poses(), self.world.velocities()
             if elapsed >= next_frame:
                 self.stream.publish(self.camera.render(poses, velocities))
                 next_frame += period
             time.sleep(0.002)
+
+    def _follow_firmware(self, fleet: FirmwareFleet) -> None:
+        """The twin's wheels at the boards' wheel speeds; the boards' cells at the twin's."""
+        for rid, (left, right) in fleet.wheel_rpm().items():
+            self.world.command_wheels(rid, left, right)
+        if self.world.time_s >= self._next_battery_s:
+            volts = self.world.battery.volts()
+            for k, rid in enumerate(self.world.ids):
+                fleet.set_battery(int(rid), float(volts[k]))
+            self._next_battery_s = self.world.time_s + 1.0
 
     def _step_to(self, t_s: float) -> None:
         steps = int((t_s - self.world.time_s) / self.world.step_s)
@@ -142,4 +179,6 @@ class RealTimeTwin:
         self._stop.set()
         self._thread.join(timeout=2.0)
         self.emulator.close()
+        if self.fleet is not None:
+            self.fleet.close()
         self.stream.close()

@@ -50,6 +50,12 @@ def configure(hardware: argparse.ArgumentParser) -> None:
         "--delay", type=non_negative, default=0.002, help="seconds before each transmit status"
     )
     emulate.add_argument("--seed", type=seed, default=0)
+    emulate.add_argument(
+        "--firmware",
+        type=Path,
+        metavar="ELF",
+        help="run every robot on this firmware in simavr (make firmware builds firmware/build/robot.elf)",
+    )
     emulate.set_defaults(handler=run_emulate)
 
 
@@ -207,6 +213,7 @@ def _check_radio(args: argparse.Namespace, config) -> int:
 
 
 def run_emulate(args: argparse.Namespace) -> int:
+    from hardware.firmware_board import BoardError
     from hardware.table_emulator import RealTimeTwin
     from stack.config import load_config
 
@@ -220,22 +227,29 @@ def run_emulate(args: argparse.Namespace) -> int:
             loss_prob=args.loss,
             delay_s=args.delay,
             seed=args.seed,
+            firmware=args.firmware,
         )
-    except (OSError, ValueError) as exc:
+    except (OSError, ValueError, BoardError) as exc:
         raise UsageError(f"cannot start the emulated table: {exc}") from None
     done = threading.Event()
     for sig in (signal.SIGINT, signal.SIGTERM):
         signal.signal(sig, lambda *_: done.set())
     print(f"serial link: {table.link}", flush=True)
     print(f"camera: {table.url}", flush=True)
+    if table.fleet is not None:
+        print(f"robots on {args.firmware} in simavr", flush=True)
     try:
         while not done.wait(0.2):
             pass
     finally:
         table.close()
+        stops = (
+            f"the boards {table.fleet.lag_s * 1e3:.0f} ms behind the wall clock"
+            if table.fleet is not None
+            else f"{table.world.watchdog_stops} firmware watchdog stops"
+        )
         print(
             f"stopped: {table.emulator.transmits} frames received, {table.emulator.lost} lost on purpose, "
-            f"{table.emulator.bad_frames} bad frames, {len(table.world.contacts)} contacts, "
-            f"{table.world.watchdog_stops} firmware watchdog stops"
+            f"{table.emulator.bad_frames} bad frames, {len(table.world.contacts)} contacts, {stops}"
         )
     return 0

@@ -1,49 +1,22 @@
 """The firmware in the loop: robot.elf on simavr in the board model, driven through the
-robot's XBee line as the coordinator would (tests/firmware/test_avr_build.py builds it the
-same way as ``make firmware``)."""
+robot's XBee line as the coordinator would (conftest.py builds both as ``make firmware``
+does)."""
 
 from __future__ import annotations
 
-import shutil
-import subprocess
 from collections.abc import Iterator
-from pathlib import Path
 
 import pytest
 
 from hardware.firmware_board import BoardError, FirmwareBoard
-from hardware.firmware_constants import write_header
 from hardware.protocol import BatteryReply, BatteryRequest, Ping, Pong, Stop, Wheels, decode, encode
 from hardware.robot_xbee import RobotLine
 
-FIRMWARE = Path(__file__).resolve().parents[2] / "firmware"
-
-pytestmark = pytest.mark.skipif(
-    shutil.which("avr-gcc") is None
-    or shutil.which("gcc") is None
-    or not Path("/usr/include/simavr/sim_avr.h").is_file(),
-    reason="no avr-gcc, gcc or libsimavr-dev: the firmware cannot run in the loop here",
-)
-
-
-@pytest.fixture(scope="module")
-def build(base_config, tmp_path_factory) -> Path:
-    folder = tmp_path_factory.mktemp("firmware-loop")
-    write_header(base_config, folder / "config.h", "the tests' config")
-    result = subprocess.run(
-        ["make", "-C", str(FIRMWARE), f"BUILD={folder}", "all", "board"],
-        capture_output=True,
-        text=True,
-        check=False,
-    )
-    assert result.returncode == 0, result.stdout + result.stderr
-    return folder
-
 
 @pytest.fixture
-def robot(base_config, build) -> Iterator[tuple[FirmwareBoard, RobotLine]]:
+def robot(base_config, loop_build) -> Iterator[tuple[FirmwareBoard, RobotLine]]:
+    build = loop_build
     board = FirmwareBoard(base_config, elf=build / "robot.elf", board=build / "board", battery_v=3.9)
-    board.run(0.05)  # out of reset
     yield board, RobotLine(escaped=base_config.radio.api_mode == "escaped")
     board.close()
 
