@@ -8,7 +8,9 @@ bubblewrap), timed in the same run, beside ``python -c "import numpy, cv2"``.
 - start: ``ProgramProcess.start`` to the program imported (the shipped example), and its
   close (the scratch taken out of the sandbox);
 - step: ``step(obs)`` of the example for four robots, through the process;
-- bubblewrap alone: ``bwrap`` with the sandbox's view running ``true``.
+- bubblewrap alone: ``bwrap`` with the sandbox's view running ``true``;
+- a check: ``check_program`` of the example on ``four_robots``, one truth-fed episode of
+  ``--duration`` s, in this process (its imports done), each way.
 """
 
 from __future__ import annotations
@@ -56,10 +58,31 @@ def costs(machine: Machine, scratch: Path, repeats: int, steps: int) -> tuple[fl
     return start, step
 
 
+def check_s(machine: Machine, out: Path, duration_s: float) -> float:
+    """One episode's check of the example with every program process under ``machine`` [s]."""
+    import lab.process
+    from lab.check import check_program
+
+    lab.process.probe = lambda: machine  # (the check makes its processes with the default)
+    report_ = check_program(
+        EXAMPLE,
+        "four_robots",
+        episodes=1,
+        faults="none",
+        seed=0,
+        out=out,
+        duration_s=duration_s,
+        feedback="truth",
+    )
+    assert report_.passed, report_.as_json()["errors"]
+    return report_.check_s
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeats", type=int, default=7)
     parser.add_argument("--steps", type=int, default=2001)
+    parser.add_argument("--duration", type=float, default=20.0)
     args = parser.parse_args()
     machine = probe()
     if machine.bwrap is None:
@@ -76,6 +99,8 @@ def main() -> None:
     )
     os.close(write)
     os.close(read)
+    check_s(alone, scratch / "warm", args.duration)  # the imports, once
+    checks = [check_s(m, scratch / f"check-{k}", args.duration) for k, m in enumerate((alone, machine))]
     bare = median_seconds(lambda: fresh([sys.executable, "-c", "pass"]), repeats=args.repeats)
     imports = median_seconds(lambda: fresh([sys.executable, "-c", "import numpy, cv2"]), repeats=args.repeats)
     version = subprocess.run([machine.bwrap, "--version"], capture_output=True, text=True).stdout.strip()
@@ -104,6 +129,13 @@ def main() -> None:
             ("process confinement alone", f"{confined[1] * 1e6:.0f} us"),
             ("in the sandbox", f"{sandboxed[1] * 1e6:.0f} us ({sandboxed[1] / confined[1]:.2f}x)"),
             ("share of a 33 ms control period", f"{100 * sandboxed[1] / (1 / 30):.2f} %"),
+        ],
+    )
+    report(
+        f"a check of the example, one truth-fed episode of {args.duration:g} s, four robots",
+        [
+            ("process confinement alone", f"{checks[0]:.2f} s"),
+            ("in the sandbox", f"{checks[1]:.2f} s ({checks[1] / checks[0]:.2f}x)"),
         ],
     )
 

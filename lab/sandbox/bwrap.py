@@ -18,7 +18,7 @@ from collections.abc import Iterable
 from dataclasses import dataclass
 from pathlib import Path
 
-from stack import kernel_build
+from stack import compiled, kernel_build
 
 SANDBOX_UID = 65534
 """The program's user inside (``nobody``); as root, the process really becomes it."""
@@ -50,6 +50,7 @@ def python_roots() -> list[Path]:
     named = {Path(p) for p in (sys.prefix, sys.base_prefix, sys.exec_prefix)}
     named.add(Path(sys.executable).parent)
     named |= {Path(p) for p in site.getsitepackages()}
+    named |= {Path(p) for p in sys.path if Path(p).name in ("site-packages", "dist-packages")}
     for package in CHILD_PACKAGES:
         spec = importlib.util.find_spec(package)
         if spec is not None and spec.submodule_search_locations:
@@ -102,6 +103,8 @@ def bwrap_command(bwrap: str, spec: SandboxSpec, inner: list[str]) -> list[str]:
         command += ["--ro-bind", str(outside), str(inside)]
     if not kernel_build.in_checkout():
         command += ["--setenv", kernel_build.CACHE_ENV, str(kernel_build.cache_root())]
+    if not _kernels_built():  # a build would need a process of its own: the JIT serves
+        command += ["--setenv", compiled.JIT_ONLY, "1"]
     command += ["--perms", "0777", "--size", str(spec.scratch_bytes), "--tmpfs", str(SCRATCH)]
     command += ["--chdir", str(SCRATCH), "--info-fd", str(spec.info_fd), "--", *inner]
     return command
@@ -114,6 +117,10 @@ def _kernels() -> list[Path]:
         return [kernel_build.package_folder().parent / "pyproject.toml"]
     cache = kernel_build.cache_root() / "kernels"
     return [cache] if cache.is_dir() else []
+
+
+def _kernels_built() -> bool:
+    return compiled.find_build(compiled.source_digest()) is not None
 
 
 def _ancestors(paths: list[Path]) -> list[Path]:

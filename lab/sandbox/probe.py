@@ -61,6 +61,8 @@ def look() -> Machine:
         if why:
             missing.append(why)
             bwrap = None
+    if bwrap is None and as_root:
+        missing.append("the program's process stays root (only bubblewrap starts it as nobody)")
     cgroup, why_not = delegated_cgroup()
     if cgroup is None:
         missing.append(f"no cgroup v2 limits ({why_not}): memory, CPU and processes limited by rlimits")

@@ -127,6 +127,9 @@ def test_renicing_another_process_is_refused(tmp_path, whom):
     assert (os.getpriority(os.PRIO_PROCESS, 0), os.getpriority(os.PRIO_PROCESS, 1)) == before
 
 
+@pytest.mark.skipif(
+    not probe().sandboxed and os.geteuid() == 0, reason="without the sandbox a root lab's program stays root"
+)
 def test_a_program_cannot_raise_its_own_priority(tmp_path):
     failed = verdict(tmp_path, "import os\ndef step(obs):\n    os.nice(-5)\n")
     assert failed.kind == "forbidden", str(failed)
@@ -313,7 +316,60 @@ def test_a_delegated_cgroup_takes_the_sandbox_s_limits(tmp_path):
 def test_a_server_for_other_users_refuses_a_weaker_sandbox_unless_allowed(tmp_path):
     users = tmp_path / "users.toml"
     users.write_text('[users.ann]\ntoken = "ann-0123456789abcdef"\n')
-    serve = [sys.executable, "-m", "arena.cli", "lab", "serve", "--users", str(users), "--state", str(tmp_path)]
+    serve = [
+        sys.executable,
+        "-m",
+        "arena.cli",
+        "lab",
+        "serve",
+        "--users",
+        str(users),
+        "--state",
+        str(tmp_path),
+    ]
     result = subprocess.run([*serve, "--port", "1"], capture_output=True, text=True, timeout=60)
-    assert result.returncode != 0 and "lacks part of the lab's sandbox: " + probe().missing[0] in result.stderr
+    assert (
+        result.returncode != 0 and "lacks part of the lab's sandbox: " + probe().missing[0] in result.stderr
+    )
     assert "--allow-weaker-sandbox" in result.stderr
+
+
+def test_an_archive_is_built_once_off_the_event_loop_and_kept(tmp_path, monkeypatch):
+    """Two requests at once build one archive, in a thread: the loop goes on answering
+    meanwhile (the fake build waits until it has), and a later request reads the kept one."""
+    import asyncio
+    import threading
+
+    import lab.results
+    from lab.results import ResultsArchives
+
+    folder = tmp_path / "state" / "jobs" / "j1"
+    folder.mkdir(parents=True)
+    (folder / "summary.json").write_text("{}")
+    answered = threading.Event()
+    builds = []
+
+    def slow_pack(source: Path, archive: Path) -> None:
+        builds.append(source)
+        assert answered.wait(30), "the event loop stood still while the archive was built"
+        pack(source, archive)
+
+    monkeypatch.setattr(lab.results, "pack", slow_pack)
+    archives = ResultsArchives(tmp_path / "state")
+
+    async def requests() -> list[Path]:
+        async def status() -> None:
+            for _ in range(5):
+                await asyncio.sleep(0)
+            answered.set()
+
+        *paths, _ = await asyncio.gather(
+            archives.archive("j1", folder), archives.archive("j1", folder), status()
+        )
+        paths.append(await archives.archive("j1", folder))
+        return paths
+
+    paths = asyncio.run(requests())
+    assert len(builds) == 1 and len(set(paths)) == 1
+    with tarfile.open(paths[0]) as tar:
+        assert tar.getnames() == ["summary.json"]
