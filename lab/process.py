@@ -16,13 +16,14 @@ import signal
 import socket
 import subprocess
 import sys
+import tempfile
 import time
 from dataclasses import asdict
 from pathlib import Path
 from typing import Any
 
 from lab.confinement import Limits
-from lab.sandbox.bwrap import PROGRAM_DIR, SANDBOX_UID, SCRATCH, SandboxSpec, bwrap_command
+from lab.sandbox.bwrap import PROGRAM_DIR, SANDBOX_UID, SCRATCH, SandboxSpec, bwrap_command, through_fd
 from lab.sandbox.cgroup import CgroupLimits, CgroupPlace
 from lab.sandbox.probe import Machine, probe
 from lab.sandbox.scratch import MAX_FILES, open_scratch, take_out
@@ -95,7 +96,8 @@ class ProgramProcess:
             keep.append(info_theirs)
             settings["uid"] = SANDBOX_UID if self.machine.as_root else None
             inner = [sys.executable, "-m", "lab.child", fd, str(PROGRAM_DIR / self.program.name)]
-            command = self._sandbox([*inner, str(SCRATCH), json.dumps(settings)], info_theirs)
+            command, given = self._sandbox([*inner, str(SCRATCH), json.dumps(settings)], info_theirs)
+            keep.append(given)
             home = str(SCRATCH)
         else:
             command = [sys.executable, "-m", "lab.child", fd, str(self.program), str(self.scratch)]
@@ -134,8 +136,9 @@ class ProgramProcess:
         if sandboxed:
             self._scratch_fd = open_scratch(self._sandbox_pid(), SCRATCH)
 
-    def _sandbox(self, inner: list[str], info_fd: int) -> list[str]:
-        """bubblewrap's command for ``inner``, in a cgroup of its own where there is one."""
+    def _sandbox(self, inner: list[str], info_fd: int) -> tuple[list[str], int]:
+        """bubblewrap's command for ``inner``, in a cgroup of its own where there is one, and
+        the descriptor its arguments come on."""
         assert self.machine.bwrap is not None
         files = [self.program]
         if self.program.suffix == ".onnx":
@@ -143,16 +146,22 @@ class ProgramProcess:
 
             files.append(manifest_path(self.program))
         spec = SandboxSpec(tuple(files), self.limits.scratch_bytes, info_fd, self.machine.as_root)
-        command = bwrap_command(self.machine.bwrap, spec, inner)
+        with tempfile.TemporaryFile() as listing:
+            given = os.dup(listing.fileno())
+            command, options = through_fd(bwrap_command(self.machine.bwrap, spec, inner), given)
+            listing.write(options)
+            listing.flush()
+            os.lseek(given, 0, os.SEEK_SET)
         place: CgroupPlace | None = self.machine.cgroup
         if place is None:
-            return command
+            return command, given
         limits = self.limits
         self._cgroup = place.make(
             CgroupLimits(limits.memory_bytes + limits.scratch_bytes, limits.cpus, limits.processes)
         )
         # the shell joins the cgroup, then becomes bubblewrap: all it starts is in it
-        return ["/bin/sh", "-c", 'echo $$ > "$0" && exec "$@"', str(self._cgroup / "cgroup.procs"), *command]
+        procs = str(self._cgroup / "cgroup.procs")
+        return ["/bin/sh", "-c", 'echo $$ > "$0" && exec "$@"', procs, *command], given
 
     def _sandbox_pid(self) -> int:
         """The sandbox's first process (bubblewrap's ``--info-fd``), as this side numbers it."""

@@ -110,6 +110,15 @@ def bwrap_command(bwrap: str, spec: SandboxSpec, inner: list[str]) -> list[str]:
     return command
 
 
+def through_fd(command: list[str], fd: int) -> tuple[list[str], bytes]:
+    """The command with bubblewrap's options read from ``fd`` (``--args``, NUL-separated),
+    and what to write there: so given, no host path shows in the sandbox's
+    ``/proc/1/cmdline``."""
+    end = command.index("--")
+    options = b"".join(option.encode() + b"\0" for option in command[1:end])
+    return [command[0], "--args", str(fd), *command[end:]], options
+
+
 def _kernels() -> list[Path]:
     """What a policy's compiled kernels need, read-only: a checkout's project file (which says
     it is one: the build is beside the source), or an installed package's cache of builds."""

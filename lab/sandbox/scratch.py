@@ -19,6 +19,10 @@ from pathlib import Path
 
 MAX_FILES = 1000
 """Files kept from one scratch; a program that leaves more has the rest left out."""
+MAX_DEPTH = 16
+"""Folders deeper than this are not walked."""
+MAX_SEEN = 20 * MAX_FILES
+"""Entries looked at, files and folders: past them the rest is not walked (and not counted)."""
 
 
 @dataclass(frozen=True)
@@ -35,24 +39,25 @@ def open_scratch(pid: int, inside: Path) -> int:
 
 
 def take_out(scratch_fd: int, destination: Path, max_files: int = MAX_FILES) -> Taken:
-    """Copy the scratch's regular files into ``destination`` (made if need be)."""
-    destination.mkdir(parents=True, exist_ok=True)
-    files = size = left_out = 0
+    """Copy the scratch's regular files into ``destination`` (a folder is made for a file it
+    holds); what cannot be copied (a name too long here, a folder past :data:`MAX_DEPTH`) is
+    left out like a link, and the walk stops after :data:`MAX_SEEN` entries."""
+    files = size = left_out = seen = 0
     for folder, dirs, names, folder_fd in os.fwalk(".", dir_fd=scratch_fd, follow_symlinks=False):
-        target = destination / folder
+        seen += len(dirs) + len(names)
+        if folder.count("/") >= MAX_DEPTH:
+            left_out += len(dirs)
+            dirs.clear()
         dirs.sort()
         for name in sorted(names):
-            if files >= max_files:
-                left_out += 1
-                continue
-            copied = _copy(name, folder_fd, target)
+            copied = None if files >= max_files else _copy(name, folder_fd, destination / folder)
             if copied is None:
                 left_out += 1
             else:
                 files += 1
                 size += copied
-        for name in dirs:
-            (target / name).mkdir(mode=0o755, exist_ok=True)
+        if seen > MAX_SEEN:
+            break
     return Taken(files, size, left_out)
 
 
@@ -66,9 +71,12 @@ def _copy(name: str, folder_fd: int, target: Path) -> int | None:
         mode = os.fstat(fd).st_mode
         if not stat.S_ISREG(mode):
             return None
-        target.mkdir(parents=True, exist_ok=True)
         path = target / name
-        with open(path, "wb") as out:
-            shutil.copyfileobj(source, out)
-        path.chmod(0o755 if mode & 0o111 else 0o644)
+        try:
+            target.mkdir(parents=True, exist_ok=True)
+            with open(path, "wb") as out:
+                shutil.copyfileobj(source, out)
+            path.chmod(0o755 if mode & 0o111 else 0o644)
+        except OSError:
+            return None  # a name too long here, or no room
         return path.stat().st_size

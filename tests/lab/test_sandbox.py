@@ -78,6 +78,7 @@ def test_another_process_s_arguments_and_environment_are_out_of_sight(tmp_path):
         other.communicate(b"")
     assert failed is not None and f"No such file or directory: '/proc/{other.pid}/cmdline'" in str(failed)
     assert secret not in printed
+    assert str(tmp_path) not in printed  # (bubblewrap's own arguments, its /proc/1/cmdline, included)
     assert int(printed.split("pids ")[1].split()[0]) <= 3  # bubblewrap's init, the program (and a thread)
 
 
@@ -373,3 +374,28 @@ def test_an_archive_is_built_once_off_the_event_loop_and_kept(tmp_path, monkeypa
     assert len(builds) == 1 and len(set(paths)) == 1
     with tarfile.open(paths[0]) as tar:
         assert tar.getnames() == ["summary.json"]
+
+
+@sandboxed
+def test_a_scratch_of_many_files_and_deep_folders_comes_out_bounded(tmp_path):
+    """100,000 files to tar stalled the old server: at most MAX_FILES come out, nothing
+    deeper than MAX_DEPTH, and the output says how many were left out."""
+    from lab.sandbox.scratch import MAX_DEPTH, MAX_FILES
+
+    source = f"""
+    import os
+    def step(obs):
+        deep = '/'.join(['d'] * {MAX_DEPTH + 4})
+        os.makedirs(deep)
+        open('d/d/shallow.txt', 'w').write('kept')
+        open(deep + '/deep.txt', 'w').write('too deep')
+        os.mkdir('z')  # walked after d
+        for k in range({MAX_FILES + 200}):
+            open(f'z/f{{k:05d}}', 'w').close()
+        return {{1: (0.05, 0.0)}}
+    """
+    failed, printed = program(tmp_path, source, Limits(step_s=30.0))
+    assert failed is None, failed
+    kept = {p.name for p in (tmp_path / "scratch").rglob("*") if p.is_file()}
+    assert len(kept) == MAX_FILES and "shallow.txt" in kept and "deep.txt" not in kept
+    assert "entries of the scratch left out" in printed
