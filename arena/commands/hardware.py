@@ -1,5 +1,6 @@
-"""``arena hardware check`` and ``arena hardware emulate``: the radio and camera of the real table
-(the check: every robot reachable, the table calibrated through the configured lens)."""
+"""``arena hardware check``, ``flash`` and ``emulate``: the radio and camera of the real table
+(the check: every robot reachable, the table calibrated through the configured lens), the
+robots' firmware written through their bootloader, and the table emulated."""
 
 from __future__ import annotations
 
@@ -35,6 +36,20 @@ def configure(hardware: argparse.ArgumentParser) -> None:
     add_profile_argument(check)
     check.add_argument("--wait", type=positive, default=1.0, help="seconds to wait for the answers")
     check.set_defaults(handler=run_check)
+
+    flash = sub.add_parser(
+        "flash", help="write the robot's firmware through the Fio v3's bootloader (avrdude)"
+    )
+    flash.add_argument("--port", default="/dev/ttyACM0", help="the board's USB serial port")
+    flash.add_argument(
+        "--hex", type=Path, default=Path("firmware/build/robot.hex"), help="the image (make firmware)"
+    )
+    flash.add_argument(
+        "--no-reset",
+        action="store_true",
+        help="the bootloader already listens (after the reset button): no 1200-baud reset",
+    )
+    flash.set_defaults(handler=run_flash)
 
     emulate = sub.add_parser("emulate", help="the twin in real time behind a serial port and an MJPEG stream")
     emulate.add_argument("scenario", nargs="?", default="hardware_smoke", help="name or TOML file")
@@ -210,6 +225,17 @@ def _check_radio(args: argparse.Namespace, config) -> int:
         return 1 if unreachable else 0
     finally:
         radio.close()
+
+
+def run_flash(args: argparse.Namespace) -> int:
+    from hardware.flashing import FlashError, flash
+
+    try:
+        flashed = flash(args.hex, args.port, reset=not args.no_reset)
+    except FlashError as exc:
+        raise UsageError(str(exc)) from None
+    print(f"flashed {args.hex} through {flashed.port}, and verified")
+    return 0
 
 
 def run_emulate(args: argparse.Namespace) -> int:
