@@ -4,13 +4,16 @@ does)."""
 
 from __future__ import annotations
 
+import subprocess
 from collections.abc import Iterator
 
 import pytest
 
 from hardware.firmware_board import BoardError, FirmwareBoard
+from hardware.firmware_constants import write_header
 from hardware.protocol import BatteryReply, BatteryRequest, Ping, Pong, Stop, Wheels, decode, encode
 from hardware.robot_xbee import RobotLine
+from tests.firmware.conftest import FIRMWARE
 
 
 @pytest.fixture
@@ -145,3 +148,24 @@ def test_a_flood_of_frames_neither_stalls_the_wheels_nor_resets_the_chip(robot):
     assert 30 <= len(pongs) <= 40
     assert [p.seq for p in pongs] == sorted(p.seq for p in pongs)
     assert board.state.left.rpm == pytest.approx(60.0, rel=0.05)  # the last command, and no reset
+
+
+def test_an_escaped_build_reads_and_writes_escaped_frames(base_config, tmp_path_factory, loop_build):
+    # the robots' modules in AP=2: radio.api_mode = "escaped" is baked into the image
+    radio = base_config.radio.model_copy(update={"api_mode": "escaped"})
+    config = base_config.model_copy(update={"radio": radio})
+    folder = tmp_path_factory.mktemp("firmware-escaped")
+    write_header(config, folder / "config.h", "escaped")
+    make = ["make", "-C", str(FIRMWARE), f"BUILD={folder}", "all"]
+    result = subprocess.run(make, capture_output=True, text=True, check=False)
+    assert result.returncode == 0, result.stdout + result.stderr
+    line = RobotLine(escaped=True)
+    with FirmwareBoard(config, elf=folder / "robot.elf", board=loop_build / "board", battery_v=3.9) as board:
+        # every field with bytes the line escapes: seq 0x7D7E, 0x1311; 49.89 RPM = 0x137D
+        board.send(line.to_robot(encode(Ping(0x7D7E))))
+        board.send(line.to_robot(encode(Wheels(0x1311, 49.89, 50.0))))
+        board.run(0.3)
+        sent = board.take_sent()
+        assert 0x7D in sent[1:]  # escaped on the way out too
+        assert [decode(p) for p in line.from_robot(sent)] == [Pong(0x7D7E)]
+        assert board.state.left.rpm == pytest.approx(49.89, rel=0.05)
