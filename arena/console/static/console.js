@@ -604,8 +604,8 @@ function updateState(state) {
       row.dataset.robot = robot.id;
       row.innerHTML = `<td style="color:${color(robot.id)};font-weight:700">${robot.id}</td><td class="state"></td>` +
         `<td class="pose"></td><td class="speed"></td><td class="battery"></td><td class="radio"></td>` +
-        `<td><button data-do="start">start</button><button data-do="stop">stop</button>` +
-        `<button data-do="override">override</button><button data-do="battery">battery</button></td>`;
+        `<td class="actions"><div><button data-do="start">start</button><button data-do="stop">stop</button>` +
+        `<button data-do="override">override</button><button data-do="battery">battery</button></div></td>`;
       row.querySelectorAll("button").forEach((button) =>
         button.addEventListener("click", () => command({ type: button.dataset.do, robot: robot.id })));
       body.appendChild(row);
@@ -622,9 +622,10 @@ function updateState(state) {
     }
     const [x, y, phi] = robot.pose;
     row.querySelector(".pose").textContent = `${fmt(x, 3)}, ${fmt(y, 3)}, ${fmt(phi * 180 / Math.PI, 0)}`;
-    row.querySelector(".speed").textContent = `${fmt(robot.v_m_s * 1000, 0)} mm/s, ${fmt(robot.w_rad_s, 2)}`;
-    row.querySelector(".battery").textContent = robot.battery_v === null ? "-" : `${robot.battery_pct} % (${fmt(robot.battery_v, 2)} V)`;
-    row.querySelector(".radio").textContent = robot.delivery === null || robot.delivery === undefined ? "-" : `${fmt(robot.delivery * 100, 0)} %`;
+    // a number and its unit never part (NBSP) where the narrow table wraps a cell
+    row.querySelector(".speed").textContent = `${fmt(robot.v_m_s * 1000, 0)}\u00a0mm/s, ${fmt(robot.w_rad_s, 2)}`;
+    row.querySelector(".battery").textContent = robot.battery_v === null ? "-" : `${robot.battery_pct}\u00a0% (${fmt(robot.battery_v, 2)}\u00a0V)`;
+    row.querySelector(".radio").textContent = robot.delivery === null || robot.delivery === undefined ? "-" : `${fmt(robot.delivery * 100, 0)}\u00a0%`;
   }
 }
 

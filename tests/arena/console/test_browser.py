@@ -483,3 +483,76 @@ def test_without_a_lab_the_page_asks_nothing_of_it_and_no_request_fails(page, se
     assert page.locator("#lab").is_hidden()
     assert page.evaluate("window.consoleStats.lab.polls") == 0
     assert seen == []
+
+
+LAYOUT = """() => {
+  // every button shown: on the window, or in a scrolling panel that is itself on the window;
+  // no button cut by its panel's sides, none on another
+  const vw = document.documentElement.clientWidth, vh = document.documentElement.clientHeight;
+  const problems = [];
+  const page = document.scrollingElement;
+  const [wider, taller] = [page.scrollWidth - vw, page.scrollHeight - vh];
+  if (wider > 0) problems.push(`the page is ${wider} px wider than the window`);
+  if (taller > 0) problems.push(`the page is ${taller} px taller than the window`);
+  const name = (b) => {
+    const row = b.closest("tr[data-robot]");
+    return `"${b.textContent.trim()}"${row ? ` of robot ${row.dataset.robot}` : ""}`;
+  };
+  const buttons = [...document.querySelectorAll("button")].filter((b) => b.getClientRects().length > 0);
+  const boxes = buttons.map((b) => [b, b.getBoundingClientRect()]);
+  for (const [b, r] of boxes) {
+    if (r.left < 0 || r.right > vw) problems.push(`${name(b)} runs off the window: x ${r.left}-${r.right}`);
+    let panel = null;
+    for (let a = b.parentElement; a && a !== document.body; a = a.parentElement) {
+      const style = getComputedStyle(a), box = a.getBoundingClientRect();
+      if (style.overflowX !== "visible" && (r.left < box.left - 0.5 || r.right > box.right + 0.5)) {
+        problems.push(`${name(b)} is cut by the side of ${a.id || a.tagName}`);
+      }
+      if (style.overflowY === "auto" || style.overflowY === "scroll") panel ??= a;
+    }
+    const frame = panel === null ? { top: 0, bottom: vh } : panel.getBoundingClientRect();
+    if (panel !== null && (frame.top < 0 || frame.bottom > vh)) {
+      problems.push(`the panel ${panel.id || panel.tagName} of ${name(b)} runs off the window`);
+    }
+    if (panel === null && (r.top < 0 || r.bottom > vh)) problems.push(`${name(b)} is off the window`);
+  }
+  for (let i = 0; i < boxes.length; i++) {
+    for (let j = i + 1; j < boxes.length; j++) {
+      const [a, p] = boxes[i], [b, q] = boxes[j];
+      const w = Math.min(p.right, q.right) - Math.max(p.left, q.left);
+      const h = Math.min(p.bottom, q.bottom) - Math.max(p.top, q.top);
+      if (w > 0.5 && h > 0.5) problems.push(`${name(a)} overlaps ${name(b)}`);
+    }
+  }
+  const view = document.getElementById("view").getBoundingClientRect();
+  return { problems, buttons: buttons.length, view: [view.left, view.right, view.top, view.bottom, vw, vh] };
+}"""
+
+
+@pytest.mark.parametrize("size", [(1280, 720), (1024, 768)], ids=["laptop", "tablet"])
+def test_on_a_laptop_and_a_tablet_every_button_is_on_the_screen_and_none_overlaps(browser, served, size):
+    width, height = size
+    context = browser.new_context(viewport={"width": width, "height": height})
+    page = context.new_page()
+    errors: list[str] = []
+    page.on("pageerror", lambda error: errors.append(str(error)))
+    try:
+        url, _ = served(scenario="four_robots", speed=1.0)
+        open_console(page, url)
+        page.click("#plan-all")  # the crossings listed, the robots' rows filled
+        page.wait_for_function("document.querySelectorAll('#crossings li').length > 0", timeout=WAIT_MS)
+        page.wait_for_function("document.querySelectorAll('#robots tbody tr').length === 4", timeout=WAIT_MS)
+        layout = page.evaluate(LAYOUT)
+        assert layout["problems"] == [], layout
+        assert layout["buttons"] >= 1 + 3 + 4 * 4 + 1 + 4  # STOP ALL, planning, the robots', start all, twin
+        left, right, top, bottom, vw, vh = layout["view"]
+        assert right <= vw and bottom <= vh and right - left >= 0.45 * vw, layout["view"]  # the view, whole
+        survey = page.locator("#survey")  # the last of the controls: reached by scrolling their panel
+        survey.scroll_into_view_if_needed()
+        box = survey.bounding_box()
+        assert box is not None and box["y"] >= 0 and box["y"] + box["height"] <= height, box
+        assert page.locator("#stop-all").bounding_box()["y"] >= 0  # STOP ALL stays on the screen
+        shot(page, f"console_{width}x{height}")
+    finally:
+        context.close()
+    assert errors == [], errors
