@@ -92,13 +92,16 @@ def main() -> None:
     confined = costs(alone, scratch, args.repeats, args.steps)
     sandboxed = costs(machine, scratch, args.repeats, args.steps)
     read, write = os.pipe()
-    spec = SandboxSpec((EXAMPLE,), 1 << 20, write, machine.as_root)
+    example = os.open(EXAMPLE, os.O_RDONLY)
+    spec = SandboxSpec(((EXAMPLE.name, example),), 1 << 20, write, machine.as_root)
     bwrap_true = median_seconds(
-        lambda: subprocess.run(bwrap_command(machine.bwrap, spec, ["true"]), pass_fds=(write,), check=True),
+        lambda: subprocess.run(
+            bwrap_command(machine.bwrap, spec, ["true"]), pass_fds=(write, example), check=True
+        ),
         repeats=args.repeats,
     )
-    os.close(write)
-    os.close(read)
+    for fd in (write, read, example):
+        os.close(fd)
     check_s(alone, scratch / "warm", args.duration)  # the imports, once
     checks = [check_s(m, scratch / f"check-{k}", args.duration) for k, m in enumerate((alone, machine))]
     bare = median_seconds(lambda: fresh([sys.executable, "-c", "pass"]), repeats=args.repeats)

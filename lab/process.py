@@ -97,7 +97,7 @@ class ProgramProcess:
             settings["uid"] = SANDBOX_UID if self.machine.as_root else None
             inner = [sys.executable, "-m", "lab.child", fd, str(PROGRAM_DIR / self.program.name)]
             command, given = self._sandbox([*inner, str(SCRATCH), json.dumps(settings)], info_theirs)
-            keep.append(given)
+            keep += given
             home = str(SCRATCH)
         else:
             command = [sys.executable, "-m", "lab.child", fd, str(self.program), str(self.scratch)]
@@ -136,32 +136,34 @@ class ProgramProcess:
         if sandboxed:
             self._scratch_fd = open_scratch(self._sandbox_pid(), SCRATCH)
 
-    def _sandbox(self, inner: list[str], info_fd: int) -> tuple[list[str], int]:
+    def _sandbox(self, inner: list[str], info_fd: int) -> tuple[list[str], list[int]]:
         """bubblewrap's command for ``inner``, in a cgroup of its own where there is one, and
-        the descriptor its arguments come on."""
+        the descriptors it is given: the program's files, and its options (``--args``)."""
         assert self.machine.bwrap is not None
         files = [self.program]
         if self.program.suffix == ".onnx":
             from lab.policy import manifest_path
 
             files.append(manifest_path(self.program))
-        spec = SandboxSpec(tuple(files), self.limits.scratch_bytes, info_fd, self.machine.as_root)
+        given = [(path.name, os.open(path, os.O_RDONLY | os.O_CLOEXEC)) for path in files]
+        spec = SandboxSpec(tuple(given), self.limits.scratch_bytes, info_fd, self.machine.as_root)
         with tempfile.TemporaryFile() as listing:
-            given = os.dup(listing.fileno())
-            command, options = through_fd(bwrap_command(self.machine.bwrap, spec, inner), given)
+            options_fd = os.dup(listing.fileno())
+            command, options = through_fd(bwrap_command(self.machine.bwrap, spec, inner), options_fd)
             listing.write(options)
             listing.flush()
-            os.lseek(given, 0, os.SEEK_SET)
+            os.lseek(options_fd, 0, os.SEEK_SET)
+        descriptors = [options_fd, *(fd for _, fd in given)]
         place: CgroupPlace | None = self.machine.cgroup
         if place is None:
-            return command, given
+            return command, descriptors
         limits = self.limits
         self._cgroup = place.make(
             CgroupLimits(limits.memory_bytes + limits.scratch_bytes, limits.cpus, limits.processes)
         )
         # the shell joins the cgroup, then becomes bubblewrap: all it starts is in it
         procs = str(self._cgroup / "cgroup.procs")
-        return ["/bin/sh", "-c", 'echo $$ > "$0" && exec "$@"', procs, *command], given
+        return ["/bin/sh", "-c", 'echo $$ > "$0" && exec "$@"', procs, *command], descriptors
 
     def _sandbox_pid(self) -> int:
         """The sandbox's first process (bubblewrap's ``--info-fd``), as this side numbers it."""

@@ -3,8 +3,8 @@
 no capabilities, a fresh ``/proc`` with its own processes only, a minimal ``/dev``, and a
 read-only view of what Python needs and nothing else of the host: this interpreter's
 prefixes and packages, the lab's own packages, the system's libraries, a few files of
-``/etc`` (not ``/etc/shadow``, not ``/etc/passwd``), the program's own file(s) at
-``/program``. Its scratch is a tmpfs of a fixed size at ``/scratch``; every bubblewrap
+``/etc`` (not ``/etc/shadow``, not ``/etc/passwd``), the program's own file(s), copied
+to ``/program``. Its scratch is a tmpfs of a fixed size at ``/scratch``; every bubblewrap
 mount is ``nosuid,nodev``.
 """
 
@@ -36,8 +36,9 @@ SYSTEM = (Path("/usr"), Path("/lib"), Path("/lib64"), Path("/lib32"), Path("/bin
 class SandboxSpec:
     """One sandbox's settings."""
 
-    program_files: tuple[Path, ...]
-    """The program, and a policy's manifest beside it: bound read-only into ``/program``."""
+    program_files: tuple[tuple[str, int], ...]
+    """The program, and a policy's manifest beside it, as (name, open descriptor): copied
+    into ``/program``, read-only and readable whatever their modes on the host."""
     scratch_bytes: int
     info_fd: int
     """Where bubblewrap writes its JSON about the sandbox (its first process's pid)."""
@@ -94,13 +95,14 @@ def bwrap_command(bwrap: str, spec: SandboxSpec, inner: list[str]) -> list[str]:
         elif path.is_dir():
             command += ["--ro-bind", str(path), str(path)]
     binds = [(path, path) for path in python_roots()]
-    binds += [(path, PROGRAM_DIR / path.name) for path in spec.program_files]
     binds += [(path, path) for path in _kernels()]
     binds += [(path, path) for path in (Path("/etc") / name for name in ETC_FILES) if path.exists()]
     for folder in _ancestors([PROGRAM_DIR / "x", *(inside for _, inside in binds)]):
         command += ["--perms", "0755", "--dir", str(folder)]  # (bubblewrap would make them 0700)
     for outside, inside in binds:
         command += ["--ro-bind", str(outside), str(inside)]
+    for name, fd in spec.program_files:
+        command += ["--perms", "0444", "--ro-bind-data", str(fd), str(PROGRAM_DIR / name)]
     if not kernel_build.in_checkout():
         command += ["--setenv", kernel_build.CACHE_ENV, str(kernel_build.cache_root())]
     if not _kernels_built():  # a build would need a process of its own: the JIT serves

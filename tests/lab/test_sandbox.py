@@ -250,15 +250,13 @@ def test_the_allowlist_leaves_out_the_dangerous_calls():
 
 
 def test_the_command_binds_no_secret_and_nothing_writable():
-    command = bwrap_command(
-        "bwrap", SandboxSpec((Path("/tmp/job/program.py"),), 1 << 20, 9, True), ["python"]
-    )
+    command = bwrap_command("bwrap", SandboxSpec((("program.py", 7),), 1 << 20, 9, True), ["python"])
     assert "/etc/shadow" not in command and "/etc/passwd" not in command
     assert "--bind" not in command and "--dev-bind" not in command  # read-only binds alone
     for flag in ("--unshare-pid", "--unshare-net", "--unshare-ipc", "--die-with-parent", "--new-session"):
         assert flag in command
     assert command[command.index("--size") + 1] == str(1 << 20)
-    assert command[command.index("/tmp/job/program.py") + 1] == "/program/program.py"
+    assert command[command.index("--ro-bind-data") + 1 :][:2] == ["7", "/program/program.py"]
 
 
 def test_results_are_plain_files_with_plain_modes(tmp_path):
@@ -399,3 +397,14 @@ def test_a_scratch_of_many_files_and_deep_folders_comes_out_bounded(tmp_path):
     kept = {p.name for p in (tmp_path / "scratch").rglob("*") if p.is_file()}
     assert len(kept) == MAX_FILES and "shallow.txt" in kept and "deep.txt" not in kept
     assert "entries of the scratch left out" in printed
+
+
+def test_a_program_only_its_owner_may_read_still_runs(tmp_path):
+    """A server's files are its own (a umask of 077): the program's process, nobody in the
+    sandbox, is given a copy of the program, not the file."""
+    path = tmp_path / "good.py"
+    path.write_text(GOOD)
+    path.chmod(0o600)
+    with ProgramProcess(path, tmp_path / "scratch", tmp_path / "out.txt") as process:
+        process.setup(INFO)
+        assert process.step(OBS) == [[1, [0.05, 0.0]]]
