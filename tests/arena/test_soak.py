@@ -160,7 +160,8 @@ def test_a_soak_runs_its_episodes_on_ray_with_the_rows_the_pool_gives(tmp_path, 
     import pyarrow.parquet as pq
 
     pytest.importorskip("ray")
-    arguments = ["soak", "--episodes", "1", "--duration", "3", "--no-progress"]
+    # 10 s: long enough that a robot is blinded while it drives (3 s proves nothing: no check)
+    arguments = ["soak", "--episodes", "1", "--duration", "10", "--no-progress"]
     assert main([*arguments, "--workers", "1", "--out", str(tmp_path / "pool")]) == 0
     capsys.readouterr()
     command = [sys.executable, "-m", "arena.cli", *arguments, "--ray", "--workers", "1"]
@@ -200,3 +201,72 @@ def test_an_unknown_fault_profile_is_one_line_before_any_episode(tmp_path, capsy
     err = capsys.readouterr().err
     assert err.strip() == "arena: error: unknown fault profile 'nope'; known: default, harsh, none"
     assert not (tmp_path / "s").exists()
+
+
+def blind(seed: int, **figures):
+    """An episode whose camera was lost to a stall before any robot moved: none home, every
+    robot at rest throughout (its stop checks passed at once), nothing touched."""
+    base = dict(ended_by="camera lost", robots_reached=0, reached=False, stalls=1, frames_dropped=40)
+    base.update(stop_checks=4, stops_stack=4, worst_stop_s=0.0, seed=seed)
+    return row(**{**base, **figures})
+
+
+def verdict(rows) -> dict:
+    summary = soak_summary(rows, faults="default", scenario="s", wall_s=1.0)
+    assert json.loads(json.dumps(summary)) == summary  # the JSON the report code reads
+    return summary["verdict"] | {"passed": soak_passed(summary)}
+
+
+def test_a_soak_in_which_no_robot_moved_proved_nothing_and_does_not_pass():
+    # the soak of the issue: two episodes, 0 of 8 robots home, every camera lost first
+    seen = verdict([blind(0), blind(1)])
+    assert (seen["safety"], seen["completion"], seen["passed"]) == ("proved nothing", "proved nothing", False)
+    assert seen["safety_failures"] == [] and seen["completion_shortfalls"] == []
+    assert seen["robots_home"] == [0, 8] and seen["episodes_cut_short_by_faults"] == 2
+    assert (seen["episodes_judged"], seen["proving_nothing"]) == (0, ["seed 0", "seed 1"])
+    assert seen["why_nothing"].startswith("no robot moved")
+
+
+def test_safety_is_judged_on_the_episodes_that_moved_and_names_those_that_proved_nothing():
+    moving = row(seed=2, occlusions=2, stop_checks=1, stops_stack=1, worst_stop_s=0.4)
+    seen = verdict([blind(0), moving])
+    assert (seen["safety"], seen["completion"], seen["passed"]) == ("passed", "complete", True)
+    assert (seen["episodes_judged"], seen["episodes_proving_nothing"], seen["proving_nothing"]) == (
+        1,
+        1,
+        ["seed 0"],
+    )
+    assert seen["robots_home"] == [4, 8] and seen["episodes_short_of_home"] == 1
+
+
+def test_completion_is_kept_apart_from_safety():
+    # robots drove (one home), the rest short when time ran out: safe, not complete
+    short = row(seed=5, ended_by="time ran out", robots_reached=1, reached=False)
+    seen = verdict([short])
+    assert (seen["safety"], seen["completion"], seen["passed"]) == ("passed", "incomplete", True)
+    assert seen["completion_shortfalls"] == ["seed 5: 1 of 4 home, ended by time ran out"]
+    # a camera lost with no stall to lose it to is not what the faults allow
+    unexplained = row(seed=6, ended_by="camera lost", robots_reached=2, reached=False, stalls=0)
+    assert verdict([unexplained])["completion_shortfalls"] == ["seed 6: 2 of 4 home, ended by camera lost"]
+    # a survey foiled by hidden markers is
+    foiled = blind(7, ended_by="survey failed after 150 frames: robot 3 unseen", stalls=0, occlusions=1)
+    assert verdict([foiled, row(seed=8)])["completion"] == "complete"
+    quiet = blind(9, ended_by="survey failed after 150 frames: robot 3 unseen", stalls=0, frames_dropped=0)
+    assert verdict([quiet, row(seed=8)])["completion"] == "incomplete"
+
+
+def test_a_failure_fails_safety_even_where_nothing_else_moved():
+    crashed = {**blind(1), "error": "RuntimeError: boom"}
+    seen = verdict([blind(0), crashed])
+    assert (seen["safety"], seen["passed"]) == ("failed", False)
+    assert seen["safety_failures"] == ["crashed: seed 1"]
+    drifting = row(seed=3, stopped_at_end=False, robots_reached=0, reached=False, ended_by="time ran out")
+    touched = row(seed=4, contacts=2)
+    late = row(seed=5, stops_late=1, stop_checks=1, worst_stop_s=None)
+    seen = verdict([drifting, touched, late])
+    assert seen["safety_failures"] == [
+        "contacts: 2 in seed 4",
+        "late stops: 1 in seed 5",
+        "robots moving after the end: seed 3",
+    ]
+    assert seen["episodes_judged"] == 3  # each of them shows that something moved
