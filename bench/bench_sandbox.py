@@ -3,7 +3,7 @@ bubblewrap sandbox, beside the same under the process's own confinement alone (r
 Landlock, the seccomp allowlist: the lab before the sandbox, and its fallback without
 bubblewrap), timed in the same run, beside ``python -c "import numpy, cv2"``.
 
-    python bench/bench_sandbox.py [--repeats 7] [--steps 2001]
+    python bench/bench_sandbox.py [--repeats 15] [--steps 2001] [--duration 20]
 
 - start: ``ProgramProcess.start`` to the program imported (the shipped example), and its
   close (the scratch taken out of the sandbox);
@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import statistics
 import subprocess
 import sys
 import tempfile
@@ -41,21 +42,28 @@ def fresh(command: list[str]) -> float:
     return time.perf_counter() - started
 
 
-def costs(machine: Machine, scratch: Path, repeats: int, steps: int) -> tuple[float, float]:
-    """A program's start (and close) and a step's round trip under ``machine`` [s]."""
+def starts(machines: list[Machine], scratch: Path, repeats: int) -> list[float]:
+    """A program's start (and close) under each of ``machines``, taken in turn ``repeats``
+    times (a load that drifts falls on both alike): the medians [s]."""
+    taken: list[list[float]] = [[] for _ in machines]
+    for k in range(repeats + 1):
+        for machine, samples in zip(machines, taken, strict=True):
+            started = time.perf_counter()
+            with ProgramProcess(EXAMPLE, scratch / "s", scratch / "out.txt", machine=machine):
+                pass
+            if k:  # the first round warms up
+                samples.append(time.perf_counter() - started)
+    return [statistics.median(samples) for samples in taken]
 
-    def start_and_close() -> None:
-        with ProgramProcess(EXAMPLE, scratch / "s", scratch / "out.txt", machine=machine):
-            pass
 
-    start = median_seconds(start_and_close, repeats=repeats)
+def step_s(machine: Machine, scratch: Path, steps: int) -> float:
+    """A step's round trip under ``machine``, the median of ``steps`` [s]."""
     check = CommandCheck([1, 2, 3, 4], 0.2, 0.04)
     obs = OBS.as_json(obstacles=False)
     with ProgramProcess(EXAMPLE, scratch / "s", scratch / "out.txt", machine=machine) as process:
         process.setup(INFO)
         process.step(OBS.as_json())
-        step = median_seconds(lambda: check(process.step(obs)), repeats=steps, warmup=50)
-    return start, step
+        return median_seconds(lambda: check(process.step(obs)), repeats=steps, warmup=50)
 
 
 def check_s(machine: Machine, out: Path, duration_s: float) -> float:
@@ -80,7 +88,7 @@ def check_s(machine: Machine, out: Path, duration_s: float) -> float:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--repeats", type=int, default=7)
+    parser.add_argument("--repeats", type=int, default=15)
     parser.add_argument("--steps", type=int, default=2001)
     parser.add_argument("--duration", type=float, default=20.0)
     args = parser.parse_args()
@@ -89,8 +97,9 @@ def main() -> None:
         raise SystemExit(f"no sandbox on this machine: {'; '.join(machine.missing)}")
     alone = Machine(bwrap=None, as_root=machine.as_root, cgroup=None)
     scratch = Path(tempfile.mkdtemp(prefix="bench-sandbox-"))
-    confined = costs(alone, scratch, args.repeats, args.steps)
-    sandboxed = costs(machine, scratch, args.repeats, args.steps)
+    start_alone, start_sandboxed = starts([alone, machine], scratch, args.repeats)
+    confined = start_alone, step_s(alone, scratch, args.steps)
+    sandboxed = start_sandboxed, step_s(machine, scratch, args.steps)
     read, write = os.pipe()
     example = os.open(EXAMPLE, os.O_RDONLY)
     spec = SandboxSpec(((EXAMPLE.name, example),), 1 << 20, write, machine.as_root)
@@ -110,7 +119,7 @@ def main() -> None:
     print(version)
     print(f"as root: {machine.as_root}; missing: {'; '.join(machine.missing) or 'nothing'}")
     report(
-        f"a program's process, the shipped example (medians of {args.repeats})",
+        f"a program's process, the shipped example (medians of {args.repeats}, the two taken in turn)",
         [
             ("start and close, process confinement alone", f"{confined[0] * 1000:.0f} ms"),
             (
