@@ -18,6 +18,7 @@ import os
 import socket
 import sys
 import traceback
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
@@ -74,8 +75,8 @@ def _send(channel: Any, line: str) -> None:
     channel.flush()
 
 
-def serve(channel: Any, program: Any) -> None:
-    """Answer the lab's requests until it closes the socket."""
+def serve(channel: Any, program: Any, limits: Limits | None = None) -> None:
+    """Answer the lab's requests until it closes the socket; ``setup`` is told ``limits``."""
     setup, step = getattr(program, "setup", None), program.step
     last: Observation | None = None
     for line in channel:
@@ -83,7 +84,7 @@ def serve(channel: Any, program: Any) -> None:
         try:
             if "setup" in request:
                 if callable(setup):
-                    setup(Info.from_json(request["setup"]))
+                    setup(replace(Info.from_json(request["setup"]), limits=limits))
                 reply = json.dumps({"ok": None})
             else:
                 last = Observation.from_json(request["step"], last)
@@ -98,8 +99,9 @@ def main(argv: list[str]) -> int:
     fd, program, scratch, settings = int(argv[0]), Path(argv[1]), Path(argv[2]), json.loads(argv[3])
     channel = socket.socket(fileno=fd).makefile("rwb")
     os.chdir(scratch)
+    limits = Limits(**settings["limits"])
     unconfined = confine(
-        Limits(**settings["limits"]),
+        limits,
         program.parent,
         scratch,
         sandboxed=settings["sandboxed"],
@@ -113,7 +115,7 @@ def main(argv: list[str]) -> int:
         _send(channel, json.dumps({"error": _traceback(exc)}))
         return 1
     _send(channel, json.dumps({"ready": {"unconfined": unconfined}}))
-    serve(channel, module)
+    serve(channel, module, limits)
     return 0
 
 

@@ -3,7 +3,7 @@ wire between the two processes.
 
 A program is a Python file with ``step(obs)`` and, optionally, ``setup(info)``::
 
-    def setup(info):   # info.robot_ids, info.table_m, info.dt_s, info.goals, the limits
+    def setup(info):   # info.robot_ids, info.table_m, info.dt_s, info.goals, info.limits
         ...
 
     def step(obs):     # every control tick: obs.t_s, obs.dt_s, obs.poses, obs.goals, obs.obstacles
@@ -20,7 +20,10 @@ was sent, and the program sees them every step.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    from lab.confinement import Limits
 
 Point = tuple[float, float]
 Pose = tuple[float, float, float]
@@ -44,6 +47,9 @@ class Info:
     """The circle a robot sweeps turning on the spot [m]."""
     goal_tolerance_m: float
     """A robot is at its goal within this distance of it [m]."""
+    limits: Limits | None = None
+    """The program's own limits (its step's time budget, its memory, its scratch's room...),
+    as its process applies them; filled in by that process, not sent over the wire."""
 
     def as_json(self) -> dict[str, Any]:
         return {

@@ -408,3 +408,15 @@ def test_a_program_only_its_owner_may_read_still_runs(tmp_path):
     with ProgramProcess(path, tmp_path / "scratch", tmp_path / "out.txt") as process:
         process.setup(INFO)
         assert process.step(OBS) == [[1, [0.05, 0.0]]]
+
+
+def test_setup_is_told_the_program_s_own_limits(tmp_path):
+    source = """
+    def setup(info):
+        print('limits', info.limits.step_s, info.limits.scratch_bytes, info.limits.processes)
+    def step(obs):
+        return {}
+    """
+    failed, printed = program(tmp_path, source, Limits(step_s=0.25, scratch_bytes=4 << 20))
+    assert failed is None, failed
+    assert f"limits 0.25 {4 << 20} 64" in printed
