@@ -4,8 +4,8 @@ no capabilities, a fresh ``/proc`` with its own processes only, a minimal ``/dev
 read-only view of what Python needs and nothing else of the host: this interpreter's
 prefixes and packages, the lab's own packages, the system's libraries, a few files of
 ``/etc`` (not ``/etc/shadow``, not ``/etc/passwd``), the program's own file(s), copied
-to ``/program``. Its scratch is a tmpfs of a fixed size at ``/scratch``; every bubblewrap
-mount is ``nosuid,nodev``.
+to ``/program``. Its scratch is a tmpfs of a fixed size at ``/scratch``, the one place it
+may write; every bubblewrap mount is ``nosuid,nodev``.
 """
 
 from __future__ import annotations
@@ -108,6 +108,9 @@ def bwrap_command(bwrap: str, spec: SandboxSpec, inner: list[str]) -> list[str]:
     if not _kernels_built():  # a build would need a process of its own: the JIT serves
         command += ["--setenv", compiled.JIT_ONLY, "1"]
     command += ["--perms", "0777", "--size", str(spec.scratch_bytes), "--tmpfs", str(SCRATCH)]
+    # bubblewrap's own tmpfs (the root, /dev) are the sandbox user's in a user namespace, and
+    # of no fixed size: read-only, they leave the scratch the one place it writes
+    command += ["--remount-ro", "/dev", "--remount-ro", "/"]
     command += ["--chdir", str(SCRATCH), "--info-fd", str(spec.info_fd), "--", *inner]
     return command
 

@@ -22,8 +22,11 @@ BWRAP_AT_LEAST = (0, 8, 0)
 
 @dataclass(frozen=True)
 class Machine:
+    """The parts of the sandbox this machine has."""
+
     bwrap: str | None
-    """bubblewrap's path; None where it is not installed (or too old: see ``why``)."""
+    """bubblewrap's path; None where it is not installed, too old or cannot make its
+    namespaces here (``missing`` says which)."""
     as_root: bool
     """The lab runs as root: bubblewrap runs privileged and the program's process becomes
     ``nobody``; otherwise bubblewrap makes a user namespace and the process is the lab's

@@ -420,3 +420,39 @@ def test_setup_is_told_the_program_s_own_limits(tmp_path):
     failed, printed = program(tmp_path, source, Limits(step_s=0.25, scratch_bytes=4 << 20))
     assert failed is None, failed
     assert f"limits 0.25 {4 << 20} 64" in printed
+
+
+@pytest.mark.parametrize(
+    ("script", "says"),
+    [
+        (
+            "echo bubblewrap 0.4.0",
+            "bubblewrap bubblewrap 0.4.0 is older than 0.8.0 (no --size for the scratch)",
+        ),
+        (
+            'case "$1" in --version) echo bubblewrap 0.9.0;;'
+            ' *) echo "bwrap: No permissions" >&2; exit 1;; esac',
+            "bubblewrap cannot make ",
+        ),
+    ],
+    ids=["too old", "no namespaces"],
+)
+def test_a_bubblewrap_that_cannot_sandbox_is_named_and_left_aside(tmp_path, monkeypatch, script, says):
+    from lab.sandbox.probe import look
+
+    fake = tmp_path / "bwrap"
+    fake.write_text(f"#!/bin/sh\n{script}\n")
+    fake.chmod(0o755)
+    monkeypatch.setenv("PATH", f"{tmp_path}:{os.environ['PATH']}")
+    machine = look()
+    assert machine.bwrap is None and machine.missing[0].startswith(says), machine.missing
+    if says.startswith("bubblewrap cannot"):
+        assert machine.missing[0].endswith("here: bwrap: No permissions")
+
+
+@sandboxed
+@pytest.mark.parametrize("path", ["/x", "/dev/shm/x", "/etc/x", "/program/x", "/usr/x"])
+def test_the_scratch_is_the_one_place_a_program_writes(tmp_path, path):
+    """bubblewrap's own tmpfs (the root, /dev) have no fixed size: they are read-only."""
+    failed = verdict(tmp_path, f"def step(obs):\n    open({path!r}, 'w').write('x' * 4096)\n")
+    assert "Read-only file system" in str(failed) or "Permission denied" in str(failed), str(failed)
