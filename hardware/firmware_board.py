@@ -112,9 +112,17 @@ class FirmwareBoard:
     def run(self, seconds: float) -> BoardState:
         """Run the board for ``seconds`` of simulated time; what the firmware sent meanwhile
         waits in :meth:`take_sent`."""
+        self.start_run(seconds)
+        return self.finish_run()
+
+    def start_run(self, seconds: float) -> None:
+        """Let the board run ``seconds`` on its own (several boards run at once so, each in
+        its process); :meth:`finish_run` waits for it."""
         if seconds < 0:
             raise ValueError(f"cannot run the board for {seconds} s")
         self._send(b"R", struct.pack("<d", seconds))
+
+    def finish_run(self) -> BoardState:
         stdout = self._process.stdout
         assert stdout is not None
         while True:

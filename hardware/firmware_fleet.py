@@ -26,6 +26,8 @@ log = logging.getLogger(__name__)
 
 STEP_S = 0.005
 """Simulated time each board runs at a go, at most (the twin reads the wheels this often)."""
+MAX_STEP_S = 0.02
+"""The longest run at a go, when the boards are behind the wall clock [s]."""
 REPLY_TIMEOUT_S = 0.5
 """Longest wait for a firmware's answer to a request; the real module's is tens of ms."""
 
@@ -58,6 +60,8 @@ class FirmwareFleet:
         self._wheels = {rid: (0.0, 0.0) for rid in robot_ids}
         self.lag_s = 0.0
         """How far the boards' simulated time is behind the wall clock, at the last step [s]."""
+        self.max_lag_s = 0.0
+        """The most it was behind since the start [s]."""
         self._stop = threading.Event()
         self._started = time.monotonic()
         self._sim_start = {rid: b.state.time_s for rid, b in self._boards.items()}
@@ -105,7 +109,8 @@ class FirmwareFleet:
         try:
             while not self._stop.is_set():
                 target = time.monotonic() - self._started
-                behind = 0.0
+                # behind the wall clock: longer runs, fewer round trips to the boards
+                step = STEP_S if self.lag_s <= STEP_S else min(self.lag_s, MAX_STEP_S)
                 for rid, board in self._boards.items():
                     with self._lock:
                         out, self._outbox[rid] = bytes(self._outbox[rid]), bytearray()
@@ -115,13 +120,17 @@ class FirmwareFleet:
                     if out:
                         board.send(out)
                     elapsed = board.state.time_s - self._sim_start[rid]
-                    state = board.run(min(max(target - elapsed, 0.0), STEP_S))
+                    board.start_run(min(max(target - elapsed, 0.0), step))
+                behind = 0.0
+                for rid, board in self._boards.items():  # meanwhile every board ran, in its process
+                    state = board.finish_run()
                     behind = max(behind, target - (state.time_s - self._sim_start[rid]))
                     for reply in self._lines[rid].from_robot(board.take_sent()):
                         self._replies[rid].put(reply)
                     with self._lock:
                         self._wheels[rid] = (state.left.rpm, state.right.rpm)
                 self.lag_s = behind
+                self.max_lag_s = max(self.max_lag_s, behind)
                 if behind <= 0.0:
                     time.sleep(0.001)
         except Exception:

@@ -270,7 +270,7 @@ def run_emulate(args: argparse.Namespace) -> int:
     finally:
         table.close()
         stops = (
-            f"the boards {table.fleet.lag_s * 1e3:.0f} ms behind the wall clock"
+            f"the boards at most {table.fleet.max_lag_s * 1e3:.0f} ms behind the wall clock"
             if table.fleet is not None
             else f"{table.world.watchdog_stops} firmware watchdog stops"
         )

@@ -1,6 +1,6 @@
 /* The reference robot's board around the firmware, in simavr: the ATmega32U4 runs robot.elf;
  * its USART1 is the XBee's serial line; the DRV8835's ENABLE (Timer1's compare registers)
- * and PHASE pins drive two DC motors (first order, FW: rated RPM at the rated voltage and
+ * and PHASE pins drive two DC motors (first order: the rated RPM at the rated voltage and
  * full duty, in proportion to the battery); each motor's shaft angle feeds quadrature edges
  * back to the encoder pins; the battery's voltage, through the divider, is on ADC7.
  *

@@ -93,4 +93,4 @@ def test_the_smoke_mission_reaches_its_goals_on_the_firmware(table, tmp_path, ca
     summary = json.loads((out / "summary.json").read_text())
     assert all(robot["reached"] for robot in summary["robots"].values())
     assert len(table.world.contacts) == 0
-    assert table.fleet is not None and table.fleet.lag_s < 0.1  # the boards kept up with the wall clock
+    assert table.fleet is not None and table.fleet.max_lag_s < 0.5  # the boards kept up with the wall clock
