@@ -1,7 +1,8 @@
 """The robot's firmware: its size against the budget, its speed in simavr (simulated cycles
 per wall second: one board, and four at once as `arena hardware emulate` would run them),
-the wheel loop's step response fitted by the twin's first-order lag, and the radio frames a
-second the firmware answers before it drops one. Needs `make firmware` first.
+the wheel loop's step response fitted by the twin's first-order lag, the radio frames a
+second the firmware answers before it drops one, and how soon four robots on the emulated
+table stand after their host is killed. Needs `make firmware` first.
 
 python bench/bench_firmware.py
 """
@@ -119,6 +120,65 @@ def pings_answered(config, pings: int = 300) -> tuple[int, float]:
     return len(answers), len(answers) / (last - start)
 
 
+HOST = """
+import sys, time
+from hardware.xbee_radio import XBeeRadio
+from stack.config import load_config
+from stack.messages import WheelCommand
+config = load_config("four_robots")
+radio = XBeeRadio(sys.argv[1], config.radio)
+print("driving", flush=True)
+while True:
+    radio.send_wheels([WheelCommand(r.id, 40.0, 40.0) for r in config.scenario.robots])
+    time.sleep(0.02)
+"""
+
+
+def host_killed(elf: Path) -> tuple[float, float]:
+    """A host driving four robots on their firmware killed with SIGKILL (no STOP sent): the
+    wall time from the kill until every board's wheels are at rest (under 1 RPM), and until
+    the twin's robots stand (ground truth, not the camera) [s]."""
+    import os
+    import signal
+    import tempfile
+
+    from hardware.table_emulator import RealTimeTwin
+
+    config = load_config("four_robots")
+    with tempfile.TemporaryDirectory() as folder:
+        table = RealTimeTwin(config, Path(folder) / "xbee", firmware=elf)
+        fleet = table.fleet
+        assert fleet is not None
+        host = subprocess.Popen(
+            [sys.executable, "-c", HOST, str(table.link)], stdout=subprocess.PIPE, text=True
+        )
+        try:
+            assert host.stdout is not None and host.stdout.readline().strip() == "driving"
+            deadline = time.monotonic() + 20.0
+            while min(abs(rpm) for pair in fleet.wheel_rpm().values() for rpm in pair) < 35.0:
+                assert time.monotonic() < deadline, "the robots did not start"
+                time.sleep(0.01)
+            os.kill(host.pid, signal.SIGKILL)
+            killed = time.monotonic()
+            while max(abs(rpm) for pair in fleet.wheel_rpm().values() for rpm in pair) >= 1.0:
+                assert time.monotonic() < killed + 10.0, "the wheels did not stop"
+                time.sleep(0.001)
+            wheels_s = time.monotonic() - killed
+            poses = table.truth()
+            while True:
+                time.sleep(0.02)
+                now = table.truth()
+                if np.abs(now[:, :2] - poses[:, :2]).max() < 1e-5:
+                    break
+                poses = now
+            standing_s = time.monotonic() - killed - 0.02
+        finally:
+            host.kill()
+            host.wait()
+            table.close()
+    return wheels_s, standing_s
+
+
 def main() -> int:
     if not (DEFAULT_ELF.is_file() and DEFAULT_BOARD.is_file()):
         print("the firmware is not built: run make firmware first")
@@ -130,6 +190,8 @@ def main() -> int:
     four = speed(config, 4)
     tau_s, dead_s, residual = step_fit(config)
     answered, rate = pings_answered(config)
+    wheels_s, standing_s = host_killed(DEFAULT_ELF)
+    watchdog_s, period_s = config.robot.firmware_watchdog_s, 1.0 / config.robot.firmware.pid_rate_hz
     clock = 8e6
     line_rate = config.robot.firmware.xbee_baud / 10 / PING_BYTES
     report(
@@ -154,6 +216,11 @@ def main() -> int:
             ),
             ("PINGs back to back at the line's rate", f"{answered} of 300 answered, {rate:.0f} a second"),
             ("the line's rate for PINGs", f"{line_rate:.0f} a second"),
+            (
+                "host killed (SIGKILL), four robots driving",
+                f"every wheel under 1 RPM {wheels_s * 1e3:.0f} ms after, the robots standing after "
+                f"{standing_s * 1e3:.0f} ms (watchdog + a period: {(watchdog_s + period_s) * 1e3:.0f} ms)",
+            ),
         ],
     )
     return 0
