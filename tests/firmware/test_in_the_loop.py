@@ -44,15 +44,24 @@ def test_a_wheels_frame_turns_each_wheel_at_its_rpm(robot, left, right):
     assert measured[1] == pytest.approx(right, rel=0.03)
 
 
-def test_a_setpoint_over_the_motor_limit_is_held_at_it(robot, base_config):
+def test_a_setpoint_over_the_motor_limit_is_clipped_to_it(robot, base_config):
     board, line = robot
-    board.set_battery(4.2)  # 150 RPM at 4.5 V: at most 140 at 4.2 V, whatever the duty
-    board.send(line.to_robot(encode(Wheels(1, 300.0, 150.0))))
+    board.set_battery(5.0)  # a supply on which the motor could pass 150 RPM (166 at full duty)
+    board.send(line.to_robot(encode(Wheels(1, 300.0, -200.0))))
     board.run(0.4)
-    state = board.state
-    assert state.left.duty == state.right.duty == 1.0
-    assert state.left.rpm == pytest.approx(150.0 * 4.2 / 4.5, rel=0.02)
-    assert mean_rpm(board, 0.05)[0] == pytest.approx(mean_rpm(board, 0.05)[1], rel=0.02)
+    left, right = mean_rpm(board, 0.1)
+    limit = base_config.robot.max_wheel_rpm
+    assert left == pytest.approx(limit, rel=0.02) and right == pytest.approx(-limit, rel=0.02)
+    assert board.state.left.duty < 1.0
+
+
+def test_a_cell_too_weak_for_the_setpoint_drives_at_full_duty(robot):
+    board, line = robot
+    board.set_battery(4.2)  # 150 RPM at 4.5 V: at most 140 at 4.2 V
+    board.send(line.to_robot(encode(Wheels(1, 150.0, 150.0))))
+    board.run(0.4)
+    assert board.state.left.duty == board.state.right.duty == 1.0
+    assert mean_rpm(board, 0.1)[0] == pytest.approx(150.0 * 4.2 / 4.5, rel=0.02)
 
 
 def on_the_line_s(frame: bytes, base_config) -> float:
