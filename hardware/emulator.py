@@ -19,16 +19,21 @@ import random
 import threading
 import time
 import tty
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from pathlib import Path
 
 from digi.xbee.exception import InvalidPacketException
 from digi.xbee.models.address import XBee16BitAddress, XBee64BitAddress
 from digi.xbee.models.mode import OperatingMode
-from digi.xbee.models.status import TransmitStatus
+from digi.xbee.models.status import ATCommandStatus, TransmitStatus
 from digi.xbee.packets.aft import ApiFrameType
 from digi.xbee.packets.base import XBeeAPIPacket
-from digi.xbee.packets.common import ATCommResponsePacket, ReceivePacket, TransmitStatusPacket
+from digi.xbee.packets.common import (
+    ATCommResponsePacket,
+    ReceivePacket,
+    RemoteATCommandResponsePacket,
+    TransmitStatusPacket,
+)
 from digi.xbee.packets.factory import build_frame
 
 log = logging.getLogger(__name__)
@@ -66,6 +71,7 @@ class CoordinatorEmulator:
         status_loss_prob: float = 0.0,
         delay_s: float = 0.002,
         seed: int = 0,
+        routers: Mapping[str, Mapping[str, bytes]] | None = None,
     ) -> None:
         self.link = Path(link)
         self.handler = handler
@@ -89,7 +95,11 @@ class CoordinatorEmulator:
             "AI": bytes([0x00]),
             "SM": bytes([0x00]),
             "DB": bytes([0x2E]),
+            "N?": (1000).to_bytes(4, "big"),
         }
+        self.routers = {address.upper(): dict(registers) for address, registers in (routers or {}).items()}
+        """The robots' modules in the network, by 64-bit address: their registers, which node
+        discovery (ND) reports and remote AT commands (0x17) read and set."""
         self.transmits = 0
         self.lost = 0
         self.bad_frames = 0
@@ -182,15 +192,63 @@ class CoordinatorEmulator:
                 self._answer_at(packet)
             elif kind == ApiFrameType.TRANSMIT_REQUEST:
                 self._transmit(packet)
+            elif kind == ApiFrameType.REMOTE_AT_COMMAND_REQUEST:
+                self._answer_remote_at(packet)
 
     def _answer_at(self, packet) -> None:
         command = packet.command if isinstance(packet.command, str) else packet.command.decode()
+        if command == "ND":
+            self._discover(packet.frame_id)
+            return
         if packet.parameter:
             self.registers[command] = bytes(packet.parameter)
             value = None
         else:
             value = self.registers.get(command)
         self._send(ATCommResponsePacket(packet.frame_id, command, comm_value=value, op_mode=self.mode))
+
+    def _discover(self, frame_id: int) -> None:
+        """Node discovery: a response for each router in the network (16-bit and 64-bit
+        address, node id, parent, role: router), then the empty one that ends it."""
+        for registers in self.routers.values():
+            info = (
+                registers["MY"]
+                + registers["SH"]
+                + registers["SL"]
+                + registers["NI"]
+                + b"\x00"
+                + b"\xff\xfe"  # parent: none
+                + b"\x01"  # device type: router
+                + b"\x00"  # status
+                + b"\xc1\x05"  # profile
+                + b"\x10\x1e"  # manufacturer
+            )
+            self._send(ATCommResponsePacket(frame_id, "ND", comm_value=bytearray(info), op_mode=self.mode))
+        self._send(ATCommResponsePacket(frame_id, "ND", op_mode=self.mode))
+
+    def _answer_remote_at(self, packet) -> None:
+        command = packet.command if isinstance(packet.command, str) else packet.command.decode()
+        address = str(packet.x64bit_dest_addr).upper()
+        registers = self.routers.get(address)
+        x16 = XBee16BitAddress(registers["MY"]) if registers else XBee16BitAddress.UNKNOWN_ADDRESS
+        if registers is None:
+            status, value = ATCommandStatus.TX_FAILURE, None
+        elif packet.parameter:
+            registers[command] = bytes(packet.parameter)
+            status, value = ATCommandStatus.OK, None
+        else:
+            status, value = ATCommandStatus.OK, registers.get(command)
+        self._send(
+            RemoteATCommandResponsePacket(
+                packet.frame_id,
+                packet.x64bit_dest_addr,
+                x16,
+                command,
+                status,
+                comm_value=bytearray(value) if value else None,
+                op_mode=self.mode,
+            )
+        )
 
     def _transmit(self, packet) -> None:
         self.transmits += 1

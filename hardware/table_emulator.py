@@ -39,6 +39,26 @@ from twin.renderer import SyntheticCamera
 log = logging.getLogger(__name__)
 
 
+def routers(config: ArenaConfig) -> dict[str, dict[str, bytes]]:
+    """The robots' modules of ``radio.addresses`` as they come from the factory (PAN ID 0,
+    AP 0, 9600 baud), named for their robot (NI ``ROBOT1``)."""
+    out = {}
+    for k, (rid, address) in enumerate(sorted(config.radio.addresses.items())):
+        value = int(address, 16)
+        out[address] = {
+            "SH": (value >> 32).to_bytes(4, "big"),
+            "SL": (value & 0xFFFFFFFF).to_bytes(4, "big"),
+            "MY": (0x1001 + k).to_bytes(2, "big"),
+            "NI": f"ROBOT{rid}".encode(),
+            "ID": bytes(8),
+            "AP": bytes([0]),
+            "BD": bytes([3]),
+            "CE": bytes([0]),
+            "DB": bytes([0x30 + k]),
+        }
+    return out
+
+
 class RealTimeTwin:
     def __init__(
         self,
@@ -90,7 +110,13 @@ class RealTimeTwin:
         self._last_seq: dict[int, int] = {}
         self.rejected = 0
         self.emulator = CoordinatorEmulator(
-            link, self._robot, escaped=escaped, loss_prob=loss_prob, delay_s=delay_s, seed=seed
+            link,
+            self._robot,
+            escaped=escaped,
+            loss_prob=loss_prob,
+            delay_s=delay_s,
+            seed=seed,
+            routers=routers(config),
         )
         self._stop = threading.Event()
         self._thread = threading.Thread(target=self._run, name="realtime-twin", daemon=True)

@@ -1,6 +1,6 @@
-"""``arena hardware check``, ``flash`` and ``emulate``: the radio and camera of the real table
-(the check: every robot reachable, the table calibrated through the configured lens), the
-robots' firmware written through their bootloader, and the table emulated."""
+"""``arena hardware check``, ``radio``, ``flash`` and ``emulate``: the radio and camera of the real
+table (the check: every robot reachable, the table calibrated through the configured lens), the
+network set up, the robots' firmware written through their bootloader, and the table emulated."""
 
 from __future__ import annotations
 
@@ -16,6 +16,7 @@ from arena.errors import UsageError
 from stack.config.paths import DEFAULT_SCENARIO
 
 if TYPE_CHECKING:
+    from hardware.radio_setup import Module
     from stack.messages import BatteryReading
 
 
@@ -36,6 +37,23 @@ def configure(hardware: argparse.ArgumentParser) -> None:
     add_profile_argument(check)
     check.add_argument("--wait", type=positive, default=1.0, help="seconds to wait for the answers")
     check.set_defaults(handler=run_check)
+
+    radio = sub.add_parser(
+        "radio",
+        help="find the network through the coordinator, set every module (PAN ID, API mode, baud), "
+        "write the robots' addresses",
+    )
+    radio.add_argument("--serial", metavar="PORT", required=True, help="the coordinator's serial port")
+    radio.add_argument(
+        "--config", default=DEFAULT_SCENARIO, help="scenario or TOML file: radio.api_mode, radio.baud"
+    )
+    radio.add_argument(
+        "--pan-id", type=lambda v: int(v, 16), default=0x1234, help="hex; the reference's 1234"
+    )
+    radio.add_argument(
+        "--write", type=Path, metavar="FILE", help="write [radio.addresses] here (lay it over a scenario)"
+    )
+    radio.set_defaults(handler=run_radio)
 
     flash = sub.add_parser(
         "flash", help="write the robot's firmware through the Fio v3's bootloader (avrdude)"
@@ -225,6 +243,57 @@ def _check_radio(args: argparse.Namespace, config) -> int:
         return 1 if unreachable else 0
     finally:
         radio.close()
+
+
+def run_radio(args: argparse.Namespace) -> int:
+    from digi.xbee.devices import XBeeDevice
+    from digi.xbee.exception import XBeeException
+    from serial import SerialException
+
+    from hardware.radio_setup import RadioSetupError, bring_up, write_addresses
+    from stack.config import load_config
+
+    config = load_config(args.config)
+    device = XBeeDevice(args.serial, config.radio.baud)
+    try:
+        device.open()
+    except (XBeeException, SerialException) as exc:
+        raise UsageError(
+            f"cannot open the coordinator on {args.serial} at {config.radio.baud} baud: {exc}"
+        ) from None
+    try:
+        coordinator, routers = bring_up(device, config, args.pan_id)
+    except RadioSetupError as exc:
+        raise UsageError(str(exc)) from None
+    finally:
+        device.close()
+    print(f"coordinator {coordinator.address64} '{coordinator.node_id}': {_changes(coordinator)}")
+    for module in routers:
+        who = (
+            f"robot {module.robot_id}" if module.robot_id is not None else "unpaired (its NI names no ROBOTn)"
+        )
+        rssi = f", RSSI {module.rssi_dbm:.0f} dBm" if module.rssi_dbm is not None else ""
+        print(f"  {module.address64} '{module.node_id}': {who}{rssi}; {_changes(module)}")
+    if not routers:
+        print("  no router answered: are the robots on, on the coordinator's channel?")
+    if args.write is not None:
+        write_addresses(routers, args.write)
+        print(f"wrote [radio.addresses] to {args.write}")
+    return 0 if routers else 1
+
+
+def pan_id(text: str) -> int:
+    try:
+        value = int(text, 16)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a hexadecimal PAN ID") from None
+    if not 0 <= value <= 0xFFFFFFFFFFFFFFFF:
+        raise argparse.ArgumentTypeError(f"{text} does not fit the 64-bit PAN ID")
+    return value
+
+
+def _changes(module: Module) -> str:
+    return ", ".join(module.changed) or "as set"
 
 
 def run_flash(args: argparse.Namespace) -> int:
