@@ -12,9 +12,10 @@ ended without touching the server) and it runs the job's two phases:
    the plots, recording.rrd, a video of the camera (camera.webm), the program's output and
    the files it wrote.
 
-On the table the run waits for the check (:func:`check_then_run`). On a twin server the two
-go at once and a failed check halts the run (:func:`check_beside_run`): nothing physical is
-at stake there, and the job takes the longer of the two rather than both.
+On the table the run waits for the check (:func:`check_then_run`). On a backend with no real
+robots (the twin: :func:`run.backends.is_physical`) the two go at once and a failed check
+halts the run (:func:`check_beside_run`): nothing physical is at stake there, and the job
+takes the longer of the two rather than both.
 
 Each phase's start and the job's end are committed to the queue as they happen; SIGTERM
 (a cancel, the time limit, the server's death) stops the robots and leaves the job's end to
@@ -31,6 +32,8 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from lab.queue import Job, JobQueue
+from lab.scenarios import JobScenario, shipped_name
+from stack.config.paths import FAULTS_DIR
 
 if TYPE_CHECKING:
     from lab.pilot import Halt
@@ -54,7 +57,8 @@ class JobOptions:
         if not (isinstance(options.episodes, int) and 1 <= options.episodes <= 20):
             raise ValueError(f"episodes: {options.episodes!r}, expected 1 to 20")
         if not (isinstance(options.duration_s, int | float) and 0 < options.duration_s <= 600):
-            raise ValueError(f"duration_s: {options.duration_s!r}, expected more than 0 and at most 600")
+            raise ValueError(f"duration_s: {options.duration_s!r:.40}, expected more than 0 and at most 600")
+        shipped_name(options.faults, FAULTS_DIR, "fault profile")  # a name, never a path
         return options
 
 
@@ -70,16 +74,22 @@ def program_file(folder: Path) -> Path:
 
 def run_job(state: Path, job_id: str) -> None:
     from lab.server_settings import ServerSettings
+    from run.backends import is_physical
 
     queue = JobQueue(state / "lab.sqlite")
     job = queue.get(job_id)
     settings = ServerSettings.load(state)
     options = JobOptions.from_json(json.loads(job.options))
     folder = job_folder(state, job_id)
-    phases = check_beside_run if settings.backend == "twin" else check_then_run
+    phases = check_then_run if is_physical(settings.backend) else check_beside_run
     ended = phases(queue, job, folder, options, settings)
     if ended is not None:
         queue.move(job_id, *ended)
+
+
+def job_scenario(job: Job) -> JobScenario:
+    """The job's scenario: a shipped one's name, or the text uploaded with it."""
+    return JobScenario(job.scenario, job.scenario_toml)
 
 
 def check_then_run(
@@ -87,13 +97,13 @@ def check_then_run(
 ) -> tuple[str, str] | None:
     """The check, then, if it passed, the run: the job's end (state and reason), None when it
     was told to stop (the runner says why)."""
-    failed = check(folder, job.scenario, options, settings)
+    failed = check(folder, job_scenario(job), options, settings)
     if failed:
         return "failed", failed
     if queue.get(job.id).cancel_asked:
         return "cancelled", queue.get(job.id).reason
     queue.move(job.id, "running", "the check passed")
-    return _ended(*run(folder, job.scenario, options, settings))
+    return _ended(*run(folder, job_scenario(job), options, settings))
 
 
 def check_beside_run(
@@ -115,9 +125,10 @@ def check_beside_run(
             queue.say(job.id, "the check passed")
 
     queue.move(job.id, "running", "on the twin: its check goes beside the run")
-    beside = CheckBeside(lambda: check(folder, job.scenario, options, settings), heard)
+    scenario = job_scenario(job)
+    beside = CheckBeside(lambda: check(folder, scenario, options, settings), heard)
     try:
-        ended_by, said = run(folder, job.scenario, options, settings, halt)
+        ended_by, said = run(folder, scenario, options, settings, halt)
         if ended_by == "terminate":
             return None
         failed = beside.verdict()
@@ -139,13 +150,14 @@ def _ended(ended_by: str, said: str) -> tuple[str, str] | None:
     return "failed", f"the run ended: {ended_by}"
 
 
-def check(folder: Path, scenario: str, options: JobOptions, settings: ServerSettings) -> str:
+def check(folder: Path, scenario: JobScenario, options: JobOptions, settings: ServerSettings) -> str:
     """The check on the twin, its verdict into ``check.json``; why it failed ("" if it passed)."""
     from lab.check import check_program
 
     report = check_program(
         program_file(folder),
-        scenario,
+        scenario.name,
+        config=scenario.config(faults=options.faults),
         episodes=options.episodes,
         faults=options.faults,
         seed=0,
@@ -162,7 +174,11 @@ def check(folder: Path, scenario: str, options: JobOptions, settings: ServerSett
 
 
 def run(
-    folder: Path, scenario: str, options: JobOptions, settings: ServerSettings, halt: Halt | None = None
+    folder: Path,
+    scenario: JobScenario,
+    options: JobOptions,
+    settings: ServerSettings,
+    halt: Halt | None = None,
 ) -> tuple[str, str]:
     """The program on the server's backend, everything into ``results/``; how the run ended
     and what it comes to (the run's headline). A ``halt`` given a reason ends the run at its
@@ -171,9 +187,8 @@ def run(
     from lab.process import ProgramFailed, ProgramProcess
     from run.opening import open_run
     from run.spec import OutputSpec, RunSpec
-    from stack.config import load_config
 
-    config = load_config(scenario, profile=settings.profile)
+    config = scenario.config(profile=settings.profile)
     results = folder / "results"
     results.mkdir(parents=True, exist_ok=True)
     process = ProgramProcess(program_file(folder), results / "scratch", results / "output.txt")

@@ -42,10 +42,12 @@ class BackendSpec:
     """Its own arguments; each one it needs (no default)."""
     ground_truth: bool = False
     """It knows the true poses (state-feedback runs, contacts)."""
+    physical: bool = True
+    """Real robots are at stake: a lab program must pass its check before it drives them."""
 
 
 BACKEND_SPECS: dict[str, BackendSpec] = {
-    "twin": BackendSpec("twin.backend:open_twin", "the digital twin", ground_truth=True),
+    "twin": BackendSpec("twin.backend:open_twin", "the digital twin", ground_truth=True, physical=False),
     "hardware": BackendSpec(
         "hardware.backend:open_hardware",
         "the real table",
@@ -65,6 +67,11 @@ BACKENDS: Registry[Callable[[ArenaConfig, BackendOptions], Backend]] = Registry(
 
 def has_ground_truth(name: str) -> bool:
     return BACKEND_SPECS[name].ground_truth
+
+
+def is_physical(name: str) -> bool:
+    """Whether the backend drives real robots (:attr:`BackendSpec.physical`)."""
+    return BACKEND_SPECS[name].physical
 
 
 def open_backend(name: str, config: ArenaConfig, options: BackendOptions | None = None) -> Backend:
