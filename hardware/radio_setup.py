@@ -7,7 +7,8 @@ commands. A router gets the PAN ID, the API mode the robots' firmware was built 
 (``radio.api_mode``) and the serial speed it runs its UART at (``robot.firmware.xbee_baud``);
 the coordinator the PAN ID and ``radio.api_mode``, at the ``radio.baud`` it was opened at.
 Changes are written to the modules' flash (WR) and applied (AC). A router whose node id
-names a robot (``ROBOT3``) is that robot; the others are listed unpaired.
+names a robot (``ROBOT3``) is that robot; the others are unpaired, until the camera pairs
+them (:mod:`hardware.radio_pairing`).
 """
 
 from __future__ import annotations
@@ -42,9 +43,14 @@ class Module:
     rssi_dbm: float | None = None
     changed: list[str] = field(default_factory=list)
     """The registers set, as ``"ID 0 -> 1234"``."""
+    paired_id: int | None = None
+    """The robot the camera saw turn when this module's robot was told to (``--pair``)."""
 
     @property
     def robot_id(self) -> int | None:
+        """The paired robot, else the one its node id names (``ROBOT3``)."""
+        if self.paired_id is not None:
+            return self.paired_id
         match = ROBOT_NODE_ID.match(self.node_id.strip())
         return int(match.group(1)) if match else None
 

@@ -53,6 +53,13 @@ def configure(hardware: argparse.ArgumentParser) -> None:
     radio.add_argument(
         "--write", type=Path, metavar="FILE", help="write [radio.addresses] here (lay it over a scenario)"
     )
+    radio.add_argument(
+        "--pair",
+        action="store_true",
+        help="turn each robot whose module's node id names no robot, and take the marker that turned",
+    )
+    radio.add_argument("--camera", metavar="SOURCE", help="the overhead camera, for --pair")
+    add_profile_argument(radio)
     radio.set_defaults(handler=run_radio)
 
     flash = sub.add_parser(
@@ -253,7 +260,9 @@ def run_radio(args: argparse.Namespace) -> int:
     from hardware.radio_setup import RadioSetupError, bring_up, write_addresses
     from stack.config import load_config
 
-    config = load_config(args.config)
+    if args.pair and args.camera is None:
+        raise UsageError("--pair needs --camera SOURCE: the camera sees which robot turned")
+    config = load_config(args.config, profile=args.profile)
     device = XBeeDevice(args.serial, config.radio.baud)
     try:
         device.open()
@@ -263,6 +272,8 @@ def run_radio(args: argparse.Namespace) -> int:
         ) from None
     try:
         coordinator, routers = bring_up(device, config, args.pan_id)
+        if args.pair:
+            _pair(device, [m for m in routers if m.robot_id is None], args.camera, config)
     except RadioSetupError as exc:
         raise UsageError(str(exc)) from None
     finally:
@@ -272,6 +283,7 @@ def run_radio(args: argparse.Namespace) -> int:
         who = (
             f"robot {module.robot_id}" if module.robot_id is not None else "unpaired (its NI names no ROBOTn)"
         )
+        who += " (paired by the camera)" if module.paired_id is not None else ""
         rssi = f", RSSI {module.rssi_dbm:.0f} dBm" if module.rssi_dbm is not None else ""
         print(f"  {module.address64} '{module.node_id}': {who}{rssi}; {_changes(module)}")
     if not routers:
@@ -280,6 +292,30 @@ def run_radio(args: argparse.Namespace) -> int:
         write_addresses(routers, args.write)
         print(f"wrote [radio.addresses] to {args.write}")
     return 0 if routers else 1
+
+
+def _pair(device, unpaired: list[Module], source: str, config) -> None:
+    """Turn each unpaired module's robot; the marker that turned is its robot."""
+    from hardware.camera import CameraError, OpenCVCamera
+    from hardware.radio_pairing import pair
+    from stack.perception.pipeline import Perception
+
+    try:
+        camera = OpenCVCamera(source, config.camera)
+    except CameraError as exc:
+        raise UsageError(str(exc)) from None
+    try:
+        perception = Perception(config)
+        for module in unpaired:
+            found = pair(device, module.address64, camera, perception)
+            module.paired_id = found.robot_id
+            turned = (
+                ", ".join(f"{rid}: {deg:.0f} deg" for rid, deg in found.turned_deg.items()) or "none seen"
+            )
+            verdict = f"robot {found.robot_id}" if found.robot_id is not None else "no single marker turned"
+            print(f"  pairing {module.address64}: {verdict} (markers turned {turned})")
+    finally:
+        camera.close()
 
 
 def pan_id(text: str) -> int:

@@ -3,6 +3,8 @@ by remote AT commands, their addresses written down, all on the emulated table."
 
 from __future__ import annotations
 
+import time
+
 import pytest
 
 from arena.cli import main
@@ -102,3 +104,25 @@ def test_the_addresses_file_lists_the_paired_only():
 
     text = addresses_toml([Module("0013A20040000012", "ROBOT2"), Module("0013A200400000FF", "spare")])
     assert text.splitlines()[1:] == ["[radio.addresses]", '"2" = "0013A20040000012"']
+
+
+def test_pairing_turns_each_unnamed_robot_and_takes_the_marker_that_turned(table, tmp_path, capsys):
+    config = load_config("hardware_smoke")
+    for registers in table.emulator.routers.values():
+        registers["NI"] = b"XBEE"  # as from the factory: the node ids name no robot
+    out = tmp_path / "radio.toml"
+    args = ["hardware", "radio", "--serial", str(table.link), "--config", "hardware_smoke", "--pair"]
+    time.sleep(0.3)  # the stream's first frames
+    assert main([*args, "--camera", table.url, "--write", str(out)]) == 0
+    text = capsys.readouterr().out
+    on_table = {str(r.id) for r in config.scenario.robots}  # robots 1 and 2; 3 and 4 are not there
+    for rid, address in config.radio.addresses.items():
+        line = next(line for line in text.splitlines() if line.startswith(f"  pairing {address}"))
+        assert (f": robot {rid} " in line) == (rid in on_table), line
+    paired = load_config("hardware_smoke", profile=out).radio.addresses
+    assert {rid: paired[rid] for rid in on_table} == {rid: config.radio.addresses[rid] for rid in on_table}
+
+
+def test_pairing_needs_the_camera(table, capsys):
+    assert main(["hardware", "radio", "--serial", str(table.link), "--pair"]) == 2
+    assert "--pair needs --camera SOURCE" in capsys.readouterr().err
