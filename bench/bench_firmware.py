@@ -2,13 +2,14 @@
 per wall second: one board, and four at once as `arena hardware emulate` would run them),
 the wheel loop's step response fitted by the twin's first-order lag, the radio frames a
 second the firmware answers before it drops one, and how soon four robots on the emulated
-table stand after their host is killed. Needs `make firmware` first.
+table stand after their host is killed. Builds the firmware (`make firmware`) if it is not.
 
 python bench/bench_firmware.py
 """
 
 from __future__ import annotations
 
+import shutil
 import subprocess
 import sys
 import threading
@@ -181,8 +182,10 @@ def host_killed(elf: Path) -> tuple[float, float]:
 
 def main() -> int:
     if not (DEFAULT_ELF.is_file() and DEFAULT_BOARD.is_file()):
-        print("the firmware is not built: run make firmware first")
-        return 1
+        if shutil.which("avr-gcc") is None:
+            print("bench_firmware: skipped, no avr-gcc here to build the firmware (gcc-avr, avr-libc)")
+            return 0
+        subprocess.run(["make", "firmware"], cwd=Path(__file__).resolve().parents[1], check=True)
     config = load_config(CONFIG_DIR / "arena.toml")
     base = baseline_s()
     flash, ram = sizes()
