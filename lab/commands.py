@@ -5,6 +5,7 @@ what the wheels can do is scaled to their limit, keeping its curvature, and coun
 from __future__ import annotations
 
 import math
+import reprlib
 from dataclasses import dataclass
 from typing import Any
 
@@ -12,6 +13,11 @@ import numpy as np
 
 from lab.process import ProgramFailed
 from stack.kinematics import within_wheels
+
+_cut = reprlib.Repr()
+_cut.maxlong, _cut.maxstring, _cut.maxother, _cut.maxlist = 24, 40, 40, 4
+_short = _cut.repr
+"""A returned value in a message, cut short (a reply may be up to 1 MiB)."""
 
 
 @dataclass
@@ -44,17 +50,25 @@ class CommandCheck:
                 raise ProgramFailed("malformed", "step returned something that is not a dict")
             key, command = pair
             if not isinstance(key, int) or isinstance(key, bool):
-                raise ProgramFailed("malformed", f"step returned the key {key!r}: robot ids are ints")
+                raise ProgramFailed("malformed", f"step returned the key {_short(key)}: robot ids are ints")
             if key not in self.index:
                 on = ", ".join(map(str, self.ids))
                 raise ProgramFailed(
-                    "unknown_robot", f"step commanded robot {key}, which is not on the table ({on})"
+                    "unknown_robot", f"step commanded robot {_short(key)}, which is not on the table ({on})"
                 )
             if not (isinstance(command, list) and len(command) == 2 and all(map(_number, command))):
                 raise ProgramFailed(
                     "malformed",
-                    f"robot {key}'s command is {command!r}: expected (v_m_s, w_rad_s), two numbers",
+                    f"robot {key}'s command is {_short(command)}: expected (v_m_s, w_rad_s), two numbers",
                 )
+            try:
+                command = [float(x) for x in command]
+            except OverflowError:
+                raise ProgramFailed(
+                    "malformed",
+                    f"robot {key}'s command is {_short(command)}: a number outside float range "
+                    f"(at most {_FLOAT_MAX:.3g} in size)",
+                ) from None
             if not all(math.isfinite(x) for x in command):
                 raise ProgramFailed(
                     "non_finite", f"robot {key}'s command is ({command[0]}, {command[1]}): not finite"
@@ -69,6 +83,9 @@ class CommandCheck:
             self.clipping.robot_steps += int(over.sum())
             self.clipping.worst_ratio = max(self.clipping.worst_ratio, float(load.max()))
         return v, w
+
+
+_FLOAT_MAX = 1.7976931348623157e308
 
 
 def _number(x: Any) -> bool:

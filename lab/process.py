@@ -131,8 +131,12 @@ class ProgramProcess:
             theirs.close()
             for kept in keep[1:]:
                 os.close(kept)
-        ready = self._reply(self.limits.setup_s, "starting and importing the program")
-        self.unconfined = [*self.machine.missing, *ready.get("ready", {}).get("unconfined", [])]
+        what = "starting and importing the program"
+        ready = self._reply(self.limits.setup_s, what).get("ready")
+        unconfined = ready.get("unconfined") if isinstance(ready, dict) else None
+        if not (isinstance(unconfined, list) and all(isinstance(part, str) for part in unconfined)):
+            raise ProgramFailed("malformed", f"{what}: the program's process sent something else than ready")
+        self.unconfined = [*self.machine.missing, *unconfined]
         if sandboxed:
             self._scratch_fd = open_scratch(self._sandbox_pid(), SCRATCH)
 
@@ -185,6 +189,8 @@ class ProgramProcess:
         """What ``step(obs)`` returned, as the (id, command) pairs it sent, unchecked."""
         started = time.perf_counter()
         reply = self._ask({"step": obs}, self.limits.step_s, "step(obs)")
+        if "ok" not in reply:
+            raise ProgramFailed("malformed", "step(obs): the program's process sent no commands")
         took = time.perf_counter() - started
         self.steps += 1
         self.step_s_total += took
@@ -244,13 +250,7 @@ class ProgramProcess:
         return self._reply(budget_s, what)
 
     def _reply(self, budget_s: float, what: str) -> dict[str, Any]:
-        line = self._read_line(time.monotonic() + budget_s, budget_s, what)
-        try:
-            reply = json.loads(line)
-        except ValueError:
-            raise ProgramFailed(
-                "malformed", f"{what}: the program's process sent something unreadable"
-            ) from None
+        reply = _decode(self._read_line(time.monotonic() + budget_s, budget_s, what), what)
         if not isinstance(reply, dict):
             raise ProgramFailed("malformed", f"{what}: the program's process sent something unreadable")
         if "error" in reply:
@@ -264,7 +264,7 @@ class ProgramProcess:
     def _read_line(self, deadline: float, budget_s: float, what: str) -> bytes:
         assert self._socket is not None
         while True:
-            end = self._buffer.find(b"\n")
+            end = self._buffer.find(b"\n", 0, MAX_REPLY_BYTES + 1)
             if end >= 0:
                 line = bytes(self._buffer[:end])
                 del self._buffer[: end + 1]
@@ -329,6 +329,28 @@ class ProgramProcess:
                 return "\n".join(out.read().decode(errors="replace").splitlines()[-lines:])
         except OSError:
             return ""
+
+
+def _decode(line: bytes, what: str) -> Any:
+    """A reply line as JSON, or the ``malformed`` verdict saying why it is none: not UTF-8,
+    nested too deeply for the decoder, or not JSON (an integer of more digits than Python
+    reads, too)."""
+    try:
+        text = line.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise ProgramFailed(
+            "malformed", f"{what}: the program's process sent a reply that is not UTF-8 (byte {exc.start})"
+        ) from None
+    try:
+        return json.loads(text)
+    except RecursionError:
+        raise ProgramFailed(
+            "malformed", f"{what}: the program's process sent a reply nested too deeply"
+        ) from None
+    except ValueError:
+        raise ProgramFailed(
+            "malformed", f"{what}: the program's process sent something that is not JSON"
+        ) from None
 
 
 def _seconds(budget_s: float) -> str:

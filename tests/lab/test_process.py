@@ -241,3 +241,42 @@ def test_a_step_without_obstacles_keeps_the_last_ones_the_process_was_sent(tmp_p
         for _ in range(3):
             assert check(process.step(first.as_json(obstacles=False)))[0].tolist() == [0.02, 0.0]
         assert check(process.step({**first.as_json(), "obstacles": []}))[0].tolist() == [0.0, 0.0]
+
+
+def test_a_number_outside_float_range_is_malformed(tmp_path):
+    failed = verdict(tmp_path, "def step(obs):\n    return {1: (10**400, 0.0)}\n")
+    assert failed.kind == "malformed" and "robot 1's command is [1000" in str(failed), str(failed)
+    assert "a number outside float range" in str(failed) and len(str(failed)) < 200
+
+
+RAW = """
+import os, sys, time
+def step(obs):
+    os.write(int(sys.argv[1]), {line!r})  # the reply channel, written past the lab's child
+    time.sleep(30)
+"""
+"""A program that writes its own line on the reply channel (it is a descriptor of its process)."""
+
+
+@pytest.mark.parametrize(
+    ("line", "says"),
+    [
+        (b"[" * 100_000 + b"\n", "nested too deeply"),
+        (b'{"ok": [[1, [0.1, \xff]]]}\n', "not UTF-8 (byte 18)"),
+        (b'{"ok": [[1, [0.1, 0.0]]]}' + b" " * (1 << 20) + b"\n", "a reply longer than 1048576 bytes"),
+        (b'{"ok": [[1, [1' + b"0" * 5000 + b", 0.0]]]}\n", "not JSON"),
+        (b'{"nothing": 1}\n', "sent no commands"),
+        (b"\xfe\xff\x00{\n", "not UTF-8"),
+    ],
+    ids=["too deep", "not utf-8", "too long", "too many digits", "no commands", "utf-16"],
+)
+def test_a_reply_the_lab_cannot_decode_is_malformed(tmp_path, line, says):
+    failed = verdict(tmp_path, RAW.format(line=line))
+    assert failed.kind == "malformed" and says in str(failed), str(failed)
+    assert failed.traceback == ""
+
+
+def test_a_process_that_says_something_else_than_ready_is_malformed(tmp_path):
+    source = "import os, sys\nos.write(int(sys.argv[1]), b'{\"ready\": 5}\\n')\ndef step(obs):\n    pass\n"
+    failed = verdict(tmp_path, source)
+    assert failed.kind == "malformed" and "something else than ready" in str(failed), str(failed)
