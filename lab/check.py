@@ -12,10 +12,13 @@ from __future__ import annotations
 import time
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from lab.confinement import Limits
 from lab.episode import Episode, run_episode
+
+if TYPE_CHECKING:
+    from stack.config.schema import ArenaConfig
 
 VIOLATIONS = frozenset({"timeout", "malformed", "non_finite", "unknown_robot"})
 """Ways a job ends that break the contract; the rest (an exception, a crash, a limit) are
@@ -77,6 +80,12 @@ class CheckReport:
             found.append(
                 f"commands past the wheels' limits on {clipped} robot-steps (up to {worst:.2f}x the "
                 "fastest a wheel turns): scaled to the limit"
+            )
+        home, robots = sum(e.reached for e in self.runs), sum(e.robots for e in self.runs)
+        if self.runs and home < robots:
+            found.append(
+                f"{home} of {robots} robots reached their goals: a pass says the program kept the "
+                "contract and the robots safe, not that it brought them home"
             )
         unconfined = sorted({part for e in self.runs for part in e.unconfined})
         found += [f"not confined on this machine: {part}" for part in unconfined]
@@ -144,14 +153,19 @@ def check_program(
     safety: str = "barriers",
     limits: Limits | None = None,
     profile: str | None = None,
+    config: ArenaConfig | None = None,
 ) -> CheckReport:
     """``episodes`` seeded episodes (seeds ``seed``, ``seed + 1``...); each one's output and
-    scratch folder under ``out/episode-<k>``."""
-    from stack.config import load_config
+    scratch folder under ``out/episode-<k>``. ``config``, when given, is the scenario's
+    config made already (a lab job's: ``scenario`` then only names it, and ``profile`` and
+    ``faults`` are in it)."""
+    if config is None:
+        from stack.config import load_config
 
-    config = load_config(scenario, profile=profile, faults=faults)
+        config = load_config(scenario, profile=profile, faults=faults)
     limits = limits or Limits()
-    report = CheckReport(str(program), scenario, faults, feedback, safety, limits)
+    # the program's name alone: its folder is this machine's business (a server's state)
+    report = CheckReport(program.name, scenario, faults, feedback, safety, limits)
     started = time.perf_counter()
     for k in range(episodes):
         report.runs.append(

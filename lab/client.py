@@ -12,6 +12,8 @@ import urllib.request
 from pathlib import Path, PurePosixPath
 from typing import Any
 
+from lab.sizes import MAX_MANIFEST_BYTES, MAX_PROGRAM_BYTES, MAX_SCENARIO_BYTES, too_big
+
 
 class LabClientError(Exception):
     """The server refused (its message, ``status`` its HTTP status), or could not be reached
@@ -45,11 +47,22 @@ class LabClient:
             raise LabClientError(f"{self.server}: {exc.code}: {message}", exc.code) from None
         except (urllib.error.URLError, OSError) as exc:
             reason = getattr(exc, "reason", exc)
+            if isinstance(reason, BrokenPipeError | ConnectionResetError) and len(data or b"") >= 1 << 16:
+                raise LabClientError(
+                    f"{self.server} closed the connection while a submission of {len(data or b''):,} "
+                    "bytes was sent: it may be over the server's limits (docs/lab.md, Sizes)"
+                ) from None
             raise LabClientError(f"no lab server at {self.server} ({reason})") from None
 
     def submit(self, program: Path, scenario: str, options: dict[str, Any] | None = None) -> dict[str, Any]:
-        """A Python program, or an ONNX policy with its manifest beside it."""
-        body = {"program_name": program.name, "scenario": scenario, "options": options or {}}
+        """A Python program, or an ONNX policy with its manifest beside it; ``scenario`` a
+        shipped scenario's name, or a TOML file of this machine (:func:`scenario_fields`).
+        Files over the server's sizes (:mod:`lab.sizes`) are refused here, unsent."""
+        body: dict[str, Any] = {"program_name": program.name, **scenario_fields(scenario)}
+        body["options"] = options or {}
+        code = program.read_bytes()
+        if len(code) > MAX_PROGRAM_BYTES:
+            raise LabClientError(too_big(program.name, len(code), MAX_PROGRAM_BYTES))
         if program.suffix == ".onnx":
             from lab.policy import manifest_path
 
@@ -58,10 +71,12 @@ class LabClient:
                 raise LabClientError(
                     f"no manifest {manifest.name} beside {program.name} (it names the environment)"
                 )
-            body["program"] = base64.b64encode(program.read_bytes()).decode()
+            if manifest.stat().st_size > MAX_MANIFEST_BYTES:
+                raise LabClientError(too_big(manifest.name, manifest.stat().st_size, MAX_MANIFEST_BYTES))
+            body["program"] = base64.b64encode(code).decode()
             body["manifest"] = manifest.read_text()
         else:
-            body["program"] = program.read_text()
+            body["program"] = code.decode("utf-8", errors="replace")
         return dict(json.loads(self._call("POST", "/api/jobs", body)))
 
     def status(self, job_id: str) -> dict[str, Any]:
@@ -102,3 +117,38 @@ class LabClient:
                     target.write_bytes(source.read())
                     written.append(target)
         return written
+
+
+def scenario_fields(scenario: str) -> dict[str, str]:
+    """A submission's scenario: ``{"scenario": NAME}`` for a shipped one's name, or
+    ``{"scenario_toml": TEXT}`` for a file of this machine (a path, or a name ending in
+    ``.toml``). The server takes a file's ``[scenario]`` table alone and follows no
+    include: a file whose ``[scenario]`` comes in part from what it includes is refused
+    here, saying so."""
+    path = Path(scenario)
+    if not (path.suffix == ".toml" or path.parent != Path(".") or path.is_file()):
+        return {"scenario": scenario}
+    if not path.is_file():
+        raise LabClientError(f"{scenario}: no such scenario file")
+    size = path.stat().st_size
+    if size > MAX_SCENARIO_BYTES:
+        raise LabClientError(too_big(path.name, size, MAX_SCENARIO_BYTES))
+    try:
+        text = path.read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError) as exc:
+        raise LabClientError(f"{scenario}: cannot read it as a scenario ({exc})") from None
+    import tomllib
+
+    from stack.config.loader import ConfigError, load_tree
+
+    try:
+        own = tomllib.loads(text).get("scenario")
+        merged = load_tree(path).get("scenario")
+    except (tomllib.TOMLDecodeError, ConfigError) as exc:
+        raise LabClientError(f"{scenario}: {exc}") from None
+    if own != merged:
+        raise LabClientError(
+            f"{path.name}: part of its [scenario] comes from a file it includes; a lab server "
+            "follows no include: put the whole [scenario] table in the file"
+        )
+    return {"scenario_toml": text}

@@ -1,14 +1,23 @@
 """The lab's queue of jobs, durable: one SQLite file in the server's state folder, every change
 of a job's state one committed transaction. A server killed at any moment loses no job; on
-its restart a job that was checking or running is queued again (once), or failed as
-"interrupted" when it had already been interrupted before.
+its restart a job that was checking or running is queued again (once), or ends in ``error``
+as "interrupted" when it had already been interrupted before.
 
-States: queued -> checking -> running -> done | failed; cancelled from any but the last
-two. Each job keeps when it entered its state and why (the reason a person reads).
+States: queued -> checking -> running -> done | failed | error; cancelled from any but the
+final ones. An end says whose fault it was: ``failed`` is the program's (its verdict, its
+log), ``error`` the lab's (a job the lab failed to run is queued again once, then reported).
+Each job keeps when it entered its state and why (the reason a person reads).
+
+Fair share: the next job is taken round-robin across users (start-time fair queueing with
+equal shares: each job is tagged, when it is submitted, one past the later of its user's
+last queued tag and the tag last taken, and the smallest tag goes first), an admin's jobs
+before everyone else's; a user (not an admin) may have :attr:`FairShare.max_queued` jobs
+waiting and submit :attr:`FairShare.per_minute` a minute (:class:`QueueRefused` otherwise).
 """
 
 from __future__ import annotations
 
+import json
 import sqlite3
 import time
 import uuid
@@ -20,11 +29,15 @@ from typing import Any
 
 from lab.results import keep_private
 
-STATES = ("queued", "checking", "running", "done", "failed", "cancelled")
+STATES = ("queued", "checking", "running", "done", "failed", "error", "cancelled")
 ACTIVE = ("checking", "running")
-FINAL = ("done", "failed", "cancelled")
+FINAL = ("done", "failed", "error", "cancelled")
 MAX_ATTEMPTS = 2
-"""A job interrupted this many times (the server killed under it) fails as interrupted."""
+"""A job the lab failed to run (its server killed under it, its process ended without a
+verdict) this many times ends in ``error``."""
+START_S = 15.0
+"""What a job takes besides its run, in an estimate (its processes' start, the survey,
+the results written) [s]."""
 
 _SCHEMA = """
 CREATE TABLE IF NOT EXISTS jobs (
@@ -44,7 +57,29 @@ CREATE TABLE IF NOT EXISTS jobs (
     seq INTEGER NOT NULL
 );
 CREATE INDEX IF NOT EXISTS jobs_by_state ON jobs (state, seq);
+CREATE TABLE IF NOT EXISTS clock (id INTEGER PRIMARY KEY CHECK (id = 0), tag INTEGER NOT NULL);
+INSERT OR IGNORE INTO clock VALUES (0, 0);
 """
+_ADDED = {
+    "scenario_toml": "TEXT",
+    "priority": "INTEGER NOT NULL DEFAULT 0",
+    "tag": "INTEGER NOT NULL DEFAULT 0",
+}
+"""Columns a queue made before fair share lacks, added on opening it."""
+_ORDER = "priority DESC, tag, seq"
+"""The order queued jobs are taken in."""
+
+
+class QueueRefused(Exception):
+    """A submission the queue does not take from its user now (HTTP 429); the message says why."""
+
+
+@dataclass(frozen=True)
+class FairShare:
+    max_queued: int = 20
+    """Jobs a user may have waiting at once."""
+    per_minute: int = 20
+    """Submissions a user may make in any 60 s."""
 
 
 @dataclass(frozen=True)
@@ -54,6 +89,7 @@ class Job:
     program: str
     """The program's file name as submitted."""
     scenario: str
+    """A shipped scenario's name, or an uploaded one's (its text in ``scenario_toml``)."""
     options: str
     """The job's options as JSON (episodes, duration, faults...)."""
     state: str
@@ -66,12 +102,30 @@ class Job:
     attempts: int
     cancel_asked: bool
     seq: int
+    scenario_toml: str | None = None
+    """An uploaded scenario's TOML text (None: ``scenario`` is a shipped one's name)."""
+    priority: int = 0
+    """1 for an admin's job: it goes before every other user's."""
+    tag: int = 0
+    """Its place in the round-robin across users (smaller goes first)."""
 
-    def as_json(self, position: int | None = None) -> dict[str, Any]:
+    def as_json(self, position: int | None = None, eta_s: float | None = None) -> dict[str, Any]:
         data = asdict(self)
+        del data["scenario_toml"], data["tag"]
+        data["scenario_uploaded"] = self.scenario_toml is not None
         data["cancel_asked"] = bool(self.cancel_asked)
         data["position"] = position
+        data["eta_s"] = eta_s
         return data
+
+    def expected_s(self, limit_s: float) -> float:
+        """How long it should take, check and run [s]: its run's duration and
+        :data:`START_S`, at most the server's job limit ``limit_s``."""
+        try:
+            duration_s = float(json.loads(self.options).get("duration_s", 60.0))
+        except (ValueError, TypeError, AttributeError, OverflowError):
+            duration_s = 60.0
+        return min(limit_s, duration_s + START_S)
 
 
 class JobQueue:
@@ -81,6 +135,10 @@ class JobQueue:
         with self._db() as db:
             db.execute("PRAGMA journal_mode=WAL")  # kept in the file: once is enough
             db.executescript(_SCHEMA)
+            have = {row["name"] for row in db.execute("PRAGMA table_info(jobs)")}
+            for column, kind in _ADDED.items():
+                if column not in have:
+                    db.execute(f"ALTER TABLE jobs ADD COLUMN {column} {kind}")
 
     @contextmanager
     def _db(self) -> Iterator[sqlite3.Connection]:
@@ -99,23 +157,46 @@ class JobQueue:
             db.close()
 
     # -------------------------------------------------------------- writes
-    def submit(self, user: str, program: str, scenario: str, options: str) -> Job:
+    def submit(
+        self,
+        user: str,
+        program: str,
+        scenario: str,
+        options: str,
+        *,
+        scenario_toml: str | None = None,
+        admin: bool = False,
+        share: FairShare | None = None,
+    ) -> Job:
+        """A new job, queued at its user's turn; an admin's goes before every other user's.
+        With ``share``, a user other than an admin past its limits is refused
+        (:class:`QueueRefused`)."""
         job_id = uuid.uuid4().hex[:12]
         now = time.time()
         with self._db() as db:
+            if share is not None and not admin:
+                _within_share(db, user, share, now)
             seq = db.execute("SELECT COALESCE(MAX(seq), 0) + 1 FROM jobs").fetchone()[0]
+            last = db.execute(
+                "SELECT MAX(tag) FROM jobs WHERE user = ? AND state = 'queued'", (user,)
+            ).fetchone()[0]
+            taken = db.execute("SELECT tag FROM clock").fetchone()[0]
+            tag = max(last or 0, taken) + 1
             db.execute(
-                "INSERT INTO jobs (id, user, program, scenario, options, state, submitted_s, state_s, seq)"
-                " VALUES (?, ?, ?, ?, ?, 'queued', ?, ?, ?)",
-                (job_id, user, program, scenario, options, now, now, seq),
+                "INSERT INTO jobs (id, user, program, scenario, options, state, submitted_s, state_s,"
+                " seq, scenario_toml, priority, tag) VALUES (?, ?, ?, ?, ?, 'queued', ?, ?, ?, ?, ?, ?)",
+                (job_id, user, program, scenario, options, now, now, seq, scenario_toml, int(admin), tag),
             )
         return self.get(job_id)
 
     def claim(self) -> Job | None:
-        """The oldest queued job, now checking (and its attempt counted); None if none waits."""
+        """The next queued job (:data:`_ORDER`), now checking (and its attempt counted); None
+        if none waits."""
         now = time.time()
         with self._db() as db:
-            row = db.execute("SELECT id FROM jobs WHERE state = 'queued' ORDER BY seq LIMIT 1").fetchone()
+            row = db.execute(
+                f"SELECT id, tag FROM jobs WHERE state = 'queued' ORDER BY {_ORDER} LIMIT 1"
+            ).fetchone()
             if row is None:
                 return None
             db.execute(
@@ -123,6 +204,7 @@ class JobQueue:
                 " reason = '' WHERE id = ?",
                 (now, now, row["id"]),
             )
+            db.execute("UPDATE clock SET tag = MAX(tag, ?)", (row["tag"],))
         return self.get(row["id"])
 
     def move(self, job_id: str, state: str, reason: str = "") -> Job:
@@ -131,14 +213,23 @@ class JobQueue:
         if state not in STATES:
             raise ValueError(f"no job state {state!r}: one of {', '.join(STATES)}")
         now = time.time()
+        final = ", ".join(f"'{s}'" for s in FINAL)
         with self._db() as db:
             db.execute(
                 "UPDATE jobs SET state = ?, reason = ?, state_s = ?,"
                 " ended_s = CASE WHEN ? THEN ? ELSE ended_s END"
-                " WHERE id = ? AND state NOT IN ('done', 'failed', 'cancelled')",
+                f" WHERE id = ? AND state NOT IN ({final})",
                 (state, reason, now, state in FINAL, now, job_id),
             )
         return self.get(job_id)
+
+    def lab_failed(self, job_id: str, why: str) -> Job:
+        """The lab could not run the job (not the program's doing): queued again at its
+        place the first time, ``error`` saying ``why`` after :data:`MAX_ATTEMPTS`."""
+        job = self.get(job_id)
+        if job.attempts >= MAX_ATTEMPTS:
+            return self.move(job_id, "error", f"{why}, {job.attempts} times: the lab could not run it")
+        return self.move(job_id, "queued", f"{why}; queued again")
 
     def say(self, job_id: str, reason: str) -> Job:
         """A new reason for an active job, its state and the time it entered it kept."""
@@ -165,21 +256,12 @@ class JobQueue:
 
     def recover(self) -> list[Job]:
         """On a server's start: every job left checking or running by one that died is queued
-        again at its place, or failed as interrupted when it already was once."""
+        again at its place, or ends in ``error`` as interrupted when it already was once."""
         with self._db() as db:
-            rows = db.execute(
-                "SELECT id, attempts FROM jobs WHERE state IN ('checking', 'running')"
-            ).fetchall()
-        recovered = []
-        for row in rows:
-            if row["attempts"] >= MAX_ATTEMPTS:
-                why = f"interrupted: the lab server stopped while it ran, {row['attempts']} times"
-                recovered.append(self.move(row["id"], "failed", why))
-            else:
-                recovered.append(
-                    self.move(row["id"], "queued", "interrupted: the lab server stopped; queued again")
-                )
-        return recovered
+            rows = db.execute("SELECT id FROM jobs WHERE state IN ('checking', 'running')").fetchall()
+        return [
+            self.lab_failed(row["id"], "interrupted: the lab server stopped while it ran") for row in rows
+        ]
 
     # --------------------------------------------------------------- reads
     def get(self, job_id: str) -> Job:
@@ -198,24 +280,52 @@ class JobQueue:
                 rows = db.execute("SELECT * FROM jobs WHERE user = ? ORDER BY seq", (user,)).fetchall()
         return [Job(**dict(row)) for row in rows]
 
+    def line(self) -> tuple[list[Job], list[Job]]:
+        """The jobs checking or running, and the queued ones in the order they will be taken."""
+        with self._db() as db:
+            active = db.execute("SELECT * FROM jobs WHERE state IN ('checking', 'running')").fetchall()
+            queued = db.execute(f"SELECT * FROM jobs WHERE state = 'queued' ORDER BY {_ORDER}").fetchall()
+        return [Job(**dict(r)) for r in active], [Job(**dict(r)) for r in queued]
+
     def position(self, job: Job) -> int | None:
         """How many jobs are ahead of a queued one (0: it is next); None once it has left the
         queue."""
-        if job.state != "queued":
-            return None
-        with self._db() as db:
-            ahead = db.execute(
-                "SELECT COUNT(*) FROM jobs"
-                " WHERE (state = 'queued' AND seq < ?) OR state IN ('checking', 'running')",
-                (job.seq,),
-            ).fetchone()[0]
-        return int(ahead)
+        return self.positions().get(job.id) if job.state == "queued" else None
 
     def positions(self) -> dict[str, int]:
         """Every queued job's :meth:`position`, in one read (a listing of many)."""
-        with self._db() as db:
-            active = db.execute(
-                "SELECT COUNT(*) FROM jobs WHERE state IN ('checking', 'running')"
-            ).fetchone()[0]
-            queued = db.execute("SELECT id FROM jobs WHERE state = 'queued' ORDER BY seq").fetchall()
-        return {row["id"]: int(active) + k for k, row in enumerate(queued)}
+        active, queued = self.line()
+        return {job.id: len(active) + k for k, job in enumerate(queued)}
+
+    def etas(self, limit_s: float, now: float | None = None) -> dict[str, float]:
+        """How long each queued job should wait before it starts [s]: what is left of each
+        active job's expected time (:meth:`Job.expected_s`, at most the job limit
+        ``limit_s``), and the expected time of every queued job taken before it."""
+        now = time.time() if now is None else now
+        active, queued = self.line()
+        ahead = sum(max(0.0, (j.started_s or now) + j.expected_s(limit_s) - now) for j in active)
+        etas = {}
+        for job in queued:
+            etas[job.id] = round(ahead, 1)
+            ahead += job.expected_s(limit_s)
+        return etas
+
+
+def _within_share(db: sqlite3.Connection, user: str, share: FairShare, now: float) -> None:
+    waiting = db.execute("SELECT COUNT(*) FROM jobs WHERE user = ? AND state = 'queued'", (user,)).fetchone()[
+        0
+    ]
+    if waiting >= share.max_queued:
+        raise QueueRefused(
+            f"{user} has {waiting} jobs queued, the most a user may have waiting: "
+            "submit again once one has started"
+        )
+    recent = db.execute(
+        "SELECT COUNT(*), MIN(submitted_s) FROM jobs WHERE user = ? AND submitted_s > ?", (user, now - 60.0)
+    ).fetchone()
+    if recent[0] >= share.per_minute:
+        wait_s = max(1, int(recent[1] + 60.0 - now + 1))
+        raise QueueRefused(
+            f"{user} has submitted {recent[0]} jobs in the last minute, the most a user may: "
+            f"submit again in {wait_s} s"
+        )

@@ -1,6 +1,7 @@
 """The lab server's runner: one job at a time, each in its own process (:mod:`lab.job`), ended
 with SIGTERM (its robots stopped) when it is cancelled, passes its time limit or the server
-stops, and killed if it does not end soon after."""
+stops, and killed if it does not end soon after. A job the lab itself failed (its process
+ended without a verdict) is queued again once, then ends in ``error``."""
 
 from __future__ import annotations
 
@@ -52,7 +53,7 @@ class JobRunner:
                 self._run(job)
             except Exception:  # the runner itself must go on to the next job
                 log.exception("job %s", job.id)
-                self.queue.move(job.id, "failed", "the lab server failed running it (see its log)")
+                self.queue.lab_failed(job.id, "the lab server failed running it (see its log)")
             finally:
                 self.current = None
 
@@ -91,10 +92,8 @@ class JobRunner:
         elif why == "stopping":
             self.queue.move(job.id, "queued", "the lab server stopped while it ran; queued again")
         else:
-            self.queue.move(
-                job.id,
-                "failed",
-                f"the job's process ended without a verdict (exit code {process.returncode})",
+            self.queue.lab_failed(
+                job.id, f"the job's process ended without a verdict (exit code {process.returncode})"
             )
 
 

@@ -1,18 +1,22 @@
 """``arena lab serve``: the lab's HTTP API over its queue (Starlette, as the console is).
 
-    POST /api/jobs                 {"program_name", "program", "scenario", "options"} -> {"id"}
-                                   (a policy: "program" the model in base64, and "manifest")
+    POST /api/jobs                 {"program_name", "program", "scenario" | "scenario_toml",
+                                   "options"} -> {"id", ...} (a policy: "program" the model in
+                                   base64, and "manifest")
     GET  /api/jobs                 the caller's jobs (an admin's: everyone's), with positions
-    GET  /api/jobs/{id}            {"id", "state", "position", "reason", ...}
+    GET  /api/jobs/{id}            {"id", "state", "position", "eta_s", "reason", ...}
     POST /api/jobs/{id}/cancel     the owner or an admin
     GET  /api/jobs/{id}/results    a .tar.gz of the job's folder, once it has ended
     GET  /api/jobs/{id}/live       the running job's robots: {"t_s", "robots", "frame", ...}
     GET  /api/jobs/{id}/live.jpg   its newest camera frame, drawn over (run.live_view)
 
 Who is asking: a bearer token from the users file (``[users.NAME] token = "..."``, ``admin =
-true`` for those who may see and cancel any job). Without a users file the server answers
-only on a loopback address, to one local user who is admin; any other address needs one.
-Errors are JSON ``{"error": "..."}`` with a status that says what kind.
+true`` for those who may see and cancel any job, whose jobs go first and who are held to no
+share). Without a users file the server answers only on a loopback address, to one local
+user who is admin, and only to its own host names and origin (:mod:`lab.site_guard`); any
+other address needs one. A scenario is a shipped one's name or the job's own TOML text,
+never a path (:mod:`lab.scenarios`); sizes are :mod:`lab.sizes`'s. Errors are JSON
+``{"error": "..."}`` with a status that says what kind (429: past the user's fair share).
 """
 
 from __future__ import annotations
@@ -26,15 +30,16 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from lab.job import JobOptions, job_folder
-from lab.queue import FINAL, Job, JobQueue
+from lab.queue import FINAL, FairShare, Job, JobQueue, QueueRefused
 from lab.results import ResultsArchives
+from lab.scenarios import ScenarioTooBig, from_submission
+from lab.sizes import MAX_BODY_BYTES, MAX_MANIFEST_BYTES, MAX_PROGRAM_BYTES, too_big
 
 if TYPE_CHECKING:
-    from starlette.applications import Starlette
     from starlette.requests import Request
     from starlette.responses import Response
 
-MAX_PROGRAM_BYTES = 1 << 20
+    from lab.site_guard import SiteGuard
 
 
 @dataclass(frozen=True)
@@ -70,9 +75,10 @@ class Users:
     def who(self, authorization: str | None) -> User | None:
         if self.by_token is None:
             return User("local", admin=True)
-        if not authorization or not authorization.startswith("Bearer "):
+        scheme, _, given = (authorization or "").strip().partition(" ")
+        if scheme.lower() != "bearer" or not given.strip():  # a scheme's name is case-insensitive
             return None
-        given = authorization.removeprefix("Bearer ").strip()
+        given = given.strip()
         for token, user in self.by_token.items():
             if secrets.compare_digest(token, given):
                 return user
@@ -85,12 +91,26 @@ class LabError(Exception):
         self.status = status
 
 
-def create_app(state: Path, queue: JobQueue, users: Users) -> Starlette:
+def create_app(
+    state: Path,
+    queue: JobQueue,
+    users: Users,
+    *,
+    profile: str | None = None,
+    job_limit_s: float = 1800.0,
+    share: FairShare | None = None,
+) -> SiteGuard:
+    """The API over ``queue``; ``profile`` is the server's (an uploaded scenario is checked
+    under it), ``job_limit_s`` its job limit (the estimates are held to it), ``share`` each
+    user's fair share (:class:`FairShare`'s defaults when not given)."""
     from starlette.applications import Starlette
     from starlette.responses import JSONResponse
     from starlette.routing import Route
 
+    from lab.site_guard import LOCAL_NAMES, SiteGuard
+
     archives = ResultsArchives(state)
+    share = share or FairShare()
 
     def caller(request: Request) -> User:
         user = users.who(request.headers.get("authorization"))
@@ -108,23 +128,33 @@ def create_app(state: Path, queue: JobQueue, users: Users) -> Starlette:
         return job
 
     def as_json(job: Job) -> dict[str, Any]:
-        return job.as_json(queue.position(job))
+        return job.as_json(queue.position(job), queue.etas(job_limit_s).get(job.id))
 
     async def submit(request: Request) -> Response:
         user = caller(request)
         body = await _body(request)
-        name, scenario = body.get("program_name"), body.get("scenario")
+        name = body.get("program_name")
         files = _program_files(name, body)  # name is a file's name from here on
-        if not isinstance(scenario, str):
-            raise LabError(400, "scenario: a scenario's name")
-        from stack.config import ConfigError, load_config
-
         try:
-            options = JobOptions.from_json(body.get("options") or {})
-            load_config(scenario, faults=options.faults)
-        except (ValueError, TypeError, ConfigError) as exc:
+            scenario = from_submission(body.get("scenario"), body.get("scenario_toml"))
+            options = JobOptions.from_json(_options(body.get("options")))
+            scenario.config(profile=profile, faults=options.faults)
+        except ScenarioTooBig as exc:
+            raise LabError(413, str(exc)) from None
+        except (ValueError, TypeError) as exc:
             raise LabError(400, str(exc)) from None
-        job = queue.submit(user.name, str(name), scenario, json.dumps(body.get("options") or {}))
+        try:
+            job = queue.submit(
+                user.name,
+                str(name),
+                scenario.name,
+                json.dumps(_options(body.get("options"))),
+                scenario_toml=scenario.toml,
+                admin=user.admin,
+                share=share,
+            )
+        except QueueRefused as exc:
+            raise LabError(429, str(exc)) from None
         folder = job_folder(state, job.id)
         folder.mkdir(parents=True)
         for file_name, content in files.items():
@@ -134,8 +164,8 @@ def create_app(state: Path, queue: JobQueue, users: Users) -> Starlette:
     async def listing(request: Request) -> Response:
         user = caller(request)
         jobs = queue.jobs(None if user.admin else user.name)
-        places = queue.positions()
-        return JSONResponse({"jobs": [job.as_json(places.get(job.id)) for job in jobs]})
+        places, etas = queue.positions(), queue.etas(job_limit_s)
+        return JSONResponse({"jobs": [job.as_json(places.get(job.id), etas.get(job.id)) for job in jobs]})
 
     async def status(request: Request) -> Response:
         return JSONResponse(as_json(own_job(request, caller(request))))
@@ -191,7 +221,16 @@ def create_app(state: Path, queue: JobQueue, users: Users) -> Starlette:
         assert isinstance(exc, LabError)
         return JSONResponse({"error": str(exc)}, status_code=exc.status)
 
-    return Starlette(routes=routes, exception_handlers={LabError: lab_error})
+    app = Starlette(routes=routes, exception_handlers={LabError: lab_error})
+    return SiteGuard(app, LOCAL_NAMES if users.by_token is None else None)
+
+
+def _options(given: Any) -> dict[str, Any]:
+    if given is None:
+        return {}
+    if not isinstance(given, dict):
+        raise LabError(400, "options: an object of the job's options (episodes, duration_s, faults)")
+    return given
 
 
 def _program_files(name: Any, body: dict[str, Any]) -> dict[str, bytes]:
@@ -210,12 +249,19 @@ def _program_files(name: Any, body: dict[str, Any]) -> dict[str, bytes]:
     if not isinstance(program, str):
         raise LabError(400, "program: the program's source as text, or a policy's model in base64")
     if name.endswith(".py"):
-        return {"program.py": program.encode()}
+        source = program.encode("utf-8", errors="replace")
+        if len(source) > MAX_PROGRAM_BYTES:
+            raise LabError(413, too_big(name, len(source), MAX_PROGRAM_BYTES))
+        return {"program.py": source}
     from lab.policy import PolicyError, PolicyManifest
 
     manifest = body.get("manifest")
     if not isinstance(manifest, str):
         raise LabError(400, "manifest: a policy's manifest (the TOML beside its model), as text")
+    if len(manifest.encode("utf-8", errors="replace")) > MAX_MANIFEST_BYTES:
+        raise LabError(
+            413, too_big("the manifest", len(manifest.encode("utf-8", errors="replace")), MAX_MANIFEST_BYTES)
+        )
     try:
         PolicyManifest.parse(manifest, "manifest")
         model = base64.b64decode(program, validate=True)
@@ -223,21 +269,28 @@ def _program_files(name: Any, body: dict[str, Any]) -> dict[str, bytes]:
         raise LabError(400, str(exc)) from None
     except ValueError:
         raise LabError(400, "program: a policy's model must come in base64") from None
+    if len(model) > MAX_PROGRAM_BYTES:
+        raise LabError(413, too_big(name, len(model), MAX_PROGRAM_BYTES))
     return {"program.onnx": model, "program.toml": manifest.encode()}
 
 
 async def _body(request: Request) -> dict[str, Any]:
+    """The submission's JSON object: refused unread past :data:`MAX_BODY_BYTES` by its
+    Content-Length, and as it comes past that."""
+    declared = request.headers.get("content-length", "")
+    if declared.isdigit() and int(declared) > MAX_BODY_BYTES:
+        raise LabError(413, too_big("the submission", int(declared), MAX_BODY_BYTES))
     raw = bytearray()
     async for chunk in request.stream():
         raw += chunk
-        if len(raw) > 2 * MAX_PROGRAM_BYTES:
-            raise LabError(413, f"the submission is over {2 * MAX_PROGRAM_BYTES} bytes")
+        if len(raw) > MAX_BODY_BYTES:
+            raise LabError(
+                413, f"the submission is over {MAX_BODY_BYTES:,} bytes, the most a lab server takes"
+            )
     try:
         body = json.loads(raw)
-    except ValueError:
-        raise LabError(400, "the body is not JSON") from None
+    except (ValueError, RecursionError):
+        raise LabError(400, "the body is not JSON (or nested too deeply)") from None
     if not isinstance(body, dict):
         raise LabError(400, "the body is not a JSON object")
-    if len(str(body.get("program", "")).encode()) > MAX_PROGRAM_BYTES:
-        raise LabError(413, f"the program is over {MAX_PROGRAM_BYTES} bytes")
     return body

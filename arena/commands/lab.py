@@ -6,12 +6,17 @@
   "contacts", "violations", "warnings", "errors", ...}``.
 - ``serve``: the queue (:mod:`lab.server`), running each job on its backend in turn.
 - ``submit``, ``status``, ``cancel``, ``results``: that server's API (:mod:`lab.client`).
+
+With ``--json``, an error is printed on stdout too, as ``{"error": "..."}`` (a script reads
+one JSON object either way), besides the usual line on stderr and exit status 2.
 """
 
 from __future__ import annotations
 
 import argparse
+import functools
 import json
+from collections.abc import Callable
 from pathlib import Path
 
 from arena.arguments import add_profile_argument, add_safety_argument, positive, seed, whole
@@ -52,7 +57,7 @@ def configure(lab: argparse.ArgumentParser) -> None:
         "--out", type=Path, help="output folder (default runs/lab-check-<program>-<timestamp>)"
     )
     check.add_argument("--json", action="store_true", help="print the verdict as JSON")
-    check.set_defaults(handler=run_check)
+    check.set_defaults(handler=_json_errors(run_check))
     _configure_server(actions)
     _configure_client(actions)
 
@@ -83,6 +88,15 @@ def _configure_server(actions: argparse._SubParsersAction) -> None:
         action="store_true",
         help="serve other users (--users) though this machine lacks part of the lab's sandbox",
     )
+    serve.add_argument(
+        "--max-queued", type=whole(1, 10_000), default=20, help="jobs a user (not an admin) may have queued"
+    )
+    serve.add_argument(
+        "--submissions-per-minute",
+        type=whole(1, 10_000),
+        default=20,
+        help="submissions a user (not an admin) may make in any 60 s",
+    )
     serve.set_defaults(handler=run_serve, seed=0)
 
 
@@ -99,17 +113,34 @@ def _configure_client(actions: argparse._SubParsersAction) -> None:
     submit.add_argument("--duration", type=positive, default=60.0, help="the run's longest [s] (at most 600)")
     submit.add_argument("--faults", default="none", help="the check's fault profile")
     server_arguments(submit)
-    submit.set_defaults(handler=run_client, action="submit")
+    submit.set_defaults(handler=_json_errors(run_client), action="submit")
     for name, what in (("status", "a job's state and place in the queue"), ("cancel", "cancel a job")):
         parser = actions.add_parser(name, help=what)
         parser.add_argument("job_id", metavar="ID")
         server_arguments(parser)
-        parser.set_defaults(handler=run_client, action=name)
+        parser.set_defaults(handler=_json_errors(run_client), action=name)
     results = actions.add_parser("results", help="fetch an ended job's files")
     results.add_argument("job_id", metavar="ID")
     results.add_argument("--out", type=Path, required=True, help="folder to write them into")
     server_arguments(results)
-    results.set_defaults(handler=run_client, action="results")
+    results.set_defaults(handler=_json_errors(run_client), action="results")
+
+
+def _json_errors(handler: Callable[[argparse.Namespace], int]) -> Callable[[argparse.Namespace], int]:
+    """``handler``, whose errors with ``--json`` are also one JSON object on stdout."""
+
+    @functools.wraps(handler)
+    def run(args: argparse.Namespace) -> int:
+        from stack.config import ConfigError
+
+        try:
+            return handler(args)
+        except (UsageError, ConfigError) as exc:
+            if getattr(args, "json", False):
+                print(json.dumps({"error": str(exc)}), flush=True)
+            raise
+
+    return run
 
 
 def run_check(args: argparse.Namespace) -> int:
@@ -185,7 +216,7 @@ def run_serve(args: argparse.Namespace) -> int:
     import uvicorn
 
     from arena.backends import backend_options
-    from lab.queue import JobQueue
+    from lab.queue import FairShare, JobQueue
     from lab.runner import JobRunner
     from lab.sandbox.probe import probe
     from lab.server import Users, create_app
@@ -227,7 +258,15 @@ def run_serve(args: argparse.Namespace) -> int:
         flush=True,
     )
     try:
-        uvicorn.run(create_app(state, queue, users), host=args.host, port=args.port, log_level="warning")
+        app = create_app(
+            state,
+            queue,
+            users,
+            profile=args.profile,
+            job_limit_s=args.job_limit,
+            share=FairShare(args.max_queued, args.submissions_per_minute),
+        )
+        uvicorn.run(app, host=args.host, port=args.port, log_level="warning")
     finally:
         runner.stop()
     return 0
@@ -243,11 +282,10 @@ def run_client(args: argparse.Namespace) -> int:
                 raise UsageError(f"{args.program}: no such program file")
             options = {"episodes": args.episodes, "duration_s": args.duration, "faults": args.faults}
             answer = client.submit(args.program, args.scenario, options)
-            text = f"job {answer['id']}: {answer['state']}, {answer['position']} ahead of it"
+            text = f"job {answer['id']}: {answer['state']}{_place(answer)}"
         elif args.action == "status":
             answer = client.status(args.job_id)
-            where = f", {answer['position']} ahead of it" if answer["position"] is not None else ""
-            text = f"job {answer['id']}: {answer['state']}{where}" + (
+            text = f"job {answer['id']}: {answer['state']}{_place(answer)}" + (
                 f": {answer['reason']}" if answer["reason"] else ""
             )
         elif args.action == "cancel":
@@ -263,3 +301,14 @@ def run_client(args: argparse.Namespace) -> int:
         raise UsageError(str(exc)) from None
     print(json.dumps(answer) if args.json else text)
     return 0
+
+
+def _place(answer: dict) -> str:
+    """ ", 3 ahead of it (starts in about 4 min)" for a queued job; "" for any other."""
+    if answer.get("position") is None:
+        return ""
+    eta_s = answer.get("eta_s")
+    if eta_s is None:
+        return f", {answer['position']} ahead of it"
+    when = f"{eta_s:.0f} s" if eta_s < 90 else f"{eta_s / 60:.0f} min"
+    return f", {answer['position']} ahead of it (starts in about {when})"

@@ -135,16 +135,33 @@ def test_the_cli_prints_a_json_verdict_and_exits_1_on_failure(tmp_path):
     assert [v["kind"] for v in verdict["violations"]] == ["non_finite", "non_finite"]
     assert "robot 2's command is (inf, 0.0): not finite" in verdict["violations"][0]["message"]
     assert json.loads((tmp_path / "o" / "check.json").read_text())["passed"] is False
+    assert verdict["program"] == "nan.py"  # its name: where it lies is this machine's business
 
 
-def test_a_missing_program_is_one_line(tmp_path):
+def test_a_missing_program_is_one_line_and_with_json_an_object_on_stdout(tmp_path):
     result = subprocess.run(
-        [sys.executable, "-m", "arena.cli", "lab", "check", str(tmp_path / "nope.py")],
+        [sys.executable, "-m", "arena.cli", "lab", "check", str(tmp_path / "nope.py"), "--json"],
         capture_output=True,
         text=True,
         timeout=120,
     )
     assert result.returncode == 2 and "nope.py: no such program file" in result.stderr
+    assert json.loads(result.stdout) == {"error": f"{tmp_path / 'nope.py'}: no such program file"}
+
+
+def test_a_pass_with_robots_short_of_home_says_so(tmp_path):
+    from arena.commands.lab import describe
+
+    program = tmp_path / "still.py"
+    program.write_text("def step(obs):\n    return {}\n")
+    report = check_head_on(tmp_path, program, 2.0)
+    assert report.passed
+    assert report.warnings()[0] == (
+        "0 of 2 robots reached their goals: a pass says the program kept the contract and the "
+        "robots safe, not that it brought them home"
+    )
+    text = describe(report.as_json(), tmp_path / "out")
+    assert "PASSED: 0 of 2 robots home" in text and "warning: 0 of 2 robots reached their goals" in text
 
 
 def test_robots_are_stopped_when_a_program_dies_mid_run(tmp_path):

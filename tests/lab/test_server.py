@@ -307,6 +307,19 @@ def test_a_bad_submission_is_refused_with_its_reason(tmp_path, servers):
         client.submit(EXAMPLE, head_on(tmp_path), {"speed": 3})
     with pytest.raises(LabClientError, match="404: no job nope"):
         client.status("nope")
+    shadow = client._call  # a path on the server, as a scenario: refused unread
+    with pytest.raises(LabClientError, match="400: scenario '/etc/shadow': a shipped scenario's name"):
+        shadow("POST", "/api/jobs", {"program_name": "p.py", "program": "", "scenario": "/etc/shadow"})
+    with pytest.raises(LabClientError, match="400: the uploaded scenario sets \\[robot\\]"):
+        (tmp_path / "fast.toml").write_text("[robot]\nmax_wheel_rpm = 1000.0\n[scenario]\nname = 'fast'\n")
+        client.submit(EXAMPLE, str(tmp_path / "fast.toml"))
+    big = tmp_path / "big.py"
+    big.write_text("#" * (1 << 21) + "\n")
+    with pytest.raises(
+        LabClientError, match="big.py is 2,097,153 bytes: a lab server takes at most 1,048,576"
+    ):
+        client.submit(big, "maze")
+    assert client.jobs() == []
 
 
 def test_serving_beyond_this_machine_needs_a_users_file(tmp_path):
@@ -362,6 +375,15 @@ def test_a_cli_round_trip(tmp_path, servers):
     assert (
         f"into {tmp_path / 'r'}/" in fetched.stdout and (tmp_path / "r" / "results" / "summary.json").exists()
     )
+    refused = subprocess.run(  # an error with --json: one JSON object on stdout too
+        [*arena, "submit", str(EXAMPLE), str(tmp_path / "nope.toml"), "--server", server.url, "--json"],
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
+    said = f"{tmp_path / 'nope.toml'}: no such scenario file"
+    assert refused.returncode == 2 and said in refused.stderr
+    assert json.loads(refused.stdout) == {"error": said}
 
 
 def test_a_job_runs_on_the_emulated_table(tmp_path, servers):
