@@ -31,6 +31,10 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).parent))
 from common import report  # noqa: E402
 
+SETTLED = 10
+"""Resets after which the console's caches are warm (allocator pools, imports, the planner's
+and the renderer's buffers): memory gained after it is what a long run keeps gaining."""
+
 
 def baseline_import_s() -> float:
     """A fresh ``python -c "import numpy, cv2"``, timed."""
@@ -140,10 +144,13 @@ def main() -> None:
                 first_threads, first_rss = threads(pid), rss_mb(pid)
                 rows.append(("after reset 1", f"{first_threads:4d} threads  {first_rss:7.1f} MB"))
                 started = time.perf_counter()
+                settled_rss = first_rss
                 for k in range(2, args.resets + 1):
                     cycle(browser)
                     if k % 10 == 0 or k == args.resets:
                         rows.append((f"after reset {k}", f"{threads(pid):4d} threads  {rss_mb(pid):7.1f} MB"))
+                    if k == SETTLED:
+                        settled_rss = rss_mb(pid)
                 per_cycle_s = (time.perf_counter() - started) / max(args.resets - 1, 1)
                 last_threads, last_rss = threads(pid), rss_mb(pid)
                 names = thread_names(pid)
@@ -159,6 +166,9 @@ def main() -> None:
         ("cycle / baseline", f"{per_cycle_s / baseline:.2f}"),
         ("threads at the end, by name", ", ".join(f"{n} x{c}" for n, c in names.most_common())),
     ]
+    if args.resets > SETTLED:
+        settled = (last_rss - settled_rss) / (args.resets - SETTLED)
+        rows.insert(-4, (f"... from reset {SETTLED} on (caches warm)", f"{settled:+.2f} MB"))
     report(f"arena console {args.scenario}: {args.resets} resets ({args.code})", rows)
 
 

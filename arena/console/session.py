@@ -22,6 +22,7 @@ by the state message before it).
 
 from __future__ import annotations
 
+import gc
 import logging
 import math
 import threading
@@ -363,6 +364,10 @@ class ConsoleSession:
         self.mission, self.backend, self._loop = None, None, None
         if run is not None:
             run.close()
+            # Its loop froze the heap (Mission.settle_heap) and closing thawed it: the mission is
+            # garbage in cycles now, freed only by a full collection, which the next mission's
+            # freeze would forestall (28 MB a reset kept, bench/bench_console_resets.py).
+            gc.collect()
 
     # ------------------------------------------------------------- commands
     def _stop(self, message: Any) -> dict[str, Any]:

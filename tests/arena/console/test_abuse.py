@@ -8,6 +8,7 @@ loop's iterations, never for seconds.
 from __future__ import annotations
 
 import asyncio
+import gc
 import json
 import os
 import signal
@@ -123,6 +124,23 @@ def test_resets_leave_no_native_thread_behind(console):
         after = len(os.listdir("/proc/self/task"))
     # a pool may start a worker late (2 at most); a leak of two a reset would be 24
     assert after <= before + 2, (before, after)
+
+
+def test_resets_leave_no_mission_behind_in_the_frozen_heap(console):
+    """Each mission's loop freezes the heap (``Mission.settle_heap``): a mission a reset ended
+    is collected before the next one freezes it in for good (28 MB a reset, kept)."""
+    client, app = console
+    with client.websocket_connect("/ws") as socket:
+        ws = Reader(socket)
+        ws.next("hello")
+        frozen = []
+        for k in range(6):
+            assert ask(ws, {"type": "plan_all"}, 100 + k)["ok"]
+            assert ask(ws, {"type": "reset"}, k)["ok"]
+            ws.next("state")  # from the next mission's loop: the heap is frozen
+            frozen.append(gc.get_freeze_count())
+    # a mission left behind each reset: some 22,000 objects (9 %) more frozen each time
+    assert frozen[-1] < 1.1 * frozen[1], frozen
 
 
 def test_downloads_are_built_off_the_loop_and_ten_at_once_share_the_work(console):
