@@ -154,18 +154,23 @@ def test_hostile_programs_fail_with_their_reason_and_the_next_job_runs(tmp_path,
         "loop.py": "def step(obs):\n    while True:\n        pass\n",
         "serial.py": "def step(obs):\n    open('/dev/ptmx', 'r+b')\n",
         "fork.py": "import os\ndef step(obs):\n    os.fork()\n",
+        "huge.py": "def step(obs):\n    return {1: (10**400, 0.0)}\n",
+        "deep.py": "import os, sys, time\ndef step(obs):\n"
+        "    os.write(int(sys.argv[1]), b'[' * 100000 + b'\\n')\n    time.sleep(30)\n",
     }
     ids = {}
     for name, source in hostile.items():
         (tmp_path / name).write_text(source)
         ids[name] = client.submit(tmp_path / name, head_on(tmp_path), {"duration_s": 5.0})["id"]
     good = client.submit(EXAMPLE, head_on(tmp_path), {"duration_s": 5.0})["id"]
-    assert client.status(good)["position"] == 3
+    assert client.status(good)["position"] == len(hostile)
     reasons = {name: wait_for(client, job_id) for name, job_id in ids.items()}
     assert all(r["state"] == "failed" for r in reasons.values()), reasons
     assert "step(obs) took longer than its 100 ms" in reasons["loop.py"]["reason"]
     assert "PermissionError" in reasons["serial.py"]["reason"]
     assert "PermissionError" in reasons["fork.py"]["reason"]
+    assert "a number outside float range" in reasons["huge.py"]["reason"]  # a verdict, not a traceback
+    assert "sent a reply nested too deeply" in reasons["deep.py"]["reason"]
     assert wait_for(client, good)["state"] == "done"
 
 
