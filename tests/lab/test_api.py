@@ -160,3 +160,16 @@ def test_a_user_past_its_share_gets_429_with_the_reason_an_admin_goes_first(tmp_
     assert first["position"] == 0 and first["eta_s"] == 0.0 and first["priority"] == 1
     status = client.get(f"/api/jobs/{ids[2]}", headers=ann).json()
     assert status["position"] == 3 and status["eta_s"] == pytest.approx(3 * (60.0 + 15.0))
+
+
+def test_one_user_s_thirty_queued_jobs_leave_another_s_first_at_position_two_at_most(tmp_path):
+    users = Users({"ann-0123456789abcdef": User("ann"), "bo-0123456789abcdefg": User("bo")})
+    client, queue = lab(tmp_path, users, FairShare(max_queued=30, per_minute=60))
+    ann = {"Authorization": "Bearer ann-0123456789abcdef"}
+    for _ in range(30):
+        assert client.post("/api/jobs", json=job(), headers=ann).status_code == 201
+    queue.claim()  # ann's first is running
+    bo = client.post("/api/jobs", json=job(), headers={"Authorization": "Bearer bo-0123456789abcdefg"}).json()
+    assert bo["position"] <= 2, bo
+    ahead = [j for j in client.get("/api/jobs", headers=ann).json()["jobs"] if j["position"] is not None]
+    assert sorted(j["position"] for j in ahead) == [1, *range(3, 31)]  # ann's, round bo's turn

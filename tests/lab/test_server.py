@@ -327,6 +327,28 @@ def test_a_bad_submission_is_refused_with_its_reason(tmp_path, servers):
     assert client.jobs() == []
 
 
+def test_a_cross_site_text_plain_post_is_refused_by_a_server_without_users(tmp_path, servers):
+    """What a page of another site can send without asking: a text/plain POST, with the
+    browser's Origin and Sec-Fetch-Site. The server takes no token here, so only these say
+    it is not its own page's."""
+    import http.client
+
+    server = servers(tmp_path / "state")
+    body = json.dumps({"program_name": "p.py", "program": "def step(obs):\n    return {}\n"})
+    connection = http.client.HTTPConnection("127.0.0.1", server.port, timeout=60)
+    connection.request(
+        "POST",
+        "/api/jobs",
+        body,
+        {"Content-Type": "text/plain", "Origin": "http://evil.example", "Sec-Fetch-Site": "cross-site"},
+    )
+    answer = connection.getresponse()
+    assert answer.status == 403
+    assert json.loads(answer.read()) == {"error": "another site's page may not use this lab server"}
+    connection.close()
+    assert LabClient(server.url).jobs() == []
+
+
 def test_serving_beyond_this_machine_needs_a_users_file(tmp_path):
     result = subprocess.run(
         [sys.executable, "-m", "arena.cli", "lab", "serve", "--host", "0.0.0.0", "--state", str(tmp_path)],
