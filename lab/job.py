@@ -83,7 +83,9 @@ def run_job(state: Path, job_id: str) -> None:
     folder = job_folder(state, job_id)
     phases = check_then_run if is_physical(settings.backend) else check_beside_run
     ended = phases(queue, job, folder, options, settings)
-    if ended is not None:
+    if ended is not None and ended[0] == "error":
+        queue.lab_failed(job_id, ended[1])  # the lab's fault, not the program's: once more
+    elif ended is not None:
         queue.move(job_id, *ended)
 
 
@@ -143,10 +145,14 @@ def check_beside_run(
 
 
 def _ended(ended_by: str, said: str) -> tuple[str, str] | None:
+    """A run's end as the job's: done, failed (the program's doing), error (a fault of the
+    lab's own stack: its traceback in results/error.txt), or None when told to stop."""
     if ended_by == "terminate":
         return None  # told to stop (a cancel, the time limit, the server stopping): the runner says why
     if ended_by in ("finished", "time ran out"):
         return "done", said
+    if ended_by == "error":
+        return "error", "the run ended on a fault of the lab's own (its traceback in results/error.txt)"
     return "failed", f"the run ended: {ended_by}"
 
 

@@ -6,6 +6,8 @@ from __future__ import annotations
 
 import time
 
+import pytest
+
 from lab.job import job_folder
 from lab.queue import FINAL, JobQueue
 from lab.runner import JobRunner
@@ -36,3 +38,20 @@ def test_a_job_the_lab_cannot_run_is_retried_once_then_an_error(tmp_path):
         "the job's process ended without a verdict (exit code 1), 2 times: the lab could not run it"
     )
     assert "server.json" in (job_folder(state, job.id) / "job.log").read_text()  # the lab's log says why
+
+
+@pytest.mark.parametrize(
+    ("ended_by", "state"),
+    [
+        ("finished", "done"),
+        ("time ran out", "done"),
+        ("step(obs) took longer than its 100 ms: stopped", "failed"),  # the program's
+        ("error", "error"),  # a fault of the stack's own, in the run
+        ("terminate", None),  # told to stop: the runner says why
+    ],
+)
+def test_a_run_s_end_says_whose_fault_it_was(ended_by, state):
+    from lab.job import _ended
+
+    ended = _ended(ended_by, "maze: 4/4 robots reached their goals")
+    assert (ended[0] if ended else None) == state
