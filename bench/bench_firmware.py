@@ -143,7 +143,7 @@ def host_killed(elf: Path) -> tuple[float, float]:
     import signal
     import tempfile
 
-    from hardware.table_emulator import RealTimeTwin
+    from emulation.table import RealTimeTwin
 
     config = load_config("four_robots")
     with tempfile.TemporaryDirectory() as folder:

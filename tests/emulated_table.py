@@ -33,7 +33,7 @@ class EmulatedTable:
         self.start()
 
     def start(self) -> None:
-        from hardware.table_emulator import RealTimeTwin
+        from emulation.table import RealTimeTwin
 
         if not self.own_process:
             self.table = RealTimeTwin(self.config, self.link, camera_port=self.camera_port)

@@ -244,7 +244,7 @@ def any_backend(request, tmp_path):
     if request.param == "twin":
         yield open_backend("twin", CONFIG, BackendOptions(seed=1)), CONFIG
         return
-    from hardware.table_emulator import RealTimeTwin
+    from emulation.table import RealTimeTwin
 
     config = build_config("hardware_smoke")
     table = RealTimeTwin(config, tmp_path / "xbee")

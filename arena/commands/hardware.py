@@ -344,8 +344,8 @@ def run_flash(args: argparse.Namespace) -> int:
 
 
 def run_emulate(args: argparse.Namespace) -> int:
+    from emulation.table import RealTimeTwin
     from hardware.firmware_board import BoardError
-    from hardware.table_emulator import RealTimeTwin
     from stack.config import load_config
 
     config = load_config(args.scenario)

@@ -13,7 +13,7 @@ from tests.firmware.native import Answered, Applied
 
 
 def older(seq: int, last: int) -> bool:
-    """The rule as the emulated table applies it (hardware/table_emulator.py)."""
+    """The rule as the emulated table applies it (emulation/table.py)."""
     return 0 < (last - seq) % 65536 < 32768
 
 

@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from arena.cli import main
-from hardware.table_emulator import RealTimeTwin
+from emulation.table import RealTimeTwin
 from hardware.xbee_radio import XBeeRadio
 from stack.config import load_config
 from stack.messages import WheelCommand

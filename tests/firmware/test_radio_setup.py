@@ -10,7 +10,7 @@ import pytest
 from arena.cli import main
 from hardware.emulator import CoordinatorEmulator
 from hardware.radio_setup import RadioSetupError, addresses_toml, router_settings
-from hardware.table_emulator import RealTimeTwin, routers
+from emulation.table import RealTimeTwin, routers
 from stack.config import load_config
 
 pytestmark = pytest.mark.realtime

@@ -8,7 +8,7 @@ import time
 import pytest
 
 from arena.cli import main
-from hardware.table_emulator import RealTimeTwin
+from emulation.table import RealTimeTwin
 from stack.config import load_config
 
 pytestmark = pytest.mark.realtime

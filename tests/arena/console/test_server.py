@@ -277,7 +277,7 @@ def test_closing_the_console_stops_every_robot(make_console, small_scenario):
 
 @pytest.mark.realtime
 def test_the_same_console_drives_the_emulated_table_and_refuses_the_twins_controls(tmp_path):
-    from hardware.table_emulator import RealTimeTwin
+    from emulation.table import RealTimeTwin
     from stack.config import load_config
 
     table = RealTimeTwin(load_config("hardware_smoke"), tmp_path / "xbee")
@@ -318,7 +318,7 @@ def test_the_console_command_refuses_a_bad_scenario_or_missing_devices_in_one_li
 def test_on_the_table_a_lost_device_is_said_at_once_refuses_what_needs_it_and_reconnects(tmp_path):
     """The emulated table: the coordinator unplugged (its pseudo-terminal closed), then the
     camera's stream gone, then both back, and the operator reconnecting from the page."""
-    from hardware.table_emulator import RealTimeTwin
+    from emulation.table import RealTimeTwin
     from stack.config import load_config
 
     config = load_config("hardware_smoke")
