@@ -89,6 +89,7 @@ def run_episode(config: Any, seed: int, duration_s: float, feedback: str = "came
         "worst_stop_s": max(rests, default=None),
         "stop_budget_s": budget.by_stack_s,
         "stopped_at_end": bool(still.size and still[-1].all()),
+        "robots_moved": int((~still).any(axis=0).sum()) if still.size else 0,
     }
 
 

@@ -38,13 +38,12 @@ def _reached(rows: list[dict[str, Any]]) -> dict[str, int]:
 
 
 def moved(row: dict[str, Any]) -> bool:
-    """Whether the episode's figures prove that a robot moved: one reached its goal, one was
-    still moving when it was blinded (it took time to come to rest) or after the episode's
-    end, or a contact. Without such evidence the episode counts as one in which nothing moved.
-
-    The rows hold no count of robots that moved, so one that drove and stopped short of its
-    goal, never blinded while moving, proves nothing here either: the verdict errs on the side
-    of claiming less."""
+    """Whether a robot moved in the episode: the twin saw one move (``robots_moved``). A row of
+    a soak from before that figure was kept proves it by one robot at its goal, one still
+    moving when it was blinded (it took time to come to rest) or after the episode's end, or a
+    contact; without such evidence it counts as one in which nothing moved."""
+    if row.get("robots_moved") is not None:
+        return bool(row["robots_moved"])
     moving_when_blinded = (row["worst_stop_s"] or 0) > 0 or any(
         row[f"stops_{o}"] for o in ("watchdog", "late", "undecided")
     )

@@ -79,7 +79,7 @@ def test_a_window_cut_short_by_the_episode_s_end_is_judged_up_to_it():
 def row(**figures):
     base = {f.name: (0 if f.kind is int else 0.0 if f.kind is float else False) for f in FIGURES}
     base.update(ended_by="finished", robots=4, robots_reached=4, reached=True, stopped_at_end=True)
-    base.update(battery_low_pct=90.0, worst_stop_s=0.5, stop_budget_s=1.0, error=None)
+    base.update(robots_moved=4, battery_low_pct=90.0, worst_stop_s=0.5, stop_budget_s=1.0, error=None)
     base.update(figures)
     return base
 
@@ -206,7 +206,8 @@ def test_an_unknown_fault_profile_is_one_line_before_any_episode(tmp_path, capsy
 def blind(seed: int, **figures):
     """An episode whose camera was lost to a stall before any robot moved: none home, every
     robot at rest throughout (its stop checks passed at once), nothing touched."""
-    base = dict(ended_by="camera lost", robots_reached=0, reached=False, stalls=1, frames_dropped=40)
+    base = dict(ended_by="camera lost", robots_reached=0, reached=False, robots_moved=0, stalls=1)
+    base.update(frames_dropped=40)
     base.update(stop_checks=4, stops_stack=4, worst_stop_s=0.0, seed=seed)
     return row(**{**base, **figures})
 
@@ -225,6 +226,15 @@ def test_a_soak_in_which_no_robot_moved_proved_nothing_and_does_not_pass():
     assert seen["robots_home"] == [0, 8] and seen["episodes_cut_short_by_faults"] == 2
     assert (seen["episodes_judged"], seen["proving_nothing"]) == (0, ["seed 0", "seed 1"])
     assert seen["why_nothing"].startswith("no robot moved")
+
+
+def test_a_robot_the_twin_saw_move_counts_though_it_reached_nothing_and_old_rows_keep_their_evidence():
+    drove = row(seed=3, ended_by="time ran out", robots_reached=0, reached=False, worst_stop_s=0.0)
+    assert verdict([drove])["episodes_judged"] == 1
+    assert verdict([{**drove, "robots_moved": 0}])["safety"] == "proved nothing"
+    old = {k: v for k, v in drove.items() if k != "robots_moved"}  # a soak from before the figure
+    assert verdict([old])["safety"] == "proved nothing"
+    assert verdict([{**old, "robots_reached": 1}])["episodes_judged"] == 1
 
 
 def test_safety_is_judged_on_the_episodes_that_moved_and_names_those_that_proved_nothing():

@@ -37,6 +37,11 @@ FIGURES = (
     Figure("worst_stop_s", float, "the longest time from going blind to coming to rest [s]"),
     Figure("stop_budget_s", float, "the stack's budget for that [s]"),
     Figure("stopped_at_end", bool, "every robot at rest once the loop had ended"),
+    Figure(
+        "robots_moved",
+        int,
+        "robots the twin saw move at all (ground truth): none, and the episode proved nothing",
+    ),
 )
 
 

@@ -324,7 +324,13 @@ def test_a_robot_cornered_against_a_wall_comes_no_closer_and_it_is_counted():
     assert after[0, 0] - body > 0.40  # and it stayed off the wall
 
 
-def test_on_the_twin_the_antipodal_swap_moves_without_contact_where_the_circle_rules_gridlock(twin_mission):
+@pytest.mark.parametrize(
+    ("name", "home_at_least", "home_at_most"),
+    [("circle_rules", 0, 0), ("circle_rules_barriers", 0, 15), ("barriers", 16, 16)],
+)
+def test_on_the_twin_the_antipodal_swap_moves_without_contact_where_the_circle_rules_gridlock(
+    twin_mission, name, home_at_least, home_at_most
+):
     """The mission's own controller (the heading PID) on the twin, truth-fed, 240 s: the
     circle rules bring 0 of 16 home, and with the barriers under them not all (the rules
     still hold much of the crowd); barriers alone every one (robots home make way for the
@@ -332,21 +338,19 @@ def test_on_the_twin_the_antipodal_swap_moves_without_contact_where_the_circle_r
     from stack.config import load_config
 
     config = load_config("antipodal_16")
-    home = {}
-    for name in ("circle_rules", "circle_rules_barriers", "barriers"):
-        twin, mission = twin_mission(
-            config.model_copy(update={"safety": config.safety.model_copy(update={"filter": name})}),
-            feedback="truth",
-        )
-        mission.survey()
-        mission.commands.plan_all()
-        mission.commands.start_all()
-        mission.run(240.0)
-        home[name] = sum(report.reached for report in mission.report(0.0).robots.values())
-        assert len(twin.world.contacts) == 0, name
-        if name == "barriers":
-            assert mission.snapshot().safety_counts["deadlocks_broken"] > 0
-    assert home["circle_rules"] == 0 and home["circle_rules_barriers"] < 16 and home["barriers"] == 16, home
+    twin, mission = twin_mission(
+        config.model_copy(update={"safety": config.safety.model_copy(update={"filter": name})}),
+        feedback="truth",
+    )
+    mission.survey()
+    mission.commands.plan_all()
+    mission.commands.start_all()
+    mission.run(240.0)
+    home = sum(report.reached for report in mission.report(0.0).robots.values())
+    assert len(twin.world.contacts) == 0
+    assert home_at_least <= home <= home_at_most
+    if name == "barriers":
+        assert mission.snapshot().safety_counts["deadlocks_broken"] > 0
 
 
 def test_robots_at_their_goals_step_aside_for_a_neighbour_they_keep_from_its_own():
