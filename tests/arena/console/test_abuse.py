@@ -91,56 +91,35 @@ def test_an_unknown_scenario_is_refused_and_the_mission_goes_on(console):
         assert ask(ws, {"type": "plan_all"}, 2)["ok"] and ask(ws, {"type": "start_all"}, 3)["ok"]
 
 
-def test_ten_resets_leave_no_thread_behind_and_each_mission_writes_its_results(console):
+def test_ten_resets_leave_nothing_behind_and_each_mission_writes_its_results(console):
+    """Threads counted by ``threading`` and from /proc (rerun's recording streams run native
+    threads ``threading`` cannot see), and the frozen heap: each mission's loop freezes it
+    (``Mission.settle_heap``), so a mission a reset ended must be collected before the next
+    one freezes it in for good (28 MB a reset, kept)."""
     client, app = console
     with client.websocket_connect("/ws") as socket:
         ws = Reader(socket)
         ws.next("hello")
         assert ask(ws, {"type": "reset"}, 0)["ok"]  # the first reset's threads: started once
         threads = threading.active_count()
+        native = len(os.listdir("/proc/self/task"))
         folders = [app.session.out]
-        for k in range(1, 11):
-            assert ask(ws, {"type": "plan_all"}, 100 + k)["ok"]
-            assert ask(ws, {"type": "reset"}, k)["ok"]
-            folders.append(app.session.out)
-        assert threading.active_count() <= threads, [t.name for t in threading.enumerate()]
-    for folder in folders[:-1]:
-        summary = json.loads((folder / "summary.json").read_text())
-        assert summary["ended_by"] == "reset"
-        assert (folder / "robot_1.csv").is_file() and (folder / "recording.rrd").is_file()
-
-
-def test_resets_leave_no_native_thread_behind(console):
-    """Counted from /proc: rerun's recording streams run native threads ``threading`` cannot see."""
-    client, app = console
-    with client.websocket_connect("/ws") as socket:
-        ws = Reader(socket)
-        ws.next("hello")
-        assert ask(ws, {"type": "reset"}, 0)["ok"]  # the first reset's threads: started once
-        before = len(os.listdir("/proc/self/task"))
-        for k in range(1, 13):
-            assert ask(ws, {"type": "plan_all"}, 100 + k)["ok"]
-            assert ask(ws, {"type": "reset"}, k)["ok"]
-        after = len(os.listdir("/proc/self/task"))
-    # a pool may start a worker late (2 at most); a leak of two a reset would be 24
-    assert after <= before + 2, (before, after)
-
-
-def test_resets_leave_no_mission_behind_in_the_frozen_heap(console):
-    """Each mission's loop freezes the heap (``Mission.settle_heap``): a mission a reset ended
-    is collected before the next one freezes it in for good (28 MB a reset, kept)."""
-    client, app = console
-    with client.websocket_connect("/ws") as socket:
-        ws = Reader(socket)
-        ws.next("hello")
         frozen = []
-        for k in range(6):
+        for k in range(1, 11):
             assert ask(ws, {"type": "plan_all"}, 100 + k)["ok"]
             assert ask(ws, {"type": "reset"}, k)["ok"]
             ws.next("state")  # from the next mission's loop: the heap is frozen
             frozen.append(gc.get_freeze_count())
+            folders.append(app.session.out)
+        assert threading.active_count() <= threads, [t.name for t in threading.enumerate()]
+        # a pool may start a worker late (2 at most); a leak of two a reset would be 20
+        assert len(os.listdir("/proc/self/task")) <= native + 2
     # a mission left behind each reset: some 22,000 objects (9 %) more frozen each time
     assert frozen[-1] < 1.1 * frozen[1], frozen
+    for folder in folders[:-1]:
+        summary = json.loads((folder / "summary.json").read_text())
+        assert summary["ended_by"] == "reset"
+        assert (folder / "robot_1.csv").is_file() and (folder / "recording.rrd").is_file()
 
 
 def test_downloads_are_built_off_the_loop_and_ten_at_once_share_the_work(console):
