@@ -41,7 +41,7 @@ test: $(COMPILED) $(TEST_STAMP)
 	$(BIN)/ruff format --check .
 	$(BIN)/mypy
 	$(MKDOCS) build --strict --quiet --site-dir .venv/site
-	$(BIN)/python -m pytest -q
+	$(BIN)/python -m pytest -q -n auto --dist loadgroup
 
 lint: $(TEST_STAMP)
 	$(BIN)/ruff check .

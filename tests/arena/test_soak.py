@@ -150,6 +150,7 @@ def test_the_soak_drives_with_the_safety_filter_asked_for(tmp_path, capsys):
     assert spec["grid"]["safety.filter"] == ["barriers"]
 
 
+@pytest.mark.xdist_group("ray")  # `ray stop` ends every Ray process of the machine
 def test_a_soak_runs_its_episodes_on_ray_with_the_rows_the_pool_gives(tmp_path, capsys):
     # the swarms' soaks are more than a machine's day: `--ray ADDRESS` takes them to a cluster;
     # here Ray is started by the command, in a process of its own (a process that has run Ray

@@ -113,6 +113,7 @@ scenario = ["{scenario}"]
 """
 
 
+@pytest.mark.xdist_group("ray")  # `ray stop` ends every Ray process of the machine
 def test_ray_gives_the_rows_the_pool_gives(tmp_path, write_spec):
     """The pool in this process; Ray as a user starts it, ``arena sweep --ray`` on two CPUs (in
     its own process: a process that has run Ray is no parent to fork pool workers from)."""
@@ -147,6 +148,7 @@ def test_ray_gives_the_rows_the_pool_gives(tmp_path, write_spec):
             assert all(r["reached"] and r["contacts"] == 0 for r in pool)
 
 
+@pytest.mark.xdist_group("ray")  # `ray stop` ends every Ray process of the machine
 def test_a_sweep_runs_on_a_ray_cluster_at_an_address(tmp_path, write_spec):
     """A Ray head started as a cluster's would be (``ray start --head``), and the sweep sent to
     its address."""
