@@ -70,6 +70,10 @@ _ORDER = "priority DESC, tag, seq"
 """The order queued jobs are taken in."""
 
 
+def new_job_id() -> str:
+    return uuid.uuid4().hex[:12]
+
+
 class QueueRefused(Exception):
     """A submission the queue does not take from its user now (HTTP 429); the message says why."""
 
@@ -167,11 +171,13 @@ class JobQueue:
         scenario_toml: str | None = None,
         admin: bool = False,
         share: FairShare | None = None,
+        job_id: str | None = None,
     ) -> Job:
         """A new job, queued at its user's turn; an admin's goes before every other user's.
         With ``share``, a user other than an admin past its limits is refused
-        (:class:`QueueRefused`)."""
-        job_id = uuid.uuid4().hex[:12]
+        (:class:`QueueRefused`). ``job_id``: one of :func:`new_job_id`, for a job whose files
+        are in place before it is queued."""
+        job_id = job_id or new_job_id()
         now = time.time()
         with self._db() as db:
             if share is not None and not admin:

@@ -24,13 +24,14 @@ from __future__ import annotations
 import base64
 import json
 import secrets
+import shutil
 import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from lab.job import JobOptions, job_folder
-from lab.queue import FINAL, FairShare, Job, JobQueue, QueueRefused
+from lab.queue import FINAL, FairShare, Job, JobQueue, QueueRefused, new_job_id
 from lab.results import ResultsArchives
 from lab.scenarios import ScenarioTooBig, from_submission
 from lab.sizes import MAX_BODY_BYTES, MAX_MANIFEST_BYTES, MAX_PROGRAM_BYTES, too_big
@@ -143,6 +144,11 @@ def create_app(
             raise LabError(413, str(exc)) from None
         except (ValueError, TypeError) as exc:
             raise LabError(400, str(exc)) from None
+        job_id = new_job_id()
+        folder = job_folder(state, job_id)
+        folder.mkdir(parents=True)  # the files in place before the runner may take the job
+        for file_name, content in files.items():
+            (folder / file_name).write_bytes(content)
         try:
             job = queue.submit(
                 user.name,
@@ -152,13 +158,11 @@ def create_app(
                 scenario_toml=scenario.toml,
                 admin=user.admin,
                 share=share,
+                job_id=job_id,
             )
         except QueueRefused as exc:
+            shutil.rmtree(folder, ignore_errors=True)
             raise LabError(429, str(exc)) from None
-        folder = job_folder(state, job.id)
-        folder.mkdir(parents=True)
-        for file_name, content in files.items():
-            (folder / file_name).write_bytes(content)
         return JSONResponse({"id": job.id, **as_json(job)}, status_code=201)
 
     async def listing(request: Request) -> Response:

@@ -153,6 +153,7 @@ def test_a_user_past_its_share_gets_429_with_the_reason_an_admin_goes_first(tmp_
     ids = [client.post("/api/jobs", json=job(), headers=ann).json()["id"] for _ in range(3)]
     refused = client.post("/api/jobs", json=job(), headers=ann)
     assert refused.status_code == 429
+    assert sorted(p.name for p in (tmp_path / "state" / "jobs").iterdir()) == sorted(ids)  # no folder left
     assert refused.json()["error"] == (
         "ann has 3 jobs queued, the most a user may have waiting: submit again once one has started"
     )
