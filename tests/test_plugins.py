@@ -9,8 +9,8 @@ import math
 import numpy as np
 import pytest
 
-from run.backends import BACKENDS, open_backend
 from arena.sweep.cells.registry import CELL_KINDS
+from run.backends import BACKENDS, open_backend
 from stack.control.registry import CONTROLLERS, build_controller
 from stack.messages import WheelCommand
 from stack.occupancy import build_map

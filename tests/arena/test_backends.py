@@ -7,8 +7,8 @@ from pathlib import Path
 
 import pytest
 
-from run.backends import BACKEND_SPECS, BACKENDS
 from arena.cli import main
+from run.backends import BACKEND_SPECS, BACKENDS
 
 ARENA = Path(__file__).parents[2] / "arena"
 

@@ -8,9 +8,9 @@ import time
 import pytest
 
 from arena.cli import main
+from emulation.table import RealTimeTwin, routers
 from hardware.emulator import CoordinatorEmulator
 from hardware.radio_setup import RadioSetupError, addresses_toml, router_settings
-from emulation.table import RealTimeTwin, routers
 from stack.config import load_config
 
 pytestmark = pytest.mark.realtime
