@@ -7,6 +7,13 @@ wheel setpoints, stops, battery and ping replies, sequence numbers older
 than the last applied ignored; or, with ``firmware``, every robot on its own firmware in
 simavr (:mod:`hardware.firmware_fleet`), whose boards' wheels turn the twin's.
 ``arena hardware emulate`` runs one.
+
+The table is built as its config says, which need not be the config the host runs: its
+robots as built (``[robot.units.<id>]``, ``robot.motor_time_constant_s``, the dead band,
+the slip) and its timing (the camera's rate, and ``timing.pose_latency_s``: each frame
+leaves the camera that long after its exposure). Laid over the scenario as a profile
+(``configs/profiles/hidden_table.toml``) it is a table whose robots differ from the
+nominal ones in ways the host does not know.
 """
 
 from __future__ import annotations
@@ -14,6 +21,7 @@ from __future__ import annotations
 import logging
 import threading
 import time
+from collections import deque
 from pathlib import Path
 
 import numpy as np
@@ -59,6 +67,24 @@ def routers(config: ArenaConfig) -> dict[str, dict[str, bytes]]:
     return out
 
 
+class DelayedFrames:
+    """Frames held from their exposure until ``latency_s`` later, when the camera lets them go."""
+
+    def __init__(self, latency_s: float) -> None:
+        self.latency_s = latency_s
+        self._held: deque[tuple[float, np.ndarray]] = deque()
+
+    def expose(self, t_s: float, image: np.ndarray) -> None:
+        self._held.append((t_s + self.latency_s, image))
+
+    def due(self, t_s: float) -> list[np.ndarray]:
+        """The frames whose time to leave has come by ``t_s``, oldest first."""
+        out = []
+        while self._held and self._held[0][0] <= t_s:
+            out.append(self._held.popleft()[1])
+        return out
+
+
 class RealTimeTwin:
     def __init__(
         self,
@@ -102,6 +128,7 @@ class RealTimeTwin:
             if self.fleet is not None:
                 self.fleet.close()
             raise
+        self._frames = DelayedFrames(config.timing.pose_latency_s)
         self._lock = threading.Lock()
         self._started = time.monotonic()
         self._next_battery_s = 0.0
@@ -178,8 +205,10 @@ class RealTimeTwin:
                 self._step_to(elapsed)
                 poses, velocities = self.world.poses(), self.world.velocities()
             if elapsed >= next_frame:
-                self.stream.publish(self.camera.render(poses, velocities))
+                self._frames.expose(elapsed, self.camera.render(poses, velocities))
                 next_frame += period
+            for image in self._frames.due(elapsed):
+                self.stream.publish(image)
             time.sleep(0.002)
 
     def _follow_firmware(self, fleet: FirmwareFleet) -> None:

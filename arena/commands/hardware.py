@@ -90,6 +90,7 @@ def configure(hardware: argparse.ArgumentParser) -> None:
         "--delay", type=non_negative, default=0.002, help="seconds before each transmit status"
     )
     emulate.add_argument("--seed", type=seed, default=0)
+    add_profile_argument(emulate)
     emulate.add_argument(
         "--firmware",
         type=Path,
@@ -348,7 +349,7 @@ def run_emulate(args: argparse.Namespace) -> int:
     from hardware.firmware_board import BoardError
     from stack.config import load_config
 
-    config = load_config(args.scenario)
+    config = load_config(args.scenario, profile=args.profile)
     try:
         table = RealTimeTwin(
             config,
@@ -367,6 +368,13 @@ def run_emulate(args: argparse.Namespace) -> int:
         signal.signal(sig, lambda *_: done.set())
     print(f"serial link: {table.link}", flush=True)
     print(f"camera: {table.url}", flush=True)
+    if args.profile is not None:
+        robot, latency_s = config.robot, config.timing.pose_latency_s
+        print(
+            f"built as {args.profile}: {len(robot.units)} robots' own wheels and motors, wheel lag "
+            f"{robot.motor_time_constant_s * 1e3:.0f} ms, pose latency {latency_s * 1e3:.0f} ms",
+            flush=True,
+        )
     if table.fleet is not None:
         print(f"robots on {args.firmware} in simavr", flush=True)
     try:
