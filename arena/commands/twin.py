@@ -1,4 +1,5 @@
-"""``arena twin render`` and ``arena twin drive``: look at and drive the digital twin."""
+"""``arena twin render``, ``arena twin drive`` and ``arena twin replay``: look at and drive the
+digital twin, and replay a run on it."""
 
 from __future__ import annotations
 
@@ -7,12 +8,14 @@ import json
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from arena.arguments import positive, seed, whole
+from arena.arguments import add_profile_argument, positive, seed, whole
+from arena.errors import UsageError
 from arena.run_folders import image_file, output_folder, write_image
 from stack.config.paths import DEFAULT_SCENARIO
 
 if TYPE_CHECKING:
     from stack.messages import Frame
+    from twin.replay import RobotLog
 
 
 def configure(twin: argparse.ArgumentParser) -> None:
@@ -35,6 +38,22 @@ def configure(twin: argparse.ArgumentParser) -> None:
     )
     drive.add_argument("--no-progress", action="store_true", help="hide the progress bar")
     drive.set_defaults(handler=run_drive)
+
+    replay = sub.add_parser(
+        "replay",
+        help="replay a run's wheel commands on the twin, open loop; how far its poses go from the run's",
+    )
+    replay.add_argument(
+        "run", type=Path, metavar="RUN", help="the run's folder (summary.json, robot_<id>.csv)"
+    )
+    replay.add_argument(
+        "--config",
+        metavar="SCENARIO",
+        help="the run's scenario, name or TOML file (default: its summary's name)",
+    )
+    add_profile_argument(replay)
+    replay.add_argument("--json", action="store_true", help="print every figure as one JSON object")
+    replay.set_defaults(handler=run_replay)
 
 
 def run_render(args: argparse.Namespace) -> int:
@@ -126,3 +145,102 @@ def run_drive(args: argparse.Namespace) -> int:
         f"{len(result.contacts)} contacts; wrote {out}/"
     )
     return 0
+
+
+def run_replay(args: argparse.Namespace) -> int:
+    """The run's commands replayed on the twin of its scenario with ``--profile`` over it (the
+    run's own profile is not laid over it: that is what the replay puts to the test)."""
+    from stack.config import ConfigError, load_config
+    from twin.replay import replay_open_loop
+
+    folder: Path = args.run
+    summary = read_summary(folder)
+    scenario = args.config or summary["scenario"]
+    if args.config is None:
+        try:
+            load_config(scenario)
+        except ConfigError as exc:
+            raise UsageError(f"{folder}: the run's scenario: {exc}; give its file (--config FILE)") from None
+    config = load_config(scenario, profile=args.profile)
+    logs = read_robot_logs(folder)
+    try:
+        result = replay_open_loop(config, logs, seed=summary["seed"])
+    except ValueError as exc:
+        raise UsageError(f"{folder}: {exc}") from None
+    figures = {
+        "run": str(folder),
+        "scenario": config.scenario.name,
+        "seed": summary["seed"],
+        "run_backend": summary.get("backend"),
+        "run_profile": summary.get("profile"),
+        "profile": args.profile,
+        "run_duration_s": summary.get("duration_s"),
+        "run_wall_s": summary.get("wall_s"),
+        "open_loop": result.as_json(),
+    }
+    if args.json:
+        print(json.dumps(figures))
+        return 0
+    twin = config.scenario.name + (f" with {args.profile}" if args.profile else "")
+    print(
+        f"replayed {folder} open loop on the twin of {twin} in {result.wall_s:.2f} s "
+        f"({result.sim_s:.1f} s simulated; the run: {summary.get('wall_s')} s wall)"
+    )
+    for rid, robot in sorted(result.robots.items()):
+        if robot.drive_s is None:
+            print(f"  robot {rid}: never told to move")
+            continue
+        print(
+            f"  robot {rid}: over its drive ({robot.drive_s[0]:.2f}-{robot.drive_s[1]:.2f} s) position RMSE "
+            f"{robot.position_rmse_mm:.3f} mm (max {robot.max_position_error_mm:.3f}, final "
+            f"{robot.final_position_error_mm:.3f}), heading RMSE {robot.heading_rmse_deg:.3f} deg"
+        )
+    if result.position_rmse_mm is not None and result.heading_rmse_deg is not None:
+        print(
+            f"  every robot: position RMSE {result.position_rmse_mm:.3f} mm, "
+            f"heading RMSE {result.heading_rmse_deg:.3f} deg"
+        )
+    return 0
+
+
+def read_summary(folder: Path) -> dict:
+    """A run folder's summary.json, with the scenario and seed a replay needs."""
+    if not folder.is_dir():
+        raise UsageError(f"{folder}: not a folder: give a run's folder (arena run --out)")
+    path = folder / "summary.json"
+    try:
+        summary = json.loads(path.read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise UsageError(f"{folder}: no summary.json: not a run's folder") from None
+    except (OSError, UnicodeDecodeError, ValueError) as exc:
+        raise UsageError(f"{path}: cannot read the run's summary: {exc}") from None
+    if not isinstance(summary, dict):
+        raise UsageError(f"{path}: not a run's summary: expected a JSON object")
+    if not isinstance(summary.get("scenario"), str) or not isinstance(summary.get("seed"), int):
+        raise UsageError(f"{path}: not a run's summary: no scenario name or seed")
+    return summary
+
+
+def read_robot_logs(folder: Path) -> list[RobotLog]:
+    """Each robot_<id>.csv of the folder, read as ``arena sysid`` reads it."""
+    import numpy as np
+
+    from arena.commands.sysid import read_log, robot_logs
+    from twin.replay import RobotLog
+
+    logs = []
+    for robot_id, path in robot_logs([folder]):
+        assert robot_id is not None, "robot_logs names a folder's logs by their robot"
+        columns = {name: np.array(values) for name, values in read_log(path).items()}
+        try:
+            logs.append(
+                RobotLog(
+                    robot_id,
+                    columns["t_s"],
+                    np.column_stack([columns["x_m"], columns["y_m"], columns["heading_unwrapped_rad"]]),
+                    np.column_stack([columns["left_rpm"], columns["right_rpm"]]),
+                )
+            )
+        except ValueError as exc:
+            raise UsageError(f"{path}: {exc}") from None
+    return logs

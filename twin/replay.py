@@ -1,0 +1,262 @@
+"""A run replayed open loop on the twin: how far the twin's robots go from the run's when they
+are given the same wheel commands, at the same times (``arena twin replay``).
+
+Each robot starts at rest at the first pose its log saw. Every tick of the run, the wheel
+commands the stack sent then go out through the twin's radio, as the mission sent them
+(all robots of the tick in one round, paced and late as the radio is), on the physics step
+at or after the tick's time. Nothing closes the loop: the twin's poses are never fed back,
+so the figures measure the twin's drive model (wheels, motors, lag, slip) and its timing
+against the table's.
+
+What the run logged of a robot at a tick is the pose of the newest frame the stack had
+then: taken ``timing.pose_latency_s`` before it arrived. A logged pose first appears at the
+tick its frame arrived; the twin's pose it is compared with is the twin's true pose at that
+tick less the replay's ``timing.pose_latency_s`` (interpolated between physics steps), so
+a profile's pose latency is part of what the replay tests.
+
+A robot's drive is its ticks from its first wheel command that is not zero to its last one,
+and :data:`SETTLE_S` after (its wheels' lag and its poses' age still move what is seen);
+the errors are over the drive alone, not over the robot standing at its goal.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from stack.config.schema import ArenaConfig
+from stack.geometry import wrap_angle
+from stack.messages import WheelCommand
+
+LOGGED_DIGITS = 6
+"""Significant digits of a run's CSVs (``run.results``): a tick's time is known to half a unit
+of its last digit, and the physics step it fell on is the one within that of it."""
+SETTLE_S = 0.5
+"""A robot's drive goes on this long past its last wheel command that is not zero [s]: a few
+wheel lags and pose latencies of any table this project models (each at most ~0.1 s)."""
+
+
+@dataclass(frozen=True)
+class RobotLog:
+    """What a run logged of one robot, row by row (a run's ``robot_<id>.csv``)."""
+
+    robot_id: int
+    t_s: np.ndarray
+    """(T,) each tick's time since the run started [s], non-decreasing."""
+    pose: np.ndarray
+    """(T, 3) x [m], y [m] and heading [rad] the stack saw at each tick."""
+    wheel_rpm: np.ndarray
+    """(T, 2) left and right wheel speeds it sent at each tick [RPM]."""
+
+    def __post_init__(self) -> None:
+        t = np.asarray(self.t_s, dtype=float)
+        rows = len(t)
+        if t.ndim != 1 or rows == 0:
+            raise ValueError(f"robot {self.robot_id}: no rows")
+        if np.shape(self.pose) != (rows, 3) or np.shape(self.wheel_rpm) != (rows, 2):
+            raise ValueError(
+                f"robot {self.robot_id}: {rows} times, poses of shape {np.shape(self.pose)}, wheel "
+                f"commands of shape {np.shape(self.wheel_rpm)}: expected ({rows}, 3) and ({rows}, 2)"
+            )
+        for name, values in (("t_s", t), ("pose", self.pose), ("wheel_rpm", self.wheel_rpm)):
+            if not np.all(np.isfinite(values)):
+                raise ValueError(f"robot {self.robot_id}: {name} is not finite everywhere")
+        back = np.flatnonzero(np.diff(t) < 0)
+        if back.size:
+            k = int(back[0]) + 1
+            raise ValueError(
+                f"robot {self.robot_id}: row {k + 1} goes back in time ({t[k]:g} s after {t[k - 1]:g} s)"
+            )
+
+    def drive_rows(self) -> np.ndarray:
+        """Indices of the rows of the robot's drive (empty: it was never told to move)."""
+        moving = np.flatnonzero(np.any(self.wheel_rpm != 0.0, axis=1))
+        if moving.size == 0:
+            return moving
+        start_s, end_s = self.t_s[moving[0]], self.t_s[moving[-1]] + SETTLE_S
+        return np.flatnonzero((self.t_s >= start_s) & (self.t_s <= end_s))
+
+    def appeared_s(self) -> np.ndarray:
+        """(T,) when each row's pose first appeared in the log: the tick its frame arrived."""
+        changed = np.r_[True, np.any(np.diff(self.pose, axis=0) != 0.0, axis=1)]
+        first = np.maximum.accumulate(np.where(changed, np.arange(len(self.t_s)), 0))
+        return self.t_s[first]
+
+
+@dataclass(frozen=True)
+class RobotReplay:
+    robot_id: int
+    drive_s: tuple[float, float] | None
+    """The drive's first and last tick [s since the run started] (None: it never moved)."""
+    samples: int
+    """Ticks of the drive compared."""
+    position_rmse_mm: float | None
+    heading_rmse_deg: float | None
+    max_position_error_mm: float | None
+    final_position_error_mm: float | None
+    """At the drive's last tick."""
+    twin_pose: np.ndarray
+    """(T, 3) the twin's pose compared with each row of the log (the whole log, not only
+    the drive)."""
+
+    def as_json(self) -> dict[str, Any]:
+        return {
+            "drive_s": None if self.drive_s is None else [round(t, 4) for t in self.drive_s],
+            "samples": self.samples,
+            "open_loop_position_rmse_mm": _rounded(self.position_rmse_mm),
+            "open_loop_heading_rmse_deg": _rounded(self.heading_rmse_deg),
+            "max_position_error_mm": _rounded(self.max_position_error_mm),
+            "final_position_error_mm": _rounded(self.final_position_error_mm),
+        }
+
+
+@dataclass(frozen=True)
+class ReplayResult:
+    robots: dict[int, RobotReplay]
+    position_rmse_mm: float | None
+    """Over every robot's drive, pooled."""
+    heading_rmse_deg: float | None
+    sim_s: float
+    """Twin time the replay ran [s]."""
+    wall_s: float
+    """Wall time it took [s]."""
+
+    def as_json(self) -> dict[str, Any]:
+        return {
+            "open_loop_position_rmse_mm": _rounded(self.position_rmse_mm),
+            "open_loop_heading_rmse_deg": _rounded(self.heading_rmse_deg),
+            "sim_s": round(self.sim_s, 3),
+            "wall_s": round(self.wall_s, 3),
+            "robots": {str(rid): r.as_json() for rid, r in sorted(self.robots.items())},
+        }
+
+
+def replay_open_loop(config: ArenaConfig, logs: Sequence[RobotLog], *, seed: int = 0) -> ReplayResult:
+    """Replay ``logs`` on a twin of ``config`` (the scenario with the profile under test laid
+    over it) built from ``seed`` (the run's, so that a twin whose robots are drawn draws the
+    same fleet). A robot of the config with no log stands where the scenario puts it; a log
+    of a robot the config does not have is refused."""
+    from twin.backend import TwinBackend
+
+    wall = time.perf_counter()
+    if not logs:
+        raise ValueError("no robot logs to replay")
+    backend = TwinBackend(config, seed=seed)
+    world = backend.world
+    known = {int(i) for i in world.ids}
+    strangers = sorted({log.robot_id for log in logs} - known)
+    if strangers:
+        raise ValueError(
+            f"robots {strangers} are in the run but not in scenario {config.scenario.name!r} "
+            f"(its robots: {sorted(known)})"
+        )
+    order = {int(rid): k for k, rid in enumerate(world.ids)}
+    logs = sorted(logs, key=lambda log: order[log.robot_id])
+    for log in logs:
+        x, y, heading = log.pose[0]
+        world.place(log.robot_id, float(x), float(y), float(heading))
+
+    latency_s = config.timing.pose_latency_s
+    end_s = max(float(log.t_s[-1]) for log in logs)
+    times, poses = _drive(backend, logs, end_s)
+    robots = {}
+    for log in logs:
+        k = order[log.robot_id]
+        seen_s = np.clip(log.appeared_s() - latency_s, 0.0, None)
+        twin_pose = _pose_at(times, poses[:, k], seen_s)
+        robots[log.robot_id] = _compare(log, twin_pose)
+    errors = [(r, log) for log in logs if (r := robots[log.robot_id]).samples]
+    pooled_mm, pooled_deg = [], []
+    for r, log in errors:
+        rows = log.drive_rows()
+        pooled_mm.append(np.hypot(*(r.twin_pose[rows, :2] - log.pose[rows, :2]).T) * 1e3)
+        pooled_deg.append(np.degrees(wrap_angle(r.twin_pose[rows, 2] - log.pose[rows, 2])))
+    return ReplayResult(
+        robots=robots,
+        position_rmse_mm=_rms(np.concatenate(pooled_mm)) if pooled_mm else None,
+        heading_rmse_deg=_rms(np.concatenate(pooled_deg)) if pooled_deg else None,
+        sim_s=world.time_s,
+        wall_s=time.perf_counter() - wall,
+    )
+
+
+def _drive(backend: Any, logs: Sequence[RobotLog], end_s: float) -> tuple[np.ndarray, np.ndarray]:
+    """Send each tick's commands at its time, stepping the physics one step at a time to
+    ``end_s``; returns every step's time (S,) and every robot's true pose (S, N, 3), headings
+    unwrapped along the way."""
+    world = backend.world
+    ticks = np.unique(np.concatenate([log.t_s for log in logs]))
+    rows = [np.searchsorted(log.t_s, ticks) for log in logs]
+    steps = math.ceil(end_s / world.step_s + 1e-9) + 1
+    times = np.empty(steps + 1)
+    poses = np.empty((steps + 1, world.n_robots, 3))
+    count = 0
+
+    def record() -> None:
+        nonlocal count
+        times[count] = world.time_s
+        poses[count] = world.state()[:, :3]
+        count += 1
+
+    record()
+    for j, tick_s in enumerate(ticks):
+        while world.time_s < tick_s - _logged_precision_s(tick_s):
+            backend.advance_to(world.time_s + world.step_s)
+            record()
+        commands = [
+            WheelCommand(log.robot_id, float(log.wheel_rpm[r[j], 0]), float(log.wheel_rpm[r[j], 1]))
+            for log, r in zip(logs, rows, strict=True)
+            if r[j] < len(log.t_s) and log.t_s[r[j]] == tick_s
+        ]
+        backend.radio.send_wheels(commands)
+    while count <= steps and world.time_s < end_s + world.step_s:
+        backend.advance_to(world.time_s + world.step_s)
+        record()
+    poses = poses[:count]
+    poses[:, :, 2] = np.unwrap(poses[:, :, 2], axis=0)
+    return times[:count], poses
+
+
+def _logged_precision_s(t_s: float) -> float:
+    """Half a unit of the last digit a CSV gives of ``t_s`` (at least a nanosecond)."""
+    if t_s <= 0:
+        return 1e-9
+    return max(0.5 * 10 ** (math.floor(math.log10(t_s)) - LOGGED_DIGITS + 1), 1e-9)
+
+
+def _pose_at(times: np.ndarray, track: np.ndarray, at_s: np.ndarray) -> np.ndarray:
+    """(K, 3) one robot's pose at ``at_s``, linear between physics steps, heading wrapped."""
+    out = np.column_stack([np.interp(at_s, times, track[:, c]) for c in range(3)])
+    out[:, 2] = wrap_angle(out[:, 2])
+    return out
+
+
+def _compare(log: RobotLog, twin_pose: np.ndarray) -> RobotReplay:
+    rows = log.drive_rows()
+    if rows.size == 0:
+        return RobotReplay(log.robot_id, None, 0, None, None, None, None, twin_pose)
+    off_mm = np.hypot(*(twin_pose[rows, :2] - log.pose[rows, :2]).T) * 1e3
+    off_deg = np.degrees(wrap_angle(twin_pose[rows, 2] - log.pose[rows, 2]))
+    return RobotReplay(
+        robot_id=log.robot_id,
+        drive_s=(float(log.t_s[rows[0]]), float(log.t_s[rows[-1]])),
+        samples=int(rows.size),
+        position_rmse_mm=_rms(off_mm),
+        heading_rmse_deg=_rms(off_deg),
+        max_position_error_mm=float(off_mm.max()),
+        final_position_error_mm=float(off_mm[-1]),
+        twin_pose=twin_pose,
+    )
+
+
+def _rms(values: np.ndarray) -> float:
+    return float(np.sqrt(np.mean(np.square(values))))
+
+
+def _rounded(value: float | None) -> float | None:
+    return None if value is None else round(value, 4)
