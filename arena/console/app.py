@@ -41,11 +41,12 @@ from starlette.staticfiles import StaticFiles
 from starlette.types import ASGIApp, Receive, Scope, Send
 from starlette.websockets import WebSocket, WebSocketDisconnect
 
+from arena.console.command_table import is_urgent, parse
 from arena.console.lab_panel import lab_routes
 from arena.console.limits import OUTBOX_LIMIT, CommandBudget
-from arena.console.messages import MAX_MESSAGE_BYTES, BadMessage, RobotCommand, parse
+from arena.console.messages import MAX_MESSAGE_BYTES, BadMessage, StopRobot
 from arena.console.outbound import Reply
-from arena.console.session import URGENT, ConsoleOptions, ConsoleSession
+from arena.console.session import ConsoleOptions, ConsoleSession
 from stack.runtime.fleet import CommandRefused
 
 if TYPE_CHECKING:
@@ -312,7 +313,7 @@ def create_app(
             hub.clients.discard(client)
             session.watchers -= 1
             for robot in driving:  # a browser gone never leaves a robot driving
-                session.submit(RobotCommand(type="stop", robot=robot))
+                session.submit(StopRobot(type="stop", robot=robot))
 
     app = Starlette(
         routes=[
@@ -363,7 +364,7 @@ async def _read(
         except BadMessage as exc:
             client.offer(Reply(id=exc.message_id, ok=False, reason=f"bad message: {exc}").json_dict())
             continue
-        if message.type not in URGENT and not client.budget.take():
+        if not is_urgent(message.type) and not client.budget.take():
             client.offer(
                 Reply(
                     id=message.id, command=message.type, ok=False, reason=client.budget.refusal()

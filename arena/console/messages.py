@@ -2,7 +2,9 @@
 
 Every message is a JSON object with a ``type`` and, optionally, an ``id`` that
 the reply repeats. Numbers are checked for type, finiteness and range here;
-whether a command fits a robot's state is the command surface's to say.
+whether a command fits a robot's state is the command surface's to say. Which
+model validates which ``type``, and what runs it, is the command table's
+(:mod:`arena.console.command_table`).
 """
 
 from __future__ import annotations
@@ -44,7 +46,12 @@ class PlanAll(_Message):
 
 
 class RobotCommand(_Message):
-    type: Literal["start", "stop", "override", "battery", "cancel_plan"]
+    type: Literal["start", "override", "battery", "cancel_plan"]
+    robot: RobotId
+
+
+class StopRobot(_Message):
+    type: Literal["stop"]
     robot: RobotId
 
 
@@ -63,11 +70,22 @@ class Drive(_Message):
     w_rad_s: Annotated[float, Field(ge=-20.0, le=20.0, allow_inf_nan=False)]
 
 
-class Twin(_Message):
-    """Pause and resume (the twin's: refused where the clock is the wall's), a fresh mission,
-    the table surveyed again."""
+class Pause(_Message):
+    """Pause and resume (the twin's: refused where the clock is the wall's)."""
 
-    type: Literal["pause", "resume", "reset", "survey"]
+    type: Literal["pause", "resume"]
+
+
+class Switch(_Message):
+    """A fresh mission on the same scenario."""
+
+    type: Literal["reset"]
+
+
+class Survey(_Message):
+    """The table surveyed again."""
+
+    type: Literal["survey"]
 
 
 class Reconnect(_Message):
@@ -102,12 +120,6 @@ class AddBox(_Message):
     angle_deg: Annotated[float, Field(ge=-360.0, le=360.0, allow_inf_nan=False)] = 0.0
 
 
-ClientMessage = Annotated[
-    Plan | PlanAll | RobotCommand | StartAll | StopAll | Drive | Twin | Reconnect | Speed | Scenario | AddBox,
-    Field(discriminator="type"),
-]
-_ADAPTER: TypeAdapter[Any] = TypeAdapter(ClientMessage)
-
 MAX_MESSAGE_BYTES = 4096
 """Longer messages are refused unread (nothing a console sends is this long)."""
 
@@ -129,12 +141,13 @@ def _id_of(text: str | bytes) -> int | None:
     return value if type(value) is int and value >= 0 else None
 
 
-def parse(text: str | bytes) -> Any:
-    """The validated message, or :class:`BadMessage` naming what is wrong."""
+def validate(text: str | bytes, adapter: TypeAdapter[Any]) -> Any:
+    """The message ``adapter`` validates (the command table's), or :class:`BadMessage` naming
+    what is wrong."""
     if len(text) > MAX_MESSAGE_BYTES:
         raise BadMessage(f"message of {len(text)} bytes, at most {MAX_MESSAGE_BYTES}")
     try:
-        return _ADAPTER.validate_json(text)
+        return adapter.validate_json(text)
     except ValidationError as exc:
         error = exc.errors()[0]
         where = ".".join(str(p) for p in error["loc"]) or "message"

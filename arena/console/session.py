@@ -33,9 +33,10 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
+from arena.console.command_table import COMMANDS
 from arena.console.frames import FrameEncoder
 from arena.console.outbound import Crossings, Error, Finished, Hello, Hold, Lost, Plot, Route, State, Tree
-from arena.console.robot_commands import forward, refused, robot_command, stop, then
+from arena.console.robot_commands import forward, refused, then
 from arena.console.twin_controls import TwinControls
 from stack.runtime.backend import Backend, BackendOptions, BackendUnavailable
 from stack.runtime.call_queue import CallQueue, QueueFull
@@ -45,6 +46,7 @@ from stack.runtime.loop import CONSOLE, MissionLoop, Pacing
 
 if TYPE_CHECKING:
     from arena.console.archive import ConsoleRun
+    from arena.console.command_table import ConsoleCommand
     from stack.config.schema import ArenaConfig
     from stack.messages import Frame
     from stack.planning.search import SearchProgress
@@ -54,7 +56,6 @@ log = logging.getLogger(__name__)
 
 Publish = Callable[[dict[str, Any] | bytes], None]
 
-URGENT = frozenset({"stop_all", "stop"})
 """Commands that go ahead of every queue."""
 QUEUE_LIMIT = 64
 """Commands (other than stops) waiting for the loop, from every browser together."""
@@ -149,10 +150,11 @@ class ConsoleSession:
         """Queue a validated client message for the loop thread; the future holds the reply's
         result (a dict) or the refusal. A plan's reply comes when the plan is installed, while
         the loop goes on ticking."""
-        if message.type in URGENT:
-            return self._urgently(message)
+        command = COMMANDS[message.type]
+        if command.urgent:
+            return self._urgently(message, command)
         try:
-            queued = self._controls.put(lambda: self._handle(message))
+            queued = self._controls.put(lambda: command.run(self, message))
         except QueueFull:
             return refused(
                 f"busy: {QUEUE_LIMIT} commands are waiting for the loop; this one was not queued"
@@ -172,7 +174,7 @@ class ConsoleSession:
         queued.add_done_callback(answered)
         return reply
 
-    def _urgently(self, message: Any) -> Future:
+    def _urgently(self, message: Any, command: ConsoleCommand) -> Future:
         """A stop, ahead of every queue. The same stop asked again before it ran shares its
         future (a flood of stops costs one)."""
         key = (message.type, getattr(message, "robot", None))
@@ -181,10 +183,10 @@ class ConsoleSession:
             if pending is not None:
                 return pending
 
-            def run() -> dict[str, Any]:
+            def run() -> dict[str, Any] | Future:
                 with self._urgent_lock:
                     self._urgent_pending.pop(key, None)
-                return self._stop(message)
+                return command.run(self, message)
 
             future = self._urgent.put(run)
             self._urgent_pending[key] = future
@@ -370,22 +372,7 @@ class ConsoleSession:
             gc.collect()
 
     # ------------------------------------------------------------- commands
-    def _stop(self, message: Any) -> dict[str, Any]:
-        if self.mission is None:
-            return {"stopped": "no mission is running: its robots were stopped as it ended"}
-        return stop(message, self.mission)
-
-    def _handle(self, message: Any) -> dict[str, Any] | Future:
-        kind = message.type
-        if kind in ("pause", "resume", "speed", "add_box"):
-            return self.twin.handle(message, self.mission, self.backend)
-        if kind in ("reset", "scenario", "reconnect"):
-            return self._switch(message)
-        if kind == "survey":
-            return self._survey()
-        return robot_command(message, self._need_mission(), self._on_progress)
-
-    def _switch(self, message: Any) -> Future:
+    def switch(self, message: Any) -> Future:
         """Reset, another scenario, or the devices opened again (on any backend: on the table
         a reset is a fresh mission and run folder, its robots stopped): checked first (a
         refusal changes nothing), then the running mission ends and the next one opens."""
@@ -402,13 +389,13 @@ class ConsoleSession:
         reply = {"reconnected": True} if kind == "reconnect" else self.twin.state()
         return then(self._reopen(scenario, kind), lambda _: reply)
 
-    def _need_mission(self) -> Mission:
+    def need_mission(self) -> Mission:
         if self.mission is None:
             raise CommandRefused(f"no mission: {self.error or 'the console is starting'}")
         return self.mission
 
-    def _survey(self) -> dict[str, Any]:
-        mission = self._need_mission()
+    def survey(self) -> dict[str, Any]:
+        mission = self.need_mission()
         if mission.fleet.running().any():
             raise CommandRefused("stop every robot before surveying the table again")
         mission.survey()
@@ -420,7 +407,7 @@ class ConsoleSession:
         if event.frame is not None:
             self._last_frame = event.frame
 
-    def _on_progress(self, robot_id: int, progress: SearchProgress) -> None:
+    def on_progress(self, robot_id: int, progress: SearchProgress) -> None:
         """The tree as it grows, at most :data:`TREE_EVERY_S` apart (the route's message
         carries the final one)."""
         now = time.perf_counter()

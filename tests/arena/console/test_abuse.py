@@ -106,11 +106,13 @@ def test_ten_resets_leave_nothing_behind_and_each_mission_writes_its_results(con
         folders = [app.session.out]
         frozen = []
         for k in range(1, 11):
+            if frozen:
+                ws.next("state")  # from this mission's loop: the heap is frozen
+            frozen.append(gc.get_freeze_count())
             assert ask(ws, {"type": "plan_all"}, 100 + k)["ok"]
             assert ask(ws, {"type": "reset"}, k)["ok"]
-            ws.next("state")  # from the next mission's loop: the heap is frozen
-            frozen.append(gc.get_freeze_count())
             folders.append(app.session.out)
+        # counted as the first was, as the next mission opens (before its recording's threads)
         assert threading.active_count() <= threads, [t.name for t in threading.enumerate()]
         # a pool may start a worker late (2 at most); a leak of two a reset would be 20
         assert len(os.listdir("/proc/self/task")) <= native + 2

@@ -409,8 +409,25 @@ def test_a_speed_that_would_stop_the_loop_is_refused_and_the_loop_goes_on(consol
 
 @pytest.mark.parametrize("robot", ['"1"', "true", "1.0", "1" + "0" * 400])
 def test_a_robot_id_is_a_whole_number_in_range(robot):
-    from arena.console.messages import BadMessage, parse
+    from arena.console.command_table import parse
+    from arena.console.messages import BadMessage
 
     with pytest.raises(BadMessage, match=r"^start\.robot: "):
         parse('{"type": "start", "id": 3, "robot": ' + robot + "}")
     assert parse('{"type": "start", "robot": 1}').robot == 1
+
+
+def test_every_command_of_the_table_parses_to_its_own_model_and_a_stop_alone_is_urgent():
+    from arena.console.command_table import COMMANDS, parse
+
+    robot_commands = {"start", "override", "battery", "cancel_plan", "stop", "drive", "plan"}
+    for kind, command in COMMANDS.items():
+        fields = {"robot": 1} if kind in robot_commands else {}
+        fields |= {"goal": [0.5, 0.4]} if kind == "plan" else {}
+        fields |= {"v_m_s": 0.0, "w_rad_s": 0.0} if kind == "drive" else {}
+        fields |= {"speed": 1.0} if kind == "speed" else {}
+        fields |= {"name": "maze"} if kind == "scenario" else {}
+        fields |= {"center_m": [0.5, 0.4], "size_m": [0.05, 0.05]} if kind == "add_box" else {}
+        message = parse(json.dumps({"type": kind, **fields}))
+        assert type(message) is command.message and message.type == kind
+    assert {kind for kind, command in COMMANDS.items() if command.urgent} == {"stop", "stop_all"}
