@@ -81,7 +81,7 @@ class CheckBeside:
 
 
 def _checking(check: Callable[[], str], send: Connection, job_pid: int) -> None:
-    from lab.job import die_with
+    from run.signals import die_with
 
     die_with(job_pid)  # a check left behind its job would hold a core for nothing
     os.nice(NICE)

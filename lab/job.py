@@ -25,7 +25,6 @@ the runner (cancelled, failed over its limit, or queued again).
 from __future__ import annotations
 
 import json
-import os
 import sys
 from dataclasses import dataclass
 from pathlib import Path
@@ -217,26 +216,11 @@ def run(
     return result.ended_by, result.headline()
 
 
-PR_SET_PDEATHSIG = 1
-
-
-def die_with(parent_pid: int) -> None:
-    """SIGTERM to this process when the one that started it dies (even by SIGKILL): a job
-    orphaned by its server would drive on beside the one the restarted server runs in its
-    place."""
-    import ctypes
-    import signal
-
-    ctypes.CDLL(None, use_errno=True).prctl(PR_SET_PDEATHSIG, signal.SIGTERM, 0, 0, 0)
-    if os.getppid() != parent_pid:  # it died before the call
-        raise SystemExit(143)
-
-
 def main(argv: list[str]) -> int:
     """``STATE_DIR JOB_ID SERVER_PID``."""
     import fcntl
 
-    from run.signals import Terminated, sigterm_raises
+    from run.signals import Terminated, die_with, sigterm_raises
 
     state, job_id = Path(argv[0]), argv[1]
     with sigterm_raises():

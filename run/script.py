@@ -18,12 +18,15 @@ import traceback
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, Protocol
 
 from run.signals import Terminated, sigterm_raises
 
 if TYPE_CHECKING:
-    from run.opening import Run
+    from run.outputs import RunOutput
+    from run.plot_worker import PlotWorker
+    from run.spec import RunSpec
+    from stack.runtime.backend import Backend
     from stack.runtime.mission import Mission
     from stack.runtime.report import MissionReport
     from stack.runtime.snapshot import MissionSnapshot
@@ -31,6 +34,23 @@ if TYPE_CHECKING:
 INTERRUPTS = ("end", "raise")
 COMPLETE = ("finished", "time ran out")
 """Ways a run ends that are its own: every robot done, or the time it was given used."""
+
+
+class OpenRun(Protocol):
+    """What the script drives: an open run's parts (:class:`run.opening.Run`)."""
+
+    spec: RunSpec
+    backend: Backend
+    mission: Mission
+    output: RunOutput | None
+    plots: PlotWorker | None
+
+    @property
+    def folder(self) -> Path | None: ...
+
+    def release(self) -> None:
+        """Close the mission and the backend, once."""
+        ...
 
 
 def plan_and_start(mission: Mission) -> list[int]:
@@ -114,7 +134,7 @@ class RunResult:
 
 
 def drive(
-    run: Run,
+    run: OpenRun,
     duration_s: float,
     *,
     start: Callable[[Mission], list[int]],
@@ -205,7 +225,7 @@ def drive(
 
 
 def _write_results(
-    run: Run, snapshot: MissionSnapshot, report: MissionReport, ended_by: str, error: str | None
+    run: OpenRun, snapshot: MissionSnapshot, report: MissionReport, ended_by: str, error: str | None
 ) -> dict[str, Any]:
     from run.results import summarise, write_results
 

@@ -4,6 +4,8 @@ job stops its robots or its workers and writes what it has."""
 from __future__ import annotations
 
 import contextlib
+import ctypes
+import os
 import signal
 import threading
 from collections.abc import Iterator
@@ -34,3 +36,15 @@ def sigterm_raises() -> Iterator[None]:
         yield
     finally:
         signal.signal(signal.SIGTERM, previous)
+
+
+PR_SET_PDEATHSIG = 1
+
+
+def die_with(parent_pid: int) -> None:
+    """SIGTERM to this process when the one that started it dies (even by SIGKILL): a job
+    orphaned by its server would drive on beside the one the restarted server runs in its
+    place, and a check left behind its job would hold a core for nothing."""
+    ctypes.CDLL(None, use_errno=True).prctl(PR_SET_PDEATHSIG, signal.SIGTERM, 0, 0, 0)
+    if os.getppid() != parent_pid:  # it died before the call
+        raise SystemExit(143)

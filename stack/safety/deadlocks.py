@@ -39,7 +39,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 if TYPE_CHECKING:
-    from stack.safety.barriers import BarrierSettings
+    from stack.safety.barrier_settings import BarrierSettings
 
 SLIDE_OUTWARD = 0.25
 """A robot sliding along an obstacle moves away from it at this share of its sliding speed."""
