@@ -14,6 +14,7 @@ from arena.run_folders import image_file, output_folder, write_image
 from stack.config.paths import DEFAULT_SCENARIO
 
 if TYPE_CHECKING:
+    from stack.config.schema import ArenaConfig
     from stack.messages import Frame
     from twin.replay import RobotLog
 
@@ -52,6 +53,11 @@ def configure(twin: argparse.ArgumentParser) -> None:
         help="the run's scenario, name or TOML file (default: its summary's name)",
     )
     add_profile_argument(replay)
+    replay.add_argument(
+        "--closed-loop",
+        action="store_true",
+        help="also run the scenario, controller and safety filter on the twin: its figures beside the run's",
+    )
     replay.add_argument("--json", action="store_true", help="print every figure as one JSON object")
     replay.set_defaults(handler=run_replay)
 
@@ -178,6 +184,8 @@ def run_replay(args: argparse.Namespace) -> int:
         "run_wall_s": summary.get("wall_s"),
         "open_loop": result.as_json(),
     }
+    if args.closed_loop:
+        figures["closed_loop"] = replay_closed_loop(config, summary)
     if args.json:
         print(json.dumps(figures))
         return 0
@@ -200,7 +208,73 @@ def run_replay(args: argparse.Namespace) -> int:
             f"  every robot: position RMSE {result.position_rmse_mm:.3f} mm, "
             f"heading RMSE {result.heading_rmse_deg:.3f} deg"
         )
+    if args.closed_loop:
+        closed = figures["closed_loop"]
+        print(f"closed loop on the twin in {closed['wall_s']:.2f} s: {closed['ended_by']}")
+        for rid, robot in closed["robots"].items():
+            print(
+                f"  robot {rid}: "
+                + ", ".join(f"{name} {pair['run']} (twin {pair['twin']})" for name, pair in robot.items())
+            )
     return 0
+
+
+CLOSED_LOOP_FIGURES = (
+    "time_to_goal_s",
+    "driven_length_m",
+    "ise_position_m2s",
+    "ise_heading_rad2s",
+    "total_variation_rpm",
+    "max_heading_error_deg",
+)
+"""Each robot's figures of a closed-loop replay, the run's beside the twin's (the report's
+names, ``stack.runtime.report.RobotReport``)."""
+
+
+def replay_closed_loop(config: ArenaConfig, summary: dict) -> dict:
+    """The run's scenario, controller, safety filter, feedback and seed, opened on the twin as
+    every run is (:func:`run.opening.open_run`), the twin driving itself: each robot's
+    :data:`CLOSED_LOOP_FIGURES`, the run's beside the twin's."""
+    import time
+
+    from run.opening import open_run
+    from run.spec import RunSpec
+    from stack.registry import UnknownEntry
+
+    spec = RunSpec(
+        config=config,
+        controller=summary.get("controller"),
+        safety=summary.get("safety_filter"),
+        seed=summary["seed"],
+        feedback=summary.get("feedback") or "camera",
+        planner_workers=1,
+    )
+    duration_s = max(60.0, 3.0 * float(summary.get("duration_s") or 0.0))
+    wall = time.perf_counter()
+    try:
+        with open_run(spec) as run:
+            result = run.drive(duration_s, interrupts="raise")
+    except UnknownEntry as exc:
+        raise UsageError(f"the run's controller or safety filter is not the twin's: {exc}") from None
+    result.raise_fault()
+    robots = {}
+    for rid, logged in sorted(summary.get("robots", {}).items()):
+        twin = result.report.robots.get(int(rid))
+        mine = {} if twin is None else twin.as_json()
+        robots[rid] = {
+            name: {"run": _rounded(logged.get(name)), "twin": _rounded(mine.get(name))}
+            for name in CLOSED_LOOP_FIGURES
+        }
+    return {
+        "ended_by": result.ended_by,
+        "sim_s": round(result.sim_s, 3),
+        "wall_s": round(time.perf_counter() - wall, 3),
+        "robots": robots,
+    }
+
+
+def _rounded(value: object) -> object:
+    return round(value, 4) if isinstance(value, float) else value
 
 
 def read_summary(folder: Path) -> dict:

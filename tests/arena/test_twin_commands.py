@@ -171,3 +171,43 @@ def test_a_run_of_robots_the_scenario_lacks_is_refused_by_name(runs, tmp_path, c
     assert main(["twin", "replay", str(run)]) == 2
     err = capsys.readouterr().err
     assert "robots [7] are in the run but not in scenario 'hardware_smoke' (its robots: [1, 2])" in err
+
+
+def test_closed_loop_the_twin_of_a_twin_run_drives_as_the_run_did(runs, capsys):
+    """The same scenario, controller, safety filter, feedback and seed on the same twin: the
+    same routes and the same figures, to the summary's digits."""
+    closed = replayed(capsys, str(runs["nominal"]), "--closed-loop")["closed_loop"]
+    assert closed["ended_by"] == "finished" and set(closed["robots"]) == {"1", "2"}
+    for rid, robot in closed["robots"].items():
+        assert set(robot) >= {"time_to_goal_s", "driven_length_m", "total_variation_rpm"}
+        for name, pair in robot.items():
+            assert pair["twin"] == pytest.approx(pair["run"], rel=1e-3, abs=1e-4), (rid, name)
+
+
+def test_closed_loop_wider_wheels_change_the_time_to_goal_but_not_on_the_twin_built_so(runs, capsys):
+    nominal = replayed(capsys, str(runs["wider"]), "--closed-loop")["closed_loop"]["robots"]
+    true = replayed(capsys, str(runs["wider"]), "--closed-loop", "--profile", str(runs["profile"]))
+    goal = nominal["1"]["time_to_goal_s"]  # measured: 6.53 s on 5 % wider wheels, 6.77 s nominal
+    assert abs(goal["twin"] - goal["run"]) > 0.1
+    for rid, robot in true["closed_loop"]["robots"].items():
+        assert robot["time_to_goal_s"]["twin"] == pytest.approx(robot["time_to_goal_s"]["run"], abs=1e-3), rid
+
+
+def test_closed_loop_figures_are_printed_beside_the_runs(runs, capsys):
+    assert main(["twin", "replay", str(runs["nominal"]), "--closed-loop"]) == 0
+    text = capsys.readouterr().out
+    assert "closed loop on the twin in " in text and ": finished" in text
+    assert "  robot 1: time_to_goal_s " in text and "(twin " in text
+
+
+def test_closed_loop_of_a_run_whose_controller_the_twin_lacks_is_one_line(runs, tmp_path, capsys):
+    import shutil
+
+    run = tmp_path / "run"
+    shutil.copytree(runs["nominal"], run)
+    summary = json.loads((run / "summary.json").read_text())
+    (run / "summary.json").write_text(json.dumps({**summary, "controller": "lab program"}))
+    capsys.readouterr()
+    assert main(["twin", "replay", str(run), "--closed-loop"]) == 2
+    err = capsys.readouterr().err
+    assert "the run's controller or safety filter is not the twin's: unknown controller 'lab program'" in err
