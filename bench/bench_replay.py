@@ -9,7 +9,9 @@ it). Each run's replay is timed in-process (``twin.replay.replay_open_loop``) an
 ``arena twin replay RUN --json`` process, beside the run's own wall time (its summary's, the
 loop alone) and ``python -c "import numpy, cv2"`` timed in the same run; the replay's
 position RMSE is printed with the nominal twin and, for the hidden table, with the table's
-own profile laid over the twin.
+own profile laid over the twin. The closed-loop replay (``--closed-loop``: the scenario,
+controller and safety filter on the twin) is timed once per run, with each robot's time to
+goal beside the run's.
 """
 
 from __future__ import annotations
@@ -82,6 +84,21 @@ def in_process(folder: Path, profile: str | None, repeats: int) -> tuple[float, 
     ), result.as_json()
 
 
+def closed_loop(folder: Path, profile: str | None) -> tuple[float, str]:
+    from arena.commands.twin import read_summary, replay_closed_loop
+    from stack.config import load_config
+
+    summary = read_summary(folder)
+    config = load_config(summary["scenario"], profile=profile)
+    started = time.perf_counter()
+    figures = replay_closed_loop(config, summary)
+    goals = ", ".join(
+        f"robot {rid} {robot['time_to_goal_s']['twin']} s (run {robot['time_to_goal_s']['run']} s)"
+        for rid, robot in figures["robots"].items()
+    )
+    return time.perf_counter() - started, goals
+
+
 def main() -> None:
     parser = argparse.ArgumentParser()
     parser.add_argument("--repeats", type=int, default=5)
@@ -125,7 +142,15 @@ def main() -> None:
                         f"{figures['open_loop_heading_rmse_deg']} deg, {figures['sim_s']} s simulated)",
                     ),
                 ]
-    report("arena twin replay (open loop) beside the run it replays", rows)
+                closed_s, goals = closed_loop(folder, profile)
+                rows += [
+                    (
+                        f"  closed-loop replay on the {twin}, in-process, once",
+                        f"{closed_s * 1e3:.0f} ms ({closed_s / run_wall_s:.2f}x the run's wall time)",
+                    ),
+                    (f"  closed loop on the {twin}: time to goal", goals),
+                ]
+    report("arena twin replay (open and closed loop) beside the run it replays", rows)
 
 
 if __name__ == "__main__":
