@@ -107,7 +107,7 @@ def main() -> None:
     base = process_wall([sys.executable, "-c", "import numpy, cv2"], args.repeats)[0]
     rows = [("python -c 'import numpy, cv2' (baseline)", f"{base * 1e3:.0f} ms")]
     with tempfile.TemporaryDirectory() as scratch:
-        runs = []
+        runs: list[tuple[str, Path, list[str | None]]] = []
         for scenario in ("four_robots", "hardware_smoke"):
             folder = Path(scratch) / scenario
             twin_run(scenario, folder)

@@ -25,13 +25,16 @@ import math
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from stack.config.schema import ArenaConfig
 from stack.geometry import wrap_angle
 from stack.messages import WheelCommand
+
+if TYPE_CHECKING:
+    from twin.backend import TwinBackend
 
 LOGGED_DIGITS = 6
 """Significant digits of a run's CSVs (``run.results``): a tick's time is known to half a unit
@@ -170,22 +173,17 @@ def replay_open_loop(config: ArenaConfig, logs: Sequence[RobotLog], *, seed: int
         seen_s = np.clip(log.appeared_s() - latency_s, 0.0, None)
         twin_pose = _pose_at(times, poses[:, k], seen_s)
         robots[log.robot_id] = _compare(log, twin_pose)
-    errors = [(r, log) for log in logs if (r := robots[log.robot_id]).samples]
-    pooled_mm, pooled_deg = [], []
-    for r, log in errors:
-        rows = log.drive_rows()
-        pooled_mm.append(np.hypot(*(r.twin_pose[rows, :2] - log.pose[rows, :2]).T) * 1e3)
-        pooled_deg.append(np.degrees(wrap_angle(r.twin_pose[rows, 2] - log.pose[rows, 2])))
+    driven = [r for r in robots.values() if r.samples]
     return ReplayResult(
         robots=robots,
-        position_rmse_mm=_rms(np.concatenate(pooled_mm)) if pooled_mm else None,
-        heading_rmse_deg=_rms(np.concatenate(pooled_deg)) if pooled_deg else None,
+        position_rmse_mm=_pooled(driven, [r.position_rmse_mm for r in driven]),
+        heading_rmse_deg=_pooled(driven, [r.heading_rmse_deg for r in driven]),
         sim_s=world.time_s,
         wall_s=time.perf_counter() - wall,
     )
 
 
-def _drive(backend: Any, logs: Sequence[RobotLog], end_s: float) -> tuple[np.ndarray, np.ndarray]:
+def _drive(backend: TwinBackend, logs: Sequence[RobotLog], end_s: float) -> tuple[np.ndarray, np.ndarray]:
     """Send each tick's commands at its time, stepping the physics one step at a time to
     ``end_s``; returns every step's time (S,) and every robot's true pose (S, N, 3), headings
     unwrapped along the way."""
@@ -252,6 +250,14 @@ def _compare(log: RobotLog, twin_pose: np.ndarray) -> RobotReplay:
         final_position_error_mm=float(off_mm[-1]),
         twin_pose=twin_pose,
     )
+
+
+def _pooled(robots: Sequence[RobotReplay], rmse: Sequence[float | None]) -> float | None:
+    """The RMS over every robot's samples, from each robot's RMS and its number of samples."""
+    if not robots:
+        return None
+    squares = sum(r.samples * (e or 0.0) ** 2 for r, e in zip(robots, rmse, strict=True))
+    return math.sqrt(squares / sum(r.samples for r in robots))
 
 
 def _rms(values: np.ndarray) -> float:
