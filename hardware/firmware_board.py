@@ -61,10 +61,11 @@ class FirmwareBoard:
         config: ArenaConfig,
         *,
         elf: Path = DEFAULT_ELF,
-        board: Path = DEFAULT_BOARD,
+        board: Path | None = None,
         motor_time_constant_s: float = MOTOR_TIME_CONSTANT_S,
         battery_v: float | None = None,
     ) -> None:
+        board = Path(elf).with_name("board") if board is None else board  # built beside it
         for path, what in ((elf, "the firmware"), (board, "the board model")):
             if not Path(path).is_file():
                 raise BoardError(f"{what} {path} is not built: run make firmware")

@@ -17,7 +17,7 @@ import threading
 import time
 from pathlib import Path
 
-from hardware.firmware_board import DEFAULT_BOARD, FirmwareBoard
+from hardware.firmware_board import FirmwareBoard
 from hardware.protocol import BatteryRequest, Ping, ProtocolError, decode
 from hardware.robot_xbee import RobotLine
 from stack.config.schema import ArenaConfig
@@ -39,7 +39,7 @@ class FirmwareFleet:
         robot_ids: list[int],
         *,
         elf: Path,
-        board: Path = DEFAULT_BOARD,
+        board: Path | None = None,
         battery_v: dict[int, float] | None = None,
     ) -> None:
         escaped = config.radio.api_mode == "escaped"
