@@ -50,10 +50,14 @@ class EmulatedTable:
         raise AssertionError("the emulated table did not start")
 
     def kill(self) -> None:
-        """Unplug everything at once: the process is killed (no goodbye on the line)."""
+        """Unplug everything at once: the process is killed (no goodbye on the line), and its
+        link goes as an unplugged device's node does (left behind, it could point at a
+        terminal another test's emulator has since been given, which a new emulator rightly
+        refuses to take over)."""
         assert self.process is not None
         self.process.kill()
         self.process.wait(30)
+        self.link.unlink(missing_ok=True)
 
     def stop(self) -> str:
         """End it; what it printed as it stopped."""
