@@ -129,6 +129,9 @@ def test_a_spec_may_include_another_and_lay_a_profile_over_its_scenarios(write_s
     child.write_text('include = "base.toml"\n[grid]\nprofile = ["none", "tabel"]\n')
     with pytest.raises(
         SpecError,
-        match=r"grid.profile = 'tabel': unknown profile 'tabel'; known: hidden_table, reference_lab, reference_table",
+        match=(
+            r"grid.profile = 'tabel': unknown profile 'tabel'; "
+            r"known: hidden_table, reference_lab, reference_table"
+        ),
     ):
         load_spec(child, "v1")

@@ -111,7 +111,8 @@ def test_the_reference_profile_lays_the_table_s_timing_over_a_scenario():
     assert config.timing.control_period_s == 0.0122
     assert config.scenario.name == "maze"
     with pytest.raises(
-        ConfigError, match="unknown profile 'table'; known: hidden_table, reference_lab, reference_table, webcam"
+        ConfigError,
+        match="unknown profile 'table'; known: hidden_table, reference_lab, reference_table, webcam",
     ):
         load_config("maze", profile="table")
 
