@@ -7,6 +7,21 @@ import socket
 import subprocess
 import sys
 from pathlib import Path
+from typing import Any
+
+
+def run_smoke_mission(table: Any, out: Path, duration_s: float) -> tuple[int, dict[str, Any]]:
+    """``arena run hardware_smoke --backend hardware`` against a running emulated table (its
+    ``link`` and ``url``): the exit status, and the summary the run wrote to ``out``."""
+    import json
+
+    from arena.cli import main
+
+    argv = ["run", "hardware_smoke", "--backend", "hardware", "--serial", str(table.link)]
+    argv += ["--camera", table.url, "--out", str(out), "--no-progress", "--rerun", "off"]
+    code = main([*argv, "--duration", str(duration_s)])
+    summary = json.loads((out / "summary.json").read_text()) if (out / "summary.json").is_file() else {}
+    return code, summary
 
 
 def free_port() -> int:

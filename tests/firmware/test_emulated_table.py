@@ -4,7 +4,6 @@ whose boards' wheels turn the twin's."""
 
 from __future__ import annotations
 
-import json
 import time
 
 import numpy as np
@@ -15,6 +14,7 @@ from emulation.table import RealTimeTwin
 from hardware.xbee_radio import XBeeRadio
 from stack.config import load_config
 from stack.messages import WheelCommand
+from tests.emulated_table import run_smoke_mission
 
 pytestmark = pytest.mark.realtime
 
@@ -69,28 +69,8 @@ def test_a_silent_host_leaves_the_robots_standing_by_the_firmwares_watchdog(tabl
 
 
 def test_the_smoke_mission_reaches_its_goals_on_the_firmware(table, tmp_path, capsys):
-    out = tmp_path / "run"
-    code = main(
-        [
-            "run",
-            "hardware_smoke",
-            "--backend",
-            "hardware",
-            "--serial",
-            str(table.link),
-            "--camera",
-            table.url,
-            "--out",
-            str(out),
-            "--no-progress",
-            "--rerun",
-            "off",
-            "--duration",
-            "60",
-        ]
-    )
+    code, summary = run_smoke_mission(table, tmp_path / "run", duration_s=60.0)
     assert code == 0, capsys.readouterr()
-    summary = json.loads((out / "summary.json").read_text())
     assert all(robot["reached"] for robot in summary["robots"].values())
     assert len(table.world.contacts) == 0
     assert table.fleet is not None and table.fleet.max_lag_s < 0.5  # the boards kept up with the wall clock

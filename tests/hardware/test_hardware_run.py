@@ -10,6 +10,7 @@ import pytest
 from arena.cli import main
 from emulation.table import RealTimeTwin
 from stack.config import load_config
+from tests.emulated_table import run_smoke_mission
 
 pytestmark = pytest.mark.realtime
 
@@ -23,28 +24,8 @@ def table(tmp_path):
 
 
 def test_hardware_smoke_reaches_its_goals_through_the_serial_port_and_the_stream(table, tmp_path, capsys):
-    out = tmp_path / "run"
-    code = main(
-        [
-            "run",
-            "hardware_smoke",
-            "--backend",
-            "hardware",
-            "--serial",
-            str(table.link),
-            "--camera",
-            table.url,
-            "--out",
-            str(out),
-            "--no-progress",
-            "--rerun",
-            "off",
-            "--duration",
-            "40",
-        ]
-    )
+    code, summary = run_smoke_mission(table, tmp_path / "run", duration_s=40.0)
     assert code == 0, capsys.readouterr()
-    summary = json.loads((out / "summary.json").read_text())
     assert summary["backend"] == "hardware"
     assert all(robot["reached"] for robot in summary["robots"].values())
     timing = summary["timing"]  # measured on the devices, in the fields the twin's model fills
