@@ -25,7 +25,6 @@ import argparse
 import asyncio
 import json
 import os
-import socket
 import subprocess
 import sys
 import tempfile
@@ -34,18 +33,8 @@ import time
 import urllib.request
 from pathlib import Path
 
-
-def baseline_import_s() -> float:
-    """A fresh ``python -c "import numpy, cv2"``, timed."""
-    start = time.perf_counter()
-    subprocess.run([sys.executable, "-c", "import numpy, cv2"], check=True)
-    return time.perf_counter() - start
-
-
-def free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
+sys.path.insert(0, str(Path(__file__).parent))
+from common import baseline_import_s, free_port  # noqa: E402
 
 
 def start_console(code: Path, out: Path) -> tuple[subprocess.Popen, str]:

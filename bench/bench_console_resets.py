@@ -19,7 +19,6 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import socket
 import subprocess
 import sys
 import tempfile
@@ -29,24 +28,11 @@ from collections import Counter
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).parent))
-from common import report  # noqa: E402
+from common import baseline_import_s, free_port, report  # noqa: E402
 
 SETTLED = 10
 """Resets after which the console's caches are warm (allocator pools, imports, the planner's
 and the renderer's buffers): memory gained after it is what a long run keeps gaining."""
-
-
-def baseline_import_s() -> float:
-    """A fresh ``python -c "import numpy, cv2"``, timed."""
-    start = time.perf_counter()
-    subprocess.run([sys.executable, "-c", "import numpy, cv2"], check=True)
-    return time.perf_counter() - start
-
-
-def free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
 
 
 def start_console(code: Path, scenario: str, out: Path) -> tuple[subprocess.Popen, str]:

@@ -15,7 +15,6 @@ two control periods (the camera's 33 ms).
 
 from __future__ import annotations
 
-import socket
 import subprocess
 import sys
 import tempfile
@@ -26,7 +25,7 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).parent))
-from common import report  # noqa: E402
+from common import free_port, report  # noqa: E402
 
 from arena.console.messages import parse  # noqa: E402
 from arena.console.robot_commands import planner_params  # noqa: E402
@@ -35,12 +34,6 @@ from stack.runtime.backend import BackendOptions  # noqa: E402
 from stack.runtime.events import Ticked  # noqa: E402
 
 PLAN = '{"type": "plan", "robot": 2, "goal": [0.3, 0.6], "nodes": 20000, "radius_m": 1.0}'
-
-
-def free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return int(s.getsockname()[1])
 
 
 def emulate(folder: Path) -> tuple[subprocess.Popen, Path, str]:

@@ -1,10 +1,27 @@
-"""Helpers for the benchmarks: medians of repeated timings, printed as a table."""
+"""Helpers for the benchmarks: medians of repeated timings, printed as a table, the baseline
+they are given beside, and a free port for a server a benchmark starts."""
 
 from __future__ import annotations
 
+import socket
 import statistics
+import subprocess
+import sys
 import time
 from collections.abc import Callable
+
+
+def baseline_import_s() -> float:
+    """A fresh ``python -c "import numpy, cv2"``, timed."""
+    start = time.perf_counter()
+    subprocess.run([sys.executable, "-c", "import numpy, cv2"], check=True)
+    return time.perf_counter() - start
+
+
+def free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return int(s.getsockname()[1])
 
 
 def median_seconds(run: Callable[[], object], repeats: int = 7, warmup: int = 1) -> float:

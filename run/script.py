@@ -16,7 +16,7 @@ import math
 import time
 import traceback
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, Protocol
 
@@ -82,8 +82,6 @@ class RunResult:
     """The robots of :attr:`asked` at their goals."""
     failures: dict[int, str]
     """Why each robot asked and not at its goal failed, where the mission knows."""
-    contacts: list[dict] | None
-    """Ground-truth contacts (None: the backend has no ground truth)."""
     simulated: bool
     """The backend's clock is simulated."""
     error: str | None = None
@@ -95,8 +93,16 @@ class RunResult:
     summary: dict[str, Any] | None = None
     """What ``summary.json`` holds (runs with a folder)."""
     folder: Path | None = None
-    lost: dict[str, Any] | None = field(default=None)
-    """The device whose loss ended the run: what, when, why."""
+
+    @property
+    def contacts(self) -> list[dict] | None:
+        """Ground-truth contacts (None: the backend has no ground truth)."""
+        return self.snapshot.contacts
+
+    @property
+    def lost(self) -> dict[str, Any] | None:
+        """The device whose loss ended the run: what, when, why."""
+        return self.report.lost
 
     def raise_fault(self) -> None:
         """Raise the stack's fault that ended the run, if one did (a cell that counts it as
@@ -192,13 +198,12 @@ def drive(
         backend = run.backend
         if output is not None:
             run.release()
-    contacts = backend.contacts() if backend.contacts is not None else None
     config = run.spec.config
     asked = tuple(r.id for r in config.scenario.robots if r.goal_xy_m is not None)
     reached = tuple(rid for rid in asked if rid in report.robots and report.robots[rid].reached)
     failures = {
         rid: slot.reason
-        for rid, slot in mission.fleet.slots.items()
+        for rid, slot in snapshot.slots.items()
         if slot.reason and rid in asked and rid not in reached
     }
     summary = None
@@ -213,14 +218,12 @@ def drive(
         asked=asked,
         reached=reached,
         failures=failures,
-        contacts=contacts,
         simulated=backend.simulated_clock,
         error=error,
         ending=ending,
         sim_s=sim_s,
         summary=summary,
         folder=run.folder,
-        lost=report.lost,
     )
 
 
