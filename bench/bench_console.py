@@ -30,7 +30,7 @@ sys.path.insert(0, str(Path(__file__).parent))
 from common import report  # noqa: E402
 
 from arena.console.app import create_app  # noqa: E402
-from arena.console.messages import parse  # noqa: E402
+from arena.console.command_table import parse  # noqa: E402
 from arena.console.session import ConsoleOptions  # noqa: E402
 
 CHROMIUM = shutil.which("chromium")

@@ -27,7 +27,7 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).parent))
 from common import free_port, report  # noqa: E402
 
-from arena.console.messages import parse  # noqa: E402
+from arena.console.command_table import parse  # noqa: E402
 from arena.console.robot_commands import planner_params  # noqa: E402
 from arena.console.session import ConsoleOptions, ConsoleSession  # noqa: E402
 from stack.runtime.backend import BackendOptions  # noqa: E402
