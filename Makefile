@@ -7,12 +7,11 @@ TEST_STAMP := $(VENV)/.installed-test
 # (Material's banner about its successor, on every build, says nothing about this site.)
 MKDOCS := NO_MKDOCS_2_WARNING=1 $(BIN)/mkdocs
 COMPILED := $(VENV)/.compiled
-KERNELS := stack/compiled.py stack/planning/collision.py stack/planning/tree.py \
-	stack/planning/postprocess.py stack/occupancy.py stack/perception/edges.py \
-	stack/safety/barrier_kernel.py twin/drive_kernel.py stack/perception/rays.py \
-	envs/observation.py
+# Every module that marks a kernel (the pattern of stack/kernel_source.py), and the build.
+KERNELS := stack/compiled.py stack/kernel_build.py stack/kernel_source.py \
+	$(shell grep -rlE --include='*.py' --exclude-dir=tests --exclude-dir=.venv --exclude-dir=build --exclude-dir=runs '^@(entry|inner)\b' .)
 
-.PHONY: run test lint docs wheel-check bench clean firmware
+.PHONY: run test lint docs wheels wheel-check bench clean firmware
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -52,8 +51,14 @@ lint: $(TEST_STAMP)
 docs: $(TEST_STAMP)
 	$(MKDOCS) build --strict
 
-# The wheel as a user gets it: built, installed in a clean environment, the main job run from
-# another folder (CI runs this after the tests).
+# The sdist, the platform wheel (the compiled kernels inside, manylinux-tagged) and the pure
+# wheel, in dist/ (docs/installing.md).
+wheels: $(TEST_STAMP)
+	$(BIN)/python -m build --outdir dist
+	MICROBOT_ARENA_PURE_WHEEL=1 $(BIN)/python -m build --wheel --outdir dist
+
+# The wheels as a user gets them: built, each installed in a clean environment, the main job
+# run from another folder (CI runs this after the tests).
 wheel-check: $(TEST_STAMP)
 	$(BIN)/python tests/packaging/wheel_check.py
 

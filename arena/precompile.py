@@ -4,11 +4,12 @@ cache the rest.
 ``make`` runs ``python -m arena.precompile`` after installing, and ``arena
 precompile`` does the same for an installed package. The planners', the
 per-frame marker, the barrier filter's, the twin's wheel and the environments'
-observation kernels (:data:`stack.compiled.KERNEL_MODULES`) become one
+kernels (every module that marks one: :mod:`stack.kernel_source`) become one
 extension module for this machine's CPU (:mod:`stack.kernel_build`): beside
 the package in a checkout, in the user's kernel cache for an installed
-package. A fresh ``arena plan`` or ``arena run`` loads it in milliseconds
-without importing numba. Every other kernel (the circle rules' geometry, the
+package (a platform wheel ships its own, built for its platform's baseline).
+A fresh ``arena plan`` or ``arena run`` loads it in milliseconds without
+importing numba. Every other kernel (the circle rules' geometry, the
 visibility graph) is compiled into numba's cache, so that their first use
 does not pay for compilation and a fresh process only loads the cached
 machine code. The project's modules are byte-compiled too, where they can be
@@ -23,21 +24,18 @@ from pathlib import Path
 
 import numpy as np
 
-PACKAGES = ("stack", "twin", "hardware", "envs", "arena")
-"""The project's top-level packages."""
-
 
 def build_kernels() -> str:
     """Build the ahead-of-time kernels unless a build of this source is found; one line saying
     what happened."""
-    from stack import kernel_build
+    from stack import kernel_build, kernel_source
 
     started = time.perf_counter()
     if up_to_date():
         return "ahead-of-time kernels: up to date"
     try:
-        if kernel_build.in_checkout():
-            built: Path | None = kernel_build.compile_ahead(kernel_build.package_folder())
+        if kernel_source.in_checkout():
+            built: Path | None = kernel_build.compile_ahead(kernel_source.package_folder())
         else:
             built = kernel_build.build_into_cache()
     except Exception as exc:  # no C compiler, no Python headers, no numba.pycc: the JIT serves
@@ -57,15 +55,15 @@ def up_to_date() -> bool:
 
 def kernels_source() -> str:
     """Where this process takes its kernels from, in one line."""
-    from stack import compiled, kernel_build
+    from stack import compiled, kernel_cache
 
     module = compiled.aot_module()
     if module is not None:
         return f"compiled ahead of time: {module.__file__}"
     if os.environ.get(compiled.JIT_ONLY, "") not in ("", "0"):
         return f"numba's JIT ({compiled.JIT_ONLY} is set)"
-    folder = kernel_build.cache_folder(compiled.source_digest())
-    why = folder / kernel_build.UNAVAILABLE
+    folder = kernel_cache.cache_folder(compiled.source_digest())
+    why = folder / kernel_cache.UNAVAILABLE
     if why.is_file():
         return f"numba's JIT: {why.read_text(encoding='utf-8').strip()} (from {why})"
     return "numba's JIT: no build of this source for this machine yet"
@@ -135,8 +133,10 @@ def compile_bytecode() -> None:
     where bytecode is not written (``PYTHONDONTWRITEBYTECODE``) need not compile them each time."""
     import compileall
 
+    from stack.kernel_source import project_packages
+
     root = Path(__file__).resolve().parents[1]
-    for package in PACKAGES:
+    for package in project_packages(root):
         if os.access(root / package, os.W_OK):
             compileall.compile_dir(root / package, quiet=1)
 

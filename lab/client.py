@@ -30,10 +30,20 @@ class LabClient:
         self.token = token
         self.timeout_s = timeout_s
 
-    def _call(self, method: str, path: str, body: dict[str, Any] | None = None) -> bytes:
-        data = None if body is None else json.dumps(body).encode()
+    def _call(
+        self,
+        method: str,
+        path: str,
+        body: dict[str, Any] | None = None,
+        *,
+        raw: bytes | None = None,
+        kind: str = "application/json",
+    ) -> bytes:
+        """``method`` on ``path`` with ``body`` as JSON (or ``raw`` bytes of ``kind``); the
+        answer's bytes."""
+        data = raw if raw is not None else None if body is None else json.dumps(body).encode()
         request = urllib.request.Request(self.server + path, data=data, method=method)
-        request.add_header("Content-Type", "application/json")
+        request.add_header("Content-Type", kind)
         if self.token:
             request.add_header("Authorization", f"Bearer {self.token}")
         try:
@@ -78,6 +88,16 @@ class LabClient:
         else:
             body["program"] = code.decode("utf-8", errors="replace")
         return dict(json.loads(self._call("POST", "/api/jobs", body)))
+
+    def post(self, path: str, body: dict[str, Any]) -> dict[str, Any]:
+        """``body`` as JSON to ``path``; the JSON answer (a worker's calls, :mod:`lab.worker`)."""
+        return dict(json.loads(self._call("POST", path, body)))
+
+    def post_bytes(self, path: str, data: bytes, kind: str) -> dict[str, Any]:
+        return dict(json.loads(self._call("POST", path, raw=data, kind=kind)))
+
+    def workers(self) -> list[dict[str, Any]]:
+        return list(json.loads(self._call("GET", "/api/workers"))["workers"])
 
     def status(self, job_id: str) -> dict[str, Any]:
         return dict(json.loads(self._call("GET", f"/api/jobs/{job_id}")))

@@ -25,6 +25,7 @@ the runner (cancelled, failed over its limit, or queued again).
 from __future__ import annotations
 
 import json
+import re
 import sys
 from dataclasses import dataclass
 from pathlib import Path
@@ -46,10 +47,12 @@ class JobOptions:
     episodes: int = 1
     duration_s: float = 60.0
     faults: str = "none"
+    table: str | None = None
+    """The table (a worker's ``--table``) the job must run on; None: any."""
 
     @classmethod
     def from_json(cls, data: dict[str, Any]) -> JobOptions:
-        unknown = set(data) - {"episodes", "duration_s", "faults"}
+        unknown = set(data) - {"episodes", "duration_s", "faults", "table"}
         if unknown:
             raise ValueError(f"unknown job option(s): {', '.join(sorted(unknown))}")
         options = cls(**data)
@@ -58,7 +61,22 @@ class JobOptions:
         if not (isinstance(options.duration_s, int | float) and 0 < options.duration_s <= 600):
             raise ValueError(f"duration_s: {options.duration_s!r:.40}, expected more than 0 and at most 600")
         shipped_name(options.faults, FAULTS_DIR, "fault profile")  # a name, never a path
+        if options.table is not None:
+            table_name(options.table, "table")
         return options
+
+
+TABLE_NAME = re.compile(r"[a-z0-9][a-z0-9_-]{0,39}")
+
+
+def table_name(name: Any, what: str) -> str:
+    """``name`` if it is a table's (or a worker's) name: lower-case letters, digits, ``-``
+    and ``_``, at most 40; ValueError saying ``what`` was wrong otherwise."""
+    if not (isinstance(name, str) and TABLE_NAME.fullmatch(name)):
+        raise ValueError(
+            f"{what}: {name!r:.50}, expected a name of lower-case letters, digits, - and _ (at most 40)"
+        )
+    return name
 
 
 def job_folder(state: Path, job_id: str) -> Path:

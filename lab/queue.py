@@ -18,10 +18,12 @@ waiting and submit :attr:`FairShare.per_minute` a minute (:class:`QueueRefused` 
 from __future__ import annotations
 
 import json
+import os
+import secrets
 import sqlite3
 import time
 import uuid
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from dataclasses import asdict, dataclass
 from pathlib import Path
@@ -64,8 +66,12 @@ _ADDED = {
     "scenario_toml": "TEXT",
     "priority": "INTEGER NOT NULL DEFAULT 0",
     "tag": "INTEGER NOT NULL DEFAULT 0",
+    "table_name": "TEXT",
+    "worker": "TEXT",
+    "lease": "TEXT",
+    "lease_until_s": "REAL",
 }
-"""Columns a queue made before fair share lacks, added on opening it."""
+"""Columns a queue made before fair share (and before workers) lacks, added on opening it."""
 _ORDER = "priority DESC, tag, seq"
 """The order queued jobs are taken in."""
 
@@ -112,10 +118,20 @@ class Job:
     """1 for an admin's job: it goes before every other user's."""
     tag: int = 0
     """Its place in the round-robin across users (smaller goes first)."""
+    table_name: str | None = None
+    """The table it asked for (None: any); only a worker of that table takes it."""
+    worker: str | None = None
+    """The worker that has it, or had it last (None: the server's own runner, or none yet)."""
+    lease: str | None = None
+    """The secret of its worker's lease (None: not leased); a worker's word on the job
+    counts only with it."""
+    lease_until_s: float | None = None
+    """When the lease lapses unless its worker is heard from (server time) [s]."""
 
     def as_json(self, position: int | None = None, eta_s: float | None = None) -> dict[str, Any]:
         data = asdict(self)
-        del data["scenario_toml"], data["tag"]
+        del data["scenario_toml"], data["tag"], data["lease"], data["lease_until_s"]
+        data["table"] = data.pop("table_name")
         data["scenario_uploaded"] = self.scenario_toml is not None
         data["cancel_asked"] = bool(self.cancel_asked)
         data["position"] = position
@@ -133,8 +149,11 @@ class Job:
 
 
 class JobQueue:
-    def __init__(self, path: Path) -> None:
+    def __init__(self, path: Path, clock: Callable[[], float] = time.time) -> None:
         self.path = path
+        self.clock = clock
+        """Unix time [s]: every time the queue records, and what leases lapse by (a test's
+        own clock drives them)."""
         keep_private(path)
         with self._db() as db:
             db.execute("PRAGMA journal_mode=WAL")  # kept in the file: once is enough
@@ -172,13 +191,14 @@ class JobQueue:
         admin: bool = False,
         share: FairShare | None = None,
         job_id: str | None = None,
+        table: str | None = None,
     ) -> Job:
         """A new job, queued at its user's turn; an admin's goes before every other user's.
         With ``share``, a user other than an admin past its limits is refused
         (:class:`QueueRefused`). ``job_id``: one of :func:`new_job_id`, for a job whose files
-        are in place before it is queued."""
+        are in place before it is queued; ``table``: the table it asked for (None: any)."""
         job_id = job_id or new_job_id()
-        now = time.time()
+        now = self.clock()
         with self._db() as db:
             if share is not None and not admin:
                 _within_share(db, user, share, now)
@@ -190,42 +210,78 @@ class JobQueue:
             tag = max(last or 0, taken) + 1
             db.execute(
                 "INSERT INTO jobs (id, user, program, scenario, options, state, submitted_s, state_s,"
-                " seq, scenario_toml, priority, tag) VALUES (?, ?, ?, ?, ?, 'queued', ?, ?, ?, ?, ?, ?)",
-                (job_id, user, program, scenario, options, now, now, seq, scenario_toml, int(admin), tag),
+                " seq, scenario_toml, priority, tag, table_name)"
+                " VALUES (?, ?, ?, ?, ?, 'queued', ?, ?, ?, ?, ?, ?, ?)",
+                (
+                    job_id,
+                    user,
+                    program,
+                    scenario,
+                    options,
+                    now,
+                    now,
+                    seq,
+                    scenario_toml,
+                    int(admin),
+                    tag,
+                    table,
+                ),
             )
         return self.get(job_id)
 
-    def claim(self) -> Job | None:
-        """The next queued job (:data:`_ORDER`), now checking (and its attempt counted); None
-        if none waits."""
-        now = time.time()
+    def claim(
+        self, table: str | None = None, *, worker: str | None = None, lease_s: float | None = None
+    ) -> Job | None:
+        """The next queued job (:data:`_ORDER`) that ``table`` serves (one that asked for no
+        table, or for this one), now checking (and its attempt counted); None if none waits.
+        A ``worker``'s claim is a lease of ``lease_s``: its secret is the job's
+        :attr:`Job.lease`, and it lapses unless renewed (:meth:`heartbeat`)."""
+        now = self.clock()
+        lease = None if worker is None else secrets.token_hex(16)
+        until = None if lease_s is None else now + lease_s
         with self._db() as db:
             row = db.execute(
-                f"SELECT id, tag FROM jobs WHERE state = 'queued' ORDER BY {_ORDER} LIMIT 1"
+                "SELECT id, tag FROM jobs WHERE state = 'queued' AND (table_name IS NULL OR table_name = ?)"
+                f" ORDER BY {_ORDER} LIMIT 1",
+                (table,),
             ).fetchone()
             if row is None:
                 return None
             db.execute(
                 "UPDATE jobs SET state = 'checking', state_s = ?, started_s = ?, attempts = attempts + 1,"
-                " reason = '' WHERE id = ?",
-                (now, now, row["id"]),
+                " reason = '', worker = ?, lease = ?, lease_until_s = ? WHERE id = ?",
+                (now, now, worker, lease, until, row["id"]),
             )
             db.execute("UPDATE clock SET tag = MAX(tag, ?)", (row["tag"],))
         return self.get(row["id"])
+
+    def adopt(self, job: Job) -> Job:
+        """A job leased from a lab server, into a worker's own queue as it was leased
+        (checking, its attempts counted there), for the job's code to record its phases in as
+        it does on a server."""
+        fields = asdict(job)
+        names = ", ".join(fields)
+        with self._db() as db:
+            db.execute(
+                f"INSERT OR REPLACE INTO jobs ({names}) VALUES ({', '.join('?' for _ in fields)})",
+                tuple(fields.values()),
+            )
+        return self.get(job.id)
 
     def move(self, job_id: str, state: str, reason: str = "") -> Job:
         """The job into ``state`` with ``reason``; a final state records when it ended. A job
         already final stays as it is (a cancel that raced the job's end)."""
         if state not in STATES:
             raise ValueError(f"no job state {state!r}: one of {', '.join(STATES)}")
-        now = time.time()
+        now = self.clock()
         final = ", ".join(f"'{s}'" for s in FINAL)
         with self._db() as db:
             db.execute(
                 "UPDATE jobs SET state = ?, reason = ?, state_s = ?,"
-                " ended_s = CASE WHEN ? THEN ? ELSE ended_s END"
+                " ended_s = CASE WHEN ? THEN ? ELSE ended_s END,"
+                " lease = CASE WHEN ? THEN NULL ELSE lease END"
                 f" WHERE id = ? AND state NOT IN ({final})",
-                (state, reason, now, state in FINAL, now, job_id),
+                (state, reason, now, state in FINAL, now, state == "queued", job_id),
             )
         return self.get(job_id)
 
@@ -253,21 +309,114 @@ class JobQueue:
         if job.state == "queued":
             return self.move(job_id, "cancelled", f"cancelled by {by} while queued")
         if job.state in ACTIVE:
-            with self._db() as db:
-                db.execute(
-                    "UPDATE jobs SET cancel_asked = 1, reason = ? WHERE id = ?",
-                    (f"cancelled by {by}", job_id),
-                )
+            self.ask_stop(job_id, f"cancelled by {by}")
         return self.get(job_id)
 
-    def recover(self) -> list[Job]:
-        """On a server's start: every job left checking or running by one that died is queued
-        again at its place, or ends in ``error`` as interrupted when it already was once."""
+    def ask_stop(self, job_id: str, reason: str) -> None:
+        """An active job asked to stop and end cancelled, ``reason`` saying by whom."""
         with self._db() as db:
-            rows = db.execute("SELECT id FROM jobs WHERE state IN ('checking', 'running')").fetchall()
+            db.execute(
+                "UPDATE jobs SET cancel_asked = 1, reason = ?"
+                " WHERE id = ? AND state IN ('checking', 'running')",
+                (reason, job_id),
+            )
+
+    def recover(self, lease_s: float = 0.0) -> list[Job]:
+        """On a server's start: every job its own runner left checking or running when it died
+        is queued again at its place, or ends in ``error`` as interrupted when it already was
+        once. A worker's job goes on: its lease is renewed for ``lease_s`` from now (the
+        worker could not reach a dead server; a worker that is gone lets it lapse)."""
+        with self._db() as db:
+            rows = db.execute(
+                "SELECT id FROM jobs WHERE state IN ('checking', 'running') AND lease IS NULL"
+            ).fetchall()
+            db.execute(
+                "UPDATE jobs SET lease_until_s = ?"
+                " WHERE state IN ('checking', 'running') AND lease IS NOT NULL",
+                (self.clock() + lease_s,),
+            )
         return [
             self.lab_failed(row["id"], "interrupted: the lab server stopped while it ran") for row in rows
         ]
+
+    # ------------------------------------------------------------ leases
+    def heartbeat(self, job_id: str, lease: str, state: str, reason: str, lease_s: float) -> Job | None:
+        """A worker's word on its job: the lease renewed for ``lease_s``, the job's phase
+        (checking or running) and reason as the worker has them (a reason a cancel set is
+        kept). None when the lease is not the job's (it lapsed, the job was queued again or
+        ended): the worker must stop the job, and its word counts for nothing."""
+        if state not in ACTIVE:
+            raise ValueError(f"a heartbeat's state is {' or '.join(ACTIVE)}, not {state!r}")
+        now = self.clock()
+        with self._db() as db:
+            renewed = db.execute(
+                "UPDATE jobs SET lease_until_s = ?,"
+                " state_s = CASE WHEN state != ? THEN ? ELSE state_s END, state = ?,"
+                " reason = CASE WHEN cancel_asked THEN reason ELSE ? END"
+                " WHERE id = ? AND lease = ? AND state IN ('checking', 'running') AND lease_until_s >= ?",
+                (now + lease_s, state, now, state, reason, job_id, lease, now),
+            ).rowcount
+        return self.get(job_id) if renewed else None
+
+    def record(
+        self,
+        job_id: str,
+        lease: str,
+        state: str,
+        reason: str,
+        *,
+        archive: Path | None = None,
+        to: Path | None = None,
+    ) -> bool:
+        """A worker's end of its job, recorded once: with the job's lease, while the job is
+        active and the lease has not lapsed, the job moves to ``state`` (a final one, or
+        queued again: the worker's own queue has counted its attempts) and ``archive`` (its
+        results, as uploaded) becomes ``to``, in one transaction. The same word again (a
+        worker that did not hear the answer) is taken as said once: True, nothing changes.
+        False for anything else: a lapsed or another's lease, a job that ended otherwise."""
+        if state not in (*FINAL, "queued"):
+            raise ValueError(f"a job's end is one of {', '.join(FINAL)} or queued, not {state!r}")
+        now = self.clock()
+        with self._db() as db:
+            recorded = db.execute(
+                "UPDATE jobs SET state = ?, reason = ?, state_s = ?,"
+                " ended_s = CASE WHEN ? THEN ? ELSE ended_s END,"
+                " lease = CASE WHEN ? THEN NULL ELSE lease END"
+                " WHERE id = ? AND lease = ? AND state IN ('checking', 'running') AND lease_until_s >= ?",
+                (state, reason, now, state in FINAL, now, state == "queued", job_id, lease, now),
+            ).rowcount
+            if recorded and archive is not None and to is not None:
+                os.replace(archive, to)  # within the transaction: a failed move records nothing
+            if not recorded:
+                again = db.execute(
+                    "SELECT 1 FROM jobs WHERE id = ? AND lease = ? AND state = ? AND reason = ?",
+                    (job_id, lease, state, reason),
+                ).fetchone()
+                return again is not None
+        return True
+
+    def expire_leases(self) -> list[Job]:
+        """Jobs whose worker has not been heard from within its lease: lost mid-job, each is
+        queued again once, then ends in ``error`` as interrupted (as a job is when its
+        server dies under it); one its user cancelled ends cancelled. One statement, so a
+        heartbeat that comes as the lease lapses either renews it or finds it gone."""
+        now = self.clock()
+        lost = "'interrupted: its worker ' || worker || ' was lost mid-job (its lease lapsed)'"
+        twice = "', ' || attempts || ' times: the lab could not run it'"
+        with self._db() as db:
+            rows = db.execute(
+                "UPDATE jobs SET lease = NULL, state_s = :now,"
+                " state = CASE WHEN cancel_asked THEN 'cancelled'"
+                "  WHEN attempts >= :most THEN 'error' ELSE 'queued' END,"
+                " reason = CASE WHEN cancel_asked THEN reason || ' (its worker was lost)'"
+                f"  WHEN attempts >= :most THEN {lost} || {twice}"
+                f"  ELSE {lost} || '; queued again' END,"
+                " ended_s = CASE WHEN cancel_asked OR attempts >= :most THEN :now ELSE ended_s END"
+                " WHERE state IN ('checking', 'running') AND lease IS NOT NULL AND lease_until_s < :now"
+                " RETURNING id",
+                {"now": now, "most": MAX_ATTEMPTS},
+            ).fetchall()
+        return [self.get(row["id"]) for row in rows]
 
     # --------------------------------------------------------------- reads
     def get(self, job_id: str) -> Job:
@@ -307,7 +456,7 @@ class JobQueue:
         """How long each queued job should wait before it starts [s]: what is left of each
         active job's expected time (:meth:`Job.expected_s`, at most the job limit
         ``limit_s``), and the expected time of every queued job taken before it."""
-        now = time.time() if now is None else now
+        now = self.clock() if now is None else now
         active, queued = self.line()
         ahead = sum(max(0.0, (j.started_s or now) + j.expected_s(limit_s) - now) for j in active)
         etas = {}

@@ -12,6 +12,7 @@ import subprocess
 import sys
 import threading
 import time
+from collections.abc import Callable
 from pathlib import Path
 
 from lab.job import job_folder
@@ -25,11 +26,22 @@ GRACE_S = 10.0
 
 
 class JobRunner:
-    def __init__(self, state: Path, queue: JobQueue, settings: ServerSettings, poll_s: float = 0.1) -> None:
+    """The server's own runner: the jobs of its ``table`` (and those that asked for none),
+    one at a time."""
+
+    def __init__(
+        self,
+        state: Path,
+        queue: JobQueue,
+        settings: ServerSettings,
+        poll_s: float = 0.1,
+        table: str | None = None,
+    ) -> None:
         self.state = state
         self.queue = queue
         self.settings = settings
         self.poll_s = poll_s
+        self.table = table
         self.current: Job | None = None
         self._stopping = threading.Event()
         self._thread = threading.Thread(target=self._loop, name="lab-runner", daemon=True)
@@ -44,57 +56,77 @@ class JobRunner:
 
     def _loop(self) -> None:
         while not self._stopping.is_set():
-            job = self.queue.claim()
+            job = self.queue.claim(self.table)
             if job is None:
                 self._stopping.wait(self.poll_s)
                 continue
             self.current = job
             try:
-                self._run(job)
+                run_in_process(
+                    self.state,
+                    self.queue,
+                    job,
+                    limit_s=self.settings.job_limit_s,
+                    poll_s=self.poll_s,
+                    stop=lambda: "the lab server stopped while it ran" if self._stopping.is_set() else "",
+                )
             except Exception:  # the runner itself must go on to the next job
                 log.exception("job %s", job.id)
                 self.queue.lab_failed(job.id, "the lab server failed running it (see its log)")
             finally:
                 self.current = None
 
-    def _run(self, job: Job) -> None:
-        folder = job_folder(self.state, job.id)
-        with open(folder / "job.log", "ab") as out:
-            process = subprocess.Popen(
-                [sys.executable, "-m", "lab.job", str(self.state), job.id, str(os.getpid())],
-                stdin=subprocess.DEVNULL,
-                stdout=out,
-                stderr=subprocess.STDOUT,
-                start_new_session=True,
-            )
-        deadline = time.monotonic() + self.settings.job_limit_s
-        why = ""
-        while process.poll() is None:
-            if not why:
-                if self._stopping.is_set():
-                    why = "stopping"
-                elif time.monotonic() > deadline:
-                    why = "time limit"
-                elif self.queue.get(job.id).cancel_asked:
-                    why = "cancel"
-                if why:
-                    _end(process)
-            time.sleep(self.poll_s)
-        ended = self.queue.get(job.id)
-        if ended.state not in ACTIVE:
-            return
-        if why == "time limit":
-            self.queue.move(
-                job.id, "failed", f"over its time limit of {self.settings.job_limit_s:g} s: stopped"
-            )
-        elif why == "cancel" or ended.cancel_asked:
-            self.queue.move(job.id, "cancelled", ended.reason or "cancelled")
-        elif why == "stopping":
-            self.queue.move(job.id, "queued", "the lab server stopped while it ran; queued again")
-        else:
-            self.queue.lab_failed(
-                job.id, f"the job's process ended without a verdict (exit code {process.returncode})"
-            )
+
+def run_in_process(
+    state: Path,
+    queue: JobQueue,
+    job: Job,
+    *,
+    limit_s: float,
+    poll_s: float,
+    stop: Callable[[], str],
+) -> None:
+    """``job`` of ``state``'s ``queue`` in a process of its own (:mod:`lab.job`), which dies
+    with this one, until it ends; its end recorded in ``queue``: by the job's process (its
+    verdict), or here when it was ended over its limit ``limit_s`` (failed), on a cancel
+    (cancelled), because ``stop()`` gave a reason (queued again, saying it) or when it left
+    without a verdict (the lab's fault: :meth:`JobQueue.lab_failed`)."""
+    folder = job_folder(state, job.id)
+    with open(folder / "job.log", "ab") as out:
+        process = subprocess.Popen(
+            [sys.executable, "-m", "lab.job", str(state), job.id, str(os.getpid())],
+            stdin=subprocess.DEVNULL,
+            stdout=out,
+            stderr=subprocess.STDOUT,
+            start_new_session=True,
+        )
+    deadline = time.monotonic() + limit_s
+    why = stopped = ""
+    while process.poll() is None:
+        if not why:
+            stopped = stop()
+            if stopped:
+                why = "stopping"
+            elif time.monotonic() > deadline:
+                why = "time limit"
+            elif queue.get(job.id).cancel_asked:
+                why = "cancel"
+            if why:
+                _end(process)
+        time.sleep(poll_s)
+    ended = queue.get(job.id)
+    if ended.state not in ACTIVE:
+        return
+    if why == "time limit":
+        queue.move(job.id, "failed", f"over its time limit of {limit_s:g} s: stopped")
+    elif why == "cancel" or ended.cancel_asked:
+        queue.move(job.id, "cancelled", ended.reason or "cancelled")
+    elif why == "stopping":
+        queue.move(job.id, "queued", f"{stopped}; queued again")
+    else:
+        queue.lab_failed(
+            job.id, f"the job's process ended without a verdict (exit code {process.returncode})"
+        )
 
 
 def _end(process: subprocess.Popen[bytes]) -> None:

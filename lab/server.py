@@ -9,6 +9,7 @@
     GET  /api/jobs/{id}/results    a .tar.gz of the job's folder, once it has ended
     GET  /api/jobs/{id}/live       the running job's robots: {"t_s", "robots", "frame", ...}
     GET  /api/jobs/{id}/live.jpg   its newest camera frame, drawn over (run.live_view)
+    /api/worker/..., /api/workers  the workers' side: leases, heartbeats, results (lab.worker_api)
 
 Who is asking: a bearer token from the users file (``[users.NAME] token = "..."``, ``admin =
 true`` for those who may see and cancel any job, whose jobs go first and who are held to no
@@ -35,6 +36,7 @@ from lab.queue import FINAL, FairShare, Job, JobQueue, QueueRefused, new_job_id
 from lab.results import ResultsArchives
 from lab.scenarios import ScenarioTooBig, from_submission
 from lab.sizes import MAX_BODY_BYTES, MAX_MANIFEST_BYTES, MAX_PROGRAM_BYTES, too_big
+from lab.worker_api import WorkerSettings, worker_routes
 
 if TYPE_CHECKING:
     from starlette.requests import Request
@@ -47,6 +49,8 @@ if TYPE_CHECKING:
 class User:
     name: str
     admin: bool = False
+    worker: bool = False
+    """May lease jobs and record their ends (``arena lab worker``'s token)."""
 
 
 class Users:
@@ -70,12 +74,12 @@ class Users:
                 raise ValueError(f"{path}: users.{name}: a token of at least 16 characters is needed")
             if token in by_token:
                 raise ValueError(f"{path}: users.{name}: the same token as users.{by_token[token].name}")
-            by_token[token] = User(name, bool(entry.get("admin", False)))
+            by_token[token] = User(name, bool(entry.get("admin", False)), bool(entry.get("worker", False)))
         return cls(by_token)
 
     def who(self, authorization: str | None) -> User | None:
         if self.by_token is None:
-            return User("local", admin=True)
+            return User("local", admin=True, worker=True)
         scheme, _, given = (authorization or "").strip().partition(" ")
         if scheme.lower() != "bearer" or not given.strip():  # a scheme's name is case-insensitive
             return None
@@ -100,10 +104,13 @@ def create_app(
     profile: str | None = None,
     job_limit_s: float = 1800.0,
     share: FairShare | None = None,
+    workers: WorkerSettings | None = None,
 ) -> SiteGuard:
     """The API over ``queue``; ``profile`` is the server's (an uploaded scenario is checked
     under it), ``job_limit_s`` its job limit (the estimates are held to it), ``share`` each
-    user's fair share (:class:`FairShare`'s defaults when not given)."""
+    user's fair share (:class:`FairShare`'s defaults when not given), ``workers`` what its
+    workers' leases and jobs are held to (:mod:`lab.worker_api`; its defaults when not
+    given)."""
     from starlette.applications import Starlette
     from starlette.responses import JSONResponse
     from starlette.routing import Route
@@ -159,6 +166,7 @@ def create_app(
                 admin=user.admin,
                 share=share,
                 job_id=job_id,
+                table=options.table,
             )
         except QueueRefused as exc:
             shutil.rmtree(folder, ignore_errors=True)
@@ -219,6 +227,14 @@ def create_app(
         Route("/api/jobs/{job_id}/results", results, methods=["GET"]),
         Route("/api/jobs/{job_id}/live", live, methods=["GET"]),
         Route("/api/jobs/{job_id}/live.jpg", live_frame, methods=["GET"]),
+        *worker_routes(
+            state,
+            queue,
+            caller,
+            workers or WorkerSettings(job_limit_s=job_limit_s),
+            LabError,
+            _body,
+        ),
     ]
 
     async def lab_error(request: Request, exc: Exception) -> Response:

@@ -8,9 +8,10 @@ at all, so any page the user opens could otherwise submit and cancel jobs as the
 - **Sec-Fetch-Site** and **Origin**: a request a browser made for a page of another origin
   (another site, or another port of this host) says so, and gets 403, whatever its kind
   (a navigation too: a form's POST is one).
-- **JSON only**: a POST's body is ``application/json`` (415 otherwise). A page of another
-  site can send ``text/plain`` or a form without asking, but ``application/json`` only after
-  a CORS preflight, which this server never grants.
+- **JSON only**: a POST's body is ``application/json`` (415 otherwise), or a worker's
+  results, ``application/gzip``. A page of another site can send ``text/plain`` or a form
+  without asking, but either of these only after a CORS preflight, which this server never
+  grants.
 
 A client that is not a browser (``arena lab``, the console's Lab panel, a script) sends
 neither Origin nor Sec-Fetch-Site and passes. The last two rules hold with a users file too
@@ -28,6 +29,8 @@ log = logging.getLogger(__name__)
 
 LOCAL_NAMES = ("localhost", "127.0.0.1", "::1")
 """The host names a server on this machine's own address answers to."""
+BODY_KINDS = ("application/json", "application/gzip")
+"""What a POST may carry: neither is a kind a page of another site may send unasked."""
 
 
 class SiteGuard:
@@ -66,7 +69,7 @@ class SiteGuard:
             return 403, "another site's page may not use this lab server"
         if scope.get("method") == "POST":
             kind = (_header(scope, b"content-type") or "").split(";")[0].strip().lower()
-            if kind != "application/json":
+            if kind not in BODY_KINDS:
                 return 415, f"a request's body is JSON (Content-Type: application/json), not {kind or 'none'}"
         return None
 

@@ -13,8 +13,16 @@ MAX_MANIFEST_BYTES = 64 * 1024
 MAX_BODY_BYTES = (MAX_PROGRAM_BYTES * 4) // 3 + 4 + MAX_MANIFEST_BYTES + MAX_SCENARIO_BYTES + 64 * 1024
 """A whole submission: the program in base64 (a policy's), its manifest, its scenario and
 room for the JSON around them."""
+MAX_RESULTS_BYTES = 1 << 30
+"""A job's results as its worker uploads them (its .tar.gz)."""
 
-__all__ = ["MAX_BODY_BYTES", "MAX_MANIFEST_BYTES", "MAX_PROGRAM_BYTES", "MAX_SCENARIO_BYTES"]
+__all__ = [
+    "MAX_BODY_BYTES",
+    "MAX_MANIFEST_BYTES",
+    "MAX_PROGRAM_BYTES",
+    "MAX_RESULTS_BYTES",
+    "MAX_SCENARIO_BYTES",
+]
 
 
 def too_big(what: str, size: int, limit: int) -> str:

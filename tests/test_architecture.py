@@ -24,9 +24,29 @@ FORBIDDEN_IN_STACK = {
 }
 
 
+IMPORTING_CALLS = {"import_module", "__import__"}
+"""Calls that import the module their first argument names (``importlib.import_module``,
+``from importlib import import_module``, the builtin ``__import__``)."""
+
+
+def imported_through_calls(tree: ast.AST) -> set[str]:
+    """The absolute modules ``tree`` imports through :data:`IMPORTING_CALLS` with a literal name:
+    ``importlib.import_module("x.y")`` imports ``x.y`` as surely as ``import x.y`` does."""
+    names = set()
+    for node in ast.walk(tree):
+        if not (isinstance(node, ast.Call) and node.args):
+            continue
+        called = node.func.attr if isinstance(node.func, ast.Attribute) else getattr(node.func, "id", "")
+        named = node.args[0]
+        if called in IMPORTING_CALLS and isinstance(named, ast.Constant) and isinstance(named.value, str):
+            if named.value and not named.value.startswith("."):
+                names.add(named.value)
+    return names
+
+
 def imported_roots(path: Path) -> set[str]:
     tree = ast.parse(path.read_text(), filename=str(path))
-    roots = set()
+    roots = {name.split(".")[0] for name in imported_through_calls(tree)}
     for node in ast.walk(tree):
         if isinstance(node, ast.Import):
             roots.update(alias.name.split(".")[0] for alias in node.names)
@@ -80,9 +100,10 @@ def test_a_lab_program_s_process_loads_nothing_of_the_loop(name):
 
 
 def imported_modules(path: Path) -> set[str]:
-    """Every absolute module name ``path`` imports (``from a.b import c`` counts ``a.b``)."""
+    """Every absolute module name ``path`` imports (``from a.b import c`` counts ``a.b``, and so
+    does ``importlib.import_module("a.b")``)."""
     tree = ast.parse(path.read_text(), filename=str(path))
-    names = set()
+    names = imported_through_calls(tree)
     for node in ast.walk(tree):
         if isinstance(node, ast.Import):
             names.update(alias.name for alias in node.names)
@@ -139,3 +160,22 @@ def test_every_module_imports_on_its_own(module):
         [sys.executable, "-c", f"import {module}"], capture_output=True, text=True, cwd=ROOT
     )
     assert result.returncode == 0, result.stderr[-2000:]
+
+
+def test_an_import_through_importlib_counts_as_an_import(tmp_path):
+    """A literal name handed to importlib is an import the package rules see; a name built at
+    run time (a registry's, a discovered kernel module's) and a relative one are not."""
+    source = tmp_path / "module.py"
+    source.write_text(
+        "import importlib\n"
+        "from importlib import import_module\n"
+        'importlib.import_module("twin.physics")\n'
+        'import_module("hardware")\n'
+        '__import__("arena.cli")\n'
+        'importlib.import_module(".sibling", "lab")\n'
+        "name = 'lab'\n"
+        "importlib.import_module(name)\n"
+    )
+    assert imported_roots(source) == {"importlib", "twin", "hardware", "arena"}
+    assert imported_modules(source) == {"importlib", "twin.physics", "hardware", "arena.cli"}
+

@@ -4,7 +4,9 @@
   seeded episodes on the twin with the safety filter on; exit 1 if it failed. The verdict
   is printed for a person, or with ``--json`` as one JSON object: ``{"passed", "episodes",
   "contacts", "violations", "warnings", "errors", ...}``.
-- ``serve``: the queue (:mod:`lab.server`), running each job on its backend in turn.
+- ``serve``: the queue (:mod:`lab.server`), running each job on its backend in turn (or
+  none itself: ``--workers-only``).
+- ``worker``: a table behind a server's queue, leasing its jobs (:mod:`lab.worker`).
 - ``submit``, ``status``, ``cancel``, ``results``: that server's API (:mod:`lab.client`).
 
 With ``--json``, an error is printed on stdout too, as ``{"error": "..."}`` (a script reads
@@ -97,7 +99,44 @@ def _configure_server(actions: argparse._SubParsersAction) -> None:
         default=20,
         help="submissions a user (not an admin) may make in any 60 s",
     )
+    serve.add_argument(
+        "--table", help="the table the server's own runner serves (default: the backend's name)"
+    )
+    serve.add_argument(
+        "--workers-only", action="store_true", help="run no job here: only workers (arena lab worker) do"
+    )
+    serve.add_argument(
+        "--lease", type=positive, default=30.0, help="how long a worker's job waits for word from it [s]"
+    )
     serve.set_defaults(handler=run_serve, seed=0)
+    _configure_worker(actions)
+
+
+def _configure_worker(actions: argparse._SubParsersAction) -> None:
+    from arena.backends import add_backend_arguments
+
+    worker = actions.add_parser(
+        "worker",
+        help="serve a lab server's queue from this table: lease its jobs, run them, send their results",
+        description="serve a lab server's queue from this table (or twin host): lease the jobs of "
+        "its table, run each (the check, then the run on this backend), send its results",
+    )
+    worker.add_argument("--server", required=True, help="the lab server's URL, http://HOST:PORT")
+    worker.add_argument("--name", required=True, help="this worker's name (lower case, digits, - and _)")
+    worker.add_argument("--table", help="the table it serves (default: the backend's name)")
+    worker.add_argument("--token", help="a worker's token (worker = true in the server's users file)")
+    add_backend_arguments(worker)
+    add_profile_argument(worker)
+    worker.add_argument(
+        "--state", type=Path, default=Path("lab-worker"), help="the worker's folder (the job it runs)"
+    )
+    worker.add_argument("--poll", type=positive, default=1.0, help="wait between asks when no job waits [s]")
+    worker.add_argument(
+        "--allow-weaker-sandbox",
+        action="store_true",
+        help="serve a server with users (--token) though this machine lacks part of the lab's sandbox",
+    )
+    worker.set_defaults(handler=run_worker, seed=0)
 
 
 def _configure_client(actions: argparse._SubParsersAction) -> None:
@@ -112,6 +151,7 @@ def _configure_client(actions: argparse._SubParsersAction) -> None:
     submit.add_argument("--episodes", type=whole(1, 20), default=1, help="the check's episodes")
     submit.add_argument("--duration", type=positive, default=60.0, help="the run's longest [s] (at most 600)")
     submit.add_argument("--faults", default="none", help="the check's fault profile")
+    submit.add_argument("--table", help="the table it must run on (a worker's --table; default: any)")
     server_arguments(submit)
     submit.set_defaults(handler=_json_errors(run_client), action="submit")
     for name, what in (("status", "a job's state and place in the queue"), ("cancel", "cancel a job")):
@@ -221,6 +261,7 @@ def run_serve(args: argparse.Namespace) -> int:
     from lab.sandbox.probe import probe
     from lab.server import Users, create_app
     from lab.server_settings import ServerSettings
+    from lab.worker_api import LeaseWatch, WorkerSettings
 
     options = backend_options(args)
     try:
@@ -248,15 +289,17 @@ def run_serve(args: argparse.Namespace) -> int:
         job_limit_s=args.job_limit,
     )
     settings.save(state)
+    table = _table(args)
     queue = JobQueue(state / "lab.sqlite")
-    for job in queue.recover():
+    for job in queue.recover(args.lease):
         print(f"job {job.id}: {job.state}: {job.reason}", flush=True)
-    runner = JobRunner(state, queue, settings)
-    runner.start()
-    print(
-        f"lab server on http://{args.host}:{args.port}/ ({args.backend} backend, state in {state})",
-        flush=True,
-    )
+    runner = None if args.workers_only else JobRunner(state, queue, settings, table=table)
+    leases = LeaseWatch(queue, args.lease)
+    leases.start()
+    if runner is not None:
+        runner.start()
+    runs = "workers only" if runner is None else f"{args.backend} backend, table {table}"
+    print(f"lab server on http://{args.host}:{args.port}/ ({runs}, state in {state})", flush=True)
     try:
         app = create_app(
             state,
@@ -265,10 +308,66 @@ def run_serve(args: argparse.Namespace) -> int:
             profile=args.profile,
             job_limit_s=args.job_limit,
             share=FairShare(args.max_queued, args.submissions_per_minute),
+            workers=WorkerSettings(settings.safety, args.job_limit, args.lease),
         )
         uvicorn.run(app, host=args.host, port=args.port, log_level="warning")
     finally:
-        runner.stop()
+        if runner is not None:
+            runner.stop()
+        leases.stop()
+    return 0
+
+
+def _table(args: argparse.Namespace) -> str:
+    from lab.job import table_name
+
+    try:
+        return table_name(args.table or args.backend, "--table")
+    except ValueError as exc:
+        raise UsageError(str(exc)) from None
+
+
+def run_worker(args: argparse.Namespace) -> int:
+    import signal
+
+    from arena.backends import backend_options
+    from lab.job import table_name
+    from lab.sandbox.probe import probe
+    from lab.server_settings import ServerSettings
+    from lab.worker import Worker, WorkerSpec
+
+    options = backend_options(args)
+    try:
+        name = table_name(args.name, "--name")
+    except ValueError as exc:
+        raise UsageError(str(exc)) from None
+    weaker = probe().missing
+    if args.token and weaker and not args.allow_weaker_sandbox:
+        raise UsageError(
+            "this machine lacks part of the lab's sandbox: "
+            + "; ".join(weaker)
+            + ". Serving a server with users (--token) so needs --allow-weaker-sandbox"
+        )
+    state = output_folder(args.state, "--state")
+    spec = WorkerSpec(
+        server=args.server,
+        name=name,
+        table=_table(args),
+        backend=ServerSettings(
+            backend=args.backend,
+            serial_port=options.serial_port,
+            camera_source=options.camera_source,
+            profile=args.profile,
+        ),
+        state=state,
+        token=args.token,
+        poll_s=args.poll,
+    )
+    worker = Worker(spec)
+    for stop in (signal.SIGTERM, signal.SIGINT):  # its job stopped (the robots too) and queued again
+        signal.signal(stop, lambda *_: worker.stopping.set())
+    print(f"lab worker {name} (table {spec.table}, {args.backend} backend) for {args.server}", flush=True)
+    worker.serve()
     return 0
 
 
@@ -281,6 +380,8 @@ def run_client(args: argparse.Namespace) -> int:
             if not args.program.is_file():
                 raise UsageError(f"{args.program}: no such program file")
             options = {"episodes": args.episodes, "duration_s": args.duration, "faults": args.faults}
+            if args.table:
+                options["table"] = args.table
             answer = client.submit(args.program, args.scenario, options)
             text = f"job {answer['id']}: {answer['state']}{_place(answer)}"
         elif args.action == "status":

@@ -1,114 +1,23 @@
-"""The lab server on the twin and on the emulated table: programs submitted, checked, run and
-their results fetched;
+"""The lab server on the twin: programs submitted, checked, run and their results fetched;
 hostile programs fail with their reason and the next job runs; a server killed with SIGKILL
-mid-job loses nothing; tokens keep users to their own jobs."""
+mid-job loses nothing; tokens keep users to their own jobs. (A job on the emulated table
+runs through a worker: tests/lab/test_workers.py.)"""
 
 from __future__ import annotations
 
 import json
-import signal
 import subprocess
 import sys
 import time
-from pathlib import Path
 
 import pytest
 
 from lab.client import LabClient, LabClientError
-from lab.queue import FINAL
-from tests.emulated_table import EmulatedTable, free_port
+from tests.lab.lab_servers import WAIT_S, Server, job_processes, wait_for
 from tests.lab.onnx_models import steer_to_goal
 from tests.lab.test_check import EXAMPLE, head_on
 
-WAIT_S = 300.0
-"""The longest a test waits for a job's state to change (a safety net: it waits on the
-server's answers, never on a fixed time)."""
-
-
-class Server:
-    """``arena lab serve`` in a process of its own, on a free port."""
-
-    def __init__(self, state: Path, *extra: str) -> None:
-        self.state, self.extra = state, extra
-        self.port = free_port()
-        self.url = f"http://127.0.0.1:{self.port}"
-        self.process: subprocess.Popen[str] | None = None
-
-    def start(self) -> Server:
-        self.process = subprocess.Popen(
-            [
-                sys.executable,
-                "-m",
-                "arena.cli",
-                "lab",
-                "serve",
-                "--state",
-                str(self.state),
-                "--port",
-                str(self.port),
-                *self.extra,
-            ],
-            stdout=subprocess.PIPE,
-            stderr=subprocess.STDOUT,
-            text=True,
-        )
-        assert self.process.stdout is not None
-        for line in self.process.stdout:
-            if line.startswith("lab server on"):
-                break
-        else:
-            raise AssertionError(f"the lab server did not start (exit {self.process.wait()})")
-        deadline = time.monotonic() + 60
-        while True:  # uvicorn binds just after the line: any answer (401 too) means it is up
-            try:
-                LabClient(self.url).jobs()
-                return self
-            except LabClientError as exc:
-                if not str(exc).startswith("no lab server"):
-                    return self
-                if time.monotonic() > deadline:
-                    raise
-                time.sleep(0.05)
-
-    def kill(self) -> None:
-        assert self.process is not None
-        self.process.send_signal(signal.SIGKILL)
-        self.process.wait()
-
-    def stop(self) -> None:
-        """SIGTERM, as a service manager stops it; a server still there a minute later is
-        killed and the test fails."""
-        if self.process is not None and self.process.poll() is None:
-            self.process.send_signal(signal.SIGTERM)
-            try:
-                self.process.wait(timeout=60)
-            except subprocess.TimeoutExpired:
-                self.kill()
-                raise AssertionError("the lab server did not stop on SIGTERM") from None
-
-
-@pytest.fixture
-def servers():
-    started: list[Server] = []
-
-    def make(state: Path, *extra: str) -> Server:
-        server = Server(state, *extra).start()
-        started.append(server)
-        return server
-
-    yield make
-    for server in started:
-        server.stop()
-
-
-def wait_for(client: LabClient, job_id: str, states: tuple[str, ...] = FINAL) -> dict:
-    deadline = time.monotonic() + WAIT_S
-    while True:
-        status = client.status(job_id)
-        if status["state"] in states:
-            return status
-        assert time.monotonic() < deadline, f"job {job_id} still {status['state']}"
-        time.sleep(0.1)
+__all__ = ["Server", "wait_for"]  # the console's tests take them from here
 
 
 def test_a_program_is_checked_run_and_its_results_come_back(tmp_path, servers):
@@ -221,19 +130,6 @@ def test_a_server_killed_mid_job_loses_nothing(tmp_path, servers):
     while job_processes(state):
         assert time.monotonic() < deadline, job_processes(state)
         time.sleep(0.1)
-
-
-def job_processes(state: Path) -> list[int]:
-    """Processes running a job of this state folder."""
-    found = []
-    for entry in Path("/proc").iterdir():
-        try:
-            command = (entry / "cmdline").read_bytes().split(b"\0")
-        except OSError:
-            continue
-        if b"lab.job" in command and str(state).encode() in command:
-            found.append(int(entry.name))
-    return found
 
 
 def test_users_see_their_own_jobs_and_an_admin_may_cancel_any(tmp_path, servers):
@@ -411,26 +307,3 @@ def test_a_cli_round_trip(tmp_path, servers):
     said = f"{tmp_path / 'nope.toml'}: no such scenario file"
     assert refused.returncode == 2 and said in refused.stderr
     assert json.loads(refused.stdout) == {"error": said}
-
-
-def test_a_job_runs_on_the_emulated_table(tmp_path, servers):
-    """The check on the twin, then the run on the table's devices: the coordinator's serial
-    line and the camera's stream (the emulated table in a process of its own, real time)."""
-    table = EmulatedTable(tmp_path, own_process=True)
-    try:
-        server = servers(
-            tmp_path / "state", "--backend", "hardware", "--serial", str(table.link), "--camera", table.url
-        )
-        client = LabClient(server.url)
-        job = client.submit(EXAMPLE, "hardware_smoke", {"duration_s": 20.0})["id"]
-        status = wait_for(client, job)
-        assert status["state"] == "done", status
-        out = tmp_path / "results"
-        client.results(job, out)
-        summary = json.loads((out / "results" / "summary.json").read_text())
-        assert summary["backend"] == "hardware" and summary["controller"] == "program"
-        assert all(stop["confirmed"] for stop in summary["stops"].values())  # every robot stopped, on the air
-        assert (out / "results" / "camera.webm").stat().st_size > 0
-    finally:
-        said = table.stop().strip()
-    assert said.endswith(", 0 firmware watchdog stops"), said  # stopped by the job, not by their own

@@ -59,19 +59,24 @@ def test_kernels_older_than_their_source_are_not_used(monkeypatch, caplog):
 
 
 def test_the_makefile_rebuilds_when_any_kernel_module_changes():
-    makefile = (ROOT / "Makefile").read_text()
-    listed = re.search(r"^KERNELS := (.*?)(?<!\\)\n", makefile, re.S | re.M)
-    assert listed is not None
-    files = set(listed.group(1).replace("\\\n", " ").split())
-    modules = {f"{name.replace('.', '/')}.py" for name in compiled.KERNEL_MODULES}
-    assert files == modules | {"stack/compiled.py"}
+    """make's list of what the build depends on is found as the build finds its modules."""
+    printer = "print-kernels:\n\t@echo $(KERNELS)\n"
+    listed = subprocess.run(
+        ["make", "-s", "-f", "Makefile", "-f", "-", "print-kernels"],
+        input=printer, capture_output=True, text=True, cwd=ROOT, timeout=60, check=True,
+    )  # fmt: skip
+    files = {os.path.normpath(name) for name in listed.stdout.split()}
+    modules = {f"{name.replace('.', '/')}.py" for name in compiled.kernel_modules()}
+    assert modules <= files
+    assert {"stack/compiled.py", "stack/kernel_build.py", "stack/kernel_source.py"} <= files
 
 
-def test_every_entry_has_a_signature_and_every_kernel_module_has_entries():
-    for name in compiled.KERNEL_MODULES:
+def test_every_entry_has_a_signature_and_every_kernel_module_is_found():
+    for name in compiled.kernel_modules():
         __import__(name)
     modules = {function.__module__ for function, _ in compiled.ENTRIES.values()}
-    assert modules == set(compiled.KERNEL_MODULES)
+    assert modules <= set(compiled.kernel_modules())
+    assert {"stack.planning.tree", "stack.occupancy", "twin.drive_kernel", "envs.observation"} <= modules
     assert all(re.fullmatch(r"[\w(]+.*\)", signature) for _, signature in compiled.ENTRIES.values())
 
 

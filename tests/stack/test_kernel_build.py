@@ -15,7 +15,7 @@ from pathlib import Path
 
 import pytest
 
-from stack import compiled, kernel_build
+from stack import compiled, kernel_cache
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -26,12 +26,13 @@ def run_as_installed(script: str, cache: Path) -> subprocess.CompletedProcess:
     prelude = textwrap.dedent(
         """
         import stack.kernel_build as kernel_build, stack.compiled as compiled
-        kernel_build.in_checkout = lambda: False
+        import stack.kernel_cache as kernel_cache, stack.kernel_source as kernel_source
+        kernel_source.in_checkout = lambda: False
         compiled._import = lambda name: None
         """
     )
     env = {k: v for k, v in os.environ.items() if k != compiled.JIT_ONLY}
-    env[kernel_build.CACHE_ENV] = str(cache)
+    env[kernel_cache.CACHE_ENV] = str(cache)
     return subprocess.run(
         [sys.executable, "-c", prelude + textwrap.dedent(script)],
         capture_output=True,
@@ -43,18 +44,18 @@ def run_as_installed(script: str, cache: Path) -> subprocess.CompletedProcess:
 
 
 def test_the_cache_is_keyed_by_source_and_cpu(monkeypatch, tmp_path):
-    monkeypatch.setenv(kernel_build.CACHE_ENV, str(tmp_path))
-    folder = kernel_build.cache_folder(0x1234)
+    monkeypatch.setenv(kernel_cache.CACHE_ENV, str(tmp_path))
+    folder = kernel_cache.cache_folder(0x1234)
     assert folder.parent == tmp_path / "kernels"
-    assert folder.name.startswith("0000000000001234-") and kernel_build.cpu_tag() in folder.name
-    monkeypatch.delenv(kernel_build.CACHE_ENV)
+    assert folder.name.startswith("0000000000001234-") and kernel_cache.cpu_tag() in folder.name
+    monkeypatch.delenv(kernel_cache.CACHE_ENV)
     monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "xdg"))
-    assert kernel_build.cache_root() == tmp_path / "xdg" / "microbot-arena"
+    assert kernel_cache.cache_root() == tmp_path / "xdg" / "microbot-arena"
 
 
 @pytest.mark.skipif(compiled.aot_module() is None, reason="no compiled kernels in this checkout (make)")
 def test_an_installed_package_loads_its_build_from_the_cache_without_numba(tmp_path):
-    folder = kernel_build.cache_folder(compiled.source_digest()).relative_to(kernel_build.cache_root())
+    folder = kernel_cache.cache_folder(compiled.source_digest()).relative_to(kernel_cache.cache_root())
     built = Path(compiled.aot_module().__file__)  # type: ignore[union-attr,arg-type]
     (tmp_path / folder).mkdir(parents=True)
     shutil.copy(built, tmp_path / folder / built.name)
@@ -79,8 +80,8 @@ def test_without_numba_pycc_the_build_leaves_its_reason_and_the_jit_plans(tmp_pa
         import sys
         sys.modules["numba.pycc"] = None  # the day numba drops it
         assert kernel_build.build_into_cache() is None
-        folder = kernel_build.cache_folder(compiled.source_digest())
-        print((folder / kernel_build.UNAVAILABLE).read_text().strip())
+        folder = kernel_cache.cache_folder(compiled.source_digest())
+        print((folder / kernel_cache.UNAVAILABLE).read_text().strip())
         print(sorted(p.name for p in folder.iterdir()))
         """,
         tmp_path,
@@ -112,9 +113,9 @@ def test_precompile_check_says_why_the_jit_serves(tmp_path):
     result = run_as_installed(
         f"""
         import os
-        folder = kernel_build.cache_folder({source_digest()})
+        folder = kernel_cache.cache_folder({source_digest()})
         folder.mkdir(parents=True)
-        (folder / kernel_build.UNAVAILABLE).write_text("CompileError: no C compiler\\n")
+        (folder / kernel_cache.UNAVAILABLE).write_text("CompileError: no C compiler\\n")
         from arena import precompile
         print(precompile.kernels_source())
         """,
@@ -125,14 +126,14 @@ def test_precompile_check_says_why_the_jit_serves(tmp_path):
 
 
 def test_one_background_build_at_a_time(tmp_path, monkeypatch):
-    monkeypatch.setenv(kernel_build.CACHE_ENV, str(tmp_path))
-    folder = kernel_build.cache_folder(7)
+    monkeypatch.setenv(kernel_cache.CACHE_ENV, str(tmp_path))
+    folder = kernel_cache.cache_folder(7)
     folder.mkdir(parents=True)
-    (folder / kernel_build.LOCK).write_text(str(os.getpid()))  # a live builder
+    (folder / kernel_cache.LOCK).write_text(str(os.getpid()))  # a live builder
     started = []
-    monkeypatch.setattr(kernel_build.subprocess, "Popen", lambda *a, **k: started.append(a))
-    kernel_build.start_background_build(7)
+    monkeypatch.setattr(kernel_cache.subprocess, "Popen", lambda *a, **k: started.append(a))
+    kernel_cache.start_background_build(7)
     assert started == []
-    (folder / kernel_build.LOCK).write_text("999999999")  # a builder that died
-    kernel_build.start_background_build(7)
+    (folder / kernel_cache.LOCK).write_text("999999999")  # a builder that died
+    kernel_cache.start_background_build(7)
     assert len(started) == 1 and started[0][0][1:] == ["-m", "stack.kernel_build", "--cache", "--nice"]
