@@ -77,9 +77,17 @@ class CheckReport:
         clipped = sum(e.clipped_steps for e in self.runs)
         if clipped:
             worst = max(e.worst_clip_ratio for e in self.runs)
+            together = sum(e.together_clipped_steps for e in self.runs)
+            both = (
+                f"; on {together} of them speed and turn were each within info.max_speed_m_s and "
+                "info.max_turn_rad_s but not together: each is the most alone (a robot at its top "
+                "speed cannot turn), and |v| / max_speed_m_s + |w| / max_turn_rad_s is at most 1"
+                if together
+                else ""
+            )
             found.append(
                 f"commands past the wheels' limits on {clipped} robot-steps (up to {worst:.2f}x the "
-                "fastest a wheel turns): scaled to the limit"
+                f"fastest a wheel turns): scaled to the limit{both}"
             )
         home, robots = sum(e.reached for e in self.runs), sum(e.robots for e in self.runs)
         if self.runs and home < robots:

@@ -28,6 +28,9 @@ class Clipping:
     """Robot-steps whose command was scaled to the wheels' limit."""
     worst_ratio: float = 1.0
     """The largest wheel speed asked for, over the limit."""
+    together_steps: int = 0
+    """Of :attr:`robot_steps`, those whose speed and turn rate were each within their most
+    alone (``max_speed_m_s``, ``max_turn_rad_s``) but not together."""
 
 
 class CommandCheck:
@@ -77,10 +80,14 @@ class CommandCheck:
         return self._within_wheels(v, w)
 
     def _within_wheels(self, v: np.ndarray, w: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        alone = (np.abs(v) <= self.wheel_speed * (1 + 1e-9)) & (
+            np.abs(w) * self.half_base <= self.wheel_speed * (1 + 1e-9)
+        )
         v, w, load = within_wheels(v, w, self.wheel_speed, self.half_base)
         over = load > 1.0 + 1e-9
         if over.any():
             self.clipping.robot_steps += int(over.sum())
+            self.clipping.together_steps += int((over & alone).sum())
             self.clipping.worst_ratio = max(self.clipping.worst_ratio, float(load.max()))
         return v, w
 

@@ -40,9 +40,12 @@ class Info:
     """The control period [s]."""
     goals: dict[int, Point | None]
     max_speed_m_s: float
-    """The fastest a robot drives straight (both wheels at their limit) [m/s]."""
+    """The fastest a robot drives straight (both wheels at their limit), turning not at all
+    [m/s]. Each of these two is the most alone: a command is within the wheels when
+    ``abs(v) / max_speed_m_s + abs(w) / max_turn_rad_s <= 1`` (one past it is scaled down to
+    it, keeping its curvature, and the check warns)."""
     max_turn_rad_s: float
-    """The fastest it turns on the spot [rad/s]."""
+    """The fastest it turns on the spot, going nowhere [rad/s]."""
     robot_radius_m: float
     """The circle a robot sweeps turning on the spot [m]."""
     goal_tolerance_m: float

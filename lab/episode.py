@@ -37,6 +37,8 @@ class Episode:
     """How the program's job ended early: kind, message, traceback, t_s."""
     clipped_steps: int = 0
     worst_clip_ratio: float = 1.0
+    together_clipped_steps: int = 0
+    """Clipped robot-steps whose speed and turn were each within their most alone."""
     safety: dict[str, float] = field(default_factory=dict)
     steps: int = 0
     step_ms_mean: float = 0.0
@@ -127,6 +129,7 @@ def run_episode(
         episode.contacts = [c.as_dict() for c in twin.world.contacts.contacts]
     episode.clipped_steps = pilot.check.clipping.robot_steps
     episode.worst_clip_ratio = pilot.check.clipping.worst_ratio
+    episode.together_clipped_steps = pilot.check.clipping.together_steps
     episode.safety = mission.safety.counts()
     episode.steps = process.steps
     episode.step_ms_mean = 1000 * process.step_s_total / max(process.steps, 1)

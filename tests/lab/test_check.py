@@ -8,6 +8,8 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+
 from lab.check import CheckReport, check_program
 from lab.confinement import Limits
 from lab.episode import run_episode
@@ -94,12 +96,36 @@ def test_a_program_that_fails_mid_run_stops_the_robots_and_the_next_episode_star
 
 
 def test_commands_past_the_wheels_are_clipped_and_warned_about(tmp_path):
+    """Robot 1 asks for 5 m/s; robot 2 for its top speed and its top turn at once, each
+    within its own limit, past the wheels together: the warning says why."""
     program = tmp_path / "fast.py"
-    program.write_text("def step(obs):\n    return {1: (5.0, 0.0)}\n")
+    program.write_text(
+        "def setup(info):\n"
+        "    global top\n"
+        "    top = (info.max_speed_m_s, info.max_turn_rad_s)\n"
+        "def step(obs):\n"
+        "    return {1: (5.0, 0.0), 2: top}\n"
+    )
     report = check_head_on(tmp_path, program, 2.0)
     warning = report.warnings()[0]
-    assert "commands past the wheels' limits on" in warning and "scaled to the limit" in warning
-    assert report.runs[0].worst_clip_ratio > 10
+    episode = report.runs[0]
+    assert warning.startswith(f"commands past the wheels' limits on {episode.clipped_steps} robot-steps")
+    assert f"scaled to the limit; on {episode.together_clipped_steps} of them speed and turn" in warning
+    assert "|v| / max_speed_m_s + |w| / max_turn_rad_s is at most 1" in warning
+    assert episode.together_clipped_steps * 2 == episode.clipped_steps > 0  # robot 2's, every step
+    assert episode.worst_clip_ratio > 10
+
+
+def test_a_command_within_each_limit_alone_is_told_apart_from_one_past_either():
+    from lab.commands import CommandCheck
+
+    check = CommandCheck([1, 2], wheel_speed_m_s=0.2, half_base_m=0.025)  # max turn 8 rad/s
+    v, w = check([[1, [0.2, 8.0]], [2, [0.1, 4.0]]])  # 2x the wheels; exactly at them
+    assert v.tolist() == pytest.approx([0.1, 0.1]) and w.tolist() == pytest.approx([4.0, 4.0])
+    assert (check.clipping.robot_steps, check.clipping.together_steps) == (1, 1)
+    check([[1, [0.3, 0.0]], [2, [0.0, -9.0]]])  # each past its own limit
+    assert (check.clipping.robot_steps, check.clipping.together_steps) == (3, 1)
+    assert check.clipping.worst_ratio == pytest.approx(2.0)
 
 
 def test_the_cli_prints_a_json_verdict_and_exits_1_on_failure(tmp_path):
