@@ -104,7 +104,7 @@ def add_ray_argument(parser: argparse.ArgumentParser) -> None:
 
 def sweep_options(args: argparse.Namespace) -> dict[str, Any]:
     """The keywords of :func:`arena.sweep.runner.run_sweep` that ``--ray``, ``--workers``,
-    ``--resume`` and ``--no-progress`` give (``arena sweep``, ``arena soak``)."""
+    ``--resume`` and ``--no-progress`` give (``arena sweep``)."""
     return {
         "executor": "local" if args.ray is None else "ray",
         "address": args.ray or None,

@@ -134,10 +134,9 @@ def test_arena_soak_runs_faulted_episodes_and_prints_one_json_summary(tmp_path, 
     seen = summary["faults_seen"]
     assert seen["radio_loss"]["frames_lost"] > 0 and seen["frame_drop"]["count"] > 0
     assert seen["battery_sag"]["lowest_read_pct"] < 100.0, "the sag shows in the battery the stack reads"
-    again = main(
-        ["soak", "--episodes", "2", "--workers", "1", "--out", str(out), "--resume", "--no-progress"]
-    )
-    assert again == 0 and json.loads(capsys.readouterr().out)["episodes"] == 2
+    again = main(["soak", "--resume", str(out), "--workers", "1", "--no-progress"])
+    resumed = json.loads(capsys.readouterr().out)
+    assert again == 0 and (resumed["episodes"], resumed["episodes_this_session"]) == (2, 0)
 
 
 def test_the_soak_drives_with_the_safety_filter_asked_for(tmp_path, capsys):
@@ -148,39 +147,6 @@ def test_the_soak_drives_with_the_safety_filter_asked_for(tmp_path, capsys):
     assert status == 0 and summary["safety"] == "barriers" and summary["contacts"] == 0, summary
     spec = json.loads((out / "spec.json").read_text())
     assert spec["grid"]["safety.filter"] == ["barriers"]
-
-
-@pytest.mark.xdist_group("ray")  # `ray stop` ends every Ray process of the machine
-def test_a_soak_runs_its_episodes_on_ray_with_the_rows_the_pool_gives(tmp_path, capsys):
-    # the swarms' soaks are more than a machine's day: `--ray ADDRESS` takes them to a cluster;
-    # here Ray is started by the command, in a process of its own (a process that has run Ray
-    # is no parent to fork pool workers from)
-    import subprocess
-    import sys
-
-    import pyarrow.parquet as pq
-
-    pytest.importorskip("ray")
-    # 10 s: long enough that a robot is blinded while it drives (3 s proves nothing: no check)
-    arguments = ["soak", "--episodes", "1", "--duration", "10", "--no-progress"]
-    assert main([*arguments, "--workers", "1", "--out", str(tmp_path / "pool")]) == 0
-    capsys.readouterr()
-    command = [sys.executable, "-m", "arena.cli", *arguments, "--ray", "--workers", "1"]
-    done = subprocess.run(
-        [*command, "--out", str(tmp_path / "ray")], capture_output=True, text=True, timeout=300
-    )
-    assert done.returncode == 0, done.stderr
-    summary = json.loads(done.stdout)
-    assert summary["episodes"] == 1 and summary["complete"] and summary["crashes"] == 0, summary
-    timing = {"wall_s", "worker"}
-    pool, ray = (
-        [
-            {k: v for k, v in r.items() if k not in timing}
-            for r in pq.read_table(tmp_path / f / "results.parquet").to_pylist()
-        ]
-        for f in ("pool", "ray")
-    )
-    assert pool == ray
 
 
 def test_a_crashing_episode_is_counted_and_fails_the_soak(tmp_path, capsys, monkeypatch):
@@ -281,3 +247,172 @@ def test_a_failure_fails_safety_even_where_nothing_else_moved():
         "robots moving after the end: seed 3",
     ]
     assert seen["episodes_judged"] == 3  # each of them shows that something moved
+
+
+@pytest.fixture
+def soak_cell(monkeypatch):
+    """``soak_cell(NAME)``: the soak's cell kind replaced in this process by one of
+    :mod:`tests.arena.soak_cells` (the local pool's workers take it from here)."""
+    from arena.sweep.cells.registry import CELL_KINDS
+
+    def use(name: str) -> None:
+        monkeypatch.setitem(CELL_KINDS._paths, "soak", f"tests.arena.soak_cells:{name}")
+        monkeypatch.setattr(CELL_KINDS, "_loaded", {})
+
+    return use
+
+
+def soak(capsys, *arguments: str) -> tuple[int, dict]:
+    status = main(["soak", *arguments, "--workers", "1", "--no-progress"])
+    out = capsys.readouterr().out
+    return status, json.loads(out) if out else {}
+
+
+def table(folder) -> list[dict]:
+    import pyarrow.parquet as pq
+
+    return pq.read_table(folder / "results.parquet").to_pylist()
+
+
+def test_a_resumed_soak_runs_only_the_seeds_it_lacks_and_its_summary_counts_all(tmp_path, capsys, soak_cell):
+    soak_cell("QUICK_SOAK")
+    out = tmp_path / "soak"
+    status, first = soak(capsys, "four_robots", "--episodes", "3", "--seed", "10", "--out", str(out))
+    assert status == 0 and (first["episodes"], first["episodes_this_session"]) == (3, 3)
+    before = table(out)
+    status, summary = soak(capsys, "--resume", str(out), "--episodes", "5")
+    assert status == 0, summary
+    counts = ("episodes", "episodes_this_session", "episodes_recorded_before")
+    assert [summary[name] for name in counts] == [5, 2, 3]
+    assert summary["seeds"] == [10, 14] and summary["robots_reached"] == 20 and summary["complete"]
+    rows = table(out)
+    assert [row["seed"] for row in rows] == [10, 11, 12, 13, 14]
+    assert rows[:3] == before, "the recorded episodes are not run again"
+    # the folder remembers the five: resumed with nothing asked, nothing runs
+    status, again = soak(capsys, "--resume", str(out))
+    assert status == 0 and (again["episodes"], again["episodes_this_session"]) == (5, 0)
+    assert again["code_versions"] == {rows[0]["code_version"]: 5}
+
+
+def test_a_failed_episode_runs_again_on_resuming_in_its_row_s_place(tmp_path, capsys, soak_cell):
+    soak_cell("ODD_SEEDS_FAIL")
+    out = tmp_path / "soak"
+    status, summary = soak(capsys, "four_robots", "--episodes", "3", "--out", str(out))
+    assert status == 1 and summary["crash_errors"] == ["RuntimeError: seed 1 failed"]
+    soak_cell("QUICK_SOAK")
+    status, summary = soak(capsys, "--resume", str(out))
+    assert status == 0 and (summary["episodes_this_session"], summary["crashes"]) == (1, 0)
+    assert [(row["seed"], row["error"]) for row in table(out)] == [(0, None), (1, None), (2, None)]
+
+
+def test_resume_carries_on_the_soak_its_folder_records_and_refuses_another(tmp_path, capsys):
+    from arena.soak.settings import SoakSettings, settings_of_folder
+
+    folder = tmp_path / "soak"
+    folder.mkdir()
+    settings = SoakSettings(
+        scenario="four_robots", episodes=4, first_seed=7, safety="barriers", speed_m_s=0.05
+    )
+    (folder / "spec.json").write_text(settings.spec().model_dump_json())
+    assert settings_of_folder(folder) == settings
+
+    def refused(*arguments: str) -> str:
+        assert main(["soak", *arguments]) == 2
+        return capsys.readouterr().err.strip()
+
+    assert refused("--resume", str(folder), "--faults", "harsh", "--speed", "0.05") == (
+        "arena: error: --resume carries on the soak as its folder records it; "
+        "drop --faults harsh (the soak's: default)"
+    )
+    assert refused("--resume", str(folder), "maze") == (
+        "arena: error: --resume carries on the soak as its folder records it; "
+        "drop SCENARIO maze (the soak's: four_robots)"
+    )
+    assert refused("--resume", str(folder), "--episodes", "3") == (
+        "arena: error: --episodes 3: the soak has 4 (seeds 7-10); a resumed soak may ask more, not fewer"
+    )
+    assert refused("--resume", str(folder), "--out", str(tmp_path / "x")) == (
+        f"arena: error: --resume {folder} is where the soak goes on; drop --out"
+    )
+    assert refused("--resume", str(tmp_path)) == (
+        f"arena: error: --resume {tmp_path}: not a soak's folder (no spec.json in it)"
+    )
+    assert refused("four_robots", "--out", str(folder)) == (
+        f"arena: error: --out {folder}: the folder holds files of another run "
+        f"(--resume {folder} carries on the soak in it)"
+    )
+    assert sorted(p.name for p in folder.iterdir()) == ["spec.json"], "nothing ran, nothing written"
+
+
+def soak_row(seed: int, code: str = "a", error: str | None = None) -> dict:
+    return {**row(seed=seed, error=error), "cell_key": f"{code}-{seed}", "code_version": code}
+
+
+def test_the_record_keeps_one_row_a_seed_across_code_versions(tmp_path):
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    from arena.soak.record import SoakRecord
+    from arena.soak.settings import SoakSettings
+
+    spec = SoakSettings(scenario="four_robots", episodes=3).spec()
+    first = SoakRecord(tmp_path, spec)
+    for r in (soak_row(0), soak_row(1, error="RuntimeError: x"), soak_row(2)):
+        first.add(r)
+    assert len(table(tmp_path)) == 3, "each row is written as it comes"
+    first.add(soak_row(1, code="b"))  # the rerun, on newer code, takes the failed row's place
+    assert [(r["seed"], r["code_version"], r["error"]) for r in table(tmp_path)] == [
+        (0, "a", None),
+        (1, "b", None),
+        (2, "a", None),
+    ]
+    # a table with two rows of one seed (no soak writes one): the finished row is kept
+    path = tmp_path / "results.parquet"
+    rows = table(tmp_path) + [soak_row(2, code="c", error="RuntimeError: y")]
+    pq.write_table(pa.Table.from_pylist(rows, pq.read_schema(path)), path)
+    again = SoakRecord(tmp_path, spec)
+    assert again.load() == 3 and again.finished() == {0, 1, 2}
+    assert [(r["seed"], r["code_version"]) for r in again.rows([0, 1, 2])] == [(0, "a"), (1, "b"), (2, "a")]
+    assert [r["cell_key"] for r in pq.read_table(tmp_path / "superseded.parquet").to_pylist()] == ["c-2"]
+
+
+class Scripted:
+    """An executor that gives the rows it is told to (after checking the folder holds those it
+    gave already), then raises what it is told to."""
+
+    workers = 1
+
+    def __init__(self, folder, rows, then: BaseException | None = None) -> None:
+        self.folder, self._rows, self._then = folder, rows, then
+        self.closed = False
+
+    def results(self, tasks):
+        for k, r in enumerate(self._rows):
+            on_disk = table(self.folder) if k else []
+            assert [x["seed"] for x in on_disk] == [x["seed"] for x in self._rows[:k]]
+            yield r
+        if self._then is not None:
+            raise self._then
+
+    def close(self) -> None:
+        self.closed = True
+
+
+def test_each_episode_is_in_the_folder_as_it_comes_back_and_a_terminated_soak_keeps_them(tmp_path):
+    from arena.soak.record import SoakRecord
+    from arena.soak.runner import run_soak
+    from arena.soak.settings import SoakSettings
+    from arena.sweep.spec import load_spec
+    from arena.sweep.version import code_version
+    from run.signals import Terminated
+
+    loaded = load_spec(tmp_path / "soak", code_version(), SoakSettings("four_robots", episodes=4).spec())
+    pool = Scripted(tmp_path, [soak_row(0), soak_row(1), soak_row(2)], then=Terminated())
+    outcome = run_soak(loaded, SoakRecord(tmp_path, loaded.spec), lambda: pool, progress=False)
+    assert (outcome.ended_by, outcome.ran, outcome.kept, pool.closed) == ("terminate", 3, 0, True)
+    assert [r["seed"] for r in table(tmp_path)] == [0, 1, 2]
+    record = SoakRecord(tmp_path, loaded.spec)
+    record.load()
+    rest = Scripted(tmp_path, [])
+    outcome = run_soak(loaded, record, lambda: rest, progress=False)
+    assert (outcome.ran, outcome.kept, [r["seed"] for r in outcome.rows]) == (0, 3, [0, 1, 2])

@@ -1,0 +1,57 @@
+"""A Ray head for the tests that send work to a cluster's address (``--ray ADDRESS``): started
+once (``ray start --head --block``, as a cluster's would be) and stopped with its own processes
+only (a ``ray stop`` would end every Ray process of the machine)."""
+
+from __future__ import annotations
+
+import shutil
+import socket
+import subprocess
+import sys
+import threading
+from collections.abc import Iterator
+from pathlib import Path
+
+import pytest
+
+RAY_START_S = 180.0
+"""The longest the head may take to start, on a loaded machine."""
+
+
+@pytest.fixture(scope="session")
+def ray_head() -> Iterator[str]:
+    """The address of a Ray head of two CPUs on this machine."""
+    pytest.importorskip("ray")
+    ray_cli = shutil.which("ray") or str(Path(sys.executable).with_name("ray"))
+    with socket.socket() as probe:
+        probe.bind(("127.0.0.1", 0))
+        port = probe.getsockname()[1]
+    head = subprocess.Popen(
+        [ray_cli, "start", "--head", "--block", "--port", str(port), "--num-cpus", "2"]
+        + ["--include-dashboard", "false", "--disable-usage-stats"],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        text=True,
+    )
+    told = threading.Event()
+    said: list[str] = []
+
+    def read() -> None:  # to its end, so that the head never blocks on a full pipe
+        assert head.stdout is not None
+        for line in head.stdout:
+            said.append(line)
+            if "Ray runtime started" in line:
+                told.set()
+        told.set()  # it ended without starting
+
+    reader = threading.Thread(target=read, daemon=True)
+    reader.start()
+    try:
+        told.wait(RAY_START_S)
+        assert any("Ray runtime started" in line for line in said) and head.poll() is None, (
+            "the Ray head did not start:\n" + "".join(said[-20:])
+        )
+        yield f"127.0.0.1:{port}"
+    finally:
+        head.terminate()
+        head.wait(timeout=120)
