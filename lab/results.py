@@ -1,7 +1,9 @@
 """A job's results as the lab hands them out: a ``.tar.gz`` of its folder with regular
 files only (links, devices, pipes and sockets left out), every mode 0644 or 0755 (no
 setuid, setgid or sticky bit, nothing writable by others) and no owner; built once per
-job, off the server's event loop, and kept beside the queue for every later request.
+job, in a process of its own (a thread of the server's would hold its interpreter's lock
+for much of the walk and the headers, and its answers would wait), and kept beside the
+queue for every later request.
 
 The server's state folder holds other users' programs and tokens' owners: it is made
 0700 and the queue's database 0600 (:func:`keep_private`).
@@ -12,6 +14,8 @@ from __future__ import annotations
 import asyncio
 import os
 import stat
+import subprocess
+import sys
 import tarfile
 from pathlib import Path
 
@@ -45,9 +49,22 @@ def _walk(folder: Path) -> list[Path]:
     return sorted(found)
 
 
+def pack_apart(folder: Path, archive: Path) -> None:
+    """:func:`pack` in a process of its own (``python -m lab.results FOLDER ARCHIVE``)."""
+    done = subprocess.run(
+        [sys.executable, "-m", "lab.results", str(folder), str(archive)],
+        stdin=subprocess.DEVNULL,
+        capture_output=True,
+        text=True,
+    )
+    if done.returncode != 0:
+        raise OSError(f"packing {folder} failed: {done.stderr.strip()[-500:]}")
+
+
 class ResultsArchives:
-    """Each ended job's archive, built on its first request in a worker thread (requests
-    that come while it is built wait for that one build) and served from disk after."""
+    """Each ended job's archive, built on its first request in a process of its own, which
+    a thread waits for (requests that come while it is built wait for that one build), and
+    served from disk after."""
 
     def __init__(self, state: Path) -> None:
         self.folder = state / ARCHIVES
@@ -66,7 +83,7 @@ class ResultsArchives:
 
     async def _build(self, job_folder: Path, path: Path) -> Path:
         self.folder.mkdir(mode=0o700, exist_ok=True)
-        await asyncio.to_thread(pack, job_folder, path)
+        await asyncio.to_thread(pack_apart, job_folder, path)
         return path
 
 
@@ -78,3 +95,7 @@ def keep_private(database: Path) -> None:
     state.chmod(0o700)
     os.close(os.open(database, os.O_CREAT | os.O_WRONLY, 0o600))
     database.chmod(0o600)
+
+
+if __name__ == "__main__":
+    pack(Path(sys.argv[1]), Path(sys.argv[2]))

@@ -334,7 +334,7 @@ def test_a_server_for_other_users_refuses_a_weaker_sandbox_unless_allowed(tmp_pa
 
 
 def test_an_archive_is_built_once_off_the_event_loop_and_kept(tmp_path, monkeypatch):
-    """Two requests at once build one archive, in a thread: the loop goes on answering
+    """Two requests at once build one archive, off the loop: the loop goes on answering
     meanwhile (the fake build waits until it has), and a later request reads the kept one."""
     import asyncio
     import threading
@@ -347,13 +347,14 @@ def test_an_archive_is_built_once_off_the_event_loop_and_kept(tmp_path, monkeypa
     (folder / "summary.json").write_text("{}")
     answered = threading.Event()
     builds = []
+    apart = lab.results.pack_apart  # the real one: in a process of its own
 
     def slow_pack(source: Path, archive: Path) -> None:
         builds.append(source)
         assert answered.wait(30), "the event loop stood still while the archive was built"
-        pack(source, archive)
+        apart(source, archive)
 
-    monkeypatch.setattr(lab.results, "pack", slow_pack)
+    monkeypatch.setattr(lab.results, "pack_apart", slow_pack)
     archives = ResultsArchives(tmp_path / "state")
 
     async def requests() -> list[Path]:
