@@ -42,15 +42,15 @@ CROSSING = [
 def timed_replans(robots: list, obstacles: list, seed: int) -> tuple[list[float], int]:
     config = build_config("four_robots", robots, obstacles, control={"pid": {"linear_speed_m_s": 0.04}})
     _, mission = twin_mission(config, feedback="truth", seed=seed, planner_workers=1)
-    replanner, times = mission.replanner, []
+    replanner, times = mission._parts.replanner, []  # what the bench times
     step = replanner.step
 
     def timed(now_s: float) -> None:
-        before = sum(s.replans for s in mission.fleet.slots.values())
+        before = sum(r.replans for r in mission.view().robots)
         start = time.perf_counter()
         step(now_s)
         took = time.perf_counter() - start
-        if sum(s.replans for s in mission.fleet.slots.values()) > before:
+        if sum(r.replans for r in mission.view().robots) > before:
             times.append(took)
 
     replanner.step = timed  # type: ignore[method-assign]

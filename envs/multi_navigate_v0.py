@@ -36,6 +36,7 @@ from stack.geometry import obstacle_outline
 from stack.kinematics import DiffDrive
 from stack.occupancy import build_map, robot_radius_m
 from stack.perception.rays import cast_fleet_rays
+from stack.runtime.actuation import Actuation
 from stack.safety.base import SafetyFilter
 from stack.safety.registry import build_safety_filter
 from twin.physics import TwinWorld
@@ -149,6 +150,9 @@ class MultiNavigateEnv(ParallelEnv):
         if self.monitor is not None:
             self.monitor.use_map(self.map)
         self._camera = None
+        self._actuation = Actuation(self.drive, self.monitor)
+        """The step from the agents' actions to the wheels, the mission's (the filter and the
+        saturation: :mod:`stack.runtime.actuation`)."""
         self._contacts = np.zeros(len(self.ids), int)
         self._contacts_seen = 0
         self._index = {rid: k for k, rid in enumerate(self.ids)}
@@ -170,11 +174,10 @@ class MultiNavigateEnv(ParallelEnv):
         for k, agent in enumerate(self.possible_agents):
             if active[k] and agent in actions:
                 wished[k] = np.asarray(actions[agent], dtype=np.float64).reshape(2)
-        np.clip(wished, -1.0, 1.0, out=wished)
-        v, w = wished[:, 0] * self.drive.max_speed_m_s, wished[:, 1] * self.max_w
-        if self.monitor is not None:
-            v, w, _ = self.monitor(poses, v, w, active, self.world.time_s)
-        left, right = self.drive.saturate(*self.drive.wheel_rpm(v, w))
+        actuation = self._actuation
+        v, w = actuation.velocities(wished)
+        step = actuation(poses, v, w, active, self.world.time_s)
+        left, right = step.left_rpm, step.right_rpm
         self.world.command_fleet(left, right)
         self._log.add(self.world.time_s, poses, left, right, *self.drive.body_velocity(left, right))
         self.world.step(self.substeps)

@@ -59,11 +59,11 @@ from stack.geometry import obstacle_outline
 from stack.kinematics import DiffDrive
 from stack.occupancy import OccupancyMap, build_map, robot_radius_m
 from stack.perception.rays import cast_rays
+from stack.runtime.actuation import ACTION_KINDS, Actuation
 from twin.physics import TwinWorld
 from twin.renderer import SyntheticCamera
 
 OBSERVATIONS = ("state", "camera")
-ACTIONS = ("velocity", "wheels")
 
 
 class NavigateEnv(gym.Env):
@@ -88,8 +88,8 @@ class NavigateEnv(gym.Env):
     ) -> None:
         if observation not in OBSERVATIONS:
             raise ValueError(f"observation must be one of {OBSERVATIONS}, got {observation!r}")
-        if action not in ACTIONS:
-            raise ValueError(f"action must be one of {ACTIONS}, got {action!r}")
+        if action not in ACTION_KINDS:
+            raise ValueError(f"action must be one of {ACTION_KINDS}, got {action!r}")
         if render_mode not in (None, "rgb_array"):
             raise ValueError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
         if n_rays < 1 or (substeps is not None and substeps < 1) or time_limit_s <= 0 or max_range_m <= 0:
@@ -113,6 +113,8 @@ class NavigateEnv(gym.Env):
         self.drive = DiffDrive.from_config(self.base_config.robot)
         self.max_w = self.drive.max_turn_rad_s
         self.action_space = spaces.Box(-1.0, 1.0, (2,), np.float32)
+        self.actuation = Actuation(self.drive, action=action)
+        """The step from an action to the wheels, the mission's (:mod:`stack.runtime.actuation`)."""
         if observation == "state":
             self.observation_space = spaces.Box(-1.0, 1.0, (6 + n_rays,), np.float32)
         else:
@@ -196,12 +198,8 @@ class NavigateEnv(gym.Env):
         if self._world is None:
             raise RuntimeError("Navigate.step before reset")
         first, second = np.asarray(action, dtype=np.float64).reshape(2).tolist()  # floats: one robot
-        first, second = min(max(first, -1.0), 1.0), min(max(second, -1.0), 1.0)
+        left, right = self.actuation.of_action(first, second)
         drive = self.drive
-        if self.action_kind == "velocity":
-            left, right = drive.saturate(*drive.wheel_rpm(first * drive.max_speed_m_s, second * self.max_w))
-        else:
-            left, right = first * drive.max_wheel_rpm, second * drive.max_wheel_rpm
         world = self.world
         world.command_wheels(self._robot_id, left, right)
         self._log.add(self.t_s, self._poses, left, right, *drive.body_velocity(left, right))

@@ -180,14 +180,9 @@ class NavigateVectorEnv(VectorEnv):
         self, actions: np.ndarray
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict[str, Any]]:
         world = self.world
-        actions = np.clip(np.asarray(actions, dtype=np.float64).reshape(self.num_envs, 2), -1.0, 1.0)
+        actions = np.array(actions, dtype=np.float64).reshape(self.num_envs, 2)  # its own: clipped in place
         drive = self.navigate.drive
-        if self.navigate.action_kind == "velocity":
-            left, right = drive.saturate(
-                *drive.wheel_rpm(actions[:, 0] * drive.max_speed_m_s, actions[:, 1] * drive.max_turn_rad_s)
-            )
-        else:
-            left, right = actions[:, 0] * drive.max_wheel_rpm, actions[:, 1] * drive.max_wheel_rpm
+        left, right = self.navigate.actuation.of_actions(actions)
         restarted = self._ended
         left[restarted] = right[restarted] = 0.0
         v, w = drive.body_velocity(left, right)

@@ -85,7 +85,7 @@ def run_episode(
             off = (xy[:, 0] < 0.0) | (xy[:, 0] > width) | (xy[:, 1] < 0.0) | (xy[:, 1] > height)
             for k in np.flatnonzero(off & ~gone):  # the first time each robot leaves
                 gone[k] = True
-                t = event.t_s - mission.started_s
+                t = mission.clock.since_start(event.t_s)
                 episode.off_table.append(
                     {"robot_id": int(twin.world.ids[k]), "t_s": t, "at_m": xy[k].tolist()}
                 )
@@ -130,7 +130,7 @@ def run_episode(
     episode.clipped_steps = pilot.check.clipping.robot_steps
     episode.worst_clip_ratio = pilot.check.clipping.worst_ratio
     episode.together_clipped_steps = pilot.check.clipping.together_steps
-    episode.safety = mission.safety.counts()
+    episode.safety = result.snapshot.safety_counts
     episode.steps = process.steps
     episode.step_ms_mean = 1000 * process.step_s_total / max(process.steps, 1)
     episode.step_ms_max = 1000 * process.step_s_max

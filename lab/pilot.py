@@ -33,6 +33,8 @@ class Halt:
 
 class ProgramPilot:
     name = "program"
+    follows_routes = False
+    """The program finds its own way: a robot pushed off it has no route to rejoin."""
 
     def __init__(
         self,
@@ -83,9 +85,10 @@ class ProgramPilot:
     def start(self, mission: Mission) -> list[int]:
         """Once the table is surveyed: the program's process started and set up with the map,
         every robot aimed at its goal and started; returns their ids."""
-        self.elapsed = lambda: mission.clock.now() - mission.started_s
-        mission.replanner.rejoins = False  # no route to rejoin: the program finds its own way
-        self.obstacles = [[(float(x), float(y)) for x, y in outline] for outline in mission.routes.obstacles]
+        self.elapsed = mission.clock.since_start
+        self.obstacles = [
+            [(float(x), float(y)) for x, y in outline] for outline in mission.snapshot().obstacles
+        ]
         self.process.start()
         self.process.setup(self.info(mission.config).as_json())
         mission.commands.aim_all()

@@ -58,7 +58,7 @@ class LiveView:
 
             from run.video import drawn_frame
 
-            drawn = drawn_frame(self.mission, event.frame.image, event.observation, self.max_width)
+            drawn = drawn_frame(self.mission.snapshot(), event.frame.image, event.observation, self.max_width)
             ok, jpeg = cv2.imencode(".jpg", drawn, [cv2.IMWRITE_JPEG_QUALITY, JPEG_QUALITY])
             if ok:
                 _replace(self.folder / "live.jpg", jpeg.tobytes())
@@ -67,12 +67,10 @@ class LiveView:
 
     def state(self, event: Ticked) -> dict[str, Any]:
         """The tick's time and every robot's pose [m, m, rad], goal [m] and state."""
-        fleet = self.mission.fleet
         robots = []
-        for rid, pose in zip(fleet.ids, event.poses.tolist(), strict=True):
-            slot = fleet.slots[rid]
-            goal = None if slot.goal_m is None else [float(v) for v in slot.goal_m]
-            robots.append({"id": rid, "pose": pose, "goal": goal, "state": slot.state.value})
+        for robot, pose in zip(self.mission.view().robots, event.poses.tolist(), strict=True):
+            goal = None if robot.goal_m is None else list(robot.goal_m)
+            robots.append({"id": robot.id, "pose": pose, "goal": goal, "state": robot.state})
         table = self.mission.config.table
         return {
             "t_s": event.t_s,

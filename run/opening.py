@@ -160,6 +160,7 @@ def _open_output(run: Run) -> RunOutput:
         out.folder,
         spec.config,
         mission,
+        run.backend.truth,
         name=out.name or f"run {spec.config.scenario.name}",
         rerun=out.rerun,
         frame_every=out.record_every,
@@ -168,6 +169,7 @@ def _open_output(run: Run) -> RunOutput:
     )
     plots = run.plots
     if plots is not None:
-        records = mission.records
-        mission.bus.subscribe(lambda e: plots.robot(out.folder, records, e.robot_id), RobotFinished)
+        mission.bus.subscribe(
+            lambda e: plots.robot(out.folder, mission.snapshot().records, e.robot_id), RobotFinished
+        )
     return output

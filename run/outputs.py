@@ -4,10 +4,13 @@ from a run's :class:`~run.spec.OutputSpec`; the console keeps its own beside its
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from pathlib import Path
 from typing import TYPE_CHECKING
 
 if TYPE_CHECKING:
+    import numpy as np
+
     from run.live_view import LiveView
     from run.recording import RecordingListener, RunRecording
     from run.results import PositionLog
@@ -21,13 +24,15 @@ class RunOutput:
     backend's truth where it has one), unless ``rerun`` is "off" the rerun recording ("save"
     writes ``recording.rrd``, "serve" streams it to viewers), and with ``video`` the camera
     with perception's overlays (``camera.webm``, camera-fed runs); with ``live`` a folder, the
-    run's live view in it (:mod:`run.live_view`)."""
+    run's live view in it (:mod:`run.live_view`). ``truth``: the backend's ground truth, where
+    it has one."""
 
     def __init__(
         self,
         out: Path,
         config: ArenaConfig,
         mission: Mission,
+        truth: Callable[[], np.ndarray] | None,
         *,
         name: str,
         rerun: str = "save",
@@ -40,14 +45,14 @@ class RunOutput:
         from stack.runtime.events import Ticked
 
         self.out = out
-        self.positions: PositionLog = PositionLog(truth=mission.backend.truth)
+        self.positions: PositionLog = PositionLog(truth=truth)
         mission.bus.subscribe(self.positions.on_tick, Ticked)
         self.recording: RunRecording | None = None
         self.listener: RecordingListener | None = None
         if rerun != "off":
             self.recording = RunRecording(out / "recording.rrd", config, name=name, mode=rerun)
             self.listener = RecordingListener(
-                self.recording, mission.ids, truth=mission.backend.truth, frame_every=frame_every
+                self.recording, mission.ids, truth=truth, frame_every=frame_every
             )
             self.listener.subscribe(mission.bus)
         self.video: CameraVideo | None = None

@@ -42,18 +42,18 @@ class TablePlot:
     """Each robot's driven path, (N, 2) [m]."""
 
     @classmethod
-    def of(cls, config: ArenaConfig, mission: MissionSnapshot) -> TablePlot:
-        records = mission.records
+    def of(cls, config: ArenaConfig, snapshot: MissionSnapshot) -> TablePlot:
+        records = snapshot.records
         routes = {
             rid: s.first_plan.route
-            for rid, s in mission.slots.items()
+            for rid, s in snapshot.slots.items()
             if s.first_plan is not None and s.first_plan.solved
         }
         driven = {
             rid: np.column_stack([records.column(rid, "x_m"), records.column(rid, "y_m")])
             for rid in records.robots()
         }
-        return cls(config, mission.obstacles, mission.occupancy, routes, driven)
+        return cls(config, snapshot.obstacles, snapshot.occupancy, routes, driven)
 
 
 def draw_robot(path: Path, robot_id: int, series: dict[str, np.ndarray]) -> None:

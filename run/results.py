@@ -59,7 +59,7 @@ def _camera(config: ArenaConfig) -> dict:
 
 def summarise(
     config: ArenaConfig,
-    mission: MissionSnapshot,
+    snapshot: MissionSnapshot,
     report: MissionReport,
     positions: PositionLog,
     *,
@@ -76,7 +76,7 @@ def summarise(
         guard_m=0.0,
     )
     track = np.array(positions.positions)
-    contacts = mission.contacts
+    contacts = snapshot.contacts
     clearance = float(true_map.clearance_at(track.reshape(-1, 2)).min()) if len(track) else math.nan
     # the robots given a goal: each must reach it for the run to have reached them all
     asked = [r.id for r in config.scenario.robots if r.goal_xy_m is not None]
@@ -84,11 +84,11 @@ def summarise(
         "scenario": config.scenario.name,
         "profile": profile,
         "camera": _camera(config),
-        "controller": mission.controller,
-        "safety_filter": mission.safety_filter,
-        "safety_counts": mission.safety_counts,
-        "backend": mission.backend,
-        "feedback": mission.feedback,
+        "controller": snapshot.controller,
+        "safety_filter": snapshot.safety_filter,
+        "safety_counts": snapshot.safety_counts,
+        "backend": snapshot.backend,
+        "feedback": snapshot.feedback,
         "seed": seed,
         "duration_s": round(report.duration_s, 3),
         "wall_s": round(report.wall_s, 3),
@@ -113,7 +113,7 @@ def summarise(
 
 
 def write_results(
-    out: Path, config: ArenaConfig, mission: MissionSnapshot, summary: dict, plots: PlotWorker | None = None
+    out: Path, config: ArenaConfig, snapshot: MissionSnapshot, summary: dict, plots: PlotWorker | None = None
 ) -> None:
     """summary.json, one CSV per robot, and the plots: finished by ``plots`` (the worker the
     run started, :mod:`run.plot_worker`) while the CSVs are written here, or drawn here."""
@@ -121,8 +121,8 @@ def write_results(
 
     text = json.dumps(_finite(summary), indent=2, allow_nan=False, default=_json_default)
     write_text_atomically(out / "summary.json", text)
-    records = mission.records
-    table = TablePlot.of(config, mission)
+    records = snapshot.records
+    table = TablePlot.of(config, snapshot)
     if plots is not None:
         plots.finish(out, records, table)
     for rid in records.robots():

@@ -174,11 +174,11 @@ def drive(
             mission.survey() if survey_frames is None else mission.survey(survey_frames)
             if output is not None and output.recording is not None:
                 output.recording.set_time(mission.clock.now())
-                output.recording.log_outlines("table/perceived_obstacles", mission.routes.obstacles)
+                output.recording.log_outlines("table/perceived_obstacles", mission.snapshot().obstacles)
             started = start(mission)
             driving = True
             report = mission.run(duration_s, progress)
-            ended_by = mission.ended_by
+            ended_by = mission.clock.ended_by
         except ending_signals as exc:
             ended_by = "interrupt" if isinstance(exc, KeyboardInterrupt) else "terminate"
         except (SurveyFailed, BackendUnavailable):
@@ -190,11 +190,11 @@ def drive(
         finally:
             mission.close()
         if report is None:  # ended before or inside the loop: the figures of what was run
-            if not mission.stops:  # before the loop began
+            if not mission.snapshot().stops:  # before the loop began
                 mission.stop_robots()
             report = mission.report(time.perf_counter() - wall)
         snapshot = mission.snapshot()
-        sim_s = mission.clock.now() - mission.started_s if driving else 0.0
+        sim_s = snapshot.duration_s if driving else 0.0
         backend = run.backend
         if output is not None:
             run.release()

@@ -22,21 +22,24 @@ if TYPE_CHECKING:
     from stack.perception.types import Observation
     from stack.runtime.events import Ticked
     from stack.runtime.mission import Mission
+    from stack.runtime.snapshot import MissionSnapshot
 
 log = logging.getLogger(__name__)
 
 FOURCC = "VP80"
 
 
-def drawn_frame(mission: Mission, image: np.ndarray, observation: Observation, max_width: int) -> np.ndarray:
-    """A camera frame with what perception saw in it drawn over it, scaled down to at most
+def drawn_frame(
+    snapshot: MissionSnapshot, image: np.ndarray, observation: Observation, max_width: int
+) -> np.ndarray:
+    """A camera frame with what perception saw in it drawn over it (with the calibration and
+    the map of the mission's ``snapshot``, taken on the loop's thread), scaled down to at most
     ``max_width`` pixels wide (an even height: the encoders want one)."""
     import cv2
 
     from stack.perception.annotate import annotate
 
-    calibration, occupancy = mission.perception.calibration, mission.routes.occupancy
-    drawn = annotate(image, observation, calibration, occupancy)
+    drawn = annotate(image, observation, snapshot.calibration, snapshot.occupancy)
     height, width = drawn.shape[:2]
     if width > max_width:
         scale = max_width / width
@@ -60,7 +63,9 @@ class CameraVideo:
         self.frames = 0
         self.dropped = 0
         self._seen = 0
-        self._queue: queue.Queue[tuple[np.ndarray, Observation] | None] = queue.Queue(maxsize=8)
+        self._queue: queue.Queue[tuple[MissionSnapshot, np.ndarray, Observation] | None] = queue.Queue(
+            maxsize=8
+        )
         self._thread = threading.Thread(target=self._write, name="camera-video", daemon=True)
         self._thread.start()
         mission.bus.subscribe(self._tick, Ticked)
@@ -72,7 +77,7 @@ class CameraVideo:
         if (self._seen - 1) % self.every:
             return
         try:  # a frame is a new array each tick (the camera's, the renderer's): no copy
-            self._queue.put_nowait((event.frame.image, event.observation))
+            self._queue.put_nowait((self.mission.snapshot(), event.frame.image, event.observation))
         except queue.Full:
             self.dropped += 1
 
@@ -84,7 +89,7 @@ class CameraVideo:
         while (seen := self._queue.get()) is not None:
             if broken:
                 continue  # drained, so that the loop never waits on a queue no one reads
-            image = drawn_frame(self.mission, *seen, self.max_width)
+            image = drawn_frame(*seen, self.max_width)
             if writer is None:
                 height, width = image.shape[:2]
                 fourcc = cv2.VideoWriter.fourcc(*FOURCC)

@@ -179,3 +179,126 @@ def test_an_import_through_importlib_counts_as_an_import(tmp_path):
     assert imported_roots(source) == {"importlib", "twin", "hardware", "arena"}
     assert imported_modules(source) == {"importlib", "twin.physics", "hardware", "arena.cli"}
 
+
+MISSION_SURFACE = {
+    # commands, events, the view and the snapshot
+    "commands",
+    "bus",
+    "view",
+    "snapshot",
+    "report",
+    # what it was made of, and its run's clock (the loop's to start and end)
+    "config",
+    "ids",
+    "clock",
+    "lost",
+    # its life: survey, ticks (the loop's), stops, close
+    "survey",
+    "tick",
+    "settled",
+    "run",
+    "stop_robots",
+    "wind_up",
+    "settle_heap",
+    "close",
+}
+"""What a :class:`~stack.runtime.mission.Mission` shows; its parts (routes, records, fleet,
+backend, safety filter, ...) are private to it and to the runtime."""
+
+OUTSIDE_THE_RUNTIME = ("arena", "lab", "envs", "run", "twin", "hardware", "emulation")
+
+
+def test_a_mission_shows_its_surface_and_none_of_its_parts():
+    source = (ROOT / "stack" / "runtime" / "mission.py").read_text()
+    mission = next(
+        node for node in ast.parse(source).body if isinstance(node, ast.ClassDef) and node.name == "Mission"
+    )
+    shown = {n.name for n in mission.body if isinstance(n, ast.FunctionDef) and not n.name.startswith("_")}
+    for node in ast.walk(mission):
+        if isinstance(node, ast.Attribute) and isinstance(node.ctx, ast.Store):
+            if isinstance(node.value, ast.Name) and node.value.id == "self" and not node.attr.startswith("_"):
+                shown.add(node.attr)
+    assert shown == MISSION_SURFACE
+
+
+def _mission_reads(path: Path, root: Path = ROOT) -> list[str]:
+    """Attributes read or written on an expression that names a mission (``mission.x``,
+    ``self.mission.x``, ``run.mission.x``), where ``x`` is not on the mission's surface."""
+    found = []
+    for node in ast.walk(ast.parse(path.read_text(), filename=str(path))):
+        if not isinstance(node, ast.Attribute):
+            continue
+        owner = node.value
+        name = (
+            owner.id
+            if isinstance(owner, ast.Name)
+            else owner.attr
+            if isinstance(owner, ast.Attribute)
+            else ""
+        )
+        if name == "mission" and node.attr not in MISSION_SURFACE:
+            found.append(f"{path.relative_to(root)}:{node.lineno}: {ast.unparse(node)}")
+    return sorted(found, key=lambda hit: int(hit.split(":")[1]))
+
+
+@pytest.mark.parametrize("package", OUTSIDE_THE_RUNTIME)
+def test_nothing_outside_the_runtime_reaches_into_a_mission(package):
+    reads = [hit for path in sorted((ROOT / package).rglob("*.py")) for hit in _mission_reads(path)]
+    assert reads == [], "\n".join(reads)
+
+
+def test_a_reach_into_a_mission_is_seen(tmp_path):
+    source = tmp_path / "probe.py"
+    source.write_text("def f(run, mission):\n    run.mission.fleet.slots\n    mission.ended_by = 'x'\n")
+    assert [hit.split(": ")[1] for hit in _mission_reads(source, tmp_path)] == [
+        "run.mission.fleet",
+        "mission.ended_by",
+    ]
+
+
+STEPPING_ENVIRONMENTS = ("navigate.py", "navigate_vector.py", "multi_navigate_v0.py")
+
+
+@pytest.mark.parametrize("name", STEPPING_ENVIRONMENTS)
+def test_the_environments_step_through_the_mission_s_actuation(name):
+    """The safety filter, the saturation and the actions' shaping come from
+    :mod:`stack.runtime.actuation`, the mission's own: an environment calls none of them
+    itself."""
+    path = ROOT / "envs" / name
+    tree = ast.parse(path.read_text(), filename=str(path))
+    calls = {
+        node.func.attr
+        for node in ast.walk(tree)
+        if isinstance(node, ast.Call) and isinstance(node.func, ast.Attribute)
+    }
+    assert not calls & {"saturate", "wheel_rpm"}
+    assert not any(
+        isinstance(node, ast.Call) and isinstance(node.func, ast.Attribute) and node.func.attr == "monitor"
+        for node in ast.walk(tree)
+    )
+    uses = "stack.runtime.actuation" in imported_modules(path) or "actuation" in {
+        node.attr for node in ast.walk(tree) if isinstance(node, ast.Attribute)
+    }
+    assert uses, f"envs/{name} steps without stack.runtime.actuation"
+
+
+def test_the_runtime_s_files_import_each_other_in_no_circle():
+    """Counting the imports made for type checking too: the loop ticks a mission it knows by
+    its protocol, the view and the snapshot read the mission's parts, not the mission."""
+    folder = ROOT / "stack" / "runtime"
+    names = {f"stack.runtime.{p.stem}" for p in folder.glob("*.py")}
+    graph = {
+        f"stack.runtime.{p.stem}": {m for m in imported_modules(p) if m in names} for p in folder.glob("*.py")
+    }
+    done: set[str] = set()
+
+    def visit(name: str, path: tuple[str, ...]) -> None:
+        assert name not in path, f"a circle: {' -> '.join((*path[path.index(name) :], name))}"
+        if name in done:
+            return
+        for imported in sorted(graph[name]):
+            visit(imported, (*path, name))
+        done.add(name)
+
+    for name in sorted(graph):
+        visit(name, ())

@@ -133,7 +133,7 @@ class ConsoleRun:
 
     def _on_finished(self, event: RobotFinished) -> None:
         if event.reached:
-            rows = list(self.mission.records.rows(event.robot_id))
+            rows = self.mission.snapshot().records.rows(event.robot_id)
             self._worker.submit(self._plot, event.robot_id, rows)
 
     def _plot(self, robot_id: int, rows: list) -> None:

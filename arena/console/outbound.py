@@ -275,7 +275,8 @@ class Hello(_Out):
 
     def describe_table(self, config: ArenaConfig, mission: Mission | None, frame_width_px: int) -> None:
         """What the config says of the table, the camera and the robots."""
-        inverse = mission.perception.calibration.table_to_pixels if mission is not None else None
+        done = mission.snapshot() if mission is not None else None
+        inverse = done.calibration.table_to_pixels if done is not None else None
         self.table_m = [config.table.width_m, config.table.height_m]
         self.image_px = [config.camera.width_px, config.camera.height_px]
         self.frame_width_px = min(frame_width_px, config.camera.width_px)
@@ -284,12 +285,12 @@ class Hello(_Out):
         if lens.distorted:
             (fx, _, cx), (_, fy, cy), _ = lens.K.tolist()
             self.lens = {"k": [fx, fy, cx, cy], "dist": lens.dist.tolist()}
-        drawn = mission.safety.drawn_circles if mission is not None else None
+        drawn = done.drawn_circles if done is not None else None
         self.circles = (
             None if drawn is None else dict(zip(("radius_m", "front_m", "rear_m"), drawn, strict=True))
         )
-        if mission is not None:
-            self.controller, self.safety = mission.controller.name, mission.safety.name
+        if done is not None:
+            self.controller, self.safety = done.controller, done.safety_filter
         self.robot_size_m = config.robot.body_size_m
         self.planner = config.planner.model_dump()
         self.drive = {"max_v_m_s": round(mission.commands.max_speed_m_s, 4) if mission else 0.25}
@@ -299,20 +300,20 @@ class Hello(_Out):
         """The map, the routes and the tracks so far."""
         from stack.perception.annotate import guard_band_edges
 
-        occupancy = mission.routes.occupancy
+        done = mission.snapshot()
+        occupancy = done.occupancy
         self.robots = list(mission.ids)
-        self.obstacles = [rounded(o) for o in mission.routes.obstacles]
+        self.obstacles = [rounded(o) for o in done.obstacles]
         self.guard_band = [rounded(e) for e in guard_band_edges(occupancy)] if occupancy is not None else []
         self.routes = [
             Route.of(rid, slot.plan, slot.progress.route, slot.replans > 0)
-            for rid, slot in mission.fleet.slots.items()
+            for rid, slot in done.slots.items()
             if slot.plan is not None and slot.progress is not None
         ]
         self.tracks = {
-            str(rid): rounded([[r.x_m, r.y_m] for r in mission.records.rows(rid)[::10]])
-            for rid in mission.ids
+            str(rid): rounded([[r.x_m, r.y_m] for r in done.records.rows(rid)[::10]]) for rid in mission.ids
         }
-        self.crossings = [c.as_json() for c in mission.routes.crossings]
+        self.crossings = done.crossings
         self.plots = plots
 
 

@@ -56,7 +56,7 @@ def stop(message: Any, mission: Mission) -> dict[str, Any]:
         mission.commands.stop_all()
     else:
         mission.commands.stop(message.robot)
-    return {"iteration": mission.iterations}
+    return {"iteration": mission.view().iteration}
 
 
 def robot_command(message: Any, mission: Mission, watch: Watch) -> dict[str, Any] | Future:

@@ -251,9 +251,8 @@ class ConsoleSession:
             self.error = f"the mission stopped on an error: {exc}; reset to open it again"
             self.publish(Error(message=self.error).json_dict())
             report = mission.report(time.perf_counter() - (self.run.opened_wall if self.run else 0.0))
-            mission.ended_by = "error"
         if self.run is not None:
-            self.run.finish(report, mission.ended_by)
+            self.run.finish(report, mission.clock.ended_by or "error")
         self._shut()
         if self.error:
             self.publish(self._hello())
@@ -396,11 +395,11 @@ class ConsoleSession:
 
     def survey(self) -> dict[str, Any]:
         mission = self.need_mission()
-        if mission.fleet.running().any():
+        if any(robot.state in ("running", "held") for robot in mission.view().robots):
             raise CommandRefused("stop every robot before surveying the table again")
         mission.survey()
         self.publish(self._hello())
-        return {"obstacles": len(mission.routes.obstacles)}
+        return {"obstacles": len(mission.snapshot().obstacles)}
 
     # ------------------------------------------------------------ listeners
     def _on_tick(self, event: Ticked) -> None:

@@ -48,6 +48,8 @@ class TwinControls:
 
 def lay_box(message: Any, mission: Mission, backend: Backend) -> None:
     """Lay the box of an ``add_box`` message, or refuse it (off the table, on a robot)."""
+    import numpy as np
+
     from stack.config.schema import RectObstacle
     from stack.geometry import obstacle_outline, signed_distance_to_polygon
 
@@ -67,7 +69,8 @@ def lay_box(message: Any, mission: Mission, backend: Backend) -> None:
     ):
         raise CommandRefused("the box must lie on the table")
     reach = config.robot.body_size_m * math.sqrt(0.5)
-    truth = backend.truth() if backend.truth is not None else mission.poses.poses
+    known = np.array([robot.pose for robot in mission.view().robots])
+    truth = backend.truth() if backend.truth is not None else known
     for rid, pose in zip(mission.ids, truth, strict=True):
         if signed_distance_to_polygon(pose[:2], outline) < reach:
             raise CommandRefused(f"the box would land on robot {rid}")

@@ -49,7 +49,8 @@ def run_episode(config: Any, seed: int, duration_s: float, feedback: str = "came
         else:
             result.raise_fault()
             ended_by = result.ended_by
-        started = mission.started_s if result is not None else twin.world.time_s
+        started = mission.clock.started_s if result is not None else twin.world.time_s
+        readings = [robot.battery for robot in mission.view().robots if robot.battery is not None]
         ended = twin.world.time_s
         faults = twin.faults
         windows = faults.windows(ended) if faults is not None else {}
@@ -63,7 +64,7 @@ def run_episode(config: Any, seed: int, duration_s: float, feedback: str = "came
     goals = [r.id for r in config.scenario.robots if r.goal_xy_m is not None]
     reached = [] if result is None else list(result.reached)
     cell = config.robot.battery
-    batteries = [r.percent(cell.empty_v, cell.full_v) for r in mission.batteries.values()]
+    batteries = [r.percent(cell.empty_v, cell.full_v) for r in readings]
     return {
         "ended_by": ended_by,
         "robots": len(goals),

@@ -33,14 +33,15 @@ import threading
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Protocol
 
-from stack.runtime.events import DeviceLost, RobotFinished
-from stack.runtime.fleet import RobotState
+from stack.runtime.events import DeviceLost
 
 if TYPE_CHECKING:
-    from stack.runtime.mission import Mission
+    from stack.runtime.commands import CommandSurface
+    from stack.runtime.events import EventBus
     from stack.runtime.report import MissionReport
+    from stack.runtime.run_clock import RunClock
 
 log = logging.getLogger(__name__)
 
@@ -112,11 +113,35 @@ RUN = Ending()
 CONSOLE = Ending(when_settled=False, on_loss=False)
 
 
+class Tickable(Protocol):
+    """What the loop asks of a mission (:class:`~stack.runtime.mission.Mission`): its
+    commands, events and clock, a tick, and its ends."""
+
+    commands: CommandSurface
+    bus: EventBus
+    clock: RunClock
+
+    @property
+    def lost(self) -> DeviceLost | None: ...
+
+    def tick(self) -> None: ...
+
+    def settled(self) -> bool: ...
+
+    def settle_heap(self) -> None: ...
+
+    def stop_robots(self) -> None: ...
+
+    def wind_up(self, now: float, why: str | None) -> None: ...
+
+    def report(self, wall_s: float, now_s: float | None = None) -> MissionReport: ...
+
+
 class MissionLoop:
     """Drives one mission: ``run`` ticks it until it ends (:class:`Ending`), then stops every
     robot. Hooks are plain callables, appended before :meth:`run`."""
 
-    def __init__(self, mission: Mission, *, pacing: Pacing | None = None, ending: Ending = RUN) -> None:
+    def __init__(self, mission: Tickable, *, pacing: Pacing | None = None, ending: Ending = RUN) -> None:
         self.mission = mission
         self.pacing = pacing
         """None: ticks back to back (the twin as fast as it runs; the table at its devices' pace)."""
@@ -148,25 +173,21 @@ class MissionLoop:
     ) -> MissionReport:
         """Loop until the mission ends, or ``duration_s`` of backend time passes; returns the
         report. ``progress`` gets the time since the start after every tick."""
-        mission = self.mission
+        mission, clock = self.mission, self.mission.clock
         mission.settle_heap()
         wall = time.perf_counter()
-        mission.started_s = mission.clock.now()
-        mission.ended_by = ""
+        clock.begin()
         self.running = True
+        ended_by: str | None = None
         try:
             ended_by = self._loop(duration_s, progress)
         finally:
-            now = mission.clock.now()
+            now = clock.now()
             mission.stop_robots()
-            mission.safety.end(now)
+            why = f"time ran out after {duration_s:.0f} s" if ended_by == "time ran out" else ended_by
+            mission.wind_up(now, why)
             self.running = False
-        mission.ended_by = ended_by
-        for rid, slot in mission.fleet.slots.items():
-            if slot.state in (RobotState.RUNNING, RobotState.MANUAL):
-                why = f"time ran out after {duration_s:.0f} s" if ended_by == "time ran out" else ended_by
-                mission.fleet.move(rid, RobotState.FAILED, now, why)
-                mission.bus.publish(RobotFinished(now, rid, False, slot.reason))
+        clock.end(ended_by)
         return mission.report(time.perf_counter() - wall, now)
 
     def _loop(self, duration_s: float, progress: Callable[[float], None] | None) -> str:
@@ -183,9 +204,9 @@ class MissionLoop:
                     hook()
                 self._nap(PAUSED_WAIT_S)
                 continue
-            if clock.now() - mission.started_s >= duration_s:
+            if clock.since_start() >= duration_s:
                 return "time ran out"
-            if ending.when_settled and mission.fleet.settled():
+            if ending.when_settled and mission.settled():
                 return "finished"
             mission.tick()
             if ending.on_loss and mission.lost is not None:
@@ -193,7 +214,7 @@ class MissionLoop:
             for hook in self.after_tick:
                 hook()
             if progress is not None:
-                progress(clock.now() - mission.started_s)
+                progress(clock.since_start())
             if pacing is not None:
                 self._wake.clear()
                 pacing.hold(clock.now(), self._wake)

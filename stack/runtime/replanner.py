@@ -69,7 +69,10 @@ class Replanner:
         safety: SafetyFilter,
         *,
         seed: int = 0,
+        follows_routes: bool = True,
     ) -> None:
+        """``follows_routes``: False for a controller that finds its own way (a lab program's
+        pilot): there is no route to rejoin."""
         self.config = config
         self.fleet, self.poses, self.routes, self.safety = fleet, poses, routes, safety
         self.seed = seed
@@ -81,7 +84,7 @@ class Replanner:
         )
         """How far from a holder a pass round it at full width can begin [m]."""
         self.params = config.planner.model_copy(update={"nodes": min(config.planner.nodes, REPLAN_NODES)})
-        self.rejoins = safety.displaces
+        self.rejoins = safety.displaces and follows_routes
         """Whether robots pushed off their way are re-routed (:meth:`rejoin`): where the filter
         moves robots, and the controller follows routes (a lab program finds its own way)."""
         n = len(fleet.ids)

@@ -22,8 +22,9 @@ from stack.runtime.report import MissionReport, robot_report
 if TYPE_CHECKING:
     from stack.config.schema import ArenaConfig
     from stack.occupancy import OccupancyMap
+    from stack.perception.calibration import TableCalibration
     from stack.runtime.fleet import RobotSlot
-    from stack.runtime.mission import Mission
+    from stack.runtime.parts import MissionParts
     from stack.safety.holds import Hold
 
 
@@ -52,37 +53,49 @@ class MissionSnapshot:
     backend: str
     contacts: list[dict] | None
     """The backend's ground-truth contacts so far, where it knows them."""
+    ended_by: str
+    """How the run ended (:attr:`~stack.runtime.run_clock.RunClock.ended_by`); "" while it
+    runs, before it began, or when it raised."""
+    calibration: TableCalibration
+    """The table's calibration as perception holds it (pixels <-> metres)."""
+    drawn_circles: tuple[float, float, float] | None
+    """The safety filter's circles round each robot, to draw (radius, front and rear offsets
+    [m]), where its rules are circles."""
 
     @classmethod
-    def of(cls, mission: Mission, now_s: float | None = None) -> MissionSnapshot:
-        """Copy what ``mission`` has done so far (on its loop's thread), its duration up to
-        ``now_s`` on its clock (default: now)."""
-        contacts = mission.backend.contacts
-        now_s = mission.clock.now() if now_s is None else now_s
+    def of(cls, parts: MissionParts, now_s: float | None = None) -> MissionSnapshot:
+        """Copy what the mission of ``parts`` has done so far (on its loop's thread), its
+        duration up to ``now_s`` on its clock (default: now)."""
+        config, backend, routes, safety = parts.config, parts.backend, parts.routes, parts.safety
+        contacts = backend.contacts
+        lost = parts.commands.lost
         return cls(
-            config=mission.config,
-            ids=list(mission.ids),
-            duration_s=now_s - mission.started_s,
-            iterations=mission.iterations,
-            records=mission.records.copy(),
-            slots={rid: copy.copy(slot) for rid, slot in mission.fleet.slots.items()},
-            holds=list(mission.safety.log),
-            crossings=[c.as_json() for c in mission.routes.crossings],
-            obstacles=list(mission.routes.obstacles),
-            occupancy=mission.routes.occupancy,
+            config=config,
+            ids=list(parts.ids),
+            duration_s=parts.clock.since_start(now_s),
+            iterations=parts.iterations,
+            records=parts.records.copy(),
+            slots={rid: copy.copy(slot) for rid, slot in parts.fleet.slots.items()},
+            holds=list(safety.log),
+            crossings=[c.as_json() for c in routes.crossings],
+            obstacles=list(routes.obstacles),
+            occupancy=routes.occupancy,
             timing={
-                **mission.timing.as_json(),
-                "predict_poses": mission.config.timing.predict_poses,
-                "configured": mission.config.timing.model_dump(),
+                **parts.timing.as_json(),
+                "predict_poses": config.timing.predict_poses,
+                "configured": config.timing.model_dump(),
             },
-            lost=None if mission.lost is None else mission.lost.as_json(),
-            stops={rid: outcome.as_json() for rid, outcome in mission.stops.items()},
-            controller=mission.controller.name,
-            safety_filter=mission.safety.name,
-            safety_counts=mission.safety.counts(),
-            feedback=mission.feedback,
-            backend=mission.backend.name,
+            lost=None if lost is None else lost.as_json(),
+            stops={rid: outcome.as_json() for rid, outcome in parts.stops.items()},
+            controller=parts.controller.name,
+            safety_filter=safety.name,
+            safety_counts=safety.counts(),
+            feedback=parts.feedback,
+            backend=backend.name,
             contacts=None if contacts is None else list(contacts()),
+            ended_by=parts.clock.ended_by,
+            calibration=copy.copy(parts.perception.calibration),
+            drawn_circles=safety.drawn_circles,
         )
 
     def report(self, wall_s: float) -> MissionReport:

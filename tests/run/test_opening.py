@@ -72,7 +72,7 @@ def test_the_caller_s_exception_ends_the_run_as_its_own_way_of_ending(config):
 
     with open_run(RunSpec(config=config, feedback="truth", planner_workers=1)) as run:
         result = run.drive(60.0, start=start, ends=(ProgramGaveUp,))
-        assert run.mission.stops, "every robot got a stop"
+        assert run.mission.snapshot().stops, "every robot got a stop"
     assert result.ended_by == "the program gave up" and isinstance(result.ending, ProgramGaveUp)
     assert not result.complete and result.sim_s == 0.0
     assert result.headline().endswith("; ended by the program gave up")
@@ -105,7 +105,7 @@ def test_an_interrupt_ends_the_run_or_the_batch_it_is_in_with_every_robot_stoppe
         ids = plan_and_start(mission)
 
         def interrupt(event):
-            if event.t_s - mission.started_s > 1.0:
+            if mission.clock.since_start(event.t_s) > 1.0:
                 raise KeyboardInterrupt
 
         from stack.runtime.events import Ticked
@@ -121,7 +121,7 @@ def test_an_interrupt_ends_the_run_or_the_batch_it_is_in_with_every_robot_stoppe
         else:
             result = run.drive(60.0, start=start, interrupts=interrupts)
             assert result.ended_by == "interrupt" and not result.complete
-        assert set(run.mission.stops) == {1, 2}, "every robot got a stop"
+        assert set(run.mission.snapshot().stops) == {1, 2}, "every robot got a stop"
     assert started_loop["ids"] == [1, 2]
 
 

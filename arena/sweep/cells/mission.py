@@ -59,13 +59,13 @@ def run(cell: CellInput) -> dict[str, Any]:
     with open_run(spec) as opened:
         result = opened.drive(cell.duration_s, interrupts="raise")
         result.raise_fault()
-    mission, report = opened.mission, result.report
+    done, report = result.snapshot, result.report
     robots = [report.robots[rid] for rid in goals]
     position_error = max(
-        float(mission.records.column(rid, "position_error_m").max(initial=0.0)) for rid in goals
+        float(done.records.column(rid, "position_error_m").max(initial=0.0)) for rid in goals
     )
     reached = all(r.reached for r in robots)
-    turns = [_sharpest_turn_deg(mission, rid) for rid in goals]
+    turns = [_sharpest_turn_deg(done, rid) for rid in goals]
 
     def mean(values: list[float]) -> float:
         return sum(values) / len(values)
@@ -90,11 +90,11 @@ def run(cell: CellInput) -> dict[str, Any]:
     }
 
 
-def _sharpest_turn_deg(mission: Any, robot_id: int) -> float:
+def _sharpest_turn_deg(done: Any, robot_id: int) -> float:
     import numpy as np
 
-    plan = mission.fleet.slots[robot_id].first_plan
-    start = next(r for r in mission.config.scenario.robots if r.id == robot_id)
+    plan = done.slots[robot_id].first_plan
+    start = next(r for r in done.config.scenario.robots if r.id == robot_id)
     if plan is None:
         return 0.0
     steps = np.diff(plan.route, axis=0)

@@ -155,7 +155,7 @@ def test_manual_drive_moves_a_robot_and_releasing_the_key_stops_it(page, served)
     open_console(page, url)
     page.select_option("#drive-robot", "2")
     page.focus("#view")
-    start_x = app.session.mission.poses.poses[1, 0]
+    start_x = app.session.mission.view().robots[1].pose[0]
     page.keyboard.down("w")
     page.wait_for_function(
         "(r => r.state === 'manual' && r.v_m_s > 0)(window.consoleView.state.robots[1])",
@@ -168,7 +168,7 @@ def test_manual_drive_moves_a_robot_and_releasing_the_key_stops_it(page, served)
         timeout=WAIT_MS,
     )
     page.wait_for_function("window.consoleView.state.robots[1].v_m_s === 0", timeout=WAIT_MS)
-    assert app.session.mission.poses.poses[1, 0] != pytest.approx(
+    assert app.session.mission.view().robots[1].pose[0] != pytest.approx(
         start_x, abs=1e-4
     )  # it did move (it faces -x)
 

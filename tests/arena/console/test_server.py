@@ -208,8 +208,8 @@ def test_stop_all_stops_every_robot_and_a_closed_browser_stops_the_one_it_drove(
         ws.next("state", where=lambda s: robot(s, 2)["state"] == "manual")
     session.hello().result(timeout=30)  # the stop queued when the browser left has run ...
     session.hello().result(timeout=30)  # ... and a tick after it
-    assert session.mission.fleet.slots[2].state == RobotState.ROUTED
-    wheels = session.mission.records.rows(2)[-1]
+    assert session.mission.snapshot().slots[2].state == RobotState.ROUTED
+    wheels = session.mission.snapshot().records.rows(2)[-1]
     assert (wheels.left_rpm, wheels.right_rpm) == (0.0, 0.0)
 
 

@@ -35,7 +35,7 @@ def maze_log(twin_mission, tau, dead, slip, latency, seconds=60.0, units=None):
     mission.commands.plan_all()
     mission.commands.start_all()
     mission.run(seconds)
-    r = mission.records
+    r = mission.snapshot().records
     return config, {
         name: r.column(1, name)
         for name in ("t_s", "x_m", "y_m", "heading_unwrapped_rad", "left_rpm", "right_rpm")

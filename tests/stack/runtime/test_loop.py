@@ -33,20 +33,22 @@ def mission(twin_mission):
 def test_a_run_ends_once_every_robot_is_settled_with_the_hooks_run_round_every_tick(mission):
     loop = MissionLoop(mission)
     before, after, progress = [], [], []
-    loop.between_ticks.append(lambda: before.append(mission.iterations))
-    loop.after_tick.append(lambda: after.append(mission.iterations))
+    loop.between_ticks.append(lambda: before.append(mission.view().iteration))
+    loop.after_tick.append(lambda: after.append(mission.view().iteration))
     report = loop.run(120.0, progress.append)
-    assert mission.ended_by == "finished" and all(r.reached for r in report.robots.values())
-    assert report.iterations == mission.iterations == len(after) == len(progress)
+    assert mission.clock.ended_by == "finished" and all(r.reached for r in report.robots.values())
+    ticks = mission.view().iteration
+    assert report.iterations == ticks == len(after) == len(progress)
     # before every tick, and once more: the round that found the robots settled
-    assert before == list(range(mission.iterations + 1)) and after == list(range(1, mission.iterations + 1))
+    assert before == list(range(ticks + 1)) and after == list(range(1, ticks + 1))
     assert progress == sorted(progress) and progress[-1] == pytest.approx(report.duration_s)
-    assert set(mission.stops) == {1, 2} and all(s.confirmed for s in mission.stops.values())
+    stops = mission.snapshot().stops
+    assert set(stops) == {1, 2} and all(s["confirmed"] for s in stops.values())
 
 
 def test_out_of_time_the_robots_still_driving_fail_and_are_stopped(mission):
     report = MissionLoop(mission).run(1.0)
-    assert mission.ended_by == "time ran out"
+    assert mission.clock.ended_by == "time ran out"
     assert report.duration_s == pytest.approx(1.0, abs=0.05)
     assert {r.state for r in report.robots.values()} == {"failed"}
     assert {r.reason for r in report.robots.values()} == {"time ran out after 1 s"}
@@ -59,15 +61,15 @@ def test_the_console_s_loop_goes_on_past_the_goals_until_stopped_and_says_why(mi
     settled_at: list[int] = []
 
     def after() -> None:
-        if mission.fleet.settled() and not settled_at:
-            settled_at.append(mission.iterations)
-        if settled_at and mission.iterations == settled_at[0] + 30:
+        if mission.settled() and not settled_at:
+            settled_at.append(mission.view().iteration)
+        if settled_at and mission.view().iteration == settled_at[0] + 30:
             loop.stop("reset")
 
     loop.after_tick.append(after)
     loop.run()
-    assert mission.ended_by == "reset" and mission.iterations == settled_at[0] + 30
-    assert {s.state for s in mission.fleet.slots.values()} == {RobotState.DONE}
+    assert mission.clock.ended_by == "reset" and mission.view().iteration == settled_at[0] + 30
+    assert {s.state for s in mission.snapshot().slots.values()} == {RobotState.DONE}
 
 
 def test_after_a_loss_the_console_s_loop_stops_the_robots_and_goes_on(mission):
@@ -75,18 +77,18 @@ def test_after_a_loss_the_console_s_loop_stops_the_robots_and_goes_on(mission):
     lost: list[int] = []
 
     def after() -> None:
-        if mission.iterations == 30:
+        if mission.view().iteration == 30:
             mission.commands.lost = DeviceLost(1.0, "camera", "unplugged")
             mission.bus.publish(mission.commands.lost)
-            lost.append(mission.iterations)
-        if mission.iterations == 60:
+            lost.append(mission.view().iteration)
+        if mission.view().iteration == 60:
             loop.stop("reconnect")
 
     loop.after_tick.append(after)
     loop.run()
-    assert lost == [30] and mission.ended_by == "reconnect" and mission.iterations == 60
+    assert lost == [30] and mission.clock.ended_by == "reconnect" and mission.view().iteration == 60
     # stopped where they were: routed, to start again once the devices are back
-    assert {s.state for s in mission.fleet.slots.values()} == {RobotState.ROUTED}
+    assert {s.state for s in mission.snapshot().slots.values()} == {RobotState.ROUTED}
 
 
 def test_paused_the_hooks_run_and_no_tick_happens(mission):
@@ -96,13 +98,13 @@ def test_paused_the_hooks_run_and_no_tick_happens(mission):
     rounds: list[int] = []
 
     def paused() -> None:
-        rounds.append(mission.iterations)
+        rounds.append(mission.view().iteration)
         if len(rounds) == 5:
             loop.stop("closed")
 
     loop.while_paused.append(paused)
     loop.run()
-    assert rounds == [0] * 5 and mission.iterations == 0
+    assert rounds == [0] * 5 and mission.view().iteration == 0
 
 
 def test_a_tick_that_raises_still_stops_every_robot(mission):
@@ -113,7 +115,7 @@ def test_a_tick_that_raises_still_stops_every_robot(mission):
     loop.after_tick.append(lambda: 1 / 0)
     with pytest.raises(ZeroDivisionError):
         loop.run(60.0)
-    assert set(mission.stops) == {1, 2}
+    assert set(mission.snapshot().stops) == {1, 2}
     mission.twin.advance_to(mission.twin.world.time_s + 0.3)
     assert np.all(mission.twin.world.wheel_target_rpm == 0)
 

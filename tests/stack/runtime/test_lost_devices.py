@@ -41,11 +41,11 @@ def test_a_camera_that_stops_ends_the_run_as_camera_lost_within_a_second(twin_mi
     for _ in range(60):  # two seconds of driving
         mission.tick()
     assert np.any(twin.world.wheel_rpm != 0)
-    mission.source.camera = DeadCamera(mission.clock, 1 / 30)
+    mission._parts.source.camera = DeadCamera(mission.clock, 1 / 30)
     before = mission.clock.now()
     with caplog.at_level(logging.ERROR):
         report = mission.run(60.0)
-    assert mission.ended_by == "camera lost"
+    assert mission.clock.ended_by == "camera lost"
     assert report.lost["what"] == "camera" and "no frame for 1.0" in report.lost["why"]
     assert mission.clock.now() - before < config.safety.camera_timeout_s + 0.1
     lines = [r.getMessage() for r in caplog.records if "lost" in r.getMessage()]
@@ -61,7 +61,7 @@ def test_a_coordinator_that_goes_away_ends_the_run_as_coordinator_lost(twin_miss
         mission.tick()
     twin.radio.lost = lambda: "coordinator on /dev/ttyUSB0 lost: [Errno 5] Input/output error"
     report = mission.run(60.0)
-    assert mission.ended_by == "coordinator lost"
+    assert mission.clock.ended_by == "coordinator lost"
     assert report.lost == {
         "what": "coordinator",
         "t_s": report.lost["t_s"],

@@ -77,9 +77,7 @@ def test_four_robots_crossing_reach_their_goals_without_contact(twin_mission):
     mission.bus.subscribe(events.append, RoutePlanned, RobotFinished, HoldChanged)
     mission.survey()
     mission.commands.plan_all()
-    assert {(c["robots"][0], c["robots"][1]) for c in (x.as_json() for x in mission.routes.crossings)} >= {
-        (1, 2)
-    }
+    assert {(c["robots"][0], c["robots"][1]) for c in mission.snapshot().crossings} >= {(1, 2)}
     mission.commands.start_all()
     report = mission.run(240.0)
     assert [r.reached for r in report.robots.values()] == [True] * 4
@@ -112,9 +110,9 @@ def test_a_robot_at_its_goal_keeps_its_place_when_pushed_off_it(twin_mission):
     twin.world.nudge(1, 0.06, 0.0)
     for _ in range(20 * 30):
         mission.tick()
-    point = mission.controller.control_point(twin.world.poses())[0]
+    point = mission._parts.controller.control_point(twin.world.poses())[0]
     assert np.hypot(*(point - goal)) <= tolerance
-    assert mission.fleet.slots[1].state == RobotState.DONE
+    assert mission.snapshot().slots[1].state == RobotState.DONE
     assert twin.world.wheel_target_rpm[0].tolist() == [0.0, 0.0]
     assert len(twin.world.contacts) == 0
 
@@ -136,14 +134,14 @@ def test_commands_refuse_what_does_not_fit_the_state(twin_mission):
     with pytest.raises(CommandRefused, match=r"robot 1: goal \(0\.600, 0\.400\) m is inside an obstacle"):
         commands.plan(1, (0.60, 0.40))
     result = commands.plan(1, (0.50, 0.20))
-    assert result.solved and mission.fleet.slots[1].state == RobotState.ROUTED
+    assert result.solved and mission.snapshot().slots[1].state == RobotState.ROUTED
     commands.start(1)
     with pytest.raises(CommandRefused, match="robot 1 is running: stop it before driving it by hand"):
         commands.drive(1, 0.05, 0.0)
     with pytest.raises(CommandRefused, match="robot 1 is running: stop it before planning a new route"):
         commands.plan(1, (0.3, 0.3))
     commands.stop(1)
-    assert mission.fleet.slots[1].state == RobotState.ROUTED
+    assert mission.snapshot().slots[1].state == RobotState.ROUTED
     with pytest.raises(CommandRefused, match="robot 3 is idle: it is not moving"):
         commands.stop(3)
     with pytest.raises(CommandRefused, match="beyond the robot's 0.251 m/s"):
@@ -172,7 +170,7 @@ def test_commands_from_another_thread_run_between_ticks(twin_mission):
 def test_manual_drive_lapses_after_the_dead_man_timeout(twin_mission):
     twin, mission = twin_mission(four_robots())
     mission.survey()
-    mission.started_s = mission.clock.now()
+    mission.clock.begin()  # as the loop does
     mission.commands.drive(4, 0.05, 0.0)
     for _ in range(3):  # robot 4's frame is the fourth of each round: 30 ms + latency
         mission.tick()
@@ -184,31 +182,41 @@ def test_manual_drive_lapses_after_the_dead_man_timeout(twin_mission):
 
 
 def test_a_robot_out_of_sight_is_stopped_and_a_dead_camera_stops_all(twin_mission):
+def open_holds(mission):
+    """The holds the safety filter has open, by robot, as the mission's view shows them."""
+    return {r.id: r.hold for r in mission.view().robots if r.hold is not None}
+
+
+def shown(mission):
+    return {r.id: r.state for r in mission.view().robots}
+
+
     config = four_robots()
     twin, mission = twin_mission(config, feedback="camera")
     mission.survey()
     mission.commands.plan_all()
     mission.commands.start_all()
-    mission.started_s = mission.clock.now()
+    mission.clock.begin()  # as the loop does
     for _ in range(30):
         mission.tick()
-    assert all(s.state == RobotState.RUNNING for s in mission.fleet.slots.values())
-    assert not mission.safety.open
+    assert all(s.state == RobotState.RUNNING for s in mission.snapshot().slots.values())
+    assert not open_holds(mission)
     # robot 2's marker is covered: perception stops seeing it
     twin.camera.renderer.hidden = {2}
     for _ in range(round(config.safety.pose_timeout_s * config.camera.fps) + 3):
         mission.tick()
-    assert mission.safety.open[2].reason == HoldReason.STALE_POSE
-    assert mission.fleet.shown(2, mission.safety.open) == "held"
-    assert (mission.records.rows(2)[-1].left_rpm, mission.records.rows(2)[-1].right_rpm) == (0.0, 0.0)
+    assert open_holds(mission)[2].reason == HoldReason.STALE_POSE
+    assert shown(mission)[2] == "held"
+    last = mission.snapshot().records.rows(2)[-1]
+    assert (last.left_rpm, last.right_rpm) == (0.0, 0.0)
     # the camera stops delivering frames
     twin.config = twin.config.model_copy(
         update={"effects": twin.config.effects.model_copy(update={"drop_prob": 1.0})}
     )
     for _ in range(round(config.safety.camera_timeout_s * config.camera.fps) + 3):
         mission.tick()
-    assert mission.camera_stopped
-    assert {h.reason for h in mission.safety.open.values()} == {HoldReason.CAMERA}
+    assert mission.lost is not None and mission.lost.what == "camera"
+    assert {h.reason for h in open_holds(mission).values()} == {HoldReason.CAMERA}
     mission.clock.sleep_until(mission.clock.now() + 0.1)
     assert np.all(twin.world.wheel_target_rpm == 0.0)
 
@@ -218,17 +226,17 @@ def test_robots_the_radio_cannot_reach_are_held_until_it_can_again(twin_mission)
     mission.survey()
     mission.commands.plan_all()
     mission.commands.start_all()
-    mission.started_s = mission.clock.now()
+    mission.clock.begin()  # as the loop does
     twin.radio.config = twin.radio.config.model_copy(update={"loss_prob": 1.0})
     for _ in range(15):
         mission.tick()
-    assert all(mission.fleet.shown(rid, mission.safety.open) == "held" for rid in mission.ids)
-    assert {h.reason for h in mission.safety.open.values()} == {HoldReason.RADIO}
+    assert set(shown(mission).values()) == {"held"}
+    assert {h.reason for h in open_holds(mission).values()} == {HoldReason.RADIO}
     twin.radio.config = twin.radio.config.model_copy(update={"loss_prob": 0.0})
     for _ in range(10):
         mission.tick()
-    assert not mission.safety.open
-    assert all(s.state == RobotState.RUNNING for s in mission.fleet.slots.values())
+    assert not open_holds(mission)
+    assert all(s.state == RobotState.RUNNING for s in mission.snapshot().slots.values())
 
 
 class Boom(RuntimeError):
@@ -254,8 +262,9 @@ def test_every_robot_gets_a_stop_when_the_loop_dies(twin_mission):
         mission.run(60.0)
     assert any(row.left_rpm != 0.0 for row in ticks[-1].rows.values())  # they were driving ...
     assert np.all(twin.world.wheel_target_rpm == 0.0)  # ... and the stop reached every one
-    assert all(stop.confirmed for stop in mission.stops.values()) and set(mission.stops) == {1, 2, 3, 4}
-    assert all(h.end_s is not None for h in mission.safety.log)
+    stops = mission.snapshot().stops
+    assert all(stop["confirmed"] for stop in stops.values()) and set(stops) == {1, 2, 3, 4}
+    assert all(h.end_s is not None for h in mission.snapshot().holds)
 
 
 def test_a_stop_lost_on_the_air_is_sent_again_until_it_is_confirmed(make_config):

@@ -15,7 +15,7 @@ BIG = {"nodes": 20000, "time_limit_s": None}
 def surveyed(twin_mission):
     _, mission = twin_mission(build_config("four_robots", control={"pid": {"linear_speed_m_s": 0.04}}))
     mission.survey()
-    mission.started_s = mission.clock.now()
+    mission.clock.begin()  # as the loop does
     return mission
 
 
@@ -35,12 +35,12 @@ def test_the_loop_ticks_while_a_plan_runs_and_the_route_arrives_between_ticks(tw
     mission = surveyed(twin_mission)
     params = mission.config.planner.model_copy(update={"nodes": 5000})
     future = mission.commands.plan_later(2, (0.30, 0.60), params=params)
-    assert mission.fleet.slots[2].state == RobotState.IDLE  # nothing installed yet
+    assert mission.snapshot().slots[2].state == RobotState.IDLE  # nothing installed yet
     ticks = tick_until(mission, future)
     result = future.result()
     assert result.solved and result.nodes == 5000 and len(result.route) > 2
     assert ticks >= 20, "the loop went on ticking while the plan ran"
-    slot = mission.fleet.slots[2]
+    slot = mission.snapshot().slots[2]
     assert slot.state == RobotState.ROUTED and slot.plan is result
     mission.commands.start(2)
 
@@ -62,8 +62,8 @@ def test_while_a_robot_is_planned_it_cannot_start_or_be_planned_again(twin_missi
     with pytest.raises(CommandRefused, match="robot 2: the plan was cancelled"):
         future.result()
     assert ticks < 20_000, "the search stopped at its next look at the tree"
-    assert mission.fleet.slots[2].state == RobotState.ROUTED  # the first route stays
-    assert mission.fleet.slots[2].goal_m.tolist() == [0.80, 0.60]
+    assert mission.snapshot().slots[2].state == RobotState.ROUTED  # the first route stays
+    assert mission.snapshot().slots[2].goal_m.tolist() == [0.80, 0.60]
     with pytest.raises(CommandRefused, match="robot 2: no plan is running for it"):
         mission.commands.cancel_plan(2)
     mission.commands.start(2)
@@ -77,7 +77,7 @@ def test_a_robot_driven_by_hand_meanwhile_keeps_its_drive(twin_mission):
     tick_until(mission, future)
     with pytest.raises(CommandRefused, match="robot 2 is manual: stop it before planning a new route"):
         future.result()
-    assert mission.fleet.slots[2].plan is None
+    assert mission.snapshot().slots[2].plan is None
 
 
 def test_a_failed_plan_is_refused_with_its_reason(twin_mission):
@@ -94,7 +94,7 @@ def test_plan_all_beside_the_loop_routes_every_robot_with_a_goal(twin_mission):
     tick_until(mission, future)
     plan = future.result()
     assert sorted(plan.results) == [1, 2, 3, 4]
-    assert all(s.state == RobotState.ROUTED for s in mission.fleet.slots.values())
+    assert all(s.state == RobotState.ROUTED for s in mission.snapshot().slots.values())
     assert mission.commands.start_all() == [1, 2, 3, 4]
 
 

@@ -24,11 +24,11 @@ def test_under_barriers_routes_keep_the_filter_s_room_from_the_obstacles(twin_mi
     config = one_robot("barriers")
     _, mission = twin_mission(config)
     mission.survey()
-    guard = mission.routes.occupancy.guard_m
+    guard = mission.snapshot().occupancy.guard_m
     assert guard == pytest.approx(config.robot.body_size_m * np.sqrt(0.5) + 0.006)
     _, rules = twin_mission(one_robot("circle_rules"))
     rules.survey()
-    assert rules.routes.occupancy.guard_m == pytest.approx(guard - 0.006)  # the rules need none
+    assert rules.snapshot().occupancy.guard_m == pytest.approx(guard - 0.006)  # the rules need none
 
 
 def run_until(mission, done, limit_s: float) -> None:
@@ -50,8 +50,8 @@ def test_a_robot_pushed_off_its_way_is_rerouted_from_where_it_stands(twin_missio
     run_until(mission, lambda: twin.world.poses()[0, 0] > 0.40, 30.0)
     twin.world.nudge(1, 0.35, 0.0)  # past the wall: the way to the waypoint below it cuts the wall's end
     here = twin.world.poses()[0, :2].copy()
-    target = mission.fleet.slots[1].progress.target
-    occupancy = mission.routes.occupancy
+    target = mission.snapshot().slots[1].progress.target
+    occupancy = mission.snapshot().occupancy
     assert not segment_free(*here, *target, jump_grid(occupancy), occupancy.resolution_m)
     run_until(mission, lambda: len(planned) > 1, 5.0)
     rerouted = planned[-1]
@@ -64,7 +64,7 @@ def test_a_robot_pushed_off_its_way_is_rerouted_from_where_it_stands(twin_missio
 
 def test_under_the_circle_rules_nothing_is_rerouted(twin_mission):
     twin, mission = twin_mission(one_robot("circle_rules"))
-    assert not mission.replanner.rejoins
+    assert not mission._parts.replanner.rejoins
     planned = []
     mission.bus.subscribe(planned.append, RoutePlanned)
     mission.survey()
@@ -101,11 +101,11 @@ def test_a_robot_pushed_past_its_target_takes_the_next_waypoint(twin_mission):
         mission.commands.plan_all()
         mission.commands.start_all()
         run_until(mission, lambda twin=twin: twin.world.poses()[0, 0] > 0.40, 30.0)
-        progress = mission.fleet.slots[1].progress
+        progress = mission.snapshot().slots[1].progress
         before = progress.index
         twin.world.nudge(1, 0.10, 0.0)  # 10 cm on along its route, five sub-segments
         run_until(mission, lambda: False, 0.3)
-        point = mission.controller.control_point(twin.world.poses())[0]
+        point = mission._parts.controller.control_point(twin.world.poses())[0]
         behind[safety] = float(point[0] - progress.target[0])
         taken[safety] = progress.index - before
     assert -0.03 < behind["barriers"] < 0.0 and taken["barriers"] >= 5  # the waypoint just ahead
@@ -118,11 +118,11 @@ def test_a_robot_pushed_past_its_target_keeps_it_where_the_way_on_cuts_an_obstac
     mission.commands.plan_all()
     mission.commands.start_all()
     run_until(mission, lambda: twin.world.poses()[0, 0] > 0.40, 30.0)
-    progress = mission.fleet.slots[1].progress
+    progress = mission.snapshot().slots[1].progress
     target, after = progress.target.copy(), np.array(progress.target_and_next[1])
     x, y = twin.world.poses()[0, :2]
     twin.world.nudge(1, 0.70 - x, 0.16 - y)  # past the wall: nearer the waypoint after its foot
-    point = mission.controller.control_point(twin.world.poses())[0]
+    point = mission._parts.controller.control_point(twin.world.poses())[0]
     assert np.hypot(*(after - point)) < np.hypot(*(target - point))
     run_until(mission, lambda: False, 0.5)  # before the re-route (after a second)
     np.testing.assert_array_equal(progress.target, target)

@@ -87,14 +87,14 @@ def test_a_filter_that_pushes_robots_bends_on_poses_moved_to_now(twin_mission):
     )
     twin, mission = twin_mission(config, feedback="truth")
     filtered, measured = [], []
-    bend = mission.safety.bend
+    bend = mission._parts.safety.bend
 
     def spy(poses, v, w, t_s):
         filtered.append(float(np.hypot(*(poses[0, :2] - twin.truth()[0, :2]))))
-        measured.append(float(np.hypot(*(mission.poses.poses[0, :2] - twin.truth()[0, :2]))))
+        measured.append(float(np.hypot(*(np.array(mission.view().robots[0].pose[:2]) - twin.truth()[0, :2]))))
         return bend(poses, v, w, t_s)
 
-    mission.safety.bend = spy
+    mission._parts.safety.bend = spy
     mission.survey()
     mission.commands.plan_all()
     mission.commands.start_all()

@@ -32,8 +32,8 @@ def test_the_view_says_what_the_mission_holds_and_cannot_be_changed(twin_mission
     assert (
         (one.state, three.state) == ("running", "idle") and one.goal_m == (0.6, 0.4) and three.goal_m is None
     )
-    assert one.pose == pytest.approx(tuple(mission.poses.poses[0]))
-    last = mission.records.rows(1)[-1]
+    assert one.pose == pytest.approx(tuple(mission._parts.poses.poses[0]))
+    last = mission.snapshot().records.rows(1)[-1]
     assert (one.v_m_s, one.w_rad_s) == (last.v_m_s, last.w_rad_s) and one.seen and one.delivery is not None
     with pytest.raises(dataclasses.FrozenInstanceError):
         one.state = "done"  # type: ignore[misc]
