@@ -9,6 +9,7 @@ checks that the file matches the models.
 from __future__ import annotations
 
 import ast
+import functools
 import inspect
 import re
 import sys
@@ -21,14 +22,17 @@ from pydantic import BaseModel
 from pydantic.fields import FieldInfo
 
 from stack.config import schema
-from stack.config.checks import PLUGIN_TABLES, REGISTERED
+from stack.config.plugin_points import plugin_points
+from stack.config.plugin_tables import selector_keys
 
 HEADER = """\
 # Config reference
 
-Every table and key a config file may hold, generated from the models in
-`stack/config/schema.py` (`python -m arena.config_reference`), so it always says
-what the loader accepts. Values are SI (metres, radians, seconds) unless a key's
+Every table and key a config file may hold, generated from the models
+(`python -m arena.config_reference`), so it always says what the loader accepts:
+the stack's own tables (`stack/config/`), and each part's table after the table
+of its plug-in point (`[planner.rrtstar]`, `[backend.twin]`), from the model the
+part declares beside its code. Values are SI (metres, radians, seconds) unless a key's
 name says otherwise (`*_deg`, `*_px`, `*_rpm`). A key not set keeps its default; a
 key the table does not list is refused, with the file and the dotted key named.
 "How a config file is built" is in [Configuration](../configuration.md).
@@ -37,23 +41,33 @@ key the table does not list is refused, with the file and the dotted key named.
 
 def reference() -> str:
     """The whole reference as Markdown."""
-    docs = attribute_docs(schema)
     parts = [HEADER]
     for path, model, how in sections(schema.ArenaConfig):
-        parts.append(section(path, model, how, docs))
+        parts.append(section(path, model, how, docs_of(model)))
         for name, plugin in plugin_settings(path):
-            module = sys.modules[plugin.__module__]
-            parts.append(section(f"{path}.{name}", plugin, "table", attribute_docs(module)))
+            parts.append(section(f"{path}.{name}", plugin, "table", docs_of(plugin)))
+            for inner, nested, inner_how in sections(plugin, f"{path}.{name}."):
+                parts.append(section(inner, nested, inner_how, docs_of(nested)))
     return "\n".join(parts)
+
+
+def docs_of(model: type[BaseModel]) -> dict[tuple[str, str], str]:
+    """The attribute docstrings of the module that defines ``model``."""
+    return _module_docs(model.__module__)
+
+
+@functools.cache
+def _module_docs(name: str) -> dict[tuple[str, str], str]:
+    return attribute_docs(sys.modules[name])
 
 
 def plugin_settings(table: str) -> Iterator[tuple[str, type[BaseModel]]]:
     """(registry name, settings model) of every plug-in of ``table`` that has settings."""
-    registry = PLUGIN_TABLES.get(table)
-    if registry is None:
+    point = plugin_points().get(table)
+    if point is None:
         return
-    for name in registry.names():
-        model = registry.settings_model(name)
+    for name in point.names():
+        model = point.settings_model(name)
         if model is not None:
             yield name, model
 
@@ -133,7 +147,8 @@ def type_text(annotation: Any) -> str:
 def allowed(field: FieldInfo, key: str) -> str:
     """The value's range, from the field's constraints, and the registry its name must be in."""
     bounds = []
-    registry = REGISTERED.get(key)
+    selected = selector_keys(schema.ArenaConfig).get(key)
+    registry = None if selected is None else plugin_points().get(selected)
     for item in [*field.metadata, *_inner_metadata(field.annotation)]:
         for attribute, sign in (("gt", ">"), ("ge", "≥"), ("lt", "<"), ("le", "≤")):
             value = getattr(item, attribute, None)

@@ -24,6 +24,7 @@ from common import report  # noqa: E402
 from hardware.firmware_board import DEFAULT_BOARD, DEFAULT_ELF, FirmwareBoard  # noqa: E402
 from hardware.protocol import Ping, Pong, Wheels, decode, encode  # noqa: E402
 from hardware.robot_xbee import RobotLine  # noqa: E402
+from hardware.settings import hardware_settings  # noqa: E402
 from stack.config import CONFIG_DIR, load_config  # noqa: E402
 
 FLASH_BUDGET, RAM_BUDGET = 28 * 1024, 1536
@@ -194,9 +195,12 @@ def main() -> int:
     tau_s, dead_s, residual = step_fit(config)
     answered, rate = pings_answered(config)
     wheels_s, standing_s = host_killed(DEFAULT_ELF)
-    watchdog_s, period_s = config.robot.firmware_watchdog_s, 1.0 / config.robot.firmware.pid_rate_hz
+    watchdog_s, period_s = (
+        config.robot.firmware_watchdog_s,
+        1.0 / hardware_settings(config).firmware.pid_rate_hz,
+    )
     clock = 8e6
-    line_rate = config.robot.firmware.xbee_baud / 10 / PING_BYTES
+    line_rate = hardware_settings(config).firmware.xbee_baud / 10 / PING_BYTES
     report(
         "Firmware (ATmega32U4 at 8 MHz, simavr)",
         [

@@ -42,7 +42,9 @@ OPENCV_THREADS = cv2.getNumThreads()
 
 def hard_config():
     base = load_config("four_robots").model_dump(mode="json")
-    base["effects"].update(noise_std=4.0, blur_sigma_px=1.0, lighting_falloff=0.25, motion_blur=True)
+    base["backend"]["twin"]["effects"].update(
+        noise_std=4.0, blur_sigma_px=1.0, lighting_falloff=0.25, motion_blur=True
+    )
     base["camera"].update(tilt_x_deg=1.0, roll_deg=1.5)
     return config_from_dict(base, source="<bench>")
 

@@ -26,6 +26,7 @@ from stack.occupancy import map_from_config  # noqa: E402
 from stack.planning.collision import jump_grid, route_is_valid, segment_free  # noqa: E402
 from stack.planning.fleet import FleetPlanner, RobotTask  # noqa: E402
 from stack.planning.planner import load_compiled, plan_route  # noqa: E402
+from stack.planning.registry import own_settings  # noqa: E402
 from stack.planning.visibility import shortest_route  # noqa: E402
 
 SCENARIOS = ("maze", "geometric", "concave_rooms")
@@ -58,7 +59,13 @@ def section_reference() -> None:
     for name in SCENARIOS:
         config = load_config(name)
         params = config.planner.model_copy(
-            update={"planner": "rrtstar", "nodes": 3000, "epsilon_m": 0.1, "radius_m": 0.4, "shortcut": False}
+            update={
+                "planner": "rrtstar",
+                "nodes": 3000,
+                "epsilon_m": 0.1,
+                "rrtstar": {"radius_m": 0.4},
+                "shortcut": False,
+            }
         )
         s = ours(name, params)
         rows.append(
@@ -80,7 +87,7 @@ def section_default() -> None:
             s = ours(name, params, seeds=range(10))
             rows.append(
                 (
-                    f"{name}: {planner} N {params.nodes}, R {params.radius_m} m + shortcut",
+                    f"{name}: {planner} N {params.nodes}, R {own_settings(params)['radius_m']} m + shortcut",
                     f"{s['time_ms']:.0f} ms, cost ratio median {s['ratio_median']:.4f} "
                     f"max {s['ratio_max']:.4f}, valid {s['valid']:.0%}",
                 )

@@ -26,6 +26,7 @@ from common import report  # noqa: E402
 
 from run.twin import twin_mission  # noqa: E402
 from stack.config import load_config  # noqa: E402
+from twin.settings import twin_settings  # noqa: E402
 
 
 def bare_pymunk_rtf(n: int, sim_s: float = 5.0) -> float:
@@ -40,7 +41,7 @@ def bare_pymunk_rtf(n: int, sim_s: float = 5.0) -> float:
         body.position = robot.start_xy_m
         body.velocity = (0.01, 0.0)
         space.add(body, pymunk.Poly.create_box(body, (size, size)))
-    step = config.physics.step_s
+    step = twin_settings(config).physics.step_s
     steps = int(sim_s / step)
     started = time.perf_counter()
     for _ in range(steps):

@@ -21,6 +21,7 @@ from twin.backend import TwinBackend  # noqa: E402
 from twin.drive import WanderPattern, drive_open_loop  # noqa: E402
 from twin.physics import TwinWorld  # noqa: E402
 from twin.renderer import SyntheticCamera  # noqa: E402
+from twin.settings import twin_settings  # noqa: E402
 
 
 def fleet_config(n: int, step_s: float):
@@ -36,13 +37,13 @@ def fleet_config(n: int, step_s: float):
         for k in range(n)
     ]
     base["robot"]["firmware_watchdog_s"] = 1e6
-    base["physics"]["step_s"] = step_s
+    base["backend"]["twin"]["physics"]["step_s"] = step_s
     return config_from_dict(base, source=f"<{n} robots>")
 
 
 def scenario_config(step_s: float):
     base = load_config("four_robots").model_dump(mode="json")
-    base["physics"]["step_s"] = step_s
+    base["backend"]["twin"]["physics"]["step_s"] = step_s
     return config_from_dict(base, source="<four_robots>")
 
 
@@ -56,7 +57,7 @@ def physics(config, spin: bool, duration_s: float = 10.0) -> tuple[float, float,
     ids = [r.id for r in config.scenario.robots]
     pattern = WanderPattern.seeded(ids, config.robot.max_wheel_rpm, rng)
     rates = rng.uniform(20, 80, len(ids))
-    per_command = round(1 / 30 / config.physics.step_s)
+    per_command = round(1 / 30 / twin_settings(config).physics.step_s)
     rounds = round(duration_s * 30)
     contacts = 0
 
@@ -82,11 +83,11 @@ def render(effects: dict, moving: bool = True, profile: str | None = None) -> fl
     """ms per frame for four robots driving (each frame a new pose for every robot: all are
     drawn again) or standing still (the camera's kept canvas draws nothing anew)."""
     base = load_config("four_robots", profile=profile).model_dump(mode="json")
-    base["effects"].update(effects)
+    base["backend"]["twin"]["effects"].update(effects)
     camera_updates = effects.pop("camera", None)
     if camera_updates:
         base["camera"].update(camera_updates)
-        base["effects"].pop("camera")
+        base["backend"]["twin"]["effects"].pop("camera")
     config = config_from_dict(base)
     ids = [r.id for r in config.scenario.robots]
     camera = SyntheticCamera(config, ids, np.random.default_rng(0))

@@ -41,6 +41,7 @@ from stack.safety.base import SafetyFilter
 from stack.safety.registry import build_safety_filter
 from twin.physics import TwinWorld
 from twin.renderer import SyntheticCamera
+from twin.settings import twin_settings
 
 log = logging.getLogger(__name__)
 
@@ -73,7 +74,7 @@ class MultiNavigateEnv(ParallelEnv):
         self.scenario = scenario
         self.n_rays, self.max_range_m = n_rays, max_range_m
         self.time_limit_s = time_limit_s
-        self.substeps = substeps or self.base_config.physics.env_substeps
+        self.substeps = substeps or twin_settings(self.base_config).physics.env_substeps
         self.goal_tolerance_m, self.end_on_contact = goal_tolerance_m, end_on_contact
         self.use_monitor = monitor
         self.safety = safety

@@ -62,6 +62,7 @@ from stack.perception.rays import cast_rays
 from stack.runtime.actuation import ACTION_KINDS, Actuation
 from twin.physics import TwinWorld
 from twin.renderer import SyntheticCamera
+from twin.settings import twin_settings
 
 OBSERVATIONS = ("state", "camera")
 
@@ -109,7 +110,7 @@ class NavigateEnv(gym.Env):
             "random_start_goal": random_start_goal,
         }
         self.base_config = self._load(scenario)
-        self.substeps = substeps or self.base_config.physics.env_substeps
+        self.substeps = substeps or twin_settings(self.base_config).physics.env_substeps
         self.drive = DiffDrive.from_config(self.base_config.robot)
         self.max_w = self.drive.max_turn_rad_s
         self.action_space = spaces.Box(-1.0, 1.0, (2,), np.float32)

@@ -15,6 +15,7 @@ import subprocess
 from dataclasses import dataclass
 from pathlib import Path
 
+from hardware.settings import hardware_settings
 from stack.config.schema import ArenaConfig
 
 FIRMWARE_BUILD = Path(__file__).resolve().parents[1] / "firmware" / "build"
@@ -69,7 +70,7 @@ class FirmwareBoard:
         for path, what in ((elf, "the firmware"), (board, "the board model")):
             if not Path(path).is_file():
                 raise BoardError(f"{what} {path} is not built: run make firmware")
-        fw = config.robot.firmware
+        fw = hardware_settings(config).firmware
         command = [
             str(board),
             str(elf),

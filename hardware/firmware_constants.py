@@ -1,7 +1,7 @@
 """The firmware's shared constants, generated: one source of truth for robot, host and twin.
 
 ``python -m hardware.firmware_constants`` writes ``firmware/build/config.h`` from the
-project's config (``[robot]``, ``[robot.firmware]``, ``[radio]``) and from
+project's config (``[robot]``, ``[backend.hardware.firmware]``, ``[radio]``) and from
 :mod:`hardware.protocol` (the version and the message types), so the firmware cannot speak
 another protocol, stop at another watchdog or clip at another limit than the host and the
 twin expect. Everything the firmware derives (timer tops, the UART's divisor, ticks of the
@@ -18,6 +18,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from hardware.protocol import MAX_RPM, VERSION, MessageType
+from hardware.settings import hardware_settings
 from stack.config.schema import ArenaConfig
 
 CLOCK_HZ = 8_000_000
@@ -80,11 +81,11 @@ def reference_alpha(time_constant_s: float, rate_hz: int) -> float:
 
 def derive(config: ArenaConfig) -> FirmwareConstants:
     """The constants of the firmware for ``config``; refuses what the board cannot do."""
-    robot, firmware = config.robot, config.robot.firmware
+    robot, firmware = config.robot, hardware_settings(config).firmware
     rate = firmware.pid_rate_hz
     if TICK_TIMER_HZ % rate:
         raise FirmwareConfigError(
-            f"robot.firmware.pid_rate_hz = {rate}: Timer3 ticks at {TICK_TIMER_HZ} Hz, "
+            f"backend.hardware.firmware.pid_rate_hz = {rate}: Timer3 ticks at {TICK_TIMER_HZ} Hz, "
             "which the rate must divide"
         )
     if robot.max_wheel_rpm > MAX_RPM:
@@ -100,14 +101,14 @@ def derive(config: ArenaConfig) -> FirmwareConstants:
     ubrr, error = uart_divisor(firmware.xbee_baud)
     if abs(error) > MAX_BAUD_ERROR or ubrr > 0xFFF:
         raise FirmwareConfigError(
-            f"robot.firmware.xbee_baud = {firmware.xbee_baud}: the {CLOCK_HZ // 1_000_000} MHz clock "
-            f"makes it {error:+.1%} off (at most {MAX_BAUD_ERROR:.1%}); 9600, 19200 or 38400 fit"
+            f"backend.hardware.firmware.xbee_baud = {firmware.xbee_baud}: the {CLOCK_HZ // 1_000_000} MHz "
+            f"clock makes it {error:+.1%} off (at most {MAX_BAUD_ERROR:.1%}); 9600, 19200 or 38400 fit"
         )
     full_v = robot.battery.full_v
     if full_v * firmware.battery_divider > firmware.adc_reference_v:
         raise FirmwareConfigError(
-            f"robot.firmware.battery_divider = {firmware.battery_divider}: a full cell ({full_v} V) "
-            f"puts {full_v * firmware.battery_divider:.2f} V on the ADC, above its "
+            f"backend.hardware.firmware.battery_divider = {firmware.battery_divider}: a full cell "
+            f"({full_v} V) puts {full_v * firmware.battery_divider:.2f} V on the ADC, above its "
             f"{firmware.adc_reference_v} V reference"
         )
     counts_per_wheel_rev = firmware.encoder_counts_per_motor_rev * firmware.gear_ratio

@@ -4,7 +4,7 @@ and the firmware need it, and the robots' addresses written down.
 digi-xbee discovers the network (node discovery: each router's 64-bit address and node id)
 and sets the modules: the coordinator through its port, each robot's router by remote AT
 commands. A router gets the PAN ID, the API mode the robots' firmware was built for
-(``radio.api_mode``) and the serial speed it runs its UART at (``robot.firmware.xbee_baud``);
+(``radio.api_mode``) and the serial speed it runs its UART at (``backend.hardware.firmware.xbee_baud``);
 the coordinator the PAN ID and ``radio.api_mode``, at the ``radio.baud`` it was opened at.
 Changes are written to the modules' flash (WR) and applied (AC). A router whose node id
 names a robot (``ROBOT3``) is that robot; the others are unpaired, until the camera pairs
@@ -21,6 +21,7 @@ from pathlib import Path
 from digi.xbee.devices import RemoteXBeeDevice, XBeeDevice
 from digi.xbee.exception import XBeeException
 
+from hardware.settings import hardware_settings
 from stack.config.schema import ArenaConfig
 
 PAN_ID = 0x1234
@@ -60,10 +61,12 @@ def _code(value: int, length: int) -> bytes:
 
 
 def router_settings(config: ArenaConfig, pan_id: int = PAN_ID) -> dict[str, bytes]:
-    baud = config.robot.firmware.xbee_baud
+    baud = hardware_settings(config).firmware.xbee_baud
     if baud not in BAUD_CODES:
         speeds = ", ".join(map(str, BAUD_CODES))
-        raise RadioSetupError(f"robot.firmware.xbee_baud = {baud}: an XBee has no such speed ({speeds})")
+        raise RadioSetupError(
+            f"backend.hardware.firmware.xbee_baud = {baud}: an XBee has no such speed ({speeds})"
+        )
     return {
         "ID": _code(pan_id, 8),
         "AP": _code(API_MODES[config.radio.api_mode], 1),

@@ -3,7 +3,8 @@ what each says of itself before it is opened.
 
 Each backend is declared once here (:data:`BACKEND_SPECS`): the function that opens it
 (``(config, BackendOptions) -> Backend``, :mod:`stack.runtime.backend`, imported only when it
-is opened), the command-line arguments it takes, and whether it has a ground truth. What a
+is opened), the model of its own settings (its table ``[backend.<name>]``, declared beside its
+code), the command-line arguments it takes, and whether it has a ground truth. What a
 backend can do once open (a simulated clock to pace, obstacles to lay) the
 :class:`~stack.runtime.backend.Backend` itself says.
 """
@@ -14,7 +15,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
-from stack.registry import Registry
+from stack.registry import Entry, Registry
 from stack.runtime.backend import BackendOptions
 
 if TYPE_CHECKING:
@@ -38,6 +39,9 @@ class BackendSpec:
     opener: str
     """``"module:function"`` that opens it."""
     summary: str
+    settings: str | None = None
+    """``"module:Model"`` of its own settings, its table ``[backend.<name>]``: a module of
+    their own, so that checking a config imports none of the backend's drivers."""
     arguments: tuple[BackendArgument, ...] = ()
     """Its own arguments; each one it needs (no default)."""
     ground_truth: bool = False
@@ -47,10 +51,17 @@ class BackendSpec:
 
 
 BACKEND_SPECS: dict[str, BackendSpec] = {
-    "twin": BackendSpec("twin.backend:open_twin", "the digital twin", ground_truth=True, physical=False),
+    "twin": BackendSpec(
+        "twin.backend:open_twin",
+        "the digital twin",
+        "twin.settings:TwinSettings",
+        ground_truth=True,
+        physical=False,
+    ),
     "hardware": BackendSpec(
         "hardware.backend:open_hardware",
         "the real table",
+        "hardware.settings:HardwareSettings",
         (
             BackendArgument("--serial", "serial_port", "PORT", "the coordinator XBee's serial port"),
             BackendArgument(
@@ -61,7 +72,7 @@ BACKEND_SPECS: dict[str, BackendSpec] = {
 }
 
 BACKENDS: Registry[Callable[[ArenaConfig, BackendOptions], Backend]] = Registry(
-    "backend", {name: spec.opener for name, spec in BACKEND_SPECS.items()}
+    "backend", {name: Entry(spec.opener, settings=spec.settings) for name, spec in BACKEND_SPECS.items()}
 )
 
 

@@ -8,17 +8,33 @@ the CLI check names against a registry without importing any entry, so
 compiled code (numba), the twin or the hardware drivers.
 
 Adding a plug-in is one new module and one line in its registry. A plug-in
-with settings of its own declares their model as ``settings_model`` in its
-module; its table in the config (``[control.pid]``) is checked against it.
+with settings of its own declares their model (a
+:class:`~stack.config.base.PluginSettings`) in its module and names it in its
+registry line (``Entry("module:attribute", settings="Model")``), or, a class,
+as its ``settings_model``; its table in the config (``[planner.rrtstar]``,
+``[control.pid]``) is checked against it. Each registry is a plug-in point the
+config finds through the package's metadata (:mod:`stack.config.plugin_points`).
 """
 
 from __future__ import annotations
 
 import importlib
 from collections.abc import Iterator, Mapping
+from dataclasses import dataclass
 from typing import Any, Generic, TypeVar, cast
 
 T = TypeVar("T")
+
+
+@dataclass(frozen=True)
+class Entry:
+    """A registry line with more than the path: the model of the entry's own settings."""
+
+    path: str
+    """``"module:attribute"`` of what the entry builds."""
+    settings: str | None = None
+    """Its settings' model: a name in the entry's module, or ``"module:Model"`` where the
+    entry's module is heavy to import (the twin's backend, with pymunk)."""
 
 
 class UnknownEntry(ValueError):
@@ -26,17 +42,22 @@ class UnknownEntry(ValueError):
 
 
 class Registry(Generic[T]):
-    def __init__(self, kind: str, entries: Mapping[str, str] | None = None) -> None:
+    def __init__(self, kind: str, entries: Mapping[str, str | Entry] | None = None) -> None:
         """``kind`` names what the entries are ("planner"), for messages."""
         self.kind = kind
         self._paths: dict[str, str] = {}
+        self._settings: dict[str, str] = {}
         self._loaded: dict[str, T] = {}
-        for name, path in (entries or {}).items():
-            self.add(name, path)
+        for name, entry in (entries or {}).items():
+            if isinstance(entry, Entry):
+                self.add(name, entry.path, settings=entry.settings)
+            else:
+                self.add(name, entry)
 
-    def add(self, name: str, path: str, *, replace: bool = False) -> None:
-        """Register ``name`` for the object at ``"module:attribute"``; a name is taken once,
-        unless ``replace`` (a worker process taking its parent's entries)."""
+    def add(self, name: str, path: str, *, settings: str | None = None, replace: bool = False) -> None:
+        """Register ``name`` for the object at ``"module:attribute"``, with the model of its
+        settings (:attr:`Entry.settings`); a name is taken once, unless ``replace`` (a worker
+        process taking its parent's entries)."""
         if name in self._paths and not replace:
             raise ValueError(f"{self.kind} {name!r} is registered already (as {self._paths[name]})")
         module, _, attribute = path.partition(":")
@@ -45,6 +66,10 @@ class Registry(Generic[T]):
         if self._paths.get(name) != path:
             self._loaded.pop(name, None)
         self._paths[name] = path
+        if settings is None:
+            self._settings.pop(name, None)
+        else:
+            self._settings[name] = settings if ":" in settings else f"{module}:{settings}"
 
     def names(self) -> tuple[str, ...]:
         return tuple(sorted(self._paths))
@@ -67,10 +92,15 @@ class Registry(Generic[T]):
             raise UnknownEntry(f"unknown {self.kind} {name!r}: expected one of {known}")
 
     def settings_model(self, name: str) -> Any:
-        """The model of the entry's own settings (its ``settings_model``: a
-        :class:`~stack.config.schema.PluginSettings`), or None when it takes none. Imports the
-        entry, so a plug-in whose settings a config gives keeps its module cheap to import
-        (compiled code imported where it is built)."""
+        """The model of the entry's own settings (a :class:`~stack.config.base.PluginSettings`),
+        or None when it takes none: the one its registry line names, imported alone, or else
+        the entry's ``settings_model``, which imports the entry; so a plug-in whose settings a
+        config gives keeps its module cheap to import (compiled code imported where it is
+        built)."""
+        self.check(name)
+        if name in self._settings:
+            module, _, attribute = self._settings[name].partition(":")
+            return getattr(importlib.import_module(module), attribute)
         return getattr(self.load(name), "settings_model", None)
 
     def load(self, name: str) -> T:

@@ -180,6 +180,32 @@ def test_an_import_through_importlib_counts_as_an_import(tmp_path):
     assert imported_modules(source) == {"importlib", "twin.physics", "hardware", "arena.cli"}
 
 
+CONFIG_NEVER_IMPORTS = (
+    "stack.planning",
+    "stack.control",
+    "stack.safety",
+    "stack.runtime",
+    "run",
+    "twin",
+    "hardware",
+)
+"""The config imports no plug-in module nor any registry of one: the parts import the config,
+and it assembles their settings from the registries the package's metadata declares
+(:mod:`stack.config.plugin_points`), so no import runs back from the config to a part."""
+
+
+@pytest.mark.parametrize(
+    "path", sorted((ROOT / "stack" / "config").glob("*.py")), ids=lambda p: str(p.relative_to(ROOT))
+)
+def test_the_config_imports_no_plug_in_module(path):
+    crossing = sorted(
+        m
+        for m in imported_modules(path)
+        if any(m == p or m.startswith(f"{p}.") for p in CONFIG_NEVER_IMPORTS)
+    )
+    assert crossing == [], f"stack/config imports {crossing}"
+
+
 MISSION_SURFACE = {
     # commands, events, the view and the snapshot
     "commands",

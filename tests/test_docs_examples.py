@@ -15,7 +15,7 @@ from stack.occupancy import build_map
 from stack.planning.collision import route_is_valid
 from stack.planning.planner import plan_route
 from stack.planning.registry import PLANNERS
-from stack.registry import Registry
+from stack.registry import Entry, Registry
 from stack.runtime.mission import Mission
 from stack.safety.registry import SAFETY_FILTERS
 from tests import test_plugins
@@ -29,13 +29,17 @@ EXAMPLES = Path(__file__).resolve().parents[1] / "docs" / "examples"
 def register(monkeypatch) -> Iterator[None]:
     """The three examples in their registries, as docs/extending.md registers them, for one test."""
     monkeypatch.syspath_prepend(str(EXAMPLES))
-    entries: list[tuple[Registry, str, str]] = [
-        (PLANNERS, "plain_rrt", "plain_rrt:plain_rrt"),
+    entries: list[tuple[Registry, str, str | Entry]] = [
+        (PLANNERS, "plain_rrt", Entry("plain_rrt:plain_rrt", settings="PlainRRTSettings")),
         (CONTROLLERS, "go_to_point", "go_to_point:GoToPoint"),
         (SAFETY_FILTERS, "keep_distance", "keep_distance:KeepDistance"),
     ]
-    for registry, name, path in entries:
-        monkeypatch.setitem(registry._paths, name, path)
+    for registry, name, line in entries:
+        # the registry's own reading of a line (Registry.__init__), undone after the test
+        scratch: Registry = Registry(registry.kind, {name: line})
+        monkeypatch.setitem(registry._paths, name, scratch._paths[name])
+        if name in scratch._settings:
+            monkeypatch.setitem(registry._settings, name, scratch._settings[name])
     yield
     for registry, name, _ in entries:
         registry._loaded.pop(name, None)
@@ -111,3 +115,23 @@ def test_the_examples_own_their_settings_tables(register):
     assert build_safety_filter(config, [1, 2], "keep_distance").distance_m == 0.12
     with pytest.raises(ConfigError, match=r"safety\.keep_distance\.distance: Extra inputs are not permitted"):
         build_config("four_robots", safety={"keep_distance": {"distance": 0.12}})
+
+
+def test_the_plain_rrt_owns_its_settings_table(register):
+    """A new planner with settings is its module and one registry line: its table reaches it
+    (a goal out of reach of every node joins no branch), checked as strictly as every table,
+    and the config reference lists it."""
+    from arena.config_reference import reference
+    from stack.config import ConfigError
+
+    planner = {"planner": "plain_rrt", "nodes": 4000, "goal_bias": 0.0}
+    config = build_config("four_robots", planner=planner)
+    wall = np.array([[0.55, 0.0], [0.65, 0.0], [0.65, 0.6], [0.55, 0.6]])  # no straight line
+    occupancy = build_map([wall], width_m=1.2, height_m=0.8, resolution_m=0.004, guard_m=0.04)
+    near = plan_route(occupancy, (0.3, 0.3), (0.9, 0.3), config.planner, seed=3)
+    tight = build_config("four_robots", planner={**planner, "plain_rrt": {"goal_reach_m": 1e-6}})
+    far = plan_route(occupancy, (0.3, 0.3), (0.9, 0.3), tight.planner, seed=3)
+    assert near.solved and not far.solved
+    with pytest.raises(ConfigError, match=r"planner\.plain_rrt\.goal_reach: Extra inputs are not permitted"):
+        build_config("four_robots", planner={"plain_rrt": {"goal_reach": 0.1}})
+    assert "## `[planner.plain_rrt]`" in reference() and "| `goal_reach_m` | number | `0.1` |" in reference()

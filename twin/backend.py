@@ -16,7 +16,7 @@ from typing import Any
 
 import numpy as np
 
-from stack.config.schema import ArenaConfig, FaultConfig, Obstacle
+from stack.config.schema import ArenaConfig, Obstacle
 from stack.messages import Frame
 from stack.runtime.backend import Backend, BackendOptions, BackendUnavailable
 from twin.camera_model import CameraModel
@@ -26,12 +26,14 @@ from twin.faults import EpisodeFaults
 from twin.physics import TwinWorld
 from twin.radio import SimulatedRadio
 from twin.renderer import SyntheticCamera
+from twin.settings import FaultConfig, twin_settings
 
 
 class TwinBackend:
     def __init__(self, config: ArenaConfig, seed: int = 0) -> None:
         ids = [r.id for r in config.scenario.robots]
-        self.faults = EpisodeFaults(config.faults, ids, seed) if config.faults != FaultConfig() else None
+        faults = twin_settings(config).faults
+        self.faults = EpisodeFaults(faults, ids, seed) if faults != FaultConfig() else None
         """This episode's injected faults (``config.faults``), None when it has none."""
         if self.faults is not None:
             config = self.faults.apply(config)
@@ -131,7 +133,7 @@ class TwinCamera:
 
     def _expose(self) -> _Exposure:
         world, faults = self._backend.world, self._backend.faults
-        dropped = bool(self._rng.random() < self._backend.config.effects.drop_prob)
+        dropped = bool(self._rng.random() < twin_settings(self._backend.config).effects.drop_prob)
         if faults is not None:
             dropped = faults.drops(world.time_s) or dropped
         self.dropped += dropped

@@ -30,7 +30,7 @@ class TruthFrame:
 
 def variant(name: str, *, effects: dict | None = None, camera: dict | None = None) -> ArenaConfig:
     tree = load_config(name).model_dump(mode="json")
-    tree["effects"].update(effects or {})
+    tree["backend"]["twin"]["effects"].update(effects or {})
     tree["camera"].update(camera or {})
     return config_from_dict(tree, source=f"<{name} variant>")
 

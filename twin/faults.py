@@ -15,7 +15,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from stack.config.schema import ArenaConfig, FaultConfig
+from stack.config.schema import ArenaConfig
+from twin.settings import FaultConfig
 
 
 @dataclass(frozen=True, slots=True)

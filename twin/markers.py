@@ -8,6 +8,7 @@ import numpy as np
 
 from stack.config.schema import ArenaConfig
 from stack.markers import ARUCO_CELLS, aruco_dictionary
+from twin.settings import twin_settings
 
 
 def marker_image(dictionary: cv2.aruco.Dictionary, marker_id: int, cell_px: int) -> np.ndarray:
@@ -28,7 +29,7 @@ class RobotTop:
         """Draw the top sharp at ``cell_px`` pixels per marker cell, then area-average it
         down to ``px_per_m`` (about the camera's scale): warping that smooth patch with
         bilinear interpolation then renders the marker without aliasing."""
-        look, robot, markers = config.look, config.robot, config.markers
+        look, robot, markers = twin_settings(config).look, config.robot, config.markers
         sharp_px_per_m = ARUCO_CELLS * cell_px / markers.robot_marker_m
         sharp_side = int(round(robot.body_size_m * sharp_px_per_m))
         paper = int(round(robot.marker_paper_m * sharp_px_per_m))

@@ -31,6 +31,7 @@ from twin.battery import BatteryModel
 from twin.contacts import ContactLog, ContactPart
 from twin.drive_kernel import drive_control_bodies, read_state, wheel_setpoints
 from twin.robot_units import build_fleet
+from twin.settings import twin_settings
 
 ROBOT, OBSTACLE, WALL = 1, 2, 3
 """pymunk collision types."""
@@ -81,15 +82,15 @@ class TwinWorld:
         placements = list(config.scenario.robots if placements is None else placements)
         robot = config.robot
         self.drive = DiffDrive.from_config(robot)
-        self.step_s = config.physics.step_s
+        self.step_s = twin_settings(config).physics.step_s
         self.steps = 0
         self.ids = np.array([p.id for p in placements], dtype=int)
         self._index_of = {int(rid): i for i, rid in enumerate(self.ids)}
         n = len(placements)
 
         self.space = pymunk.Space()
-        self.space.iterations = config.physics.iterations
-        self.space.collision_slop = config.physics.collision_slop_m
+        self.space.iterations = twin_settings(config).physics.iterations
+        self.space.collision_slop = twin_settings(config).physics.collision_slop_m
         self.contacts = ContactLog(clock=lambda: self.time_s)
         self._build_walls()
         self._obstacle_shapes: list[list[pymunk.Shape]] = []

@@ -27,6 +27,7 @@ from stack.geometry import obstacle_outline
 from stack.markers import aruco_dictionary, reference_marker_corners
 from twin.camera_model import CameraModel
 from twin.markers import RobotTop, marker_image
+from twin.settings import twin_settings
 
 _SHIFT = 4
 """Sub-pixel bits of OpenCV's polygon fill: coordinates in 1/16 px."""
@@ -44,7 +45,7 @@ class SyntheticCamera:
         self, config: ArenaConfig, robot_ids: list[int], rng: np.random.Generator | None = None
     ) -> None:
         self.config = config
-        self.effects = config.effects
+        self.effects = twin_settings(config).effects
         self.model = CameraModel(config.camera)
         self.robot_ids = list(robot_ids)
         self.rng = rng if rng is not None else np.random.default_rng(0)
@@ -75,7 +76,7 @@ class SyntheticCamera:
         fraction it covers. (OpenCV's LINE_AA fill grows shapes by about
         0.7 px, which perception would then measure.)
         """
-        config, look = self.config, self.config.look
+        config, look = self.config, twin_settings(self.config).look
         w, h = self.model.size
         k = _SUPERSAMPLE
         big = np.full((h * k, w * k), look.floor, np.uint8)

@@ -160,21 +160,20 @@ OPTIONS = {
 
 
 def _planner_params(base: Any, args: argparse.Namespace) -> Any:
-    """The config's planner with the options given, validated as a config's would be."""
+    """The config's planner with the options given, validated as a config's would be (an
+    option of a planner's own, ``--radius``, sets its table: ``[planner.rrtstar]``)."""
     from pydantic import ValidationError
 
     from stack.config.loader import first_error
-    from stack.config.schema import PlannerConfig
+    from stack.planning.registry import planner_params
 
-    tree = base.model_dump()
-    tree.update(
-        {key: getattr(args, name) for key, name in OPTIONS.items() if getattr(args, name) is not None}
-    )
-    tree["shrinking_radius"] = args.shrinking_radius or base.shrinking_radius
-    tree["shortcut"] = base.shortcut and not args.no_shortcut
-    tree["smooth"] = args.smooth or base.smooth
+    values = {key: getattr(args, name) for key, name in OPTIONS.items() if getattr(args, name) is not None}
+    if args.shrinking_radius:
+        values["shrinking_radius"] = True
+    values["shortcut"] = base.shortcut and not args.no_shortcut
+    values["smooth"] = args.smooth or base.smooth
     try:
-        return PlannerConfig.model_validate(tree)
+        return planner_params(base, **values)
     except ValidationError as exc:
         key, message = first_error(exc)
         option = f"--{OPTIONS[key].replace('_', '-')}" if key in OPTIONS else key

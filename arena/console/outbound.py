@@ -292,7 +292,9 @@ class Hello(_Out):
         if done is not None:
             self.controller, self.safety = done.controller, done.safety_filter
         self.robot_size_m = config.robot.body_size_m
-        self.planner = config.planner.model_dump()
+        from stack.planning.registry import own_settings
+
+        self.planner = config.planner.model_dump() | own_settings(config.planner)  # its own beside
         self.drive = {"max_v_m_s": round(mission.commands.max_speed_m_s, 4) if mission else 0.25}
         self.manual_timeout_s = config.safety.manual_timeout_s
 

@@ -103,7 +103,7 @@ def robot_command(message: Any, mission: Mission, watch: Watch) -> dict[str, Any
 
 def planner_params(config: ArenaConfig, message: Any) -> PlannerConfig:
     """The config's planner settings with the page's over them, validated as the config is."""
-    from stack.config.schema import PlannerConfig
+    from stack.planning.registry import planner_params as with_values
 
     wanted = {
         "planner": message.planner,
@@ -112,8 +112,7 @@ def planner_params(config: ArenaConfig, message: Any) -> PlannerConfig:
         "radius_m": message.radius_m,
         "time_limit_s": message.time_limit_s,
     }
-    tree = config.planner.model_dump() | {k: v for k, v in wanted.items() if v is not None}
     try:
-        return PlannerConfig.model_validate(tree)
+        return with_values(config.planner, **{k: v for k, v in wanted.items() if v is not None})
     except ValueError as exc:
         raise CommandRefused(f"planner settings: {exc.errors()[0]['msg']}") from None  # type: ignore[attr-defined]

@@ -1,20 +1,29 @@
 """A plain RRT (no rewiring): the smallest tree search the planner registry takes.
 
-Registered as ``"plain_rrt": "plain_rrt:plain_rrt"`` it is ``planner.planner = "plain_rrt"``
-in a config and ``arena plan --planner plain_rrt``; the endpoint checks, post-processing
-and the final validity check are ``plan_route``'s, as for every planner.
+Registered as ``"plain_rrt": Entry("plain_rrt:plain_rrt", settings="PlainRRTSettings")`` it
+is ``planner.planner = "plain_rrt"`` in a config and ``arena plan --planner plain_rrt``; its
+own settings are the config's ``[planner.plain_rrt]`` table, checked against
+:class:`PlainRRTSettings`. The endpoint checks, post-processing and the final validity check
+are ``plan_route``'s, as for every planner.
 """
 
 from __future__ import annotations
 
 import time
+from typing import Annotated
 
 import numpy as np
+from pydantic import Field
 
-from stack.config.schema import PlannerConfig
+from stack.config.schema import PlannerConfig, PluginSettings
 from stack.occupancy import OccupancyMap
 from stack.planning.collision import segment_free
 from stack.planning.search import ProgressCallback, SearchOutcome
+
+
+class PlainRRTSettings(PluginSettings):
+    goal_reach_m: Annotated[float, Field(gt=0, le=2)] = 0.10
+    """A new node this close to the goal is joined to it, where the edge is free [m]."""
 
 
 def plain_rrt(
@@ -27,6 +36,7 @@ def plain_rrt(
     progress: ProgressCallback | None = None,
 ) -> SearchOutcome:
     started = time.perf_counter()
+    own = params.settings(PlainRRTSettings, params.planner)
     res = occupancy.resolution_m
     size = np.array([occupancy.width_m, occupancy.height_m])
     nodes = np.empty((params.nodes, 2))
@@ -47,7 +57,7 @@ def plain_rrt(
             continue
         nodes[count], parents[count] = new, near
         count += 1
-        if np.hypot(*(new - goal)) <= params.epsilon_m and segment_free(*new, *goal, grid, res):
+        if np.hypot(*(new - goal)) <= own.goal_reach_m and segment_free(*new, *goal, grid, res):
             nodes[count], parents[count] = goal, count - 1
             goal_node, count = count, count + 1
             first_solution_s = time.perf_counter() - started

@@ -10,68 +10,21 @@ import math
 from collections.abc import Iterator
 
 import numpy as np
-from pydantic import ValidationError
 
+from stack.config.plugin_tables import plugin_errors
 from stack.config.schema import ArenaConfig
-from stack.control.registry import CONTROLLERS
 from stack.geometry import obstacle_outline, polygon_is_simple, signed_distance_to_polygon
-from stack.planning.registry import PLANNERS
-from stack.registry import Registry, UnknownEntry
-from stack.safety.registry import SAFETY_FILTERS
-
-REGISTERED: dict[str, Registry] = {
-    "planner.planner": PLANNERS,
-    "control.controller": CONTROLLERS,
-    "safety.filter": SAFETY_FILTERS,
-}
-"""The keys that name a registry's entry (checked without importing the entry)."""
-
-
-PLUGIN_TABLES: dict[str, Registry] = {"control": CONTROLLERS, "safety": SAFETY_FILTERS}
-"""The tables whose sub-tables are their plug-ins' settings (``[control.pid]``)."""
 
 
 def semantic_errors(config: ArenaConfig) -> list[tuple[str, str]]:
     return [
-        *_registered(config),
-        *_plugin_settings(config),
+        *plugin_errors(config),
         *_battery(config),
         *_obstacles(config),
         *_robots(config),
         *_units(config),
         *_timing(config),
     ]
-
-
-def _plugin_settings(config: ArenaConfig) -> Iterator[tuple[str, str]]:
-    """Every sub-table of a plug-in table is the settings of a registered plug-in, checked
-    against its model; any other key is refused as in every table."""
-    for table, registry in PLUGIN_TABLES.items():
-        for name, section in getattr(config, table).sections().items():
-            key = f"{table}.{name}"
-            if name not in registry or not isinstance(section, dict):
-                known = ", ".join(f"[{table}.{n}]" for n in registry.names())
-                yield key, f"unknown key: not a setting of [{table}], nor a {registry.kind}'s table ({known})"
-                continue
-            model = registry.settings_model(name)
-            if model is None:
-                yield key, f"the {registry.kind} {name!r} takes no settings"
-                continue
-            try:
-                model.model_validate(section)
-            except ValidationError as exc:
-                error = exc.errors()[0]
-                where = ".".join(str(p) for p in error["loc"])
-                yield f"{key}.{where}" if where else key, error["msg"]
-
-
-def _registered(config: ArenaConfig) -> Iterator[tuple[str, str]]:
-    for key, registry in REGISTERED.items():
-        table, name = key.split(".")
-        try:
-            registry.check(getattr(getattr(config, table), name))
-        except UnknownEntry as exc:
-            yield key, str(exc)
 
 
 def _timing(config: ArenaConfig) -> Iterator[tuple[str, str]]:
@@ -81,9 +34,6 @@ def _timing(config: ArenaConfig) -> Iterator[tuple[str, str]]:
             "timing.perception_rate_hz",
             f"expected at most the camera's {fps} frames/s, got {timing.perception_rate_hz}",
         )
-    period, step = timing.control_period_s, config.physics.step_s
-    if period is not None and period < step:
-        yield "timing.control_period_s", f"expected at least the physics step {step:.6f} s, got {period}"
     if timing.predict_poses and timing.control_period_s is None:
         yield "timing.predict_poses", "needs timing.control_period_s: prediction runs between pose updates"
 

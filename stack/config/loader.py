@@ -19,6 +19,7 @@ from typing import Any
 from pydantic import ValidationError
 
 from stack.config.checks import semantic_errors
+from stack.config.moved import moved_keys
 from stack.config.paths import (
     CONFIG_DIR,
     DEFAULT_SCENARIO,
@@ -51,7 +52,7 @@ def load_config(
 ) -> ArenaConfig:
     """Load, merge and validate a config file (a scenario name or a path); ``profile`` (a name
     from ``configs/profiles/`` or a path) is laid over it key by key, as an include is, and
-    then ``faults`` (a name from ``configs/faults/`` or a path: a ``[faults]`` table only)."""
+    then ``faults`` (a name from ``configs/faults/`` or a path: a ``[backend.twin.faults]`` table only)."""
     path = resolve_scenario(name_or_path)
     data, origins = _load_tree(path, chain=())
     if profile is not None:
@@ -59,10 +60,21 @@ def load_config(
     if faults is not None:
         fault_path = named_toml(faults, FAULTS_DIR, "fault profile", ConfigError)
         overlay = _overlay(data, origins, fault_path)
-        others = sorted(set(overlay) - {"faults"})
+        _refuse_moved(overlay, {}, fault_path)
+        others = sorted(_leaf_tables(overlay) - {FAULTS_TABLE})
         if others:
-            raise ConfigError(f"{fault_path}: a fault profile sets [faults] only, not {', '.join(others)}")
+            only = f"a fault profile sets [{FAULTS_TABLE}] only"
+            raise ConfigError(f"{fault_path}: {only}, not {', '.join(others)}")
     return _validate(data, origins, path)
+
+
+FAULTS_TABLE = "backend.twin.faults"
+"""The one table a fault profile sets (the twin's faults, :mod:`twin.settings`)."""
+
+
+def _leaf_tables(tree: dict[str, Any]) -> set[str]:
+    """The dotted name of the table that holds each leaf of ``tree``."""
+    return {key.rpartition(".")[0] or key for key in _leaf_keys(tree)}
 
 
 def _overlay(data: dict[str, Any], origins: dict[str, Path], path: Path) -> dict[str, Any]:
@@ -78,6 +90,7 @@ def config_from_dict(data: dict[str, Any], source: str = "<dict>") -> ArenaConfi
 
 
 def _validate(data: dict[str, Any], origins: dict[str, Path], path: Path) -> ArenaConfig:
+    _refuse_moved(data, origins, path)
     try:
         config = ArenaConfig.model_validate_json(json.dumps(data, default=str), strict=True)
     except ValidationError as exc:
@@ -88,6 +101,15 @@ def _validate(data: dict[str, Any], origins: dict[str, Path], path: Path) -> Are
         key, message = problems[0]
         raise ConfigError(f"{_origin(origins, key, path)}: {key}: {message}")
     return config
+
+
+def _refuse_moved(data: dict[str, Any], origins: dict[str, Path], path: Path) -> None:
+    """An old key (:mod:`stack.config.moved`) fails with where it went, naming its file."""
+    moved = moved_keys(data)
+    if moved:
+        key, message = moved[0]
+        leaf = next((k for k in origins if k.startswith(f"{key}.")), key)  # a table: a key in it
+        raise ConfigError(f"{_origin(origins, leaf, path)}: {key}: {message}")
 
 
 def load_tree(path: Path) -> dict[str, Any]:

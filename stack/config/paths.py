@@ -27,7 +27,7 @@ SCENARIO_DIR = CONFIG_DIR / "scenarios"
 PROFILE_DIR = CONFIG_DIR / "profiles"
 """Partial configs laid over a scenario: the timing of a table (``reference_table``)."""
 FAULTS_DIR = CONFIG_DIR / "faults"
-"""Fault profiles: a ``[faults]`` table laid over a scenario (``arena soak --faults``)."""
+"""Fault profiles: a ``[backend.twin.faults]`` table laid over a scenario (``arena soak --faults``)."""
 SWEEP_DIR = CONFIG_DIR / "sweeps"
 """Sweep specs: the reference's studies (``arena sweep NAME``)."""
 KINDS: dict[str, Path] = {

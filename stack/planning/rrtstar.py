@@ -16,6 +16,7 @@ import numpy as np
 from stack.config.schema import PlannerConfig
 from stack.occupancy import OccupancyMap
 from stack.planning import tree as core
+from stack.planning.rewiring import RewiringSettings
 from stack.planning.search import ProgressCallback, SearchOutcome, SearchProgress
 
 CHUNK = 32
@@ -46,6 +47,7 @@ def _grow(
     informed: bool,
 ) -> SearchOutcome:
     started = time.perf_counter()
+    rewiring = params.settings(RewiringSettings, params.planner)
     res = occupancy.resolution_m
     tree = core.Tree(params.nodes, occupancy.width_m, occupancy.height_m, params.epsilon_m)
     core.add_root(
@@ -63,8 +65,8 @@ def _grow(
     )
     vector = np.zeros(14)
     vector[core.P_EPS] = params.epsilon_m
-    vector[core.P_RADIUS] = params.radius_m
-    if params.shrinking_radius:
+    vector[core.P_RADIUS] = rewiring.radius_m
+    if rewiring.shrinking_radius:
         vector[core.P_GAMMA] = gamma_rrtstar(float(occupancy.free.sum()) * res * res)
     vector[core.P_BIAS] = params.goal_bias
     vector[core.P_BUCKET] = params.epsilon_m
@@ -101,7 +103,7 @@ def _grow(
             tree.by,
             params.nodes,
             informed,
-            params.shrinking_radius,
+            rewiring.shrinking_radius,
         )
         now = time.perf_counter() - started - watched_s
         if first_solution_s is None and tree.state[core.N_GOAL] > 0:

@@ -8,6 +8,7 @@ import random
 import pytest
 
 from hardware.protocol import BatteryReply, BatteryRequest, Ping, Pong, Stop, Wheels, encode
+from hardware.settings import hardware_settings
 from tests.firmware.frames import command, receive_frame, transmit_frame
 from tests.firmware.native import Answered, Applied
 
@@ -80,7 +81,7 @@ def test_an_older_stop_is_ignored(link, escaped):
 
 
 def test_the_watchdog_stops_a_robot_whose_host_fell_silent(link, escaped, base_config):
-    ticks = round(base_config.robot.firmware_watchdog_s * base_config.robot.firmware.pid_rate_hz)
+    ticks = round(base_config.robot.firmware_watchdog_s * hardware_settings(base_config).firmware.pid_rate_hz)
     link.feed(command(Wheels(1, 100.0, -100.0), escaped=escaped))
     assert link.tick(ticks - 1) == 0
     assert list(link.commands.setpoint_centi_rpm) == [10000, -10000]
@@ -91,7 +92,7 @@ def test_the_watchdog_stops_a_robot_whose_host_fell_silent(link, escaped, base_c
 
 
 def test_every_command_feeds_the_watchdog(link, escaped, base_config):
-    ticks = round(base_config.robot.firmware_watchdog_s * base_config.robot.firmware.pid_rate_hz)
+    ticks = round(base_config.robot.firmware_watchdog_s * hardware_settings(base_config).firmware.pid_rate_hz)
     for seq in range(1, 6):
         link.feed(command(Wheels(seq, 30.0, 30.0), escaped=escaped))
         assert link.tick(ticks - 1) == 0
@@ -102,7 +103,7 @@ def test_every_command_feeds_the_watchdog(link, escaped, base_config):
 
 
 def test_a_stale_command_does_not_feed_the_watchdog(link, escaped, base_config):
-    ticks = round(base_config.robot.firmware_watchdog_s * base_config.robot.firmware.pid_rate_hz)
+    ticks = round(base_config.robot.firmware_watchdog_s * hardware_settings(base_config).firmware.pid_rate_hz)
     link.feed(command(Wheels(100, 30.0, 30.0), escaped=escaped))
     link.tick(ticks - 1)
     link.feed(command(Wheels(99, 30.0, 30.0), escaped=escaped))
@@ -110,7 +111,7 @@ def test_a_stale_command_does_not_feed_the_watchdog(link, escaped, base_config):
 
 
 def test_after_the_watchdog_a_restarted_host_is_heard(link, escaped, base_config):
-    ticks = round(base_config.robot.firmware_watchdog_s * base_config.robot.firmware.pid_rate_hz)
+    ticks = round(base_config.robot.firmware_watchdog_s * hardware_settings(base_config).firmware.pid_rate_hz)
     link.feed(command(Wheels(30000, 30.0, 30.0), escaped=escaped))
     link.tick(ticks)
     assert applied(link.feed(command(Wheels(1, 40.0, 40.0), escaped=escaped))) == [(1, 4000, 4000)]

@@ -8,6 +8,7 @@ import pytest
 
 from hardware.firmware_constants import FirmwareConfigError, derive, render_header, uart_divisor
 from hardware.protocol import VERSION, MessageType
+from hardware.settings import hardware_settings
 from stack.config import config_from_dict
 from twin.physics import TwinWorld
 
@@ -31,7 +32,7 @@ def test_the_firmware_limits_and_watchdog_are_the_twins(firmware, base_config):
 
 
 def test_the_firmware_gains_and_resolution_are_the_configs(firmware, base_config):
-    built, fw = firmware.constants(), base_config.robot.firmware
+    built, fw = firmware.constants(), hardware_settings(base_config).firmware
     rate = fw.pid_rate_hz
     assert built["FW_RPM_PER_COUNT_PER_TICK"] == pytest.approx(
         60 * rate / (fw.encoder_counts_per_motor_rev * fw.gear_ratio)
@@ -53,15 +54,21 @@ def test_a_changed_config_changes_the_header(base_config):
 
 
 def firmware_config(**firmware):
-    return config_from_dict({"robot": {"firmware": firmware}})
+    return config_from_dict({"backend": {"hardware": {"firmware": firmware}}})
 
 
 @pytest.mark.parametrize(
     "settings, words",
     [
-        ({"xbee_baud": 115200}, "robot.firmware.xbee_baud = 115200: the 8 MHz clock makes it +8.5% off"),
-        ({"pid_rate_hz": 300}, "robot.firmware.pid_rate_hz = 300: Timer3 ticks at 1000000 Hz"),
-        ({"battery_divider": 0.9}, "robot.firmware.battery_divider = 0.9: a full cell (4.2 V) puts 3.78 V"),
+        (
+            {"xbee_baud": 115200},
+            "backend.hardware.firmware.xbee_baud = 115200: the 8 MHz clock makes it +8.5% off",
+        ),
+        ({"pid_rate_hz": 300}, "backend.hardware.firmware.pid_rate_hz = 300: Timer3 ticks at 1000000 Hz"),
+        (
+            {"battery_divider": 0.9},
+            "backend.hardware.firmware.battery_divider = 0.9: a full cell (4.2 V) puts 3.78 V",
+        ),
     ],
 )
 def test_a_board_the_config_cannot_make_is_refused_by_key(settings, words):
@@ -92,8 +99,9 @@ def test_the_generator_names_the_key_it_cannot_build(tmp_path, capsys):
 
     config = tmp_path / "fast_radio.toml"
     config.write_text(
-        f'include = "{(CONFIG_DIR / "arena.toml").as_posix()}"\n[robot.firmware]\nxbee_baud = 115200\n'
+        f'include = "{(CONFIG_DIR / "arena.toml").as_posix()}"\n'
+        "[backend.hardware.firmware]\nxbee_baud = 115200\n"
     )
     assert main(["--config", str(config), "--out", str(tmp_path / "config.h")]) == 2
-    assert "robot.firmware.xbee_baud = 115200" in capsys.readouterr().err
+    assert "backend.hardware.firmware.xbee_baud = 115200" in capsys.readouterr().err
     assert not (tmp_path / "config.h").exists()

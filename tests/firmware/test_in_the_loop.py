@@ -13,6 +13,7 @@ from hardware.firmware_board import BoardError, FirmwareBoard
 from hardware.firmware_constants import write_header
 from hardware.protocol import BatteryReply, BatteryRequest, Ping, Pong, Stop, Wheels, decode, encode
 from hardware.robot_xbee import RobotLine
+from hardware.settings import hardware_settings
 from tests.firmware.conftest import FIRMWARE
 
 
@@ -66,7 +67,7 @@ def test_a_cell_too_weak_for_the_setpoint_drives_at_full_duty(robot):
 
 def on_the_line_s(frame: bytes, base_config) -> float:
     """How long a frame takes on the robot's serial line (8N1: ten bits a byte)."""
-    return len(frame) * 10 / base_config.robot.firmware.xbee_baud
+    return len(frame) * 10 / hardware_settings(base_config).firmware.xbee_baud
 
 
 def first_stop_s(board: FirmwareBoard, within_s: float, step_s: float = 0.001) -> float:
@@ -82,7 +83,7 @@ def first_stop_s(board: FirmwareBoard, within_s: float, step_s: float = 0.001) -
 def test_a_silent_host_is_stopped_by_the_watchdog(robot, base_config):
     board, line = robot
     watchdog_s = base_config.robot.firmware_watchdog_s
-    period_s = 1.0 / base_config.robot.firmware.pid_rate_hz
+    period_s = 1.0 / hardware_settings(base_config).firmware.pid_rate_hz
     frame = line.to_robot(encode(Wheels(1, 100.0, 100.0)))
     board.send(frame)
     applied_s = board.state.time_s + on_the_line_s(frame, base_config)
@@ -123,7 +124,7 @@ def test_a_battery_request_reads_the_adc(robot, base_config, volts):
     board.send(line.to_robot(encode(BatteryRequest(9))))
     board.run(0.02)
     (reply,) = [decode(p) for p in line.from_robot(board.take_sent())]
-    fw = base_config.robot.firmware
+    fw = hardware_settings(base_config).firmware
     count_v = fw.adc_reference_v / 1024 / fw.battery_divider  # one ADC count [V]
     assert isinstance(reply, BatteryReply) and reply.seq == 9
     assert reply.volts == pytest.approx(volts, abs=1.5 * count_v)

@@ -7,13 +7,14 @@ import ctypes
 import numpy as np
 import pytest
 
+from hardware.settings import hardware_settings
 from tests.firmware.motor_model import Motor
 from tests.firmware.native import WheelPid
 
 
 @pytest.fixture
 def loop(firmware, base_config):
-    fw = base_config.robot.firmware
+    fw = hardware_settings(base_config).firmware
     pid = WheelPid()
     firmware.lib.wheel_pid_init(ctypes.byref(pid))
 
@@ -52,7 +53,7 @@ def test_a_step_follows_the_twins_first_order_lag(loop, base_config):
 
 
 def test_a_slower_motor_than_the_model_still_settles(loop, base_config):
-    fw = base_config.robot.firmware
+    fw = hardware_settings(base_config).firmware
     slow = Motor(
         fw.motor_rated_rpm, fw.motor_rated_v, 3.9, fw.encoder_counts_per_motor_rev * fw.gear_ratio, 0.08
     )
@@ -79,7 +80,7 @@ def test_the_integral_does_not_wind_up_while_the_motor_cannot_follow(loop, base_
     rpm, duty, integral = loop([150.0] * (2 * loop.rate_hz) + [60.0] * loop.rate_hz, supply_v=3.6)
     saturated = slice(loop.rate_hz // 2, 2 * loop.rate_hz)
     assert np.all(duty[saturated] == 1.0)
-    assert np.all(np.abs(integral) <= base_config.robot.firmware.pid_integral_limit + 1e-6)
+    assert np.all(np.abs(integral) <= hardware_settings(base_config).firmware.pid_integral_limit + 1e-6)
     assert np.ptp(integral[saturated]) < 1e-6  # frozen while saturated
     after = rpm[2 * loop.rate_hz :]
     back = np.argmax(np.abs(after - 60.0) < 5.0) / loop.rate_hz
@@ -94,7 +95,7 @@ def test_a_zero_setpoint_brakes_at_once_and_clears_the_loop(loop):
 
 
 def test_counts_become_rpm(firmware, base_config):
-    fw = base_config.robot.firmware
+    fw = hardware_settings(base_config).firmware
     per_rev = fw.encoder_counts_per_motor_rev * fw.gear_ratio
     counts = round(per_rev / fw.pid_rate_hz)  # one wheel turn per second
     assert firmware.lib.wheel_rpm_from_counts(counts) == pytest.approx(

@@ -11,6 +11,7 @@ from arena.cli import main
 from emulation.table import RealTimeTwin, routers
 from hardware.emulator import CoordinatorEmulator
 from hardware.radio_setup import RadioSetupError, addresses_toml, router_settings
+from hardware.settings import hardware_settings
 from stack.config import load_config
 
 pytestmark = pytest.mark.realtime
@@ -93,9 +94,12 @@ def test_a_missing_coordinator_is_one_line(tmp_path, capsys):
 
 def test_a_baud_no_xbee_has_is_refused():
     config = load_config("hardware_smoke")
-    firmware = config.robot.firmware.model_copy(update={"xbee_baud": 31250})
-    config = config.model_copy(update={"robot": config.robot.model_copy(update={"firmware": firmware})})
-    with pytest.raises(RadioSetupError, match="robot.firmware.xbee_baud = 31250: an XBee has no such speed"):
+    firmware = hardware_settings(config).firmware.model_copy(update={"xbee_baud": 31250})
+    hardware = hardware_settings(config).model_copy(update={"firmware": firmware})
+    config = config.model_copy(update={"backend": config.backend.model_copy(update={"hardware": hardware})})
+    with pytest.raises(
+        RadioSetupError, match="backend.hardware.firmware.xbee_baud = 31250: an XBee has no such speed"
+    ):
         router_settings(config)
 
 

@@ -7,11 +7,11 @@ import numpy as np
 import pytest
 
 from stack.config import ConfigError, load_config
-from stack.config.schema import FaultConfig
 from stack.messages import WheelCommand
 from stack.perception.detector import MarkerDetector
 from twin.backend import TwinBackend
 from twin.faults import EpisodeFaults, WindowProcess
+from twin.settings import FaultConfig, twin_settings
 
 ROBOTS = [
     {"id": 1, "start_xy_m": [0.3, 0.4], "start_heading_deg": 0.0},
@@ -20,7 +20,11 @@ ROBOTS = [
 
 
 def faulted(make_config, seed=0, robot=None, **faults):
-    config = make_config(robots=ROBOTS, faults=faults, robot={"firmware_watchdog_s": 100.0, **(robot or {})})
+    config = make_config(
+        robots=ROBOTS,
+        backend={"twin": {"faults": faults}},
+        robot={"firmware_watchdog_s": 100.0, **(robot or {})},
+    )
     return TwinBackend(config, seed=seed)
 
 
@@ -47,7 +51,7 @@ def test_a_window_covers_exactly_its_interval():
 
 
 def test_an_episode_s_faults_follow_its_seed_alone():
-    profile = load_config("four_robots", faults="default").faults
+    profile = twin_settings(load_config("four_robots", faults="default")).faults
     a, b, c = (EpisodeFaults(profile, [1, 2, 3, 4], seed) for seed in (7, 7, 8))
     for e in (a, b, c):
         e.windows(300.0)
@@ -74,23 +78,23 @@ def test_radio_loss_and_slip_replace_the_config_s_only_when_the_profile_sets_the
             {"radio_loss_prob": [0.0, 0.6]},
             "faults.radio_loss_prob: a range [low, high] with high 0.6 above 0.5",
         ),
-        ({"stalls_per_min": -1.0}, "faults.stalls_per_min"),
-        ({"stall_time": [0.1, 0.2]}, "faults.stall_time"),
+        ({"stalls_per_min": -1.0}, "backend.twin.faults.stalls_per_min"),
+        ({"stall_time": [0.1, 0.2]}, "backend.twin.faults.stall_time"),
     ],
 )
 def test_a_bad_fault_profile_is_one_line_naming_its_key(make_config, faults, message):
     with pytest.raises(ConfigError, match=message.replace("[", r"\[").replace("]", r"\]")):
-        make_config(robots=ROBOTS, faults=faults)
+        make_config(robots=ROBOTS, backend={"twin": {"faults": faults}})
 
 
 def test_a_fault_profile_is_found_by_name_and_sets_only_faults(tmp_path):
     with pytest.raises(ConfigError, match="unknown fault profile 'nope'; known: default, harsh, none"):
         load_config("four_robots", faults="nope")
     wider = tmp_path / "wider.toml"
-    wider.write_text("[faults]\nstalls_per_min = 1.0\n[radio]\nloss_prob = 0.1\n")
-    with pytest.raises(ConfigError, match="a fault profile sets \\[faults\\] only, not radio"):
+    wider.write_text("[backend.twin.faults]\nstalls_per_min = 1.0\n[radio]\nloss_prob = 0.1\n")
+    with pytest.raises(ConfigError, match="a fault profile sets \\[backend.twin.faults\\] only, not radio"):
         load_config("four_robots", faults=wider)
-    assert load_config("four_robots", faults="none").faults == FaultConfig()
+    assert twin_settings(load_config("four_robots", faults="none")).faults == FaultConfig()
 
 
 def test_a_stall_delivers_no_frame_for_as_long_as_it_lasts(make_config):

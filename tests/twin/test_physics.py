@@ -10,6 +10,7 @@ import pytest
 from stack.geometry import wrap_angle
 from stack.kinematics import RPM_TO_RAD_S
 from twin.physics import TwinWorld
+from twin.settings import twin_settings
 
 START = {"id": 1, "start_xy_m": [0.6, 0.4], "start_heading_deg": 30.0}
 
@@ -111,7 +112,7 @@ def test_a_robot_driven_into_the_wall_stops_there(make_config):
     world.step(round(3.0 / world.step_s))
     half = config.robot.body_size_m / 2
     x = world.poses()[0, 0]
-    assert 1.2 - half - 0.003 < x <= 1.2 - half + config.physics.collision_slop_m
+    assert 1.2 - half - 0.003 < x <= 1.2 - half + twin_settings(config).physics.collision_slop_m
     [contact] = world.contacts.contacts
     assert contact.kind == "robot-wall" and contact.robot_id == 2
     assert contact.point_m[0] == pytest.approx(1.2, abs=2e-3)

@@ -128,7 +128,7 @@ def test_unknown_robot_is_refused_by_name(make_config):
 
 
 def test_camera_delivers_frames_at_its_rate_and_drops_some(make_config):
-    config = make_config(robots=ROBOTS, effects={"drop_prob": 0.25})
+    config = make_config(robots=ROBOTS, backend={"twin": {"effects": {"drop_prob": 0.25}}})
     backend = TwinBackend(config, seed=2)
     frames = [backend.camera.read() for _ in range(400)]
     kept = [f for f in frames if f is not None]

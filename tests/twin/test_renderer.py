@@ -12,6 +12,7 @@ from stack.config import load_config
 from stack.geometry import wrap_angle
 from stack.markers import reference_marker_corners
 from twin.renderer import SyntheticCamera
+from twin.settings import twin_settings, with_twin
 
 FOUR = load_config("four_robots")
 
@@ -98,15 +99,13 @@ def test_obstacles_and_table_are_drawn_at_their_grey_levels():
     image = renderer.render(np.zeros((0, 3)))
     points_m = np.array([[0.60, 0.40], [0.25, 0.45], [-0.05, 0.40]])
     obstacle, table, floor = renderer.model.project(points_m).round().astype(int)
-    assert image[obstacle[1], obstacle[0]] == FOUR.look.obstacle  # the round obstacle's centre
-    assert image[table[1], table[0]] == FOUR.look.table
-    assert image[floor[1], floor[0]] == FOUR.look.floor
+    assert image[obstacle[1], obstacle[0]] == twin_settings(FOUR).look.obstacle  # the round obstacle's centre
+    assert image[table[1], table[0]] == twin_settings(FOUR).look.table
+    assert image[floor[1], floor[0]] == twin_settings(FOUR).look.floor
 
 
 def test_same_seed_same_frame_bytes():
-    config = FOUR.model_copy(
-        update={"effects": FOUR.effects.model_copy(update={"noise_std": 4.0, "blur_sigma_px": 0.8})}
-    )
+    config = with_twin(FOUR, effects={"noise_std": 4.0, "blur_sigma_px": 0.8})
     poses = random_poses(config, np.random.default_rng(1))
     ids = [r.id for r in config.scenario.robots]
     a = SyntheticCamera(config, ids, np.random.default_rng(3)).render(poses).copy()
@@ -117,17 +116,17 @@ def test_same_seed_same_frame_bytes():
 
 
 def test_sensor_noise_has_the_configured_spread():
-    config = FOUR.model_copy(update={"effects": FOUR.effects.model_copy(update={"noise_std": 5.0})})
+    config = with_twin(FOUR, effects={"noise_std": 5.0})
     renderer = SyntheticCamera(config, [], np.random.default_rng(0))
     image = renderer.render(np.zeros((0, 3))).astype(float)
     (c0, r1), (c1, r0) = renderer.model.project(np.array([[0.10, 0.30], [0.25, 0.50]])).astype(int)
-    table_patch = image[r0:r1, c0:c1] - config.look.table  # a plain stretch of table
+    table_patch = image[r0:r1, c0:c1] - twin_settings(config).look.table  # a plain stretch of table
     assert table_patch.std() == pytest.approx(5.0, rel=0.1)
     assert abs(table_patch.mean()) < 0.3
 
 
 def test_jpeg_compression_is_what_a_cameras_mjpeg_stream_delivers():
-    config = FOUR.model_copy(update={"effects": FOUR.effects.model_copy(update={"jpeg_quality": 80})})
+    config = with_twin(FOUR, effects={"jpeg_quality": 80})
     poses = random_poses(FOUR, np.random.default_rng(2))
     plain = SyntheticCamera(FOUR, [r.id for r in FOUR.scenario.robots]).render(poses)
     compressed = SyntheticCamera(config, [r.id for r in FOUR.scenario.robots]).render(poses)
@@ -138,19 +137,17 @@ def test_jpeg_compression_is_what_a_cameras_mjpeg_stream_delivers():
 
 
 def test_lighting_falloff_darkens_the_corners():
-    config = FOUR.model_copy(update={"effects": FOUR.effects.model_copy(update={"lighting_falloff": 0.3})})
+    config = with_twin(FOUR, effects={"lighting_falloff": 0.3})
     renderer = SyntheticCamera(config, [])
     image = renderer.render(np.zeros((0, 3)))
     (cc, rc), (ck, rk) = renderer.model.project(np.array([[0.6, 0.55], [0.07, 0.07]])).round().astype(int)
     centre, corner = int(image[rc, cc]), int(image[rk, ck])  # both plain table
-    assert centre > 0.97 * config.look.table
+    assert centre > 0.97 * twin_settings(config).look.table
     assert corner < 0.9 * centre  # 1 - 0.3 * 0.575 at this spot of the frame
 
 
 def test_motion_blur_smears_a_moving_robot_along_its_motion():
-    config = FOUR.model_copy(
-        update={"effects": FOUR.effects.model_copy(update={"motion_blur": True, "exposure_s": 0.03})}
-    )
+    config = with_twin(FOUR, effects={"motion_blur": True, "exposure_s": 0.03})
     renderer = SyntheticCamera(config, [1])
     pose = np.array([[0.6, 0.2, 0.0]])
     still = renderer.render(pose, np.zeros((1, 3))).copy()
@@ -180,12 +177,8 @@ def test_a_kept_canvas_renders_what_drawing_afresh_does(optics):
     hidden and shown again: every frame equals a fresh camera's first, byte for byte (the
     defocus and the lens applied again only around the robots, as over the whole frame)."""
     effects, camera = optics
-    config = FOUR.model_copy(
-        update={
-            "effects": FOUR.effects.model_copy(update=effects),
-            "camera": FOUR.camera.model_copy(update=camera),
-        }
-    )
+    config = with_twin(FOUR, effects=effects)
+    config = config.model_copy(update={"camera": FOUR.camera.model_copy(update=camera)})
     ids = [r.id for r in config.scenario.robots]
     fresh = SyntheticCamera(config, ids)
     kept = copy.deepcopy(fresh)
@@ -210,12 +203,8 @@ def test_a_kept_canvas_renders_what_drawing_afresh_does(optics):
 @pytest.mark.parametrize("optics", OPTICS.values(), ids=OPTICS.keys())
 def test_smeared_frames_between_still_ones_are_what_drawing_afresh_gives(optics):
     effects, camera = optics
-    config = FOUR.model_copy(
-        update={
-            "effects": FOUR.effects.model_copy(update={**effects, "motion_blur": True}),
-            "camera": FOUR.camera.model_copy(update=camera),
-        }
-    )
+    config = with_twin(FOUR, effects={**effects, "motion_blur": True})
+    config = config.model_copy(update={"camera": FOUR.camera.model_copy(update=camera)})
     ids = [r.id for r in config.scenario.robots]
     fresh = SyntheticCamera(config, ids)
     kept = copy.deepcopy(fresh)

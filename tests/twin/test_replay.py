@@ -10,6 +10,7 @@ import pytest
 from stack.kinematics import RPM_TO_RAD_S
 from tests.conftest import build_config
 from twin.replay import SETTLE_S, RobotLog, replay_open_loop
+from twin.settings import twin_settings
 
 RPM = 60.0
 FPS = 30.0
@@ -37,7 +38,7 @@ def straight_log(drive_s: float = 2.0, seen_late_s: float = 0.0, scale: float = 
     of its stop: it drives one step less than its wheels."""
     config = straight_config()
     v = scale * RPM * RPM_TO_RAD_S * config.robot.wheel_radius_m
-    step_s = config.physics.step_s
+    step_s = twin_settings(config).physics.step_s
     t = np.arange(0, round((drive_s + 1.0) * FPS) + 1) / FPS
     moving = t < drive_s - 1e-9
     driven_s = np.clip(t - seen_late_s - step_s, 0.0, drive_s - step_s)
@@ -63,7 +64,7 @@ def test_a_camera_late_by_its_latency_replays_so_only_with_that_latency():
     nominal = replay_open_loop(straight_config(), [late]).robots[1]
     v_mm_s = RPM * RPM_TO_RAD_S * 0.016 * 1e3
     t, rows = late.t_s, late.drive_rows()
-    step_s = straight_config().physics.step_s
+    step_s = twin_settings(straight_config()).physics.step_s
     driven_s = np.clip(t[rows] - step_s, 0.0, 2.0 - step_s)
     ahead = v_mm_s * (driven_s - np.clip(t[rows] - 0.1 - step_s, 0.0, 2.0 - step_s))
     assert nominal.position_rmse_mm == pytest.approx(math.sqrt(np.mean(ahead**2)), rel=0.02)

@@ -197,21 +197,25 @@ def test_plan_cells_on_the_surveyed_map_and_the_twin_s_fault_settings(tmp_path, 
         '"planner.planner" = ["rrtstar", "informed"]', '"planner.planner" = ["informed"]'
     )
     text = text.replace(
-        '"planner.nodes" = [300, 600]', '"planner.nodes" = [300]\n"effects.noise_std" = [0.0, 6.0]'
+        '"planner.nodes" = [300, 600]',
+        '"planner.nodes" = [300]\n"backend.twin.effects.noise_std" = [0.0, 6.0]',
     )
     text = text.replace("seeds = 3", 'seeds = 1\nfeedback = "camera"')
     loaded = load_spec(write_spec(text), VERSION)
     run_sweep(loaded, tmp_path / "out", workers=2, progress=False)
     table = rows(tmp_path / "out")
-    assert [(r["feedback"], r["effects.noise_std"]) for r in table] == [("camera", 0.0), ("camera", 6.0)]
+    assert [(r["feedback"], r["backend.twin.effects.noise_std"]) for r in table] == [
+        ("camera", 0.0),
+        ("camera", 6.0),
+    ]
     assert all(r["error"] is None and r["solved"] and r["cost_ratio"] < 1.2 for r in table)
-    faults = text.replace('"effects.noise_std" = [0.0, 6.0]', FAULTS)
+    faults = text.replace('"backend.twin.effects.noise_std" = [0.0, 6.0]', FAULTS)
     assert len(load_spec(write_spec(faults, name="faults.toml"), VERSION).cells) == 2**6
 
 
-FAULTS = """"effects.noise_std" = [0.0, 6.0]
-"effects.drop_prob" = [0.0, 0.2]
+FAULTS = """"backend.twin.effects.noise_std" = [0.0, 6.0]
+"backend.twin.effects.drop_prob" = [0.0, 0.2]
 "radio.loss_prob" = [0.0, 0.1]
 "radio.latency_s" = [0.004, 0.05]
 "planner.time_limit_s" = [0.05, 0.2]
-"planner.shrinking_radius" = [false, true]"""
+"planner.informed.shrinking_radius" = [false, true]"""

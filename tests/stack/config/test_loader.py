@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 
 from stack.config import CONFIG_DIR, SCENARIO_DIR, ConfigError, load_config
+from twin.settings import twin_settings
 
 BASE = (CONFIG_DIR / "arena.toml").as_posix()
 
@@ -60,13 +61,15 @@ def test_a_scenario_overrides_its_base_key_by_key(tmp_path):
         """
         [camera]
         fps = 60.0
-        [effects]
+        [backend.twin.effects]
         noise_std = 3.0
         """,
     )
     config = load_config(path)
     assert config.camera.fps == 60.0 and config.camera.width_px == 1280
-    assert config.effects.noise_std == 3.0 and config.effects.blur_sigma_px == 0.0
+    assert (
+        twin_settings(config).effects.noise_std == 3.0 and twin_settings(config).effects.blur_sigma_px == 0.0
+    )
 
 
 def test_a_scenario_can_build_on_another_scenario(tmp_path):
@@ -75,7 +78,7 @@ def test_a_scenario_can_build_on_another_scenario(tmp_path):
         "noisy_maze.toml",
         f"""
         include = "{(SCENARIO_DIR / "maze.toml").as_posix()}"
-        [effects]
+        [backend.twin.effects]
         noise_std = 6.0
         [scenario]
         name = "noisy_maze"
@@ -84,7 +87,7 @@ def test_a_scenario_can_build_on_another_scenario(tmp_path):
     config = load_config(path)
     assert config.scenario.name == "noisy_maze"
     assert len(config.scenario.obstacles) == len(load_config("maze").scenario.obstacles)
-    assert config.effects.noise_std == 6.0
+    assert twin_settings(config).effects.noise_std == 6.0
 
 
 @pytest.mark.parametrize(
@@ -214,7 +217,7 @@ def test_each_mistake_gives_one_line_naming_file_key_and_expectation(tmp_path, b
 
 def test_the_error_names_the_included_file_that_holds_the_mistake(tmp_path):
     base = write(tmp_path, "base.toml", f'include = "{BASE}"\n[camera]\nbogus = 1\n')
-    child = write(tmp_path, "child.toml", 'include = "base.toml"\n[effects]\nnoise_std = 1.0\n')
+    child = write(tmp_path, "child.toml", 'include = "base.toml"\n[backend.twin.effects]\nnoise_std = 1.0\n')
     with pytest.raises(ConfigError, match="base.toml: camera.bogus: unknown key"):
         load_config(child)
     assert base.exists()
@@ -272,7 +275,10 @@ def test_unreadable_configs_are_one_line(tmp_path):
             r"perception\.grid_resolution_m: .*greater than or equal to 0\.0005",
         ),
         ("[camera]\nwidth_px = 100000\n", r"camera\.width_px: .*less than or equal to 8192"),
-        ("[physics]\nstep_s = 1e-9\n", r"physics\.step_s: .*greater than or equal to 0\.00001"),
+        (
+            "[backend.twin.physics]\nstep_s = 1e-9\n",
+            r"backend\.twin\.physics\.step_s: .*greater than or equal to 0\.00001",
+        ),
         ("[radio]\nbaud = 10\n", r"radio\.baud: .*greater than or equal to 1200"),
         ("[safety]\npose_timeout_s = 1e9\n", r"safety\.pose_timeout_s: .*less than or equal to 60"),
         (

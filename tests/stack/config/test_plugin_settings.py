@@ -8,7 +8,7 @@ import sys
 import pytest
 
 from stack.config import ConfigError, load_config
-from stack.config.checks import PLUGIN_TABLES
+from stack.config.plugin_points import plugin_points
 from stack.config.schema import PluginSettings
 from stack.control.registry import build_controller
 from stack.safety.registry import build_safety_filter
@@ -29,7 +29,25 @@ from tests.conftest import build_config
             "safety.circle_rules.circle_radius: Extra inputs are not permitted",
         ),
         ("[control.ik]\ngain = -1.0\n", "control.ik.gain: Input should be greater than 0"),
-        ("[planner.informed]\nnodes = 3\n", "planner.informed: unknown key"),
+        ("[planner.informed]\nnodes = 3\n", "planner.informed.nodes: Extra inputs are not permitted"),
+        ("[planner.rrtstar]\nradius_m = 0.0\n", "planner.rrtstar.radius_m: Input should be greater than 0"),
+        (
+            '[planner]\nplanner = "rrt"\n',
+            "planner.planner: unknown planner 'rrt': expected one of 'informed', 'rrtstar'",
+        ),
+        (
+            "[backend.twin.physics]\nstep = 0.01\n",
+            "backend.twin.physics.step: Extra inputs are not permitted",
+        ),
+        (
+            "[backend.sim]\nx = 1\n",
+            "backend.sim: unknown key: not a setting of [backend], nor a backend's table",
+        ),
+        ("[backend]\ntwin = 1\n", "backend.twin: unknown key"),
+        (
+            "[backend.hardware.firmware]\npid_rate_hz = 5\n",
+            "backend.hardware.firmware.pid_rate_hz: Input should be greater than or equal to 20",
+        ),
     ],
 )
 def test_a_plug_in_table_is_checked_against_its_model_with_the_dotted_key(tmp_path, table, error):
@@ -54,7 +72,8 @@ def test_a_plug_in_s_table_reaches_the_plug_in():
 
 
 def test_every_plug_in_with_settings_declares_a_strict_model_whose_defaults_hold():
-    for table, registry in PLUGIN_TABLES.items():
+    assert set(plugin_points()) == {"planner", "control", "safety", "backend"}
+    for table, registry in plugin_points().items():
         for name in registry.names():
             model = registry.settings_model(name)
             if model is None:

@@ -10,6 +10,7 @@ import pytest
 from arena.cli import main
 from stack.metrics.sysid import SysidError, fit_drive
 from tests.conftest import build_config
+from twin.settings import twin_settings
 
 TRUTHS = [
     # motor lag, dead band, slip, pose latency
@@ -63,7 +64,9 @@ def test_a_twin_run_gives_back_its_own_parameters(twin_mission, tau, dead, slip,
     # the latency seen is the pose's age and the radio's (4 ms and up to 2 ms of jitter), each
     # delivery on the next physics step (1/240 s)
     radio = config.radio.latency_s + config.radio.latency_jitter_s / 2
-    assert latency + radio - 0.002 < fit.latency_s < latency + radio + 2 * config.physics.step_s
+    assert (
+        latency + radio - 0.002 < fit.latency_s < latency + radio + 2 * twin_settings(config).physics.step_s
+    )
 
 
 def test_unequal_wheels_are_fitted_wheel_by_wheel(twin_mission):

@@ -12,6 +12,7 @@ from stack.messages import Frame
 from stack.perception.pipeline import Perception
 from tests.conftest import build_config
 from twin.renderer import SyntheticCamera
+from twin.settings import twin_settings
 
 CONFIG = load_config("four_robots")
 POSES = np.array([[*r.start_xy_m, 0.5] for r in CONFIG.scenario.robots])
@@ -24,7 +25,7 @@ def frame_without(renderer, hidden_ids, t_s=0.0, config=CONFIG):
         if marker_id in hidden_ids:
             centre = corners.mean(axis=0)
             sheet = renderer.model.project(centre + (corners - centre) * 1.6)
-            cv2.fillPoly(image, [np.round(sheet).astype(np.int32)], config.look.table)
+            cv2.fillPoly(image, [np.round(sheet).astype(np.int32)], twin_settings(config).look.table)
     return Frame(image, t_s, int(t_s * 30))
 
 

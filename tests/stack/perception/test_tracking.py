@@ -13,6 +13,7 @@ from stack.messages import Frame, WheelCommand
 from stack.perception.pipeline import Perception
 from twin.backend import TwinBackend
 from twin.renderer import SyntheticCamera
+from twin.settings import twin_settings
 
 CONFIG = load_config("four_robots")
 
@@ -117,7 +118,7 @@ def test_a_robot_out_of_sight_is_reported_lost_then_found_again():
         if hidden:
             corners = robot_marker_corners(*truth[1], 0.06)
             px = perception.calibration.to_pixels(corners)
-            cv2.fillPoly(image, [np.round(px).astype(np.int32)], CONFIG.look.table)
+            cv2.fillPoly(image, [np.round(px).astype(np.int32)], twin_settings(CONFIG).look.table)
         observation = perception.process(Frame(image, frame.t_s, frame.index), obstacles=False)
         if hidden:
             assert 2 not in observation.robots

@@ -16,8 +16,12 @@ from stack.planning.result import PlanningError
 from stack.planning.visibility import shortest_route
 from tests.stack.planning.conftest import scenario_map
 
-REFERENCE = PlannerConfig(planner="rrtstar", nodes=1500, epsilon_m=0.1, radius_m=0.2, shortcut=False)
-INFORMED = PlannerConfig(planner="informed", nodes=3000, epsilon_m=0.1, radius_m=0.2, shortcut=True)
+REFERENCE = PlannerConfig(
+    planner="rrtstar", nodes=1500, epsilon_m=0.1, rrtstar={"radius_m": 0.2}, shortcut=False
+)
+INFORMED = PlannerConfig(
+    planner="informed", nodes=3000, epsilon_m=0.1, informed={"radius_m": 0.2}, shortcut=True
+)
 
 
 @pytest.mark.parametrize("name", ["maze", "geometric", "concave_rooms", "four_robots"])
@@ -60,7 +64,9 @@ def test_the_same_seed_gives_the_same_route(maze):
 def test_the_probe_spacing_changes_the_speed_never_the_tree(maze, monkeypatch):
     config, occupancy = maze
     robot = config.scenario.robots[0]
-    reference = PlannerConfig(planner="rrtstar", nodes=1500, epsilon_m=0.1, radius_m=0.4, shortcut=False)
+    reference = PlannerConfig(
+        planner="rrtstar", nodes=1500, epsilon_m=0.1, rrtstar={"radius_m": 0.4}, shortcut=False
+    )
     trees = []
     for guards in (0.5, 2.0, 50.0):  # samples far closer, as set, and one per edge
         monkeypatch.setattr(rrtstar_module, "PROBE_GUARDS", guards)
@@ -83,7 +89,7 @@ def test_post_processing_never_lengthens_and_smoothing_stays_clear(maze):
 def test_the_shrinking_radius_variant_solves_too(rooms):
     config, occupancy = rooms
     robot = config.scenario.robots[0]
-    params = REFERENCE.model_copy(update={"shrinking_radius": True})
+    params = REFERENCE.model_copy(update={"rrtstar": {"radius_m": 0.2, "shrinking_radius": True}})
     result = plan_route(occupancy, robot.start_xy_m, robot.goal_xy_m, params, seed=0)
     assert result.solved and route_is_valid(occupancy, result.route)
 
@@ -195,7 +201,9 @@ class FakeClock:
 def test_a_watcher_sees_the_tree_grow_and_its_watching_is_not_planning_time(maze, monkeypatch):
     config, occupancy = maze
     robot = config.scenario.robots[0]
-    params = PlannerConfig(planner="rrtstar", nodes=3000, epsilon_m=0.1, radius_m=0.4, shortcut=False)
+    params = PlannerConfig(
+        planner="rrtstar", nodes=3000, epsilon_m=0.1, rrtstar={"radius_m": 0.4}, shortcut=False
+    )
     clock = FakeClock()
     monkeypatch.setattr(rrtstar_module, "time", clock)
     monkeypatch.setattr(planner_module, "time", clock)

@@ -12,6 +12,7 @@ from stack.runtime.fleet import CommandRefused, RobotState
 from stack.safety.holds import HoldReason
 from tests.conftest import build_config
 from twin.backend import TwinBackend
+from twin.settings import with_twin
 
 FAST = {"pid": {"linear_speed_m_s": 0.04}}
 CORRIDOR = [
@@ -210,9 +211,7 @@ def shown(mission):
     last = mission.snapshot().records.rows(2)[-1]
     assert (last.left_rpm, last.right_rpm) == (0.0, 0.0)
     # the camera stops delivering frames
-    twin.config = twin.config.model_copy(
-        update={"effects": twin.config.effects.model_copy(update={"drop_prob": 1.0})}
-    )
+    twin.config = with_twin(twin.config, effects={"drop_prob": 1.0})
     for _ in range(round(config.safety.camera_timeout_s * config.camera.fps) + 3):
         mission.tick()
     assert mission.lost is not None and mission.lost.what == "camera"

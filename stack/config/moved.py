@@ -1,0 +1,39 @@
+"""Keys that moved when the parts took their settings (0.3): an old config file fails with
+one line saying where its key went, naming the file that set it, rather than "unknown key".
+
+Each entry is an old dotted key (a table or a key) and its new place; ``<planner>`` stands
+for the planner the config chooses (``planner.planner``), whose table holds its settings.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+from stack.config.parts import PlannerConfig
+
+MOVED: dict[str, str] = {
+    "planner.radius_m": "[planner.<planner>] as radius_m (each planner's own table)",
+    "planner.shrinking_radius": "[planner.<planner>] as shrinking_radius (each planner's own table)",
+    "physics": "[backend.twin.physics]",
+    "effects": "[backend.twin.effects]",
+    "look": "[backend.twin.look]",
+    "faults": "[backend.twin.faults]",
+    "robot.firmware": "[backend.hardware.firmware]",
+}
+
+
+def moved_keys(tree: dict[str, Any]) -> list[tuple[str, str]]:
+    """(old dotted key, one line saying where it went) for each old key ``tree`` (a config
+    as TOML gives it) still uses, in :data:`MOVED`'s order."""
+    table = tree.get("planner")
+    planner = table.get("planner") if isinstance(table, dict) else None
+    planner = planner or PlannerConfig.model_fields["planner"].default
+    found = []
+    for old, new in MOVED.items():
+        node: Any = tree
+        for part in old.split("."):
+            node = node.get(part) if isinstance(node, dict) else None
+        if node is not None:
+            where = new.replace("<planner>", str(planner))
+            found.append((old, f"moved to {where}"))
+    return found
