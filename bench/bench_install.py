@@ -34,14 +34,31 @@ def row(name: str, ran: Ran, at: Installed) -> tuple[str, str]:
     return name, f"{ran.wall_s:6.1f} s  {ran.wall_s / at.baseline_s:5.0f}x the baseline  ({numba})"
 
 
+SCAN = (
+    "import time, numpy\n"
+    "started = time.perf_counter()\n"
+    "from stack import kernel_source\n"
+    "found = kernel_source.kernel_source()\n"
+    "print(time.perf_counter() - started, len(found.modules))\n"
+)
+"""Finding the kernel modules and their digest, as a process that loads a kernel does (after
+numpy, which every kernel module imports first)."""
+
+
 def platform_runs(wheel: Path, folder: Path) -> list[tuple[str, str]]:
     at = install(wheel, folder, clean_env(folder))
+    scans = [float(at.python("find the kernel modules", SCAN).stdout.split()[0]) for _ in range(5)]
+    scan_s = sorted(scans)[2]
     first = main_job(at, "first", "first", "--safety", "barriers")
     second = main_job(at, "second", "second", "--safety", "barriers")
     circles_first = main_job(at, "first, circle rules", "circles-first")
     circles_second = main_job(at, "second, circle rules", "circles-second")
     return [
         ("baseline: python -c 'import numpy, cv2'", f"{at.baseline_s * 1000:6.0f} ms"),
+        (
+            "finding the kernel modules (median of 5)",
+            f"{scan_s * 1000:6.1f} ms  {scan_s / at.baseline_s:.3f}x",
+        ),
         row("first run, barriers", first, at),
         row("second run, barriers", second, at),
         ("first / second, barriers", f"{first.wall_s / second.wall_s:.2f}"),

@@ -26,6 +26,7 @@ editable install and the sdist keep setuptools alone.
 
 from __future__ import annotations
 
+import importlib.util
 import os
 import subprocess
 import sys
@@ -45,6 +46,7 @@ from setuptools.build_meta import (  # the hooks this backend leaves as setuptoo
     prepare_metadata_for_build_wheel,
 )
 from setuptools.command.build_ext import build_ext
+from setuptools.command.build_py import build_py
 
 __all__ = [
     "build_editable",
@@ -160,3 +162,30 @@ class BuildKernels(build_ext):
         print(result.stdout.strip())
         if not target.is_file():
             raise KernelBuildError(f"the kernel build made no {target.name}: {result.stdout.strip()}")
+
+
+class ListKernels(build_py):
+    """setuptools' ``build_py``, and the list of the kernel modules it copied, in
+    ``stack/kernel_modules.txt`` (:data:`stack.kernel_source.MANIFEST`): an installed wheel
+    reads that list instead of reading every file of its packages in every process."""
+
+    def run(self) -> None:
+        super().run()
+        if self.editable_mode:  # a checkout finds its kernel modules itself
+            return
+        kernel_source = _load_kernel_source(Path.cwd())
+        built = Path(self.build_lib)
+        found = kernel_source.scan(built, kernel_source.project_packages(Path.cwd()))
+        (built / "stack" / kernel_source.MANIFEST).write_text("".join(f"{m}\n" for m in found.modules))
+
+
+def _load_kernel_source(source: Path) -> Any:
+    """``stack/kernel_source.py`` of the tree being built, loaded on its own (it imports nothing
+    of the project; importing ``stack`` here would take the build's own environment's)."""
+    name = "_kernel_source_of_the_build"
+    spec = importlib.util.spec_from_file_location(name, source / "stack" / "kernel_source.py")
+    assert spec is not None and spec.loader is not None
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[name] = module  # (dataclasses look their module up)
+    spec.loader.exec_module(module)
+    return module

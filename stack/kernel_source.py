@@ -11,7 +11,10 @@ process that loads a kernel (about 250 files: a few milliseconds).
 The project's packages are those the packaging names: in a checkout, the
 ``include`` patterns of ``[tool.setuptools.packages.find]`` in its
 ``pyproject.toml``; in an installed package, its distribution's
-``top_level.txt``.
+``top_level.txt``. A wheel's files never change once installed, so a wheel
+carries the list its build found (:data:`MANIFEST`, written by the build
+backend) and an installed package reads that list and the kernel modules
+alone, not every file of its packages.
 """
 
 from __future__ import annotations
@@ -29,6 +32,9 @@ MARKER = re.compile(rb"^@(?:entry|inner)\b", re.MULTILINE)
 """A line of a kernel module: a kernel marked for :mod:`stack.compiled`."""
 DISTRIBUTION = "microbot_arena"
 """The distribution's name as its ``.dist-info`` folder spells it."""
+MANIFEST = "kernel_modules.txt"
+"""In an installed package's ``stack`` folder: the kernel modules its wheel's build found, one
+dotted name a line."""
 
 
 class KernelSourceError(RuntimeError):
@@ -86,6 +92,21 @@ def scan(root: Path, packages: Iterable[str]) -> KernelSource:
             if MARKER.search(text):
                 parts = path.relative_to(root).with_suffix("").parts
                 found[".".join(parts[:-1] if parts[-1] == "__init__" else parts)] = text
+    return _source(root, found)
+
+
+def listed(root: Path, modules: Iterable[str]) -> KernelSource:
+    """The kernel modules ``modules`` under ``root`` (as a wheel's :data:`MANIFEST` lists
+    them), and their digest: the same as :func:`scan` finds where the list is right."""
+    found = {}
+    for name in modules:
+        module = root.joinpath(*name.split("."))
+        path = module / "__init__.py" if module.is_dir() else module.with_suffix(".py")
+        found[name] = path.read_bytes()
+    return _source(root, found)
+
+
+def _source(root: Path, found: dict[str, bytes]) -> KernelSource:
     digest = hashlib.sha256()
     for name in sorted(found):
         digest.update(name.encode() + b"\0" + found[name] + b"\0")
@@ -106,6 +127,13 @@ def _python_files(folder: Path) -> Iterable[Path]:
 
 @functools.cache
 def kernel_source() -> KernelSource:
-    """This installation's kernel modules and their digest, read once per process."""
+    """This installation's kernel modules and their digest, read once per process: from its
+    wheel's :data:`MANIFEST` where it has one, else found in its packages."""
     root = package_folder().parent
+    manifest = package_folder() / MANIFEST
+    if not in_checkout() and manifest.is_file():
+        try:
+            return listed(root, manifest.read_text(encoding="utf-8").split())
+        except OSError as exc:
+            raise KernelSourceError(f"{manifest} lists a kernel module that is not there ({exc})") from exc
     return scan(root, project_packages(root))

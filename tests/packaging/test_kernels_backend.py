@@ -95,3 +95,25 @@ def test_a_wheel_s_kernels_are_built_for_the_platform_s_baseline_cpu(monkeypatch
     monkeypatch.setenv(kernel_build.WHEEL_CPU_ENV, "x86-64-v3")
     assert kernel_build.portable_cpu("x86_64") == "x86-64-v3"
     assert backend.AOT_MODULE == kernel_build.AOT_MODULE
+
+
+def test_every_wheel_lists_the_kernel_modules_it_ships(monkeypatch, tmp_path):
+    from setuptools import Distribution
+
+    source, built = tmp_path / "source", tmp_path / "build"
+    for tree in (source, built):
+        (tree / "stack").mkdir(parents=True)
+        (tree / "alpha").mkdir()
+        (tree / "alpha" / "hot.py").write_text('@entry("f8(f8)")\ndef f(x):\n    return x\n')
+        (tree / "alpha" / "plain.py").write_text("x = 1\n")
+    (source / "stack" / "kernel_source.py").write_text((ROOT / "stack" / "kernel_source.py").read_text())
+    (source / "pyproject.toml").write_text(
+        '[tool.setuptools.packages.find]\ninclude = ["alpha*", "stack*"]\n'
+    )
+    monkeypatch.chdir(source)
+    monkeypatch.setattr(backend.build_py, "run", lambda self: None)  # the files are copied above
+    command = backend.ListKernels(Distribution({"name": "x"}))
+    command.initialize_options()
+    command.build_lib, command.editable_mode = str(built), False
+    command.run()
+    assert (built / "stack" / "kernel_modules.txt").read_text() == "alpha.hot\n"

@@ -127,6 +127,17 @@ def main_job(at: Installed, what: str, out: str, *options: str) -> Ran:
     return run
 
 
+def check_kernel_list(wheel: Path) -> None:
+    """The wheel lists the kernel modules the checkout has (its installed processes read the
+    list, not every file)."""
+    sys.path.insert(0, str(ROOT))
+    from stack.kernel_source import MANIFEST, kernel_source
+
+    with zipfile.ZipFile(wheel) as archive:
+        listed = tuple(archive.read(f"stack/{MANIFEST}").decode().split())
+    check(listed == kernel_source().modules, f"{wheel.name} lists the kernel modules: {listed}")
+
+
 def check_platform_wheel(wheel: Path, tmp: Path, version: str) -> None:
     tag = re.fullmatch(
         rf"microbot_arena-{re.escape(version)}-(cp3\d+)-\1-(manylinux_\d+_\d+_\w+?)(\..+)?\.whl", wheel.name
@@ -137,6 +148,7 @@ def check_platform_wheel(wheel: Path, tmp: Path, version: str) -> None:
         wheel_info = archive.read(next(n for n in names if n.endswith(".dist-info/WHEEL"))).decode()
     check(any(re.fullmatch(r"stack/_aot_kernels\..*\.so", n) for n in names), "the wheel holds the kernels")
     check("Root-Is-Purelib: false" in wheel_info, "the wheel installs as a platform package")
+    check_kernel_list(wheel)
     at = install(wheel, tmp, clean_env(tmp))
 
     first = main_job(at, "first run", "first", "--safety", "barriers")
@@ -182,6 +194,7 @@ def check_pure_wheel(wheel: Path, tmp: Path, version: str) -> None:
     check(wheel.name == f"microbot_arena-{version}-py3-none-any.whl", f"the pure wheel: {wheel.name}")
     with zipfile.ZipFile(wheel) as archive:
         check(not any(n.endswith(".so") for n in archive.namelist()), "the pure wheel holds no build")
+    check_kernel_list(wheel)
     env = clean_env(tmp)
     at = install(wheel, tmp, env)
     run = main_job(at, "first run: the JIT", "run")

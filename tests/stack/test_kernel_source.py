@@ -13,7 +13,7 @@ from pathlib import Path
 import pytest
 
 from stack import kernel_source
-from stack.kernel_source import KernelSourceError, project_packages, scan
+from stack.kernel_source import KernelSourceError, listed, project_packages, scan
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -78,6 +78,28 @@ def test_an_installed_package_names_its_packages_in_its_metadata(project):
     write(project / "pyproject.toml", "[project]\nname = 'x'\n")
     with pytest.raises(KernelSourceError, match=r"no \[tool.setuptools.packages.find\] include"):
         project_packages(project)
+
+
+def test_a_wheel_s_list_of_kernel_modules_gives_the_digest_the_scan_gives(project):
+    found = scan(project, project_packages(project))
+    assert listed(project, found.modules) == found
+    with pytest.raises(FileNotFoundError):
+        listed(project, [*found.modules, "alpha.gone"])
+
+
+def test_an_installed_package_reads_its_wheel_s_list_not_its_files(project, monkeypatch):
+    (project / "pyproject.toml").unlink()
+    write(project / "stack/kernel_modules.txt", "alpha.hot\nbeta\n")
+    monkeypatch.setattr(kernel_source, "package_folder", lambda: project / "stack")
+    kernel_source.kernel_source.cache_clear()
+    try:
+        assert kernel_source.kernel_source() == listed(project, ["alpha.hot", "beta"])
+        write(project / "stack/kernel_modules.txt", "alpha.gone\n")
+        kernel_source.kernel_source.cache_clear()
+        with pytest.raises(KernelSourceError, match="lists a kernel module that is not there"):
+            kernel_source.kernel_source()
+    finally:
+        kernel_source.kernel_source.cache_clear()
 
 
 def marked_kernels(path: Path) -> bool:
