@@ -41,6 +41,8 @@ log = logging.getLogger(__name__)
 START = 0x7E
 ESCAPE = 0x7D
 ESCAPED = {0x7E, 0x7D, 0x11, 0x13}
+READ_CHUNK = 4096
+"""Bytes the emulator reads off the line at most at once."""
 
 RobotHandler = Callable[[str, bytes], bytes | None]
 """(64-bit address as 16 hex digits, payload) -> reply payload or None."""
@@ -104,6 +106,8 @@ class CoordinatorEmulator:
         self.lost = 0
         self.bad_frames = 0
         check_link(self.link)
+        self._pending = bytearray()
+        """Bytes read off the line, not yet taken by a frame."""
         self._master, slave = os.openpty()
         tty.setraw(slave)
         self._slave_name = os.ttyname(slave)
@@ -118,17 +122,22 @@ class CoordinatorEmulator:
 
     # ----------------------------------------------------------- the line
     def _read_exact(self, n: int) -> bytes | None:
-        out = b""
-        while len(out) < n:
+        """``n`` bytes off the line, read in as many as have come at once: a read a byte took
+        the interpreter's lock back once a byte, and on a busy host (a camera rendered beside
+        it) each wait for it made a frame reach its robot 20 ms late, by 20 ms more or less."""
+        pending = self._pending
+        while len(pending) < n:
             if self._stop.is_set():
                 return None
             try:
-                chunk = os.read(self._master, n - len(out))
+                chunk = os.read(self._master, READ_CHUNK)
             except OSError:
                 return None
             if not chunk:
                 return None
-            out += chunk
+            pending += chunk
+        out = bytes(pending[:n])
+        del pending[:n]
         return out
 
     def _read_byte(self) -> int | None:

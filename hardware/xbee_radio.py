@@ -18,7 +18,7 @@ import logging
 import queue
 import threading
 import time
-from collections import Counter
+from collections import Counter, deque
 from collections.abc import Collection, Sequence
 from dataclasses import dataclass
 
@@ -80,6 +80,27 @@ class LinkStats:
         return self.delivered / self.sent if self.sent else 0.0
 
 
+@dataclass(frozen=True, slots=True)
+class SentWheels:
+    """A wheel frame (wheel speeds or a stop) as it went to the coordinator: when the robot
+    was given the speeds, not when the stack wished for them (a wish can wait for the round
+    of frames before it, or be replaced by a newer one before its turn)."""
+
+    t_s: float
+    """When the frame was handed to the coordinator [s, host monotonic clock]."""
+    robot_id: int
+    seq: int
+    left_rpm: float
+    right_rpm: float
+    delivered: bool
+    """The robot's module acknowledged it."""
+
+
+SENT_WHEELS_KEPT = 500_000
+"""Wheel frames :attr:`XBeeRadio.sent_wheels` keeps, the newest (hours of four robots at
+their radio's pace)."""
+
+
 class XBeeRadio:
     """Implements :class:`stack.runtime.backend.Radio` on the real (or emulated) coordinator."""
 
@@ -119,6 +140,8 @@ class XBeeRadio:
         self._by_address = {str(r.get_64bit_addr()): rid for rid, r in self.remotes.items()}
         self.stats = {rid: LinkStats() for rid in self.remotes}
         self.bad_payloads = 0
+        self.sent_wheels: deque[SentWheels] = deque(maxlen=SENT_WHEELS_KEPT)
+        """Every wheel frame sent, in order (a run's replay feeds the twin these)."""
         self.stops: dict[int, StopOutcome] = {}
         """How each robot's stop went when the radio closed."""
         self._log = RateLimitedLog(log)
@@ -269,10 +292,14 @@ class XBeeRadio:
         stats = self.stats[robot_id]
         stats.sent += 1
         delivered = False
+        sent_s = time.monotonic()
         if self._lost is not None:  # a dead port fails every write: the frame is lost unsent
             stats.last_status = "coordinator lost"
         else:
             delivered = self._transmit(robot_id, message, stats)
+        if isinstance(message, Wheels | Stop):
+            left, right = (message.left_rpm, message.right_rpm) if isinstance(message, Wheels) else (0.0, 0.0)
+            self.sent_wheels.append(SentWheels(sent_s, robot_id, message.seq, left, right, delivered))
         if delivered:
             stats.delivered += 1
             stats.failed_in_a_row = 0

@@ -1,12 +1,21 @@
 """A run replayed open loop on the twin: how far the twin's robots go from the run's when they
 are given the same wheel commands, at the same times (``arena twin replay``).
 
-Each robot starts at rest at the first pose its log saw. Every tick of the run, the wheel
-commands the stack sent then go out through the twin's radio, as the mission sent them
-(all robots of the tick in one round, paced and late as the radio is), on the physics step
-at or after the tick's time. Nothing closes the loop: the twin's poses are never fed back,
-so the figures measure the twin's drive model (wheels, motors, lag, slip) and its timing
-against the table's.
+Each robot starts at rest at the first pose its log saw. Nothing closes the loop: the twin's
+poses are never fed back, so the figures measure the twin's drive model (wheels, motors, lag,
+slip) and its timing against the table's. The commands go in one of two ways:
+
+- **as sent** (a table run, whose folder has the radio's ``wheel_frames.csv``,
+  :mod:`twin.wheel_frames`): each wheel frame a robot's module acknowledged reaches the twin's
+  robot ``radio.latency_s`` plus half ``radio.latency_jitter_s`` after the radio handed it to
+  the coordinator, on the physics step it falls in. A tick's logged time is taken before
+  perception, and a wish can wait for the round of frames before it or be replaced by a
+  newer one: replayed at its tick, the wheels of the hidden table's run were 0.8-8.8 mm off;
+  as sent, within 2 mm;
+- **as ticked** (a twin run, or a run without the radio's log): every tick of the run, the
+  wheel commands the stack sent then go out through the twin's radio, as the mission sent
+  them (all robots of the tick in one round, paced and late as the radio is), on the physics
+  step at or after the tick's time: a twin run replays so to its own poses.
 
 What the run logged of a robot at a tick is the pose of the newest frame the stack had
 then: taken ``timing.pose_latency_s`` before it arrived. A logged pose first appears at the
@@ -32,6 +41,7 @@ import numpy as np
 from stack.config.schema import ArenaConfig
 from stack.geometry import wrap_angle
 from stack.messages import WheelCommand
+from twin.wheel_frames import RobotFrames
 
 if TYPE_CHECKING:
     from twin.backend import TwinBackend
@@ -55,6 +65,9 @@ class RobotLog:
     """(T, 3) x [m], y [m] and heading [rad] the stack saw at each tick."""
     wheel_rpm: np.ndarray
     """(T, 2) left and right wheel speeds it sent at each tick [RPM]."""
+    frames: RobotFrames | None = None
+    """The wheel frames the robot's module acknowledged, as the radio sent them (None: the run
+    did not log them)."""
 
     def __post_init__(self) -> None:
         t = np.asarray(self.t_s, dtype=float)
@@ -75,6 +88,8 @@ class RobotLog:
             raise ValueError(
                 f"robot {self.robot_id}: row {k + 1} goes back in time ({t[k]:g} s after {t[k - 1]:g} s)"
             )
+        if self.frames is not None and self.frames.robot_id != self.robot_id:
+            raise ValueError(f"robot {self.robot_id}: given robot {self.frames.robot_id}'s wheel frames")
 
     def drive_rows(self) -> np.ndarray:
         """Indices of the rows of the robot's drive (empty: it was never told to move)."""
@@ -166,7 +181,14 @@ def replay_open_loop(config: ArenaConfig, logs: Sequence[RobotLog], *, seed: int
 
     latency_s = config.timing.pose_latency_s
     end_s = max(float(log.t_s[-1]) for log in logs)
-    times, poses = _drive(backend, logs, end_s)
+    sent = [log.frames is not None for log in logs]
+    if any(sent) and not all(sent):
+        raise ValueError(
+            f"robots {[log.robot_id for log in logs if log.frames is None]} have no wheel frames, the "
+            "others have: replay every robot as sent or every robot as ticked"
+        )
+    schedule = _as_sent(config, logs, world.step_s) if all(sent) else _as_ticked(logs, world.step_s)
+    times, poses = _drive(backend, schedule, end_s)
     robots = {}
     for log in logs:
         k = order[log.robot_id]
@@ -183,13 +205,54 @@ def replay_open_loop(config: ArenaConfig, logs: Sequence[RobotLog], *, seed: int
     )
 
 
-def _drive(backend: TwinBackend, logs: Sequence[RobotLog], end_s: float) -> tuple[np.ndarray, np.ndarray]:
-    """Send each tick's commands at its time, stepping the physics one step at a time to
+@dataclass(frozen=True)
+class _Delivery:
+    step: int
+    """The physics step it takes effect on."""
+    commands: list[WheelCommand]
+    by_radio: bool
+    """Through the twin's radio (paced and late as it is), else straight to the robots."""
+
+
+def _as_ticked(logs: Sequence[RobotLog], step_s: float) -> list[_Delivery]:
+    """Each tick's commands, through the twin's radio on the step at or after the tick."""
+    ticks = np.unique(np.concatenate([log.t_s for log in logs]))
+    rows = [np.searchsorted(log.t_s, ticks) for log in logs]
+    out = []
+    for j, tick_s in enumerate(ticks):
+        commands = [
+            WheelCommand(log.robot_id, float(log.wheel_rpm[r[j], 0]), float(log.wheel_rpm[r[j], 1]))
+            for log, r in zip(logs, rows, strict=True)
+            if r[j] < len(log.t_s) and log.t_s[r[j]] == tick_s
+        ]
+        step = math.ceil((float(tick_s) - _logged_precision_s(float(tick_s))) / step_s - 1e-9)
+        out.append(_Delivery(max(step, 0), commands, by_radio=True))
+    return out
+
+
+def _as_sent(config: ArenaConfig, logs: Sequence[RobotLog], step_s: float) -> list[_Delivery]:
+    """Each acknowledged frame, at its robot on the step it arrives in: the radio's
+    ``latency_s`` plus half its jitter after it was handed to the coordinator."""
+    delay_s = config.radio.latency_s + config.radio.latency_jitter_s / 2
+    out = []
+    for log in logs:
+        assert log.frames is not None
+        for t_s, (left, right) in zip(log.frames.t_s, log.frames.wheel_rpm, strict=True):
+            step = math.floor((float(t_s) + delay_s) / step_s + 1e-9)
+            out.append(
+                _Delivery(max(step, 0), [WheelCommand(log.robot_id, float(left), float(right))], False)
+            )
+    out.sort(key=lambda d: d.step)
+    return out
+
+
+def _drive(
+    backend: TwinBackend, schedule: Sequence[_Delivery], end_s: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """Deliver each of ``schedule`` on its step, stepping the physics one step at a time to
     ``end_s``; returns every step's time (S,) and every robot's true pose (S, N, 3), headings
     unwrapped along the way."""
     world = backend.world
-    ticks = np.unique(np.concatenate([log.t_s for log in logs]))
-    rows = [np.searchsorted(log.t_s, ticks) for log in logs]
     steps = math.ceil(end_s / world.step_s + 1e-9) + 1
     times = np.empty(steps + 1)
     poses = np.empty((steps + 1, world.n_robots, 3))
@@ -202,16 +265,17 @@ def _drive(backend: TwinBackend, logs: Sequence[RobotLog], end_s: float) -> tupl
         count += 1
 
     record()
-    for j, tick_s in enumerate(ticks):
-        while world.time_s < tick_s - _logged_precision_s(tick_s):
+    for delivery in schedule:
+        if delivery.step > steps:
+            break
+        while world.steps < delivery.step:
             backend.advance_to(world.time_s + world.step_s)
             record()
-        commands = [
-            WheelCommand(log.robot_id, float(log.wheel_rpm[r[j], 0]), float(log.wheel_rpm[r[j], 1]))
-            for log, r in zip(logs, rows, strict=True)
-            if r[j] < len(log.t_s) and log.t_s[r[j]] == tick_s
-        ]
-        backend.radio.send_wheels(commands)
+        if delivery.by_radio:
+            backend.radio.send_wheels(delivery.commands)
+        else:
+            for c in delivery.commands:
+                world.command_wheels(c.robot_id, c.left_rpm, c.right_rpm)
     while count <= steps and world.time_s < end_s + world.step_s:
         backend.advance_to(world.time_s + world.step_s)
         record()

@@ -19,6 +19,7 @@ from stack.config.paths import DEFAULT_SCENARIO
 from stack.runtime.pose_source import FEEDBACKS
 
 if TYPE_CHECKING:
+    from run.opening import Run
     from run.script import RunResult
     from stack.runtime.events import CrossingsFound
     from stack.runtime.mission import Mission
@@ -109,7 +110,33 @@ def execute(spec: RunSpec, duration_s: float, *, progress: bool = True) -> RunRe
             unit="sim s",
             bar_format="{l_bar}{bar}| {n:.0f}/{total:.0f} sim s [{elapsed}]",
         ) as bar:
-            return run.drive(duration_s, start=start, progress=lambda t_s: bar.update(t_s - bar.n))
+            result = run.drive(duration_s, start=start, progress=lambda t_s: bar.update(t_s - bar.n))
+        replay_on_the_twin(run, result)
+        return result
+
+
+def replay_on_the_twin(run: Run, result: RunResult) -> None:
+    """A table run's replay on the twin it ran with, into its results, once its loop is over
+    (:mod:`twin.replay_report`); a twin run has nothing to learn from its own."""
+    if result.simulated or result.folder is None:
+        return
+    from twin.replay_report import REPLAY_JSON, write_replay_report
+
+    figures = write_replay_report(
+        result.folder,
+        run.spec.config,
+        result.snapshot.records,
+        seed=run.spec.seed,
+        sent=getattr(run.backend.radio, "sent_wheels", None),
+        started_s=run.mission.clock.started_s,
+    )
+    rmse_mm = None if figures is None else figures["open_loop"]["open_loop_position_rmse_mm"]
+    if rmse_mm is not None:
+        print(
+            f"replayed on the twin, open loop: position RMSE {rmse_mm:.2f} mm over the robots' drives; "
+            f"wrote {REPLAY_JSON}",
+            flush=True,
+        )
 
 
 def _print_crossings(event: CrossingsFound) -> None:

@@ -1,5 +1,5 @@
-"""``arena twin render``, ``arena twin drive`` and ``arena twin replay``: look at and drive the
-digital twin, and replay a run on it."""
+"""``arena twin render``, ``arena twin drive``, ``arena twin replay`` and ``arena twin fit``: look
+at and drive the digital twin, replay a run on it, and fit it to runs."""
 
 from __future__ import annotations
 
@@ -59,7 +59,33 @@ def configure(twin: argparse.ArgumentParser) -> None:
         help="also run the scenario, controller and safety filter on the twin: its figures beside the run's",
     )
     replay.add_argument("--json", action="store_true", help="print every figure as one JSON object")
+    replay.add_argument(
+        "--plot", type=Path, metavar="PNG", help="draw the run's tracks and the twin's over the table"
+    )
+    replay.add_argument(
+        "--rrd", type=Path, metavar="FILE", help="write a rerun recording of both tracks on one timeline"
+    )
     replay.set_defaults(handler=run_replay)
+
+    fit = sub.add_parser(
+        "fit",
+        help="fit the twin's wheels, wheel lag, dead band and pose latency to runs; write them as a profile",
+    )
+    fit.add_argument(
+        "runs", nargs="+", type=Path, metavar="RUN", help="run folders (summary.json, robot_<id>.csv)"
+    )
+    fit.add_argument(
+        "--out", type=Path, required=True, metavar="PROFILE", help="the profile to write (.toml)"
+    )
+    fit.add_argument(
+        "--config",
+        metavar="SCENARIO",
+        help="the runs' scenario, name or TOML file (default: the first run's summary's name)",
+    )
+    add_profile_argument(fit)
+    fit.add_argument("--force", action="store_true", help="write over --out if it exists")
+    fit.add_argument("--json", action="store_true", help="print the fit as one JSON object")
+    fit.set_defaults(handler=run_fit)
 
 
 def run_render(args: argparse.Namespace) -> int:
@@ -153,21 +179,30 @@ def run_drive(args: argparse.Namespace) -> int:
     return 0
 
 
+def run_config(folder: Path, summary: dict, scenario: str | None, profile: str | None) -> ArenaConfig:
+    """The run's scenario (``scenario``, else its summary's name) with ``profile`` over it."""
+    from stack.config import ConfigError, load_config
+
+    name = scenario or summary["scenario"]
+    if scenario is None:
+        try:
+            load_config(name)
+        except ConfigError as exc:
+            raise UsageError(f"{folder}: the run's scenario: {exc}; give its file (--config FILE)") from None
+    return load_config(name, profile=profile)
+
+
 def run_replay(args: argparse.Namespace) -> int:
     """The run's commands replayed on the twin of its scenario with ``--profile`` over it (the
     run's own profile is not laid over it: that is what the replay puts to the test)."""
-    from stack.config import ConfigError, load_config
     from twin.replay import replay_open_loop
 
+    for option, path, suffix in (("--plot", args.plot, ".png"), ("--rrd", args.rrd, ".rrd")):
+        if path is not None and path.suffix != suffix:
+            raise UsageError(f"{option} {path}: expected a {suffix} file")
     folder: Path = args.run
     summary = read_summary(folder)
-    scenario = args.config or summary["scenario"]
-    if args.config is None:
-        try:
-            load_config(scenario)
-        except ConfigError as exc:
-            raise UsageError(f"{folder}: the run's scenario: {exc}; give its file (--config FILE)") from None
-    config = load_config(scenario, profile=args.profile)
+    config = run_config(folder, summary, args.config, args.profile)
     logs = read_robot_logs(folder)
     try:
         result = replay_open_loop(config, logs, seed=summary["seed"])
@@ -186,6 +221,13 @@ def run_replay(args: argparse.Namespace) -> int:
     }
     if args.closed_loop:
         figures["closed_loop"] = replay_closed_loop(config, summary)
+    if args.plot is not None or args.rrd is not None:
+        from twin.replay_views import draw_overlay, record_overlay
+
+        if args.plot is not None:
+            draw_overlay(args.plot, config, logs, result)
+        if args.rrd is not None:
+            record_overlay(args.rrd, config, logs, result)
     if args.json:
         print(json.dumps(figures))
         return 0
@@ -216,6 +258,48 @@ def run_replay(args: argparse.Namespace) -> int:
                 f"  robot {rid}: "
                 + ", ".join(f"{name} {pair['run']} (twin {pair['twin']})" for name, pair in robot.items())
             )
+    return 0
+
+
+def run_fit(args: argparse.Namespace) -> int:
+    """The runs fitted at once (:func:`twin.fit.fit_table`) on the twin of the first run's
+    scenario with ``--profile`` over it; the fit written as a profile."""
+    from twin.fit import FitError, FitRun, fit_table, profile_toml
+    from twin.physics import TwinWorld
+
+    out: Path = args.out
+    if out.suffix != ".toml":
+        raise UsageError(f"--out {out}: expected a .toml file")
+    if out.exists() and not args.force:
+        raise UsageError(f"--out {out}: exists (--force writes over it)")
+    summaries = [read_summary(folder) for folder in args.runs]
+    config = run_config(args.runs[0], summaries[0], args.config, args.profile)
+    scenarios = {s["scenario"] for s in summaries}
+    if args.config is None and len(scenarios) > 1:
+        raise UsageError(
+            f"the runs are of scenarios {', '.join(sorted(scenarios))}: "
+            "give the one whose robots they drove (--config)"
+        )
+    runs = [FitRun(str(folder), read_robot_logs(folder)) for folder in args.runs]
+    try:
+        fit = fit_table(config, runs, step_s=TwinWorld(config).step_s)
+    except FitError as exc:
+        raise UsageError(str(exc)) from None
+    out.parent.mkdir(parents=True, exist_ok=True)
+    out.write_text(profile_toml(fit, scenario=config.scenario.name), encoding="utf-8")
+    if args.json:
+        print(json.dumps({"out": str(out), **fit.as_json()}))
+        return 0
+    lag, latency = fit.motor_time_constant_s, fit.pose_latency_s
+    print(
+        f"fitted the twin to {len(runs)} run(s) in {fit.wall_s:.1f} s: the model's position misfit "
+        f"{fit.rms_before_mm:.2f} mm -> {fit.rms_after_mm:.2f} mm over {fit.samples} poses; wrote {out}"
+    )
+    print(f"  wheel lag {lag.value * 1e3:.1f} ms, pose latency {latency.value * 1e3:.1f} ms")
+    for rid, (left, right) in sorted(fit.wheel_rim.items()):
+        print(f"  robot {rid}: wheels' radius x gain over the nominal {left.value:.4f}, {right.value:.4f}")
+    for key, why in fit.not_identified.items():
+        print(f"  not identified: {key}: {why}")
     return 0
 
 
@@ -296,12 +380,20 @@ def read_summary(folder: Path) -> dict:
 
 
 def read_robot_logs(folder: Path) -> list[RobotLog]:
-    """Each robot_<id>.csv of the folder, read as ``arena sysid`` reads it."""
+    """Each robot_<id>.csv of the folder, read as ``arena sysid`` reads it; with the radio's
+    wheel frames where the run logged them (:data:`twin.wheel_frames.WHEEL_FRAMES_CSV`)."""
     import numpy as np
 
     from arena.commands.sysid import read_log, robot_logs
     from twin.replay import RobotLog
+    from twin.wheel_frames import WHEEL_FRAMES_CSV, RobotFrames, read_wheel_frames
 
+    frames = None
+    if (folder / WHEEL_FRAMES_CSV).is_file():
+        try:
+            frames = read_wheel_frames(folder / WHEEL_FRAMES_CSV)
+        except (OSError, UnicodeDecodeError, ValueError) as exc:
+            raise UsageError(f"the run's wheel frames: {exc}") from None
     logs = []
     for robot_id, path in robot_logs([folder]):
         assert robot_id is not None, "robot_logs names a folder's logs by their robot"
@@ -313,6 +405,9 @@ def read_robot_logs(folder: Path) -> list[RobotLog]:
                     columns["t_s"],
                     np.column_stack([columns["x_m"], columns["y_m"], columns["heading_unwrapped_rad"]]),
                     np.column_stack([columns["left_rpm"], columns["right_rpm"]]),
+                    None
+                    if frames is None
+                    else frames.get(robot_id, RobotFrames(robot_id, np.zeros(0), np.zeros((0, 2)))),
                 )
             )
         except ValueError as exc:

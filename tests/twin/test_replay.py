@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import numpy as np
 import pytest
@@ -11,6 +12,7 @@ from stack.kinematics import RPM_TO_RAD_S
 from tests.conftest import build_config
 from twin.replay import SETTLE_S, RobotLog, replay_open_loop
 from twin.settings import twin_settings
+from twin.wheel_frames import WHEEL_FRAMES_CSV, RobotFrames, read_wheel_frames, write_wheel_frames
 
 RPM = 60.0
 FPS = 30.0
@@ -34,14 +36,14 @@ def straight_log(drive_s: float = 2.0, seen_late_s: float = 0.0, scale: float = 
     """Both wheels at RPM from the first tick for ``drive_s``, then stopped; each pose as a
     camera ``seen_late_s`` behind would have seen a robot whose rims go ``scale`` times the
     nominal speed. The twin's robot sets off one physics step after its wheels turn (its body
-    takes its control body's speed through the joints over that step) and stops on the step
-    of its stop: it drives one step less than its wheels."""
+    takes its control body's speed through the joints over that step) and stops one step after
+    they stop: it drives as long as its wheels, a step behind them."""
     config = straight_config()
     v = scale * RPM * RPM_TO_RAD_S * config.robot.wheel_radius_m
     step_s = twin_settings(config).physics.step_s
     t = np.arange(0, round((drive_s + 1.0) * FPS) + 1) / FPS
     moving = t < drive_s - 1e-9
-    driven_s = np.clip(t - seen_late_s - step_s, 0.0, drive_s - step_s)
+    driven_s = np.clip(t - seen_late_s - step_s, 0.0, drive_s)
     pose = np.column_stack([0.2 + v * driven_s, np.full_like(t, 0.4), np.zeros_like(t)])
     wheels = np.where(moving[:, None], RPM, 0.0) * np.ones((1, 2))
     return RobotLog(1, t, pose, wheels)
@@ -65,8 +67,8 @@ def test_a_camera_late_by_its_latency_replays_so_only_with_that_latency():
     v_mm_s = RPM * RPM_TO_RAD_S * 0.016 * 1e3
     t, rows = late.t_s, late.drive_rows()
     step_s = twin_settings(straight_config()).physics.step_s
-    driven_s = np.clip(t[rows] - step_s, 0.0, 2.0 - step_s)
-    ahead = v_mm_s * (driven_s - np.clip(t[rows] - 0.1 - step_s, 0.0, 2.0 - step_s))
+    driven_s = np.clip(t[rows] - step_s, 0.0, 2.0)
+    ahead = v_mm_s * (driven_s - np.clip(t[rows] - 0.1 - step_s, 0.0, 2.0))
     assert nominal.position_rmse_mm == pytest.approx(math.sqrt(np.mean(ahead**2)), rel=0.02)
     assert replay_open_loop(straight_config(pose_latency_s=0.1), [late]).robots[1].position_rmse_mm < 1e-3
 
@@ -113,3 +115,67 @@ def test_a_log_that_does_not_fit_says_what_is_wrong():
     stranger = RobotLog(9, np.arange(3.0), np.zeros((3, 3)), np.zeros((3, 2)))
     with pytest.raises(ValueError, match=r"robots \[9\] are in the run but not in scenario"):
         replay_open_loop(straight_config(), [stranger])
+
+
+def test_wheel_frames_sent_late_replay_so_as_sent_and_not_as_ticked():
+    """Every tick's wheels handed to the robot 50 ms after the tick (a round of frames before
+    them): the robot starts and stops 50 ms late, as a camera 50 ms late would see it. As
+    sent, the replay is where the log is; as ticked, 50 ms of driving ahead."""
+    late = straight_log(seen_late_s=0.05)
+    sent = RobotLog(1, late.t_s, late.pose, late.wheel_rpm, RobotFrames(1, late.t_s + 0.05, late.wheel_rpm))
+    assert replay_open_loop(straight_config(), [sent]).robots[1].position_rmse_mm < 1e-3
+    ticked = replay_open_loop(straight_config(), [late]).robots[1]
+    assert ticked.max_position_error_mm == pytest.approx(RPM * RPM_TO_RAD_S * 16 * 0.05, rel=0.02)
+
+
+def test_robots_are_replayed_all_as_sent_or_all_as_ticked():
+    config = build_config(
+        robots=[
+            {"id": 1, "start_xy_m": [0.2, 0.2], "start_heading_deg": 0.0},
+            {"id": 2, "start_xy_m": [0.2, 0.6], "start_heading_deg": 0.0},
+        ]
+    )
+    log = straight_log()
+    one = RobotLog(1, log.t_s, log.pose, log.wheel_rpm, RobotFrames(1, log.t_s, log.wheel_rpm))
+    two = RobotLog(2, log.t_s, log.pose + [0.0, 0.2, 0.0], log.wheel_rpm)
+    with pytest.raises(ValueError, match=r"robots \[2\] have no wheel frames, the others have"):
+        replay_open_loop(config, [one, two])
+    with pytest.raises(ValueError, match="robot 2: given robot 1's wheel frames"):
+        RobotLog(2, log.t_s, log.pose, log.wheel_rpm, RobotFrames(1, log.t_s, log.wheel_rpm))
+
+
+@dataclass(frozen=True)
+class Sent:
+    t_s: float
+    robot_id: int
+    seq: int
+    left_rpm: float
+    right_rpm: float
+    delivered: bool
+
+
+def test_wheel_frames_round_trip_and_only_acknowledged_ones_are_read(tmp_path):
+    path = tmp_path / WHEEL_FRAMES_CSV
+    frames = [
+        Sent(100.5, 1, 7, 30.0, -30.0, True),
+        Sent(100.52, 2, 8, 10.0, 12.5, False),
+        Sent(100.6, 1, 9, 0.0, 0.0, True),
+    ]
+    assert write_wheel_frames(path, frames, started_s=100.0) == 3
+    read = read_wheel_frames(path)
+    assert list(read) == [1]  # robot 2's one frame was not acknowledged
+    assert read[1].t_s == pytest.approx([0.5, 0.6])
+    assert read[1].wheel_rpm.tolist() == [[30.0, -30.0], [0.0, 0.0]]
+
+
+def test_a_wheel_frames_log_that_does_not_fit_says_what_is_wrong(tmp_path):
+    path = tmp_path / WHEEL_FRAMES_CSV
+    path.write_text("t_s,robot_id,left_rpm\n0.1,1,3\n")
+    with pytest.raises(ValueError, match="not a wheel frames log: no column seq, right_rpm, delivered"):
+        read_wheel_frames(path)
+    path.write_text("t_s,robot_id,seq,left_rpm,right_rpm,delivered\n0.1,1,1,3,x,1\n")
+    with pytest.raises(ValueError, match=r"wheel_frames.csv:2: not a number"):
+        read_wheel_frames(path)
+    path.write_text("t_s,robot_id,seq,left_rpm,right_rpm,delivered\n0.2,1,1,3,3,1\n0.1,1,2,3,3,1\n")
+    with pytest.raises(ValueError, match="robot 1's frames go back in time"):
+        read_wheel_frames(path)
