@@ -231,6 +231,9 @@ def run(
             result = opened.drive(options.duration_s, start=pilot.start, ends=(ProgramFailed,))
     finally:
         process.close()
+    from twin.replay_report import replay_table_run
+
+    replay_table_run(opened, result)  # on the table: replay.json and wheel_frames.csv, after the loop
     return result.ended_by, result.headline()
 
 

@@ -13,13 +13,17 @@ import json
 import logging
 from collections.abc import Iterable
 from pathlib import Path
-from typing import Any, Protocol
+from typing import TYPE_CHECKING, Any, Protocol
 
 import numpy as np
 
 from stack.config.schema import ArenaConfig
 from twin.replay import RobotLog, replay_open_loop
 from twin.wheel_frames import WHEEL_FRAMES_CSV, RobotFrames, SentFrame, read_wheel_frames, write_wheel_frames
+
+if TYPE_CHECKING:
+    from run.opening import Run
+    from run.script import RunResult
 
 log = logging.getLogger(__name__)
 
@@ -88,3 +92,20 @@ def write_replay_report(
     }
     (folder / REPLAY_JSON).write_text(json.dumps(figures, indent=2), encoding="utf-8")
     return figures
+
+
+def replay_table_run(run: Run, result: RunResult) -> dict[str, Any] | None:
+    """A table run's report (:func:`write_replay_report`) into its folder, once its loop is
+    over: the radio's frames where it keeps them (the XBee radio's ``sent_wheels``), the
+    twin of the config the run ran (its profile the host's belief of the table). A run on
+    the twin, or without a folder, has none (None)."""
+    if result.simulated or result.folder is None:
+        return None
+    return write_replay_report(
+        result.folder,
+        run.spec.config,
+        result.snapshot.records,
+        seed=run.spec.seed,
+        sent=getattr(run.backend.radio, "sent_wheels", None),
+        started_s=run.mission.clock.started_s,
+    )

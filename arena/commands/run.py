@@ -118,18 +118,9 @@ def execute(spec: RunSpec, duration_s: float, *, progress: bool = True) -> RunRe
 def replay_on_the_twin(run: Run, result: RunResult) -> None:
     """A table run's replay on the twin it ran with, into its results, once its loop is over
     (:mod:`twin.replay_report`); a twin run has nothing to learn from its own."""
-    if result.simulated or result.folder is None:
-        return
-    from twin.replay_report import REPLAY_JSON, write_replay_report
+    from twin.replay_report import REPLAY_JSON, replay_table_run
 
-    figures = write_replay_report(
-        result.folder,
-        run.spec.config,
-        result.snapshot.records,
-        seed=run.spec.seed,
-        sent=getattr(run.backend.radio, "sent_wheels", None),
-        started_s=run.mission.clock.started_s,
-    )
+    figures = replay_table_run(run, result)
     rmse_mm = None if figures is None else figures["open_loop"]["open_loop_position_rmse_mm"]
     if rmse_mm is not None:
         print(

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import math
 from dataclasses import dataclass
 
@@ -11,6 +12,7 @@ import pytest
 from stack.kinematics import RPM_TO_RAD_S
 from tests.conftest import build_config
 from twin.replay import SETTLE_S, RobotLog, replay_open_loop
+from twin.replay_report import REPLAY_JSON, write_replay_report
 from twin.settings import twin_settings
 from twin.wheel_frames import WHEEL_FRAMES_CSV, RobotFrames, read_wheel_frames, write_wheel_frames
 
@@ -179,3 +181,43 @@ def test_a_wheel_frames_log_that_does_not_fit_says_what_is_wrong(tmp_path):
     path.write_text("t_s,robot_id,seq,left_rpm,right_rpm,delivered\n0.2,1,1,3,3,1\n0.1,1,2,3,3,1\n")
     with pytest.raises(ValueError, match="robot 1's frames go back in time"):
         read_wheel_frames(path)
+
+
+class Records:
+    """A run's records of one robot, as the mission keeps them."""
+
+    def __init__(self, log: RobotLog) -> None:
+        self.log = log
+
+    def robots(self) -> list[int]:
+        return [self.log.robot_id]
+
+    def column(self, robot_id: int, name: str) -> np.ndarray:
+        columns = {
+            "t_s": self.log.t_s,
+            "left_rpm": self.log.wheel_rpm[:, 0],
+            "right_rpm": self.log.wheel_rpm[:, 1],
+        }
+        columns |= dict(zip(("x_m", "y_m", "heading_unwrapped_rad"), self.log.pose.T, strict=True))
+        return columns[name]
+
+
+def test_a_table_run_s_report_holds_its_wheel_frames_and_its_replay_as_sent(tmp_path):
+    """The radio handed each tick's wheels over 50 ms late, on a clock whose run began at 100 s."""
+    late = straight_log(seen_late_s=0.05)
+    sent = [
+        Sent(100.0 + t + 0.05, 1, k, float(left), float(right), True)
+        for k, (t, (left, right)) in enumerate(zip(late.t_s, late.wheel_rpm, strict=True))
+    ]
+    figures = write_replay_report(
+        tmp_path, straight_config(), Records(late), seed=0, sent=sent, started_s=100.0
+    )
+    assert figures is not None and figures["as_sent"] is True
+    assert figures["open_loop"]["open_loop_position_rmse_mm"] < 1e-3
+    assert json.loads((tmp_path / REPLAY_JSON).read_text()) == figures
+    assert read_wheel_frames(tmp_path / WHEEL_FRAMES_CSV)[1].t_s[0] == pytest.approx(0.05)
+    as_ticked = write_replay_report(
+        tmp_path, straight_config(), Records(late), seed=0, sent=None, started_s=0.0
+    )
+    assert as_ticked is not None and as_ticked["as_sent"] is False
+    assert as_ticked["open_loop"]["open_loop_position_rmse_mm"] > 1.0
