@@ -6,6 +6,7 @@ from __future__ import annotations
 import pytest
 
 from stack.runtime.fleet import CommandRefused, RobotState
+from stack.runtime.loop import CONSOLE, MissionLoop, Pacing
 from tests.conftest import build_config
 
 BIG = {"nodes": 20000, "time_limit_s": None}
@@ -19,16 +20,22 @@ def surveyed(twin_mission):
     return mission
 
 
-def tick_until(mission, future, limit=200_000):
-    """Tick the loop (commands between ticks, as every loop does) until ``future`` is done;
-    returns the ticks it took."""
-    ticks = 0
-    while not future.done():
-        mission.commands.run_pending()
-        mission.tick()
-        ticks += 1
-        assert ticks < limit, "the plan never came back"
-    return ticks
+SPEED = 4.0
+"""How fast the loop runs beside a plan: simulated seconds per wall second, paced as the
+console paces it, so that the planning process (below the loop's priority) has the cores
+between ticks; ticking flat out starved it for a minute and more on a busy machine."""
+
+
+def tick_until(mission, future, limit_s=600.0):
+    """Run the mission's loop (its commands between ticks, as every loop does) until
+    ``future`` is done; returns the ticks it took."""
+    loop = MissionLoop(mission, pacing=Pacing(SPEED), ending=CONSOLE)
+    ticks = []
+    loop.between_ticks.append(lambda: future.done() and loop.stop("planned"))
+    loop.after_tick.append(lambda: ticks.append(mission.clock.now()))
+    loop.run(limit_s)
+    assert future.done(), "the plan never came back"
+    return len(ticks)
 
 
 def test_the_loop_ticks_while_a_plan_runs_and_the_route_arrives_between_ticks(twin_mission):
@@ -61,7 +68,7 @@ def test_while_a_robot_is_planned_it_cannot_start_or_be_planned_again(twin_missi
     ticks = tick_until(mission, future)
     with pytest.raises(CommandRefused, match="robot 2: the plan was cancelled"):
         future.result()
-    assert ticks < 20_000, "the search stopped at its next look at the tree"
+    assert ticks < 100, "the plan's process ended at once"
     assert mission.snapshot().slots[2].state == RobotState.ROUTED  # the first route stays
     assert mission.snapshot().slots[2].goal_m.tolist() == [0.80, 0.60]
     with pytest.raises(CommandRefused, match="robot 2: no plan is running for it"):
