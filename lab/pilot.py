@@ -122,4 +122,4 @@ class ProgramPilot:
         sent = self.process.steps > 0 and self.obstacles is self._obstacles_sent
         self._obstacles_sent = self.obstacles
         v, w = self.check(self.process.step(obs.as_json(obstacles=not sent)))
-        return v, w, np.zeros(len(self.ids))
+        return v, w, np.full(len(self.ids), np.nan)  # no heading setpoint: none in its plots and figures

@@ -12,6 +12,7 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
+from matplotlib.figure import Figure  # noqa: E402
 
 from stack.config.schema import ArenaConfig  # noqa: E402
 from stack.occupancy import OccupancyMap  # noqa: E402
@@ -68,14 +69,24 @@ def plot_table(
 
 
 def plot_robot(path: Path, robot_id: int, series: Mapping[str, np.ndarray]) -> None:
+    """:func:`robot_figure`, written to ``path``."""
+    fig = robot_figure(robot_id, series)
+    fig.savefig(path, dpi=100, pil_kwargs=PNG)
+    plt.close(fig)
+
+
+def robot_figure(robot_id: int, series: Mapping[str, np.ndarray]) -> Figure:
     """Heading against its setpoint, position error and wheel speeds over time; ``series``
-    holds the columns :data:`run.plot_data.ROBOT_SERIES` names."""
+    holds the columns :data:`run.plot_data.ROBOT_SERIES` names. A controller with no heading
+    setpoint of its own (a lab program's: its heading errors are NaN) gets none drawn, rather
+    than one equal to the heading."""
     t = series["t_s"]
     heading = series["heading_unwrapped_rad"]
-    setpoint = heading + series["heading_error_rad"]
+    error = series["heading_error_rad"]
     fig, axes = plt.subplots(3, 1, figsize=(9, 8), sharex=True, gridspec_kw=ROBOT_LAYOUT)
     axes[0].plot(t, np.degrees(heading), label="heading (unwrapped)")
-    axes[0].plot(t, np.degrees(setpoint), "--", label="setpoint (bearing of the target)")
+    if not np.isnan(error).any():
+        axes[0].plot(t, np.degrees(heading + error), "--", label="setpoint (bearing of the target)")
     axes[0].set_ylabel("deg")
     axes[0].legend(fontsize=8)
     axes[1].plot(t, series["position_error_m"] * 1e3, color="tab:red")
@@ -86,5 +97,4 @@ def plot_robot(path: Path, robot_id: int, series: Mapping[str, np.ndarray]) -> N
     axes[2].set_xlabel("time [s]")
     axes[2].legend(fontsize=8)
     axes[0].set_title(f"robot {robot_id}")
-    fig.savefig(path, dpi=100, pil_kwargs=PNG)
-    plt.close(fig)
+    return fig

@@ -26,7 +26,8 @@ class TickRow:
     heading_setpoint_rad: float
     """The bearing of the target from the robot [rad]."""
     heading_error_rad: float
-    """Set-point minus heading while following a route, else 0 [rad]."""
+    """Set-point minus heading while following a route, else 0 [rad]; NaN for a controller
+    with no heading setpoint of its own (a lab program)."""
     position_error_m: float
     """Distance of the control point from the route near it [m]."""
     v_m_s: float

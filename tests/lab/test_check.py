@@ -202,3 +202,22 @@ def test_robots_are_stopped_when_a_program_dies_mid_run(tmp_path):
     )
     assert episode.failure["kind"] == "crashed" and "exited (code 1)" in episode.failure["message"]
     assert episode.moving_at_end == []  # driving at 0.1 m/s when it died; every wheel stopped since
+
+
+def test_a_program_has_no_heading_setpoint_its_heading_errors_are_nan():
+    """What a plot and a run's figures leave out for a program, rather than show zeros."""
+    import numpy as np
+
+    from lab.commands import CommandCheck
+    from lab.pilot import ProgramPilot
+
+    class Process:
+        steps = 0
+
+        def step(self, obs: dict) -> list:
+            return [[1, [0.1, 0.0]]]
+
+    pilot = ProgramPilot(Process(), [1, 2], {1: (1.0, 0.5), 2: None}, CommandCheck([1, 2], 0.2, 0.025))
+    v, w, heading_error = pilot.step(np.zeros((2, 3)), np.zeros((2, 2)), np.full(2, 1 / 30))
+    assert v.tolist() == [0.1, 0.0] and w.tolist() == [0.0, 0.0]
+    assert np.isnan(heading_error).all() and heading_error.shape == (2,)
