@@ -25,6 +25,7 @@ nav:
   - Hardware: hardware.md
   - The robot's firmware: firmware.md
   - Environments: environments.md
+  - Training at fleet scale: fleet.md
   - Experiments: experiments.md
   - Benchmarks: benchmarks.md
   - The stack:
