@@ -80,7 +80,7 @@ def gaps_while_planning(session: ConsoleSession, beside: bool) -> tuple[np.ndarr
     else:
         message = parse(PLAN)
         params = planner_params(mission.config, message)
-        session._controls.put(lambda: mission.commands.plan(2, message.goal, params=params)).result(120)
+        session.lanes.queued.put(lambda: mission.commands.plan(2, message.goal, params=params)).result(120)
     ended = time.perf_counter()
     took = ended - started
     recording.clear()

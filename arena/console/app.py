@@ -283,14 +283,14 @@ def create_app(
 
     async def health(request: Request) -> Response:
         return JSONResponse(
-            {"ready": session.ready.is_set(), "error": session.error, "watchers": session.watchers}
+            {"ready": session.ready.is_set(), "error": session.error, "watchers": session.feed.watchers}
         )
 
     async def socket(websocket: WebSocket) -> None:
         await websocket.accept()
         client = Client()
         hub.clients.add(client)
-        session.watchers += 1
+        session.feed.watchers += 1
         driving: set[int] = set()
         replies: set[asyncio.Task] = set()
         pump = asyncio.create_task(client.pump(websocket))
@@ -311,7 +311,7 @@ def create_app(
             for task in (pump, reader, watchdog):
                 task.cancel()
             hub.clients.discard(client)
-            session.watchers -= 1
+            session.feed.watchers -= 1
             for robot in driving:  # a browser gone never leaves a robot driving
                 session.submit(StopRobot(type="stop", robot=robot))
 

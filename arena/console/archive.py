@@ -1,4 +1,5 @@
-"""A console mission's run folder: its recording, its results, and the zip a browser downloads.
+"""A console mission's run: opened in a folder of its own, its recording, its results, and the
+zip a browser downloads.
 
 The loop's thread only takes snapshots (:class:`~stack.runtime.snapshot.MissionSnapshot`,
 a fraction of a millisecond); one worker thread turns them into files (summary.json,
@@ -21,11 +22,41 @@ from typing import TYPE_CHECKING
 from stack.runtime.events import RobotFinished
 
 if TYPE_CHECKING:
+    from arena.console.options import ConsoleOptions
     from run.opening import Run
+    from stack.config.schema import ArenaConfig
     from stack.runtime.report import MissionReport
     from stack.runtime.snapshot import MissionSnapshot
 
 log = logging.getLogger(__name__)
+
+
+def open_console_run(options: ConsoleOptions, config: ArenaConfig) -> Run:
+    """The run of a console mission on ``config``, in a fresh folder under ``options.out_root``.
+    Raises :class:`~stack.runtime.backend.BackendUnavailable` when a device is missing."""
+    from run.folders import new_run_folder
+    from run.opening import open_run
+    from run.spec import OutputSpec, RunSpec
+
+    # The operator's plans run in the mission's planning process (plan_later), so the fleet
+    # planner's own pool of workers would stand idle.
+    return open_run(
+        RunSpec(
+            config=config,
+            profile=options.profile,
+            backend=options.backend,
+            backend_options=options.backend_options,
+            seed=options.backend_options.seed,
+            planner_workers=1,
+            controller=options.controller,
+            safety=options.safety,
+            output=OutputSpec(
+                folder=new_run_folder(options.out_root, f"console-{config.scenario.name}"),
+                name=f"console {config.scenario.name}",
+                plots=False,  # drawn by the console's results worker as robots finish
+            ),
+        )
+    )
 
 
 class ConsoleRun:

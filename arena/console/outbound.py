@@ -208,8 +208,8 @@ class State(_Out):
                 id=robot.id,
                 state=robot.state,
                 reason=robot.reason,
-                hold=robot.hold.reason.name.lower() if robot.hold else "",
-                hold_text=robot.hold.reason.value if robot.hold else "",
+                hold=robot.hold.reason.name if robot.hold else "",
+                hold_text=robot.hold.reason.label if robot.hold else "",
                 hold_by=list(robot.hold.by) if robot.hold else [],
                 pose=[round(v, 4) for v in robot.pose],
                 seen=robot.seen,
@@ -232,6 +232,16 @@ class State(_Out):
         return state
 
 
+class HoldKind(_Out):
+    """A reason a robot may be held for, as the filter that raises it declares it
+    (:class:`~stack.safety.holds.HoldReason`): the page colours a robot so held by it."""
+
+    name: str
+    label: str
+    colour: str
+    stops: bool
+
+
 class Hello(_Out):
     """Everything a page draws that changes seldom: table, homography, map, routes."""
 
@@ -243,6 +253,9 @@ class Hello(_Out):
     error: str
     paused: bool
     speed: float | None
+    hold_reasons: list[HoldKind]
+    """Every reason a robot may be held for (every registered filter's): a robot's ``hold`` in
+    the state is one of their names."""
     lab: bool = False
     """A lab server is behind this console (``--lab``): the page shows its panel and polls it
     (without one it asks nothing of the ``/lab`` routes)."""

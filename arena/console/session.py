@@ -2,92 +2,56 @@
 
 The thread drives the mission through :class:`~stack.runtime.loop.MissionLoop`
 (the loop ``arena run`` drives), with the console's hooks: between ticks, the
-browsers' commands; after a tick, the state for the pages. A mission runs
-until a reset, a scenario switch, a reconnect or the console's end; then its
-robots are stopped, its results written (:mod:`arena.console.archive`) and the
-next one opened. A mission whose tick raises ends the same way, and the
-console waits for a reset.
+browsers' commands (:mod:`arena.console.lanes`, put there by
+:mod:`arena.console.dispatch`); after a tick, the state for the pages
+(:mod:`arena.console.state_feed`); the mission's events go to the pages as they
+come (:mod:`arena.console.listeners`). A mission runs until a reset, a scenario
+switch, a reconnect or the console's end; then its robots are stopped, its
+results written (:mod:`arena.console.archive`) and the next one opened. A
+mission whose tick raises ends the same way, and the console waits for a reset.
 
-Commands come in two lanes. Stops (``stop_all``, ``stop``) go in the urgent
-lane: run first at the next round of the loop, never refused for load, and
-a paced twin's wait is cut short for them. Everything else waits in a bounded
-queue, a few per round, and is refused at once, saying so, when it is full.
-
-Frames are JPEG-encoded on a second thread (:mod:`arena.console.frames`),
-only while a browser watches, at ``frame_hz``: the loop never waits for a
-browser. Messages go out through
-``publish(message)``: a dict (sent as JSON) or bytes (a JPEG frame, announced
-by the state message before it).
+Messages go out through ``publish(message)``: a dict (sent as JSON) or bytes (a
+JPEG frame, announced by the state message before it).
 """
 
 from __future__ import annotations
 
 import gc
 import logging
-import math
 import threading
 import time
 from collections.abc import Callable
 from concurrent.futures import Future
-from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from arena.console.command_table import COMMANDS
-from arena.console.frames import FrameEncoder
-from arena.console.outbound import Crossings, Error, Finished, Hello, Hold, Lost, Plot, Route, State, Tree
-from arena.console.robot_commands import forward, refused, then
+from arena.console.batteries import BatteryPoll
+from arena.console.dispatch import Dispatcher
+from arena.console.hello import hello
+from arena.console.lanes import CommandLanes
+from arena.console.listeners import PageListeners
+from arena.console.options import ConsoleOptions
+from arena.console.outbound import Error
+from arena.console.robot_commands import refused, then
+from arena.console.state_feed import StateFeed
 from arena.console.twin_controls import TwinControls
-from stack.runtime.backend import Backend, BackendOptions, BackendUnavailable
-from stack.runtime.call_queue import CallQueue, QueueFull
-from stack.runtime.events import CrossingsFound, DeviceLost, HoldChanged, RobotFinished, RoutePlanned, Ticked
+from stack.runtime.backend import Backend, BackendUnavailable
 from stack.runtime.fleet import CommandRefused
 from stack.runtime.loop import CONSOLE, MissionLoop, Pacing
 
 if TYPE_CHECKING:
     from arena.console.archive import ConsoleRun
-    from arena.console.command_table import ConsoleCommand
     from stack.config.schema import ArenaConfig
-    from stack.messages import Frame
-    from stack.planning.search import SearchProgress
     from stack.runtime.mission import Mission
+
+__all__ = ["ConsoleOptions", "ConsoleSession"]
 
 log = logging.getLogger(__name__)
 
 Publish = Callable[[dict[str, Any] | bytes], None]
 
-"""Commands that go ahead of every queue."""
-QUEUE_LIMIT = 64
-"""Commands (other than stops) waiting for the loop, from every browser together."""
-PER_ROUND = 8
-"""Queued commands the loop runs between two ticks: a burst is spread over ticks, not one gap."""
-TREE_EVERY_S = 0.5
-"""Shortest wall time between two trees sent to the pages while a plan grows one."""
 IDLE_WAIT_S = 0.02
 """How long the thread sleeps between two rounds of commands when no mission runs."""
-
-
-@dataclass(frozen=True, kw_only=True)
-class ConsoleOptions:
-    scenario: str
-    profile: str | None = None
-    """Laid over every scenario the console opens (``--profile``)."""
-    backend: str = "twin"
-    backend_options: BackendOptions = field(default_factory=BackendOptions)
-    speed: float | None = 1.0
-    """Twin: simulated seconds per wall second; None runs as fast as the loop can."""
-    frame_hz: float = 15.0
-    """Camera frames (and state messages) sent to the browsers per wall second."""
-    jpeg_quality: int = 70
-    frame_width_px: int = 960
-    """Frames are scaled to this width for the browser."""
-    out_root: Path = Path("runs")
-    battery_every_s: float = 10.0
-    """Ask every robot for its battery this often (wall time), as the reference's GUI showed it."""
-    controller: str | None = None
-    """The controller every mission drives with (``--controller``); None: the config's."""
-    safety: str | None = None
-    """The safety filter (``--safety``); None: the config's."""
 
 
 class ConsoleSession:
@@ -96,8 +60,6 @@ class ConsoleSession:
         self.options = options
         self.publish = publish
         self.lab = lab
-        self.watchers = 0
-        """Browsers connected (frames are encoded only while there is one)."""
         self.pacing = Pacing(options.speed)
         self.twin = TwinControls(self.pacing)
         self.error = ""
@@ -108,21 +70,19 @@ class ConsoleSession:
         self.backend: Backend | None = None
         self.config: ArenaConfig | None = None
         self.run: ConsoleRun | None = None
+        self.lanes = CommandLanes()
+        self.listeners = PageListeners(publish)
+        self.on_progress = self.listeners.on_progress
+        """A plan's tree as it grows, for the pages (the command handlers' hook)."""
+        self.feed = StateFeed(publish, self.listeners, options)
+        self._dispatch = Dispatcher(self, self.lanes)
         self._loop: MissionLoop | None = None
         self._scenario = options.scenario
         self._next: tuple[str, Future] | None = None
         """The scenario to open once the running mission has ended, and who waits for it."""
-        self._urgent = CallQueue()
-        self._urgent_lock = threading.Lock()
-        self._urgent_pending: dict[tuple, Future] = {}
-        self._controls = CallQueue(QUEUE_LIMIT)
         self._closing = threading.Event()
         self._thread = threading.Thread(target=self._main, name="console-loop", daemon=True)
-        self._frames = FrameEncoder(publish, options.frame_width_px, options.jpeg_quality)
-        self._last_frame: Frame | None = None
-        self._batteries_asked_s = -math.inf
-        self._last_sent_s = -math.inf
-        self._tree_sent_s = -math.inf
+        self._batteries = BatteryPoll(options.battery_every_s)
         self.ready = threading.Event()
         """Set once the first mission is up (or failed to come up)."""
 
@@ -133,7 +93,7 @@ class ConsoleSession:
     # ------------------------------------------------------------ lifecycle
     def start(self) -> None:
         self._thread.start()
-        self._frames.start()
+        self.feed.frames.start()
 
     def close(self, timeout_s: float = 30.0) -> None:
         """End the mission (every robot gets a stop, its results are written) and the threads."""
@@ -143,62 +103,18 @@ class ConsoleSession:
             loop.stop(self.ended_by)
         if self._thread.is_alive():
             self._thread.join(timeout_s)
-        self._frames.close(timeout_s)
+        self.feed.frames.close(timeout_s)
 
     # ------------------------------------------------------- from the web side
     def submit(self, message: Any) -> Future:
-        """Queue a validated client message for the loop thread; the future holds the reply's
-        result (a dict) or the refusal. A plan's reply comes when the plan is installed, while
-        the loop goes on ticking."""
-        command = COMMANDS[message.type]
-        if command.urgent:
-            return self._urgently(message, command)
-        try:
-            queued = self._controls.put(lambda: command.run(self, message))
-        except QueueFull:
-            return refused(
-                f"busy: {QUEUE_LIMIT} commands are waiting for the loop; this one was not queued"
-                " (stops always are)"
-            )
-        reply: Future = Future()
-
-        def answered(queued: Future) -> None:
-            error = queued.exception()
-            if error is not None:
-                reply.set_exception(error)
-            elif isinstance(queued.result(), Future):  # a plan, a reset: answered once it is done
-                forward(queued.result(), reply)
-            else:
-                reply.set_result(queued.result())
-
-        queued.add_done_callback(answered)
-        return reply
-
-    def _urgently(self, message: Any, command: ConsoleCommand) -> Future:
-        """A stop, ahead of every queue. The same stop asked again before it ran shares its
-        future (a flood of stops costs one)."""
-        key = (message.type, getattr(message, "robot", None))
-        with self._urgent_lock:
-            pending = self._urgent_pending.get(key)
-            if pending is not None:
-                return pending
-
-            def run() -> dict[str, Any] | Future:
-                with self._urgent_lock:
-                    self._urgent_pending.pop(key, None)
-                return command.run(self, message)
-
-            future = self._urgent.put(run)
-            self._urgent_pending[key] = future
-        loop = self._loop
-        if loop is not None:
-            loop.wake()
-        return future
+        """A validated client message, for the loop's thread; the future holds the reply's
+        result (a dict) or the refusal (:class:`~arena.console.dispatch.Dispatcher`)."""
+        return self._dispatch.submit(message)
 
     def hello(self) -> Future:
         """The full picture a newly connected browser needs, built on the loop thread (in the
         urgent lane: a flood of commands never keeps a new page waiting)."""
-        return self._urgent.put(self._hello)
+        return self.lanes.urgent.put(self._hello)
 
     def download(self) -> Future:
         """The run folder as a zip archive, results written first from a snapshot the loop
@@ -206,7 +122,7 @@ class ConsoleSession:
         run = self.run
         if run is None:
             return refused(f"no mission: {self.error or 'the console is starting'}")
-        return run.archive_later(self._urgent.put)
+        return run.archive_later(self.lanes.urgent.put)
 
     def plot_path(self, robot_id: int) -> Path | None:
         return None if self.run is None else self.run.plot_path(robot_id)
@@ -223,8 +139,8 @@ class ConsoleSession:
                 if loop is not None:
                     self._drive(loop)
                 else:
-                    self._take_commands()
-                    self._send_state(idle=True)
+                    self.lanes.run_round()
+                    self.feed.send(self, idle=True)
                     self._closing.wait(IDLE_WAIT_S)
                 if self._next is not None and not self._closing.is_set():
                     self._open_next()
@@ -236,8 +152,7 @@ class ConsoleSession:
             self.ready.set()
             self._shut()
             refusal = CommandRefused("the console is shutting down")
-            self._controls.fail_pending(refusal)
-            self._urgent.fail_pending(refusal)
+            self.lanes.fail_pending(refusal)
             if self._next is not None:
                 self._next[1].set_exception(refusal)
 
@@ -257,48 +172,14 @@ class ConsoleSession:
         if self.error:
             self.publish(self._hello())
 
-    def _take_commands(self) -> None:
-        """Between two ticks: every stop, then a few queued commands."""
-        self._urgent.run_pending()
-        self._controls.run_pending(PER_ROUND)
-
-    def _ask_batteries(self) -> None:
-        mission = self.mission
-        now = time.perf_counter()
-        if mission is not None and now - self._batteries_asked_s >= self.options.battery_every_s:
-            self._batteries_asked_s = now
-            for rid in mission.ids:
-                mission.commands.battery(rid)
-
     # --------------------------------------------------------------- missions
     def _open(self, config: ArenaConfig) -> None:
-        from arena.console.archive import ConsoleRun
-        from run.folders import new_run_folder
-        from run.opening import open_run
-        from run.spec import OutputSpec, RunSpec
+        from arena.console.archive import ConsoleRun, open_console_run
 
         self.error = ""
         self.config = config
-        options = self.options
-        # The operator's plans run in the mission's planning process (plan_later), so the fleet
-        # planner's own pool of workers would stand idle.
-        spec = RunSpec(
-            config=config,
-            profile=options.profile,
-            backend=options.backend,
-            backend_options=options.backend_options,
-            seed=options.backend_options.seed,
-            planner_workers=1,
-            controller=options.controller,
-            safety=options.safety,
-            output=OutputSpec(
-                folder=new_run_folder(options.out_root, f"console-{config.scenario.name}"),
-                name=f"console {config.scenario.name}",
-                plots=False,  # drawn by the console's results worker as robots finish
-            ),
-        )
         try:
-            opened = open_run(spec)
+            opened = open_console_run(self.options, config)
         except BackendUnavailable as exc:
             self.error = str(exc)
             log.warning("console: %s", exc)
@@ -306,14 +187,8 @@ class ConsoleSession:
             return
         backend, mission = opened.backend, opened.mission
         self.backend, self.mission = backend, mission
-        self.run = ConsoleRun(opened, self._plotted)
-        bus = mission.bus
-        bus.subscribe(self._on_tick, Ticked)
-        bus.subscribe(self._on_route, RoutePlanned)
-        bus.subscribe(self._on_hold, HoldChanged)
-        bus.subscribe(self._on_crossings, CrossingsFound)
-        bus.subscribe(self._on_finished, RobotFinished)
-        bus.subscribe(self._on_lost, DeviceLost)
+        self.run = ConsoleRun(opened, self.listeners.plotted)
+        self.listeners.listen(mission.bus)
         self.pacing.resume()
         try:
             mission.survey()
@@ -325,10 +200,11 @@ class ConsoleSession:
             self.publish(self._hello())
             return
         loop = MissionLoop(mission, pacing=self.pacing if backend.simulated_clock else None, ending=CONSOLE)
-        loop.between_ticks += [self._take_commands, self._ask_batteries]
-        loop.after_tick.append(self._send_state)
-        loop.while_paused.append(lambda: self._send_state(idle=True))
+        loop.between_ticks += [self.lanes.run_round, lambda: self._batteries.between_ticks(self.mission)]
+        loop.after_tick.append(lambda: self.feed.send(self))
+        loop.while_paused.append(lambda: self.feed.send(self, idle=True))
         self._loop = loop
+        self.lanes.wake = loop.wake
         self.publish(self._hello())
 
     def _open_next(self) -> None:
@@ -363,6 +239,7 @@ class ConsoleSession:
         folder once its results are written."""
         run = self.run
         self.mission, self.backend, self._loop = None, None, None
+        self.lanes.wake = lambda: None
         if run is not None:
             run.close()
             # Its loop froze the heap (Mission.settle_heap) and closing thawed it: the mission is
@@ -401,86 +278,17 @@ class ConsoleSession:
         self.publish(self._hello())
         return {"obstacles": len(mission.snapshot().obstacles)}
 
-    # ------------------------------------------------------------ listeners
-    def _on_tick(self, event: Ticked) -> None:
-        if event.frame is not None:
-            self._last_frame = event.frame
-
-    def on_progress(self, robot_id: int, progress: SearchProgress) -> None:
-        """The tree as it grows, at most :data:`TREE_EVERY_S` apart (the route's message
-        carries the final one)."""
-        now = time.perf_counter()
-        if now - self._tree_sent_s < TREE_EVERY_S:
-            return
-        self._tree_sent_s = now
-        self.publish(Tree.of(robot_id, progress).json_dict())
-
-    def _on_route(self, event: RoutePlanned) -> None:
-        self.publish(Route.of(event.robot_id, event.result, event.route_m, event.replanned).json_dict())
-
-    def _on_hold(self, event: HoldChanged) -> None:
-        self.publish(Hold(t_s=round(event.t_s, 3), **event.hold.as_json()).json_dict())
-
-    def _on_lost(self, event: DeviceLost) -> None:
-        """The page is told at once (the loop stops the robots: :class:`MissionLoop`)."""
-        self.publish(Lost(**event.as_json()).json_dict())
-
-    def _on_crossings(self, event: CrossingsFound) -> None:
-        self.publish(Crossings(crossings=[c.as_json() for c in event.crossings]).json_dict())
-
-    def _on_finished(self, event: RobotFinished) -> None:
-        self.publish(Finished(robot=event.robot_id, reached=event.reached, reason=event.reason).json_dict())
-
-    def _plotted(self, robot_id: int, rows: int) -> None:
-        self.publish(Plot(robot=robot_id, url=f"/plots/{robot_id}.png?v={rows}").json_dict())
-
-    # --------------------------------------------------------------- state
-    def _state(self) -> State:
-        mission = self.mission
-        return State.of(
-            None if mission is None else mission.view(),
-            None if mission is None else mission.config.robot.battery,
-            paused=self.pacing.paused,
-            speed=self.pacing.speed,
-            error=self.error,
-        )
-
-    def _send_state(self, idle: bool = False) -> None:
-        if self.watchers == 0:  # nobody to tell: no state built, no frame encoded
-            return
-        now = time.perf_counter()
-        period = 1.0 / (2.0 if idle else self.options.frame_hz)
-        if now - self._last_sent_s < 0.9 * period:  # ticks come on a grid: do not miss one by jitter
-            return
-        self._last_sent_s = now
-        state = self._state()
-        frame = self._last_frame
-        if frame is not None and not idle:
-            self._frames.offer(frame.image, state)
-            self._last_frame = None
-        else:
-            self.publish(state.json_dict())
-
+    # --------------------------------------------------------------- pages
     def _hello(self) -> dict[str, Any]:
-        from stack.config import SCENARIO_DIR
-        from stack.planning.registry import PLANNERS
-
-        config, mission = self.config, self.mission
-        hello = Hello(
-            backend=self.options.backend,
-            scenario=config.scenario.name if config is not None else self._scenario,
-            scenarios=sorted(
-                {p.stem for p in SCENARIO_DIR.glob("*.toml")}
-                | ({config.scenario.name} if config is not None else set())
-            ),
-            planners=list(PLANNERS.names()),
+        mission = self.mission
+        plots = [] if mission is None else [rid for rid in mission.ids if self.plot_path(rid) is not None]
+        return hello(
+            self.options,
+            scenario=self._scenario,
+            config=self.config,
+            mission=mission,
+            plots=plots,
             error=self.error,
-            paused=self.pacing.paused,
-            speed=self.pacing.speed,
+            pacing=self.pacing,
             lab=self.lab,
         )
-        if config is not None:
-            hello.describe_table(config, mission, self.options.frame_width_px)
-        if mission is not None:
-            hello.describe_mission(mission, [rid for rid in mission.ids if self.plot_path(rid) is not None])
-        return hello.json_dict()

@@ -19,7 +19,7 @@ from typing import TYPE_CHECKING, ClassVar
 
 import numpy as np
 
-from stack.safety.holds import OWN_STATE, Hold, HoldBook, HoldReason
+from stack.safety.holds import Hold, HoldBook, HoldReason
 
 if TYPE_CHECKING:
     from stack.config.schema import ArenaConfig, PluginSettings
@@ -46,6 +46,10 @@ class SafetyFilter(ABC):
     robot on and on (into the table's edge) for the half second before the pose is stale."""
     settings_model: ClassVar[type[PluginSettings] | None] = None
     """The model of its ``[safety.<name>]`` table, where it has settings of its own."""
+    hold_reasons: ClassVar[tuple[HoldReason, ...]] = ()
+    """The reasons its rules hold robots for, declared beside them (the watchdogs' are
+    every filter's: :data:`~stack.safety.holds.WATCHDOGS`); the console's page colours a held
+    robot by what they declare."""
     drawn_circles: tuple[float, float, float] | None = None
     """(radius, front offset, rear offset) [m] of the circles a page draws round each robot,
     where the filter's rules are circles."""
@@ -118,11 +122,11 @@ class SafetyFilter(ABC):
         self.no_forward.fill(False)
         if reasons or not all_seen:
             for k, (reason, _) in reasons.items():
-                if reason == HoldReason.TOO_CLOSE:
+                if not reason.stops:
                     self.no_forward[k] = True
                 else:
                     self.stop[k] = True
-                    self.must_stand[k] = reason in OWN_STATE
+                    self.must_stand[k] = reason.own_state
             self.must_stand |= ~seen
             halt = self.stop | ~seen
             v = np.where(halt, 0.0, np.where(self.no_forward, np.minimum(v, 0.0), v))

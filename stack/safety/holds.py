@@ -5,40 +5,76 @@ each robot (at most one) and the log of every hold of the run, with its
 cause, the robots that caused it, its start and end and how it ended. The
 filter alone opens and closes holds; the mission, the console and the report
 only read them.
+
+A hold's cause is a :class:`HoldReason`: its name, the line an operator reads,
+the colour the console draws a robot so held in, and what it forbids. The list
+is open: a filter declares the reasons it raises beside its rules (its
+``hold_reasons``), and :func:`stack.safety.registry.hold_reasons` collects
+them from every registered filter for the console's page, which knows no
+reason by name.
 """
 
 from __future__ import annotations
 
+import re
 from collections.abc import Callable
 from dataclasses import dataclass
-from enum import Enum
+from typing import ClassVar
+
+NAME = re.compile(r"^[a-z][a-z0-9_]*$")
+COLOUR = re.compile(r"^#(?:[0-9a-fA-F]{3}|[0-9a-fA-F]{6})$")
 
 
-class HoldReason(Enum):
-    FRONT_FRONT = "front-front: the higher id gives way"
-    FOLLOWING = "following: the follower waits"
-    SIDE = "side approach: both wait for the operator"
-    TOO_CLOSE = "another robot is right ahead"
-    YIELD = "another robot is passing round it"
-    STALE_POSE = "no recent pose"
-    CAMERA = "the camera stopped"
-    RADIO = "its radio frames keep failing"
+@dataclass(frozen=True)
+class HoldReason:
+    """Why a robot is held, as the filter or rule that raises it declares it."""
+
+    name: str
+    """How the page, the logs and the results name it: lower case, digits and ``_``."""
+    label: str
+    """What an operator reads of it."""
+    colour: str
+    """The colour (``#rgb`` or ``#rrggbb``) the console draws a robot so held in."""
+    stops: bool = True
+    """The robot may not move at all; False: it only may not drive forward (it may turn)."""
+    own_state: bool = False
+    """A hold for the robot's own state (where it is is not known, or it cannot be told): it
+    may not move even to make way for another."""
+
+    FRONT_FRONT: ClassVar[HoldReason]
+    FOLLOWING: ClassVar[HoldReason]
+    SIDE: ClassVar[HoldReason]
+    TOO_CLOSE: ClassVar[HoldReason]
+    YIELD: ClassVar[HoldReason]
+    STALE_POSE: ClassVar[HoldReason]
+    CAMERA: ClassVar[HoldReason]
+    RADIO: ClassVar[HoldReason]
+
+    def __post_init__(self) -> None:
+        if not NAME.match(self.name):
+            raise ValueError(f"hold reason {self.name!r}: a name is lower case letters, digits and '_'")
+        if not self.label:
+            raise ValueError(f"hold reason {self.name!r}: its label is empty")
+        if not COLOUR.match(self.colour):
+            raise ValueError(f"hold reason {self.name!r}: colour {self.colour!r}, expected #rgb or #rrggbb")
+
+    def as_json(self) -> dict[str, str | bool]:
+        return {"name": self.name, "label": self.label, "colour": self.colour, "stops": self.stops}
 
 
-STOPPING = {
-    HoldReason.YIELD,
-    HoldReason.RADIO,
-    HoldReason.FRONT_FRONT,
-    HoldReason.FOLLOWING,
-    HoldReason.SIDE,
-    HoldReason.STALE_POSE,
-    HoldReason.CAMERA,
-}
-"""Holds that stop the robot; TOO_CLOSE only stops it from driving forward."""
+# The circle rules' (stack.safety.monitor)
+HoldReason.FRONT_FRONT = HoldReason("front_front", "front-front: the higher id gives way", "#e0202a")
+HoldReason.FOLLOWING = HoldReason("following", "following: the follower waits", "#ff8c00")
+HoldReason.SIDE = HoldReason("side", "side approach: both wait for the operator", "#c000c0")
+HoldReason.YIELD = HoldReason("yield", "another robot is passing round it", "#00a0c0")
+HoldReason.TOO_CLOSE = HoldReason("too_close", "another robot is right ahead", "#d8b000", stops=False)
+# Every filter's watchdogs (stack.safety.base) and the mission's camera watchdog
+HoldReason.STALE_POSE = HoldReason("stale_pose", "no recent pose", "#000", own_state=True)
+HoldReason.CAMERA = HoldReason("camera", "the camera stopped", "#000", own_state=True)
+HoldReason.RADIO = HoldReason("radio", "its radio frames keep failing", "#000", own_state=True)
 
-OWN_STATE = {HoldReason.STALE_POSE, HoldReason.CAMERA, HoldReason.RADIO}
-"""Holds for the robot's own state (where it is is not known, or it cannot be told): it may
-not move even to make way for another."""
+WATCHDOGS = (HoldReason.STALE_POSE, HoldReason.CAMERA, HoldReason.RADIO)
+"""The reasons every filter may raise, whatever its rules (:class:`~stack.safety.base.SafetyFilter`)."""
 
 
 @dataclass
@@ -58,12 +94,12 @@ class Hold:
     @property
     def stops(self) -> bool:
         """The robot may not move at all (not only not drive forward)."""
-        return self.reason in STOPPING
+        return self.reason.stops
 
     def as_json(self) -> dict:
         return {
             "robot_id": self.robot_id,
-            "reason": self.reason.name.lower(),
+            "reason": self.reason.name,
             "by": list(self.by),
             "start_s": round(self.start_s, 3),
             "end_s": None if self.end_s is None else round(self.end_s, 3),

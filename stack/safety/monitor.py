@@ -70,6 +70,13 @@ class CircleRules(PluginSettings):
 class CollisionMonitor(SafetyFilter):
     name = "circle_rules"
     settings_model = CircleRules
+    hold_reasons = (
+        HoldReason.FRONT_FRONT,
+        HoldReason.FOLLOWING,
+        HoldReason.SIDE,
+        HoldReason.TOO_CLOSE,
+        HoldReason.YIELD,
+    )
 
     def __init__(
         self,

@@ -92,8 +92,8 @@ def stop_serving(servers: list) -> None:
 
 @pytest.fixture
 def served(make_console, small_scenario) -> Iterator:
-    """``served(token=None, speed=None, scenario=None, profile=None, lab=None)`` -> (base URL, app), served by
-    uvicorn on a free port of 127.0.0.1 until the test ends."""
+    """``served(token=None, speed=None, scenario=None, profile=None, lab=None, safety=None)`` ->
+    (base URL, app), served by uvicorn on a free port of 127.0.0.1 until the test ends."""
     servers: list = []
 
     def serve(
@@ -102,8 +102,11 @@ def served(make_console, small_scenario) -> Iterator:
         scenario: str | None = None,
         profile: str | None = None,
         lab: LabClient | None = None,
+        safety: str | None = None,
     ):
-        app = make_console(scenario or small_scenario, token=token, speed=speed, profile=profile, lab=lab)
+        app = make_console(
+            scenario or small_scenario, token=token, speed=speed, profile=profile, lab=lab, safety=safety
+        )
         return serve_on_a_port(app, servers), app
 
     yield serve
@@ -129,3 +132,14 @@ def table_console(tmp_path: Path) -> Iterator:
     stop_serving(servers)
     for table in tables:
         table.stop()
+
+
+@pytest.fixture
+def hold_painter(monkeypatch) -> Iterator[str]:
+    """A safety filter the console knows nothing of (:mod:`tests.arena.console.hold_painter`),
+    registered for one test, as a new filter registers; its name."""
+    from stack.safety.registry import SAFETY_FILTERS
+
+    monkeypatch.setitem(SAFETY_FILTERS._paths, "hold_painter", "tests.arena.console.hold_painter:HoldPainter")
+    yield "hold_painter"
+    SAFETY_FILTERS._loaded.pop("hold_painter", None)

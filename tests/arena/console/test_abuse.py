@@ -21,8 +21,8 @@ from io import BytesIO
 import pytest
 from starlette.testclient import TestClient
 
+from arena.console.lanes import QUEUE_LIMIT
 from arena.console.limits import BURST
-from arena.console.session import QUEUE_LIMIT
 from tests.arena.console.conftest import free_port, serve_on_a_port, stop_serving
 from tests.arena.console.test_server import Reader, ask
 from tests.conftest import sigint_at_its_default
@@ -68,7 +68,7 @@ def test_a_full_queue_refuses_at_once_and_says_so(console):
     from arena.console.messages import RobotCommand, StopAll
 
     hold = threading.Event()
-    session._controls.put(hold.wait)  # the loop is held up on this one
+    session.lanes.queued.put(hold.wait)  # the loop is held up on this one
     futures = [session.submit(RobotCommand(type="battery", robot=1)) for _ in range(QUEUE_LIMIT + 5)]
     refused = [f for f in futures if f.done() and f.exception() is not None]
     assert len(refused) == 6
@@ -293,7 +293,7 @@ def test_a_browser_that_does_not_read_is_told_in_the_close_frame_and_disconnecte
     close = sent[-1]
     assert close["type"] == "websocket.close" and close["code"] == 1008
     assert close["reason"] == f"too slow: {OUTBOX_LIMIT} messages unread; reload the page"
-    assert app.session.watchers == 0
+    assert app.session.feed.watchers == 0
 
 
 def test_another_port_s_page_cannot_ride_the_token_s_cookie_over_http(make_console, small_scenario):

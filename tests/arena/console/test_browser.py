@@ -556,3 +556,37 @@ def test_on_a_laptop_and_a_tablet_every_button_is_on_the_screen_and_none_overlap
     finally:
         context.close()
     assert errors == [], errors
+
+
+def test_a_robot_is_drawn_in_the_colour_of_a_reason_only_the_hello_names(page, served, hold_painter):
+    """A filter the page has never heard of holds every robot for a reason of its own: the
+    robot's circles are drawn in the colour the hello gives for it."""
+    url, _ = served(safety=hold_painter)
+    open_console(page, url)
+    page.wait_for_function(
+        "window.consoleView.state?.robots?.every(r => r.hold === 'painted')", timeout=WAIT_MS
+    )
+    assert page.evaluate("window.consoleView.holdColours.painted") == "#12ab34"
+    frames = page.evaluate("window.consoleStats.frames")
+    page.wait_for_function(f"window.consoleStats.frames >= {frames + 2}", timeout=WAIT_MS)
+    found = page.evaluate(
+        """() => {
+            // the right-most point of robot 1's front circle, and the pixels round it
+            const robot = window.consoleView.state.robots[0];
+            const [x, y, phi] = robot.pose;
+            const circles = window.consoleView.hello.circles;
+            const centre = [x + circles.front_m * Math.cos(phi), y + circles.front_m * Math.sin(phi)];
+            const [u, v] = window.consoleView.toCanvas([centre[0] + circles.radius_m, centre[1]]);
+            const view = document.getElementById('view');
+            const [left, top] = [Math.round(u) - 4, Math.round(v) - 4];
+            const pixels = view.getContext('2d').getImageData(left, top, 9, 9).data;
+            let best = 1e9;
+            for (let k = 0; k < pixels.length; k += 4) {
+                const [r, g, b] = [pixels[k], pixels[k + 1], pixels[k + 2]];
+                const d = Math.abs(r - 0x12) + Math.abs(g - 0xab) + Math.abs(b - 0x34);
+                best = Math.min(best, d);
+            }
+            return best;
+        }"""
+    )
+    assert found <= 24, found  # a stroke of the painted colour crosses there

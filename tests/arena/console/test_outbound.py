@@ -8,9 +8,11 @@ from pathlib import Path
 
 import pytest
 
-from arena.console.outbound import OUTBOUND, Hello, Lost, Reply, RobotRow, Route, State, Tree
+from arena.console.outbound import OUTBOUND, Hello, HoldKind, Lost, Reply, RobotRow, Route, State, Tree
 
-PAGE = Path(__file__).parents[3] / "arena" / "console" / "static" / "console.js"
+STATIC = Path(__file__).parents[3] / "arena" / "console" / "static"
+PAGE = "\n".join(path.read_text() for path in sorted(STATIC.glob("*.js")))
+"""Every module of the page."""
 
 READERS = {
     "hello": Hello,
@@ -21,12 +23,13 @@ READERS = {
     "route": Route,
     "tree": Tree,
     "reply": Reply,
+    "kind": HoldKind,
 }
 """The page's names for the messages (``setUp(hello)``, ``for (const robot of state.robots)``)."""
 
 
 def names_read(variable: str) -> set[str]:
-    return set(re.findall(rf"\b{variable}\.([a-z_]+)\b", PAGE.read_text()))
+    return set(re.findall(rf"\b{variable}\.([a-z_]+)\b", PAGE))
 
 
 @pytest.mark.parametrize("variable", sorted(READERS))
@@ -44,6 +47,6 @@ def test_every_name_read_off_a_message_is_a_field_of_some_message():
 
 
 def test_every_type_the_page_handles_is_one_the_console_sends():
-    handled = set(re.findall(r'case "([a-z_]+)":', PAGE.read_text()))
+    handled = set(re.findall(r'case "([a-z_]+)":', PAGE))
     sent = {m.model_fields["type"].default for m in OUTBOUND}
     assert handled == sent, handled ^ sent

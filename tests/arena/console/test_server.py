@@ -68,7 +68,7 @@ def robot(state: dict, rid: int) -> dict:
 def test_a_browser_gets_the_picture_then_states_and_jpeg_frames(console):
     client, app = console
     assert client.get("/").status_code == 200 and "STOP ALL" in client.get("/").text
-    assert client.get("/static/console.js").status_code == 200
+    assert client.get("/static/main.js").status_code == 200
     with client.websocket_connect("/ws") as socket:
         ws = Reader(socket)
         hello = ws.next("hello")
@@ -241,12 +241,12 @@ def test_with_a_token_nothing_is_served_without_it(make_console, small_scenario)
     app = make_console(small_scenario, token="s3cret")
     with TestClient(app) as client:
         assert client.get("/").status_code == 401
-        assert client.get("/static/console.js").status_code == 401
+        assert client.get("/static/main.js").status_code == 401
         assert client.get("/download").status_code == 401
         assert client.get("/?token=wrong").status_code == 401
         page = client.get("/?token=s3cret")
         assert page.status_code == 200 and page.cookies.get("arena_token") == "s3cret"
-        assert client.get("/static/console.js").status_code == 200  # the cookie the page set
+        assert client.get("/static/main.js").status_code == 200  # the cookie the page set
         client.cookies.clear()
         with pytest.raises(WebSocketDisconnect) as closed:
             with client.websocket_connect("/ws?token=wrong"):
@@ -431,3 +431,60 @@ def test_every_command_of_the_table_parses_to_its_own_model_and_a_stop_alone_is_
         message = parse(json.dumps({"type": kind, **fields}))
         assert type(message) is command.message and message.type == kind
     assert {kind for kind, command in COMMANDS.items() if command.urgent} == {"stop", "stop_all"}
+
+
+def test_the_hello_carries_every_registered_hold_reason_and_a_new_filter_s_own(
+    make_console, small_scenario, hold_painter
+):
+    """Every reason of every registered filter, as the filter declares it (name, label,
+    colour), a new filter's included: the console lists none itself."""
+    from stack.safety.holds import WATCHDOGS
+    from stack.safety.registry import SAFETY_FILTERS, hold_reasons
+
+    declared = {r for name in SAFETY_FILTERS for r in SAFETY_FILTERS.load(name).hold_reasons}
+    assert {r.name for r in declared | set(WATCHDOGS)} >= {"front_front", "stale_pose", "painted"}
+    with (
+        TestClient(make_console(small_scenario, safety=hold_painter)) as client,
+        client.websocket_connect("/ws") as socket,
+    ):
+        ws = Reader(socket)
+        hello = ws.next("hello")
+        assert hello["hold_reasons"] == [r.as_json() for r in hold_reasons()]
+        assert {k["name"] for k in hello["hold_reasons"]} == {r.name for r in declared | set(WATCHDOGS)}
+        painted = next(k for k in hello["hold_reasons"] if k["name"] == "painted")
+        assert painted == {
+            "name": "painted",
+            "label": "held by the test's own filter",
+            "colour": "#12ab34",
+            "stops": True,
+        }
+        state = ws.next("state", where=lambda s: "robots" in s)
+        assert {(r["hold"], r["hold_text"]) for r in state["robots"]} == {("painted", painted["label"])}
+
+
+def test_a_hold_reason_is_declared_once_with_a_name_and_a_colour_the_page_can_draw():
+    from stack.safety.holds import HoldReason
+    from stack.safety.registry import hold_reasons
+
+    with pytest.raises(ValueError, match=r"hold reason 'Bad Name': a name is lower case"):
+        HoldReason("Bad Name", "label", "#fff")
+    with pytest.raises(ValueError, match=r"hold reason 'x': colour 'red', expected #rgb or #rrggbb"):
+        HoldReason("x", "label", "red")
+    with pytest.raises(ValueError, match=r"hold reason 'x': its label is empty"):
+        HoldReason("x", "", "#fff")
+    names = [r.name for r in hold_reasons()]
+    assert len(names) == len(set(names))
+
+
+def test_one_name_declared_as_two_reasons_is_refused_naming_the_filters(monkeypatch):
+    from stack.safety.holds import HoldReason
+    from stack.safety.registry import SAFETY_FILTERS, hold_reasons
+    from stack.safety.watchdogs import Watchdogs
+
+    class Clash(Watchdogs):
+        hold_reasons = (HoldReason("front_front", "another meaning", "#123"),)
+
+    monkeypatch.setitem(SAFETY_FILTERS._paths, "clash", "tests:Clash")
+    monkeypatch.setitem(SAFETY_FILTERS._loaded, "clash", Clash)
+    with pytest.raises(ValueError, match=r"'front_front' is declared twice, differently: by safety filter"):
+        hold_reasons()
