@@ -95,6 +95,7 @@ class Worker:
         print(f"job {job.id}: leased ({job.user}'s {job.program} on {job.scenario})", flush=True)
         beat = Heartbeat(self.client, job.id, lease, queue, min(HEARTBEAT_S, float(lab["lease_s"]) / 3))
         beat.start()
+        reported = False
         try:
             run_in_process(
                 work,
@@ -107,16 +108,16 @@ class Worker:
                 ),
             )
             if not beat.lost:
-                self._report(queue.get(job.id), lease, folder, work / "results.tar.gz", beat)
+                reported = self._report(queue.get(job.id), lease, folder, work / "results.tar.gz", beat)
         finally:
             beat.stop()
-        if beat.lost:
-            print(f"job {job.id}: dropped: {beat.lost}", flush=True)
+        if not reported:
+            print(f"job {job.id}: dropped: {beat.lost or 'its end was not sent'}", flush=True)
         return True
 
-    def _report(self, ended: Job, lease: str, folder: Path, archive: Path, beat: Heartbeat) -> None:
-        """The job's results (a final end's) and its end, sent until the server takes them or
-        says the lease is gone (the heartbeat keeps the lease meanwhile)."""
+    def _report(self, ended: Job, lease: str, folder: Path, archive: Path, beat: Heartbeat) -> bool:
+        """The job's results (a final end's) and its end, sent until the server takes them
+        (True) or says the lease is gone (the heartbeat keeps the lease meanwhile)."""
         path = f"/api/worker/jobs/{ended.id}"
         if ended.state in FINAL:
             pack(folder, archive)
@@ -130,13 +131,14 @@ class Worker:
                     f"{path}/end", {"lease": lease, "state": ended.state, "reason": ended.reason}
                 )
                 print(f"job {ended.id}: {ended.state}: {ended.reason}", flush=True)
-                return
+                return True
             except LabClientError as exc:
                 if exc.status == 409:
                     beat.lost = str(exc)
-                    return
+                    return False
                 log.warning("job %s: its end not sent yet: %s", ended.id, exc)
                 time.sleep(beat.period_s)
+        return False
 
 
 class Heartbeat:

@@ -20,8 +20,17 @@ from tests.lab.test_check import EXAMPLE, head_on
 __all__ = ["Server", "wait_for"]  # the console's tests take them from here
 
 
-def test_a_program_is_checked_run_and_its_results_come_back(tmp_path, servers):
-    server = servers(tmp_path / "state")
+@pytest.fixture(scope="module")
+def shared(tmp_path_factory):
+    """One server for the tests that need no server of their own (no users file, no
+    restart): each waits for its own jobs' ends, so each finds the queue empty."""
+    server = Server(tmp_path_factory.mktemp("lab") / "state").start()
+    yield server
+    server.stop()
+
+
+def test_a_program_is_checked_run_and_its_results_come_back(tmp_path, shared):
+    server = shared
     client = LabClient(server.url)
     job = client.submit(EXAMPLE, head_on(tmp_path), {"duration_s": 40.0})
     assert job["state"] == "queued" and job["position"] == 0
@@ -45,10 +54,13 @@ def test_a_program_is_checked_run_and_its_results_come_back(tmp_path, servers):
         frames.append(frame[1].shape)
     assert frames[0] == (360, 640, 3)  # the 1280 x 720 camera, scaled to 640 wide
     simulated = json.loads((out / "results" / "summary.json").read_text())["duration_s"]
-    # every third camera frame at most (a loaded machine drops some rather than slow the loop)
-    assert 0.2 * simulated * 30 / 3 <= len(frames) <= simulated * 30 / 3 + 1
+    # every third camera frame: the video as long as the run (a frame the encoder dropped,
+    # behind on a loaded machine, has its place held by the one before)
+    assert simulated * 30 / 3 - 1 <= len(frames) <= simulated * 30 / 3 + 1
     summary = json.loads((out / "results" / "summary.json").read_text())
     assert summary["controller"] == "program" and summary["safety_filter"] == "barriers"
+    # a program has no heading setpoint: its figures of one are left out (null), not 0.0
+    assert summary["robots"]["1"]["max_heading_error_deg"] is None
     assert json.loads((out / "check.json").read_text())["passed"] is True
     assert "driving robots (1, 2)" in (out / "results" / "output.txt").read_text()
     live = client.live(job["id"])  # the live view's last: every robot home, a frame drawn
@@ -56,8 +68,8 @@ def test_a_program_is_checked_run_and_its_results_come_back(tmp_path, servers):
     assert live["frame"] > 0 and client.live_frame(job["id"])[:3] == b"\xff\xd8\xff"  # a JPEG
 
 
-def test_hostile_programs_fail_with_their_reason_and_the_next_job_runs(tmp_path, servers):
-    server = servers(tmp_path / "state")
+def test_hostile_programs_fail_with_their_reason_and_the_next_job_runs(tmp_path, shared):
+    server = shared
     client = LabClient(server.url)
     hostile = {
         "loop.py": "def step(obs):\n    while True:\n        pass\n",
@@ -83,11 +95,11 @@ def test_hostile_programs_fail_with_their_reason_and_the_next_job_runs(tmp_path,
     assert wait_for(client, good)["state"] == "done"
 
 
-def test_on_the_twin_a_check_that_fails_halts_the_run_beside_it(tmp_path, servers):
+def test_on_the_twin_a_check_that_fails_halts_the_run_beside_it(tmp_path, shared):
     """A twin server checks and runs at once; this program fails only in its check (it tells
     the two apart by its niceness: the check runs at nice 10), and only after a while, so the
     run is going."""
-    server = servers(tmp_path / "state")
+    server = shared
     client = LabClient(server.url)
     program = tmp_path / "late.py"
     program.write_text(
@@ -112,7 +124,7 @@ def test_a_server_killed_mid_job_loses_nothing(tmp_path, servers):
     state = tmp_path / "state"
     server = servers(state)
     client = LabClient(server.url)
-    first = client.submit(EXAMPLE, head_on(tmp_path), {"duration_s": 120.0})["id"]
+    first = client.submit(EXAMPLE, head_on(tmp_path), {"duration_s": 10.0})["id"]
     second = client.submit(EXAMPLE, head_on(tmp_path), {"duration_s": 5.0})["id"]
     wait_for(client, first, ("running",))
     server.kill()  # SIGKILL: no chance to tidy up
@@ -164,8 +176,8 @@ def test_users_see_their_own_jobs_and_an_admin_may_cancel_any(tmp_path, servers)
         ann.cancel(running)
 
 
-def test_a_trained_policy_is_checked_run_and_its_results_come_back(tmp_path, servers):
-    server = servers(tmp_path / "state")
+def test_a_trained_policy_is_checked_run_and_its_results_come_back(tmp_path, shared):
+    server = shared
     client = LabClient(server.url)
     model = steer_to_goal(tmp_path / "policy.onnx")
     (tmp_path / "policy.toml").write_text('env = "Navigate-v0"\n')
@@ -180,10 +192,11 @@ def test_a_trained_policy_is_checked_run_and_its_results_come_back(tmp_path, ser
     assert json.loads((out / "check.json").read_text())["robots_home"] == 2
 
 
-def test_a_policy_without_a_good_manifest_is_refused(tmp_path, servers):
-    server = servers(tmp_path / "state")
+def test_a_policy_without_a_good_manifest_is_refused(tmp_path, shared):
+    server = shared
     client = LabClient(server.url)
     model = steer_to_goal(tmp_path / "policy.onnx")
+    before = client.jobs()
     with pytest.raises(LabClientError, match="no manifest policy.toml beside policy.onnx"):
         client.submit(model, head_on(tmp_path))
     (tmp_path / "policy.toml").write_text('env = "Pong-v5"\n')
@@ -194,12 +207,13 @@ def test_a_policy_without_a_good_manifest_is_refused(tmp_path, servers):
         client._call("POST", "/api/jobs", {**body, "scenario": head_on(tmp_path)})
     with pytest.raises(LabClientError, match="400: program_name 'run.sh'"):
         client._call("POST", "/api/jobs", {**body, "program_name": "run.sh", "scenario": "four_robots"})
-    assert client.jobs() == []
+    assert client.jobs() == before  # nothing queued
 
 
-def test_a_bad_submission_is_refused_with_its_reason(tmp_path, servers):
-    server = servers(tmp_path / "state")
+def test_a_bad_submission_is_refused_with_its_reason(tmp_path, shared):
+    server = shared
     client = LabClient(server.url)
+    before = client.jobs()
     with pytest.raises(LabClientError, match="400: .*no_such_scenario"):
         client.submit(EXAMPLE, "no_such_scenario")
     with pytest.raises(LabClientError, match="400: episodes: 99, expected 1 to 20"):
@@ -220,16 +234,17 @@ def test_a_bad_submission_is_refused_with_its_reason(tmp_path, servers):
         LabClientError, match="big.py is 2,097,153 bytes: a lab server takes at most 1,048,576"
     ):
         client.submit(big, "maze")
-    assert client.jobs() == []
+    assert client.jobs() == before  # nothing queued
 
 
-def test_a_cross_site_text_plain_post_is_refused_by_a_server_without_users(tmp_path, servers):
+def test_a_cross_site_text_plain_post_is_refused_by_a_server_without_users(tmp_path, shared):
     """What a page of another site can send without asking: a text/plain POST, with the
     browser's Origin and Sec-Fetch-Site. The server takes no token here, so only these say
     it is not its own page's."""
     import http.client
 
-    server = servers(tmp_path / "state")
+    server = shared
+    before = LabClient(server.url).jobs()
     body = json.dumps({"program_name": "p.py", "program": "def step(obs):\n    return {}\n"})
     connection = http.client.HTTPConnection("127.0.0.1", server.port, timeout=60)
     connection.request(
@@ -242,7 +257,7 @@ def test_a_cross_site_text_plain_post_is_refused_by_a_server_without_users(tmp_p
     assert answer.status == 403
     assert json.loads(answer.read()) == {"error": "another site's page may not use this lab server"}
     connection.close()
-    assert LabClient(server.url).jobs() == []
+    assert LabClient(server.url).jobs() == before  # nothing queued
 
 
 def test_serving_beyond_this_machine_needs_a_users_file(tmp_path):
@@ -258,8 +273,8 @@ def test_serving_beyond_this_machine_needs_a_users_file(tmp_path):
     )
 
 
-def test_a_cli_round_trip(tmp_path, servers):
-    server = servers(tmp_path / "state")
+def test_a_cli_round_trip(tmp_path, shared):
+    server = shared
     arena = [sys.executable, "-m", "arena.cli", "lab"]
     submitted = subprocess.run(
         [
