@@ -1,6 +1,6 @@
 """What the console sends a browser: one typed model per message, built from the mission.
 
-The page (``static/console.js``) reads these fields by name; a test checks
+The page (``static/*.js``) reads these fields by name; a test checks
 every name it reads against these models, so a field renamed here cannot
 silently blank a part of the page. Messages are JSON objects with a ``type``;
 camera frames go as binary JPEGs, each announced by the state before it.
