@@ -222,7 +222,7 @@ def fit_table(config: ArenaConfig, runs: Sequence[FitRun], *, step_s: float) -> 
     variance0 = 2 * best.cost / max(len(best.fun) - len(best.x), 1)
     for band in DEAD_BAND_GRID_RPM[1:]:
         if np.count_nonzero(commands < band) == 0:
-            break
+            continue  # no command below it: the same misfit as none
         scan.append((band, solve(scan[-1][1].x, band)))
         lowest = min(2 * s.cost for _, s in scan)
         if all(2 * s.cost > lowest + 25 * variance0 for _, s in scan[-2:]):
@@ -252,7 +252,7 @@ def fit_table(config: ArenaConfig, runs: Sequence[FitRun], *, step_s: float) -> 
     if len(scan) < 2:
         smallest = f"{commands.min():.3g} RPM" if commands.size else "none"
         not_identified["robot.motor_dead_band_rpm"] = (
-            f"no command below {DEAD_BAND_GRID_RPM[1]:g} RPM but zero was sent (the smallest: {smallest}): "
+            f"no command below {DEAD_BAND_GRID_RPM[-1]:g} RPM but zero was sent (the smallest: {smallest}): "
             "a dead band below the commands sent does not show"
         )
     elif max(close) >= tried or below < MIN_COMMANDS_IN_BAND:

@@ -14,6 +14,7 @@ from arena.cli import main
 from emulation.table import DelayedFrames
 from stack.config import load_config
 from tests.emulated_table import free_port
+from twin.wheel_frames import read_wheel_frames
 
 
 def test_a_frame_leaves_the_camera_its_latency_after_its_exposure():
@@ -50,9 +51,10 @@ def test_the_hidden_table_differs_from_the_nominal_one_where_the_profile_says():
 @pytest.mark.realtime
 def test_the_host_runs_the_nominal_scenario_on_a_table_built_as_hidden_and_a_fit_finds_it(tmp_path, capsys):
     """``arena hardware emulate --profile hidden_table`` in a process of its own, the host's
-    ``arena run --backend hardware`` on the nominal scenario: the run reaches its goals, and
-    ``arena sysid`` on its folder finds the table's 90 ms wheel lag (the host's config says
-    50 ms) and a latency from command to pose past the 90 ms of the camera alone."""
+    ``arena run --backend hardware`` on the nominal scenario: the run reaches its goals, writes
+    its replay on the twin as the radio sent its wheels, and ``arena sysid`` on its folder
+    finds the table's 90 ms wheel lag (the host's config says 50 ms) and a latency from
+    command to pose past the 90 ms of the camera alone."""
     link, port = tmp_path / "xbee", free_port()
     argv = ["hardware", "emulate", "hardware_smoke", "--profile", "hidden_table", "--link", str(link)]
     argv += ["--camera-port", str(port)]
@@ -75,6 +77,11 @@ def test_the_host_runs_the_nominal_scenario_on_a_table_built_as_hidden_and_a_fit
         emulator.communicate(timeout=30)
     summary = json.loads((out / "summary.json").read_text())
     assert summary["profile"] is None and summary["backend"] == "hardware"
+    # the run's report: the wheel frames the radio handed over, and the replay fed them
+    replay = json.loads((out / "replay.json").read_text())
+    assert replay["as_sent"] is True and replay["open_loop"]["open_loop_position_rmse_mm"] > 0
+    frames = read_wheel_frames(out / "wheel_frames.csv")
+    assert all(len(frames[rid].t_s) > 10 for rid in (1, 2))  # (the radio stops every robot it knows)
     capsys.readouterr()
     assert main(["sysid", str(out), "--config", "hardware_smoke", "--json"]) == 0
     fit = json.loads(capsys.readouterr().out)
