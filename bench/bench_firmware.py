@@ -65,7 +65,9 @@ def speed(config, boards: int, seconds: float = 4.0) -> float:
         started_cycles.append(board.state.cycles)
 
     def one(board: FirmwareBoard) -> None:
-        walls.append(drive(board, RobotLine(escaped=config.radio.api_mode == "escaped"), seconds))
+        walls.append(
+            drive(board, RobotLine(escaped=hardware_settings(config).xbee.api_mode == "escaped"), seconds)
+        )
 
     threads = [threading.Thread(target=one, args=(b,)) for b in running]
     started = time.perf_counter()
@@ -83,7 +85,7 @@ def speed(config, boards: int, seconds: float = 4.0) -> float:
 def step_fit(config) -> tuple[float, float, float]:
     """A step to 100 RPM from rest: the time constant and dead time of the first-order lag
     that fits it best, and the RMS residual [RPM]."""
-    line = RobotLine(escaped=config.radio.api_mode == "escaped")
+    line = RobotLine(escaped=hardware_settings(config).xbee.api_mode == "escaped")
     with FirmwareBoard(config, battery_v=3.9) as board:
         board.run(0.05)
         frame = line.to_robot(encode(Wheels(1, 100.0, 100.0)))
@@ -107,7 +109,7 @@ def step_fit(config) -> tuple[float, float, float]:
 
 def pings_answered(config, pings: int = 300) -> tuple[int, float]:
     """PINGs sent back to back at the line's full rate: PONGs back, and their rate [1/s]."""
-    line = RobotLine(escaped=config.radio.api_mode == "escaped")
+    line = RobotLine(escaped=hardware_settings(config).xbee.api_mode == "escaped")
     with FirmwareBoard(config) as board:
         board.run(0.05)
         board.send(b"".join(line.to_robot(encode(Ping(seq))) for seq in range(pings)))
@@ -126,9 +128,10 @@ HOST = """
 import sys, time
 from hardware.xbee_radio import XBeeRadio
 from stack.config import load_config
+from hardware.settings import hardware_settings
 from stack.messages import WheelCommand
 config = load_config("four_robots")
-radio = XBeeRadio(sys.argv[1], config.radio)
+radio = XBeeRadio(sys.argv[1], config.radio, hardware_settings(config).xbee)
 print("driving", flush=True)
 while True:
     radio.send_wheels([WheelCommand(r.id, 40.0, 40.0) for r in config.scenario.robots])

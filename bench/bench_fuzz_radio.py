@@ -23,6 +23,7 @@ from common import report  # noqa: E402
 from hardware.emulator import CoordinatorEmulator  # noqa: E402
 from hardware.line_faults import faults, flush, receive_frame  # noqa: E402
 from hardware.protocol import BatteryReply, ProtocolError, decode, encode  # noqa: E402
+from hardware.settings import hardware_settings  # noqa: E402
 from hardware.xbee_radio import XBeeRadio  # noqa: E402
 from stack.config import load_config  # noqa: E402
 from stack.messages import WheelCommand  # noqa: E402
@@ -54,17 +55,18 @@ def main(count: int = 100_000) -> None:
     ]
 
     radio_config = load_config().radio
-    addresses = [bytes.fromhex(a) for a in radio_config.addresses.values()]
+    xbee = hardware_settings(load_config()).xbee
+    addresses = [bytes.fromhex(a) for a in xbee.addresses.values()]
     wheels: dict[int, tuple[float, float]] = {}
 
     def robot(address: str, payload: bytes) -> None:
         message = decode(payload)
-        rid = next(int(r) for r, a in radio_config.addresses.items() if a.upper() == address.upper())
+        rid = next(int(r) for r, a in xbee.addresses.items() if a.upper() == address.upper())
         wheels[rid] = (message.left_rpm, message.right_rpm)  # type: ignore[union-attr]
 
     with tempfile.TemporaryDirectory() as folder:
         emulator = CoordinatorEmulator(Path(folder) / "xbee", robot, delay_s=0.0)
-        radio = XBeeRadio(str(emulator.link), radio_config)
+        radio = XBeeRadio(str(emulator.link), radio_config, xbee)
         try:
             kinds: Counter[str] = Counter()
             sent = 0

@@ -19,6 +19,7 @@ from common import report  # noqa: E402
 
 from hardware.camera import OpenCVCamera  # noqa: E402
 from hardware.emulator import CoordinatorEmulator  # noqa: E402
+from hardware.settings import hardware_settings  # noqa: E402
 from hardware.xbee_radio import XBeeRadio  # noqa: E402
 from stack.config import load_config  # noqa: E402
 from stack.messages import WheelCommand  # noqa: E402
@@ -78,7 +79,7 @@ def radio_round(spacing_s: float, rounds: int = 30) -> float:
     radio_config = config.radio.model_copy(update={"frame_spacing_s": spacing_s})
     with tempfile.TemporaryDirectory() as folder:
         emulator = CoordinatorEmulator(Path(folder) / "xbee", lambda address, payload: None, delay_s=0.0)
-        radio = XBeeRadio(str(emulator.link), radio_config)
+        radio = XBeeRadio(str(emulator.link), radio_config, hardware_settings(config).xbee)
         times = []
         try:
             for k in range(rounds):

@@ -39,6 +39,7 @@ from hardware.protocol import (
     decode,
     encode,
 )
+from hardware.settings import hardware_settings
 from stack.config.schema import ArenaConfig
 from twin.mjpeg import MjpegServer
 from twin.physics import TwinWorld
@@ -48,10 +49,10 @@ log = logging.getLogger(__name__)
 
 
 def routers(config: ArenaConfig) -> dict[str, dict[str, bytes]]:
-    """The robots' modules of ``radio.addresses`` as they come from the factory (PAN ID 0,
+    """The robots' modules of ``backend.hardware.xbee.addresses`` as they come from the factory (PAN ID 0,
     AP 0, 9600 baud), named for their robot (NI ``ROBOT1``)."""
     out = {}
-    for k, (rid, address) in enumerate(sorted(config.radio.addresses.items())):
+    for k, (rid, address) in enumerate(sorted(hardware_settings(config).xbee.addresses.items())):
         value = int(address, 16)
         out[address] = {
             "SH": (value >> 32).to_bytes(4, "big"),
@@ -106,10 +107,14 @@ class RealTimeTwin:
             # band would come on top of theirs
             robot = config.robot.model_copy(update={"motor_time_constant_s": 0.0, "motor_dead_band_rpm": 0.0})
             config = config.model_copy(update={"robot": robot})
-        self._addresses = {address.upper(): int(rid) for rid, address in config.radio.addresses.items()}
-        missing = [r.id for r in config.scenario.robots if str(r.id) not in config.radio.addresses]
+        self._addresses = {
+            address.upper(): int(rid) for rid, address in hardware_settings(config).xbee.addresses.items()
+        }
+        missing = [
+            r.id for r in config.scenario.robots if str(r.id) not in hardware_settings(config).xbee.addresses
+        ]
         if missing:
-            raise ValueError(f"radio.addresses has no address for robots {missing}")
+            raise ValueError(f"backend.hardware.xbee.addresses has no address for robots {missing}")
         self.world = TwinWorld(config, rng=np.random.default_rng(fleet_seed))
         self.fleet: FirmwareFleet | None = None
         """Every robot on its firmware in simavr (``firmware``), instead of the rules here."""

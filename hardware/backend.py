@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from hardware.settings import hardware_settings
 from stack.config.schema import ArenaConfig
 from stack.runtime.backend import Backend, BackendOptions, BackendUnavailable
 
@@ -22,7 +23,7 @@ def open_hardware(config: ArenaConfig, options: BackendOptions) -> Backend:
     except CameraError as exc:
         raise BackendUnavailable(str(exc)) from None
     try:
-        radio = XBeeRadio(options.serial_port, config.radio)
+        radio = XBeeRadio(options.serial_port, config.radio, hardware_settings(config).xbee)
     except RadioError as exc:
         camera.close()
         raise BackendUnavailable(str(exc)) from None

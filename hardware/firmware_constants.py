@@ -122,7 +122,7 @@ def derive(config: ArenaConfig) -> FirmwareConstants:
         watchdog_ticks=watchdog_ticks,
         xbee_baud=firmware.xbee_baud,
         xbee_ubrr=ubrr,
-        xbee_escaped=config.radio.api_mode == "escaped",
+        xbee_escaped=hardware_settings(config).xbee.api_mode == "escaped",
         rpm_per_count_per_tick=60.0 * rate / counts_per_wheel_rev,
         pid_kp=firmware.pid_kp,
         pid_ki_per_tick=firmware.pid_ki / rate,

@@ -20,6 +20,7 @@ from pathlib import Path
 from hardware.firmware_board import FirmwareBoard
 from hardware.protocol import BatteryRequest, Ping, ProtocolError, decode
 from hardware.robot_xbee import RobotLine
+from hardware.settings import hardware_settings
 from stack.config.schema import ArenaConfig
 
 log = logging.getLogger(__name__)
@@ -42,7 +43,7 @@ class FirmwareFleet:
         board: Path | None = None,
         battery_v: dict[int, float] | None = None,
     ) -> None:
-        escaped = config.radio.api_mode == "escaped"
+        escaped = hardware_settings(config).xbee.api_mode == "escaped"
         self._boards: dict[int, FirmwareBoard] = {}
         try:
             for rid in robot_ids:

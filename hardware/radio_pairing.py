@@ -2,7 +2,7 @@
 the overhead camera says which marker turned; that marker's id is the robot's.
 
 The turn goes as the host's own commands do (WHEELS, then a STOP) straight to the router's
-64-bit address, so it needs no ``radio.addresses``; a turn short of half a circle keeps the
+64-bit address, so it needs no ``backend.hardware.xbee.addresses``; a turn short of half a circle keeps the
 heading's change unambiguous.
 """
 

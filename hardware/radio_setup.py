@@ -4,8 +4,9 @@ and the firmware need it, and the robots' addresses written down.
 digi-xbee discovers the network (node discovery: each router's 64-bit address and node id)
 and sets the modules: the coordinator through its port, each robot's router by remote AT
 commands. A router gets the PAN ID, the API mode the robots' firmware was built for
-(``radio.api_mode``) and the serial speed it runs its UART at (``backend.hardware.firmware.xbee_baud``);
-the coordinator the PAN ID and ``radio.api_mode``, at the ``radio.baud`` it was opened at.
+(``backend.hardware.xbee.api_mode``) and the serial speed it runs its UART at
+(``backend.hardware.firmware.xbee_baud``); the coordinator the PAN ID and
+``backend.hardware.xbee.api_mode``, at the ``backend.hardware.xbee.baud`` it was opened at.
 Changes are written to the modules' flash (WR) and applied (AC). A router whose node id
 names a robot (``ROBOT3``) is that robot; the others are unpaired, until the camera pairs
 them (:mod:`hardware.radio_pairing`).
@@ -69,14 +70,18 @@ def router_settings(config: ArenaConfig, pan_id: int = PAN_ID) -> dict[str, byte
         )
     return {
         "ID": _code(pan_id, 8),
-        "AP": _code(API_MODES[config.radio.api_mode], 1),
+        "AP": _code(API_MODES[hardware_settings(config).xbee.api_mode], 1),
         "BD": _code(BAUD_CODES[baud], 1),
         "CE": _code(0, 1),
     }
 
 
 def coordinator_settings(config: ArenaConfig, pan_id: int = PAN_ID) -> dict[str, bytes]:
-    return {"ID": _code(pan_id, 8), "AP": _code(API_MODES[config.radio.api_mode], 1), "CE": _code(1, 1)}
+    return {
+        "ID": _code(pan_id, 8),
+        "AP": _code(API_MODES[hardware_settings(config).xbee.api_mode], 1),
+        "CE": _code(1, 1),
+    }
 
 
 def _same(have: bytes | None, want: bytes) -> bool:
@@ -129,9 +134,9 @@ def bring_up(device: XBeeDevice, config: ArenaConfig, pan_id: int = PAN_ID) -> t
 
 
 def addresses_toml(routers: list[Module]) -> str:
-    """A partial config with ``[radio.addresses]`` of every router that names its robot, to
+    """A partial config with ``[backend.hardware.xbee.addresses]`` of every router that names its robot, to
     lay over a scenario (``--profile``)."""
-    lines = ["# written by arena hardware radio", "[radio.addresses]"]
+    lines = ["# written by arena hardware radio", "[backend.hardware.xbee.addresses]"]
     for module in sorted((m for m in routers if m.robot_id is not None), key=lambda m: m.robot_id or 0):
         lines.append(f'"{module.robot_id}" = "{module.address64.upper()}"')
     return "\n".join(lines) + "\n"

@@ -1,5 +1,5 @@
-"""The hardware's own settings, ``[backend.hardware]``: the reference robot's firmware and
-board.
+"""The hardware's own settings, ``[backend.hardware]``: the coordinator XBee's, and the
+reference robot's firmware and board.
 
 The hardware's backend names :class:`HardwareSettings` in its registry line
 (``run/backends.py``), so the config checks ``[backend.hardware]`` against it without
@@ -9,7 +9,7 @@ reads its settings with :func:`hardware_settings`.
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, Annotated
+from typing import TYPE_CHECKING, Annotated, Any, Literal
 
 from pydantic import Field
 
@@ -20,6 +20,21 @@ if TYPE_CHECKING:
 
 NAME = "hardware"
 """The hardware's name in the backend registry, and so its table: ``[backend.hardware]``."""
+
+
+class XBeeSettings(ConfigModel):
+    """The coordinator XBee on the host's serial port, and the robots' modules it talks to."""
+
+    addresses: dict[str, str] = {}
+    """Robot id -> its XBee's 64-bit address as 16 hex digits."""
+    api_mode: Literal["api", "escaped"] = "api"
+    """The coordinator's API mode (its AP register: 1 plain, 2 escaped); checked when the port opens."""
+    baud: Annotated[int, Field(ge=1200, le=4_000_000)] = 115200
+    """Serial speed to the coordinator (9600 does not carry four robots at 20 Hz)."""
+    status_timeout_s: Annotated[float, Field(gt=0, le=5)] = 0.2
+    """How long the XBee radio waits for a frame's transmit status before it counts the frame
+    lost and sends the next. Frames go one after another, so a wait as long as the firmware's
+    watchdog stops every robot: keep it well below ``robot.firmware_watchdog_s`` [s]."""
 
 
 class FirmwareConfig(ConfigModel):
@@ -57,9 +72,22 @@ class FirmwareConfig(ConfigModel):
 class HardwareSettings(PluginSettings):
     """The hardware's own settings (the table ``[backend.hardware]``)."""
 
+    xbee: XBeeSettings = XBeeSettings()
     firmware: FirmwareConfig = FirmwareConfig()
 
 
 def hardware_settings(config: ArenaConfig) -> HardwareSettings:
     """The hardware's settings in ``config`` (its ``[backend.hardware]`` table over the defaults)."""
     return config.backend.settings(HardwareSettings, NAME)
+
+
+def with_hardware(config: ArenaConfig, **tables: Any) -> ArenaConfig:
+    """``config`` with tables of ``[backend.hardware]`` replaced (``xbee=XBeeSettings(...)``), or
+    updated key by key where given as a dict (``xbee={"api_mode": "escaped"}``)."""
+    hardware = hardware_settings(config)
+    update = {
+        name: getattr(hardware, name).model_copy(update=value) if isinstance(value, dict) else value
+        for name, value in tables.items()
+    }
+    backend = config.backend.model_copy(update={NAME: hardware.model_copy(update=update)})
+    return config.model_copy(update={"backend": backend})

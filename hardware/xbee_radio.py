@@ -33,6 +33,7 @@ from hardware.protocol import BatteryReply, BatteryRequest, Message, Ping, Pong,
 from hardware.protocol import decode as decode_payload
 from hardware.protocol import encode as encode_payload
 from hardware.serial_sync import PortGone, SyncingSerialPort
+from hardware.settings import XBeeSettings
 from stack.config.schema import RadioConfig
 from stack.messages import BatteryReading, Delivery, DeliveryStatus, RadioReport, WheelCommand
 from stack.runtime.rate_limit import RateLimitedLog, RateLimitFilter
@@ -104,12 +105,17 @@ their radio's pace)."""
 class XBeeRadio:
     """Implements :class:`stack.runtime.backend.Radio` on the real (or emulated) coordinator."""
 
-    def __init__(self, port: str, config: RadioConfig, *, status_timeout_s: float | None = None) -> None:
-        """``status_timeout_s``: instead of ``radio.status_timeout_s``."""
+    def __init__(
+        self, port: str, config: RadioConfig, xbee: XBeeSettings, *, status_timeout_s: float | None = None
+    ) -> None:
+        """``config``: the link's pacing (``[radio]``); ``xbee``: the coordinator's and the robots'
+        modules (``[backend.hardware.xbee]``); ``status_timeout_s``: instead of ``xbee``'s."""
         self.port = port
         self.config = config
-        if not config.addresses:
-            raise RadioError("radio.addresses is empty: the config must give each robot's 64-bit address")
+        if not xbee.addresses:
+            raise RadioError(
+                "backend.hardware.xbee.addresses is empty: the config must give each robot's 64-bit address"
+            )
         _tolerate_empty_payloads()
         self._lost: str | None = None
         self._faults: Counter[str] = Counter()
@@ -117,25 +123,25 @@ class XBeeRadio:
         # of a dead port: thousands of lines a second
         self._reader_filter = RateLimitFilter(on_record=self._reader_said)
         logging.getLogger("digi.xbee.reader").addFilter(self._reader_filter)
-        self.line = SyncingSerialPort(config.baud, port)
+        self.line = SyncingSerialPort(xbee.baud, port)
         self.device = XBeeDevice(comm_iface=self.line)
         try:
             self.device.open()
         except (SerialException, XBeeException, OSError) as exc:
             self._release_reader_log()
             raise RadioError(f"coordinator on {port}: cannot open it ({exc})") from None
-        self.device.set_sync_ops_timeout(status_timeout_s or config.status_timeout_s)
+        self.device.set_sync_ops_timeout(status_timeout_s or xbee.status_timeout_s)
         found = "escaped" if self.device.operating_mode == OperatingMode.ESCAPED_API_MODE else "api"
-        if found != config.api_mode:
+        if found != xbee.api_mode:
             self.device.close()
             self._release_reader_log()
             raise RadioError(
-                f"coordinator on {port}: it runs API mode {found!r} (AP), the config says radio.api_mode = "
-                f"{config.api_mode!r}"
+                f"coordinator on {port}: it runs API mode {found!r} (AP), the config says "
+                f"backend.hardware.xbee.api_mode = {xbee.api_mode!r}"
             )
         self.remotes = {
             int(rid): RemoteXBeeDevice(self.device, XBee64BitAddress.from_hex_string(address))
-            for rid, address in config.addresses.items()
+            for rid, address in xbee.addresses.items()
         }
         self._by_address = {str(r.get_64bit_addr()): rid for rid, r in self.remotes.items()}
         self.stats = {rid: LinkStats() for rid in self.remotes}
@@ -163,7 +169,7 @@ class XBeeRadio:
 
     def _check(self, robot_id: int) -> None:
         if robot_id not in self.remotes:
-            raise KeyError(f"no robot with id {robot_id} in radio.addresses")
+            raise KeyError(f"no robot with id {robot_id} in backend.hardware.xbee.addresses")
 
     def send_wheels(self, commands: Sequence[WheelCommand]) -> list[int]:
         seqs = []

@@ -32,7 +32,9 @@ def configure(hardware: argparse.ArgumentParser) -> None:
         "--camera", metavar="SOURCE", help="the overhead camera: index, device, file or stream URL"
     )
     check.add_argument(
-        "--config", default=DEFAULT_SCENARIO, help="scenario or TOML file with radio.addresses"
+        "--config",
+        default=DEFAULT_SCENARIO,
+        help="scenario or TOML file with backend.hardware.xbee.addresses",
     )
     add_profile_argument(check)
     check.add_argument("--wait", type=positive, default=1.0, help="seconds to wait for the answers")
@@ -45,13 +47,18 @@ def configure(hardware: argparse.ArgumentParser) -> None:
     )
     radio.add_argument("--serial", metavar="PORT", required=True, help="the coordinator's serial port")
     radio.add_argument(
-        "--config", default=DEFAULT_SCENARIO, help="scenario or TOML file: radio.api_mode, radio.baud"
+        "--config",
+        default=DEFAULT_SCENARIO,
+        help="scenario or TOML file: backend.hardware.xbee.api_mode, backend.hardware.xbee.baud",
     )
     radio.add_argument(
         "--pan-id", type=lambda v: int(v, 16), default=0x1234, help="hex; the reference's 1234"
     )
     radio.add_argument(
-        "--write", type=Path, metavar="FILE", help="write [radio.addresses] here (lay it over a scenario)"
+        "--write",
+        type=Path,
+        metavar="FILE",
+        help="write [backend.hardware.xbee.addresses] here (lay it over a scenario)",
     )
     radio.add_argument(
         "--pair",
@@ -193,10 +200,11 @@ def _check_camera(source: str, config) -> int:
 
 
 def _check_radio(args: argparse.Namespace, config) -> int:
+    from hardware.settings import hardware_settings
     from hardware.xbee_radio import RadioError, XBeeRadio
 
     try:
-        radio = XBeeRadio(args.serial, config.radio)
+        radio = XBeeRadio(args.serial, config.radio, hardware_settings(config).xbee)
     except RadioError as exc:
         raise UsageError(str(exc)) from None
     try:
@@ -209,7 +217,7 @@ def _check_radio(args: argparse.Namespace, config) -> int:
         batteries: dict[int, BatteryReading] = {}
         rssi = {}
         in_scenario = {r.id for r in config.scenario.robots}
-        # the scenario's robots (all of radio.addresses when it names none): a robot of the
+        # the scenario's robots (all of backend.hardware.xbee.addresses when it names none): a robot of the
         # table that is not in this scenario may well be switched off
         checked = sorted(r for r in radio.remotes if not in_scenario or r in in_scenario)
         for robot_id in checked:
@@ -239,7 +247,7 @@ def _check_radio(args: argparse.Namespace, config) -> int:
             if rssi.get(robot_id) is not None:
                 battery += f", RSSI {rssi[robot_id]:.0f} dBm"
             print(
-                f"  robot {robot_id} ({config.radio.addresses[str(robot_id)]}): "
+                f"  robot {robot_id} ({hardware_settings(config).xbee.addresses[str(robot_id)]}): "
                 f"{'reachable' if reachable else 'UNREACHABLE'}, "
                 f"{stats.delivered}/{stats.sent} frames delivered, "
                 f"{stats.retries} retries, {battery}"
@@ -247,7 +255,7 @@ def _check_radio(args: argparse.Namespace, config) -> int:
         skipped = sorted(set(radio.remotes) - set(checked))
         if skipped:
             listed = ", ".join(map(str, skipped))
-            print(f"  robots {listed}: in radio.addresses, not in the scenario: not checked")
+            print(f"  robots {listed}: in backend.hardware.xbee.addresses, not in the scenario: not checked")
         return 1 if unreachable else 0
     finally:
         radio.close()
@@ -259,18 +267,18 @@ def run_radio(args: argparse.Namespace) -> int:
     from serial import SerialException
 
     from hardware.radio_setup import RadioSetupError, bring_up, write_addresses
+    from hardware.settings import hardware_settings
     from stack.config import load_config
 
     if args.pair and args.camera is None:
         raise UsageError("--pair needs --camera SOURCE: the camera sees which robot turned")
     config = load_config(args.config, profile=args.profile)
-    device = XBeeDevice(args.serial, config.radio.baud)
+    baud = hardware_settings(config).xbee.baud
+    device = XBeeDevice(args.serial, baud)
     try:
         device.open()
     except (XBeeException, SerialException) as exc:
-        raise UsageError(
-            f"cannot open the coordinator on {args.serial} at {config.radio.baud} baud: {exc}"
-        ) from None
+        raise UsageError(f"cannot open the coordinator on {args.serial} at {baud} baud: {exc}") from None
     try:
         coordinator, routers = bring_up(device, config, args.pan_id)
         if args.pair:
@@ -291,7 +299,7 @@ def run_radio(args: argparse.Namespace) -> int:
         print("  no router answered: are the robots on, on the coordinator's channel?")
     if args.write is not None:
         write_addresses(routers, args.write)
-        print(f"wrote [radio.addresses] to {args.write}")
+        print(f"wrote [backend.hardware.xbee.addresses] to {args.write}")
     return 0 if routers else 1
 
 

@@ -1,14 +1,14 @@
 """The fleet: the robots' geometry and limits, their batteries, how each is built where it
 differs, and the radio link to them (both backends read these).
 
-The backends' own settings (the twin's physics and camera, the hardware's firmware)
+The backends' own settings (the twin's physics and camera, the hardware's XBee and firmware)
 are theirs: ``[backend.twin]`` (``twin/settings.py``), ``[backend.hardware]``
 (``hardware/settings.py``).
 """
 
 from __future__ import annotations
 
-from typing import Annotated, Literal
+from typing import Annotated
 
 from pydantic import Field
 
@@ -82,7 +82,8 @@ class RobotConfig(ConfigModel):
 
 
 class RadioConfig(ConfigModel):
-    """The radio link; the twin simulates it, the hardware backend drives an XBee."""
+    """The radio link as the stack sees it; the twin simulates it, the hardware backend drives
+    an XBee (the coordinator's own settings: ``[backend.hardware.xbee]``)."""
 
     frame_spacing_s: NonNegative = 0.010
     """Pause between two transmissions of the coordinator [s]."""
@@ -92,15 +93,5 @@ class RadioConfig(ConfigModel):
     """Uniform extra delay in [0, jitter] [s]."""
     loss_prob: Probability = 0.0
     """Probability that a frame is lost (its delivery status then says so)."""
-    addresses: dict[str, str] = {}
-    """Robot id -> its XBee's 64-bit address as 16 hex digits (hardware backend)."""
-    api_mode: Literal["api", "escaped"] = "api"
-    """The coordinator's API mode (its AP register: 1 plain, 2 escaped); checked when the port opens."""
-    baud: Annotated[int, Field(ge=1200, le=4_000_000)] = 115200
-    """Serial speed to the coordinator (9600 does not carry four robots at 20 Hz)."""
-    status_timeout_s: Annotated[float, Field(gt=0, le=5)] = 0.2
-    """How long the XBee radio waits for a frame's transmit status before it counts the frame
-    lost and sends the next. Frames go one after another, so a wait as long as the firmware's
-    watchdog stops every robot: keep it well below ``robot.firmware_watchdog_s`` [s]."""
     unreachable_after: Annotated[int, Field(ge=1, le=1000)] = 5
     """A robot whose frames failed this many times in a row is reported unreachable."""

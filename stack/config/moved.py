@@ -18,6 +18,10 @@ MOVED: dict[str, str] = {
     "effects": "[backend.twin.effects]",
     "look": "[backend.twin.look]",
     "faults": "[backend.twin.faults]",
+    "radio.addresses": "[backend.hardware.xbee.addresses]",
+    "radio.api_mode": "[backend.hardware.xbee] as api_mode",
+    "radio.baud": "[backend.hardware.xbee] as baud",
+    "radio.status_timeout_s": "[backend.hardware.xbee] as status_timeout_s",
     "robot.firmware": "[backend.hardware.firmware]",
 }
 

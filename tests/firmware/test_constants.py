@@ -28,7 +28,7 @@ def test_the_firmware_limits_and_watchdog_are_the_twins(firmware, base_config):
     assert watchdog_s == pytest.approx(
         base_config.robot.firmware_watchdog_s, abs=0.5 / built["FW_PID_RATE_HZ"]
     )
-    assert built["FW_XBEE_ESCAPED"] == (base_config.radio.api_mode == "escaped")
+    assert built["FW_XBEE_ESCAPED"] == (hardware_settings(base_config).xbee.api_mode == "escaped")
 
 
 def test_the_firmware_gains_and_resolution_are_the_configs(firmware, base_config):

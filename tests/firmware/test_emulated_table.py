@@ -11,6 +11,7 @@ import pytest
 
 from arena.cli import main
 from emulation.table import RealTimeTwin
+from hardware.settings import hardware_settings
 from hardware.xbee_radio import XBeeRadio
 from stack.config import load_config
 from stack.messages import WheelCommand
@@ -50,7 +51,7 @@ def test_the_check_reaches_each_robots_firmware(table, capsys):
 
 def test_a_silent_host_leaves_the_robots_standing_by_the_firmwares_watchdog(table):
     config = load_config("hardware_smoke")
-    radio = XBeeRadio(str(table.link), config.radio)
+    radio = XBeeRadio(str(table.link), config.radio, hardware_settings(config).xbee)
     try:
         for _ in range(20):  # 0.4 s of commands, then silence (as a host killed)
             radio.send_wheels([WheelCommand(1, 60.0, 60.0)])

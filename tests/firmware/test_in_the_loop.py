@@ -13,7 +13,7 @@ from hardware.firmware_board import BoardError, FirmwareBoard
 from hardware.firmware_constants import write_header
 from hardware.protocol import BatteryReply, BatteryRequest, Ping, Pong, Stop, Wheels, decode, encode
 from hardware.robot_xbee import RobotLine
-from hardware.settings import hardware_settings
+from hardware.settings import hardware_settings, with_hardware
 from tests.firmware.conftest import FIRMWARE
 
 
@@ -21,7 +21,7 @@ from tests.firmware.conftest import FIRMWARE
 def robot(base_config, loop_build) -> Iterator[tuple[FirmwareBoard, RobotLine]]:
     build = loop_build
     board = FirmwareBoard(base_config, elf=build / "robot.elf", board=build / "board", battery_v=3.9)
-    yield board, RobotLine(escaped=base_config.radio.api_mode == "escaped")
+    yield board, RobotLine(escaped=hardware_settings(base_config).xbee.api_mode == "escaped")
     board.close()
 
 
@@ -161,9 +161,8 @@ def test_a_flood_of_frames_neither_stalls_the_wheels_nor_resets_the_chip(robot):
 
 
 def test_an_escaped_build_reads_and_writes_escaped_frames(base_config, tmp_path_factory, loop_build):
-    # the robots' modules in AP=2: radio.api_mode = "escaped" is baked into the image
-    radio = base_config.radio.model_copy(update={"api_mode": "escaped"})
-    config = base_config.model_copy(update={"radio": radio})
+    # the robots' modules in AP=2: backend.hardware.xbee.api_mode = "escaped" is baked into the image
+    config = with_hardware(base_config, xbee={"api_mode": "escaped"})
     folder = tmp_path_factory.mktemp("firmware-escaped")
     write_header(config, folder / "config.h", "escaped")
     make = ["make", "-C", str(FIRMWARE), f"BUILD={folder}", "all"]

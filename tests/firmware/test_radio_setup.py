@@ -11,7 +11,7 @@ from arena.cli import main
 from emulation.table import RealTimeTwin, routers
 from hardware.emulator import CoordinatorEmulator
 from hardware.radio_setup import RadioSetupError, addresses_toml, router_settings
-from hardware.settings import hardware_settings
+from hardware.settings import hardware_settings, with_hardware
 from stack.config import load_config
 
 pytestmark = pytest.mark.realtime
@@ -39,7 +39,7 @@ def test_the_routers_are_found_set_and_written_down(table, tmp_path, capsys):
     assert main(args) == 0
     text = capsys.readouterr().out
     config = load_config("hardware_smoke")
-    for rid, address in config.radio.addresses.items():
+    for rid, address in hardware_settings(config).xbee.addresses.items():
         line = next(line for line in text.splitlines() if address in line)
         assert f"'ROBOT{rid}': robot {rid}, RSSI -" in line
         assert "ID 0 -> 1234, AP 0 -> 1, BD 3 -> 5" in line  # the firmware's 38400 baud
@@ -50,16 +50,19 @@ def test_the_routers_are_found_set_and_written_down(table, tmp_path, capsys):
             b"\5",
         )
     # the file lays over a scenario as a profile, and says what the config says
-    assert load_config("hardware_smoke", profile=out).radio.addresses == config.radio.addresses
+    assert (
+        hardware_settings(load_config("hardware_smoke", profile=out)).xbee.addresses
+        == hardware_settings(config).xbee.addresses
+    )
     assert main(args) == 0  # again: nothing to change
     assert text.count("as set") == 1 and capsys.readouterr().out.count("as set") == 1 + len(
-        config.radio.addresses
+        hardware_settings(config).xbee.addresses
     )
 
 
 def test_an_escaped_network_gets_escaped_routers():
     config = load_config("hardware_smoke")
-    config = config.model_copy(update={"radio": config.radio.model_copy(update={"api_mode": "escaped"})})
+    config = with_hardware(config, xbee={"api_mode": "escaped"})
     assert router_settings(config)["AP"] == b"\2"
 
 
@@ -95,8 +98,7 @@ def test_a_missing_coordinator_is_one_line(tmp_path, capsys):
 def test_a_baud_no_xbee_has_is_refused():
     config = load_config("hardware_smoke")
     firmware = hardware_settings(config).firmware.model_copy(update={"xbee_baud": 31250})
-    hardware = hardware_settings(config).model_copy(update={"firmware": firmware})
-    config = config.model_copy(update={"backend": config.backend.model_copy(update={"hardware": hardware})})
+    config = with_hardware(config, firmware=firmware)
     with pytest.raises(
         RadioSetupError, match="backend.hardware.firmware.xbee_baud = 31250: an XBee has no such speed"
     ):
@@ -107,7 +109,7 @@ def test_the_addresses_file_lists_the_paired_only():
     from hardware.radio_setup import Module
 
     text = addresses_toml([Module("0013A20040000012", "ROBOT2"), Module("0013A200400000FF", "spare")])
-    assert text.splitlines()[1:] == ["[radio.addresses]", '"2" = "0013A20040000012"']
+    assert text.splitlines()[1:] == ["[backend.hardware.xbee.addresses]", '"2" = "0013A20040000012"']
 
 
 def test_pairing_turns_each_unnamed_robot_and_takes_the_marker_that_turned(table, tmp_path, capsys):
@@ -120,11 +122,13 @@ def test_pairing_turns_each_unnamed_robot_and_takes_the_marker_that_turned(table
     assert main([*args, "--camera", table.url, "--write", str(out)]) == 0
     text = capsys.readouterr().out
     on_table = {str(r.id) for r in config.scenario.robots}  # robots 1 and 2; 3 and 4 are not there
-    for rid, address in config.radio.addresses.items():
+    for rid, address in hardware_settings(config).xbee.addresses.items():
         line = next(line for line in text.splitlines() if line.startswith(f"  pairing {address}"))
         assert (f": robot {rid} " in line) == (rid in on_table), line
-    paired = load_config("hardware_smoke", profile=out).radio.addresses
-    assert {rid: paired[rid] for rid in on_table} == {rid: config.radio.addresses[rid] for rid in on_table}
+    paired = hardware_settings(load_config("hardware_smoke", profile=out)).xbee.addresses
+    assert {rid: paired[rid] for rid in on_table} == {
+        rid: hardware_settings(config).xbee.addresses[rid] for rid in on_table
+    }
 
 
 def test_pairing_needs_the_camera(table, capsys):

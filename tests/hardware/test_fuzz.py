@@ -15,7 +15,7 @@ from hardware.line_faults import KINDS, faults, flush, receive_frame
 from hardware.protocol import BatteryReply, Message, ProtocolError, Wheels, decode, encode
 from hardware.xbee_radio import XBeeRadio
 from stack.messages import WheelCommand
-from tests.hardware.test_xbee_radio import ADDRESS_OF, RADIO, Robots, wait_for
+from tests.hardware.test_xbee_radio import ADDRESS_OF, RADIO, XBEE, Robots, wait_for
 
 
 @settings(max_examples=3000, deadline=None)
@@ -44,7 +44,7 @@ def test_wheel_commands_survive_the_round_trip_to_a_hundredth_of_an_rpm(seq, lef
 def test_a_line_of_broken_frames_leaves_the_radio_in_sync(tmp_path):
     robots = Robots()
     emulator = CoordinatorEmulator(tmp_path / "xbee", robots, delay_s=0.0)
-    radio = XBeeRadio(str(emulator.link), RADIO)
+    radio = XBeeRadio(str(emulator.link), RADIO, XBEE)
     addresses = [bytes.fromhex(a) for a in ADDRESS_OF.values()]
     try:
         kinds = {}

@@ -43,7 +43,7 @@ def test_hardware_check_reports_each_robot(table, capsys):
     text = capsys.readouterr().out
     assert "coordinator on" in text and "PAN ID 1234" in text
     assert "robot 1 (0013A20040000011): reachable" in text and "4.20 V (100 %), RSSI -46 dBm" in text
-    assert "robots 3, 4: in radio.addresses, not in the scenario: not checked" in text
+    assert "robots 3, 4: in backend.hardware.xbee.addresses, not in the scenario: not checked" in text
     assert code == 0  # the README's own check against the emulated hardware_smoke table
     # a scenario with four robots on a table with two: robots 3 and 4 do not answer
     code = main(

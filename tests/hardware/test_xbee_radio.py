@@ -8,6 +8,7 @@ import pytest
 
 from hardware.emulator import CoordinatorEmulator
 from hardware.protocol import BatteryReply, BatteryRequest, Ping, Pong, Stop, Wheels, decode, encode
+from hardware.settings import hardware_settings
 from hardware.xbee_radio import RadioError, XBeeRadio
 from stack.config import load_config
 from stack.messages import Delivery, WheelCommand
@@ -15,7 +16,8 @@ from stack.messages import Delivery, WheelCommand
 pytestmark = pytest.mark.realtime
 
 RADIO = load_config().radio
-ADDRESS_OF = {int(k): v for k, v in RADIO.addresses.items()}
+XBEE = hardware_settings(load_config()).xbee
+ADDRESS_OF = {int(k): v for k, v in XBEE.addresses.items()}
 
 
 class Robots:
@@ -50,9 +52,9 @@ def link(request, tmp_path):
 
 
 def radio_for(emulator):
-    """The radio config matching the emulated module's API mode."""
+    """The coordinator's settings matching the emulated module's API mode."""
     mode = "escaped" if emulator.mode.name == "ESCAPED_API_MODE" else "api"
-    return RADIO.model_copy(update={"api_mode": mode})
+    return XBEE.model_copy(update={"api_mode": mode})
 
 
 def wait_for(condition, timeout_s=3.0):
@@ -66,7 +68,7 @@ def wait_for(condition, timeout_s=3.0):
 
 def test_wheel_commands_reach_each_robot_with_a_delivery_status(link):
     emulator, robots = link
-    radio = XBeeRadio(str(emulator.link), radio_for(emulator))
+    radio = XBeeRadio(str(emulator.link), RADIO, radio_for(emulator))
     try:
         radio.send_wheels([WheelCommand(rid, 10.0 * rid, -5.0 * rid) for rid in ADDRESS_OF])
         assert wait_for(lambda: robots.wheels[4] == (40.0, -20.0))
@@ -81,7 +83,7 @@ def test_wheel_commands_reach_each_robot_with_a_delivery_status(link):
 
 def test_a_waiting_command_is_replaced_by_a_newer_one(link):
     emulator, robots = link
-    radio = XBeeRadio(str(emulator.link), radio_for(emulator))
+    radio = XBeeRadio(str(emulator.link), RADIO, radio_for(emulator))
     try:
         for k in range(20):  # far faster than frames can go out
             radio.send_wheels([WheelCommand(2, float(k), float(k))])
@@ -93,7 +95,7 @@ def test_a_waiting_command_is_replaced_by_a_newer_one(link):
 
 def test_battery_replies_and_pings_come_back(link):
     emulator, robots = link
-    radio = XBeeRadio(str(emulator.link), radio_for(emulator))
+    radio = XBeeRadio(str(emulator.link), RADIO, radio_for(emulator))
     try:
         radio.request_battery(3)
         radio.ping(1)
@@ -107,7 +109,7 @@ def test_battery_replies_and_pings_come_back(link):
 
 def test_stop_all_sends_every_robot_a_stop(link):
     emulator, robots = link
-    radio = XBeeRadio(str(emulator.link), radio_for(emulator))
+    radio = XBeeRadio(str(emulator.link), RADIO, radio_for(emulator))
     try:
         radio.send_wheels([WheelCommand(rid, 50.0, 50.0) for rid in ADDRESS_OF])
         assert wait_for(lambda: all(w == (50.0, 50.0) for w in robots.wheels.values()))
@@ -120,7 +122,7 @@ def test_stop_all_sends_every_robot_a_stop(link):
 
 def test_closing_the_radio_stops_every_robot_first(link):
     emulator, robots = link
-    radio = XBeeRadio(str(emulator.link), radio_for(emulator))
+    radio = XBeeRadio(str(emulator.link), RADIO, radio_for(emulator))
     radio.send_wheels([WheelCommand(rid, 30.0, 30.0) for rid in ADDRESS_OF])
     assert wait_for(lambda: all(w == (30.0, 30.0) for w in robots.wheels.values()))
     radio.close()
@@ -131,7 +133,7 @@ def test_closing_the_radio_stops_every_robot_first(link):
 def test_lost_frames_are_counted_and_a_silent_robot_is_unreachable(tmp_path):
     robots = Robots()
     emulator = CoordinatorEmulator(tmp_path / "xbee", robots, loss_prob=1.0, delay_s=0.0)
-    radio = XBeeRadio(str(emulator.link), radio_for(emulator))
+    radio = XBeeRadio(str(emulator.link), RADIO, radio_for(emulator))
     try:
         for k in range(1, RADIO.unreachable_after + 1):
             radio.send_wheels([WheelCommand(1, 5.0, 5.0)])
@@ -146,7 +148,7 @@ def test_lost_frames_are_counted_and_a_silent_robot_is_unreachable(tmp_path):
 
 def test_garbage_on_the_line_and_bad_payloads_are_survived(link):
     emulator, robots = link
-    radio = XBeeRadio(str(emulator.link), radio_for(emulator))
+    radio = XBeeRadio(str(emulator.link), RADIO, radio_for(emulator))
     try:
         noise_then_bad_checksum = b"\x00\xff\x7e\x00\x05\x90\x01\x02\x03\x04\xee"
         emulator.inject(noise_then_bad_checksum)
@@ -165,7 +167,7 @@ def test_garbage_on_the_line_and_bad_payloads_are_survived(link):
 def test_an_empty_reply_is_a_bad_payload_and_the_radio_goes_on(link):
     """One robot answering once with a 0-byte payload used to close the whole device."""
     emulator, robots = link
-    radio = XBeeRadio(str(emulator.link), radio_for(emulator))
+    radio = XBeeRadio(str(emulator.link), RADIO, radio_for(emulator))
     try:
         emulator.handler = lambda address, payload: b""
         radio.request_battery(2)
@@ -184,21 +186,23 @@ def test_an_empty_reply_is_a_bad_payload_and_the_radio_goes_on(link):
 def test_an_api_mode_other_than_the_configs_is_refused(tmp_path):
     emulator = CoordinatorEmulator(tmp_path / "xbee", Robots(), escaped=True)
     try:
-        with pytest.raises(RadioError, match="it runs API mode 'escaped' .*radio.api_mode = 'api'"):
-            XBeeRadio(str(emulator.link), RADIO)
+        with pytest.raises(
+            RadioError, match="it runs API mode 'escaped' .*backend.hardware.xbee.api_mode = 'api'"
+        ):
+            XBeeRadio(str(emulator.link), RADIO, XBEE)
     finally:
         emulator.close()
 
 
 def test_a_missing_port_is_a_clear_error(tmp_path):
     with pytest.raises(RadioError, match="coordinator on .*nowhere: cannot open it"):
-        XBeeRadio(str(tmp_path / "nowhere"), RADIO)
+        XBeeRadio(str(tmp_path / "nowhere"), RADIO, XBEE)
 
 
 def test_a_missing_transmit_status_counts_as_a_failure(tmp_path):
     robots = Robots()
     emulator = CoordinatorEmulator(tmp_path / "xbee", robots, status_loss_prob=1.0, delay_s=0.0)
-    radio = XBeeRadio(str(emulator.link), radio_for(emulator), status_timeout_s=0.1)
+    radio = XBeeRadio(str(emulator.link), RADIO, radio_for(emulator), status_timeout_s=0.1)
     try:
         radio.send_wheels([WheelCommand(3, 9.0, 9.0)])
         assert wait_for(lambda: radio.stats[3].failed == 1)
@@ -212,7 +216,7 @@ def test_a_missing_transmit_status_counts_as_a_failure(tmp_path):
 def test_an_unplugged_coordinator_is_reported_and_nothing_crashes(tmp_path):
     robots = Robots()
     emulator = CoordinatorEmulator(tmp_path / "xbee", robots, delay_s=0.0)
-    radio = XBeeRadio(str(emulator.link), radio_for(emulator), status_timeout_s=0.1)
+    radio = XBeeRadio(str(emulator.link), RADIO, radio_for(emulator), status_timeout_s=0.1)
     try:
         emulator.close()  # the module is gone
         radio.send_wheels([WheelCommand(1, 5.0, 5.0)])
@@ -250,7 +254,7 @@ def test_the_emulator_never_takes_over_a_path_it_did_not_make(tmp_path, capsys):
 
 def test_a_coordinator_gone_is_found_at_the_next_send(link):
     emulator, _ = link
-    radio = XBeeRadio(str(emulator.link), radio_for(emulator))
+    radio = XBeeRadio(str(emulator.link), RADIO, radio_for(emulator))
     try:
         assert radio.lost() is None
         emulator.close()  # the port hangs up; the next write fails
@@ -268,7 +272,7 @@ def test_a_coordinator_gone_is_found_at_the_next_send(link):
 def test_closing_over_a_lossy_link_resends_each_lost_stop_until_it_is_confirmed(tmp_path):
     robots = Robots()
     emulator = CoordinatorEmulator(tmp_path / "xbee", robots, loss_prob=0.5, delay_s=0.0, seed=4)
-    radio = XBeeRadio(str(emulator.link), radio_for(emulator))
+    radio = XBeeRadio(str(emulator.link), RADIO, radio_for(emulator))
     try:
         radio.close()
         assert all(stop.confirmed for stop in radio.stops.values()), radio.stops
@@ -283,7 +287,7 @@ def test_closing_over_a_lossy_link_resends_each_lost_stop_until_it_is_confirmed(
 def test_a_stop_no_robot_confirms_is_reported_and_close_still_returns(tmp_path, caplog):
     robots = Robots()
     emulator = CoordinatorEmulator(tmp_path / "xbee", robots, loss_prob=1.0, delay_s=0.0)
-    radio = XBeeRadio(str(emulator.link), radio_for(emulator))
+    radio = XBeeRadio(str(emulator.link), RADIO, radio_for(emulator))
     try:
         radio.close()
         assert not any(stop.confirmed for stop in radio.stops.values())
@@ -313,7 +317,7 @@ def test_a_coordinator_whose_process_dies_stops_the_reader_in_one_line(tmp_path,
     process = subprocess.Popen([sys.executable, "-c", script], stdout=subprocess.PIPE, text=True, cwd=root)
     try:
         assert process.stdout is not None and process.stdout.readline().strip() == "ready"
-        radio = XBeeRadio(str(link), RADIO, status_timeout_s=0.1)
+        radio = XBeeRadio(str(link), RADIO, XBEE, status_timeout_s=0.1)
         reader = radio.device._packet_listener
         with caplog.at_level("DEBUG"):
             process.kill()

@@ -279,7 +279,10 @@ def test_unreadable_configs_are_one_line(tmp_path):
             "[backend.twin.physics]\nstep_s = 1e-9\n",
             r"backend\.twin\.physics\.step_s: .*greater than or equal to 0\.00001",
         ),
-        ("[radio]\nbaud = 10\n", r"radio\.baud: .*greater than or equal to 1200"),
+        (
+            "[backend.hardware.xbee]\nbaud = 10\n",
+            r"backend\.hardware\.xbee\.baud: .*greater than or equal to 1200",
+        ),
         ("[safety]\npose_timeout_s = 1e9\n", r"safety\.pose_timeout_s: .*less than or equal to 60"),
         (
             "[control.pid]\nlinear_speed_m_s = 50.0\n",
