@@ -24,6 +24,12 @@ from twin.settings import twin_settings
         ("[look]\ntable = 200\n", "look: moved to [backend.twin.look]"),
         ("[faults]\nstalls_per_min = 1.0\n", "faults: moved to [backend.twin.faults]"),
         ("[robot.firmware]\npid_rate_hz = 100\n", "robot.firmware: moved to [backend.hardware.firmware]"),
+        (
+            '[radio.addresses]\n"1" = "0013A20040000011"\n',
+            "radio.addresses: moved to [backend.hardware.xbee.addresses]",
+        ),
+        ("[radio]\nbaud = 57600\n", "radio.baud: moved to [backend.hardware.xbee] as baud"),
+        ('[radio]\napi_mode = "escaped"\n', "radio.api_mode: moved to [backend.hardware.xbee] as api_mode"),
     ],
 )
 def test_an_old_key_says_where_it_moved_and_names_its_file(tmp_path, old, line):
