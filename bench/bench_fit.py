@@ -145,7 +145,8 @@ def main() -> None:
         folders = []
         for seed in range(args.runs):
             folder = Path(scratch) / f"run-{seed}"
-            summary = table_run(
+            make = table_run if args.table == "emulated" else twin_table_run
+            summary = make(
                 args.scenario, folder, seed=seed, controller=args.controller, duration_s=args.duration
             )
             folders.append(folder)
