@@ -113,15 +113,17 @@ scenario = ["{scenario}"]
 """
 
 
-@pytest.mark.xdist_group("ray")  # `ray stop` ends every Ray process of the machine
-def test_ray_gives_the_rows_the_pool_gives(tmp_path, write_spec):
-    """The pool in this process; Ray as a user starts it, ``arena sweep --ray`` on two CPUs (in
-    its own process: a process that has run Ray is no parent to fork pool workers from)."""
+@pytest.mark.xdist_group("ray")  # one Ray test at a time: the machine has two cores
+def test_ray_gives_the_rows_the_pool_gives(tmp_path, write_spec, ray_head):
+    """The pool in this process; Ray as a user starts it (``arena sweep --ray`` on two CPUs,
+    on a machine where no Ray runs: a ``ray.init()`` joins one that does, the tests' head
+    among them), and the tests' Ray head at its address, each in a process of its own (a
+    process that has run Ray is no parent to fork pool workers from)."""
+    import os
     import subprocess
     import sys
 
-    pytest.importorskip("ray")
-    for name, text in (("plan", PLAN_SPEC), ("mission", MISSION_SPEC)):
+    for name, text, ray in (("plan", PLAN_SPEC, []), ("mission", MISSION_SPEC, [ray_head])):
         spec = write_spec(text, name=f"{name}.toml")
         run_sweep(load_spec(spec, VERSION), tmp_path / f"{name}-pool", workers=2, progress=False)
         command = [
@@ -134,10 +136,11 @@ def test_ray_gives_the_rows_the_pool_gives(tmp_path, write_spec):
             str(tmp_path / f"{name}-ray"),
         ]
         done = subprocess.run(
-            [*command, "--ray", "--workers", "2", "--no-progress"],
+            [*command, "--ray", *ray, "--workers", "2", "--no-progress"],
             capture_output=True,
             text=True,
             timeout=300,
+            env={**os.environ, "RAY_ADDRESS": "" if ray else "local"},
         )
         assert done.returncode == 0, done.stderr
         pool, on_ray = rows(tmp_path / f"{name}-pool"), rows(tmp_path / f"{name}-ray")
@@ -148,48 +151,25 @@ def test_ray_gives_the_rows_the_pool_gives(tmp_path, write_spec):
             assert all(r["reached"] and r["contacts"] == 0 for r in pool)
 
 
-@pytest.mark.xdist_group("ray")  # `ray stop` ends every Ray process of the machine
-def test_a_sweep_runs_on_a_ray_cluster_at_an_address(tmp_path, write_spec):
-    """A Ray head started as a cluster's would be (``ray start --head``), and the sweep sent to
-    its address."""
-    import shutil
-    import socket
+@pytest.mark.xdist_group("ray")
+def test_a_sweep_runs_on_a_ray_cluster_at_an_address(tmp_path, write_spec, ray_head):
+    """The tests' Ray head, started as a cluster's would be (``ray start --head``), and the
+    sweep sent to its address."""
     import subprocess
     import sys
-    from pathlib import Path
 
-    pytest.importorskip("ray")
-    ray_cli = shutil.which("ray") or str(Path(sys.executable).with_name("ray"))
-    with socket.socket() as probe:
-        probe.bind(("127.0.0.1", 0))
-        port = probe.getsockname()[1]
-    start = [
-        ray_cli,
-        "start",
-        "--head",
-        "--port",
-        str(port),
-        "--num-cpus",
-        "2",
-        "--include-dashboard",
-        "false",
-    ]
-    subprocess.run([*start, "--disable-usage-stats"], check=True, capture_output=True, timeout=120)
-    try:
-        out = tmp_path / "out"
-        command = [sys.executable, "-m", "arena.cli", "sweep", str(write_spec()), "--out", str(out)]
-        done = subprocess.run(
-            [*command, "--ray", f"127.0.0.1:{port}", "--no-progress"],
-            capture_output=True,
-            text=True,
-            timeout=300,
-        )
-        assert done.returncode == 0, done.stderr
-        assert f"Ray at 127.0.0.1:{port}" in done.stdout
-        table = rows(out)
-        assert len(table) == 12 and all(r["error"] is None for r in table)
-    finally:
-        subprocess.run([ray_cli, "stop", "--force"], capture_output=True, timeout=120)
+    out = tmp_path / "out"
+    command = [sys.executable, "-m", "arena.cli", "sweep", str(write_spec()), "--out", str(out)]
+    done = subprocess.run(
+        [*command, "--ray", ray_head, "--no-progress"],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    assert done.returncode == 0, done.stderr
+    assert f"Ray at {ray_head}" in done.stdout
+    table = rows(out)
+    assert len(table) == 12 and all(r["error"] is None for r in table)
 
 
 def test_plan_cells_on_the_surveyed_map_and_the_twin_s_fault_settings(tmp_path, write_spec):
