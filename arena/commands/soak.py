@@ -124,7 +124,11 @@ def run(args: argparse.Namespace) -> int:
     record = SoakRecord(out, loaded.spec)
     if args.resume is not None:
         record.load()
-    where: dict[str, Any] = {"executor": "local"}
+    where: dict[str, Any] = (
+        {"executor": "local"}
+        if args.ray is None
+        else {"executor": "ray", "address": args.ray or "started here", "nodes": None}
+    )
 
     def executor() -> Any:
         if args.ray is None:
@@ -134,7 +138,7 @@ def run(args: argparse.Namespace) -> int:
         from arena.soak.cluster import SoakCluster
 
         cluster = SoakCluster("soak", args.workers, args.ray or None)
-        where.update(executor="ray", address=args.ray or "started here", nodes=cluster.nodes)
+        where["nodes"] = cluster.nodes
         return cluster
 
     started = time.perf_counter()
