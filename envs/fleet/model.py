@@ -118,7 +118,7 @@ class FleetModel:
             k.P_MEET: 2 * rules.circle_radius_m,
             k.P_PART: 2 * rules.circle_radius_m + rules.release_margin_m,
             k.P_LANE_REACH: 2 * robot_radius_m(config),
-            k.P_MIN_GAP: config.safety.min_gap_m,
+            k.P_MIN_GAP: rules.min_gap_m,
         }
         for index, value in values.items():
             out[index] = value

@@ -23,6 +23,8 @@ MOVED: dict[str, str] = {
     "radio.baud": "[backend.hardware.xbee] as baud",
     "radio.status_timeout_s": "[backend.hardware.xbee] as status_timeout_s",
     "robot.firmware": "[backend.hardware.firmware]",
+    "safety.min_gap_m": "[safety.circle_rules] as min_gap_m (the circle rules' own table)",
+    "safety.replan_after_s": "[safety.circle_rules] as replan_after_s (the circle rules' own table)",
 }
 
 

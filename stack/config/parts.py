@@ -105,17 +105,14 @@ class TimingConfig(ConfigModel):
 
 
 class SafetyConfig(PluginTable):
-    """What happens when robots meet, whichever filter keeps them apart, and the watchdogs:
-    each filter's own settings are its table (``[safety.circle_rules]``;
+    """What every filter shares, whichever keeps the robots apart: the watchdogs, the manual
+    drive's dead man and the replanner's clearance; each filter's own settings are its table
+    (``[safety.circle_rules]``: the circles, the gap rule, when to replan;
     :mod:`stack.safety.registry`)."""
 
     filter: Annotated[str, Selects("safety")] = "circle_rules"
     """A name from the safety-filter registry (:mod:`stack.safety.registry`): "circle_rules"
     (the reference's collision monitor) or "watchdogs" (stale poses and radio only)."""
-    min_gap_m: Positive = 0.02
-    """A robot never drives on towards another robot whose body is closer than this [m]."""
-    replan_after_s: Annotated[float, Field(gt=0, le=3600)] = 3.0
-    """A robot held longer than this replans around the robots that hold it [s]."""
     pass_clearance_m: NonNegative = 0.01
     """A replanned route passes the robots it goes round this far outside the gap rule's
     lane (two body radii), so that the rule does not stop it on the way [m]."""

@@ -79,9 +79,7 @@ class Replanner:
         guard = guard_band_m(config)
         self.guard_m = guard
         self.disc_radius_m = 2 * robot_radius_m(config) + config.safety.pass_clearance_m - guard
-        self.pass_from_m = (
-            2 * robot_radius_m(config) + config.safety.min_gap_m + config.safety.pass_clearance_m
-        )
+        self.pass_from_m = 2 * robot_radius_m(config) + safety.min_gap_m + config.safety.pass_clearance_m
         """How far from a holder a pass round it at full width can begin [m]."""
         self.params = config.planner.model_copy(update={"nodes": min(config.planner.nodes, REPLAN_NODES)})
         self.rejoins = safety.displaces and follows_routes

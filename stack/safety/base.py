@@ -50,6 +50,9 @@ class SafetyFilter(ABC):
     """The reasons its rules hold robots for, declared beside them (the watchdogs' are
     every filter's: :data:`~stack.safety.holds.WATCHDOGS`); the console's page colours a held
     robot by what they declare."""
+    min_gap_m = 0.0
+    """The gap its rules keep between a moving robot and a robot in its lane ahead, 0 where
+    they keep none; a pass the replanner routes round a holder starts this far out [m]."""
     drawn_circles: tuple[float, float, float] | None = None
     """(radius, front offset, rear offset) [m] of the circles a page draws round each robot,
     where the filter's rules are circles."""

@@ -55,7 +55,8 @@ timeout at its last speed."""
 
 
 class CircleRules(PluginSettings):
-    """Each robot's two monitor circles (the table `[safety.circle_rules]`)."""
+    """The circle rules' own settings (the table `[safety.circle_rules]`): each robot's two
+    monitor circles, the gap rule and when a held robot replans."""
 
     circle_radius_m: Annotated[float, Field(gt=0)] = 0.045
     """Radius of each robot's front and rear monitor circles [m]."""
@@ -65,6 +66,10 @@ class CircleRules(PluginSettings):
     """Centre of the rear circle behind it [m]."""
     release_margin_m: Annotated[float, Field(ge=0)] = 0.01
     """Hysteresis: circles must be this far apart before a hold is released [m]."""
+    min_gap_m: Annotated[float, Field(gt=0)] = 0.02
+    """A robot never drives on towards another robot whose body is closer than this [m]."""
+    replan_after_s: Annotated[float, Field(gt=0, le=3600)] = 3.0
+    """A robot held longer than this replans around the robots that hold it [s]."""
 
 
 class CollisionMonitor(SafetyFilter):
@@ -90,6 +95,7 @@ class CollisionMonitor(SafetyFilter):
         super().__init__(robot_ids)
         self.config = config
         self.circles = circles or config.settings(CircleRules, self.name)
+        self.min_gap_m = self.circles.min_gap_m
         self.drawn_circles = (
             self.circles.circle_radius_m,
             self.circles.front_offset_m,
@@ -159,7 +165,7 @@ class CollisionMonitor(SafetyFilter):
             2 * circles.circle_radius_m,
             2 * circles.circle_radius_m + circles.release_margin_m,
             2 * self.body_radius_m,
-            cfg.min_gap_m,
+            circles.min_gap_m,
         )
         reasons: dict[int, tuple[HoldReason, set[int]]] = {}
 
@@ -186,7 +192,7 @@ class CollisionMonitor(SafetyFilter):
         for j, i in zip(*np.nonzero(self._yielding), strict=True):
             j, i = int(j), int(i)
             held = self.open.get(int(self.ids[i]))
-            stuck = held is not None and t_s - held.start_s >= cfg.replan_after_s
+            stuck = held is not None and t_s - held.start_s >= self.circles.replan_after_s
             close = np.hypot(*(poses[i, :2] - poses[j, :2])) < circle_reach
             if active[i] and close and not stuck:
                 self._exempt[i, j] = True
@@ -257,7 +263,7 @@ class CollisionMonitor(SafetyFilter):
             if hold.by
             and hold.reason != HoldReason.YIELD
             and rid not in cooling
-            and t_s - hold.start_s >= self.config.replan_after_s
+            and t_s - hold.start_s >= self.circles.replan_after_s
         }
         for rid, hold in sorted(waiting.items()):
             group = {rid, *hold.by}

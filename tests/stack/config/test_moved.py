@@ -28,6 +28,11 @@ from twin.settings import twin_settings
             '[radio.addresses]\n"1" = "0013A20040000011"\n',
             "radio.addresses: moved to [backend.hardware.xbee.addresses]",
         ),
+        ("[safety]\nmin_gap_m = 0.03\n", "safety.min_gap_m: moved to [safety.circle_rules] as min_gap_m"),
+        (
+            "[safety]\nreplan_after_s = 2.0\n",
+            "safety.replan_after_s: moved to [safety.circle_rules] as replan_after_s",
+        ),
         ("[radio]\nbaud = 57600\n", "radio.baud: moved to [backend.hardware.xbee] as baud"),
         ('[radio]\napi_mode = "escaped"\n', "radio.api_mode: moved to [backend.hardware.xbee] as api_mode"),
     ],

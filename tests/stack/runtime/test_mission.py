@@ -10,6 +10,7 @@ from stack.messages import WheelCommand
 from stack.runtime.events import HoldChanged, RobotFinished, RoutePlanned, StateChanged
 from stack.runtime.fleet import CommandRefused, RobotState
 from stack.safety.holds import HoldReason
+from stack.safety.monitor import CircleRules
 from tests.conftest import build_config
 from twin.backend import TwinBackend
 from twin.settings import with_twin
@@ -66,7 +67,8 @@ def test_a_robot_boxed_in_a_parked_one_s_lane_steps_back_before_it_goes_round(tw
     first, second = replans[0].result.route[:2]
     parked = np.array([0.49, 0.42])
     safety = config.safety
-    pass_from = 2 * robot_radius_m(config) + safety.min_gap_m + safety.pass_clearance_m
+    gap = config.safety.settings(CircleRules, "circle_rules").min_gap_m
+    pass_from = 2 * robot_radius_m(config) + gap + safety.pass_clearance_m
     assert np.linalg.norm(second - parked) == pytest.approx(pass_from, abs=1e-6)
     away = (first - parked) / np.linalg.norm(first - parked)
     assert np.dot(second - first, away) == pytest.approx(np.linalg.norm(second - first)), "straight back"

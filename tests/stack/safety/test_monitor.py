@@ -88,7 +88,7 @@ def test_holds_release_with_hysteresis():
 
 def test_a_robot_never_drives_on_into_one_right_ahead():
     # head-on in a corridor, 1 has right of way by the rules but 2 is in its lane
-    gap = 2 * RADIUS + SAFETY.min_gap_m / 2
+    gap = 2 * RADIUS + CIRCLES.min_gap_m / 2
     m = update(monitor(), [[0.40, 0.4, 0.0], [0.40 + gap, 0.4, math.pi]])
     assert reasons(m)[1] == HoldReason.TOO_CLOSE and reasons(m)[2] == HoldReason.FRONT_FRONT
     assert m.no_forward[0] and not m.stop[0]  # it may still turn away
@@ -97,7 +97,7 @@ def test_a_robot_never_drives_on_into_one_right_ahead():
     assert 1 not in m.open
 
 
-HEAD_ON_GAP = 2 * RADIUS + SAFETY.min_gap_m / 2
+HEAD_ON_GAP = 2 * RADIUS + CIRCLES.min_gap_m / 2
 HEAD_ON = [[0.40, 0.4, 0.0], [0.40 + HEAD_ON_GAP, 0.4, math.pi]]
 """1 drives +x, 2 drives -x, right in each other's lane."""
 
@@ -106,7 +106,7 @@ def held_head_on():
     """Two robots met head on and have waited as long as a replan takes."""
     m = monitor()
     update(m, HEAD_ON, t=0.0)
-    update(m, HEAD_ON, t=SAFETY.replan_after_s)
+    update(m, HEAD_ON, t=CIRCLES.replan_after_s)
     return m
 
 
@@ -114,54 +114,54 @@ def test_a_robot_held_too_long_is_due_to_replan_lowest_id_first():
     m = monitor()
     gap, head_on = HEAD_ON_GAP, HEAD_ON
     update(m, head_on, t=0.0)
-    assert m.due_for_replan(SAFETY.replan_after_s - 0.1) == []
-    update(m, head_on, t=SAFETY.replan_after_s)
-    assert m.due_for_replan(SAFETY.replan_after_s) == [(1, (2,))]
-    m.replanned(1, SAFETY.replan_after_s)
-    update(m, head_on, t=SAFETY.replan_after_s + 0.1)
+    assert m.due_for_replan(CIRCLES.replan_after_s - 0.1) == []
+    update(m, head_on, t=CIRCLES.replan_after_s)
+    assert m.due_for_replan(CIRCLES.replan_after_s) == [(1, (2,))]
+    m.replanned(1, CIRCLES.replan_after_s)
+    update(m, head_on, t=CIRCLES.replan_after_s + 0.1)
     # the replanned robot is free of the circle rules (the gap rule lets it only turn
     # while 2 is right ahead); the other stands still until it has passed
     assert reasons(m) == {1: HoldReason.TOO_CLOSE, 2: HoldReason.YIELD}
     assert m.stop.tolist() == [False, True]
     assert m.log[1].ended_by == "replanned" or m.log[0].ended_by == "replanned"
-    assert 2 not in dict(m.due_for_replan(SAFETY.replan_after_s + 10))  # a yielding robot does not replan
+    assert 2 not in dict(m.due_for_replan(CIRCLES.replan_after_s + 10))  # a yielding robot does not replan
     # robot 1 goes round and away: robot 2 takes up its route again
-    update(m, [[0.40 + gap / 2, 0.4 + 3 * gap, 0.0], head_on[1]], t=SAFETY.replan_after_s + 5)
+    update(m, [[0.40 + gap / 2, 0.4 + 3 * gap, 0.0], head_on[1]], t=CIRCLES.replan_after_s + 5)
     assert reasons(m) == {}
 
 
 def test_a_robot_passing_alongside_the_one_that_yields_is_not_held_for_a_side_approach():
     m = held_head_on()
-    m.replanned(1, SAFETY.replan_after_s)
+    m.replanned(1, CIRCLES.replan_after_s)
     # robot 1 goes round: beside robot 2, its circles meet both of 2's (a side
     # approach, were robot 1 not passing round a robot that yields)
     alongside = [[0.40 + HEAD_ON_GAP, 0.4 + 1.65 * RADIUS, 0.0], HEAD_ON[1]]
-    update(m, alongside, t=SAFETY.replan_after_s + 2)
+    update(m, alongside, t=CIRCLES.replan_after_s + 2)
     assert reasons(m) == {2: HoldReason.YIELD}
     past = [[0.40 + HEAD_ON_GAP + 0.3, 0.4 + 1.65 * RADIUS, 0.0], HEAD_ON[1]]
-    update(m, past, t=SAFETY.replan_after_s + 6)
+    update(m, past, t=CIRCLES.replan_after_s + 6)
     assert reasons(m) == {}  # and no side approach is left latched between them
 
 
 def test_a_yield_ends_when_the_pass_is_held_up_as_long_as_a_replan_takes():
     m = held_head_on()
-    m.replanned(1, SAFETY.replan_after_s)
+    m.replanned(1, CIRCLES.replan_after_s)
     # robot 1 turned onto its detour but the gap rule still stops it: 2 stays right ahead
     stuck = [[0.40, 0.4, 0.3], HEAD_ON[1]]
-    t = SAFETY.replan_after_s + 0.1
+    t = CIRCLES.replan_after_s + 0.1
     update(m, stuck, t=t)
     assert reasons(m) == {1: HoldReason.TOO_CLOSE, 2: HoldReason.YIELD}
-    update(m, stuck, t=t + SAFETY.replan_after_s - 0.05)
+    update(m, stuck, t=t + CIRCLES.replan_after_s - 0.05)
     assert m.open[2].reason == HoldReason.YIELD
-    update(m, stuck, t=t + SAFETY.replan_after_s + 0.05)
+    update(m, stuck, t=t + CIRCLES.replan_after_s + 0.05)
     assert m.open[2].reason != HoldReason.YIELD
     assert m.log[-2].robot_id == 2 and m.log[-2].ended_by == "cleared"
 
 
 def test_a_robot_that_found_no_way_round_lets_the_next_of_its_group_replan():
     m = held_head_on()
-    assert [rid for rid, _ in m.due_for_replan(SAFETY.replan_after_s)] == [1]
-    assert [rid for rid, _ in m.due_for_replan(SAFETY.replan_after_s, cooling={1})] == [2]
+    assert [rid for rid, _ in m.due_for_replan(CIRCLES.replan_after_s)] == [1]
+    assert [rid for rid, _ in m.due_for_replan(CIRCLES.replan_after_s, cooling={1})] == [2]
 
 
 def test_parked_robots_are_not_held_and_unseen_ones_are():
@@ -187,7 +187,7 @@ def test_a_blind_robot_counts_as_far_as_it_may_have_driven_on():
     from stack.safety.monitor import STOP_LAG_S
 
     drift = 0.04 * (SAFETY.pose_timeout_s + STOP_LAG_S)
-    gap = 2 * RADIUS + SAFETY.min_gap_m + drift / 2
+    gap = 2 * RADIUS + CIRCLES.min_gap_m + drift / 2
     poses = np.array([[0.40, 0.4, 0.0], [0.40 + gap, 0.4, math.pi / 2]])
     seen_m = monitor()
     seen_m(poses, STILL, np.zeros(2), BOTH_ACTIVE, 0.0, seen=ALL_SEEN)
