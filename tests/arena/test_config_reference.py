@@ -30,3 +30,22 @@ def test_ranges_and_registries_are_read_from_the_constraints():
     assert "| `baud` | integer | `115200` | ≥ 1200, ≤ 4_000_000 |" in text
     assert "a planner: `informed`, `rrtstar`" in text
     assert "| `time_limit_s` | number | not set | > 0, ≤ 3600 |" in text
+
+
+def test_every_part_s_table_follows_its_plug_in_point_s():
+    """The parts' tables, from the models they declare beside their code, nested ones too."""
+    text = reference()
+    for table in (
+        "[planner.informed]",
+        "[planner.rrtstar]",
+        "[control.pid]",
+        "[safety.circle_rules]",
+        "[backend.twin]",
+        "[backend.twin.physics]",
+        "[backend.twin.faults]",
+        "[backend.hardware.xbee]",
+        "[backend.hardware.firmware]",
+    ):
+        assert f"## `{table}`" in text, table
+    assert text.index("## `[planner]`") < text.index("## `[planner.rrtstar]`") < text.index("## `[control]`")
+    assert "| `radius_m` | number | `0.2` | > 0, ≤ 2 |" in text
