@@ -139,7 +139,14 @@ def main() -> None:
     parser.add_argument("--controller", default=None, help="default: the scenario's")
     parser.add_argument("--duration", type=float, default=90.0, help="each run's limit [s]")
     args = parser.parse_args()
-    rows = [("python -c 'import numpy, cv2' (baseline)", f"{baseline_import_s() * 1e3:.0f} ms")]
+    rows: list[tuple[str, str]] = []
+
+    def add(row: tuple[str, str]) -> None:
+        """A row of the report, printed as it comes too (a run on the table takes minutes)."""
+        rows.append(row)
+        print(f"{row[0]}: {row[1]}", flush=True)
+
+    add(("python -c 'import numpy, cv2' (baseline)", f"{baseline_import_s() * 1e3:.0f} ms"))
     truth = table_wheels(args.scenario)
     with tempfile.TemporaryDirectory() as scratch:
         folders = []
@@ -151,7 +158,7 @@ def main() -> None:
             )
             folders.append(folder)
             reached = sum(r["reached"] for r in summary["robots"].values())
-            rows.append(
+            add(
                 (
                     f"table run {seed}: the run's own wall time",
                     f"{summary['wall_s'] * 1e3:.0f} ms ({reached}/{len(summary['robots'])} robots at their "
@@ -162,8 +169,8 @@ def main() -> None:
         run_wall_s = json.loads((held_out / "summary.json").read_text())["wall_s"]
         for name, profile in (("the nominal twin", None), (f"the table's own {TABLE}", TABLE)):
             replay_s, figures = replay(held_out, profile)
-            rows.append((f"held-out run replayed on {name}: position RMSE", rmse_row(figures)))
-            rows.append(
+            add((f"held-out run replayed on {name}: position RMSE", rmse_row(figures)))
+            add(
                 (
                     "  replay time (in-process)",
                     f"{replay_s * 1e3:.0f} ms ({replay_s / run_wall_s:.2f}x the run's)",
@@ -173,19 +180,19 @@ def main() -> None:
             out = Path(scratch) / f"fit-{k}.toml"
             fit_s, fitted = fit(training[:k], out)
             _, figures = replay(held_out, out)
-            rows.append(
+            add(
                 (
                     f"fit on {k} run(s): fit time (whole process)",
                     f"{fit_s * 1e3:.0f} ms ({fit_s / run_wall_s:.2f}x a run's)",
                 )
             )
-            rows.append(("  held-out run replayed on the fitted twin: RMSE", rmse_row(figures)))
+            add(("  held-out run replayed on the fitted twin: RMSE", rmse_row(figures)))
             errors = [
                 100 * (wheel["value"] / truth[rid][side] - 1)
                 for rid, wheels in fitted["wheel_rim"].items()
                 for side, wheel in enumerate(wheels)
             ]
-            rows.append(
+            add(
                 (
                     "  wheels' radius x gain against the table's",
                     f"worst {max(map(abs, errors)):.2f} %, each "
@@ -193,7 +200,7 @@ def main() -> None:
                     + " %",
                 )
             )
-            rows.append(
+            add(
                 (
                     "  wheel lag, pose latency (the table: 90 ms, 90 ms)",
                     f"{fitted['motor_time_constant_s']['value'] * 1e3:.1f} +- "
@@ -203,7 +210,7 @@ def main() -> None:
                     f"radio pace {fitted['frame_spacing_s']} s",
                 )
             )
-            rows.append(("  not identified", "; ".join(sorted(fitted["not_identified"]))))
+            add(("  not identified", "; ".join(sorted(fitted["not_identified"]))))
         last = Path(scratch) / f"fit-{len(training)}.toml"
         for name, profile in (
             ("the nominal twin", None),
@@ -215,9 +222,9 @@ def main() -> None:
                 f"{rid}: {robot['time_to_goal_s']['twin']} s (run {robot['time_to_goal_s']['run']} s)"
                 for rid, robot in figures["robots"].items()
             )
-            rows.append((f"closed loop on {name}: time to goal", goals))
+            add((f"closed loop on {name}: time to goal", goals))
             closed_s = time.perf_counter() - started
-            rows.append(
+            add(
                 (
                     "  closed-loop replay time",
                     f"{closed_s * 1e3:.0f} ms ({closed_s / run_wall_s:.2f}x the run's)",
