@@ -34,7 +34,7 @@ class TwinBackend:
         ids = [r.id for r in config.scenario.robots]
         faults = twin_settings(config).faults
         self.faults = EpisodeFaults(faults, ids, seed) if faults != FaultConfig() else None
-        """This episode's injected faults (``config.faults``), None when it has none."""
+        """This episode's injected faults (``[backend.twin.faults]``), None when it has none."""
         if self.faults is not None:
             config = self.faults.apply(config)
         self.config = config

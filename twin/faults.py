@@ -1,4 +1,4 @@
-"""The faults of one episode, drawn from ``config.faults`` and a seed: what goes wrong, when.
+"""The faults of one episode, drawn from ``[backend.twin.faults]`` and a seed: what goes wrong, when.
 
 Per-episode values (a frame-drop and a radio-loss probability, wheel slip, each
 robot's battery sag) are drawn once; windows (camera stalls, marker
