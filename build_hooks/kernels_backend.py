@@ -11,6 +11,10 @@ repair``, which checks the libraries and symbol versions the module needs
 first process finds the build beside :mod:`stack.compiled` and never imports
 numba for its kernels.
 
+Every wheel, pure or not, also carries the list of its kernel modules
+(:class:`ListKernels`), which its installed processes read instead of every
+file of the packages.
+
 ``MICROBOT_ARENA_PURE_WHEEL=1`` makes the pure wheel instead (``py3-none-any``,
 for platforms no platform wheel is made for: an install of it builds the
 kernels in the background on first use). Where the kernels cannot be built

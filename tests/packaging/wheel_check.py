@@ -119,7 +119,7 @@ def main_job(at: Installed, what: str, out: str, *options: str) -> Ran:
     """``arena run four_robots`` with its imports listed (``-X importtime``, on stderr)."""
     env = {**at.env, "PYTHONPROFILEIMPORTTIME": "1"}
     run = at.arena(
-        f"arena run four_robots {' '.join(options)} ({what})", *RUN, *options, "--out", out, env=env
+        f"{' '.join(['arena run four_robots', *options])} ({what})", *RUN, *options, "--out", out, env=env
     )
     check("4/4 robots reached their goals" in run.stdout, f"four robots home: {run.stdout.strip()}")
     summary = json.loads((at.elsewhere / out / "summary.json").read_text())
