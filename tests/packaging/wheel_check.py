@@ -226,10 +226,10 @@ def build(tmp: Path) -> tuple[Path, Path]:
         env,
     )
     pure_env = {**env, "MICROBOT_ARENA_PURE_WHEEL": "1"}
-    argv = [sys.executable, "-m", "build", "--wheel", "--outdir", str(tmp / "pure")]
+    argv = [sys.executable, "-m", "build", "--wheel", "--outdir", str(tmp / "dist-pure")]
     step("build the pure wheel", argv, ROOT, pure_env)
     (platform_wheel,) = (tmp / "dist").glob("*.whl")
-    (pure_wheel,) = (tmp / "pure").glob("*.whl")
+    (pure_wheel,) = (tmp / "dist-pure").glob("*.whl")
     return platform_wheel, pure_wheel
 
 
