@@ -91,7 +91,12 @@ def test_an_unknown_scenario_is_refused_and_the_mission_goes_on(console):
         assert ask(ws, {"type": "plan_all"}, 2)["ok"] and ask(ws, {"type": "start_all"}, 3)["ok"]
 
 
-def test_ten_resets_leave_nothing_behind_and_each_mission_writes_its_results(console):
+RESETS = 5
+"""Enough for a leak to show past every allowance below: two threads a reset is 10, a mission
+kept a reset some 27 % more of the heap frozen over the last three."""
+
+
+def test_resets_leave_nothing_behind_and_each_mission_writes_its_results(console):
     """Threads counted by ``threading`` and from /proc (rerun's recording streams run native
     threads ``threading`` cannot see), and the frozen heap: each mission's loop freezes it
     (``Mission.settle_heap``), so a mission a reset ended must be collected before the next
@@ -105,7 +110,7 @@ def test_ten_resets_leave_nothing_behind_and_each_mission_writes_its_results(con
         native = len(os.listdir("/proc/self/task"))
         folders = [app.session.out]
         frozen = []
-        for k in range(1, 11):
+        for k in range(1, RESETS + 1):
             if frozen:
                 ws.next("state")  # from this mission's loop: the heap is frozen
             frozen.append(gc.get_freeze_count())
@@ -114,7 +119,7 @@ def test_ten_resets_leave_nothing_behind_and_each_mission_writes_its_results(con
             folders.append(app.session.out)
         # counted as the first was, as the next mission opens (before its recording's threads)
         assert threading.active_count() <= threads, [t.name for t in threading.enumerate()]
-        # a pool may start a worker late (2 at most); a leak of two a reset would be 20
+        # a pool may start a worker late (2 at most); a leak of two a reset would be 10
         assert len(os.listdir("/proc/self/task")) <= native + 2
     # a mission left behind each reset: some 22,000 objects (9 %) more frozen each time
     assert frozen[-1] < 1.1 * frozen[1], frozen

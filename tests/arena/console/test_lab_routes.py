@@ -7,6 +7,7 @@ import pytest
 from starlette.testclient import TestClient
 
 from lab.client import LabClient
+from tests.arena.console.test_server import Reader
 from tests.emulated_table import free_port
 from tests.lab.test_check import head_on
 from tests.lab.test_server import Server
@@ -14,29 +15,23 @@ from tests.lab.test_server import Server
 STILL = "def step(obs):\n    return {}\n"
 
 
-def test_without_a_lab_the_routes_say_so(make_console, small_scenario):
-    with TestClient(make_console(small_scenario)) as client:
-        answer = client.get("/lab/jobs")
+def test_without_a_lab_the_routes_say_so_and_the_hello_says_there_is_none(console):
+    client, _ = console
+    answer = client.get("/lab/jobs")
     assert answer.status_code == 404
     assert answer.json() == {"error": "this console has no lab (arena console --lab URL)"}
+    with client.websocket_connect("/ws") as socket:
+        assert Reader(socket).next("hello")["lab"] is False
 
 
-@pytest.mark.parametrize("behind", [False, True])
-def test_the_hello_tells_the_page_whether_a_lab_is_behind_the_console(make_console, small_scenario, behind):
-    from tests.arena.console.test_server import Reader
-
-    lab = LabClient(f"http://127.0.0.1:{free_port()}", timeout_s=5.0) if behind else None
-    with (
-        TestClient(make_console(small_scenario, lab=lab)) as client,
-        client.websocket_connect("/ws") as socket,
-    ):
-        assert Reader(socket).next("hello")["lab"] is behind
-
-
-def test_a_lab_that_does_not_answer_is_a_502_naming_it(make_console, small_scenario):
+def test_a_lab_that_does_not_answer_is_a_502_naming_it_and_the_hello_says_one_is_behind(
+    make_console, small_scenario
+):
     url = f"http://127.0.0.1:{free_port()}"
     with TestClient(make_console(small_scenario, lab=LabClient(url, timeout_s=5.0))) as client:
         answer = client.get("/lab/jobs")
+        with client.websocket_connect("/ws") as socket:
+            assert Reader(socket).next("hello")["lab"] is True
     assert answer.status_code == 502
     assert answer.json()["error"].startswith(f"no lab server at {url}")
 
