@@ -30,8 +30,6 @@ ACTION_KINDS = ("velocity", "wheels")
 """What an environment's action in [-1, 1]^2 means: (v, w) over their limits, or the wheels'
 RPM over theirs."""
 
-NO_HOLDS: dict[int, Hold] = {}
-
 
 @dataclass(frozen=True, slots=True)
 class WheelStep:
@@ -97,7 +95,7 @@ class Actuation:
         """The wanted (v, w) of (N, 3) ``poses`` through the filter (``active``, ``t_s`` and
         ``context``, its ``seen``, ``reachable``, ``yielding``, are the filter's), then
         saturated. A robot that is to stand asks (0, 0)."""
-        holds = NO_HOLDS
+        holds: dict[int, Hold] = {}
         if self.safety is not None:
             v, w, holds = self.safety(poses, v, w, active, t_s, **context)
         left, right = self.wheels(v, w)

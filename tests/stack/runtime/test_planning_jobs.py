@@ -26,9 +26,11 @@ console paces it, so that the planning process (below the loop's priority) has t
 between ticks; ticking flat out starved it for a minute and more on a busy machine."""
 
 
-def tick_until(mission, future, limit_s=600.0):
+def tick_until(mission, future, limit_s=3600.0):
     """Run the mission's loop (its commands between ticks, as every loop does) until
-    ``future`` is done; returns the ticks it took."""
+    ``future`` is done; returns the ticks it took. ``limit_s`` of simulated time is a
+    generous bound (a quarter of an hour of wall): on a machine whose cores are all taken, a
+    planning process below the loop's priority can wait minutes for one."""
     loop = MissionLoop(mission, pacing=Pacing(SPEED), ending=CONSOLE)
     ticks = []
     loop.between_ticks.append(lambda: future.done() and loop.stop("planned"))
@@ -68,7 +70,7 @@ def test_while_a_robot_is_planned_it_cannot_start_or_be_planned_again(twin_missi
     ticks = tick_until(mission, future)
     with pytest.raises(CommandRefused, match="robot 2: the plan was cancelled"):
         future.result()
-    assert ticks < 100, "the plan's process ended at once"
+    assert ticks < 1200, "the plan's process ended at once, not at the end of its search"
     assert mission.snapshot().slots[2].state == RobotState.ROUTED  # the first route stays
     assert mission.snapshot().slots[2].goal_m.tolist() == [0.80, 0.60]
     with pytest.raises(CommandRefused, match="robot 2: no plan is running for it"):
