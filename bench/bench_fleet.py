@@ -24,13 +24,15 @@ import statistics
 import sys
 import time
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).parent))
 from common import report  # noqa: E402
 
-from envs.fleet.vector import FleetNavigateVectorEnv  # noqa: E402
+if TYPE_CHECKING:  # the floor alone is imported by bench/peers, in a venv without the project
+    from envs.fleet.vector import FleetNavigateVectorEnv
 
 REPEATS = 5
 
@@ -112,6 +114,8 @@ def main(argv: list[str]) -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--steps", type=int, default=200, help="environment steps a run")
     args = parser.parse_args(argv)
+    from envs.fleet.vector import FleetNavigateVectorEnv
+
     rows = []
     for robots, tables in ((4, 256), (16, 64), (50, 20)):
         for safety in ("barriers", None):

@@ -18,9 +18,14 @@ from envs.fleet.parallel import FleetParallelEnv
 from lab.policy import OnnxPolicy
 
 
-def evaluate(model: Path, scenario: str, episodes: int, safety: str | None = "barriers") -> dict[str, float]:
+def evaluate(
+    model: Path, scenario: str, episodes: int, safety: str | None = "barriers", substeps: int = 8
+) -> dict[str, float]:
+    """``substeps``: physics steps to a policy step (8: 1/30 s, the lab's tick)."""
     policy = OnnxPolicy.load(model)
-    env = FleetParallelEnv(layout=scenario, safety=safety, time_limit_s=policy.manifest.time_limit_s)
+    env = FleetParallelEnv(
+        layout=scenario, safety=safety, time_limit_s=policy.manifest.time_limit_s, substeps=substeps
+    )
     home = clean = robots = 0
     for k in range(episodes):
         observations, _ = env.reset(seed=k)
@@ -43,8 +48,9 @@ def main(argv: list[str]) -> int:
     parser.add_argument("model", type=Path)
     parser.add_argument("scenario")
     parser.add_argument("--episodes", type=int, default=3)
+    parser.add_argument("--substeps", type=int, default=8, help="physics steps to a policy step (8: 30 Hz)")
     args = parser.parse_args(argv)
-    print(json.dumps(evaluate(args.model, args.scenario, args.episodes)))
+    print(json.dumps(evaluate(args.model, args.scenario, args.episodes, substeps=args.substeps)))
     return 0
 
 

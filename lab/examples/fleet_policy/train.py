@@ -2,7 +2,7 @@
 exported for the lab: ``policy.onnx`` and its manifest ``policy.toml``.
 
     pip install -e .[train]                       # onnx, to write the model
-    nice python -m lab.examples.fleet_policy.train --minutes 25
+    nice python -m lab.examples.fleet_policy.train --minutes 28
     arena lab check lab/examples/fleet_policy/policy.onnx four_robots --safety barriers
     arena lab check lab/examples/fleet_policy/policy.onnx antipodal_16 --safety barriers
 
