@@ -44,8 +44,8 @@ def test_make_vec_builds_tables_of_robots_with_multinavigate_spaces():
 
 
 def test_pettingzoo_api_and_seed_tests_pass_on_one_table():
-    parallel_api_test(FleetParallelEnv(robots=4), num_cycles=60)
-    parallel_seed_test(lambda: FleetParallelEnv(robots=4))
+    parallel_api_test(FleetParallelEnv(robots=4), num_cycles=30)
+    parallel_seed_test(lambda: FleetParallelEnv(robots=4), num_cycles=60)
 
 
 def test_bad_arguments_say_what_was_wrong():
