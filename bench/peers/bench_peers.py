@@ -6,15 +6,17 @@ bench/bench_fleet.py timed in the same run.
     sh bench/peers/setup.sh /tmp/microbot-arena-peers
     /tmp/microbot-arena-peers/bin/python bench/peers/bench_peers.py
 
-Runs in the peers' venv (never the project's): each peer that does not import, or cannot
-set up a world of that many robots, is reported with the reason.
+Runs in the peers' venv (never the project's), each peer and size in a process of its own:
+one that does not import, cannot set up a world of that many robots or does not within
+``TIMEOUT_S``, is reported with the reason. JaxRobotarium's simulator does not package its
+``rps_jax.utilities``: run with ``PYTHONPATH`` at its checkout.
 """
 
 from __future__ import annotations
 
+import subprocess
 import sys
 import time
-import traceback
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).parent.parent))
@@ -72,23 +74,48 @@ def jaxrobotarium_rate(robots: int, worlds: int) -> float:
     return worlds * robots * STEPS / (time.perf_counter() - started)
 
 
-def main() -> None:
-    for name, rate in (
-        ("VMAS navigation (lidar)", vmas_rate),
-        ("JaxRobotarium navigation (barriers)", jaxrobotarium_rate),
-    ):
+PEERS = {
+    "vmas": ("VMAS navigation (lidar)", vmas_rate),
+    "jaxrobotarium": ("JaxRobotarium navigation (barriers)", jaxrobotarium_rate),
+}
+TIMEOUT_S = 300
+"""A peer that has not set its world up and stepped it by then is reported as not done."""
+
+
+def one(peer: str, robots: int, worlds: int) -> None:
+    """One peer at one size, in a process of its own (a peer may hang setting a world up)."""
+    name, rate = PEERS[peer]
+    floor = floor_robot_steps_per_second(worlds, robots, STEPS)
+    try:
+        value = rate(robots, worlds)
+    except Exception as exc:  # a peer's own failure is the figure: it says why
+        why = f"{type(exc).__name__}: {str(exc).splitlines()[0]}"
+        print(f"{name}, {worlds} worlds of {robots}: did not run: {why}")
+        return
+    print(
+        f"{name}, {worlds} worlds of {robots}: {value:,.0f} robot-steps/s = "
+        f"{value / floor:.3f} of the floor ({floor:,.0f})"
+    )
+
+
+def main(argv: list[str]) -> None:
+    if argv[:1] == ["--one"]:
+        one(argv[1], int(argv[2]), int(argv[3]))
+        return
+    for peer, (name, _) in PEERS.items():
         for robots, worlds in SIZES:
-            floor = floor_robot_steps_per_second(worlds, robots, STEPS)
+            command = [sys.executable, __file__, "--one", peer, str(robots), str(worlds)]
             try:
-                value = rate(robots, worlds)
+                done = subprocess.run(command, capture_output=True, text=True, timeout=TIMEOUT_S)
+                lines = done.stdout.strip().splitlines()
                 print(
-                    f"{name}, {worlds} worlds of {robots}: {value:,.0f} robot-steps/s = "
-                    f"{value / floor:.3f} of the floor ({floor:,.0f})"
+                    lines[-1]
+                    if lines
+                    else f"{name}, {worlds} worlds of {robots}: {done.stderr.strip()[-300:]}"
                 )
-            except Exception as exc:  # a peer's own failure is the figure: it says why
-                last = traceback.format_exception_only(type(exc), exc)[-1].strip()
-                print(f"{name}, {worlds} worlds of {robots}: did not run: {last}")
+            except subprocess.TimeoutExpired:
+                print(f"{name}, {worlds} worlds of {robots}: not set up and stepped within {TIMEOUT_S} s")
 
 
 if __name__ == "__main__":
-    main()
+    main(sys.argv[1:])
