@@ -6,7 +6,8 @@ every entry of the modules found so, and a process takes a build only where
 it was made from the same source (:func:`source_digest`). The modules are
 found by reading the project's packages as files, with no import: a package's
 import can be heavy (``envs`` imports gymnasium), and this runs in every
-process that loads a kernel (about 250 files: a few milliseconds).
+process that loads a kernel (about 290 files in a checkout: 70 ms in an installed package
+read so, on a loaded machine, hence the wheels' list below).
 
 The project's packages are those the packaging names: in a checkout, the
 ``include`` patterns of ``[tool.setuptools.packages.find]`` in its
