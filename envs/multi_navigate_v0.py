@@ -150,10 +150,10 @@ class MultiNavigateEnv(ParallelEnv):
         )
         if self.monitor is not None:
             self.monitor.use_map(self.map)
-        self._camera = None
         self._actuation = Actuation(self.drive, self.monitor)
         """The step from the agents' actions to the wheels, the mission's (the filter and the
         saturation: :mod:`stack.runtime.actuation`)."""
+        self._camera = None
         self._contacts = np.zeros(len(self.ids), int)
         self._contacts_seen = 0
         self._index = {rid: k for k, rid in enumerate(self.ids)}

@@ -113,9 +113,9 @@ class NavigateEnv(gym.Env):
         self.substeps = substeps or twin_settings(self.base_config).physics.env_substeps
         self.drive = DiffDrive.from_config(self.base_config.robot)
         self.max_w = self.drive.max_turn_rad_s
-        self.action_space = spaces.Box(-1.0, 1.0, (2,), np.float32)
         self.actuation = Actuation(self.drive, action=action)
         """The step from an action to the wheels, the mission's (:mod:`stack.runtime.actuation`)."""
+        self.action_space = spaces.Box(-1.0, 1.0, (2,), np.float32)
         if observation == "state":
             self.observation_space = spaces.Box(-1.0, 1.0, (6 + n_rays,), np.float32)
         else:

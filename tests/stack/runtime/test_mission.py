@@ -184,7 +184,6 @@ def test_manual_drive_lapses_after_the_dead_man_timeout(twin_mission):
     assert twin.world.wheel_target_rpm[3].tolist() == [0.0, 0.0]
 
 
-def test_a_robot_out_of_sight_is_stopped_and_a_dead_camera_stops_all(twin_mission):
 def open_holds(mission):
     """The holds the safety filter has open, by robot, as the mission's view shows them."""
     return {r.id: r.hold for r in mission.view().robots if r.hold is not None}
@@ -194,6 +193,7 @@ def shown(mission):
     return {r.id: r.state for r in mission.view().robots}
 
 
+def test_a_robot_out_of_sight_is_stopped_and_a_dead_camera_stops_all(twin_mission):
     config = four_robots()
     twin, mission = twin_mission(config, feedback="camera")
     mission.survey()
