@@ -115,12 +115,15 @@ def _source(root: Path, found: dict[str, bytes]) -> KernelSource:
 
 
 def _python_files(folder: Path) -> Iterable[Path]:
+    """The ``.py`` files of the packages under ``folder``: only folders an import can name
+    (``__pycache__``, a build's hidden ``.build-*`` folder, which may be another user's and
+    unreadable, and the like are no package)."""
     try:
         entries = list(os.scandir(folder))
     except (FileNotFoundError, NotADirectoryError):
         return
     for item in entries:
-        if item.is_dir(follow_symlinks=False) and item.name != "__pycache__":
+        if item.is_dir(follow_symlinks=False) and item.name.isidentifier() and item.name != "__pycache__":
             yield from _python_files(Path(item.path))
         elif item.name.endswith(".py") and item.is_file():
             yield Path(item.path)

@@ -26,7 +26,8 @@ def write(path: Path, text: str) -> None:
 @pytest.fixture
 def project(tmp_path: Path) -> Path:
     """A checkout of two packages: kernels in a module, a subpackage and a package's own
-    ``__init__``; a plain module, bytecode's folder and a folder the packaging leaves out."""
+    ``__init__``; a plain module, bytecode's folder, a folder the packaging leaves out and a
+    build's hidden folders (one unreadable, as another user's build leaves it)."""
     write(
         tmp_path / "pyproject.toml",
         '[tool.setuptools.packages.find]\ninclude = ["alpha*", "beta", "beta.*"]\n',
@@ -43,6 +44,8 @@ def project(tmp_path: Path) -> Path:
     write(tmp_path / "alpha/plain.py", "def entry(x):\n    return x  # @entry( in a comment is no kernel\n")
     write(tmp_path / "alpha/__pycache__/stale.py", '@entry("f8(f8)")\n')
     write(tmp_path / "beta/__init__.py", "@inner\ndef h(x):\n    return x\n")
+    write(tmp_path / "beta/.build-x1/half_built.py", '@entry("f8(f8)")\n')
+    (tmp_path / "alpha/.build-locked").mkdir(mode=0o000)
     write(tmp_path / "gamma/outside.py", '@entry("f8(f8)")\n')
     return tmp_path
 
