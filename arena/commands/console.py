@@ -61,8 +61,8 @@ def run_console(args: argparse.Namespace) -> int:
     import secrets
 
     from arena.console.app import LOCAL_NAMES, create_app
+    from arena.console.options import ConsoleOptions
     from arena.console.server import serve
-    from arena.console.session import ConsoleOptions
     from stack.config import load_config
 
     load_config(

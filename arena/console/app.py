@@ -45,8 +45,9 @@ from arena.console.command_table import is_urgent, parse
 from arena.console.lab_panel import lab_routes
 from arena.console.limits import OUTBOX_LIMIT, CommandBudget
 from arena.console.messages import MAX_MESSAGE_BYTES, BadMessage, StopRobot
+from arena.console.options import ConsoleOptions
 from arena.console.outbound import Reply
-from arena.console.session import ConsoleOptions, ConsoleSession
+from arena.console.session import ConsoleSession
 from stack.runtime.fleet import CommandRefused
 
 if TYPE_CHECKING:

@@ -13,7 +13,7 @@ from typing import TYPE_CHECKING, Any
 from arena.console.outbound import Hello, HoldKind
 
 if TYPE_CHECKING:
-    from arena.console.session import ConsoleOptions
+    from arena.console.options import ConsoleOptions
     from stack.config.schema import ArenaConfig
     from stack.runtime.loop import Pacing
     from stack.runtime.mission import Mission
