@@ -13,10 +13,10 @@ from dataclasses import dataclass
 from typing import Any
 
 from arena.soak.record import SoakRecord
+from arena.sweep.drain import drain
 from arena.sweep.executors import Executor
 from arena.sweep.spec import LoadedSpec
 from arena.sweep.worker import CellTask
-from run.signals import Terminated, sigterm_raises
 
 
 @dataclass(frozen=True)
@@ -43,8 +43,6 @@ def run_soak(
     progress: bool = True,
 ) -> SoakOutcome:
     """``executor``: makes the executor, called only if an episode is left to run."""
-    from tqdm import tqdm
-
     spec = loaded.spec
     seeds = [int(cell.params["seed"]) for cell in loaded.cells]
     done = record.finished()
@@ -53,39 +51,14 @@ def run_soak(
         for cell in loaded.cells
         if int(cell.params["seed"]) not in done
     ]
-    ran = failed = 0
-    ended_by = "finished"
-    pool: Executor | None = None
-    with sigterm_raises():
-        try:
-            if tasks:
-                pool = executor()
-                with tqdm(
-                    total=len(seeds),
-                    initial=len(seeds) - len(tasks),
-                    unit="episode",
-                    disable=not progress,
-                    dynamic_ncols=True,
-                ) as bar:
-                    for row in pool.results(tasks):
-                        record.add(row)
-                        ran += 1
-                        failed += row.get("error") is not None
-                        bar.set_postfix(failed=failed, refresh=False)
-                        bar.update(1)
-        except KeyboardInterrupt:
-            ended_by = "interrupt"
-        except Terminated:
-            ended_by = "terminate"
-        finally:
-            if pool is not None:
-                pool.close()
-            record.flush()
+    drained = drain(
+        tasks, executor, record.add, record.flush, total=len(seeds), unit="episode", progress=progress
+    )
     return SoakOutcome(
-        ran,
+        drained.ran,
         len(seeds) - len(tasks),
-        failed,
-        ended_by,
+        drained.failed,
+        drained.ended_by,
         record.rows(seeds),
-        None if pool is None else pool.workers,
+        drained.workers,
     )

@@ -12,12 +12,12 @@ from pathlib import Path
 
 from arena.errors import UsageError
 from arena.run_folders import check_empty_out
+from arena.sweep.drain import drain
 from arena.sweep.executors import EXECUTORS
 from arena.sweep.spec import SPEC_COPY, LoadedSpec
 from arena.sweep.table import ResultTable
 from arena.sweep.worker import CellTask
 from run.folders import new_run_folder, write_text_atomically
-from run.signals import Terminated, sigterm_raises
 
 
 @dataclass(frozen=True)
@@ -61,8 +61,6 @@ def run_sweep(
     resume: bool = False,
     progress: bool = True,
 ) -> SweepOutcome:
-    from tqdm import tqdm
-
     spec, cells = loaded.spec, loaded.cells
     folder.mkdir(parents=True, exist_ok=True)
     write_text_atomically(folder / SPEC_COPY, spec.model_dump_json(indent=2))
@@ -74,34 +72,23 @@ def run_sweep(
         for cell in cells
         if cell.key not in done
     ]
-    ran = failed = 0
-    ended_by = "finished"
-    pool = None
-    with sigterm_raises():
-        try:
-            if tasks:
-                pool = EXECUTORS.load(executor)(spec.sweep.cell, workers, address)
-                with tqdm(
-                    total=len(cells),
-                    initial=len(cells) - len(tasks),
-                    unit="cell",
-                    disable=not progress,
-                    dynamic_ncols=True,
-                ) as bar:
-                    bar.set_postfix(failed=0)
-                    for row in pool.results(tasks):
-                        table.add(row)
-                        ran += 1
-                        failed += row.get("error") is not None
-                        bar.set_postfix(failed=failed, refresh=False)
-                        bar.update(1)
-        except KeyboardInterrupt:
-            ended_by = "interrupt"
-        except Terminated:
-            ended_by = "terminate"
-        finally:
-            if pool is not None:
-                pool.close()
-            table.flush()
+    drained = drain(
+        tasks,
+        lambda: EXECUTORS.load(executor)(spec.sweep.cell, workers, address),
+        table.add,
+        table.flush,
+        total=len(cells),
+        unit="cell",
+        progress=progress,
+    )
     rows = list(table.rows.values())
-    return SweepOutcome(folder, len(cells), ran, len(cells) - len(tasks), failed, superseded, ended_by, rows)
+    return SweepOutcome(
+        folder,
+        len(cells),
+        drained.ran,
+        len(cells) - len(tasks),
+        drained.failed,
+        superseded,
+        drained.ended_by,
+        rows,
+    )
