@@ -247,7 +247,9 @@ def _circle_rules(r0, n, poses, v, w, active, last_v, engaged, side_latched, exe
     )
     stop = np.zeros(n, np.bool_)
     held = np.zeros(n, np.bool_)
-    for i, j in pairs:
+    for k in range(pairs.shape[0]):
+        i = pairs[k, 0]
+        j = pairs[k, 1]
         if not (active[r0 + i] or active[r0 + j]):
             continue
         e = engaged[i, j]
@@ -262,8 +264,8 @@ def _circle_rules(r0, n, poses, v, w, active, last_v, engaged, side_latched, exe
             stop[i] = True
         elif rf:
             stop[j] = True
-    for i, _ in lane:
-        held[i] = True
+    for k in range(lane.shape[0]):
+        held[lane[k, 0]] = True
     for a in range(n):
         r = r0 + a
         if not active[r]:

@@ -1,16 +1,21 @@
-"""The collision monitor's geometry of every pair of robots, compiled (numba): which circles
-meet, and who is in whose lane. Imported by the monitor when it is built, so that a config
-naming the circle rules loads without numba."""
+"""The collision monitor's geometry of every pair of robots, compiled (:mod:`stack.compiled`):
+which circles meet, and who is in whose lane. Imported by the monitor when it is built, so
+that a config naming the circle rules loads without it; compiled ahead of time with the other
+kernels, so that a run under the circle rules imports no numba."""
 
 from __future__ import annotations
 
 import math
 
-import numba
 import numpy as np
 
+from stack.compiled import entry
 
-@numba.njit(cache=True)
+
+@entry(
+    "Tuple((i8[:, ::1], i8[:, ::1]))(f8[:, ::1], b1[::1], f8[::1], f8[::1], b1[:, :, :, ::1], "
+    "b1[:, ::1], b1[:, ::1], f8, f8, f8, f8, f8, f8)"
+)
 def circles_and_lanes(
     poses, seen, drift, heading_sign, engaged, side_latched, exempt, front, rear, meet, part, reach, min_gap
 ):
@@ -18,8 +23,8 @@ def circles_and_lanes(
 
     Updates ``engaged[i, j, a, b]`` (circle a of i meets circle b of j, 0 front
     and 1 rear, with hysteresis: set below ``meet``, cleared beyond ``part``)
-    and ends the ``exempt``ions of pairs whose circles have parted. Returns the
-    pairs i < j, both seen, with meeting circles (or a latched side approach,
+    and ends the ``exempt``ions of pairs whose circles have parted. Returns, as (k, 2)
+    arrays of indices, the pairs i < j, both seen, with meeting circles (or a latched side approach,
     seen or not), and the pairs (i, j), i seen, where j's body is in the lane i
     drives into: within ``reach`` (two body radii) of the line i travels along,
     and less than ``reach + min_gap`` ahead, so that driving on would close the
@@ -35,8 +40,10 @@ def circles_and_lanes(
         centres[i, 0, 1] = poses[i, 1] + front * s
         centres[i, 1, 0] = poses[i, 0] - rear * c
         centres[i, 1, 1] = poses[i, 1] - rear * s
-    pairs = []
-    lane = []
+    pairs = np.empty((n * n, 2), np.int64)
+    lane = np.empty((n * n, 2), np.int64)
+    n_pairs = 0
+    n_lane = 0
     for i in range(n):
         tx = heading_sign[i] * math.cos(poses[i, 2])
         ty = heading_sign[i] * math.sin(poses[i, 2])
@@ -53,12 +60,16 @@ def circles_and_lanes(
             if not touching:
                 exempt[i, j] = False
             if i < j and ((touching and seen[i] and seen[j]) or side_latched[i, j]):
-                pairs.append((i, j))
+                pairs[n_pairs, 0] = i
+                pairs[n_pairs, 1] = j
+                n_pairs += 1
             ox = poses[j, 0] - poses[i, 0]
             oy = poses[j, 1] - poses[i, 1]
             along = ox * tx + oy * ty
             across = abs(ox * ty - oy * tx) - drift[j]
             ahead = along + drift[j] > 0.0 and along - drift[j] < reach + min_gap
             if seen[i] and ahead and across < reach:
-                lane.append((i, j))
-    return pairs, lane
+                lane[n_lane, 0] = i
+                lane[n_lane, 1] = j
+                n_lane += 1
+    return pairs[:n_pairs].copy(), lane[:n_lane].copy()

@@ -153,8 +153,8 @@ class CollisionMonitor(SafetyFilter):
         self._speed_when_seen = np.where(seen, np.abs(self.last_v), self._speed_when_seen)
         drift = np.where(seen, 0.0, self._speed_when_seen * (cfg.pose_timeout_s + STOP_LAG_S))
         pairs, lane = self._circles_and_lanes(
-            poses,
-            seen,
+            np.ascontiguousarray(poses, np.float64),
+            np.ascontiguousarray(seen, np.bool_),
             drift,
             heading_sign,
             self._engaged,
@@ -200,7 +200,7 @@ class CollisionMonitor(SafetyFilter):
             else:
                 self._yielding[j, i] = False
 
-        for i, j in pairs:  # only the pairs whose circles meet (or a latched side approach)
+        for i, j in pairs.tolist():  # only the pairs whose circles meet (or a latched side approach)
             if not (active[i] or active[j]):
                 continue
             e = self._engaged[i, j]
@@ -221,7 +221,7 @@ class CollisionMonitor(SafetyFilter):
             elif rf:
                 hold(j, HoldReason.FOLLOWING, int(self.ids[i]))
 
-        for i, j in lane:
+        for i, j in lane.tolist():
             if active[i] and i not in reasons:
                 hold(i, HoldReason.TOO_CLOSE, int(self.ids[j]))
         return reasons

@@ -6,8 +6,9 @@ compiled kernels inside, manylinux-tagged), then the pure wheel
 environment and run from a folder that is not the checkout:
 
 - the platform wheel: its tag and contents; its first ``arena run`` (under the
-  barriers, whose kernels are all compiled ahead) imports no numba and takes
-  no longer than its second, each beside ``python -c "import numpy, cv2"``;
+  barriers) imports no numba and takes no longer than its second, each beside
+  ``python -c "import numpy, cv2"``; a first run under the circle rules imports
+  none either;
   the version, the shipped configs, a plan against the JIT's, the lab's
   example checked;
 - the pure wheel: its first run on the JIT while the kernels compile in the
@@ -38,8 +39,6 @@ FIRST_RUN_SLACK = 1.5
 """The platform wheel's first run may take this much longer than its second, and still count
 as as fast (a loaded machine's noise; the pure wheel's first run took 5 to 6 times its second)."""
 RUN = ["run", "four_robots", "--no-progress", "--rerun", "off"]
-BARRIERS = [*RUN, "--safety", "barriers"]
-"""A run whose every kernel is compiled ahead: the circle rules' kernel is numba's JIT alone."""
 NUMBA_IMPORTED = re.compile(r"^import time:.*\|\s+numba$", re.MULTILINE)
 """numba's own line in ``-X importtime``'s listing."""
 
@@ -160,7 +159,7 @@ def check_platform_wheel(wheel: Path, tmp: Path, version: str) -> None:
     check(ratio < FIRST_RUN_SLACK, f"the first run is as fast as the second ({ratio:.2f}x)")
 
     circles = main_job(at, "first run, the circle rules", "circles")
-    print(f"the circle rules' first run imports numba: {bool(NUMBA_IMPORTED.search(circles.stderr))}")
+    check(not NUMBA_IMPORTED.search(circles.stderr), "a first run under the circle rules imports no numba")
 
     shown = at.arena("arena --version", "--version").stdout.strip()
     check(shown == f"arena (microbot-arena) {version}", f"--version says {version}: {shown!r}")
