@@ -39,4 +39,4 @@ def backend_options(args: argparse.Namespace) -> BackendOptions:
     ]
     if foreign:
         raise UsageError(f"{', '.join(foreign)}: not an argument of the {args.backend} backend")
-    return BackendOptions(seed=args.seed, **{a.option: getattr(args, a.option) for a in spec.arguments})
+    return BackendOptions(seed=args.seed, devices={a.option: getattr(args, a.option) for a in spec.arguments})

@@ -100,7 +100,7 @@ def main() -> None:
                 ConsoleOptions(
                     scenario="four_robots",
                     backend="hardware",
-                    backend_options=BackendOptions(serial_port=str(link), camera_source=url),
+                    backend_options=BackendOptions(devices={"serial_port": str(link), "camera_source": url}),
                     out_root=folder / "runs",
                 ),
                 publish=lambda message: None,

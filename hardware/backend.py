@@ -8,7 +8,8 @@ from stack.runtime.backend import Backend, BackendOptions, BackendUnavailable
 
 
 def open_hardware(config: ArenaConfig, options: BackendOptions) -> Backend:
-    """Open the camera at ``options.camera_source`` and the coordinator on ``options.serial_port``.
+    """Open the camera at ``options.devices["camera_source"]`` and the coordinator on
+    ``options.devices["serial_port"]`` (its arguments ``--camera`` and ``--serial``).
 
     Raises :class:`BackendUnavailable`, naming the device and why, when either is
     missing or cannot be opened (and closes what was opened)."""
@@ -16,14 +17,15 @@ def open_hardware(config: ArenaConfig, options: BackendOptions) -> Backend:
     from hardware.clock import RealClock
     from hardware.xbee_radio import RadioError, XBeeRadio
 
-    if not options.serial_port or options.camera_source is None:
+    serial_port, camera_source = options.devices.get("serial_port"), options.devices.get("camera_source")
+    if not serial_port or camera_source is None:
         raise BackendUnavailable("--backend hardware needs --serial PORT and --camera SOURCE")
     try:
-        camera = OpenCVCamera(options.camera_source, config.camera)
+        camera = OpenCVCamera(camera_source, config.camera)
     except CameraError as exc:
         raise BackendUnavailable(str(exc)) from None
     try:
-        radio = XBeeRadio(options.serial_port, config.radio, hardware_settings(config).xbee)
+        radio = XBeeRadio(serial_port, config.radio, hardware_settings(config).xbee)
     except RadioError as exc:
         camera.close()
         raise BackendUnavailable(str(exc)) from None

@@ -25,11 +25,12 @@ if TYPE_CHECKING:
 
 @dataclass(frozen=True)
 class BackendArgument:
-    """A command-line argument of a backend's, filling one field of :class:`BackendOptions`."""
+    """A command-line argument of a backend's, one of the devices it opens
+    (:attr:`BackendOptions.devices`)."""
 
     flag: str
     option: str
-    """The :class:`BackendOptions` field it fills."""
+    """Its name in :attr:`BackendOptions.devices`."""
     metavar: str
     help: str
 

@@ -94,7 +94,7 @@ def test_keep_distance_passes_the_filter_contract_and_keeps_a_head_on_pair_apart
     finally:
         mission.close()
     assert len(twin.world.contacts) == 0
-    assert {h["reason"] for h in report.holds} == {"too_close"}  # they met, and waited
+    assert {h["reason"] for h in report.holds} == {"ahead"}  # they met, and waited
     gap = np.hypot(*(twin.world.poses()[0, :2] - twin.world.poses()[1, :2]))
     assert gap > config.robot.body_size_m
 

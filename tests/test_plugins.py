@@ -22,7 +22,7 @@ from stack.runtime.backend import Backend, BackendOptions, BackendUnavailable, C
 from stack.runtime.events import Ticked
 from stack.runtime.mission import Mission
 from stack.safety.base import SafetyFilter
-from stack.safety.holds import Hold, HoldReason
+from stack.safety.holds import CAMERA, RADIO, STALE_POSE, Hold, HoldReason
 from stack.safety.registry import SAFETY_FILTERS, build_safety_filter
 from tests.conftest import build_config
 
@@ -130,16 +130,37 @@ def test_every_safety_filter_stops_a_robot_it_cannot_see_or_reach(name):
     wanted = np.array([0.05, 0.05]), np.array([0.3, 0.3])
     v, w, holds = safety(APART, *wanted, np.ones(2, bool), 0.0, seen=np.array([True, False]))
     assert v.tolist() == [0.05, 0.0] and w.tolist() == [0.3, 0.0]
-    assert holds[2].reason == HoldReason.STALE_POSE and isinstance(holds[2], Hold)
+    assert holds[2].reason == STALE_POSE and isinstance(holds[2], Hold)
     v, _, holds = safety(APART, *wanted, np.ones(2, bool), 0.1, reachable=np.array([False, True]))
-    assert v.tolist() == [0.0, 0.05] and holds[1].reason == HoldReason.RADIO
+    assert v.tolist() == [0.0, 0.05] and holds[1].reason == RADIO
     assert safety.log[0].end_s == pytest.approx(0.1)  # the stale-pose hold ended when it was seen
     # a robot that is not following a route is not held (the operator drives it)
     _, _, holds = safety(APART, *wanted, np.zeros(2, bool), 0.2, reachable=np.array([False, True]))
     assert holds == {}
-    safety.impose(1, HoldReason.CAMERA, 0.3)
+    safety.impose(1, CAMERA, 0.3)
     safety.end(0.4)
     assert all(h.end_s is not None for h in safety.log) and safety.log[-1].ended_by == "run ended"
+
+
+def test_a_filter_that_holds_a_robot_for_a_reason_it_did_not_declare_is_stopped_naming_it():
+    """The reasons a filter declares are the only ones its book takes: the page has a colour
+    for each, the results a line."""
+    from stack.safety.holds import UndeclaredReason
+    from stack.safety.watchdogs import Watchdogs
+
+    secret = HoldReason("secret", "a reason nobody was told", "#123")
+
+    class Secretive(Watchdogs):
+        def rules(self, poses, seen, active, t_s):
+            return {0: (secret, {2})}
+
+    safety = Secretive([1, 2])
+    wanted = np.array([0.05, 0.05]), np.array([0.3, 0.3])
+    with pytest.raises(UndeclaredReason, match=r"robot 1 held for 'secret', a reason its filter did not"):
+        safety(APART, *wanted, np.ones(2, bool), 0.0)
+    Secretive.hold_reasons = (secret,)
+    _, _, holds = Secretive([1, 2])(APART, *wanted, np.ones(2, bool), 0.0)
+    assert holds[1].reason == secret and holds[1].by == (2,)
 
 
 MEETINGS = {
@@ -249,7 +270,7 @@ def any_backend(request, tmp_path):
     config = build_config("hardware_smoke")
     table = RealTimeTwin(config, tmp_path / "xbee")
     try:
-        options = BackendOptions(serial_port=str(table.link), camera_source=table.url)
+        options = BackendOptions(devices={"serial_port": str(table.link), "camera_source": table.url})
         yield open_backend(request.param, config, options), config
     finally:
         table.close()

@@ -282,8 +282,7 @@ def run_serve(args: argparse.Namespace) -> int:
     state = output_folder(args.state, "--state")
     settings = ServerSettings(
         backend=args.backend,
-        serial_port=options.serial_port,
-        camera_source=options.camera_source,
+        devices=dict(options.devices),
         profile=args.profile,
         safety=args.safety or "barriers",
         job_limit_s=args.job_limit,
@@ -355,8 +354,7 @@ def run_worker(args: argparse.Namespace) -> int:
         table=_table(args),
         backend=ServerSettings(
             backend=args.backend,
-            serial_port=options.serial_port,
-            camera_source=options.camera_source,
+            devices=dict(options.devices),
             profile=args.profile,
         ),
         state=state,

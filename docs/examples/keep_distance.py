@@ -1,6 +1,6 @@
 """A safety filter that keeps a robot from driving on towards another robot ahead of it.
 
-A held robot may still turn (``HoldReason.TOO_CLOSE`` stops forward motion only), so it
+A held robot may still turn (its reason, :data:`AHEAD`, stops forward motion only), so it
 drives on once it faces away; two robots that meet head on both wait (safe, not live:
 the shipped ``circle_rules`` resolve that by priority and replanning).
 
@@ -8,7 +8,9 @@ Every filter inherits the watchdogs (a stale pose or a robot the radio cannot re
 held) and the hold book; it writes only :meth:`rules`. Registered as ``"keep_distance":
 "keep_distance:KeepDistance"`` it is ``safety.filter = "keep_distance"`` in a config and
 ``arena run --safety keep_distance``; its settings are the config's
-``[safety.keep_distance]`` table, checked against :class:`KeepDistanceSettings`.
+``[safety.keep_distance]`` table, checked against :class:`KeepDistanceSettings`; the
+reason it holds robots for is declared beside its rules, and the console colours such holds
+by it.
 """
 
 from __future__ import annotations
@@ -28,9 +30,13 @@ class KeepDistanceSettings(PluginSettings):
     """Another robot's centre closer than this, and ahead, stops the robot [m]."""
 
 
+AHEAD = HoldReason("ahead", "another robot is ahead within the distance", "#d8b000", stops=False)
+
+
 class KeepDistance(SafetyFilter):
     name = "keep_distance"
     settings_model = KeepDistanceSettings
+    hold_reasons = (AHEAD,)
 
     def __init__(self, robot_ids: list[int], distance_m: float) -> None:
         super().__init__(robot_ids)
@@ -51,6 +57,6 @@ class KeepDistance(SafetyFilter):
         near = (distance < self.distance_m) & ahead & seen[None, :]
         np.fill_diagonal(near, False)
         return {
-            int(k): (HoldReason.TOO_CLOSE, {int(self.ids[j]) for j in np.flatnonzero(near[k])})
+            int(k): (AHEAD, {int(self.ids[j]) for j in np.flatnonzero(near[k])})
             for k in np.flatnonzero(active & near.any(axis=1))
         }

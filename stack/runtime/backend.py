@@ -11,7 +11,7 @@ A backend (the registry in :mod:`run.backends` opens one by name) is a
 
 from __future__ import annotations
 
-from collections.abc import Callable, Collection, Sequence
+from collections.abc import Callable, Collection, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Protocol, runtime_checkable
 
@@ -103,10 +103,9 @@ class BackendOptions:
 
     seed: int = 0
     """The twin's noise, losses and drops."""
-    serial_port: str | None = None
-    """Hardware: the coordinator XBee's serial port."""
-    camera_source: str | None = None
-    """Hardware: a camera index, device, file or stream URL."""
+    devices: Mapping[str, str] = field(default_factory=dict)
+    """The backend's own arguments, by the names its declaration gives them
+    (:class:`run.backends.BackendArgument`): the real table's serial port and camera."""
 
 
 @dataclass(kw_only=True)

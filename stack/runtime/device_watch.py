@@ -4,7 +4,7 @@ the camera.
 The first device lost stops every robot, is kept by the command surface (which then refuses
 what that device took away) and published as a :class:`DeviceLost`. While the camera is
 silent past ``safety.camera_timeout_s`` the tick goes no further: every running robot is
-held (``HoldReason.CAMERA``) until frames come again.
+held (``CAMERA``) until frames come again.
 """
 
 from __future__ import annotations
@@ -14,7 +14,7 @@ from typing import TYPE_CHECKING
 
 from stack.runtime.events import DeviceLost
 from stack.runtime.fleet import RobotState
-from stack.safety.holds import HoldReason
+from stack.safety.holds import CAMERA
 
 if TYPE_CHECKING:
     from stack.runtime.parts import MissionParts
@@ -61,4 +61,4 @@ class DeviceWatch:
             self.camera_stopped = True
         for rid, slot in parts.fleet.slots.items():
             if slot.state == RobotState.RUNNING:
-                parts.safety.impose(rid, HoldReason.CAMERA, now)
+                parts.safety.impose(rid, CAMERA, now)

@@ -19,7 +19,7 @@ from typing import TYPE_CHECKING, ClassVar
 
 import numpy as np
 
-from stack.safety.holds import Hold, HoldBook, HoldReason
+from stack.safety.holds import RADIO, STALE_POSE, WATCHDOGS, Hold, HoldBook, HoldReason
 
 if TYPE_CHECKING:
     from stack.config.schema import ArenaConfig, PluginSettings
@@ -60,7 +60,7 @@ class SafetyFilter(ABC):
     def __init__(self, robot_ids: list[int]) -> None:
         self.ids = np.array(robot_ids, dtype=int)
         self.index = {rid: k for k, rid in enumerate(robot_ids)}
-        self.holds = HoldBook(list(robot_ids))
+        self.holds = HoldBook(list(robot_ids), (*type(self).hold_reasons, *WATCHDOGS))
         n = len(robot_ids)
         self.stop = np.zeros(n, bool)
         """This tick: the robot must not move at all."""
@@ -114,10 +114,10 @@ class SafetyFilter(ABC):
         all_seen = bool(seen.all())
         if not all_seen:
             for stale in np.flatnonzero(active & ~seen):
-                reasons[int(stale)] = (HoldReason.STALE_POSE, set())
+                reasons[int(stale)] = (STALE_POSE, set())
         if reachable is not None and not reachable.all():
             for cut_off in np.flatnonzero(active & ~reachable):
-                reasons[int(cut_off)] = (HoldReason.RADIO, set())
+                reasons[int(cut_off)] = (RADIO, set())
         ids = self.ids
         self.holds.record({int(ids[k]): why for k, why in reasons.items()}, t_s)
         self.stop.fill(False)

@@ -17,9 +17,8 @@ reason by name.
 from __future__ import annotations
 
 import re
-from collections.abc import Callable
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass
-from typing import ClassVar
 
 NAME = re.compile(r"^[a-z][a-z0-9_]*$")
 COLOUR = re.compile(r"^#(?:[0-9a-fA-F]{3}|[0-9a-fA-F]{6})$")
@@ -41,15 +40,6 @@ class HoldReason:
     """A hold for the robot's own state (where it is is not known, or it cannot be told): it
     may not move even to make way for another."""
 
-    FRONT_FRONT: ClassVar[HoldReason]
-    FOLLOWING: ClassVar[HoldReason]
-    SIDE: ClassVar[HoldReason]
-    TOO_CLOSE: ClassVar[HoldReason]
-    YIELD: ClassVar[HoldReason]
-    STALE_POSE: ClassVar[HoldReason]
-    CAMERA: ClassVar[HoldReason]
-    RADIO: ClassVar[HoldReason]
-
     def __post_init__(self) -> None:
         if not NAME.match(self.name):
             raise ValueError(f"hold reason {self.name!r}: a name is lower case letters, digits and '_'")
@@ -62,18 +52,12 @@ class HoldReason:
         return {"name": self.name, "label": self.label, "colour": self.colour, "stops": self.stops}
 
 
-# The circle rules' (stack.safety.monitor)
-HoldReason.FRONT_FRONT = HoldReason("front_front", "front-front: the higher id gives way", "#e0202a")
-HoldReason.FOLLOWING = HoldReason("following", "following: the follower waits", "#ff8c00")
-HoldReason.SIDE = HoldReason("side", "side approach: both wait for the operator", "#c000c0")
-HoldReason.YIELD = HoldReason("yield", "another robot is passing round it", "#00a0c0")
-HoldReason.TOO_CLOSE = HoldReason("too_close", "another robot is right ahead", "#d8b000", stops=False)
 # Every filter's watchdogs (stack.safety.base) and the mission's camera watchdog
-HoldReason.STALE_POSE = HoldReason("stale_pose", "no recent pose", "#000", own_state=True)
-HoldReason.CAMERA = HoldReason("camera", "the camera stopped", "#000", own_state=True)
-HoldReason.RADIO = HoldReason("radio", "its radio frames keep failing", "#000", own_state=True)
+STALE_POSE = HoldReason("stale_pose", "no recent pose", "#000", own_state=True)
+CAMERA = HoldReason("camera", "the camera stopped", "#000", own_state=True)
+RADIO = HoldReason("radio", "its radio frames keep failing", "#000", own_state=True)
 
-WATCHDOGS = (HoldReason.STALE_POSE, HoldReason.CAMERA, HoldReason.RADIO)
+WATCHDOGS = (STALE_POSE, CAMERA, RADIO)
 """The reasons every filter may raise, whatever its rules (:class:`~stack.safety.base.SafetyFilter`)."""
 
 
@@ -108,11 +92,18 @@ class Hold:
         }
 
 
-class HoldBook:
-    """The open holds and the log of one run, for robots known by id."""
+class UndeclaredReason(ValueError):
+    """A filter held a robot for a reason it did not declare (its ``hold_reasons``): the page
+    would have no colour for it, the results no line."""
 
-    def __init__(self, robot_ids: list[int]) -> None:
+
+class HoldBook:
+    """The open holds and the log of one run, for robots known by id. ``reasons``: the ones
+    its filter declared; a hold for any other is refused (:class:`UndeclaredReason`)."""
+
+    def __init__(self, robot_ids: list[int], reasons: Iterable[HoldReason] | None = None) -> None:
         self.ids = list(robot_ids)
+        self.reasons = None if reasons is None else frozenset(reasons)
         self.open: dict[int, Hold] = {}
         self.log: list[Hold] = []
         self.on_change: Callable[[Hold], None] | None = None
@@ -139,6 +130,12 @@ class HoldBook:
             self._open(Hold(robot_id, reason, (), t_s))
 
     def _open(self, hold: Hold) -> None:
+        if self.reasons is not None and hold.reason not in self.reasons:
+            declared = ", ".join(sorted(r.name for r in self.reasons))
+            raise UndeclaredReason(
+                f"robot {hold.robot_id} held for {hold.reason.name!r}, a reason its filter did not "
+                f"declare (its hold_reasons and the watchdogs': {declared})"
+            )
         self.open[hold.robot_id] = hold
         self.log.append(hold)
         if self.on_change is not None:

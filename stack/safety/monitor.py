@@ -72,16 +72,17 @@ class CircleRules(PluginSettings):
     """A robot held longer than this replans around the robots that hold it [s]."""
 
 
+FRONT_FRONT = HoldReason("front_front", "front-front: the higher id gives way", "#e0202a")
+FOLLOWING = HoldReason("following", "following: the follower waits", "#ff8c00")
+SIDE = HoldReason("side", "side approach: both wait for the operator", "#c000c0")
+YIELD = HoldReason("yield", "another robot is passing round it", "#00a0c0")
+TOO_CLOSE = HoldReason("too_close", "another robot is right ahead", "#d8b000", stops=False)
+
+
 class CollisionMonitor(SafetyFilter):
     name = "circle_rules"
     settings_model = CircleRules
-    hold_reasons = (
-        HoldReason.FRONT_FRONT,
-        HoldReason.FOLLOWING,
-        HoldReason.SIDE,
-        HoldReason.TOO_CLOSE,
-        HoldReason.YIELD,
-    )
+    hold_reasons = (FRONT_FRONT, FOLLOWING, SIDE, TOO_CLOSE, YIELD)
 
     def __init__(
         self,
@@ -172,7 +173,7 @@ class CollisionMonitor(SafetyFilter):
         def hold(i: int, reason: HoldReason, by: int) -> None:
             if not active[i]:
                 return  # a parked or idle robot has nothing to stop
-            if reason != HoldReason.TOO_CLOSE and self._exempt[i, self.index[by]]:
+            if reason != TOO_CLOSE and self._exempt[i, self.index[by]]:
                 return  # released from this robot's rules (override or new route)
             current = reasons.get(i)
             if current is None or _rank(reason) > _rank(current[0]):
@@ -196,7 +197,7 @@ class CollisionMonitor(SafetyFilter):
             close = np.hypot(*(poses[i, :2] - poses[j, :2])) < circle_reach
             if active[i] and close and not stuck:
                 self._exempt[i, j] = True
-                hold(j, HoldReason.YIELD, int(self.ids[i]))
+                hold(j, YIELD, int(self.ids[i]))
             else:
                 self._yielding[j, i] = False
 
@@ -211,19 +212,19 @@ class CollisionMonitor(SafetyFilter):
             if (side_i or side_j) and not passing:
                 self._side_latched[i, j] = True
             if self._side_latched[i, j]:
-                hold(i, HoldReason.SIDE, int(self.ids[j]))
-                hold(j, HoldReason.SIDE, int(self.ids[i]))
+                hold(i, SIDE, int(self.ids[j]))
+                hold(j, SIDE, int(self.ids[i]))
             elif ff and not (fr or rf or rr):
                 hi, lo = (i, j) if self.ids[i] > self.ids[j] else (j, i)
-                hold(hi, HoldReason.FRONT_FRONT, int(self.ids[lo]))
+                hold(hi, FRONT_FRONT, int(self.ids[lo]))
             elif fr:
-                hold(i, HoldReason.FOLLOWING, int(self.ids[j]))
+                hold(i, FOLLOWING, int(self.ids[j]))
             elif rf:
-                hold(j, HoldReason.FOLLOWING, int(self.ids[i]))
+                hold(j, FOLLOWING, int(self.ids[i]))
 
         for i, j in lane.tolist():
             if active[i] and i not in reasons:
-                hold(i, HoldReason.TOO_CLOSE, int(self.ids[j]))
+                hold(i, TOO_CLOSE, int(self.ids[j]))
         return reasons
 
     # --------------------------------------------------------------- commands
@@ -261,7 +262,7 @@ class CollisionMonitor(SafetyFilter):
             rid: hold
             for rid, hold in self.open.items()
             if hold.by
-            and hold.reason != HoldReason.YIELD
+            and hold.reason != YIELD
             and rid not in cooling
             and t_s - hold.start_s >= self.circles.replan_after_s
         }
@@ -274,5 +275,5 @@ class CollisionMonitor(SafetyFilter):
 
 
 def _rank(reason: HoldReason) -> int:
-    order = [HoldReason.TOO_CLOSE, HoldReason.FOLLOWING, HoldReason.FRONT_FRONT, HoldReason.SIDE]
+    order = [TOO_CLOSE, FOLLOWING, FRONT_FRONT, SIDE]
     return order.index(reason) if reason in order else len(order)

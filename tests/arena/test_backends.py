@@ -13,15 +13,24 @@ from run.backends import BACKEND_SPECS, BACKENDS
 ARENA = Path(__file__).parents[2] / "arena"
 
 
-def test_every_declared_backend_is_registered_and_its_arguments_fill_its_options():
+def test_every_declared_backend_is_registered_and_its_arguments_reach_its_opener():
+    """The command line's backend arguments arrive in the options by the names the backend
+    declared; the options name no backend's device themselves."""
     from dataclasses import fields
 
+    from arena.backends import backend_options
+    from arena.cli import build_parser
     from stack.runtime.backend import BackendOptions
 
     assert set(BACKEND_SPECS) == set(BACKENDS.names())
-    options = {f.name for f in fields(BackendOptions)}
-    for spec in BACKEND_SPECS.values():
-        assert {a.option for a in spec.arguments} <= options
+    assert {f.name for f in fields(BackendOptions)} == {"seed", "devices"}
+    parser = build_parser(["run"])
+    for name, spec in BACKEND_SPECS.items():
+        given = [word for i, a in enumerate(spec.arguments) for word in (a.flag, f"value-{i}")]
+        args = parser.parse_args(["run", "--backend", name, "--seed", "3", *given])
+        options = backend_options(args)
+        assert options.seed == 3
+        assert options.devices == {a.option: f"value-{i}" for i, a in enumerate(spec.arguments)}
 
 
 def test_a_backend_s_arguments_belong_to_it(capsys, tmp_path):

@@ -60,7 +60,7 @@ def table_app(link: Path, camera_url: str, out_root: Path) -> ConsoleApp:
     options = ConsoleOptions(
         scenario="hardware_smoke",
         backend="hardware",
-        backend_options=BackendOptions(serial_port=str(link), camera_source=camera_url),
+        backend_options=BackendOptions(devices={"serial_port": str(link), "camera_source": camera_url}),
         out_root=out_root,
     )
     return create_app(options)

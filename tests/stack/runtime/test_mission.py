@@ -9,7 +9,7 @@ import pytest
 from stack.messages import WheelCommand
 from stack.runtime.events import HoldChanged, RobotFinished, RoutePlanned, StateChanged
 from stack.runtime.fleet import CommandRefused, RobotState
-from stack.safety.holds import HoldReason
+from stack.safety.holds import CAMERA, RADIO, STALE_POSE
 from stack.safety.monitor import CircleRules
 from tests.conftest import build_config
 from twin.backend import TwinBackend
@@ -208,7 +208,7 @@ def test_a_robot_out_of_sight_is_stopped_and_a_dead_camera_stops_all(twin_missio
     twin.camera.renderer.hidden = {2}
     for _ in range(round(config.safety.pose_timeout_s * config.camera.fps) + 3):
         mission.tick()
-    assert open_holds(mission)[2].reason == HoldReason.STALE_POSE
+    assert open_holds(mission)[2].reason == STALE_POSE
     assert shown(mission)[2] == "held"
     last = mission.snapshot().records.rows(2)[-1]
     assert (last.left_rpm, last.right_rpm) == (0.0, 0.0)
@@ -217,7 +217,7 @@ def test_a_robot_out_of_sight_is_stopped_and_a_dead_camera_stops_all(twin_missio
     for _ in range(round(config.safety.camera_timeout_s * config.camera.fps) + 3):
         mission.tick()
     assert mission.lost is not None and mission.lost.what == "camera"
-    assert {h.reason for h in open_holds(mission).values()} == {HoldReason.CAMERA}
+    assert {h.reason for h in open_holds(mission).values()} == {CAMERA}
     mission.clock.sleep_until(mission.clock.now() + 0.1)
     assert np.all(twin.world.wheel_target_rpm == 0.0)
 
@@ -232,7 +232,7 @@ def test_robots_the_radio_cannot_reach_are_held_until_it_can_again(twin_mission)
     for _ in range(15):
         mission.tick()
     assert set(shown(mission).values()) == {"held"}
-    assert {h.reason for h in open_holds(mission).values()} == {HoldReason.RADIO}
+    assert {h.reason for h in open_holds(mission).values()} == {RADIO}
     twin.radio.config = twin.radio.config.model_copy(update={"loss_prob": 0.0})
     for _ in range(10):
         mission.tick()

@@ -7,7 +7,8 @@ import math
 import numpy as np
 
 from stack.config import load_config
-from stack.safety.monitor import CircleRules, CollisionMonitor, HoldReason
+from stack.safety.holds import STALE_POSE
+from stack.safety.monitor import FOLLOWING, FRONT_FRONT, SIDE, TOO_CLOSE, YIELD, CircleRules, CollisionMonitor
 
 SAFETY = load_config().safety
 CIRCLES = SAFETY.settings(CircleRules, "circle_rules")
@@ -36,12 +37,12 @@ PERPENDICULAR = [[0.40, 0.50, 0.0], [0.47, 0.40, math.pi / 2]]
 
 def test_front_circles_meeting_stops_the_higher_id():
     m = update(monitor(), PERPENDICULAR)
-    assert reasons(m) == {2: HoldReason.FRONT_FRONT}
+    assert reasons(m) == {2: FRONT_FRONT}
     assert m.stop.tolist() == [False, True]
     assert m.open[2].by == (1,)
     # the same meeting with the ids the other way round stops the other robot
     m = update(monitor(ids=(2, 1)), PERPENDICULAR)
-    assert reasons(m)[2] == HoldReason.FRONT_FRONT
+    assert reasons(m)[2] == FRONT_FRONT
     assert m.stop.tolist() == [True, False]  # 1 keeps the right of way (it may not drive into 2)
 
 
@@ -50,14 +51,14 @@ def test_the_follower_stops_whoever_has_the_lower_id():
         m = monitor()
         poses = {leader: [0.60, 0.4, 0.0], follower: [0.50, 0.4, 0.0]}  # same heading, one behind
         update(m, [poses[1], poses[2]])
-        assert reasons(m) == {follower: HoldReason.FOLLOWING}
+        assert reasons(m) == {follower: FOLLOWING}
 
 
 def test_a_side_approach_stops_both_until_the_operator_decides():
     m = monitor()
     # 1 points at the middle of 2's flank: 1's front circle meets both of 2's circles
     update(m, [[0.40, 0.42, math.pi / 2], [0.40, 0.50, 0.0]])
-    assert reasons(m) == {1: HoldReason.SIDE, 2: HoldReason.SIDE}
+    assert reasons(m) == {1: SIDE, 2: SIDE}
     # even apart again they wait (the side approach needs the operator)
     update(m, [[0.40, 0.20, math.pi / 2], [0.40, 0.50, 0.0]], t=1.0)
     assert set(reasons(m)) == {1, 2}
@@ -90,7 +91,7 @@ def test_a_robot_never_drives_on_into_one_right_ahead():
     # head-on in a corridor, 1 has right of way by the rules but 2 is in its lane
     gap = 2 * RADIUS + CIRCLES.min_gap_m / 2
     m = update(monitor(), [[0.40, 0.4, 0.0], [0.40 + gap, 0.4, math.pi]])
-    assert reasons(m)[1] == HoldReason.TOO_CLOSE and reasons(m)[2] == HoldReason.FRONT_FRONT
+    assert reasons(m)[1] == TOO_CLOSE and reasons(m)[2] == FRONT_FRONT
     assert m.no_forward[0] and not m.stop[0]  # it may still turn away
     # beside it, out of its lane, it may drive
     m = update(monitor(), [[0.40, 0.4, 0.0], [0.40 + gap, 0.4 + 2.2 * RADIUS, math.pi]])
@@ -121,7 +122,7 @@ def test_a_robot_held_too_long_is_due_to_replan_lowest_id_first():
     update(m, head_on, t=CIRCLES.replan_after_s + 0.1)
     # the replanned robot is free of the circle rules (the gap rule lets it only turn
     # while 2 is right ahead); the other stands still until it has passed
-    assert reasons(m) == {1: HoldReason.TOO_CLOSE, 2: HoldReason.YIELD}
+    assert reasons(m) == {1: TOO_CLOSE, 2: YIELD}
     assert m.stop.tolist() == [False, True]
     assert m.log[1].ended_by == "replanned" or m.log[0].ended_by == "replanned"
     assert 2 not in dict(m.due_for_replan(CIRCLES.replan_after_s + 10))  # a yielding robot does not replan
@@ -137,7 +138,7 @@ def test_a_robot_passing_alongside_the_one_that_yields_is_not_held_for_a_side_ap
     # approach, were robot 1 not passing round a robot that yields)
     alongside = [[0.40 + HEAD_ON_GAP, 0.4 + 1.65 * RADIUS, 0.0], HEAD_ON[1]]
     update(m, alongside, t=CIRCLES.replan_after_s + 2)
-    assert reasons(m) == {2: HoldReason.YIELD}
+    assert reasons(m) == {2: YIELD}
     past = [[0.40 + HEAD_ON_GAP + 0.3, 0.4 + 1.65 * RADIUS, 0.0], HEAD_ON[1]]
     update(m, past, t=CIRCLES.replan_after_s + 6)
     assert reasons(m) == {}  # and no side approach is left latched between them
@@ -150,11 +151,11 @@ def test_a_yield_ends_when_the_pass_is_held_up_as_long_as_a_replan_takes():
     stuck = [[0.40, 0.4, 0.3], HEAD_ON[1]]
     t = CIRCLES.replan_after_s + 0.1
     update(m, stuck, t=t)
-    assert reasons(m) == {1: HoldReason.TOO_CLOSE, 2: HoldReason.YIELD}
+    assert reasons(m) == {1: TOO_CLOSE, 2: YIELD}
     update(m, stuck, t=t + CIRCLES.replan_after_s - 0.05)
-    assert m.open[2].reason == HoldReason.YIELD
+    assert m.open[2].reason == YIELD
     update(m, stuck, t=t + CIRCLES.replan_after_s + 0.05)
-    assert m.open[2].reason != HoldReason.YIELD
+    assert m.open[2].reason != YIELD
     assert m.log[-2].robot_id == 2 and m.log[-2].ended_by == "cleared"
 
 
@@ -167,7 +168,7 @@ def test_a_robot_that_found_no_way_round_lets_the_next_of_its_group_replan():
 def test_parked_robots_are_not_held_and_unseen_ones_are():
     m = monitor()
     m(np.array(PERPENDICULAR), STILL, STILL, np.array([False, True]), 0.0, seen=np.array([True, False]))
-    assert reasons(m) == {2: HoldReason.STALE_POSE}
+    assert reasons(m) == {2: STALE_POSE}
 
 
 def test_a_robot_the_camera_lost_still_blocks_the_lane_where_it_was_last_seen():
@@ -177,7 +178,7 @@ def test_a_robot_the_camera_lost_still_blocks_the_lane_where_it_was_last_seen():
     m(poses, np.array([0.04, 0.0]), STILL, BOTH_ACTIVE, 0.0, seen=ALL_SEEN)
     blind = np.array([True, False])
     v, _, _ = m(poses, np.array([0.04, 0.0]), STILL, BOTH_ACTIVE, 0.1, seen=blind)
-    assert reasons(m) == {1: HoldReason.TOO_CLOSE, 2: HoldReason.STALE_POSE}
+    assert reasons(m) == {1: TOO_CLOSE, 2: STALE_POSE}
     assert v[0] <= 0.0
 
 
@@ -196,4 +197,4 @@ def test_a_blind_robot_counts_as_far_as_it_may_have_driven_on():
     for t in (0.0, 0.033):  # the speed 2 was let through while seen
         m(poses, np.array([0.0, 0.04]), STILL, BOTH_ACTIVE, t, seen=ALL_SEEN)
     m(poses, np.array([0.04, 0.04]), STILL, BOTH_ACTIVE, 0.1, seen=np.array([True, False]))
-    assert reasons(m)[1] == HoldReason.TOO_CLOSE
+    assert reasons(m)[1] == TOO_CLOSE
