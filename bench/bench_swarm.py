@@ -37,7 +37,8 @@ def bare_pymunk_rtf(n: int, sim_s: float = 5.0) -> float:
     space = pymunk.Space()
     size = config.robot.body_size_m
     for robot in config.scenario.robots:
-        body = pymunk.Body(config.robot.mass_kg, pymunk.moment_for_box(config.robot.mass_kg, (size, size)))
+        mass = twin_settings(config).robot.mass_kg
+        body = pymunk.Body(mass, pymunk.moment_for_box(mass, (size, size)))
         body.position = robot.start_xy_m
         body.velocity = (0.01, 0.0)
         space.add(body, pymunk.Poly.create_box(body, (size, size)))

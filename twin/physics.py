@@ -117,7 +117,9 @@ class TwinWorld:
         self._undrained_s = 0.0
         self.motor_scale = np.ones(n)
         """Fraction of its setpoint each robot's wheels reach (a sagging battery: below 1)."""
-        self.build = build_fleet(robot, [int(i) for i in self.ids], rng or np.random.default_rng(0))
+        self.build = build_fleet(
+            robot, twin_settings(config).robot, [int(i) for i in self.ids], rng or np.random.default_rng(0)
+        )
         """Each robot's wheel radii and motor gains."""
         self._radius_ratio = self.build.wheel_radius_m / self.drive.wheel_radius_m
         self._motor_gain = np.ascontiguousarray(self.build.motor_gain, dtype=np.float64)
@@ -186,9 +188,9 @@ class TwinWorld:
         return shapes
 
     def _add_robot(self, placement: RobotPlacement) -> None:
-        robot = self.config.robot
+        robot, build = self.config.robot, twin_settings(self.config).robot
         size = robot.body_size_m
-        body = pymunk.Body(robot.mass_kg, pymunk.moment_for_box(robot.mass_kg, (size, size)))
+        body = pymunk.Body(build.mass_kg, pymunk.moment_for_box(build.mass_kg, (size, size)))
         body.position = placement.start_xy_m
         body.angle = math.radians(placement.start_heading_deg)
         corner = 0.1 * size
@@ -202,10 +204,10 @@ class TwinWorld:
         control.angle = body.angle
         pivot = pymunk.PivotJoint(control, body, (0, 0), (0, 0))
         pivot.max_bias = 0.0
-        pivot.max_force = robot.traction_force_n
+        pivot.max_force = build.traction_force_n
         gear = pymunk.GearJoint(control, body, 0.0, 1.0)
         gear.max_bias = 0.0
-        gear.max_force = robot.traction_force_n * robot.wheel_base_m / 2
+        gear.max_force = build.traction_force_n * robot.wheel_base_m / 2
         self.space.add(body, shape, control, pivot, gear)
         self._bodies.append(body)
         self._controls.append(control)

@@ -58,6 +58,23 @@ class SceneLook(ConfigModel):
     """The white paper markers are printed on."""
 
 
+class RobotBuild(ConfigModel):
+    """How the twin builds its robots (``[backend.twin.robot]``): what its physics needs of a
+    body beyond the fleet's geometry, and how unequal it draws the fleet's wheels and motors
+    (a robot that ``robot.units`` describes is built as described)."""
+
+    mass_kg: Positive = 0.12
+    """A robot's mass [kg]."""
+    traction_force_n: Positive = 1.0
+    """Largest force the wheels can push with before slipping [N]."""
+    wheel_radius_spread: Annotated[float, Field(ge=0, le=0.2)] = 0.0
+    """Relative standard deviation of a wheel's radius across the fleet (wheels cut and tyres
+    worn unequally); each wheel's is drawn from the run's seed."""
+    motor_gain_spread: Annotated[float, Field(ge=0, le=0.5)] = 0.0
+    """Relative standard deviation of a motor's gain across the fleet (motors and their speed
+    loops differ); drawn per wheel from the run's seed."""
+
+
 class PhysicsConfig(ConfigModel):
     step_s: Annotated[float, Field(ge=1e-5, le=0.1)] = 1.0 / 240.0
     """Fixed physics step [s]; camera, radio and control events fall on step boundaries."""
@@ -105,6 +122,7 @@ class TwinSettings(PluginSettings):
     """The twin's own settings (the table ``[backend.twin]``)."""
 
     physics: PhysicsConfig = PhysicsConfig()
+    robot: RobotBuild = RobotBuild()
     effects: CameraEffects = CameraEffects()
     look: SceneLook = SceneLook()
     faults: FaultConfig = FaultConfig()

@@ -50,11 +50,12 @@ class FleetModel:
             )
         if not (self.max_range_m > 0 and self.time_limit_s > 0 and self.goal_tolerance_m > 0):
             raise ValueError("FleetNavigate: max_range_m, time_limit_s and goal_tolerance_m must be positive")
-        robot = self.config.robot
-        if robot.wheel_radius_spread or robot.motor_gain_spread or robot.units:
+        build = twin_settings(self.config).robot
+        if build.wheel_radius_spread or build.motor_gain_spread or self.config.robot.units:
             raise ValueError(
                 "FleetNavigate: every robot is the nominal one; the config spreads its wheels or motors "
-                "(robot.wheel_radius_spread, robot.motor_gain_spread, robot.units): use the twin for those"
+                "(backend.twin.robot.wheel_radius_spread, backend.twin.robot.motor_gain_spread, "
+                "robot.units): use the twin for those"
             )
 
     @property

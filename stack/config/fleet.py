@@ -35,11 +35,11 @@ class RobotUnit(ConfigModel):
     the twin builds that robot so, and ``arena sysid`` measures it."""
 
     wheel_radius_m: tuple[Positive, Positive] | None = None
-    """(left, right) wheel radii [m]; unset: ``robot.wheel_radius_m``, or drawn
-    (``robot.wheel_radius_spread``)."""
+    """(left, right) wheel radii [m]; unset: ``robot.wheel_radius_m``, or on the twin drawn
+    (``backend.twin.robot.wheel_radius_spread``)."""
     motor_gain: tuple[Positive, Positive] | None = None
     """(left, right): the fraction of a speed setpoint each wheel's motor reaches; unset: 1, or
-    drawn (``robot.motor_gain_spread``)."""
+    on the twin drawn (``backend.twin.robot.motor_gain_spread``)."""
 
 
 class RobotConfig(ConfigModel):
@@ -47,8 +47,6 @@ class RobotConfig(ConfigModel):
 
     body_size_m: Positive = 0.06
     """Side of the square body [m]."""
-    mass_kg: Positive = 0.12
-    """A robot's mass, for the twin's physics [kg]."""
     wheel_radius_m: Positive = 0.016
     """[m]"""
     wheel_base_m: Positive = 0.05
@@ -62,8 +60,6 @@ class RobotConfig(ConfigModel):
     static friction and the on-board loop's resolution) [RPM]."""
     wheel_slip: Annotated[float, Field(ge=0, lt=1)] = 0.0
     """The twin: fraction of a wheel's speed lost to slip on the table."""
-    traction_force_n: Positive = 1.0
-    """Largest force the wheels can push with before slipping [N]."""
     control_offset_m: Positive = 0.03
     """Offset of the inverse-kinematics control point ahead of the axle [m]."""
     marker_paper_m: Positive = 0.05
@@ -71,12 +67,6 @@ class RobotConfig(ConfigModel):
     firmware_watchdog_s: Positive = 0.5
     """A robot stops by itself when no command arrived for this long [s]."""
     battery: BatteryConfig = BatteryConfig()
-    wheel_radius_spread: Annotated[float, Field(ge=0, le=0.2)] = 0.0
-    """The twin: relative standard deviation of a wheel's radius across the fleet (wheels cut
-    and tyres worn unequally); each wheel's is drawn from the run's seed unless ``units`` sets it."""
-    motor_gain_spread: Annotated[float, Field(ge=0, le=0.5)] = 0.0
-    """The twin: relative standard deviation of a motor's gain across the fleet (motors and
-    their speed loops differ); drawn per wheel from the run's seed unless ``units`` sets it."""
     units: dict[str, RobotUnit] = {}
     """Robot id -> how that robot is built, where it is not the nominal robot."""
 

@@ -1,4 +1,4 @@
-"""Keys that moved when the parts took their settings (0.3): an old config file fails with
+"""Keys that moved when the parts took their settings (0.3, 0.4): an old config file fails with
 one line saying where its key went, naming the file that set it, rather than "unknown key".
 
 Each entry is an old dotted key (a table or a key) and its new place; ``<planner>`` stands
@@ -23,6 +23,10 @@ MOVED: dict[str, str] = {
     "radio.baud": "[backend.hardware.xbee] as baud",
     "radio.status_timeout_s": "[backend.hardware.xbee] as status_timeout_s",
     "robot.firmware": "[backend.hardware.firmware]",
+    "robot.mass_kg": "[backend.twin.robot] as mass_kg (the twin's build)",
+    "robot.traction_force_n": "[backend.twin.robot] as traction_force_n (the twin's build)",
+    "robot.wheel_radius_spread": "[backend.twin.robot] as wheel_radius_spread (the twin's build)",
+    "robot.motor_gain_spread": "[backend.twin.robot] as motor_gain_spread (the twin's build)",
     "safety.min_gap_m": "[safety.circle_rules] as min_gap_m (the circle rules' own table)",
     "safety.replan_after_s": "[safety.circle_rules] as replan_after_s (the circle rules' own table)",
 }

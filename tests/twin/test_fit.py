@@ -34,8 +34,9 @@ def table_config(**robot: object):
             {"id": 1, "start_xy_m": [0.25, 0.25], "start_heading_deg": 0.0},
             {"id": 2, "start_xy_m": [0.95, 0.55], "start_heading_deg": 180.0},
         ],
-        robot={"traction_force_n": 1000.0, **robot},
+        robot=robot,
         radio={"latency_s": 0.004, "latency_jitter_s": 0.0},
+        backend={"twin": {"robot": {"traction_force_n": 1000.0}}},
     )
 
 
@@ -188,7 +189,7 @@ start_heading_deg = 0.0
 id = 2
 start_xy_m = [0.95, 0.55]
 start_heading_deg = 180.0
-[robot]
+[backend.twin.robot]
 traction_force_n = 1000.0
 [radio]
 latency_s = 0.004

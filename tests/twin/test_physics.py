@@ -55,7 +55,11 @@ def test_setpoints_saturate_at_the_motor_limit(make_config):
 
 def test_commanding_the_fleet_at_once_sets_what_one_command_at_a_time_does(make_config):
     robots = [{"id": k + 1, "start_xy_m": [0.2 + 0.2 * k, 0.4]} for k in range(4)]
-    config = make_config(robots=robots, robot={"motor_dead_band_rpm": 5.0, "motor_gain_spread": 0.1})
+    config = make_config(
+        robots=robots,
+        robot={"motor_dead_band_rpm": 5.0},
+        backend={"twin": {"robot": {"motor_gain_spread": 0.1}}},
+    )
     left, right = np.array([400.0, 3.0, -60.0, 20.0]), np.array([-400.0, 80.0, -2.0, 150.0])
     one_by_one, at_once = (
         TwinWorld(config, rng=np.random.default_rng(1)),
@@ -234,8 +238,8 @@ def test_a_robot_with_unequal_wheels_curves_on_the_arc_its_wheels_give(make_conf
 
 def test_a_spread_fleet_is_drawn_from_the_seed_and_a_unit_set_changes_no_other(make_config):
     robots = [{"id": k, "start_xy_m": [0.1 + 0.1 * k, 0.4]} for k in range(1, 10)]
-    spread = {"wheel_radius_spread": 0.01, "motor_gain_spread": 0.03}
-    config = make_config(robots=robots, robot=spread)
+    spread = {"twin": {"robot": {"wheel_radius_spread": 0.01, "motor_gain_spread": 0.03}}}
+    config = make_config(robots=robots, backend=spread)
     first = TwinWorld(config, rng=np.random.default_rng(7)).build
     again = TwinWorld(config, rng=np.random.default_rng(7)).build
     other = TwinWorld(config, rng=np.random.default_rng(8)).build
@@ -247,7 +251,7 @@ def test_a_spread_fleet_is_drawn_from_the_seed_and_a_unit_set_changes_no_other(m
     assert gains.std() == pytest.approx(0.03, rel=0.15) and gains.mean() == pytest.approx(1.0, abs=0.005)
     radii = first.wheel_radius_m / config.robot.wheel_radius_m - 1
     assert np.abs(radii).max() <= 0.03 and radii.std() > 0.003
-    pinned = make_config(robots=robots, robot={**spread, "units": {"3": {"motor_gain": [1.0, 1.0]}}})
+    pinned = make_config(robots=robots, robot={"units": {"3": {"motor_gain": [1.0, 1.0]}}}, backend=spread)
     build = TwinWorld(pinned, rng=np.random.default_rng(7)).build
     assert build.motor_gain[2].tolist() == [1.0, 1.0]
     assert np.array_equal(np.delete(build.motor_gain, 2, axis=0), np.delete(first.motor_gain, 2, axis=0))

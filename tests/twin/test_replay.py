@@ -23,7 +23,7 @@ FPS = 30.0
 def straight_config(pose_latency_s: float = 0.0, wheel_radius_m: float | None = None):
     """One robot on an empty table, wheels without lag, a radio without delay: a command sent
     on a physics step turns the wheels from that step on."""
-    robot: dict = {"motor_time_constant_s": 0.0, "traction_force_n": 1000.0}
+    robot: dict = {"motor_time_constant_s": 0.0}
     if wheel_radius_m is not None:
         robot["units"] = {"1": {"wheel_radius_m": [wheel_radius_m, wheel_radius_m]}}
     return build_config(
@@ -31,6 +31,7 @@ def straight_config(pose_latency_s: float = 0.0, wheel_radius_m: float | None = 
         robot=robot,
         radio={"latency_s": 0.0, "latency_jitter_s": 0.0},
         timing={"pose_latency_s": pose_latency_s},
+        backend={"twin": {"robot": {"traction_force_n": 1000.0}}},
     )
 
 

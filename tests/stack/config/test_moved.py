@@ -35,6 +35,10 @@ from twin.settings import twin_settings
         ),
         ("[radio]\nbaud = 57600\n", "radio.baud: moved to [backend.hardware.xbee] as baud"),
         ('[radio]\napi_mode = "escaped"\n', "radio.api_mode: moved to [backend.hardware.xbee] as api_mode"),
+        ("[robot]\nmass_kg = 0.2\n", "robot.mass_kg: moved to [backend.twin.robot] as mass_kg"),
+        ("[robot]\ntraction_force_n = 2.0\n", "robot.traction_force_n: moved to [backend.twin.robot]"),
+        ("[robot]\nmotor_gain_spread = 0.02\n", "robot.motor_gain_spread: moved to [backend.twin.robot]"),
+        ("[robot]\nwheel_radius_spread = 0.01\n", "robot.wheel_radius_spread: moved to [backend.twin.robot]"),
     ],
 )
 def test_an_old_key_says_where_it_moved_and_names_its_file(tmp_path, old, line):
