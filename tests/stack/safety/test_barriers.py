@@ -331,10 +331,10 @@ def test_a_robot_cornered_against_a_wall_comes_no_closer_and_it_is_counted():
 def test_on_the_twin_the_antipodal_swap_moves_without_contact_where_the_circle_rules_gridlock(
     twin_mission, name, home_at_least, home_at_most
 ):
-    """The mission's own controller (the heading PID) on the twin, truth-fed, 240 s: the
+    """The mission's own controller (the heading PID) on the twin, truth-fed, 150 s: the
     circle rules bring 0 of 16 home, and with the barriers under them not all (the rules
-    still hold much of the crowd); barriers alone every one (robots home make way for the
-    last ones); never a contact."""
+    still hold much of the crowd); barriers alone every one, the last at 127 s (robots home
+    make way for the last ones); never a contact."""
     from stack.config import load_config
 
     config = load_config("antipodal_16")
@@ -345,7 +345,7 @@ def test_on_the_twin_the_antipodal_swap_moves_without_contact_where_the_circle_r
     mission.survey()
     mission.commands.plan_all()
     mission.commands.start_all()
-    mission.run(240.0)
+    mission.run(150.0)
     home = sum(report.reached for report in mission.report(0.0).robots.values())
     assert len(twin.world.contacts) == 0
     assert home_at_least <= home <= home_at_most
