@@ -27,9 +27,12 @@ from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from dataclasses import asdict, dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from lab.results import keep_private
+
+if TYPE_CHECKING:
+    from lab.forecast import Forecast
 
 STATES = ("queued", "checking", "running", "done", "failed", "error", "cancelled")
 ACTIVE = ("checking", "running")
@@ -128,14 +131,18 @@ class Job:
     lease_until_s: float | None = None
     """When the lease lapses unless its worker is heard from (server time) [s]."""
 
-    def as_json(self, position: int | None = None, eta_s: float | None = None) -> dict[str, Any]:
+    def as_json(self, forecast: Forecast | None = None) -> dict[str, Any]:
+        """The job as the API gives it; a queued one's ``position``, ``eta_s`` and
+        ``waiting_for`` from its :class:`~lab.forecast.Forecast` (null once it has left the
+        queue)."""
         data = asdict(self)
         del data["scenario_toml"], data["tag"], data["lease"], data["lease_until_s"]
         data["table"] = data.pop("table_name")
         data["scenario_uploaded"] = self.scenario_toml is not None
         data["cancel_asked"] = bool(self.cancel_asked)
-        data["position"] = position
-        data["eta_s"] = eta_s
+        data["position"] = None if forecast is None else forecast.position
+        data["eta_s"] = None if forecast is None else forecast.eta_s
+        data["waiting_for"] = None if forecast is None else forecast.waiting_for
         return data
 
     def expected_s(self, limit_s: float) -> float:
@@ -441,29 +448,6 @@ class JobQueue:
             active = db.execute("SELECT * FROM jobs WHERE state IN ('checking', 'running')").fetchall()
             queued = db.execute(f"SELECT * FROM jobs WHERE state = 'queued' ORDER BY {_ORDER}").fetchall()
         return [Job(**dict(r)) for r in active], [Job(**dict(r)) for r in queued]
-
-    def position(self, job: Job) -> int | None:
-        """How many jobs are ahead of a queued one (0: it is next); None once it has left the
-        queue."""
-        return self.positions().get(job.id) if job.state == "queued" else None
-
-    def positions(self) -> dict[str, int]:
-        """Every queued job's :meth:`position`, in one read (a listing of many)."""
-        active, queued = self.line()
-        return {job.id: len(active) + k for k, job in enumerate(queued)}
-
-    def etas(self, limit_s: float, now: float | None = None) -> dict[str, float]:
-        """How long each queued job should wait before it starts [s]: what is left of each
-        active job's expected time (:meth:`Job.expected_s`, at most the job limit
-        ``limit_s``), and the expected time of every queued job taken before it."""
-        now = self.clock() if now is None else now
-        active, queued = self.line()
-        ahead = sum(max(0.0, (j.started_s or now) + j.expected_s(limit_s) - now) for j in active)
-        etas = {}
-        for job in queued:
-            etas[job.id] = round(ahead, 1)
-            ahead += job.expected_s(limit_s)
-        return etas
 
 
 def _within_share(db: sqlite3.Connection, user: str, share: FairShare, now: float) -> None:

@@ -31,12 +31,13 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
+from lab.forecast import Forecast, Table, forecast
 from lab.job import JobOptions, job_folder
 from lab.queue import FINAL, FairShare, Job, JobQueue, QueueRefused, new_job_id
 from lab.results import ResultsArchives
 from lab.scenarios import ScenarioTooBig, from_submission
 from lab.sizes import MAX_BODY_BYTES, MAX_MANIFEST_BYTES, MAX_PROGRAM_BYTES, too_big
-from lab.worker_api import WorkerSettings, worker_routes
+from lab.worker_api import WorkerRoll, WorkerSettings, worker_routes
 
 if TYPE_CHECKING:
     from starlette.requests import Request
@@ -105,12 +106,14 @@ def create_app(
     job_limit_s: float = 1800.0,
     share: FairShare | None = None,
     workers: WorkerSettings | None = None,
+    table: str | None = None,
 ) -> SiteGuard:
     """The API over ``queue``; ``profile`` is the server's (an uploaded scenario is checked
     under it), ``job_limit_s`` its job limit (the estimates are held to it), ``share`` each
     user's fair share (:class:`FairShare`'s defaults when not given), ``workers`` what its
     workers' leases and jobs are held to (:mod:`lab.worker_api`; its defaults when not
-    given)."""
+    given), ``table`` the table its own runner serves (None: it runs no job itself, its
+    workers do)."""
     from starlette.applications import Starlette
     from starlette.responses import JSONResponse
     from starlette.routing import Route
@@ -119,6 +122,13 @@ def create_app(
 
     archives = ResultsArchives(state)
     share = share or FairShare()
+    roll = WorkerRoll()
+
+    def forecasts() -> dict[str, Forecast]:
+        """Each queued job's place and start on the tables taking from the queue now."""
+        takers = [Table(table)] if table is not None else []
+        takers += [Table(w.table, w.name) for w in roll.recent()]
+        return forecast(*queue.line(), takers, job_limit_s, queue.clock())
 
     def caller(request: Request) -> User:
         user = users.who(request.headers.get("authorization"))
@@ -136,7 +146,7 @@ def create_app(
         return job
 
     def as_json(job: Job) -> dict[str, Any]:
-        return job.as_json(queue.position(job), queue.etas(job_limit_s).get(job.id))
+        return job.as_json(forecasts().get(job.id))
 
     async def submit(request: Request) -> Response:
         user = caller(request)
@@ -176,8 +186,8 @@ def create_app(
     async def listing(request: Request) -> Response:
         user = caller(request)
         jobs = queue.jobs(None if user.admin else user.name)
-        places, etas = queue.positions(), queue.etas(job_limit_s)
-        return JSONResponse({"jobs": [job.as_json(places.get(job.id), etas.get(job.id)) for job in jobs]})
+        ahead = forecasts()
+        return JSONResponse({"jobs": [job.as_json(ahead.get(job.id)) for job in jobs]})
 
     async def status(request: Request) -> Response:
         return JSONResponse(as_json(own_job(request, caller(request))))
@@ -234,6 +244,7 @@ def create_app(
             workers or WorkerSettings(job_limit_s=job_limit_s),
             LabError,
             _body,
+            roll,
         ),
     ]
 

@@ -57,6 +57,33 @@ class WorkerSeen:
     job: str | None = None
 
 
+class WorkerRoll:
+    """The workers heard from, by name (the server's memory: a restarted server knows them
+    again at their next word), for the listing and the queue's forecast."""
+
+    def __init__(self, clock: Callable[[], float] = time.time) -> None:
+        self.clock = clock
+        self._seen: dict[str, WorkerSeen] = {}
+
+    def asked(self, name: str, table: str, backend: str, job: str | None) -> None:
+        """A worker asked for work (and was given ``job``, or none)."""
+        self._seen[name] = WorkerSeen(name, table, backend, self.clock(), job)
+
+    def heard(self, name: str | None) -> None:
+        if name in self._seen:
+            self._seen[name].seen_s = self.clock()
+
+    def ended(self, job_id: str) -> None:
+        for worker in self._seen.values():
+            if worker.job == job_id:
+                worker.job = None
+
+    def recent(self) -> list[WorkerSeen]:
+        """The workers heard from in the last :data:`SEEN_S`, by name."""
+        now = self.clock()
+        return [w for _, w in sorted(self._seen.items()) if now - w.seen_s < SEEN_S]
+
+
 @dataclass(frozen=True)
 class WorkerSettings:
     """What a worker runs its jobs with that is the lab's, not the table's."""
@@ -94,14 +121,15 @@ def worker_routes(
     settings: WorkerSettings,
     error: Callable[[int, str], Exception],
     body: Callable[[Request], Any],
+    roll: WorkerRoll,
 ) -> list[Route]:
     """The routes above; ``caller`` the request's user (refusing those without a token),
-    ``error`` the server's error with a status, ``body`` its reader of a JSON body."""
+    ``error`` the server's error with a status, ``body`` its reader of a JSON body, ``roll``
+    where the workers heard from are kept."""
     from starlette.responses import JSONResponse
     from starlette.routing import Route
 
     archives = state / ARCHIVES
-    seen: dict[str, WorkerSeen] = {}
 
     def as_worker(request: Request) -> Any:
         user = caller(request)
@@ -129,7 +157,7 @@ def worker_routes(
         backend = str(given.get("backend", ""))[:40]
         queue.expire_leases()
         job = queue.claim(table, worker=name, lease_s=settings.lease_s)
-        seen[name] = WorkerSeen(name, table, backend, time.time(), None if job is None else job.id)
+        roll.asked(name, table, backend, None if job is None else job.id)
         if job is None:
             return JSONResponse({"job": None})
         folder = job_folder(state, job.id)
@@ -152,8 +180,7 @@ def worker_routes(
         renewed = queue.heartbeat(job.id, str(job.lease), state_now, reason[:2000], settings.lease_s)
         if renewed is None:
             raise error(409, f"job {job.id}: not under this lease (it lapsed, or the job has moved on)")
-        if job.worker in seen:
-            seen[job.worker].seen_s = time.time()
+        roll.heard(job.worker)
         return JSONResponse({"cancel": bool(renewed.cancel_asked), "reason": renewed.reason})
 
     def partial(job_id: str, lease: str) -> Path:
@@ -207,21 +234,12 @@ def worker_routes(
         path.unlink(missing_ok=True)
         if not recorded:
             raise error(409, f"job {job_id}: not under this lease (it lapsed, or the job has moved on)")
-        for worker in seen.values():
-            if worker.job == job_id:
-                worker.job = None
+        roll.ended(job_id)
         return JSONResponse({"recorded": True})
 
     async def workers(request: Request) -> Response:
         caller(request)
-        now = time.time()
-        return JSONResponse(
-            {
-                "workers": [
-                    asdict(w) for w in sorted(seen.values(), key=lambda w: w.name) if now - w.seen_s < SEEN_S
-                ]
-            }
-        )
+        return JSONResponse({"workers": [asdict(w) for w in roll.recent()]})
 
     return [
         Route("/api/worker/lease", lease, methods=["POST"]),

@@ -308,6 +308,7 @@ def run_serve(args: argparse.Namespace) -> int:
             job_limit_s=args.job_limit,
             share=FairShare(args.max_queued, args.submissions_per_minute),
             workers=WorkerSettings(settings.safety, args.job_limit, args.lease),
+            table=None if runner is None else table,
         )
         uvicorn.run(app, host=args.host, port=args.port, log_level="warning")
     finally:
@@ -408,6 +409,7 @@ def _place(answer: dict) -> str:
         return ""
     eta_s = answer.get("eta_s")
     if eta_s is None:
-        return f", {answer['position']} ahead of it"
+        waiting = answer.get("waiting_for")
+        return f", {answer['position']} ahead of it" + (f" (waiting: {waiting})" if waiting else "")
     when = f"{eta_s:.0f} s" if eta_s < 90 else f"{eta_s / 60:.0f} min"
     return f", {answer['position']} ahead of it (starts in about {when})"

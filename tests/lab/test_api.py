@@ -25,7 +25,7 @@ def lab(
 ) -> tuple[TestClient, JobQueue]:
     state = tmp_path / "state"
     queue = JobQueue(state / "lab.sqlite")
-    app = create_app(state, queue, users or Users(None), share=share)
+    app = create_app(state, queue, users or Users(None), share=share, table="twin")  # (its runner idle)
     return TestClient(app, base_url=LOCAL), queue
 
 

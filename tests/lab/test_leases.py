@@ -58,7 +58,7 @@ def test_a_lapsed_lease_queues_its_job_again_once_then_it_is_interrupted(queue, 
     (again,) = queue.expire_leases()
     assert again.state == "queued" and again.lease is None and again.attempts == 1
     assert again.reason == "interrupted: its worker w1 was lost mid-job (its lease lapsed); queued again"
-    assert queue.position(again) == 0
+    assert queue.line() == ([], [again])  # first in line
     queue.claim("twin", worker="w2", lease_s=LEASE_S)
     clock.now_s += LEASE_S + 1
     (ended,) = queue.expire_leases()

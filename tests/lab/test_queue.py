@@ -3,26 +3,29 @@ the server dies under a job; fair shares across users; whose fault an end was.""
 
 from __future__ import annotations
 
-import json
 import sqlite3
 
 import pytest
 
-from lab.queue import START_S, FairShare, JobQueue, QueueRefused
+from lab.forecast import Table, forecast
+from lab.queue import FairShare, Job, JobQueue, QueueRefused
+
+
+def position(queue: JobQueue, job: Job) -> int | None:
+    """A queued job's place on one table (the server's runner); None once it has left the queue."""
+    ahead = forecast(*queue.line(), [Table("twin")], 1800.0, queue.clock())
+    return ahead[job.id].position if job.id in ahead else None
 
 
 def test_jobs_are_taken_oldest_first_and_know_their_place(tmp_path):
     queue = JobQueue(tmp_path / "lab.sqlite")
     a, b, c = (queue.submit(user, "p.py", "four_robots", "{}") for user in ("ann", "bo", "ann"))
-    assert [queue.position(j) for j in (a, b, c)] == [0, 1, 2]
-    assert queue.positions() == {a.id: 0, b.id: 1, c.id: 2}
+    assert [j.id for j in queue.line()[1]] == [a.id, b.id, c.id]
     claimed = queue.claim()
     assert (
         claimed is not None and claimed.id == a.id and claimed.state == "checking" and claimed.attempts == 1
     )
-    assert queue.position(queue.get(b.id)) == 1  # the job being checked is ahead of it
-    assert queue.positions() == {b.id: 1, c.id: 2}
-    assert queue.position(queue.get(a.id)) is None
+    assert queue.line() == ([claimed], [queue.get(b.id), queue.get(c.id)])
     assert [j.id for j in queue.jobs("ann")] == [a.id, c.id]
     running = queue.move(a.id, "running", "checked beside the run")
     said = queue.say(a.id, "the check passed")  # a new reason, the same state since the same time
@@ -50,7 +53,7 @@ def test_a_server_killed_under_a_job_queues_it_again_once_then_reports_a_lab_err
     again = JobQueue(path)  # a new server on the same state
     (recovered,) = again.recover()
     assert recovered.state == "queued" and "interrupted" in recovered.reason
-    assert again.position(recovered) == 0
+    assert position(again, recovered) == 0
     again.claim()
     again.move(job.id, "running")
     (failed,) = JobQueue(path).recover()
@@ -72,10 +75,10 @@ def test_one_user_s_thirty_jobs_leave_another_s_first_job_second_at_most(tmp_pat
     many = [queue.submit("ann", "p.py", "four_robots", "{}") for _ in range(30)]
     queue.claim()  # ann's first is running
     bo = queue.submit("bo", "p.py", "four_robots", "{}")
-    assert queue.position(bo) <= 2
-    assert queue.position(bo) == 2  # ann's running job and her second (their tags are equal)
+    assert position(queue, bo) <= 2
+    assert position(queue, bo) == 2  # ann's running job and her second (their tags are equal)
     cy = queue.submit("cy", "p.py", "four_robots", "{}")
-    assert queue.position(cy) == 3
+    assert position(queue, cy) == 3
     order = []
     while (job := queue.claim()) is not None:
         order.append(job.user)
@@ -94,14 +97,14 @@ def test_round_robin_keeps_turns_an_idle_user_comes_back_to_no_credit(tmp_path):
     for _ in range(3):
         queue.move(queue.claim().id, "done")
     bo = [queue.submit("bo", "p.py", "s", "{}") for _ in range(3)]
-    assert [queue.position(job) for job in bo] == [1, 3, 4]  # ann's 4th (same tag, earlier), then turns
+    assert [position(queue, job) for job in bo] == [1, 3, 4]  # ann's 4th (same tag, earlier), then turns
 
 
 def test_an_admin_s_job_goes_first(tmp_path):
     queue = JobQueue(tmp_path / "lab.sqlite")
     ann = [queue.submit("ann", "p.py", "s", "{}") for _ in range(3)]
     lab = queue.submit("lab", "p.py", "s", "{}", admin=True)
-    assert queue.position(lab) == 0 and queue.position(queue.get(ann[0].id)) == 1
+    assert position(queue, lab) == 0 and position(queue, queue.get(ann[0].id)) == 1
     assert queue.claim().id == lab.id
 
 
@@ -121,26 +124,6 @@ def test_a_user_s_share_has_a_cap_and_a_rate_an_admin_neither(tmp_path):
     for _ in range(5):
         queue.submit("lab", "p.py", "s", "{}", share=share, admin=True)
     assert len(queue.jobs("lab")) == 5
-
-
-def test_etas_count_the_running_job_s_remainder_and_each_queued_job_s_duration(tmp_path):
-    queue = JobQueue(tmp_path / "lab.sqlite")
-    running = queue.submit("ann", "p.py", "s", json.dumps({"duration_s": 100.0}))
-    second = queue.submit("ann", "p.py", "s", json.dumps({"duration_s": 30.0}))
-    third = queue.submit("bo", "p.py", "s", json.dumps({"duration_s": 600.0}))
-    fourth = queue.submit("bo", "p.py", "s", "{}")
-    started = queue.claim()
-    assert started.id == running.id
-    now = started.started_s + 40.0
-    etas = queue.etas(limit_s=300.0, now=now)
-    left = 100.0 + START_S - 40.0
-    # bo's first comes before ann's second (round-robin); a job past the limit counts the limit
-    assert etas == {
-        third.id: pytest.approx(left, abs=0.1),
-        second.id: pytest.approx(left + 300.0, abs=0.1),
-        fourth.id: pytest.approx(left + 300.0 + 30.0 + START_S, abs=0.1),
-    }
-    assert queue.etas(limit_s=300.0, now=now + 1000.0)[third.id] == 0.0  # past its time: next
 
 
 def test_a_job_the_lab_failed_is_retried_once_then_an_error(tmp_path):
@@ -170,5 +153,5 @@ def test_a_queue_from_before_fair_share_opens_with_its_jobs(tmp_path):
     db.close()
     queue = JobQueue(path)
     new = queue.submit("bo", "p.py", "s", "{}")
-    assert queue.get("old").scenario_toml is None and queue.position(new) == 1
+    assert queue.get("old").scenario_toml is None and position(queue, new) == 1
     assert queue.claim().id == "old"
