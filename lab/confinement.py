@@ -30,7 +30,9 @@ from lab.sandbox.syscalls import restrict_calls
 
 @dataclass(frozen=True)
 class Limits:
-    """A program's resources: the lab's defaults, each overridable per job."""
+    """A program's resources, the lab's for every program: a job cannot raise its own (the
+    operator of ``arena lab check`` may set the step's, ``--step-budget``); the program reads
+    them in ``setup(info)``."""
 
     memory_bytes: int = 2 << 30
     """Address space (numpy alone maps a few hundred MiB) [bytes]."""
