@@ -6,7 +6,7 @@ worker's backend, the sandbox, the time limit), and sends its results and its en
 job's phases are recorded in a queue of the worker's own (its ``--state``), with the
 server's attempt count, so each decision (failed, error, queued again) is the one a
 server would take; a heartbeat carries them to the server and renews the lease, and brings
-back a cancel.
+back a cancel; the job's live view goes to the server as it changes (:mod:`lab.live_relay`).
 
 A worker that loses its lease (killed, cut off past the lease, a server that queued the
 job again) is heard no more: its heartbeat is refused, it stops the job (its robots) and
@@ -26,6 +26,7 @@ from typing import Any
 
 from lab.client import LabClient, LabClientError
 from lab.job import job_folder
+from lab.live_relay import LiveRelay
 from lab.queue import ACTIVE, FINAL, Job, JobQueue
 from lab.results import pack
 from lab.runner import run_in_process
@@ -95,6 +96,8 @@ class Worker:
         print(f"job {job.id}: leased ({job.user}'s {job.program} on {job.scenario})", flush=True)
         beat = Heartbeat(self.client, job.id, lease, queue, min(HEARTBEAT_S, float(lab["lease_s"]) / 3))
         beat.start()
+        live = LiveRelay(self.client, job.id, lease, folder / "live")
+        live.start()
         reported = False
         try:
             run_in_process(
@@ -107,9 +110,11 @@ class Worker:
                     beat.lost or ("the lab worker stopped while it ran" if self.stopping.is_set() else "")
                 ),
             )
+            live.stop()  # its last view before its end (the server takes none after)
             if not beat.lost:
                 reported = self._report(queue.get(job.id), lease, folder, work / "results.tar.gz", beat)
         finally:
+            live.stop()  # (stopped already, unless the run raised)
             beat.stop()
         if not reported:
             print(f"job {job.id}: dropped: {beat.lost or 'its end was not sent'}", flush=True)

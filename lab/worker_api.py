@@ -5,6 +5,8 @@ leased to them over HTTP, their heartbeats, their results taken once.
                                          {"job", "lease", "lease_s", "files", "settings"}
     POST /api/worker/jobs/{id}/heartbeat {"lease", "state", "reason"} -> {"cancel", "reason"}
     POST /api/worker/jobs/{id}/archive?lease=L   the job's results, application/gzip
+    POST /api/worker/jobs/{id}/live      {"lease", "state", "frame"} -> {"frame"}: the job's live
+                                         view (run.live_view's state, its JPEG in base64)
     POST /api/worker/jobs/{id}/end       {"lease", "state", "reason"} -> {"recorded": true}
     GET  /api/workers                    the workers heard from lately, and their jobs
 
@@ -24,6 +26,7 @@ from __future__ import annotations
 
 import base64
 import hashlib
+import json
 import threading
 import time
 from dataclasses import asdict, dataclass
@@ -205,6 +208,29 @@ def worker_routes(
                 out.write(chunk)
         return JSONResponse({"received_bytes": size})
 
+    async def live(request: Request) -> Response:
+        """The running job's live view from its worker, served as a server's own job's is."""
+        from run.live_view import LIVE_FRAME, LIVE_STATE, write_whole
+
+        as_worker(request)
+        given = await body(request)
+        job = leased(request, given.get("lease"))
+        view, frame = given.get("state"), given.get("frame")
+        if not isinstance(view, dict) or not (frame is None or isinstance(frame, str)):
+            raise error(400, "a live view says the job's state (an object) and its frame (base64 or null)")
+        try:
+            jpeg = None if frame is None else base64.b64decode(frame, validate=True)
+        except ValueError:
+            raise error(400, "a live view's frame is not base64") from None
+        if jpeg is not None and not jpeg.startswith(b"\xff\xd8\xff"):
+            raise error(400, "a live view's frame is not a JPEG")
+        folder = job_folder(state, job.id) / "live"
+        folder.mkdir(mode=0o700, parents=True, exist_ok=True)
+        if jpeg is not None:
+            write_whole(folder / LIVE_FRAME, jpeg)
+        write_whole(folder / LIVE_STATE, json.dumps(view).encode())
+        return JSONResponse({"frame": view.get("frame")})
+
     async def end(request: Request) -> Response:
         as_worker(request)
         given = await body(request)
@@ -245,6 +271,7 @@ def worker_routes(
         Route("/api/worker/lease", lease, methods=["POST"]),
         Route("/api/worker/jobs/{job_id}/heartbeat", heartbeat, methods=["POST"]),
         Route("/api/worker/jobs/{job_id}/archive", archive, methods=["POST"]),
+        Route("/api/worker/jobs/{job_id}/live", live, methods=["POST"]),
         Route("/api/worker/jobs/{job_id}/end", end, methods=["POST"]),
         Route("/api/workers", workers, methods=["GET"]),
     ]

@@ -20,6 +20,7 @@ if TYPE_CHECKING:
     from stack.runtime.mission import Mission
 
 JPEG_QUALITY = 80
+LIVE_STATE, LIVE_FRAME = "live.json", "live.jpg"
 
 
 class LiveView:
@@ -61,9 +62,9 @@ class LiveView:
             drawn = drawn_frame(self.mission.snapshot(), event.frame.image, event.observation, self.max_width)
             ok, jpeg = cv2.imencode(".jpg", drawn, [cv2.IMWRITE_JPEG_QUALITY, JPEG_QUALITY])
             if ok:
-                _replace(self.folder / "live.jpg", jpeg.tobytes())
+                write_whole(self.folder / LIVE_FRAME, jpeg.tobytes())
                 state["frame"] = self.written = self.written + 1
-        _replace(self.folder / "live.json", json.dumps(state).encode())
+        write_whole(self.folder / LIVE_STATE, json.dumps(state).encode())
 
     def state(self, event: Ticked) -> dict[str, Any]:
         """The tick's time and every robot's pose [m, m, rad], goal [m] and state."""
@@ -80,7 +81,8 @@ class LiveView:
         }
 
 
-def _replace(path: Path, data: bytes) -> None:
+def write_whole(path: Path, data: bytes) -> None:
+    """``data`` into ``path`` as one piece: written beside it, then moved into place."""
     partial = path.with_name(path.name + ".partial")
     partial.write_bytes(data)
     os.replace(partial, path)
