@@ -10,7 +10,7 @@ import tarfile
 import urllib.error
 import urllib.request
 from pathlib import Path, PurePosixPath
-from typing import Any
+from typing import Any, BinaryIO
 
 from lab.sizes import MAX_MANIFEST_BYTES, MAX_PROGRAM_BYTES, MAX_SCENARIO_BYTES, too_big
 
@@ -36,14 +36,18 @@ class LabClient:
         path: str,
         body: dict[str, Any] | None = None,
         *,
-        raw: bytes | None = None,
+        raw: bytes | BinaryIO | None = None,
+        size: int | None = None,
         kind: str = "application/json",
     ) -> bytes:
-        """``method`` on ``path`` with ``body`` as JSON (or ``raw`` bytes of ``kind``); the
-        answer's bytes."""
+        """``method`` on ``path`` with ``body`` as JSON (or ``raw`` of ``kind``: bytes, or an
+        open file of ``size`` bytes, streamed); the answer's bytes."""
         data = raw if raw is not None else None if body is None else json.dumps(body).encode()
+        size = len(data) if isinstance(data, bytes) else size or 0
         request = urllib.request.Request(self.server + path, data=data, method=method)
         request.add_header("Content-Type", kind)
+        if data is not None:
+            request.add_header("Content-Length", str(size))
         if self.token:
             request.add_header("Authorization", f"Bearer {self.token}")
         try:
@@ -57,9 +61,9 @@ class LabClient:
             raise LabClientError(f"{self.server}: {exc.code}: {message}", exc.code) from None
         except (urllib.error.URLError, OSError) as exc:
             reason = getattr(exc, "reason", exc)
-            if isinstance(reason, BrokenPipeError | ConnectionResetError) and len(data or b"") >= 1 << 16:
+            if isinstance(reason, BrokenPipeError | ConnectionResetError) and size >= 1 << 16:
                 raise LabClientError(
-                    f"{self.server} closed the connection while a submission of {len(data or b''):,} "
+                    f"{self.server} closed the connection while a submission of {size:,} "
                     "bytes was sent: it may be over the server's limits (docs/lab.md, Sizes)"
                 ) from None
             raise LabClientError(f"no lab server at {self.server} ({reason})") from None
@@ -93,8 +97,10 @@ class LabClient:
         """``body`` as JSON to ``path``; the JSON answer (a worker's calls, :mod:`lab.worker`)."""
         return dict(json.loads(self._call("POST", path, body)))
 
-    def post_bytes(self, path: str, data: bytes, kind: str) -> dict[str, Any]:
-        return dict(json.loads(self._call("POST", path, raw=data, kind=kind)))
+    def post_file(self, path: str, file: Path, kind: str) -> dict[str, Any]:
+        """The file to ``path``, streamed from the disk (a job's results may be a GiB)."""
+        with file.open("rb") as handle:
+            return dict(json.loads(self._call("POST", path, raw=handle, size=file.stat().st_size, kind=kind)))
 
     def workers(self) -> list[dict[str, Any]]:
         return list(json.loads(self._call("GET", "/api/workers"))["workers"])

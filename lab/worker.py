@@ -129,9 +129,7 @@ class Worker:
         while not beat.lost:
             try:
                 if ended.state in FINAL:
-                    self.client.post_bytes(
-                        f"{path}/archive?lease={lease}", archive.read_bytes(), "application/gzip"
-                    )
+                    self.client.post_file(f"{path}/archive?lease={lease}", archive, "application/gzip")
                 self.client.post(
                     f"{path}/end", {"lease": lease, "state": ended.state, "reason": ended.reason}
                 )
