@@ -1,10 +1,10 @@
 """Trained policies in the lab: an ONNX model and its manifest, run as a lab program.
 
-A policy trained on ``Navigate-v0`` or ``MultiNavigate-v0`` is a file ``policy.onnx`` with
-a manifest ``policy.toml`` beside it (same stem), which names the environment and the
-settings of its observation::
+A policy trained on ``Navigate-v0``, ``MultiNavigate-v0`` or ``FleetNavigate-v0`` is a file
+``policy.onnx`` with a manifest ``policy.toml`` beside it (same stem), which names the
+environment and the settings of its observation::
 
-    env = "Navigate-v0"        # or "MultiNavigate-v0"
+    env = "Navigate-v0"        # or "MultiNavigate-v0", "FleetNavigate-v0"
     n_rays = 16
     max_range_m = 0.5
     time_limit_s = 30.0
@@ -37,8 +37,11 @@ if TYPE_CHECKING:
     from lab.contract import Info, Observation
     from stack.occupancy import OccupancyMap
 
-ENVS = ("Navigate-v0", "MultiNavigate-v0")
-"""The environments a policy may be trained on; MultiNavigate's rays also see the robots."""
+ENVS = ("Navigate-v0", "MultiNavigate-v0", "FleetNavigate-v0")
+"""The environments a policy may be trained on. MultiNavigate's rays also see the robots, and
+FleetNavigate's robots see what MultiNavigate's do (its batched engine builds the same
+observation): the lab builds either's alike."""
+SEE_ROBOTS = ("MultiNavigate-v0", "FleetNavigate-v0")
 MAP_RESOLUTION_M = 0.004
 """The distance field the rays are cast in: the environments' resolution."""
 
@@ -67,7 +70,7 @@ class PolicyManifest:
 
     @property
     def sees_robots(self) -> bool:
-        return self.env == "MultiNavigate-v0"
+        return self.env in SEE_ROBOTS
 
     @property
     def observation_size(self) -> int:
@@ -102,19 +105,22 @@ class PolicyManifest:
 
     @classmethod
     def for_env(cls, env: Any) -> PolicyManifest:
-        """The manifest of a policy trained on ``env`` (a Navigate or a MultiNavigate)."""
+        """The manifest of a policy trained on ``env`` (a Navigate, a MultiNavigate, or a
+        FleetNavigate vector environment)."""
         env = getattr(env, "unwrapped", env)
-        name = "MultiNavigate-v0" if hasattr(env, "possible_agents") else "Navigate-v0"
-        if (
-            getattr(env, "observation_kind", "state") != "state"
-            or getattr(env, "action_kind", "velocity") != "velocity"
-        ):
+        model = getattr(env, "model", None)  # FleetNavigate's settings are its model's
+        if model is not None:
+            name, action, settings = "FleetNavigate-v0", model.action, model
+        else:
+            name = "MultiNavigate-v0" if hasattr(env, "possible_agents") else "Navigate-v0"
+            action, settings = getattr(env, "action_kind", "velocity"), env
+        if getattr(env, "observation_kind", "state") != "state" or action != "velocity":
             raise PolicyError("the lab runs policies of state observations and velocity actions")
         return cls(
             env=name,
-            n_rays=env.n_rays,
-            max_range_m=env.max_range_m,
-            time_limit_s=env.time_limit_s,
+            n_rays=settings.n_rays,
+            max_range_m=settings.max_range_m,
+            time_limit_s=settings.time_limit_s,
         )
 
     def dumps(self) -> str:

@@ -61,7 +61,8 @@ def test_the_exported_model_gives_the_policys_mean_in_the_lab(tmp_path):
     policy.actor = Mlp.build([22, 64, 64, 2], rng)  # a mean far from zero, to compare
     path = export(policy, FleetNavigateVectorEnv(4, robots_per_table=4, safety=None), tmp_path)
     manifest = PolicyManifest.beside(path)
-    assert manifest.env == "MultiNavigate-v0" and manifest.sees_robots and manifest.time_limit_s == 60.0
+    assert manifest.env == "FleetNavigate-v0" and manifest.sees_robots and manifest.time_limit_s == 60.0
+    assert PolicyManifest.for_env(FleetNavigateVectorEnv(4, robots_per_table=4)).env == "FleetNavigate-v0"
     obs = rng.uniform(-1, 1, (10, 22)).astype(np.float32)
     mean = policy.actor.forward(obs.astype(np.float64))[0]
     np.testing.assert_allclose(OnnxPolicy.load(path).actions(obs), np.clip(mean, -1, 1), atol=1e-5)

@@ -6,8 +6,8 @@ exported for the lab: ``policy.onnx`` and its manifest ``policy.toml``.
     arena lab check lab/examples/fleet_policy/policy.onnx four_robots --safety barriers
     arena lab check lab/examples/fleet_policy/policy.onnx antipodal_16 --safety barriers
 
-The robots see what MultiNavigate's see (the manifest says ``MultiNavigate-v0``: the lab
-builds the same observation, its rays seeing the other robots): the goal's distance and
+The robots see what MultiNavigate's see (the manifest says ``FleetNavigate-v0``, which the lab
+builds as MultiNavigate's, its rays seeing the other robots): the goal's distance and
 bearing, their speeds, the time left and 16 range readings. Training runs with the barrier
 certificates on, as the lab's check does, at the lab's tick (30 Hz), on two kinds of table
 at once: tables of 4 robots among 6 random obstacles, and tables of 16 robots, half of
@@ -216,7 +216,7 @@ def export(policy: Policy, env: FleetNavigateVectorEnv, out: Path) -> Path:
     path = out / "policy.onnx"
     onnx.save(model, str(path))
     manifest = PolicyManifest(
-        env="MultiNavigate-v0",
+        env="FleetNavigate-v0",
         n_rays=env.model.n_rays,
         max_range_m=env.model.max_range_m,
         time_limit_s=TIME_LIMIT_S,
