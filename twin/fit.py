@@ -3,16 +3,10 @@ times its motor's gain, one number a wheel), the wheel loop's lag and dead band,
 latency, so that the open-loop replay (:mod:`twin.replay`) of the runs on the twin built so
 follows the table's poses.
 
-The model is the twin's own drive (:mod:`twin.physics`, ``twin/drive_kernel.py``) on its
-physics step, without the engine: each command reaches its robot as the replay delivers it
-(as sent, or as ticked); inside the dead band it does not turn the wheel; the wheel follows
-its set-point through a first-order lag; the rim speed is the wheel's times its factor; the
-body moves one step behind its wheels, on the arc of its speeds. What is compared is the pose
-the run logged against the model's pose ``timing.pose_latency_s`` before the tick its frame
-arrived, over each robot's drive (:meth:`twin.replay.RobotLog.drive_rows`), as the replay
-compares. Every robot of every run is fitted at once (its wheels its own, the lag and the
-latency the table's) by ``scipy.optimize.least_squares``; the dead band by a scan over a grid,
-the others fitted again at each of its values.
+The model is the twin's own drive without the engine (:mod:`twin.fit_model`). Every robot of
+every run is fitted at once (its wheels its own, the lag and the latency the table's) by
+``scipy.optimize.least_squares``; the dead band by a scan over a grid, the others fitted
+again at each of its values. The fit as a profile: :mod:`twin.fit_profile`.
 
 Each value's uncertainty is one standard deviation from the Jacobian at the optimum, the
 residuals' variance from their misfit. The residuals are taken as independent, which they
@@ -38,12 +32,9 @@ from typing import Any
 import numpy as np
 
 from stack.config.schema import ArenaConfig
-from stack.kinematics import RPM_TO_RAD_S
+from twin.fit_model import Track, misfit, model_poses, run_tracks
 from twin.replay import RobotLog
 
-HEADING_WEIGHT_M = 0.025
-"""A heading error counts as a position error of this many metres per radian (half a wheel
-base: the wheels' own displacement for that turn)."""
 DEAD_BAND_GRID_RPM = (0.0, 0.5, 1.0, 2.0, 3.0, 5.0, 8.0, 12.0, 20.0)
 """Dead bands the scan tries [RPM]."""
 MIN_COMMANDS_IN_BAND = 20
@@ -130,25 +121,6 @@ class FitError(ValueError):
     """The runs cannot be fitted; the message says why."""
 
 
-@dataclass
-class _Track:
-    """One robot of one run, ready for the model."""
-
-    run: str
-    robot_id: int
-    start: np.ndarray
-    """(3,) the first pose seen."""
-    steps: np.ndarray
-    """(D,) the physics steps each delivery takes effect on."""
-    rpm: np.ndarray
-    """(D, 2) the wheel speeds delivered."""
-    n_steps: int
-    seen_s: np.ndarray
-    """(K,) when each compared pose was true, less the pose latency (add it back: -latency)."""
-    pose: np.ndarray
-    """(K, 3) the poses compared, heading unwrapped."""
-
-
 def fit_table(config: ArenaConfig, runs: Sequence[FitRun], *, step_s: float) -> TableFit:
     """Fit the twin of ``config`` to ``runs`` (each run's robots' logs, replayed as the replay
     would replay them: as sent where they have wheel frames). ``step_s`` is the twin's
@@ -158,7 +130,7 @@ def fit_table(config: ArenaConfig, runs: Sequence[FitRun], *, step_s: float) -> 
     wall = time.perf_counter()
     if not runs:
         raise FitError("no runs to fit")
-    tracks = [t for run in runs for t in _tracks(config, run, step_s)]
+    tracks = [t for run in runs for t in run_tracks(config, run, step_s)]
     if not tracks:
         raise FitError(
             f"no robot of {', '.join(r.name for r in runs)} was told to move: nothing to fit a drive to"
@@ -173,13 +145,15 @@ def fit_table(config: ArenaConfig, runs: Sequence[FitRun], *, step_s: float) -> 
     def models(x: np.ndarray, dead_band_rpm: float) -> list[np.ndarray]:
         rims, lag_s, latency_s = x[:n_wheels], x[n_wheels], x[n_wheels + 1]
         return [
-            _model(t, rims[wheel_index[t.robot_id] :][:2], lag_s, dead_band_rpm, latency_s, step_s, geometry)
+            model_poses(
+                t, rims[wheel_index[t.robot_id] :][:2], lag_s, dead_band_rpm, latency_s, step_s, geometry
+            )
             for t in tracks
         ]
 
     def residuals(x: np.ndarray, dead_band_rpm: float) -> np.ndarray:
         return np.concatenate(
-            [_misfit(m, t.pose) for m, t in zip(models(x, dead_band_rpm), tracks, strict=True)]
+            [misfit(m, t.pose) for m, t in zip(models(x, dead_band_rpm), tracks, strict=True)]
         )
 
     def position_rms_mm(x: np.ndarray, dead_band_rpm: float) -> float:
@@ -295,7 +269,7 @@ def fit_table(config: ArenaConfig, runs: Sequence[FitRun], *, step_s: float) -> 
     )
 
 
-def _sparsity(tracks: Sequence[_Track], wheel_index: dict[int, int], n_wheels: int) -> np.ndarray:
+def _sparsity(tracks: Sequence[Track], wheel_index: dict[int, int], n_wheels: int) -> np.ndarray:
     """Which parameters each residual depends on: its robot's wheels, the lag, the latency
     (so that one finite difference perturbs every robot's wheel at once)."""
     rows = []
@@ -320,120 +294,6 @@ def _nominal_x(config: ArenaConfig, robots: list[int], n_wheels: int) -> np.ndar
         gain = np.array(unit.motor_gain if unit and unit.motor_gain else (1.0, 1.0))
         rims[2 * k : 2 * k + 2] = radius / robot.wheel_radius_m * gain * (1.0 - robot.wheel_slip)
     return np.r_[np.clip(rims, *RIM_BOUNDS), robot.motor_time_constant_s, config.timing.pose_latency_s]
-
-
-def _tracks(config: ArenaConfig, run: FitRun, step_s: float) -> list[_Track]:
-    out = []
-    delay_s = config.radio.latency_s + config.radio.latency_jitter_s / 2
-    paced = _paced(config, run.logs, step_s) if any(log.frames is None for log in run.logs) else {}
-    for log in run.logs:
-        rows = log.drive_rows()
-        if rows.size == 0:
-            continue
-        if log.frames is not None:
-            at_s, rpm = log.frames.t_s + delay_s, log.frames.wheel_rpm
-            steps = np.floor(at_s / step_s + 1e-9).astype(int)
-        else:
-            at_s, rpm = paced[log.robot_id]
-            steps = np.ceil(at_s / step_s - 1e-9).astype(int)
-        n_steps = int(math.ceil(float(log.t_s[-1]) / step_s)) + 2
-        keep = steps < n_steps
-        out.append(
-            _Track(
-                run=run.name,
-                robot_id=log.robot_id,
-                start=log.pose[0].astype(float),
-                steps=np.maximum(steps[keep], 0),
-                rpm=rpm[keep].astype(float),
-                n_steps=n_steps,
-                seen_s=log.appeared_s()[rows],
-                pose=log.pose[rows].astype(float),
-            )
-        )
-    return out
-
-
-def _paced(
-    config: ArenaConfig, logs: Sequence[RobotLog], step_s: float
-) -> dict[int, tuple[np.ndarray, np.ndarray]]:
-    """Each robot's commands as ticked, at their arrival through the twin's radio
-    (:class:`twin.radio.SimulatedRadio`): every tick's frames one after another in the
-    scenario's order of robots, ``frame_spacing_s`` apart, a frame still waiting for the air
-    taking the next tick's command, each arriving ``latency_s`` plus half the jitter after
-    it went on the air. Robot id -> (arrival times (F,), wheel speeds (F, 2))."""
-    radio = config.radio
-    order = {r.id: k for k, r in enumerate(config.scenario.robots)}
-    logs = sorted(logs, key=lambda log: order.get(log.robot_id, len(order)))
-    ticks = np.unique(np.concatenate([log.t_s for log in logs]))
-    rows = [np.searchsorted(log.t_s, ticks) for log in logs]
-    sent: dict[int, list[list[Any]]] = {log.robot_id: [] for log in logs}
-    line_free_s = 0.0
-    for j, tick_s in enumerate(ticks):
-        # the twin's radio sends on the physics step the tick falls on
-        now = math.ceil(float(tick_s) / step_s - 1e-6) * step_s
-        for log, r in zip(logs, rows, strict=True):
-            if r[j] >= len(log.t_s) or log.t_s[r[j]] != tick_s:
-                continue
-            frames = sent[log.robot_id]
-            command = log.wheel_rpm[r[j]]
-            if frames and frames[-1][0] > now:
-                frames[-1][1] = command
-                continue
-            start_s = max(now, line_free_s)
-            line_free_s = start_s + radio.frame_spacing_s
-            frames.append([start_s, command])
-    delay_s = radio.latency_s + radio.latency_jitter_s / 2
-    return {
-        rid: (np.array([f[0] for f in frames]) + delay_s, np.array([f[1] for f in frames]).reshape(-1, 2))
-        for rid, frames in sent.items()
-    }
-
-
-def _model(
-    track: _Track,
-    rims: np.ndarray,
-    lag_s: float,
-    dead_band_rpm: float,
-    latency_s: float,
-    step_s: float,
-    geometry: tuple[float, float, float],
-) -> np.ndarray:
-    """(K, 3) the model's pose at each compared pose's time less ``latency_s``."""
-    from scipy.signal import lfilter
-
-    radius_m, base_m, limit_rpm = geometry
-    commands = np.where(np.abs(track.rpm) < dead_band_rpm, 0.0, np.clip(track.rpm, -limit_rpm, limit_rpm))
-    target = np.zeros((track.n_steps, 2))
-    # the last delivery on a step wins; each holds until the next
-    index = np.full(track.n_steps, -1)
-    index[track.steps] = np.arange(len(track.steps))
-    index = np.maximum.accumulate(index)
-    held = index >= 0
-    target[held] = commands[index[held]]
-    if lag_s > 1e-6:
-        a = 1.0 - math.exp(-step_s / lag_s)
-        wheels = lfilter([a], [1.0, -(1.0 - a)], target, axis=0)
-    else:
-        wheels = target
-    rim = wheels * rims * (RPM_TO_RAD_S * radius_m)
-    v = (rim[:, 0] + rim[:, 1]) / 2
-    w = (rim[:, 1] - rim[:, 0]) / base_m
-    # the body moves one step behind its wheels: over step k, at the speeds of step k - 1
-    v = np.r_[0.0, v[:-1]]
-    w = np.r_[0.0, w[:-1]]
-    heading = track.start[2] + np.r_[0.0, np.cumsum(w * step_s)]
-    mid = heading[:-1] + w * step_s / 2
-    x = track.start[0] + np.r_[0.0, np.cumsum(v * np.cos(mid) * step_s)]
-    y = track.start[1] + np.r_[0.0, np.cumsum(v * np.sin(mid) * step_s)]
-    times = np.arange(track.n_steps + 1) * step_s
-    at = np.clip(track.seen_s - latency_s, 0.0, None)
-    return np.column_stack([np.interp(at, times, x), np.interp(at, times, y), np.interp(at, times, heading)])
-
-
-def _misfit(model: np.ndarray, seen: np.ndarray) -> np.ndarray:
-    off = model - seen
-    heading = (off[:, 2] + math.pi) % (2 * math.pi) - math.pi
-    return np.concatenate([off[:, 0], off[:, 1], HEADING_WEIGHT_M * heading])
 
 
 def _sigmas(jac: Any, variance: float) -> list[float | None]:
@@ -462,52 +322,3 @@ def _frame_spacing_s(runs: Sequence[FitRun]) -> float | None:
         gaps.append(gap[(np.diff(ids) > 0) & (gap > 0) & (gap <= 0.1)])
     found = np.concatenate(gaps) if gaps else np.zeros(0)
     return float(np.median(found)) if found.size else None
-
-
-def profile_toml(fit: TableFit, *, scenario: str) -> str:
-    """The fit as a profile (``--profile``) that lays over any scenario: every fitted value
-    with its uncertainty and the runs, and what was left out and why, in comments."""
-    lines = [
-        f"# Fitted by arena twin fit to {len(fit.runs)} run(s) of {scenario}: {', '.join(fit.runs)}",
-        f"# ({fit.samples} poses; the model's position misfit {fit.rms_before_mm:.3f} mm with the config's "
-        f"values, {fit.rms_after_mm:.3f} mm fitted).",
-        "# Each value +- one standard deviation from the Jacobian at the optimum (residuals taken as",
-        "# independent: a lower bound).",
-        "# Not identified by these runs:",
-    ]
-    lines += [f"#   {key}: {why}" for key, why in fit.not_identified.items()]
-    lag = fit.motor_time_constant_s
-    lines += [
-        "",
-        "[robot]",
-        f"motor_time_constant_s = {lag.value:.5f}    # +- {_sigma(lag)} s",
-        "wheel_slip = 0.0",
-    ]
-    if fit.motor_dead_band_rpm is not None:
-        band = fit.motor_dead_band_rpm
-        assert band.interval is not None
-        lines.append(
-            f"motor_dead_band_rpm = {band.value:g}    # of a scan: between {band.interval[0]:g} and "
-            f"{band.interval[1]:g} RPM"
-        )
-    radius = fit.nominal_radius_m
-    for rid, (left, right) in sorted(fit.wheel_rim.items()):
-        lines += [
-            "",
-            f"[robot.units.{rid}]",
-            f"wheel_radius_m = [{radius:g}, {radius:g}]  # nominal: motor_gain is radius x gain",
-            f"motor_gain = [{left.value:.5f}, {right.value:.5f}]    # +- {_sigma(left)}, {_sigma(right)}",
-        ]
-    latency = fit.pose_latency_s
-    lines += ["", "[timing]", f"pose_latency_s = {latency.value:.5f}    # +- {_sigma(latency)} s"]
-    if fit.frame_spacing_s is not None:
-        lines += [
-            "",
-            "[radio]",
-            f"frame_spacing_s = {fit.frame_spacing_s:.5f}  # measured: median gap of wheel frames",
-        ]
-    return "\n".join(lines) + "\n"
-
-
-def _sigma(value: Fitted) -> str:
-    return "?" if value.sigma is None else f"{value.sigma:.2g}"

@@ -264,7 +264,8 @@ def run_replay(args: argparse.Namespace) -> int:
 def run_fit(args: argparse.Namespace) -> int:
     """The runs fitted at once (:func:`twin.fit.fit_table`) on the twin of the first run's
     scenario with ``--profile`` over it; the fit written as a profile."""
-    from twin.fit import FitError, FitRun, fit_table, profile_toml
+    from twin.fit import FitError, FitRun, fit_table
+    from twin.fit_profile import profile_toml
     from twin.physics import TwinWorld
 
     out: Path = args.out

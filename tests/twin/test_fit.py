@@ -13,7 +13,8 @@ import pytest
 
 from stack.config import load_config
 from tests.conftest import build_config
-from twin.fit import FitError, FitRun, fit_table, profile_toml
+from twin.fit import FitError, FitRun, fit_table
+from twin.fit_profile import profile_toml
 from twin.physics import TwinWorld
 from twin.replay import RobotLog, replay_open_loop
 from twin.wheel_frames import WHEEL_FRAMES_CSV, RobotFrames, write_wheel_frames
