@@ -7,10 +7,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from envs.fleet.contact_kernel import NEVER
 from envs.fleet.model import FleetModel
+from envs.fleet.params import P_HEIGHT, P_RAY_RADIUS, P_RAY_RANGE, P_WIDTH
 from envs.fleet.scan_kernel import scan_tables
 from envs.fleet.scenes import MAX_CIRCLES, MAX_PIECES, MAX_VERTICES, TableScene
-from envs.fleet.step_kernel import NEVER, P_HEIGHT, P_RAY_RADIUS, P_RAY_RANGE, P_WIDTH, step_tables
+from envs.fleet.step_kernel import step_tables
 
 
 @dataclass

@@ -8,7 +8,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from envs.fleet import step_kernel as k
+from envs.fleet import params as k
 from stack.config.schema import ArenaConfig
 from stack.kinematics import DiffDrive
 from stack.occupancy import robot_radius_m
