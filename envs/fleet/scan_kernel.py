@@ -135,6 +135,11 @@ def scan_table(
             for e in range(near_polys):
                 if poly_gap[e] < best:
                     p = poly_near[e]
+                    if (
+                        poly_gap[e] > 0.0
+                        and _circle(x, y, dx, dy, bounds[p, 0], bounds[p, 1], bounds[p, 2]) >= best
+                    ):
+                        continue  # the ray misses the piece's bounding circle, or meets it too far
                     best = min(best, _convex(x, y, dx, dy, polys[p], n_verts[p]))
             out[i, k] = best
         # the other robots, as discs ahead of the ray's origin

@@ -11,6 +11,7 @@ import pytest
 from pettingzoo.test import parallel_api_test, parallel_seed_test
 
 import envs
+from envs.fleet import params as k
 from envs.fleet.parallel import FleetParallelEnv
 from envs.fleet.scenes import obstacle_arrays
 from envs.fleet.vector import FleetNavigateVectorEnv
@@ -160,3 +161,65 @@ def test_a_robot_home_ends_its_episode_and_starts_again_on_the_next_step():
     assert rewards[k] == 0.0 and not terminated[k] and info["t_s"][k] == 0.0
     assert not np.allclose(env.engine.goals[k], goal_before)
     assert obs[k, 3] == 0.0  # it stands at its new start
+
+
+def reference_ranges(engine, table: int) -> np.ndarray:
+    """Table ``table``'s rays by brute force, with nothing culled: the nearest crossing of
+    each ray with the table's edge, every circle, every edge of every piece (0 from inside
+    one), and every other robot's disc ahead of it, capped at the range."""
+    p = engine.params
+    width, height, limit, radius = p[k.P_WIDTH], p[k.P_HEIGHT], p[k.P_RAY_RANGE], p[k.P_RAY_RADIUS]
+    n = engine.n
+    poses = engine.poses[table * n : (table + 1) * n]
+    out = np.full((n, len(engine.angles)), limit)
+    for a, (x, y, heading) in enumerate(poses):
+        for r, angle in enumerate(engine.angles):
+            d = np.array([math.cos(heading + angle), math.sin(heading + angle)])
+            hits = [limit]
+            with np.errstate(divide="ignore"):
+                edges = [t for t in (-x / d[0], (width - x) / d[0], -y / d[1], (height - y) / d[1]) if t > 0]
+            hits.append(min(edges))
+            for cx, cy, cr in engine.circles[table, : engine.n_circles[table]]:
+                o = np.array([cx - x, cy - y])
+                along, gap2 = o @ d, o @ o - cr * cr
+                if gap2 <= 0:
+                    hits.append(0.0)
+                elif along > 0 and o @ o - along**2 <= cr * cr:
+                    hits.append(along - math.sqrt(cr * cr - (o @ o - along**2)))
+            for q in range(engine.n_polys[table]):
+                piece = engine.polys[table, q, : engine.n_verts[table, q]]
+                edges_ab = np.stack([piece, np.roll(piece, -1, axis=0)], axis=1)
+                cross = [(b[0] - a_[0]) * (y - a_[1]) - (b[1] - a_[1]) * (x - a_[0]) for a_, b in edges_ab]
+                if min(cross) >= 0:  # inside (counter-clockwise)
+                    hits.append(0.0)
+                    continue
+                for a_, b in edges_ab:
+                    e = b - a_
+                    denominator = d[0] * (-e[1]) - d[1] * (-e[0])
+                    if abs(denominator) < 1e-15:
+                        continue
+                    w = a_ - np.array([x, y])
+                    t = (w[0] * (-e[1]) - w[1] * (-e[0])) / denominator
+                    u = (d[0] * w[1] - d[1] * w[0]) / denominator
+                    if t >= 0 and 0 <= u <= 1:
+                        hits.append(t)
+            for b, (ox, oy, _) in enumerate(poses):
+                o = np.array([ox - x, oy - y])
+                along = o @ d
+                if b != a and along > 0 and o @ o - along**2 <= radius * radius:
+                    hits.append(max(along - math.sqrt(max(radius * radius - (o @ o - along**2), 0.0)), 0.0))
+            out[a, r] = min(hits)
+    return out
+
+
+def test_the_compiled_scan_is_the_brute_force_scan_of_random_tables():
+    """Every ray of 4 random tables of 16 robots among random obstacles, against the nearest
+    crossing found with nothing culled (the kernel skips pieces and robots out of reach)."""
+    env = FleetNavigateVectorEnv(4 * 16, robots_per_table=16, safety=None)
+    env.reset(seed=5)
+    engine = env.engine
+    engine.observe()
+    assert engine.n_polys.sum() > 4 and engine.n_circles.sum() > 0  # pieces and circles to meet
+    for table in range(4):
+        expected = reference_ranges(engine, table)
+        np.testing.assert_allclose(engine.ranges[table * 16 : (table + 1) * 16], expected, atol=1e-9)
