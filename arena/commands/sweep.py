@@ -46,6 +46,8 @@ def run(args: argparse.Namespace) -> int:
     )
     print(f"sweep {name}: {len(loaded.cells)} {loaded.spec.sweep.cell} cells, {where} -> {out}", flush=True)
     outcome = run_sweep(loaded, out, **sweep_options(args))
+    if outcome.where is not None:
+        print(f"cells ran on {outcome.where}")
     print(
         f"{outcome.cells} cells: {outcome.ran} ran, {outcome.kept} kept from before, {outcome.failed} failed"
         + (

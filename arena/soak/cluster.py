@@ -14,13 +14,12 @@ installed: a task on other code refuses its episode (the row says which versions
 
 from __future__ import annotations
 
-import logging
 from collections import deque
 from collections.abc import Iterable, Iterator
 from typing import Any
 
-from arena.errors import UsageError
 from arena.sweep.cells.registry import CELL_KINDS
+from arena.sweep.ray_connection import connect_ray
 from arena.sweep.worker import CellTask, failed_row
 
 TRIES = 4
@@ -45,24 +44,11 @@ class SoakCluster:
     """The :class:`arena.sweep.executors.Executor` of ``arena soak --ray``."""
 
     def __init__(self, cell: str, workers: int | None = None, address: str | None = None) -> None:
-        try:
-            import ray
-        except ImportError:
-            raise UsageError('--ray needs Ray: pip install -e ".[cluster]"') from None
-        self._ray = ray
-        self._started_here = not ray.is_initialized()
-        if self._started_here:
-            options: dict[str, Any] = {"logging_level": logging.WARNING, "log_to_driver": False}
-            if address:
-                try:
-                    ray.init(address=address, **options)
-                except ConnectionError as exc:
-                    raise UsageError(f"--ray {address}: no Ray cluster there ({exc})") from None
-            else:  # a Ray of its own, not one that runs here already (ray.init() would join it)
-                ray.init(address="local", num_cpus=workers, include_dashboard=False, **options)
-        cores = int(ray.cluster_resources().get("CPU", 1))
-        self.workers = min(workers, cores) if workers else cores
-        self.nodes = sum(1 for node in ray.nodes() if node.get("Alive"))
+        self._connection = connect_ray(address, workers)
+        self._ray = ray = self._connection.ray
+        self.workers = self._connection.workers
+        self.nodes = self._connection.nodes
+        self.where = self._connection.where()
         self._cell, self._entry = cell, CELL_KINDS.path(cell)
         self._remote = ray.remote(num_cpus=1, max_retries=TRIES - 1, scheduling_strategy="SPREAD")(
             run_on_node
@@ -91,5 +77,4 @@ class SoakCluster:
         for ref in list(self._in_flight):
             self._ray.cancel(ref, force=True)
         self._in_flight.clear()
-        if self._started_here and self._ray.is_initialized():
-            self._ray.shutdown()
+        self._connection.close()

@@ -26,6 +26,8 @@ class Drained:
     """"finished", "interrupt" or "terminate"."""
     workers: int | None
     """Tasks at once (None: nothing was left to run, no executor was made)."""
+    where: str | None
+    """Where they ran (:attr:`arena.sweep.executors.Executor.where`; None: nowhere)."""
 
 
 def drain(
@@ -71,4 +73,6 @@ def drain(
             if pool is not None:
                 pool.close()
             flush()
-    return Drained(ran, failed, ended_by, None if pool is None else pool.workers)
+    if pool is None:
+        return Drained(ran, failed, ended_by, None, None)
+    return Drained(ran, failed, ended_by, pool.workers, pool.where)

@@ -13,6 +13,8 @@ from stack.registry import Registry
 class Executor(Protocol):
     workers: int
     """Cells that run at once."""
+    where: str
+    """Where they run, as the commands say it ("a local pool of 2 workers", "Ray at ...")."""
 
     def results(self, tasks: Iterable[CellTask]) -> Iterator[dict[str, Any]]:
         """Each task's row, in the order they finish. Keeps about two cells per worker queued,

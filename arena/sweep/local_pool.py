@@ -28,6 +28,7 @@ class LocalPool:
         if address:
             raise ValueError("a local pool has no address (that is for --ray)")
         self.workers = workers or os.cpu_count() or 1
+        self.where = f"a local pool of {self.workers} workers"
         self.cell = cell
         self._pool: ProcessPoolExecutor | None = None
         self._in_flight: dict[Future, CellTask] = {}

@@ -1,5 +1,5 @@
-"""Cells as Ray tasks: on a Ray started here (``ray.init()`` with this machine's cores, or
-``workers`` of them) or on the cluster at an address.
+"""Cells as Ray tasks: on a Ray started here (this machine's cores, or ``workers`` of them)
+or on the cluster at an address (:func:`arena.sweep.ray_connection.connect_ray`).
 
 Every node needs the same microbot-arena installed: a task on other code
 refuses its cell (the row says which versions met). Ray is the optional
@@ -8,35 +8,20 @@ refuses its cell (the row says which versions met). Ray is the optional
 
 from __future__ import annotations
 
-import logging
 from collections import deque
 from collections.abc import Iterable, Iterator
 from typing import Any
 
-from arena.errors import UsageError
+from arena.sweep.ray_connection import connect_ray
 from arena.sweep.worker import CellTask, failed_row, run_cell
 
 
 class RayPool:
     def __init__(self, cell: str, workers: int | None = None, address: str | None = None) -> None:
-        try:
-            import ray
-        except ImportError:
-            raise UsageError('--ray needs Ray: pip install -e ".[cluster]"') from None
-        self._ray = ray
-        self._started_here = not ray.is_initialized()
-        if self._started_here:
-            if address:
-                ray.init(address=address, logging_level=logging.WARNING, log_to_driver=False)
-            else:
-                ray.init(
-                    num_cpus=workers,
-                    include_dashboard=False,
-                    logging_level=logging.WARNING,
-                    log_to_driver=False,
-                )
-        cores = int(ray.cluster_resources().get("CPU", 1))
-        self.workers = min(workers, cores) if workers else cores
+        self._connection = connect_ray(address, workers)
+        self._ray = ray = self._connection.ray
+        self.workers = self._connection.workers
+        self.where = self._connection.where()
         # A task whose worker process dies is run once more before its row says so.
         self._remote = ray.remote(num_cpus=1, max_retries=1)(run_cell)
         self._in_flight: dict[Any, CellTask] = {}
@@ -61,5 +46,4 @@ class RayPool:
         for ref in list(self._in_flight):
             self._ray.cancel(ref, force=True)
         self._in_flight.clear()
-        if self._started_here and self._ray.is_initialized():
-            self._ray.shutdown()
+        self._connection.close()

@@ -36,6 +36,8 @@ class SweepOutcome:
     """"finished", "interrupt" or "terminate"."""
     rows: list[dict]
     """Every row the table holds: this sweep's and those a previous run finished."""
+    where: str | None = None
+    """Where the cells ran (None: none was left to run)."""
 
 
 def sweep_folder(out: Path | None, resume: bool, stem: str, what: str = "sweep") -> Path:
@@ -91,4 +93,5 @@ def run_sweep(
         superseded,
         drained.ended_by,
         rows,
+        drained.where,
     )

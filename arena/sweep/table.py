@@ -1,14 +1,15 @@
 """The sweep's rows on disk: one Parquet table and a CSV beside it, rewritten whole (to a
 temporary file, then renamed) so that a reader never sees half a table.
 
-The table is written at most once a second while cells finish, and at the end
-however the sweep ends; a sweep killed outright loses at most the last
-second's rows. Rows of cells that are no longer in the sweep (another spec or
+The table is written as the first row comes, then at most once a second while
+cells finish, and at the end however the sweep ends; a sweep killed outright
+loses at most the last second's rows. Rows of cells that are no longer in the sweep (another spec or
 another code version) are moved to ``superseded.parquet``, never dropped.
 """
 
 from __future__ import annotations
 
+import math
 import time
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -58,7 +59,7 @@ class ResultTable:
         self.schema = schema(spec)
         self.rows: dict[str, dict[str, Any]] = {}
         self.flush_every_s = flush_every_s
-        self._flushed_at = time.monotonic()
+        self._flushed_at = -math.inf  # the first row is on disk as it comes, then one write a period
         self._dirty = False
 
     def load(self, keep: set[str]) -> int:

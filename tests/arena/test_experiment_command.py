@@ -6,12 +6,27 @@ from __future__ import annotations
 import pyarrow.parquet as pq
 
 from arena.cli import main
-from tests.conftest import SMALL
+from stack.config import CONFIG_DIR
+
+SHORT = f"""
+include = "{(CONFIG_DIR / "arena.toml").as_posix()}"
+
+[scenario]
+name = "short"
+
+[[scenario.robots]]
+id = 1
+start_xy_m = [0.20, 0.25]
+start_heading_deg = 0.0
+goal_xy_m = [0.30, 0.31]
+"""
+"""One robot, a route of 12 cm with a turn in it: the PID at 4 mm/s home in half a minute
+simulated (the study's maze route takes it some ten minutes)."""
 
 
 def test_the_controller_study_runs_six_settings_and_judges_the_findings(tmp_path, capsys):
-    scenario = tmp_path / "small.toml"
-    scenario.write_text(SMALL)
+    scenario = tmp_path / "short.toml"
+    scenario.write_text(SHORT)
     out = tmp_path / "study"
     status = main(
         ["experiment", "controllers", "--scenario", str(scenario), "--out", str(out), "--workers", "2"]
@@ -38,8 +53,8 @@ def test_the_controller_study_runs_six_settings_and_judges_the_findings(tmp_path
 def test_on_the_reference_profile_the_json_has_the_rows_and_every_finding(tmp_path, capsys):
     import json
 
-    scenario = tmp_path / "small.toml"
-    scenario.write_text(SMALL)
+    scenario = tmp_path / "short.toml"
+    scenario.write_text(SHORT)
     out = tmp_path / "study"
     args = ["experiment", "controllers", "--scenario", str(scenario), "--out", str(out), "--workers", "2"]
     main([*args, "--profile", "reference_table", "--json"])

@@ -50,10 +50,9 @@ def test_a_small_run_reaches_the_goals_and_writes_every_result(small, tmp_path, 
 
 def test_time_running_out_fails_the_run_with_a_non_zero_status(small, tmp_path, capsys):
     out = tmp_path / "short"
-    assert (
-        main(["run", str(small), "--out", str(out), "--duration", "2", "--no-progress", "--rerun", "off"])
-        == 1
-    )
+    # on ground truth: the camera's survey is no part of running out of time
+    argv = ["run", str(small), "--out", str(out), "--duration", "2", "--feedback", "truth"]
+    assert main([*argv, "--no-progress", "--rerun", "off"]) == 1
     summary = json.loads((out / "summary.json").read_text())
     assert summary["robots"]["1"]["state"] == "failed"
     assert "time ran out" in summary["robots"]["1"]["reason"]

@@ -120,7 +120,10 @@ def test_the_summary_counts_every_fault_and_how_it_ended():
 
 def test_arena_soak_runs_faulted_episodes_and_prints_one_json_summary(tmp_path, capsys):
     out = tmp_path / "soak"
-    status = main(["soak", "--episodes", "2", "--workers", "1", "--out", str(out), "--no-progress"])
+    # 15 s of each episode, not all of it: long enough for every fault below to show, and for a
+    # blinded robot's stop to be checked, in a third of the time
+    arguments = ["soak", "--episodes", "2", "--duration", "15", "--workers", "1", "--out", str(out)]
+    status = main([*arguments, "--no-progress"])
     summary = json.loads(capsys.readouterr().out)
     assert status == 0, summary
     assert summary == json.loads((out / "soak.json").read_text())
@@ -134,6 +137,7 @@ def test_arena_soak_runs_faulted_episodes_and_prints_one_json_summary(tmp_path, 
     seen = summary["faults_seen"]
     assert seen["radio_loss"]["frames_lost"] > 0 and seen["frame_drop"]["count"] > 0
     assert seen["battery_sag"]["lowest_read_pct"] < 100.0, "the sag shows in the battery the stack reads"
+    assert summary["stops"]["checks"] > 0 and summary["stops"]["late"] == 0
     again = main(["soak", "--resume", str(out), "--workers", "1", "--no-progress"])
     resumed = json.loads(capsys.readouterr().out)
     assert again == 0 and (resumed["episodes"], resumed["episodes_this_session"]) == (2, 0)
@@ -381,6 +385,7 @@ class Scripted:
     gave already), then raises what it is told to."""
 
     workers = 1
+    where = "scripted"
 
     def __init__(self, folder, rows, then: BaseException | None = None) -> None:
         self.folder, self._rows, self._then = folder, rows, then

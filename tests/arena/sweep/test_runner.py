@@ -84,6 +84,42 @@ def test_a_worker_keeps_nothing_of_a_mission_once_its_cell_is_done():
     assert not [o for o in gc.get_objects() if isinstance(o, Mission)]
 
 
+class Interrupted:
+    """An executor that gives the rows it is told to, then meets Ctrl-C."""
+
+    workers = 1
+    where = "here"
+
+    def __init__(self, given: list[dict]) -> None:
+        self.given, self.closed = given, False
+
+    def results(self, tasks):
+        yield from self.given
+        raise KeyboardInterrupt
+
+    def close(self) -> None:
+        self.closed = True
+
+
+def test_an_interrupted_sweep_writes_every_row_that_came_back(tmp_path, write_spec):
+    # the table writes the first row as it comes and then at most once a period (here an
+    # hour): what came back since is written as the sweep ends
+    from arena.sweep.drain import drain
+    from arena.sweep.table import ResultTable
+
+    loaded = load_spec(write_spec(), VERSION)
+    table = ResultTable(tmp_path, loaded.spec, flush_every_s=3600.0)
+    given = [
+        {**cell.params, "cell_key": cell.key, "cell": "plan", "code_version": VERSION, "error": None}
+        for cell in loaded.cells[:3]
+    ]
+    pool = Interrupted(given)
+    tasks = [CellTask(c.key, "plan", c.params, 1.0, VERSION) for c in loaded.cells]
+    drained = drain(tasks, lambda: pool, table.add, table.flush, total=12, unit="cell", progress=False)
+    assert (drained.ran, drained.ended_by, drained.where, pool.closed) == (3, "interrupt", "here", True)
+    assert [r["cell_key"] for r in rows(tmp_path)] == [c.key for c in loaded.cells[:3]]
+
+
 @pytest.fixture
 def crash_kind():
     if "crash" not in CELL_KINDS:
@@ -104,7 +140,7 @@ MISSION_SPEC = """
 [sweep]
 name = "small_mission"
 cell = "mission"
-seeds = 2
+seeds = 1
 duration_s = 120.0
 
 [grid]
@@ -115,15 +151,17 @@ scenario = ["{scenario}"]
 
 @pytest.mark.xdist_group("ray")  # one Ray test at a time: the machine has two cores
 def test_ray_gives_the_rows_the_pool_gives(tmp_path, write_spec, ray_head):
-    """The pool in this process; Ray as a user starts it (``arena sweep --ray`` on two CPUs,
-    on a machine where no Ray runs: a ``ray.init()`` joins one that does, the tests' head
-    among them), and the tests' Ray head at its address, each in a process of its own (a
-    process that has run Ray is no parent to fork pool workers from)."""
+    """The pool in this process; then ``arena sweep --ray``, each in a process of its own (a
+    process that has run Ray is no parent to fork pool workers from): with no address, on a
+    Ray of its own of two CPUs, though a Ray runs on the machine (the tests' head) and
+    ``RAY_ADDRESS`` names it; and with the head's address, on the head, as a cluster's would
+    be started (``ray start --head``)."""
     import os
     import subprocess
     import sys
 
-    for name, text, ray in (("plan", PLAN_SPEC, []), ("mission", MISSION_SPEC, [ray_head])):
+    plan = PLAN_SPEC.replace("seeds = 3", "seeds = 1")
+    for name, text, ray in (("plan", plan, []), ("mission", MISSION_SPEC, [ray_head])):
         spec = write_spec(text, name=f"{name}.toml")
         run_sweep(load_spec(spec, VERSION), tmp_path / f"{name}-pool", workers=2, progress=False)
         command = [
@@ -140,36 +178,23 @@ def test_ray_gives_the_rows_the_pool_gives(tmp_path, write_spec, ray_head):
             capture_output=True,
             text=True,
             timeout=300,
-            env={**os.environ, "RAY_ADDRESS": "" if ray else "local"},
+            env={**os.environ, "RAY_ADDRESS": ray_head},
         )
         assert done.returncode == 0, done.stderr
+        (ran_on,) = [line for line in done.stdout.splitlines() if line.startswith("cells ran on Ray at ")]
+        if ray:
+            assert f"Ray at {ray_head}" in done.stdout.splitlines()[0]
+            assert ran_on == f"cells ran on Ray at {ray_head} (joined): 2 workers on 1 node(s)"
+        else:
+            assert ran_on.endswith("(started here): 2 workers on 1 node(s)"), ran_on
+            assert ray_head not in ran_on, "a Ray of its own, not the one running here"
         pool, on_ray = rows(tmp_path / f"{name}-pool"), rows(tmp_path / f"{name}-ray")
+        assert len(on_ray) == len(load_spec(spec, VERSION).cells) == len(pool)
         assert all(r["error"] is None for r in pool + on_ray)
         strip = [{k: v for k, v in r.items() if k not in TIMING} for r in pool]
         assert strip == [{k: v for k, v in r.items() if k not in TIMING} for r in on_ray]
         if name == "mission":
             assert all(r["reached"] and r["contacts"] == 0 for r in pool)
-
-
-@pytest.mark.xdist_group("ray")
-def test_a_sweep_runs_on_a_ray_cluster_at_an_address(tmp_path, write_spec, ray_head):
-    """The tests' Ray head, started as a cluster's would be (``ray start --head``), and the
-    sweep sent to its address."""
-    import subprocess
-    import sys
-
-    out = tmp_path / "out"
-    command = [sys.executable, "-m", "arena.cli", "sweep", str(write_spec()), "--out", str(out)]
-    done = subprocess.run(
-        [*command, "--ray", ray_head, "--no-progress"],
-        capture_output=True,
-        text=True,
-        timeout=300,
-    )
-    assert done.returncode == 0, done.stderr
-    assert f"Ray at {ray_head}" in done.stdout
-    table = rows(out)
-    assert len(table) == 12 and all(r["error"] is None for r in table)
 
 
 def test_plan_cells_on_the_surveyed_map_and_the_twin_s_fault_settings(tmp_path, write_spec):

@@ -8,6 +8,7 @@ import signal
 import subprocess
 import sys
 import time
+from pathlib import Path
 
 import pyarrow.parquet as pq
 import pytest
@@ -15,6 +16,9 @@ import pytest
 from arena.cli import main
 from tests.arena.sweep.conftest import PLAN_SPEC
 from tests.conftest import sigint_at_its_default
+
+ROOT = Path(__file__).resolve().parents[3]
+PATH = [p for p in os.environ.get("PYTHONPATH", "").split(os.pathsep) if p]
 
 
 def error_line(capsys) -> str:
@@ -93,28 +97,37 @@ def test_a_bad_spec_and_a_used_folder_are_refused(write_spec, tmp_path, capsys):
     assert [p.name for p in used.iterdir()] == ["notes.txt"]
 
 
-MISSIONS = """
+HELD = """
 [sweep]
 name = "signal"
-cell = "mission"
+cell = "held"
 seeds = 12
 
 [grid]
 scenario = ["{scenario}"]
 """
+"""Seed 0's cell returns at once, every other is held (:mod:`tests.arena.sweep.held_cells`)."""
 
 
 @pytest.mark.parametrize(("sent", "status"), [("SIGINT", 130), ("SIGTERM", 143)])
-def test_a_signal_keeps_every_finished_row_and_resume_runs_the_rest(write_spec, tmp_path, sent, status):
+def test_a_signal_keeps_every_finished_row_and_resume_runs_the_rest(
+    write_spec, tmp_path, capsys, monkeypatch, sent, status
+):
+    """A real process and a real signal, sent once the table holds seed 0's row and every
+    other cell is held running or queued: the workers stopped, that one row kept; the resume
+    (in this process, the held cells replaced by quick ones) runs the other eleven."""
+    from arena.sweep.cells.registry import CELL_KINDS
+
     out = tmp_path / "out"
-    spec = write_spec(MISSIONS)
-    command = [sys.executable, "-m", "arena.cli", "sweep", str(spec), "--out", str(out), "--workers", "2"]
+    spec = write_spec(HELD)
+    arguments = ["sweep", str(spec), "--out", str(out), "--workers", "2", "--no-progress"]
     process = subprocess.Popen(
-        [*command, "--no-progress"],
+        [sys.executable, "-m", "tests.arena.sweep.held_cells", *arguments],
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,
-        env={**os.environ, "PYTHONUNBUFFERED": "1"},
+        cwd=ROOT,
+        env={**os.environ, "PYTHONUNBUFFERED": "1", "PYTHONPATH": os.pathsep.join([str(ROOT), *PATH])},
         preexec_fn=sigint_at_its_default,
     )
     table = out / "results.parquet"
@@ -125,12 +138,10 @@ def test_a_signal_keeps_every_finished_row_and_resume_runs_the_rest(write_spec, 
     printed, errors = process.communicate(timeout=120)
     assert process.returncode == status, errors
     assert "Traceback" not in errors
-    kept = pq.read_table(table).num_rows
-    assert 1 <= kept < 12
-    assert "cells not run; --resume runs them" in printed
-    resumed = subprocess.run(
-        [*command, "--resume", "--no-progress"], capture_output=True, text=True, timeout=300
-    )
-    assert resumed.returncode == 0, resumed.stderr
-    assert f"12 cells: {12 - kept} ran, {kept} kept from before, 0 failed" in resumed.stdout
-    assert pq.read_table(table).num_rows == 12
+    assert [(row["seed"], row["value"]) for row in pq.read_table(table).to_pylist()] == [(0, 0.0)]
+    assert "11 cells not run; --resume runs them" in printed
+    monkeypatch.setitem(CELL_KINDS._paths, "held", "tests.arena.sweep.held_cells:QUICK")
+    monkeypatch.setattr(CELL_KINDS, "_loaded", {})
+    assert main([*arguments, "--resume"]) == 0
+    assert "12 cells: 11 ran, 1 kept from before, 0 failed" in capsys.readouterr().out
+    assert [row["value"] for row in pq.read_table(table).to_pylist()] == [float(s) for s in range(12)]
