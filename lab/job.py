@@ -257,5 +257,18 @@ def main(argv: list[str]) -> int:
     return 0
 
 
+def leave(code: int) -> None:
+    """Exit now, without the interpreter's teardown: by then the job's end is in the queue and
+    every file of its results is closed, and the teardown (a thousand modules, the recording
+    library's exit hook) held the runner, which waits for this process, a further ~0.3 s."""
+    import logging
+    import os
+
+    logging.shutdown()
+    sys.stdout.flush()
+    sys.stderr.flush()
+    os._exit(code)
+
+
 if __name__ == "__main__":
-    sys.exit(main(sys.argv[1:]))
+    leave(main(sys.argv[1:]))

@@ -135,7 +135,7 @@ class ProgramProcess:
         ready = self._reply(self.limits.setup_s, what).get("ready")
         unconfined = ready.get("unconfined") if isinstance(ready, dict) else None
         if not (isinstance(unconfined, list) and all(isinstance(part, str) for part in unconfined)):
-            raise ProgramFailed("malformed", f"{what}: the program's process sent something else than ready")
+            raise self._forged(f"{what}: the program's process sent something else than ready")
         self.unconfined = [*self.machine.missing, *unconfined]
         if sandboxed:
             self._scratch_fd = open_scratch(self._sandbox_pid(), SCRATCH)
@@ -182,6 +182,11 @@ class ProgramProcess:
                 if not chunk:
                     raise ProgramFailed("crashed", "the sandbox did not say which process it is") from None
 
+    @property
+    def alive(self) -> bool:
+        """The program's process is still there (started and not ended)."""
+        return self._process is not None and self._process.poll() is None
+
     def setup(self, info: dict[str, Any]) -> None:
         self._ask({"setup": info}, self.limits.setup_s, "setup(info)")
 
@@ -190,7 +195,7 @@ class ProgramProcess:
         started = time.perf_counter()
         reply = self._ask({"step": obs}, self.limits.step_s, "step(obs)")
         if "ok" not in reply:
-            raise ProgramFailed("malformed", "step(obs): the program's process sent no commands")
+            raise self._forged("step(obs): the program's process sent no commands")
         took = time.perf_counter() - started
         self.steps += 1
         self.step_s_total += took
@@ -250,9 +255,13 @@ class ProgramProcess:
         return self._reply(budget_s, what)
 
     def _reply(self, budget_s: float, what: str) -> dict[str, Any]:
-        reply = _decode(self._read_line(time.monotonic() + budget_s, budget_s, what), what)
+        line = self._read_line(time.monotonic() + budget_s, budget_s, what)
+        try:
+            reply = _decode(line, what)
+        except ProgramFailed as failed:
+            raise self._forged(str(failed)) from None
         if not isinstance(reply, dict):
-            raise ProgramFailed("malformed", f"{what}: the program's process sent something unreadable")
+            raise self._forged(f"{what}: the program's process sent something unreadable")
         if "error" in reply:
             text = str(reply["error"])
             last = text.strip().splitlines()[-1] if text.strip() else "an exception"
@@ -288,6 +297,13 @@ class ProgramProcess:
             self._buffer += chunk
 
     # --------------------------------------------------------------- ends
+    def _forged(self, message: str) -> ProgramFailed:
+        """The ``malformed`` verdict on a line the lab's child never sends (the program wrote
+        on the channel itself), its process killed now: it gets no grace to leave, which
+        :meth:`close` would otherwise wait out while it sleeps or spins."""
+        self._kill()
+        return ProgramFailed("malformed", message)
+
     def _kill(self) -> None:
         if self._process is not None and self._process.poll() is None:
             self._killed_by_us = True

@@ -113,7 +113,10 @@ def run_in_process(
                 why = "cancel"
             if why:
                 _end(process)
-        time.sleep(poll_s)
+        try:
+            process.wait(timeout=poll_s)  # back at once when it ends
+        except subprocess.TimeoutExpired:
+            pass
     ended = queue.get(job.id)
     if ended.state not in ACTIVE:
         return

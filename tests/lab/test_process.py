@@ -199,12 +199,13 @@ REFUSED = (
 @needs_walls
 def test_a_serial_port_is_out_of_reach(tmp_path):
     """The emulated table's radio is a pseudo-terminal like this one: the program cannot
-    open it, though it is the same user's (in the sandbox its /dev has no such device)."""
+    open it, though it is the same user's (in the sandbox its /dev has no such device), nor
+    make one of its own (/dev/ptmx)."""
     import os
 
     ours, theirs = os.openpty()
     try:
-        for device in (os.ttyname(theirs), "/dev/ttyS0"):
+        for device in (os.ttyname(theirs), "/dev/ttyS0", "/dev/ptmx"):
             failed = verdict(tmp_path, f"def step(obs):\n    open({device!r}, 'r+b')\n")
             assert any(why in str(failed) for why in REFUSED), str(failed)
     finally:
@@ -274,6 +275,19 @@ def test_a_reply_the_lab_cannot_decode_is_malformed(tmp_path, line, says):
     failed = verdict(tmp_path, RAW.format(line=line))
     assert failed.kind == "malformed" and says in str(failed), str(failed)
     assert failed.traceback == ""
+
+
+def test_a_program_that_writes_its_own_reply_is_ended_with_its_verdict(tmp_path):
+    """A line the lab's child never sends is the program's own: its process is killed as the
+    verdict is given, not waited for (it sleeps 30 s here)."""
+    program = tmp_path / "forger.py"
+    program.write_text(RAW.format(line=b'{"nothing": 1}\n'))
+    with ProgramProcess(program, tmp_path / "scratch", tmp_path / "out.txt") as process:
+        process.setup(INFO)
+        assert process.alive
+        with pytest.raises(ProgramFailed, match="sent no commands"):
+            process.step(OBS)
+        assert not process.alive
 
 
 def test_a_process_that_says_something_else_than_ready_is_malformed(tmp_path):

@@ -29,16 +29,62 @@ def shared(tmp_path_factory):
     server.stop()
 
 
-def test_a_program_is_checked_run_and_its_results_come_back(tmp_path, shared):
+ARENA_LAB = [sys.executable, "-m", "arena.cli", "lab"]
+
+
+HOSTILE = "def step(obs):\n    while True:\n        pass\n"
+"""A program whose step never returns: its job's processes (the check's and the run's) are
+ended by the lab's side. (Every kind of hostile program's verdict, the sandbox's refusals
+among them, is asserted on a program's process in tests/lab/test_process.py: the serial
+ports and /dev/ptmx, a fork, a number past float range, a reply nested too deeply, its
+writer killed at once.)"""
+
+
+def test_a_hostile_program_fails_with_its_reason_and_the_next_job_runs(tmp_path, shared):
+    """A hostile program's job fails with the program's verdict, and the next job runs: the
+    example's, its files, its video, its summary and its live view; the first submitted with
+    ``arena lab submit``, the next one's ``status`` and ``results`` taken with the CLI, as a
+    user types them."""
     server = shared
     client = LabClient(server.url)
-    job = client.submit(EXAMPLE, head_on(tmp_path), {"duration_s": 40.0})
-    assert job["state"] == "queued" and job["position"] == 0
-    status = wait_for(client, job["id"])
+    (tmp_path / "loop.py").write_text(HOSTILE)
+    submitted = subprocess.run(
+        [*ARENA_LAB, "submit", str(tmp_path / "loop.py"), head_on(tmp_path), "--duration", "5"]
+        + ["--server", server.url, "--json"],
+        capture_output=True,
+        text=True,
+        timeout=60,
+        check=True,
+    )
+    hostile = json.loads(submitted.stdout)
+    assert hostile["state"] == "queued" and hostile["position"] == 0
+    job_id = client.submit(EXAMPLE, head_on(tmp_path), {"duration_s": 40.0})["id"]
+    assert client.status(job_id)["position"] == 1
+    failed = wait_for(client, hostile["id"])
+    assert failed["state"] == "failed", failed
+    assert "step(obs) took longer than its 100 ms" in failed["reason"]
+    status = wait_for(client, job_id)
     assert status["state"] == "done", status
     assert "2/2 robots reached their goals" in status["reason"] and "0 contacts" in status["reason"]
-    out = tmp_path / "results"
-    names = {p.relative_to(out).as_posix() for p in client.results(job["id"], out)}
+    said = subprocess.run(
+        [*ARENA_LAB, "status", job_id, "--server", server.url],
+        capture_output=True,
+        text=True,
+        timeout=60,
+        check=True,
+    )
+    assert said.stdout == f"job {job_id}: done: {status['reason']}\n"
+    assert said.stdout.startswith(f"job {job_id}: done: head_on: 2/2 robots reached their goals in ")
+    out = tmp_path / "r"
+    fetched = subprocess.run(
+        [*ARENA_LAB, "results", job_id, "--server", server.url, "--out", str(out)],
+        capture_output=True,
+        text=True,
+        timeout=60,
+        check=True,
+    )
+    assert f"into {out}/" in fetched.stdout and (out / "results" / "summary.json").exists()
+    names = {p.relative_to(out).as_posix() for p in out.rglob("*") if p.is_file()}
     assert {"program.py", "check.json", "results/summary.json", "results/output.txt"} <= names
     assert {
         "results/robot_1.csv",
@@ -46,6 +92,8 @@ def test_a_program_is_checked_run_and_its_results_come_back(tmp_path, shared):
         "results/recording.rrd",
         "results/camera.webm",
     } <= names
+    again = tmp_path / "again"  # the client's own fetch: the same files
+    assert {p.relative_to(again).as_posix() for p in client.results(job_id, again)} == names
     import cv2
 
     video = cv2.VideoCapture(str(out / "results" / "camera.webm"))
@@ -63,36 +111,18 @@ def test_a_program_is_checked_run_and_its_results_come_back(tmp_path, shared):
     assert summary["robots"]["1"]["max_heading_error_deg"] is None
     assert json.loads((out / "check.json").read_text())["passed"] is True
     assert "driving robots (1, 2)" in (out / "results" / "output.txt").read_text()
-    live = client.live(job["id"])  # the live view's last: every robot home, a frame drawn
+    live = client.live(job_id)  # the live view's last: every robot home, a frame drawn
     assert [(r["id"], r["state"]) for r in live["robots"]] == [(1, "done"), (2, "done")]
-    assert live["frame"] > 0 and client.live_frame(job["id"])[:3] == b"\xff\xd8\xff"  # a JPEG
-
-
-def test_hostile_programs_fail_with_their_reason_and_the_next_job_runs(tmp_path, shared):
-    server = shared
-    client = LabClient(server.url)
-    hostile = {
-        "loop.py": "def step(obs):\n    while True:\n        pass\n",
-        "serial.py": "def step(obs):\n    open('/dev/ptmx', 'r+b')\n",
-        "fork.py": "import os\ndef step(obs):\n    os.fork()\n",
-        "huge.py": "def step(obs):\n    return {1: (10**400, 0.0)}\n",
-        "deep.py": "import os, sys, time\ndef step(obs):\n"
-        "    os.write(int(sys.argv[1]), b'[' * 100000 + b'\\n')\n    time.sleep(30)\n",
-    }
-    ids = {}
-    for name, source in hostile.items():
-        (tmp_path / name).write_text(source)
-        ids[name] = client.submit(tmp_path / name, head_on(tmp_path), {"duration_s": 5.0})["id"]
-    good = client.submit(EXAMPLE, head_on(tmp_path), {"duration_s": 5.0})["id"]
-    assert client.status(good)["position"] == len(hostile)
-    reasons = {name: wait_for(client, job_id) for name, job_id in ids.items()}
-    assert all(r["state"] == "failed" for r in reasons.values()), reasons
-    assert "step(obs) took longer than its 100 ms" in reasons["loop.py"]["reason"]
-    assert "PermissionError" in reasons["serial.py"]["reason"]
-    assert "PermissionError" in reasons["fork.py"]["reason"]
-    assert "a number outside float range" in reasons["huge.py"]["reason"]  # a verdict, not a traceback
-    assert "sent a reply nested too deeply" in reasons["deep.py"]["reason"]
-    assert wait_for(client, good)["state"] == "done"
+    assert live["frame"] > 0 and client.live_frame(job_id)[:3] == b"\xff\xd8\xff"  # a JPEG
+    refused = subprocess.run(  # an error with --json: one JSON object on stdout too
+        [*ARENA_LAB, "submit", str(EXAMPLE), str(tmp_path / "nope.toml"), "--server", server.url, "--json"],
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
+    said_so = f"{tmp_path / 'nope.toml'}: no such scenario file"
+    assert refused.returncode == 2 and said_so in refused.stderr
+    assert json.loads(refused.stdout) == {"error": said_so}
 
 
 def test_on_the_twin_a_check_that_fails_halts_the_run_beside_it(tmp_path, shared):
@@ -124,8 +154,10 @@ def test_a_server_killed_mid_job_loses_nothing(tmp_path, servers):
     state = tmp_path / "state"
     server = servers(state)
     client = LabClient(server.url)
-    first = client.submit(EXAMPLE, head_on(tmp_path), {"duration_s": 10.0})["id"]
-    second = client.submit(EXAMPLE, head_on(tmp_path), {"duration_s": 5.0})["id"]
+    # short runs: the first need only be running when its server dies (on the twin a job is
+    # running from its start), and each done in the end
+    first = client.submit(EXAMPLE, head_on(tmp_path), {"duration_s": 3.0})["id"]
+    second = client.submit(EXAMPLE, head_on(tmp_path), {"duration_s": 2.0})["id"]
     wait_for(client, first, ("running",))
     server.kill()  # SIGKILL: no chance to tidy up
     server = servers(state)
@@ -271,54 +303,3 @@ def test_serving_beyond_this_machine_needs_a_users_file(tmp_path):
         result.returncode == 2
         and "--host 0.0.0.0: any address but this machine's needs --users" in result.stderr
     )
-
-
-def test_a_cli_round_trip(tmp_path, shared):
-    server = shared
-    arena = [sys.executable, "-m", "arena.cli", "lab"]
-    submitted = subprocess.run(
-        [
-            *arena,
-            "submit",
-            str(EXAMPLE),
-            head_on(tmp_path),
-            "--duration",
-            "5",
-            "--server",
-            server.url,
-            "--json",
-        ],
-        capture_output=True,
-        text=True,
-        timeout=60,
-        check=True,
-    )
-    job_id = json.loads(submitted.stdout)["id"]
-    wait_for(LabClient(server.url), job_id)
-    status = subprocess.run(
-        [*arena, "status", job_id, "--server", server.url],
-        capture_output=True,
-        text=True,
-        timeout=60,
-        check=True,
-    )
-    assert status.stdout.startswith(f"job {job_id}: done: head_on: 0/2 robots reached their goals in 5.0 s")
-    fetched = subprocess.run(
-        [*arena, "results", job_id, "--server", server.url, "--out", str(tmp_path / "r")],
-        capture_output=True,
-        text=True,
-        timeout=60,
-        check=True,
-    )
-    assert (
-        f"into {tmp_path / 'r'}/" in fetched.stdout and (tmp_path / "r" / "results" / "summary.json").exists()
-    )
-    refused = subprocess.run(  # an error with --json: one JSON object on stdout too
-        [*arena, "submit", str(EXAMPLE), str(tmp_path / "nope.toml"), "--server", server.url, "--json"],
-        capture_output=True,
-        text=True,
-        timeout=60,
-    )
-    said = f"{tmp_path / 'nope.toml'}: no such scenario file"
-    assert refused.returncode == 2 and said in refused.stderr
-    assert json.loads(refused.stdout) == {"error": said}

@@ -24,7 +24,8 @@ heartbeat (a worker beats every third of it)."""
 
 
 class WorkerProcess:
-    """``arena lab worker`` in a process of its own."""
+    """``arena lab worker`` in a process of its own, started here; :meth:`ready` waits for
+    it (several start at once)."""
 
     def __init__(self, server: str, name: str, state: Path, *extra: str) -> None:
         self.name, self.state = name, state
@@ -35,10 +36,13 @@ class WorkerProcess:
             stderr=subprocess.STDOUT,
             text=True,
         )
+
+    def ready(self) -> WorkerProcess:
+        """Once it says it serves."""
         assert self.process.stdout is not None
         for line in self.process.stdout:
             if line.startswith("lab worker"):
-                return
+                return self
         raise AssertionError(f"the worker did not start (exit {self.process.wait()})")
 
     def kill(self) -> None:
@@ -73,8 +77,11 @@ def test_two_tables_take_jobs_at_once_and_a_killed_worker_loses_none(tmp_path, s
         )
         for name in ("twin-a", "twin-b"):
             workers.append(WorkerProcess(server.url, name, tmp_path / name))
+        for worker in workers:
+            worker.ready()
         client = LabClient(server.url)
-        on_table = client.submit(EXAMPLE, "hardware_smoke", {"duration_s": 20.0, "table": "table-1"})["id"]
+        # the table's run takes its real time: long enough to run beside the twin's job
+        on_table = client.submit(EXAMPLE, "hardware_smoke", {"duration_s": 5.0, "table": "table-1"})["id"]
         (tmp_path / "still.py").write_text("def step(obs):\n    return {}\n")
         on_twin = client.submit(
             tmp_path / "still.py", head_on(tmp_path), {"duration_s": 60.0, "table": "twin"}
