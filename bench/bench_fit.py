@@ -86,7 +86,7 @@ def twin_table_run(scenario: str, out: Path, *, seed: int, controller: str | Non
 
 
 def replay(folder: Path, profile: str | Path | None) -> tuple[float, dict]:
-    from arena.commands.twin import read_robot_logs, read_summary
+    from run.run_logs import read_robot_logs, read_summary
     from stack.config import load_config
     from twin.replay import replay_open_loop
 
@@ -117,7 +117,8 @@ def table_wheels(scenario: str) -> dict[str, tuple[float, float]]:
 
 
 def closed_loop(folder: Path, profile: str | Path | None) -> dict:
-    from arena.commands.twin import read_summary, replay_closed_loop
+    from run.closed_loop import replay_closed_loop
+    from run.run_logs import read_summary
     from stack.config import load_config
 
     summary = read_summary(folder)

@@ -71,7 +71,7 @@ def table_run(out: Path) -> None:
 
 
 def in_process(folder: Path, profile: str | None, repeats: int) -> tuple[float, dict]:
-    from arena.commands.twin import read_robot_logs, read_summary
+    from run.run_logs import read_robot_logs, read_summary
     from stack.config import load_config
     from twin.replay import replay_open_loop
 
@@ -85,7 +85,8 @@ def in_process(folder: Path, profile: str | None, repeats: int) -> tuple[float, 
 
 
 def closed_loop(folder: Path, profile: str | None) -> tuple[float, str]:
-    from arena.commands.twin import read_summary, replay_closed_loop
+    from run.closed_loop import replay_closed_loop
+    from run.run_logs import read_summary
     from stack.config import load_config
 
     summary = read_summary(folder)

@@ -6,20 +6,17 @@ median, ``[robot.units.<id>]`` for what sets each robot apart."""
 from __future__ import annotations
 
 import argparse
-import csv
 import json
-import re
 import statistics
 from pathlib import Path
 from typing import TYPE_CHECKING
 
 from arena.errors import UsageError
+from run.run_logs import RunLogError, read_robot_csv, robot_csvs
 from stack.config.paths import DEFAULT_SCENARIO
 
 if TYPE_CHECKING:
     from stack.metrics.sysid import DriveFit
-
-NEEDED = ("t_s", "x_m", "y_m", "heading_unwrapped_rad", "left_rpm", "right_rpm")
 
 
 def configure(sysid: argparse.ArgumentParser) -> None:
@@ -33,58 +30,20 @@ def configure(sysid: argparse.ArgumentParser) -> None:
     sysid.set_defaults(handler=run)
 
 
-def read_log(path: Path) -> dict[str, list[float]]:
-    try:
-        with path.open(newline="", encoding="utf-8") as handle:
-            reader = csv.DictReader(handle)
-            missing = [c for c in NEEDED if c not in (reader.fieldnames or [])]
-            if missing:
-                raise UsageError(f"{path}: not a robot log: no column {', '.join(missing)}")
-            columns: dict[str, list[float]] = {c: [] for c in NEEDED}
-            for line, row in enumerate(reader, start=2):
-                try:
-                    for c in NEEDED:
-                        columns[c].append(float(row[c]))
-                except (TypeError, ValueError):
-                    raise UsageError(
-                        f"{path}:{line}: not a number in the columns {', '.join(NEEDED)}"
-                    ) from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise UsageError(f"{path}: cannot read the log: {exc}") from None
-    return columns
-
-
-def robot_logs(paths: list[Path]) -> list[tuple[int | None, Path]]:
-    """The logs named, a run folder standing for its ``robot_<id>.csv`` files; each with the
-    robot's id where its name gives it."""
-    logs: list[tuple[int | None, Path]] = []
-    for path in paths:
-        if path.is_dir():
-            found = sorted(path.glob("robot_*.csv"), key=lambda p: _robot_id(p) or 0)
-            if not found:
-                raise UsageError(f"{path}: a folder with no robot_<id>.csv: not a run's folder")
-            logs += [(_robot_id(p), p) for p in found]
-        else:
-            logs.append((_robot_id(path), path))
-    return logs
-
-
-def _robot_id(path: Path) -> int | None:
-    match = re.fullmatch(r"robot_(\d+)\.csv", path.name)
-    return int(match.group(1)) if match else None
-
-
 def run(args: argparse.Namespace) -> int:
     from stack.config import load_config
     from stack.metrics.sysid import SysidError
 
     robot = load_config(args.config).robot
     fits: list[tuple[int | None, Path, DriveFit]] = []
-    for robot_id, path in robot_logs(args.logs):
-        try:
+    try:
+        logs = robot_csvs(args.logs)
+        for robot_id, path in logs:
             fits.append((robot_id, path, _fit(path, robot)))
-        except SysidError as exc:
-            raise UsageError(f"{path}: {exc}") from None
+    except RunLogError as exc:
+        raise UsageError(str(exc)) from None
+    except SysidError as exc:
+        raise UsageError(f"{path}: {exc}") from None
     fleet = {
         name: statistics.median(getattr(fit, name) for _, _, fit in fits)
         for name in ("motor_time_constant_s", "motor_dead_band_rpm", "wheel_slip", "latency_s")
@@ -122,7 +81,7 @@ def _fit(path: Path, robot) -> DriveFit:
 
     from stack.metrics.sysid import fit_drive
 
-    log = {name: np.array(values) for name, values in read_log(path).items()}
+    log = {name: np.array(values) for name, values in read_robot_csv(path).items()}
     return fit_drive(
         log["t_s"],
         np.column_stack([log["left_rpm"], log["right_rpm"]]),

@@ -16,7 +16,6 @@ from stack.config.paths import DEFAULT_SCENARIO
 if TYPE_CHECKING:
     from stack.config.schema import ArenaConfig
     from stack.messages import Frame
-    from twin.replay import RobotLog
 
 
 def configure(twin: argparse.ArgumentParser) -> None:
@@ -195,15 +194,20 @@ def run_config(folder: Path, summary: dict, scenario: str | None, profile: str |
 def run_replay(args: argparse.Namespace) -> int:
     """The run's commands replayed on the twin of its scenario with ``--profile`` over it (the
     run's own profile is not laid over it: that is what the replay puts to the test)."""
+    from run.closed_loop import NotTheTwins, replay_closed_loop
+    from run.run_logs import RunLogError, read_robot_logs, read_summary
     from twin.replay import replay_open_loop
 
     for option, path, suffix in (("--plot", args.plot, ".png"), ("--rrd", args.rrd, ".rrd")):
         if path is not None and path.suffix != suffix:
             raise UsageError(f"{option} {path}: expected a {suffix} file")
     folder: Path = args.run
-    summary = read_summary(folder)
-    config = run_config(folder, summary, args.config, args.profile)
-    logs = read_robot_logs(folder)
+    try:
+        summary = read_summary(folder)
+        config = run_config(folder, summary, args.config, args.profile)
+        logs = read_robot_logs(folder)
+    except RunLogError as exc:
+        raise UsageError(str(exc)) from None
     try:
         result = replay_open_loop(config, logs, seed=summary["seed"])
     except ValueError as exc:
@@ -220,7 +224,10 @@ def run_replay(args: argparse.Namespace) -> int:
         "open_loop": result.as_json(),
     }
     if args.closed_loop:
-        figures["closed_loop"] = replay_closed_loop(config, summary)
+        try:
+            figures["closed_loop"] = replay_closed_loop(config, summary)
+        except NotTheTwins as exc:
+            raise UsageError(str(exc)) from None
     if args.plot is not None or args.rrd is not None:
         from twin.replay_views import draw_overlay, record_overlay
 
@@ -264,6 +271,7 @@ def run_replay(args: argparse.Namespace) -> int:
 def run_fit(args: argparse.Namespace) -> int:
     """The runs fitted at once (:func:`twin.fit.fit_table`) on the twin of the first run's
     scenario with ``--profile`` over it; the fit written as a profile."""
+    from run.run_logs import RunLogError, read_robot_logs, read_summary
     from twin.fit import FitError, FitRun, fit_table
     from twin.fit_profile import profile_toml
     from twin.physics import TwinWorld
@@ -273,7 +281,11 @@ def run_fit(args: argparse.Namespace) -> int:
         raise UsageError(f"--out {out}: expected a .toml file")
     if out.exists() and not args.force:
         raise UsageError(f"--out {out}: exists (--force writes over it)")
-    summaries = [read_summary(folder) for folder in args.runs]
+    try:
+        summaries = [read_summary(folder) for folder in args.runs]
+        runs = [FitRun(str(folder), read_robot_logs(folder)) for folder in args.runs]
+    except RunLogError as exc:
+        raise UsageError(str(exc)) from None
     config = run_config(args.runs[0], summaries[0], args.config, args.profile)
     scenarios = {s["scenario"] for s in summaries}
     if args.config is None and len(scenarios) > 1:
@@ -281,7 +293,6 @@ def run_fit(args: argparse.Namespace) -> int:
             f"the runs are of scenarios {', '.join(sorted(scenarios))}: "
             "give the one whose robots they drove (--config)"
         )
-    runs = [FitRun(str(folder), read_robot_logs(folder)) for folder in args.runs]
     try:
         fit = fit_table(config, runs, step_s=TwinWorld(config).step_s)
     except FitError as exc:
@@ -302,115 +313,3 @@ def run_fit(args: argparse.Namespace) -> int:
     for key, why in fit.not_identified.items():
         print(f"  not identified: {key}: {why}")
     return 0
-
-
-CLOSED_LOOP_FIGURES = (
-    "time_to_goal_s",
-    "driven_length_m",
-    "ise_position_m2s",
-    "ise_heading_rad2s",
-    "total_variation_rpm",
-    "max_heading_error_deg",
-)
-"""Each robot's figures of a closed-loop replay, the run's beside the twin's (the report's
-names, ``stack.runtime.report.RobotReport``)."""
-
-
-def replay_closed_loop(config: ArenaConfig, summary: dict) -> dict:
-    """The run's scenario, controller, safety filter, feedback and seed, opened on the twin as
-    every run is (:func:`run.opening.open_run`), the twin driving itself: each robot's
-    :data:`CLOSED_LOOP_FIGURES`, the run's beside the twin's."""
-    import time
-
-    from run.opening import open_run
-    from run.spec import RunSpec
-    from stack.registry import UnknownEntry
-
-    spec = RunSpec(
-        config=config,
-        controller=summary.get("controller"),
-        safety=summary.get("safety_filter"),
-        seed=summary["seed"],
-        feedback=summary.get("feedback") or "camera",
-        planner_workers=1,
-    )
-    duration_s = max(60.0, 3.0 * float(summary.get("duration_s") or 0.0))
-    wall = time.perf_counter()
-    try:
-        with open_run(spec) as run:
-            result = run.drive(duration_s, interrupts="raise")
-    except UnknownEntry as exc:
-        raise UsageError(f"the run's controller or safety filter is not the twin's: {exc}") from None
-    result.raise_fault()
-    robots = {}
-    for rid, logged in sorted(summary.get("robots", {}).items()):
-        twin = result.report.robots.get(int(rid))
-        mine = {} if twin is None else twin.as_json()
-        robots[rid] = {
-            name: {"run": _rounded(logged.get(name)), "twin": _rounded(mine.get(name))}
-            for name in CLOSED_LOOP_FIGURES
-        }
-    return {
-        "ended_by": result.ended_by,
-        "sim_s": round(result.sim_s, 3),
-        "wall_s": round(time.perf_counter() - wall, 3),
-        "robots": robots,
-    }
-
-
-def _rounded(value: object) -> object:
-    return round(value, 4) if isinstance(value, float) else value
-
-
-def read_summary(folder: Path) -> dict:
-    """A run folder's summary.json, with the scenario and seed a replay needs."""
-    if not folder.is_dir():
-        raise UsageError(f"{folder}: not a folder: give a run's folder (arena run --out)")
-    path = folder / "summary.json"
-    try:
-        summary = json.loads(path.read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        raise UsageError(f"{folder}: no summary.json: not a run's folder") from None
-    except (OSError, UnicodeDecodeError, ValueError) as exc:
-        raise UsageError(f"{path}: cannot read the run's summary: {exc}") from None
-    if not isinstance(summary, dict):
-        raise UsageError(f"{path}: not a run's summary: expected a JSON object")
-    if not isinstance(summary.get("scenario"), str) or not isinstance(summary.get("seed"), int):
-        raise UsageError(f"{path}: not a run's summary: no scenario name or seed")
-    return summary
-
-
-def read_robot_logs(folder: Path) -> list[RobotLog]:
-    """Each robot_<id>.csv of the folder, read as ``arena sysid`` reads it; with the radio's
-    wheel frames where the run logged them (:data:`twin.wheel_frames.WHEEL_FRAMES_CSV`)."""
-    import numpy as np
-
-    from arena.commands.sysid import read_log, robot_logs
-    from twin.replay import RobotLog
-    from twin.wheel_frames import WHEEL_FRAMES_CSV, RobotFrames, read_wheel_frames
-
-    frames = None
-    if (folder / WHEEL_FRAMES_CSV).is_file():
-        try:
-            frames = read_wheel_frames(folder / WHEEL_FRAMES_CSV)
-        except (OSError, UnicodeDecodeError, ValueError) as exc:
-            raise UsageError(f"the run's wheel frames: {exc}") from None
-    logs = []
-    for robot_id, path in robot_logs([folder]):
-        assert robot_id is not None, "robot_logs names a folder's logs by their robot"
-        columns = {name: np.array(values) for name, values in read_log(path).items()}
-        try:
-            logs.append(
-                RobotLog(
-                    robot_id,
-                    columns["t_s"],
-                    np.column_stack([columns["x_m"], columns["y_m"], columns["heading_unwrapped_rad"]]),
-                    np.column_stack([columns["left_rpm"], columns["right_rpm"]]),
-                    None
-                    if frames is None
-                    else frames.get(robot_id, RobotFrames(robot_id, np.zeros(0), np.zeros((0, 2)))),
-                )
-            )
-        except ValueError as exc:
-            raise UsageError(f"{path}: {exc}") from None
-    return logs
