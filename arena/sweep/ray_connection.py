@@ -29,7 +29,7 @@ class RayConnection:
     own: bool
     """A Ray of this process's own, started for it (``--ray`` with no address)."""
     address: str
-    """Where the tasks go: the address asked for, or the Ray's own."""
+    """Where the tasks go: the address asked for, or (none, or ``auto``) the Ray's own."""
     workers: int
     """Tasks at once: ``workers`` if asked (at most the cluster's CPUs), else its CPUs."""
     nodes: int
@@ -67,7 +67,7 @@ def connect_ray(address: str | None, workers: int | None) -> RayConnection:
         ray=ray,
         started_here=started_here,
         own=started_here and not address,
-        address=address or ray.get_runtime_context().gcs_address,
+        address=address if address and address != "auto" else ray.get_runtime_context().gcs_address,
         workers=min(workers, cores) if workers else cores,
         nodes=sum(1 for node in ray.nodes() if node.get("Alive")),
     )
