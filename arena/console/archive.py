@@ -78,6 +78,8 @@ class ConsoleRun:
         self._lock = threading.Lock()
         self._next_archive: Future | None = None
         """An archive asked for and not yet begun: later requests share it."""
+        self.closed = False
+        """Closed (:meth:`close`): its mission, backend and recording are."""
 
     def plot_path(self, robot_id: int) -> Path | None:
         path = self.out / f"robot_{robot_id}.png"
@@ -120,6 +122,7 @@ class ConsoleRun:
     def close(self) -> None:
         """Close the mission and the backend, wait for the results being written, then close
         the recording."""
+        self.closed = True
         try:
             self.opened.release()
         finally:

@@ -240,7 +240,7 @@ class ConsoleSession:
         run = self.run
         self.mission, self.backend, self._loop = None, None, None
         self.lanes.wake = lambda: None
-        if run is not None:
+        if run is not None and not run.closed:  # the loop's end closed it; the thread's end finds it so
             run.close()
             # Its loop froze the heap (Mission.settle_heap) and closing thawed it: the mission is
             # garbage in cycles now, freed only by a full collection, which the next mission's

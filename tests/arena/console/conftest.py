@@ -53,6 +53,37 @@ def console(make_console, small_scenario):
         yield client, app
 
 
+@pytest.fixture(scope="session")
+def _one_quiet_console(tmp_path_factory) -> Iterator:
+    """The console behind :func:`quiet_console`, paused between its tests."""
+    from starlette.testclient import TestClient
+
+    from tests.conftest import SMALL
+
+    folder = tmp_path_factory.mktemp("quiet-console")
+    scenario = folder / "small.toml"
+    scenario.write_text(SMALL)
+    app = create_app(ConsoleOptions(scenario=str(scenario), speed=None, out_root=folder / "runs"))
+    with TestClient(app) as client:
+        app.session.pacing.pause()
+        yield client, app
+
+
+@pytest.fixture
+def quiet_console(_one_quiet_console) -> Iterator:
+    """(TestClient, app): one console on the small scenario for the session, the twin as fast
+    as it runs, for the tests that leave its mission as they found it (no page connected, its
+    robots idle): they ask, flood and hold up its queue, but plan, drive, reset or switch
+    nothing. Its simulated time runs on across tests (a battery drains): a test that needs a
+    fresh mission, or changes it, takes :func:`console`, a console of its own. Paused between
+    tests, so that it takes no core from the others."""
+    client, app = _one_quiet_console
+    app.session.pacing.speed = None
+    app.session.pacing.resume()
+    yield client, app
+    app.session.pacing.pause()
+
+
 def table_app(link: Path, camera_url: str, out_root: Path) -> ConsoleApp:
     """The console on the hardware backend (``hardware_smoke``) for an emulated table."""
     from stack.runtime.backend import BackendOptions

@@ -47,8 +47,8 @@ def test_stop_all_goes_ahead_of_queued_plans_and_lands_within_a_tick(make_consol
         ws.next("state", where=lambda s: all(r["state"] == "routed" for r in s["robots"]))
 
 
-def test_a_flood_of_commands_is_held_to_a_budget_and_every_one_is_answered(console):
-    client, app = console
+def test_a_flood_of_commands_is_held_to_a_budget_and_every_one_is_answered(quiet_console):
+    client, app = quiet_console
     with client.websocket_connect("/ws") as socket:
         ws = Reader(socket)
         ws.next("hello")
@@ -62,8 +62,8 @@ def test_a_flood_of_commands_is_held_to_a_budget_and_every_one_is_answered(conso
         assert ask(ws, {"type": "stop_all"}, sent)["ok"]  # stops are never limited
 
 
-def test_a_full_queue_refuses_at_once_and_says_so(console):
-    client, app = console
+def test_a_full_queue_refuses_at_once_and_says_so(quiet_console):
+    client, app = quiet_console
     session = app.session
     from arena.console.messages import RobotCommand, StopAll
 
@@ -148,8 +148,8 @@ def test_downloads_are_built_off_the_loop_and_ten_at_once_share_the_work(console
         assert ws.next("state", where=lambda s: s["iteration"] > before + 10)
 
 
-def test_frames_that_are_not_commands_close_the_socket_with_the_code_that_says_why(console, caplog):
-    client, app = console
+def test_frames_that_are_not_commands_close_the_socket_with_the_code_that_says_why(quiet_console, caplog):
+    client, app = quiet_console
     cases = [(b"\x00\x01binary", 1003), ("x" * 5000, 1009)]
     for frame, code in cases:
         with client.websocket_connect("/ws") as socket:
@@ -259,10 +259,10 @@ def test_a_signal_ends_the_console_with_its_status_and_the_results_written(
     assert "Traceback" not in err
 
 
-def test_a_browser_that_does_not_read_is_told_in_the_close_frame_and_disconnected(console):
+def test_a_browser_that_does_not_read_is_told_in_the_close_frame_and_disconnected(quiet_console):
     """At the ASGI level, with a transport that takes the first frames and then no more (a
     browser that stopped reading), while the browser's commands keep coming."""
-    client, app = console
+    client, app = quiet_console
     from arena.console.limits import OUTBOX_LIMIT
 
     async def connect() -> list[dict]:

@@ -1,7 +1,9 @@
 """The console in a real Chromium (Debian's, driven by Playwright): what an operator does.
 
-The twin runs as fast as it can; the tests wait for what the page shows (Playwright's
-waits on the page's own state), never for a number of seconds. Screenshots of the main
+The twin runs as fast as it can where a test waits for the mission (a route driven, robots
+held), and in real time where it is about the page (a frame or a plan is all it needs: the
+twin flat out would take a core from the browser); the tests wait for what the page shows
+(Playwright's waits on the page's own state), never for a number of seconds. Screenshots of the main
 states go to ``runs/screenshots/`` (not committed).
 """
 
@@ -37,6 +39,25 @@ def browser():
         browser = playwright.chromium.launch(executable_path=CHROMIUM, args=["--no-sandbox"])
         yield browser
         browser.close()
+
+
+@pytest.fixture(scope="module")
+def shared(tmp_path_factory):
+    """(base URL, app): one console on the small scenario, the twin in real time, for the
+    tests that only look at the page and send the mission nothing that changes it (a reset
+    at most, which leaves it as a new console's), served until the module ends."""
+    from arena.console.app import create_app
+    from arena.console.session import ConsoleOptions
+    from tests.arena.console.conftest import serve_on_a_port, stop_serving
+    from tests.conftest import SMALL
+
+    folder = tmp_path_factory.mktemp("shared-console")
+    scenario = folder / "small.toml"
+    scenario.write_text(SMALL)
+    servers: list = []
+    app = create_app(ConsoleOptions(scenario=str(scenario), speed=1.0, out_root=folder / "runs"))
+    yield serve_on_a_port(app, servers), app
+    stop_serving(servers)
 
 
 @pytest.fixture
@@ -78,8 +99,8 @@ def click_table(page, x_m: float, y_m: float) -> None:
     page.mouse.click(px, py)
 
 
-def test_the_page_shows_frames_and_the_table_under_the_mouse(page, served):
-    url, app = served()
+def test_the_page_shows_frames_and_the_table_under_the_mouse(page, shared):
+    url, app = shared
     open_console(page, url)
     assert page.locator("#connection").inner_text() == "connected"
     assert robot_state(page, 1).startswith("idle") and robot_state(page, 2).startswith("idle")
@@ -195,7 +216,7 @@ def test_space_is_stop_all_and_a_refused_command_shows_its_reason(page, served):
 
 
 def test_a_second_page_sees_the_same_state(browser, page, served):
-    url, app = served()
+    url, app = served(speed=1.0)
     open_console(page, url)
     other = browser.new_page()
     try:
@@ -210,7 +231,7 @@ def test_a_second_page_sees_the_same_state(browser, page, served):
 
 
 def test_a_wrong_token_is_refused(page, served):
-    url, app = served(token="lab-token")
+    url, app = served(token="lab-token", speed=1.0)
     response = page.goto(url)
     assert response is not None and response.status == 401
     response = page.goto(url + "/?token=nope")
@@ -345,13 +366,13 @@ def test_on_the_table_a_dead_camera_marks_the_view_stale_and_stops_the_robots(pa
     shot(page, "table-camera-lost")
 
 
-def test_a_page_of_another_origin_cannot_drive_the_robots(page, served, tmp_path):
+def test_a_page_of_another_origin_cannot_drive_the_robots(page, shared, tmp_path):
     """A page served from another port of this host opens the console's socket and asks for a
     pause: the socket is refused before any message, and the twin runs on."""
     import http.server
     import threading
 
-    url, app = served()
+    url, app = shared
     (tmp_path / "index.html").write_text(
         "<script>const ws = new WebSocket('" + url.replace("http", "ws") + "/ws');"
         "window.seen = [];"
@@ -379,6 +400,7 @@ def test_a_swarm_has_a_tile_per_robot_and_lists_only_the_pinned(page, served, tm
     swarm.write_text(
         'include = "shipped:arena.toml"\n[scenario]\nname = "swarm"\n'
         "[scenario.antipodal]\nrobots = 20\nradius_m = 0.35\ncentre_xy_m = [0.6, 0.4]\n"
+        "[planner]\nnodes = 500\n"  # an open table: straight routes, no 3000-node trees needed
     )
     url, app = served(scenario=str(swarm))
     open_console(page, url)
@@ -422,11 +444,11 @@ def test_the_lab_panel_lists_the_queue_shows_a_running_job_live_cancels_it_and_f
     server = Server(tmp_path / "lab").start()
     try:
         client = LabClient(server.url)
-        url, _ = served(lab=client)
+        url, _ = served(lab=client, speed=1.0)
         still = tmp_path / "still.py"
         still.write_text(STILL)
         long_job = client.submit(still, head_on(tmp_path), {"duration_s": 300.0})["id"]
-        short_job = client.submit(EXAMPLE, head_on(tmp_path), {"duration_s": 30.0})["id"]
+        short_job = client.submit(EXAMPLE, head_on(tmp_path), {"duration_s": 10.0})["id"]
         open_console(page, url)
         row = page.locator(f'#lab-jobs tr[data-job="{long_job}"]')
         row.locator("td.state-running").wait_for(timeout=WAIT_MS * 3)  # after its check
@@ -471,8 +493,8 @@ def failures(page) -> list[str]:
     return seen
 
 
-def test_without_a_lab_the_page_asks_nothing_of_it_and_no_request_fails(page, served):
-    url, _ = served()
+def test_without_a_lab_the_page_asks_nothing_of_it_and_no_request_fails(page, shared):
+    url, _ = shared
     seen = failures(page)
     open_console(page, url)
     assert page.evaluate("window.consoleView.hello.lab") is False
@@ -561,7 +583,7 @@ def test_on_a_laptop_and_a_tablet_every_button_is_on_the_screen_and_none_overlap
 def test_a_robot_is_drawn_in_the_colour_of_a_reason_only_the_hello_names(page, served, hold_painter):
     """A filter the page has never heard of holds every robot for a reason of its own: the
     robot's circles are drawn in the colour the hello gives for it."""
-    url, _ = served(safety=hold_painter)
+    url, _ = served(safety=hold_painter, speed=1.0)
     open_console(page, url)
     page.wait_for_function(
         "window.consoleView.state?.robots?.every(r => r.hold === 'painted')", timeout=WAIT_MS

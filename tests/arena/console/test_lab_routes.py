@@ -15,8 +15,8 @@ from tests.lab.test_server import Server
 STILL = "def step(obs):\n    return {}\n"
 
 
-def test_without_a_lab_the_routes_say_so_and_the_hello_says_there_is_none(console):
-    client, _ = console
+def test_without_a_lab_the_routes_say_so_and_the_hello_says_there_is_none(quiet_console):
+    client, _ = quiet_console
     answer = client.get("/lab/jobs")
     assert answer.status_code == 404
     assert answer.json() == {"error": "this console has no lab (arena console --lab URL)"}

@@ -393,8 +393,8 @@ def test_an_origin_the_operator_allows_may_drive_the_robots(small, tmp_path):
             assert Reader(socket).next("hello")["robots"] == [1, 2]
 
 
-def test_a_speed_that_would_stop_the_loop_is_refused_and_the_loop_goes_on(console):
-    client, _ = console
+def test_a_speed_that_would_stop_the_loop_is_refused_and_the_loop_goes_on(quiet_console):
+    client, _ = quiet_console
     with client.websocket_connect("/ws") as socket:
         ws = Reader(socket)
         ws.next("hello")
