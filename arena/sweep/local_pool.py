@@ -82,9 +82,11 @@ class LocalPool:
             return
         if self._in_flight:
             # The pool's own shutdown waits for running cells (a mission may take minutes);
-            # stopping early means stopping them.
+            # stopping early means stopping them, with SIGKILL: a cell's run turns SIGTERM into
+            # its own ending (run.script.drive), and the worker would go on to the next cell
+            # queued for it. A twin cell has nothing to tidy; its row is run again on resume.
             for process in list((getattr(self._pool, "_processes", None) or {}).values()):
-                process.terminate()
+                process.kill()
             self._in_flight.clear()
         self._pool.shutdown(wait=True, cancel_futures=True)
         self._pool = None

@@ -1,6 +1,8 @@
 """A cell kind for the tests of a sweep stopped by a signal: ``python -m
 tests.arena.sweep.held_cells ARGS`` is ``arena ARGS`` with kind "held" registered, whose cell
-of seed 0 returns at once and whose every other cell is held until the sweep stops its worker.
+of seed 0 returns at once and whose every other cell is held until the sweep stops its worker,
+held as an episode holds (:func:`run.script.drive`): SIGTERM raises in it, so a worker told
+to stop with SIGTERM would go on to the next cell queued for it.
 So when seed 0's row is in the table, every other cell is running or waiting: a signal then
 finds exactly one row finished. :data:`QUICK` (the same kind, every cell at once) takes its
 place in the process that resumes the sweep."""
@@ -22,8 +24,11 @@ def quick(cell: CellInput) -> dict[str, float]:
 
 
 def held(cell: CellInput) -> dict[str, float]:
+    from run.signals import sigterm_raises
+
     if cell.seed:
-        threading.Event().wait(HELD_S)  # set by nothing: the worker is stopped while it waits
+        with sigterm_raises():
+            threading.Event().wait(HELD_S)  # set by nothing: the worker is stopped while it waits
         raise RuntimeError(f"seed {cell.seed}: held {HELD_S} s, and the sweep never stopped")
     return quick(cell)
 
