@@ -28,7 +28,8 @@ def ray_head() -> Iterator[str]:
         port = probe.getsockname()[1]
     head = subprocess.Popen(
         [ray_cli, "start", "--head", "--block", "--port", str(port), "--num-cpus", "2"]
-        + ["--include-dashboard", "false", "--disable-usage-stats"],
+        # no dashboard, and no log monitor (a process of its own): the drivers take no logs
+        + ["--include-dashboard", "false", "--include-log-monitor", "false", "--disable-usage-stats"],
         stdout=subprocess.PIPE,
         stderr=subprocess.STDOUT,
         text=True,
