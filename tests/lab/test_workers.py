@@ -1,7 +1,8 @@
 """Several tables behind one queue: a server that runs no job itself, a twin worker and the
-emulated table's worker taking jobs at once, each its own table's; a worker killed with
-SIGKILL mid-job loses no job (its lease, short here, lapses and another worker runs it);
-a cancel reaches the worker running the job. (The lease's rules on a test's clock, and a
+emulated table's worker taking jobs at once, each its own table's (the shipped fleet policy
+on the table); a worker killed with SIGKILL mid-job loses no job (its lease, short here,
+lapses and another worker runs it); a worker's job is seen live on the server; a cancel
+reaches the worker running the job. (The lease's rules on a test's clock, and a
 worker back with a stale lease: tests/lab/test_leases.py.)"""
 
 from __future__ import annotations
@@ -13,10 +14,12 @@ import sys
 import time
 from pathlib import Path
 
-from lab.client import LabClient
+from lab.client import LabClient, LabClientError
 from tests.emulated_table import EmulatedTable
 from tests.lab.lab_servers import WAIT_S, job_processes, wait_for
-from tests.lab.test_check import EXAMPLE, head_on
+from tests.lab.test_check import head_on
+
+FLEET_POLICY = Path(__file__).parents[2] / "lab" / "examples" / "fleet_policy" / "policy.onnx"
 
 LEASE_S = 3.0
 """The server's lease here: a killed worker's job is queued again this long after its last
@@ -66,6 +69,20 @@ def wait_until(client: LabClient, job_id: str, holds, what: str) -> dict:
     return status
 
 
+def wait_until_live(client: LabClient, job_id: str, frames: int) -> dict:
+    """The job's live view once it has shown ``frames`` frames (on the server's answers)."""
+    deadline = time.monotonic() + WAIT_S
+    while True:
+        try:
+            live = client.live(job_id)
+            if live["frame"] >= frames:
+                return live
+        except LabClientError as exc:
+            assert exc.status == 404, exc  # no view yet
+        assert time.monotonic() < deadline, f"job {job_id}: no live view of {frames} frames"
+        time.sleep(0.05)
+
+
 def test_two_tables_take_jobs_at_once_and_a_killed_worker_loses_none(tmp_path, servers):
     table = EmulatedTable(tmp_path, own_process=True)
     workers: list[WorkerProcess] = []
@@ -80,8 +97,10 @@ def test_two_tables_take_jobs_at_once_and_a_killed_worker_loses_none(tmp_path, s
         for worker in workers:
             worker.ready()
         client = LabClient(server.url)
-        # the table's run takes its real time: long enough to run beside the twin's job
-        on_table = client.submit(EXAMPLE, "hardware_smoke", {"duration_s": 5.0, "table": "table-1"})["id"]
+        # the shipped fleet policy on the table; its run takes its real time: long enough to
+        # run beside the twin's job
+        options = {"duration_s": 5.0, "table": "table-1"}
+        on_table = client.submit(FLEET_POLICY, "hardware_smoke", options)["id"]
         (tmp_path / "still.py").write_text("def step(obs):\n    return {}\n")
         on_twin = client.submit(
             tmp_path / "still.py", head_on(tmp_path), {"duration_s": 60.0, "table": "twin"}
@@ -103,6 +122,10 @@ def test_two_tables_take_jobs_at_once_and_a_killed_worker_loses_none(tmp_path, s
             "running on the other twin worker",
         )
         assert again["attempts"] == 2, again
+        # the worker's job seen live on the server, frame after frame
+        seen = wait_until_live(client, on_twin["id"], frames=2)
+        assert [(r["id"], r["state"]) for r in seen["robots"]] == [(1, "running"), (2, "running")]
+        assert client.live_frame(on_twin["id"])[:3] == b"\xff\xd8\xff"  # a JPEG
         deadline = time.monotonic() + WAIT_S
         while job_processes(killed.state):  # its job's process died with it
             assert time.monotonic() < deadline, job_processes(killed.state)
