@@ -40,7 +40,6 @@ class RunOutput:
         video: bool = False,
         live: Path | None = None,
     ) -> None:
-        from run.recording import RecordingListener, RunRecording
         from run.results import PositionLog
         from stack.runtime.events import Ticked
 
@@ -49,7 +48,9 @@ class RunOutput:
         mission.bus.subscribe(self.positions.on_tick, Ticked)
         self.recording: RunRecording | None = None
         self.listener: RecordingListener | None = None
-        if rerun != "off":
+        if rerun != "off":  # (rerun's import alone is most of a second: only where it records)
+            from run.recording import RecordingListener, RunRecording
+
             self.recording = RunRecording(out / "recording.rrd", config, name=name, mode=rerun)
             self.listener = RecordingListener(
                 self.recording, mission.ids, truth=truth, frame_every=frame_every
