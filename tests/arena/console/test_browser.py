@@ -148,9 +148,9 @@ def test_click_start_and_goal_plan_start_and_the_plots_appear(page, served):
     page.check("input[name=click][value=start]")
     click_table(page, 0.20, 0.25)  # where robot 1 stands
     page.check("input[name=click][value=goal]")
-    click_table(page, 0.45, 0.60)
+    click_table(page, 0.30, 0.45)  # a short drive (0.22 m): its end, and the plot, come soon
     assert float(page.input_value("#start-y")) == pytest.approx(0.25, abs=0.003)
-    assert float(page.input_value("#goal-x")) == pytest.approx(0.45, abs=0.003)
+    assert float(page.input_value("#goal-x")) == pytest.approx(0.30, abs=0.003)
     page.click("#plan")
     page.wait_for_function(
         "document.getElementById('plan-result').textContent.startsWith('solved')", timeout=WAIT_MS
@@ -159,7 +159,7 @@ def test_click_start_and_goal_plan_start_and_the_plots_appear(page, served):
     page.wait_for_function("window.consoleView.routes[1] !== undefined", timeout=WAIT_MS)
     route = page.evaluate("window.consoleView.routes[1].route")
     assert route[0] == pytest.approx([0.20, 0.25], abs=0.003) and route[-1] == pytest.approx(
-        [0.45, 0.60], abs=0.003
+        [0.30, 0.45], abs=0.003
     )
     shot(page, "console_planned")
     page.click('#robots tr[data-robot="1"] button[data-do="start"]')
