@@ -79,9 +79,10 @@ def test_a_worker_keeps_nothing_of_a_mission_once_its_cell_is_done():
     from stack.runtime.mission import Mission
 
     params = {"scenario": "four_robots", "feedback": "truth", "seed": 0}
+    others = {id(o) for o in gc.get_objects() if isinstance(o, Mission)}  # (another test's console)
     row = run_cell(CellTask("k", "mission", params, 2.0, VERSION))
     assert row["error"] is None
-    assert not [o for o in gc.get_objects() if isinstance(o, Mission)]
+    assert not [o for o in gc.get_objects() if isinstance(o, Mission) and id(o) not in others]
 
 
 class Interrupted:
