@@ -7,14 +7,19 @@ of a run uses one core); each robot's plot is drawn when the robot is done (its
 run until then) while the others drive, and what is left at the end (the last
 robots, the table) while the run's process writes the CSVs. Whatever the worker
 fails to draw (it broke, it was never started) is drawn in the run's process:
-the plots are never lost.
+the plots are never lost. A worker whose run's process is gone (killed, or ended without
+closing it) ends too: its queue's pipe, whose writing end it holds itself, would keep it
+waiting for ever.
 """
 
 from __future__ import annotations
 
 import logging
 import multiprocessing
+import os
 import signal
+import threading
+import time
 from collections.abc import Callable
 from concurrent.futures import Future, ProcessPoolExecutor
 from pathlib import Path
@@ -31,7 +36,9 @@ Job = tuple[Callable[..., None], tuple[Any, ...]]
 class PlotWorker:
     def __init__(self) -> None:
         context = multiprocessing.get_context("spawn")  # nothing of this process's threads
-        self._pool = ProcessPoolExecutor(max_workers=1, mp_context=context, initializer=_ready)
+        self._pool = ProcessPoolExecutor(
+            max_workers=1, mp_context=context, initializer=_ready, initargs=(os.getpid(),)
+        )
         self._pool.submit(_started)  # the process starts (and imports matplotlib) now
         self._drawing: list[tuple[Future[None] | None, Job]] = []
         self.robots: set[int] = set()
@@ -77,11 +84,23 @@ class PlotWorker:
         self._drawing.append((future, job))
 
 
-def _ready() -> None:
+ORPHAN_CHECK_S = 1.0
+"""How often the worker looks for its run's process [s]."""
+
+
+def _ready(parent_pid: int) -> None:
     """The worker's start: Ctrl-C is for the run's process (which stops the robots and then
-    writes the results, these plots among them); matplotlib is imported now."""
+    writes the results, these plots among them); the worker ends once that process is gone;
+    matplotlib is imported now."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    threading.Thread(target=_end_when_orphaned, args=(parent_pid,), name="plot-orphan", daemon=True).start()
     import run.plots  # noqa: F401
+
+
+def _end_when_orphaned(parent_pid: int) -> None:
+    while os.getppid() == parent_pid:
+        time.sleep(ORPHAN_CHECK_S)
+    os._exit(0)
 
 
 def _started() -> None:

@@ -95,3 +95,28 @@ def test_ctrl_c_is_for_the_run_not_the_worker(worker, tmp_path, caplog):
     assert written(tmp_path) == {"robot_1.png", "robot_2.png", "table.png"}
     assert "plot worker failed" not in caplog.text  # drawn by the worker, not here
     assert worker.pids == before
+
+
+ORPHANING = """
+import os, sys
+from run.plot_worker import PlotWorker
+worker = PlotWorker()
+worker.wait()
+while not worker.pids:
+    pass
+print(worker.pids[0], flush=True)
+os._exit(0)  # gone without closing it, as a killed run's process is
+"""
+
+
+def test_a_worker_whose_run_s_process_is_gone_ends_too():
+    import subprocess
+    import sys
+    import time
+
+    done = subprocess.run([sys.executable, "-c", ORPHANING], capture_output=True, text=True, timeout=120)
+    pid = int(done.stdout.split()[0])
+    deadline = time.monotonic() + 60  # a bound on a stuck test: the event is the pid's end
+    while os.path.exists(f"/proc/{pid}") and time.monotonic() < deadline:
+        time.sleep(0.05)
+    assert not os.path.exists(f"/proc/{pid}"), f"the plot worker {pid} outlived its run's process"
