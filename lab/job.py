@@ -83,6 +83,12 @@ def job_folder(state: Path, job_id: str) -> Path:
     return state / "jobs" / job_id
 
 
+def live_folder(folder: Path) -> Path:
+    """Where the job in ``folder`` keeps its live view (:mod:`run.live_view`): written there by
+    its run on the server, or by a worker's relay (:mod:`lab.live_relay`)."""
+    return folder / "live"
+
+
 def program_file(folder: Path) -> Path:
     """The job's program: a policy's model if it was one, else its Python file."""
     policy = folder / "program.onnx"
@@ -224,7 +230,7 @@ def run(
         feedback="camera",
         controller=pilot,
         safety=settings.safety,
-        output=OutputSpec(folder=results, video=True, live=folder / "live"),
+        output=OutputSpec(folder=results, video=True, live=live_folder(folder)),
     )
     try:
         with open_run(spec) as opened:

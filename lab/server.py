@@ -32,12 +32,13 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from lab.forecast import Forecast, Table, forecast
-from lab.job import JobOptions, job_folder
+from lab.job import JobOptions, job_folder, live_folder
 from lab.queue import FINAL, FairShare, Job, JobQueue, QueueRefused, new_job_id
 from lab.results import ResultsArchives
 from lab.scenarios import ScenarioTooBig, from_submission
 from lab.sizes import MAX_BODY_BYTES, MAX_MANIFEST_BYTES, MAX_PROGRAM_BYTES, too_big
 from lab.worker_api import WorkerRoll, WorkerSettings, worker_routes
+from run.live_view import LIVE_FRAME, LIVE_STATE
 
 if TYPE_CHECKING:
     from starlette.requests import Request
@@ -211,7 +212,7 @@ def create_app(
 
     def live_file(request: Request, name: str) -> Path:
         job = own_job(request, caller(request))
-        path = job_folder(state, job.id) / "live" / name
+        path = live_folder(job_folder(state, job.id)) / name
         if not path.is_file():
             raise LabError(
                 404, f"job {job.id} has no live view (it is {job.state}; the view comes once it runs)"
@@ -221,12 +222,12 @@ def create_app(
     async def live(request: Request) -> Response:
         from starlette.responses import Response
 
-        return Response(live_file(request, "live.json").read_bytes(), media_type="application/json")
+        return Response(live_file(request, LIVE_STATE).read_bytes(), media_type="application/json")
 
     async def live_frame(request: Request) -> Response:
         from starlette.responses import Response
 
-        data = live_file(request, "live.jpg").read_bytes()
+        data = live_file(request, LIVE_FRAME).read_bytes()
         return Response(data, media_type="image/jpeg", headers={"Cache-Control": "no-store"})
 
     routes = [

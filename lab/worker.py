@@ -25,7 +25,7 @@ from pathlib import Path
 from typing import Any
 
 from lab.client import LabClient, LabClientError
-from lab.job import job_folder
+from lab.job import job_folder, live_folder
 from lab.live_relay import LiveRelay
 from lab.queue import ACTIVE, FINAL, Job, JobQueue
 from lab.results import pack
@@ -96,7 +96,7 @@ class Worker:
         print(f"job {job.id}: leased ({job.user}'s {job.program} on {job.scenario})", flush=True)
         beat = Heartbeat(self.client, job.id, lease, queue, min(HEARTBEAT_S, float(lab["lease_s"]) / 3))
         beat.start()
-        live = LiveRelay(self.client, job.id, lease, folder / "live")
+        live = LiveRelay(self.client, job.id, lease, live_folder(folder))
         live.start()
         reported = False
         try:

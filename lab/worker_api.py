@@ -33,7 +33,7 @@ from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from lab.job import job_folder, table_name
+from lab.job import job_folder, live_folder, table_name
 from lab.queue import ACTIVE, Job, JobQueue
 from lab.results import ARCHIVES
 from lab.sizes import MAX_RESULTS_BYTES, too_big
@@ -224,7 +224,7 @@ def worker_routes(
             raise error(400, "a live view's frame is not base64") from None
         if jpeg is not None and not jpeg.startswith(b"\xff\xd8\xff"):
             raise error(400, "a live view's frame is not a JPEG")
-        folder = job_folder(state, job.id) / "live"
+        folder = live_folder(job_folder(state, job.id))
         folder.mkdir(mode=0o700, parents=True, exist_ok=True)
         if jpeg is not None:
             write_whole(folder / LIVE_FRAME, jpeg)

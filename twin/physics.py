@@ -82,15 +82,18 @@ class TwinWorld:
         placements = list(config.scenario.robots if placements is None else placements)
         robot = config.robot
         self.drive = DiffDrive.from_config(robot)
-        self.step_s = twin_settings(config).physics.step_s
+        settings = twin_settings(config)
+        self._robot_build = settings.robot
+        """How the twin builds each robot's body (``[backend.twin.robot]``)."""
+        self.step_s = settings.physics.step_s
         self.steps = 0
         self.ids = np.array([p.id for p in placements], dtype=int)
         self._index_of = {int(rid): i for i, rid in enumerate(self.ids)}
         n = len(placements)
 
         self.space = pymunk.Space()
-        self.space.iterations = twin_settings(config).physics.iterations
-        self.space.collision_slop = twin_settings(config).physics.collision_slop_m
+        self.space.iterations = settings.physics.iterations
+        self.space.collision_slop = settings.physics.collision_slop_m
         self.contacts = ContactLog(clock=lambda: self.time_s)
         self._build_walls()
         self._obstacle_shapes: list[list[pymunk.Shape]] = []
@@ -118,7 +121,7 @@ class TwinWorld:
         self.motor_scale = np.ones(n)
         """Fraction of its setpoint each robot's wheels reach (a sagging battery: below 1)."""
         self.build = build_fleet(
-            robot, twin_settings(config).robot, [int(i) for i in self.ids], rng or np.random.default_rng(0)
+            robot, self._robot_build, [int(i) for i in self.ids], rng or np.random.default_rng(0)
         )
         """Each robot's wheel radii and motor gains."""
         self._radius_ratio = self.build.wheel_radius_m / self.drive.wheel_radius_m
@@ -188,7 +191,7 @@ class TwinWorld:
         return shapes
 
     def _add_robot(self, placement: RobotPlacement) -> None:
-        robot, build = self.config.robot, twin_settings(self.config).robot
+        robot, build = self.config.robot, self._robot_build
         size = robot.body_size_m
         body = pymunk.Body(build.mass_kg, pymunk.moment_for_box(build.mass_kg, (size, size)))
         body.position = placement.start_xy_m
