@@ -51,16 +51,14 @@ def _circle(x, y, dx, dy, cx, cy, radius):
 
 
 @inner
-def _convex(x, y, dx, dy, points, count):
-    """Distance along the ray into the convex polygon ``points[:count]`` (counter-clockwise;
-    0 from inside it, inf where it misses): Cyrus and Beck's clipping."""
+def _clip(normals, count, dx, dy):
+    """Distance along the ray (dx, dy) into a convex polygon from outside it, given each of its
+    ``count`` edges' outward normal and how far inside that edge the ray's origin is
+    (``normals`` (count, 3)); inf where it misses: Cyrus and Beck's clipping."""
     enter, leave = 0.0, math.inf
     for k in range(count):
-        ax, ay = points[k, 0], points[k, 1]
-        bx, by = points[(k + 1) % count, 0], points[(k + 1) % count, 1]
-        nx, ny = by - ay, ax - bx  # outward
-        room = nx * (ax - x) + ny * (ay - y)  # >= 0 where the origin is inside this edge
-        rate = nx * dx + ny * dy
+        room = normals[k, 2]
+        rate = normals[k, 0] * dx + normals[k, 1] * dy
         if rate == 0.0:
             if room < 0.0:
                 return math.inf
@@ -71,6 +69,19 @@ def _convex(x, y, dx, dy, points, count):
         if enter > leave:
             return math.inf
     return enter
+
+
+@inner
+def _any_meets(dx, dy, ox, oy, radius2):
+    """Whether any of the rays (dx, dy) meets the disc of squared radius ``radius2`` ahead of
+    them, at (ox, oy) from their origin (outside it): worked out for all of them at once,
+    without a branch (most rays meet nothing, and only those that do need measuring)."""
+    o2 = ox * ox + oy * oy
+    meeting = 0
+    for k in range(dx.shape[0]):
+        along = ox * dx[k] + oy * dy[k]
+        meeting += (along > 0.0) & (o2 - along * along <= radius2)
+    return meeting > 0
 
 
 @inner
@@ -93,57 +104,79 @@ def scan_table(
 ):
     """Robots ``r0 : r0 + n``'s rays (headings ``angles`` from their own) into ``out``, each at
     most ``max_range``. ``bounds`` (P, 3): each piece's bounding circle, to skip the pieces
-    out of range."""
+    out of range.
+
+    Each robot's rays are met with one thing after another (the edges, each circle, each
+    piece, each robot), what does not change from ray to ray worked out once for them all:
+    a circle's offset, a piece's edges' normals and how far inside each edge the robot is.
+    Every ray meets them in the same order as it would alone, so its reading is the same."""
     rays = angles.shape[0]
     ray_cos = np.empty(rays)
     ray_sin = np.empty(rays)
     for k in range(rays):
         ray_cos[k], ray_sin[k] = math.cos(angles[k]), math.sin(angles[k])
-    dirs = np.empty((rays, 2))
-    circle_near = np.empty(max(n_circles, 1), np.int64)
-    circle_gap = np.empty(max(n_circles, 1))
-    poly_near = np.empty(max(n_polys, 1), np.int64)
-    poly_gap = np.empty(max(n_polys, 1))
+    dx = np.empty(rays)
+    dy = np.empty(rays)
+    best = np.empty(rays)
+    normals = np.empty((polys.shape[1], 3))  # a piece's edges' outward normals and rooms
     r2 = radius * radius
+    reach = max_range + radius
     for a in range(n):
         i = r0 + a
         x, y, heading = poses[i, 0], poses[i, 1], poses[i, 2]
         c, s = math.cos(heading), math.sin(heading)
-        near_circles = 0  # the obstacles within range, and how far their bounds are
-        for q in range(n_circles):
-            gap = math.hypot(circles[q, 0] - x, circles[q, 1] - y) - circles[q, 2]
-            if gap < max_range:
-                circle_near[near_circles] = q
-                circle_gap[near_circles] = gap
-                near_circles += 1
-        near_polys = 0
-        for p in range(n_polys):
-            gap = math.hypot(bounds[p, 0] - x, bounds[p, 1] - y) - bounds[p, 2]
-            if gap < max_range:
-                poly_near[near_polys] = p
-                poly_gap[near_polys] = gap
-                near_polys += 1
         for k in range(rays):
-            dx = c * ray_cos[k] - s * ray_sin[k]
-            dy = s * ray_cos[k] + c * ray_sin[k]
-            dirs[k, 0], dirs[k, 1] = dx, dy
-            best = min(_edges(x, y, dx, dy, width, height), max_range)
-            for e in range(near_circles):
-                if circle_gap[e] < best:
-                    q = circle_near[e]
-                    best = min(best, _circle(x, y, dx, dy, circles[q, 0], circles[q, 1], circles[q, 2]))
-            for e in range(near_polys):
-                if poly_gap[e] < best:
-                    p = poly_near[e]
-                    if (
-                        poly_gap[e] > 0.0
-                        and _circle(x, y, dx, dy, bounds[p, 0], bounds[p, 1], bounds[p, 2]) >= best
-                    ):
-                        continue  # the ray misses the piece's bounding circle, or meets it too far
-                    best = min(best, _convex(x, y, dx, dy, polys[p], n_verts[p]))
-            out[i, k] = best
+            dx[k] = c * ray_cos[k] - s * ray_sin[k]
+            dy[k] = s * ray_cos[k] + c * ray_sin[k]
+            best[k] = min(_edges(x, y, dx[k], dy[k], width, height), max_range)
+        for q in range(n_circles):
+            cx, cy, cr = circles[q, 0], circles[q, 1], circles[q, 2]
+            gap = math.hypot(cx - x, cy - y) - cr
+            if gap >= max_range:
+                continue
+            ox, oy = cx - x, cy - y
+            o2 = ox * ox + oy * oy
+            inside = o2 - cr * cr <= 0.0
+            if not inside and not _any_meets(dx, dy, ox, oy, cr * cr):
+                continue
+            for k in range(rays):
+                if gap < best[k]:
+                    if inside:
+                        best[k] = 0.0
+                        continue
+                    along = ox * dx[k] + oy * dy[k]
+                    if along <= 0.0:
+                        continue
+                    perp2 = o2 - along * along
+                    if perp2 > cr * cr:
+                        continue
+                    best[k] = min(best[k], along - math.sqrt(cr * cr - perp2))
+        for p in range(n_polys):
+            bx, by, br = bounds[p, 0], bounds[p, 1], bounds[p, 2]
+            gap = math.hypot(bx - x, by - y) - br
+            if gap >= max_range:
+                continue
+            ox, oy = bx - x, by - y
+            if gap > 0.0 and ox * ox + oy * oy - br * br > 0.0 and not _any_meets(dx, dy, ox, oy, br * br):
+                continue  # every ray misses the piece's bounding circle
+            count = n_verts[p]
+            inside = True
+            for e in range(count):
+                ax, ay = polys[p, e, 0], polys[p, e, 1]
+                ex, ey = polys[p, (e + 1) % count, 0], polys[p, (e + 1) % count, 1]
+                normals[e, 0], normals[e, 1] = ey - ay, ax - ex  # outward
+                normals[e, 2] = normals[e, 0] * (ax - x) + normals[e, 1] * (ay - y)  # >= 0: inside it
+                inside = inside and normals[e, 2] >= 0.0
+            for k in range(rays):
+                if not gap < best[k]:
+                    continue
+                if gap > 0.0 and _circle(x, y, dx[k], dy[k], bx, by, br) >= best[k]:
+                    continue  # the ray misses the piece's bounding circle, or meets it too far
+                if inside:
+                    best[k] = 0.0
+                    continue
+                best[k] = min(best[k], _clip(normals, count, dx[k], dy[k]))
         # the other robots, as discs ahead of the ray's origin
-        reach = max_range + radius
         for b in range(n):
             if b == a:
                 continue
@@ -152,16 +185,15 @@ def scan_table(
             d2 = ox * ox + oy * oy
             if d2 >= reach * reach:
                 continue
+            if not _any_meets(dx, dy, ox, oy, r2):
+                continue
             for k in range(rays):
-                along = dirs[k, 0] * ox + dirs[k, 1] * oy
-                if along <= 0.0:
-                    continue
+                along = ox * dx[k] + oy * dy[k]
                 perp2 = d2 - along * along
-                if perp2 > r2:
-                    continue
-                hit = max(along - math.sqrt(max(r2 - perp2, 0.0)), 0.0)
-                if hit < out[i, k]:
-                    out[i, k] = hit
+                if along > 0.0 and perp2 <= r2:
+                    best[k] = min(best[k], max(along - math.sqrt(max(r2 - perp2, 0.0)), 0.0))
+        for k in range(rays):
+            out[i, k] = best[k]
 
 
 @entry(

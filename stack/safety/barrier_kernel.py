@@ -5,8 +5,8 @@ Each robot steers a point ``offset`` ahead of its axle, whose velocity ``q`` is 
 vector of the plane (``q = J(phi) (v, w)``, J invertible for an offset above zero).
 In that plane every condition is a half-plane, so each robot's problem is the point
 of a convex polygon nearest its wished ``q``: a two-variable quadratic program,
-solved exactly by looking at the polygon's edges and vertices (a few dozen at most)
-instead of one solver call over the whole fleet. The conditions, for robot i:
+solved exactly by taking its edges in turn (a few dozen at most, Seidel's way:
+:func:`nearest_in_polygon`) instead of one solver call over the whole fleet. The conditions, for robot i:
 
 - another robot j within ``reach``: h = |p_i - p_j|^2 - D^2, its rate
   2 (p_i - p_j) . (q_i - q_j) kept at least -gamma h. Robots choose one after
@@ -42,6 +42,8 @@ import numpy as np
 from stack.compiled import entry, inner
 
 EPS = 1e-12
+ONE_CELL = 32
+"""Up to this many robots, each robot's neighbours are looked for among them all, not by cells."""
 
 
 @inner
@@ -52,66 +54,88 @@ def _feasible(A, b, m, qx, qy):
     return True
 
 
+@inner
+def _interval(A, b, m, skip, px, py, dx, dy):
+    """The interval of t that rows ``:m`` (but ``skip``) leave of the line p + t d, each
+    loosened by its tolerance: (low, high), low > high where they leave none."""
+    low, high = -math.inf, math.inf
+    for j in range(m):
+        if j == skip:
+            continue
+        rate = A[j, 0] * dx + A[j, 1] * dy
+        room = b[j] - (A[j, 0] * px + A[j, 1] * py)
+        tolerance = 1e-9 * (1.0 + abs(b[j]))
+        if abs(rate) < EPS:
+            if room < -tolerance:
+                return math.inf, -math.inf
+        elif rate > 0.0:
+            high = min(high, (room + tolerance) / rate)
+        else:
+            low = max(low, (room + tolerance) / rate)
+        if low > high:
+            break
+    return low, high
+
+
+@inner
+def _on_line(A, b, m, k, skip, q0x, q0y):
+    """The point of line ``A[k] q = b[k]`` nearest the wish that rows ``:m`` (but ``skip``)
+    allow, and its squared distance to the wish (inf where they allow none)."""
+    ax, ay = A[k, 0], A[k, 1]
+    aa = ax * ax + ay * ay
+    t0 = (ax * q0x + ay * q0y - b[k]) / aa
+    px = q0x - t0 * ax  # the wish projected onto the line
+    py = q0y - t0 * ay
+    norm = math.sqrt(aa)
+    dx, dy = -ay / norm, ax / norm  # along the line
+    low, high = _interval(A, b, m, skip, px, py, dx, dy)
+    if low > high:
+        return 0.0, 0.0, math.inf
+    t = min(max(0.0, low), high)
+    qx, qy = px + t * dx, py + t * dy
+    return qx, qy, (qx - q0x) ** 2 + (qy - q0y) ** 2
+
+
 @entry("Tuple((f8, f8, b1))(f8[:, ::1], f8[::1], i8, f8, f8)")
 def nearest_in_polygon(A, b, m, q0x, q0y):
     """The point of {q : A[:m] q <= b[:m]} nearest (q0x, q0y), and whether there is one.
 
-    Where the wish itself is outside, the nearest point lies on an edge: for each line
-    A[k] q = b[k], the others cut it to an interval, and the point of that interval nearest
-    the wish's projection is a candidate; the nearest candidate is the answer (m^2 work)."""
-    if _feasible(A, b, m, q0x, q0y):
-        return q0x, q0y, True
-    best = math.inf
-    bx = 0.0
-    by = 0.0
+    Seidel's incremental way: the conditions are taken in turn, keeping the nearest point
+    of those taken so far. A condition it keeps changes nothing; one it breaks moves the
+    nearest point onto that condition's line (the objective is convex), to the point of the
+    interval the earlier conditions leave there nearest the wish's projection, or to none
+    where they leave none. O(m) where few conditions move it (the wish mostly kept, or bent
+    by a few), m^2 / 2 at worst, against m^2 always for cutting every edge by all the others.
+
+    The point found is then refined on the lines through it (within 1e-6 of it, usually
+    one or two): the nearest of each such line's points that every condition allows, each
+    condition loosened by its tolerance. That is exactly what cutting every edge by all the
+    others finds, to rounding, also at a vertex of lines that meet at a shallow angle (where
+    the tolerances move the two lines' points apart by more than 1e-9)."""
+    qx, qy = q0x, q0y
+    moved = False
     for k in range(m):
         ax, ay = A[k, 0], A[k, 1]
-        aa = ax * ax + ay * ay
-        if aa < EPS:
+        if ax * qx + ay * qy <= b[k] + 1e-9 * (1.0 + abs(b[k])):
             continue
-        t0 = (ax * q0x + ay * q0y - b[k]) / aa
-        p0x = q0x - t0 * ax  # the wish projected onto the line
-        p0y = q0y - t0 * ay
-        norm = math.sqrt(aa)
-        dx, dy = -ay / norm, ax / norm  # along the line
-        low, high = -math.inf, math.inf
-        empty = False
-        for j in range(m):
-            if j == k:
-                continue
-            rate = A[j, 0] * dx + A[j, 1] * dy
-            room = b[j] - (A[j, 0] * p0x + A[j, 1] * p0y)
-            tolerance = 1e-9 * (1.0 + abs(b[j]))
-            if abs(rate) < EPS:
-                if room < -tolerance:
-                    empty = True
-                    break
-            elif rate > 0.0:
-                high = min(high, (room + tolerance) / rate)
-            else:
-                low = max(low, (room + tolerance) / rate)
-            if low > high:
-                empty = True
-                break
-        if empty:
+        if ax * ax + ay * ay < EPS:
+            return 0.0, 0.0, False  # 0 . q <= b < 0: nothing keeps it
+        qx, qy, d = _on_line(A, b, k, k, -1, q0x, q0y)
+        if d == math.inf:
+            return 0.0, 0.0, False
+        moved = True
+    if not moved:
+        return qx, qy, True
+    best = math.inf
+    bx, by = qx, qy
+    for k in range(m):
+        ax, ay = A[k, 0], A[k, 1]
+        if ax * ax + ay * ay < EPS or abs(ax * qx + ay * qy - b[k]) > 1e-6 * (1.0 + abs(b[k])):
             continue
-        t = min(max(0.0, low), high)
-        qx, qy = p0x + t * dx, p0y + t * dy
-        d = (qx - q0x) ** 2 + (qy - q0y) ** 2
+        x, y, d = _on_line(A, b, m, k, k, q0x, q0y)
         if d < best:
-            best, bx, by = d, qx, qy
-    return bx, by, best < math.inf
-
-
-@inner
-def _nearest_within_speed(A, b, m, capped, q0x, q0y):
-    """The nearest point to the wish of rows ``:capped``, the conditions ``:m`` and the speed's
-    octagon after them: the nearest of the conditions alone where it lies within the octagon
-    (the octagon only cuts away points farther from the wish)."""
-    qx, qy, ok = nearest_in_polygon(A, b, m, q0x, q0y)
-    if ok and capped > m and not _feasible(A[m:capped], b[m:capped], capped - m, qx, qy):
-        qx, qy, ok = nearest_in_polygon(A, b, capped, q0x, q0y)
-    return qx, qy, ok
+            best, bx, by = d, x, y
+    return bx, by, True
 
 
 @entry("UniTuple(f8, 3)(f4[:, ::1], f8, f8, f8)")
@@ -160,6 +184,15 @@ def _grid(px, py, reach):
     return start, members, cx, cy, columns, rows
 
 
+@inner
+def _one_cell(n):
+    """Every robot in one cell, in order (:func:`_grid`'s form): for a few robots, cheaper
+    than sorting them into cells, and their neighbours within reach are among them all."""
+    start = np.empty(2, np.int64)
+    start[0], start[1] = 0, n
+    return start, np.arange(n), np.zeros(n, np.int64), np.zeros(n, np.int64), 1, 1
+
+
 @entry(
     "void(f8[:, ::1], f8[::1], f8[::1], b1[::1], f8, f8, f8[::1], f8, f8, f8, f8, f4[:, ::1], f8, f8, "
     "f8, f8[:, ::1], b1, f8[::1], f8[::1], b1[::1])"
@@ -193,10 +226,19 @@ def barrier_commands(
     n = poses.shape[0]
     px = np.empty(n)
     py = np.empty(n)
+    cos_h = np.empty(n)
+    sin_h = np.empty(n)
     for i in range(n):
-        px[i] = poses[i, 0] + offset * math.cos(poses[i, 2])
-        py[i] = poses[i, 1] + offset * math.sin(poses[i, 2])
-    start, members, cx, cy, columns, rows = _grid(px, py, reach)
+        cos_h[i], sin_h[i] = math.cos(poses[i, 2]), math.sin(poses[i, 2])
+        px[i] = poses[i, 0] + offset * cos_h[i]
+        py[i] = poses[i, 1] + offset * sin_h[i]
+    if n > ONE_CELL:
+        start, members, cx, cy, columns, rows = _grid(px, py, reach)
+    else:
+        start, members, cx, cy, columns, rows = _one_cell(n)
+    octagon = np.empty((8, 2))
+    for k in range(8):
+        octagon[k, 0], octagon[k, 1] = math.cos(k * math.pi / 4), math.sin(k * math.pi / 4)
     # no command within the wheels moves a steered point faster than this: a condition that
     # holds for every such velocity can never bind, and is left out of the polygon
     fastest = wheel_speed * max(1.0, offset / half_base)
@@ -210,7 +252,7 @@ def barrier_commands(
     for i in range(n):
         solved[i] = True
         relaxed[i] = False
-        c, s = math.cos(poses[i, 2]), math.sin(poses[i, 2])
+        c, s = cos_h[i], sin_h[i]
         if not filtered[i]:
             v_out[i] = v_nom[i]
             w_out[i] = w_nom[i]
@@ -284,17 +326,18 @@ def barrier_commands(
             qsy[i] = q0y
             continue
         # the speed's octagon last, after the conditions: where the nearest point without it
-        # lies within it, that point is the answer, and the larger polygon is never solved
+        # lies within it, that point is the answer (the solver, taking the conditions in
+        # turn, finds the octagon kept and moves nothing)
         speed = max(math.sqrt(q0x * q0x + q0y * q0y), bent_speed)
         capped = m
         if speed < fastest:
             for k in range(8):
-                A[capped, 0] = math.cos(k * math.pi / 4)
-                A[capped, 1] = math.sin(k * math.pi / 4)
+                A[capped, 0] = octagon[k, 0]
+                A[capped, 1] = octagon[k, 1]
                 b[capped] = speed
                 pair[capped] = False
                 capped += 1
-        qx, qy, ok = _nearest_within_speed(A, b, m, capped, q0x, q0y)
+        qx, qy, ok = nearest_in_polygon(A, b, capped, q0x, q0y)
         if not ok:
             relaxed[i] = True
             # too close already: pushed apart no faster than the cap (faster, its motors' lag
@@ -303,7 +346,7 @@ def barrier_commands(
                 for k in range(m):
                     if pair[k]:
                         b[k] = max(b[k], -slowest * math.sqrt(A[k, 0] ** 2 + A[k, 1] ** 2))
-                qx, qy, ok = _nearest_within_speed(A, b, m, capped, q0x, q0y)
+                qx, qy, ok = nearest_in_polygon(A, b, capped, q0x, q0y)
                 if ok:
                     break
             if not ok:
