@@ -74,13 +74,15 @@ def state_observations(
 @entry("f4[:, ::1](f8[:, ::1], f8[:, ::1], f8[:, ::1], f8[:, ::1], f8, f8, f8, f8[::1], f8, f4[:, ::1])")
 def _observe(poses, velocities, goals, ranges, max_speed, max_turn, diagonal, time_left, max_range, out):
     for i in range(poses.shape[0]):
-        heading = poses[i, 2]
-        v = velocities[i, 0] * math.cos(heading) + velocities[i, 1] * math.sin(heading)
+        c, s = math.cos(poses[i, 2]), math.sin(poses[i, 2])
+        v = velocities[i, 0] * c + velocities[i, 1] * s
         dx, dy = goals[i, 0] - poses[i, 0], goals[i, 1] - poses[i, 1]
-        bearing = math.atan2(dy, dx) - heading  # only its sine and cosine are kept: no wrapping
-        out[i, 0] = min(math.hypot(dx, dy) / diagonal, 1.0)
-        out[i, 1] = math.sin(bearing)
-        out[i, 2] = math.cos(bearing)
+        d = math.hypot(dx, dy)
+        out[i, 0] = min(d / diagonal, 1.0)
+        # the goal's bearing from the heading, by its sine and cosine: the goal's direction
+        # turned back by the heading (no angle, so no arc tangent and no wrapping)
+        out[i, 1] = (dy * c - dx * s) / d if d > 0.0 else -s
+        out[i, 2] = (dx * c + dy * s) / d if d > 0.0 else c
         out[i, 3] = min(max(v / max_speed, -1.0), 1.0)
         out[i, 4] = min(max(velocities[i, 2] / max_turn, -1.0), 1.0)
         out[i, 5] = max(time_left[i], 0.0) * 2 - 1

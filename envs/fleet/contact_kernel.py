@@ -30,6 +30,13 @@ NEVER = -(10**9)
 
 
 @inner
+def _within(dx, dy, reach):
+    """Whether (dx, dy) is within ``reach`` (no root: these are the cheap tests before the
+    shapes' own)."""
+    return dx * dx + dy * dy <= reach * reach
+
+
+@inner
 def _resolve_static(state, vel, i, distance, nx, ny, slop):
     """Robot i against something that does not move: its velocity into it goes, and an
     overlap past the slop is pushed out."""
@@ -66,10 +73,10 @@ def nearby(r0, n, poses, circles, n_circles, bounds, n_polys, params, margin, ne
         x, y = poses[i, 0], poses[i, 1]
         close = min(x, y, width - x, height - y) < body + margin
         for k in range(n_circles):
-            if math.hypot(circles[k, 0] - x, circles[k, 1] - y) < circles[k, 2] + body + margin:
+            if _within(circles[k, 0] - x, circles[k, 1] - y, circles[k, 2] + body + margin):
                 close = True
         for k in range(n_polys):
-            if math.hypot(bounds[k, 0] - x, bounds[k, 1] - y) < bounds[k, 2] + body + margin:
+            if _within(bounds[k, 0] - x, bounds[k, 1] - y, bounds[k, 2] + body + margin):
                 close = True
         near[a] = close
     count = 0
@@ -130,16 +137,15 @@ def contacts(
                 _touch_static(touch_wall, i, k, tick, new_contacts, poses, vel, d, normal_x, normal_y, slop)
         for k in range(n_circles):
             cx, cy, radius = circles[k, 0], circles[k, 1], circles[k, 2]
-            if math.hypot(cx - poses[i, 0], cy - poses[i, 1]) > radius + reach:
+            if not _within(cx - poses[i, 0], cy - poses[i, 1], radius + reach):
                 continue
             d, nx, ny = square_circle_distance(poses[i, 0], poses[i, 1], heading, half, cx, cy, radius)
             d -= rounding
             if d < 0.0:
                 _touch_static(touch_circle, i, k, tick, new_contacts, poses, vel, d, nx, ny, slop)
         for k in range(n_polys):
-            if (
-                math.hypot(bounds[k, 0] - poses[i, 0], bounds[k, 1] - poses[i, 1])
-                > bounds[k, 2] + 0.5 * reach
+            if not _within(
+                bounds[k, 0] - poses[i, 0], bounds[k, 1] - poses[i, 1], bounds[k, 2] + 0.5 * reach
             ):
                 continue
             square_corners(poses[i, 0], poses[i, 1], heading, half, corners)
@@ -150,7 +156,7 @@ def contacts(
     for p in range(n_pairs):
         a, b = pairs[p, 0], pairs[p, 1]
         i, j = r0 + a, r0 + b
-        if math.hypot(poses[j, 0] - poses[i, 0], poses[j, 1] - poses[i, 1]) > reach:
+        if not _within(poses[j, 0] - poses[i, 0], poses[j, 1] - poses[i, 1], reach):
             continue
         square_corners(poses[i, 0], poses[i, 1], poses[i, 2], half, corners)
         square_corners(poses[j, 0], poses[j, 1], poses[j, 2], half, other)

@@ -54,8 +54,9 @@ def polygon_distance(a, na, b, nb):
     for which in range(2):
         p, npts, q, nq = (a, na, b, nb) if which == 0 else (b, nb, a, na)
         for k in range(npts):
-            ex = p[(k + 1) % npts, 0] - p[k, 0]
-            ey = p[(k + 1) % npts, 1] - p[k, 1]
+            after = k + 1 if k + 1 < npts else 0
+            ex = p[after, 0] - p[k, 0]
+            ey = p[after, 1] - p[k, 1]
             norm = math.sqrt(ex * ex + ey * ey)
             if norm == 0.0:
                 continue
@@ -80,9 +81,8 @@ def polygon_distance(a, na, b, nb):
         p, npts, q, nq = (a, na, b, nb) if which == 0 else (b, nb, a, na)
         for j in range(npts):
             for k in range(nq):
-                d2, qx, qy = _point_segment(
-                    p[j, 0], p[j, 1], q[k, 0], q[k, 1], q[(k + 1) % nq, 0], q[(k + 1) % nq, 1]
-                )
+                after = k + 1 if k + 1 < nq else 0
+                d2, qx, qy = _point_segment(p[j, 0], p[j, 1], q[k, 0], q[k, 1], q[after, 0], q[after, 1])
                 if d2 < best:
                     best = d2
                     dx, dy = qx - p[j, 0], qy - p[j, 1]
@@ -121,10 +121,14 @@ def square_circle_distance(x, y, heading, half, cx, cy, radius):
 def wall_distances(corners, width, height, out):
     """Each wall's distance to the core square (left, right, bottom, top), into ``out`` (4,);
     the walls' faces are the table's edges."""
-    out[0] = corners[:, 0].min()
-    out[1] = width - corners[:, 0].max()
-    out[2] = corners[:, 1].min()
-    out[3] = height - corners[:, 1].max()
+    low_x, high_x, low_y, high_y = corners[0, 0], corners[0, 0], corners[0, 1], corners[0, 1]
+    for k in range(1, corners.shape[0]):  # no array views: this runs for every robot near a wall
+        low_x, high_x = min(low_x, corners[k, 0]), max(high_x, corners[k, 0])
+        low_y, high_y = min(low_y, corners[k, 1]), max(high_y, corners[k, 1])
+    out[0] = low_x
+    out[1] = width - high_x
+    out[2] = low_y
+    out[3] = height - high_y
 
 
 WALL_NORMALS = np.array([[-1.0, 0.0], [1.0, 0.0], [0.0, -1.0], [0.0, 1.0]])

@@ -3,6 +3,7 @@ barrier filter's and the circle rules' settings, packed as the kernel reads them
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
@@ -62,8 +63,9 @@ class FleetModel:
     def drive(self) -> DiffDrive:
         return DiffDrive.from_config(self.config.robot)
 
-    @property
+    @functools.cached_property
     def step_s(self) -> float:
+        """An environment step [s] (read every step: the twin's settings are built once)."""
         return self.substeps * twin_settings(self.config).physics.step_s
 
     @property

@@ -18,23 +18,6 @@ from stack.compiled import entry, inner
 
 
 @inner
-def _edges(x, y, dx, dy, width, height):
-    """How far along (dx, dy) from (x, y) the table's edge is (0 off the table)."""
-    if x <= 0.0 or y <= 0.0 or x >= width or y >= height:
-        return 0.0
-    t = math.inf
-    if dx > 0.0:
-        t = min(t, (width - x) / dx)
-    elif dx < 0.0:
-        t = min(t, -x / dx)
-    if dy > 0.0:
-        t = min(t, (height - y) / dy)
-    elif dy < 0.0:
-        t = min(t, -y / dy)
-    return t
-
-
-@inner
 def _circle(x, y, dx, dy, cx, cy, radius):
     """Distance along the ray to the circle (0 from inside it, inf where it misses)."""
     ox, oy = cx - x, cy - y
@@ -85,11 +68,20 @@ def _any_meets(dx, dy, ox, oy, radius2):
 
 
 @inner
+def ray_directions(angles):
+    """Each ray's cosine and sine from the robot's heading, (rays, 2): worked out once a step."""
+    out = np.empty((angles.shape[0], 2))
+    for k in range(angles.shape[0]):
+        out[k, 0], out[k, 1] = math.cos(angles[k]), math.sin(angles[k])
+    return out
+
+
+@inner
 def scan_table(
     r0,
     n,
     poses,
-    angles,
+    directions,
     circles,
     n_circles,
     polys,
@@ -102,19 +94,15 @@ def scan_table(
     radius,
     out,
 ):
-    """Robots ``r0 : r0 + n``'s rays (headings ``angles`` from their own) into ``out``, each at
-    most ``max_range``. ``bounds`` (P, 3): each piece's bounding circle, to skip the pieces
-    out of range.
+    """Robots ``r0 : r0 + n``'s rays into ``out``, each at most ``max_range``. ``directions``
+    (rays, 2): each ray's cosine and sine from the robot's heading (:func:`ray_directions`);
+    ``bounds`` (P, 3): each piece's bounding circle, to skip the pieces out of range.
 
     Each robot's rays are met with one thing after another (the edges, each circle, each
     piece, each robot), what does not change from ray to ray worked out once for them all:
     a circle's offset, a piece's edges' normals and how far inside each edge the robot is.
     Every ray meets them in the same order as it would alone, so its reading is the same."""
-    rays = angles.shape[0]
-    ray_cos = np.empty(rays)
-    ray_sin = np.empty(rays)
-    for k in range(rays):
-        ray_cos[k], ray_sin[k] = math.cos(angles[k]), math.sin(angles[k])
+    rays = directions.shape[0]
     dx = np.empty(rays)
     dy = np.empty(rays)
     best = np.empty(rays)
@@ -125,17 +113,21 @@ def scan_table(
         i = r0 + a
         x, y, heading = poses[i, 0], poses[i, 1], poses[i, 2]
         c, s = math.cos(heading), math.sin(heading)
-        for k in range(rays):
-            dx[k] = c * ray_cos[k] - s * ray_sin[k]
-            dy[k] = s * ray_cos[k] + c * ray_sin[k]
-            best[k] = min(_edges(x, y, dx[k], dy[k], width, height), max_range)
+        off = x <= 0.0 or y <= 0.0 or x >= width or y >= height
+        for k in range(rays):  # the table's edges: no branch but selections
+            ux = c * directions[k, 0] - s * directions[k, 1]
+            uy = s * directions[k, 0] + c * directions[k, 1]
+            dx[k], dy[k] = ux, uy
+            tx = (width - x) / ux if ux > 0.0 else (-x / ux if ux < 0.0 else math.inf)
+            ty = (height - y) / uy if uy > 0.0 else (-y / uy if uy < 0.0 else math.inf)
+            best[k] = 0.0 if off else min(min(tx, ty), max_range)
         for q in range(n_circles):
-            cx, cy, cr = circles[q, 0], circles[q, 1], circles[q, 2]
-            gap = math.hypot(cx - x, cy - y) - cr
+            cr = circles[q, 2]
+            ox, oy = circles[q, 0] - x, circles[q, 1] - y
+            o2 = ox * ox + oy * oy
+            gap = math.sqrt(o2) - cr  # no ray meets it nearer
             if gap >= max_range:
                 continue
-            ox, oy = cx - x, cy - y
-            o2 = ox * ox + oy * oy
             inside = o2 - cr * cr <= 0.0
             if not inside and not _any_meets(dx, dy, ox, oy, cr * cr):
                 continue
@@ -153,17 +145,19 @@ def scan_table(
                     best[k] = min(best[k], along - math.sqrt(cr * cr - perp2))
         for p in range(n_polys):
             bx, by, br = bounds[p, 0], bounds[p, 1], bounds[p, 2]
-            gap = math.hypot(bx - x, by - y) - br
+            ox, oy = bx - x, by - y
+            o2 = ox * ox + oy * oy
+            gap = math.sqrt(o2) - br
             if gap >= max_range:
                 continue
-            ox, oy = bx - x, by - y
-            if gap > 0.0 and ox * ox + oy * oy - br * br > 0.0 and not _any_meets(dx, dy, ox, oy, br * br):
+            if gap > 0.0 and o2 - br * br > 0.0 and not _any_meets(dx, dy, ox, oy, br * br):
                 continue  # every ray misses the piece's bounding circle
             count = n_verts[p]
             inside = True
             for e in range(count):
                 ax, ay = polys[p, e, 0], polys[p, e, 1]
-                ex, ey = polys[p, (e + 1) % count, 0], polys[p, (e + 1) % count, 1]
+                after = e + 1 if e + 1 < count else 0
+                ex, ey = polys[p, after, 0], polys[p, after, 1]
                 normals[e, 0], normals[e, 1] = ey - ay, ax - ex  # outward
                 normals[e, 2] = normals[e, 0] * (ax - x) + normals[e, 1] * (ay - y)  # >= 0: inside it
                 inside = inside and normals[e, 2] >= 0.0
@@ -185,8 +179,6 @@ def scan_table(
             d2 = ox * ox + oy * oy
             if d2 >= reach * reach:
                 continue
-            if not _any_meets(dx, dy, ox, oy, r2):
-                continue
             for k in range(rays):
                 along = ox * dx[k] + oy * dy[k]
                 perp2 = d2 - along * along
@@ -206,12 +198,13 @@ def scan_tables(
     """Every table's scan (table t's robots ``t N : (t + 1) N``, N = R / T)."""
     tables = circles.shape[0]
     n = poses.shape[0] // tables
+    directions = ray_directions(angles)
     for t in range(tables):
         scan_table(
             t * n,
             n,
             poses,
-            angles,
+            directions,
             circles[t],
             n_circles[t],
             polys[t],

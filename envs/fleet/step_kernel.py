@@ -49,7 +49,7 @@ from envs.fleet.params import (
     P_WIDTH,
 )
 from envs.fleet.safety_kernel import barriers, circle_rules
-from envs.fleet.scan_kernel import scan_table
+from envs.fleet.scan_kernel import ray_directions, scan_table
 from envs.observation import _observe
 from stack.compiled import entry, inner
 
@@ -141,6 +141,7 @@ def step_tables(
     margin = 2.0 * params[P_MAX_V] * dt * substeps + params[P_SLOP]  # as far as a step may carry it
     walls = np.empty(4)
     r_rpm = 2.0 * math.pi / 60.0 * params[P_RADIUS] * params[P_GRIP]
+    directions = ray_directions(angles)
     for r in range(total):
         a0 = min(max(actions[r, 0], -1.0), 1.0) if active[r] else 0.0
         a1 = min(max(actions[r, 1], -1.0), 1.0) if active[r] else 0.0
@@ -219,7 +220,7 @@ def step_tables(
             r0,
             n,
             poses,
-            angles,
+            directions,
             circles[t],
             n_circles[t],
             polys[t],

@@ -247,6 +247,7 @@ def barrier_commands(
     b = np.empty(rows_most)
     pair = np.empty(rows_most, np.bool_)
     solved = np.zeros(n, np.bool_)
+    others = np.empty(n, np.int64)
     qsx = np.zeros(n)
     qsy = np.zeros(n)
     for i in range(n):
@@ -272,37 +273,42 @@ def barrier_commands(
                 b[m] = wheel_speed
                 pair[m] = False
                 m += 1
+        # the others within reach, listed first without a branch (whether one is in reach is
+        # a toss-up the processor cannot guess), in the order the cells give them
+        within = 0
         for gy in range(max(cy[i] - 1, 0), min(cy[i] + 2, rows)):
             for gx in range(max(cx[i] - 1, 0), min(cx[i] + 2, columns)):
                 cell = gy * columns + gx
                 for k in range(start[cell], start[cell + 1]):
                     j = members[k]
-                    if j == i:
-                        continue
                     dx = px[i] - px[j]
                     dy = py[i] - py[j]
-                    if dx * dx + dy * dy > reach * reach:
-                        continue
-                    d = distance + margin[i] + margin[j]
-                    h = dx * dx + dy * dy - d * d
-                    A[m, 0] = -2.0 * dx
-                    A[m, 1] = -2.0 * dy
-                    if not coordinated:
-                        # each robot of a pair keeps half of the pair's condition, as if the
-                        # other stood: safe whatever the other does within its own half, zero
-                        # always allowed
-                        b[m] = (0.5 if filtered[j] else 1.0) * gamma * h
-                    elif filtered[j] and not solved[j]:
-                        # h' = 2 dp . (q_i - q_j) >= -gamma h, with q_j as j went last step (j,
-                        # choosing later, keeps the condition exactly, knowing where i goes)
-                        b[m] = gamma * h - 2.0 * (dx * q_last[j, 0] + dy * q_last[j, 1])
-                    else:
-                        # with q_j as j goes this step (zero where it stands)
-                        b[m] = gamma * h - 2.0 * (dx * qsx[j] + dy * qsy[j])
-                    if b[m] >= 2.0 * math.sqrt(dx * dx + dy * dy) * fastest:
-                        continue  # never binds
-                    pair[m] = True
-                    m += 1
+                    others[within] = j
+                    within += (dx * dx + dy * dy <= reach * reach) & (j != i)
+        for k in range(within):
+            j = others[k]
+            dx = px[i] - px[j]
+            dy = py[i] - py[j]
+            d = distance + margin[i] + margin[j]
+            h = dx * dx + dy * dy - d * d
+            A[m, 0] = -2.0 * dx
+            A[m, 1] = -2.0 * dy
+            if not coordinated:
+                # each robot of a pair keeps half of the pair's condition, as if the
+                # other stood: safe whatever the other does within its own half, zero
+                # always allowed
+                b[m] = (0.5 if filtered[j] else 1.0) * gamma * h
+            elif filtered[j] and not solved[j]:
+                # h' = 2 dp . (q_i - q_j) >= -gamma h, with q_j as j went last step (j,
+                # choosing later, keeps the condition exactly, knowing where i goes)
+                b[m] = gamma * h - 2.0 * (dx * q_last[j, 0] + dy * q_last[j, 1])
+            else:
+                # with q_j as j goes this step (zero where it stands)
+                b[m] = gamma * h - 2.0 * (dx * qsx[j] + dy * qsy[j])
+            if b[m] >= 2.0 * math.sqrt(dx * dx + dy * dy) * fastest:
+                continue  # never binds
+            pair[m] = True
+            m += 1
         if clearance.shape[0] > 1:
             value, gx, gy = clearance_and_gradient(clearance, resolution, poses[i, 0], poses[i, 1])
             # what it may have gone unseen counts as far as it went towards the obstacle: one
