@@ -77,7 +77,7 @@ def _observe(poses, velocities, goals, ranges, max_speed, max_turn, diagonal, ti
         c, s = math.cos(poses[i, 2]), math.sin(poses[i, 2])
         v = velocities[i, 0] * c + velocities[i, 1] * s
         dx, dy = goals[i, 0] - poses[i, 0], goals[i, 1] - poses[i, 1]
-        d = math.hypot(dx, dy)
+        d = math.sqrt(dx * dx + dy * dy)  # hypot guards against overflow, slowly
         out[i, 0] = min(d / diagonal, 1.0)
         # the goal's bearing from the heading, by its sine and cosine: the goal's direction
         # turned back by the heading (no angle, so no arc tangent and no wrapping)

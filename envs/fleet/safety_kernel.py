@@ -25,11 +25,10 @@ from envs.fleet.params import (
     P_PART,
     P_REACH,
     P_REAR,
-    P_RES,
     P_WHEEL_SPEED,
 )
 from stack.compiled import inner
-from stack.safety.barrier_kernel import barrier_commands
+from stack.safety.barrier_kernel import barrier_commands_read
 from stack.safety.circle_kernel import circles_and_lanes
 
 
@@ -93,10 +92,11 @@ def circle_rules(r0, n, poses, v, w, active, last_v, engaged, side_latched, exem
 
 
 @inner
-def barriers(r0, n, poses, v, w, active, q_last, clearance, params, v_out, w_out, relaxed):
+def barriers(r0, n, poses, v, w, active, q_last, readings, params, v_out, w_out, relaxed):
     """The barrier filter's conditions on the table's (v, w), as
     :class:`stack.safety.barriers.BarrierFilter` sets them up on true poses (no deadlock
-    breaker: an environment's policy is the one to get out of a jam)."""
+    breaker: an environment's policy is the one to get out of a jam). ``readings``: the table's
+    map at each of its robots (:func:`stack.safety.barrier_kernel.map_readings`)."""
     r1 = r0 + n
     half_base, wheel_speed = 0.5 * params[P_BASE], params[P_WHEEL_SPEED]
     filtered = np.empty(n, np.bool_)
@@ -108,9 +108,9 @@ def barriers(r0, n, poses, v, w, active, q_last, clearance, params, v_out, w_out
             v[r] /= load
             w[r] /= load
         filtered[a] = active[r] and abs(v[r]) + abs(w[r]) > 0.0
-        margin[a] = math.hypot(q_last[r, 0], q_last[r, 1]) * params[P_DELAY]
+        margin[a] = math.sqrt(q_last[r, 0] ** 2 + q_last[r, 1] ** 2) * params[P_DELAY]  # no hypot: slow
     for coordinated in (True, False):
-        barrier_commands(
+        barrier_commands_read(
             poses[r0:r1],
             v[r0:r1],
             w[r0:r1],
@@ -122,8 +122,8 @@ def barriers(r0, n, poses, v, w, active, q_last, clearance, params, v_out, w_out
             params[P_GAMMA],
             wheel_speed,
             half_base,
-            clearance,
-            params[P_RES],
+            readings.shape[0] > 0,
+            readings,
             params[P_BARRIER_RADIUS],
             params[P_BENT],
             q_last[r0:r1],

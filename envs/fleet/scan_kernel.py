@@ -18,22 +18,6 @@ from stack.compiled import entry, inner
 
 
 @inner
-def _circle(x, y, dx, dy, cx, cy, radius):
-    """Distance along the ray to the circle (0 from inside it, inf where it misses)."""
-    ox, oy = cx - x, cy - y
-    along = ox * dx + oy * dy
-    inside = ox * ox + oy * oy - radius * radius
-    if inside <= 0.0:
-        return 0.0
-    if along <= 0.0:
-        return math.inf
-    perp2 = ox * ox + oy * oy - along * along
-    if perp2 > radius * radius:
-        return math.inf
-    return along - math.sqrt(radius * radius - perp2)
-
-
-@inner
 def _clip(normals, count, dx, dy):
     """Distance along the ray (dx, dy) into a convex polygon from outside it, given each of its
     ``count`` edges' outward normal and how far inside that edge the ray's origin is
@@ -106,6 +90,7 @@ def scan_table(
     dx = np.empty(rays)
     dy = np.empty(rays)
     best = np.empty(rays)
+    enter = np.empty(rays)
     normals = np.empty((polys.shape[1], 3))  # a piece's edges' outward normals and rooms
     r2 = radius * radius
     reach = max_range + radius
@@ -131,18 +116,12 @@ def scan_table(
             inside = o2 - cr * cr <= 0.0
             if not inside and not _any_meets(dx, dy, ox, oy, cr * cr):
                 continue
-            for k in range(rays):
-                if gap < best[k]:
-                    if inside:
-                        best[k] = 0.0
-                        continue
-                    along = ox * dx[k] + oy * dy[k]
-                    if along <= 0.0:
-                        continue
-                    perp2 = o2 - along * along
-                    if perp2 > cr * cr:
-                        continue
-                    best[k] = min(best[k], along - math.sqrt(cr * cr - perp2))
+            for k in range(rays):  # without a branch (the compiler takes four rays at a time)
+                along = ox * dx[k] + oy * dy[k]
+                perp2 = o2 - along * along
+                meets = inside or (along > 0.0 and perp2 <= cr * cr)
+                hit = 0.0 if inside else along - math.sqrt(max(cr * cr - perp2, 0.0))
+                best[k] = min(best[k], hit) if meets and gap < best[k] else best[k]
         for p in range(n_polys):
             bx, by, br = bounds[p, 0], bounds[p, 1], bounds[p, 2]
             ox, oy = bx - x, by - y
@@ -161,10 +140,17 @@ def scan_table(
                 normals[e, 0], normals[e, 1] = ey - ay, ax - ex  # outward
                 normals[e, 2] = normals[e, 0] * (ax - x) + normals[e, 1] * (ay - y)  # >= 0: inside it
                 inside = inside and normals[e, 2] >= 0.0
+            bound_inside = o2 - br * br <= 0.0
+            for k in range(rays):  # where each ray meets the bounding circle: no branch
+                along = ox * dx[k] + oy * dy[k]
+                perp2 = o2 - along * along
+                meets = along > 0.0 and perp2 <= br * br
+                first = along - math.sqrt(max(br * br - perp2, 0.0))
+                enter[k] = 0.0 if bound_inside else (first if meets else math.inf)
             for k in range(rays):
                 if not gap < best[k]:
                     continue
-                if gap > 0.0 and _circle(x, y, dx[k], dy[k], bx, by, br) >= best[k]:
+                if gap > 0.0 and enter[k] >= best[k]:
                     continue  # the ray misses the piece's bounding circle, or meets it too far
                 if inside:
                     best[k] = 0.0

@@ -44,6 +44,7 @@ from envs.fleet.params import (
     P_RADIUS,
     P_RAY_RADIUS,
     P_RAY_RANGE,
+    P_RES,
     P_SLOP,
     P_TOL,
     P_WIDTH,
@@ -52,6 +53,7 @@ from envs.fleet.safety_kernel import barriers, circle_rules
 from envs.fleet.scan_kernel import ray_directions, scan_table
 from envs.observation import _observe
 from stack.compiled import entry, inner
+from stack.safety.barrier_kernel import map_readings
 
 
 @inner
@@ -152,6 +154,9 @@ def step_tables(
         else:
             v[r], w[r] = a0 * params[P_MAX_V], a1 * params[P_MAX_W]
         new_contacts[r] = 0
+    readings = np.empty((total if flags[F_BARRIERS] and clearances.shape[1] > 1 else 0, 3))
+    for t in range(tables if readings.shape[0] else 0):  # every robot's map at once: see map_readings
+        map_readings(clearances[t], params[P_RES], poses[t * n : (t + 1) * n], readings[t * n : (t + 1) * n])
     for t in range(tables):
         r0 = t * n
         if flags[F_RULES]:
@@ -169,7 +174,7 @@ def step_tables(
                 params,
             )
         if flags[F_BARRIERS]:
-            barriers(r0, n, poses, v, w, active, q_last, clearances[t], params, v_out, w_out, relaxed)
+            barriers(r0, n, poses, v, w, active, q_last, readings[r0 : r0 + n], params, v_out, w_out, relaxed)
         for r in range(r0, r0 + n):
             last_v[r] = v[r]
             _wheel_targets(r, v[r], w[r], params, targets)
@@ -235,7 +240,7 @@ def step_tables(
         )
     step_s = dt * substeps
     for r in range(total):
-        d = math.hypot(poses[r, 0] - goals[r, 0], poses[r, 1] - goals[r, 1])
+        d = math.sqrt((poses[r, 0] - goals[r, 0]) ** 2 + (poses[r, 1] - goals[r, 1]) ** 2)
         reached[r] = d <= params[P_TOL]
         rewards[r] = 10.0 * (distance[r] - d) - step_s - 5.0 * new_contacts[r] + 10.0 * reached[r]
         distance[r] = d

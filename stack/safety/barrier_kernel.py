@@ -141,6 +141,22 @@ def nearest_in_polygon(A, b, m, q0x, q0y):
 @entry("UniTuple(f8, 3)(f4[:, ::1], f8, f8, f8)")
 def clearance_and_gradient(grid, res, x, y):
     """The map's clearance at (x, y), bilinear between cell centres, and its gradient."""
+    return _clearance_and_gradient(grid, res, x, y)
+
+
+@inner
+def map_readings(grid, res, poses, out):
+    """The map's clearance and its gradient at each pose's centre, into ``out`` (N, 3); nothing
+    where the map is none (one cell). Read in one loop of their own, before the robots' problems:
+    a map is too big to stay cached between steps, and the reads of one loop go to the memory
+    together instead of one after another (the fleet reads every table's robots at once)."""
+    if grid.shape[0] > 1:
+        for i in range(poses.shape[0]):
+            out[i, 0], out[i, 1], out[i, 2] = _clearance_and_gradient(grid, res, poses[i, 0], poses[i, 1])
+
+
+@inner
+def _clearance_and_gradient(grid, res, x, y):
     rows, cols = grid.shape
     fx = x / res - 0.5
     fy = y / res - 0.5
@@ -223,6 +239,57 @@ def barrier_commands(
     conditions could not all hold. ``filtered``: the robots whose commands may be changed (the
     others, standing, keep theirs and are kept clear of); ``margin[i]`` [m] is added to the
     distance of every pair with i (how far it may have gone unseen: the delay times its speed)."""
+    readings = np.empty((poses.shape[0], 3))
+    map_readings(clearance, resolution, poses, readings)
+    barrier_commands_read(
+        poses,
+        v_nom,
+        w_nom,
+        filtered,
+        offset,
+        distance,
+        margin,
+        reach,
+        gamma,
+        wheel_speed,
+        half_base,
+        clearance.shape[0] > 1,
+        readings,
+        radius,
+        bent_speed,
+        q_last,
+        coordinated,
+        v_out,
+        w_out,
+        relaxed,
+    )
+
+
+@inner
+def barrier_commands_read(
+    poses,
+    v_nom,
+    w_nom,
+    filtered,
+    offset,
+    distance,
+    margin,
+    reach,
+    gamma,
+    wheel_speed,
+    half_base,
+    mapped,
+    readings,
+    radius,
+    bent_speed,
+    q_last,
+    coordinated,
+    v_out,
+    w_out,
+    relaxed,
+):
+    """:func:`barrier_commands` with the map read already: ``readings`` (N, 3), each robot's
+    clearance and its gradient (:func:`map_readings`), where ``mapped``."""
     n = poses.shape[0]
     px = np.empty(n)
     py = np.empty(n)
@@ -309,8 +376,8 @@ def barrier_commands(
                 continue  # never binds
             pair[m] = True
             m += 1
-        if clearance.shape[0] > 1:
-            value, gx, gy = clearance_and_gradient(clearance, resolution, poses[i, 0], poses[i, 1])
+        if mapped:
+            value, gx, gy = readings[i, 0], readings[i, 1], readings[i, 2]
             # what it may have gone unseen counts as far as it went towards the obstacle: one
             # driving along an obstacle's edge comes no nearer (a robot at rest: all of it)
             going = math.sqrt(q_last[i, 0] ** 2 + q_last[i, 1] ** 2)
