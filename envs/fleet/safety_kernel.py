@@ -101,6 +101,8 @@ def barriers(r0, n, poses, v, w, active, q_last, readings, params, v_out, w_out,
     half_base, wheel_speed = 0.5 * params[P_BASE], params[P_WHEEL_SPEED]
     filtered = np.empty(n, np.bool_)
     margin = np.empty(n)
+    cos_h = np.empty(n)
+    sin_h = np.empty(n)
     for a in range(n):
         r = r0 + a
         load = (abs(v[r]) + abs(w[r]) * half_base) / wheel_speed
@@ -131,12 +133,14 @@ def barriers(r0, n, poses, v, w, active, q_last, readings, params, v_out, w_out,
             v_out[r0:r1],
             w_out[r0:r1],
             relaxed[r0:r1],
+            cos_h,
+            sin_h,
         )
         if not relaxed[r0:r1].any():
             break
     offset = params[P_OFFSET]
     for r in range(r0, r1):
-        c, s = math.cos(poses[r, 2]), math.sin(poses[r, 2])
+        c, s = cos_h[r - r0], sin_h[r - r0]
         v[r], w[r] = v_out[r], w_out[r]
         q_last[r, 0] = c * v[r] - offset * s * w[r]
         q_last[r, 1] = s * v[r] + offset * c * w[r]

@@ -91,6 +91,7 @@ def scan_table(
     dy = np.empty(rays)
     best = np.empty(rays)
     enter = np.empty(rays)
+    others = np.empty((n + 3, 3))  # the other robots within reach: offset, squared distance
     normals = np.empty((polys.shape[1], 3))  # a piece's edges' outward normals and rooms
     r2 = radius * radius
     reach = max_range + radius
@@ -156,20 +157,28 @@ def scan_table(
                     best[k] = 0.0
                     continue
                 best[k] = min(best[k], _clip(normals, count, dx[k], dy[k]))
-        # the other robots, as discs ahead of the ray's origin
+        # the other robots, as discs ahead of the ray's origin: those within reach listed
+        # first (without a branch), padded to fours with discs no ray meets, then met four at
+        # a time (each ray's reading kept in a register over four discs, not stored after each)
+        within = 0
         for b in range(n):
-            if b == a:
-                continue
             j = r0 + b
             ox, oy = poses[j, 0] - x, poses[j, 1] - y
             d2 = ox * ox + oy * oy
-            if d2 >= reach * reach:
-                continue
+            others[within, 0], others[within, 1], others[within, 2] = ox, oy, d2
+            within += (d2 < reach * reach) & (b != a)
+        while within % 4:
+            others[within, 0], others[within, 1], others[within, 2] = 0.0, 0.0, 2.0 * reach * reach
+            within += 1
+        for e in range(0, within, 4):
             for k in range(rays):
-                along = ox * dx[k] + oy * dy[k]
-                perp2 = d2 - along * along
-                if along > 0.0 and perp2 <= r2:
-                    best[k] = min(best[k], max(along - math.sqrt(max(r2 - perp2, 0.0)), 0.0))
+                nearest = best[k]
+                for f in range(e, e + 4):
+                    along = others[f, 0] * dx[k] + others[f, 1] * dy[k]
+                    perp2 = others[f, 2] - along * along
+                    hit = max(along - math.sqrt(max(r2 - perp2, 0.0)), 0.0)
+                    nearest = min(nearest, hit if along > 0.0 and perp2 <= r2 else math.inf)
+                best[k] = nearest
         for k in range(rays):
             out[i, k] = best[k]
 

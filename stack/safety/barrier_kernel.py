@@ -43,6 +43,8 @@ from stack.compiled import entry, inner
 
 EPS = 1e-12
 ONE_CELL = 32
+OCTAGON = np.array([(math.cos(k * math.pi / 4), math.sin(k * math.pi / 4)) for k in range(8)])
+"""The speed's octagon's outward normals (a constant of the compiled kernels)."""
 """Up to this many robots, each robot's neighbours are looked for among them all, not by cells."""
 
 
@@ -262,6 +264,8 @@ def barrier_commands(
         v_out,
         w_out,
         relaxed,
+        np.empty(poses.shape[0]),
+        np.empty(poses.shape[0]),
     )
 
 
@@ -287,14 +291,15 @@ def barrier_commands_read(
     v_out,
     w_out,
     relaxed,
+    cos_h,
+    sin_h,
 ):
     """:func:`barrier_commands` with the map read already: ``readings`` (N, 3), each robot's
-    clearance and its gradient (:func:`map_readings`), where ``mapped``."""
+    clearance and its gradient (:func:`map_readings`), where ``mapped``; each robot's heading's
+    cosine and sine are left in ``cos_h`` and ``sin_h`` (N,) for the caller."""
     n = poses.shape[0]
     px = np.empty(n)
     py = np.empty(n)
-    cos_h = np.empty(n)
-    sin_h = np.empty(n)
     for i in range(n):
         cos_h[i], sin_h[i] = math.cos(poses[i, 2]), math.sin(poses[i, 2])
         px[i] = poses[i, 0] + offset * cos_h[i]
@@ -303,9 +308,6 @@ def barrier_commands_read(
         start, members, cx, cy, columns, rows = _grid(px, py, reach)
     else:
         start, members, cx, cy, columns, rows = _one_cell(n)
-    octagon = np.empty((8, 2))
-    for k in range(8):
-        octagon[k, 0], octagon[k, 1] = math.cos(k * math.pi / 4), math.sin(k * math.pi / 4)
     # no command within the wheels moves a steered point faster than this: a condition that
     # holds for every such velocity can never bind, and is left out of the polygon
     fastest = wheel_speed * max(1.0, offset / half_base)
@@ -405,8 +407,8 @@ def barrier_commands_read(
         capped = m
         if speed < fastest:
             for k in range(8):
-                A[capped, 0] = octagon[k, 0]
-                A[capped, 1] = octagon[k, 1]
+                A[capped, 0] = OCTAGON[k, 0]
+                A[capped, 1] = OCTAGON[k, 1]
                 b[capped] = speed
                 pair[capped] = False
                 capped += 1
