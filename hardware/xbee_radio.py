@@ -22,13 +22,14 @@ from collections import Counter, deque
 from collections.abc import Collection, Sequence
 from dataclasses import dataclass
 
-from digi.xbee.devices import RemoteXBeeDevice, XBeeDevice
+from digi.xbee.devices import RemoteXBeeDevice
 from digi.xbee.exception import TimeoutException, TransmitException, XBeeException
 from digi.xbee.models.address import XBee64BitAddress
 from digi.xbee.models.mode import OperatingMode
 from serial import SerialException
 
 from hardware.clock import RealClock
+from hardware.coordinator_device import CoordinatorDevice
 from hardware.protocol import BatteryReply, BatteryRequest, Message, Ping, Pong, ProtocolError, Stop, Wheels
 from hardware.protocol import decode as decode_payload
 from hardware.protocol import encode as encode_payload
@@ -124,7 +125,7 @@ class XBeeRadio:
         self._reader_filter = RateLimitFilter(on_record=self._reader_said)
         logging.getLogger("digi.xbee.reader").addFilter(self._reader_filter)
         self.line = SyncingSerialPort(xbee.baud, port)
-        self.device = XBeeDevice(comm_iface=self.line)
+        self.device = CoordinatorDevice(comm_iface=self.line)
         try:
             self.device.open()
         except (SerialException, XBeeException, OSError) as exc:

@@ -262,10 +262,10 @@ def _check_radio(args: argparse.Namespace, config) -> int:
 
 
 def run_radio(args: argparse.Namespace) -> int:
-    from digi.xbee.devices import XBeeDevice
     from digi.xbee.exception import XBeeException
     from serial import SerialException
 
+    from hardware.coordinator_device import CoordinatorDevice
     from hardware.radio_setup import RadioSetupError, bring_up, write_addresses
     from hardware.settings import hardware_settings
     from stack.config import load_config
@@ -274,7 +274,7 @@ def run_radio(args: argparse.Namespace) -> int:
         raise UsageError("--pair needs --camera SOURCE: the camera sees which robot turned")
     config = load_config(args.config, profile=args.profile)
     baud = hardware_settings(config).xbee.baud
-    device = XBeeDevice(args.serial, baud)
+    device = CoordinatorDevice(args.serial, baud)
     try:
         device.open()
     except (XBeeException, SerialException) as exc:
