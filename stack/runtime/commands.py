@@ -20,6 +20,7 @@ when it is ready; :meth:`cancel_plan` stops one. :meth:`plan` and
 from __future__ import annotations
 
 import logging
+from collections.abc import Callable
 from concurrent.futures import Future
 from typing import Any
 
@@ -75,6 +76,11 @@ class CommandSurface:
         self.lost: DeviceLost | None = None
         """The device the mission lost (set by the mission): the commands it takes away are
         refused, saying so, until the devices are opened again."""
+
+    def plans_below_loop_while(self, rule: Callable[[], bool]) -> None:
+        """Plans started while ``rule()`` holds run below the loop's priority (the loop's own
+        rule: :meth:`~stack.runtime.loop.MissionLoop.keeps_wall_time`)."""
+        self.jobs.below_loop = rule
 
     # --------------------------------------------------------- from threads
     def submit(self, command: str, *args: Any, **kwargs: Any) -> Future:

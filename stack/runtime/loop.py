@@ -156,6 +156,14 @@ class MissionLoop:
         """True from the first tick until every robot has been sent its stop at the end."""
         if not ending.on_loss:
             mission.bus.subscribe(self._on_lost, DeviceLost)
+        mission.commands.plans_below_loop_while(self.keeps_wall_time)
+
+    def keeps_wall_time(self) -> bool:
+        """Whether the loop keeps the wall's time: on a table (its clock is the wall's), or on
+        a twin paced to a speed; not on a twin ticking as fast as it can. (The console's pace
+        changes while it runs: asked when needed.)"""
+        pacing = self.pacing
+        return not self.mission.clock.simulated or (pacing is not None and pacing.speed is not None)
 
     def stop(self, why: str) -> None:
         """End the loop before its next tick (from any thread); ``why`` is how it ended."""

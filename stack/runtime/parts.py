@@ -83,7 +83,7 @@ def build_parts(
         raise ValueError(f"the {backend.name} backend has no ground truth: use camera feedback")
     ids = [r.id for r in config.scenario.robots]
     bus = bus or EventBus()
-    clock = RunClock(backend.clock)
+    clock = RunClock(backend.clock, simulated=backend.simulated_clock)
     poses = FleetPoses(ids)
     perception = Perception(config, track=True)
     source: PoseSource = (

@@ -54,9 +54,12 @@ PRELOAD = ["stack.planning.planner", "stack.planning.fleet"]
 """What the forkserver imports before it forks a planning process."""
 
 NICENESS = 19
-"""How far below the loop a planning process runs: on a machine whose cores are all busy (two
-cores, a browser drawing the tree), the loop and the radio's thread come first, so that the
-robots' commands keep arriving within their firmware's watchdog."""
+"""How far below the loop a planning process runs while the loop keeps the wall's time: on a
+machine whose cores are all busy (two cores, a browser drawing the tree), the loop and the
+radio's thread come first, so that the robots' commands keep arriving within their firmware's
+watchdog. Beside a twin that ticks as fast as it can, nothing waits on a tick, and the plan
+is what the operator waits for: there it runs at the loop's priority (a niced plan beside a
+twin flat out, on two busy cores, took ten times as long)."""
 
 
 @dataclass(eq=False)
@@ -74,6 +77,9 @@ class PlanJob(Generic[T]):
 class PlanningJobs:
     def __init__(self, deliver: Deliver) -> None:
         self._deliver = deliver
+        self.below_loop: Callable[[], bool] = lambda: True
+        """Whether a plan started now runs below the loop's priority (:data:`NICENESS`); asked
+        as each plan starts (the loop sets it: :meth:`MissionLoop.keeps_wall_time`)."""
         self._waiter = ThreadPoolExecutor(max_workers=1, thread_name_prefix="planner")
         self._jobs: list[PlanJob[Any]] = []
         """Queued or running, oldest first (added and removed on the loop's thread)."""
@@ -129,7 +135,7 @@ class PlanningJobs:
                 raise CommandRefused("cancelled")
             job.process = context.Process(
                 target=_plan_in_process,
-                args=(theirs, work, args, progress is not None),
+                args=(theirs, work, args, progress is not None, NICENESS if self.below_loop() else 0),
                 name="planner",
                 daemon=True,
             )
@@ -199,11 +205,13 @@ def _nothing() -> None:
     """A process that only proves the forkserver is up."""
 
 
-def _plan_in_process(out: Connection, work: Work, args: tuple[Any, ...], watched: bool) -> None:
-    """The planning process: the plan, its tree as it grows when ``watched``, its outcome. It
-    runs below the loop's priority (:data:`NICENESS`)."""
-    if hasattr(os, "nice"):
-        os.nice(NICENESS)
+def _plan_in_process(
+    out: Connection, work: Work, args: tuple[Any, ...], watched: bool, niceness: int
+) -> None:
+    """The planning process: the plan, its tree as it grows when ``watched``, its outcome,
+    ``niceness`` below the loop's priority."""
+    if niceness and hasattr(os, "nice"):
+        os.nice(niceness)
 
     def show(tree: SearchProgress) -> None:
         out.send(

@@ -15,8 +15,10 @@ if TYPE_CHECKING:
 
 
 class RunClock:
-    def __init__(self, clock: Clock) -> None:
+    def __init__(self, clock: Clock, *, simulated: bool = False) -> None:
         self._clock = clock
+        self.simulated = simulated
+        """The backend's clock is simulated (the twin's), not the wall's."""
         self._started_s = 0.0
         self._ended_by = ""
 

@@ -3,10 +3,14 @@ ticks, a plan can be cancelled, and a robot that moved on meanwhile keeps what i
 
 from __future__ import annotations
 
+import os
+import time
+
 import pytest
 
 from stack.runtime.fleet import CommandRefused, RobotState
 from stack.runtime.loop import CONSOLE, MissionLoop, Pacing
+from stack.runtime.planning_jobs import NICENESS
 from tests.conftest import build_config
 
 BIG = {"nodes": 20000, "time_limit_s": None}
@@ -20,18 +24,18 @@ def surveyed(twin_mission):
     return mission
 
 
-SPEED = 4.0
-"""How fast the loop runs beside a plan: simulated seconds per wall second, paced as the
-console paces it, so that the planning process (below the loop's priority) has the cores
-between ticks; ticking flat out starved it for a minute and more on a busy machine."""
+PACED = 4.0
+"""Simulated seconds per wall second of a loop paced as the console paces it: the plan then
+runs below the loop's priority, and has the cores between ticks."""
 
 
-def tick_until(mission, future, limit_s=3600.0):
+def tick_until(mission, future, limit_s=3600.0, speed=None):
     """Run the mission's loop (its commands between ticks, as every loop does) until
-    ``future`` is done; returns the ticks it took. ``limit_s`` of simulated time is a
-    generous bound (a quarter of an hour of wall): on a machine whose cores are all taken, a
-    planning process below the loop's priority can wait minutes for one."""
-    loop = MissionLoop(mission, pacing=Pacing(SPEED), ending=CONSOLE)
+    ``future`` is done; returns the ticks it took. ``speed``: None, the twin as fast as it
+    runs (the plan at the loop's priority), or paced (the plan below it). ``limit_s`` of
+    simulated time is a generous bound: on a machine whose cores are all taken, a planning
+    process below the loop's priority can wait minutes for one."""
+    loop = MissionLoop(mission, pacing=Pacing(speed) if speed else None, ending=CONSOLE)
     ticks = []
     loop.between_ticks.append(lambda: future.done() and loop.stop("planned"))
     loop.after_tick.append(lambda: ticks.append(mission.clock.now()))
@@ -67,7 +71,7 @@ def test_while_a_robot_is_planned_it_cannot_start_or_be_planned_again(twin_missi
         mission.commands.run_pending()
         mission.tick()
     mission.commands.cancel_plan(2)
-    ticks = tick_until(mission, future)
+    ticks = tick_until(mission, future, speed=PACED)
     with pytest.raises(CommandRefused, match="robot 2: the plan was cancelled"):
         future.result()
     assert ticks < 1200, "the plan's process ended at once, not at the end of its search"
@@ -114,3 +118,25 @@ def test_closing_the_mission_cancels_a_running_plan(twin_mission):
     mission.close()
     with pytest.raises(CommandRefused):
         future.result(timeout=30)
+
+
+def niceness(progress=None) -> int:
+    """A planning process's work that answers its own niceness."""
+    return os.nice(0)
+
+
+def test_a_plan_runs_below_the_loop_only_while_the_loop_keeps_the_wall_s_time(twin_mission):
+    """Paced (the console's twin) or on a table, the robots' commands come first; beside a twin
+    ticking as fast as it can, the plan is what the operator waits for."""
+    mission = surveyed(twin_mission)
+    ours = os.nice(0)
+    for pacing, simulated, below in ((Pacing(PACED), True, True), (None, True, False), (None, False, True)):
+        mission.clock.simulated = simulated
+        loop = MissionLoop(mission, pacing=pacing, ending=CONSOLE)
+        assert loop.keeps_wall_time() is below
+        job = mission.commands.jobs.start((2,), niceness, (), install=lambda _: None)
+        deadline = time.monotonic() + 120  # a safety net: the answer is an event
+        while not job.future.done() and time.monotonic() < deadline:
+            mission.commands.run_pending()
+            time.sleep(0.005)
+        assert job.future.result() == (min(19, ours + NICENESS) if below else ours)
