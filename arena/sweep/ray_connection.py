@@ -8,11 +8,15 @@ cores, code and other work are not what the command line asked for. A process th
 already (a notebook, a test's driver) keeps its Ray, and nothing here shuts it down.
 
 Ray is the optional ``cluster`` extra.
+
+An address is knocked on before Ray is asked to join it: Ray's own connect to a head that is
+not there retries for minutes (over two here) before it says so.
 """
 
 from __future__ import annotations
 
 import logging
+import socket
 from dataclasses import dataclass
 from typing import Any
 
@@ -45,6 +49,23 @@ class RayConnection:
             self.ray.shutdown()
 
 
+KNOCK_S = 5.0
+"""How long a head's port may take to accept a connection before the address is refused."""
+
+
+def unreachable(address: str, timeout_s: float = KNOCK_S) -> str | None:
+    """Why nothing accepts a connection at ``address`` (``HOST:PORT``, or Ray client's
+    ``ray://HOST:PORT``), or None where something does."""
+    host, colon, port = address.removeprefix("ray://").rpartition(":")
+    if not colon or not host or not port.isdigit():
+        return "an address is HOST:PORT (the head's, as `ray start --head` prints it), or auto"
+    try:
+        with socket.create_connection((host.strip("[]"), int(port)), timeout=timeout_s):
+            return None
+    except OSError as exc:  # refused, timed out, no such host
+        return f"nothing answers at {host}:{port}: {exc.strerror or exc}"
+
+
 def connect_ray(address: str | None, workers: int | None) -> RayConnection:
     """Ray initialised as ``--ray [ADDRESS]`` asks (``address`` None or empty: a Ray of its
     own, of ``workers`` CPUs); a cluster that is not there is a :class:`UsageError`."""
@@ -56,6 +77,9 @@ def connect_ray(address: str | None, workers: int | None) -> RayConnection:
     if started_here:
         options: dict[str, Any] = {"logging_level": logging.WARNING, "log_to_driver": False}
         if address:
+            why = None if address == "auto" else unreachable(address)
+            if why is not None:
+                raise UsageError(f"--ray {address}: no Ray cluster there ({why})")
             try:
                 ray.init(address=address, **options)
             except ConnectionError as exc:

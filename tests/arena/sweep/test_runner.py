@@ -225,3 +225,18 @@ FAULTS = """"backend.twin.effects.noise_std" = [0.0, 6.0]
 "radio.latency_s" = [0.004, 0.05]
 "planner.time_limit_s" = [0.05, 0.2]
 "planner.informed.shrinking_radius" = [false, true]"""
+
+
+def test_a_ray_address_nothing_answers_at_is_refused_at_once_saying_why():
+    """Ray's own connect to a head that is not there retries for minutes."""
+    pytest.importorskip("ray")
+    from arena.errors import UsageError
+    from arena.sweep.ray_connection import connect_ray
+    from tests.emulated_table import free_port
+
+    port = free_port()  # closed again: nothing listens there
+    refused = rf"--ray 127.0.0.1:{port}: no Ray cluster there \(nothing answers at 127.0.0.1:{port}: "
+    with pytest.raises(UsageError, match=refused):
+        connect_ray(f"127.0.0.1:{port}", 1)
+    with pytest.raises(UsageError, match=r"--ray headnode: no Ray cluster there \(an address is HOST:PORT"):
+        connect_ray("headnode", 1)
