@@ -91,6 +91,7 @@ def scan_table(
     dy = np.empty(rays)
     best = np.empty(rays)
     enter = np.empty(rays)
+    crossing = np.empty(rays, np.int64)
     others = np.empty((n + 3, 3))  # the other robots within reach: offset, squared distance
     normals = np.empty((polys.shape[1], 3))  # a piece's edges' outward normals and rooms
     r2 = radius * radius
@@ -148,15 +149,15 @@ def scan_table(
                 meets = along > 0.0 and perp2 <= br * br
                 first = along - math.sqrt(max(br * br - perp2, 0.0))
                 enter[k] = 0.0 if bound_inside else (first if meets else math.inf)
+            # the rays that meet the bounding circle nearer than their reading, listed without a
+            # branch; only those are clipped
+            clipped = 0
             for k in range(rays):
-                if not gap < best[k]:
-                    continue
-                if gap > 0.0 and enter[k] >= best[k]:
-                    continue  # the ray misses the piece's bounding circle, or meets it too far
-                if inside:
-                    best[k] = 0.0
-                    continue
-                best[k] = min(best[k], _clip(normals, count, dx[k], dy[k]))
+                crossing[clipped] = k
+                clipped += (gap < best[k]) & ((gap <= 0.0) | (enter[k] < best[k]))
+            for e in range(clipped):
+                k = crossing[e]
+                best[k] = 0.0 if inside else min(best[k], _clip(normals, count, dx[k], dy[k]))
         # the other robots, as discs ahead of the ray's origin: those within reach listed
         # first (without a branch), padded to fours with discs no ray meets, then met four at
         # a time (each ray's reading kept in a register over four discs, not stored after each)

@@ -159,6 +159,8 @@ def step_tables(
         map_readings(clearances[t], params[P_RES], poses[t * n : (t + 1) * n], readings[t * n : (t + 1) * n])
     for t in range(tables):
         r0 = t * n
+        # the table's obstacles, taken once (each view of an array is counted in and out)
+        table_circles, table_polys, table_verts, table_bounds = circles[t], polys[t], n_verts[t], bounds[t]
         if flags[F_RULES]:
             circle_rules(
                 r0,
@@ -179,7 +181,7 @@ def step_tables(
             last_v[r] = v[r]
             _wheel_targets(r, v[r], w[r], params, targets)
         n_pairs = nearby(
-            r0, n, poses, circles[t], n_circles[t], bounds[t], n_polys[t], params, margin, near, pairs
+            r0, n, poses, table_circles, n_circles[t], table_bounds, n_polys[t], params, margin, near, pairs
         )
         for k in range(substeps):
             for r in range(r0, r0 + n):
@@ -199,12 +201,12 @@ def step_tables(
                 n,
                 poses,
                 vel,
-                circles[t],
+                table_circles,
                 n_circles[t],
-                polys[t],
-                n_verts[t],
+                table_polys,
+                table_verts,
                 n_polys[t],
-                bounds[t],
+                table_bounds,
                 near,
                 pairs,
                 n_pairs,
@@ -220,18 +222,19 @@ def step_tables(
                 walls,
             )
         for r in range(r0, r0 + n):
-            poses[r, 2] = math.pi - (math.pi - poses[r, 2]) % (2.0 * math.pi)
+            if not -math.pi < poses[r, 2] <= math.pi:  # a heading within the half-turns stays as it is
+                poses[r, 2] = math.pi - (math.pi - poses[r, 2]) % (2.0 * math.pi)
         scan_table(
             r0,
             n,
             poses,
             directions,
-            circles[t],
+            table_circles,
             n_circles[t],
-            polys[t],
-            n_verts[t],
+            table_polys,
+            table_verts,
             n_polys[t],
-            bounds[t],
+            table_bounds,
             params[P_WIDTH],
             params[P_HEIGHT],
             params[P_RAY_RANGE],

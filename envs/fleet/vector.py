@@ -130,6 +130,7 @@ class FleetNavigateVectorEnv(VectorEnv):
         self._ended = np.zeros(num_envs, bool)
         self._contacts = np.zeros(num_envs, np.int64)
         self._everyone = np.ones(num_envs, bool)
+        self._no_table = np.zeros(self.tables, bool)
         self._started = False
 
     # ---------------------------------------------------------------- resets
@@ -200,7 +201,7 @@ class FleetNavigateVectorEnv(VectorEnv):
             raise RuntimeError("FleetNavigate.step before reset")
         restarted = self._ended
         n = self.robots_per_table
-        whole = np.zeros(self.tables, bool)
+        whole = self._no_table
         if restarted.any():
             whole = self._table_t >= self.model.time_limit_s - 1e-9
             for t in np.flatnonzero(whole):
@@ -225,9 +226,8 @@ class FleetNavigateVectorEnv(VectorEnv):
         return out.observations.copy(), rewards, terminated, truncated, self._info(reached)
 
     def _set_time_left(self) -> None:
-        self.engine.time_left[:] = np.repeat(
-            1.0 - self._table_t / self.model.time_limit_s, self.robots_per_table
-        )
+        by_table = self.engine.time_left.reshape(self.tables, self.robots_per_table)
+        by_table[:] = (1.0 - self._table_t / self.model.time_limit_s)[:, None]
 
     def _info(self, reached: np.ndarray) -> dict[str, Any]:
         every = self._everyone
