@@ -7,7 +7,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from stack.compiled import entry
+from stack.compiled import entry, inner
 
 if TYPE_CHECKING:
     from stack.config.schema import ArenaConfig
@@ -74,18 +74,29 @@ def state_observations(
 @entry("f4[:, ::1](f8[:, ::1], f8[:, ::1], f8[:, ::1], f8[:, ::1], f8, f8, f8, f8[::1], f8, f4[:, ::1])")
 def _observe(poses, velocities, goals, ranges, max_speed, max_turn, diagonal, time_left, max_range, out):
     for i in range(poses.shape[0]):
-        c, s = math.cos(poses[i, 2]), math.sin(poses[i, 2])
-        v = velocities[i, 0] * c + velocities[i, 1] * s
-        dx, dy = goals[i, 0] - poses[i, 0], goals[i, 1] - poses[i, 1]
-        d = math.sqrt(dx * dx + dy * dy)  # hypot guards against overflow, slowly
-        out[i, 0] = min(d / diagonal, 1.0)
-        # the goal's bearing from the heading, by its sine and cosine: the goal's direction
-        # turned back by the heading (no angle, so no arc tangent and no wrapping)
-        out[i, 1] = (dy * c - dx * s) / d if d > 0.0 else -s
-        out[i, 2] = (dx * c + dy * s) / d if d > 0.0 else c
-        out[i, 3] = min(max(v / max_speed, -1.0), 1.0)
-        out[i, 4] = min(max(velocities[i, 2] / max_turn, -1.0), 1.0)
-        out[i, 5] = max(time_left[i], 0.0) * 2 - 1
-        for k in range(ranges.shape[1]):
-            out[i, 6 + k] = ranges[i, k] / max_range
+        observe_row(
+            i, math.cos(poses[i, 2]), math.sin(poses[i, 2]),
+            poses, velocities, goals, ranges, max_speed, max_turn, diagonal, time_left, max_range, out,
+        )  # fmt: skip
     return out
+
+
+@inner
+def observe_row(
+    i, c, s, poses, velocities, goals, ranges, max_speed, max_turn, diagonal, time_left, max_range, out
+):
+    """Robot i's observation into ``out[i]``, its heading's cosine and sine given (``c``, ``s``:
+    a caller that has them already, as the fleet's step, does not work them out again)."""
+    v = velocities[i, 0] * c + velocities[i, 1] * s
+    dx, dy = goals[i, 0] - poses[i, 0], goals[i, 1] - poses[i, 1]
+    d = math.sqrt(dx * dx + dy * dy)  # hypot guards against overflow, slowly
+    out[i, 0] = min(d / diagonal, 1.0)
+    # the goal's bearing from the heading, by its sine and cosine: the goal's direction
+    # turned back by the heading (no angle, so no arc tangent and no wrapping)
+    out[i, 1] = (dy * c - dx * s) / d if d > 0.0 else -s
+    out[i, 2] = (dx * c + dy * s) / d if d > 0.0 else c
+    out[i, 3] = min(max(v / max_speed, -1.0), 1.0)
+    out[i, 4] = min(max(velocities[i, 2] / max_turn, -1.0), 1.0)
+    out[i, 5] = max(time_left[i], 0.0) * 2 - 1
+    for k in range(ranges.shape[1]):
+        out[i, 6 + k] = ranges[i, k] / max_range

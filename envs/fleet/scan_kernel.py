@@ -52,6 +52,14 @@ def _any_meets(dx, dy, ox, oy, radius2):
 
 
 @inner
+def headings_of(poses, r0, r1, out):
+    """Robots ``r0 : r1``'s headings' cosines and sines into ``out`` (R, 2): worked out once for
+    the scan and the observation."""
+    for r in range(r0, r1):
+        out[r, 0], out[r, 1] = math.cos(poses[r, 2]), math.sin(poses[r, 2])
+
+
+@inner
 def ray_directions(angles):
     """Each ray's cosine and sine from the robot's heading, (rays, 2): worked out once a step."""
     out = np.empty((angles.shape[0], 2))
@@ -65,6 +73,7 @@ def scan_table(
     r0,
     n,
     poses,
+    headings,
     directions,
     circles,
     n_circles,
@@ -78,7 +87,8 @@ def scan_table(
     radius,
     out,
 ):
-    """Robots ``r0 : r0 + n``'s rays into ``out``, each at most ``max_range``. ``directions``
+    """Robots ``r0 : r0 + n``'s rays into ``out``, each at most ``max_range``. ``headings``
+    (R, 2): each robot's heading's cosine and sine (:func:`headings_of`); ``directions``
     (rays, 2): each ray's cosine and sine from the robot's heading (:func:`ray_directions`);
     ``bounds`` (P, 3): each piece's bounding circle, to skip the pieces out of range.
 
@@ -98,8 +108,8 @@ def scan_table(
     reach = max_range + radius
     for a in range(n):
         i = r0 + a
-        x, y, heading = poses[i, 0], poses[i, 1], poses[i, 2]
-        c, s = math.cos(heading), math.sin(heading)
+        x, y = poses[i, 0], poses[i, 1]
+        c, s = headings[i, 0], headings[i, 1]
         off = x <= 0.0 or y <= 0.0 or x >= width or y >= height
         for k in range(rays):  # the table's edges: no branch but selections
             ux = c * directions[k, 0] - s * directions[k, 1]
@@ -195,11 +205,14 @@ def scan_tables(
     tables = circles.shape[0]
     n = poses.shape[0] // tables
     directions = ray_directions(angles)
+    headings = np.empty((poses.shape[0], 2))
+    headings_of(poses, 0, poses.shape[0], headings)
     for t in range(tables):
         scan_table(
             t * n,
             n,
             poses,
+            headings,
             directions,
             circles[t],
             n_circles[t],

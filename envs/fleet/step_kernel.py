@@ -16,7 +16,7 @@ Per table, in one call for them all:
 4. contacts between the robots, the walls and the obstacles, counted where they begin and
    resolved as the twin's bodies meet at these speeds (:mod:`envs.fleet.contact_kernel`);
 5. the range scan (:mod:`envs.fleet.scan_kernel`: MultiNavigate's rays, on the obstacles'
-   outlines), rewards, and the observation (:func:`envs.observation._observe`).
+   outlines), rewards, and the observation (:func:`envs.observation.observe_row`).
 """
 
 from __future__ import annotations
@@ -50,8 +50,8 @@ from envs.fleet.params import (
     P_WIDTH,
 )
 from envs.fleet.safety_kernel import barriers, circle_rules
-from envs.fleet.scan_kernel import ray_directions, scan_table
-from envs.observation import _observe
+from envs.fleet.scan_kernel import headings_of, ray_directions, scan_table
+from envs.observation import observe_row
 from stack.compiled import entry, inner
 from stack.safety.barrier_kernel import map_readings
 
@@ -144,6 +144,7 @@ def step_tables(
     walls = np.empty(4)
     r_rpm = 2.0 * math.pi / 60.0 * params[P_RADIUS] * params[P_GRIP]
     directions = ray_directions(angles)
+    headings = np.empty((total, 2))  # after the physics: the scan's and the observation's
     for r in range(total):
         a0 = min(max(actions[r, 0], -1.0), 1.0) if active[r] else 0.0
         a1 = min(max(actions[r, 1], -1.0), 1.0) if active[r] else 0.0
@@ -224,10 +225,12 @@ def step_tables(
         for r in range(r0, r0 + n):
             if not -math.pi < poses[r, 2] <= math.pi:  # a heading within the half-turns stays as it is
                 poses[r, 2] = math.pi - (math.pi - poses[r, 2]) % (2.0 * math.pi)
+        headings_of(poses, r0, r0 + n, headings)
         scan_table(
             r0,
             n,
             poses,
+            headings,
             directions,
             table_circles,
             n_circles[t],
@@ -247,15 +250,9 @@ def step_tables(
         reached[r] = d <= params[P_TOL]
         rewards[r] = 10.0 * (distance[r] - d) - step_s - 5.0 * new_contacts[r] + 10.0 * reached[r]
         distance[r] = d
-    _observe(
-        poses,
-        vel,
-        goals,
-        ranges,
-        params[P_MAX_V],
-        params[P_MAX_W],
-        params[P_DIAGONAL],
-        time_left,
-        params[P_RAY_RANGE],
-        obs,
-    )
+    for r in range(total):
+        observe_row(
+            r, headings[r, 0], headings[r, 1],
+            poses, vel, goals, ranges, params[P_MAX_V], params[P_MAX_W], params[P_DIAGONAL], time_left,
+            params[P_RAY_RANGE], obs,
+        )  # fmt: skip
