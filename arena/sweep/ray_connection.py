@@ -9,8 +9,8 @@ already (a notebook, a test's driver) keeps its Ray, and nothing here shuts it d
 
 Ray is the optional ``cluster`` extra.
 
-An address is knocked on before Ray is asked to join it: Ray's own connect to a head that is
-not there retries for minutes (over two here) before it says so.
+An address is knocked on before Ray is asked to join it: Ray's own connect to a port where
+nothing listens went on retrying, with a warning every 5 s, until it was stopped 7 minutes on.
 """
 
 from __future__ import annotations
