@@ -46,6 +46,12 @@ F = TypeVar("F", bound=Callable[..., Any])
 JIT_ONLY = "MICROBOT_ARENA_JIT"
 """Set (to anything but "" or "0") to use numba's JIT even where the compiled module exists."""
 
+BUILDING = "MICROBOT_ARENA_BUILDING"
+"""Set by the build (:func:`stack.kernel_build.compile_ahead`): its kernels are compiled afresh,
+never taken from numba's cache. numba keys a function's cache on that function's own file
+alone, so a kernel calling an inner kernel of another file kept the old callee compiled into
+it after that file changed, and a build linked a function no longer in the source."""
+
 ENTRIES: dict[str, tuple[Callable[..., Any], str]] = {}
 """Export name -> (the Python function, its signature): what the build compiles."""
 
@@ -133,4 +139,4 @@ def inner(function: F) -> F:
 def _jit(function: F) -> F:
     import numba
 
-    return cast(F, numba.njit(cache=True)(function))
+    return cast(F, numba.njit(cache=os.environ.get(BUILDING, "") in ("", "0"))(function))

@@ -58,7 +58,8 @@ def compile_ahead(target: Path, target_cpu: str = "host") -> Path:
     of its own and is then renamed into place, so that a process that has the old one loaded
     keeps it whole. Raises ImportError without ``numba.pycc`` and another exception where
     nothing can compile it."""
-    os.environ[compiled.JIT_ONLY] = "1"  # the build compiles from the JIT's kernels
+    os.environ[compiled.JIT_ONLY] = "1"  # the build compiles from the JIT's kernels ...
+    os.environ[compiled.BUILDING] = "1"  # ... each afresh, none from numba's cache
     from numba.core.errors import NumbaPendingDeprecationWarning
     from numba.pycc import CC
 

@@ -137,3 +137,37 @@ def test_one_background_build_at_a_time(tmp_path, monkeypatch):
     (folder / kernel_cache.LOCK).write_text("999999999")  # a builder that died
     kernel_cache.start_background_build(7)
     assert len(started) == 1 and started[0][0][1:] == ["-m", "stack.kernel_build", "--cache", "--nice"]
+
+
+def test_a_build_compiles_its_kernels_afresh_never_from_numba_s_cache():
+    """numba keys a function's cache on its own file alone: a kernel's cached code can hold an
+    inner kernel of another file as it was before that file changed."""
+    probe = (
+        "import os\n"
+        f"os.environ[{compiled.JIT_ONLY!r}] = '1'\n"
+        "import stack.safety.barrier_kernel as kernel\n"
+        "print(type(kernel.nearest_in_polygon._cache).__name__)\n"
+    )
+    caches = {}
+    for building in ("", "1"):
+        env = {**{k: v for k, v in os.environ.items() if k != compiled.BUILDING}, compiled.BUILDING: building}
+        done = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, env=env)
+        assert done.returncode == 0, done.stderr
+        caches[building] = done.stdout.strip()
+    assert caches == {"": "FunctionCache", "1": "NullCache"}
+    build = (  # the build, stopped where it starts to compile: does it say it is building?
+        "import os, numba.pycc\n"
+        "class Compiling(Exception): pass\n"
+        "class CC:\n"
+        "    def __init__(self, name):\n"
+        f"        raise Compiling(os.environ.get({compiled.BUILDING!r}))\n"
+        "numba.pycc.CC = CC\n"
+        "from stack import kernel_build\n"
+        "try:\n"
+        "    kernel_build.compile_ahead(kernel_build.Path('unused'))\n"
+        "except Compiling as why:\n"
+        "    print(why)\n"
+    )
+    env = {k: v for k, v in os.environ.items() if k not in (compiled.BUILDING, compiled.JIT_ONLY)}
+    done = subprocess.run([sys.executable, "-c", build], capture_output=True, text=True, env=env)
+    assert done.returncode == 0 and done.stdout.strip() == "1", done.stderr
