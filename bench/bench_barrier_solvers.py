@@ -33,7 +33,7 @@ sys.path.insert(0, str(Path(__file__).parent))
 from bench_barriers import CONFIG, fleet  # noqa: E402
 from common import report  # noqa: E402
 
-from stack.safety.barrier_kernel import nearest_in_polygon  # noqa: E402
+from stack.safety.polygon_qp import nearest_in_polygon  # noqa: E402
 from stack.safety.registry import build_safety_filter  # noqa: E402
 
 

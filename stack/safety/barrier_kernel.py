@@ -6,7 +6,8 @@ vector of the plane (``q = J(phi) (v, w)``, J invertible for an offset above zer
 In that plane every condition is a half-plane, so each robot's problem is the point
 of a convex polygon nearest its wished ``q``: a two-variable quadratic program,
 solved exactly by taking its edges in turn (a few dozen at most, Seidel's way:
-:func:`nearest_in_polygon`) instead of one solver call over the whole fleet. The conditions, for robot i:
+:func:`stack.safety.polygon_qp.nearest_in_polygon`) instead of one solver call over
+the whole fleet. The conditions, for robot i:
 
 - another robot j within ``reach``: h = |p_i - p_j|^2 - D^2, its rate
   2 (p_i - p_j) . (q_i - q_j) kept at least -gamma h. Robots choose one after
@@ -40,104 +41,12 @@ import math
 import numpy as np
 
 from stack.compiled import entry, inner
+from stack.safety.polygon_qp import EPS, feasible, nearest_in_polygon
 
-EPS = 1e-12
 ONE_CELL = 32
+"""Up to this many robots, each robot's neighbours are looked for among them all, not by cells."""
 OCTAGON = np.array([(math.cos(k * math.pi / 4), math.sin(k * math.pi / 4)) for k in range(8)])
 """The speed's octagon's outward normals (a constant of the compiled kernels)."""
-"""Up to this many robots, each robot's neighbours are looked for among them all, not by cells."""
-
-
-@inner
-def _feasible(A, b, m, qx, qy):
-    for k in range(m):
-        if A[k, 0] * qx + A[k, 1] * qy > b[k] + 1e-9 * (1.0 + abs(b[k])):
-            return False
-    return True
-
-
-@inner
-def _interval(A, b, m, skip, px, py, dx, dy):
-    """The interval of t that rows ``:m`` (but ``skip``) leave of the line p + t d, each
-    loosened by its tolerance: (low, high), low > high where they leave none."""
-    low, high = -math.inf, math.inf
-    for j in range(m):
-        if j == skip:
-            continue
-        rate = A[j, 0] * dx + A[j, 1] * dy
-        room = b[j] - (A[j, 0] * px + A[j, 1] * py)
-        tolerance = 1e-9 * (1.0 + abs(b[j]))
-        if abs(rate) < EPS:
-            if room < -tolerance:
-                return math.inf, -math.inf
-        elif rate > 0.0:
-            high = min(high, (room + tolerance) / rate)
-        else:
-            low = max(low, (room + tolerance) / rate)
-        if low > high:
-            break
-    return low, high
-
-
-@inner
-def _on_line(A, b, m, k, skip, q0x, q0y):
-    """The point of line ``A[k] q = b[k]`` nearest the wish that rows ``:m`` (but ``skip``)
-    allow, and its squared distance to the wish (inf where they allow none)."""
-    ax, ay = A[k, 0], A[k, 1]
-    aa = ax * ax + ay * ay
-    t0 = (ax * q0x + ay * q0y - b[k]) / aa
-    px = q0x - t0 * ax  # the wish projected onto the line
-    py = q0y - t0 * ay
-    norm = math.sqrt(aa)
-    dx, dy = -ay / norm, ax / norm  # along the line
-    low, high = _interval(A, b, m, skip, px, py, dx, dy)
-    if low > high:
-        return 0.0, 0.0, math.inf
-    t = min(max(0.0, low), high)
-    qx, qy = px + t * dx, py + t * dy
-    return qx, qy, (qx - q0x) ** 2 + (qy - q0y) ** 2
-
-
-@entry("Tuple((f8, f8, b1))(f8[:, ::1], f8[::1], i8, f8, f8)")
-def nearest_in_polygon(A, b, m, q0x, q0y):
-    """The point of {q : A[:m] q <= b[:m]} nearest (q0x, q0y), and whether there is one.
-
-    Seidel's incremental way: the conditions are taken in turn, keeping the nearest point
-    of those taken so far. A condition it keeps changes nothing; one it breaks moves the
-    nearest point onto that condition's line (the objective is convex), to the point of the
-    interval the earlier conditions leave there nearest the wish's projection, or to none
-    where they leave none. O(m) where few conditions move it (the wish mostly kept, or bent
-    by a few), m^2 / 2 at worst, against m^2 always for cutting every edge by all the others.
-
-    The point found is then refined on the lines through it (within 1e-6 of it, usually
-    one or two): the nearest of each such line's points that every condition allows, each
-    condition loosened by its tolerance. That is exactly what cutting every edge by all the
-    others finds, to rounding, also at a vertex of lines that meet at a shallow angle (where
-    the tolerances move the two lines' points apart by more than 1e-9)."""
-    qx, qy = q0x, q0y
-    moved = False
-    for k in range(m):
-        ax, ay = A[k, 0], A[k, 1]
-        if ax * qx + ay * qy <= b[k] + 1e-9 * (1.0 + abs(b[k])):
-            continue
-        if ax * ax + ay * ay < EPS:
-            return 0.0, 0.0, False  # 0 . q <= b < 0: nothing keeps it
-        qx, qy, d = _on_line(A, b, k, k, -1, q0x, q0y)
-        if d == math.inf:
-            return 0.0, 0.0, False
-        moved = True
-    if not moved:
-        return qx, qy, True
-    best = math.inf
-    bx, by = qx, qy
-    for k in range(m):
-        ax, ay = A[k, 0], A[k, 1]
-        if ax * ax + ay * ay < EPS or abs(ax * qx + ay * qy - b[k]) > 1e-6 * (1.0 + abs(b[k])):
-            continue
-        x, y, d = _on_line(A, b, m, k, k, q0x, q0y)
-        if d < best:
-            best, bx, by = d, x, y
-    return bx, by, True
 
 
 @entry("UniTuple(f8, 3)(f4[:, ::1], f8, f8, f8)")
@@ -394,7 +303,7 @@ def barrier_commands_read(
                 b[m] = gamma * h
                 pair[m] = True
                 m += 1
-        if _feasible(A, b, m, q0x, q0y):  # the wish is safe: passed on as it came
+        if feasible(A, b, m, q0x, q0y):  # the wish is safe: passed on as it came
             v_out[i] = v_nom[i]
             w_out[i] = w_nom[i]
             qsx[i] = q0x

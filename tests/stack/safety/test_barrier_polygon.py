@@ -8,7 +8,7 @@ import math
 
 import numpy as np
 
-from stack.safety.barrier_kernel import EPS, nearest_in_polygon
+from stack.safety.polygon_qp import EPS, nearest_in_polygon
 
 
 def edge_by_edge(A: np.ndarray, b: np.ndarray, q0: np.ndarray) -> tuple[float, float, bool]:

@@ -10,8 +10,8 @@ import pytest
 from scipy.optimize import minimize
 
 from stack.occupancy import build_map
-from stack.safety.barrier_kernel import nearest_in_polygon
 from stack.safety.deadlocks import steered_points
+from stack.safety.polygon_qp import nearest_in_polygon
 from stack.safety.registry import build_safety_filter
 from tests.conftest import build_config
 
