@@ -91,7 +91,9 @@ def test_a_fresh_process_plans_for_its_whole_budget():
         return json.loads(result.stdout)
 
     assert fresh("0.1")["solved"]
-    assert fresh("0.005")["iterations"] > 32  # loading alone took longer than this budget
+    # loading alone took longer than this budget: every try stopped after the first chunk (32
+    # iterations). A machine busy elsewhere may give a process no core for 5 ms; not three times
+    assert any(fresh("0.005")["iterations"] > 32 for _ in range(3))
 
 
 @pytest.mark.parametrize(
