@@ -51,13 +51,18 @@ def run_soak(
         for cell in loaded.cells
         if int(cell.params["seed"]) not in done
     ]
+    before = record.rows(seeds)
     drained = drain(
         tasks, executor, record.add, record.flush, total=len(seeds), unit="episode", progress=progress
     )
+    # counted from the record, not from the drain: a signal can land between an episode's row
+    # reaching the folder and the drain's count
+    kept = {id(row) for row in before}
+    new = [row for row in record.rows(seeds) if id(row) not in kept]
     return SoakOutcome(
-        drained.ran,
+        len(new),
         len(seeds) - len(tasks),
-        drained.failed,
+        sum(row.get("error") is not None for row in new),
         drained.ended_by,
         record.rows(seeds),
         drained.workers,

@@ -18,10 +18,9 @@ from run.signals import Terminated, sigterm_raises
 
 @dataclass(frozen=True)
 class Drained:
-    ran: int
-    """Tasks whose rows came back."""
-    failed: int
-    """Rows that hold an error."""
+    """How a drain ended (what it ran is counted from the table it filled: a signal may land
+    between a row's reaching the table and any count kept here)."""
+
     ended_by: str
     """"finished", "interrupt" or "terminate"."""
     workers: int | None
@@ -44,7 +43,7 @@ def drain(
     ``total``: the tasks of the whole job, done ones included (the progress bar's length)."""
     from tqdm import tqdm
 
-    ran = failed = 0
+    failed = 0
     ended_by = "finished"
     pool: Executor | None = None
     with sigterm_raises():
@@ -61,7 +60,6 @@ def drain(
                     bar.set_postfix(failed=0)
                     for row in pool.results(tasks):
                         add(row)
-                        ran += 1
                         failed += row.get("error") is not None
                         bar.set_postfix(failed=failed, refresh=False)
                         bar.update(1)
@@ -74,5 +72,5 @@ def drain(
                 pool.close()
             flush()
     if pool is None:
-        return Drained(ran, failed, ended_by, None, None)
-    return Drained(ran, failed, ended_by, pool.workers, pool.where)
+        return Drained(ended_by, None, None)
+    return Drained(ended_by, pool.workers, pool.where)

@@ -74,6 +74,7 @@ def run_sweep(
         for cell in cells
         if cell.key not in done
     ]
+    before = dict(table.rows)
     drained = drain(
         tasks,
         lambda: EXECUTORS.load(executor)(spec.sweep.cell, workers, address),
@@ -83,13 +84,16 @@ def run_sweep(
         unit="cell",
         progress=progress,
     )
+    # counted from the table, not from the drain: a signal can land between a row's reaching
+    # the table (and the disk: the first row is written as it comes) and the drain's count
+    new = [row for key, row in table.rows.items() if before.get(key) is not row]
     rows = list(table.rows.values())
     return SweepOutcome(
         folder,
         len(cells),
-        drained.ran,
+        len(new),
         len(cells) - len(tasks),
-        drained.failed,
+        sum(row.get("error") is not None for row in new),
         superseded,
         drained.ended_by,
         rows,

@@ -421,3 +421,24 @@ def test_each_episode_is_in_the_folder_as_it_comes_back_and_a_terminated_soak_ke
     rest = Scripted(tmp_path, [])
     outcome = run_soak(loaded, record, lambda: rest, progress=False)
     assert (outcome.ran, outcome.kept, [r["seed"] for r in outcome.rows]) == (0, 3, [0, 1, 2])
+
+
+def test_a_signal_just_after_an_episode_reached_the_folder_counts_that_episode(tmp_path, monkeypatch):
+    from arena.soak.record import SoakRecord
+    from arena.soak.runner import run_soak
+    from arena.soak.settings import SoakSettings
+    from arena.sweep.spec import load_spec
+    from arena.sweep.version import code_version
+
+    loaded = load_spec(tmp_path / "soak", code_version(), SoakSettings("four_robots", episodes=4).spec())
+    add = SoakRecord.add
+
+    def add_then_interrupted(self, row):
+        add(self, row)
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(SoakRecord, "add", add_then_interrupted)
+    pool = Scripted(tmp_path, [soak_row(0), soak_row(1)])
+    outcome = run_soak(loaded, SoakRecord(tmp_path, loaded.spec), lambda: pool, progress=False)
+    assert (outcome.ended_by, outcome.ran, outcome.kept, outcome.failed) == ("interrupt", 1, 0, 0)
+    assert [r["seed"] for r in table(tmp_path)] == [0]

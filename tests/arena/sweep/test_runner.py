@@ -117,8 +117,25 @@ def test_an_interrupted_sweep_writes_every_row_that_came_back(tmp_path, write_sp
     pool = Interrupted(given)
     tasks = [CellTask(c.key, "plan", c.params, 1.0, VERSION) for c in loaded.cells]
     drained = drain(tasks, lambda: pool, table.add, table.flush, total=12, unit="cell", progress=False)
-    assert (drained.ran, drained.ended_by, drained.where, pool.closed) == (3, "interrupt", "here", True)
+    assert (drained.ended_by, drained.where, pool.closed) == ("interrupt", "here", True)
     assert [r["cell_key"] for r in rows(tmp_path)] == [c.key for c in loaded.cells[:3]]
+
+
+def test_a_signal_just_after_a_row_reached_the_table_counts_that_row(tmp_path, write_spec, monkeypatch):
+    """The first row is on disk as it comes: a signal landing at once after it was counted
+    nothing run, and the sweep said all 12 cells were left though the table held one."""
+    from arena.sweep.table import ResultTable
+
+    add = ResultTable.add
+
+    def add_then_interrupted(self, row):
+        add(self, row)
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(ResultTable, "add", add_then_interrupted)
+    outcome = run_sweep(load_spec(write_spec(), VERSION), tmp_path / "out", workers=1, progress=False)
+    assert (outcome.ended_by, outcome.ran, outcome.kept, outcome.failed) == ("interrupt", 1, 0, 0)
+    assert len(rows(tmp_path / "out")) == 1
 
 
 @pytest.fixture
