@@ -117,8 +117,10 @@ def test_resets_leave_nothing_behind_and_each_mission_writes_its_results(console
             assert ask(ws, {"type": "plan_all"}, 100 + k)["ok"]
             assert ask(ws, {"type": "reset"}, k)["ok"]
             folders.append(app.session.out)
-        # counted as the first was, as the next mission opens (before its recording's threads)
-        assert threading.active_count() <= threads, [t.name for t in threading.enumerate()]
+        # counted as the first was, as the next mission opens; its recording's one JPEG worker
+        # starts with its first frame, which on a busy machine may come before the count (a
+        # leak of one thread a reset would be 5)
+        assert threading.active_count() <= threads + 1, [t.name for t in threading.enumerate()]
         # a pool may start a worker late (2 at most); a leak of two a reset would be 10
         assert len(os.listdir("/proc/self/task")) <= native + 2
     # a mission left behind each reset: some 22,000 objects (9 %) more frozen each time
