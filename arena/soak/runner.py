@@ -13,7 +13,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from arena.soak.record import SoakRecord
-from arena.sweep.drain import drain
+from arena.sweep.drain import added_rows, drain
 from arena.sweep.executors import Executor
 from arena.sweep.spec import LoadedSpec
 from arena.sweep.worker import CellTask
@@ -55,15 +55,13 @@ def run_soak(
     drained = drain(
         tasks, executor, record.add, record.flush, total=len(seeds), unit="episode", progress=progress
     )
-    # counted from the record, not from the drain: a signal can land between an episode's row
-    # reaching the folder and the drain's count
-    kept = {id(row) for row in before}
-    new = [row for row in record.rows(seeds) if id(row) not in kept]
+    rows = record.rows(seeds)
+    new = added_rows(before, rows)
     return SoakOutcome(
         len(new),
         len(seeds) - len(tasks),
         sum(row.get("error") is not None for row in new),
         drained.ended_by,
-        record.rows(seeds),
+        rows,
         drained.workers,
     )

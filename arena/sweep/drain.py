@@ -7,7 +7,7 @@ that came back is flushed to the table, so a ``--resume`` runs only what is miss
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass
 from typing import Any
 
@@ -18,8 +18,7 @@ from run.signals import Terminated, sigterm_raises
 
 @dataclass(frozen=True)
 class Drained:
-    """How a drain ended (what it ran is counted from the table it filled: a signal may land
-    between a row's reaching the table and any count kept here)."""
+    """How a drain ended (what it ran is counted from the table it filled, :func:`added_rows`)."""
 
     ended_by: str
     """"finished", "interrupt" or "terminate"."""
@@ -74,3 +73,12 @@ def drain(
     if pool is None:
         return Drained(ended_by, None, None)
     return Drained(ended_by, pool.workers, pool.where)
+
+
+def added_rows(before: Iterable[dict[str, Any]], now: Iterable[dict[str, Any]]) -> list[dict[str, Any]]:
+    """The rows of ``now`` that were not in ``before`` (the same row objects): what a drain
+    ran, counted from the table it filled rather than by the drain, since a signal can land
+    between a row's reaching the table (and the disk: its first row is written as it comes)
+    and any count kept beside it."""
+    kept = {id(row) for row in before}
+    return [row for row in now if id(row) not in kept]

@@ -12,7 +12,7 @@ from pathlib import Path
 
 from arena.errors import UsageError
 from arena.run_folders import check_empty_out
-from arena.sweep.drain import drain
+from arena.sweep.drain import added_rows, drain
 from arena.sweep.executors import EXECUTORS
 from arena.sweep.spec import SPEC_COPY, LoadedSpec
 from arena.sweep.table import ResultTable
@@ -74,7 +74,7 @@ def run_sweep(
         for cell in cells
         if cell.key not in done
     ]
-    before = dict(table.rows)
+    before = list(table.rows.values())
     drained = drain(
         tasks,
         lambda: EXECUTORS.load(executor)(spec.sweep.cell, workers, address),
@@ -84,10 +84,8 @@ def run_sweep(
         unit="cell",
         progress=progress,
     )
-    # counted from the table, not from the drain: a signal can land between a row's reaching
-    # the table (and the disk: the first row is written as it comes) and the drain's count
-    new = [row for key, row in table.rows.items() if before.get(key) is not row]
     rows = list(table.rows.values())
+    new = added_rows(before, rows)
     return SweepOutcome(
         folder,
         len(cells),
