@@ -22,7 +22,8 @@ from twin.events import EventQueue
 T = TypeVar("T")
 
 KEPT = 8
-"""Taken exposures kept for the stack; older ones nobody read are superseded."""
+"""Delivered exposures kept for the stack beside those still on their way; older ones
+nobody read are superseded."""
 
 
 @dataclass(frozen=True, slots=True)
@@ -47,7 +48,8 @@ class DeliverySchedule(Generic[T]):
         self.latency_s = timing.pose_latency_s
         self._events = events
         self._take = take
-        self._taken: deque[Delivery[T]] = deque(maxlen=KEPT)
+        in_flight = math.ceil(self.latency_s / self.pick_s) + 1
+        self._taken: deque[Delivery[T]] = deque(maxlen=KEPT + in_flight)
         self._next_exposure_s = 0.0
         first = math.ceil(start_s / self.pick_s - 1e-9)
         while self._frame_of(first) * self.frame_s < start_s - 1e-9:

@@ -39,6 +39,14 @@ def test_a_latency_delays_the_frame_not_what_it_shows(make_config):
     assert poses[0, 0] < twin.truth()[0, 0] - 0.05 * 0.04, "the robot drove on meanwhile"
 
 
+def test_a_latency_longer_than_the_frames_kept_loses_no_frame(make_config):
+    # 0.4 s is 12 frames on their way at once, more than the delivered frames a reader keeps
+    twin = backend(make_config, pose_latency_s=0.4)
+    frames = [twin.camera.read() for _ in range(20)]
+    assert [f.index for f in frames] == list(range(20))
+    assert twin.world.time_s == pytest.approx(19 / 30 + 0.4, abs=twin.world.step_s)
+
+
 def test_at_a_perception_rate_the_newest_frame_is_perceived(make_config):
     twin = backend(make_config, perception_rate_hz=23.0)
     frames = [twin.camera.read() for _ in range(47)]
