@@ -25,10 +25,11 @@ from twin.physics import TwinWorld  # noqa: E402
 
 CHAIN = {"pose_latency_s": 0.076, "perception_rate_hz": 23.0}
 MODES = {
-    "off": {},
-    "chain (76 ms, 23 Hz)": CHAIN,
-    "reference_table (and a 12.2 ms loop)": {**CHAIN, "control_period_s": 0.0122},
-    "reference_table + predict": {**CHAIN, "control_period_s": 0.0122, "predict_poses": True},
+    "off": {"pose_prediction": "none"},
+    "chain (76 ms, 23 Hz)": {**CHAIN, "pose_prediction": "none"},
+    "reference_table (and a 12.2 ms loop)": {**CHAIN, "control_period_s": 0.0122, "pose_prediction": "none"},
+    "reference_table + predict to now": {**CHAIN, "control_period_s": 0.0122, "pose_prediction": "now"},
+    "reference_table + predict to the wheels": {**CHAIN, "control_period_s": 0.0122},
 }
 
 

@@ -21,7 +21,7 @@ def open_hardware(config: ArenaConfig, options: BackendOptions) -> Backend:
     if not serial_port or camera_source is None:
         raise BackendUnavailable("--backend hardware needs --serial PORT and --camera SOURCE")
     try:
-        camera = OpenCVCamera(camera_source, config.camera)
+        camera = OpenCVCamera(camera_source, config.camera, latency_s=config.timing.pose_latency_s)
     except CameraError as exc:
         raise BackendUnavailable(str(exc)) from None
     try:

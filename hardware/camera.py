@@ -86,9 +86,13 @@ class OpenCVCamera:
         *,
         reconnect_every_s: float = 1.0,
         frame_timeout_s: float = 0.5,
+        latency_s: float = 0.0,
         clock=time.monotonic,
     ) -> None:
         self.source = parse_source(source)
+        self.latency_s = latency_s
+        """How long before its arrival each frame was exposed (``timing.pose_latency_s``): a
+        frame is dated so, as the twin dates its own [s]."""
         self.config = config
         self.settings = settings or CaptureSettings()
         self.reconnect_every_s = reconnect_every_s
@@ -186,7 +190,7 @@ class OpenCVCamera:
                     self._index += missed
             self._last_frame_s = now
             self.stats.frames += 1
-            frame = Frame(image=np.ascontiguousarray(image), t_s=now, index=self._index)
+            frame = Frame(image=np.ascontiguousarray(image), t_s=now - self.latency_s, index=self._index)
             self._index += 1
             with self._condition:
                 self._newest = frame

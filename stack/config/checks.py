@@ -34,8 +34,11 @@ def _timing(config: ArenaConfig) -> Iterator[tuple[str, str]]:
             "timing.perception_rate_hz",
             f"expected at most the camera's {fps} frames/s, got {timing.perception_rate_hz}",
         )
-    if timing.predict_poses and timing.control_period_s is None:
-        yield "timing.predict_poses", "needs timing.control_period_s: prediction runs between pose updates"
+    if timing.pose_prediction == "now" and timing.control_period_s is None:
+        yield (
+            "timing.pose_prediction",
+            '"now" needs timing.control_period_s: that prediction runs between pose updates',
+        )
 
 
 def _battery(config: ArenaConfig) -> Iterator[tuple[str, str]]:

@@ -28,6 +28,7 @@ MOVED: dict[str, str] = {
     "robot.wheel_radius_spread": "[backend.twin.robot] as wheel_radius_spread (the twin's build)",
     "robot.motor_gain_spread": "[backend.twin.robot] as motor_gain_spread (the twin's build)",
     "safety.min_gap_m": "[safety.circle_rules] as min_gap_m (the circle rules' own table)",
+    "timing.predict_poses": 'timing.pose_prediction ("now" where it was true, "none" where false)',
     "safety.replan_after_s": "[safety.circle_rules] as replan_after_s (the circle rules' own table)",
 }
 

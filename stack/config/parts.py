@@ -92,16 +92,20 @@ class TimingConfig(ConfigModel):
     iteration per frame); ``configs/profiles/reference_table.toml`` sets the reference's."""
 
     pose_latency_s: NonNegative = 0.0
-    """The twin: from a frame's exposure to its pose reaching the stack (capture, transfer,
-    perception) [s]."""
+    """From a frame's exposure to its pose reaching the stack (capture, transfer,
+    perception) [s]: the twin delays its frames by it; on the table, the camera dates each
+    frame this much before its arrival (``arena twin fit`` measures it)."""
     perception_rate_hz: Annotated[float, Field(gt=0, le=1000)] | None = None
     """The twin: poses per second the stack gets; each is the newest camera frame at the time
     (None: every frame) [Hz]."""
     control_period_s: Annotated[float, Field(ge=0.001, le=1)] | None = None
     """The loop's own period, between pose updates (None: one iteration per pose update) [s]."""
-    predict_poses: bool = False
-    """With a control period: move each pose forward from its exposure to now by the (v, w)
-    commanded since, instead of using it as it is."""
+    pose_prediction: Literal["none", "now", "wheels"] = "wheels"
+    """What the controllers steer on (:mod:`stack.runtime.prediction`): "none", each pose as
+    measured; "now" (with a control period), each moved from its exposure to now by the (v, w)
+    commanded since; "wheels", each moved on to when the command sent now reaches the
+    robot's wheels (the radio's delay, measured from its delivery statuses), through the commands on their way
+    and the motors' lag (``robot.motor_time_constant_s``): no dead time in the heading loop."""
 
 
 class SafetyConfig(PluginTable):

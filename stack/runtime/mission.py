@@ -39,6 +39,7 @@ from stack.runtime.manual_drive import blend_manual
 from stack.runtime.parts import build_parts
 from stack.runtime.pose_source import Sensing
 from stack.runtime.prediction import PosePredictor
+from stack.runtime.radio_delays import RadioDelays
 from stack.runtime.report import MissionReport
 from stack.runtime.run_clock import RunClock
 from stack.runtime.snapshot import MissionSnapshot
@@ -92,9 +93,14 @@ class Mission:
         self._targets = Targets(parts)
         self._last_tick_s = np.full(len(parts.ids), math.nan)
         self._next_tick_s: float | None = None
-        self._predict_poses = config.timing.predict_poses
-        predictor_needed = self._predict_poses or parts.safety.on_predicted_poses
-        self._predictor = PosePredictor(len(parts.ids)) if predictor_needed else None
+        self._prediction = config.timing.pose_prediction
+        predictor_needed = self._prediction != "none" or parts.safety.on_predicted_poses
+        self._predictor = None
+        if predictor_needed:
+            self._predictor = PosePredictor(len(parts.ids), lag_s=config.robot.motor_time_constant_s)
+        radio = config.radio
+        self._radio_delays = RadioDelays(parts.ids, radio.latency_s + radio.latency_jitter_s / 2)
+        """How late each robot's commands reach it: the predictor's lead to the wheels."""
 
     # ------------------------------------------------------------ set-up
     def survey(self, max_frames: int = 90) -> Survey:
@@ -123,11 +129,16 @@ class Mission:
             parts.bus.publish(Ticked(now, parts.iterations, known.poses.copy(), {}, sensing.frame))
             return
         seen = known.seen(now, parts.config.safety.pose_timeout_s)
-        poses = filtered_poses = known.poses
+        poses = filtered_poses = steered_poses = known.poses
         if self._predictor is not None:
             predicted = self._predictor.predict(known.measured, known.last_seen_s, now)
-            if self._predict_poses:
+            if self._prediction == "now":
                 poses[:] = predicted
+            elif self._prediction == "wheels":
+                self._predictor.lead_s[:] = self._radio_delays.mean_s
+                steered_poses = self._predictor.predict(
+                    known.measured, known.last_seen_s, now, to_wheels=True
+                )
             if safety.on_predicted_poses:
                 filtered_poses = predicted
         parts.timing.tick(now, known.last_frame_s, known.last_seen_s, seen)
@@ -135,7 +146,7 @@ class Mission:
         point, targets = self._targets.advance(now)
         dt = np.where(np.isnan(self._last_tick_s), 1.0 / parts.config.camera.fps, now - self._last_tick_s)
         self._last_tick_s[:] = now
-        v, w, heading_error = parts.controller.step(poses, targets, dt)
+        v, w, heading_error = parts.controller.step(steered_poses, targets, dt)
         running = fleet.running()
         driving = running | self._targets.returning
         home = blend_manual(fleet, v, w, driving, now)
@@ -153,10 +164,13 @@ class Mission:
         left, right = step.left_rpm, step.right_rpm
         if self._predictor is not None:
             self._predictor.record(now, *parts.actuation.drive.body_velocity(left, right))
-        radio.send_wheels(
+        seqs = radio.send_wheels(
             [WheelCommand(rid, float(left[k]), float(right[k])) for k, rid in enumerate(parts.ids)]
         )
-        for reading in radio.poll().batteries:
+        self._radio_delays.sent(now, parts.ids, seqs)
+        report = radio.poll()
+        self._radio_delays.delivered(report.statuses)
+        for reading in report.batteries:
             parts.batteries[reading.robot_id] = reading
             parts.bus.publish(BatteryRead(reading))
 

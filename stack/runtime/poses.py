@@ -17,7 +17,7 @@ class FleetPoses:
         n = len(robot_ids)
         self.poses = np.zeros((n, 3))
         """(N, 3) the poses the loop uses: the measured ones, or those moved forward to now
-        (timing.predict_poses) [m, m, rad]."""
+        (timing.pose_prediction "now") [m, m, rad]."""
         self.measured = np.zeros((n, 3))
         """(N, 3) the last poses seen, each at its ``last_seen_s`` [m, m, rad]."""
         self.unwrapped = np.zeros(n)

@@ -82,7 +82,7 @@ class MissionSnapshot:
             occupancy=routes.occupancy,
             timing={
                 **parts.timing.as_json(),
-                "predict_poses": config.timing.predict_poses,
+                "pose_prediction": config.timing.pose_prediction,
                 "configured": config.timing.model_dump(),
             },
             lost=None if lost is None else lost.as_json(),

@@ -59,13 +59,17 @@ def test_frames_from_the_mjpeg_stream_are_perceived_like_rendered_ones(stream):
         assert np.hypot(seen.x_m - POSES[k, 0], seen.y_m - POSES[k, 1]) < 1e-3  # through JPEG at quality 90
 
 
-def test_a_video_file_is_a_source_too(tmp_path):
-    path = tmp_path / "table.avi"
+def video_file(path, frames: int):
     writer = cv2.VideoWriter(str(path), cv2.VideoWriter_fourcc(*"MJPG"), 30, (1280, 720))
     renderer = SyntheticCamera(CONFIG, [r.id for r in CONFIG.scenario.robots])
-    for _ in range(10):
+    for _ in range(frames):
         writer.write(cv2.cvtColor(renderer.render(POSES), cv2.COLOR_GRAY2BGR))
     writer.release()
+    return path
+
+
+def test_a_video_file_is_a_source_too(tmp_path):
+    path = video_file(tmp_path / "table.avi", 10)
     camera = OpenCVCamera(str(path), CONFIG.camera, reconnect_every_s=1e9, frame_timeout_s=0.2)
     frames = [camera.read() for _ in range(12)]
     camera.close()
@@ -74,6 +78,18 @@ def test_a_video_file_is_a_source_too(tmp_path):
     assert camera.stats.frames == 10  # every frame of the file was decoded
     assert camera.stats.read_failures == 1  # the end of the file, then no retry yet
     assert camera.stats.stalls >= 2  # and the reads after it waited in vain
+
+
+def test_a_frame_is_dated_the_configured_latency_before_its_arrival(tmp_path):
+    path = video_file(tmp_path / "table.avi", 3)
+    camera = OpenCVCamera(
+        str(path), CONFIG.camera, reconnect_every_s=1e9, latency_s=0.09, clock=lambda: 100.0
+    )
+    try:
+        frame = camera.read()
+    finally:
+        camera.close()
+    assert frame is not None and frame.t_s == pytest.approx(100.0 - 0.09)
 
 
 def test_a_stalled_stream_gives_none_instead_of_blocking(stream):

@@ -31,7 +31,7 @@ def test_hardware_smoke_reaches_its_goals_through_the_serial_port_and_the_stream
     timing = summary["timing"]  # measured on the devices, in the fields the twin's model fills
     assert 0 < timing["control_period_s"] < 0.5 and timing["pose_rate_hz"] > 1
     assert 0 < timing["pose_age_mean_s"] <= timing["pose_age_max_s"]
-    assert timing["predict_poses"] is False and timing["configured"]["control_period_s"] is None
+    assert timing["pose_prediction"] == "wheels" and timing["configured"]["control_period_s"] is None
     assert len(table.world.contacts) == 0  # the emulated table's ground truth
     assert table.emulator.transmits > 100 and table.rejected == 0
 

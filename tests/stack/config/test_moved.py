@@ -33,6 +33,10 @@ from twin.settings import twin_settings
             "[safety]\nreplan_after_s = 2.0\n",
             "safety.replan_after_s: moved to [safety.circle_rules] as replan_after_s",
         ),
+        (
+            "[timing]\npredict_poses = true\n",
+            'timing.predict_poses: moved to timing.pose_prediction ("now" where it was true',
+        ),
         ("[radio]\nbaud = 57600\n", "radio.baud: moved to [backend.hardware.xbee] as baud"),
         ('[radio]\napi_mode = "escaped"\n', "radio.api_mode: moved to [backend.hardware.xbee] as api_mode"),
         ("[robot]\nmass_kg = 0.2\n", "robot.mass_kg: moved to [backend.twin.robot] as mass_kg"),
