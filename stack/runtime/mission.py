@@ -130,17 +130,17 @@ class Mission:
             return
         seen = known.seen(now, parts.config.safety.pose_timeout_s)
         poses = filtered_poses = steered_poses = known.poses
-        if self._predictor is not None:
-            predicted = self._predictor.predict(known.measured, known.last_seen_s, now)
-            if self._prediction == "now":
-                poses[:] = predicted
-            elif self._prediction == "wheels":
-                self._predictor.lead_s[:] = self._radio_delays.mean_s
-                steered_poses = self._predictor.predict(
-                    known.measured, known.last_seen_s, now, to_wheels=True
-                )
-            if safety.on_predicted_poses:
-                filtered_poses = predicted
+        predictor = self._predictor
+        if predictor is not None:
+            if self._prediction == "now" or safety.on_predicted_poses:
+                predicted = predictor.predict(known.measured, known.last_seen_s, now)
+                if self._prediction == "now":
+                    poses[:] = predicted
+                if safety.on_predicted_poses:
+                    filtered_poses = predicted
+            if self._prediction == "wheels":
+                predictor.lead_s[:] = self._radio_delays.mean_s
+                steered_poses = predictor.predict(known.measured, known.last_seen_s, now, to_wheels=True)
         parts.timing.tick(now, known.last_frame_s, known.last_seen_s, seen)
 
         point, targets = self._targets.advance(now)

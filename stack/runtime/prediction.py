@@ -25,8 +25,6 @@ import math
 
 import numpy as np
 
-from stack.geometry import wrap_angle
-
 HISTORY = 128
 """Commands remembered: 1.5 s at a 12.2 ms period, longer than any pose's useful age."""
 
@@ -37,24 +35,29 @@ class PosePredictor:
         """(N,) from a command's sending to its reaching each robot's wheels [s]."""
         self.lag_s = lag_s
         """The wheels' first-order time constant [s] (0: they follow at once)."""
-        self._t = np.full(HISTORY, np.nan)
-        self._v = np.zeros((HISTORY, n_robots))
-        self._w = np.zeros((HISTORY, n_robots))
-        self._v0 = np.zeros((HISTORY, n_robots))
-        self._w0 = np.zeros((HISTORY, n_robots))
+        # the history runs on in a buffer twice as long, its last HISTORY moved to the front
+        # when full: the commands stay in order, and the recent ones are a slice
+        self._t = np.zeros(2 * HISTORY)
+        self._u = np.zeros((2 * HISTORY, 2, n_robots))
+        """Each command's (v, w) [m/s, rad/s]."""
+        self._y = np.zeros((2 * HISTORY, 2, n_robots))
         """The lagged (v, w) the wheels had reached when each command came [m/s, rad/s]."""
-        self._next = 0
+        self._n = 0
 
     def record(self, t_s: float, v: np.ndarray, w: np.ndarray) -> None:
         """The (v, w) sent to every robot at ``t_s``, in force until the next record."""
-        k = self._next % HISTORY
-        if self._next:
-            j = (self._next - 1) % HISTORY
-            keep = math.exp(-(t_s - self._t[j]) / self.lag_s) if self.lag_s > 0 else 0.0
-            self._v0[k] = self._v[j] + (self._v0[j] - self._v[j]) * keep
-            self._w0[k] = self._w[j] + (self._w0[j] - self._w[j]) * keep
-        self._t[k], self._v[k], self._w[k] = t_s, v, w
-        self._next += 1
+        if self._n == 2 * HISTORY:
+            for history in (self._t, self._u, self._y):
+                history[:HISTORY] = history[HISTORY:]
+            self._n = HISTORY
+        k = self._n
+        if k:
+            keep = math.exp(-(t_s - self._t[k - 1]) / self.lag_s) if self.lag_s > 0 else 0.0
+            u = self._u[k - 1]
+            np.add(u, (self._y[k - 1] - u) * keep, out=self._y[k])
+        self._t[k] = t_s
+        self._u[k, 0], self._u[k, 1] = v, w
+        self._n = k + 1
 
     def predict(
         self, poses: np.ndarray, since_s: np.ndarray, now_s: float, *, to_wheels: bool = False
@@ -64,33 +67,33 @@ class PosePredictor:
         sent now reaches the wheels, by the commands sent from ``since_s - lead_s`` through
         the wheels' lag."""
         out = poses.copy()
-        count = min(self._next, HISTORY)
-        if count == 0:
+        n = self._n
+        if n == 0:
             return out
-        order = np.arange(self._next - count, self._next) % HISTORY
-        starts = self._t[order]
-        ends = np.append(starts[1:], now_s)
         first = since_s - self.lead_s if to_wheels else since_s
-        recent = ends > first.min()  # the few commands sent since the oldest pose
-        starts, ends = starts[recent], ends[recent]
-        picked = order[recent]
-        v, w = self._v[picked], self._w[picked]
+        # the few commands sent since the oldest pose: from the one in force at its time on
+        # (ufuncs and their methods rather than numpy's wrappers: a few robots' arrays are
+        # tiny, and the wrappers' own cost was most of the prediction's)
+        i0 = max(int(self._t[:n].searchsorted(first.min(), side="right")) - 1, 0)
+        starts = self._t[i0:n]
+        ends = np.empty_like(starts)
+        ends[:-1], ends[-1] = starts[1:], now_s
         # (H, N): when each command began to drive each robot after its pose was taken, and how long
-        begun = np.maximum(starts[:, None], first[None, :])
-        dt = np.clip(ends[:, None] - begun, 0.0, None)
+        begun = np.maximum(starts[:, None], first)
+        dt = np.maximum(ends[:, None] - begun, 0.0)
+        u = self._u[i0:n]
+        moved = u * dt[:, None, :]
         if to_wheels and self.lag_s > 0:
-            keep = np.exp(-(begun - starts[:, None]) / self.lag_s)
-            turn = _lagged_integral(dt, w, w + (self._w0[picked] - w) * keep, self.lag_s)
-            run = _lagged_integral(dt, v, v + (self._v0[picked] - v) * keep, self.lag_s)
-        else:
-            turn, run = w * dt, v * dt
-        heading_mid = out[:, 2] + np.cumsum(turn, axis=0) - 0.5 * turn
-        out[:, 0] += np.sum(run * np.cos(heading_mid), axis=0)
-        out[:, 1] += np.sum(run * np.sin(heading_mid), axis=0)
-        out[:, 2] = wrap_angle(out[:, 2] + turn.sum(axis=0))
+            # the lagged speed from where it was at ``begun`` towards the command, integrated
+            lag = self.lag_s
+            behind = np.exp((starts[:, None] - begun) / lag) * lag * -np.expm1(-dt / lag)
+            moved += (self._y[i0:n] - u) * behind[:, None, :]
+        run, turn = moved[:, 0], moved[:, 1]
+        heading_mid = np.add.accumulate(turn, axis=0)
+        heading_mid -= 0.5 * turn
+        heading_mid += out[:, 2]
+        out[:, 0] += np.add.reduce(run * np.cos(heading_mid), axis=0)
+        out[:, 1] += np.add.reduce(run * np.sin(heading_mid), axis=0)
+        heading = out[:, 2] + np.add.reduce(turn, axis=0)
+        out[:, 2] = np.pi - np.mod(np.pi - heading, 2 * np.pi)  # wrapped to (-pi, pi]
         return out
-
-
-def _lagged_integral(dt: np.ndarray, u: np.ndarray, y0: np.ndarray, lag_s: float) -> np.ndarray:
-    """The integral over ``dt`` of a first-order lagged speed going from ``y0`` towards ``u``."""
-    return u * dt + (y0 - u) * lag_s * (1.0 - np.exp(-dt / lag_s))
