@@ -312,4 +312,18 @@ def run_fit(args: argparse.Namespace) -> int:
         print(f"  robot {rid}: wheels' radius x gain over the nominal {left.value:.4f}, {right.value:.4f}")
     for key, why in fit.not_identified.items():
         print(f"  not identified: {key}: {why}")
+    assumed = _assumed_pose_latency_s(summaries)
+    if assumed is not None and latency.value - assumed > 1.0 / config.camera.fps:
+        print(
+            f"  the runs took their poses as {assumed * 1e3:.0f} ms old, the table's are "
+            f"{latency.value * 1e3:.0f} ms: lay {out} over the table's runs too "
+            "(arena run --backend hardware --profile ...) and the controllers predict over that age"
+        )
     return 0
+
+
+def _assumed_pose_latency_s(summaries: list[dict]) -> float | None:
+    """The pose latency the runs' stack took its camera to have (the largest), where they say."""
+    said = [s.get("timing", {}).get("configured", {}).get("pose_latency_s") for s in summaries]
+    known = [float(v) for v in said if isinstance(v, int | float)]
+    return max(known) if known else None

@@ -153,7 +153,14 @@ def run_folder(folder, logs) -> None:
 
     folder.mkdir()
     (folder / "summary.json").write_text(
-        json.dumps({"scenario": "fit_test", "seed": 0, "backend": "hardware"})
+        json.dumps(
+            {
+                "scenario": "fit_test",
+                "seed": 0,
+                "backend": "hardware",
+                "timing": {"configured": {"pose_latency_s": 0.0}},
+            }
+        )
     )
     frames = []
     for log in logs:
@@ -212,6 +219,12 @@ def test_arena_twin_fit_writes_a_profile_that_arena_twin_replay_takes(tmp_path, 
     assert fit["wheel_rim"]["1"][0]["value"] == pytest.approx(RIMS[1][0], rel=0.002)
     assert main(argv) == 2  # it will not write over the profile
     assert "exists (--force writes over it)" in capsys.readouterr().err
+    assert main([*argv[:-1], "--force"]) == 0
+    # the run's stack took its poses as fresh: the fit says how old they are, and what to do
+    assert (
+        f"the runs took their poses as 0 ms old, the table's are 90 ms: lay {profile} over the table's runs"
+        in capsys.readouterr().out
+    )
     plot, rrd = tmp_path / "replay.png", tmp_path / "replay.rrd"
     replay = ["twin", "replay", str(tmp_path / "run"), "--config", str(scenario), "--json"]
     assert main([*replay, "--profile", str(profile), "--plot", str(plot), "--rrd", str(rrd)]) == 0
