@@ -1,7 +1,7 @@
 """The controller study on a table, on the nominal twin and on the twin fitted to the table:
 do the findings the twin reproduces change once it is fitted?
 
-python bench/bench_fidelity.py [--seeds 5] [--feedback truth] [--workers 2]
+python bench/bench_fidelity.py [--seeds 5] [--feedback truth] [--workers 2] [--pose-prediction none]
 
 The table is the twin built as ``hidden_table`` (each wheel a few percent off, a 90 ms wheel
 loop, a 90 ms pose latency: configs/profiles/hidden_table.toml). One ``four_robots`` run on
@@ -12,6 +12,10 @@ on the nominal twin and on the fitted twin. Printed: each finding's verdict on e
 figure of each controller on each, and how far the nominal and the fitted twin are from
 the table (the median over the figures of |twin - table| / |table|); the run's, the fit's
 and each study's wall time, beside a fresh ``python -c "import numpy, cv2"``.
+
+``--pose-prediction`` is what the controllers steer on everywhere (``timing.pose_prediction``):
+"none" by default, as the reference steered, whose findings the study tests; "wheels", the
+stack's default, takes the loop's dead time away, and with it the findings that came of it.
 """
 
 from __future__ import annotations
@@ -76,14 +80,24 @@ def main() -> None:
     parser.add_argument("--seeds", type=int, default=5)
     parser.add_argument("--feedback", choices=("truth", "camera"), default="truth")
     parser.add_argument("--workers", type=int, default=2)
+    parser.add_argument("--pose-prediction", choices=("none", "now", "wheels"), default="none")
     args = parser.parse_args()
     baseline_s = baseline_import_s()
     work = Path(tempfile.mkdtemp(prefix="bench-fidelity-"))
+
+    def steering(name: str, profile: Path | None) -> str:
+        """``profile`` (or nothing) with the controllers steering on ``--pose-prediction``."""
+        path = work / f"{name}-steering.toml"
+        include = "" if profile is None else f"include = {json.dumps(str(profile))}\n"
+        path.write_text(f'{include}[timing]\npose_prediction = "{args.pose_prediction}"\n')
+        return str(path)
+
+    table = Path(__file__).resolve().parents[1] / "configs" / "profiles" / "hidden_table.toml"
     run_s, _ = arena(
         "run",
         "four_robots",
         "--profile",
-        "hidden_table",
+        steering("run", table),
         "--controller",
         "ik",
         "--out",
@@ -93,19 +107,19 @@ def main() -> None:
     fit_s, _ = arena("twin", "fit", str(work / "run"), "--out", str(work / "fitted.toml"))
     studies = {}
     walls = {}
-    for name, profile in (
-        ("table", "hidden_table"),
-        ("nominal", None),
-        ("fitted", str(work / "fitted.toml")),
-    ):
-        walls[name], studies[name] = study(work / f"study-{name}", profile, args)
+    for name, profile in (("table", table), ("nominal", None), ("fitted", work / "fitted.toml")):
+        walls[name], studies[name] = study(work / f"study-{name}", steering(name, profile), args)
     rows = [
         ("run on the table (four_robots, IK)", f"{run_s:.1f} s ({run_s / baseline_s:.1f}x the import)"),
         ("fit to that run", f"{fit_s:.1f} s ({fit_s / baseline_s:.1f}x)"),
     ]
     rows += [(f"study on the {name}", f"{s:.1f} s ({s / baseline_s:.0f}x)") for name, s in walls.items()]
     rows.append(('python -c "import numpy, cv2"', f"{baseline_s:.2f} s"))
-    report(f"the controller study, {args.seeds} seed(s), {args.feedback}-fed: cost", rows)
+    report(
+        f"the controller study, {args.seeds} seed(s), {args.feedback}-fed, steering on poses "
+        f"predicted {args.pose_prediction!r}: cost",
+        rows,
+    )
     verdicts = [
         (
             f"{k + 1}. {finding['finding'][:70]}",

@@ -83,6 +83,12 @@ def job_folder(state: Path, job_id: str) -> Path:
     return state / "jobs" / job_id
 
 
+def results_folders(state: Path) -> list[Path]:
+    """The results folder of every job of ``state`` that has one, the oldest run first."""
+    found = [summary.parent for summary in state.glob("jobs/*/results/summary.json")]
+    return sorted(found, key=lambda folder: (folder / "summary.json").stat().st_mtime)
+
+
 def live_folder(folder: Path) -> Path:
     """Where the job in ``folder`` keeps its live view (:mod:`run.live_view`): written there by
     its run on the server, or by a worker's relay (:mod:`lab.live_relay`)."""

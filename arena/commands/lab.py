@@ -8,6 +8,8 @@
   none itself: ``--workers-only``); ``worker``: a table behind a server's queue, leasing its
   jobs (:mod:`lab.worker`); both in :mod:`arena.commands.lab_tables`.
 - ``submit``, ``status``, ``cancel``, ``results``: that server's API (:mod:`lab.client`).
+- ``refit``: the twin fitted to the table jobs of the server's last days
+  (:mod:`arena.commands.lab_refit`).
 
 With ``--json``, an error is printed on stdout too, as ``{"error": "..."}`` (a script reads
 one JSON object either way), besides the usual line on stderr and exit status 2.
@@ -22,6 +24,7 @@ from collections.abc import Callable
 from pathlib import Path
 
 from arena.arguments import add_profile_argument, add_safety_argument, positive, seed, whole
+from arena.commands.lab_refit import configure_refit
 from arena.commands.lab_tables import configure_tables
 from arena.errors import UsageError
 from arena.run_folders import check_empty_out
@@ -60,6 +63,7 @@ def configure(lab: argparse.ArgumentParser) -> None:
     check.add_argument("--json", action="store_true", help="print the verdict as JSON")
     check.set_defaults(handler=_json_errors(run_check))
     configure_tables(actions)
+    configure_refit(actions)
     _configure_client(actions)
 
 
