@@ -41,21 +41,23 @@ def configure_refit(actions: argparse._SubParsersAction) -> None:
 
 
 def table_runs(state: Path, days: float, now_s: float | None = None) -> list[Path]:
-    """The results of the jobs of ``state`` that ran on the table within ``days``; a
-    UsageError saying what the state holds where there are none."""
+    """The results of the jobs of ``state`` that ran on a physical table (its backend says so)
+    within ``days``; a UsageError saying what the state holds where there are none."""
     from lab.job import results_folders
+    from run.backends import BACKEND_SPECS
 
     if not (state / "jobs").is_dir():
         raise UsageError(f"--state {state}: not a lab server's state (no jobs folder)")
     since_s = (time.time() if now_s is None else now_s) - days * DAY_S
-    runs, on_twin, older = [], 0, 0
+    runs, simulated, older = [], 0, 0
     for folder in results_folders(state):
         try:
             backend = json.loads((folder / "summary.json").read_text(encoding="utf-8")).get("backend")
         except (OSError, ValueError):
             continue
-        if backend != "hardware":
-            on_twin += 1
+        spec = BACKEND_SPECS.get(str(backend))
+        if spec is None or not spec.physical:
+            simulated += 1
         elif (folder / "summary.json").stat().st_mtime < since_s:
             older += 1
         else:
@@ -63,7 +65,7 @@ def table_runs(state: Path, days: float, now_s: float | None = None) -> list[Pat
     if not runs:
         raise UsageError(
             f"--state {state}: no job ran on the table in the last {days:g} days "
-            f"({on_twin} on the twin, {older} on the table before that)"
+            f"({simulated} on the twin, {older} on the table before that)"
         )
     return runs
 
