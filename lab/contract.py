@@ -89,6 +89,8 @@ class Observation:
     dt_s: float
     """Time since the last step [s]."""
     poses: dict[int, Pose]
+    """Each robot's pose as the controllers get it: by default moved to when this step's command
+    reaches the robot (``timing.pose_prediction``, :mod:`stack.runtime.prediction`)."""
     goals: dict[int, Point | None]
     obstacles: list[list[Point]]
 
