@@ -67,11 +67,16 @@ def vector_steps_per_second(env, steps: int) -> float:
 
 
 def multi_steps_per_second(env, steps: int) -> float:
+    """Steps of random actions, drawn for the whole table in one call a step (a policy acts
+    for every agent at once; a draw per agent timed numpy's call overhead, 3 to 6 us each,
+    not the environment), episodes reset as they end."""
     rng = np.random.default_rng(0)
     env.reset(seed=0)
+    agents = len(env.possible_agents)
     started = time.perf_counter()
     for _ in range(steps):
-        env.step({agent: rng.uniform(-1, 1, 2).astype(np.float32) for agent in env.agents})
+        drawn = rng.uniform(-1, 1, (agents, 2)).astype(np.float32)
+        env.step(dict(zip(env.agents, drawn, strict=False)))
         if not env.agents:
             env.reset()
     return steps / (time.perf_counter() - started)

@@ -157,6 +157,13 @@ class MultiNavigateEnv(ParallelEnv):
         self._contacts = np.zeros(len(self.ids), int)
         self._contacts_seen = 0
         self._index = {rid: k for k, rid in enumerate(self.ids)}
+        self._slot = {agent: k for k, agent in enumerate(self.possible_agents)}
+        self._active = np.ones(len(self.ids), bool)
+        """Which robots' agents are still in :attr:`agents`."""
+        self._running_slots = np.arange(len(self.ids))
+        """The robots of :attr:`agents`, by index, in its order."""
+        self._radius_m = robot_radius_m(self.config)
+        self._diagonal_m = math.hypot(self.config.table.width_m, self.config.table.height_m)
         self._poses = poses = self.world.poses()
         self._distance = np.hypot(poses[:, 0] - self.goals[:, 0], poses[:, 1] - self.goals[:, 1])
         self._log = EpisodeLog(len(self.ids))
@@ -168,16 +175,11 @@ class MultiNavigateEnv(ParallelEnv):
         if self._world is None:
             raise RuntimeError("MultiNavigate.step before reset")
         poses = self._poses  # where the last step left them
-        n = len(self.ids)
-        running = set(self.agents)
-        active = np.array([a in running for a in self.possible_agents])
-        wished = np.zeros((n, 2))
-        for k, agent in enumerate(self.possible_agents):
-            if active[k] and agent in actions:
-                wished[k] = np.asarray(actions[agent], dtype=np.float64).reshape(2)
+        running = self.agents
+        wished = self._wished_actions(actions)
         actuation = self._actuation
         v, w = actuation.velocities(wished)
-        step = actuation(poses, v, w, active, self.world.time_s)
+        step = actuation(poses, v, w, self._active.copy(), self.world.time_s)
         left, right = step.left_rpm, step.right_rpm
         self.world.command_fleet(left, right)
         self._log.add(self.world.time_s, poses, left, right, *self.drive.body_velocity(left, right))
@@ -186,12 +188,14 @@ class MultiNavigateEnv(ParallelEnv):
         velocities = self.world.velocities()
         distance = np.hypot(poses[:, 0] - self.goals[:, 0], poses[:, 1] - self.goals[:, 1])
         new_contacts = np.zeros(len(self.ids), int)
-        for contact in self.world.contacts.contacts[self._contacts_seen :]:
-            new_contacts[self._index[contact.robot_id]] += 1
-            if contact.other.kind == "robot":
-                new_contacts[self._index[contact.other.index]] += 1
-        self._contacts_seen = len(self.world.contacts)
-        self._contacts += new_contacts
+        contacts = self.world.contacts.contacts
+        if len(contacts) > self._contacts_seen:
+            for contact in contacts[self._contacts_seen :]:
+                new_contacts[self._index[contact.robot_id]] += 1
+                if contact.other.kind == "robot":
+                    new_contacts[self._index[contact.other.index]] += 1
+            self._contacts_seen = len(contacts)
+            self._contacts += new_contacts
         dt = self.substeps * self.world.step_s
         seen = self._observe(poses, velocities)
         out_of_time = self.world.time_s >= self.time_limit_s - 1e-9
@@ -200,18 +204,47 @@ class MultiNavigateEnv(ParallelEnv):
         ended = reached | (self.end_on_contact & (new_contacts > 0))
         cut = ~ended & out_of_time
         self._distance = distance  # before the infos: they report where each robot is now
-        observations, rewards, terminations, truncations, infos = {}, {}, {}, {}, {}
-        for k, agent in enumerate(self.possible_agents):
-            if agent not in running:
-                continue
-            observations[agent] = seen[k]
-            rewards[agent] = float(reward[k])
-            terminations[agent], truncations[agent] = bool(ended[k]), bool(cut[k])
-            infos[agent] = self._info(k, bool(reached[k]))
-            if ended[k] or cut[k]:
-                infos[agent]["figures"] = self._log.figures(k, self.goals[k], self.world.time_s, poses[k])
-        self.agents = [a for a in self.agents if not (terminations[a] or truncations[a])]
+        # Per agent by whole-fleet arrays over the running robots' slots, zipped into the dicts.
+        slots = self._running_slots
+        done = ended[slots] | cut[slots]
+        observations = dict(zip(running, seen[slots], strict=True))
+        rewards = dict(zip(running, reward[slots].tolist(), strict=True))
+        terminations = dict(zip(running, ended[slots].tolist(), strict=True))
+        truncations = dict(zip(running, cut[slots].tolist(), strict=True))
+        infos = {
+            agent: {"distance_m": d, "contacts": c, "is_success": r}
+            for agent, d, c, r in zip(
+                running,
+                distance[slots].tolist(),
+                self._contacts[slots].tolist(),
+                reached[slots].tolist(),
+                strict=True,
+            )
+        }
+        if done.any():
+            for agent, k in zip(running, slots.tolist(), strict=True):
+                if ended[k] or cut[k]:
+                    infos[agent]["figures"] = self._log.figures(k, self.goals[k], self.world.time_s, poses[k])
+                    self._active[k] = False
+            self._running_slots = slots = slots[~done]
+            self.agents = [self.possible_agents[k] for k in slots.tolist()]
         return observations, rewards, terminations, truncations, infos
+
+    def _wished_actions(self, actions: dict[str, np.ndarray]) -> np.ndarray:
+        """(N, 2) float64: each running agent's action, in the order of ``possible_agents``;
+        zeros for the agents that left or sent none."""
+        wished = np.zeros((len(self.ids), 2))
+        given = [agent for agent in self.agents if agent in actions]
+        if not given:
+            return wished
+        stacked = np.array([actions[agent] for agent in given], dtype=np.float64)
+        if stacked.shape != (len(given), 2):  # a scalar, a (1, 2), a wrong size: one by one
+            stacked = np.array([np.asarray(actions[a], dtype=np.float64).reshape(2) for a in given])
+        if len(given) == len(self.agents):
+            wished[self._running_slots] = stacked
+        else:
+            wished[[self._slot[agent] for agent in given]] = stacked
+        return wished
 
     def _info(self, k: int, reached: bool) -> dict[str, Any]:
         return {
@@ -222,7 +255,7 @@ class MultiNavigateEnv(ParallelEnv):
 
     def _observe(self, poses: np.ndarray, velocities: np.ndarray | None = None) -> np.ndarray:
         """(N, 6 + R): every agent's observation, the other robots stopping its rays too."""
-        rays = cast_fleet_rays(self.map, poses, self._angles, self.max_range_m, robot_radius_m(self.config))
+        rays = cast_fleet_rays(self.map, poses, self._angles, self.max_range_m, self._radius_m)
         return state_observations(
             poses,
             self.world.velocities() if velocities is None else velocities,
@@ -230,7 +263,7 @@ class MultiNavigateEnv(ParallelEnv):
             rays,
             max_speed_m_s=self.drive.max_speed_m_s,
             max_turn_rad_s=self.max_w,
-            diagonal_m=math.hypot(self.config.table.width_m, self.config.table.height_m),
+            diagonal_m=self._diagonal_m,
             time_left_fraction=1.0 - self.world.time_s / self.time_limit_s,
             max_range_m=self.max_range_m,
         )
