@@ -38,8 +38,7 @@ from stack.runtime.loop import MissionLoop
 from stack.runtime.manual_drive import blend_manual
 from stack.runtime.parts import build_parts
 from stack.runtime.pose_source import Sensing
-from stack.runtime.prediction import PosePredictor
-from stack.runtime.radio_delays import RadioDelays
+from stack.runtime.pose_views import PoseViews
 from stack.runtime.report import MissionReport
 from stack.runtime.run_clock import RunClock
 from stack.runtime.snapshot import MissionSnapshot
@@ -93,14 +92,7 @@ class Mission:
         self._targets = Targets(parts)
         self._last_tick_s = np.full(len(parts.ids), math.nan)
         self._next_tick_s: float | None = None
-        self._prediction = config.timing.pose_prediction
-        predictor_needed = self._prediction != "none" or parts.safety.on_predicted_poses
-        self._predictor = None
-        if predictor_needed:
-            self._predictor = PosePredictor(len(parts.ids), lag_s=config.robot.motor_time_constant_s)
-        radio = config.radio
-        self._radio_delays = RadioDelays(parts.ids, radio.latency_s + radio.latency_jitter_s / 2)
-        """How late each robot's commands reach it: the predictor's lead to the wheels."""
+        self._pose_views = PoseViews(config, parts.ids, filter_predicts=parts.safety.on_predicted_poses)
 
     # ------------------------------------------------------------ set-up
     def survey(self, max_frames: int = 90) -> Survey:
@@ -121,7 +113,7 @@ class Mission:
         """One iteration: sense -> devices -> targets -> control -> manual drive -> safety and
         wheels -> replanning -> radio -> record."""
         parts = self._parts
-        known, safety, fleet, radio = parts.poses, parts.safety, parts.fleet, parts.backend.radio
+        known, fleet, radio = parts.poses, parts.fleet, parts.backend.radio
         sensing = self._sense()
         now = sensing.t_s
         parts.iterations += 1
@@ -129,18 +121,7 @@ class Mission:
             parts.bus.publish(Ticked(now, parts.iterations, known.poses.copy(), {}, sensing.frame))
             return
         seen = known.seen(now, parts.config.safety.pose_timeout_s)
-        poses = filtered_poses = steered_poses = known.poses
-        predictor = self._predictor
-        if predictor is not None:
-            if self._prediction == "now" or safety.on_predicted_poses:
-                predicted = predictor.predict(known.measured, known.last_seen_s, now)
-                if self._prediction == "now":
-                    poses[:] = predicted
-                if safety.on_predicted_poses:
-                    filtered_poses = predicted
-            if self._prediction == "wheels":
-                predictor.lead_s[:] = self._radio_delays.mean_s
-                steered_poses = predictor.predict(known.measured, known.last_seen_s, now, to_wheels=True)
+        poses, filtered_poses, steered_poses = self._pose_views.take(known, now)
         parts.timing.tick(now, known.last_frame_s, known.last_seen_s, seen)
 
         point, targets = self._targets.advance(now)
@@ -162,14 +143,12 @@ class Mission:
         replanner.step(now)
 
         left, right = step.left_rpm, step.right_rpm
-        if self._predictor is not None:
-            self._predictor.record(now, *parts.actuation.drive.body_velocity(left, right))
+        self._pose_views.commanded(now, *parts.actuation.drive.body_velocity(left, right))
         seqs = radio.send_wheels(
             [WheelCommand(rid, float(left[k]), float(right[k])) for k, rid in enumerate(parts.ids)]
         )
-        self._radio_delays.sent(now, parts.ids, seqs)
         report = radio.poll()
-        self._radio_delays.delivered(report.statuses)
+        self._pose_views.radio_said(now, parts.ids, seqs, report.statuses)
         for reading in report.batteries:
             parts.batteries[reading.robot_id] = reading
             parts.bus.publish(BatteryRead(reading))

@@ -48,7 +48,7 @@ def test_on_the_twin_the_delays_are_the_radio_s_round_of_frames(twin_mission):
     mission.commands.start_all()
     mission.run(5.0)
     radio = config.radio
-    mean = mission._radio_delays.mean_s
+    mean = mission._pose_views.radio_delays.mean_s
     # four frames 10 ms apart a 33-ms tick: each command waits for those before it, then the
     # radio's latency; none waits longer than a round
     assert np.all(mean >= radio.latency_s)
