@@ -6,30 +6,37 @@ import math
 
 import numpy as np
 
-from stack.compiled import entry
+from stack.compiled import entry, inner
 from stack.occupancy import OccupancyMap
+
+
+@inner
+def _trace(x, y, dx, dy, clearance, res, max_range):
+    """The distance along the ray from (x, y) in direction (dx, dy) to the first cell with
+    no clearance, or to the map's edge, capped at ``max_range``."""
+    rows, cols = clearance.shape
+    floor = 0.5 * res
+    slack = res * math.sqrt(0.5)  # a cell's value is its centre's; the point may sit half a diagonal off
+    t = 0.0
+    for _ in range(64):
+        px, py = x + dx * t, y + dy * t
+        c = int(px / res) if px >= 0.0 else -1
+        r = int(py / res) if py >= 0.0 else -1
+        if r < 0 or c < 0 or r >= rows or c >= cols:
+            break
+        step = clearance[r, c] - slack
+        if step < floor or t >= max_range:
+            break
+        t += step
+    return min(t, max_range)
 
 
 @entry("f8[::1](f8, f8, f8, f8[::1], f4[:, ::1], f8, f8, f8[::1])")
 def _cast(x, y, heading, angles, clearance, res, max_range, out):
-    rows, cols = clearance.shape
-    floor = 0.5 * res
-    slack = res * math.sqrt(0.5)  # a cell's value is its centre's; the point may sit half a diagonal off
     for k in range(angles.shape[0]):
         dx = math.cos(heading + angles[k])
         dy = math.sin(heading + angles[k])
-        t = 0.0
-        for _ in range(64):
-            px, py = x + dx * t, y + dy * t
-            c = int(px / res) if px >= 0.0 else -1
-            r = int(py / res) if py >= 0.0 else -1
-            if r < 0 or c < 0 or r >= rows or c >= cols:
-                break
-            step = clearance[r, c] - slack
-            if step < floor or t >= max_range:
-                break
-            t += step
-        out[k] = min(t, max_range)
+        out[k] = _trace(x, y, dx, dy, clearance, res, max_range)
     return out
 
 
@@ -44,16 +51,26 @@ def _cast_each(poses, angles, clearances, res, max_range, out):
 def _cast_fleet(poses, angles, clearance, res, max_range, radius, out):
     n = poses.shape[0]
     r2 = radius * radius
+    # A robot whose centre is farther than the range and a radius meets a ray beyond the
+    # range, where it changes no reading: each robot's rays meet only the ones within reach
+    # (the bound a hair wide, so that rounding never drops one that counts).
+    reach = max_range + radius
+    reach2 = reach * reach * (1.0 + 1e-9)
+    near = np.empty(n, np.int64)
     for i in range(n):
         x, y, heading = poses[i, 0], poses[i, 1], poses[i, 2]
-        _cast(x, y, heading, angles, clearance, res, max_range, out[i])
+        m = 0
+        for j in range(n):
+            ox, oy = poses[j, 0] - x, poses[j, 1] - y
+            if j != i and ox * ox + oy * oy <= reach2:
+                near[m] = j
+                m += 1
         for k in range(angles.shape[0]):
             dx = math.cos(heading + angles[k])
             dy = math.sin(heading + angles[k])
-            best = out[i, k]
-            for j in range(n):
-                if j == i:
-                    continue
+            best = _trace(x, y, dx, dy, clearance, res, max_range)
+            for q in range(m):
+                j = near[q]
                 ox, oy = poses[j, 0] - x, poses[j, 1] - y
                 along = dx * ox + dy * oy
                 perp2 = ox * ox + oy * oy - along * along
