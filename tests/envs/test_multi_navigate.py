@@ -154,3 +154,21 @@ def test_each_agent_leaves_with_its_figures():
         tau = env.config.robot.motor_time_constant_s
         expected = figures["max_v_m_s"] * (0.5 - tau * (1 - math.exp(-0.5 / tau)))
         assert figures["driven_length_m"] == pytest.approx(expected, rel=0.02)
+
+
+@pytest.mark.parametrize("gap_m", [-1e-6, 0.0, 1e-6, 0.05])
+def test_a_robot_at_the_edge_of_the_scans_reach_reads_as_the_disc_it_is(gap_m):
+    """Robot 2 straight ahead of robot 1, its centre ``gap_m`` beyond the range and a radius:
+    the reading is the disc's near side, or the range where that lies beyond it (the scan
+    meets only the robots within reach, and none that counts is dropped)."""
+    from stack.occupancy import build_map
+    from stack.perception.rays import cast_fleet_rays
+
+    empty = build_map([], width_m=2.0, height_m=2.0, resolution_m=0.004, guard_m=0.0)
+    max_range_m, radius_m = 0.3, 0.05
+    ahead_m = max_range_m + radius_m + gap_m
+    poses = np.array([[1.0, 1.0, 0.0], [1.0 + ahead_m - 1e-3, 1.0, 0.0], [1.0, 1.0 + ahead_m - 0.02, 0.0]])
+    poses[1, 0] += 1e-3  # not on a grid of round numbers
+    rays = cast_fleet_rays(empty, poses, np.array([0.0, math.pi / 2]), max_range_m, radius_m)
+    assert rays[0, 0] == pytest.approx(min(ahead_m - radius_m, max_range_m), abs=1e-12)
+    assert rays[0, 1] == pytest.approx(min(ahead_m - 0.02 - radius_m, max_range_m), abs=1e-12)
