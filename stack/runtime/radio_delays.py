@@ -1,10 +1,11 @@
 """Each robot's time from a wheel command's sending to its delivery, as the radio's delivery
 statuses tell it.
 
-The coordinator sends one robot's frame after another, and keeps only a robot's newest wish
-while it waits for the air: with few robots a command waits for those before it in the
-round; once a round of frames takes longer than the loop's period, every robot waits about
-half a round, whatever its place. The statuses measure what a model of that would guess.
+The coordinator sends one robot's frame after another, and a frame still waiting for the air
+takes the robot's newer wish: what reaches a robot is as old as the wait of the frame it went
+in. A model from the robots' places in the round guesses wrong once a round takes longer than
+a tick (on the twin, 16 robots' commands arrived 18-28 ms after they were sent, where their
+places in a 160-ms round said up to 155 ms); the statuses measure it.
 """
 
 from __future__ import annotations
