@@ -5,7 +5,8 @@ follows the table's poses.
 
 The model is the twin's own drive without the engine (:mod:`twin.fit_model`). Every robot of
 every run is fitted at once (its wheels its own, the lag and the latency the table's) by
-``scipy.optimize.least_squares``; the dead band by a scan over a grid, the others fitted
+``scipy.optimize.least_squares``, with a loss that weighs large misfits less
+(:data:`ROBUST_SCALE_M`); the dead band by a scan over a grid, the others fitted
 again at each of its values. The fit as a profile: :mod:`twin.fit_profile`.
 
 Each value's uncertainty is one standard deviation from the Jacobian at the optimum, the
@@ -45,6 +46,12 @@ MAX_LATENCY_S = 0.5
 MAX_LAG_S = 0.5
 RIM_BOUNDS = (0.5, 1.5)
 """A wheel's rim speed over the nominal one, the fit's bounds."""
+ROBUST_SCALE_M = 0.001
+"""Residuals past about this are weighed less than their square (scipy's ``soft_l1`` loss)
+[m]: a robot that pushed against the table's edge for a while is off by centimetres for the
+rest of its run, which no drive explains. On the fit's own synthetic table, such a run fitted
+the wheels 4.8-7.2 % off by least squares, 0.25-0.67 % so; a run without one fits the same
+(0.02 %), and a real-time emulated run's held-out replay within 2 % of least squares'."""
 
 
 @dataclass(frozen=True)
@@ -176,6 +183,8 @@ def fit_table(config: ArenaConfig, runs: Sequence[FitRun], *, step_s: float) -> 
             x0,
             args=(dead_band_rpm,),
             bounds=(lower, upper),
+            loss="soft_l1",
+            f_scale=ROBUST_SCALE_M,
             x_scale="jac",
             diff_step=1e-4,
             jac_sparsity=sparsity,

@@ -15,8 +15,8 @@ from tests.twin.test_fit import RIMS, ROOT, SCENARIO, run_folder, table_run
 
 def job(state, job_id: str, backend: str, age_days: float = 0.0):
     """A job's folder in ``state`` with a table run's results, as a server keeps them (the run's
-    seed the id's last digit: seeds 2 and 3 drive a robot into the table's edge, which no fit from
-    poses survives)."""
+    seed the id's last digit: seeds 2 and 3 drive a robot into the table's edge, which a fit
+    survives to within a percent, not to the 0.2 % asked of these)."""
     results = state / "jobs" / job_id / "results"
     results.parent.mkdir(parents=True)
     run_folder(results, table_run(seed=int(job_id[-1])))

@@ -95,6 +95,18 @@ def fitted():
     return config, fit_table(config, [FitRun("run-a", table_run(seed=1))], step_s=TwinWorld(config).step_s)
 
 
+def test_a_run_that_pushes_a_robot_against_the_table_s_edge_still_fits_its_wheels():
+    # seed 3 drives robot 1 into the table's edge: the rest of its run is centimetres off,
+    # which least squares alone bent the wheels 4.8 % to explain
+    config = table_config()
+    logs = table_run(seed=3)
+    assert min(float(log.pose[:, :2].min()) for log in logs) < 0.03  # against the edge
+    fit = fit_table(config, [FitRun("edge", logs)], step_s=TwinWorld(config).step_s)
+    for rid, rims in RIMS.items():
+        for found, true in zip(fit.wheel_rim[rid], rims, strict=True):
+            assert found.value == pytest.approx(true, rel=0.01)
+
+
 def test_the_fit_finds_each_wheel_the_lag_and_the_latency_of_the_table(fitted):
     _, fit = fitted
     for rid, rims in RIMS.items():
