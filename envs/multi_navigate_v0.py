@@ -158,8 +158,6 @@ class MultiNavigateEnv(ParallelEnv):
         self._contacts_seen = 0
         self._index = {rid: k for k, rid in enumerate(self.ids)}
         self._slot = {agent: k for k, agent in enumerate(self.possible_agents)}
-        self._active = np.ones(len(self.ids), bool)
-        """Which robots' agents are still in :attr:`agents`."""
         self._running_slots = np.arange(len(self.ids))
         """The robots of :attr:`agents`, by index, in its order."""
         self._radius_m = robot_radius_m(self.config)
@@ -169,7 +167,8 @@ class MultiNavigateEnv(ParallelEnv):
         self._log = EpisodeLog(len(self.ids))
         seen = self._observe(poses)
         observations = {a: seen[k] for k, a in enumerate(self.possible_agents)}
-        return observations, {a: self._info(k, False) for k, a in enumerate(self.possible_agents)}
+        everyone = np.arange(len(self.ids))
+        return observations, self._infos(list(self.possible_agents), everyone, np.zeros(len(self.ids), bool))
 
     def step(self, actions: dict[str, np.ndarray]):
         if self._world is None:
@@ -179,7 +178,9 @@ class MultiNavigateEnv(ParallelEnv):
         wished = self._wished_actions(actions)
         actuation = self._actuation
         v, w = actuation.velocities(wished)
-        step = actuation(poses, v, w, self._active.copy(), self.world.time_s)
+        active = np.zeros(len(self.ids), bool)
+        active[self._running_slots] = True
+        step = actuation(poses, v, w, active, self.world.time_s)
         left, right = step.left_rpm, step.right_rpm
         self.world.command_fleet(left, right)
         self._log.add(self.world.time_s, poses, left, right, *self.drive.body_velocity(left, right))
@@ -211,21 +212,11 @@ class MultiNavigateEnv(ParallelEnv):
         rewards = dict(zip(running, reward[slots].tolist(), strict=True))
         terminations = dict(zip(running, ended[slots].tolist(), strict=True))
         truncations = dict(zip(running, cut[slots].tolist(), strict=True))
-        infos = {
-            agent: {"distance_m": d, "contacts": c, "is_success": r}
-            for agent, d, c, r in zip(
-                running,
-                distance[slots].tolist(),
-                self._contacts[slots].tolist(),
-                reached[slots].tolist(),
-                strict=True,
-            )
-        }
+        infos = self._infos(running, slots, reached)
         if done.any():
             for agent, k in zip(running, slots.tolist(), strict=True):
                 if ended[k] or cut[k]:
                     infos[agent]["figures"] = self._log.figures(k, self.goals[k], self.world.time_s, poses[k])
-                    self._active[k] = False
             self._running_slots = slots = slots[~done]
             self.agents = [self.possible_agents[k] for k in slots.tolist()]
         return observations, rewards, terminations, truncations, infos
@@ -246,11 +237,18 @@ class MultiNavigateEnv(ParallelEnv):
             wished[[self._slot[agent] for agent in given]] = stacked
         return wished
 
-    def _info(self, k: int, reached: bool) -> dict[str, Any]:
+    def _infos(self, agents: list[str], slots: np.ndarray, reached: np.ndarray) -> dict[str, dict[str, Any]]:
+        """Each of ``agents`` (the robots of ``slots``) its distance to its goal, its contacts so far
+        and whether it reached its goal."""
         return {
-            "distance_m": float(self._distance[k]),
-            "contacts": int(self._contacts[k]),
-            "is_success": reached,
+            agent: {"distance_m": d, "contacts": c, "is_success": r}
+            for agent, d, c, r in zip(
+                agents,
+                self._distance[slots].tolist(),
+                self._contacts[slots].tolist(),
+                reached[slots].tolist(),
+                strict=True,
+            )
         }
 
     def _observe(self, poses: np.ndarray, velocities: np.ndarray | None = None) -> np.ndarray:

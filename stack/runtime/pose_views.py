@@ -28,8 +28,11 @@ class PoseViews:
         if self.prediction != "none" or filter_predicts:
             self._predictor = PosePredictor(len(robot_ids), lag_s=config.robot.motor_time_constant_s)
         radio = config.radio
-        self.radio_delays = RadioDelays(robot_ids, radio.latency_s + radio.latency_jitter_s / 2)
-        """How late each robot's commands reach it: the lead of the poses moved to the wheels."""
+        self.radio_delays = None
+        """How late each robot's commands reach it: the lead of the poses moved to the wheels
+        (kept only for them)."""
+        if self.prediction == "wheels":
+            self.radio_delays = RadioDelays(robot_ids, radio.latency_s + radio.latency_jitter_s / 2)
 
     def take(self, known: FleetPoses, now_s: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(the loop's poses, the filter's, the controllers') at ``now_s``. The loop's are
@@ -44,7 +47,7 @@ class PoseViews:
                 poses[:] = predicted
             if self._filter_predicts:
                 filtered = predicted
-        if self.prediction == "wheels":
+        if self.radio_delays is not None:
             predictor.lead_s[:] = self.radio_delays.mean_s
             steered = predictor.predict(known.measured, known.last_seen_s, now_s, to_wheels=True)
         return poses, filtered, steered
@@ -58,5 +61,6 @@ class PoseViews:
         self, t_s: float, robot_ids: Sequence[int], seqs: Sequence[int], statuses: Iterable[DeliveryStatus]
     ) -> None:
         """The frames just handed to the radio, and the statuses it reported since the last tick."""
-        self.radio_delays.sent(t_s, robot_ids, seqs)
-        self.radio_delays.delivered(statuses)
+        if self.radio_delays is not None:
+            self.radio_delays.sent(t_s, robot_ids, seqs)
+            self.radio_delays.delivered(statuses)
