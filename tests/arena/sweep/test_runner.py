@@ -3,7 +3,8 @@ dies, and the same rows from Ray as from the pool."""
 
 from __future__ import annotations
 
-import gc
+import threading
+import weakref
 
 import pyarrow.csv as pcsv
 import pyarrow.parquet as pq
@@ -73,16 +74,25 @@ def test_a_worker_on_other_code_refuses_its_cell():
     assert row["cost_m"] is None
 
 
-def test_a_worker_keeps_nothing_of_a_mission_once_its_cell_is_done():
+def test_a_worker_keeps_nothing_of_a_mission_once_its_cell_is_done(monkeypatch):
     # a mission is a cycle of objects (its bus's subscribers refer back to it): without a
     # collection it outlives its cell, and a worker running hundreds of them grows by gigabytes
     from stack.runtime.mission import Mission
 
+    made: list[weakref.ref] = []  # the cell's own: another test's console may build one meanwhile
+    build = Mission.__init__
+    cell_thread = threading.get_ident()
+
+    def recorded(mission, *args, **kwargs):
+        build(mission, *args, **kwargs)
+        if threading.get_ident() == cell_thread:
+            made.append(weakref.ref(mission))
+
+    monkeypatch.setattr(Mission, "__init__", recorded)
     params = {"scenario": "four_robots", "feedback": "truth", "seed": 0}
-    others = {id(o) for o in gc.get_objects() if isinstance(o, Mission)}  # (another test's console)
     row = run_cell(CellTask("k", "mission", params, 2.0, VERSION))
     assert row["error"] is None
-    assert not [o for o in gc.get_objects() if isinstance(o, Mission) and id(o) not in others]
+    assert len(made) == 1 and made[0]() is None
 
 
 class Interrupted:
