@@ -50,7 +50,10 @@ class Limits:
     setup_s: float = 20.0
     """Wall time for starting, importing the program and ``setup(info)`` [s]."""
     step_s: float = 0.1
-    """Wall time for one ``step(obs)`` [s]: an endless loop is stopped after it."""
+    """Time for one ``step(obs)`` [s]: an endless loop is stopped after it. The wall's time
+    where robots wait for the answer (a table, a twin paced to the wall); the program's own
+    CPU time on a twin ticking as fast as it can (a check), where nothing waits but the run
+    itself, so that a busy machine does not fail a program for the machine's load."""
 
 
 _PR_SET_NO_NEW_PRIVS = 38

@@ -89,7 +89,7 @@ class ProgramPilot:
         self.obstacles = [
             [(float(x), float(y)) for x, y in outline] for outline in mission.snapshot().obstacles
         ]
-        self.process.start()
+        self.process.start(steps_on_cpu=mission.clock.simulated)
         self.process.setup(self.info(mission.config).as_json())
         mission.commands.aim_all()
         return mission.commands.start_all()

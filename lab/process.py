@@ -30,6 +30,12 @@ from lab.sandbox.scratch import MAX_FILES, open_scratch, take_out
 
 MAX_REPLY_BYTES = 1 << 20
 """A reply longer than this is refused unread (four robots' commands take ~100 bytes)."""
+STEP_WAIT_FACTOR = 50
+"""On a budget of CPU time (:attr:`ProgramProcess.steps_on_cpu`), how many budgets of wall a
+step may take while it waits for a core: a program that sleeps spends no CPU time, and is
+stopped after this."""
+CLOCK_TICKS = os.sysconf("SC_CLK_TCK")
+"""The unit of a process's CPU time in ``/proc/PID/stat`` [1/s]."""
 
 
 class ProgramFailed(Exception):
@@ -70,10 +76,17 @@ class ProgramProcess:
         self._info: int | None = None
         self._scratch_fd: int | None = None
         self._cgroup: Path | None = None
+        self._program_pid: int | None = None
+        self.steps_on_cpu = False
+        """Each step's budget is the program's CPU time, not the wall's (:meth:`start`)."""
 
     # ------------------------------------------------------------- lifetime
-    def start(self) -> None:
-        """Start the process and wait until the program is imported (``setup_s``)."""
+    def start(self, *, steps_on_cpu: bool = False) -> None:
+        """Start the process and wait until the program is imported (``setup_s``). With
+        ``steps_on_cpu``, each step's budget (``step_s``) is the program's CPU time: on a
+        twin ticking as fast as it can nothing waits for a step but the run, and the wall
+        would count the machine's load against the program."""
+        self.steps_on_cpu = steps_on_cpu
         if not self.program.is_file():
             raise ProgramFailed("missing", f"no program at {self.program}")
         if self.program.suffix == ".onnx":
@@ -138,7 +151,11 @@ class ProgramProcess:
             raise self._forged(f"{what}: the program's process sent something else than ready")
         self.unconfined = [*self.machine.missing, *unconfined]
         if sandboxed:
-            self._scratch_fd = open_scratch(self._sandbox_pid(), SCRATCH)
+            first = self._sandbox_pid()
+            self._scratch_fd = open_scratch(first, SCRATCH)
+            self._program_pid = _child_of(first)
+        else:
+            self._program_pid = self._process.pid
 
     def _sandbox(self, inner: list[str], info_fd: int) -> tuple[list[str], list[int]]:
         """bubblewrap's command for ``inner``, in a cgroup of its own where there is one, and
@@ -193,7 +210,7 @@ class ProgramProcess:
     def step(self, obs: dict[str, Any]) -> Any:
         """What ``step(obs)`` returned, as the (id, command) pairs it sent, unchecked."""
         started = time.perf_counter()
-        reply = self._ask({"step": obs}, self.limits.step_s, "step(obs)")
+        reply = self._ask({"step": obs}, self.limits.step_s, "step(obs)", on_cpu=self.steps_on_cpu)
         if "ok" not in reply:
             raise self._forged("step(obs): the program's process sent no commands")
         took = time.perf_counter() - started
@@ -246,16 +263,19 @@ class ProgramProcess:
         self.close()
 
     # ------------------------------------------------------------ messages
-    def _ask(self, request: dict[str, Any], budget_s: float, what: str) -> dict[str, Any]:
+    def _ask(
+        self, request: dict[str, Any], budget_s: float, what: str, on_cpu: bool = False
+    ) -> dict[str, Any]:
         assert self._socket is not None, "start() first"
+        cpu_from = self._program_cpu_s() if on_cpu else None
         try:
             self._socket.sendall(json.dumps(request).encode() + b"\n")
         except OSError:
             raise self._ended(what) from None
-        return self._reply(budget_s, what)
+        return self._reply(budget_s, what, cpu_from)
 
-    def _reply(self, budget_s: float, what: str) -> dict[str, Any]:
-        line = self._read_line(time.monotonic() + budget_s, budget_s, what)
+    def _reply(self, budget_s: float, what: str, cpu_from: float | None = None) -> dict[str, Any]:
+        line = self._read_line(budget_s, what, cpu_from)
         try:
             reply = _decode(line, what)
         except ProgramFailed as failed:
@@ -270,8 +290,12 @@ class ProgramProcess:
             raise ProgramFailed("malformed", f"{what}: {reply['malformed']}")
         return reply
 
-    def _read_line(self, deadline: float, budget_s: float, what: str) -> bytes:
+    def _read_line(self, budget_s: float, what: str, cpu_from: float | None) -> bytes:
+        """The next line the process sends, within ``budget_s`` of the wall, or, given the
+        program's CPU time at the request (``cpu_from``), of its CPU time."""
         assert self._socket is not None
+        asked = time.monotonic()
+        deadline = asked + budget_s
         while True:
             end = self._buffer.find(b"\n", 0, MAX_REPLY_BYTES + 1)
             if end >= 0:
@@ -282,9 +306,13 @@ class ProgramProcess:
                 self._kill()
                 raise ProgramFailed("malformed", f"{what}: a reply longer than {MAX_REPLY_BYTES} bytes")
             left = deadline - time.monotonic()
+            if left <= 0 and cpu_from is not None:
+                left = self._cpu_left(budget_s, cpu_from, asked, what)
+                deadline = time.monotonic() + left
             if left <= 0:
                 self._kill()
-                raise ProgramFailed("timeout", f"{what} took longer than its {_seconds(budget_s)}: stopped")
+                budget = _seconds(budget_s) + (" of CPU time" if cpu_from is not None else "")
+                raise ProgramFailed("timeout", f"{what} took longer than its {budget}: stopped")
             self._socket.settimeout(left)
             try:
                 chunk = self._socket.recv(65536)
@@ -295,6 +323,35 @@ class ProgramProcess:
             if not chunk:
                 raise self._ended(what)
             self._buffer += chunk
+
+    def _cpu_left(self, budget_s: float, cpu_from: float, asked: float, what: str) -> float:
+        """How much longer a step on a budget of CPU time may be waited for: the budget's
+        unspent CPU time (at least a tick of the CPU clock), or nothing once it is spent;
+        a step that has waited :data:`STEP_WAIT_FACTOR` budgets of wall is stopped."""
+        waited = time.monotonic() - asked
+        if waited >= STEP_WAIT_FACTOR * budget_s:
+            used = self._program_cpu_s() - cpu_from
+            self._kill()
+            raise ProgramFailed(
+                "timeout",
+                f"{what} waited {_seconds(waited)} of wall time, using {_seconds(used)} "
+                f"of its {_seconds(budget_s)} of CPU time: stopped",
+            )
+        unspent = budget_s - (self._program_cpu_s() - cpu_from)
+        if unspent <= 0:
+            return 0.0
+        return min(max(unspent, 1.0 / CLOCK_TICKS), STEP_WAIT_FACTOR * budget_s - waited)
+
+    def _program_cpu_s(self) -> float:
+        """The program's process's CPU time, its threads' together [s]; 0 once it is gone (its
+        socket then says how it ended)."""
+        assert self._program_pid is not None, "start() first"
+        try:
+            with open(f"/proc/{self._program_pid}/stat", "rb") as stat:
+                fields = stat.read().rsplit(b")", 1)[1].split()
+        except OSError:
+            return 0.0
+        return (int(fields[11]) + int(fields[12])) / CLOCK_TICKS  # utime, stime
 
     # --------------------------------------------------------------- ends
     def _forged(self, message: str) -> ProgramFailed:
@@ -367,6 +424,12 @@ def _decode(line: bytes, what: str) -> Any:
         raise ProgramFailed(
             "malformed", f"{what}: the program's process sent something that is not JSON"
         ) from None
+
+
+def _child_of(pid: int) -> int:
+    """The one process ``pid`` started (the sandbox's first process starts the program's)."""
+    with open(f"/proc/{pid}/task/{pid}/children") as children:
+        return int(children.read().split()[0])
 
 
 def _seconds(budget_s: float) -> str:

@@ -3,6 +3,7 @@ the next program runs untouched."""
 
 from __future__ import annotations
 
+import re
 import textwrap
 from pathlib import Path
 
@@ -41,13 +42,15 @@ def step(obs):
 """
 
 
-def run(tmp_path: Path, source: str, limits: Limits | None = None, name: str = "program") -> tuple:
+def run(
+    tmp_path: Path, source: str, limits: Limits | None = None, name: str = "program", on_cpu: bool = False
+) -> tuple:
     """The program's first step's commands, checked; or the ProgramFailed that ended it."""
     program = tmp_path / f"{name}.py"
     program.write_text(textwrap.dedent(source))
     process = ProgramProcess(program, tmp_path / f"{name}-scratch", tmp_path / f"{name}.txt", limits)
     try:
-        process.start()
+        process.start(steps_on_cpu=on_cpu)
         process.setup(INFO)
         return CommandCheck([1, 2], 0.2, 0.04)(process.step(OBS)), process
     except ProgramFailed as failed:
@@ -82,6 +85,39 @@ def test_an_endless_loop_is_stopped_after_the_step_budget(tmp_path):
 def test_a_sleep_past_the_budget_is_stopped(tmp_path):
     failed = verdict(tmp_path, "import time\ndef step(obs):\n    time.sleep(30)\n")
     assert failed.kind == "timeout"
+
+
+SLOW_TO_ANSWER = """
+import time
+def step(obs):
+    time.sleep(0.3)  # no CPU time spent, as a program waiting for a core on a busy machine
+    return {1: (0.05, 0.0)}
+"""
+
+
+def test_on_a_budget_of_cpu_time_a_step_that_waits_for_a_core_is_not_stopped(tmp_path):
+    """A check (a twin ticking as fast as it can) counts a step's CPU time: a busy machine
+    that keeps a program waiting for a core does not fail it; on the wall's budget, as on a
+    table, the same step is stopped."""
+    (v, _), process = run(tmp_path, SLOW_TO_ANSWER, on_cpu=True)
+    assert v.tolist() == [0.05, 0.0] and process.step_s_max >= 0.3
+    failed, _ = run(tmp_path, SLOW_TO_ANSWER, name="walled")
+    assert isinstance(failed, ProgramFailed) and "took longer than its 100 ms: stopped" in str(failed)
+
+
+def test_on_a_budget_of_cpu_time_an_endless_loop_is_stopped_when_it_is_spent(tmp_path):
+    failed, process = run(tmp_path, "def step(obs):\n    while True:\n        pass\n", on_cpu=True)
+    assert isinstance(failed, ProgramFailed) and failed.kind == "timeout"
+    assert "step(obs) took longer than its 100 ms of CPU time: stopped" in str(failed)
+
+
+def test_on_a_budget_of_cpu_time_a_step_that_never_answers_is_stopped_after_its_wait(tmp_path):
+    """Sleeping spends no CPU time: the wall stops it, at 50 budgets (1 s of 20 ms)."""
+    asleep = "import time\ndef step(obs):\n    time.sleep(60)\n"
+    failed, _ = run(tmp_path, asleep, Limits(step_s=0.02), on_cpu=True)
+    assert isinstance(failed, ProgramFailed) and failed.kind == "timeout"
+    said = r"step\(obs\) waited 1(\.\d+)? s of wall time, using 0 ms of its 20 ms of CPU time: stopped"
+    assert re.search(said, str(failed))
 
 
 def test_a_slow_import_is_stopped_after_the_setup_budget(tmp_path):

@@ -167,7 +167,8 @@ def test_a_server_killed_mid_job_loses_nothing(tmp_path, servers):
     assert client.status(second)["state"] in ("queued", "checking", "running")
     done = wait_for(client, first)
     assert done["state"] == "done" and done["attempts"] == 2, done
-    assert wait_for(client, second)["state"] == "done"
+    finished = wait_for(client, second)
+    assert finished["state"] == "done", finished
     # the first server's job process stopped with its server: none is left driving (the last
     # job's may still be leaving, having recorded its end)
     deadline = time.monotonic() + WAIT_S
