@@ -4,6 +4,7 @@ draw them."""
 
 from __future__ import annotations
 
+import threading
 from collections.abc import Mapping
 from pathlib import Path
 
@@ -12,6 +13,7 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
+from matplotlib.backends.backend_agg import FigureCanvasAgg  # noqa: E402
 from matplotlib.figure import Figure  # noqa: E402
 
 from stack.config.schema import ArenaConfig  # noqa: E402
@@ -69,10 +71,11 @@ def plot_table(
 
 
 def plot_robot(path: Path, robot_id: int, series: Mapping[str, np.ndarray]) -> None:
-    """:func:`robot_figure`, written to ``path``."""
-    fig = robot_figure(robot_id, series)
-    fig.savefig(path, dpi=100, pil_kwargs=PNG)
-    plt.close(fig)
+    """:func:`robot_figure`, written to ``path``: drawn on this thread's kept figure."""
+    kept = getattr(_KEPT, "robot", None)
+    if kept is None:
+        kept = _KEPT.robot = RobotFigure()
+    kept.show(robot_id, series).savefig(path, dpi=100, pil_kwargs=PNG)
 
 
 def robot_figure(robot_id: int, series: Mapping[str, np.ndarray]) -> Figure:
@@ -80,21 +83,53 @@ def robot_figure(robot_id: int, series: Mapping[str, np.ndarray]) -> Figure:
     holds the columns :data:`run.plot_data.ROBOT_SERIES` names. A controller with no heading
     setpoint of its own (a lab program's: its heading errors are NaN) gets none drawn, rather
     than one equal to the heading."""
-    t = series["t_s"]
-    heading = series["heading_unwrapped_rad"]
-    error = series["heading_error_rad"]
-    fig, axes = plt.subplots(3, 1, figsize=(9, 8), sharex=True, gridspec_kw=ROBOT_LAYOUT)
-    axes[0].plot(t, np.degrees(heading), label="heading (unwrapped)")
-    if not np.isnan(error).any():
-        axes[0].plot(t, np.degrees(heading + error), "--", label="setpoint (bearing of the target)")
-    axes[0].set_ylabel("deg")
-    axes[0].legend(fontsize=8)
-    axes[1].plot(t, series["position_error_m"] * 1e3, color="tab:red")
-    axes[1].set_ylabel("position error [mm]")
-    axes[2].plot(t, series["left_rpm"], label="left")
-    axes[2].plot(t, series["right_rpm"], label="right")
-    axes[2].set_ylabel("wheel [RPM]")
-    axes[2].set_xlabel("time [s]")
-    axes[2].legend(fontsize=8)
-    axes[0].set_title(f"robot {robot_id}")
-    return fig
+    return RobotFigure().show(robot_id, series)
+
+
+class RobotFigure:
+    """A robot's plot, kept to draw the next robot's on. Making a figure and the ticks of its
+    three axes took half of a plot's time, and a run draws one for each robot, a console one
+    for each robot each time it writes its results. (Not pyplot's: pyplot would keep every
+    figure it made until closed.)"""
+
+    def __init__(self) -> None:
+        figure = Figure(figsize=(9, 8))
+        FigureCanvasAgg(figure)
+        axes = figure.subplots(3, 1, sharex=True, gridspec_kw=ROBOT_LAYOUT)
+        self.figure, self.axes = figure, axes
+        (self.heading,) = axes[0].plot([], [], label="heading (unwrapped)")
+        (self.setpoint,) = axes[0].plot([], [], "--", label="setpoint (bearing of the target)")
+        axes[0].set_ylabel("deg")
+        (self.error,) = axes[1].plot([], [], color="tab:red")
+        axes[1].set_ylabel("position error [mm]")
+        (self.left,) = axes[2].plot([], [], label="left")
+        (self.right,) = axes[2].plot([], [], label="right")
+        axes[2].set_ylabel("wheel [RPM]")
+        axes[2].set_xlabel("time [s]")
+        axes[2].legend(fontsize=8)
+
+    def show(self, robot_id: int, series: Mapping[str, np.ndarray]) -> Figure:
+        """The figure, showing ``series`` (:func:`robot_figure`)."""
+        t = series["t_s"]
+        heading = series["heading_unwrapped_rad"]
+        error = series["heading_error_rad"]
+        self.heading.set_data(t, np.degrees(heading))
+        if self.setpoint.axes is not None:  # drawn last time
+            self.setpoint.remove()
+        if not np.isnan(error).any():
+            self.setpoint.set_data(t, np.degrees(heading + error))
+            self.axes[0].add_line(self.setpoint)
+        self.axes[0].legend(fontsize=8)
+        self.error.set_data(t, series["position_error_m"] * 1e3)
+        self.left.set_data(t, series["left_rpm"])
+        self.right.set_data(t, series["right_rpm"])
+        for ax in self.axes:
+            ax.relim()
+            ax.autoscale_view()
+        self.axes[0].set_title(f"robot {robot_id}")
+        return self.figure
+
+
+_KEPT = threading.local()
+"""Each thread's kept :class:`RobotFigure` (a console draws on its results thread while a run
+draws on its own)."""

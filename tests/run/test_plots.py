@@ -30,3 +30,20 @@ def test_the_setpoint_is_drawn_for_a_controller_that_has_one_and_left_out_for_a_
     program = robot_figure(1, series(np.r_[np.zeros(2), np.full(9, np.nan)]))
     assert [line.get_label() for line in program.axes[0].get_lines()] == ["heading (unwrapped)"]
     plt.close("all")
+
+
+def test_a_kept_figure_draws_each_robot_as_a_figure_of_its_own_would(tmp_path):
+    """One figure is kept per thread and drawn over, robot after robot: the pixels are those
+    of a fresh figure's, the setpoint's line gone for a program and back after it, and the
+    limits each robot's own."""
+    import matplotlib.image
+
+    from run.plots import PNG, plot_robot
+
+    followed, program = series(np.full(11, 0.1)), series(np.full(11, np.nan))
+    program["left_rpm"] = np.linspace(-40.0, 90.0, 11)  # other limits than the last robot's
+    for k, (rid, drawn) in enumerate([(1, followed), (2, program), (3, followed)]):
+        plot_robot(tmp_path / f"kept{k}.png", rid, drawn)
+        robot_figure(rid, drawn).savefig(tmp_path / f"fresh{k}.png", dpi=100, pil_kwargs=PNG)
+        kept, fresh = (matplotlib.image.imread(tmp_path / f"{name}{k}.png") for name in ("kept", "fresh"))
+        assert kept.shape == fresh.shape == (800, 900, 4) and np.array_equal(kept, fresh), f"robot {rid}"
