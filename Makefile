@@ -7,6 +7,10 @@ TEST_STAMP := $(VENV)/.installed-test
 # (Material's banner about its successor, on every build, says nothing about this site.)
 MKDOCS := NO_MKDOCS_2_WARNING=1 $(BIN)/mkdocs
 COMPILED := $(VENV)/.compiled
+# The suite keeps its test modules as pytest rewrote them (their bytecode), whatever the
+# environment says of bytecode: else each worker rewrites every test module's asserts again,
+# 5 of its 10 s of collecting.
+PYTEST := env -u PYTHONDONTWRITEBYTECODE $(BIN)/python -m pytest -q -n auto --dist loadgroup
 # Every module that marks a kernel (the pattern of stack/kernel_source.py), and the build.
 KERNELS := stack/compiled.py stack/kernel_build.py stack/kernel_source.py \
 	$(shell grep -rlE --include='*.py' --exclude-dir=tests --exclude-dir=.venv --exclude-dir=build --exclude-dir=runs '^@(entry|inner)\b' .)
@@ -40,7 +44,7 @@ test: $(COMPILED) $(TEST_STAMP)
 	$(BIN)/ruff format --check .
 	$(BIN)/mypy
 	$(MKDOCS) build --strict --quiet --site-dir .venv/site
-	$(BIN)/python -m pytest -q -n auto --dist loadgroup
+	$(PYTEST)
 
 lint: $(TEST_STAMP)
 	$(BIN)/ruff check .
