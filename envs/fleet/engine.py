@@ -3,6 +3,7 @@ by one call of :func:`envs.fleet.step_kernel.step_tables`."""
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -42,6 +43,9 @@ class FleetEngine:
         rows = round(table.height_m / 0.004)
         cols = round(table.width_m / 0.004)
         self.poses = np.zeros((total, 3))
+        self.headings = np.zeros((total, 2))
+        """Each robot's heading's cosine and sine (the step's barriers take them as the step before
+        left them, or as :meth:`place` set them)."""
         self.vel = np.zeros((total, 3))
         self.wheels = np.zeros((total, 2))
         self.targets = np.zeros((total, 2))
@@ -104,6 +108,7 @@ class FleetEngine:
     def place(self, r: int, start: np.ndarray, goal: np.ndarray) -> None:
         """Robot r at rest at ``start`` (x, y, heading), its wheels stopped, sent to ``goal``."""
         self.poses[r] = start
+        self.headings[r] = math.cos(self.poses[r, 2]), math.sin(self.poses[r, 2])  # libm's, as the kernels'
         self.vel[r] = 0.0
         self.wheels[r] = self.targets[r] = 0.0
         self.q_last[r] = 0.0
@@ -120,6 +125,7 @@ class FleetEngine:
         out = self._out
         step_tables(
             self.poses,
+            self.headings,
             self.vel,
             self.wheels,
             self.targets,

@@ -92,17 +92,16 @@ def circle_rules(r0, n, poses, v, w, active, last_v, engaged, side_latched, exem
 
 
 @inner
-def barriers(r0, n, poses, v, w, active, q_last, readings, params, v_out, w_out, relaxed):
+def barriers(r0, n, poses, headings, v, w, active, q_last, readings, params, v_out, w_out, relaxed):
     """The barrier filter's conditions on the table's (v, w), as
     :class:`stack.safety.barriers.BarrierFilter` sets them up on true poses (no deadlock
-    breaker: an environment's policy is the one to get out of a jam). ``readings``: the table's
-    map at each of its robots (:func:`stack.safety.barrier_kernel.map_readings`)."""
+    breaker: an environment's policy is the one to get out of a jam). ``headings`` (R, 2): each
+    robot's heading's cosine and sine; ``readings``: the table's map at each of its robots
+    (:func:`stack.safety.barrier_kernel.map_readings`)."""
     r1 = r0 + n
     half_base, wheel_speed = 0.5 * params[P_BASE], params[P_WHEEL_SPEED]
     filtered = np.empty(n, np.bool_)
     margin = np.empty(n)
-    cos_h = np.empty(n)
-    sin_h = np.empty(n)
     for a in range(n):
         r = r0 + a
         load = (abs(v[r]) + abs(w[r]) * half_base) / wheel_speed
@@ -133,14 +132,13 @@ def barriers(r0, n, poses, v, w, active, q_last, readings, params, v_out, w_out,
             v_out[r0:r1],
             w_out[r0:r1],
             relaxed[r0:r1],
-            cos_h,
-            sin_h,
+            headings[r0:r1],
         )
         if not relaxed[r0:r1].any():
             break
     offset = params[P_OFFSET]
     for r in range(r0, r1):
-        c, s = cos_h[r - r0], sin_h[r - r0]
+        c, s = headings[r, 0], headings[r, 1]
         v[r], w[r] = v_out[r], w_out[r]
         q_last[r, 0] = c * v[r] - offset * s * w[r]
         q_last[r, 1] = s * v[r] + offset * c * w[r]

@@ -69,7 +69,53 @@ def ray_directions(angles):
 
 
 @inner
-def scan_table(
+def scan_fleet(
+    poses,
+    headings,
+    directions,
+    circles,
+    n_circles,
+    polys,
+    n_verts,
+    n_polys,
+    bounds,
+    width,
+    height,
+    max_range,
+    radius,
+    out,
+):
+    """Every table's rays into ``out`` (table t's robots ``t N : (t + 1) N``, N = R / T), each at
+    most ``max_range``. ``headings`` (R, 2): each robot's heading's cosine and sine
+    (:func:`headings_of`); ``directions`` (rays, 2): each ray's cosine and sine from the
+    robot's heading (:func:`ray_directions`); per table, its circles (T, C, 3), its pieces
+    (T, P, V, 2) of ``n_verts`` (T, P) corners and their bounding circles ``bounds`` (T, P, 3),
+    to skip the pieces out of range."""
+    tables = circles.shape[0]
+    n = poses.shape[0] // tables
+    for t in range(tables):
+        _scan_table(
+            t * n,
+            n,
+            poses,
+            headings,
+            directions,
+            circles[t],
+            n_circles[t],
+            polys[t],
+            n_verts[t],
+            n_polys[t],
+            bounds[t],
+            width,
+            height,
+            max_range,
+            radius,
+            out,
+        )
+
+
+@inner
+def _scan_table(
     r0,
     n,
     poses,
@@ -87,10 +133,8 @@ def scan_table(
     radius,
     out,
 ):
-    """Robots ``r0 : r0 + n``'s rays into ``out``, each at most ``max_range``. ``headings``
-    (R, 2): each robot's heading's cosine and sine (:func:`headings_of`); ``directions``
-    (rays, 2): each ray's cosine and sine from the robot's heading (:func:`ray_directions`);
-    ``bounds`` (P, 3): each piece's bounding circle, to skip the pieces out of range.
+    """Robots ``r0 : r0 + n``'s rays into ``out`` (:func:`scan_fleet`), on their table's
+    obstacles: its circles (C, 3), pieces (P, V, 2) and their bounding circles (P, 3).
 
     Each robot's rays are met with one thing after another (the edges, each circle, each
     piece, each robot), what does not change from ray to ray worked out once for them all:
@@ -115,8 +159,8 @@ def scan_table(
             ux = c * directions[k, 0] - s * directions[k, 1]
             uy = s * directions[k, 0] + c * directions[k, 1]
             dx[k], dy[k] = ux, uy
-            tx = (width - x) / ux if ux > 0.0 else (-x / ux if ux < 0.0 else math.inf)
-            ty = (height - y) / uy if uy > 0.0 else (-y / uy if uy < 0.0 else math.inf)
+            tx = (width - x if ux > 0.0 else -x) / ux if ux != 0.0 else math.inf
+            ty = (height - y if uy > 0.0 else -y) / uy if uy != 0.0 else math.inf
             best[k] = 0.0 if off else min(min(tx, ty), max_range)
         for q in range(n_circles):
             cr = circles[q, 2]
@@ -143,15 +187,6 @@ def scan_table(
                 continue
             if gap > 0.0 and o2 - br * br > 0.0 and not _any_meets(dx, dy, ox, oy, br * br):
                 continue  # every ray misses the piece's bounding circle
-            count = n_verts[p]
-            inside = True
-            for e in range(count):
-                ax, ay = polys[p, e, 0], polys[p, e, 1]
-                after = e + 1 if e + 1 < count else 0
-                ex, ey = polys[p, after, 0], polys[p, after, 1]
-                normals[e, 0], normals[e, 1] = ey - ay, ax - ex  # outward
-                normals[e, 2] = normals[e, 0] * (ax - x) + normals[e, 1] * (ay - y)  # >= 0: inside it
-                inside = inside and normals[e, 2] >= 0.0
             bound_inside = o2 - br * br <= 0.0
             for k in range(rays):  # where each ray meets the bounding circle: no branch
                 along = ox * dx[k] + oy * dy[k]
@@ -165,6 +200,18 @@ def scan_table(
             for k in range(rays):
                 crossing[clipped] = k
                 clipped += (gap < best[k]) & ((gap <= 0.0) | (enter[k] < best[k]))
+            if clipped == 0:
+                continue
+            # the piece's edges' normals, and how far inside each the robot is, once for its rays
+            count = n_verts[p]
+            inside = True
+            for e in range(count):
+                ax, ay = polys[p, e, 0], polys[p, e, 1]
+                after = e + 1 if e + 1 < count else 0
+                ex, ey = polys[p, after, 0], polys[p, after, 1]
+                normals[e, 0], normals[e, 1] = ey - ay, ax - ex  # outward
+                normals[e, 2] = normals[e, 0] * (ax - x) + normals[e, 1] * (ay - y)  # >= 0: inside it
+                inside = inside and normals[e, 2] >= 0.0
             for e in range(clipped):
                 k = crossing[e]
                 best[k] = 0.0 if inside else min(best[k], _clip(normals, count, dx[k], dy[k]))
@@ -201,28 +248,22 @@ def scan_table(
 def scan_tables(
     poses, angles, circles, n_circles, polys, n_verts, n_polys, bounds, width, height, max_range, radius, out
 ):
-    """Every table's scan (table t's robots ``t N : (t + 1) N``, N = R / T)."""
-    tables = circles.shape[0]
-    n = poses.shape[0] // tables
-    directions = ray_directions(angles)
+    """Every table's scan (table t's robots ``t N : (t + 1) N``, N = R / T): :func:`scan_fleet`."""
     headings = np.empty((poses.shape[0], 2))
     headings_of(poses, 0, poses.shape[0], headings)
-    for t in range(tables):
-        scan_table(
-            t * n,
-            n,
-            poses,
-            headings,
-            directions,
-            circles[t],
-            n_circles[t],
-            polys[t],
-            n_verts[t],
-            n_polys[t],
-            bounds[t],
-            width,
-            height,
-            max_range,
-            radius,
-            out,
-        )
+    scan_fleet(
+        poses,
+        headings,
+        ray_directions(angles),
+        circles,
+        n_circles,
+        polys,
+        n_verts,
+        n_polys,
+        bounds,
+        width,
+        height,
+        max_range,
+        radius,
+        out,
+    )

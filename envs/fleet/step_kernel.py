@@ -26,6 +26,7 @@ import math
 import numpy as np
 
 from envs.fleet.contact_kernel import contacts, nearby
+from envs.fleet.map_prefetch import prefetch_maps
 from envs.fleet.params import (
     F_BARRIERS,
     F_RULES,
@@ -50,7 +51,7 @@ from envs.fleet.params import (
     P_WIDTH,
 )
 from envs.fleet.safety_kernel import barriers, circle_rules
-from envs.fleet.scan_kernel import headings_of, ray_directions, scan_table
+from envs.fleet.scan_kernel import headings_of, ray_directions, scan_fleet
 from envs.observation import observe_row
 from stack.compiled import entry, inner
 from stack.safety.barrier_kernel import map_readings
@@ -73,14 +74,15 @@ def _wheel_targets(r, v, w, params, targets):
 
 
 @entry(
-    "void(f8[:, ::1], f8[:, ::1], f8[:, ::1], f8[:, ::1], f8[:, ::1], b1[::1], f8[:, ::1], f8[::1], "
-    "f8[:, ::1], f8[::1], f8[:, :, ::1], i8[::1], f8[:, :, :, ::1], i8[:, ::1], i8[::1], f8[:, :, ::1], "
-    "f4[:, :, ::1], "
+    "void(f8[:, ::1], f8[:, ::1], f8[:, ::1], f8[:, ::1], f8[:, ::1], f8[:, ::1], b1[::1], f8[:, ::1], "
+    "f8[::1], f8[:, ::1], f8[::1], f8[:, :, ::1], i8[::1], f8[:, :, :, ::1], i8[:, ::1], i8[::1], "
+    "f8[:, :, ::1], f4[:, :, ::1], "
     "i8[:, ::1], i8[:, ::1], i8[:, ::1], i8[:, ::1], b1[:, :, :, ::1], b1[:, ::1], b1[:, ::1], i8, "
     "f8[::1], i8[::1], f8[::1], f8[::1], f8[::1], i8[::1], b1[::1], f8[:, ::1], f4[:, ::1])"
 )
 def step_tables(
     poses,
+    headings,
     vel,
     wheels,
     targets,
@@ -117,7 +119,9 @@ def step_tables(
 ):
     """Every table one environment step on; ``R = T N`` robots, table t's ``t N : (t + 1) N``.
 
-    State, updated: ``poses`` (R, 3) x, y, heading; ``vel`` (R, 3) the bodies' vx, vy, w;
+    State, updated: ``poses`` (R, 3) x, y, heading; ``headings`` (R, 2) the headings' cosines
+    and sines (the barriers' at the start, the scan's and the observation's after the
+    physics, kept for the next step); ``vel`` (R, 3) the bodies' vx, vy, w;
     ``wheels`` and ``targets`` (R, 2) wheel speeds and setpoints [RPM]; ``distance`` (R,)
     to the goal; ``q_last`` (R, 2) and ``last_v`` (R,) the filters' memory; the contacts'
     last steps (``touch_*``) and the circle rules' flags (``engaged`` (R, N, 2, 2),
@@ -143,8 +147,6 @@ def step_tables(
     margin = 2.0 * params[P_MAX_V] * dt * substeps + params[P_SLOP]  # as far as a step may carry it
     walls = np.empty(4)
     r_rpm = 2.0 * math.pi / 60.0 * params[P_RADIUS] * params[P_GRIP]
-    directions = ray_directions(angles)
-    headings = np.empty((total, 2))  # after the physics: the scan's and the observation's
     for r in range(total):
         a0 = min(max(actions[r, 0], -1.0), 1.0) if active[r] else 0.0
         a1 = min(max(actions[r, 1], -1.0), 1.0) if active[r] else 0.0
@@ -156,10 +158,14 @@ def step_tables(
             v[r], w[r] = a0 * params[P_MAX_V], a1 * params[P_MAX_W]
         new_contacts[r] = 0
     readings = np.empty((total if flags[F_BARRIERS] and clearances.shape[1] > 1 else 0, 3))
-    for t in range(tables if readings.shape[0] else 0):  # every robot's map at once: see map_readings
-        map_readings(clearances[t], params[P_RES], poses[t * n : (t + 1) * n], readings[t * n : (t + 1) * n])
+    if readings.shape[0]:
+        prefetch_maps(clearances[0], params[P_RES], poses, 0, n)
     for t in range(tables):
         r0 = t * n
+        if readings.shape[0]:  # the table's map at each robot, the next table's asked for meanwhile
+            if t + 1 < tables:
+                prefetch_maps(clearances[t + 1], params[P_RES], poses, r0 + n, r0 + 2 * n)
+            map_readings(clearances[t], params[P_RES], poses[r0 : r0 + n], readings[r0 : r0 + n])
         # the table's obstacles, taken once (each view of an array is counted in and out)
         table_circles, table_polys, table_verts, table_bounds = circles[t], polys[t], n_verts[t], bounds[t]
         if flags[F_RULES]:
@@ -177,7 +183,21 @@ def step_tables(
                 params,
             )
         if flags[F_BARRIERS]:
-            barriers(r0, n, poses, v, w, active, q_last, readings[r0 : r0 + n], params, v_out, w_out, relaxed)
+            barriers(
+                r0,
+                n,
+                poses,
+                headings,
+                v,
+                w,
+                active,
+                q_last,
+                readings[r0 : r0 + n],
+                params,
+                v_out,
+                w_out,
+                relaxed,
+            )
         for r in range(r0, r0 + n):
             last_v[r] = v[r]
             _wheel_targets(r, v[r], w[r], params, targets)
@@ -222,28 +242,26 @@ def step_tables(
                 other,
                 walls,
             )
-        for r in range(r0, r0 + n):
-            if not -math.pi < poses[r, 2] <= math.pi:  # a heading within the half-turns stays as it is
-                poses[r, 2] = math.pi - (math.pi - poses[r, 2]) % (2.0 * math.pi)
-        headings_of(poses, r0, r0 + n, headings)
-        scan_table(
-            r0,
-            n,
-            poses,
-            headings,
-            directions,
-            table_circles,
-            n_circles[t],
-            table_polys,
-            table_verts,
-            n_polys[t],
-            table_bounds,
-            params[P_WIDTH],
-            params[P_HEIGHT],
-            params[P_RAY_RANGE],
-            params[P_RAY_RADIUS],
-            ranges,
-        )
+    for r in range(total):
+        if not -math.pi < poses[r, 2] <= math.pi:  # a heading within the half-turns stays as it is
+            poses[r, 2] = math.pi - (math.pi - poses[r, 2]) % (2.0 * math.pi)
+    headings_of(poses, 0, total, headings)
+    scan_fleet(
+        poses,
+        headings,
+        ray_directions(angles),
+        circles,
+        n_circles,
+        polys,
+        n_verts,
+        n_polys,
+        bounds,
+        params[P_WIDTH],
+        params[P_HEIGHT],
+        params[P_RAY_RANGE],
+        params[P_RAY_RADIUS],
+        ranges,
+    )
     step_s = dt * substeps
     for r in range(total):
         d = math.sqrt((poses[r, 0] - goals[r, 0]) ** 2 + (poses[r, 1] - goals[r, 1]) ** 2)

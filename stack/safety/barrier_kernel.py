@@ -152,6 +152,9 @@ def barrier_commands(
     distance of every pair with i (how far it may have gone unseen: the delay times its speed)."""
     readings = np.empty((poses.shape[0], 3))
     map_readings(clearance, resolution, poses, readings)
+    headings = np.empty((poses.shape[0], 2))
+    for i in range(poses.shape[0]):
+        headings[i, 0], headings[i, 1] = math.cos(poses[i, 2]), math.sin(poses[i, 2])
     barrier_commands_read(
         poses,
         v_nom,
@@ -173,8 +176,7 @@ def barrier_commands(
         v_out,
         w_out,
         relaxed,
-        np.empty(poses.shape[0]),
-        np.empty(poses.shape[0]),
+        headings,
     )
 
 
@@ -200,19 +202,17 @@ def barrier_commands_read(
     v_out,
     w_out,
     relaxed,
-    cos_h,
-    sin_h,
+    headings,
 ):
     """:func:`barrier_commands` with the map read already: ``readings`` (N, 3), each robot's
-    clearance and its gradient (:func:`map_readings`), where ``mapped``; each robot's heading's
-    cosine and sine are left in ``cos_h`` and ``sin_h`` (N,) for the caller."""
+    clearance and its gradient (:func:`map_readings`), where ``mapped``; ``headings`` (N, 2), each
+    robot's heading's cosine and sine (a fleet keeps them from the step before)."""
     n = poses.shape[0]
     px = np.empty(n)
     py = np.empty(n)
     for i in range(n):
-        cos_h[i], sin_h[i] = math.cos(poses[i, 2]), math.sin(poses[i, 2])
-        px[i] = poses[i, 0] + offset * cos_h[i]
-        py[i] = poses[i, 1] + offset * sin_h[i]
+        px[i] = poses[i, 0] + offset * headings[i, 0]
+        py[i] = poses[i, 1] + offset * headings[i, 1]
     if n > ONE_CELL:
         start, members, cx, cy, columns, rows = _grid(px, py, reach)
     else:
@@ -231,7 +231,7 @@ def barrier_commands_read(
     for i in range(n):
         solved[i] = True
         relaxed[i] = False
-        c, s = cos_h[i], sin_h[i]
+        c, s = headings[i, 0], headings[i, 1]
         if not filtered[i]:
             v_out[i] = v_nom[i]
             w_out[i] = w_nom[i]
