@@ -64,7 +64,8 @@ def _touch_static(touch, i, k, tick, new_contacts, poses, vel, distance, nx, ny,
 def nearby(r0, n, poses, circles, n_circles, bounds, n_polys, params, margin, near, pairs):
     """Before a step's physics: which of the table's robots may touch a wall or an obstacle
     within ``margin`` [m] of travel (``near``), and the pairs of robots that may touch each
-    other (into ``pairs``; their count is returned). The physics steps check only those."""
+    other (into ``pairs``). Returns how many robots are near and how many pairs: the physics
+    steps check only those (and a table with none, none at all)."""
     half, rounding = params[P_HALF], params[P_ROUND]
     body = half * math.sqrt(2.0) + rounding  # the rounded square's circumscribed circle
     width, height = params[P_WIDTH], params[P_HEIGHT]
@@ -79,6 +80,9 @@ def nearby(r0, n, poses, circles, n_circles, bounds, n_polys, params, margin, ne
             if _within(bounds[k, 0] - x, bounds[k, 1] - y, bounds[k, 2] + body + margin):
                 close = True
         near[a] = close
+    n_near = 0
+    for a in range(n):
+        n_near += near[a]
     count = 0
     reach = 2.0 * (body + margin)
     for a in range(n):
@@ -89,7 +93,7 @@ def nearby(r0, n, poses, circles, n_circles, bounds, n_polys, params, margin, ne
             if dx * dx + dy * dy < reach * reach:
                 pairs[count, 0], pairs[count, 1] = a, b
                 count += 1
-    return count
+    return n_near, count
 
 
 @inner

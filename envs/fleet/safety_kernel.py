@@ -110,29 +110,31 @@ def barriers(r0, n, poses, headings, v, w, active, q_last, readings, params, v_o
             w[r] /= load
         filtered[a] = active[r] and abs(v[r]) + abs(w[r]) > 0.0
         margin[a] = math.sqrt(q_last[r, 0] ** 2 + q_last[r, 1] ** 2) * params[P_DELAY]  # no hypot: slow
+    settings = (
+        params[P_OFFSET],
+        params[P_DISTANCE],
+        params[P_REACH],
+        params[P_GAMMA],
+        wheel_speed,
+        half_base,
+        params[P_BARRIER_RADIUS],
+        params[P_BENT],
+    )
     for coordinated in (True, False):
         barrier_commands_read(
             poses[r0:r1],
+            headings[r0:r1],
             v[r0:r1],
             w[r0:r1],
             filtered,
-            params[P_OFFSET],
-            params[P_DISTANCE],
             margin,
-            params[P_REACH],
-            params[P_GAMMA],
-            wheel_speed,
-            half_base,
-            readings.shape[0] > 0,
+            settings,
             readings,
-            params[P_BARRIER_RADIUS],
-            params[P_BENT],
             q_last[r0:r1],
             coordinated,
             v_out[r0:r1],
             w_out[r0:r1],
             relaxed[r0:r1],
-            headings[r0:r1],
         )
         if not relaxed[r0:r1].any():
             break

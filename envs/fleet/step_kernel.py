@@ -201,7 +201,7 @@ def step_tables(
         for r in range(r0, r0 + n):
             last_v[r] = v[r]
             _wheel_targets(r, v[r], w[r], params, targets)
-        n_pairs = nearby(
+        n_near, n_pairs = nearby(
             r0, n, poses, table_circles, n_circles[t], table_bounds, n_polys[t], params, margin, near, pairs
         )
         for k in range(substeps):
@@ -217,6 +217,8 @@ def step_tables(
                 vel[r, 0] = forward * math.cos(middle)
                 vel[r, 1] = forward * math.sin(middle)
                 vel[r, 2] = turn
+            if n_near == 0 and n_pairs == 0:
+                continue  # no robot of the table may touch anything this step
             contacts(
                 r0,
                 n,

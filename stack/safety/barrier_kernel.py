@@ -150,63 +150,52 @@ def barrier_commands(
     conditions could not all hold. ``filtered``: the robots whose commands may be changed (the
     others, standing, keep theirs and are kept clear of); ``margin[i]`` [m] is added to the
     distance of every pair with i (how far it may have gone unseen: the delay times its speed)."""
-    readings = np.empty((poses.shape[0], 3))
+    readings = np.empty((poses.shape[0] if clearance.shape[0] > 1 else 0, 3))
     map_readings(clearance, resolution, poses, readings)
     headings = np.empty((poses.shape[0], 2))
     for i in range(poses.shape[0]):
         headings[i, 0], headings[i, 1] = math.cos(poses[i, 2]), math.sin(poses[i, 2])
+    settings = (offset, distance, reach, gamma, wheel_speed, half_base, radius, bent_speed)
     barrier_commands_read(
         poses,
+        headings,
         v_nom,
         w_nom,
         filtered,
-        offset,
-        distance,
         margin,
-        reach,
-        gamma,
-        wheel_speed,
-        half_base,
-        clearance.shape[0] > 1,
+        settings,
         readings,
-        radius,
-        bent_speed,
         q_last,
         coordinated,
         v_out,
         w_out,
         relaxed,
-        headings,
     )
 
 
 @inner
 def barrier_commands_read(
     poses,
+    headings,
     v_nom,
     w_nom,
     filtered,
-    offset,
-    distance,
     margin,
-    reach,
-    gamma,
-    wheel_speed,
-    half_base,
-    mapped,
+    settings,
     readings,
-    radius,
-    bent_speed,
     q_last,
     coordinated,
     v_out,
     w_out,
     relaxed,
-    headings,
 ):
-    """:func:`barrier_commands` with the map read already: ``readings`` (N, 3), each robot's
-    clearance and its gradient (:func:`map_readings`), where ``mapped``; ``headings`` (N, 2), each
-    robot's heading's cosine and sine (a fleet keeps them from the step before)."""
+    """:func:`barrier_commands` with each robot's heading's cosine and sine given (``headings``
+    (N, 2): a fleet keeps them from the step before) and the map read already (``readings``
+    (N, 3): each robot's clearance and its gradient, :func:`map_readings`; no rows where
+    there is no map). ``settings``: the filter's (offset, distance, reach, gamma,
+    wheel_speed, half_base, radius, bent_speed), as :func:`barrier_commands` takes them."""
+    offset, distance, reach, gamma, wheel_speed, half_base, radius, bent_speed = settings
+    mapped = readings.shape[0] > 0
     n = poses.shape[0]
     px = np.empty(n)
     py = np.empty(n)
