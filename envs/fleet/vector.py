@@ -130,7 +130,6 @@ class FleetNavigateVectorEnv(VectorEnv):
         self._ended = np.zeros(num_envs, bool)
         self._contacts = np.zeros(num_envs, np.int64)
         self._everyone = np.ones(num_envs, bool)
-        self._no_table = np.zeros(self.tables, bool)
         self._started = False
 
     # ---------------------------------------------------------------- resets
@@ -201,27 +200,29 @@ class FleetNavigateVectorEnv(VectorEnv):
             raise RuntimeError("FleetNavigate.step before reset")
         restarted = self._ended
         n = self.robots_per_table
-        whole = self._no_table
-        if restarted.any():
+        any_restarted = bool(restarted.any())
+        if any_restarted:
             whole = self._table_t >= self.model.time_limit_s - 1e-9
             for t in np.flatnonzero(whole):
                 self._new_table(int(t))
             for r in np.flatnonzero(restarted & ~np.repeat(whole, n)):
                 self._respawn(int(r))
-        out = self.engine.step(actions, ~restarted)
+        running = ~restarted
+        out = self.engine.step(actions, running)
         step_s = self.model.step_s
         self._table_t += step_s
         self._robot_t += step_s
-        self._table_t[whole] = 0.0  # a new episode starts once its robots are down
-        self._robot_t[restarted] = 0.0
+        if any_restarted:
+            self._table_t[whole] = 0.0  # a new episode starts once its robots are down
+            self._robot_t[restarted] = 0.0
         self._set_time_left()
         contacts = out.new_contacts
         self._contacts += contacts
-        reached = ~restarted & out.reached
+        reached = running & out.reached
         rewards = np.where(restarted, 0.0, out.rewards)
-        terminated = reached | (~restarted & self.model.end_on_contact & (contacts > 0))
+        terminated = reached | (running & self.model.end_on_contact & (contacts > 0))
         table_out = np.repeat(self._table_t >= self.model.time_limit_s - 1e-9, n)
-        truncated = ~restarted & ~terminated & table_out
+        truncated = running & ~terminated & table_out
         self._ended = terminated | truncated
         return out.observations.copy(), rewards, terminated, truncated, self._info(reached)
 
