@@ -18,7 +18,8 @@ from envs.fleet.step_kernel import step_tables
 
 @dataclass
 class StepResult:
-    """One step's outcome per robot (arrays the engine reuses: copy what is kept)."""
+    """One step's outcome per robot: the observations new each step, the other arrays the
+    engine's own, which the next step overwrites (copy what is kept)."""
 
     observations: np.ndarray
     rewards: np.ndarray
@@ -123,6 +124,7 @@ class FleetEngine:
 
     def step(self, actions: np.ndarray, active: np.ndarray) -> StepResult:
         out = self._out
+        out.observations = np.empty_like(out.observations)  # the caller's to keep, uncopied
         step_tables(
             self.poses,
             self.headings,

@@ -224,7 +224,7 @@ class FleetNavigateVectorEnv(VectorEnv):
         table_out = np.repeat(self._table_t >= self.model.time_limit_s - 1e-9, n)
         truncated = running & ~terminated & table_out
         self._ended = terminated | truncated
-        return out.observations.copy(), rewards, terminated, truncated, self._info(reached)
+        return out.observations, rewards, terminated, truncated, self._info(reached)
 
     def _set_time_left(self) -> None:
         by_table = self.engine.time_left.reshape(self.tables, self.robots_per_table)

@@ -247,7 +247,7 @@ def barrier_commands_read(
             for gx in range(max(cx[i] - 1, 0), min(cx[i] + 2, columns)):
                 cell = gy * columns + gx
                 for k in range(start[cell], start[cell + 1]):
-                    j = members[k]
+                    j = members[k] if n > ONE_CELL else k  # one cell holds them all in order
                     dx = px[i] - px[j]
                     dy = py[i] - py[j]
                     others[within] = j
