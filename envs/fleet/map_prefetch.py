@@ -17,7 +17,7 @@ from stack.compiled import aot_module, inner
 
 def _prefetch_intrinsic() -> Callable[..., None]:
     """``prefetch(grid, row, col)``: ``grid[row, col]``'s cache line asked for, to be read."""
-    from llvmlite import ir
+    from llvmlite import ir  # type: ignore[import-untyped]
     from numba import types
     from numba.core import cgutils
     from numba.extending import intrinsic
