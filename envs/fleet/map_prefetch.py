@@ -63,9 +63,10 @@ def prefetch_maps(grid, res, poses, r0, r1):
     """The cells of ``grid`` that :func:`stack.safety.barrier_kernel.map_readings` reads for
     robots ``r0 : r1`` of ``poses`` (R, 3), asked for (the two rows round each robot)."""
     rows, cols = grid.shape
+    per_m = 1.0 / res  # a hint's cell may be one off: no division a robot
     if rows > 1:
         for r in range(r0, r1):
-            col = min(max(int(poses[r, 0] / res - 0.5), 0), cols - 2)
-            row = min(max(int(poses[r, 1] / res - 0.5), 0), rows - 2)
+            col = min(max(int(poses[r, 0] * per_m - 0.5), 0), cols - 2)
+            row = min(max(int(poses[r, 1] * per_m - 0.5), 0), rows - 2)
             prefetch(grid, row, col)
             prefetch(grid, row + 1, col)
