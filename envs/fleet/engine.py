@@ -3,6 +3,7 @@ by one call of :func:`envs.fleet.step_kernel.step_tables`."""
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -17,7 +18,8 @@ from envs.fleet.step_kernel import step_tables
 
 @dataclass
 class StepResult:
-    """One step's outcome per robot (arrays the engine reuses: copy what is kept)."""
+    """One step's outcome per robot: the observations new each step, the other arrays the
+    engine's own, which the next step overwrites (copy what is kept)."""
 
     observations: np.ndarray
     rewards: np.ndarray
@@ -42,6 +44,9 @@ class FleetEngine:
         rows = round(table.height_m / 0.004)
         cols = round(table.width_m / 0.004)
         self.poses = np.zeros((total, 3))
+        self.headings = np.zeros((total, 2))
+        """Each robot's heading's cosine and sine (the step's barriers take them as the step before
+        left them, or as :meth:`place` set them)."""
         self.vel = np.zeros((total, 3))
         self.wheels = np.zeros((total, 2))
         self.targets = np.zeros((total, 2))
@@ -104,6 +109,7 @@ class FleetEngine:
     def place(self, r: int, start: np.ndarray, goal: np.ndarray) -> None:
         """Robot r at rest at ``start`` (x, y, heading), its wheels stopped, sent to ``goal``."""
         self.poses[r] = start
+        self.headings[r] = math.cos(self.poses[r, 2]), math.sin(self.poses[r, 2])  # libm's, as the kernels'
         self.vel[r] = 0.0
         self.wheels[r] = self.targets[r] = 0.0
         self.q_last[r] = 0.0
@@ -118,8 +124,10 @@ class FleetEngine:
 
     def step(self, actions: np.ndarray, active: np.ndarray) -> StepResult:
         out = self._out
+        out.observations = np.empty_like(out.observations)  # the caller's to keep, uncopied
         step_tables(
             self.poses,
+            self.headings,
             self.vel,
             self.wheels,
             self.targets,

@@ -92,17 +92,16 @@ def circle_rules(r0, n, poses, v, w, active, last_v, engaged, side_latched, exem
 
 
 @inner
-def barriers(r0, n, poses, v, w, active, q_last, readings, params, v_out, w_out, relaxed):
+def barriers(r0, n, poses, headings, v, w, active, q_last, readings, params, v_out, w_out, relaxed):
     """The barrier filter's conditions on the table's (v, w), as
     :class:`stack.safety.barriers.BarrierFilter` sets them up on true poses (no deadlock
-    breaker: an environment's policy is the one to get out of a jam). ``readings``: the table's
-    map at each of its robots (:func:`stack.safety.barrier_kernel.map_readings`)."""
+    breaker: an environment's policy is the one to get out of a jam). ``headings`` (R, 2): each
+    robot's heading's cosine and sine; ``readings``: the table's map at each of its robots
+    (:func:`stack.safety.barrier_kernel.map_readings`)."""
     r1 = r0 + n
     half_base, wheel_speed = 0.5 * params[P_BASE], params[P_WHEEL_SPEED]
     filtered = np.empty(n, np.bool_)
     margin = np.empty(n)
-    cos_h = np.empty(n)
-    sin_h = np.empty(n)
     for a in range(n):
         r = r0 + a
         load = (abs(v[r]) + abs(w[r]) * half_base) / wheel_speed
@@ -111,36 +110,37 @@ def barriers(r0, n, poses, v, w, active, q_last, readings, params, v_out, w_out,
             w[r] /= load
         filtered[a] = active[r] and abs(v[r]) + abs(w[r]) > 0.0
         margin[a] = math.sqrt(q_last[r, 0] ** 2 + q_last[r, 1] ** 2) * params[P_DELAY]  # no hypot: slow
+    settings = (
+        params[P_OFFSET],
+        params[P_DISTANCE],
+        params[P_REACH],
+        params[P_GAMMA],
+        wheel_speed,
+        half_base,
+        params[P_BARRIER_RADIUS],
+        params[P_BENT],
+    )
     for coordinated in (True, False):
         barrier_commands_read(
             poses[r0:r1],
+            headings[r0:r1],
             v[r0:r1],
             w[r0:r1],
             filtered,
-            params[P_OFFSET],
-            params[P_DISTANCE],
             margin,
-            params[P_REACH],
-            params[P_GAMMA],
-            wheel_speed,
-            half_base,
-            readings.shape[0] > 0,
+            settings,
             readings,
-            params[P_BARRIER_RADIUS],
-            params[P_BENT],
             q_last[r0:r1],
             coordinated,
             v_out[r0:r1],
             w_out[r0:r1],
             relaxed[r0:r1],
-            cos_h,
-            sin_h,
         )
         if not relaxed[r0:r1].any():
             break
     offset = params[P_OFFSET]
     for r in range(r0, r1):
-        c, s = cos_h[r - r0], sin_h[r - r0]
+        c, s = headings[r, 0], headings[r, 1]
         v[r], w[r] = v_out[r], w_out[r]
         q_last[r, 0] = c * v[r] - offset * s * w[r]
         q_last[r, 1] = s * v[r] + offset * c * w[r]

@@ -150,69 +150,58 @@ def barrier_commands(
     conditions could not all hold. ``filtered``: the robots whose commands may be changed (the
     others, standing, keep theirs and are kept clear of); ``margin[i]`` [m] is added to the
     distance of every pair with i (how far it may have gone unseen: the delay times its speed)."""
-    readings = np.empty((poses.shape[0], 3))
+    readings = np.empty((poses.shape[0] if clearance.shape[0] > 1 else 0, 3))
     map_readings(clearance, resolution, poses, readings)
+    headings = np.empty((poses.shape[0], 2))
+    for i in range(poses.shape[0]):
+        headings[i, 0], headings[i, 1] = math.cos(poses[i, 2]), math.sin(poses[i, 2])
+    settings = (offset, distance, reach, gamma, wheel_speed, half_base, radius, bent_speed)
     barrier_commands_read(
         poses,
+        headings,
         v_nom,
         w_nom,
         filtered,
-        offset,
-        distance,
         margin,
-        reach,
-        gamma,
-        wheel_speed,
-        half_base,
-        clearance.shape[0] > 1,
+        settings,
         readings,
-        radius,
-        bent_speed,
         q_last,
         coordinated,
         v_out,
         w_out,
         relaxed,
-        np.empty(poses.shape[0]),
-        np.empty(poses.shape[0]),
     )
 
 
 @inner
 def barrier_commands_read(
     poses,
+    headings,
     v_nom,
     w_nom,
     filtered,
-    offset,
-    distance,
     margin,
-    reach,
-    gamma,
-    wheel_speed,
-    half_base,
-    mapped,
+    settings,
     readings,
-    radius,
-    bent_speed,
     q_last,
     coordinated,
     v_out,
     w_out,
     relaxed,
-    cos_h,
-    sin_h,
 ):
-    """:func:`barrier_commands` with the map read already: ``readings`` (N, 3), each robot's
-    clearance and its gradient (:func:`map_readings`), where ``mapped``; each robot's heading's
-    cosine and sine are left in ``cos_h`` and ``sin_h`` (N,) for the caller."""
+    """:func:`barrier_commands` with each robot's heading's cosine and sine given (``headings``
+    (N, 2): a fleet keeps them from the step before) and the map read already (``readings``
+    (N, 3): each robot's clearance and its gradient, :func:`map_readings`; no rows where
+    there is no map). ``settings``: the filter's (offset, distance, reach, gamma,
+    wheel_speed, half_base, radius, bent_speed), as :func:`barrier_commands` takes them."""
+    offset, distance, reach, gamma, wheel_speed, half_base, radius, bent_speed = settings
+    mapped = readings.shape[0] > 0
     n = poses.shape[0]
     px = np.empty(n)
     py = np.empty(n)
     for i in range(n):
-        cos_h[i], sin_h[i] = math.cos(poses[i, 2]), math.sin(poses[i, 2])
-        px[i] = poses[i, 0] + offset * cos_h[i]
-        py[i] = poses[i, 1] + offset * sin_h[i]
+        px[i] = poses[i, 0] + offset * headings[i, 0]
+        py[i] = poses[i, 1] + offset * headings[i, 1]
     if n > ONE_CELL:
         start, members, cx, cy, columns, rows = _grid(px, py, reach)
     else:
@@ -231,7 +220,7 @@ def barrier_commands_read(
     for i in range(n):
         solved[i] = True
         relaxed[i] = False
-        c, s = cos_h[i], sin_h[i]
+        c, s = headings[i, 0], headings[i, 1]
         if not filtered[i]:
             v_out[i] = v_nom[i]
             w_out[i] = w_nom[i]
@@ -258,7 +247,7 @@ def barrier_commands_read(
             for gx in range(max(cx[i] - 1, 0), min(cx[i] + 2, columns)):
                 cell = gy * columns + gx
                 for k in range(start[cell], start[cell + 1]):
-                    j = members[k]
+                    j = members[k] if n > ONE_CELL else k  # one cell holds them all in order
                     dx = px[i] - px[j]
                     dy = py[i] - py[j]
                     others[within] = j
