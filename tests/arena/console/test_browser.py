@@ -425,6 +425,8 @@ def test_a_swarm_has_a_tile_per_robot_and_lists_only_the_pinned(page, served, tm
     shot(page, "console_swarm")
 
 
+FLEET_POLICY = Path(__file__).parents[3] / "lab" / "examples" / "fleet_policy" / "policy.onnx"
+"""The policy trained on FleetNavigate, as it ships (its manifest beside it)."""
 STILL = "def step(obs):\n    return {}\n"
 """A lab program that keeps every robot where it is: its run lasts its whole duration."""
 
@@ -433,12 +435,13 @@ def test_the_lab_panel_lists_the_queue_shows_a_running_job_live_cancels_it_and_f
     page, served, tmp_path
 ):
     """A lab server on the twin behind the console: a job that runs its whole duration is
-    watched in the view, frame after frame, then cancelled from the panel; the next job
-    runs to its end and its results download from the panel."""
+    watched in the view, frame after frame, then cancelled from the panel; the next job, the
+    shipped fleet policy (FleetNavigate's), runs to its end and its results download from
+    the panel."""
     import tarfile
 
     from lab.client import LabClient
-    from tests.lab.test_check import EXAMPLE, head_on
+    from tests.lab.test_check import head_on
     from tests.lab.test_server import Server, wait_for
 
     server = Server(tmp_path / "lab").start()
@@ -448,7 +451,7 @@ def test_the_lab_panel_lists_the_queue_shows_a_running_job_live_cancels_it_and_f
         still = tmp_path / "still.py"
         still.write_text(STILL)
         long_job = client.submit(still, head_on(tmp_path), {"duration_s": 300.0})["id"]
-        short_job = client.submit(EXAMPLE, head_on(tmp_path), {"duration_s": 10.0})["id"]
+        short_job = client.submit(FLEET_POLICY, head_on(tmp_path), {"duration_s": 10.0})["id"]
         open_console(page, url)
         row = page.locator(f'#lab-jobs tr[data-job="{long_job}"]')
         row.locator("td.state-running").wait_for(timeout=WAIT_MS * 3)  # after its check
@@ -461,7 +464,9 @@ def test_the_lab_panel_lists_the_queue_shows_a_running_job_live_cancels_it_and_f
         row.locator("td.state-cancelled").wait_for(timeout=WAIT_MS)
         page.wait_for_function("document.getElementById('lab-watching').hidden", timeout=WAIT_MS)
         assert page.locator("#message").inner_text().startswith(f"lab job {long_job} ended: cancelled")
-        assert wait_for(client, short_job)["state"] == "done"
+        finished = wait_for(client, short_job)
+        assert finished["state"] == "done", finished
+        assert "2/2 robots reached their goals" in finished["reason"] and "0 contacts" in finished["reason"]
         done = page.locator(f'#lab-jobs tr[data-job="{short_job}"]')
         done.locator("td.state-done").wait_for(timeout=WAIT_MS)
         with page.expect_download() as download:
@@ -470,9 +475,9 @@ def test_the_lab_panel_lists_the_queue_shows_a_running_job_live_cancels_it_and_f
         download.value.save_as(archive)
         assert download.value.suggested_filename == f"job-{short_job}.tar.gz"
         with tarfile.open(archive) as tar:
-            assert {"program.py", "check.json", "results/summary.json", "results/camera.webm"} <= set(
-                tar.getnames()
-            )
+            names = set(tar.getnames())
+        assert {"program.onnx", "program.toml", "check.json", "results/summary.json"} <= names
+        assert "results/camera.webm" in names
     finally:
         server.stop()
 
