@@ -39,12 +39,17 @@ $(COMPILED): $(STAMP) $(KERNELS)
 run: $(COMPILED)
 	$(BIN)/arena run four_robots
 
+# The type check and the docs' build (half a minute on a fresh clone) run beside the tests,
+# which leave a core free while they wait on browsers, Ray and the real-time tables; what they
+# said is shown after the tests, and either failing fails the target.
 test: $(COMPILED) $(TEST_STAMP)
 	$(BIN)/ruff check .
 	$(BIN)/ruff format --check .
-	$(BIN)/mypy
-	$(MKDOCS) build --strict --quiet --site-dir .venv/site
-	$(PYTEST)
+	@{ $(BIN)/mypy && $(MKDOCS) build --strict --quiet --site-dir $(VENV)/site; } > $(VENV)/checks.log 2>&1 & checks=$$!; \
+	$(PYTEST); tests=$$?; \
+	wait $$checks; checked=$$?; \
+	echo "--- the type check and the docs' build:"; cat $(VENV)/checks.log; \
+	[ $$tests -eq 0 ] && [ $$checked -eq 0 ]
 
 lint: $(TEST_STAMP)
 	$(BIN)/ruff check .
