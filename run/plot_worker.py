@@ -10,13 +10,18 @@ fails to draw (it broke, it was never started) is drawn in the run's process:
 the plots are never lost. A worker whose run's process is gone (killed, or ended without
 closing it) ends too: its queue's pipe, whose writing end it holds itself, would keep it
 waiting for ever.
+
+The worker is forked from the process's forkserver (:mod:`stack.worker_processes`), which
+imports matplotlib and the stack once for every run a process opens: spawned, each run's
+worker paid 0.9 s of a core to import them again. The forkserver is its parent, so the
+worker watches the run's process itself (a pidfd, where Linux has one).
 """
 
 from __future__ import annotations
 
 import logging
-import multiprocessing
 import os
+import select
 import signal
 import threading
 import time
@@ -27,17 +32,21 @@ from typing import Any
 
 from run.plot_data import TablePlot, draw_robot, draw_table, robot_series
 from stack.runtime.records import RunRecords
+from stack.worker_processes import clean_context
 
 log = logging.getLogger(__name__)
 
 Job = tuple[Callable[..., None], tuple[Any, ...]]
 
+PRELOAD = ("run.plots",)
+"""What the forkserver imports before it forks the worker (matplotlib, and with it the
+stack's modules every worker of the process needs)."""
+
 
 class PlotWorker:
     def __init__(self) -> None:
-        context = multiprocessing.get_context("spawn")  # nothing of this process's threads
         self._pool = ProcessPoolExecutor(
-            max_workers=1, mp_context=context, initializer=_ready, initargs=(os.getpid(),)
+            max_workers=1, mp_context=clean_context(PRELOAD), initializer=_ready, initargs=(os.getpid(),)
         )
         self._pool.submit(_started)  # the process starts (and imports matplotlib) now
         self._drawing: list[tuple[Future[None] | None, Job]] = []
@@ -85,22 +94,40 @@ class PlotWorker:
 
 
 ORPHAN_CHECK_S = 1.0
-"""How often the worker looks for its run's process [s]."""
+"""How often the worker looks for its run's process where it has no pidfd for it [s]."""
 
 
-def _ready(parent_pid: int) -> None:
+def _ready(run_pid: int) -> None:
     """The worker's start: Ctrl-C is for the run's process (which stops the robots and then
     writes the results, these plots among them); the worker ends once that process is gone;
-    matplotlib is imported now."""
+    matplotlib is imported now, unless the forkserver had."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
-    threading.Thread(target=_end_when_orphaned, args=(parent_pid,), name="plot-orphan", daemon=True).start()
+    threading.Thread(target=_end_when_gone, args=(run_pid,), name="plot-orphan", daemon=True).start()
     import run.plots  # noqa: F401
 
 
-def _end_when_orphaned(parent_pid: int) -> None:
-    while os.getppid() == parent_pid:
-        time.sleep(ORPHAN_CHECK_S)
+def _end_when_gone(run_pid: int) -> None:
+    """End the worker once the run's process ``run_pid`` has ended."""
+    try:
+        watched = os.pidfd_open(run_pid)
+    except ProcessLookupError:
+        os._exit(0)
+    except (AttributeError, OSError):  # no pidfd here: ask for the process now and then
+        while _alive(run_pid):
+            time.sleep(ORPHAN_CHECK_S)
+        os._exit(0)
+    select.select([watched], [], [])  # readable once the process has ended
     os._exit(0)
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:  # another user's process took the number
+        return False
+    return True
 
 
 def _started() -> None:

@@ -1,28 +1,40 @@
 """Result plots of a run (matplotlib, written as PNG files), drawn from plain arrays
 (:mod:`run.plot_data` takes them out of a run's records) so that another process can
-draw them."""
+draw them. Each is a figure on Agg's canvas of its own, not pyplot's: pyplot would keep
+every figure it made until closed, and costs a tenth of a second to import."""
 
 from __future__ import annotations
 
+import math
 import threading
 from collections.abc import Mapping
 from pathlib import Path
 
-import matplotlib
+import numpy as np
+from matplotlib import colormaps
+from matplotlib.axes import Axes
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.figure import Figure
+from matplotlib.patches import Rectangle
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-from matplotlib.backends.backend_agg import FigureCanvasAgg  # noqa: E402
-from matplotlib.figure import Figure  # noqa: E402
-
-from stack.config.schema import ArenaConfig  # noqa: E402
-from stack.occupancy import OccupancyMap  # noqa: E402
-from stack.perception.annotate import guard_band_edges  # noqa: E402
+from stack.config.schema import ArenaConfig
+from stack.occupancy import OccupancyMap
+from stack.perception.annotate import guard_band_edges
 
 ROBOT_LAYOUT = {"left": 0.09, "right": 0.98, "top": 0.95, "bottom": 0.07, "hspace": 0.12}
 """Fixed margins of a robot's plot: ``tight_layout`` would draw each figure once more to
 measure its labels, half the time a plot takes."""
+TABLE_LAYOUT = {"left": 0.07, "right": 0.98, "top": 0.95}
+"""Fixed margins of the table's plot, as :data:`ROBOT_LAYOUT`'s; the table keeps its aspect
+inside them. Its bottom margin holds the axis's labels and, up to eight robots, the legend's
+rows below them."""
+TABLE_LAYOUT_BOTTOM = 0.08
+LEGEND_ROW = 0.027
+LEGEND_FRAME = 0.03
+"""The height of one row of the table's legend and of its frame, shares of the figure's."""
+LEGEND_COLUMNS = 4
+COLOURS = colormaps["tab10"].colors  # type: ignore[attr-defined]
+"""The robots' colours, in the order of their ids."""
 PNG = {"compress_level": 3}
 """PNG compression: a third of the default's time for files a few per cent larger."""
 
@@ -35,20 +47,30 @@ def plot_table(
     routes: Mapping[int, np.ndarray],
     driven: Mapping[int, np.ndarray],
 ) -> None:
+    """:func:`table_figure`, written to ``path``."""
+    table_figure(config, obstacles, occupancy, routes, driven).savefig(path, dpi=110, pil_kwargs=PNG)
+
+
+def table_figure(
+    config: ArenaConfig,
+    obstacles: list[np.ndarray],
+    occupancy: OccupancyMap | None,
+    routes: Mapping[int, np.ndarray],
+    driven: Mapping[int, np.ndarray],
+) -> Figure:
     """The table seen from above: obstacles, guard band, planned and driven (N, 2) paths."""
-    fig, ax = plt.subplots(figsize=(9, 6.4))
-    w, h = config.table.width_m, config.table.height_m
-    ax.add_patch(plt.Rectangle((0, 0), w, h, fill=False, lw=1.5, color="k"))
-    for outline in obstacles:
-        ax.fill(*np.vstack([outline, outline[:1]]).T, color="0.25")
+    swarm = len(driven) > 8  # no legend past eight robots: each start carries its id instead
+    legend_rows = 0 if swarm or not driven else math.ceil(2 * len(driven) / LEGEND_COLUMNS)
+    legend = LEGEND_FRAME + LEGEND_ROW * legend_rows if legend_rows else 0.0
+    fig = figure((9, 6.4))
+    fig.subplots_adjust(**TABLE_LAYOUT, bottom=TABLE_LAYOUT_BOTTOM + legend)
+    ax = table_axes(fig, config, obstacles)
     if occupancy is not None:
         for edge in guard_band_edges(occupancy):
             ax.plot(*np.vstack([edge, edge[:1]]).T, color="orange", lw=0.6)
-    colors = plt.get_cmap("tab10").colors  # type: ignore[attr-defined]
-    swarm = len(driven) > 8  # no legend past eight robots: each start carries its id instead
     star = 6 if swarm else 12
     for k, (rid, xy) in enumerate(sorted(driven.items())):
-        color = colors[k % len(colors)]
+        color = COLOURS[k % len(COLOURS)]
         if rid in routes:
             ax.plot(*routes[rid].T, "--", color=color, lw=1.2, label=f"robot {rid} planned")
         ax.plot(xy[:, 0], xy[:, 1], color=color, lw=1.8, label=f"robot {rid} driven")
@@ -57,17 +79,33 @@ def plot_table(
             ax.annotate(str(rid), xy[0], fontsize=5, color=color, xytext=(2, 2), textcoords="offset points")
         if rid in routes:
             ax.plot(*routes[rid][-1], "*", color=color, ms=star)
+    if legend_rows:
+        fig.legend(fontsize=7, loc="lower center", ncol=LEGEND_COLUMNS, bbox_to_anchor=(0.5, 0.005))
+    ax.set_title("planned (dashed) and driven paths; guard band in orange")
+    return fig
+
+
+def figure(size: tuple[float, float]) -> Figure:
+    """A figure of ``size`` inches on a canvas of its own."""
+    fig = Figure(figsize=size)
+    FigureCanvasAgg(fig)
+    return fig
+
+
+def table_axes(fig: Figure, config: ArenaConfig, obstacles: list[np.ndarray]) -> Axes:
+    """The table seen from above, in metres, its edge and ``obstacles`` ((N, 2) outlines)
+    drawn: the axes a table's plot draws its tracks on."""
+    ax = fig.add_subplot()
+    w, h = config.table.width_m, config.table.height_m
+    ax.add_patch(Rectangle((0, 0), w, h, fill=False, lw=1.5, color="k"))
+    for outline in obstacles:
+        ax.fill(*np.vstack([outline, outline[:1]]).T, color="0.25")
     ax.set_xlim(-0.02, w + 0.02)
     ax.set_ylim(-0.02, h + 0.02)
     ax.set_aspect("equal")
     ax.set_xlabel("x [m]")
     ax.set_ylabel("y [m]")
-    if driven and not swarm:
-        ax.legend(fontsize=7, loc="upper center", ncol=4, bbox_to_anchor=(0.5, -0.1))
-    ax.set_title("planned (dashed) and driven paths; guard band in orange")
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    return ax
 
 
 def plot_robot(path: Path, robot_id: int, series: Mapping[str, np.ndarray]) -> None:
@@ -89,14 +127,12 @@ def robot_figure(robot_id: int, series: Mapping[str, np.ndarray]) -> Figure:
 class RobotFigure:
     """A robot's plot, kept to draw the next robot's on. Making a figure and the ticks of its
     three axes took half of a plot's time, and a run draws one for each robot, a console one
-    for each robot each time it writes its results. (Not pyplot's: pyplot would keep every
-    figure it made until closed.)"""
+    for each robot each time it writes its results."""
 
     def __init__(self) -> None:
-        figure = Figure(figsize=(9, 8))
-        FigureCanvasAgg(figure)
-        axes = figure.subplots(3, 1, sharex=True, gridspec_kw=ROBOT_LAYOUT)
-        self.figure, self.axes = figure, axes
+        fig = figure((9, 8))
+        axes = fig.subplots(3, 1, sharex=True, gridspec_kw=ROBOT_LAYOUT)
+        self.figure, self.axes = fig, axes
         (self.heading,) = axes[0].plot([], [], label="heading (unwrapped)")
         (self.setpoint,) = axes[0].plot([], [], "--", label="setpoint (bearing of the target)")
         axes[0].set_ylabel("deg")

@@ -21,34 +21,24 @@ TWIN_ENTITY = "table/robots/twin"
 def draw_overlay(path: Path, config: ArenaConfig, logs: Sequence[RobotLog], result: ReplayResult) -> None:
     """Each robot's track as the run saw it (solid) and the twin's replay of it (dashed), over
     the table and its obstacles, with each robot's position RMSE in the legend."""
-    from run.plots import PNG, plt
+    from run.plots import COLOURS, PNG, figure, table_axes
 
-    fig, ax = plt.subplots(figsize=(9, 6.4))
-    w, h = config.table.width_m, config.table.height_m
-    ax.add_patch(plt.Rectangle((0, 0), w, h, fill=False, lw=1.5, color="k"))
-    for obstacle in config.scenario.obstacles:
-        outline = obstacle_outline(obstacle)
-        ax.fill(*np.vstack([outline, outline[:1]]).T, color="0.25")
-    colors = plt.get_cmap("tab10").colors  # type: ignore[attr-defined]
+    fig = figure((9, 6.4))
+    fig.subplots_adjust(left=0.07, right=0.98, top=0.95, bottom=0.08)
+    ax = table_axes(fig, config, [obstacle_outline(o) for o in config.scenario.obstacles])
     for k, log in enumerate(sorted(logs, key=lambda log: log.robot_id)):
         replay = result.robots[log.robot_id]
-        color = colors[k % len(colors)]
+        color = COLOURS[k % len(COLOURS)]
         rmse = "never moved" if replay.position_rmse_mm is None else f"RMSE {replay.position_rmse_mm:.2f} mm"
         ax.plot(*log.pose[:, :2].T, color=color, lw=1.8, label=f"robot {log.robot_id} run")
         ax.plot(
             *replay.twin_pose[:, :2].T, "--", color=color, lw=1.2, label=f"robot {log.robot_id} twin ({rmse})"
         )
         ax.plot(*log.pose[0, :2], "o", color=color, ms=6)
-    ax.set_xlim(-0.02, w + 0.02)
-    ax.set_ylim(-0.02, h + 0.02)
-    ax.set_aspect("equal")
-    ax.set_xlabel("x [m]")
-    ax.set_ylabel("y [m]")
     overall = "" if result.position_rmse_mm is None else f": position RMSE {result.position_rmse_mm:.2f} mm"
     ax.set_title(f"{config.scenario.name}: the run and its open-loop replay on the twin{overall}")
     ax.legend(loc="upper left", fontsize=7, ncols=2)
     fig.savefig(path, dpi=110, pil_kwargs=PNG)
-    plt.close(fig)
 
 
 def record_overlay(path: Path, config: ArenaConfig, logs: Sequence[RobotLog], result: ReplayResult) -> None:
