@@ -25,7 +25,7 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).parent))
-from common import baseline_import_s, report  # noqa: E402
+from common import baseline_import_s, median_seconds, report  # noqa: E402
 
 ROBOTS, TICKS = 4, 300
 
@@ -90,16 +90,6 @@ def table_plot(run):
     return TablePlot(config, obstacles, None, routes, driven)
 
 
-def cpu_ms(draw, repeats: int = 7) -> float:
-    draw()
-    samples = []
-    for _ in range(repeats):
-        start = time.process_time()
-        draw()
-        samples.append(time.process_time() - start)
-    return 1e3 * statistics.median(samples)
-
-
 def worker_cpu_s(runs: int) -> dict:
     """The plot workers' CPU time, run after run, and the forkserver's (its imports), in a
     fresh process whose ``runs`` runs each draw their plots through a worker of their own."""
@@ -118,8 +108,10 @@ def main() -> None:
     run = records()
     table = table_plot(run)
     out = Path(tempfile.mkdtemp())
-    robot_ms = cpu_ms(lambda: draw_robot(out / "robot_1.png", 1, robot_series(run, 1)))
-    table_ms = cpu_ms(lambda: draw_table(out / "table.png", table))
+    robot_ms = 1e3 * median_seconds(
+        lambda: draw_robot(out / "robot_1.png", 1, robot_series(run, 1)), clock=time.process_time
+    )
+    table_ms = 1e3 * median_seconds(lambda: draw_table(out / "table.png", table), clock=time.process_time)
     processes = [worker_cpu_s(5) for _ in range(3)]
     first = statistics.median(p["workers_s"][0] for p in processes)
     later = statistics.median(w for p in processes for w in p["workers_s"][1:])

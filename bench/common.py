@@ -24,15 +24,21 @@ def free_port() -> int:
         return int(s.getsockname()[1])
 
 
-def median_seconds(run: Callable[[], object], repeats: int = 7, warmup: int = 1) -> float:
-    """Median wall time of ``run()`` over ``repeats`` calls, after ``warmup`` calls."""
+def median_seconds(
+    run: Callable[[], object],
+    repeats: int = 7,
+    warmup: int = 1,
+    clock: Callable[[], float] = time.perf_counter,
+) -> float:
+    """Median time of ``run()`` over ``repeats`` calls, after ``warmup`` calls: wall time, or
+    this process's CPU time with ``clock=time.process_time``."""
     for _ in range(warmup):
         run()
     samples = []
     for _ in range(repeats):
-        started = time.perf_counter()
+        started = clock()
         run()
-        samples.append(time.perf_counter() - started)
+        samples.append(clock() - started)
     return statistics.median(samples)
 
 
