@@ -61,10 +61,7 @@ def table_figure(
     """The table seen from above: obstacles, guard band, planned and driven (N, 2) paths."""
     swarm = len(driven) > 8  # no legend past eight robots: each start carries its id instead
     legend_rows = 0 if swarm or not driven else math.ceil(2 * len(driven) / LEGEND_COLUMNS)
-    legend = LEGEND_FRAME + LEGEND_ROW * legend_rows if legend_rows else 0.0
-    fig = figure((9, 6.4))
-    fig.subplots_adjust(**TABLE_LAYOUT, bottom=TABLE_LAYOUT_BOTTOM + legend)
-    ax = table_axes(fig, config, obstacles)
+    fig, ax = table_axes(config, obstacles, legend_rows)
     if occupancy is not None:
         for edge in guard_band_edges(occupancy):
             ax.plot(*np.vstack([edge, edge[:1]]).T, color="orange", lw=0.6)
@@ -92,9 +89,13 @@ def figure(size: tuple[float, float]) -> Figure:
     return fig
 
 
-def table_axes(fig: Figure, config: ArenaConfig, obstacles: list[np.ndarray]) -> Axes:
-    """The table seen from above, in metres, its edge and ``obstacles`` ((N, 2) outlines)
-    drawn: the axes a table's plot draws its tracks on."""
+def table_axes(config: ArenaConfig, obstacles: list[np.ndarray], legend_rows: int = 0) -> tuple[Figure, Axes]:
+    """A figure of the table seen from above, in metres, its edge and ``obstacles`` ((N, 2)
+    outlines) drawn, in :data:`TABLE_LAYOUT`'s margins with room below for ``legend_rows``
+    rows of a figure's legend: the axes a table's plot draws its tracks on."""
+    fig = figure((9, 6.4))
+    legend = LEGEND_FRAME + LEGEND_ROW * legend_rows if legend_rows else 0.0
+    fig.subplots_adjust(**TABLE_LAYOUT, bottom=TABLE_LAYOUT_BOTTOM + legend)
     ax = fig.add_subplot()
     w, h = config.table.width_m, config.table.height_m
     ax.add_patch(Rectangle((0, 0), w, h, fill=False, lw=1.5, color="k"))
@@ -105,7 +106,7 @@ def table_axes(fig: Figure, config: ArenaConfig, obstacles: list[np.ndarray]) ->
     ax.set_aspect("equal")
     ax.set_xlabel("x [m]")
     ax.set_ylabel("y [m]")
-    return ax
+    return fig, ax
 
 
 def plot_robot(path: Path, robot_id: int, series: Mapping[str, np.ndarray]) -> None:

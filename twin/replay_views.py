@@ -21,11 +21,9 @@ TWIN_ENTITY = "table/robots/twin"
 def draw_overlay(path: Path, config: ArenaConfig, logs: Sequence[RobotLog], result: ReplayResult) -> None:
     """Each robot's track as the run saw it (solid) and the twin's replay of it (dashed), over
     the table and its obstacles, with each robot's position RMSE in the legend."""
-    from run.plots import COLOURS, PNG, figure, table_axes
+    from run.plots import COLOURS, PNG, table_axes
 
-    fig = figure((9, 6.4))
-    fig.subplots_adjust(left=0.07, right=0.98, top=0.95, bottom=0.08)
-    ax = table_axes(fig, config, [obstacle_outline(o) for o in config.scenario.obstacles])
+    fig, ax = table_axes(config, [obstacle_outline(o) for o in config.scenario.obstacles])
     for k, log in enumerate(sorted(logs, key=lambda log: log.robot_id)):
         replay = result.robots[log.robot_id]
         color = COLOURS[k % len(COLOURS)]
