@@ -16,6 +16,12 @@ from tests.emulated_table import EmulatedTable, free_port
 if TYPE_CHECKING:
     from lab.client import LabClient
 
+PAGE_FRAME_HZ = 5.0
+"""Frames a second the browser tests' consoles send their pages, where an operator's gets 15:
+a Chromium with no GPU spends some 25 ms of CPU time on each frame it shows (4.4 CPU-s in 10 s
+at 15 a second, 1.8 at 5), and what these tests check is what the page does, not its rate.
+``bench/bench_console.py`` times the page at the rate an operator gets."""
+
 
 @pytest.fixture
 def small_scenario(small: Path) -> str:
@@ -24,8 +30,8 @@ def small_scenario(small: Path) -> str:
 
 @pytest.fixture
 def make_console(tmp_path: Path):
-    """``make_console(scenario, token=None, speed=None, profile=None, safety=None, lab=None)`` ->
-    the ASGI app (not yet started)."""
+    """``make_console(scenario, token=None, speed=None, profile=None, safety=None, lab=None,
+    frame_hz=15)`` -> the ASGI app (not yet started)."""
 
     def make(
         scenario: str,
@@ -34,9 +40,15 @@ def make_console(tmp_path: Path):
         profile: str | None = None,
         safety: str | None = None,
         lab: LabClient | None = None,
+        frame_hz: float = ConsoleOptions.frame_hz,
     ) -> ConsoleApp:
         options = ConsoleOptions(
-            scenario=scenario, profile=profile, speed=speed, out_root=tmp_path / "runs", safety=safety
+            scenario=scenario,
+            profile=profile,
+            speed=speed,
+            out_root=tmp_path / "runs",
+            safety=safety,
+            frame_hz=frame_hz,
         )
         return create_app(options, token=token, lab=lab)
 
@@ -84,7 +96,9 @@ def quiet_console(_one_quiet_console) -> Iterator:
     app.session.pacing.pause()
 
 
-def table_app(link: Path, camera_url: str, out_root: Path) -> ConsoleApp:
+def table_app(
+    link: Path, camera_url: str, out_root: Path, frame_hz: float = ConsoleOptions.frame_hz
+) -> ConsoleApp:
     """The console on the hardware backend (``hardware_smoke``) for an emulated table."""
     from stack.runtime.backend import BackendOptions
 
@@ -93,6 +107,7 @@ def table_app(link: Path, camera_url: str, out_root: Path) -> ConsoleApp:
         backend="hardware",
         backend_options=BackendOptions(devices={"serial_port": str(link), "camera_source": camera_url}),
         out_root=out_root,
+        frame_hz=frame_hz,
     )
     return create_app(options)
 
@@ -124,7 +139,8 @@ def stop_serving(servers: list) -> None:
 @pytest.fixture
 def served(make_console, small_scenario) -> Iterator:
     """``served(token=None, speed=None, scenario=None, profile=None, lab=None, safety=None)`` ->
-    (base URL, app), served by uvicorn on a free port of 127.0.0.1 until the test ends."""
+    (base URL, app), served by uvicorn on a free port of 127.0.0.1 until the test ends, its
+    frames at :data:`PAGE_FRAME_HZ`."""
     servers: list = []
 
     def serve(
@@ -136,7 +152,13 @@ def served(make_console, small_scenario) -> Iterator:
         safety: str | None = None,
     ):
         app = make_console(
-            scenario or small_scenario, token=token, speed=speed, profile=profile, lab=lab, safety=safety
+            scenario or small_scenario,
+            token=token,
+            speed=speed,
+            profile=profile,
+            lab=lab,
+            safety=safety,
+            frame_hz=PAGE_FRAME_HZ,
         )
         return serve_on_a_port(app, servers), app
 
@@ -149,14 +171,15 @@ def table_console(tmp_path: Path) -> Iterator:
     """``table_console(own_process=False)`` -> (base URL, app, table): the console on the
     hardware backend against the emulated table (``hardware_smoke``: the coordinator on a
     pseudo-terminal, the camera as an MJPEG stream, the twin in real time), served on a free
-    port; the table (:class:`EmulatedTable`) is stopped at the end."""
+    port, its frames at :data:`PAGE_FRAME_HZ`; the table (:class:`EmulatedTable`) is stopped at
+    the end."""
     servers: list = []
     tables: list[EmulatedTable] = []
 
     def serve(own_process: bool = False):
         table = EmulatedTable(tmp_path, own_process)
         tables.append(table)
-        app = table_app(table.link, table.url, tmp_path / "runs")
+        app = table_app(table.link, table.url, tmp_path / "runs", PAGE_FRAME_HZ)
         return serve_on_a_port(app, servers), app, table
 
     yield serve

@@ -2,7 +2,8 @@
 
 The twin runs as fast as it can where a test waits for the mission (a route driven, robots
 held), and in real time where it is about the page (a frame or a plan is all it needs: the
-twin flat out would take a core from the browser); the tests wait for what the page shows
+twin flat out would take a core from the browser), its frames sent to the page at
+:data:`~tests.arena.console.conftest.PAGE_FRAME_HZ`; the tests wait for what the page shows
 (Playwright's waits on the page's own state), never for a number of seconds. Screenshots of the main
 states go to ``runs/screenshots/`` (not committed).
 """
@@ -48,14 +49,17 @@ def shared(tmp_path_factory):
     at most, which leaves it as a new console's), served until the module ends."""
     from arena.console.app import create_app
     from arena.console.session import ConsoleOptions
-    from tests.arena.console.conftest import serve_on_a_port, stop_serving
+    from tests.arena.console.conftest import PAGE_FRAME_HZ, serve_on_a_port, stop_serving
     from tests.conftest import SMALL
 
     folder = tmp_path_factory.mktemp("shared-console")
     scenario = folder / "small.toml"
     scenario.write_text(SMALL)
     servers: list = []
-    app = create_app(ConsoleOptions(scenario=str(scenario), speed=1.0, out_root=folder / "runs"))
+    options = ConsoleOptions(
+        scenario=str(scenario), speed=1.0, out_root=folder / "runs", frame_hz=PAGE_FRAME_HZ
+    )
+    app = create_app(options)
     yield serve_on_a_port(app, servers), app
     stop_serving(servers)
 
