@@ -133,7 +133,7 @@ class TwinCamera:
 
     def _expose(self) -> _Exposure:
         world, faults = self._backend.world, self._backend.faults
-        dropped = bool(self._rng.random() < twin_settings(self._backend.config).effects.drop_prob)
+        dropped = bool(self._rng.random() < self.renderer.effects.drop_prob)
         if faults is not None:
             dropped = faults.drops(world.time_s) or dropped
         self.dropped += dropped
