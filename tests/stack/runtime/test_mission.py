@@ -13,7 +13,6 @@ from stack.safety.holds import CAMERA, RADIO, STALE_POSE
 from stack.safety.monitor import CircleRules
 from tests.conftest import build_config
 from twin.backend import TwinBackend
-from twin.settings import with_twin
 
 FAST = {"pid": {"linear_speed_m_s": 0.04}}
 CORRIDOR = [
@@ -212,8 +211,9 @@ def test_a_robot_out_of_sight_is_stopped_and_a_dead_camera_stops_all(twin_missio
     assert shown(mission)[2] == "held"
     last = mission.snapshot().records.rows(2)[-1]
     assert (last.left_rpm, last.right_rpm) == (0.0, 0.0)
-    # the camera stops delivering frames
-    twin.config = with_twin(twin.config, effects={"drop_prob": 1.0})
+    # the camera stops delivering frames: it drops each one
+    renderer = twin.camera.renderer
+    renderer.effects = renderer.effects.model_copy(update={"drop_prob": 1.0})
     for _ in range(round(config.safety.camera_timeout_s * config.camera.fps) + 3):
         mission.tick()
     assert mission.lost is not None and mission.lost.what == "camera"
