@@ -21,7 +21,7 @@ from io import BytesIO
 import pytest
 from starlette.testclient import TestClient
 
-from arena.console.lanes import QUEUE_LIMIT
+from arena.console.lanes import PER_ROUND, QUEUE_LIMIT
 from arena.console.limits import BURST
 from tests.arena.console.conftest import free_port, serve_on_a_port, stop_serving
 from tests.arena.console.test_server import Reader, ask
@@ -67,16 +67,25 @@ def test_a_full_queue_refuses_at_once_and_says_so(quiet_console):
     session = app.session
     from arena.console.messages import RobotCommand, StopAll
 
-    hold = threading.Event()
-    session.lanes.queued.put(hold.wait)  # the loop is held up on this one
-    futures = [session.submit(RobotCommand(type="battery", robot=1)) for _ in range(QUEUE_LIMIT + 5)]
-    refused = [f for f in futures if f.done() and f.exception() is not None]
-    assert len(refused) == 6
-    assert str(refused[0].exception()).startswith(f"busy: {QUEUE_LIMIT} commands are waiting for the loop")
-    stop = session.submit(StopAll(type="stop_all"))
-    assert "iteration" in stop.result(30)  # the stop went round the held-up queue
-    hold.set()
+    held, hold = threading.Event(), threading.Event()
+    session.lanes.queued.put(lambda: held.set() or hold.wait())  # the loop is held up on this one
+    done: list = []  # futures in the order they finished
+    try:
+        assert held.wait(30), "the loop never took the call that holds it up"
+        futures = [session.submit(RobotCommand(type="battery", robot=1)) for _ in range(QUEUE_LIMIT + 5)]
+        refused = [f for f in futures if f.done() and f.exception() is not None]
+        assert len(refused) == 5
+        busy = f"busy: {QUEUE_LIMIT} commands are waiting for the loop"
+        assert str(refused[0].exception()).startswith(busy)
+        stop = session.submit(StopAll(type="stop_all"))
+        for future in [f for f in futures if f not in refused] + [stop]:
+            future.add_done_callback(done.append)
+    finally:
+        hold.set()
+    assert "iteration" in stop.result(30)
     assert all(f.result(30) == {} for f in futures if f not in refused)
+    # The stop went round the held-up queue: only the rest of the round the loop was held in ran first.
+    assert done.index(stop) < PER_ROUND
 
 
 def test_an_unknown_scenario_is_refused_and_the_mission_goes_on(console):
