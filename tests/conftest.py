@@ -14,6 +14,45 @@ import pytest
 
 from stack.config import CONFIG_DIR, ArenaConfig, config_from_dict, load_config
 
+SHARED_SCOPES = ("module", "session")
+
+
+def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
+    """Keep the tests that share a fixture built once a module or a session (a Chromium and
+    the console it shows, a lab server, the firmware, a Ray head) on one worker of the
+    parallel run (``--dist loadgroup``): split across both, each worker builds it again. A
+    test's own ``xdist_group`` mark comes first."""
+    for item in items:
+        if item.get_closest_marker("xdist_group") is not None:
+            continue
+        defs = getattr(item, "_fixtureinfo", None)
+        for name in getattr(item, "fixturenames", ()):
+            chain = defs.name2fixturedefs.get(name) if defs is not None else None
+            if chain and chain[-1].scope in SHARED_SCOPES and chain[-1].baseid:  # not pytest's own
+                item.add_marker(pytest.mark.xdist_group(f"{chain[-1].baseid}::{name}"))
+                break
+
+
+def pytest_sessionstart(session: pytest.Session) -> None:
+    """Start the process's forkserver, before any test, with what every pool of the suite's
+    runs preloads (the planners, the plots, the sweep's cells). A process has one, started
+    with the preload of the first pool that asks for it: started by a planner, every plot
+    worker of the process after it imported matplotlib again (0.8 s of a core each). (Not in
+    the controller of a parallel run, which runs no test.)"""
+    if session.config.getoption("numprocesses", None) and not hasattr(session.config, "workerinput"):
+        return
+    import multiprocessing.forkserver
+
+    from arena.sweep.cells.registry import CELL_KINDS
+    from run.plot_worker import PRELOAD as PLOTS
+    from stack.runtime.planning_jobs import PRELOAD as PLANNING
+    from stack.worker_processes import clean_context
+
+    cells = [CELL_KINDS.path(name).partition(":")[0] for name in CELL_KINDS.names()]
+    clean_context([*PLANNING, *PLOTS, "arena.sweep.worker", *cells])
+    multiprocessing.forkserver.ensure_running()
+
+
 SMALL = f"""
 include = "{(CONFIG_DIR / "arena.toml").as_posix()}"
 
