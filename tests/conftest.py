@@ -44,12 +44,13 @@ def pytest_sessionstart(session: pytest.Session) -> None:
     import multiprocessing.forkserver
 
     from arena.sweep.cells.registry import CELL_KINDS
+    from arena.sweep.local_pool import PRELOAD as SWEEP
     from run.plot_worker import PRELOAD as PLOTS
     from stack.runtime.planning_jobs import PRELOAD as PLANNING
     from stack.worker_processes import clean_context
 
     cells = [CELL_KINDS.path(name).partition(":")[0] for name in CELL_KINDS.names()]
-    clean_context([*PLANNING, *PLOTS, "arena.sweep.worker", *cells])
+    clean_context([*PLANNING, *PLOTS, *SWEEP, *cells])
     multiprocessing.forkserver.ensure_running()
 
 

@@ -22,6 +22,9 @@ from arena.sweep.cells.registry import CELL_KINDS
 from arena.sweep.worker import CellTask, failed_row, ignore_interrupts, prepare_cells, run_cell
 from stack.worker_processes import clean_context
 
+PRELOAD = ("arena.sweep.worker",)
+"""What the forkserver imports before it forks a cell's worker (besides the cell's module)."""
+
 
 class LocalPool:
     def __init__(self, cell: str, workers: int | None = None, address: str | None = None) -> None:
@@ -38,7 +41,7 @@ class LocalPool:
             entry = CELL_KINDS.path(self.cell)
             self._pool = ProcessPoolExecutor(
                 max_workers=self.workers,
-                mp_context=clean_context(preload=["arena.sweep.worker", entry.partition(":")[0]]),
+                mp_context=clean_context(preload=[*PRELOAD, entry.partition(":")[0]]),
                 initializer=start_worker,
                 initargs=(self.cell, entry),
             )
