@@ -282,6 +282,7 @@ def swarm() -> None:
             seen = tracking.process(frame, obstacles=False)
             times.append(time.perf_counter() - started)
         track_ms = statistics.median(times) * 1e3
+        occluded_ms = occluded_tracking_ms(config, backend, pattern, tracking)
         errors = [
             math.hypot(seen.robots[rid].x_m - truth[k, 0], seen.robots[rid].y_m - truth[k, 1])
             for k, rid in enumerate(backend.world.ids)
@@ -293,10 +294,34 @@ def swarm() -> None:
                 f"plain detector {plain_ms:.1f} ms ({plain_found} robots); ours from scratch "
                 f"{scratch_ms:.1f} ms = {scratch_ms / plain_ms:.2f}x, tracking {track_ms:.1f} ms"
                 f" = {track_ms / plain_ms:.2f}x ({len(seen.robots)} robots, worst "
-                f"{max(errors) * 1000:.2f} mm off)",
+                f"{max(errors) * 1000:.2f} mm off); tracking with {OCCLUDED} markers hidden "
+                f"{occluded_ms:.1f} ms = {occluded_ms / plain_ms:.2f}x",
             )
         )
     report("perception of the swarms (median ms per frame; poses only, robots wandering)", rows)
+
+
+OCCLUDED = 3
+"""Markers hidden at once in the swarm's occlusion row (the soaks' faults hide a few at a time)."""
+
+
+def occluded_tracking_ms(config, backend, pattern, tracking: Perception) -> float:
+    """Median tracking time per frame while ``OCCLUDED`` robots are hidden but not yet
+    lost (the frames before ``lost_after_s``): what an occlusion costs the loop."""
+    renderer = backend.camera.renderer
+    renderer.hidden = set(int(i) for i in backend.world.ids[:OCCLUDED])
+    hidden_since = backend.clock.now()
+    times = []
+    while backend.clock.now() - hidden_since < config.perception.lost_after_s:
+        frame = backend.camera.read()
+        backend.radio.send_wheels(pattern.commands(backend.clock.now()))
+        if frame is None:
+            continue
+        started = time.perf_counter()
+        tracking.process(frame, obstacles=False)
+        times.append(time.perf_counter() - started)
+    renderer.hidden = set()
+    return statistics.median(times) * 1e3
 
 
 def main() -> None:

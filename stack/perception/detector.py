@@ -7,8 +7,8 @@ in the dictionary's own bit patterns (all four rotations, exact match, border
 all dark). It costs a fraction of a millisecond for a frame's few candidates,
 where ``cv2.aruco.ArucoDetector`` spends about a millisecond per call even on
 a small window, most of it matching candidates against the 1024 markers.
-``detect_robust`` runs OpenCV's detector on the whole frame; the pipeline
-falls back to it whenever the fast reader misses a marker it expects.
+``detect_robust`` runs OpenCV's detector on the whole frame or in windows; the
+pipeline falls back to it whenever the fast reader misses a marker it expects.
 """
 
 from __future__ import annotations
@@ -93,17 +93,26 @@ class MarkerDetector:
         return found
 
     # ---------------------------------------------------------- robust path
-    def detect_robust(self, gray: np.ndarray) -> dict[int, np.ndarray]:
-        """OpenCV's ArucoDetector over the whole frame, corners refined as configured."""
-        found, ids, _ = self._robust.detectMarkers(gray)
-        if ids is None:
+    def detect_robust(
+        self, gray: np.ndarray, windows: Sequence[Window] | None = None
+    ) -> dict[int, np.ndarray]:
+        """OpenCV's ArucoDetector over the whole frame or only over ``windows``, corners
+        refined as configured."""
+        found: list[np.ndarray] = []
+        found_ids: list[int] = []
+        for x0, y0, x1, y1 in windows if windows is not None else [(0, 0, gray.shape[1], gray.shape[0])]:
+            corners_px, ids, _ = self._robust.detectMarkers(gray[y0:y1, x0:x1])
+            if ids is not None:
+                found += [c.reshape(4, 2) + (x0, y0) for c in corners_px]
+                found_ids += [int(i) for i in ids.ravel()]
+        if not found:
             return {}
-        corners = np.array([c.reshape(4, 2) for c in found], dtype=np.float64)
+        corners = np.array(found, dtype=np.float64)
         if self.refinement == "edges":
             corners = refine_corners(gray, corners)
         out: dict[int, np.ndarray] = {}
-        for marker_id, c in zip(ids.ravel(), corners, strict=True):
-            out.setdefault(int(marker_id), c)
+        for marker_id, c in zip(found_ids, corners, strict=True):
+            out.setdefault(marker_id, c)
         return out
 
 

@@ -24,6 +24,7 @@ import numpy as np
 
 from stack.config.schema import ArenaConfig
 from stack.geometry import wrap_angle
+from stack.kinematics import DiffDrive
 from stack.messages import Frame
 from stack.perception.calibration import TableCalibration
 from stack.perception.detector import MarkerDetector, Window
@@ -68,6 +69,7 @@ class Perception:
         self._unwrapped: dict[int, float] = {}
         self._obstacles: list[np.ndarray] = []
         self._frames = 0
+        self._top_speed_m_s = DiffDrive.from_config(config.robot).max_speed_m_s
 
     def process(self, frame: Frame, obstacles: bool = True, *, refresh: bool = False) -> Observation:
         """Everything perception can say about one frame. Tracking, obstacles are extracted
@@ -105,12 +107,17 @@ class Perception:
         )
 
     def _find_markers(self, gray: np.ndarray, t_s: float) -> dict[int, np.ndarray]:
-        """Tracking, the markers followed from their last sightings, the fast reader in
-        windows there for the rest; then the fast reader over the whole frame, and
+        """Tracking, the markers followed from their last sightings, and both readers in
+        windows there for the rest; else the fast reader over the whole frame, and
         OpenCV's detector when an expected marker is still missing.
 
         Expected: the reference markers (unless a fixed calibration is used) and
-        every robot of the scenario that is not lost.
+        every robot of the scenario that is not lost. A marker missing while
+        tracking (an occlusion, a hand over the table) is looked for only around
+        where it could be: the whole frame is searched at the periodic full
+        searches, which also find markers never seen or lost. (Searching it every
+        frame until the marker is lost cost a 100-robot frame 18 times the
+        tracking.)
         """
         lost = self._lost_ids()
         expected = (self._expected | set(self.tracker.last)) - lost
@@ -118,18 +125,17 @@ class Perception:
         if self.track and self.tracker.last and not periodic:
             # The camera and the reference markers stay put: between the periodic
             # full searches the calibration is held and only robots are looked for.
-            skip = self._reference_ids if self.calibration.calibrated else set()
-            followed = self.tracker.follow(gray, expected - skip, t_s)
-            if expected - skip <= set(followed):
-                return followed
-            windows = self._windows(gray.shape, lost | skip | set(followed))
-            found = {**self.detector.detect(gray, windows), **followed}
-            if expected - skip <= set(found):
+            calibrated = self.calibration.calibrated
+            wanted = expected - self._reference_ids if calibrated else expected
+            found = self.tracker.follow(gray, wanted, t_s)
+            for reader in (self.detector.detect, self.detector.detect_robust):
+                if wanted <= set(found):
+                    return found
+                found = {**reader(gray, self._windows(gray.shape, wanted - set(found), t_s)), **found}
+            if calibrated or wanted <= set(found):
                 return found
         found = self.detector.detect(gray)
         if expected <= set(found):
-            return found
-        if self.track and not periodic and (expected - set(found)) <= lost:
             return found
         return {**self.detector.detect_robust(gray), **found}
 
@@ -140,22 +146,23 @@ class Perception:
         limit = self.config.perception.lost_after_s
         return {rid for rid, seen in self._last_seen_s.items() if newest - seen > limit}
 
-    def _windows(self, shape: tuple[int, ...], skip: set[int]) -> list[Window]:
-        """A window around the last corners of each marker not in ``skip``, grown by the
-        robots' reach."""
+    def _windows(self, shape: tuple[int, ...], ids: set[int], t_s: float) -> list[Window]:
+        """A window around the last corners of each of ``ids`` seen before: grown by
+        ``track_window_m`` and how far the robot could have driven since, at its top
+        speed; a reference marker's by its side."""
         h, w = shape[:2]
         windows = []
-        for marker_id, sighting in self.tracker.last.items():
-            if marker_id in skip:
-                continue
+        for marker_id in ids & self.tracker.last.keys():
+            sighting = self.tracker.last[marker_id]
             corners = sighting.corners
             side = float(np.linalg.norm(corners[1] - corners[0]))
-            reach = side / self.config.markers.robot_marker_m * self.config.perception.track_window_m
-            low = corners.min(axis=0)
-            high = corners.max(axis=0)
-            grow = reach if marker_id not in self._reference_ids else side
-            x0, y0 = (np.floor(low - grow)).astype(int)
-            x1, y1 = (np.ceil(high + grow)).astype(int)
+            if marker_id in self._reference_ids:
+                grow = side
+            else:
+                reach_m = self.config.perception.track_window_m + self._top_speed_m_s * (t_s - sighting.t_s)
+                grow = side / self.config.markers.robot_marker_m * reach_m
+            x0, y0 = (np.floor(corners.min(axis=0) - grow)).astype(int)
+            x1, y1 = (np.ceil(corners.max(axis=0) + grow)).astype(int)
             windows.append((max(x0, 0), max(y0, 0), min(x1, w), min(y1, h)))
         return windows
 

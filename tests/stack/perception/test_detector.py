@@ -64,3 +64,20 @@ def test_edge_refinement_beats_the_detector_corners_on_heading():
                 errors[name].append(abs(np.degrees(error)))
     assert np.percentile(errors["edges"], 95) < 0.3
     assert np.percentile(errors["edges"], 95) < 0.5 * np.percentile(errors["none"], 95)
+
+
+def test_opencv_reader_in_windows_gives_the_whole_frames_corners():
+    """Windows around two of the robots: just those two, at the same frame pixels."""
+    ids = [r.id for r in CONFIG.scenario.robots]
+    camera = SyntheticCamera(CONFIG, ids)
+    image = camera.render(np.array([[*r.start_xy_m, 0.3 * k] for k, r in enumerate(CONFIG.scenario.robots)]))
+    reader = MarkerDetector(CONFIG.markers)
+    whole = reader.detect_robust(image)
+    windows = []
+    for rid in ids[:2]:
+        (x0, y0), (x1, y1) = whole[rid].min(axis=0) - 30, whole[rid].max(axis=0) + 30
+        windows.append((int(x0), int(y0), int(x1), int(y1)))
+    found = reader.detect_robust(image, windows)
+    assert set(found) == set(ids[:2])
+    for rid in ids[:2]:
+        assert np.abs(found[rid] - whole[rid]).max() < 0.05

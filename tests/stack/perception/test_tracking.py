@@ -138,6 +138,47 @@ def test_a_robot_out_of_sight_is_reported_lost_then_found_again():
     )
 
 
+def test_a_hidden_marker_is_looked_for_only_where_it_could_have_driven():
+    """Robot 2 covered for 10 frames (under ``lost_after_s``) while driving: between the
+    periodic full searches both readers look only in windows around its last sighting,
+    grown by its top speed, and it is found the frame it shows again."""
+    frames = drive(1.0, [WheelCommand(i, 60.0, 60.0) for i in (1, 2, 3, 4)])
+    perception = Perception(CONFIG, track=True)
+    searched: list[tuple[int, object]] = []
+    for name in ("detect", "detect_robust"):
+        reader = getattr(perception.detector, name)
+
+        def spy(gray, windows=None, reader=reader):
+            searched.append((perception._frames, windows))
+            return reader(gray, windows)
+
+        setattr(perception.detector, name, spy)
+    every = CONFIG.perception.full_search_every
+    widths = [0]
+    for k, (frame, truth) in enumerate(frames[:25]):
+        image = frame.image.copy()
+        if 10 <= k < 20:
+            corners = robot_marker_corners(*truth[1], 0.06)
+            px = perception.calibration.to_pixels(corners)
+            cv2.fillPoly(image, [np.round(px).astype(np.int32)], twin_settings(CONFIG).look.table)
+        searched.clear()
+        observation = perception.process(Frame(image, frame.t_s, frame.index), obstacles=False)
+        if 10 <= k < 20:
+            assert 2 not in observation.robots and 2 not in observation.lost
+            assert k % every == 0 or searched, "the hidden robot is looked for"
+            if k % every:
+                (x, y) = perception.calibration.to_pixels(np.array([truth[1][:2]]))[0]
+                for _, windows in searched:
+                    assert windows is not None and len(windows) == 1  # robot 2's alone
+                    x0, y0, x1, y1 = windows[0]
+                    assert x0 < x < x1 and y0 < y < y1  # where it has driven to
+                    assert (x1 - x0) * (y1 - y0) < 0.15 * image.shape[0] * image.shape[1]
+                    assert x1 - x0 > widths[-1]  # growing with the time it has been hidden
+                widths.append(x1 - x0)
+        if k == 20:
+            assert 2 in observation.robots  # found again at once, in its window
+
+
 def test_headings_stay_continuous_across_plus_minus_pi():
     frames = drive(3.0, [WheelCommand(1, -60.0, 60.0)])  # robot 1 spins left in place
     perception = Perception(CONFIG, track=True)
