@@ -1,9 +1,12 @@
 """A Ray head for the tests that send work to a cluster's address (``--ray ADDRESS``): started
 once (``ray start --head --block``, as a cluster's would be) and stopped with its own processes
-only (a ``ray stop`` would end every Ray process of the machine)."""
+only (a ``ray stop`` would end every Ray process of the machine). Newer Ray releases start a head
+with token authentication on: the head and the drivers share a token made for the session,
+as a cluster's nodes share one (``RAY_AUTH_TOKEN_PATH``)."""
 
 from __future__ import annotations
 
+import secrets
 import shutil
 import socket
 import subprocess
@@ -19,10 +22,19 @@ RAY_START_S = 180.0
 
 
 @pytest.fixture(scope="session")
-def ray_head() -> Iterator[str]:
+def ray_head(tmp_path_factory: pytest.TempPathFactory) -> Iterator[str]:
     """The address of a Ray head of two CPUs on this machine."""
     pytest.importorskip("ray")
     ray_cli = shutil.which("ray") or str(Path(sys.executable).with_name("ray"))
+    token = tmp_path_factory.mktemp("ray") / "auth_token"
+    token.write_text(secrets.token_hex(32))
+    token.chmod(0o600)
+    with pytest.MonkeyPatch.context() as env:
+        env.setenv("RAY_AUTH_TOKEN_PATH", str(token))  # Ray without token authentication reads none
+        yield from _head(ray_cli)
+
+
+def _head(ray_cli: str) -> Iterator[str]:
     with socket.socket() as probe:
         probe.bind(("127.0.0.1", 0))
         port = probe.getsockname()[1]

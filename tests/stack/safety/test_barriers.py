@@ -54,14 +54,19 @@ def go_to(poses: np.ndarray, goals: np.ndarray, speed: float = 0.05) -> tuple[np
     return v, w
 
 
-def drive(safety, poses: np.ndarray, goals: np.ndarray, seconds: float, speed: float = 0.05):
-    """Unicycles under the filter; returns the poses, the closest two came and the widest wheel."""
+def drive(
+    safety, poses: np.ndarray, goals: np.ndarray, seconds: float, speed: float = 0.05, yielding: bool = False
+):
+    """Unicycles under the filter; returns the poses, the closest two came and the widest wheel.
+    ``yielding``: a robot the controller stops at its goal stands there yielding, as the
+    mission tells the filter (it may be moved aside to let another through)."""
     poses = poses.copy()
     closest, widest = math.inf, 0.0
     n = len(poses)
     for k in range(int(seconds / STEP_S)):
         v, w = go_to(poses, goals, speed)
-        v, w, _ = safety(poses, v, w, np.ones(n, bool), k * STEP_S)
+        standing = (v == 0) & (w == 0) if yielding else None
+        v, w, _ = safety(poses, v, w, np.ones(n, bool), k * STEP_S, yielding=standing)
         widest = max(widest, float(np.max(np.abs(v) + np.abs(w) * CONFIG.robot.wheel_base_m / 2)))
         poses[:, 0] += v * np.cos(poses[:, 2]) * STEP_S
         poses[:, 1] += v * np.sin(poses[:, 2]) * STEP_S
@@ -199,10 +204,13 @@ def test_a_deadlocked_crowd_turns_rigidly_about_its_centre():
 
 
 def test_sixteen_robots_swap_across_a_circle_without_touching_or_locking():
+    """Robots home stand yielding, as the mission has them: the last robot in reaches its
+    slot on the ring, 11.7 cm between two neighbours already home, only when they step aside
+    (standing firm, they can keep it 4 cm short for good)."""
     ids = list(range(1, 17))
     safety = build_safety_filter(CONFIG, ids, "barriers")
     poses, goals = swap_circle(16, 0.3)
-    poses, closest, widest = drive(safety, poses, goals, 120.0)
+    poses, closest, widest = drive(safety, poses, goals, 120.0, yielding=True)
     home = np.hypot(*(poses[:, :2] - goals).T) < 0.01
     assert home.all(), f"{int(home.sum())} of 16 home"
     assert safety.deadlock.deadlocks > 0  # the crowd jammed at the centre, and was set circling
