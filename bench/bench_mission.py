@@ -28,13 +28,13 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).parent))
 from common import report  # noqa: E402
 
-from run.twin import twin_mission  # noqa: E402
 from stack.config import config_from_dict, load_config  # noqa: E402
 from stack.control.heading_pid import HeadingPID  # noqa: E402
 from stack.control.inverse_kinematics import InverseKinematics  # noqa: E402
 from stack.kinematics import DiffDrive  # noqa: E402
 from stack.occupancy import robot_radius_m  # noqa: E402
 from stack.safety.monitor import CollisionMonitor  # noqa: E402
+from twin.runs import twin_mission  # noqa: E402
 
 
 def control_tick(n: int, repeats: int = 2000) -> tuple[float, float]:

@@ -20,8 +20,8 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from run.twin import twin_mission  # noqa: E402
 from tests.conftest import build_config  # noqa: E402
+from twin.runs import twin_mission  # noqa: E402
 
 CORRIDOR = [
     {"kind": "rect", "center_m": [0.60, 0.24], "size_m": [0.70, 0.02]},

@@ -24,8 +24,8 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).parent))
 from common import report  # noqa: E402
 
-from run.twin import twin_mission  # noqa: E402
 from stack.config import load_config  # noqa: E402
+from twin.runs import twin_mission  # noqa: E402
 from twin.settings import twin_settings  # noqa: E402
 
 

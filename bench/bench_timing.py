@@ -19,9 +19,9 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).parent))
 from common import report  # noqa: E402
 
-from run.twin import twin_mission  # noqa: E402
 from stack.config import config_from_dict, load_config  # noqa: E402
 from twin.physics import TwinWorld  # noqa: E402
+from twin.runs import twin_mission  # noqa: E402
 
 CHAIN = {"pose_latency_s": 0.076, "perception_rate_hz": 23.0}
 MODES = {

@@ -65,8 +65,8 @@ def run_episode(
     """The program over one episode; its output and scratch folder go into ``folder``."""
     from run.opening import open_run
     from run.spec import RunSpec
-    from run.twin import twin_of
     from stack.runtime.events import Ticked
+    from twin.runs import twin_of
 
     folder.mkdir(parents=True, exist_ok=True)
     episode = Episode(seed, output=str(folder / "output.txt"))

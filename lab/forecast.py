@@ -1,9 +1,9 @@
 """When each queued job should start, and how many jobs go before it, on the tables that
 serve the queue: the server's own runner and every worker heard from lately.
 
-The forecast plays the queue forward as the tables take from it (:meth:`lab.queue.JobQueue.
+The forecast plays the queue forward as the tables take from it (:meth:`lab.jobs.JobQueue.
 claim`): the table free first takes the first queued job it serves (one that asked for no
-table, or for its table), and is busy for that job's expected time (:meth:`lab.queue.Job.
+table, or for its table), and is busy for that job's expected time (:meth:`lab.jobs.Job.
 expected_s`); an active job keeps its table busy for what is left of its own. A job no
 table serves (it asked for a table no worker has come from) gets no estimate, and the
 reason it waits.
@@ -14,7 +14,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 from dataclasses import dataclass
 
-from lab.queue import Job
+from lab.jobs import Forecast, Job
 
 
 @dataclass(frozen=True)
@@ -26,22 +26,11 @@ class Table:
     worker: str | None = None
 
 
-@dataclass(frozen=True)
-class Forecast:
-    position: int
-    """The jobs that go before it on the tables that may take it, active ones included (0:
-    it is next)."""
-    eta_s: float | None
-    """How long until it should start [s]; None when no table serves it."""
-    waiting_for: str | None = None
-    """Why it has no estimate: no table it may run on takes from this queue."""
-
-
 def forecast(
     active: Sequence[Job], queued: Sequence[Job], tables: Sequence[Table], limit_s: float, now: float
 ) -> dict[str, Forecast]:
     """Every queued job's :class:`Forecast`, ``queued`` in the order the queue hands them out
-    (:meth:`lab.queue.JobQueue.line`), each job's time at most the job limit ``limit_s``."""
+    (:meth:`lab.jobs.JobQueue.line`), each job's time at most the job limit ``limit_s``."""
     free = [now] * len(tables)
     """When each table should be free [s]."""
     handed: list[tuple[str, int]] = []

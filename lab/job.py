@@ -31,7 +31,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from lab.queue import Job, JobQueue
+from lab.jobs import Job
+from lab.queue import JobQueue
 from lab.scenarios import JobScenario, shipped_name
 from stack.config.paths import FAULTS_DIR
 

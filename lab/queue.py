@@ -17,7 +17,6 @@ waiting and submit :attr:`FairShare.per_minute` a minute (:class:`QueueRefused` 
 
 from __future__ import annotations
 
-import json
 import os
 import secrets
 import sqlite3
@@ -27,12 +26,9 @@ from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from dataclasses import asdict, dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
 
+from lab.jobs import Job
 from lab.results import keep_private
-
-if TYPE_CHECKING:
-    from lab.forecast import Forecast
 
 STATES = ("queued", "checking", "running", "done", "failed", "error", "cancelled")
 ACTIVE = ("checking", "running")
@@ -40,10 +36,6 @@ FINAL = ("done", "failed", "error", "cancelled")
 MAX_ATTEMPTS = 2
 """A job the lab failed to run (its server killed under it, its process ended without a
 verdict) this many times ends in ``error``."""
-START_S = 15.0
-"""What a job takes besides its run, in an estimate (its processes' start, the survey,
-the results written) [s]."""
-
 _SCHEMA = """
 CREATE TABLE IF NOT EXISTS jobs (
     id TEXT PRIMARY KEY,
@@ -93,66 +85,6 @@ class FairShare:
     """Jobs a user may have waiting at once."""
     per_minute: int = 20
     """Submissions a user may make in any 60 s."""
-
-
-@dataclass(frozen=True)
-class Job:
-    id: str
-    user: str
-    program: str
-    """The program's file name as submitted."""
-    scenario: str
-    """A shipped scenario's name, or an uploaded one's (its text in ``scenario_toml``)."""
-    options: str
-    """The job's options as JSON (episodes, duration, faults...)."""
-    state: str
-    reason: str
-    submitted_s: float
-    state_s: float
-    """When it entered its state (Unix time) [s]."""
-    started_s: float | None
-    ended_s: float | None
-    attempts: int
-    cancel_asked: bool
-    seq: int
-    scenario_toml: str | None = None
-    """An uploaded scenario's TOML text (None: ``scenario`` is a shipped one's name)."""
-    priority: int = 0
-    """1 for an admin's job: it goes before every other user's."""
-    tag: int = 0
-    """Its place in the round-robin across users (smaller goes first)."""
-    table_name: str | None = None
-    """The table it asked for (None: any); only a worker of that table takes it."""
-    worker: str | None = None
-    """The worker that has it, or had it last (None: the server's own runner, or none yet)."""
-    lease: str | None = None
-    """The secret of its worker's lease (None: not leased); a worker's word on the job
-    counts only with it."""
-    lease_until_s: float | None = None
-    """When the lease lapses unless its worker is heard from (server time) [s]."""
-
-    def as_json(self, forecast: Forecast | None = None) -> dict[str, Any]:
-        """The job as the API gives it; a queued one's ``position``, ``eta_s`` and
-        ``waiting_for`` from its :class:`~lab.forecast.Forecast` (null once it has left the
-        queue)."""
-        data = asdict(self)
-        del data["scenario_toml"], data["tag"], data["lease"], data["lease_until_s"]
-        data["table"] = data.pop("table_name")
-        data["scenario_uploaded"] = self.scenario_toml is not None
-        data["cancel_asked"] = bool(self.cancel_asked)
-        data["position"] = None if forecast is None else forecast.position
-        data["eta_s"] = None if forecast is None else forecast.eta_s
-        data["waiting_for"] = None if forecast is None else forecast.waiting_for
-        return data
-
-    def expected_s(self, limit_s: float) -> float:
-        """How long it should take, check and run [s]: its run's duration and
-        :data:`START_S`, at most the server's job limit ``limit_s``."""
-        try:
-            duration_s = float(json.loads(self.options).get("duration_s", 60.0))
-        except (ValueError, TypeError, AttributeError, OverflowError):
-            duration_s = 60.0
-        return min(limit_s, duration_s + START_S)
 
 
 class JobQueue:

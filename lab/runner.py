@@ -16,7 +16,8 @@ from collections.abc import Callable
 from pathlib import Path
 
 from lab.job import job_folder
-from lab.queue import ACTIVE, Job, JobQueue
+from lab.jobs import Job
+from lab.queue import ACTIVE, JobQueue
 from lab.server_settings import ServerSettings
 
 log = logging.getLogger(__name__)

@@ -31,9 +31,10 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from lab.forecast import Forecast, Table, forecast
+from lab.forecast import Table, forecast
 from lab.job import JobOptions, job_folder, live_folder
-from lab.queue import FINAL, FairShare, Job, JobQueue, QueueRefused, new_job_id
+from lab.jobs import Forecast, Job
+from lab.queue import FINAL, FairShare, JobQueue, QueueRefused, new_job_id
 from lab.results import ResultsArchives
 from lab.scenarios import ScenarioTooBig, from_submission
 from lab.sizes import MAX_BODY_BYTES, MAX_MANIFEST_BYTES, MAX_PROGRAM_BYTES, too_big

@@ -26,8 +26,9 @@ from typing import Any
 
 from lab.client import LabClient, LabClientError
 from lab.job import job_folder, live_folder
+from lab.jobs import Job
 from lab.live_relay import LiveRelay
-from lab.queue import ACTIVE, FINAL, Job, JobQueue
+from lab.queue import ACTIVE, FINAL, JobQueue
 from lab.results import pack
 from lab.runner import run_in_process
 from lab.server_settings import ServerSettings

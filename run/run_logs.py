@@ -10,14 +10,72 @@ from __future__ import annotations
 import csv
 import json
 import re
+from dataclasses import dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING
 
-if TYPE_CHECKING:
-    from twin.replay import RobotLog
+import numpy as np
+
+from run.wheel_frames import WHEEL_FRAMES_CSV, RobotFrames, read_wheel_frames
 
 NEEDED = ("t_s", "x_m", "y_m", "heading_unwrapped_rad", "left_rpm", "right_rpm")
 """The columns of a robot's log a fit and a replay read."""
+
+
+SETTLE_S = 0.5
+"""A robot's drive goes on this long past its last wheel command that is not zero [s]: a few
+wheel lags and pose latencies of any table this project models (each at most ~0.1 s)."""
+
+
+@dataclass(frozen=True)
+class RobotLog:
+    """What a run logged of one robot, row by row (a run's ``robot_<id>.csv``)."""
+
+    robot_id: int
+    t_s: np.ndarray
+    """(T,) each tick's time since the run started [s], non-decreasing."""
+    pose: np.ndarray
+    """(T, 3) x [m], y [m] and heading [rad] the stack saw at each tick."""
+    wheel_rpm: np.ndarray
+    """(T, 2) left and right wheel speeds it sent at each tick [RPM]."""
+    frames: RobotFrames | None = None
+    """The wheel frames the robot's module acknowledged, as the radio sent them (None: the run
+    did not log them)."""
+
+    def __post_init__(self) -> None:
+        t = np.asarray(self.t_s, dtype=float)
+        rows = len(t)
+        if t.ndim != 1 or rows == 0:
+            raise ValueError(f"robot {self.robot_id}: no rows")
+        if np.shape(self.pose) != (rows, 3) or np.shape(self.wheel_rpm) != (rows, 2):
+            raise ValueError(
+                f"robot {self.robot_id}: {rows} times, poses of shape {np.shape(self.pose)}, wheel "
+                f"commands of shape {np.shape(self.wheel_rpm)}: expected ({rows}, 3) and ({rows}, 2)"
+            )
+        for name, values in (("t_s", t), ("pose", self.pose), ("wheel_rpm", self.wheel_rpm)):
+            if not np.all(np.isfinite(values)):
+                raise ValueError(f"robot {self.robot_id}: {name} is not finite everywhere")
+        back = np.flatnonzero(np.diff(t) < 0)
+        if back.size:
+            k = int(back[0]) + 1
+            raise ValueError(
+                f"robot {self.robot_id}: row {k + 1} goes back in time ({t[k]:g} s after {t[k - 1]:g} s)"
+            )
+        if self.frames is not None and self.frames.robot_id != self.robot_id:
+            raise ValueError(f"robot {self.robot_id}: given robot {self.frames.robot_id}'s wheel frames")
+
+    def drive_rows(self) -> np.ndarray:
+        """Indices of the rows of the robot's drive (empty: it was never told to move)."""
+        moving = np.flatnonzero(np.any(self.wheel_rpm != 0.0, axis=1))
+        if moving.size == 0:
+            return moving
+        start_s, end_s = self.t_s[moving[0]], self.t_s[moving[-1]] + SETTLE_S
+        return np.flatnonzero((self.t_s >= start_s) & (self.t_s <= end_s))
+
+    def appeared_s(self) -> np.ndarray:
+        """(T,) when each row's pose first appeared in the log: the tick its frame arrived."""
+        changed = np.r_[True, np.any(np.diff(self.pose, axis=0) != 0.0, axis=1)]
+        first = np.maximum.accumulate(np.where(changed, np.arange(len(self.t_s)), 0))
+        return self.t_s[first]
 
 
 class RunLogError(ValueError):
@@ -86,12 +144,7 @@ def read_summary(folder: Path) -> dict:
 
 def read_robot_logs(folder: Path) -> list[RobotLog]:
     """Each robot_<id>.csv of the folder, with the radio's wheel frames where the run logged
-    them (:data:`twin.wheel_frames.WHEEL_FRAMES_CSV`)."""
-    import numpy as np
-
-    from twin.replay import RobotLog
-    from twin.wheel_frames import WHEEL_FRAMES_CSV, RobotFrames, read_wheel_frames
-
+    them (:data:`run.wheel_frames.WHEEL_FRAMES_CSV`)."""
     frames = None
     if (folder / WHEEL_FRAMES_CSV).is_file():
         try:

@@ -124,7 +124,7 @@ def make_config() -> Callable[..., ArenaConfig]:
 def twin_mission() -> Iterator[Callable[..., Any]]:
     """``twin_mission(config, feedback="truth", seed=0, controller=None)`` -> (twin, mission),
     the mission closed at the end of the test."""
-    from run.twin import twin_mission as build
+    from twin.runs import twin_mission as build
 
     missions = []
 

@@ -70,12 +70,13 @@ def test_the_twin_does_not_reach_into_the_hardware_or_the_application(path):
 
 
 PACKAGE_RULES = {
-    "run": {"arena", "lab", "envs", "emulation"},
+    "run": {"arena", "lab", "envs", "emulation", "twin"},
     "lab": {"arena", "emulation"},
     "hardware": {"twin", "arena", "lab", "run", "envs", "emulation"},
 }
 """Packages that must not import others: the runs layer sits below every way in (the command,
-the console, the lab), the lab below the command that serves it, and the hardware's side
+the console, the lab) and below the backends it opens (the twin among them), the lab below
+the command that serves it, and the hardware's side
 knows nothing of the twin (the emulated table, :mod:`emulation`, puts the two together)."""
 
 

@@ -33,8 +33,7 @@ from typing import Any
 import numpy as np
 
 from stack.config.schema import ArenaConfig
-from twin.fit_model import Track, misfit, model_poses, run_tracks
-from twin.replay import RobotLog
+from twin.fit_model import FitRun, Track, misfit, model_poses, run_tracks
 
 DEAD_BAND_GRID_RPM = (0.0, 0.5, 1.0, 2.0, 3.0, 5.0, 8.0, 12.0, 20.0)
 """Dead bands the scan tries [RPM]."""
@@ -52,14 +51,6 @@ ROBUST_SCALE_M = 0.001
 rest of its run, which no drive explains. On the fit's own synthetic table, such a run fitted
 the wheels 4.8-7.2 % off by least squares, 0.25-0.67 % so; a run without one fits the same
 (0.02 %), and a real-time emulated run's held-out replay within 2 % of least squares'."""
-
-
-@dataclass(frozen=True)
-class FitRun:
-    """One run to fit to: its name (its folder), its robots' logs."""
-
-    name: str
-    logs: Sequence[RobotLog]
 
 
 @dataclass(frozen=True)

@@ -5,7 +5,7 @@ turn the wheel; the wheel follows its set-point through a first-order lag; the r
 the wheel's times its factor; the body moves one step behind its wheels, on the arc of its
 speeds. What is compared is the pose the run logged against the model's pose
 ``timing.pose_latency_s`` before the tick its frame arrived, over each robot's drive
-(:meth:`twin.replay.RobotLog.drive_rows`), as the replay compares.
+(:meth:`run.run_logs.RobotLog.drive_rows`), as the replay compares.
 """
 
 from __future__ import annotations
@@ -20,13 +20,20 @@ import numpy as np
 from stack.kinematics import RPM_TO_RAD_S
 
 if TYPE_CHECKING:
+    from run.run_logs import RobotLog
     from stack.config.schema import ArenaConfig
-    from twin.fit import FitRun
-    from twin.replay import RobotLog
 
 HEADING_WEIGHT_M = 0.025
 """A heading error counts as a position error of this many metres per radian (half a wheel
 base: the wheels' own displacement for that turn)."""
+
+
+@dataclass(frozen=True)
+class FitRun:
+    """One run to fit to: its name (its folder), its robots' logs."""
+
+    name: str
+    logs: Sequence[RobotLog]
 
 
 @dataclass

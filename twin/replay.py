@@ -6,7 +6,7 @@ poses are never fed back, so the figures measure the twin's drive model (wheels,
 slip) and its timing against the table's. The commands go in one of two ways:
 
 - **as sent** (a table run, whose folder has the radio's ``wheel_frames.csv``,
-  :mod:`twin.wheel_frames`): each wheel frame a robot's module acknowledged reaches the twin's
+  :mod:`run.wheel_frames`): each wheel frame a robot's module acknowledged reaches the twin's
   robot ``radio.latency_s`` plus half ``radio.latency_jitter_s`` after the radio handed it to
   the coordinator, on the physics step it falls in. A tick's logged time is taken before
   perception, and a wish can wait for the round of frames before it or be replaced by a
@@ -38,10 +38,10 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from run.run_logs import RobotLog
 from stack.config.schema import ArenaConfig
 from stack.geometry import wrap_angle
 from stack.messages import WheelCommand
-from twin.wheel_frames import RobotFrames
 
 if TYPE_CHECKING:
     from twin.backend import TwinBackend
@@ -49,61 +49,6 @@ if TYPE_CHECKING:
 LOGGED_DIGITS = 6
 """Significant digits of a run's CSVs (``run.results``): a tick's time is known to half a unit
 of its last digit, and the physics step it fell on is the one within that of it."""
-SETTLE_S = 0.5
-"""A robot's drive goes on this long past its last wheel command that is not zero [s]: a few
-wheel lags and pose latencies of any table this project models (each at most ~0.1 s)."""
-
-
-@dataclass(frozen=True)
-class RobotLog:
-    """What a run logged of one robot, row by row (a run's ``robot_<id>.csv``)."""
-
-    robot_id: int
-    t_s: np.ndarray
-    """(T,) each tick's time since the run started [s], non-decreasing."""
-    pose: np.ndarray
-    """(T, 3) x [m], y [m] and heading [rad] the stack saw at each tick."""
-    wheel_rpm: np.ndarray
-    """(T, 2) left and right wheel speeds it sent at each tick [RPM]."""
-    frames: RobotFrames | None = None
-    """The wheel frames the robot's module acknowledged, as the radio sent them (None: the run
-    did not log them)."""
-
-    def __post_init__(self) -> None:
-        t = np.asarray(self.t_s, dtype=float)
-        rows = len(t)
-        if t.ndim != 1 or rows == 0:
-            raise ValueError(f"robot {self.robot_id}: no rows")
-        if np.shape(self.pose) != (rows, 3) or np.shape(self.wheel_rpm) != (rows, 2):
-            raise ValueError(
-                f"robot {self.robot_id}: {rows} times, poses of shape {np.shape(self.pose)}, wheel "
-                f"commands of shape {np.shape(self.wheel_rpm)}: expected ({rows}, 3) and ({rows}, 2)"
-            )
-        for name, values in (("t_s", t), ("pose", self.pose), ("wheel_rpm", self.wheel_rpm)):
-            if not np.all(np.isfinite(values)):
-                raise ValueError(f"robot {self.robot_id}: {name} is not finite everywhere")
-        back = np.flatnonzero(np.diff(t) < 0)
-        if back.size:
-            k = int(back[0]) + 1
-            raise ValueError(
-                f"robot {self.robot_id}: row {k + 1} goes back in time ({t[k]:g} s after {t[k - 1]:g} s)"
-            )
-        if self.frames is not None and self.frames.robot_id != self.robot_id:
-            raise ValueError(f"robot {self.robot_id}: given robot {self.frames.robot_id}'s wheel frames")
-
-    def drive_rows(self) -> np.ndarray:
-        """Indices of the rows of the robot's drive (empty: it was never told to move)."""
-        moving = np.flatnonzero(np.any(self.wheel_rpm != 0.0, axis=1))
-        if moving.size == 0:
-            return moving
-        start_s, end_s = self.t_s[moving[0]], self.t_s[moving[-1]] + SETTLE_S
-        return np.flatnonzero((self.t_s >= start_s) & (self.t_s <= end_s))
-
-    def appeared_s(self) -> np.ndarray:
-        """(T,) when each row's pose first appeared in the log: the tick its frame arrived."""
-        changed = np.r_[True, np.any(np.diff(self.pose, axis=0) != 0.0, axis=1)]
-        first = np.maximum.accumulate(np.where(changed, np.arange(len(self.t_s)), 0))
-        return self.t_s[first]
 
 
 @dataclass(frozen=True)

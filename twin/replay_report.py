@@ -17,9 +17,10 @@ from typing import TYPE_CHECKING, Any, Protocol
 
 import numpy as np
 
+from run.run_logs import RobotLog
+from run.wheel_frames import WHEEL_FRAMES_CSV, RobotFrames, SentFrame, read_wheel_frames, write_wheel_frames
 from stack.config.schema import ArenaConfig
-from twin.replay import RobotLog, replay_open_loop
-from twin.wheel_frames import WHEEL_FRAMES_CSV, RobotFrames, SentFrame, read_wheel_frames, write_wheel_frames
+from twin.replay import replay_open_loop
 
 if TYPE_CHECKING:
     from run.opening import Run

@@ -10,9 +10,10 @@ from pathlib import Path
 
 import numpy as np
 
+from run.run_logs import RobotLog
 from stack.config.schema import ArenaConfig
 from stack.geometry import obstacle_outline
-from twin.replay import ReplayResult, RobotLog
+from twin.replay import ReplayResult
 
 RUN_ENTITY = "table/robots/run"
 TWIN_ENTITY = "table/robots/twin"

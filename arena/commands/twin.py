@@ -272,7 +272,8 @@ def run_fit(args: argparse.Namespace) -> int:
     """The runs fitted at once (:func:`twin.fit.fit_table`) on the twin of the first run's
     scenario with ``--profile`` over it; the fit written as a profile."""
     from run.run_logs import RunLogError, read_robot_logs, read_summary
-    from twin.fit import FitError, FitRun, fit_table
+    from twin.fit import FitError, fit_table
+    from twin.fit_model import FitRun
     from twin.fit_profile import profile_toml
     from twin.physics import TwinWorld
 

@@ -25,8 +25,8 @@ def run_episode(config: Any, seed: int, duration_s: float, feedback: str = "came
     """The figures of :data:`arena.sweep.cells.soak.FIGURES` for one episode."""
     from run.opening import open_run
     from run.spec import RunSpec
-    from run.twin import twin_of
     from stack.runtime.errors import SurveyFailed
+    from twin.runs import twin_of
 
     spec = RunSpec(config=config, feedback=feedback, seed=seed, planner_workers=1)
     with open_run(spec) as run:

@@ -12,9 +12,9 @@ import pytest
 
 from arena.cli import main
 from emulation.table import DelayedFrames
+from run.wheel_frames import read_wheel_frames
 from stack.config import load_config
 from tests.emulated_table import free_port
-from twin.wheel_frames import read_wheel_frames
 
 
 def test_a_frame_leaves_the_camera_its_latency_after_its_exposure():

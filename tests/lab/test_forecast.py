@@ -9,7 +9,8 @@ import pytest
 from starlette.testclient import TestClient
 
 from lab.forecast import Table, forecast
-from lab.queue import START_S, JobQueue
+from lab.jobs import START_S
+from lab.queue import JobQueue
 from lab.server import create_app
 from tests.lab.test_leases import ANN, LOCAL, WORKERS, job, lease
 

@@ -8,7 +8,8 @@ import sqlite3
 import pytest
 
 from lab.forecast import Table, forecast
-from lab.queue import FairShare, Job, JobQueue, QueueRefused
+from lab.jobs import Job
+from lab.queue import FairShare, JobQueue, QueueRefused
 
 
 def position(queue: JobQueue, job: Job) -> int | None:

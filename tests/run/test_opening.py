@@ -51,7 +51,7 @@ def test_a_run_opened_from_its_spec_drives_every_robot_home_and_writes_its_resul
 
 
 def test_a_run_that_writes_nothing_leaves_its_twin_open_to_read_until_closed(config):
-    from run.twin import twin_of
+    from twin.runs import twin_of
 
     with open_run(RunSpec(config=config, feedback="truth", planner_workers=1)) as run:
         result = run.drive(120.0)

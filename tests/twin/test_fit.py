@@ -11,13 +11,15 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from run.run_logs import RobotLog
+from run.wheel_frames import WHEEL_FRAMES_CSV, RobotFrames, write_wheel_frames
 from stack.config import load_config
 from tests.conftest import build_config
-from twin.fit import FitError, FitRun, fit_table
+from twin.fit import FitError, fit_table
+from twin.fit_model import FitRun
 from twin.fit_profile import profile_toml
 from twin.physics import TwinWorld
-from twin.replay import RobotLog, replay_open_loop
-from twin.wheel_frames import WHEEL_FRAMES_CSV, RobotFrames, write_wheel_frames
+from twin.replay import replay_open_loop
 
 ROOT = Path(__file__).resolve().parents[2]
 

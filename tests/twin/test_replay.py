@@ -9,12 +9,13 @@ from dataclasses import dataclass
 import numpy as np
 import pytest
 
+from run.run_logs import SETTLE_S, RobotLog
+from run.wheel_frames import WHEEL_FRAMES_CSV, RobotFrames, read_wheel_frames, write_wheel_frames
 from stack.kinematics import RPM_TO_RAD_S
 from tests.conftest import build_config
-from twin.replay import SETTLE_S, RobotLog, replay_open_loop
+from twin.replay import replay_open_loop
 from twin.replay_report import REPLAY_JSON, write_replay_report
 from twin.settings import twin_settings
-from twin.wheel_frames import WHEEL_FRAMES_CSV, RobotFrames, read_wheel_frames, write_wheel_frames
 
 RPM = 60.0
 FPS = 30.0
