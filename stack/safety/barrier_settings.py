@@ -33,8 +33,9 @@ class BarrierSettings(PluginSettings):
     deadlock_after_s: Annotated[float, Field(gt=0)] = 3.0
     """No progress for this long, though the controller asks to move: a deadlock [s]."""
     deadlock_progress_m: Annotated[float, Field(gt=0, le=0.5)] = 0.01
-    """Progress is the steered point getting this far from where it was [m]: two robots that
-    jostle to and fro in each other's way make none."""
+    """Progress is the steered point getting this far from where it was, not back against its
+    wish [m]: two robots that jostle to and fro in each other's way make none, nor does a
+    robot pushed back by another."""
     deadlock_circle_s: Annotated[float, Field(gt=0)] = 4.0
     """How long a deadlocked crowd circles before its controllers drive again [s]."""
     deadlock_speed_m_s: Annotated[float, Field(gt=0, le=1)] = 0.02

@@ -27,7 +27,11 @@ motion the barriers' conditions let through:
   crowd is stuck still, it turns next time.
 
 Progress, not speed, says when: robots that jostle to and fro in each other's way move and
-get nowhere. Every deadlock broken is counted (:attr:`DeadlockBreaker.deadlocks`).
+get nowhere, and a robot pushed back against its wish gets nowhere either. Robots choose
+their commands one after another (:mod:`stack.safety.barrier_kernel`), and of two exactly
+head on the one that chooses second keeps their condition by backing off: the first drives
+on and pushes it ahead, both moving, for as long as the first has road. Every deadlock
+broken is counted (:attr:`DeadlockBreaker.deadlocks`).
 """
 
 from __future__ import annotations
@@ -162,15 +166,16 @@ class DeadlockBreaker:
         """``wished``, ``given``: (N, 2) velocities of the steered points, asked and let through
         [m/s]; ``at_goal``: robots standing at their goals by choice, who may step aside. A
         robot asked to move whose steered point stays within ``deadlock_progress_m`` of where
-        it was is stalled; once one has been for ``deadlock_after_s``, it and every robot
-        joined to it through neighbours within ``reach_m`` that is stuck too (stalled for a
-        second, or let through less than a fifth of what it asks) make a crowd, and the crowd
-        is freed as the module says."""
+        it was, or has gone back from there against its wish, is stalled; once one has been
+        for ``deadlock_after_s``, it and every robot joined to it through neighbours within
+        ``reach_m`` that is stuck too (stalled for a second, or let through less than a fifth
+        of what it asks) make a crowd, and the crowd is freed as the module says."""
         s = self.settings
         points = steered_points(poses, s.offset_m)
         circling = t_s < self.circling_until
         asking = moving & ~circling & (np.hypot(*wished.T) > 1e-3)
-        progressed = np.hypot(*(points - self.anchor).T) > s.deadlock_progress_m
+        moved = points - self.anchor
+        progressed = (np.hypot(*moved.T) > s.deadlock_progress_m) & ((moved * wished).sum(axis=1) >= 0)
         self.helped[progressed] = False
         fresh = ~asking | progressed | np.isnan(self.stalled_since)
         self.anchor[fresh] = points[fresh]

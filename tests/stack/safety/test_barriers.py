@@ -106,6 +106,21 @@ def test_two_robots_exactly_head_on_deadlock_and_are_turned_past_each_other():
     assert closest >= 2 * CONFIG.robot.body_size_m * math.sqrt(0.5)
 
 
+def test_a_robot_pushed_back_against_its_wish_is_stuck_and_the_pair_is_turned_past():
+    """Exactly head on, robot 2 reaches its goal first and stands there yielding (as the
+    mission has it); robot 1, stuck in front of it, has it step aside, straight back. Robot 2
+    then wants its goal again, and the robots choose one after another: robot 1 drives on
+    and robot 2, choosing second, backs off ahead of it. Both move, one of them against its
+    wish: that is no progress, and the pair is turned past each other. (Counted as progress,
+    robot 2 was pushed 0.6 m from its goal.)"""
+    safety = build_safety_filter(CONFIG, [1, 2], "barriers")
+    poses = np.array([[0.3, 0.4, 0.0], [0.9, 0.4, math.pi]])
+    goals = np.array([[0.9, 0.4], [0.3, 0.4]])
+    poses, closest, _ = drive(safety, poses, goals, 60.0, yielding=True)
+    assert np.hypot(*(poses[:, :2] - goals).T).max() < 0.01
+    assert closest >= 2 * CONFIG.robot.body_size_m * math.sqrt(0.5)
+
+
 def test_a_pair_deadlocked_again_soon_after_turns_half_round_onto_each_others_place():
     """A quarter turn (``deadlock_circle_s``) frees most jams; a pair that jams again within
     ``deadlock_memory_s`` (two soak episodes drove so into the same jam for minutes) circles
