@@ -179,6 +179,42 @@ def test_a_hidden_marker_is_looked_for_only_where_it_could_have_driven():
             assert 2 in observation.robots  # found again at once, in its window
 
 
+def test_a_marker_read_across_a_windows_edge_or_out_of_size_is_not_taken():
+    """A window's edge cuts the markers beside it, and a reader can take a cut marker for
+    another (a soak's hidden robot was read so, in another robot's window, 29 by 20 px,
+    across the window's edge, and driven): what the readers give in windows counts only
+    whole, clear of the edges where the window cuts the frame, and of its last size."""
+    frames = drive(1.0, [WheelCommand(i, 40.0, 40.0) for i in (1, 2, 3, 4)])
+    every = CONFIG.perception.full_search_every
+    for case in ("whole", "across the edge", "out of size"):
+        perception = Perception(CONFIG, track=True)
+        reader = perception.detector.detect
+
+        def misread(gray, windows=None, reader=reader, case=case, perception=perception):
+            found = reader(gray, windows)
+            if windows is None or not windows:
+                return found
+            x0, y0, x1, y1 = windows[0]
+            side = float(np.linalg.norm(np.diff(perception.tracker.last[2].corners[:2], axis=0)))
+            left = {"whole": x0 + 10.0, "across the edge": x0 - 1.0, "out of size": x0 + 10.0}[case]
+            wide = side * (1.5 if case == "out of size" else 1.0)
+            top = (y0 + y1) / 2
+            square = np.array([[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]])
+            found[2] = np.array([left, top]) + wide * square
+            return found
+
+        perception.detector.detect = misread
+        for k, (frame, truth) in enumerate(frames[:14]):
+            image = frame.image.copy()
+            if k >= 10:
+                corners = robot_marker_corners(*truth[1], 0.06)
+                px = perception.calibration.to_pixels(corners)
+                cv2.fillPoly(image, [np.round(px).astype(np.int32)], twin_settings(CONFIG).look.table)
+            observation = perception.process(Frame(image, frame.t_s, frame.index), obstacles=False)
+        assert 13 % every, "frame 13 is no periodic search"
+        assert (2 in observation.robots) == (case == "whole"), case
+
+
 def test_headings_stay_continuous_across_plus_minus_pi():
     frames = drive(3.0, [WheelCommand(1, -60.0, 60.0)])  # robot 1 spins left in place
     perception = Perception(CONFIG, track=True)
