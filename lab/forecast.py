@@ -1,7 +1,7 @@
 """When each queued job should start, and how many jobs go before it, on the tables that
 serve the queue: the server's own runner and every worker heard from lately.
 
-The forecast plays the queue forward as the tables take from it (:meth:`lab.jobs.JobQueue.
+The forecast plays the queue forward as the tables take from it (:meth:`lab.queue.JobQueue.
 claim`): the table free first takes the first queued job it serves (one that asked for no
 table, or for its table), and is busy for that job's expected time (:meth:`lab.jobs.Job.
 expected_s`); an active job keeps its table busy for what is left of its own. A job no
@@ -30,7 +30,7 @@ def forecast(
     active: Sequence[Job], queued: Sequence[Job], tables: Sequence[Table], limit_s: float, now: float
 ) -> dict[str, Forecast]:
     """Every queued job's :class:`Forecast`, ``queued`` in the order the queue hands them out
-    (:meth:`lab.jobs.JobQueue.line`), each job's time at most the job limit ``limit_s``."""
+    (:meth:`lab.queue.JobQueue.line`), each job's time at most the job limit ``limit_s``."""
     free = [now] * len(tables)
     """When each table should be free [s]."""
     handed: list[tuple[str, int]] = []

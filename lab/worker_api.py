@@ -12,10 +12,10 @@ leased to them over HTTP, their heartbeats, their results taken once.
 
 A lease lasts ``lease_s`` from the worker's last word; one that lapses (the worker killed,
 cut off) puts its job back in the queue once, then ends it in ``error`` as interrupted
-(:meth:`lab.jobs.JobQueue.expire_leases`, which :class:`LeaseWatch` calls). Only the
+(:meth:`lab.queue.JobQueue.expire_leases`, which :class:`LeaseWatch` calls). Only the
 lease's holder, while it holds it, is heard: a worker back with a lapsed lease gets 409
 for its heartbeat and its results, and its job's record is another worker's. The end is
-recorded once (:meth:`lab.jobs.JobQueue.record`): the same end sent again changes
+recorded once (:meth:`lab.queue.JobQueue.record`): the same end sent again changes
 nothing, and is answered as taken.
 
 Workers need a token whose user is a worker (``worker = true`` in the users file); a

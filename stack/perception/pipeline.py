@@ -38,6 +38,11 @@ SIDE_TOLERANCE = 0.25
 """A marker read in a window has the mean side of its last sighting within this fraction."""
 
 
+def marker_sides(corners: np.ndarray) -> np.ndarray:
+    """The four sides of a marker's (4, 2) corners [px]."""
+    return np.linalg.norm(corners - np.roll(corners, -1, axis=0), axis=1)
+
+
 def pose_from_corners(corners_m: np.ndarray) -> tuple[float, float, float]:
     """A robot's position and heading from its marker's (4, 2) corners in table metres
     (ArUco order): x, y [m] and heading [rad].
@@ -137,8 +142,7 @@ class Perception:
                 if wanted <= set(found):
                     return found
                 windows = self._windows(gray.shape, wanted - set(found), t_s)
-                read = reader(gray, list(windows.values()))
-                found = {**self._within(read, windows, gray.shape), **found}
+                found = {**self._whole(reader(gray, windows), windows, gray.shape), **found}
             if calibrated or wanted <= set(found):
                 return found
         found = self.detector.detect(gray)
@@ -153,12 +157,12 @@ class Perception:
         limit = self.config.perception.lost_after_s
         return {rid for rid, seen in self._last_seen_s.items() if newest - seen > limit}
 
-    def _windows(self, shape: tuple[int, ...], ids: set[int], t_s: float) -> dict[int, Window]:
+    def _windows(self, shape: tuple[int, ...], ids: set[int], t_s: float) -> list[Window]:
         """A window around the last corners of each of ``ids`` seen before: grown by
         ``track_window_m`` and how far the robot could have driven since, at its top
         speed; a reference marker's by its side."""
         h, w = shape[:2]
-        windows = {}
+        windows = []
         for marker_id in ids & self.tracker.last.keys():
             sighting = self.tracker.last[marker_id]
             corners = sighting.corners
@@ -170,36 +174,35 @@ class Perception:
                 grow = side / self.config.markers.robot_marker_m * reach_m
             x0, y0 = (np.floor(corners.min(axis=0) - grow)).astype(int)
             x1, y1 = (np.ceil(corners.max(axis=0) + grow)).astype(int)
-            windows[marker_id] = (max(x0, 0), max(y0, 0), min(x1, w), min(y1, h))
+            windows.append((max(x0, 0), max(y0, 0), min(x1, w), min(y1, h)))
         return windows
 
-    def _within(
-        self, read: dict[int, np.ndarray], windows: dict[int, Window], shape: tuple[int, ...]
+    def _whole(
+        self, read: dict[int, np.ndarray], windows: list[Window], shape: tuple[int, ...]
     ) -> dict[int, np.ndarray]:
         """The markers read in windows that are whole: each inside a window, clear of the
         edges where that window cuts the frame, and of the side its last sighting had (the
         camera looks straight down: a marker keeps its size). A window's edge cuts the
-        markers beside it, and OpenCV's reader, which corrects bits, read a marker so cut as
-        a hidden robot's (a soak's robot, occluded, was driven for half a second)."""
+        markers beside it, and the fast reader read a marker so cut, in another robot's
+        window, as a hidden robot's (a soak's robot, occluded, was driven for half a second)."""
         h, w = shape[:2]
-        frames = [
+        inner = [
             (
                 np.array([x0 + EDGE_PX if x0 > 0 else -np.inf, y0 + EDGE_PX if y0 > 0 else -np.inf]),
                 np.array([x1 - EDGE_PX if x1 < w else np.inf, y1 - EDGE_PX if y1 < h else np.inf]),
             )
-            for x0, y0, x1, y1 in windows.values()
+            for x0, y0, x1, y1 in windows
         ]
         kept = {}
         for marker_id, corners in read.items():
-            if not any((corners >= low).all() and (corners <= high).all() for low, high in frames):
+            if not any((corners >= low).all() and (corners <= high).all() for low, high in inner):
                 continue
             last = self.tracker.last.get(marker_id)
             if last is not None:
-                sides = np.linalg.norm(corners - np.roll(corners, -1, axis=0), axis=1)
-                expected = float(
-                    np.linalg.norm(last.corners - np.roll(last.corners, -1, axis=0), axis=1).mean()
-                )
-                if abs(sides.mean() / expected - 1.0) > SIDE_TOLERANCE or sides.min() < 0.8 * sides.max():
+                sides = marker_sides(corners)
+                if abs(sides.mean() / marker_sides(last.corners).mean() - 1.0) > SIDE_TOLERANCE:
+                    continue
+                if sides.min() < 0.8 * sides.max():
                     continue
             kept[marker_id] = corners
         return kept
