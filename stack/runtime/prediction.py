@@ -25,6 +25,8 @@ import math
 
 import numpy as np
 
+from stack.runtime.prediction_kernel import move_poses
+
 HISTORY = 128
 """Commands remembered: 1.5 s at a 12.2 ms period, longer than any pose's useful age."""
 
@@ -67,33 +69,8 @@ class PosePredictor:
         sent now reaches the wheels, by the commands sent from ``since_s - lead_s`` through
         the wheels' lag."""
         out = poses.copy()
-        n = self._n
-        if n == 0:
-            return out
-        first = since_s - self.lead_s if to_wheels else since_s
-        # the few commands sent since the oldest pose: from the one in force at its time on
-        # (ufuncs and their methods rather than numpy's wrappers: a few robots' arrays are
-        # tiny, and the wrappers' own cost was most of the prediction's)
-        i0 = max(int(self._t[:n].searchsorted(first.min(), side="right")) - 1, 0)
-        starts = self._t[i0:n]
-        ends = np.empty_like(starts)
-        ends[:-1], ends[-1] = starts[1:], now_s
-        # (H, N): when each command began to drive each robot after its pose was taken, and how long
-        begun = np.maximum(starts[:, None], first)
-        dt = np.maximum(ends[:, None] - begun, 0.0)
-        u = self._u[i0:n]
-        moved = u * dt[:, None, :]
-        if to_wheels and self.lag_s > 0:
-            # the lagged speed from where it was at ``begun`` towards the command, integrated
-            lag = self.lag_s
-            behind = np.exp((starts[:, None] - begun) / lag) * lag * -np.expm1(-dt / lag)
-            moved += (self._y[i0:n] - u) * behind[:, None, :]
-        run, turn = moved[:, 0], moved[:, 1]
-        heading_mid = np.add.accumulate(turn, axis=0)
-        heading_mid -= 0.5 * turn
-        heading_mid += out[:, 2]
-        out[:, 0] += np.add.reduce(run * np.cos(heading_mid), axis=0)
-        out[:, 1] += np.add.reduce(run * np.sin(heading_mid), axis=0)
-        heading = out[:, 2] + np.add.reduce(turn, axis=0)
-        out[:, 2] = np.pi - np.mod(np.pi - heading, 2 * np.pi)  # wrapped to (-pi, pi]
+        if self._n:
+            first = since_s - self.lead_s if to_wheels else since_s
+            lag = self.lag_s if to_wheels else 0.0
+            move_poses(self._t, self._u, self._y, self._n, poses, first, now_s, lag, out)
         return out
