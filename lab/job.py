@@ -111,12 +111,32 @@ def run_job(state: Path, job_id: str) -> None:
     settings = ServerSettings.load(state)
     options = JobOptions.from_json(json.loads(job.options))
     folder = job_folder(state, job_id)
+    clear_earlier_attempt(folder)
     phases = check_then_run if is_physical(settings.backend) else check_beside_run
     ended = phases(queue, job, folder, options, settings)
     if ended is not None and ended[0] == "error":
         queue.lab_failed(job_id, ended[1])  # the lab's fault, not the program's: once more
     elif ended is not None:
         queue.move(job_id, *ended)
+
+
+ATTEMPT_OUTPUTS = ("check", "check.json", "results", "live")
+"""What an attempt at a job writes in its folder, beside the job's inputs and its ``job.log``
+(which every attempt appends to)."""
+
+
+def clear_earlier_attempt(folder: Path) -> None:
+    """Remove what an earlier attempt at the job left (one the lab failed, or whose server was
+    killed mid-job): the results a user gets are the last attempt's alone, with no
+    ``error.txt`` or check of an attempt before it."""
+    import shutil
+
+    for name in ATTEMPT_OUTPUTS:
+        path = folder / name
+        if path.is_dir():
+            shutil.rmtree(path)
+        else:
+            path.unlink(missing_ok=True)
 
 
 def job_scenario(job: Job) -> JobScenario:

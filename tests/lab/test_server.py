@@ -13,6 +13,7 @@ import time
 import pytest
 
 from lab.client import LabClient, LabClientError
+from lab.job import job_folder
 from tests.lab.lab_servers import WAIT_S, Server, job_processes, wait_for
 from tests.lab.onnx_models import steer_to_goal
 from tests.lab.test_check import EXAMPLE, head_on
@@ -160,6 +161,11 @@ def test_a_server_killed_mid_job_loses_nothing(tmp_path, servers):
     second = client.submit(EXAMPLE, head_on(tmp_path), {"duration_s": 2.0})["id"]
     wait_for(client, first, ("running",))
     server.kill()  # SIGKILL: no chance to tidy up
+    # what a first attempt may leave (a fault of the lab's own writes error.txt): not the
+    # results of the attempt after it
+    leftover = job_folder(state, first) / "results" / "error.txt"
+    leftover.parent.mkdir(parents=True, exist_ok=True)
+    leftover.write_text("the first attempt's traceback")
     server = servers(state)
     client = LabClient(server.url)
     again = client.status(first)
@@ -167,6 +173,8 @@ def test_a_server_killed_mid_job_loses_nothing(tmp_path, servers):
     assert client.status(second)["state"] in ("queued", "checking", "running")
     done = wait_for(client, first)
     assert done["state"] == "done" and done["attempts"] == 2, done
+    assert not leftover.exists()
+    assert (job_folder(state, first) / "results" / "summary.json").is_file()
     finished = wait_for(client, second)
     assert finished["state"] == "done", finished
     # the first server's job process stopped with its server: none is left driving (the last
