@@ -82,11 +82,22 @@ function jobActions(job) {
   return actions;
 }
 
+/* A queued job's place and, from the lab's forecast, when it should start (to the minute:
+   the rows are built again only when what they show changed). */
+function place(job) {
+  if (job.position === null || job.position === undefined) return "-";
+  if (job.waiting_for) return `${job.position}, no table takes it`;
+  if (job.eta_s === null || job.eta_s === undefined) return String(job.position);
+  const wait = job.eta_s < 60 ? "under a minute" : `about ${Math.round(job.eta_s / 60)} min`;
+  return `${job.position}, starts in ${wait}`;
+}
+
 let listed = "";
 
 function listJobs(jobs) {
-  // the rows are built again only when the queue changed: a button clicked stays in place
-  const seen = JSON.stringify([jobs, lab.watching]);
+  // the rows are built again only when what they show changed: a button clicked stays in place
+  const shown = jobs.map((job) => ({ ...job, eta_s: null, place: place(job) }));
+  const seen = JSON.stringify([shown, lab.watching]);
   if (seen === listed) return;
   listed = seen;
   const body = $("lab-jobs").querySelector("tbody");
@@ -98,7 +109,7 @@ function listJobs(jobs) {
     jobCell(row, job.user);
     jobCell(row, `${job.program} on ${job.scenario.split("/").pop()}`, "program").title = job.scenario;
     jobCell(row, job.state, `state-${job.state}`);
-    jobCell(row, job.position === null || job.position === undefined ? "-" : String(job.position));
+    jobCell(row, place(job), "place").title = job.waiting_for ?? "";
     jobCell(row, job.reason ?? "", "reason");
     jobCell(row, "").append(...jobActions(job));
     if (lab.watching === job.id && job.state !== "running") {

@@ -11,6 +11,7 @@ states go to ``runs/screenshots/`` (not committed).
 from __future__ import annotations
 
 import os
+import re
 import shutil
 from pathlib import Path
 
@@ -460,6 +461,13 @@ def test_the_lab_panel_lists_the_queue_shows_a_running_job_live_cancels_it_and_f
         row = page.locator(f'#lab-jobs tr[data-job="{long_job}"]')
         row.locator("td.state-running").wait_for(timeout=WAIT_MS * 3)  # after its check
         assert page.locator(f'#lab-jobs tr[data-job="{short_job}"] td.state-queued').count() == 1
+        # its place and when it should start, the lab's forecast (the 300 s job before it) to the
+        # minute, as the panel last polled it
+        queued = client.status(short_job)
+        place = page.locator(f'#lab-jobs tr[data-job="{short_job}"] td.place').inner_text()
+        shown = re.fullmatch(r"(\d+), starts in about (\d+) min", place)
+        assert shown and int(shown[1]) == queued["position"], (place, queued)
+        assert abs(int(shown[2]) - queued["eta_s"] / 60) <= 1.5, (place, queued)
         row.locator("button[data-do=watch]").click()
         page.wait_for_function("window.consoleStats.lab.frames >= 3", timeout=WAIT_MS)
         assert page.locator("#lab-watch-text").inner_text().startswith(f"lab job {long_job} live: t = ")
