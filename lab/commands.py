@@ -11,7 +11,7 @@ from typing import Any
 
 import numpy as np
 
-from lab.process import ProgramFailed
+from lab.program_ends import ProgramFailed
 from stack.kinematics import within_wheels
 
 _cut = reprlib.Repr()

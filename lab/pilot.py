@@ -13,7 +13,7 @@ import numpy as np
 
 from lab.commands import CommandCheck
 from lab.contract import Info, Observation, Point
-from lab.process import ProgramFailed
+from lab.program_ends import ProgramFailed
 from stack.kinematics import DiffDrive
 from stack.occupancy import robot_radius_m
 

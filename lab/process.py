@@ -1,5 +1,6 @@
 """The lab's side of a program's process: start it confined, ask it for ``setup`` and each
-``step`` within a time budget, and say in one :class:`ProgramFailed` why it ended if it did.
+``step`` within a time budget, and say in one :class:`~lab.program_ends.ProgramFailed` why it
+ended if it did (:mod:`lab.program_ends` reads its replies and its exit).
 
 The program never runs in the loop's process: a crash, a hang, a flood of output or
 memory exhausted ends the program's process alone, and the lab stops the robots. The
@@ -23,6 +24,7 @@ from pathlib import Path
 from typing import Any
 
 from lab.confinement import Limits
+from lab.program_ends import ProgramFailed, decode_reply, exit_verdict, kind_of
 from lab.sandbox.bwrap import PROGRAM_DIR, SANDBOX_UID, SCRATCH, SandboxSpec, bwrap_command, through_fd
 from lab.sandbox.cgroup import CgroupLimits, CgroupPlace
 from lab.sandbox.probe import Machine, probe
@@ -36,16 +38,6 @@ step may take while it waits for a core: a program that sleeps spends no CPU tim
 stopped after this."""
 CLOCK_TICKS = os.sysconf("SC_CLK_TCK")
 """The unit of a process's CPU time in ``/proc/PID/stat`` [1/s]."""
-
-
-class ProgramFailed(Exception):
-    """The program's job ends: ``kind`` says how (one word, for counting), the message
-    what happened, in the user's terms."""
-
-    def __init__(self, kind: str, message: str, traceback: str = "") -> None:
-        super().__init__(message)
-        self.kind = kind
-        self.traceback = traceback
 
 
 class ProgramProcess:
@@ -277,7 +269,7 @@ class ProgramProcess:
     def _reply(self, budget_s: float, what: str, cpu_from: float | None = None) -> dict[str, Any]:
         line = self._read_line(budget_s, what, cpu_from)
         try:
-            reply = _decode(line, what)
+            reply = decode_reply(line, what)
         except ProgramFailed as failed:
             raise self._forged(str(failed)) from None
         if not isinstance(reply, dict):
@@ -285,7 +277,7 @@ class ProgramProcess:
         if "error" in reply:
             text = str(reply["error"])
             last = text.strip().splitlines()[-1] if text.strip() else "an exception"
-            raise ProgramFailed(_kind_of(last), f"{what} raised {last}", text)
+            raise ProgramFailed(kind_of(last), f"{what} raised {last}", text)
         if "malformed" in reply:
             raise ProgramFailed("malformed", f"{what}: {reply['malformed']}")
         return reply
@@ -378,21 +370,14 @@ class ProgramProcess:
         except subprocess.TimeoutExpired:
             self._kill()
             return ProgramFailed("crashed", f"{what}: the program's process stopped answering")
-        if self.machine.bwrap is not None and code > 128:
-            code = 128 - code  # bubblewrap exits 128 + the signal its program died of
-        limits = self.limits
-        if code == -signal.SIGXCPU:
-            return ProgramFailed("cpu", f"{what}: the program used up its {limits.cpu_s} s of CPU time")
-        if code == -signal.SIGXFSZ:
-            mib = limits.output_bytes / (1 << 20)
-            return ProgramFailed("output", f"{what}: the program wrote more than {mib:g} MiB of output")
-        if code == -signal.SIGKILL and not self._killed_by_us:
-            return ProgramFailed("memory", f"{what}: the program's process was killed (out of memory?)")
-        last_words = self._output_tail()
-        if code < 0:
-            name = signal.Signals(-code).name
-            return ProgramFailed("crashed", f"{what}: the program's process died of {name}", last_words)
-        return ProgramFailed("crashed", f"{what}: the program's process exited (code {code})", last_words)
+        return exit_verdict(
+            code,
+            what,
+            self.limits,
+            sandboxed=self.machine.bwrap is not None,
+            killed_by_us=self._killed_by_us,
+            last_words=self._output_tail(),
+        )
 
     def _output_tail(self, lines: int = 20) -> str:
         """The end of what the process printed (where it died before it could say why)."""
@@ -404,28 +389,6 @@ class ProgramProcess:
             return ""
 
 
-def _decode(line: bytes, what: str) -> Any:
-    """A reply line as JSON, or the ``malformed`` verdict saying why it is none: not UTF-8,
-    nested too deeply for the decoder, or not JSON (an integer of more digits than Python
-    reads, too)."""
-    try:
-        text = line.decode("utf-8")
-    except UnicodeDecodeError as exc:
-        raise ProgramFailed(
-            "malformed", f"{what}: the program's process sent a reply that is not UTF-8 (byte {exc.start})"
-        ) from None
-    try:
-        return json.loads(text)
-    except RecursionError:
-        raise ProgramFailed(
-            "malformed", f"{what}: the program's process sent a reply nested too deeply"
-        ) from None
-    except ValueError:
-        raise ProgramFailed(
-            "malformed", f"{what}: the program's process sent something that is not JSON"
-        ) from None
-
-
 def _child_of(pid: int) -> int:
     """The one process ``pid`` started (the sandbox's first process starts the program's)."""
     with open(f"/proc/{pid}/task/{pid}/children") as children:
@@ -434,16 +397,3 @@ def _child_of(pid: int) -> int:
 
 def _seconds(budget_s: float) -> str:
     return f"{budget_s * 1000:g} ms" if budget_s < 1 else f"{budget_s:g} s"
-
-
-def _kind_of(exception_line: str) -> str:
-    """How a program's exception counts: memory exhausted, output past its room (Python
-    ignores SIGXFSZ, so the write fails instead), something it may not do (the
-    confinement's refusals), or any other exception."""
-    if exception_line.startswith("MemoryError"):
-        return "memory"
-    if "[Errno 27]" in exception_line:  # EFBIG: File too large
-        return "output"
-    if exception_line.startswith("PermissionError"):
-        return "forbidden"
-    return "exception"

@@ -13,7 +13,7 @@ import pytest
 from lab.check_beside import CheckBeside
 from lab.commands import CommandCheck
 from lab.pilot import Halt, ProgramPilot
-from lab.process import ProgramFailed
+from lab.program_ends import ProgramFailed
 
 WAIT_S = 60.0
 """A safety net for waiting on an event, never a fixed delay."""
