@@ -38,8 +38,8 @@ class BarrierSettings(PluginSettings):
     robot pushed back by another."""
     deadlock_circle_s: Annotated[float, Field(gt=0)] = 4.0
     """How long a deadlocked crowd circles before its controllers drive again [s]. 8 s swaps
-    sixteen robots 22 % faster, but left one robot out of time in one episode of each hundred
-    soaked, where 4 s brought all home (docs/benchmarks.md)."""
+    sixteen robots 20-22 % faster, but left a robot out of time in 3 of 300 soaked episodes,
+    where 4 s did in 1 (docs/benchmarks.md)."""
     deadlock_speed_m_s: Annotated[float, Field(gt=0, le=1)] = 0.02
     """How fast the outermost robot of a circling crowd goes [m/s]: slowly, since a crowd
     circling fast in a jam leaves the conditions' first-order view of it behind."""
