@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import json
 import re
+import shutil
 import sys
 from dataclasses import dataclass
 from pathlib import Path
@@ -129,8 +130,6 @@ def clear_earlier_attempt(folder: Path) -> None:
     """Remove what an earlier attempt at the job left (one the lab failed, or whose server was
     killed mid-job): the results a user gets are the last attempt's alone, with no
     ``error.txt`` or check of an attempt before it."""
-    import shutil
-
     for name in ATTEMPT_OUTPUTS:
         path = folder / name
         if path.is_dir():
@@ -163,8 +162,6 @@ def check_beside_run(
 ) -> tuple[str, str] | None:
     """On the twin: the check and the run at once (:mod:`lab.check_beside`). A failed check
     halts the run, drops its results and fails the job with the check's reason."""
-    import shutil
-
     from lab.check_beside import CheckBeside
     from lab.pilot import Halt
 

@@ -36,6 +36,8 @@ EDGE_PX = 2.0
 """A marker read in a window keeps this far from the edges where the window cuts the frame [px]."""
 SIDE_TOLERANCE = 0.25
 """A marker read in a window has the mean side of its last sighting within this fraction."""
+SQUARENESS = 0.8
+"""A marker read in a window has its shortest side at least this fraction of its longest."""
 
 
 def marker_sides(corners: np.ndarray) -> np.ndarray:
@@ -202,7 +204,7 @@ class Perception:
                 sides = marker_sides(corners)
                 if abs(sides.mean() / marker_sides(last.corners).mean() - 1.0) > SIDE_TOLERANCE:
                     continue
-                if sides.min() < 0.8 * sides.max():
+                if sides.min() < SQUARENESS * sides.max():
                     continue
             kept[marker_id] = corners
         return kept

@@ -102,14 +102,14 @@ function listJobs(jobs) {
   listed = seen;
   const body = $("lab-jobs").querySelector("tbody");
   body.replaceChildren();
-  for (const job of jobs) {
+  for (const job of shown) {
     const row = document.createElement("tr");
     row.dataset.job = job.id;
     jobCell(row, job.id);
     jobCell(row, job.user);
     jobCell(row, `${job.program} on ${job.scenario.split("/").pop()}`, "program").title = job.scenario;
     jobCell(row, job.state, `state-${job.state}`);
-    jobCell(row, place(job), "place").title = job.waiting_for ?? "";
+    jobCell(row, job.place, "place").title = job.waiting_for ?? "";
     jobCell(row, job.reason ?? "", "reason");
     jobCell(row, "").append(...jobActions(job));
     if (lab.watching === job.id && job.state !== "running") {
